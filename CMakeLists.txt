@@ -1,0 +1,47 @@
+# SPDX-License-Identifier: MIT
+cmake_minimum_required(VERSION 3.20)
+project(dctcal VERSION 0.1.0 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 17)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+option(DCTCAL_WERROR "Treat warnings as errors" ON)
+option(DCTCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DCTCAL_TESTS "Build the test suite" ON)
+
+# Same floating-point results on every build: no fused multiply-add contraction.
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -ffp-contract=off)
+if(DCTCAL_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(DCTCAL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvodes nvecserial sunlinsoldense sunmatrixdense)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CYAML REQUIRED IMPORTED_TARGET libcyaml)
+
+file(GLOB DCTCAL_LIB_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.c)
+add_library(dctcal_lib STATIC ${DCTCAL_LIB_SOURCES})
+set_target_properties(dctcal_lib PROPERTIES OUTPUT_NAME dctcal)
+target_include_directories(dctcal_lib PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(dctcal_lib PUBLIC SUNDIALS::cvodes SUNDIALS::nvecserial
+                      SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense PkgConfig::CYAML m)
+target_compile_definitions(dctcal_lib PRIVATE _POSIX_C_SOURCE=200809L)
+
+file(GLOB DCTCAL_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.c)
+add_executable(dctcal ${DCTCAL_CLI_SOURCES})
+target_link_libraries(dctcal PRIVATE dctcal_lib)
+target_include_directories(dctcal PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_compile_definitions(dctcal PRIVATE _POSIX_C_SOURCE=200809L)
+
+if(DCTCAL_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

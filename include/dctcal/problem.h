@@ -1,0 +1,304 @@
+// SPDX-License-Identifier: MIT
+/// Problem definition: the contents of a problem YAML file, as plain C structs.
+///
+/// The structs mirror the YAML one to one (libcyaml maps the file onto them; see
+/// docs/problem-format.md for every key and its unit). `dct_problem_load` loads,
+/// applies defaults and validates; after a successful load every field holds a
+/// usable value, so the model compiler (model.h) can trust it.
+///
+/// A driveline is a set of rotational bodies joined by elements: spring-damper
+/// shafts, friction clutches and gear meshes, plus torque sources (an engine with a
+/// map, or a signal) and at most one vehicle load. The paper's DCT is one topology;
+/// the CoupledClutches benchmark is another.
+#ifndef DCTCAL_PROBLEM_H
+#define DCTCAL_PROBLEM_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "dctcal/status.h"
+
+/// A time signal, used for torque sources and clutch normal-force actuation.
+typedef enum dct_signal_kind {
+    DCT_SIGNAL_CONSTANT, ///< value = offset
+    DCT_SIGNAL_SINE,     ///< value = offset + amplitude*sin(2*pi*frequency_hz*(t-start_time_s) + phase_rad) for t >= start_time_s, else offset
+    DCT_SIGNAL_STEP,     ///< value = offset for t < start_time_s, offset + amplitude after
+    DCT_SIGNAL_COUNT
+} dct_signal_kind;
+
+typedef struct dct_signal_def {
+    dct_signal_kind kind;
+    double amplitude;    ///< signal units
+    double frequency_hz; ///< Hz, >= 0 (sine only)
+    double phase_rad;    ///< rad (sine only)
+    double offset;       ///< signal units
+    double start_time_s; ///< s
+} dct_signal_def;
+
+/// A rotational inertia. With mass_kg > 0 a body also has bearing x/y degrees of
+/// freedom in `full` fidelity (paper eq. 15-20, 29-37).
+typedef struct dct_body_def {
+    char *name;
+    double inertia_kgm2;               ///< > 0
+    double mass_kg;                    ///< >= 0; 0 = no bearing DOFs
+    double bearing_stiffness_n_per_m;  ///< > 0 when mass_kg > 0
+    double bearing_damping_ns_per_m;   ///< >= 0
+    double initial_speed_radps;        ///< used when initial.mode is explicit
+} dct_body_def;
+
+/// A torsional spring-damper between two bodies: torque k*(theta_from - theta_to) + c*(w_from - w_to)
+/// acts negatively on `from` and positively on `to`.
+typedef struct dct_shaft_def {
+    char *name;
+    char *from;
+    char *to;
+    double stiffness_nm_per_rad; ///< > 0
+    double damping_nms_per_rad;  ///< >= 0
+} dct_shaft_def;
+
+/// Friction law of a clutch lining (paper eq. 10, 11), with one parameter set per life stage.
+typedef enum dct_friction_law {
+    DCT_FRICTION_LINEAR,      ///< mu = mu_s + k*v, v = |slip|*R' (eq. 11)
+    DCT_FRICTION_EXPONENTIAL, ///< mu = mu_k + (mu_s - mu_k)*exp(-alpha*v) (eq. 10)
+    DCT_FRICTION_CONSTANT,    ///< mu = mu_s at every slip speed
+    DCT_FRICTION_LAW_COUNT
+} dct_friction_law;
+
+typedef struct dct_friction_stage_def {
+    char *name;              ///< e.g. "early", "metaphase", "final"
+    double life_start_km;    ///< km, >= 0
+    double life_end_km;      ///< km, > life_start_km
+    double mu_s;             ///< static coefficient, (0, 1]
+    double k_per_mps;        ///< linear law gradient, 1/(m/s)
+    double mu_k;             ///< exponential law asymptote, (0, mu_s]
+    double alpha_s_per_m;    ///< exponential law decay, s/m, >= 0
+} dct_friction_stage_def;
+
+typedef struct dct_friction_def {
+    char *name;
+    dct_friction_law law;
+    double peak;          ///< break-away torque / sliding torque at zero slip, >= 1 (1 = none)
+    double mu_min;        ///< floor on mu so a steep negative gradient never gives mu <= 0
+    dct_friction_stage_def *stages;
+    unsigned stage_count; ///< >= 1
+} dct_friction_def;
+
+/// How a clutch is pressed together.
+typedef enum dct_actuation_kind {
+    DCT_ACTUATION_PRESSURE, ///< F = max(0, p - p_kiss) * piston area; p from the shift controller channel
+    DCT_ACTUATION_FORCE,    ///< F = max_normal_force_n * signal(t) (clamped at 0)
+    DCT_ACTUATION_COUNT
+} dct_actuation_kind;
+
+/// A friction clutch between body `from` (side a, e.g. the drum) and `to` (side b, the hub).
+/// Slip w_rel = w_to - w_from; the clutch torque tau acts +tau on `from` and -tau on `to`.
+typedef struct dct_clutch_def {
+    char *name;
+    char *from;
+    char *to;
+    char *friction;                 ///< name of a dct_friction_def
+    dct_actuation_kind actuation;
+    /* geometry (pressure actuation; eq. 9) */
+    double lining_outer_radius_m;   ///< R_o > R_i
+    double lining_inner_radius_m;   ///< R_i > 0
+    unsigned friction_faces;        ///< z >= 1
+    double piston_outer_radius_m;   ///< r_po > r_pi
+    double piston_inner_radius_m;   ///< r_pi >= 0
+    double kiss_point_bar;          ///< pressure that balances the return spring, >= 0
+    double max_line_pressure_bar;   ///< highest pressure the hydraulics can give
+    /* force actuation (benchmarks) */
+    double torque_arm_m;            ///< effective radius*faces (cgeo), > 0; computed for pressure actuation
+    double max_normal_force_n;      ///< N
+    dct_signal_def force_signal;    ///< normalised force signal
+    double lock_tolerance_radps;    ///< delta-omega of eq. (14), > 0
+} dct_clutch_def;
+
+/// Time-varying mesh stiffness and transmission error of a gear pair (eq. 21-28).
+typedef struct dct_mesh_def {
+    char *name;
+    char *driver;                        ///< pinion body
+    char *driven;                        ///< wheel body
+    unsigned driver_teeth;               ///< z1 >= 5
+    unsigned driven_teeth;               ///< z2 >= 5
+    double normal_module_mm;             ///< > 0
+    double pressure_angle_deg;           ///< (10, 30)
+    double contact_ratio;                ///< 1 < eps < 2; 0 in the file = computed from the involute geometry
+    double single_pair_stiffness_n_per_m;///< > 0
+    double double_pair_stiffness_n_per_m;///< >= single
+    double damping_ratio;                ///< zeta_g, [0, 1)
+    double line_of_action_angle_deg;     ///< phi of eq. (22-26): direction of the mesh force in the x/y plane
+    unsigned harmonics;                  ///< Fourier terms of eq. (27), 1..15 (default 7)
+    double *te_amplitude_m;              ///< static transmission error harmonics, m (eq. 28), at most `harmonics`
+    unsigned te_amplitude_count;
+    double *te_phase_rad;                ///< phase of each TE harmonic, rad; same count as te_amplitude_m
+    unsigned te_phase_count;
+} dct_mesh_def;
+
+/// One row of the engine map: full torque curve at a throttle.
+typedef struct dct_engine_map_row {
+    double throttle;    ///< 0..1, rows strictly increasing
+    double *torque_nm;  ///< one value per speed axis point
+    unsigned torque_count;
+} dct_engine_map_row;
+
+/// Engine torque intervention during the inertia phase (section 2.7): a PID on the
+/// engine speed error against a reference falling linearly to the target-gear speed
+/// over sync_time_s; its output is clamped to [-max_reduction_nm, 0].
+typedef struct dct_intervention_def {
+    bool enabled;
+    double kp_nm_per_radps;      ///< >= 0
+    double ki_nm_per_rad;        ///< >= 0
+    double kd_nms2_per_rad;      ///< >= 0, derivative on measured engine speed
+    double max_reduction_nm;     ///< >= 0
+    double sync_time_s;          ///< planned inertia-phase duration, > 0
+} dct_intervention_def;
+
+/// Engine: map T_e(throttle, speed) (eq. 1), first-order torque response, and the
+/// torque intervention PID of section 2.7.
+typedef struct dct_engine_def {
+    char *body;
+    double *speed_axis_rpm;          ///< strictly increasing, >= 2 points
+    unsigned speed_axis_count;
+    dct_engine_map_row *map;         ///< >= 2 rows
+    unsigned map_count;
+    double torque_time_constant_s;   ///< > 0
+    dct_intervention_def intervention;
+} dct_engine_def;
+
+/// A torque source driven by a signal, acting on a body against ground.
+typedef struct dct_torque_source_def {
+    char *name;
+    char *body;
+    dct_signal_def signal; ///< N m
+} dct_torque_source_def;
+
+/// Vehicle road load (eq. 38). The translational mass is added to the body as
+/// mass_kg * r_w^2, so the F_j term of eq. (38) is not applied as a force.
+typedef struct dct_vehicle_def {
+    char *body;                          ///< the wheel body
+    double mass_kg;                      ///< > 0
+    double wheel_radius_m;               ///< > 0
+    double drag_coefficient;             ///< >= 0
+    double frontal_area_m2;              ///< >= 0
+    double air_density_kg_m3;            ///< >= 0
+    double rolling_resistance_coefficient; ///< >= 0
+    double road_grade_rad;               ///< |grade| < 0.5
+    double gravity_m_s2;                 ///< default 9.81
+} dct_vehicle_def;
+
+/// Controllable range and the paper's three levels of one calibration variable.
+typedef struct dct_control_range {
+    double min;
+    double max;
+    double nominal;          ///< used when the user gives none
+    double levels[3];        ///< slow/medium/fast or low/medium/high
+    unsigned level_count;    ///< 3
+} dct_control_range;
+
+/// The upshift: schedule, which clutches swap, and the pressure profiles (Fig. 12).
+typedef struct dct_shift_def {
+    char *from_gear;                   ///< label, e.g. "1"
+    char *to_gear;                     ///< e.g. "2"
+    char *off_going_clutch;            ///< clutch name
+    char *on_coming_clutch;            ///< clutch name
+    double *schedule_throttle;         ///< upshift schedule: throttle axis (0..1, increasing)
+    unsigned schedule_throttle_count;
+    double *schedule_speed_kmh;        ///< upshift vehicle speed at each throttle, increasing
+    unsigned schedule_speed_count;
+    double throttle;                   ///< driver throttle during the run, 0..1
+    double holding_pressure_bar;       ///< off-going pressure before the shift
+    double off_going_step_margin;      ///< off-going steps to margin * (pressure that just holds the pre-shift torque)
+    double off_going_release_rate_bar_per_s; ///< > 0
+    double fill_pressure_bar;          ///< on-coming fill pulse (commanded)
+    double fill_time_s;                ///< > 0; no clamp force until the chamber is filled
+    dct_control_range rise_rate_bar_per_s;
+    dct_control_range max_pressure_bar;
+    double settle_time_s;              ///< pre-shift time simulated before the shift command
+    double post_shift_time_s;          ///< time simulated after synchronisation
+    double max_shift_time_s;           ///< give up (not synchronised) after this
+} dct_shift_def;
+
+typedef enum dct_initial_mode {
+    DCT_INITIAL_EXPLICIT,      ///< speeds from bodies[].initial_speed_radps, clutch modes from slip
+    DCT_INITIAL_FROM_SCHEDULE, ///< vehicle speed chosen so the shift command falls at settle_time_s; springs preloaded
+    DCT_INITIAL_MODE_COUNT
+} dct_initial_mode;
+
+typedef struct dct_initial_def {
+    dct_initial_mode mode;
+    double vehicle_speed_kmh; ///< explicit override for from_schedule; 0 = derive
+} dct_initial_def;
+
+typedef enum dct_integrator {
+    DCT_INTEGRATOR_ADAMS,
+    DCT_INTEGRATOR_BDF,
+    DCT_INTEGRATOR_COUNT
+} dct_integrator;
+
+typedef struct dct_solver_def {
+    dct_integrator integrator_full;   ///< integrator at full fidelity
+    dct_integrator integrator_fast;   ///< integrator at fast fidelity
+    double rtol;                      ///< (0, 1e-2]
+    double atol_angle_rad;            ///< > 0
+    double atol_speed_radps;          ///< > 0
+    double atol_displacement_m;       ///< bearing displacement, > 0
+    double output_interval_s;         ///< trace sample interval, > 0
+    double end_time_s;                ///< used when the problem has no shift
+    long max_steps;                   ///< per call, > 0
+    double lock_stabilisation_s;      ///< time constant pulling a locked clutch's residual slip to 0
+} dct_solver_def;
+
+/// Metric settings (docs/metrics.md).
+typedef struct dct_metrics_def {
+    double stick_slip_hysteresis_radps; ///< a break-away counts only if its slip episode reaches this
+    double sensor_sample_hz;            ///< recorder sample rate for the sensor view, > 0
+    double sensor_cutoff_hz;            ///< recorder anti-alias low-pass, (0, sample/2)
+    double engagements_per_km;          ///< on-coming engagements per km, for life in engagements
+} dct_metrics_def;
+
+/// The whole problem file.
+typedef struct dct_problem {
+    char *name;
+    char *description;
+    dct_body_def *bodies;
+    unsigned body_count;
+    dct_shaft_def *shafts;
+    unsigned shaft_count;
+    dct_friction_def *frictions;
+    unsigned friction_count;
+    dct_clutch_def *clutches;
+    unsigned clutch_count;
+    dct_mesh_def *meshes;
+    unsigned mesh_count;
+    dct_engine_def *engine;           ///< optional (NULL)
+    dct_torque_source_def *torque_sources;
+    unsigned torque_source_count;
+    dct_vehicle_def *vehicle;         ///< optional (NULL)
+    dct_shift_def *shift;             ///< optional (NULL): no shift control, clutches by signal
+    dct_initial_def initial;
+    dct_solver_def solver;
+    dct_metrics_def metrics;
+    /* not from the file: */
+    char *source_path;                ///< path the problem was loaded from
+} dct_problem;
+
+/// Error report of a failed load: one line naming file, key, line, value and expectation.
+typedef struct dct_problem_error {
+    char message[1024];
+} dct_problem_error;
+
+/// Loads, applies defaults and validates a problem file. On success *out owns a
+/// problem to free with dct_problem_free. On failure *out is NULL, err->message
+/// says what is wrong ("FILE:LINE: key 'a.b': value 'x': expected ..."), and the
+/// status is DCT_ERR_IO, DCT_ERR_PARSE, DCT_ERR_VALUE or DCT_ERR_REFERENCE.
+dct_status dct_problem_load(const char *path, dct_problem **out, dct_problem_error *err);
+
+/// Frees a problem from dct_problem_load. Accepts NULL.
+void dct_problem_free(dct_problem *problem);
+
+/// Index of the body/clutch/friction named `name`, or -1.
+int dct_problem_body_index(const dct_problem *problem, const char *name);
+int dct_problem_clutch_index(const dct_problem *problem, const char *name);
+int dct_problem_friction_index(const dct_problem *problem, const char *name);
+
+#endif
