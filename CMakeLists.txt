@@ -26,13 +26,19 @@ endif()
 find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvodes nvecserial sunlinsoldense sunmatrixdense)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CYAML REQUIRED IMPORTED_TARGET libcyaml)
+pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
+pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
+find_package(Threads REQUIRED)
 
 file(GLOB DCTCAL_LIB_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.c)
 add_library(dctcal_lib STATIC ${DCTCAL_LIB_SOURCES})
 set_target_properties(dctcal_lib PROPERTIES OUTPUT_NAME dctcal)
 target_include_directories(dctcal_lib PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(dctcal_lib PUBLIC SUNDIALS::cvodes SUNDIALS::nvecserial
-                      SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense PkgConfig::CYAML m)
+                      SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense PkgConfig::CYAML PkgConfig::YAML
+                      PkgConfig::NLOPT PkgConfig::IPOPT PkgConfig::SQLITE Threads::Threads m)
 target_compile_definitions(dctcal_lib PRIVATE _POSIX_C_SOURCE=200809L)
 
 file(GLOB DCTCAL_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.c)

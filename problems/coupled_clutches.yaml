@@ -62,7 +62,7 @@ solver:
   rtol: 1.0e-10
   atol_angle_rad: 1.0e-10
   atol_speed_radps: 1.0e-10
-  output_interval_s: 1.0e-3
+  output_interval_s: 1.0e-4
   end_time_s: 1.5
   max_steps: 100000
   lock_stabilisation_s: 1.0e-3

@@ -1,0 +1,30 @@
+// SPDX-License-Identifier: MIT
+/// File-system helpers: directories and all-or-nothing file writes.
+#ifndef DCTCAL_FSUTIL_H
+#define DCTCAL_FSUTIL_H
+
+#include <stdio.h>
+
+#include "dctcal/status.h"
+
+/// Creates a directory and its parents (like mkdir -p). DCT_ERR_IO on failure.
+dct_status dct_mkdirs(const char *path);
+
+/// An output file being written: data go to `temp_path` until commit renames it.
+typedef struct dct_atomic_file {
+    FILE *fp;
+    char path[4096];
+    char temp_path[4096];
+} dct_atomic_file;
+
+/// Opens a temporary file beside `path`. DCT_ERR_IO on failure.
+dct_status dct_atomic_open(dct_atomic_file *f, const char *path);
+/// Flushes, syncs and renames over the target; on any error removes the temp file.
+dct_status dct_atomic_commit(dct_atomic_file *f);
+/// Abandons the write: closes and removes the temp file. Safe to call twice.
+void dct_atomic_abort(dct_atomic_file *f);
+
+/// Joins dir and name into out (size out_size). Returns out.
+char *dct_path_join(char *out, size_t out_size, const char *dir, const char *name);
+
+#endif

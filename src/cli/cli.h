@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: MIT
+/// Shared pieces of the dctcal command-line tool.
+#ifndef DCTCAL_CLI_H
+#define DCTCAL_CLI_H
+
+#include <stdbool.h>
+
+#include "dctcal/model.h"
+#include "dctcal/problem.h"
+#include "dctcal/sim.h"
+
+/// Exit codes of every command (docs/cli.md).
+enum {
+    DCT_EXIT_OK = 0,
+    DCT_EXIT_FAILURE = 1, ///< the run failed (solver, output could not be written)
+    DCT_EXIT_USAGE = 2,   ///< bad command line
+    DCT_EXIT_INPUT = 3,   ///< bad input file
+};
+
+/// A parsed command line: positional arguments and --key value / --flag options.
+typedef struct cli_args {
+    const char *command;
+    const char *positional[16];
+    int positional_count;
+    const char *keys[32];
+    const char *values[32]; ///< NULL for flags
+    int option_count;
+} cli_args;
+
+/// Parses argv after the command name. `flags` lists the options that take no value
+/// (NULL-terminated). Returns false and prints a message on a malformed line.
+bool cli_parse(int argc, char **argv, const char *const *flags, cli_args *out);
+/// Value of an option, or NULL. `used` bookkeeping lets cli_check_unknown find typos.
+const char *cli_get(const cli_args *a, const char *key);
+bool cli_flag(const cli_args *a, const char *key);
+/// Prints an error for any option not in `known` (NULL-terminated); false if any.
+bool cli_check_known(const cli_args *a, const char *const *known);
+/// Parses a finite double option; false (with a message) if malformed. Leaves *out if absent.
+bool cli_double(const cli_args *a, const char *key, double *out);
+
+/// Loads and compiles a problem, printing errors; returns the exit code.
+int cli_load_problem(const char *path, dct_problem **problem, dct_model **model);
+
+/// Reads the run options shared by commands (--stage --life-km --life-engagements --rise-rate
+/// --max-pressure --fidelity --friction). Returns false (message printed) on bad values.
+bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_options *opt);
+
+int cmd_simulate(int argc, char **argv);
+
+#endif

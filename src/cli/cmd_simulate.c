@@ -1,0 +1,173 @@
+// SPDX-License-Identifier: MIT
+/// dctcal simulate: one shift, its trace, metrics and picture.
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+#include "dctcal/fsutil.h"
+#include "dctcal/metrics.h"
+#include "dctcal/plot.h"
+#include "dctcal/sensor.h"
+#include "dctcal/trace.h"
+
+static const char *const simulate_known[] = {"stage", "life-km", "life-engagements", "rise-rate", "max-pressure",
+                                             "fidelity", "friction", "regularisation", "out", "sensor", "no-plot",
+                                             "quiet", "help", NULL};
+static const char *const simulate_flags[] = {"sensor", "no-plot", "quiet", "help", NULL};
+
+static void simulate_usage(FILE *out)
+{
+    fprintf(out,
+            "usage: dctcal simulate PROBLEM.yaml [options]\n"
+            "\n"
+            "Simulates the problem's shift (or, without a shift, its end_time_s) and writes\n"
+            "  DIR/trace.csv     time and every speed, clutch torque, pressure and clutch state\n"
+            "  DIR/events.csv    every clutch mode change and shift-phase change\n"
+            "  DIR/metrics.json  shift_time_s, hub_speed_std_rpm, stick_slip_count, friction_loss_J, ...\n"
+            "  DIR/shift.png     speeds above, clutch torques below (like the paper's Fig. 13)\n"
+            "  DIR/sensor.csv    with --sensor: the trace as a data recorder sees it\n"
+            "\n"
+            "options:\n"
+            "  --stage NAME            friction life stage (early|metaphase|final; default: first)\n"
+            "  --life-km KM            life position instead of a stage (friction interpolated)\n"
+            "  --life-engagements N    life position in on-coming engagements\n"
+            "  --rise-rate BAR_PER_S   on-coming pressure rise rate (default: problem nominal)\n"
+            "  --max-pressure BAR      on-coming maximum pressure (default: problem nominal)\n"
+            "  --fidelity full|fast    full: mesh harmonics, TE, bearings (default full)\n"
+            "  --friction events|regularised  clutch friction model (default events)\n"
+            "  --regularisation RADPS  slip scale of the regularised law (default 0.5)\n"
+            "  --out DIR               output folder (default out/simulate)\n"
+            "  --sensor                also write sensor.csv (problem metrics.sensor_*)\n"
+            "  --no-plot               skip shift.png\n"
+            "  --quiet                 print nothing on success\n");
+}
+
+static dct_status write_events(const dct_model *m, const dct_sim_result *r, const char *path)
+{
+    static const char *clutch_modes[] = {"slip_backward", "free", "slip_forward", "locked"};
+    static const char *phases[] = {"before", "fill", "torque", "inertia", "after"};
+    dct_atomic_file f;
+    if (dct_atomic_open(&f, path) != DCT_OK) {
+        return DCT_ERR_IO;
+    }
+    fprintf(f.fp, "time_s,element,from,to,slip_rpm,torque_nm\n");
+    for (size_t i = 0; i < r->event_count; ++i) {
+        const dct_sim_event *e = &r->events[i];
+        if (e->clutch >= 0) {
+            fprintf(f.fp, "%.9f,%s,%s,%s,%.6g,%.6g\n", e->time_s, m->clutches[e->clutch].name,
+                    clutch_modes[e->mode_before + 1], clutch_modes[e->mode_after + 1], e->slip_radps * 30.0 / 3.14159265358979,
+                    e->torque_nm);
+        } else {
+            fprintf(f.fp, "%.9f,shift,%s,%s,,\n", e->time_s, phases[e->mode_before], phases[e->mode_after]);
+        }
+    }
+    return dct_atomic_commit(&f);
+}
+
+int cmd_simulate(int argc, char **argv)
+{
+    cli_args a;
+    if (!cli_parse(argc, argv, simulate_flags, &a)) {
+        return DCT_EXIT_USAGE;
+    }
+    if (cli_flag(&a, "help")) {
+        simulate_usage(stdout);
+        return DCT_EXIT_OK;
+    }
+    if (!cli_check_known(&a, simulate_known)) {
+        return DCT_EXIT_USAGE;
+    }
+    if (a.positional_count != 1) {
+        simulate_usage(stderr);
+        return DCT_EXIT_USAGE;
+    }
+    dct_problem *problem = NULL;
+    dct_model *model = NULL;
+    int rc = cli_load_problem(a.positional[0], &problem, &model);
+    if (rc != DCT_EXIT_OK) {
+        return rc;
+    }
+    dct_run_options opt;
+    if (!cli_run_options(&a, problem, &opt)) {
+        dct_model_destroy(model);
+        dct_problem_free(problem);
+        return DCT_EXIT_USAGE;
+    }
+    const char *out = cli_get(&a, "out");
+    if (!out) {
+        out = "out/simulate";
+    }
+    bool quiet = cli_flag(&a, "quiet");
+    dct_sim_result *r = dct_sim_result_create();
+    dct_status st = r ? dct_sim_run(model, &opt, r) : DCT_ERR_NOMEM;
+    if (st != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: %s: %s (%s)\n", a.positional[0], r ? r->message : "out of memory",
+                dct_status_name(st));
+        dct_sim_result_destroy(r);
+        dct_model_destroy(model);
+        dct_problem_free(problem);
+        return st == DCT_ERR_VALUE || st == DCT_ERR_REFERENCE ? DCT_EXIT_USAGE : DCT_EXIT_FAILURE;
+    }
+    rc = DCT_EXIT_OK;
+    char path[4096], csv[4096], err[512];
+    const char *fid = opt.fidelity == DCT_FIDELITY_FULL ? "full" : "fast";
+    const char *stage = opt.stage ? opt.stage : (isnan(opt.life_km) ? problem->frictions[0].stages[0].name : "life");
+    dct_metrics met;
+    bool have_metrics = model->on_coming_clutch >= 0 && dct_metrics_compute(model, r, &met) == DCT_OK;
+    if (dct_mkdirs(out) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: cannot create output folder '%s'\n", out);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && dct_trace_write_csv(r->trace, dct_path_join(csv, sizeof csv, out, "trace.csv")) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: cannot write '%s'\n", csv);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && write_events(model, r, dct_path_join(path, sizeof path, out, "events.csv")) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: cannot write '%s'\n", path);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && have_metrics &&
+        dct_metrics_write_json(&met, r, problem->name, stage, fid, dct_path_join(path, sizeof path, out, "metrics.json")) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: cannot write '%s'\n", path);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && cli_flag(&a, "sensor")) {
+        dct_trace *sensor = NULL;
+        if (dct_sensor_view(r->trace, problem->metrics.sensor_sample_hz, problem->metrics.sensor_cutoff_hz, &sensor) != DCT_OK ||
+            dct_trace_write_csv(sensor, dct_path_join(path, sizeof path, out, "sensor.csv")) != DCT_OK) {
+            fprintf(stderr, "dctcal simulate: cannot make the sensor view '%s'\n", path);
+            rc = DCT_EXIT_FAILURE;
+        }
+        dct_trace_destroy(sensor);
+    }
+    if (rc == DCT_EXIT_OK && !cli_flag(&a, "no-plot")) {
+        char title[256];
+        snprintf(title, sizeof title, "%s, stage %s, %.3g bar/s, %.3g bar, %s fidelity", problem->name, stage,
+                 r->rise_rate_bar_per_s, r->max_pressure_bar, fid);
+        if (isnan(r->rise_rate_bar_per_s)) {
+            snprintf(title, sizeof title, "%s", problem->name);
+        }
+        if (dct_plot_shift(model, csv, dct_path_join(path, sizeof path, out, "shift.png"), title, err, sizeof err) != DCT_OK) {
+            fprintf(stderr, "dctcal simulate: %s\n", err);
+            rc = DCT_EXIT_FAILURE;
+        }
+    }
+    if (rc == DCT_EXIT_OK && !quiet) {
+        printf("%s: %s fidelity, %ld steps, %ld RHS evaluations, %ld clutch events, %.3f s wall\n", problem->name, fid,
+               r->steps, r->rhs_evals, r->root_events, r->wall_time_s);
+        if (have_metrics) {
+            printf("shift time %.4f s, hub speed std %.2f rpm, stick-slip %u (raw %u), friction loss %.1f J, end slip %.2f rpm\n",
+                   met.shift_time_s, met.hub_speed_std_rpm, met.stick_slip_count, met.raw_lock_to_slip,
+                   met.friction_loss_j, met.end_slip_rpm);
+        }
+        if (r->message[0]) {
+            printf("warning: %s\n", r->message);
+        }
+        printf("wrote %s/\n", out);
+    }
+    dct_sim_result_destroy(r);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    return rc;
+}

@@ -1,0 +1,32 @@
+// SPDX-License-Identifier: MIT
+/// dctcal: calibrate DCT shifts over the clutch's life. One executable, one sub-command per job.
+#include <stdio.h>
+#include <string.h>
+
+#include "cli.h"
+
+static void usage(FILE *out)
+{
+    fprintf(out,
+            "usage: dctcal COMMAND [ARGS...]\n"
+            "\n"
+            "commands:\n"
+            "  simulate PROBLEM.yaml   simulate one shift; writes trace.csv, metrics.json, shift.png\n"
+            "\n"
+            "Run 'dctcal COMMAND --help' for a command's options. Exit codes: 0 success,\n"
+            "1 run failure, 2 usage error, 3 bad input file.\n");
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "help") == 0) {
+        usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? DCT_EXIT_USAGE : DCT_EXIT_OK;
+    }
+    if (strcmp(argv[1], "simulate") == 0) {
+        return cmd_simulate(argc - 1, argv + 1);
+    }
+    fprintf(stderr, "dctcal: unknown command '%s'\n", argv[1]);
+    usage(stderr);
+    return DCT_EXIT_USAGE;
+}

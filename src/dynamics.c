@@ -1,0 +1,374 @@
+// SPDX-License-Identifier: MIT
+/// Equations of motion of the assembled driveline (docs/model.md).
+///
+/// Generalised coordinates: one angle per body, plus bearing x/y per geared body at
+/// full fidelity. Elements contribute generalised forces derived from their
+/// potential V and Rayleigh dissipation R (Lagrange), so the energy ledger closes:
+/// this is what lets tests/test_energy.c check the balance to far better than 0.5 %.
+/// Locked clutches are holonomic constraints w_a = w_b; their torques (T_lock, eq. 13)
+/// are the Lagrange multipliers, found from a small dense solve each evaluation.
+#include <math.h>
+#include <string.h>
+
+#include "dctcal/signal.h"
+#include "sim_impl.h"
+
+/// Speed-dependent road force (N), eq. (38) without the inertial F_j term (the vehicle
+/// mass is part of the wheel body's inertia). Rolling resistance is smoothed near
+/// standstill (tanh over 0.05 m/s) so it changes sign continuously.
+static double road_force_n(const dct_vehicle_def *v, double speed_mps)
+{
+    double normal = v->mass_kg * v->gravity_m_s2;
+    double rolling = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed_mps / 0.05);
+    double aero = 0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed_mps * fabs(speed_mps);
+    double grade = normal * sin(v->road_grade_rad);
+    return rolling + aero + grade;
+}
+
+/// Gaussian elimination with partial pivoting on an n x n system (n small). -1 if singular.
+static int solve_dense(int n, double *a, double *b)
+{
+    for (int k = 0; k < n; ++k) {
+        int piv = k;
+        for (int i = k + 1; i < n; ++i) {
+            if (fabs(a[i * n + k]) > fabs(a[piv * n + k])) {
+                piv = i;
+            }
+        }
+        if (!(fabs(a[piv * n + k]) > 1e-300)) {
+            return -1;
+        }
+        if (piv != k) {
+            for (int j = 0; j < n; ++j) {
+                double tmp = a[k * n + j];
+                a[k * n + j] = a[piv * n + j];
+                a[piv * n + j] = tmp;
+            }
+            double tmp = b[k];
+            b[k] = b[piv];
+            b[piv] = tmp;
+        }
+        for (int i = k + 1; i < n; ++i) {
+            double f = a[i * n + k] / a[k * n + k];
+            for (int j = k; j < n; ++j) {
+                a[i * n + j] -= f * a[k * n + j];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    for (int k = n - 1; k >= 0; --k) {
+        double sum = b[k];
+        for (int j = k + 1; j < n; ++j) {
+            sum -= a[k * n + j] * b[j];
+        }
+        b[k] = sum / a[k * n + k];
+    }
+    return 0;
+}
+
+int dct_solve_dense(int n, double *a, double *b)
+{
+    return solve_dense(n, a, b);
+}
+
+/// Bearing displacement of body i along a mesh's line of action, and its rate.
+static void bearing_projection(const dct_sim *s, const double *y, int body, const dct_model_mesh *me, double *u,
+                               double *du)
+{
+    int k = s->bearing_index[body];
+    if (k < 0) {
+        *u = 0.0;
+        *du = 0.0;
+        return;
+    }
+    *u = y[k] * me->sin_phi + y[k + 1] * me->cos_phi;
+    *du = y[k + 2] * me->sin_phi + y[k + 3] * me->cos_phi;
+}
+
+/// Clutch clamp force from its actuation; also the engagement root value and T_hold.
+static void clutch_forces(dct_sim *s, double t, int c)
+{
+    const dct_model_clutch *cl = &s->model->clutches[c];
+    double engage, force;
+    if (cl->actuation == DCT_ACTUATION_PRESSURE) {
+        double p = s->pressure_bar[c];
+        engage = p - cl->kiss_point_bar;
+        force = engage > 0.0 ? engage * 1e5 * cl->piston_area_m2 : 0.0;
+    } else {
+        double sig = dct_signal_eval(&cl->force_signal, t);
+        s->pressure_cmd_bar[c] = sig;
+        s->pressure_bar[c] = sig;
+        engage = sig;
+        force = sig > 0.0 ? sig * cl->max_normal_force_n : 0.0;
+    }
+    s->clutch_engage[c] = engage;
+    s->clutch_force_n[c] = force;
+    double mu0 = dct_friction_mu(&s->friction[c], 0.0, NULL);
+    s->clutch_hold_nm[c] = s->friction[c].peak * mu0 * force * cl->arm_m;
+}
+
+int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
+{
+    const dct_model *m = s->model;
+    const dct_problem *p = s->problem;
+    const int nb = m->body_count;
+    for (int i = 0; i < nb; ++i) {
+        s->torque[i] = 0.0;
+        s->bearing_force_x[i] = 0.0;
+        s->bearing_force_y[i] = 0.0;
+    }
+    double p_damp = 0.0;
+
+    for (int k = 0; k < m->shaft_count; ++k) {
+        const dct_model_shaft *sh = &m->shafts[k];
+        double dth = y[2 * sh->a] - y[2 * sh->b];
+        double dw = y[2 * sh->a + 1] - y[2 * sh->b + 1];
+        double tau = sh->stiffness_nm_per_rad * dth + sh->damping_nms_per_rad * dw;
+        s->torque[sh->a] -= tau;
+        s->torque[sh->b] += tau;
+        p_damp += sh->damping_nms_per_rad * dw * dw;
+    }
+
+    for (int k = 0; k < m->mesh_count; ++k) {
+        const dct_model_mesh *me = &m->meshes[k];
+        double th_a = y[2 * me->a], w_a = y[2 * me->a + 1];
+        double th_b = y[2 * me->b], w_b = y[2 * me->b + 1];
+        double stiff, dstiff = 0.0, te = 0.0, dte = 0.0, u_a = 0.0, du_a = 0.0, u_b = 0.0, du_b = 0.0;
+        if (s->full) {
+            double phase = me->teeth_a * th_a;
+            stiff = dct_mesh_stiffness_eval(&me->stiffness, phase, &dstiff);
+            te = dct_mesh_te_eval(me->te_amplitude_m, me->te_phase_rad, me->te_count, phase, &dte);
+            bearing_projection(s, y, me->a, me, &u_a, &du_a);
+            bearing_projection(s, y, me->b, me, &u_b, &du_b);
+        } else {
+            stiff = me->stiffness.mean_n_per_m;
+        }
+        // Deflection along the line of action, d = r_a th_a + u_a - r_b th_b - u_b - e(z_a th_a)  (eq. 25).
+        double lever_a = me->radius_a_m - dte * me->teeth_a; // dd/dth_a
+        double d = me->radius_a_m * th_a + u_a - me->radius_b_m * th_b - u_b - te;
+        double dd = lever_a * w_a + du_a - me->radius_b_m * w_b - du_b;
+        double force = stiff * d + me->damping_ns_per_m * dd; // eq. (21)
+        s->mesh_force_n[k] = force;
+        // Q = -dV/dq - dR/dqdot with V = k(phase) d^2 / 2; the k'(phase) term keeps the
+        // time-varying stiffness energy-consistent (docs/model.md).
+        s->torque[me->a] -= force * lever_a + 0.5 * dstiff * me->teeth_a * d * d;
+        s->torque[me->b] += force * me->radius_b_m;
+        if (s->full) {
+            s->bearing_force_x[me->a] -= force * me->sin_phi;
+            s->bearing_force_y[me->a] -= force * me->cos_phi;
+            s->bearing_force_x[me->b] += force * me->sin_phi;
+            s->bearing_force_y[me->b] += force * me->cos_phi;
+        }
+        p_damp += me->damping_ns_per_m * dd * dd;
+    }
+
+    double p_source = 0.0;
+    if (m->engine_body >= 0) {
+        double te = y[s->engine_torque_index];
+        s->engine_torque_nm = te;
+        s->torque[m->engine_body] += te;
+        p_source += te * y[2 * m->engine_body + 1];
+    }
+    for (unsigned k = 0; k < p->torque_source_count; ++k) {
+        int body = dct_problem_body_index(p, p->torque_sources[k].body);
+        double tau = dct_signal_eval(&p->torque_sources[k].signal, t);
+        s->torque[body] += tau;
+        p_source += tau * y[2 * body + 1];
+    }
+    double p_road = 0.0;
+    if (m->vehicle_body >= 0) {
+        const dct_vehicle_def *v = p->vehicle;
+        double w = y[2 * m->vehicle_body + 1];
+        double tr = road_force_n(v, w * v->wheel_radius_m) * v->wheel_radius_m;
+        s->torque[m->vehicle_body] -= tr;
+        p_road = tr * w;
+    }
+
+    // Clutches: sliding torque, or a constraint when locked.
+    if (s->ctl.active) {
+        dct_control_pressures(s, t, s->pressure_cmd_bar, s->pressure_bar);
+    }
+    int locked[DCT_MAX_CLUTCHES], n_locked = 0;
+    for (int c = 0; c < m->clutch_count; ++c) {
+        const dct_model_clutch *cl = &m->clutches[c];
+        if (!s->ctl.active && cl->actuation == DCT_ACTUATION_PRESSURE) {
+            s->pressure_cmd_bar[c] = 0.0;
+            s->pressure_bar[c] = 0.0;
+        }
+        clutch_forces(s, t, c);
+        double w_rel = y[2 * cl->b + 1] - y[2 * cl->a + 1];
+        double tau = 0.0;
+        s->power_friction_w[c] = 0.0;
+        if (s->opt.friction_mode == DCT_FRICTION_REGULARISED) {
+            double mu = dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL);
+            tau = tanh(w_rel / s->opt.regularisation_radps) * mu * s->clutch_force_n[c] * cl->arm_m;
+        } else if (s->mode[c] == DCT_CLUTCH_SLIP_FWD || s->mode[c] == DCT_CLUTCH_SLIP_BWD) {
+            // The direction comes from the mode, not sign(w_rel): the right-hand side stays
+            // smooth until the stick event fires at w_rel = 0.
+            double mu = dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL);
+            tau = (double)s->mode[c] * mu * s->clutch_force_n[c] * cl->arm_m;
+        } else if (s->mode[c] == DCT_CLUTCH_LOCKED) {
+            locked[n_locked++] = c;
+            continue;
+        }
+        s->clutch_torque[c] = tau;
+        s->torque[cl->a] += tau;
+        s->torque[cl->b] -= tau;
+        s->power_friction_w[c] = tau * w_rel;
+    }
+
+    for (int i = 0; i < nb; ++i) {
+        s->accel[i] = s->torque[i] / m->bodies[i].inertia_kgm2;
+    }
+    double p_constraint = 0.0;
+    if (n_locked > 0) {
+        // Constraint: a_b - a_a = -w_rel / tau_s (a stabilised w_rel = 0). With
+        // a = (torque + B lambda)/J: sum_l A_kl lambda_l = rhs_k.
+        double a_mat[DCT_MAX_CLUTCHES * DCT_MAX_CLUTCHES], rhs[DCT_MAX_CLUTCHES];
+        double tau_s = p->solver.lock_stabilisation_s;
+        for (int k = 0; k < n_locked; ++k) {
+            const dct_model_clutch *ck = &m->clutches[locked[k]];
+            double w_rel = y[2 * ck->b + 1] - y[2 * ck->a + 1];
+            rhs[k] = -w_rel / tau_s - (s->accel[ck->b] - s->accel[ck->a]);
+            for (int l = 0; l < n_locked; ++l) {
+                const dct_model_clutch *cl = &m->clutches[locked[l]];
+                // Column l: +1 on body a_l, -1 on body b_l; row k reads (b_k) - (a_k).
+                double coef = 0.0;
+                if (cl->a == ck->b) coef += 1.0 / m->bodies[ck->b].inertia_kgm2;
+                if (cl->b == ck->b) coef -= 1.0 / m->bodies[ck->b].inertia_kgm2;
+                if (cl->a == ck->a) coef -= 1.0 / m->bodies[ck->a].inertia_kgm2;
+                if (cl->b == ck->a) coef += 1.0 / m->bodies[ck->a].inertia_kgm2;
+                a_mat[k * n_locked + l] = coef;
+            }
+        }
+        if (solve_dense(n_locked, a_mat, rhs) != 0) {
+            return -1;
+        }
+        for (int k = 0; k < n_locked; ++k) {
+            int c = locked[k];
+            const dct_model_clutch *cl = &m->clutches[c];
+            double lambda = rhs[k];
+            s->clutch_torque[c] = lambda;
+            s->accel[cl->a] += lambda / m->bodies[cl->a].inertia_kgm2;
+            s->accel[cl->b] -= lambda / m->bodies[cl->b].inertia_kgm2;
+            double w_rel = y[2 * cl->b + 1] - y[2 * cl->a + 1];
+            p_constraint += lambda * w_rel;
+        }
+    }
+
+    // Bearings (eq. 15-20, 29-37): m x'' + c x' + k x = mesh force components.
+    for (int i = 0; i < nb && s->full; ++i) {
+        int k = s->bearing_index[i];
+        if (k < 0) {
+            continue;
+        }
+        const dct_model_body *b = &m->bodies[i];
+        double vx = y[k + 2], vy = y[k + 3];
+        p_damp += b->bearing_damping_ns_per_m * (vx * vx + vy * vy);
+        if (ydot) {
+            ydot[k] = vx;
+            ydot[k + 1] = vy;
+            ydot[k + 2] = (s->bearing_force_x[i] - b->bearing_stiffness_n_per_m * y[k] - b->bearing_damping_ns_per_m * vx) / b->mass_kg;
+            ydot[k + 3] = (s->bearing_force_y[i] - b->bearing_stiffness_n_per_m * y[k + 1] - b->bearing_damping_ns_per_m * vy) / b->mass_kg;
+        }
+    }
+
+    // Engine: map torque plus intervention, through a first-order lag.
+    if (m->engine_body >= 0) {
+        const dct_engine_def *e = p->engine;
+        double w_e = y[2 * m->engine_body + 1];
+        double thr = s->ctl.active ? s->ctl.throttle : 0.0;
+        s->engine_map_nm = dct_engine_map_torque(e, thr, w_e * 30.0 / DCT_PI);
+        double u = 0.0, di = 0.0;
+        if (s->pid_index >= 0 && s->ctl.intervention && s->ctl.phase == DCT_PHASE_INERTIA) {
+            const dct_intervention_def *pid = &e->intervention;
+            int on_hub = m->clutches[m->on_coming_clutch].b;
+            double w_target = y[2 * on_hub + 1];
+            double frac = (t - s->ctl.t_inertia_s) / pid->sync_time_s;
+            double w_ref, dw_ref;
+            if (frac < 1.0) {
+                w_ref = s->ctl.engine_speed_at_inertia_radps + (w_target - s->ctl.engine_speed_at_inertia_radps) * frac;
+                dw_ref = (w_target - s->ctl.engine_speed_at_inertia_radps) / pid->sync_time_s;
+            } else {
+                w_ref = w_target;
+                dw_ref = 0.0;
+            }
+            double err = w_ref - w_e;
+            double integ = y[s->pid_index];
+            double u_raw = pid->kp_nm_per_radps * err + pid->ki_nm_per_rad * integ +
+                           pid->kd_nms2_per_rad * (dw_ref - s->accel[m->engine_body]);
+            u = u_raw;
+            if (u > 0.0) u = 0.0;
+            if (u < -pid->max_reduction_nm) u = -pid->max_reduction_nm;
+            // Back-calculation anti-windup over 50 ms.
+            di = err;
+            if (pid->ki_nm_per_rad > 0.0) {
+                di += (u - u_raw) / (pid->ki_nm_per_rad * 0.05);
+            }
+        }
+        s->engine_intervention_nm = u;
+        if (ydot) {
+            ydot[s->engine_torque_index] = (s->engine_map_nm + u - y[s->engine_torque_index]) / e->torque_time_constant_s;
+            if (s->pid_index >= 0) {
+                ydot[s->pid_index] = di;
+            }
+        }
+    }
+
+    if (ydot) {
+        for (int i = 0; i < nb; ++i) {
+            ydot[2 * i] = y[2 * i + 1];
+            ydot[2 * i + 1] = s->accel[i];
+        }
+    }
+    s->power_source_w = p_source;
+    s->power_damping_w = p_damp;
+    s->power_road_w = p_road;
+    s->power_constraint_w = p_constraint;
+    if (ydot) {
+        for (int i = 0; i < s->n_state; ++i) {
+            if (!isfinite(ydot[i])) {
+                return 1;
+            }
+        }
+    }
+    return 0;
+}
+
+void dct_dyn_energy(dct_sim *s, const double *y, double *kinetic_j, double *potential_j)
+{
+    const dct_model *m = s->model;
+    double ke = 0.0, pe = 0.0;
+    for (int i = 0; i < m->body_count; ++i) {
+        double w = y[2 * i + 1];
+        ke += 0.5 * m->bodies[i].inertia_kgm2 * w * w;
+        int k = s->bearing_index[i];
+        if (s->full && k >= 0) {
+            ke += 0.5 * m->bodies[i].mass_kg * (y[k + 2] * y[k + 2] + y[k + 3] * y[k + 3]);
+            pe += 0.5 * m->bodies[i].bearing_stiffness_n_per_m * (y[k] * y[k] + y[k + 1] * y[k + 1]);
+        }
+    }
+    for (int k = 0; k < m->shaft_count; ++k) {
+        const dct_model_shaft *sh = &m->shafts[k];
+        double dth = y[2 * sh->a] - y[2 * sh->b];
+        pe += 0.5 * sh->stiffness_nm_per_rad * dth * dth;
+    }
+    for (int k = 0; k < m->mesh_count; ++k) {
+        const dct_model_mesh *me = &m->meshes[k];
+        double th_a = y[2 * me->a], th_b = y[2 * me->b];
+        double stiff, te = 0.0, u_a = 0.0, du_a, u_b = 0.0, du_b;
+        if (s->full) {
+            double phase = me->teeth_a * th_a;
+            stiff = dct_mesh_stiffness_eval(&me->stiffness, phase, NULL);
+            te = dct_mesh_te_eval(me->te_amplitude_m, me->te_phase_rad, me->te_count, phase, NULL);
+            bearing_projection(s, y, me->a, me, &u_a, &du_a);
+            bearing_projection(s, y, me->b, me, &u_b, &du_b);
+        } else {
+            stiff = me->stiffness.mean_n_per_m;
+        }
+        double d = me->radius_a_m * th_a + u_a - me->radius_b_m * th_b - u_b - te;
+        pe += 0.5 * stiff * d * d;
+    }
+    *kinetic_j = ke;
+    *potential_j = pe;
+}

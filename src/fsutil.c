@@ -1,0 +1,94 @@
+// SPDX-License-Identifier: MIT
+#include "dctcal/fsutil.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+dct_status dct_mkdirs(const char *path)
+{
+    char buf[4096];
+    size_t n = strlen(path);
+    if (n == 0 || n >= sizeof buf) {
+        return DCT_ERR_IO;
+    }
+    memcpy(buf, path, n + 1);
+    for (size_t i = 1; i <= n; ++i) {
+        if (buf[i] == '/' || buf[i] == '\0') {
+            char saved = buf[i];
+            buf[i] = '\0';
+            if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
+                return DCT_ERR_IO;
+            }
+            buf[i] = saved;
+        }
+    }
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISDIR(st.st_mode) ? DCT_OK : DCT_ERR_IO;
+}
+
+dct_status dct_atomic_open(dct_atomic_file *f, const char *path)
+{
+    memset(f, 0, sizeof *f);
+    if (strlen(path) + 16 >= sizeof f->path) {
+        return DCT_ERR_IO;
+    }
+    strcpy(f->path, path);
+    snprintf(f->temp_path, sizeof f->temp_path, "%s.tmpXXXXXX", path);
+    int fd = mkstemp(f->temp_path);
+    if (fd < 0) {
+        f->temp_path[0] = '\0';
+        return DCT_ERR_IO;
+    }
+    f->fp = fdopen(fd, "w");
+    if (!f->fp) {
+        close(fd);
+        unlink(f->temp_path);
+        f->temp_path[0] = '\0';
+        return DCT_ERR_IO;
+    }
+    return DCT_OK;
+}
+
+dct_status dct_atomic_commit(dct_atomic_file *f)
+{
+    if (!f->fp) {
+        return DCT_ERR_IO;
+    }
+    int bad = ferror(f->fp) || fflush(f->fp) != 0 || fsync(fileno(f->fp)) != 0;
+    bad = (fclose(f->fp) != 0) || bad;
+    f->fp = NULL;
+    if (!bad) {
+        // mkstemp creates 0600; outputs are ordinary files.
+        chmod(f->temp_path, 0644);
+        bad = rename(f->temp_path, f->path) != 0;
+    }
+    if (bad) {
+        unlink(f->temp_path);
+        f->temp_path[0] = '\0';
+        return DCT_ERR_IO;
+    }
+    f->temp_path[0] = '\0';
+    return DCT_OK;
+}
+
+void dct_atomic_abort(dct_atomic_file *f)
+{
+    if (f->fp) {
+        fclose(f->fp);
+        f->fp = NULL;
+    }
+    if (f->temp_path[0]) {
+        unlink(f->temp_path);
+        f->temp_path[0] = '\0';
+    }
+}
+
+char *dct_path_join(char *out, size_t out_size, const char *dir, const char *name)
+{
+    size_t n = strlen(dir);
+    snprintf(out, out_size, "%s%s%s", dir, (n > 0 && dir[n - 1] == '/') ? "" : "/", name);
+    return out;
+}

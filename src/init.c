@@ -1,0 +1,266 @@
+// SPDX-License-Identifier: MIT
+/// Initial conditions (docs/model.md, "Initial state").
+///
+/// from_schedule: the vehicle speed is chosen so that, accelerating as a rigid
+/// driveline in the old gear, the car reaches the schedule's upshift speed after
+/// settle_time_s. Every body turns at its kinematic speed, and the angles and bearing
+/// displacements are solved so the elastic elements carry exactly the torques of that
+/// uniform acceleration (no start-up transient). Explicit: speeds from the file.
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "dctcal/signal.h"
+#include "sim_impl.h"
+
+int dct_solve_dense(int n, double *a, double *b);
+
+/// Sets initial modes from the clamp force and slip of every clutch, then resolves locks.
+static int initial_modes(dct_sim *s, double *y)
+{
+    const dct_model *m = s->model;
+    dct_dyn_eval(s, 0.0, y, NULL); // pressures and forces at t = 0
+    for (int c = 0; c < m->clutch_count; ++c) {
+        const dct_model_clutch *cl = &m->clutches[c];
+        double w_rel = y[2 * cl->b + 1] - y[2 * cl->a + 1];
+        if (s->clutch_engage[c] <= 0.0) {
+            s->mode[c] = DCT_CLUTCH_FREE;
+        } else if (w_rel > 0.0) {
+            s->mode[c] = DCT_CLUTCH_SLIP_FWD;
+        } else if (w_rel < 0.0) {
+            s->mode[c] = DCT_CLUTCH_SLIP_BWD;
+        } else {
+            s->mode[c] = DCT_CLUTCH_LOCKED;
+        }
+    }
+    return dct_resolve_modes(s, 0.0, y, 0u);
+}
+
+static double road_torque(const dct_problem *p, double w)
+{
+    const dct_vehicle_def *v = p->vehicle;
+    double speed = w * v->wheel_radius_m;
+    double normal = v->mass_kg * v->gravity_m_s2;
+    double f = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed / 0.05) +
+               0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed * fabs(speed) +
+               normal * sin(v->road_grade_rad);
+    return f * v->wheel_radius_m;
+}
+
+static int find_root(int *parent, int i)
+{
+    while (parent[i] != i) {
+        i = parent[i];
+    }
+    return i;
+}
+
+/// Solves angles, bearing displacements and the common acceleration so that every
+/// body accelerates at ratio_i * alpha (a rigid-body motion). Newton with a
+/// finite-difference Jacobian; the system is linear at fast fidelity.
+static dct_status preload(dct_sim *s, double *y, const double *ratio, char *msg, size_t msg_size)
+{
+    const dct_model *m = s->model;
+    int nb = m->body_count;
+    int parent[DCT_MAX_BODIES];
+    for (int i = 0; i < nb; ++i) {
+        parent[i] = i;
+    }
+    for (int c = 0; c < m->clutch_count; ++c) {
+        if (s->mode[c] == DCT_CLUTCH_LOCKED) {
+            int ra = find_root(parent, m->clutches[c].a), rb = find_root(parent, m->clutches[c].b);
+            if (ra != rb) {
+                parent[rb] = ra;
+            }
+        }
+    }
+    int ref = m->vehicle_body;
+    int ref_root = find_root(parent, ref);
+    // Unknowns: one angle per group (except the reference's), bearing x/y, alpha.
+    int unknown_of_group[DCT_MAX_BODIES];
+    int n = 0;
+    int group_rep[DCT_MAX_BODIES], n_groups = 0;
+    for (int i = 0; i < nb; ++i) {
+        unknown_of_group[i] = -1;
+    }
+    for (int i = 0; i < nb; ++i) {
+        if (find_root(parent, i) == i && !isnan(ratio[i])) {
+            group_rep[n_groups++] = i;
+            if (i != ref_root) {
+                unknown_of_group[i] = n++;
+            }
+        }
+    }
+    int bearing_unknown0 = n;
+    int n_bearing = 0;
+    for (int i = 0; i < nb; ++i) {
+        if (s->full && s->bearing_index[i] >= 0) {
+            n_bearing += 2;
+        }
+    }
+    n += n_bearing;
+    int alpha_unknown = n++;
+    if (n != n_groups + n_bearing) {
+        snprintf(msg, msg_size, "initial state: %d unknowns for %d equations", n, n_groups + n_bearing);
+        return DCT_ERR_VALUE;
+    }
+    enum { NMAX = DCT_MAX_BODIES * 3 };
+    if (n > NMAX) {
+        snprintf(msg, msg_size, "initial state: too many unknowns (%d)", n);
+        return DCT_ERR_VALUE;
+    }
+    static _Thread_local double jac[NMAX * NMAX];
+    double z[NMAX], res0[NMAX], res1[NMAX];
+    memset(z, 0, sizeof z);
+
+    // Maps z into y and evaluates the residual.
+#define APPLY_Z(zv)                                                                  \
+    do {                                                                             \
+        for (int i_ = 0; i_ < nb; ++i_) {                                            \
+            int r_ = find_root(parent, i_);                                          \
+            y[2 * i_] = unknown_of_group[r_] >= 0 ? (zv)[unknown_of_group[r_]] : 0.0; \
+        }                                                                            \
+        int b_ = bearing_unknown0;                                                   \
+        for (int i_ = 0; i_ < nb; ++i_) {                                            \
+            if (s->full && s->bearing_index[i_] >= 0) {                              \
+                y[s->bearing_index[i_]] = (zv)[b_++];                                \
+                y[s->bearing_index[i_] + 1] = (zv)[b_++];                            \
+            }                                                                        \
+        }                                                                            \
+    } while (0)
+
+    double ydot[DCT_MAX_BODIES * 8];
+    for (int iter = 0; iter < 6; ++iter) {
+        APPLY_Z(z);
+        if (dct_dyn_eval(s, 0.0, y, ydot) != 0) {
+            snprintf(msg, msg_size, "initial state: model evaluation failed");
+            return DCT_ERR_SOLVER;
+        }
+        int e = 0;
+        for (int g = 0; g < n_groups; ++g) {
+            res0[e++] = s->accel[group_rep[g]] - ratio[group_rep[g]] * z[alpha_unknown];
+        }
+        for (int i = 0; i < nb; ++i) {
+            if (s->full && s->bearing_index[i] >= 0) {
+                res0[e++] = ydot[s->bearing_index[i] + 2];
+                res0[e++] = ydot[s->bearing_index[i] + 3];
+            }
+        }
+        double norm = 0.0;
+        for (int k = 0; k < n; ++k) {
+            norm = fmax(norm, fabs(res0[k]));
+        }
+        if (norm < 1e-9) {
+            break;
+        }
+        for (int j = 0; j < n; ++j) {
+            double zj = z[j];
+            double h = j == alpha_unknown ? 1e-3 : (j >= bearing_unknown0 ? 1e-9 : 1e-7);
+            z[j] = zj + h;
+            APPLY_Z(z);
+            dct_dyn_eval(s, 0.0, y, ydot);
+            e = 0;
+            for (int g = 0; g < n_groups; ++g) {
+                res1[e++] = s->accel[group_rep[g]] - ratio[group_rep[g]] * z[alpha_unknown];
+            }
+            for (int i = 0; i < nb; ++i) {
+                if (s->full && s->bearing_index[i] >= 0) {
+                    res1[e++] = ydot[s->bearing_index[i] + 2];
+                    res1[e++] = ydot[s->bearing_index[i] + 3];
+                }
+            }
+            for (int k = 0; k < n; ++k) {
+                jac[k * n + j] = (res1[k] - res0[k]) / h;
+            }
+            z[j] = zj;
+        }
+        for (int k = 0; k < n; ++k) {
+            res0[k] = -res0[k];
+        }
+        if (dct_solve_dense(n, jac, res0) != 0) {
+            snprintf(msg, msg_size, "initial state: the static preload system is singular "
+                                    "(a body is not held by any spring?)");
+            return DCT_ERR_SINGULAR;
+        }
+        for (int k = 0; k < n; ++k) {
+            z[k] += res0[k];
+        }
+    }
+    APPLY_Z(z);
+#undef APPLY_Z
+    return DCT_OK;
+}
+
+dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
+{
+    const dct_model *m = s->model;
+    const dct_problem *p = s->problem;
+    for (int i = 0; i < s->n_state; ++i) {
+        y[i] = 0.0;
+    }
+    if (p->initial.mode == DCT_INITIAL_EXPLICIT || !p->shift || m->vehicle_body < 0) {
+        for (int i = 0; i < m->body_count; ++i) {
+            y[2 * i + 1] = m->bodies[i].initial_speed_radps;
+        }
+        if (m->engine_body >= 0) {
+            double w = y[2 * m->engine_body + 1];
+            y[s->engine_torque_index] = dct_engine_map_torque(p->engine, s->ctl.throttle, w * 30.0 / DCT_PI);
+        }
+        if (initial_modes(s, y) != 0) {
+            snprintf(msg, msg_size, "initial state: locked clutches form a loop");
+            return DCT_ERR_SINGULAR;
+        }
+        return DCT_OK;
+    }
+
+    double ratio[DCT_MAX_BODIES];
+    dct_model_kinematic_ratios(m, 1u << m->off_going_clutch, m->vehicle_body, ratio);
+    double r_w = p->vehicle->wheel_radius_m;
+    double j_eff = 0.0;
+    for (int i = 0; i < m->body_count; ++i) {
+        if (!isnan(ratio[i])) {
+            j_eff += m->bodies[i].inertia_kgm2 * ratio[i] * ratio[i];
+        }
+    }
+    double v0;
+    if (p->initial.vehicle_speed_kmh > 0.0) {
+        v0 = p->initial.vehicle_speed_kmh / 3.6;
+    } else {
+        v0 = s->ctl.upshift_speed_mps;
+        for (int it = 0; it < 5; ++it) {
+            double w_w = v0 / r_w;
+            double w_e = w_w * ratio[m->engine_body];
+            double t_e = dct_engine_map_torque(p->engine, s->ctl.throttle, w_e * 30.0 / DCT_PI);
+            double alpha = (t_e * ratio[m->engine_body] - road_torque(p, w_w)) / j_eff;
+            v0 = s->ctl.upshift_speed_mps - alpha * r_w * p->shift->settle_time_s;
+        }
+    }
+    if (!(v0 > 0.0)) {
+        snprintf(msg, msg_size,
+                 "initial state: the vehicle cannot accelerate to the upshift speed %.2f km/h "
+                 "(the engine torque at throttle %.2f does not overcome the road load)",
+                 s->ctl.upshift_speed_mps * 3.6, s->ctl.throttle);
+        return DCT_ERR_VALUE;
+    }
+    double w_w = v0 / r_w;
+    for (int i = 0; i < m->body_count; ++i) {
+        y[2 * i + 1] = isnan(ratio[i]) ? m->bodies[i].initial_speed_radps : ratio[i] * w_w;
+    }
+    double w_e = y[2 * m->engine_body + 1];
+    y[s->engine_torque_index] = dct_engine_map_torque(p->engine, s->ctl.throttle, w_e * 30.0 / DCT_PI);
+    if (initial_modes(s, y) != 0) {
+        snprintf(msg, msg_size, "initial state: locked clutches form a loop");
+        return DCT_ERR_SINGULAR;
+    }
+    if (s->mode[m->off_going_clutch] != DCT_CLUTCH_LOCKED) {
+        snprintf(msg, msg_size, "initial state: the off-going clutch '%s' cannot hold the engine torque "
+                                "at its holding pressure %.2f bar",
+                 m->clutches[m->off_going_clutch].name, s->ctl.holding_pressure_bar);
+        return DCT_ERR_VALUE;
+    }
+    dct_status st = preload(s, y, ratio, msg, msg_size);
+    if (st != DCT_OK) {
+        return st;
+    }
+    return dct_resolve_modes(s, 0.0, y, 0u) == 0 ? DCT_OK : DCT_ERR_SINGULAR;
+}

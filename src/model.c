@@ -1,0 +1,246 @@
+// SPDX-License-Identifier: MIT
+/// Compiles a validated problem into the indexed, immutable model.
+#include "dctcal/model.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "model_impl.h"
+
+static void copy_name(char *dst, const char *src)
+{
+    snprintf(dst, DCT_NAME_MAX, "%s", src ? src : "");
+}
+
+static int find_body(const dct_problem *p, const char *name)
+{
+    return dct_problem_body_index(p, name);
+}
+
+void dct_model_destroy(dct_model *model)
+{
+    if (!model) {
+        return;
+    }
+    free(model->bodies);
+    free(model->shafts);
+    free(model->clutches);
+    free(model->meshes);
+    free(model);
+}
+
+/// Torsional equivalent mass of a mesh along its line of action: (J_a/r_a^2)(J_b/r_b^2)/(sum).
+static double mesh_equivalent_mass(double ja, double ra, double jb, double rb)
+{
+    double ma = ja / (ra * ra), mb = jb / (rb * rb);
+    return ma * mb / (ma + mb);
+}
+
+static int compile_mesh(const dct_problem *p, const dct_mesh_def *d, dct_model *m, dct_model_mesh *out,
+                        char *err, size_t err_size)
+{
+    copy_name(out->name, d->name);
+    out->a = find_body(p, d->driver);
+    out->b = find_body(p, d->driven);
+    out->teeth_a = d->driver_teeth;
+    out->teeth_b = d->driven_teeth;
+    double alpha = d->pressure_angle_deg * DCT_PI / 180.0;
+    double module_m = d->normal_module_mm * 1e-3;
+    // Lever arms along the line of action are the base-circle radii.
+    out->radius_a_m = 0.5 * d->driver_teeth * module_m * cos(alpha);
+    out->radius_b_m = 0.5 * d->driven_teeth * module_m * cos(alpha);
+    double eps = d->contact_ratio > 0.0
+                     ? d->contact_ratio
+                     : dct_mesh_contact_ratio(d->driver_teeth, d->driven_teeth, d->normal_module_mm,
+                                              d->pressure_angle_deg);
+    dct_status st = dct_mesh_stiffness_init(d->single_pair_stiffness_n_per_m, d->double_pair_stiffness_n_per_m,
+                                            eps, d->harmonics, &out->stiffness);
+    if (st != DCT_OK) {
+        snprintf(err, err_size, "mesh '%s': contact ratio %.4f or stiffness invalid", d->name, eps);
+        return -1;
+    }
+    double meq = mesh_equivalent_mass(m->bodies[out->a].inertia_kgm2, out->radius_a_m,
+                                      m->bodies[out->b].inertia_kgm2, out->radius_b_m);
+    out->damping_ns_per_m = 2.0 * d->damping_ratio * sqrt(out->stiffness.mean_n_per_m * meq);
+    out->te_count = d->te_amplitude_count;
+    for (unsigned i = 0; i < out->te_count && i < DCT_MESH_MAX_HARMONICS; ++i) {
+        out->te_amplitude_m[i] = d->te_amplitude_m[i];
+        out->te_phase_rad[i] = i < d->te_phase_count ? d->te_phase_rad[i] : 0.0;
+    }
+    double phi = d->line_of_action_angle_deg * DCT_PI / 180.0;
+    out->sin_phi = sin(phi);
+    out->cos_phi = cos(phi);
+    return 0;
+}
+
+static void compile_clutch(const dct_problem *p, const dct_clutch_def *d, dct_model_clutch *out)
+{
+    copy_name(out->name, d->name);
+    out->a = find_body(p, d->from);
+    out->b = find_body(p, d->to);
+    out->actuation = d->actuation;
+    out->friction = dct_problem_friction_index(p, d->friction);
+    out->lock_tolerance_radps = d->lock_tolerance_radps;
+    out->kiss_point_bar = d->kiss_point_bar;
+    out->max_line_pressure_bar = d->max_line_pressure_bar;
+    out->max_normal_force_n = d->max_normal_force_n;
+    out->force_signal = d->force_signal;
+    if (d->actuation == DCT_ACTUATION_PRESSURE) {
+        double ro = d->lining_outer_radius_m, ri = d->lining_inner_radius_m;
+        // eq. (9): R = 2(Ro^3-Ri^3)/(3(Ro^2-Ri^2)), torque per newton = R*z.
+        double r_eq = 2.0 * (ro * ro * ro - ri * ri * ri) / (3.0 * (ro * ro - ri * ri));
+        out->arm_m = d->torque_arm_m > 0.0 ? d->torque_arm_m : r_eq * d->friction_faces;
+        // eq. (10): R' = 3(Ro^4-Ri^4)/(4(Ro^3-Ri^3)) converts slip speed to sliding speed.
+        out->sliding_radius_m = 3.0 * (pow(ro, 4) - pow(ri, 4)) / (4.0 * (pow(ro, 3) - pow(ri, 3)));
+        double rpo = d->piston_outer_radius_m, rpi = d->piston_inner_radius_m;
+        out->piston_area_m2 = DCT_PI * (rpo * rpo - rpi * rpi);
+    } else {
+        out->arm_m = d->torque_arm_m;
+        out->sliding_radius_m = d->torque_arm_m;
+        out->piston_area_m2 = 0.0;
+    }
+}
+
+dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
+{
+    char dummy[8];
+    if (!err) {
+        err = dummy;
+        err_size = sizeof dummy;
+    }
+    err[0] = '\0';
+    if (p->clutch_count > DCT_MAX_CLUTCHES) {
+        snprintf(err, err_size, "at most %d clutches are supported", DCT_MAX_CLUTCHES);
+        return NULL;
+    }
+    dct_model *m = calloc(1, sizeof *m);
+    if (!m) {
+        snprintf(err, err_size, "out of memory");
+        return NULL;
+    }
+    m->problem = p;
+    m->body_count = (int)p->body_count;
+    m->shaft_count = (int)p->shaft_count;
+    m->clutch_count = (int)p->clutch_count;
+    m->mesh_count = (int)p->mesh_count;
+    m->bodies = calloc(p->body_count ? p->body_count : 1, sizeof *m->bodies);
+    m->shafts = calloc(p->shaft_count ? p->shaft_count : 1, sizeof *m->shafts);
+    m->clutches = calloc(p->clutch_count ? p->clutch_count : 1, sizeof *m->clutches);
+    m->meshes = calloc(p->mesh_count ? p->mesh_count : 1, sizeof *m->meshes);
+    if (!m->bodies || !m->shafts || !m->clutches || !m->meshes) {
+        snprintf(err, err_size, "out of memory");
+        dct_model_destroy(m);
+        return NULL;
+    }
+    for (unsigned i = 0; i < p->body_count; ++i) {
+        const dct_body_def *b = &p->bodies[i];
+        copy_name(m->bodies[i].name, b->name);
+        m->bodies[i].inertia_kgm2 = b->inertia_kgm2;
+        m->bodies[i].mass_kg = b->mass_kg;
+        m->bodies[i].bearing_stiffness_n_per_m = b->bearing_stiffness_n_per_m;
+        m->bodies[i].bearing_damping_ns_per_m = b->bearing_damping_ns_per_m;
+        m->bodies[i].initial_speed_radps = b->initial_speed_radps;
+    }
+    m->vehicle_body = p->vehicle ? find_body(p, p->vehicle->body) : -1;
+    if (m->vehicle_body >= 0) {
+        // The car's translational mass rides on the wheel body (docs/model.md, eq. 38).
+        double r = p->vehicle->wheel_radius_m;
+        m->bodies[m->vehicle_body].inertia_kgm2 += p->vehicle->mass_kg * r * r;
+    }
+    for (unsigned i = 0; i < p->shaft_count; ++i) {
+        const dct_shaft_def *s = &p->shafts[i];
+        copy_name(m->shafts[i].name, s->name);
+        m->shafts[i].a = find_body(p, s->from);
+        m->shafts[i].b = find_body(p, s->to);
+        m->shafts[i].stiffness_nm_per_rad = s->stiffness_nm_per_rad;
+        m->shafts[i].damping_nms_per_rad = s->damping_nms_per_rad;
+    }
+    for (unsigned i = 0; i < p->clutch_count; ++i) {
+        compile_clutch(p, &p->clutches[i], &m->clutches[i]);
+    }
+    for (unsigned i = 0; i < p->mesh_count; ++i) {
+        if (compile_mesh(p, &p->meshes[i], m, &m->meshes[i], err, err_size) != 0) {
+            dct_model_destroy(m);
+            return NULL;
+        }
+    }
+    m->engine_body = p->engine ? find_body(p, p->engine->body) : -1;
+    m->off_going_clutch = p->shift ? dct_problem_clutch_index(p, p->shift->off_going_clutch) : -1;
+    m->on_coming_clutch = p->shift ? dct_problem_clutch_index(p, p->shift->on_coming_clutch) : -1;
+    m->old_gear_ratio = NAN;
+    m->new_gear_ratio = NAN;
+    if (m->engine_body >= 0 && m->vehicle_body >= 0 && m->off_going_clutch >= 0) {
+        double ratio[DCT_MAX_BODIES];
+        if (m->body_count > DCT_MAX_BODIES) {
+            snprintf(err, err_size, "at most %d bodies are supported", DCT_MAX_BODIES);
+            dct_model_destroy(m);
+            return NULL;
+        }
+        unsigned old_mask = 1u << m->off_going_clutch, new_mask = 1u << m->on_coming_clutch;
+        dct_model_kinematic_ratios(m, old_mask, m->vehicle_body, ratio);
+        m->old_gear_ratio = ratio[m->engine_body];
+        dct_model_kinematic_ratios(m, new_mask, m->vehicle_body, ratio);
+        m->new_gear_ratio = ratio[m->engine_body];
+        if (!isfinite(m->old_gear_ratio) || !isfinite(m->new_gear_ratio)) {
+            snprintf(err, err_size,
+                     "the engine is not connected to the vehicle through clutch '%s' and '%s' "
+                     "(check shafts and meshes)",
+                     m->clutches[m->off_going_clutch].name, m->clutches[m->on_coming_clutch].name);
+            dct_model_destroy(m);
+            return NULL;
+        }
+    }
+    return m;
+}
+
+void dct_model_kinematic_ratios(const dct_model *m, unsigned locked_mask, int reference, double *ratio)
+{
+    // Breadth-first search over rigid kinematic links: shafts (1:1), meshes (w_b r_b = w_a r_a),
+    // locked clutches (1:1). Bodies not reached get NAN.
+    for (int i = 0; i < m->body_count; ++i) {
+        ratio[i] = NAN;
+    }
+    int queue[DCT_MAX_BODIES], head = 0, tail = 0;
+    ratio[reference] = 1.0;
+    queue[tail++] = reference;
+    while (head < tail) {
+        int u = queue[head++];
+        for (int s = 0; s < m->shaft_count; ++s) {
+            const dct_model_shaft *sh = &m->shafts[s];
+            int v = sh->a == u ? sh->b : sh->b == u ? sh->a : -1;
+            if (v >= 0 && isnan(ratio[v])) {
+                ratio[v] = ratio[u];
+                queue[tail++] = v;
+            }
+        }
+        for (int c = 0; c < m->clutch_count; ++c) {
+            if (!(locked_mask & (1u << c))) {
+                continue;
+            }
+            const dct_model_clutch *cl = &m->clutches[c];
+            int v = cl->a == u ? cl->b : cl->b == u ? cl->a : -1;
+            if (v >= 0 && isnan(ratio[v])) {
+                ratio[v] = ratio[u];
+                queue[tail++] = v;
+            }
+        }
+        for (int g = 0; g < m->mesh_count; ++g) {
+            const dct_model_mesh *me = &m->meshes[g];
+            int v = -1;
+            double r = 0.0;
+            if (me->a == u) {
+                v = me->b;
+                r = ratio[u] * me->radius_a_m / me->radius_b_m;
+            } else if (me->b == u) {
+                v = me->a;
+                r = ratio[u] * me->radius_b_m / me->radius_a_m;
+            }
+            if (v >= 0 && isnan(ratio[v])) {
+                ratio[v] = r;
+                queue[tail++] = v;
+            }
+        }
+    }
+}

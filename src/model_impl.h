@@ -1,0 +1,16 @@
+// SPDX-License-Identifier: MIT
+/// Private model helpers shared by the simulator modules.
+#ifndef DCTCAL_MODEL_IMPL_H
+#define DCTCAL_MODEL_IMPL_H
+
+#include "dctcal/model.h"
+
+#define DCT_MAX_CLUTCHES 8
+#define DCT_MAX_BODIES 64
+#define DCT_PI 3.14159265358979323846
+
+/// Kinematic speed ratios w_i / w_reference of every body when the clutches in
+/// `locked_mask` are locked and all elastic elements rigid; NAN where unreachable.
+void dct_model_kinematic_ratios(const dct_model *m, unsigned locked_mask, int reference, double *ratio);
+
+#endif

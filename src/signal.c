@@ -1,0 +1,71 @@
+// SPDX-License-Identifier: MIT
+#include "dctcal/signal.h"
+
+#include <math.h>
+
+#include "model_impl.h"
+
+double dct_signal_eval(const dct_signal_def *s, double t_s)
+{
+    switch (s->kind) {
+    case DCT_SIGNAL_SINE:
+        if (t_s < s->start_time_s) {
+            return s->offset;
+        }
+        return s->offset + s->amplitude * sin(2.0 * DCT_PI * s->frequency_hz * (t_s - s->start_time_s) + s->phase_rad);
+    case DCT_SIGNAL_STEP:
+        return t_s < s->start_time_s ? s->offset : s->offset + s->amplitude;
+    case DCT_SIGNAL_CONSTANT:
+    case DCT_SIGNAL_COUNT:
+        break;
+    }
+    return s->offset;
+}
+
+/// Index i with x[i] <= xq < x[i+1], clamped to [0, n-2].
+static size_t bracket(const double *x, size_t n, double xq)
+{
+    size_t lo = 0, hi = n - 1;
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (x[mid] <= xq) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return lo;
+}
+
+double dct_interp1(const double *x, const double *y, size_t n, double xq)
+{
+    if (n == 1 || xq <= x[0]) {
+        return y[0];
+    }
+    if (xq >= x[n - 1]) {
+        return y[n - 1];
+    }
+    size_t i = bracket(x, n, xq);
+    double w = (xq - x[i]) / (x[i + 1] - x[i]);
+    return y[i] + w * (y[i + 1] - y[i]);
+}
+
+double dct_engine_map_torque(const dct_engine_def *e, double throttle, double speed_rpm)
+{
+    size_t rows = e->map_count;
+    double thr = throttle;
+    if (thr <= e->map[0].throttle) {
+        return dct_interp1(e->speed_axis_rpm, e->map[0].torque_nm, e->speed_axis_count, speed_rpm);
+    }
+    if (thr >= e->map[rows - 1].throttle) {
+        return dct_interp1(e->speed_axis_rpm, e->map[rows - 1].torque_nm, e->speed_axis_count, speed_rpm);
+    }
+    size_t i = 0;
+    while (i + 2 < rows && e->map[i + 1].throttle <= thr) {
+        ++i;
+    }
+    double t0 = dct_interp1(e->speed_axis_rpm, e->map[i].torque_nm, e->speed_axis_count, speed_rpm);
+    double t1 = dct_interp1(e->speed_axis_rpm, e->map[i + 1].torque_nm, e->speed_axis_count, speed_rpm);
+    double w = (thr - e->map[i].throttle) / (e->map[i + 1].throttle - e->map[i].throttle);
+    return t0 + w * (t1 - t0);
+}

@@ -1,0 +1,857 @@
+// SPDX-License-Identifier: MIT
+/// The simulation driver: CVODES integration between events, root finding for
+/// every clutch mode switch (eq. 14) and the shift command, re-initialisation at
+/// each event and pressure-profile breakpoint, and the trace on a fixed output grid.
+#include "dctcal/sim.h"
+
+#include <cvodes/cvodes.h>
+#include <math.h>
+#include <nvector/nvector_serial.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+#include <time.h>
+
+#include "dctcal/signal.h"
+#include "sim_impl.h"
+
+enum { ROOTS_PER_CLUTCH = 3 };
+
+dct_run_options dct_run_options_default(void)
+{
+    dct_run_options o;
+    memset(&o, 0, sizeof o);
+    o.stage = NULL;
+    o.life_km = NAN;
+    o.rise_rate_bar_per_s = NAN;
+    o.max_pressure_bar = NAN;
+    o.fidelity = DCT_FIDELITY_FULL;
+    o.friction_mode = DCT_FRICTION_EVENTS;
+    o.regularisation_radps = 0.5;
+    o.wall_time_limit_s = 0.0;
+    o.record_trace = true;
+    o.quad_error_control = false;
+    return o;
+}
+
+dct_sim_result *dct_sim_result_create(void)
+{
+    dct_sim_result *r = calloc(1, sizeof *r);
+    return r;
+}
+
+void dct_sim_result_destroy(dct_sim_result *r)
+{
+    if (!r) {
+        return;
+    }
+    dct_trace_destroy(r->trace);
+    free(r->events);
+    free(r->episodes);
+    free(r);
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double slip_of(const dct_sim *s, const double *y, int c)
+{
+    const dct_model_clutch *cl = &s->model->clutches[c];
+    return y[2 * cl->b + 1] - y[2 * cl->a + 1];
+}
+
+int dct_resolve_modes(dct_sim *s, double t, const double *y, unsigned forced)
+{
+    const dct_model *m = s->model;
+    if (s->opt.friction_mode == DCT_FRICTION_REGULARISED) {
+        return 0;
+    }
+    for (int iter = 0; iter < 4 * DCT_MAX_CLUTCHES; ++iter) {
+        if (dct_dyn_eval(s, t, y, NULL) < 0) {
+            return -1;
+        }
+        bool changed = false;
+        for (int c = 0; c < m->clutch_count; ++c) {
+            if (s->mode[c] != DCT_CLUTCH_LOCKED) {
+                continue;
+            }
+            if (s->clutch_engage[c] <= 0.0) {
+                s->mode[c] = DCT_CLUTCH_FREE;
+                changed = true;
+            } else if (s->clutch_torque[c] > s->clutch_hold_nm[c]) {
+                s->mode[c] = DCT_CLUTCH_SLIP_FWD;
+                changed = true;
+            } else if (s->clutch_torque[c] < -s->clutch_hold_nm[c]) {
+                s->mode[c] = DCT_CLUTCH_SLIP_BWD;
+                changed = true;
+            }
+            if (changed) {
+                break; // re-solve: one break-away changes the other locked torques
+            }
+        }
+        (void)forced;
+        if (!changed) {
+            return 0;
+        }
+    }
+    return 0;
+}
+
+/* ---- CVODE callbacks ---- */
+
+static int rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user)
+{
+    dct_sim *s = user;
+    int rc = dct_dyn_eval(s, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+    return rc == 0 ? 0 : (rc > 0 ? 1 : -1);
+}
+
+static int quad_rhs(sunrealtype t, N_Vector y, N_Vector qdot, void *user)
+{
+    dct_sim *s = user;
+    if (dct_dyn_eval(s, t, N_VGetArrayPointer(y), NULL) < 0) {
+        return -1;
+    }
+    double *q = N_VGetArrayPointer(qdot);
+    q[DCT_Q_SOURCE] = s->power_source_w;
+    q[DCT_Q_DAMPING] = s->power_damping_w;
+    q[DCT_Q_ROAD] = s->power_road_w;
+    q[DCT_Q_CONSTRAINT] = s->power_constraint_w;
+    for (int c = 0; c < s->model->clutch_count; ++c) {
+        q[DCT_Q_FRICTION0 + c] = s->power_friction_w[c];
+    }
+    return 0;
+}
+
+/// Root functions: per clutch three slots whose meaning depends on the mode, then the shift command.
+static int roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *user)
+{
+    dct_sim *s = user;
+    const double *y = N_VGetArrayPointer(yv);
+    if (dct_dyn_eval(s, t, y, NULL) < 0) {
+        return -1;
+    }
+    const dct_model *m = s->model;
+    for (int c = 0; c < m->clutch_count; ++c) {
+        double *gc = g + ROOTS_PER_CLUTCH * c;
+        double w_rel = slip_of(s, y, c);
+        double tol = m->clutches[c].lock_tolerance_radps;
+        gc[0] = gc[1] = gc[2] = 1.0;
+        if (s->opt.friction_mode == DCT_FRICTION_REGULARISED) {
+            gc[2] = fabs(w_rel) - tol;
+            continue;
+        }
+        switch (s->mode[c]) {
+        case DCT_CLUTCH_FREE:
+            gc[0] = s->clutch_engage[c];
+            break;
+        case DCT_CLUTCH_SLIP_FWD:
+        case DCT_CLUTCH_SLIP_BWD:
+            gc[0] = w_rel;                               // stick
+            gc[1] = s->clutch_engage[c];                 // release
+            gc[2] = w_rel - (double)s->mode[c] * tol;    // slip band (sync, hysteresis)
+            break;
+        case DCT_CLUTCH_LOCKED:
+            gc[0] = s->clutch_torque[c] - s->clutch_hold_nm[c]; // break forward
+            gc[1] = s->clutch_torque[c] + s->clutch_hold_nm[c]; // break backward
+            gc[2] = s->clutch_engage[c];                        // release
+            break;
+        default:
+            break;
+        }
+    }
+    double *gs = g + ROOTS_PER_CLUTCH * m->clutch_count;
+    gs[0] = 1.0;
+    if (s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE) {
+        double v = y[2 * m->vehicle_body + 1] * s->problem->vehicle->wheel_radius_m;
+        gs[0] = v - s->ctl.upshift_speed_mps;
+    }
+    return 0;
+}
+
+static void root_directions(const dct_sim *s, int *dir)
+{
+    const dct_model *m = s->model;
+    for (int c = 0; c < m->clutch_count; ++c) {
+        int *d = dir + ROOTS_PER_CLUTCH * c;
+        d[0] = d[1] = d[2] = 0;
+        if (s->opt.friction_mode == DCT_FRICTION_REGULARISED) {
+            continue;
+        }
+        switch (s->mode[c]) {
+        case DCT_CLUTCH_FREE:
+            d[0] = 1;
+            break;
+        case DCT_CLUTCH_SLIP_FWD:
+            d[0] = -1;
+            d[1] = -1;
+            break;
+        case DCT_CLUTCH_SLIP_BWD:
+            d[0] = 1;
+            d[1] = -1;
+            break;
+        case DCT_CLUTCH_LOCKED:
+            d[0] = 1;
+            d[1] = -1;
+            d[2] = -1;
+            break;
+        default:
+            break;
+        }
+    }
+    dir[ROOTS_PER_CLUTCH * m->clutch_count] = 1;
+}
+
+/// Error weights: angles and bearing displacements get absolute weights only, since
+/// the elastic deflections are tiny differences of large absolute angles.
+static int error_weights(N_Vector yv, N_Vector wv, void *user)
+{
+    dct_sim *s = user;
+    const dct_solver_def *sv = &s->problem->solver;
+    const double *y = N_VGetArrayPointer(yv);
+    double *w = N_VGetArrayPointer(wv);
+    for (int i = 0; i < s->n_state; ++i) {
+        w[i] = 1.0 / (sv->rtol * fabs(y[i]) + sv->atol_speed_radps);
+    }
+    for (int i = 0; i < s->model->body_count; ++i) {
+        w[2 * i] = 1.0 / sv->atol_angle_rad;
+    }
+    for (int i = 0; i < s->model->body_count; ++i) {
+        int k = s->bearing_index[i];
+        if (s->full && k >= 0) {
+            w[k] = w[k + 1] = 1.0 / sv->atol_displacement_m;
+            w[k + 2] = 1.0 / (sv->rtol * fabs(y[k + 2]) + sv->atol_displacement_m * 1e3);
+            w[k + 3] = 1.0 / (sv->rtol * fabs(y[k + 3]) + sv->atol_displacement_m * 1e3);
+        }
+    }
+    if (s->engine_torque_index >= 0) {
+        w[s->engine_torque_index] = 1.0 / (sv->rtol * fabs(y[s->engine_torque_index]) + 1e-4);
+    }
+    return 0;
+}
+
+/* ---- results bookkeeping ---- */
+
+static int push_event(dct_sim_result *r, double t, int clutch, int before, int after, double slip, double torque)
+{
+    if (r->event_count == r->event_capacity) {
+        size_t cap = r->event_capacity ? 2 * r->event_capacity : 64;
+        dct_sim_event *e = realloc(r->events, cap * sizeof *e);
+        if (!e) {
+            return -1;
+        }
+        r->events = e;
+        r->event_capacity = cap;
+    }
+    r->events[r->event_count++] = (dct_sim_event){t, clutch, before, after, slip, torque};
+    return 0;
+}
+
+static int push_episode(dct_sim_result *r, double t)
+{
+    if (r->episode_count == r->episode_capacity) {
+        size_t cap = r->episode_capacity ? 2 * r->episode_capacity : 16;
+        dct_slip_episode *e = realloc(r->episodes, cap * sizeof *e);
+        if (!e) {
+            return -1;
+        }
+        r->episodes = e;
+        r->episode_capacity = cap;
+    }
+    r->episodes[r->episode_count++] = (dct_slip_episode){t, NAN, 0.0};
+    return 0;
+}
+
+/// Column layout of the trace.
+static dct_trace *make_trace(const dct_sim *s, size_t rows)
+{
+    const dct_model *m = s->model;
+    size_t n = 1 + (size_t)m->body_count + 5 * (size_t)m->clutch_count + (size_t)m->mesh_count + 4;
+    char **names = calloc(n, sizeof *names);
+    if (!names) {
+        return NULL;
+    }
+    size_t k = 0;
+    char buf[160];
+#define ADD_NAME(...)                                   \
+    do {                                                \
+        snprintf(buf, sizeof buf, __VA_ARGS__);         \
+        names[k] = malloc(strlen(buf) + 1);             \
+        if (names[k]) strcpy(names[k], buf);            \
+        ++k;                                            \
+    } while (0)
+    ADD_NAME("time_s");
+    for (int i = 0; i < m->body_count; ++i) ADD_NAME("%s_speed_rpm", m->bodies[i].name);
+    for (int c = 0; c < m->clutch_count; ++c) {
+        ADD_NAME("%s_slip_rpm", m->clutches[c].name);
+        ADD_NAME("%s_torque_nm", m->clutches[c].name);
+        ADD_NAME("%s_pressure_cmd_bar", m->clutches[c].name);
+        ADD_NAME("%s_pressure_bar", m->clutches[c].name);
+        ADD_NAME("%s_state", m->clutches[c].name);
+    }
+    for (int g = 0; g < m->mesh_count; ++g) ADD_NAME("%s_mesh_force_n", m->meshes[g].name);
+    ADD_NAME("engine_torque_nm");
+    ADD_NAME("engine_intervention_nm");
+    ADD_NAME("vehicle_speed_kmh");
+    ADD_NAME("shift_phase");
+#undef ADD_NAME
+    dct_trace *tr = NULL;
+    bool ok = true;
+    for (size_t i = 0; i < n; ++i) ok = ok && names[i];
+    if (ok) {
+        tr = dct_trace_create(n, (const char *const *)names, rows);
+    }
+    for (size_t i = 0; i < n; ++i) free(names[i]);
+    free(names);
+    return tr;
+}
+
+static int record_row(dct_sim *s, dct_sim_result *r, double t, const double *y)
+{
+    if (!r->trace) {
+        return 0;
+    }
+    const dct_model *m = s->model;
+    dct_dyn_eval(s, t, y, NULL);
+    double row[512];
+    size_t k = 0;
+    const double to_rpm = 30.0 / DCT_PI;
+    row[k++] = t;
+    for (int i = 0; i < m->body_count; ++i) row[k++] = y[2 * i + 1] * to_rpm;
+    for (int c = 0; c < m->clutch_count; ++c) {
+        row[k++] = slip_of(s, y, c) * to_rpm;
+        row[k++] = s->clutch_torque[c];
+        row[k++] = s->pressure_cmd_bar[c];
+        row[k++] = s->pressure_bar[c];
+        row[k++] = (double)s->mode[c];
+    }
+    for (int g = 0; g < m->mesh_count; ++g) row[k++] = s->mesh_force_n[g];
+    row[k++] = m->engine_body >= 0 ? s->engine_torque_nm : 0.0;
+    row[k++] = m->engine_body >= 0 ? s->engine_intervention_nm : 0.0;
+    row[k++] = m->vehicle_body >= 0 ? y[2 * m->vehicle_body + 1] * s->problem->vehicle->wheel_radius_m * 3.6 : 0.0;
+    row[k++] = (double)s->ctl.phase;
+    return dct_trace_append(r->trace, row) == DCT_OK ? 0 : -1;
+}
+
+static void free_cvode(void **cvode, N_Vector *y, N_Vector *q, SUNMatrix *a, SUNLinearSolver *ls,
+                       SUNNonlinearSolver *nls, SUNContext *ctx)
+{
+    if (*cvode) CVodeFree(cvode);
+    if (*ls) SUNLinSolFree(*ls);
+    if (*a) SUNMatDestroy(*a);
+    if (*nls) SUNNonlinSolFree(*nls);
+    if (*y) N_VDestroy(*y);
+    if (*q) N_VDestroy(*q);
+    if (*ctx) SUNContext_Free(ctx);
+}
+
+static dct_status fail(dct_sim_result *r, dct_status st, const char *fmt, double t, int flag)
+{
+    r->status = st;
+    char tmp[400];
+    snprintf(tmp, sizeof tmp, fmt, t, flag);
+    snprintf(r->message, sizeof r->message, "%s", tmp);
+    return st;
+}
+
+/// Resolves the friction parameters for every clutch.
+static dct_status setup_friction(dct_sim *s, dct_sim_result *r)
+{
+    const dct_problem *p = s->problem;
+    for (int c = 0; c < s->model->clutch_count; ++c) {
+        const dct_friction_def *fd = &p->frictions[s->model->clutches[c].friction];
+        dct_status st = isnan(s->opt.life_km) ? dct_friction_for_stage(fd, s->opt.stage, &s->friction[c])
+                                              : dct_friction_for_life(fd, s->opt.life_km, &s->friction[c]);
+        if (st != DCT_OK) {
+            r->status = st;
+            if (isnan(s->opt.life_km)) {
+                snprintf(r->message, sizeof r->message, "friction '%s' has no life stage '%s'", fd->name,
+                         s->opt.stage ? s->opt.stage : "(none)");
+            } else {
+                snprintf(r->message, sizeof r->message, "life %.6g km is not valid (expected a finite value >= 0)",
+                         s->opt.life_km);
+            }
+            return st;
+        }
+    }
+    int fc = s->model->on_coming_clutch >= 0 ? s->model->on_coming_clutch : 0;
+    if (s->model->clutch_count > 0) {
+        r->mu_s = s->friction[fc].mu_s;
+        r->k_per_mps = s->friction[fc].k_per_mps;
+        r->mu_k = s->friction[fc].mu_k;
+        r->alpha_s_per_m = s->friction[fc].alpha_s_per_m;
+    }
+    return DCT_OK;
+}
+
+static dct_status setup_controller(dct_sim *s, dct_sim_result *r)
+{
+    const dct_problem *p = s->problem;
+    dct_controller *c = &s->ctl;
+    memset(c, 0, sizeof *c);
+    c->t_command_s = c->t_fill_end_s = c->t_inertia_s = c->t_off_zero_s = c->t_ramp_end_s = c->t_sync_s = NAN;
+    if (!p->shift) {
+        return DCT_OK;
+    }
+    const dct_shift_def *sh = p->shift;
+    c->active = true;
+    c->phase = DCT_PHASE_BEFORE;
+    c->throttle = sh->throttle;
+    c->upshift_speed_mps = dct_interp1(sh->schedule_throttle, sh->schedule_speed_kmh, sh->schedule_throttle_count,
+                                       sh->throttle) / 3.6;
+    c->rise_rate_bar_per_s = isnan(s->opt.rise_rate_bar_per_s) ? sh->rise_rate_bar_per_s.nominal : s->opt.rise_rate_bar_per_s;
+    c->max_pressure_bar = isnan(s->opt.max_pressure_bar) ? sh->max_pressure_bar.nominal : s->opt.max_pressure_bar;
+    if (!(c->rise_rate_bar_per_s >= sh->rise_rate_bar_per_s.min && c->rise_rate_bar_per_s <= sh->rise_rate_bar_per_s.max)) {
+        r->status = DCT_ERR_VALUE;
+        snprintf(r->message, sizeof r->message, "rise rate %.6g bar/s is outside the problem's range [%g, %g]",
+                 c->rise_rate_bar_per_s, sh->rise_rate_bar_per_s.min, sh->rise_rate_bar_per_s.max);
+        return DCT_ERR_VALUE;
+    }
+    if (!(c->max_pressure_bar >= sh->max_pressure_bar.min && c->max_pressure_bar <= sh->max_pressure_bar.max)) {
+        r->status = DCT_ERR_VALUE;
+        snprintf(r->message, sizeof r->message, "max pressure %.6g bar is outside the problem's range [%g, %g]",
+                 c->max_pressure_bar, sh->max_pressure_bar.min, sh->max_pressure_bar.max);
+        return DCT_ERR_VALUE;
+    }
+    c->holding_pressure_bar = sh->holding_pressure_bar;
+    c->release_rate_bar_per_s = sh->off_going_release_rate_bar_per_s;
+    c->fill_pressure_bar = sh->fill_pressure_bar;
+    c->fill_time_s = sh->fill_time_s;
+    c->intervention = p->engine && p->engine->intervention.enabled;
+    r->rise_rate_bar_per_s = c->rise_rate_bar_per_s;
+    r->max_pressure_bar = c->max_pressure_bar;
+    const dct_model_clutch *on = &s->model->clutches[s->model->on_coming_clutch];
+    const dct_friction_params *fp = &s->friction[s->model->on_coming_clutch];
+    r->micro_slip_threshold_nm = fp->peak * dct_friction_mu(fp, 0.0, NULL) *
+                                 fmax(0.0, c->max_pressure_bar - on->kiss_point_bar) * 1e5 * on->piston_area_m2 * on->arm_m;
+    return DCT_OK;
+}
+
+static void layout_state(dct_sim *s)
+{
+    const dct_model *m = s->model;
+    int n = 2 * m->body_count;
+    for (int i = 0; i < m->body_count; ++i) {
+        s->bearing_index[i] = -1;
+        if (s->full && m->bodies[i].mass_kg > 0.0) {
+            s->bearing_index[i] = n;
+            n += 4;
+        }
+    }
+    s->engine_torque_index = -1;
+    s->pid_index = -1;
+    if (m->engine_body >= 0) {
+        s->engine_torque_index = n++;
+        if (s->problem->engine->intervention.enabled && s->problem->shift) {
+            s->pid_index = n++;
+        }
+    }
+    s->n_state = n;
+    s->n_quad = DCT_Q_FRICTION0 + m->clutch_count;
+}
+
+/// Instants where a signal jumps or starts (steps, delayed sines): time events, since a
+/// root function cannot see a jump out of an identically zero value.
+static double next_signal_breakpoint(const dct_sim *s, double t)
+{
+    double next = INFINITY;
+    const dct_problem *p = s->problem;
+    for (int c = 0; c < s->model->clutch_count; ++c) {
+        const dct_signal_def *sig = &s->model->clutches[c].force_signal;
+        if (s->model->clutches[c].actuation == DCT_ACTUATION_FORCE && sig->kind != DCT_SIGNAL_CONSTANT &&
+            sig->start_time_s > t && sig->start_time_s < next) {
+            next = sig->start_time_s;
+        }
+    }
+    for (unsigned k = 0; k < p->torque_source_count; ++k) {
+        const dct_signal_def *sig = &p->torque_sources[k].signal;
+        if (sig->kind != DCT_SIGNAL_CONSTANT && sig->start_time_s > t && sig->start_time_s < next) {
+            next = sig->start_time_s;
+        }
+    }
+    return next;
+}
+
+/// Tracks the on-coming clutch's lock/slip history for the stick-slip metric.
+typedef struct oncoming_tracker {
+    bool locked_once;
+    bool in_episode;
+} oncoming_tracker;
+
+static void track_peak(const dct_sim *s, dct_sim_result *r, const oncoming_tracker *tk, const double *y)
+{
+    if (tk->in_episode && r->episode_count > 0) {
+        double w = fabs(slip_of(s, y, s->model->on_coming_clutch));
+        dct_slip_episode *e = &r->episodes[r->episode_count - 1];
+        if (w > e->peak_slip_radps) {
+            e->peak_slip_radps = w;
+        }
+    }
+}
+
+dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, dct_sim_result *r)
+{
+    double wall0 = now_s();
+    dct_trace_destroy(r->trace);
+    free(r->events);
+    free(r->episodes);
+    memset(r, 0, sizeof *r);
+    r->t_command_s = r->t_fill_end_s = r->t_inertia_start_s = r->t_sync_s = r->t_first_lock_s = NAN;
+    r->end_slip_radps = NAN;
+    r->rise_rate_bar_per_s = r->max_pressure_bar = NAN;
+    r->fidelity = options->fidelity;
+
+    dct_sim *s = calloc(1, sizeof *s);
+    if (!s) {
+        return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
+    }
+    s->model = model;
+    s->problem = model->problem;
+    s->opt = *options;
+    s->full = options->fidelity == DCT_FIDELITY_FULL;
+    const dct_problem *p = s->problem;
+    const dct_solver_def *sv = &p->solver;
+    layout_state(s);
+    dct_status st = setup_friction(s, r);
+    if (st == DCT_OK) st = setup_controller(s, r);
+    if (st != DCT_OK) {
+        free(s);
+        return st;
+    }
+    for (int g = 0; g < model->mesh_count; ++g) {
+        (void)g;
+    }
+
+    SUNContext ctx = NULL;
+    N_Vector y = NULL, q = NULL;
+    SUNMatrix a_mat = NULL;
+    SUNLinearSolver ls = NULL;
+    SUNNonlinearSolver nls = NULL;
+    void *cv = NULL;
+    if (SUNContext_Create(NULL, &ctx) != 0) {
+        free(s);
+        return fail(r, DCT_ERR_SOLVER, "SUNContext_Create failed%.0g%d", 0.0, 0);
+    }
+    y = N_VNew_Serial(s->n_state, ctx);
+    q = N_VNew_Serial(s->n_quad, ctx);
+    if (!y || !q) {
+        free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+        free(s);
+        return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
+    }
+    double *yd = N_VGetArrayPointer(y);
+    double *qd = N_VGetArrayPointer(q);
+    char msg[400];
+    st = dct_init_state(s, yd, msg, sizeof msg);
+    if (st != DCT_OK) {
+        r->status = st;
+        snprintf(r->message, sizeof r->message, "%s", msg);
+        free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+        free(s);
+        return st;
+    }
+    N_VConst(0.0, q);
+
+    dct_integrator integ = s->full ? sv->integrator_full : sv->integrator_fast;
+    if (options->friction_mode == DCT_FRICTION_REGULARISED) {
+        integ = DCT_INTEGRATOR_BDF; // the regularised law is stiff where slip is small
+    }
+    cv = CVodeCreate(integ == DCT_INTEGRATOR_ADAMS ? CV_ADAMS : CV_BDF, ctx);
+    int flag = cv ? CVodeInit(cv, rhs, 0.0, y) : -1;
+    if (flag == 0) flag = CVodeSetUserData(cv, s);
+    if (flag == 0) flag = CVodeWFtolerances(cv, error_weights);
+    if (flag == 0) flag = CVodeSetMaxNumSteps(cv, sv->max_steps);
+    if (flag == 0) {
+        if (integ == DCT_INTEGRATOR_ADAMS) {
+            nls = SUNNonlinSol_FixedPoint(y, 0, ctx);
+            flag = nls ? CVodeSetNonlinearSolver(cv, nls) : -1;
+        } else {
+            a_mat = SUNDenseMatrix(s->n_state, s->n_state, ctx);
+            ls = a_mat ? SUNLinSol_Dense(y, a_mat, ctx) : NULL;
+            flag = ls ? CVodeSetLinearSolver(cv, ls, a_mat) : -1;
+        }
+    }
+    int n_roots = ROOTS_PER_CLUTCH * model->clutch_count + 1;
+    int dirs[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
+    int found[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
+    if (flag == 0) flag = CVodeRootInit(cv, n_roots, roots);
+    if (flag == 0) {
+        root_directions(s, dirs);
+        flag = CVodeSetRootDirection(cv, dirs);
+    }
+    if (flag == 0) flag = CVodeSetNoInactiveRootWarn(cv);
+    if (flag == 0) flag = CVodeQuadInit(cv, quad_rhs, q);
+    if (flag == 0 && options->quad_error_control) {
+        flag = CVodeSetQuadErrCon(cv, SUNTRUE);
+        if (flag == 0) flag = CVodeQuadSStolerances(cv, sv->rtol, 1e-6);
+    }
+    if (flag != 0) {
+        free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+        free(s);
+        return fail(r, DCT_ERR_SOLVER, "CVODE set-up failed at t = %g s (flag %d)", 0.0, flag);
+    }
+    CVodeSetErrHandlerFn(cv, NULL, NULL);
+
+    double dt_out = sv->output_interval_s;
+    double t_limit = p->shift ? p->shift->settle_time_s * 4.0 + p->shift->max_shift_time_s : sv->end_time_s;
+    if (options->record_trace) {
+        r->trace = make_trace(s, (size_t)(t_limit / dt_out) + 64);
+        if (!r->trace) {
+            free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+            free(s);
+            return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
+        }
+    }
+    dct_dyn_energy(s, yd, &r->energy.kinetic_start_j, &r->energy.potential_start_j);
+
+    double t = 0.0;
+    long k_out = 1;
+    double t_final = t_limit;
+    double q_at_command[DCT_Q_FRICTION0 + DCT_MAX_CLUTCHES];
+    memset(q_at_command, 0, sizeof q_at_command);
+    oncoming_tracker tk = {false, false};
+    double end_slip_sum = 0.0;
+    long end_slip_n = 0;
+    int on = model->on_coming_clutch;
+    record_row(s, r, t, yd);
+    st = DCT_OK;
+
+    while (t < t_final) {
+        double t_out = (double)k_out * dt_out;
+        double t_bp = fmin(s->ctl.active ? dct_control_next_breakpoint(s, t) : INFINITY, next_signal_breakpoint(s, t));
+        double t_stop = fmin(t_bp, t_final);
+        CVodeSetStopTime(cv, t_stop);
+        double t_target = fmin(t_out, t_stop);
+        double t_ret = t;
+        flag = CVode(cv, t_target, y, &t_ret, CV_NORMAL);
+        if (flag < 0) {
+            st = fail(r, DCT_ERR_SOLVER, "CVODE failed at t = %.6f s (flag %d: see CVODE's return codes)", t_ret, flag);
+            break;
+        }
+        t = t_ret;
+        if (options->wall_time_limit_s > 0.0 && now_s() - wall0 > options->wall_time_limit_s) {
+            st = fail(r, DCT_ERR_TIMEOUT, "wall-time limit reached at simulated t = %.6f s%d", t, 0);
+            break;
+        }
+        bool reinit = false;
+        if (flag == CV_ROOT_RETURN) {
+            CVodeGetRootInfo(cv, found);
+            record_row(s, r, t, yd);
+            dct_dyn_eval(s, t, yd, NULL);
+            int before[DCT_MAX_CLUTCHES];
+            double torque_before[DCT_MAX_CLUTCHES];
+            for (int c = 0; c < model->clutch_count; ++c) {
+                before[c] = s->mode[c];
+                torque_before[c] = s->clutch_torque[c];
+            }
+            unsigned forced = 0;
+            for (int c = 0; c < model->clutch_count; ++c) {
+                int *f = found + ROOTS_PER_CLUTCH * c;
+                if (options->friction_mode == DCT_FRICTION_REGULARISED) {
+                    if (f[2] != 0 && c == on && fabs(slip_of(s, yd, c)) <= model->clutches[c].lock_tolerance_radps * 1.000001 &&
+                        isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_BEFORE) {
+                        r->t_sync_s = t;
+                    }
+                    continue;
+                }
+                switch (s->mode[c]) {
+                case DCT_CLUTCH_FREE:
+                    if (f[0]) {
+                        double w = slip_of(s, yd, c);
+                        s->mode[c] = w > 0.0 ? DCT_CLUTCH_SLIP_FWD : w < 0.0 ? DCT_CLUTCH_SLIP_BWD : DCT_CLUTCH_LOCKED;
+                    }
+                    break;
+                case DCT_CLUTCH_SLIP_FWD:
+                case DCT_CLUTCH_SLIP_BWD:
+                    if (f[1]) {
+                        s->mode[c] = DCT_CLUTCH_FREE;
+                    } else if (f[0]) {
+                        s->mode[c] = DCT_CLUTCH_LOCKED; // tentative: tested below
+                    }
+                    if (f[2] && c == on && isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_BEFORE &&
+                        fabs(slip_of(s, yd, c)) <= model->clutches[c].lock_tolerance_radps * 1.000001) {
+                        r->t_sync_s = t;
+                    }
+                    break;
+                case DCT_CLUTCH_LOCKED:
+                    if (f[2]) {
+                        s->mode[c] = DCT_CLUTCH_FREE;
+                    } else if (f[0]) {
+                        s->mode[c] = DCT_CLUTCH_SLIP_FWD;
+                        forced |= 1u << c;
+                    } else if (f[1]) {
+                        s->mode[c] = DCT_CLUTCH_SLIP_BWD;
+                        forced |= 1u << c;
+                    }
+                    break;
+                default:
+                    break;
+                }
+            }
+            if (found[ROOTS_PER_CLUTCH * model->clutch_count] && s->ctl.phase == DCT_PHASE_BEFORE) {
+                dct_control_command(s, t, s->clutch_torque[model->off_going_clutch]);
+                r->t_command_s = t;
+                r->t_fill_end_s = s->ctl.t_fill_end_s;
+                CVodeGetQuad(cv, &t_ret, q);
+                memcpy(q_at_command, qd, (size_t)s->n_quad * sizeof(double));
+                push_event(r, t, -1, DCT_PHASE_BEFORE, DCT_PHASE_FILL, 0.0, 0.0);
+                t_final = t + p->shift->max_shift_time_s;
+            }
+            if (dct_resolve_modes(s, t, yd, forced) != 0) {
+                st = fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s%d", t, 0);
+                break;
+            }
+            for (int c = 0; c < model->clutch_count; ++c) {
+                if (s->mode[c] == before[c]) {
+                    continue;
+                }
+                reinit = true;
+                push_event(r, t, c, before[c], s->mode[c], slip_of(s, yd, c), torque_before[c]);
+                ++r->root_events;
+                if (c != on || s->ctl.phase == DCT_PHASE_BEFORE) {
+                    continue;
+                }
+                if (s->mode[c] == DCT_CLUTCH_LOCKED) {
+                    if (!tk.locked_once) {
+                        tk.locked_once = true;
+                        r->t_first_lock_s = t;
+                    }
+                    if (tk.in_episode && r->episode_count > 0) {
+                        r->episodes[r->episode_count - 1].end_s = t;
+                    }
+                    tk.in_episode = false;
+                    if (isnan(r->t_sync_s)) {
+                        r->t_sync_s = t;
+                    }
+                } else if (before[c] == DCT_CLUTCH_LOCKED && tk.locked_once) {
+                    ++r->raw_lock_to_slip;
+                    push_episode(r, t);
+                    tk.in_episode = true;
+                }
+            }
+            if (s->ctl.active && !isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_AFTER) {
+                s->ctl.phase = DCT_PHASE_AFTER;
+                s->ctl.t_sync_s = r->t_sync_s;
+                r->synchronised = true;
+                push_event(r, t, -1, DCT_PHASE_INERTIA, DCT_PHASE_AFTER, 0.0, 0.0);
+                t_final = fmin(t_final, r->t_sync_s + p->shift->post_shift_time_s);
+                reinit = true;
+            }
+            if (found[ROOTS_PER_CLUTCH * model->clutch_count]) {
+                reinit = true;
+            }
+            record_row(s, r, t, yd);
+        }
+        if (t >= t_bp) {
+            int phase_before = s->ctl.phase;
+            dct_control_update_phase(s, t, yd[2 * model->engine_body + 1]);
+            if (s->ctl.phase == DCT_PHASE_INERTIA && phase_before != DCT_PHASE_INERTIA) {
+                r->t_inertia_start_s = t;
+                push_event(r, t, -1, phase_before, DCT_PHASE_INERTIA, 0.0, 0.0);
+            }
+            // A pressure kink or signal jump: free where the clamp force vanished, engaged
+            // where it appeared (a tentative lock is tested by dct_resolve_modes). The clamp
+            // force is judged just after the kink: a ramp that starts at the kiss point is 0 at t.
+            dct_dyn_eval(s, t + 1e-9 * fmax(1.0, t), yd, NULL);
+            int before_bp[DCT_MAX_CLUTCHES];
+            for (int c = 0; c < model->clutch_count; ++c) {
+                before_bp[c] = s->mode[c];
+                if (options->friction_mode != DCT_FRICTION_EVENTS) {
+                    continue;
+                }
+                double w = slip_of(s, yd, c);
+                if (s->mode[c] != DCT_CLUTCH_FREE && s->clutch_engage[c] <= 0.0) {
+                    s->mode[c] = DCT_CLUTCH_FREE;
+                } else if (s->mode[c] == DCT_CLUTCH_FREE && s->clutch_engage[c] > 0.0) {
+                    s->mode[c] = w > 0.0 ? DCT_CLUTCH_SLIP_FWD : w < 0.0 ? DCT_CLUTCH_SLIP_BWD : DCT_CLUTCH_LOCKED;
+                }
+            }
+            if (dct_resolve_modes(s, t, yd, 0u) != 0) {
+                st = fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s%d", t, 0);
+                break;
+            }
+            for (int c = 0; c < model->clutch_count; ++c) {
+                if (s->mode[c] != before_bp[c]) {
+                    push_event(r, t, c, before_bp[c], s->mode[c], slip_of(s, yd, c), s->clutch_torque[c]);
+                    ++r->root_events;
+                }
+            }
+            reinit = true;
+        }
+        if (t >= t_out - 1e-12 * fmax(1.0, t_out) && flag != CV_ROOT_RETURN) {
+            record_row(s, r, t, yd);
+            ++k_out;
+        }
+        if (s->ctl.phase == DCT_PHASE_AFTER && on >= 0) {
+            end_slip_sum += fabs(slip_of(s, yd, on));
+            ++end_slip_n;
+        }
+        track_peak(s, r, &tk, yd);
+        if (reinit) {
+            CVodeGetQuad(cv, &t_ret, q);
+            ++r->reinits;
+            if (CVodeReInit(cv, t, y) != 0 || CVodeQuadReInit(cv, q) != 0) {
+                st = fail(r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s%d", t, 0);
+                break;
+            }
+            root_directions(s, dirs);
+            CVodeSetRootDirection(cv, dirs);
+        }
+    }
+
+    CVodeGetQuad(cv, &t, q);
+    dct_dyn_energy(s, yd, &r->energy.kinetic_end_j, &r->energy.potential_end_j);
+    r->energy.source_work_j = qd[DCT_Q_SOURCE];
+    r->energy.damping_j = qd[DCT_Q_DAMPING];
+    r->energy.road_j = qd[DCT_Q_ROAD];
+    r->energy.constraint_j = qd[DCT_Q_CONSTRAINT];
+    r->energy.friction_j = 0.0;
+    for (int c = 0; c < model->clutch_count; ++c) {
+        r->energy.friction_j += qd[DCT_Q_FRICTION0 + c];
+        r->friction_loss_j[c] = qd[DCT_Q_FRICTION0 + c] - q_at_command[DCT_Q_FRICTION0 + c];
+    }
+    r->t_end_s = t;
+    r->end_slip_radps = end_slip_n > 0 ? end_slip_sum / (double)end_slip_n : NAN;
+    long nst = 0, nfe = 0, nje = 0;
+    CVodeGetNumSteps(cv, &nst);
+    CVodeGetNumRhsEvals(cv, &nfe);
+    if (integ == DCT_INTEGRATOR_BDF) CVodeGetNumJacEvals(cv, &nje);
+    r->steps = nst;
+    r->rhs_evals = nfe;
+    r->jac_evals = nje;
+    // Highest mesh-harmonic frequency: harmonics x tooth-pass frequency at the fastest pinion speed seen.
+    double f_max = 0.0;
+    if (r->trace && s->full) {
+        for (int g = 0; g < model->mesh_count; ++g) {
+            const dct_model_mesh *me = &model->meshes[g];
+            int col = 1 + me->a;
+            double w_max = 0.0;
+            for (size_t i = 0; i < r->trace->row_count; ++i) {
+                w_max = fmax(w_max, fabs(dct_trace_at(r->trace, i, (size_t)col)));
+            }
+            double f = me->stiffness.harmonics * me->teeth_a * w_max / 60.0;
+            f_max = fmax(f_max, f);
+        }
+    }
+    r->max_mesh_frequency_hz = f_max;
+    if (st == DCT_OK && s->ctl.active && !r->synchronised) {
+        snprintf(r->message, sizeof r->message, "the on-coming clutch did not synchronise within %.3g s of the shift command",
+                 p->shift->max_shift_time_s);
+        if (isnan(r->t_command_s)) {
+            snprintf(r->message, sizeof r->message, "the shift command never came (vehicle speed stayed below the schedule)");
+        }
+    }
+    r->status = st;
+    free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+    free(s);
+    r->wall_time_s = now_s() - wall0;
+    return st;
+}
