@@ -1,0 +1,121 @@
+// SPDX-License-Identifier: MIT
+/// Shift-level physics: (1) with the paper's negative friction gradient the on-coming
+/// hub shows self-excited oscillation growing toward lock-up (section 2.2.2, Fig. 5),
+/// stronger at the final stage than at the early stage (Fig. 17); with a positive
+/// gradient it does not grow. (2) The default shift synchronises within 0.2-1.0 s at
+/// medium settings at every stage.
+#include <math.h>
+#include <string.h>
+
+#include "check.h"
+#include "dctcal/metrics.h"
+#include "sim_fixture.h"
+
+/// RMS of the hub speed about its 10 ms moving average over grid rows in [a, b] (rpm).
+static double oscillation_rpm(const dct_trace *tr, int col, double a, double b)
+{
+    double sum2 = 0.0;
+    long n = 0;
+    for (size_t i = 0; i < tr->row_count; ++i) {
+        double t = dct_trace_at(tr, i, 0);
+        if (t < a || t > b) {
+            continue;
+        }
+        double mean = 0.0;
+        long m = 0;
+        for (size_t j = i >= 200 ? i - 200 : 0; j < tr->row_count && j < i + 200; ++j) {
+            if (fabs(dct_trace_at(tr, j, 0) - t) <= 0.005) {
+                mean += dct_trace_at(tr, j, (size_t)col);
+                ++m;
+            }
+        }
+        double d = dct_trace_at(tr, i, (size_t)col) - mean / (double)m;
+        sum2 += d * d;
+        ++n;
+    }
+    return sqrt(sum2 / (double)n);
+}
+
+typedef struct growth {
+    double early_rpm, late_rpm, ratio, std_rpm;
+} growth;
+
+/// Oscillation in the first and last 40 % of the inertia phase (off-going open, on-coming slipping).
+static growth slip_growth(const char *stage, double gradient_override, dct_fidelity fidelity)
+{
+    fixture f;
+    dct_problem_error err;
+    if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) != DCT_OK) {
+        fprintf(stderr, "%s\n", err.message);
+        exit(2);
+    }
+    if (!isnan(gradient_override)) {
+        for (unsigned s = 0; s < f.problem->frictions[0].stage_count; ++s) {
+            f.problem->frictions[0].stages[s].k_per_mps = gradient_override;
+        }
+    }
+    f.model = dct_model_create(f.problem, NULL, 0);
+    f.result = dct_sim_result_create();
+    dct_run_options opt = dct_run_options_default();
+    opt.stage = stage;
+    opt.fidelity = fidelity;
+    CHECK(dct_sim_run(f.model, &opt, f.result) == DCT_OK);
+    const dct_sim_result *r = f.result;
+    CHECK(r->synchronised);
+    double span = r->t_sync_s - r->t_inertia_start_s;
+    int col = dct_trace_column(r->trace, "even_hub_speed_rpm");
+    growth g;
+    g.early_rpm = oscillation_rpm(r->trace, col, r->t_inertia_start_s, r->t_inertia_start_s + 0.4 * span);
+    g.late_rpm = oscillation_rpm(r->trace, col, r->t_sync_s - 0.4 * span, r->t_sync_s);
+    g.ratio = g.late_rpm / g.early_rpm;
+    dct_metrics m;
+    CHECK(dct_metrics_compute(f.model, r, &m) == DCT_OK);
+    g.std_rpm = m.hub_speed_std_rpm;
+    printf("%-9s k=%-7s %s: oscillation %.2f -> %.2f rpm (x%.2f), hub std %.1f rpm\n", stage,
+           isnan(gradient_override) ? "stage" : (gradient_override > 0 ? "+0.004" : "?"),
+           fidelity == DCT_FIDELITY_FULL ? "full" : "fast", g.early_rpm, g.late_rpm, g.ratio, g.std_rpm);
+    fixture_free(&f);
+    return g;
+}
+
+static void negative_gradient_should_self_excite(void)
+{
+    growth early = slip_growth("early", NAN, DCT_FIDELITY_FAST);
+    growth final = slip_growth("final", NAN, DCT_FIDELITY_FAST);
+    growth final_full = slip_growth("final", NAN, DCT_FIDELITY_FULL);
+    growth positive = slip_growth("final", +0.004, DCT_FIDELITY_FAST);
+    // Growth toward lock-up at the final stage, far more than at the early stage.
+    CHECK(final.ratio > 4.0);
+    CHECK(final_full.ratio > 4.0);
+    CHECK(final.ratio > 3.0 * early.ratio);
+    CHECK(final.std_rpm > 1.2 * early.std_rpm);
+    CHECK(final_full.std_rpm > 1.2 * early.std_rpm);
+    // A positive gradient damps the slip mode: no growth.
+    CHECK(positive.ratio < 1.5);
+    CHECK(positive.ratio < 0.25 * final.ratio);
+}
+
+static void default_shift_should_synchronise_in_time(void)
+{
+    static const char *stages[] = {"early", "metaphase", "final"};
+    for (int s = 0; s < 3; ++s) {
+        fixture f;
+        dct_run_options opt = dct_run_options_default();
+        opt.stage = stages[s];
+        opt.record_trace = true;
+        CHECK(fixture_run(&f, "problems/sedan_dct6.yaml", &opt) == DCT_OK);
+        dct_metrics m;
+        CHECK(dct_metrics_compute(f.model, f.result, &m) == DCT_OK);
+        printf("%s full, 20 bar/s, 5.5 bar: shift time %.4f s\n", stages[s], m.shift_time_s);
+        CHECK(m.synchronised);
+        CHECK(m.shift_time_s >= 0.2 && m.shift_time_s <= 1.0);
+        fixture_free(&f);
+    }
+}
+
+int main(void)
+{
+    negative_gradient_should_self_excite();
+    default_shift_should_synchronise_in_time();
+    return check_report("test_shift_dynamics");
+}
