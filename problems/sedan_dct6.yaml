@@ -162,6 +162,7 @@ solver:
   atol_displacement_m: 1.0e-10
   output_interval_s: 2.0e-4
   max_steps: 500000
+  max_order: 4                  # Adams: fewest steps here (results/bench_simulate.md)
   lock_stabilisation_s: 1.0e-3
 
 metrics:

@@ -107,9 +107,32 @@ static void clutch_forces(dct_sim *s, double t, int c)
     s->clutch_hold_nm[c] = s->friction[c].peak * mu0 * force * cl->arm_m;
 }
 
+int dct_dyn_eval_cached(dct_sim *s, double t, const double *y, double *ydot)
+{
+    size_t bytes = (size_t)s->n_state * sizeof(double);
+    if (s->cache_valid && t == s->cache_t && (!ydot || s->cache_has_ydot) && memcmp(y, s->cache_y, bytes) == 0) {
+        if (ydot) {
+            memcpy(ydot, s->cache_ydot, bytes);
+        }
+        return 0;
+    }
+    int rc = dct_dyn_eval(s, t, y, ydot);
+    if (rc == 0) {
+        s->cache_valid = true;
+        s->cache_has_ydot = ydot != NULL;
+        s->cache_t = t;
+        memcpy(s->cache_y, y, bytes);
+        if (ydot) {
+            memcpy(s->cache_ydot, ydot, bytes);
+        }
+    }
+    return rc;
+}
+
 int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
 {
     const dct_model *m = s->model;
+    s->cache_valid = false;
     const dct_problem *p = s->problem;
     const int nb = m->body_count;
     for (int i = 0; i < nb; ++i) {
@@ -136,8 +159,7 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
         double stiff, dstiff = 0.0, te = 0.0, dte = 0.0, u_a = 0.0, du_a = 0.0, u_b = 0.0, du_b = 0.0;
         if (s->full) {
             double phase = me->teeth_a * th_a;
-            stiff = dct_mesh_stiffness_eval(&me->stiffness, phase, &dstiff);
-            te = dct_mesh_te_eval(me->te_amplitude_m, me->te_phase_rad, me->te_count, phase, &dte);
+            dct_mesh_eval(&me->stiffness, &me->te, phase, &stiff, &dstiff, &te, &dte);
             bearing_projection(s, y, me->a, me, &u_a, &du_a);
             bearing_projection(s, y, me->b, me, &u_b, &du_b);
         } else {
@@ -359,8 +381,8 @@ void dct_dyn_energy(dct_sim *s, const double *y, double *kinetic_j, double *pote
         double stiff, te = 0.0, u_a = 0.0, du_a, u_b = 0.0, du_b;
         if (s->full) {
             double phase = me->teeth_a * th_a;
-            stiff = dct_mesh_stiffness_eval(&me->stiffness, phase, NULL);
-            te = dct_mesh_te_eval(me->te_amplitude_m, me->te_phase_rad, me->te_count, phase, NULL);
+            double dk, de;
+            dct_mesh_eval(&me->stiffness, &me->te, phase, &stiff, &dk, &te, &de);
             bearing_projection(s, y, me->a, me, &u_a, &du_a);
             bearing_projection(s, y, me->b, me, &u_b, &du_b);
         } else {

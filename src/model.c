@@ -64,11 +64,7 @@ static int compile_mesh(const dct_problem *p, const dct_mesh_def *d, dct_model *
     double meq = mesh_equivalent_mass(m->bodies[out->a].inertia_kgm2, out->radius_a_m,
                                       m->bodies[out->b].inertia_kgm2, out->radius_b_m);
     out->damping_ns_per_m = 2.0 * d->damping_ratio * sqrt(out->stiffness.mean_n_per_m * meq);
-    out->te_count = d->te_amplitude_count;
-    for (unsigned i = 0; i < out->te_count && i < DCT_MESH_MAX_HARMONICS; ++i) {
-        out->te_amplitude_m[i] = d->te_amplitude_m[i];
-        out->te_phase_rad[i] = i < d->te_phase_count ? d->te_phase_rad[i] : 0.0;
-    }
+    dct_mesh_te_init(d->te_amplitude_m, d->te_phase_rad, d->te_amplitude_count, &out->te);
     double phi = d->line_of_action_angle_deg * DCT_PI / 180.0;
     out->sin_phi = sin(phi);
     out->cos_phi = cos(phi);
@@ -111,6 +107,10 @@ dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
         err_size = sizeof dummy;
     }
     err[0] = '\0';
+    if (p->body_count > DCT_MAX_BODIES) {
+        snprintf(err, err_size, "at most %d bodies are supported", DCT_MAX_BODIES);
+        return NULL;
+    }
     if (p->clutch_count > DCT_MAX_CLUTCHES) {
         snprintf(err, err_size, "at most %d clutches are supported", DCT_MAX_CLUTCHES);
         return NULL;

@@ -7,6 +7,7 @@
 
 #define DCT_MAX_CLUTCHES 8
 #define DCT_MAX_BODIES 64
+#define DCT_MAX_STATE (DCT_MAX_BODIES * 6 + 2)
 #define DCT_PI 3.14159265358979323846
 
 /// Kinematic speed ratios w_i / w_reference of every body when the clutches in

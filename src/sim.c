@@ -110,14 +110,14 @@ int dct_resolve_modes(dct_sim *s, double t, const double *y, unsigned forced)
 static int rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user)
 {
     dct_sim *s = user;
-    int rc = dct_dyn_eval(s, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+    int rc = dct_dyn_eval_cached(s, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
     return rc == 0 ? 0 : (rc > 0 ? 1 : -1);
 }
 
 static int quad_rhs(sunrealtype t, N_Vector y, N_Vector qdot, void *user)
 {
     dct_sim *s = user;
-    if (dct_dyn_eval(s, t, N_VGetArrayPointer(y), NULL) < 0) {
+    if (dct_dyn_eval_cached(s, t, N_VGetArrayPointer(y), NULL) < 0) {
         return -1;
     }
     double *q = N_VGetArrayPointer(qdot);
@@ -136,7 +136,7 @@ static int roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *user)
 {
     dct_sim *s = user;
     const double *y = N_VGetArrayPointer(yv);
-    if (dct_dyn_eval(s, t, y, NULL) < 0) {
+    if (dct_dyn_eval_cached(s, t, y, NULL) < 0) {
         return -1;
     }
     const dct_model *m = s->model;
@@ -569,6 +569,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     if (flag == 0) flag = CVodeSetUserData(cv, s);
     if (flag == 0) flag = CVodeWFtolerances(cv, error_weights);
     if (flag == 0) flag = CVodeSetMaxNumSteps(cv, sv->max_steps);
+    if (flag == 0 && sv->max_order > 0) flag = CVodeSetMaxOrd(cv, (int)sv->max_order);
     if (flag == 0) {
         if (integ == DCT_INTEGRATOR_ADAMS) {
             nls = SUNNonlinSol_FixedPoint(y, 0, ctx);

@@ -71,12 +71,23 @@ typedef struct dct_sim {
     double power_source_w, power_damping_w, power_road_w, power_constraint_w;
     double power_friction_w[DCT_MAX_CLUTCHES];
     double mesh_force_n[DCT_MAX_BODIES];
+    /* last evaluation, reused when CVODE asks again at the same (t, y): the root and
+       quadrature functions are evaluated at the accepted step, often where the RHS was */
+    bool cache_valid;
+    bool cache_has_ydot;
+    double cache_t;
+    double cache_y[DCT_MAX_STATE];
+    double cache_ydot[DCT_MAX_STATE];
 } dct_sim;
 
 /// Evaluates forces, clutch torques (with the lock constraints solved) and, when
 /// ydot is non-NULL, the state derivative. 0 = ok, 1 = non-finite value (CVODE retries
 /// with a smaller step), -1 = singular lock constraints.
 int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot);
+
+/// dct_dyn_eval with reuse of the previous evaluation at identical (t, y). Any direct
+/// dct_dyn_eval call invalidates the cache.
+int dct_dyn_eval_cached(dct_sim *s, double t, const double *y, double *ydot);
 
 /// Kinetic and potential energy of a state (J).
 void dct_dyn_energy(dct_sim *s, const double *y, double *kinetic_j, double *potential_j);

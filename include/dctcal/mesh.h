@@ -22,9 +22,14 @@ typedef struct dct_mesh_stiffness {
     unsigned harmonics;        ///< 0..DCT_MESH_MAX_HARMONICS terms used
     double amplitude[DCT_MESH_MAX_HARMONICS]; ///< relative to mean (k-hat of eq. 27)
     double phase_rad[DCT_MESH_MAX_HARMONICS];
+    /* Filled by dct_mesh_stiffness_init for the fast evaluator; a struct filled by hand
+       must fill these too: k = mean + sum_i sin_coeff[i]*sin((i+1)phi) + cos_coeff[i]*cos((i+1)phi). */
+    double sin_coeff_n_per_m[DCT_MESH_MAX_HARMONICS]; ///< mean*amplitude[i]*cos(phase_rad[i]), N/m
+    double cos_coeff_n_per_m[DCT_MESH_MAX_HARMONICS]; ///< mean*amplitude[i]*sin(phase_rad[i]), N/m
 } dct_mesh_stiffness;
 
 /// Contact ratio of a standard spur pair (addendum = module), from involute geometry.
+/// NaN for zero teeth, module <= 0 or an angle outside (0, 90) deg (init rejects NaN).
 double dct_mesh_contact_ratio(unsigned teeth_driver, unsigned teeth_driven, double module_mm,
                               double pressure_angle_deg);
 
@@ -43,5 +48,21 @@ double dct_mesh_stiffness_square(const dct_mesh_stiffness *k, double phi);
 /// *de_dphi (may be NULL) gets de/dphi.
 double dct_mesh_te_eval(const double *amplitude_m, const double *phase_rad, unsigned count,
                         double phi, double *de_dphi);
+
+/// Transmission error in Cartesian form, e = sum_i sin_coeff_m[i] sin((i+1)phi) + cos_coeff_m[i] cos((i+1)phi).
+typedef struct dct_mesh_te {
+    unsigned count;
+    double sin_coeff_m[DCT_MESH_MAX_HARMONICS]; ///< amplitude*cos(phase), m
+    double cos_coeff_m[DCT_MESH_MAX_HARMONICS]; ///< amplitude*sin(phase), m
+} dct_mesh_te;
+
+/// Converts amplitude/phase TE harmonics (as in dct_mesh_te_eval) to Cartesian form.
+/// count is clamped to DCT_MESH_MAX_HARMONICS.
+void dct_mesh_te_init(const double *amplitude_m, const double *phase_rad, unsigned count, dct_mesh_te *out);
+
+/// Stiffness, TE and their phase derivatives from one sin/cos of phi: the right-hand
+/// side's path (equal to dct_mesh_stiffness_eval and dct_mesh_te_eval to rounding).
+void dct_mesh_eval(const dct_mesh_stiffness *k, const dct_mesh_te *te, double phi, double *k_n_per_m,
+                   double *dk_dphi, double *e_m, double *de_dphi);
 
 #endif

@@ -4,6 +4,7 @@
 #define DCTCAL_METRICS_H
 
 #include <stdbool.h>
+#include <stddef.h>
 
 #include "dctcal/model.h"
 #include "dctcal/sim.h"
@@ -26,12 +27,32 @@ typedef struct dct_metrics {
     unsigned sensitivity_count[DCT_METRICS_SENSITIVITY_POINTS]; ///< count at each hysteresis
 } dct_metrics;
 
-/// Computes the metrics of a finished run (needs result->trace). DCT_ERR_VALUE if the
-/// model has no shift or the trace lacks the on-coming hub column.
+/// Computes the metrics of a finished run (needs result->trace) exactly as defined in
+/// docs/metrics.md. model, result and out are borrowed. Only rows on the uniform output
+/// grid (model->problem->solver.output_interval_s, origin at the first row; the first
+/// row of each grid instant) enter the trace-based metrics; event rows are skipped.
+/// `out` is always filled (NAN / 0 where undefined). Returns DCT_ERR_VALUE if the model
+/// has no shift or no problem, the hysteresis or output interval is invalid, the model
+/// has more clutches than result->friction_loss_j holds, there is no trace, or the
+/// trace lacks "time_s", the on-coming hub "<body>_speed_rpm" or the on-coming
+/// "<clutch>_slip_rpm" column.
 dct_status dct_metrics_compute(const dct_model *model, const dct_sim_result *result, dct_metrics *out);
 
-/// Standard deviation of y about its least-squares straight line in t (n >= 3), the
-/// reading of eq. (51) documented in docs/metrics.md.
+/// Standard deviation of y about its least-squares straight line in t, the reading of
+/// eq. (51) documented in docs/metrics.md: sqrt(sum r_i^2 / n), r the residuals of the
+/// line (population divisor n). Centres t and y before forming sums. Returns NAN when
+/// n < 3 (a line through two points leaves no residual to measure) or when all t are
+/// equal (no line is defined); NaN inputs propagate.
 double dct_metrics_detrended_std(const double *t, const double *y, size_t n);
+
+/// Writes the metrics of one run as a JSON object to `path` atomically (temporary file
+/// in the same directory, fsync, rename over `path`; on failure the temporary is
+/// removed and an existing `path` is left untouched). Keys are listed in
+/// docs/metrics.md ("metrics.json"); non-finite numbers are written as null, strings
+/// are JSON-escaped, a NULL string is written as null. `result` may be NULL: its fields
+/// (effective inputs, solver statistics, energy ledger, status) are then null.
+/// Returns DCT_OK or DCT_ERR_IO.
+dct_status dct_metrics_write_json(const dct_metrics *m, const dct_sim_result *r, const char *problem_name,
+                                  const char *stage, const char *fidelity, const char *path);
 
 #endif

@@ -51,9 +51,7 @@ typedef struct dct_model_mesh {
     double teeth_a, teeth_b;
     dct_mesh_stiffness stiffness;
     double damping_ns_per_m;    ///< c of eq. (24), from the mean stiffness and the torsional equivalent mass
-    unsigned te_count;
-    double te_amplitude_m[DCT_MESH_MAX_HARMONICS];
-    double te_phase_rad[DCT_MESH_MAX_HARMONICS];
+    dct_mesh_te te;             ///< static transmission error (eq. 28), Cartesian form
     double sin_phi, cos_phi;    ///< line-of-action direction in the bearing x/y plane
 } dct_model_mesh;
 

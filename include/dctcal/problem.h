@@ -245,6 +245,7 @@ typedef struct dct_solver_def {
     double output_interval_s;         ///< trace sample interval, > 0
     double end_time_s;                ///< used when the problem has no shift
     long max_steps;                   ///< per call, > 0
+    unsigned max_order;               ///< highest method order; 0 = CVODE's default (12 Adams, 5 BDF)
     double lock_stabilisation_s;      ///< time constant pulling a locked clutch's residual slip to 0
 } dct_solver_def;
 

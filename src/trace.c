@@ -1,0 +1,213 @@
+// SPDX-License-Identifier: MIT
+/// Simulation trace: a growable row-major buffer of named columns, and its CSV writer.
+#include "dctcal/trace.h"
+
+#include <assert.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+enum { TRACE_MIN_CAPACITY = 16 };
+
+dct_trace *dct_trace_create(size_t column_count, const char *const *names, size_t capacity_hint)
+{
+    assert(column_count == 0 || names != NULL);
+    dct_trace *trace = calloc(1, sizeof *trace);
+    if (trace == NULL) {
+        return NULL;
+    }
+    trace->column_count = column_count;
+    trace->names = calloc(column_count > 0 ? column_count : 1, sizeof *trace->names);
+    if (trace->names == NULL) {
+        dct_trace_destroy(trace);
+        return NULL;
+    }
+    for (size_t c = 0; c < column_count; ++c) {
+        assert(names[c] != NULL);
+        size_t len = strlen(names[c]);
+        trace->names[c] = malloc(len + 1);
+        if (trace->names[c] == NULL) {
+            dct_trace_destroy(trace);
+            return NULL;
+        }
+        memcpy(trace->names[c], names[c], len + 1);
+    }
+    size_t capacity = capacity_hint > TRACE_MIN_CAPACITY ? capacity_hint : TRACE_MIN_CAPACITY;
+    size_t width = column_count > 0 ? column_count : 1;
+    if (capacity > SIZE_MAX / sizeof(double) / width) {
+        dct_trace_destroy(trace);
+        return NULL;
+    }
+    trace->values = malloc(capacity * width * sizeof(double));
+    if (trace->values == NULL) {
+        dct_trace_destroy(trace);
+        return NULL;
+    }
+    trace->capacity = capacity;
+    return trace;
+}
+
+void dct_trace_destroy(dct_trace *trace)
+{
+    if (trace == NULL) {
+        return;
+    }
+    if (trace->names != NULL) {
+        for (size_t c = 0; c < trace->column_count; ++c) {
+            free(trace->names[c]);
+        }
+    }
+    free(trace->names);
+    free(trace->values);
+    free(trace);
+}
+
+dct_status dct_trace_append(dct_trace *trace, const double *row)
+{
+    assert(trace != NULL);
+    assert(trace->column_count == 0 || row != NULL);
+    size_t width = trace->column_count > 0 ? trace->column_count : 1;
+    if (trace->row_count == trace->capacity) {
+        /* Geometric growth keeps appends amortised O(1); the simulator sizes the
+           buffer up front, so this only runs for traces built incrementally. */
+        if (trace->capacity > SIZE_MAX / 2 / sizeof(double) / width) {
+            return DCT_ERR_NOMEM;
+        }
+        size_t capacity = trace->capacity * 2;
+        double *values = realloc(trace->values, capacity * width * sizeof(double));
+        if (values == NULL) {
+            return DCT_ERR_NOMEM;
+        }
+        trace->values = values;
+        trace->capacity = capacity;
+    }
+    if (trace->column_count > 0) {
+        memcpy(trace->values + trace->row_count * trace->column_count, row,
+               trace->column_count * sizeof(double));
+    }
+    trace->row_count++;
+    return DCT_OK;
+}
+
+int dct_trace_column(const dct_trace *trace, const char *name)
+{
+    assert(trace != NULL);
+    if (name == NULL) {
+        return -1;
+    }
+    for (size_t c = 0; c < trace->column_count; ++c) {
+        if (strcmp(trace->names[c], name) == 0) {
+            return c <= (size_t)INT_MAX ? (int)c : -1;
+        }
+    }
+    return -1;
+}
+
+double dct_trace_at(const dct_trace *trace, size_t row, size_t column)
+{
+    assert(trace != NULL);
+    assert(row < trace->row_count);
+    assert(column < trace->column_count);
+    return trace->values[row * trace->column_count + column];
+}
+
+/* ---- CSV ---------------------------------------------------------------- */
+
+/// Writes one header field, quoted per RFC 4180 only when it needs it.
+static int csv_write_name(FILE *f, const char *name)
+{
+    if (strpbrk(name, ",\"\r\n") == NULL) {
+        return fputs(name, f) < 0 ? -1 : 0;
+    }
+    if (fputc('"', f) == EOF) {
+        return -1;
+    }
+    for (const char *p = name; *p != '\0'; ++p) {
+        if (*p == '"' && fputc('"', f) == EOF) {
+            return -1;
+        }
+        if (fputc(*p, f) == EOF) {
+            return -1;
+        }
+    }
+    return fputc('"', f) == EOF ? -1 : 0;
+}
+
+static int csv_emit(FILE *f, const dct_trace *trace)
+{
+    for (size_t c = 0; c < trace->column_count; ++c) {
+        if (c > 0 && fputc(',', f) == EOF) {
+            return -1;
+        }
+        if (csv_write_name(f, trace->names[c]) != 0) {
+            return -1;
+        }
+    }
+    if (fputc('\n', f) == EOF) {
+        return -1;
+    }
+    for (size_t r = 0; r < trace->row_count; ++r) {
+        const double *row = trace->values + r * trace->column_count;
+        for (size_t c = 0; c < trace->column_count; ++c) {
+            if (fprintf(f, c > 0 ? ",%.9g" : "%.9g", row[c]) < 0) {
+                return -1;
+            }
+        }
+        if (fputc('\n', f) == EOF) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+dct_status dct_trace_write_csv(const dct_trace *trace, const char *path)
+{
+    assert(trace != NULL);
+    if (path == NULL || path[0] == '\0') {
+        return DCT_ERR_IO;
+    }
+    /* The temporary name is the target name plus a suffix, so it is in the same
+       directory (same file system): rename() is then atomic and a reader sees either
+       the old file or the complete new one, never a partial write. */
+    static const char suffix[] = ".tmp.XXXXXX";
+    size_t len = strlen(path);
+    char *tmp = malloc(len + sizeof suffix);
+    if (tmp == NULL) {
+        return DCT_ERR_IO; /* the header promises DCT_ERR_IO for every failure */
+    }
+    memcpy(tmp, path, len);
+    memcpy(tmp + len, suffix, sizeof suffix);
+
+    int fd = mkstemp(tmp);
+    if (fd < 0) {
+        free(tmp);
+        return DCT_ERR_IO;
+    }
+    /* mkstemp creates mode 0600; a trace is an ordinary result file. */
+    int failed = fchmod(fd, 0644) != 0;
+    FILE *f = failed ? NULL : fdopen(fd, "w");
+    if (f == NULL) {
+        close(fd);
+        failed = 1;
+    } else {
+        failed = csv_emit(f, trace) != 0;
+        failed = failed || fflush(f) != 0 || fsync(fileno(f)) != 0;
+        failed = (fclose(f) != 0) || failed; /* fclose also closes fd */
+    }
+    if (!failed && rename(tmp, path) != 0) {
+        failed = 1;
+    }
+    if (failed) {
+        int saved = errno;
+        unlink(tmp);
+        errno = saved;
+    }
+    free(tmp);
+    return failed ? DCT_ERR_IO : DCT_OK;
+}
