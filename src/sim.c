@@ -17,6 +17,7 @@
 #include <time.h>
 
 #include "dctcal/signal.h"
+#include "nvector_fast.h"
 #include "sim_impl.h"
 
 enum { ROOTS_PER_CLUTCH = 3 };
@@ -542,6 +543,10 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     }
     y = N_VNew_Serial(s->n_state, ctx);
     q = N_VNew_Serial(s->n_quad, ctx);
+    if (y && q) {
+        dct_nvector_use_fast_kernels(y);
+        dct_nvector_use_fast_kernels(q);
+    }
     if (!y || !q) {
         free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
         free(s);

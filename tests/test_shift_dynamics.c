@@ -113,8 +113,32 @@ static void default_shift_should_synchronise_in_time(void)
     }
 }
 
+/// Another upshift is another problem file: 2nd -> 3rd swaps the clutch roles.
+static void other_upshift_should_work_from_its_problem_file(void)
+{
+    fixture f;
+    dct_run_options opt = dct_run_options_default();
+    opt.fidelity = DCT_FIDELITY_FAST;
+    CHECK(fixture_run(&f, "problems/sedan_dct6_2to3.yaml", &opt) == DCT_OK);
+    CHECK(f.result->synchronised);
+    CHECK_NEAR(f.model->old_gear_ratio, 2.05 * 70.0 / 17.0, 1e-3);
+    CHECK_NEAR(f.model->new_gear_ratio, 39.0 / 30.0 * 70.0 / 17.0, 1e-3);
+    dct_metrics m;
+    CHECK(dct_metrics_compute(f.model, f.result, &m) == DCT_OK);
+    printf("2->3 fast: shift time %.4f s\n", m.shift_time_s);
+    CHECK(m.shift_time_s >= 0.2 && m.shift_time_s <= 1.0);
+    // Before the command the engine turns at the 2nd-gear ratio, at the end at the 3rd-gear one.
+    size_t last = f.result->trace->row_count - 1;
+    double ratio0 = fixture_col(&f, "engine_speed_rpm", 0) / fixture_col(&f, "wheels_speed_rpm", 0);
+    double ratio1 = fixture_col(&f, "engine_speed_rpm", last) / fixture_col(&f, "wheels_speed_rpm", last);
+    CHECK_NEAR(ratio0, f.model->old_gear_ratio, 0.01 * f.model->old_gear_ratio);
+    CHECK_NEAR(ratio1, f.model->new_gear_ratio, 0.05 * f.model->new_gear_ratio);
+    fixture_free(&f);
+}
+
 int main(void)
 {
+    other_upshift_should_work_from_its_problem_file();
     negative_gradient_should_self_excite();
     default_shift_should_synchronise_in_time();
     return check_report("test_shift_dynamics");

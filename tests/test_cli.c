@@ -1,0 +1,164 @@
+// SPDX-License-Identifier: MIT
+/// End-to-end checks of `dctcal simulate` as a user runs it: outputs, exit codes,
+/// error messages, and that nothing is written when a run fails.
+#include <stdbool.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "check.h"
+
+static char tmpdir[256];
+
+/// Runs a shell command, captures stderr+stdout into `out`, returns the exit code.
+static int run(const char *cmd, char *out, size_t out_size)
+{
+    char full[2048];
+    snprintf(full, sizeof full, "%s 2>&1", cmd);
+    FILE *p = popen(full, "r");
+    size_t n = p ? fread(out, 1, out_size - 1, p) : 0;
+    out[n] = '\0';
+    int rc = p ? pclose(p) : -1;
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+static bool exists(const char *dir, const char *name)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    struct stat st;
+    return stat(path, &st) == 0 && st.st_size > 0;
+}
+
+static bool read_file(const char *dir, const char *name, char *buf, size_t size)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "r");
+    if (!f) return false;
+    size_t n = fread(buf, 1, size - 1, f);
+    buf[n] = '\0';
+    fclose(f);
+    return true;
+}
+
+static void simulate_should_write_every_output(void)
+{
+    char cmd[1024], out[8192], dir[300];
+    snprintf(dir, sizeof dir, "%s/ok", tmpdir);
+    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --stage final --fidelity fast --sensor --out %s",
+             DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK_STR_CONTAINS(out, "shift time");
+    const char *files[] = {"trace.csv", "events.csv", "metrics.json", "shift.png", "sensor.csv"};
+    for (int i = 0; i < 5; ++i) {
+        CHECK(exists(dir, files[i]));
+    }
+    static char json[65536];
+    CHECK(read_file(dir, "metrics.json", json, sizeof json));
+    const char *keys[] = {"\"shift_time_s\"", "\"hub_speed_std_rpm\"", "\"stick_slip_count\"", "\"friction_loss_J\"",
+                          "\"fidelity\": \"fast\"", "\"stage\": \"final\"", "\"micro_slip_threshold_Nm\""};
+    for (int i = 0; i < 7; ++i) {
+        CHECK_STR_CONTAINS(json, keys[i]);
+    }
+    static char csv[4096];
+    CHECK(read_file(dir, "trace.csv", csv, sizeof csv));
+    CHECK_STR_CONTAINS(csv, "time_s,");
+    CHECK_STR_CONTAINS(csv, "even_torque_nm");
+    CHECK_STR_CONTAINS(csv, "odd_pressure_bar");
+    CHECK_STR_CONTAINS(csv, "even_state");
+    // A PNG starts with its signature.
+    char png[16];
+    CHECK(read_file(dir, "shift.png", png, sizeof png));
+    CHECK(png[1] == 'P' && png[2] == 'N' && png[3] == 'G');
+}
+
+static void bad_input_should_fail_cleanly(void)
+{
+    char cmd[1024], out[8192], dir[300];
+    struct stat st;
+    // A malformed problem file: exit 3, message names file and key, nothing written.
+    snprintf(dir, sizeof dir, "%s/bad1", tmpdir);
+    snprintf(cmd, sizeof cmd, "%s simulate tests/bad_problems/negative_inertia.yaml --out %s", DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "negative_inertia.yaml");
+    CHECK_STR_CONTAINS(out, "inertia_kgm2");
+    CHECK(stat(dir, &st) != 0);
+    // Out-of-range controllable: exit 2, nothing written.
+    snprintf(dir, sizeof dir, "%s/bad2", tmpdir);
+    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --rise-rate 400 --out %s", DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "rise rate 400");
+    CHECK(stat(dir, &st) != 0);
+    // NaN on the command line.
+    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --max-pressure nan --out %s", DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "--max-pressure");
+    // Unknown stage and unknown option.
+    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --stage late --out %s", DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "late");
+    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --rise 20", DCTCAL_BINARY);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "unknown option --rise");
+    CHECK(stat(dir, &st) != 0);
+    // Missing file.
+    snprintf(cmd, sizeof cmd, "%s simulate no/such/file.yaml", DCTCAL_BINARY);
+    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "no/such/file.yaml");
+}
+
+static void help_should_answer_everywhere(void)
+{
+    char cmd[512], out[8192];
+    snprintf(cmd, sizeof cmd, "%s --help", DCTCAL_BINARY);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK_STR_CONTAINS(out, "simulate");
+    snprintf(cmd, sizeof cmd, "%s simulate --help", DCTCAL_BINARY);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK_STR_CONTAINS(out, "--rise-rate");
+    snprintf(cmd, sizeof cmd, "%s frobnicate", DCTCAL_BINARY);
+    CHECK(run(cmd, out, sizeof out) == 2);
+}
+
+static void life_position_should_interpolate(void)
+{
+    char cmd[1024], out[8192], dir[300];
+    static char json[65536];
+    snprintf(dir, sizeof dir, "%s/life", tmpdir);
+    // 150 000 km is the metaphase midpoint: the friction parameters must equal metaphase's.
+    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --life-km 150000 --fidelity fast --no-plot --out %s",
+             DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK(read_file(dir, "metrics.json", json, sizeof json));
+    CHECK_STR_CONTAINS(json, "\"mu_s\": 0.125");
+    // 120 000 km lies 70 % of the way from the early (50k) to the metaphase (150k) midpoint:
+    // mu_s = 0.14 - 0.7 * (0.14 - 0.125) = 0.1295.
+    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --life-km 120000 --fidelity fast --no-plot --out %s",
+             DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK(read_file(dir, "metrics.json", json, sizeof json));
+    CHECK_STR_CONTAINS(json, "\"mu_s\": 0.1295");
+    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --life-km -5 --out %s", DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+}
+
+int main(void)
+{
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/dctcal_cli_XXXXXX");
+    if (!mkdtemp(tmpdir)) {
+        perror("mkdtemp");
+        return 2;
+    }
+    simulate_should_write_every_output();
+    bad_input_should_fail_cleanly();
+    help_should_answer_everywhere();
+    life_position_should_interpolate();
+    char cmd[300];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", tmpdir);
+    if (system(cmd) != 0) {
+        fprintf(stderr, "could not remove %s\n", tmpdir);
+    }
+    return check_report("test_cli");
+}
