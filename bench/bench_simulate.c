@@ -46,8 +46,8 @@ static dct_sim_result *run(const char *path, dct_fidelity fid, candidate c, int 
     p->solver.integrator_full = c.integrator;
     p->solver.integrator_fast = c.integrator;
     p->solver.rtol = c.rtol;
-    // Absolute tolerances scale with rtol around the problem's 1e-6 defaults.
-    double scale = c.rtol / 1e-6;
+    // Absolute tolerances scale with rtol around the problem file's own setting.
+    double scale = c.rtol / p->solver.rtol;
     p->solver.atol_angle_rad *= scale;
     p->solver.atol_speed_radps *= scale;
     p->solver.atol_displacement_m *= scale;

@@ -156,7 +156,7 @@ initial:
 solver:
   integrator_full: adams
   integrator_fast: bdf
-  rtol: 1.0e-6
+  rtol: 1.0e-5
   atol_angle_rad: 1.0e-8
   atol_speed_radps: 1.0e-6
   atol_displacement_m: 1.0e-10

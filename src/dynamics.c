@@ -28,6 +28,12 @@ static double road_force_n(const dct_vehicle_def *v, double speed_mps)
 /// Gaussian elimination with partial pivoting on an n x n system (n small). -1 if singular.
 static int solve_dense(int n, double *a, double *b)
 {
+    // A pivot this far below the largest entry means dependent rows (a locked loop):
+    // report it instead of returning huge, meaningless torques.
+    double scale = 0.0;
+    for (int i = 0; i < n * n; ++i) {
+        scale = fmax(scale, fabs(a[i]));
+    }
     for (int k = 0; k < n; ++k) {
         int piv = k;
         for (int i = k + 1; i < n; ++i) {
@@ -35,7 +41,7 @@ static int solve_dense(int n, double *a, double *b)
                 piv = i;
             }
         }
-        if (!(fabs(a[piv * n + k]) > 1e-300)) {
+        if (!(fabs(a[piv * n + k]) > 1e-12 * scale)) {
             return -1;
         }
         if (piv != k) {

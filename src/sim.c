@@ -147,7 +147,10 @@ static int roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *user)
         double tol = m->clutches[c].lock_tolerance_radps;
         gc[0] = gc[1] = gc[2] = 1.0;
         if (s->opt.friction_mode == DCT_FRICTION_REGULARISED) {
-            gc[2] = fabs(w_rel) - tol;
+            // No modes: only the on-coming clutch's entry into the slip band (synchronisation).
+            if (c == m->on_coming_clutch && s->ctl.phase != DCT_PHASE_BEFORE && s->ctl.phase != DCT_PHASE_AFTER) {
+                gc[2] = fabs(w_rel) - tol;
+            }
             continue;
         }
         switch (s->mode[c]) {
@@ -185,6 +188,7 @@ static void root_directions(const dct_sim *s, int *dir)
         int *d = dir + ROOTS_PER_CLUTCH * c;
         d[0] = d[1] = d[2] = 0;
         if (s->opt.friction_mode == DCT_FRICTION_REGULARISED) {
+            d[2] = -1;
             continue;
         }
         switch (s->mode[c]) {
@@ -237,6 +241,16 @@ static int error_weights(N_Vector yv, N_Vector wv, void *user)
         w[s->engine_torque_index] = 1.0 / (sv->rtol * fabs(y[s->engine_torque_index]) + 1e-4);
     }
     return 0;
+}
+
+/// Keeps CVODE's last error text for the failure message instead of printing it.
+static void cvode_error_handler(int error_code, const char *module, const char *function, char *msg, void *user)
+{
+    dct_sim *s = user;
+    (void)module;
+    if (error_code < 0) {
+        snprintf(s->solver_message, sizeof s->solver_message, "%s: %s", function, msg);
+    }
 }
 
 /* ---- results bookkeeping ---- */
@@ -604,7 +618,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
         free(s);
         return fail(r, DCT_ERR_SOLVER, "CVODE set-up failed at t = %g s (flag %d)", 0.0, flag);
     }
-    CVodeSetErrHandlerFn(cv, NULL, NULL);
+    CVodeSetErrHandlerFn(cv, cvode_error_handler, s);
 
     double dt_out = sv->output_interval_s;
     double t_limit = p->shift ? p->shift->settle_time_s * 4.0 + p->shift->max_shift_time_s : sv->end_time_s;
@@ -639,7 +653,9 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
         double t_ret = t;
         flag = CVode(cv, t_target, y, &t_ret, CV_NORMAL);
         if (flag < 0) {
-            st = fail(r, DCT_ERR_SOLVER, "CVODE failed at t = %.6f s (flag %d: see CVODE's return codes)", t_ret, flag);
+            st = fail(r, DCT_ERR_SOLVER, "CVODE failed at t = %.6f s (flag %d)", t_ret, flag);
+            size_t used = strlen(r->message);
+            snprintf(r->message + used, sizeof r->message - used, ": %s", s->solver_message);
             break;
         }
         t = t_ret;

@@ -56,6 +56,7 @@ typedef struct dct_sim {
     dct_friction_params friction[DCT_MAX_CLUTCHES];
     int mode[DCT_MAX_CLUTCHES];        ///< dct_clutch_mode
     dct_controller ctl;
+    char solver_message[256];          ///< CVODE's last error text
     /* outputs of dct_dyn_eval (scratch, overwritten each call) */
     double torque[DCT_MAX_BODIES];
     double accel[DCT_MAX_BODIES];
