@@ -162,6 +162,14 @@ dct_status dct_metrics_compute(const dct_model *model, const dct_sim_result *res
     }
     out->hysteresis_radps = hysteresis;
     out->stick_slip_count = count_episodes(result, hysteresis);
+    // Smooth surrogate for the optimisers: each episode counts p^2/(p^2 + h^2), so an
+    // episode that appears with a tiny peak adds almost nothing (continuous in the inputs).
+    double h = hysteresis > 0.0 ? hysteresis : 1.0;
+    out->stick_slip_soft = 0.0;
+    for (size_t e = 0; e < result->episode_count; ++e) {
+        double pk = result->episodes[e].peak_slip_radps;
+        out->stick_slip_soft += pk * pk / (pk * pk + h * h);
+    }
 
     if (model->on_coming_clutch < 0 || model->on_coming_clutch >= model->clutch_count) {
         return DCT_ERR_VALUE;
@@ -372,6 +380,7 @@ static int json_emit(FILE *f, const json_ctx *c)
     jw_num(&w, "shift_time_s", m->shift_time_s);
     jw_num(&w, "hub_speed_std_rpm", m->hub_speed_std_rpm);
     jw_long(&w, "stick_slip_count", m->stick_slip_count, 1);
+    jw_num(&w, "stick_slip_soft", m->stick_slip_soft);
     jw_num(&w, "stick_slip_hysteresis_radps", m->hysteresis_radps);
     jw_long(&w, "raw_lock_to_slip", m->raw_lock_to_slip, 1);
     jw_open(&w, "stick_slip_sensitivity", '[');
