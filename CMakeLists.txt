@@ -41,11 +41,18 @@ target_link_libraries(dctcal_lib PUBLIC SUNDIALS::cvodes SUNDIALS::nvecserial
                       PkgConfig::NLOPT PkgConfig::IPOPT PkgConfig::SQLITE Threads::Threads m)
 target_compile_definitions(dctcal_lib PRIVATE _POSIX_C_SOURCE=200809L)
 
+# The source revision goes into the calibration tables' provenance.
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                OUTPUT_VARIABLE DCTCAL_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT DCTCAL_GIT_REVISION)
+  set(DCTCAL_GIT_REVISION unknown)
+endif()
+
 file(GLOB DCTCAL_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.c)
 add_executable(dctcal ${DCTCAL_CLI_SOURCES})
 target_link_libraries(dctcal PRIVATE dctcal_lib)
 target_include_directories(dctcal PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_compile_definitions(dctcal PRIVATE _POSIX_C_SOURCE=200809L)
+target_compile_definitions(dctcal PRIVATE _POSIX_C_SOURCE=200809L DCTCAL_GIT_REVISION="${DCTCAL_GIT_REVISION}")
 
 option(DCTCAL_BENCH "Build the benchmarks in bench/" ON)
 if(DCTCAL_BENCH)

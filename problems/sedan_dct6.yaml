@@ -170,3 +170,32 @@ metrics:
   sensor_sample_hz: 500
   sensor_cutoff_hz: 150
   engagements_per_km: 4.805     # 58 even-clutch engagements per 12.07 km UDDS cycle
+
+# Calibration run (docs/problem-format.md#calibration). Every value here is the default,
+# written out so the file documents the run; problems without the section get the same.
+calibration:
+  # cost = sum of weight * metric / reference (dimensionless)
+  weights:
+    hub_speed_std: 0.4          # on-coming hub speed oscillation
+    stick_slip: 0.2
+    friction_loss: 0.2
+    shift_time: 0.2
+  reference:                    # a metric equal to its reference contributes its weight
+    hub_speed_std_rpm: 150
+    stick_slip_count: 5
+    friction_loss_J: 3000
+    shift_time_s: 0.4
+  limits:                       # a calibration beyond either limit is infeasible
+    max_friction_loss_J: 6000
+    max_shift_time_s: 0.8       # <= shift.max_shift_time_s
+  dense_grid: [25, 25]          # "grid" method: rise rate x max pressure points
+  # clutch life at which a calibration is searched: one table row each
+  life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]
+  method: nlopt                 # grid, ipopt, nlopt or nlopt:<NLopt algorithm>
+  fidelity: fast                # fast: no bearing DOFs; full: every DOF
+  max_evaluations: 60           # simulations per life point
+  time_limit_s: 900             # wall time per life point
+  seed: 20201
+  stick_slip_soft_scale_radps: 1.0  # = metrics.stick_slip_hysteresis_radps
+  failure_penalty: 100          # cost of a simulation that fails or does not synchronise
+  table_prefix: DCT             # start of every table and label name

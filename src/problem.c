@@ -49,6 +49,11 @@ enum {
     PP_MAX_DEPTH = 16,
     LOG_LINES = 24,
     LOG_LINE_CAP = 256,
+    CALIBRATION_MIN_LIFE_POINTS = 7,
+    CALIBRATION_MIN_GRID = 2,
+    CALIBRATION_MAX_GRID = 201,
+    CALIBRATION_MIN_EVALUATIONS = 4,
+    CALIBRATION_MAX_EVALUATIONS = 100000,
 };
 
 /* ------------------------------------------------------------------------------ */
@@ -77,6 +82,10 @@ static const cyaml_strval_t integrator_strings[] = {
     {"adams", DCT_INTEGRATOR_ADAMS},
     {"bdf", DCT_INTEGRATOR_BDF},
 };
+static const cyaml_strval_t calibration_fidelity_strings[] = {
+    {"fast", DCT_CALIB_FIDELITY_FAST},
+    {"full", DCT_CALIB_FIDELITY_FULL},
+};
 
 #define REQ CYAML_FLAG_DEFAULT
 #define OPT CYAML_FLAG_OPTIONAL
@@ -88,6 +97,7 @@ static const cyaml_strval_t integrator_strings[] = {
     CYAML_FIELD_ENUM(key, (flags) | CYAML_FLAG_STRICT, type, member, strings, CYAML_ARRAY_LEN(strings))
 
 static const cyaml_schema_value_t double_entry = {CYAML_VALUE_FLOAT(CYAML_FLAG_DEFAULT, double)};
+static const cyaml_schema_value_t uint_entry = {CYAML_VALUE_UINT(CYAML_FLAG_DEFAULT, unsigned)};
 
 static const cyaml_schema_field_t signal_fields[] = {
     ENUM_FIELD("kind", REQ, dct_signal_def, kind, signal_kind_strings),
@@ -305,6 +315,49 @@ static const cyaml_schema_field_t metrics_fields[] = {
     CYAML_FIELD_END,
 };
 
+static const cyaml_schema_field_t calibration_weights_fields[] = {
+    CYAML_FIELD_FLOAT("hub_speed_std", OPT, dct_calibration_weights, hub_speed_std),
+    CYAML_FIELD_FLOAT("stick_slip", OPT, dct_calibration_weights, stick_slip),
+    CYAML_FIELD_FLOAT("friction_loss", OPT, dct_calibration_weights, friction_loss),
+    CYAML_FIELD_FLOAT("shift_time", OPT, dct_calibration_weights, shift_time),
+    CYAML_FIELD_END,
+};
+
+static const cyaml_schema_field_t calibration_reference_fields[] = {
+    CYAML_FIELD_FLOAT("hub_speed_std_rpm", OPT, dct_calibration_reference, hub_speed_std_rpm),
+    CYAML_FIELD_FLOAT("stick_slip_count", OPT, dct_calibration_reference, stick_slip_count),
+    CYAML_FIELD_FLOAT("friction_loss_J", OPT, dct_calibration_reference, friction_loss_J),
+    CYAML_FIELD_FLOAT("shift_time_s", OPT, dct_calibration_reference, shift_time_s),
+    CYAML_FIELD_END,
+};
+
+static const cyaml_schema_field_t calibration_limits_fields[] = {
+    CYAML_FIELD_FLOAT("max_friction_loss_J", OPT, dct_calibration_limits, max_friction_loss_J),
+    CYAML_FIELD_FLOAT("max_shift_time_s", OPT, dct_calibration_limits, max_shift_time_s),
+    CYAML_FIELD_END,
+};
+
+// Strings and arrays are inline (no CYAML_FLAG_POINTER), so the defaults of an absent
+// section are plain copies and dct_problem_free has nothing extra to free.
+static const cyaml_schema_field_t calibration_fields[] = {
+    CYAML_FIELD_MAPPING("weights", OPT, dct_calibration_def, weights, calibration_weights_fields),
+    CYAML_FIELD_MAPPING("reference", OPT, dct_calibration_def, reference, calibration_reference_fields),
+    CYAML_FIELD_MAPPING("limits", OPT, dct_calibration_def, limits, calibration_limits_fields),
+    CYAML_FIELD_SEQUENCE_COUNT("dense_grid", OPT, dct_calibration_def, dense_grid, dense_grid_count, &uint_entry,
+                               2, 2),
+    CYAML_FIELD_SEQUENCE_COUNT("life_points_km", OPT, dct_calibration_def, life_points_km, life_point_count,
+                               &double_entry, CALIBRATION_MIN_LIFE_POINTS, DCT_CALIBRATION_MAX_LIFE_POINTS),
+    CYAML_FIELD_STRING("method", OPT, dct_calibration_def, method, 1),
+    ENUM_FIELD("fidelity", OPT, dct_calibration_def, fidelity, calibration_fidelity_strings),
+    CYAML_FIELD_UINT("max_evaluations", OPT, dct_calibration_def, max_evaluations),
+    CYAML_FIELD_FLOAT("time_limit_s", OPT, dct_calibration_def, time_limit_s),
+    CYAML_FIELD_UINT("seed", OPT, dct_calibration_def, seed),
+    CYAML_FIELD_FLOAT("stick_slip_soft_scale_radps", OPT, dct_calibration_def, stick_slip_soft_scale_radps),
+    CYAML_FIELD_FLOAT("failure_penalty", OPT, dct_calibration_def, failure_penalty),
+    CYAML_FIELD_STRING("table_prefix", OPT, dct_calibration_def, table_prefix, 1),
+    CYAML_FIELD_END,
+};
+
 static const cyaml_schema_field_t problem_fields[] = {
     NAME_FIELD("name", REQ, dct_problem, name),
     CYAML_FIELD_STRING_PTR("description", OPT, dct_problem, description, 0, TEXT_MAX_BYTES),
@@ -326,6 +379,7 @@ static const cyaml_schema_field_t problem_fields[] = {
     CYAML_FIELD_MAPPING("initial", OPT, dct_problem, initial, initial_fields),
     CYAML_FIELD_MAPPING("solver", OPT, dct_problem, solver, solver_fields),
     CYAML_FIELD_MAPPING("metrics", OPT, dct_problem, metrics, metrics_fields),
+    CYAML_FIELD_MAPPING("calibration", OPT, dct_problem, calibration, calibration_fields),
     CYAML_FIELD_END,
 };
 static const cyaml_schema_value_t problem_schema = {
@@ -1309,6 +1363,98 @@ static void default_range(dct_control_range *r, const key_map *km, const char *p
     }
 }
 
+/// Life axis of the calibration tables when the file gives none: every 50 000 km up
+/// to 300 000 km, the end of the last friction stage of the reference problem.
+static const double default_life_points_km[] = {0.0, 50000.0, 100000.0, 150000.0, 200000.0, 250000.0, 300000.0};
+
+/// Defaults of the calibration section, key by key: a partial section keeps the
+/// defaults of the keys it leaves out. Runs after the metrics and shift defaults,
+/// because two defaults derive from them.
+static void default_calibration(dct_problem *p, const key_map *km)
+{
+    dct_calibration_def *c = &p->calibration;
+    c->present = km_has(km, "calibration");
+
+    dct_calibration_weights *w = &c->weights;
+    if (!km_has(km, "calibration.weights.hub_speed_std")) {
+        w->hub_speed_std = 0.4;
+    }
+    if (!km_has(km, "calibration.weights.stick_slip")) {
+        w->stick_slip = 0.2;
+    }
+    if (!km_has(km, "calibration.weights.friction_loss")) {
+        w->friction_loss = 0.2;
+    }
+    if (!km_has(km, "calibration.weights.shift_time")) {
+        w->shift_time = 0.2;
+    }
+
+    dct_calibration_reference *r = &c->reference;
+    if (!km_has(km, "calibration.reference.hub_speed_std_rpm")) {
+        r->hub_speed_std_rpm = 150.0;
+    }
+    if (!km_has(km, "calibration.reference.stick_slip_count")) {
+        r->stick_slip_count = 5.0;
+    }
+    if (!km_has(km, "calibration.reference.friction_loss_J")) {
+        r->friction_loss_J = 3000.0;
+    }
+    if (!km_has(km, "calibration.reference.shift_time_s")) {
+        r->shift_time_s = 0.4;
+    }
+
+    dct_calibration_limits *l = &c->limits;
+    if (!km_has(km, "calibration.limits.max_friction_loss_J")) {
+        l->max_friction_loss_J = 6000.0;
+    }
+    if (!km_has(km, "calibration.limits.max_shift_time_s")) {
+        // A default must not make a valid file invalid: a shift that gives up before
+        // 0.8 s caps the limit at its own give-up time.
+        l->max_shift_time_s = 0.8;
+        if (p->shift != NULL && p->shift->max_shift_time_s < l->max_shift_time_s) {
+            l->max_shift_time_s = p->shift->max_shift_time_s;
+        }
+    }
+
+    if (!km_has(km, "calibration.dense_grid")) {
+        c->dense_grid[0] = 25;
+        c->dense_grid[1] = 25;
+        c->dense_grid_count = 2;
+    }
+    if (!km_has(km, "calibration.life_points_km")) {
+        enum { N = sizeof default_life_points_km / sizeof default_life_points_km[0] };
+        static_assert(N <= DCT_CALIBRATION_MAX_LIFE_POINTS, "default life axis fits the inline array");
+        memcpy(c->life_points_km, default_life_points_km, sizeof default_life_points_km);
+        c->life_point_count = N;
+    }
+    if (!km_has(km, "calibration.method")) {
+        snprintf(c->method, sizeof c->method, "%s", "nlopt");
+    }
+    if (!km_has(km, "calibration.fidelity")) {
+        c->fidelity = DCT_CALIB_FIDELITY_FAST;
+    }
+    if (!km_has(km, "calibration.max_evaluations")) {
+        c->max_evaluations = 60;
+    }
+    if (!km_has(km, "calibration.time_limit_s")) {
+        c->time_limit_s = 900.0;
+    }
+    if (!km_has(km, "calibration.seed")) {
+        c->seed = 20201ul;
+    }
+    if (!km_has(km, "calibration.stick_slip_soft_scale_radps")) {
+        // The soft count of the smooth cost uses the same slip scale as the hard count.
+        double h = p->metrics.stick_slip_hysteresis_radps;
+        c->stick_slip_soft_scale_radps = h != 0.0 ? h : 1.0;
+    }
+    if (!km_has(km, "calibration.failure_penalty")) {
+        c->failure_penalty = 100.0;
+    }
+    if (!km_has(km, "calibration.table_prefix")) {
+        snprintf(c->table_prefix, sizeof c->table_prefix, "%s", "DCT");
+    }
+}
+
 /// Fills optional keys the file did not give (docs/problem-format.md lists them).
 /// libcyaml leaves absent keys zero, so only non-zero defaults are written here.
 static void apply_defaults(dct_problem *p, const key_map *km)
@@ -1428,6 +1574,7 @@ static void apply_defaults(dct_problem *p, const key_map *km)
     if (!km_has(km, "metrics.engagements_per_km")) {
         mt->engagements_per_km = 4.805;
     }
+    default_calibration(p, km);
 }
 
 /* ------------------------------------------------------------------------------ */
@@ -2068,6 +2215,120 @@ static dct_status v_initial_solver_metrics(vctx *v, const dct_problem *p)
     return DCT_OK;
 }
 
+static bool ascii_letter(char c)
+{
+    return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z');
+}
+
+/// [A-Za-z][A-Za-z0-9_]*: the prefix starts C-identifier-like names in DCM and CDFX files.
+static bool table_prefix_ok(const char *s)
+{
+    if (!ascii_letter(s[0])) {
+        return false;
+    }
+    for (const char *c = s + 1; *c != '\0'; ++c) {
+        if (!ascii_letter(*c) && !is_digit(*c) && *c != '_') {
+            return false;
+        }
+    }
+    return true;
+}
+
+/// Only the method family is checked here; the NLopt algorithm after "nlopt:" is
+/// checked by the search module, which knows NLopt's names.
+static bool calibration_method_ok(const char *m)
+{
+    static const char nlopt_prefix[] = "nlopt:";
+    return strcmp(m, "grid") == 0 || strcmp(m, "grid:levels") == 0 || strcmp(m, "ipopt") == 0 || strcmp(m, "nlopt") == 0 ||
+           (strncmp(m, nlopt_prefix, sizeof nlopt_prefix - 1) == 0 && m[sizeof nlopt_prefix - 1] != '\0');
+}
+
+static dct_status v_calibration(vctx *v, const dct_problem *p)
+{
+    const dct_calibration_def *c = &p->calibration;
+
+    const dct_calibration_weights *w = &c->weights;
+    v_base(v, "calibration.weights");
+    TRY(v_nonneg(v, "hub_speed_std", w->hub_speed_std));
+    TRY(v_nonneg(v, "stick_slip", w->stick_slip));
+    TRY(v_nonneg(v, "friction_loss", w->friction_loss));
+    TRY(v_nonneg(v, "shift_time", w->shift_time));
+    if (w->hub_speed_std == 0.0 && w->stick_slip == 0.0 && w->friction_loss == 0.0 && w->shift_time == 0.0) {
+        return v_fail(v, DCT_ERR_VALUE, "", NULL,
+                      "at least one weight > 0 (hub_speed_std, stick_slip, friction_loss and shift_time are all 0)");
+    }
+
+    const dct_calibration_reference *r = &c->reference;
+    v_base(v, "calibration.reference");
+    TRY(v_positive(v, "hub_speed_std_rpm", r->hub_speed_std_rpm));
+    TRY(v_positive(v, "stick_slip_count", r->stick_slip_count));
+    TRY(v_positive(v, "friction_loss_J", r->friction_loss_J));
+    TRY(v_positive(v, "shift_time_s", r->shift_time_s));
+
+    const dct_calibration_limits *l = &c->limits;
+    v_base(v, "calibration.limits");
+    TRY(v_positive(v, "max_friction_loss_J", l->max_friction_loss_J));
+    if (p->shift != NULL) {
+        // A limit above the simulator's give-up time could never be tested.
+        TRY(v_range_note(v, "max_shift_time_s", l->max_shift_time_s, B_OPEN, 0.0, B_CLOSED,
+                         p->shift->max_shift_time_s, "at most shift.max_shift_time_s"));
+    } else {
+        TRY(v_positive(v, "max_shift_time_s", l->max_shift_time_s));
+    }
+
+    v_base(v, "calibration");
+    if (c->dense_grid_count != 2) { // the schema asks for exactly 2; a second guard
+        return v_fail(v, DCT_ERR_VALUE, "dense_grid", NULL, "exactly 2 entries [N, M]");
+    }
+    for (unsigned k = 0; k < 2; ++k) {
+        if (c->dense_grid[k] < CALIBRATION_MIN_GRID || c->dense_grid[k] > CALIBRATION_MAX_GRID) {
+            char field[32], shown[32];
+            snprintf(field, sizeof field, "dense_grid[%u]", k);
+            snprintf(shown, sizeof shown, "%u (default)", c->dense_grid[k]);
+            return v_fail(v, DCT_ERR_VALUE, field, shown, "a value in [%d, %d] (grid points along %s)",
+                          CALIBRATION_MIN_GRID, CALIBRATION_MAX_GRID, k == 0 ? "the rise rate" : "the max pressure");
+        }
+    }
+
+    unsigned n = c->life_point_count;
+    if (n < CALIBRATION_MIN_LIFE_POINTS || n > DCT_CALIBRATION_MAX_LIFE_POINTS) { // the schema checks it first
+        char shown[48];
+        snprintf(shown, sizeof shown, "%u values", n);
+        return v_fail(v, DCT_ERR_VALUE, "life_points_km", shown, "%d to %d values", CALIBRATION_MIN_LIFE_POINTS,
+                      DCT_CALIBRATION_MAX_LIFE_POINTS);
+    }
+    if (c->life_points_km[0] != 0.0) {
+        return v_fail(v, DCT_ERR_VALUE, "life_points_km[0]", NULL, "0 (the life axis starts with a new clutch)");
+    }
+    TRY(v_axis(v, "life_points_km", c->life_points_km, n, true, B_CLOSED, 0.0, B_NONE, 0.0));
+    if (c->life_points_km[n - 1] < 300000.0) {
+        char field[48];
+        snprintf(field, sizeof field, "life_points_km[%u]", n - 1);
+        return v_fail(v, DCT_ERR_VALUE, field, NULL, ">= 300000 (the life axis must reach the end of clutch life)");
+    }
+
+    if (!calibration_method_ok(c->method)) {
+        bool empty_suffix = strcmp(c->method, "nlopt:") == 0;
+        return v_fail(v, DCT_ERR_VALUE, "method", c->method, "%s",
+                      empty_suffix ? "an NLopt algorithm name after 'nlopt:', e.g. nlopt:LN_BOBYQA"
+                                   : "one of grid, grid:levels, ipopt, nlopt or nlopt:<NLopt algorithm name>");
+    }
+    if (c->max_evaluations < CALIBRATION_MIN_EVALUATIONS || c->max_evaluations > CALIBRATION_MAX_EVALUATIONS) {
+        char shown[32];
+        snprintf(shown, sizeof shown, "%u (default)", c->max_evaluations);
+        return v_fail(v, DCT_ERR_VALUE, "max_evaluations", shown, "a value in [%d, %d]", CALIBRATION_MIN_EVALUATIONS,
+                      CALIBRATION_MAX_EVALUATIONS);
+    }
+    TRY(v_positive(v, "time_limit_s", c->time_limit_s));
+    TRY(v_positive(v, "stick_slip_soft_scale_radps", c->stick_slip_soft_scale_radps));
+    TRY(v_positive(v, "failure_penalty", c->failure_penalty));
+    if (!table_prefix_ok(c->table_prefix)) {
+        return v_fail(v, DCT_ERR_VALUE, "table_prefix", c->table_prefix,
+                      "a name matching [A-Za-z][A-Za-z0-9_]* (it starts every table and label name)");
+    }
+    return DCT_OK;
+}
+
 static dct_status validate(vctx *v, dct_problem *p)
 {
     TRY(v_bodies(v, p));
@@ -2080,6 +2341,7 @@ static dct_status validate(vctx *v, dct_problem *p)
     TRY(v_vehicle(v, p));
     TRY(v_shift(v, p));
     TRY(v_initial_solver_metrics(v, p));
+    TRY(v_calibration(v, p));
     return DCT_OK;
 }
 

@@ -392,7 +392,8 @@ const char *dct_search_phase_name(dct_search_phase phase)
 
 const char *dct_search_stop_reason_name(dct_search_stop_reason reason)
 {
-    static const char *const names[DCT_SEARCH_STOP_REASON_COUNT] = {"method", "budget", "wall_time", "error"};
+    static const char *const names[DCT_SEARCH_STOP_REASON_COUNT] = {"method", "budget", "wall_time", "error",
+                                                                         "interrupted"};
     return (unsigned)reason < DCT_SEARCH_STOP_REASON_COUNT ? names[reason] : "unknown";
 }
 

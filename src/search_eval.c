@@ -232,6 +232,10 @@ bool dct_search_ctx_request(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM],
     } else {
         if (ctx->stopped)
             return false;
+        if (ctx->problem->interrupt && *ctx->problem->interrupt) {
+            dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_INTERRUPTED);
+            return false;
+        }
         if (r->n_evals >= ctx->max_evals) {
             dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_BUDGET);
             return false;

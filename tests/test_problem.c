@@ -14,6 +14,8 @@
 
 static const char *const bad_dir = "tests/bad_problems";
 
+static void check_failed_load(const char *path, dct_problem *p, const dct_problem_error *err);
+
 /// A path in /tmp unique to this process, for files written at test time.
 static void tmp_path(char *out, size_t cap, const char *tag)
 {
@@ -321,6 +323,268 @@ static void problem_should_apply_documented_defaults(void)
     dct_problem_free(p);
 }
 
+/// The documented calibration defaults, field by field (docs/problem-format.md#calibration).
+/// Two defaults derive from other sections, so the caller gives them: the soft stick-slip
+/// scale (metrics.stick_slip_hysteresis_radps) and the shift-time limit (capped by the shift).
+static void check_calibration_defaults(const dct_calibration_def *c, double soft_scale_radps,
+                                       double max_shift_time_s)
+{
+    CHECK_NEAR(c->weights.hub_speed_std, 0.4, 0.0);
+    CHECK_NEAR(c->weights.stick_slip, 0.2, 0.0);
+    CHECK_NEAR(c->weights.friction_loss, 0.2, 0.0);
+    CHECK_NEAR(c->weights.shift_time, 0.2, 0.0);
+    CHECK_NEAR(c->reference.hub_speed_std_rpm, 150.0, 0.0);
+    CHECK_NEAR(c->reference.stick_slip_count, 5.0, 0.0);
+    CHECK_NEAR(c->reference.friction_loss_J, 3000.0, 0.0);
+    CHECK_NEAR(c->reference.shift_time_s, 0.4, 0.0);
+    CHECK_NEAR(c->limits.max_friction_loss_J, 6000.0, 0.0);
+    CHECK_NEAR(c->limits.max_shift_time_s, max_shift_time_s, 0.0);
+    CHECK(c->dense_grid_count == 2 && c->dense_grid[0] == 25 && c->dense_grid[1] == 25);
+    static const double life_km[] = {0.0, 50000.0, 100000.0, 150000.0, 200000.0, 250000.0, 300000.0};
+    CHECK(c->life_point_count == 7);
+    for (unsigned k = 0; k < 7 && k < c->life_point_count; ++k) {
+        CHECK_NEAR(c->life_points_km[k], life_km[k], 0.0);
+    }
+    CHECK(strcmp(c->method, "nlopt") == 0);
+    CHECK(c->fidelity == DCT_CALIB_FIDELITY_FAST);
+    CHECK(c->max_evaluations == 60);
+    CHECK_NEAR(c->time_limit_s, 900.0, 0.0);
+    CHECK(c->seed == 20201ul);
+    CHECK_NEAR(c->stick_slip_soft_scale_radps, soft_scale_radps, 0.0);
+    CHECK_NEAR(c->failure_penalty, 100.0, 0.0);
+    CHECK(strcmp(c->table_prefix, "DCT") == 0);
+}
+
+static void problem_should_load_calibration_of_sedan_dct6(void)
+{
+    dct_problem *p = NULL;
+    dct_problem_error err = {{0}};
+    dct_status st = dct_problem_load("problems/sedan_dct6.yaml", &p, &err);
+    CHECK(st == DCT_OK);
+    if (st != DCT_OK) {
+        fprintf(stderr, "%s\n", err.message);
+        return;
+    }
+    // The file writes every key out, with the value of its default.
+    CHECK(p->calibration.present);
+    check_calibration_defaults(&p->calibration, 1.0, 0.8);
+
+    // The 2->3 file has no section: the defaults give the very same calibration.
+    dct_problem *q = NULL;
+    st = dct_problem_load("problems/sedan_dct6_2to3.yaml", &q, &err);
+    CHECK(st == DCT_OK);
+    if (st == DCT_OK) {
+        CHECK(!q->calibration.present);
+        check_calibration_defaults(&q->calibration, 1.0, 0.8);
+        dct_calibration_def a = p->calibration, b = q->calibration;
+        a.present = b.present = false;
+        CHECK(memcmp(&a, &b, sizeof a) == 0); // inline arrays and strings: no pointers to compare
+        dct_problem_free(q);
+    } else {
+        fprintf(stderr, "%s\n", err.message);
+    }
+    dct_problem_free(p);
+}
+
+static void problem_without_calibration_should_get_the_defaults(void)
+{
+    dct_problem *p = NULL;
+    dct_problem_error err = {{0}};
+    dct_status st = load_text("calib_absent", minimal_with_defaults, &p, &err);
+    CHECK(st == DCT_OK);
+    if (st == DCT_OK) {
+        CHECK(!p->calibration.present);
+        check_calibration_defaults(&p->calibration, 1.0, 0.8);
+        dct_problem_free(p);
+    } else {
+        fprintf(stderr, "%s\n", err.message);
+    }
+    // No shift at all: the shift-time limit keeps its plain default.
+    st = dct_problem_load("problems/coupled_clutches.yaml", &p, &err);
+    CHECK(st == DCT_OK);
+    if (st == DCT_OK) {
+        CHECK(!p->calibration.present);
+        check_calibration_defaults(&p->calibration, 1.0, 0.8);
+        dct_problem_free(p);
+    }
+    // An empty section is present and all defaults.
+    static char text[sizeof minimal_with_defaults + 1024];
+    snprintf(text, sizeof text, "%scalibration: {}\n", minimal_with_defaults);
+    st = load_text("calib_empty", text, &p, &err);
+    CHECK(st == DCT_OK);
+    if (st == DCT_OK) {
+        CHECK(p->calibration.present);
+        check_calibration_defaults(&p->calibration, 1.0, 0.8);
+        dct_problem_free(p);
+    } else {
+        fprintf(stderr, "%s\n", err.message);
+    }
+}
+
+/// Two defaults derive from other sections: the soft stick-slip scale from the metric's
+/// hysteresis (1.0 when that is 0), the shift-time limit from the shift's give-up time.
+static void calibration_defaults_should_follow_metrics_and_shift(void)
+{
+    static char text[sizeof minimal_with_defaults + 1024];
+    dct_problem *p = NULL;
+    dct_problem_error err = {{0}};
+    snprintf(text, sizeof text, "%s  max_shift_time_s: 0.615\nmetrics: {stick_slip_hysteresis_radps: 2.385}\n",
+             minimal_with_defaults);
+    dct_status st = load_text("calib_derived", text, &p, &err);
+    CHECK(st == DCT_OK);
+    if (st == DCT_OK) {
+        check_calibration_defaults(&p->calibration, 2.385, 0.615);
+        dct_problem_free(p);
+    } else {
+        fprintf(stderr, "%s\n", err.message);
+    }
+    snprintf(text, sizeof text, "%smetrics: {stick_slip_hysteresis_radps: 0}\n", minimal_with_defaults);
+    st = load_text("calib_hyst0", text, &p, &err);
+    CHECK(st == DCT_OK);
+    if (st == DCT_OK) {
+        check_calibration_defaults(&p->calibration, 1.0, 0.8);
+        dct_problem_free(p);
+    } else {
+        fprintf(stderr, "%s\n", err.message);
+    }
+}
+
+/// A partial section keeps the defaults of the keys it leaves out; given values win,
+/// including the extremes of their ranges.
+static void calibration_should_keep_given_values_and_default_the_rest(void)
+{
+    static char text[sizeof minimal_with_defaults + 2048];
+    snprintf(text, sizeof text,
+             "%scalibration:\n"
+             "  weights: {hub_speed_std: 0, shift_time: 0.385}\n"
+             "  reference: {friction_loss_J: 2718.5}\n"
+             "  limits: {max_shift_time_s: 2.0}\n"
+             "  dense_grid: [2, 201]\n"
+             "  life_points_km: [0, 12500, 37500, 87500, 150000, 225000, 262500, 312500.5]\n"
+             "  method: nlopt:LN_BOBYQA\n"
+             "  fidelity: full\n"
+             "  max_evaluations: 100000\n"
+             "  time_limit_s: 0.25\n"
+             "  seed: 18446744073709551615\n"
+             "  stick_slip_soft_scale_radps: 0.0625\n"
+             "  failure_penalty: 37.5\n"
+             "  table_prefix: Dq250_K2_%s\n",
+             minimal_with_defaults, "abcdefghijklmnopqrstuv"); // 31 bytes in all, the most allowed
+    dct_problem *p = NULL;
+    dct_problem_error err = {{0}};
+    dct_status st = load_text("calib_given", text, &p, &err);
+    CHECK(st == DCT_OK);
+    if (st != DCT_OK) {
+        fprintf(stderr, "%s\n", err.message);
+        return;
+    }
+    const dct_calibration_def *c = &p->calibration;
+    CHECK(c->present);
+    CHECK_NEAR(c->weights.hub_speed_std, 0.0, 0.0); // given 0 is kept
+    CHECK_NEAR(c->weights.stick_slip, 0.2, 0.0);    // default
+    CHECK_NEAR(c->weights.friction_loss, 0.2, 0.0); // default
+    CHECK_NEAR(c->weights.shift_time, 0.385, 0.0);
+    CHECK_NEAR(c->reference.hub_speed_std_rpm, 150.0, 0.0);
+    CHECK_NEAR(c->reference.friction_loss_J, 2718.5, 0.0);
+    CHECK_NEAR(c->limits.max_friction_loss_J, 6000.0, 0.0);
+    CHECK_NEAR(c->limits.max_shift_time_s, 2.0, 0.0); // = shift.max_shift_time_s, allowed
+    CHECK(c->dense_grid_count == 2 && c->dense_grid[0] == 2 && c->dense_grid[1] == 201);
+    CHECK(c->life_point_count == 8);
+    CHECK_NEAR(c->life_points_km[7], 312500.5, 0.0);
+    CHECK(strcmp(c->method, "nlopt:LN_BOBYQA") == 0);
+    CHECK(c->fidelity == DCT_CALIB_FIDELITY_FULL);
+    CHECK(c->max_evaluations == 100000);
+    CHECK_NEAR(c->time_limit_s, 0.25, 0.0);
+    CHECK(c->seed == 18446744073709551615ul);
+    CHECK_NEAR(c->stick_slip_soft_scale_radps, 0.0625, 0.0);
+    CHECK_NEAR(c->failure_penalty, 37.5, 0.0);
+    CHECK(strcmp(c->table_prefix, "Dq250_K2_abcdefghijklmnopqrstuv") == 0 && strlen(c->table_prefix) == 31);
+    dct_problem_free(p);
+
+    // The other method families, and the edges of the integer ranges.
+    static const char *const accepted[] = {
+        "method: grid", "method: ipopt", "method: nlopt", "max_evaluations: 4", "seed: 0", "table_prefix: x",
+    };
+    for (size_t i = 0; i < sizeof accepted / sizeof accepted[0]; ++i) {
+        snprintf(text, sizeof text, "%scalibration: {%s}\n", minimal_with_defaults, accepted[i]);
+        st = load_text("calib_accept", text, &p, &err);
+        if (st != DCT_OK) {
+            fprintf(stderr, "%s: %s\n", accepted[i], err.message);
+        }
+        CHECK(st == DCT_OK);
+        dct_problem_free(p);
+    }
+}
+
+/// Errors of the section that the corpus does not cover: each names the key and the value.
+static void calibration_should_reject_bad_values(void)
+{
+    static const struct {
+        const char *section;
+        dct_status status;
+        const char *message;
+    } cases[] = {
+        {"{seed: 18446744073709551616}", DCT_ERR_VALUE, "key 'calibration.seed': value '18446744073709551616'"},
+        {"{seed: -1}", DCT_ERR_VALUE, "key 'calibration.seed': value '-1': expected a non-negative integer"},
+        {"{fidelity: medium}", DCT_ERR_VALUE, "key 'calibration.fidelity': value 'medium': expected one of fast, full"},
+        {"{max_evaluations: 100001}", DCT_ERR_VALUE, "value '100001': expected a value in [4, 100000]"},
+        {"{time_limit_s: 0}", DCT_ERR_VALUE, "key 'calibration.time_limit_s': value '0': expected > 0"},
+        {"{failure_penalty: -37.5}", DCT_ERR_VALUE, "key 'calibration.failure_penalty': value '-37.5': expected > 0"},
+        {"{stick_slip_soft_scale_radps: 0}", DCT_ERR_VALUE, "key 'calibration.stick_slip_soft_scale_radps'"},
+        {"{dense_grid: [25, 202]}", DCT_ERR_VALUE, "key 'calibration.dense_grid[1]': value '202': expected a value in [2, 201]"},
+        {"{dense_grid: [25]}", DCT_ERR_VALUE, "key 'calibration.dense_grid': expected exactly 2 entries (got 1)"},
+        {"{method: ''}", DCT_ERR_VALUE, "key 'calibration.method': value '': expected a non-empty string"},
+        {"{method: NLOPT}", DCT_ERR_VALUE, "key 'calibration.method': value 'NLOPT': expected one of grid, grid:levels, ipopt"},
+        {"{table_prefix: DCT-K2}", DCT_ERR_VALUE, "key 'calibration.table_prefix': value 'DCT-K2'"},
+        {"{table_prefix: _DCT}", DCT_ERR_VALUE, "key 'calibration.table_prefix': value '_DCT'"},
+        {"{weights: {hub_speed: 1}}", DCT_ERR_PARSE, "key 'calibration.weights.hub_speed': unknown key"},
+        {"{life_points_km: [0, 5e4, 1e5, 1.5e5, 2e5, 2.5e5, -3e5]}", DCT_ERR_VALUE, "key 'calibration.life_points_km[6]'"},
+        {"7", DCT_ERR_PARSE, "key 'calibration': value '7': expected a mapping"},
+    };
+    static char text[sizeof minimal_with_defaults + 1024];
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+        snprintf(text, sizeof text, "%scalibration: %s\n", minimal_with_defaults, cases[i].section);
+        char path[256];
+        tmp_path(path, sizeof path, "calib_bad");
+        CHECK(write_file(path, text, strlen(text)) == 0);
+        dct_problem *p = NULL;
+        dct_problem_error err = {{0}};
+        dct_status st = dct_problem_load(path, &p, &err);
+        if (st != cases[i].status || strstr(err.message, cases[i].message) == NULL) {
+            fprintf(stderr, "%s: got %s \"%s\"\n", cases[i].section, dct_status_name(st), err.message);
+        }
+        CHECK(st == cases[i].status);
+        CHECK_STR_CONTAINS(err.message, cases[i].message);
+        check_failed_load(path, p, &err);
+        remove(path);
+    }
+    // Without a shift, the shift-time limit only has to be > 0: 5.5 s passes here and
+    // would fail against the 2 s give-up time of a shift.
+    FILE *f = fopen("problems/coupled_clutches.yaml", "rb");
+    CHECK(f != NULL);
+    if (f == NULL) {
+        return;
+    }
+    static char cc[1 << 14];
+    size_t n = fread(cc, 1, sizeof cc - 64, f);
+    fclose(f);
+    snprintf(cc + n, sizeof cc - n, "calibration: {limits: {max_shift_time_s: 5.5}}\n");
+    dct_problem *p = NULL;
+    dct_problem_error err = {{0}};
+    dct_status st = load_text("calib_noshift", cc, &p, &err);
+    CHECK(st == DCT_OK);
+    if (st == DCT_OK) {
+        CHECK_NEAR(p->calibration.limits.max_shift_time_s, 5.5, 0.0);
+        dct_problem_free(p);
+    } else {
+        fprintf(stderr, "%s\n", err.message);
+    }
+    snprintf(text, sizeof text, "%scalibration: {limits: {max_shift_time_s: 5.5}}\n", minimal_with_defaults);
+    st = load_text("calib_shift", text, &p, &err);
+    CHECK(st == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(err.message, "value '5.5': expected a value in (0, 2] (at most shift.max_shift_time_s)");
+}
+
 /// Copies src to dst with the first `old` replaced by `new_text`; false if `old` is absent.
 static bool replace_once(char *dst, size_t cap, const char *src, const char *old, const char *new_text)
 {
@@ -623,6 +887,11 @@ int main(void)
     problem_should_apply_documented_defaults();
     problem_should_keep_explicit_values_equal_to_zero();
     problem_should_find_elements_by_name();
+    problem_should_load_calibration_of_sedan_dct6();
+    problem_without_calibration_should_get_the_defaults();
+    calibration_defaults_should_follow_metrics_and_shift();
+    calibration_should_keep_given_values_and_default_the_rest();
+    calibration_should_reject_bad_values();
     problem_should_reject_every_bad_file();
     problem_should_fail_cleanly_on_lines_of_several_megabytes();
     problem_format_doc_example_should_load();

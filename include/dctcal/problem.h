@@ -257,6 +257,65 @@ typedef struct dct_metrics_def {
     double engagements_per_km;          ///< on-coming engagements per km, for life in engagements
 } dct_metrics_def;
 
+/// Most points of calibration.life_points_km.
+#define DCT_CALIBRATION_MAX_LIFE_POINTS 64
+/// Buffer sizes of calibration.method and calibration.table_prefix, terminating NUL included.
+#define DCT_CALIBRATION_METHOD_MAX 64
+#define DCT_CALIBRATION_PREFIX_MAX 32
+
+/// Simulation fidelity of the calibration runs. Mirrors dct_fidelity of sim.h without
+/// including it (problem.h stays free of the simulator); the caller maps one onto the other.
+typedef enum dct_calibration_fidelity {
+    DCT_CALIB_FIDELITY_FAST, ///< "fast": no bearing DOFs
+    DCT_CALIB_FIDELITY_FULL, ///< "full": every DOF of the model
+    DCT_CALIB_FIDELITY_COUNT
+} dct_calibration_fidelity;
+
+/// Weights of the four normalised metrics in the calibration cost; dimensionless,
+/// each >= 0 and not all zero.
+typedef struct dct_calibration_weights {
+    double hub_speed_std; ///< default 0.4
+    double stick_slip;    ///< default 0.2
+    double friction_loss; ///< default 0.2
+    double shift_time;    ///< default 0.2
+} dct_calibration_weights;
+
+/// Reference values that normalise each metric (metric / reference); each > 0.
+typedef struct dct_calibration_reference {
+    double hub_speed_std_rpm; ///< rpm, default 150
+    double stick_slip_count;  ///< episodes, default 5
+    double friction_loss_J;   ///< J, default 3000
+    double shift_time_s;      ///< s, default 0.4
+} dct_calibration_reference;
+
+/// Limits a feasible calibration must meet (g <= 0 in the search); each > 0.
+typedef struct dct_calibration_limits {
+    double max_friction_loss_J; ///< J, default 6000
+    double max_shift_time_s;    ///< s, <= shift.max_shift_time_s; default 0.8 (or shift.max_shift_time_s if smaller)
+} dct_calibration_limits;
+
+/// The calibration run: cost, limits, search settings and table output (docs/problem-format.md).
+/// Optional in the file; every key has a default, so the struct is always usable.
+typedef struct dct_calibration_def {
+    bool present;                      ///< not from the file: true when the file has a calibration section
+    dct_calibration_weights weights;
+    dct_calibration_reference reference;
+    dct_calibration_limits limits;
+    unsigned dense_grid[2];            ///< points of the dense grid along rise rate, max pressure; each 2..201, default 25, 25
+    unsigned dense_grid_count;         ///< 2
+    double life_points_km[DCT_CALIBRATION_MAX_LIFE_POINTS]; ///< km; strictly increasing, first 0, last >= 300000
+    unsigned life_point_count;         ///< 7..DCT_CALIBRATION_MAX_LIFE_POINTS; default 7 (0, 50000, ..., 300000)
+    char method[DCT_CALIBRATION_METHOD_MAX]; ///< "grid", "ipopt", "nlopt" or "nlopt:<NAME>" (NAME checked by search); default "nlopt"
+    dct_calibration_fidelity fidelity; ///< default DCT_CALIB_FIDELITY_FAST
+    unsigned max_evaluations;          ///< evaluation budget per life point, 4..100000; default 60
+    double time_limit_s;               ///< wall-time limit per life point, s, > 0; default 900
+    unsigned long seed;                ///< random seed of the search; default 20201
+    double stick_slip_soft_scale_radps;///< rad/s, > 0: slip scale of the smooth stick-slip count; default
+                                       ///< metrics.stick_slip_hysteresis_radps, or 1.0 if that is 0
+    double failure_penalty;            ///< cost of a failed evaluation, > 0; default 100
+    char table_prefix[DCT_CALIBRATION_PREFIX_MAX]; ///< [A-Za-z][A-Za-z0-9_]*, 1..31 chars; default "DCT"
+} dct_calibration_def;
+
 /// The whole problem file.
 typedef struct dct_problem {
     char *name;
@@ -279,6 +338,7 @@ typedef struct dct_problem {
     dct_initial_def initial;
     dct_solver_def solver;
     dct_metrics_def metrics;
+    dct_calibration_def calibration;  ///< optional section; defaults when absent (calibration.present false)
     /* not from the file: */
     char *source_path;                ///< path the problem was loaded from
 } dct_problem;

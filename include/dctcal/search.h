@@ -18,6 +18,7 @@
 #ifndef DCTCAL_SEARCH_H
 #define DCTCAL_SEARCH_H
 
+#include <signal.h>
 #include <stdbool.h>
 #include <stddef.h>
 
@@ -78,6 +79,8 @@ typedef struct dct_search_problem {
     double constraint_scale[DCT_SEARCH_CONSTRAINTS]; ///< > 0; g_i / scale_i is the dimensionless
                                  ///< violation used by penalties (use the limit, e.g. max_loss_j). Default 1
     double failure_cost;         ///< cost of a failed evaluation; must exceed every real cost. Default 1e3
+    const volatile sig_atomic_t *interrupt; ///< borrowed, may be NULL: when non-zero the run stops before
+                                 ///< its next real evaluation (stop reason "interrupted"). Default NULL
 } dct_search_problem;
 
 /// Default problem: name "problem", stage "stage", box [0,1]^2, no objective,
@@ -241,6 +244,7 @@ typedef enum dct_search_stop_reason {
     DCT_SEARCH_STOP_BUDGET,      ///< stop.max_evals real evaluations used
     DCT_SEARCH_STOP_WALL_TIME,   ///< stop.max_wall_s elapsed
     DCT_SEARCH_STOP_ERROR,       ///< the method failed (NLopt/Ipopt error, no memory)
+    DCT_SEARCH_STOP_INTERRUPTED, ///< problem->interrupt was raised (SIGINT/SIGTERM)
     DCT_SEARCH_STOP_REASON_COUNT
 } dct_search_stop_reason;
 

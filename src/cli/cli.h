@@ -46,5 +46,9 @@ int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
 bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_options *opt);
 
 int cmd_simulate(int argc, char **argv);
+int cmd_calibrate(int argc, char **argv);
+int cmd_optimize(int argc, char **argv);
+int cmd_sweep(int argc, char **argv);
+int cmd_compare(int argc, char **argv);
 
 #endif

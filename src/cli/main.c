@@ -12,6 +12,10 @@ static void usage(FILE *out)
             "\n"
             "commands:\n"
             "  simulate PROBLEM.yaml   simulate one shift; writes trace.csv, metrics.json, shift.png\n"
+            "  sweep PROBLEM.yaml      simulate a grid of calibrations; sweep.csv and heat maps\n"
+            "  optimize PROBLEM.yaml   search one life point with one method; result.json\n"
+            "  calibrate PROBLEM.yaml  search every life stage and life point; calibration tables\n"
+            "  compare PROBLEM.yaml    every search method against the dense grid, per stage\n"
             "\n"
             "Run 'dctcal COMMAND --help' for a command's options. Exit codes: 0 success,\n"
             "1 run failure, 2 usage error, 3 bad input file.\n");
@@ -23,8 +27,15 @@ int main(int argc, char **argv)
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? DCT_EXIT_USAGE : DCT_EXIT_OK;
     }
-    if (strcmp(argv[1], "simulate") == 0) {
-        return cmd_simulate(argc - 1, argv + 1);
+    static const struct {
+        const char *name;
+        int (*run)(int, char **);
+    } commands[] = {{"simulate", cmd_simulate}, {"sweep", cmd_sweep}, {"optimize", cmd_optimize},
+                    {"calibrate", cmd_calibrate}, {"compare", cmd_compare}};
+    for (size_t i = 0; i < sizeof commands / sizeof commands[0]; ++i) {
+        if (strcmp(argv[1], commands[i].name) == 0) {
+            return commands[i].run(argc - 1, argv + 1);
+        }
     }
     fprintf(stderr, "dctcal: unknown command '%s'\n", argv[1]);
     usage(stderr);

@@ -1,0 +1,107 @@
+// SPDX-License-Identifier: MIT
+/// Life-stage calibration (docs/calibration.md): the simulator as the search's objective,
+/// and the batch that searches every life stage and life point in parallel.
+///
+/// Cost of a shift: sum over the four metrics of weight * metric / reference
+/// (problem calibration.weights and .reference). Limits (g <= 0 feasible):
+/// g0 = friction loss - max_friction_loss_J, g1 = shift time - max_shift_time_s. A
+/// shift that never synchronises gets shift time = shift.max_shift_time_s (so it is
+/// infeasible, never silently clipped); a simulation that fails is a failed evaluation
+/// with its reason (the search gives it calibration.failure_penalty).
+#ifndef DCTCAL_CALIBRATE_H
+#define DCTCAL_CALIBRATE_H
+
+#include <signal.h>
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "dctcal/evalstore.h"
+#include "dctcal/model.h"
+#include "dctcal/search.h"
+#include "dctcal/sim.h"
+
+/// One point of the life axis to calibrate: a named stage or a position in km.
+typedef struct dct_calib_point {
+    char label[64];       ///< "early", "life_150000km": the store key and table label
+    char stage[64];       ///< stage name ("" for a life position)
+    double life_km;       ///< life position; NAN for a stage
+} dct_calib_point;
+
+/// Objective context for one point at one fidelity. The model is borrowed.
+typedef struct dct_calib_objective {
+    const dct_model *model;
+    dct_calib_point point;
+    dct_fidelity fidelity;
+    double eval_wall_limit_s;       ///< per-evaluation wall-time limit (0 = none)
+} dct_calib_objective;
+
+/// The objective callback (dct_objective_fn): simulates x = (rise rate, max pressure).
+dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eval *out);
+
+/// The four weighted cost terms of an evaluation (for the tables' breakdown).
+void dct_calib_cost_terms(const dct_problem *p, const dct_eval *e, double terms[4]);
+
+/// Search problem for an objective: bounds from shift.rise_rate_bar_per_s and
+/// .max_pressure_bar, constraint scales from the limits, failure cost from the penalty.
+/// problem_key and label are borrowed (store keys).
+void dct_calib_search_problem(dct_calib_objective *obj, const char *problem_key, const char *label,
+                              dct_search_problem *out);
+
+/// Search settings from the calibration section for `method` (NULL = the section's
+/// method): budget, time limit, seed, dense grid, the paper's 3x3 levels for "grid:levels".
+dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_search_def *out, char *msg,
+                                size_t msg_size);
+
+/// The stage points followed by the life points of the calibration section.
+/// Returns the count written (<= max).
+size_t dct_calib_points(const dct_problem *p, dct_calib_point *points, size_t max);
+
+/// One task of a batch and its outcome.
+typedef struct dct_calib_task {
+    dct_calib_point point;
+    const char *method;             ///< NULL = the batch's method (borrowed)
+    dct_status status;              ///< DCT_OK when the search ran
+    char message[256];
+    dct_search_result search;       ///< at the search fidelity (owns its trials)
+    dct_eval full;                  ///< the search's best point re-simulated at full fidelity
+    bool have_full;
+    bool done;
+} dct_calib_task;
+
+/// Progress of a running batch (for the progress bar).
+typedef struct dct_calib_progress {
+    size_t tasks_done, task_count;
+    size_t evaluations;             ///< real evaluations so far (all threads)
+    size_t expected_evaluations;    ///< budget-based estimate of the total
+    double elapsed_s;
+} dct_calib_progress;
+
+typedef void (*dct_calib_progress_fn)(void *user, const dct_calib_progress *progress, const dct_calib_task *finished);
+
+/// A batch: every task searched with `method` at `fidelity`, on `threads` threads.
+typedef struct dct_calib_batch {
+    const dct_model *model;
+    const char *problem_key;        ///< store key of the problem (name + content hash), borrowed
+    const char *method;             ///< NULL = problem calibration.method
+    dct_fidelity fidelity;
+    unsigned threads;               ///< >= 1
+    dct_evalstore *store;           ///< borrowed, may be NULL
+    bool resume;                    ///< prefill each task's cache from the store
+    bool verify_full;               ///< re-simulate each optimum at full fidelity
+    dct_calib_progress_fn progress; ///< may be NULL; called from the calling thread
+    void *progress_user;
+    volatile sig_atomic_t *interrupt; ///< may be NULL; non-zero stops every task before its next evaluation
+} dct_calib_batch;
+
+/// Runs all tasks. Returns DCT_OK when every task ran, DCT_ERR_TIMEOUT when interrupted
+/// (finished evaluations are in the store), or the first task's failure status.
+dct_status dct_calib_run_batch(const dct_calib_batch *batch, dct_calib_task *tasks, size_t task_count, char *msg,
+                               size_t msg_size);
+
+/// Frees what the tasks own (their search results).
+void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count);
+
+/// FNV-1a 64-bit hash of a file's bytes, as 16 hex digits in out[17]; DCT_ERR_IO if unreadable.
+dct_status dct_calib_file_hash(const char *path, char out[17]);
+
+#endif

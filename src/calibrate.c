@@ -1,0 +1,405 @@
+// SPDX-License-Identifier: MIT
+/// Life-stage calibration: objective, search set-up and the parallel batch.
+#include "dctcal/calibrate.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "dctcal/metrics.h"
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+void dct_calib_cost_terms(const dct_problem *p, const dct_eval *e, double terms[4])
+{
+    const dct_calibration_def *c = &p->calibration;
+    terms[0] = c->weights.hub_speed_std * e->hub_speed_std_rpm / c->reference.hub_speed_std_rpm;
+    terms[1] = c->weights.stick_slip * (double)e->stick_slip_count / c->reference.stick_slip_count;
+    terms[2] = c->weights.friction_loss * e->friction_loss_j / c->reference.friction_loss_J;
+    terms[3] = c->weights.shift_time * e->shift_time_s / c->reference.shift_time_s;
+}
+
+dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eval *out)
+{
+    const dct_calib_objective *obj = ctx;
+    const dct_problem *p = obj->model->problem;
+    const dct_calibration_def *cal = &p->calibration;
+    dct_run_options opt = dct_run_options_default();
+    opt.stage = obj->point.stage[0] ? obj->point.stage : NULL;
+    opt.life_km = obj->point.life_km;
+    opt.rise_rate_bar_per_s = x[0];
+    opt.max_pressure_bar = x[1];
+    opt.fidelity = obj->fidelity;
+    opt.wall_time_limit_s = obj->eval_wall_limit_s;
+    dct_sim_result *r = dct_sim_result_create();
+    if (!r) {
+        snprintf(out->reason, sizeof out->reason, "out of memory");
+        return DCT_ERR_NOMEM;
+    }
+    dct_status st = dct_sim_run(obj->model, &opt, r);
+    dct_metrics m;
+    if (st == DCT_OK) {
+        st = dct_metrics_compute(obj->model, r, &m);
+        if (st != DCT_OK) {
+            snprintf(r->message, sizeof r->message, "metrics could not be computed");
+        }
+    }
+    if (st != DCT_OK) {
+        snprintf(out->reason, sizeof out->reason, "%.24s: %.120s", dct_status_name(st), r->message);
+        dct_sim_result_destroy(r);
+        return st;
+    }
+    // Not synchronised: the shift time is the controller's limit, so the point is
+    // infeasible and its cost is honest, not clipped.
+    double shift_time = m.synchronised ? m.shift_time_s : p->shift->max_shift_time_s;
+    out->hub_speed_std_rpm = m.hub_speed_std_rpm;
+    out->stick_slip_count = m.stick_slip_count;
+    out->friction_loss_j = m.friction_loss_j;
+    out->shift_time_s = shift_time;
+    double terms[4];
+    dct_calib_cost_terms(p, out, terms);
+    out->cost = terms[0] + terms[1] + terms[2] + terms[3];
+    // The surrogate replaces the integer count by a smooth one (docs/calibration.md).
+    double h = cal->stick_slip_soft_scale_radps, soft = 0.0;
+    for (size_t e = 0; e < r->episode_count; ++e) {
+        double pk = r->episodes[e].peak_slip_radps;
+        soft += pk * pk / (pk * pk + h * h);
+    }
+    out->smooth_cost = terms[0] + terms[2] + terms[3] + cal->weights.stick_slip * soft / cal->reference.stick_slip_count;
+    out->g[0] = m.friction_loss_j - cal->limits.max_friction_loss_J;
+    out->g[1] = shift_time - cal->limits.max_shift_time_s;
+    if (!m.synchronised) {
+        snprintf(out->reason, sizeof out->reason, "not synchronised within %.3g s", p->shift->max_shift_time_s);
+    }
+    dct_sim_result_destroy(r);
+    return DCT_OK;
+}
+
+void dct_calib_search_problem(dct_calib_objective *obj, const char *problem_key, const char *label,
+                              dct_search_problem *out)
+{
+    const dct_problem *p = obj->model->problem;
+    *out = dct_search_problem_default();
+    out->name = problem_key;
+    out->stage = label;
+    out->lower[0] = p->shift->rise_rate_bar_per_s.min;
+    out->upper[0] = p->shift->rise_rate_bar_per_s.max;
+    out->lower[1] = p->shift->max_pressure_bar.min;
+    out->upper[1] = p->shift->max_pressure_bar.max;
+    out->objective = dct_calib_evaluate;
+    out->ctx = obj;
+    out->constraint_scale[0] = p->calibration.limits.max_friction_loss_J;
+    out->constraint_scale[1] = p->calibration.limits.max_shift_time_s;
+    out->failure_cost = p->calibration.failure_penalty;
+}
+
+dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_search_def *out, char *msg,
+                                size_t msg_size)
+{
+    const dct_calibration_def *c = &p->calibration;
+    *out = dct_search_def_default();
+    const char *m = method ? method : c->method;
+    if (strlen(m) >= sizeof out->method) {
+        snprintf(msg, msg_size, "method name '%s' is too long", m);
+        return DCT_ERR_VALUE;
+    }
+    snprintf(out->method, sizeof out->method, "%s", m);
+    out->stop.max_evals = c->max_evaluations;
+    out->stop.max_wall_s = c->time_limit_s;
+    out->seed = c->seed;
+    out->grid_n = c->dense_grid[0];
+    out->grid_m = c->dense_grid[1];
+    // The paper's 3x3 levels (slow/medium/fast x low/medium/high) for "grid:levels".
+    const dct_control_range *rr = &p->shift->rise_rate_bar_per_s, *mp = &p->shift->max_pressure_bar;
+    out->levels_x0.count = rr->level_count;
+    out->levels_x1.count = mp->level_count;
+    for (unsigned i = 0; i < rr->level_count && i < DCT_SEARCH_MAX_LEVELS; ++i) out->levels_x0.value[i] = rr->levels[i];
+    for (unsigned i = 0; i < mp->level_count && i < DCT_SEARCH_MAX_LEVELS; ++i) out->levels_x1.value[i] = mp->levels[i];
+    if (strncmp(m, "grid", 4) == 0) {
+        out->stop.max_evals = out->grid_n * out->grid_m > out->stop.max_evals ? out->grid_n * out->grid_m + 9
+                                                                               : out->stop.max_evals;
+    }
+    return DCT_OK;
+}
+
+size_t dct_calib_points(const dct_problem *p, dct_calib_point *points, size_t max)
+{
+    size_t n = 0;
+    int on = dct_problem_clutch_index(p, p->shift->on_coming_clutch);
+    const dct_friction_def *fr = &p->frictions[dct_problem_friction_index(p, p->clutches[on].friction)];
+    for (unsigned s = 0; s < fr->stage_count && n < max; ++s, ++n) {
+        snprintf(points[n].label, sizeof points[n].label, "%s", fr->stages[s].name);
+        snprintf(points[n].stage, sizeof points[n].stage, "%s", fr->stages[s].name);
+        points[n].life_km = NAN;
+    }
+    for (unsigned k = 0; k < p->calibration.life_point_count && n < max; ++k, ++n) {
+        snprintf(points[n].label, sizeof points[n].label, "life_%.0fkm", p->calibration.life_points_km[k]);
+        points[n].stage[0] = '\0';
+        points[n].life_km = p->calibration.life_points_km[k];
+    }
+    return n;
+}
+
+/* ---- the batch ---- */
+
+typedef struct batch_shared {
+    const dct_calib_batch *b;
+    dct_calib_task *tasks;
+    size_t task_count;
+    size_t next_task;          ///< guarded by lock
+    size_t tasks_done;         ///< guarded by lock
+    size_t evaluations;        ///< guarded by lock
+    bool failed;
+    pthread_mutex_t lock;
+    pthread_cond_t changed;
+    size_t reported;           ///< tasks already passed to the progress callback (calling thread only)
+} batch_shared;
+
+/// Counts real evaluations for the progress bar, then calls the real objective.
+typedef struct counting_ctx {
+    dct_calib_objective obj;
+    batch_shared *shared;
+} counting_ctx;
+
+static dct_status counting_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eval *out)
+{
+    counting_ctx *c = ctx;
+    dct_status st = dct_calib_evaluate(&c->obj, x, out);
+    pthread_mutex_lock(&c->shared->lock);
+    ++c->shared->evaluations;
+    pthread_mutex_unlock(&c->shared->lock);
+    return st;
+}
+
+static const char *fidelity_name(dct_fidelity f)
+{
+    return f == DCT_FIDELITY_FULL ? "full" : "fast";
+}
+
+/// Re-simulates the optimum at full fidelity, through the store (resume never recomputes it).
+static void verify_full(batch_shared *sh, dct_calib_task *t, const char *problem_key)
+{
+    const dct_calib_batch *b = sh->b;
+    if (!t->search.found) {
+        return;
+    }
+    char label[96];
+    snprintf(label, sizeof label, "%s@full", t->point.label);
+    bool found = false;
+    if (b->store && b->resume) {
+        dct_evalstore_get(b->store, problem_key, label, t->search.best.x, &t->full, &found);
+    }
+    if (!found) {
+        dct_calib_objective obj = {b->model, t->point, DCT_FIDELITY_FULL, 0.0};
+        dct_eval e;
+        memset(&e, 0, sizeof e);
+        e.x[0] = t->search.best.x[0];
+        e.x[1] = t->search.best.x[1];
+        e.hub_speed_std_rpm = e.friction_loss_j = e.shift_time_s = e.cost = e.smooth_cost = NAN;
+        double t0 = now_s();
+        e.status = dct_calib_evaluate(&obj, e.x, &e);
+        e.wall_s = now_s() - t0;
+        e.feasible = e.status == DCT_OK && e.g[0] <= 0.0 && e.g[1] <= 0.0;
+        if (e.status != DCT_OK) {
+            e.cost = e.smooth_cost = b->model->problem->calibration.failure_penalty;
+        }
+        t->full = e;
+        if (b->store) {
+            dct_evalstore_put(b->store, problem_key, label, &e);
+        }
+    }
+    t->have_full = true;
+}
+
+static void run_task(batch_shared *sh, dct_calib_task *t)
+{
+    const dct_calib_batch *b = sh->b;
+    const dct_problem *p = b->model->problem;
+    counting_ctx cctx = {{b->model, t->point, b->fidelity, 120.0}, sh};
+    char label[96];
+    snprintf(label, sizeof label, "%s@%s", t->point.label, fidelity_name(b->fidelity));
+    dct_search_problem sp;
+    dct_calib_search_problem(&cctx.obj, b->problem_key, label, &sp);
+    sp.objective = counting_evaluate;
+    sp.ctx = &cctx;
+    sp.interrupt = b->interrupt;
+    dct_search_def def;
+    t->status = dct_calib_search_def(p, t->method ? t->method : b->method, &def, t->message, sizeof t->message);
+    dct_search_cache *cache = NULL;
+    if (t->status == DCT_OK) {
+        cache = dct_search_cache_create(1024);
+        t->status = cache ? DCT_OK : DCT_ERR_NOMEM;
+    }
+    if (t->status == DCT_OK && b->store && b->resume) {
+        t->status = dct_evalstore_load(b->store, b->problem_key, label, cache, false, NULL);
+        if (t->status != DCT_OK) {
+            snprintf(t->message, sizeof t->message, "cannot read the evaluation store for %s", label);
+        }
+    }
+    if (t->status == DCT_OK) {
+        t->status = dct_search_run(&sp, &def, cache, b->store, &t->search);
+        if (t->status != DCT_OK) {
+            snprintf(t->message, sizeof t->message, "search %s failed on %s (%s)", def.method, label,
+                     dct_status_name(t->status));
+        } else if (t->search.stop_reason == DCT_SEARCH_STOP_INTERRUPTED) {
+            t->status = DCT_ERR_TIMEOUT;
+            snprintf(t->message, sizeof t->message, "%s interrupted", label);
+        }
+    }
+    if (t->status == DCT_OK && b->verify_full && !(b->interrupt && *b->interrupt)) {
+        verify_full(sh, t, b->problem_key);
+    }
+    dct_search_cache_destroy(cache);
+}
+
+static void *worker(void *arg)
+{
+    batch_shared *sh = arg;
+    for (;;) {
+        pthread_mutex_lock(&sh->lock);
+        bool stop = sh->next_task >= sh->task_count || (sh->b->interrupt && *sh->b->interrupt);
+        size_t k = sh->next_task;
+        if (!stop) {
+            ++sh->next_task;
+        }
+        pthread_mutex_unlock(&sh->lock);
+        if (stop) {
+            break;
+        }
+        run_task(sh, &sh->tasks[k]);
+        pthread_mutex_lock(&sh->lock);
+        sh->tasks[k].done = true;
+        ++sh->tasks_done;
+        if (sh->tasks[k].status != DCT_OK) {
+            sh->failed = true;
+        }
+        pthread_cond_broadcast(&sh->changed);
+        pthread_mutex_unlock(&sh->lock);
+    }
+    return NULL;
+}
+
+static void report_progress(batch_shared *sh, double t0)
+{
+    const dct_calib_batch *b = sh->b;
+    if (!b->progress) {
+        return;
+    }
+    dct_calib_progress pr;
+    pthread_mutex_lock(&sh->lock);
+    pr.tasks_done = sh->tasks_done;
+    pr.task_count = sh->task_count;
+    pr.evaluations = sh->evaluations;
+    pthread_mutex_unlock(&sh->lock);
+    pr.expected_evaluations = sh->task_count * (b->model->problem->calibration.max_evaluations + 1u);
+    pr.elapsed_s = now_s() - t0;
+    // Finished tasks are reported in index order, so logs read the same whatever the threads.
+    while (sh->reported < sh->task_count && sh->tasks[sh->reported].done) {
+        b->progress(b->progress_user, &pr, &sh->tasks[sh->reported]);
+        ++sh->reported;
+    }
+    b->progress(b->progress_user, &pr, NULL);
+}
+
+dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, char *msg,
+                               size_t msg_size)
+{
+    batch_shared sh;
+    memset(&sh, 0, sizeof sh);
+    sh.b = b;
+    sh.tasks = tasks;
+    sh.task_count = task_count;
+    pthread_mutex_init(&sh.lock, NULL);
+    pthread_cond_init(&sh.changed, NULL);
+    for (size_t k = 0; k < task_count; ++k) {
+        memset(&tasks[k].search, 0, sizeof tasks[k].search);
+        tasks[k].status = DCT_OK;
+        tasks[k].message[0] = '\0';
+        tasks[k].done = tasks[k].have_full = false;
+    }
+    unsigned n_threads = b->threads >= 1 ? b->threads : 1;
+    if (n_threads > task_count) {
+        n_threads = (unsigned)task_count;
+    }
+    pthread_t threads[64];
+    if (n_threads > 64) {
+        n_threads = 64;
+    }
+    double t0 = now_s();
+    unsigned started = 0;
+    for (unsigned i = 0; i < n_threads; ++i) {
+        if (pthread_create(&threads[i], NULL, worker, &sh) == 0) {
+            ++started;
+        }
+    }
+    if (started == 0) {
+        worker(&sh); // no threads to be had: run here
+    }
+    // The calling thread draws the progress while the workers run.
+    pthread_mutex_lock(&sh.lock);
+    while (sh.tasks_done < task_count && !(b->interrupt && *b->interrupt && sh.next_task == sh.tasks_done)) {
+        struct timespec until;
+        clock_gettime(CLOCK_REALTIME, &until);
+        until.tv_nsec += 250000000L;
+        if (until.tv_nsec >= 1000000000L) {
+            until.tv_nsec -= 1000000000L;
+            until.tv_sec += 1;
+        }
+        pthread_cond_timedwait(&sh.changed, &sh.lock, &until);
+        pthread_mutex_unlock(&sh.lock);
+        report_progress(&sh, t0);
+        pthread_mutex_lock(&sh.lock);
+    }
+    pthread_mutex_unlock(&sh.lock);
+    for (unsigned i = 0; i < started; ++i) {
+        pthread_join(threads[i], NULL);
+    }
+    report_progress(&sh, t0);
+    pthread_mutex_destroy(&sh.lock);
+    pthread_cond_destroy(&sh.changed);
+    if (b->interrupt && *b->interrupt) {
+        snprintf(msg, msg_size, "interrupted: %zu of %zu points finished; every finished evaluation is stored, "
+                                "run again with --resume",
+                 sh.tasks_done, task_count);
+        return DCT_ERR_TIMEOUT;
+    }
+    for (size_t k = 0; k < task_count; ++k) {
+        if (tasks[k].status != DCT_OK) {
+            snprintf(msg, msg_size, "%s", tasks[k].message);
+            return tasks[k].status;
+        }
+    }
+    return DCT_OK;
+}
+
+void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count)
+{
+    for (size_t k = 0; k < task_count; ++k) {
+        dct_search_result_clear(&tasks[k].search);
+    }
+}
+
+dct_status dct_calib_file_hash(const char *path, char out[17])
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        return DCT_ERR_IO;
+    }
+    unsigned long long h = 1469598103934665603ULL;
+    int c;
+    while ((c = fgetc(f)) != EOF) {
+        h ^= (unsigned long long)(unsigned char)c;
+        h *= 1099511628211ULL;
+    }
+    fclose(f);
+    snprintf(out, 17, "%016llx", h);
+    return DCT_OK;
+}
