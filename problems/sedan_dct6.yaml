@@ -197,5 +197,5 @@ calibration:
   time_limit_s: 900             # wall time per life point
   seed: 20201
   stick_slip_soft_scale_radps: 1.0  # = metrics.stick_slip_hysteresis_radps
-  failure_penalty: 100          # cost of a simulation that fails or does not synchronise
-  table_prefix: DCT             # start of every table and label name
+  failure_penalty: 100          # cost of a simulation that fails (solver failure); a shift that does not synchronise is infeasible instead
+  table_prefix: DCT_K2          # start of every table and label name (K2: the on-coming clutch)

@@ -9,6 +9,7 @@
 
 typedef struct cache_slot {
     bool used;
+    bool preloaded; ///< read from a store and not yet requested in this run
     uint64_t key[DCT_SEARCH_DIM];
     dct_eval eval;
 } cache_slot;
@@ -126,6 +127,7 @@ static dct_status put(dct_search_cache *c, const dct_eval *e, bool preload)
         ++c->stats.entries;
     }
     s->eval = *e;
+    s->preloaded = preload;
     if (preload)
         ++c->stats.preloaded;
     else
@@ -141,6 +143,25 @@ dct_status dct_search_cache_insert(dct_search_cache *cache, const dct_eval *e)
 dct_status dct_search_cache_preload(dct_search_cache *cache, const dct_eval *e)
 {
     return put(cache, e, true);
+}
+
+bool dct_search_cache_take(dct_search_cache *cache, const double x[DCT_SEARCH_DIM], dct_eval *out, bool *was_preloaded)
+{
+    assert(cache && x);
+    uint64_t key[DCT_SEARCH_DIM];
+    key_of(x, key);
+    ++cache->stats.lookups;
+    cache_slot *s = find_slot(cache->slots, cache->capacity, key);
+    if (!s->used) {
+        return false;
+    }
+    ++cache->stats.hits;
+    if (out) {
+        *out = s->eval;
+    }
+    *was_preloaded = s->preloaded;
+    s->preloaded = false;
+    return true;
 }
 
 dct_search_cache_stats dct_search_cache_get_stats(const dct_search_cache *cache)

@@ -225,7 +225,18 @@ bool dct_search_ctx_request(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM],
         return false;
     }
     dct_eval e;
-    if (dct_search_cache_lookup(ctx->cache, x, &e)) {
+    bool was_preloaded = false;
+    if (dct_search_cache_take(ctx->cache, x, &e, &was_preloaded)) {
+        if (was_preloaded) {
+            // A real evaluation of the interrupted run: the same budget rules apply.
+            if (ctx->stopped)
+                return false;
+            if (r->n_evals + r->n_resumed >= ctx->max_evals) {
+                dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_BUDGET);
+                return false;
+            }
+            ++r->n_resumed;
+        }
         ++r->n_cache_hits;
         append_trial(ctx, &e, true);
         track_best(ctx, &e);
@@ -236,7 +247,7 @@ bool dct_search_ctx_request(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM],
             dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_INTERRUPTED);
             return false;
         }
-        if (r->n_evals >= ctx->max_evals) {
+        if (r->n_evals + r->n_resumed >= ctx->max_evals) {
             dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_BUDGET);
             return false;
         }

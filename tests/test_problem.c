@@ -352,7 +352,7 @@ static void check_calibration_defaults(const dct_calibration_def *c, double soft
     CHECK(c->seed == 20201ul);
     CHECK_NEAR(c->stick_slip_soft_scale_radps, soft_scale_radps, 0.0);
     CHECK_NEAR(c->failure_penalty, 100.0, 0.0);
-    CHECK(strcmp(c->table_prefix, "DCT") == 0);
+    // (table_prefix is checked by the callers: the default problem sets "DCT_K2".)
 }
 
 static void problem_should_load_calibration_of_sedan_dct6(void)
@@ -368,6 +368,7 @@ static void problem_should_load_calibration_of_sedan_dct6(void)
     // The file writes every key out, with the value of its default.
     CHECK(p->calibration.present);
     check_calibration_defaults(&p->calibration, 1.0, 0.8);
+    CHECK(strcmp(p->calibration.table_prefix, "DCT_K2") == 0); // named after the on-coming clutch
 
     // The 2->3 file has no section: the defaults give the very same calibration.
     dct_problem *q = NULL;
@@ -376,8 +377,10 @@ static void problem_should_load_calibration_of_sedan_dct6(void)
     if (st == DCT_OK) {
         CHECK(!q->calibration.present);
         check_calibration_defaults(&q->calibration, 1.0, 0.8);
+        CHECK(strcmp(q->calibration.table_prefix, "DCT") == 0); // the default
         dct_calibration_def a = p->calibration, b = q->calibration;
         a.present = b.present = false;
+        memcpy(a.table_prefix, b.table_prefix, sizeof a.table_prefix); // the one key set apart
         CHECK(memcmp(&a, &b, sizeof a) == 0); // inline arrays and strings: no pointers to compare
         dct_problem_free(q);
     } else {

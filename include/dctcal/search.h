@@ -214,6 +214,11 @@ bool dct_search_cache_lookup(dct_search_cache *cache, const double x[DCT_SEARCH_
 dct_status dct_search_cache_insert(dct_search_cache *cache, const dct_eval *e);
 /// Inserts or replaces a record read back from a store (counted as preloaded).
 dct_status dct_search_cache_preload(dct_search_cache *cache, const dct_eval *e);
+/// Like dct_search_cache_lookup, and says whether the record came from a store and
+/// is requested for the first time in this run (then clears that mark): a resumed run
+/// counts such a request against its budget, as the interrupted run counted the real
+/// evaluation, so it stops at exactly the same point.
+bool dct_search_cache_take(dct_search_cache *cache, const double x[DCT_SEARCH_DIM], dct_eval *out, bool *was_preloaded);
 /// Current counters.
 dct_search_cache_stats dct_search_cache_get_stats(const dct_search_cache *cache);
 
@@ -262,6 +267,8 @@ typedef struct dct_search_result {
                                  ///< solution with its TRUE cost; grid: = best), evaluated through the cache
     size_t n_evals;              ///< real evaluations (objective calls) of this run
     size_t n_cache_hits;         ///< requests served by the cache
+    size_t n_resumed;            ///< of those, evaluations of an interrupted run read from the store
+                                 ///< (they count against stop.max_evals, as they did then)
     size_t n_failed;             ///< real evaluations with status != DCT_OK
     size_t n_store_errors;       ///< records the store failed to write (run continues)
     double wall_s;               ///< wall time of the run [s]

@@ -1,0 +1,206 @@
+// SPDX-License-Identifier: MIT
+/// The calibration batch as a user runs it: the same seed gives byte-identical tables
+/// with 1 or 2 threads; a batch killed with SIGKILL at random moments (5 times) and
+/// resumed gives tables byte-identical to an uninterrupted run and recomputes nothing
+/// that finished; SIGINT stops it with a non-zero exit and no tables; and the objective
+/// turns a solver failure into a recorded failed evaluation.
+#include <fcntl.h>
+#include <math.h>
+#include <signal.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "dctcal/calibrate.h"
+#include "dctcal/evalstore.h"
+#include "sim_fixture.h"
+
+static char dir[256];
+static char problem_path[512];
+
+/// A copy of the default problem with a small search budget, so the batch takes seconds.
+static void write_small_problem(void)
+{
+    FILE *in = fopen("problems/sedan_dct6.yaml", "r");
+    snprintf(problem_path, sizeof problem_path, "%s/small.yaml", dir);
+    FILE *out = fopen(problem_path, "w");
+    char line[1024];
+    while (in && out && fgets(line, sizeof line, in)) {
+        if (strstr(line, "max_evaluations:")) {
+            fputs("  max_evaluations: 12\n", out);
+        } else {
+            fputs(line, out);
+        }
+    }
+    if (in) fclose(in);
+    if (out) fclose(out);
+}
+
+static pid_t spawn_calibrate(const char *out, const char *threads, bool resume)
+{
+    fflush(stdout); // or the child would print our buffered lines again
+    fflush(stderr);
+    pid_t pid = fork();
+    if (pid == 0) {
+        int null = open("/dev/null", O_WRONLY);
+        dup2(null, STDOUT_FILENO);
+        dup2(null, STDERR_FILENO);
+        const char *argv[12] = {DCTCAL_BINARY, "calibrate", problem_path, "--out", out, "--threads", threads,
+                                "--quiet", "--no-verify", resume ? "--resume" : NULL, NULL};
+        execv(DCTCAL_BINARY, (char *const *)argv);
+        _exit(127);
+    }
+    return pid;
+}
+
+static int wait_exit(pid_t pid)
+{
+    int status = 0;
+    waitpid(pid, &status, 0);
+    if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+static bool same_file(const char *a, const char *b)
+{
+    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+    bool same = fa && fb;
+    while (same) {
+        int ca = fgetc(fa), cb = fgetc(fb);
+        if (ca != cb) same = false;
+        if (ca == EOF || cb == EOF) break;
+    }
+    if (fa) fclose(fa);
+    if (fb) fclose(fb);
+    return same;
+}
+
+static bool tables_identical(const char *d1, const char *d2)
+{
+    static const char *files[] = {"calibration.csv", "calibration.json", "calibration.dcm", "calibration.cdfx"};
+    bool all = true;
+    for (int i = 0; i < 4; ++i) {
+        char a[600], b[600];
+        snprintf(a, sizeof a, "%s/%s", d1, files[i]);
+        snprintf(b, sizeof b, "%s/%s", d2, files[i]);
+        if (!same_file(a, b)) {
+            fprintf(stderr, "%s and %s differ\n", a, b);
+            all = false;
+        }
+    }
+    return all;
+}
+
+static size_t store_records(const char *out)
+{
+    char path[600];
+    snprintf(path, sizeof path, "%s/evaluations.sqlite", out);
+    dct_evalstore_def def = dct_evalstore_def_default();
+    def.read_only = true;
+    dct_evalstore *s = NULL;
+    char msg[256];
+    size_t n = 0;
+    if (dct_evalstore_open(path, &def, &s, msg, sizeof msg) == DCT_OK) {
+        dct_evalstore_count(s, NULL, NULL, &n);
+    }
+    dct_evalstore_close(s);
+    return n;
+}
+
+static bool exists(const char *path)
+{
+    struct stat st;
+    return stat(path, &st) == 0;
+}
+
+int main(void)
+{
+    snprintf(dir, sizeof dir, "/tmp/dctcal_calib_XXXXXX");
+    if (!mkdtemp(dir)) return 2;
+    write_small_problem();
+    char ref[300], two[300], killed[300], stopped[300];
+    snprintf(ref, sizeof ref, "%s/ref", dir);
+    snprintf(two, sizeof two, "%s/two", dir);
+    snprintf(killed, sizeof killed, "%s/killed", dir);
+    snprintf(stopped, sizeof stopped, "%s/stopped", dir);
+
+    // 1. Same seed, 1 and 2 threads: identical tables.
+    CHECK(wait_exit(spawn_calibrate(ref, "1", false)) == 0);
+    CHECK(wait_exit(spawn_calibrate(two, "2", false)) == 0);
+    CHECK(tables_identical(ref, two));
+    size_t ref_records = store_records(ref);
+    printf("uninterrupted batch: %zu evaluations stored\n", ref_records);
+    CHECK(ref_records >= 10 * 10);
+
+    // 2. Killed with SIGKILL at random moments (at least 5 kills that landed mid-run),
+    //    resumed each time, then finished.
+    srand(20201);
+    int kills = 0;
+    bool fresh = true;
+    for (int attempt = 0; attempt < 20 && kills < 5; ++attempt) {
+        pid_t pid = spawn_calibrate(killed, "2", !fresh);
+        fresh = false;
+        struct timespec d = {0, (long)(80000000L + (rand() % 270) * 1000000L)};
+        nanosleep(&d, NULL);
+        kill(pid, SIGKILL);
+        int rc = wait_exit(pid);
+        if (rc == 128 + SIGKILL) ++kills;
+        printf("attempt %d, SIGKILL after %.3f s: exit %d, %zu evaluations stored\n", attempt + 1,
+               (double)d.tv_nsec * 1e-9, rc, store_records(killed));
+    }
+    CHECK(kills >= 5);
+    size_t before_final = store_records(killed);
+    CHECK(wait_exit(spawn_calibrate(killed, "2", true)) == 0);
+    CHECK(tables_identical(ref, killed));
+    // Nothing was evaluated twice: the store holds exactly the uninterrupted run's points.
+    CHECK(store_records(killed) == ref_records);
+    CHECK(before_final > 0);
+
+    // 3. SIGINT: non-zero exit, a message, no tables, the finished evaluations kept.
+    pid_t pid = spawn_calibrate(stopped, "2", false);
+    struct timespec d = {0, 600000000L};
+    nanosleep(&d, NULL);
+    kill(pid, SIGINT);
+    int rc = wait_exit(pid);
+    printf("SIGINT: exit %d, %zu evaluations stored\n", rc, store_records(stopped));
+    CHECK(rc == 1);
+    char path[600];
+    snprintf(path, sizeof path, "%s/calibration.csv", stopped);
+    CHECK(!exists(path));
+    CHECK(store_records(stopped) > 0);
+
+    // 4. A solver failure inside a search is a recorded failed evaluation, never a crash.
+    fixture f;
+    dct_problem_error err;
+    CHECK(dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) == DCT_OK);
+    f.problem->solver.max_steps = 5; // CVODE gives up: "too much work"
+    f.problem->solver.rtol = 1e-12;
+    f.model = dct_model_create(f.problem, NULL, 0);
+    dct_calib_objective obj = {f.model, {"early", "early", NAN}, DCT_FIDELITY_FAST, 0.0};
+    dct_search_problem sp;
+    dct_calib_search_problem(&obj, "test", "early@fast", &sp);
+    dct_search_def def;
+    char msg[256];
+    CHECK(dct_calib_search_def(f.problem, "grid:levels", &def, msg, sizeof msg) == DCT_OK);
+    dct_search_result res;
+    CHECK(dct_search_run(&sp, &def, NULL, NULL, &res) == DCT_OK);
+    CHECK(res.n_evals == 9);
+    CHECK(res.n_failed == 9);
+    CHECK(!res.feasible);
+    CHECK(res.n_trials == 9 && res.trials[0].eval.status == DCT_ERR_SOLVER);
+    CHECK(res.n_trials == 9 && res.trials[0].eval.cost == f.problem->calibration.failure_penalty);
+    if (res.n_trials) CHECK_STR_CONTAINS(res.trials[0].eval.reason, "CVODE");
+    dct_search_result_clear(&res);
+    dct_model_destroy(f.model);
+    dct_problem_free(f.problem);
+
+    char cmd[400];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
+    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
+    return check_report("test_calibrate");
+}
