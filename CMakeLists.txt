@@ -56,7 +56,7 @@ target_compile_definitions(dctcal PRIVATE _POSIX_C_SOURCE=200809L DCTCAL_GIT_REV
 
 option(DCTCAL_BENCH "Build the benchmarks in bench/" ON)
 if(DCTCAL_BENCH)
-  foreach(b bench_simulate bench_fidelity)
+  foreach(b bench_simulate bench_fidelity bench_gradient)
     add_executable(${b} bench/${b}.c)
     target_link_libraries(${b} PRIVATE dctcal_lib)
     target_compile_definitions(${b} PRIVATE _POSIX_C_SOURCE=200809L)

@@ -199,6 +199,24 @@ int main(void)
     dct_model_destroy(f.model);
     dct_problem_free(f.problem);
 
+    // 5. Where the shift dynamics are smooth (early stage), the surrogate's central-difference
+    //    gradient (Ipopt's) agrees with a Richardson estimate; results/gradient_check.md has
+    //    the rough final stage, where it does not.
+    CHECK(dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) == DCT_OK);
+    f.model = dct_model_create(f.problem, NULL, 0);
+    dct_calib_objective smooth = {f.model, {"early", "early", NAN}, DCT_FIDELITY_FAST, 0.0};
+    dct_calib_search_problem(&smooth, "test", "early@fast", &sp);
+    const double at[2][2] = {{12.37, 4.61}, {21.9, 5.73}};
+    for (int k = 0; k < 2; ++k) {
+        dct_gradient_check gc;
+        CHECK(dct_search_gradient_check(&sp, NULL, at[k], 1e-3, &gc) == DCT_OK);
+        printf("gradient check at (%.2f, %.2f): max relative error %.3g\n", at[k][0], at[k][1], gc.max_rel_error);
+        CHECK(gc.max_rel_error < 0.05);
+        CHECK(fabs(gc.central[0]) > 1e-3); // a real slope, not a flat region
+    }
+    dct_model_destroy(f.model);
+    dct_problem_free(f.problem);
+
     char cmd[400];
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);

@@ -718,7 +718,7 @@ static dct_status write_surface(const char *out, const char *stage, const dct_ca
     snprintf(script, sizeof script,
              "set terminal pngcairo noenhanced size 1000,750 font 'sans,10'\nset output '@OUT@'\n"
              "set title '%s'\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
-             "set view map\nset key outside right\nset pm3d map interpolate 0,0\n"
+             "set view map\nset key below horizontal\nset logscale cb\nset cblabel 'cost (log scale)'\nset pm3d map interpolate 0,0\n"
              "splot '%s' using 1:2:3 with pm3d notitle, "
              "'%s' index 0 using 1:2:3 with points pt 5 ps 1.6 lc rgb 'white' title 'paper 3x3', "
              "'' index 1 using 1:2:3 with points pt 7 ps 0.8 lc rgb 'black' title 'nlopt', "

@@ -1,0 +1,1480 @@
+// SPDX-License-Identifier: MIT
+// Measured-shift reader (measured.h, docs/measured-format.md).
+//
+// The CSV is read as a stream of lines through a fixed chunk buffer and a line
+// buffer capped at DCT_MEASURED_MAX_LINE_BYTES, so a hostile file costs at most
+// about 1 MiB of line memory plus the columns it really has. Cells are split in
+// place (RFC 4180 subset: comma, optional double quotes with "" for a quote, LF or
+// CRLF, no newline inside quotes). Only the cells of the known columns are parsed,
+// and each one must be a whole decimal number: strtod alone would also take hex,
+// "nan", "inf" and "1.5abc" (stopping at 'a').
+//
+// The sidecar is a flat JSON object read by a strict recursive-free reader: RFC 8259
+// strings (escapes, surrogate pairs, UTF-8 checked) and numbers, plus true, false and
+// null for keys this reader does not know. No JSON library is used: the format is
+// five keys, and Debian ships only the run-time packages of jansson and json-c here.
+#include "dctcal/measured.h"
+
+#include <assert.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#if defined(__GNUC__)
+#define DCT_PRINTF(fmt_index, first_arg) __attribute__((format(printf, fmt_index, first_arg)))
+#else
+#define DCT_PRINTF(fmt_index, first_arg)
+#endif
+
+enum {
+    CHUNK_BYTES = 1 << 16,      ///< read size of the CSV stream
+    FIRST_CAPACITY = 1024,      ///< samples allocated before the first growth
+    SHOWN_BYTES = 40,           ///< how much of a cell a message quotes
+    SHOWN_CAP = SHOWN_BYTES * 4 + 8,
+    NUM_CAP = 32,               ///< a number formatted by fmt_num
+    SIDECAR_MAX_MEMBERS = 256,  ///< a real sidecar has five
+};
+
+/* ------------------------------------------------------------------------------ */
+/* Errors                                                                          */
+/* ------------------------------------------------------------------------------ */
+
+/// Where the one-line error message goes (buf may be NULL or size 0: no message).
+typedef struct errbuf {
+    char *buf;
+    size_t size;
+} errbuf;
+
+/// Writes "FILE:LINE: <fmt...>" (or "FILE: ..." when line is 0) as one line and
+/// returns `status`.
+DCT_PRINTF(5, 6)
+static dct_status fail(errbuf *e, dct_status status, const char *file, size_t line, const char *fmt, ...)
+{
+    if (e->buf == NULL || e->size == 0) {
+        return status;
+    }
+    int n = line > 0 ? snprintf(e->buf, e->size, "%s:%zu: ", file, line) : snprintf(e->buf, e->size, "%s: ", file);
+    size_t used = n < 0 ? 0 : (size_t)n;
+    if (used + 1 < e->size) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(e->buf + used, e->size - used, fmt, ap);
+        va_end(ap);
+    }
+    for (char *c = e->buf; *c != '\0'; ++c) {
+        if (*c == '\n' || *c == '\r') {
+            *c = ' ';
+        }
+    }
+    return status;
+}
+
+/// Copies at most SHOWN_BYTES of s[0..len) into out for a message: control bytes
+/// become '?', a cut is marked with "...".
+static const char *show(char out[SHOWN_CAP], const char *s, size_t len)
+{
+    size_t take = len < SHOWN_BYTES ? len : SHOWN_BYTES;
+    size_t o = 0;
+    for (size_t i = 0; i < take; ++i) {
+        unsigned char c = (unsigned char)s[i];
+        out[o++] = c < 0x20 || c == 0x7f ? '?' : (char)c;
+    }
+    if (take < len) {
+        memcpy(out + o, "...", 3);
+        o += 3;
+    }
+    out[o] = '\0';
+    return out;
+}
+
+/// The shortest %g text that reads back as x (at most 17 digits).
+static const char *fmt_num(char out[NUM_CAP], double x)
+{
+    for (int p = 1; p <= 17; ++p) {
+        snprintf(out, NUM_CAP, "%.*g", p, x);
+        if (strtod(out, NULL) == x) {
+            break;
+        }
+    }
+    return out;
+}
+
+static char *dup_string(const char *s)
+{
+    size_t n = strlen(s) + 1;
+    char *d = malloc(n);
+    if (d != NULL) {
+        memcpy(d, s, n);
+    }
+    return d;
+}
+
+/* ------------------------------------------------------------------------------ */
+/* Columns                                                                         */
+/* ------------------------------------------------------------------------------ */
+
+typedef struct column_spec {
+    const char *name;  ///< CSV header name
+    const char *alias; ///< accepted second spelling, or NULL
+    size_t offset;     ///< of the double* member in dct_measured
+    bool required;
+} column_spec;
+
+// The simulator writes "engine_torque_nm" (trace.h naming); the recorder format says
+// "engine_torque_Nm". Both are accepted so a simulated trace written as CSV does not
+// silently lose its torque column; a file with both is rejected as a repeated column.
+static const column_spec column_specs[] = {
+    {"time_s", NULL, offsetof(dct_measured, time_s), true},
+    {"engine_speed_rpm", NULL, offsetof(dct_measured, engine_speed_rpm), true},
+    {"drum_speed_rpm", NULL, offsetof(dct_measured, drum_speed_rpm), true},
+    {"odd_hub_speed_rpm", NULL, offsetof(dct_measured, odd_hub_speed_rpm), true},
+    {"even_hub_speed_rpm", NULL, offsetof(dct_measured, even_hub_speed_rpm), true},
+    {"odd_pressure_cmd_bar", NULL, offsetof(dct_measured, odd_pressure_cmd_bar), true},
+    {"even_pressure_cmd_bar", NULL, offsetof(dct_measured, even_pressure_cmd_bar), true},
+    {"output_shaft_speed_rpm", NULL, offsetof(dct_measured, output_shaft_speed_rpm), true},
+    {"vehicle_speed_kmh", NULL, offsetof(dct_measured, vehicle_speed_kmh), true},
+    {"odd_pressure_bar", NULL, offsetof(dct_measured, odd_pressure_bar), false},
+    {"even_pressure_bar", NULL, offsetof(dct_measured, even_pressure_bar), false},
+    {"engine_torque_Nm", "engine_torque_nm", offsetof(dct_measured, engine_torque_nm), false},
+};
+#define COLUMN_COUNT (sizeof column_specs / sizeof column_specs[0])
+
+static double **column_slot(dct_measured *m, size_t c)
+{
+    return (double **)(void *)((char *)m + column_specs[c].offset);
+}
+
+static const double *column_array(const dct_measured *m, size_t c)
+{
+    return *(double *const *)(const void *)((const char *)m + column_specs[c].offset);
+}
+
+/// Index in column_specs of a header name (len bytes, may hold NUL), or -1.
+static int column_find(const char *name, size_t len)
+{
+    for (size_t c = 0; c < COLUMN_COUNT; ++c) {
+        const char *a = column_specs[c].alias;
+        if ((strlen(column_specs[c].name) == len && memcmp(column_specs[c].name, name, len) == 0) ||
+            (a != NULL && strlen(a) == len && memcmp(a, name, len) == 0)) {
+            return (int)c;
+        }
+    }
+    return -1;
+}
+
+const double *dct_measured_column(const dct_measured *measured, const char *name)
+{
+    if (measured == NULL || name == NULL) {
+        return NULL;
+    }
+    int c = column_find(name, strlen(name));
+    return c < 0 ? NULL : column_array(measured, (size_t)c);
+}
+
+void dct_measured_free(dct_measured *measured)
+{
+    if (measured == NULL) {
+        return;
+    }
+    for (size_t c = 0; c < COLUMN_COUNT; ++c) {
+        free(*column_slot(measured, c));
+    }
+    free(measured->stage);
+    free(measured->source_path);
+    free(measured->sidecar_path);
+    free(measured);
+}
+
+/* ------------------------------------------------------------------------------ */
+/* Numbers                                                                         */
+/* ------------------------------------------------------------------------------ */
+
+typedef enum number_result {
+    NUMBER_OK,
+    NUMBER_EMPTY,
+    NUMBER_NOT_FINITE, ///< NaN, Inf or beyond the range of double
+    NUMBER_MALFORMED,
+} number_result;
+
+static bool is_digit(char c)
+{
+    return c >= '0' && c <= '9';
+}
+
+static bool equals_ci(const char *s, size_t len, const char *word)
+{
+    size_t n = strlen(word);
+    if (len != n) {
+        return false;
+    }
+    for (size_t i = 0; i < n; ++i) {
+        char c = s[i];
+        if (c >= 'A' && c <= 'Z') {
+            c = (char)(c - 'A' + 'a');
+        }
+        if (c != word[i]) {
+            return false;
+        }
+    }
+    return true;
+}
+
+/// Parses s[0..len) (s[len] == '\0') as a whole decimal number:
+/// [+-]? (digits [. digits?] | . digits) ([eE] [+-]? digits)?
+static number_result parse_decimal(const char *s, size_t len, double *out)
+{
+    if (len == 0) {
+        return NUMBER_EMPTY;
+    }
+    size_t i = 0;
+    if (s[i] == '+' || s[i] == '-') {
+        ++i;
+    }
+    // nan, inf and infinity in any case, with a sign: named as non-finite, not malformed.
+    const char *word = s + i;
+    size_t word_len = len - i;
+    if (equals_ci(word, word_len, "nan") || equals_ci(word, word_len, "inf") ||
+        equals_ci(word, word_len, "infinity") ||
+        (word_len > 4 && equals_ci(word, 4, "nan(") && word[word_len - 1] == ')')) {
+        return NUMBER_NOT_FINITE;
+    }
+    size_t digits = 0;
+    while (i < len && is_digit(s[i])) {
+        ++i;
+        ++digits;
+    }
+    if (i < len && s[i] == '.') {
+        ++i;
+        while (i < len && is_digit(s[i])) {
+            ++i;
+            ++digits;
+        }
+    }
+    if (digits == 0) {
+        return NUMBER_MALFORMED;
+    }
+    if (i < len && (s[i] == 'e' || s[i] == 'E')) {
+        ++i;
+        if (i < len && (s[i] == '+' || s[i] == '-')) {
+            ++i;
+        }
+        size_t exp_digits = 0;
+        while (i < len && is_digit(s[i])) {
+            ++i;
+            ++exp_digits;
+        }
+        if (exp_digits == 0) {
+            return NUMBER_MALFORMED;
+        }
+    }
+    if (i != len) {
+        return NUMBER_MALFORMED;
+    }
+    char *end = NULL;
+    errno = 0;
+    double v = strtod(s, &end);
+    if (end != s + len) {
+        return NUMBER_MALFORMED; // cannot happen after the grammar check; kept as a guard
+    }
+    // An underflow (ERANGE with a tiny result) is a valid, tiny number.
+    if (!isfinite(v)) {
+        return NUMBER_NOT_FINITE;
+    }
+    *out = v;
+    return NUMBER_OK;
+}
+
+/* ------------------------------------------------------------------------------ */
+/* Sidecar (strict flat JSON)                                                      */
+/* ------------------------------------------------------------------------------ */
+
+typedef enum json_kind { JSON_STRING, JSON_NUMBER, JSON_TRUE, JSON_FALSE, JSON_NULL } json_kind;
+
+static const char *json_kind_name(json_kind k)
+{
+    switch (k) {
+    case JSON_STRING:
+        return "a string";
+    case JSON_NUMBER:
+        return "a number";
+    case JSON_TRUE:
+    case JSON_FALSE:
+        return "a boolean";
+    case JSON_NULL:
+        return "null";
+    }
+    return "a value";
+}
+
+typedef struct json_member {
+    char *key;   ///< decoded, NUL-free
+    json_kind kind;
+    char *str;   ///< decoded string value (JSON_STRING)
+    double num;  ///< JSON_NUMBER
+    size_t line; ///< line of the key
+    char shown[SHOWN_CAP]; ///< the value's source text, for messages
+} json_member;
+
+typedef struct json_reader {
+    const char *s;
+    size_t len, pos, line;
+    const char *file;
+    errbuf *e;
+    json_member members[SIDECAR_MAX_MEMBERS];
+    size_t member_count;
+} json_reader;
+
+static void json_skip_ws(json_reader *j)
+{
+    while (j->pos < j->len) {
+        char c = j->s[j->pos];
+        if (c == '\n') {
+            ++j->line;
+        } else if (c != ' ' && c != '\t' && c != '\r') {
+            break;
+        }
+        ++j->pos;
+    }
+}
+
+/// "'x'", "end of file": what was found at the reader position, for messages.
+static const char *json_found(const json_reader *j, char out[SHOWN_CAP])
+{
+    if (j->pos >= j->len) {
+        snprintf(out, SHOWN_CAP, "end of file");
+        return out;
+    }
+    char c = j->s[j->pos];
+    if ((unsigned char)c < 0x20 || (unsigned char)c >= 0x7f) {
+        snprintf(out, SHOWN_CAP, "byte 0x%02x", (unsigned)(unsigned char)c);
+    } else {
+        snprintf(out, SHOWN_CAP, "'%c'", c);
+    }
+    return out;
+}
+
+/// True when s[0..len) is well-formed UTF-8 (no overlong forms, surrogates or code
+/// points above U+10FFFF).
+static bool utf8_valid(const unsigned char *s, size_t len)
+{
+    size_t i = 0;
+    while (i < len) {
+        unsigned char c = s[i];
+        size_t n;
+        uint32_t cp;
+        if (c < 0x80) {
+            ++i;
+            continue;
+        } else if (c >= 0xc2 && c <= 0xdf) {
+            n = 1;
+            cp = c & 0x1fu;
+        } else if (c >= 0xe0 && c <= 0xef) {
+            n = 2;
+            cp = c & 0x0fu;
+        } else if (c >= 0xf0 && c <= 0xf4) {
+            n = 3;
+            cp = c & 0x07u;
+        } else {
+            return false;
+        }
+        if (len - i - 1 < n) {
+            return false;
+        }
+        for (size_t k = 1; k <= n; ++k) {
+            if ((s[i + k] & 0xc0u) != 0x80u) {
+                return false;
+            }
+            cp = (cp << 6) | (s[i + k] & 0x3fu);
+        }
+        if ((n == 2 && cp < 0x800) || (n == 3 && (cp < 0x10000 || cp > 0x10ffff)) ||
+            (cp >= 0xd800 && cp <= 0xdfff)) {
+            return false;
+        }
+        i += n + 1;
+    }
+    return true;
+}
+
+static int hex_value(char c)
+{
+    if (c >= '0' && c <= '9') {
+        return c - '0';
+    }
+    if (c >= 'a' && c <= 'f') {
+        return c - 'a' + 10;
+    }
+    if (c >= 'A' && c <= 'F') {
+        return c - 'A' + 10;
+    }
+    return -1;
+}
+
+/// Reads 4 hex digits at j->pos (after "\u").
+static bool json_hex4(json_reader *j, uint32_t *out)
+{
+    if (j->len - j->pos < 4) {
+        return false;
+    }
+    uint32_t v = 0;
+    for (int k = 0; k < 4; ++k) {
+        int h = hex_value(j->s[j->pos + (size_t)k]);
+        if (h < 0) {
+            return false;
+        }
+        v = (v << 4) | (uint32_t)h;
+    }
+    j->pos += 4;
+    *out = v;
+    return true;
+}
+
+/// Parses the string at j->pos (which is '"') into a new NUL-terminated buffer.
+/// `what` names it in messages ("a key", "the value of key 'x'").
+static dct_status json_string(json_reader *j, const char *what, char **out)
+{
+    assert(j->s[j->pos] == '"');
+    size_t start = ++j->pos;
+    // A decoded string is never longer than its source text.
+    size_t cap = 1;
+    for (size_t i = start; i < j->len && j->s[i] != '"'; ++i) {
+        ++cap;
+        if (j->s[i] == '\\' && i + 1 < j->len) {
+            ++i;
+            ++cap;
+        }
+    }
+    char *buf = malloc(cap);
+    if (buf == NULL) {
+        return fail(j->e, DCT_ERR_NOMEM, j->file, j->line, "out of memory");
+    }
+    size_t o = 0;
+    dct_status st = DCT_OK;
+    for (;;) {
+        if (j->pos >= j->len) {
+            st = fail(j->e, DCT_ERR_PARSE, j->file, j->line, "%s: unterminated string: expected a closing '\"'", what);
+            break;
+        }
+        unsigned char c = (unsigned char)j->s[j->pos];
+        if (c == '"') {
+            ++j->pos;
+            break;
+        }
+        if (c < 0x20) {
+            st = fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                      "%s: control byte 0x%02x inside a string: expected it escaped (\\n, \\t, \\u00XX)", what,
+                      (unsigned)c);
+            break;
+        }
+        if (c != '\\') {
+            buf[o++] = (char)c;
+            ++j->pos;
+            continue;
+        }
+        ++j->pos;
+        char esc = j->pos < j->len ? j->s[j->pos] : '\0';
+        ++j->pos;
+        const char *simple = strchr("\"\\/bfnrt", esc);
+        if (esc != '\0' && simple != NULL) {
+            static const char decoded[] = "\"\\/\b\f\n\r\t";
+            buf[o++] = decoded[simple - "\"\\/bfnrt"];
+            continue;
+        }
+        if (esc != 'u') {
+            st = fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                      "%s: invalid escape: expected one of \\\" \\\\ \\/ \\b \\f \\n \\r \\t \\uXXXX", what);
+            break;
+        }
+        uint32_t cp = 0;
+        if (!json_hex4(j, &cp)) {
+            st = fail(j->e, DCT_ERR_PARSE, j->file, j->line, "%s: invalid \\u escape: expected 4 hex digits", what);
+            break;
+        }
+        if (cp >= 0xdc00 && cp <= 0xdfff) {
+            st = fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                      "%s: lone low surrogate \\u%04x: expected a high surrogate before it", what, (unsigned)cp);
+            break;
+        }
+        if (cp >= 0xd800 && cp <= 0xdbff) {
+            uint32_t lo = 0;
+            if (j->len - j->pos < 2 || j->s[j->pos] != '\\' || j->s[j->pos + 1] != 'u' ||
+                (j->pos += 2, !json_hex4(j, &lo)) || lo < 0xdc00 || lo > 0xdfff) {
+                st = fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                          "%s: high surrogate \\u%04x: expected a low surrogate \\uDC00..\\uDFFF after it", what,
+                          (unsigned)cp);
+                break;
+            }
+            cp = 0x10000 + ((cp - 0xd800) << 10) + (lo - 0xdc00);
+        }
+        if (cp == 0) {
+            st = fail(j->e, DCT_ERR_PARSE, j->file, j->line, "%s: \\u0000: expected no NUL character", what);
+            break;
+        }
+        // UTF-8 encoding: at most 4 bytes for the 6 or 12 source bytes, so it fits.
+        if (cp < 0x80) {
+            buf[o++] = (char)cp;
+        } else if (cp < 0x800) {
+            buf[o++] = (char)(0xc0 | (cp >> 6));
+            buf[o++] = (char)(0x80 | (cp & 0x3f));
+        } else if (cp < 0x10000) {
+            buf[o++] = (char)(0xe0 | (cp >> 12));
+            buf[o++] = (char)(0x80 | ((cp >> 6) & 0x3f));
+            buf[o++] = (char)(0x80 | (cp & 0x3f));
+        } else {
+            buf[o++] = (char)(0xf0 | (cp >> 18));
+            buf[o++] = (char)(0x80 | ((cp >> 12) & 0x3f));
+            buf[o++] = (char)(0x80 | ((cp >> 6) & 0x3f));
+            buf[o++] = (char)(0x80 | (cp & 0x3f));
+        }
+    }
+    if (st == DCT_OK && !utf8_valid((const unsigned char *)buf, o)) {
+        st = fail(j->e, DCT_ERR_PARSE, j->file, j->line, "%s: invalid UTF-8: expected UTF-8 text", what);
+    }
+    if (st != DCT_OK) {
+        free(buf);
+        return st;
+    }
+    assert(o < cap);
+    buf[o] = '\0';
+    *out = buf;
+    return DCT_OK;
+}
+
+/// Parses an RFC 8259 number at j->pos: -?(0|[1-9][0-9]*)(.[0-9]+)?([eE][+-]?[0-9]+)?
+static dct_status json_number(json_reader *j, const char *key, double *out)
+{
+    char shown[SHOWN_CAP];
+    size_t start = j->pos, i = j->pos;
+    const char *s = j->s;
+    if (i < j->len && s[i] == '-') {
+        ++i;
+    }
+    bool ok = true;
+    if (i < j->len && s[i] == '0') {
+        ++i;
+    } else if (i < j->len && s[i] >= '1' && s[i] <= '9') {
+        while (i < j->len && is_digit(s[i])) {
+            ++i;
+        }
+    } else {
+        ok = false;
+    }
+    if (ok && i < j->len && s[i] == '.') {
+        ++i;
+        ok = i < j->len && is_digit(s[i]);
+        while (i < j->len && is_digit(s[i])) {
+            ++i;
+        }
+    }
+    if (ok && i < j->len && (s[i] == 'e' || s[i] == 'E')) {
+        ++i;
+        if (i < j->len && (s[i] == '+' || s[i] == '-')) {
+            ++i;
+        }
+        ok = i < j->len && is_digit(s[i]);
+        while (i < j->len && is_digit(s[i])) {
+            ++i;
+        }
+    }
+    // A number runs up to a delimiter; "01", "1.", "1.5x" and "0x10" are malformed.
+    size_t end = i;
+    while (end < j->len && strchr(",}] \t\r\n", s[end]) == NULL) {
+        ++end;
+    }
+    if (!ok || end != i) {
+        return fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                    "key '%s': value '%s': expected a JSON number, a string, true, false or null", key,
+                    show(shown, s + start, end - start));
+    }
+    char *text = malloc(i - start + 1);
+    if (text == NULL) {
+        return fail(j->e, DCT_ERR_NOMEM, j->file, j->line, "out of memory");
+    }
+    memcpy(text, s + start, i - start);
+    text[i - start] = '\0';
+    double v = strtod(text, NULL);
+    free(text);
+    if (!isfinite(v)) {
+        return fail(j->e, DCT_ERR_VALUE, j->file, j->line,
+                    "key '%s': value '%s': expected a finite number (within the range of double)", key,
+                    show(shown, s + start, i - start));
+    }
+    j->pos = i;
+    *out = v;
+    return DCT_OK;
+}
+
+static dct_status json_value(json_reader *j, json_member *m)
+{
+    char shown[SHOWN_CAP];
+    char what[SHOWN_CAP + 32];
+    show(shown, m->key, strlen(m->key));
+    snprintf(what, sizeof what, "key '%s'", shown);
+    size_t start = j->pos;
+    char c = j->pos < j->len ? j->s[j->pos] : '\0';
+    dct_status st = DCT_OK;
+    if (c == '"') {
+        m->kind = JSON_STRING;
+        char value_what[sizeof what + 16];
+        snprintf(value_what, sizeof value_what, "%s: value", what);
+        st = json_string(j, value_what, &m->str);
+    } else if (c == '-' || is_digit(c)) {
+        m->kind = JSON_NUMBER;
+        st = json_number(j, shown, &m->num);
+    } else if (c == '{' || c == '[') {
+        return fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                    "%s: nested %s: expected a string or a number (the sidecar is a flat object)", what,
+                    c == '{' ? "object" : "array");
+    } else {
+        static const struct {
+            const char *word;
+            json_kind kind;
+        } literals[] = {{"true", JSON_TRUE}, {"false", JSON_FALSE}, {"null", JSON_NULL}};
+        bool found = false;
+        for (size_t k = 0; k < sizeof literals / sizeof literals[0]; ++k) {
+            size_t n = strlen(literals[k].word);
+            if (j->len - j->pos >= n && memcmp(j->s + j->pos, literals[k].word, n) == 0 &&
+                (j->len - j->pos == n || strchr(",}] \t\r\n", j->s[j->pos + n]) != NULL)) {
+                m->kind = literals[k].kind;
+                j->pos += n;
+                found = true;
+                break;
+            }
+        }
+        if (!found) {
+            char at[SHOWN_CAP];
+            return fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                        "%s: found %s: expected a value (a string, a number, true, false or null)", what,
+                        json_found(j, at));
+        }
+    }
+    if (st == DCT_OK) {
+        show(m->shown, j->s + start, j->pos - start);
+    }
+    return st;
+}
+
+/// Parses the whole sidecar text into j->members.
+static dct_status json_parse(json_reader *j)
+{
+    char at[SHOWN_CAP];
+    if (j->len >= 3 && memcmp(j->s, "\xef\xbb\xbf", 3) == 0) {
+        j->pos = 3; // UTF-8 byte order mark, as some Windows tools write
+    }
+    json_skip_ws(j);
+    if (j->pos >= j->len) {
+        return fail(j->e, DCT_ERR_PARSE, j->file, 0, "empty file: expected a JSON object {\"stage\": ..., ...}");
+    }
+    if (j->s[j->pos] != '{') {
+        return fail(j->e, DCT_ERR_PARSE, j->file, j->line, "found %s: expected a JSON object starting with '{'",
+                    json_found(j, at));
+    }
+    ++j->pos;
+    json_skip_ws(j);
+    if (j->pos < j->len && j->s[j->pos] == '}') {
+        ++j->pos;
+    } else {
+        for (;;) {
+            json_skip_ws(j);
+            if (j->pos >= j->len || j->s[j->pos] != '"') {
+                return fail(j->e, DCT_ERR_PARSE, j->file, j->line, "found %s: expected a key string",
+                            json_found(j, at));
+            }
+            if (j->member_count == SIDECAR_MAX_MEMBERS) {
+                return fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                            "more than %d members: expected a small flat object", SIDECAR_MAX_MEMBERS);
+            }
+            json_member *m = &j->members[j->member_count];
+            memset(m, 0, sizeof *m);
+            m->line = j->line;
+            dct_status st = json_string(j, "a key", &m->key);
+            if (st != DCT_OK) {
+                return st;
+            }
+            ++j->member_count; // owned from here, freed with the reader
+            char shown[SHOWN_CAP];
+            for (size_t k = 0; k + 1 < j->member_count; ++k) {
+                if (strcmp(j->members[k].key, m->key) == 0) {
+                    return fail(j->e, DCT_ERR_PARSE, j->file, m->line,
+                                "key '%s' appears twice (lines %zu and %zu): expected each key once",
+                                show(shown, m->key, strlen(m->key)), j->members[k].line, m->line);
+                }
+            }
+            json_skip_ws(j);
+            if (j->pos >= j->len || j->s[j->pos] != ':') {
+                return fail(j->e, DCT_ERR_PARSE, j->file, j->line, "key '%s': found %s: expected ':'",
+                            show(shown, m->key, strlen(m->key)), json_found(j, at));
+            }
+            ++j->pos;
+            json_skip_ws(j);
+            st = json_value(j, m);
+            if (st != DCT_OK) {
+                return st;
+            }
+            json_skip_ws(j);
+            if (j->pos < j->len && j->s[j->pos] == ',') {
+                ++j->pos;
+                continue;
+            }
+            if (j->pos < j->len && j->s[j->pos] == '}') {
+                ++j->pos;
+                break;
+            }
+            return fail(j->e, DCT_ERR_PARSE, j->file, j->line, "after key '%s': found %s: expected ',' or '}'",
+                        show(shown, m->key, strlen(m->key)), json_found(j, at));
+        }
+    }
+    json_skip_ws(j);
+    if (j->pos < j->len) {
+        return fail(j->e, DCT_ERR_PARSE, j->file, j->line,
+                    "found %s after the closing '}': expected the end of the file", json_found(j, at));
+    }
+    return DCT_OK;
+}
+
+static void json_free(json_reader *j)
+{
+    for (size_t k = 0; k < j->member_count; ++k) {
+        free(j->members[k].key);
+        free(j->members[k].str);
+    }
+    j->member_count = 0;
+}
+
+static const json_member *json_get(const json_reader *j, const char *key)
+{
+    for (size_t k = 0; k < j->member_count; ++k) {
+        if (strcmp(j->members[k].key, key) == 0) {
+            return &j->members[k];
+        }
+    }
+    return NULL;
+}
+
+/// The number member `key`: present, a number, and inside the range (lo, hi] style given.
+static dct_status sidecar_number(const json_reader *j, const char *key, const char *meaning, double *out)
+{
+    const json_member *m = json_get(j, key);
+    if (m == NULL) {
+        return fail(j->e, DCT_ERR_VALUE, j->file, 0, "key '%s' is missing: expected a number (%s)", key, meaning);
+    }
+    if (m->kind != JSON_NUMBER) {
+        return fail(j->e, DCT_ERR_VALUE, j->file, m->line, "key '%s': value %s is %s: expected a number (%s)", key,
+                    m->shown, json_kind_name(m->kind), meaning);
+    }
+    *out = m->num;
+    return DCT_OK;
+}
+
+/// Reads the sidecar file into memory (at most DCT_MEASURED_MAX_SIDECAR_BYTES).
+static dct_status read_small_file(const char *path, const char *csv_path, char **out, size_t *len_out, errbuf *e)
+{
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        int en = errno;
+        return fail(e, DCT_ERR_IO, path, 0, "cannot open the sidecar of %s: %s: expected a JSON file beside the CSV",
+                    csv_path, strerror(en));
+    }
+    const size_t cap = DCT_MEASURED_MAX_SIDECAR_BYTES + 1;
+    char *buf = malloc(cap + 1);
+    if (buf == NULL) {
+        fclose(f);
+        return fail(e, DCT_ERR_NOMEM, path, 0, "out of memory");
+    }
+    size_t len = fread(buf, 1, cap, f);
+    bool failed = ferror(f) != 0;
+    int en = errno;
+    fclose(f);
+    if (failed) {
+        free(buf);
+        return fail(e, DCT_ERR_IO, path, 0, "read error: %s: expected a readable sidecar", strerror(en));
+    }
+    if (len > DCT_MEASURED_MAX_SIDECAR_BYTES) {
+        free(buf);
+        return fail(e, DCT_ERR_PARSE, path, 0, "file is larger than %zu bytes: expected a small JSON sidecar",
+                    DCT_MEASURED_MAX_SIDECAR_BYTES);
+    }
+    buf[len] = '\0';
+    *out = buf;
+    *len_out = len;
+    return DCT_OK;
+}
+
+static dct_status read_sidecar(dct_measured *m, errbuf *e)
+{
+    char *text = NULL;
+    size_t len = 0;
+    dct_status st = read_small_file(m->sidecar_path, m->source_path, &text, &len, e);
+    if (st != DCT_OK) {
+        return st;
+    }
+    json_reader *j = calloc(1, sizeof *j);
+    if (j == NULL) {
+        free(text);
+        return fail(e, DCT_ERR_NOMEM, m->sidecar_path, 0, "out of memory");
+    }
+    *j = (json_reader){.s = text, .len = len, .line = 1, .file = m->sidecar_path, .e = e};
+    st = json_parse(j);
+
+    char num[NUM_CAP];
+    if (st == DCT_OK) {
+        const json_member *stage = json_get(j, "stage");
+        if (stage == NULL) {
+            st = fail(e, DCT_ERR_VALUE, j->file, 0,
+                      "key 'stage' is missing: expected a string (the friction life stage, e.g. \"early\")");
+        } else if (stage->kind != JSON_STRING) {
+            st = fail(e, DCT_ERR_VALUE, j->file, stage->line,
+                      "key 'stage': value %s is %s: expected a string (the friction life stage, e.g. \"early\")",
+                      stage->shown, json_kind_name(stage->kind));
+        } else if (stage->str[0] == '\0') {
+            st = fail(e, DCT_ERR_VALUE, j->file, stage->line,
+                      "key 'stage': value \"\": expected a non-empty stage name");
+        } else {
+            m->stage = dup_string(stage->str);
+            if (m->stage == NULL) {
+                st = fail(e, DCT_ERR_NOMEM, j->file, 0, "out of memory");
+            }
+        }
+    }
+    if (st == DCT_OK) {
+        st = sidecar_number(j, "rise_rate_bar_per_s", "the commanded pressure rise rate, bar/s",
+                            &m->rise_rate_bar_per_s);
+    }
+    if (st == DCT_OK && !(m->rise_rate_bar_per_s > 0.0)) {
+        st = fail(e, DCT_ERR_VALUE, j->file, json_get(j, "rise_rate_bar_per_s")->line,
+                  "key 'rise_rate_bar_per_s': value %s: expected > 0 (bar/s; a pressure that does not rise "
+                  "never engages the clutch)",
+                  fmt_num(num, m->rise_rate_bar_per_s));
+    }
+    if (st == DCT_OK) {
+        st = sidecar_number(j, "max_pressure_bar", "the commanded maximum pressure, bar", &m->max_pressure_bar);
+    }
+    if (st == DCT_OK && !(m->max_pressure_bar > 0.0)) {
+        st = fail(e, DCT_ERR_VALUE, j->file, json_get(j, "max_pressure_bar")->line,
+                  "key 'max_pressure_bar': value %s: expected > 0 (bar)", fmt_num(num, m->max_pressure_bar));
+    }
+    if (st == DCT_OK) {
+        st = sidecar_number(j, "throttle", "the throttle, 0 to 1", &m->throttle);
+    }
+    if (st == DCT_OK && !(m->throttle >= 0.0 && m->throttle <= 1.0)) {
+        st = fail(e, DCT_ERR_VALUE, j->file, json_get(j, "throttle")->line,
+                  "key 'throttle': value %s: expected a value in [0, 1]", fmt_num(num, m->throttle));
+    }
+    if (st == DCT_OK) {
+        st = sidecar_number(j, "shift_command_s", "the time of the shift command, s, on the CSV's time axis",
+                            &m->shift_command_s);
+    }
+    json_free(j);
+    free(j);
+    free(text);
+    return st;
+}
+
+/// The sidecar path: the CSV path with its extension replaced by ".json" (appended
+/// when the file name has none). NULL on no memory.
+static char *sidecar_path_of(const char *csv_path)
+{
+    const char *slash = strrchr(csv_path, '/');
+    const char *base = slash != NULL ? slash + 1 : csv_path;
+    const char *dot = strrchr(base, '.');
+    size_t stem = dot != NULL && dot != base ? (size_t)(dot - csv_path) : strlen(csv_path);
+    char *p = malloc(stem + sizeof ".json");
+    if (p != NULL) {
+        memcpy(p, csv_path, stem);
+        memcpy(p + stem, ".json", sizeof ".json");
+    }
+    return p;
+}
+
+/* ------------------------------------------------------------------------------ */
+/* CSV lines and cells                                                             */
+/* ------------------------------------------------------------------------------ */
+
+typedef enum line_result { LINE_OK, LINE_EOF, LINE_TOO_LONG, LINE_IO_ERROR, LINE_NOMEM } line_result;
+
+typedef struct line_reader {
+    FILE *fp;
+    unsigned char chunk[CHUNK_BYTES];
+    size_t chunk_len, chunk_pos;
+    bool eof;
+    char *line;    ///< current line, NUL-terminated, line end removed
+    size_t len;    ///< bytes in line
+    size_t cap;    ///< bytes allocated for line
+    size_t line_no; ///< 1-based number of the current line
+    int read_errno;
+} line_reader;
+
+/// Appends n bytes to the line, growing it up to the cap (one byte more for a CR
+/// and one for the terminator).
+static line_result line_append(line_reader *r, const unsigned char *src, size_t n)
+{
+    if (n > DCT_MEASURED_MAX_LINE_BYTES + 1 - r->len) {
+        return LINE_TOO_LONG;
+    }
+    if (r->len + n + 1 > r->cap) {
+        size_t cap = r->cap == 0 ? 256 : r->cap;
+        while (cap < r->len + n + 1) {
+            cap *= 2;
+        }
+        if (cap > DCT_MEASURED_MAX_LINE_BYTES + 2) {
+            cap = DCT_MEASURED_MAX_LINE_BYTES + 2;
+        }
+        char *b = realloc(r->line, cap);
+        if (b == NULL) {
+            return LINE_NOMEM;
+        }
+        r->line = b;
+        r->cap = cap;
+    }
+    memcpy(r->line + r->len, src, n);
+    r->len += n;
+    return LINE_OK;
+}
+
+/// Reads the next line (LF or CRLF end, or the end of the file).
+static line_result line_next(line_reader *r)
+{
+    r->len = 0;
+    bool any = false;
+    for (;;) {
+        if (r->chunk_pos == r->chunk_len) {
+            if (r->eof) {
+                break;
+            }
+            size_t n = fread(r->chunk, 1, sizeof r->chunk, r->fp);
+            if (n == 0) {
+                if (ferror(r->fp)) {
+                    r->read_errno = errno;
+                    return LINE_IO_ERROR;
+                }
+                r->eof = true;
+                break;
+            }
+            r->chunk_len = n;
+            r->chunk_pos = 0;
+        }
+        const unsigned char *start = r->chunk + r->chunk_pos;
+        size_t avail = r->chunk_len - r->chunk_pos;
+        const unsigned char *nl = memchr(start, '\n', avail);
+        size_t seg = nl != NULL ? (size_t)(nl - start) : avail;
+        any = true;
+        line_result lr = line_append(r, start, seg);
+        if (lr != LINE_OK) {
+            ++r->line_no;
+            return lr;
+        }
+        r->chunk_pos += seg;
+        if (nl != NULL) {
+            ++r->chunk_pos;
+            break;
+        }
+    }
+    if (!any) {
+        return LINE_EOF;
+    }
+    ++r->line_no;
+    if (r->len > 0 && r->line[r->len - 1] == '\r') {
+        --r->len;
+    }
+    if (r->len > DCT_MEASURED_MAX_LINE_BYTES) {
+        return LINE_TOO_LONG;
+    }
+    if (r->cap == 0) { // an empty line at the very start: give it a buffer
+        line_result lr = line_append(r, (const unsigned char *)"", 0);
+        if (lr != LINE_OK) {
+            return lr;
+        }
+    }
+    r->line[r->len] = '\0';
+    return LINE_OK;
+}
+
+typedef enum cell_result {
+    CELL_OK,
+    CELL_END,          ///< no more cells
+    CELL_UNTERMINATED, ///< opening quote without a closing one
+    CELL_AFTER_QUOTE,  ///< text between a closing quote and the comma
+    CELL_BARE_QUOTE,   ///< a quote inside an unquoted cell
+} cell_result;
+
+/// Splits the cells of one line in place.
+typedef struct cell_iter {
+    char *p, *end;
+    bool done;
+} cell_iter;
+
+static bool is_blank(char c)
+{
+    return c == ' ' || c == '\t';
+}
+
+/// The next cell: *cell points to it inside the line, NUL-terminated, *len bytes
+/// (unquoted cells trimmed of spaces and tabs; quoted cells unescaped).
+static cell_result cell_next(cell_iter *it, char **cell, size_t *len)
+{
+    if (it->done) {
+        return CELL_END;
+    }
+    char *p = it->p;
+    while (p < it->end && is_blank(*p)) {
+        ++p;
+    }
+    if (p < it->end && *p == '"') {
+        char *w = p, *q = p + 1;
+        for (;;) {
+            if (q >= it->end) {
+                return CELL_UNTERMINATED;
+            }
+            if (*q == '"') {
+                if (q + 1 < it->end && q[1] == '"') {
+                    *w++ = '"';
+                    q += 2;
+                    continue;
+                }
+                ++q;
+                break;
+            }
+            *w++ = *q++;
+        }
+        while (q < it->end && is_blank(*q)) {
+            ++q;
+        }
+        if (q < it->end && *q != ',') {
+            return CELL_AFTER_QUOTE;
+        }
+        it->done = q >= it->end;
+        it->p = q + (it->done ? 0 : 1);
+        *w = '\0'; // w <= position of the closing quote, already consumed
+        *cell = p;
+        *len = (size_t)(w - p);
+        return CELL_OK;
+    }
+    char *q = p;
+    while (q < it->end && *q != ',') {
+        if (*q == '"') {
+            return CELL_BARE_QUOTE;
+        }
+        ++q;
+    }
+    it->done = q >= it->end;
+    it->p = q + (it->done ? 0 : 1);
+    char *t = q;
+    while (t > p && is_blank(t[-1])) {
+        --t;
+    }
+    *t = '\0'; // at most the comma just passed, or the line terminator
+    *cell = p;
+    *len = (size_t)(t - p);
+    return CELL_OK;
+}
+
+/* ------------------------------------------------------------------------------ */
+/* CSV loader                                                                      */
+/* ------------------------------------------------------------------------------ */
+
+typedef struct csv_state {
+    const char *path;
+    errbuf *e;
+    line_reader *r;
+    dct_measured *m;
+    int *map;          ///< header cell -> column_specs index, or -1
+    size_t cell_count; ///< cells of the header
+    size_t capacity;   ///< samples allocated in every present column
+} csv_state;
+
+/// "column 'time_s' (cell 3)" or "cell 7" for messages.
+static const char *describe_cell(const csv_state *cs, size_t k, char *out, size_t cap)
+{
+    if (k < cs->cell_count && cs->map[k] >= 0) {
+        snprintf(out, cap, "column '%s' (cell %zu)", column_specs[cs->map[k]].name, k + 1);
+    } else {
+        snprintf(out, cap, "cell %zu", k + 1);
+    }
+    return out;
+}
+
+static dct_status cell_error(const csv_state *cs, cell_result cr, size_t k)
+{
+    char where[96];
+    describe_cell(cs, k, where, sizeof where);
+    switch (cr) {
+    case CELL_UNTERMINATED:
+        return fail(cs->e, DCT_ERR_PARSE, cs->path, cs->r->line_no,
+                    "%s: unterminated quote: expected a closing '\"' on the same line", where);
+    case CELL_AFTER_QUOTE:
+        return fail(cs->e, DCT_ERR_PARSE, cs->path, cs->r->line_no,
+                    "%s: text after the closing quote: expected ',' or the end of the line", where);
+    case CELL_BARE_QUOTE:
+        return fail(cs->e, DCT_ERR_PARSE, cs->path, cs->r->line_no,
+                    "%s: '\"' inside an unquoted cell: expected the whole cell quoted, with \"\" for a quote", where);
+    case CELL_OK:
+    case CELL_END:
+        break;
+    }
+    return DCT_OK;
+}
+
+static dct_status line_error(const csv_state *cs, line_result lr)
+{
+    switch (lr) {
+    case LINE_TOO_LONG:
+        return fail(cs->e, DCT_ERR_PARSE, cs->path, cs->r->line_no,
+                    "line longer than %zu bytes: expected a CSV line of a measured shift", DCT_MEASURED_MAX_LINE_BYTES);
+    case LINE_IO_ERROR:
+        return fail(cs->e, DCT_ERR_IO, cs->path, 0, "read error: %s: expected a readable CSV file",
+                    strerror(cs->r->read_errno));
+    case LINE_NOMEM:
+        return fail(cs->e, DCT_ERR_NOMEM, cs->path, cs->r->line_no, "out of memory");
+    case LINE_OK:
+    case LINE_EOF:
+        break;
+    }
+    return DCT_OK;
+}
+
+/// A CR left inside a line (a lone CR, or CR CR LF) means a line end the reader does
+/// not support; found here, not as a confusing bad number later.
+static dct_status check_stray_cr(const csv_state *cs)
+{
+    const char *cr = memchr(cs->r->line, '\r', cs->r->len);
+    if (cr != NULL) {
+        return fail(cs->e, DCT_ERR_PARSE, cs->path, cs->r->line_no,
+                    "carriage return at byte %zu inside the line: expected LF or CRLF line ends",
+                    (size_t)(cr - cs->r->line) + 1);
+    }
+    return DCT_OK;
+}
+
+static dct_status parse_header(csv_state *cs)
+{
+    line_reader *r = cs->r;
+    line_result lr = line_next(r);
+    if (lr == LINE_EOF) {
+        return fail(cs->e, DCT_ERR_VALUE, cs->path, 0, "empty file: expected a header row and at least %d samples",
+                    DCT_MEASURED_MIN_SAMPLES);
+    }
+    if (lr != LINE_OK) {
+        return line_error(cs, lr);
+    }
+    char *text = r->line;
+    size_t len = r->len;
+    if (len >= 3 && memcmp(text, "\xef\xbb\xbf", 3) == 0) {
+        text += 3; // UTF-8 byte order mark, as spreadsheet exports write
+        len -= 3;
+    }
+    dct_status st = check_stray_cr(cs);
+    if (st != DCT_OK) {
+        return st;
+    }
+    if (len == 0) {
+        return fail(cs->e, DCT_ERR_VALUE, cs->path, 1, "empty header line: expected the column names");
+    }
+    size_t header_cell[COLUMN_COUNT] = {0}; // 1-based cell of each column, 0 = absent
+    size_t map_cap = 0;
+    cell_iter it = {.p = text, .end = text + len, .done = false};
+    for (size_t k = 0;; ++k) {
+        char *cell = NULL;
+        size_t cell_len = 0;
+        cell_result cr = cell_next(&it, &cell, &cell_len);
+        if (cr == CELL_END) {
+            break;
+        }
+        if (cr != CELL_OK) {
+            return cell_error(cs, cr, k);
+        }
+        if (k == map_cap) {
+            map_cap = map_cap == 0 ? 32 : 2 * map_cap;
+            int *mp = realloc(cs->map, map_cap * sizeof *mp);
+            if (mp == NULL) {
+                return fail(cs->e, DCT_ERR_NOMEM, cs->path, 1, "out of memory");
+            }
+            cs->map = mp;
+        }
+        int c = column_find(cell, cell_len);
+        cs->map[k] = c;
+        cs->cell_count = k + 1;
+        if (c < 0) {
+            continue;
+        }
+        if (header_cell[c] != 0) {
+            return fail(cs->e, DCT_ERR_VALUE, cs->path, 1,
+                        "column '%s' appears twice (cells %zu and %zu): expected each column once",
+                        column_specs[c].name, header_cell[c], k + 1);
+        }
+        header_cell[c] = k + 1;
+    }
+    char missing[512] = "";
+    size_t missing_count = 0, used = 0;
+    for (size_t c = 0; c < COLUMN_COUNT; ++c) {
+        if (column_specs[c].required && header_cell[c] == 0) {
+            int n = snprintf(missing + used, sizeof missing - used, "%s'%s'", missing_count > 0 ? ", " : "",
+                             column_specs[c].name);
+            used += n > 0 ? (size_t)n : 0;
+            ++missing_count;
+        }
+    }
+    if (missing_count > 0) {
+        return fail(cs->e, DCT_ERR_VALUE, cs->path, 1,
+                    "missing column%s %s: expected a header with time_s, engine_speed_rpm, drum_speed_rpm, "
+                    "odd_hub_speed_rpm, even_hub_speed_rpm, odd_pressure_cmd_bar, even_pressure_cmd_bar, "
+                    "output_shaft_speed_rpm and vehicle_speed_kmh (any order; other columns are ignored)",
+                    missing_count > 1 ? "s" : "", missing);
+    }
+    cs->capacity = FIRST_CAPACITY;
+    for (size_t c = 0; c < COLUMN_COUNT; ++c) {
+        if (header_cell[c] != 0) {
+            double *a = malloc(cs->capacity * sizeof *a);
+            if (a == NULL) {
+                return fail(cs->e, DCT_ERR_NOMEM, cs->path, 1, "out of memory");
+            }
+            *column_slot(cs->m, c) = a;
+        }
+    }
+    return DCT_OK;
+}
+
+/// Makes room for one more sample in every present column.
+static dct_status grow_columns(csv_state *cs)
+{
+    if (cs->m->sample_count < cs->capacity) {
+        return DCT_OK;
+    }
+    if (cs->capacity > SIZE_MAX / 2 / sizeof(double)) {
+        return fail(cs->e, DCT_ERR_NOMEM, cs->path, cs->r->line_no, "out of memory");
+    }
+    size_t cap = 2 * cs->capacity;
+    for (size_t c = 0; c < COLUMN_COUNT; ++c) {
+        double **slot = column_slot(cs->m, c);
+        if (*slot != NULL) {
+            double *a = realloc(*slot, cap * sizeof *a);
+            if (a == NULL) {
+                return fail(cs->e, DCT_ERR_NOMEM, cs->path, cs->r->line_no, "out of memory");
+            }
+            *slot = a;
+        }
+    }
+    cs->capacity = cap;
+    return DCT_OK;
+}
+
+static dct_status parse_row(csv_state *cs)
+{
+    dct_measured *m = cs->m;
+    dct_status st = check_stray_cr(cs);
+    if (st == DCT_OK) {
+        st = grow_columns(cs);
+    }
+    if (st != DCT_OK) {
+        return st;
+    }
+    const size_t n = m->sample_count;
+    cell_iter it = {.p = cs->r->line, .end = cs->r->line + cs->r->len, .done = false};
+    size_t k = 0;
+    for (;; ++k) {
+        char *cell = NULL;
+        size_t len = 0;
+        cell_result cr = cell_next(&it, &cell, &len);
+        if (cr == CELL_END) {
+            break;
+        }
+        if (k >= cs->cell_count) {
+            return fail(cs->e, DCT_ERR_PARSE, cs->path, cs->r->line_no,
+                        "more than %zu cells: expected %zu cells, as many as the header", cs->cell_count,
+                        cs->cell_count);
+        }
+        if (cr != CELL_OK) {
+            return cell_error(cs, cr, k);
+        }
+        int c = cs->map[k];
+        if (c < 0) {
+            continue; // an ignored column: its cells may hold anything
+        }
+        char shown[SHOWN_CAP];
+        double v = 0.0;
+        switch (parse_decimal(cell, len, &v)) {
+        case NUMBER_OK:
+            (*column_slot(m, (size_t)c))[n] = v;
+            break;
+        case NUMBER_EMPTY:
+            return fail(cs->e, DCT_ERR_VALUE, cs->path, cs->r->line_no,
+                        "column '%s' (cell %zu): empty cell: expected a number", column_specs[c].name, k + 1);
+        case NUMBER_NOT_FINITE:
+            return fail(cs->e, DCT_ERR_VALUE, cs->path, cs->r->line_no,
+                        "column '%s' (cell %zu): value '%s': expected a finite number", column_specs[c].name, k + 1,
+                        show(shown, cell, len));
+        case NUMBER_MALFORMED:
+            return fail(cs->e, DCT_ERR_PARSE, cs->path, cs->r->line_no,
+                        "column '%s' (cell %zu): value '%s': expected a decimal number", column_specs[c].name,
+                        k + 1, show(shown, cell, len));
+        }
+    }
+    if (k < cs->cell_count) {
+        return fail(cs->e, DCT_ERR_PARSE, cs->path, cs->r->line_no,
+                    "%zu cell%s: expected %zu cells, as many as the header (truncated line?)", k, k == 1 ? "" : "s",
+                    cs->cell_count);
+    }
+    if (n > 0) {
+        const double t = m->time_s[n], prev = m->time_s[n - 1];
+        char a[NUM_CAP], b[NUM_CAP];
+        if (t == prev) {
+            return fail(cs->e, DCT_ERR_VALUE, cs->path, cs->r->line_no,
+                        "column 'time_s': time %s s repeats the time of line %zu (%s s): expected strictly "
+                        "increasing times (a duplicated sample?)",
+                        fmt_num(a, t), cs->r->line_no - 1, fmt_num(b, prev));
+        }
+        if (t < prev) {
+            return fail(cs->e, DCT_ERR_VALUE, cs->path, cs->r->line_no,
+                        "column 'time_s': time %s s is before %s s of line %zu: expected strictly increasing times",
+                        fmt_num(a, t), fmt_num(b, prev), cs->r->line_no - 1);
+        }
+    }
+    m->sample_count = n + 1;
+    return DCT_OK;
+}
+
+/// Sample count, uniform step and rate range, once every row is in.
+static dct_status check_time_axis(csv_state *cs)
+{
+    dct_measured *m = cs->m;
+    const size_t n = m->sample_count;
+    if (n == 0) {
+        return fail(cs->e, DCT_ERR_VALUE, cs->path, 0,
+                    "header only, no data rows: expected at least %d samples", DCT_MEASURED_MIN_SAMPLES);
+    }
+    if (n < DCT_MEASURED_MIN_SAMPLES) {
+        return fail(cs->e, DCT_ERR_VALUE, cs->path, 0, "only %zu sample%s (lines 2 to %zu): expected at least %d",
+                    n, n == 1 ? "" : "s", n + 1, DCT_MEASURED_MIN_SAMPLES);
+    }
+    const double *t = m->time_s;
+    const double span = t[n - 1] - t[0];
+    const double mean_step = span / (double)(n - 1);
+    char a[NUM_CAP], b[NUM_CAP], c[NUM_CAP], d[NUM_CAP];
+    for (size_t i = 1; i < n; ++i) {
+        const double step = t[i] - t[i - 1];
+        // Written to be false for NaN too (an overflowing difference of huge times).
+        if (!(fabs(step - mean_step) <= DCT_MEASURED_RATE_TOLERANCE * mean_step)) {
+            return fail(cs->e, DCT_ERR_VALUE, cs->path, i + 2,
+                        "column 'time_s': step %s s (from %s s on line %zu to %s s) differs from the mean step "
+                        "%s s by %.3g %%: expected a uniform sample rate (every step within %g %% of the mean)",
+                        fmt_num(a, step), fmt_num(b, t[i - 1]), i + 1, fmt_num(c, t[i]), fmt_num(d, mean_step),
+                        100.0 * fabs(step - mean_step) / mean_step, 100.0 * DCT_MEASURED_RATE_TOLERANCE);
+        }
+    }
+    m->sample_rate_hz = (double)(n - 1) / span;
+    if (!(m->sample_rate_hz >= DCT_MEASURED_MIN_RATE_HZ && m->sample_rate_hz <= DCT_MEASURED_MAX_RATE_HZ)) {
+        return fail(cs->e, DCT_ERR_VALUE, cs->path, 0,
+                    "sample rate %.6g Hz (mean step %s s): expected %g Hz to %g Hz", m->sample_rate_hz,
+                    fmt_num(a, mean_step), DCT_MEASURED_MIN_RATE_HZ, DCT_MEASURED_MAX_RATE_HZ);
+    }
+    return DCT_OK;
+}
+
+static dct_status read_csv(FILE *fp, dct_measured *m, errbuf *e)
+{
+    line_reader *r = calloc(1, sizeof *r);
+    if (r == NULL) {
+        return fail(e, DCT_ERR_NOMEM, m->source_path, 0, "out of memory");
+    }
+    r->fp = fp;
+    csv_state cs = {.path = m->source_path, .e = e, .r = r, .m = m};
+    dct_status st = parse_header(&cs);
+    size_t blank_line = 0; // first empty line after the data, 0 = none yet
+    while (st == DCT_OK) {
+        line_result lr = line_next(r);
+        if (lr == LINE_EOF) {
+            break;
+        }
+        if (lr != LINE_OK) {
+            st = line_error(&cs, lr);
+            break;
+        }
+        if (r->len == 0) {
+            if (blank_line == 0) {
+                blank_line = r->line_no;
+            }
+            continue;
+        }
+        if (blank_line != 0) {
+            // Empty lines are allowed only at the end, so sample i is always on line i + 2.
+            st = fail(e, DCT_ERR_PARSE, cs.path, blank_line,
+                      "empty line before more data on line %zu: expected no empty line inside the data",
+                      r->line_no);
+            break;
+        }
+        st = parse_row(&cs);
+    }
+    if (st == DCT_OK) {
+        st = check_time_axis(&cs);
+    }
+    free(cs.map);
+    free(r->line);
+    free(r);
+    return st;
+}
+
+/* ------------------------------------------------------------------------------ */
+/* Public API                                                                      */
+/* ------------------------------------------------------------------------------ */
+
+dct_status dct_measured_load(const char *csv_path, dct_measured **out, char *err, size_t err_size)
+{
+    assert(csv_path != NULL && out != NULL);
+    *out = NULL;
+    errbuf e = {.buf = err, .size = err_size};
+    if (err != NULL && err_size > 0) {
+        err[0] = '\0';
+    }
+    dct_measured *m = calloc(1, sizeof *m);
+    if (m == NULL) {
+        return fail(&e, DCT_ERR_NOMEM, csv_path, 0, "out of memory");
+    }
+    m->source_path = dup_string(csv_path);
+    m->sidecar_path = sidecar_path_of(csv_path);
+    if (m->source_path == NULL || m->sidecar_path == NULL) {
+        dct_measured_free(m);
+        return fail(&e, DCT_ERR_NOMEM, csv_path, 0, "out of memory");
+    }
+    FILE *fp = fopen(csv_path, "rb");
+    if (fp == NULL) {
+        int en = errno;
+        dct_measured_free(m);
+        return fail(&e, DCT_ERR_IO, csv_path, 0, "cannot open: %s: expected a readable measured-shift CSV",
+                    strerror(en));
+    }
+    // The sidecar first: it is small, and a missing one is the likelier mistake.
+    dct_status st = read_sidecar(m, &e);
+    if (st == DCT_OK) {
+        st = read_csv(fp, m, &e);
+    }
+    fclose(fp);
+    if (st == DCT_OK) {
+        const double t0 = m->time_s[0], t1 = m->time_s[m->sample_count - 1];
+        if (!(m->shift_command_s >= t0 && m->shift_command_s <= t1)) {
+            char a[NUM_CAP], b[NUM_CAP], c[NUM_CAP];
+            st = fail(&e, DCT_ERR_VALUE, m->sidecar_path, 0,
+                      "key 'shift_command_s': value %s: expected a time inside the recorded span [%s, %s] s of %s",
+                      fmt_num(a, m->shift_command_s), fmt_num(b, t0), fmt_num(c, t1), m->source_path);
+        }
+    }
+    if (st != DCT_OK) {
+        dct_measured_free(m);
+        return st;
+    }
+    // Give back the growth slack: a loaded shift never grows again.
+    for (size_t c = 0; c < COLUMN_COUNT; ++c) {
+        double **slot = column_slot(m, c);
+        if (*slot != NULL) {
+            double *a = realloc(*slot, m->sample_count * sizeof *a);
+            if (a != NULL) {
+                *slot = a;
+            }
+        }
+    }
+    *out = m;
+    return DCT_OK;
+}
