@@ -154,7 +154,8 @@ typedef struct batch_shared {
     const dct_calib_batch *b;
     dct_calib_task *tasks;
     size_t task_count;
-    size_t next_task;          ///< guarded by lock
+    size_t next_task;          ///< guarded by lock: index into order
+    size_t order[256];         ///< task indices, most expensive first
     size_t tasks_done;         ///< guarded by lock
     size_t evaluations;        ///< guarded by lock
     bool failed;
@@ -266,7 +267,7 @@ static void *worker(void *arg)
     for (;;) {
         pthread_mutex_lock(&sh->lock);
         bool stop = sh->next_task >= sh->task_count || (sh->b->interrupt && *sh->b->interrupt);
-        size_t k = sh->next_task;
+        size_t k = stop ? 0 : sh->order[sh->next_task];
         if (!stop) {
             ++sh->next_task;
         }
@@ -309,6 +310,20 @@ static void report_progress(batch_shared *sh, double t0)
     b->progress(b->progress_user, &pr, NULL);
 }
 
+/// Midpoint of a stage's life range (km), 0 if unknown.
+static double stage_midpoint_km(const dct_problem *p, const char *stage)
+{
+    for (unsigned f = 0; f < p->friction_count; ++f) {
+        for (unsigned s = 0; s < p->frictions[f].stage_count; ++s) {
+            const dct_friction_stage_def *st = &p->frictions[f].stages[s];
+            if (strcmp(st->name, stage) == 0) {
+                return 0.5 * (st->life_start_km + st->life_end_km);
+            }
+        }
+    }
+    return 0.0;
+}
+
 dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, char *msg,
                                size_t msg_size)
 {
@@ -319,6 +334,27 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     sh.task_count = task_count;
     pthread_mutex_init(&sh.lock, NULL);
     pthread_cond_init(&sh.changed, NULL);
+    if (task_count > sizeof sh.order / sizeof sh.order[0]) {
+        snprintf(msg, msg_size, "at most %zu points per batch", sizeof sh.order / sizeof sh.order[0]);
+        return DCT_ERR_VALUE;
+    }
+    // Late-life points simulate judder and take longest: start them first so the two
+    // cores finish together. The order changes only the schedule, never a result.
+    double weight[256];
+    for (size_t k = 0; k < task_count; ++k) {
+        sh.order[k] = k;
+        weight[k] = tasks[k].point.life_km;
+        if (isnan(weight[k])) {
+            weight[k] = stage_midpoint_km(b->model->problem, tasks[k].point.stage);
+        }
+    }
+    for (size_t i = 1; i < task_count; ++i) {
+        for (size_t j = i; j > 0 && weight[sh.order[j]] > weight[sh.order[j - 1]]; --j) {
+            size_t tmp = sh.order[j];
+            sh.order[j] = sh.order[j - 1];
+            sh.order[j - 1] = tmp;
+        }
+    }
     for (size_t k = 0; k < task_count; ++k) {
         memset(&tasks[k].search, 0, sizeof tasks[k].search);
         tasks[k].status = DCT_OK;

@@ -477,12 +477,15 @@ static dct_status json_string(json_reader *j, const char *what, char **out)
             continue;
         }
         ++j->pos;
-        char esc = j->pos < j->len ? j->s[j->pos] : '\0';
-        ++j->pos;
-        const char *simple = strchr("\"\\/bfnrt", esc);
-        if (esc != '\0' && simple != NULL) {
-            static const char decoded[] = "\"\\/\b\f\n\r\t";
-            buf[o++] = decoded[simple - "\"\\/bfnrt"];
+        char esc = '\0';
+        if (j->pos < j->len) {
+            esc = j->s[j->pos++];
+        }
+        static const char escapes[] = "\"\\/bfnrt";
+        static const char decoded[] = "\"\\/\b\f\n\r\t";
+        const char *simple = esc != '\0' ? strchr(escapes, esc) : NULL;
+        if (simple != NULL) {
+            buf[o++] = decoded[simple - escapes];
             continue;
         }
         if (esc != 'u') {
@@ -502,8 +505,12 @@ static dct_status json_string(json_reader *j, const char *what, char **out)
         }
         if (cp >= 0xd800 && cp <= 0xdbff) {
             uint32_t lo = 0;
-            if (j->len - j->pos < 2 || j->s[j->pos] != '\\' || j->s[j->pos + 1] != 'u' ||
-                (j->pos += 2, !json_hex4(j, &lo)) || lo < 0xdc00 || lo > 0xdfff) {
+            bool paired = j->len - j->pos >= 2 && j->s[j->pos] == '\\' && j->s[j->pos + 1] == 'u';
+            if (paired) {
+                j->pos += 2;
+                paired = json_hex4(j, &lo) && lo >= 0xdc00 && lo <= 0xdfff;
+            }
+            if (!paired) {
                 st = fail(j->e, DCT_ERR_PARSE, j->file, j->line,
                           "%s: high surrogate \\u%04x: expected a low surrogate \\uDC00..\\uDFFF after it", what,
                           (unsigned)cp);
@@ -1353,23 +1360,23 @@ static dct_status check_time_axis(csv_state *cs)
     const double *t = m->time_s;
     const double span = t[n - 1] - t[0];
     const double mean_step = span / (double)(n - 1);
-    char a[NUM_CAP], b[NUM_CAP], c[NUM_CAP], d[NUM_CAP];
+    char b[NUM_CAP], c[NUM_CAP];
     for (size_t i = 1; i < n; ++i) {
         const double step = t[i] - t[i - 1];
         // Written to be false for NaN too (an overflowing difference of huge times).
         if (!(fabs(step - mean_step) <= DCT_MEASURED_RATE_TOLERANCE * mean_step)) {
             return fail(cs->e, DCT_ERR_VALUE, cs->path, i + 2,
-                        "column 'time_s': step %s s (from %s s on line %zu to %s s) differs from the mean step "
-                        "%s s by %.3g %%: expected a uniform sample rate (every step within %g %% of the mean)",
-                        fmt_num(a, step), fmt_num(b, t[i - 1]), i + 1, fmt_num(c, t[i]), fmt_num(d, mean_step),
+                        "column 'time_s': step %.6g s (from %s s on line %zu to %s s) differs from the mean step "
+                        "%.6g s by %.3g %%: expected a uniform sample rate (every step within %g %% of the mean)",
+                        step, fmt_num(b, t[i - 1]), i + 1, fmt_num(c, t[i]), mean_step,
                         100.0 * fabs(step - mean_step) / mean_step, 100.0 * DCT_MEASURED_RATE_TOLERANCE);
         }
     }
     m->sample_rate_hz = (double)(n - 1) / span;
     if (!(m->sample_rate_hz >= DCT_MEASURED_MIN_RATE_HZ && m->sample_rate_hz <= DCT_MEASURED_MAX_RATE_HZ)) {
         return fail(cs->e, DCT_ERR_VALUE, cs->path, 0,
-                    "sample rate %.6g Hz (mean step %s s): expected %g Hz to %g Hz", m->sample_rate_hz,
-                    fmt_num(a, mean_step), DCT_MEASURED_MIN_RATE_HZ, DCT_MEASURED_MAX_RATE_HZ);
+                    "sample rate %.6g Hz (mean step %.6g s): expected %g Hz to %g Hz", m->sample_rate_hz,
+                    mean_step, DCT_MEASURED_MIN_RATE_HZ, DCT_MEASURED_MAX_RATE_HZ);
     }
     return DCT_OK;
 }
