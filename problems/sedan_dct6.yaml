@@ -192,7 +192,7 @@ calibration:
   # clutch life at which a calibration is searched: one table row each
   life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]
   method: nlopt                 # grid, ipopt, nlopt or nlopt:<NLopt algorithm>
-  fidelity: fast                # fast: no bearing DOFs; full: every DOF
+  fidelity: full                # full: all mesh harmonics, TE, bearing DOFs (results/fidelity.md: fast misranks the final stage)
   max_evaluations: 60           # simulations per life point
   time_limit_s: 900             # wall time per life point
   seed: 20201

@@ -121,8 +121,8 @@ dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_se
     const dct_control_range *rr = &p->shift->rise_rate_bar_per_s, *mp = &p->shift->max_pressure_bar;
     out->levels_x0.count = rr->level_count;
     out->levels_x1.count = mp->level_count;
-    for (unsigned i = 0; i < rr->level_count && i < DCT_SEARCH_MAX_LEVELS; ++i) out->levels_x0.value[i] = rr->levels[i];
-    for (unsigned i = 0; i < mp->level_count && i < DCT_SEARCH_MAX_LEVELS; ++i) out->levels_x1.value[i] = mp->levels[i];
+    for (unsigned i = 0; i < rr->level_count && i < 3; ++i) out->levels_x0.value[i] = rr->levels[i];
+    for (unsigned i = 0; i < mp->level_count && i < 3; ++i) out->levels_x1.value[i] = mp->levels[i];
     if (strncmp(m, "grid", 4) == 0) {
         out->stop.max_evals = out->grid_n * out->grid_m > out->stop.max_evals ? out->grid_n * out->grid_m + 9
                                                                                : out->stop.max_evals;
@@ -255,7 +255,7 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
             snprintf(t->message, sizeof t->message, "%s interrupted", label);
         }
     }
-    if (t->status == DCT_OK && b->verify_full && !(b->interrupt && *b->interrupt)) {
+    if (t->status == DCT_OK && b->verify_full && b->fidelity != DCT_FIDELITY_FULL && !(b->interrupt && *b->interrupt)) {
         verify_full(sh, t, b->problem_key);
     }
     dct_search_cache_destroy(cache);

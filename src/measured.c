@@ -1344,6 +1344,12 @@ static dct_status parse_row(csv_state *cs)
     return DCT_OK;
 }
 
+static int compare_double(const void *a, const void *b)
+{
+    const double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
 /// Sample count, uniform step and rate range, once every row is in.
 static dct_status check_time_axis(csv_state *cs)
 {
@@ -1357,26 +1363,38 @@ static dct_status check_time_axis(csv_state *cs)
         return fail(cs->e, DCT_ERR_VALUE, cs->path, 0, "only %zu sample%s (lines 2 to %zu): expected at least %d",
                     n, n == 1 ? "" : "s", n + 1, DCT_MEASURED_MIN_SAMPLES);
     }
+    // The reference step is the median, as in the sensor view (sensor.h): one odd step
+    // (a dropped or an extra sample) is then blamed on its own line, where a mean
+    // pulled by it would blame the first line instead.
     const double *t = m->time_s;
-    const double span = t[n - 1] - t[0];
-    const double mean_step = span / (double)(n - 1);
+    double *steps = malloc((n - 1) * sizeof *steps);
+    if (steps == NULL) {
+        return fail(cs->e, DCT_ERR_NOMEM, cs->path, 0, "out of memory");
+    }
+    for (size_t i = 1; i < n; ++i) {
+        steps[i - 1] = t[i] - t[i - 1];
+    }
+    qsort(steps, n - 1, sizeof *steps, compare_double);
+    const double median = (n - 1) % 2 == 1 ? steps[(n - 1) / 2] : 0.5 * (steps[(n - 1) / 2 - 1] + steps[(n - 1) / 2]);
+    free(steps);
     char b[NUM_CAP], c[NUM_CAP];
     for (size_t i = 1; i < n; ++i) {
         const double step = t[i] - t[i - 1];
-        // Written to be false for NaN too (an overflowing difference of huge times).
-        if (!(fabs(step - mean_step) <= DCT_MEASURED_RATE_TOLERANCE * mean_step)) {
+        // Written to be true for NaN too (an overflowing difference of huge times).
+        if (!(fabs(step - median) <= DCT_MEASURED_RATE_TOLERANCE * median)) {
             return fail(cs->e, DCT_ERR_VALUE, cs->path, i + 2,
-                        "column 'time_s': step %.6g s (from %s s on line %zu to %s s) differs from the mean step "
-                        "%.6g s by %.3g %%: expected a uniform sample rate (every step within %g %% of the mean)",
-                        step, fmt_num(b, t[i - 1]), i + 1, fmt_num(c, t[i]), mean_step,
-                        100.0 * fabs(step - mean_step) / mean_step, 100.0 * DCT_MEASURED_RATE_TOLERANCE);
+                        "column 'time_s': step %.6g s (from %s s on line %zu to %s s) differs from the median step "
+                        "%.6g s by %.3g %%: expected a uniform sample rate (every step within %g %% of the median)",
+                        step, fmt_num(b, t[i - 1]), i + 1, fmt_num(c, t[i]), median,
+                        100.0 * fabs(step - median) / median, 100.0 * DCT_MEASURED_RATE_TOLERANCE);
         }
     }
+    const double span = t[n - 1] - t[0];
     m->sample_rate_hz = (double)(n - 1) / span;
     if (!(m->sample_rate_hz >= DCT_MEASURED_MIN_RATE_HZ && m->sample_rate_hz <= DCT_MEASURED_MAX_RATE_HZ)) {
         return fail(cs->e, DCT_ERR_VALUE, cs->path, 0,
                     "sample rate %.6g Hz (mean step %.6g s): expected %g Hz to %g Hz", m->sample_rate_hz,
-                    mean_step, DCT_MEASURED_MIN_RATE_HZ, DCT_MEASURED_MAX_RATE_HZ);
+                    span / (double)(n - 1), DCT_MEASURED_MIN_RATE_HZ, DCT_MEASURED_MAX_RATE_HZ);
     }
     return DCT_OK;
 }

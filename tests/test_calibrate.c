@@ -33,6 +33,8 @@ static void write_small_problem(void)
     while (in && out && fgets(line, sizeof line, in)) {
         if (strstr(line, "max_evaluations:")) {
             fputs("  max_evaluations: 12\n", out);
+        } else if (strncmp(line, "  fidelity:", 11) == 0) {
+            fputs("  fidelity: fast\n", out);
         } else {
             fputs(line, out);
         }

@@ -346,7 +346,7 @@ static void check_calibration_defaults(const dct_calibration_def *c, double soft
         CHECK_NEAR(c->life_points_km[k], life_km[k], 0.0);
     }
     CHECK(strcmp(c->method, "nlopt") == 0);
-    CHECK(c->fidelity == DCT_CALIB_FIDELITY_FAST);
+    // (fidelity is checked by the callers: the default problem searches at full fidelity.)
     CHECK(c->max_evaluations == 60);
     CHECK_NEAR(c->time_limit_s, 900.0, 0.0);
     CHECK(c->seed == 20201ul);
@@ -369,6 +369,7 @@ static void problem_should_load_calibration_of_sedan_dct6(void)
     CHECK(p->calibration.present);
     check_calibration_defaults(&p->calibration, 1.0, 0.8);
     CHECK(strcmp(p->calibration.table_prefix, "DCT_K2") == 0); // named after the on-coming clutch
+    CHECK(p->calibration.fidelity == DCT_CALIB_FIDELITY_FULL);
 
     // The 2->3 file has no section: the defaults give the very same calibration.
     dct_problem *q = NULL;
@@ -378,9 +379,11 @@ static void problem_should_load_calibration_of_sedan_dct6(void)
         CHECK(!q->calibration.present);
         check_calibration_defaults(&q->calibration, 1.0, 0.8);
         CHECK(strcmp(q->calibration.table_prefix, "DCT") == 0); // the default
+        CHECK(q->calibration.fidelity == DCT_CALIB_FIDELITY_FAST);  // the default
         dct_calibration_def a = p->calibration, b = q->calibration;
         a.present = b.present = false;
-        memcpy(a.table_prefix, b.table_prefix, sizeof a.table_prefix); // the one key set apart
+        memcpy(a.table_prefix, b.table_prefix, sizeof a.table_prefix); // the two keys set apart
+        a.fidelity = b.fidelity;
         CHECK(memcmp(&a, &b, sizeof a) == 0); // inline arrays and strings: no pointers to compare
         dct_problem_free(q);
     } else {
