@@ -77,6 +77,16 @@ int dct_solve_dense(int n, double *a, double *b)
     return solve_dense(n, a, b);
 }
 
+/// Smoothed dead zone: ~0 for |d| < half, d -+ half outside, C-infinity (corner radius 5 % of half).
+static double backlash_dead_zone(double d, double half, double *slope)
+{
+    double eps = 0.05 * half;
+    double ap = d - half, am = d + half;
+    double rp = sqrt(ap * ap + eps * eps), rm = sqrt(am * am + eps * eps);
+    *slope = 0.5 * (1.0 + ap / rp) + 0.5 * (1.0 - am / rm);
+    return 0.5 * (ap + rp) + 0.5 * (am - rm);
+}
+
 /// Bearing displacement of body i along a mesh's line of action, and its rate.
 static void bearing_projection(const dct_sim *s, const double *y, int body, const dct_model_mesh *me, double *u,
                                double *du)
@@ -91,14 +101,21 @@ static void bearing_projection(const dct_sim *s, const double *y, int body, cons
     *du = y[k + 2] * me->sin_phi + y[k + 3] * me->cos_phi;
 }
 
+/// Friction change of a clutch from its lining temperature (thermal effect), >= -mu floor.
+static double thermal_dmu(const dct_sim *s, const double *y, int c)
+{
+    int k = s->thermal_index[c];
+    return k >= 0 ? s->opt.effects.thermal_dmu_per_k * y[k] : 0.0;
+}
+
 /// Clutch clamp force from its actuation; also the engagement root value and T_hold.
-static void clutch_forces(dct_sim *s, double t, int c)
+static void clutch_forces(dct_sim *s, double t, const double *y, int c)
 {
     const dct_model_clutch *cl = &s->model->clutches[c];
     double engage, force;
     if (cl->actuation == DCT_ACTUATION_PRESSURE) {
         double p = s->pressure_bar[c];
-        engage = p - cl->kiss_point_bar;
+        engage = p - (cl->kiss_point_bar + s->opt.effects.kiss_offset_bar);
         force = engage > 0.0 ? engage * 1e5 * cl->piston_area_m2 : 0.0;
     } else {
         double sig = dct_signal_eval(&cl->force_signal, t);
@@ -109,7 +126,7 @@ static void clutch_forces(dct_sim *s, double t, int c)
     }
     s->clutch_engage[c] = engage;
     s->clutch_force_n[c] = force;
-    double mu0 = dct_friction_mu(&s->friction[c], 0.0, NULL);
+    double mu0 = dct_friction_mu(&s->friction[c], 0.0, NULL) + thermal_dmu(s, y, c);
     s->clutch_hold_nm[c] = s->friction[c].peak * mu0 * force * cl->arm_m;
 }
 
@@ -153,6 +170,12 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
         double dth = y[2 * sh->a] - y[2 * sh->b];
         double dw = y[2 * sh->a + 1] - y[2 * sh->b + 1];
         double tau = sh->stiffness_nm_per_rad * dth + sh->damping_nms_per_rad * dw;
+        if (s->opt.effects.damper_knee_rad > 0.0 && sh->a == m->engine_body) {
+            // Two-stage damper: beyond the knee the spring stiffens by the ratio.
+            double slope;
+            tau += sh->stiffness_nm_per_rad * (s->opt.effects.damper_stiffness_ratio - 1.0) *
+                   backlash_dead_zone(dth, s->opt.effects.damper_knee_rad, &slope);
+        }
         s->torque[sh->a] -= tau;
         s->torque[sh->b] += tau;
         p_damp += sh->damping_nms_per_rad * dw * dw;
@@ -175,6 +198,12 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
         double lever_a = me->radius_a_m - dte * me->teeth_a; // dd/dth_a
         double d = me->radius_a_m * th_a + u_a - me->radius_b_m * th_b - u_b - te;
         double dd = lever_a * w_a + du_a - me->radius_b_m * w_b - du_b;
+        if (s->opt.effects.backlash_deg > 0.0) {
+            // Backlash: a smoothed dead zone of the deflection (teeth out of contact inside it).
+            double slope;
+            d = backlash_dead_zone(d, 0.5 * s->opt.effects.backlash_deg * DCT_PI / 180.0 * me->radius_a_m, &slope);
+            dd *= slope;
+        }
         double force = stiff * d + me->damping_ns_per_m * dd; // eq. (21)
         s->mesh_force_n[k] = force;
         // Q = -dV/dq - dR/dqdot with V = k(phase) d^2 / 2; the k'(phase) term keeps the
@@ -193,6 +222,10 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
     double p_source = 0.0;
     if (m->engine_body >= 0) {
         double te = y[s->engine_torque_index];
+        if (s->opt.effects.firing_amplitude_nm > 0.0) {
+            // Firing order of a 4-cylinder engine: two torque pulses per crank revolution.
+            te += s->opt.effects.firing_amplitude_nm * sin(2.0 * y[2 * m->engine_body]);
+        }
         s->engine_torque_nm = te;
         s->torque[m->engine_body] += te;
         p_source += te * y[2 * m->engine_body + 1];
@@ -213,8 +246,19 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
     }
 
     // Clutches: sliding torque, or a constraint when locked.
+    double actuator_target[DCT_MAX_CLUTCHES];
     if (s->ctl.active) {
         dct_control_pressures(s, t, s->pressure_cmd_bar, s->pressure_bar);
+        const dct_effects *fx = &s->opt.effects;
+        if (fx->hydraulic_dead_time_s > 0.0 || fx->hydraulic_lag_s > 0.0) {
+            // The actuator sees the (delayed) profile; the applied pressure is its output.
+            double cmd_delayed[DCT_MAX_CLUTCHES];
+            dct_control_pressures(s, t - fx->hydraulic_dead_time_s, cmd_delayed, actuator_target);
+            for (int c = 0; c < m->clutch_count; ++c) {
+                int k = s->actuator_index[c];
+                s->pressure_bar[c] = k >= 0 ? y[k] : actuator_target[c];
+            }
+        }
     }
     int locked[DCT_MAX_CLUTCHES], n_locked = 0;
     for (int c = 0; c < m->clutch_count; ++c) {
@@ -223,21 +267,25 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
             s->pressure_cmd_bar[c] = 0.0;
             s->pressure_bar[c] = 0.0;
         }
-        clutch_forces(s, t, c);
+        clutch_forces(s, t, y, c);
         double w_rel = y[2 * cl->b + 1] - y[2 * cl->a + 1];
         double tau = 0.0;
+        double dmu_thermal = thermal_dmu(s, y, c);
         s->power_friction_w[c] = 0.0;
         if (s->opt.friction_mode == DCT_FRICTION_REGULARISED) {
-            double mu = dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL);
+            double mu = dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL) + dmu_thermal;
             tau = tanh(w_rel / s->opt.regularisation_radps) * mu * s->clutch_force_n[c] * cl->arm_m;
         } else if (s->mode[c] == DCT_CLUTCH_SLIP_FWD || s->mode[c] == DCT_CLUTCH_SLIP_BWD) {
             // The direction comes from the mode, not sign(w_rel): the right-hand side stays
             // smooth until the stick event fires at w_rel = 0.
-            double mu = dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL);
+            double mu = dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL) + dmu_thermal;
             tau = (double)s->mode[c] * mu * s->clutch_force_n[c] * cl->arm_m;
         } else if (s->mode[c] == DCT_CLUTCH_LOCKED) {
             locked[n_locked++] = c;
             continue;
+        } else if (s->opt.effects.drag_torque_nm > 0.0) {
+            // Open-clutch drag: viscous oil shear, saturating above 1 rad/s of slip.
+            tau = s->opt.effects.drag_torque_nm * tanh(w_rel / 1.0);
         }
         s->clutch_torque[c] = tau;
         s->torque[cl->a] += tau;
@@ -334,11 +382,19 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
                 di += (u - u_raw) / (pid->ki_nm_per_rad * 0.05);
             }
         }
-        s->engine_intervention_nm = u;
+        double u_applied = u;
+        if (s->intervention_lag_index >= 0) {
+            u_applied = y[s->intervention_lag_index];
+        }
+        s->engine_intervention_nm = u_applied;
         if (ydot) {
-            ydot[s->engine_torque_index] = (s->engine_map_nm + u - y[s->engine_torque_index]) / e->torque_time_constant_s;
+            ydot[s->engine_torque_index] =
+                (s->engine_map_nm + u_applied - y[s->engine_torque_index]) / e->torque_time_constant_s;
             if (s->pid_index >= 0) {
                 ydot[s->pid_index] = di;
+            }
+            if (s->intervention_lag_index >= 0) {
+                ydot[s->intervention_lag_index] = (u - u_applied) / s->opt.effects.intervention_delay_s;
             }
         }
     }
@@ -347,6 +403,26 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
         for (int i = 0; i < nb; ++i) {
             ydot[2 * i] = y[2 * i + 1];
             ydot[2 * i + 1] = s->accel[i];
+        }
+        const dct_effects *fx = &s->opt.effects;
+        for (int c = 0; c < m->clutch_count; ++c) {
+            int k = s->actuator_index[c];
+            if (k >= 0) {
+                double target = s->ctl.active ? actuator_target[c] : 0.0;
+                if (s->actuator_omega_radps > 0.0) {
+                    double w = s->actuator_omega_radps;
+                    ydot[k] = y[k + 1];
+                    ydot[k + 1] = w * w * (target - y[k]) - 2.0 * s->actuator_zeta * w * y[k + 1];
+                } else {
+                    ydot[k] = (target - y[k]) / fx->hydraulic_lag_s;
+                }
+            }
+            int h = s->thermal_index[c];
+            if (h >= 0) {
+                // Lumped pack: C dT/dt = friction power - G T (T above the oil temperature).
+                ydot[h] = (fabs(s->power_friction_w[c]) - fx->thermal_conductance_w_per_k * y[h]) /
+                          fx->thermal_capacity_j_per_k;
+            }
         }
     }
     s->power_source_w = p_source;

@@ -56,15 +56,18 @@ dct_status dct_friction_for_life(const dct_friction_def *def, double life_km, dc
     }
     // Neighbours by midpoint, found by one scan (no sort, no allocation; the stages
     // need not be listed in order): lo = largest midpoint <= life, hi = smallest
-    // midpoint > life; first/last = the extreme midpoints, for the clamp.
-    const dct_friction_stage_def *lo = NULL, *hi = NULL, *first = NULL, *last = NULL;
+    // midpoint > life; first/last = the extreme midpoints, for the clamp. There is at
+    // least one stage (checked above), so first/last start at stage 0, which is
+    // what the scan's first iteration would pick anyway.
+    const dct_friction_stage_def *lo = NULL, *hi = NULL;
+    const dct_friction_stage_def *first = &def->stages[0], *last = &def->stages[0];
     for (unsigned i = 0; i < def->stage_count; ++i) {
         const dct_friction_stage_def *s = &def->stages[i];
         const double mid = stage_midpoint_km(s);
-        if (first == NULL || mid < stage_midpoint_km(first)) {
+        if (mid < stage_midpoint_km(first)) {
             first = s;
         }
-        if (last == NULL || mid > stage_midpoint_km(last)) {
+        if (mid > stage_midpoint_km(last)) {
             last = s;
         }
         if (mid <= life_km && (lo == NULL || mid > stage_midpoint_km(lo))) {

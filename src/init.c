@@ -191,6 +191,22 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, char *msg,
     return DCT_OK;
 }
 
+/// Effect states start at rest: actuators at the pressure they are commanded at t = 0,
+/// packs at the oil temperature, no intervention.
+static void init_effect_states(dct_sim *s, double *y)
+{
+    if (!s->ctl.active) {
+        return;
+    }
+    double cmd[DCT_MAX_CLUTCHES], eff[DCT_MAX_CLUTCHES];
+    dct_control_pressures(s, 0.0, cmd, eff);
+    for (int c = 0; c < s->model->clutch_count; ++c) {
+        if (s->actuator_index[c] >= 0) {
+            y[s->actuator_index[c]] = eff[c];
+        }
+    }
+}
+
 dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
 {
     const dct_model *m = s->model;
@@ -198,6 +214,7 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
     for (int i = 0; i < s->n_state; ++i) {
         y[i] = 0.0;
     }
+    init_effect_states(s, y);
     if (p->initial.mode == DCT_INITIAL_EXPLICIT || !p->shift || m->vehicle_body < 0) {
         for (int i = 0; i < m->body_count; ++i) {
             y[2 * i + 1] = m->bodies[i].initial_speed_radps;

@@ -763,7 +763,7 @@ static const json_member *json_get(const json_reader *j, const char *key)
     return NULL;
 }
 
-/// The number member `key`: present, a number, and inside the range (lo, hi] style given.
+/// The number member `key`: present and a number (its range is checked by the caller).
 static dct_status sidecar_number(const json_reader *j, const char *key, const char *meaning, double *out)
 {
     const json_member *m = json_get(j, key);

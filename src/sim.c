@@ -463,10 +463,38 @@ static void layout_state(dct_sim *s)
     }
     s->engine_torque_index = -1;
     s->pid_index = -1;
+    s->intervention_lag_index = -1;
     if (m->engine_body >= 0) {
         s->engine_torque_index = n++;
         if (s->problem->engine->intervention.enabled && s->problem->shift) {
             s->pid_index = n++;
+            if (s->opt.effects.intervention_delay_s > 0.0) {
+                s->intervention_lag_index = n++;
+            }
+        }
+    }
+    const dct_effects *fx = &s->opt.effects;
+    s->actuator_omega_radps = 0.0;
+    s->actuator_zeta = 1.0;
+    if (fx->hydraulic_lag_s > 0.0 && fx->pressure_overshoot > 0.0) {
+        // Second-order actuator with the given step overshoot: zeta from the overshoot,
+        // natural frequency so that the response has the lag's time scale.
+        double l = log(fx->pressure_overshoot);
+        s->actuator_zeta = -l / sqrt(DCT_PI * DCT_PI + l * l);
+        s->actuator_omega_radps = 1.0 / fx->hydraulic_lag_s;
+    }
+    for (int c = 0; c < m->clutch_count; ++c) {
+        s->actuator_index[c] = -1;
+        s->thermal_index[c] = -1;
+        if (m->clutches[c].actuation != DCT_ACTUATION_PRESSURE) {
+            continue;
+        }
+        if (fx->hydraulic_lag_s > 0.0) {
+            s->actuator_index[c] = n;
+            n += s->actuator_omega_radps > 0.0 ? 2 : 1;
+        }
+        if (fx->thermal_dmu_per_k != 0.0) {
+            s->thermal_index[c] = n++;
         }
     }
     s->n_state = n;
@@ -647,6 +675,11 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     while (t < t_final) {
         double t_out = (double)k_out * dt_out;
         double t_bp = fmin(s->ctl.active ? dct_control_next_breakpoint(s, t) : INFINITY, next_signal_breakpoint(s, t));
+        if (s->ctl.active && options->effects.hydraulic_dead_time_s > 0.0) {
+            // The applied pressure kinks a dead time after the command does.
+            double dead = options->effects.hydraulic_dead_time_s;
+            t_bp = fmin(t_bp, dct_control_next_breakpoint(s, t - dead) + dead);
+        }
         double t_stop = fmin(t_bp, t_final);
         CVodeSetStopTime(cv, t_stop);
         double t_target = fmin(t_out, t_stop);

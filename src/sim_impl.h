@@ -53,6 +53,11 @@ typedef struct dct_sim {
     int bearing_index[DCT_MAX_BODIES]; ///< state index of x (then y, vx, vy), or -1
     int engine_torque_index;           ///< state index of the lagged engine torque, or -1
     int pid_index;                     ///< state index of the PID integral, or -1
+    int actuator_index[DCT_MAX_CLUTCHES]; ///< state of the lagged pressure (then its rate with overshoot), or -1
+    int thermal_index[DCT_MAX_CLUTCHES];  ///< state of the pack temperature rise above the oil, K, or -1
+    int intervention_lag_index;        ///< state of the lagged intervention torque, or -1
+    double actuator_omega_radps;       ///< second-order actuator natural frequency (overshoot), 0 = first order
+    double actuator_zeta;
     dct_friction_params friction[DCT_MAX_CLUTCHES];
     int mode[DCT_MAX_CLUTCHES];        ///< dct_clutch_mode
     dct_controller ctl;

@@ -136,7 +136,7 @@ static void store_should_round_trip_records_bit_exactly(void)
         dct_eval e;
         expected_record(i, &e);
         mismatches += !records_equal(&e, &recs[i]);
-        nan_seen += isnan(recs[i].shift_time_s);
+        nan_seen += isnan(recs[i].shift_time_s) ? 1u : 0u;
         failed_seen += recs[i].status != DCT_OK;
     }
     CHECK(mismatches == 0);
@@ -298,7 +298,8 @@ static void killed_writer_should_leave_only_complete_records(void)
             bad += !records_equal(&e, &recs[i]);
         }
         CHECK(n >= 1 && bad == 0);
-        printf("  SIGKILL after %5.1f ms (%s): %zu complete records, 0 partial, integrity ok\n", delay_us / 1000.0,
+        printf("  SIGKILL after %5.1f ms (%s): %zu complete records, 0 partial, integrity ok\n",
+               (double)delay_us / 1000.0,
                durable ? "synchronous=FULL" : "synchronous=NORMAL", n);
         free(recs);
         // The store is writable again after the crash.

@@ -994,6 +994,62 @@ static void measured_api_should_accept_null_where_documented(void)
     dct_measured_free(m);
 }
 
+/// The text between "```<lang>\n" and the next "\n```" of doc, NUL-terminated in place
+/// (with its last newline kept), or NULL.
+static char *doc_block(char *doc, const char *lang)
+{
+    char fence[32];
+    snprintf(fence, sizeof fence, "```%s\n", lang);
+    char *start = strstr(doc, fence);
+    char *end = start != NULL ? strstr(start + strlen(fence), "\n```") : NULL;
+    if (start == NULL || end == NULL) {
+        return NULL;
+    }
+    end[1] = '\0';
+    return start + strlen(fence);
+}
+
+/// The example of docs/measured-format.md loads, so the documentation cannot drift.
+static void measured_format_doc_example_should_load(void)
+{
+    FILE *f = fopen("docs/measured-format.md", "rb");
+    CHECK(f != NULL);
+    if (f == NULL) {
+        return;
+    }
+    static char doc[1 << 17];
+    size_t n = fread(doc, 1, sizeof doc - 1, f);
+    fclose(f);
+    doc[n] = '\0';
+    static char copy[sizeof doc];
+    memcpy(copy, doc, n + 1);
+    char *csv_text = doc_block(doc, "csv");
+    char *json_text = doc_block(copy, "json");
+    CHECK(csv_text != NULL && json_text != NULL);
+    if (csv_text == NULL || json_text == NULL) {
+        return;
+    }
+    char csv[512], json[512];
+    write_tmp(csv, sizeof csv, "shift1.csv", csv_text, strlen(csv_text));
+    write_tmp(json, sizeof json, "shift1.json", json_text, strlen(json_text));
+    dct_measured *m = NULL;
+    char err[1024] = "";
+    dct_status st = dct_measured_load(csv, &m, err, sizeof err);
+    CHECK(st == DCT_OK);
+    if (st != DCT_OK) {
+        fprintf(stderr, "%s\n", err);
+        return;
+    }
+    CHECK(m->sample_count == 20);
+    CHECK_NEAR(m->sample_rate_hz, 100.0, 1e-9);
+    CHECK(m->odd_pressure_bar == NULL && m->even_pressure_bar != NULL && m->engine_torque_nm != NULL);
+    CHECK_NEAR(m->engine_torque_nm[9], 152.4, 0.0);
+    CHECK_NEAR(m->engine_torque_nm[10], 148.9, 0.0);
+    CHECK(strcmp(m->stage, "metaphase") == 0);
+    CHECK_NEAR(m->shift_command_s, 0.55, 0.0);
+    dct_measured_free(m);
+}
+
 int main(void)
 {
     tmp_ready = mkdtemp(tmp_dir) != NULL;
@@ -1016,6 +1072,7 @@ int main(void)
     measured_should_reject_more_column_mistakes();
     measured_should_report_io_errors();
     measured_api_should_accept_null_where_documented();
+    measured_format_doc_example_should_load();
     remove_tree(tmp_dir);
     return check_report("test_measured");
 }

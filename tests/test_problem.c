@@ -107,6 +107,10 @@ static void problem_should_load_sedan_dct6(void)
     CHECK_NEAR(fd2->te_phase_rad[1], 1.5, 0.0);
 
     CHECK(p->engine != NULL);
+    if (p->engine == NULL) { // the checks below dereference it
+        dct_problem_free(p);
+        return;
+    }
     const dct_engine_def *e = p->engine;
     CHECK(strcmp(e->body, "engine") == 0);
     CHECK(e->speed_axis_count == 12 && e->map_count == 9);
@@ -121,10 +125,18 @@ static void problem_should_load_sedan_dct6(void)
 
     CHECK(p->torque_source_count == 0);
     CHECK(p->vehicle != NULL);
+    if (p->vehicle == NULL) { // the checks below dereference it
+        dct_problem_free(p);
+        return;
+    }
     CHECK_NEAR(p->vehicle->mass_kg, 1500.0, 0.0);
     CHECK_NEAR(p->vehicle->gravity_m_s2, 9.81, 0.0); // default
 
     CHECK(p->shift != NULL);
+    if (p->shift == NULL) { // the checks below dereference it
+        dct_problem_free(p);
+        return;
+    }
     const dct_shift_def *s = p->shift;
     CHECK(strcmp(s->from_gear, "1") == 0 && strcmp(s->to_gear, "2") == 0);
     CHECK(strcmp(s->on_coming_clutch, "even") == 0);

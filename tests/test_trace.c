@@ -83,7 +83,7 @@ static void trace_should_grow_beyond_capacity_and_keep_values(void)
     const size_t n = 1000;
     int appended = 1;
     for (size_t i = 0; i < n; ++i) {
-        double row[3] = {i * 2.385e-4, 1500.0 + 0.731 * (double)i, (double)(i % 3)};
+        double row[3] = {(double)i * 2.385e-4, 1500.0 + 0.731 * (double)i, (double)(i % 3)};
         appended &= dct_trace_append(tr, row) == DCT_OK;
     }
     CHECK(appended);
@@ -92,7 +92,7 @@ static void trace_should_grow_beyond_capacity_and_keep_values(void)
     CHECK(tr->capacity > first_capacity);
     int ok = 1;
     for (size_t i = 0; i < n; ++i) {
-        ok &= dct_trace_at(tr, i, 0) == i * 2.385e-4;
+        ok &= dct_trace_at(tr, i, 0) == (double)i * 2.385e-4;
         ok &= dct_trace_at(tr, i, 1) == 1500.0 + 0.731 * (double)i;
         ok &= dct_trace_at(tr, i, 2) == (double)(i % 3);
     }

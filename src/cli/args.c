@@ -175,3 +175,28 @@ bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_opti
     }
     return true;
 }
+
+int cli_get_all(const cli_args *a, const char *key, const char **values, int max)
+{
+    int n = 0;
+    for (int i = 0; i < a->option_count && n < max; ++i) {
+        if (strcmp(a->keys[i], key) == 0) {
+            values[n++] = a->values[i];
+        }
+    }
+    return n;
+}
+
+bool cli_effects(const cli_args *a, dct_effects *fx, dct_sensor_offset *so)
+{
+    const char *specs[16];
+    int n = cli_get_all(a, "effect", specs, 16);
+    for (int i = 0; i < n; ++i) {
+        char err[256];
+        if (dct_effects_apply_spec(specs[i], fx, so, err, sizeof err) != DCT_OK) {
+            fprintf(stderr, "dctcal %s: --effect %s: %s\n", a->command, specs[i], err);
+            return false;
+        }
+    }
+    return true;
+}

@@ -5,6 +5,7 @@
 
 #include <stdbool.h>
 
+#include "dctcal/effects.h"
 #include "dctcal/model.h"
 #include "dctcal/problem.h"
 #include "dctcal/sim.h"
@@ -38,6 +39,11 @@ bool cli_check_known(const cli_args *a, const char *const *known);
 /// Parses a finite double option; false (with a message) if malformed. Leaves *out if absent.
 bool cli_double(const cli_args *a, const char *key, double *out);
 
+/// Every value of a repeatable option, in order; returns the count (<= max).
+int cli_get_all(const cli_args *a, const char *key, const char **values, int max);
+/// Applies every --effect NAME:key=value,... to fx (and a sensor offset to so, may be NULL).
+bool cli_effects(const cli_args *a, dct_effects *fx, dct_sensor_offset *so);
+
 /// Loads and compiles a problem, printing errors; returns the exit code.
 int cli_load_problem(const char *path, dct_problem **problem, dct_model **model);
 
@@ -50,5 +56,6 @@ int cmd_calibrate(int argc, char **argv);
 int cmd_optimize(int argc, char **argv);
 int cmd_sweep(int argc, char **argv);
 int cmd_compare(int argc, char **argv);
+int cmd_synth(int argc, char **argv);
 
 #endif

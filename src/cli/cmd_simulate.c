@@ -12,7 +12,7 @@
 #include "dctcal/trace.h"
 
 static const char *const simulate_known[] = {"stage", "life-km", "life-engagements", "rise-rate", "max-pressure",
-                                             "fidelity", "friction", "regularisation", "out", "sensor", "no-plot",
+                                             "fidelity", "friction", "regularisation", "out", "sensor", "no-plot", "effect",
                                              "quiet", "help", NULL};
 static const char *const simulate_flags[] = {"sensor", "no-plot", "quiet", "help", NULL};
 
@@ -37,6 +37,7 @@ static void simulate_usage(FILE *out)
             "  --fidelity full|fast    full: mesh harmonics, TE, bearings (default full)\n"
             "  --friction events|regularised  clutch friction model (default events)\n"
             "  --regularisation RADPS  slip scale of the regularised law (default 0.5)\n"
+            "  --effect NAME[:k=v,...] switch on an unmodelled effect (repeatable; docs/effects.md)\n"
             "  --out DIR               output folder (default out/simulate)\n"
             "  --sensor                also write sensor.csv (problem metrics.sensor_*)\n"
             "  --no-plot               skip shift.png\n"
@@ -89,7 +90,7 @@ int cmd_simulate(int argc, char **argv)
         return rc;
     }
     dct_run_options opt;
-    if (!cli_run_options(&a, problem, &opt)) {
+    if (!cli_run_options(&a, problem, &opt) || !cli_effects(&a, &opt.effects, NULL)) {
         dct_model_destroy(model);
         dct_problem_free(problem);
         return DCT_EXIT_USAGE;

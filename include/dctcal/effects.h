@@ -1,0 +1,61 @@
+// SPDX-License-Identifier: MIT
+/// The library of unmodelled effects (docs/effects.md): names, parameters with their
+/// documented ranges, and parsing of `NAME:key=value,...` specifications.
+///
+/// Each effect is a small physical model inside the one plant (dct_effects in sim.h),
+/// off by default. `dctcal synth` switches effects on to make "measured" shifts;
+/// `dctcal diagnose` fits them as candidates to explain a gap.
+#ifndef DCTCAL_EFFECTS_H
+#define DCTCAL_EFFECTS_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "dctcal/sim.h"
+#include "dctcal/status.h"
+
+#define DCT_EFFECT_MAX_PARAMS 3
+
+/// One parameter of an effect.
+typedef struct dct_effect_param {
+    const char *key;      ///< e.g. "tau_s"
+    const char *unit;
+    double min, max;      ///< documented range (also the fitting bounds)
+    double typical;       ///< a representative value (reference magnitudes)
+    size_t offset;        ///< offsetof(dct_effects, field)
+} dct_effect_param;
+
+/// One effect of the library.
+typedef struct dct_effect_info {
+    const char *name;     ///< e.g. "hydraulic_lag"
+    const char *summary;
+    bool candidate;       ///< offered to the diagnosis (false: kept outside the library for blind tests)
+    unsigned param_count;
+    dct_effect_param params[DCT_EFFECT_MAX_PARAMS];
+} dct_effect_info;
+
+/// Number of effects in the library (candidates and hidden ones).
+size_t dct_effect_count(void);
+/// Effect i (static storage).
+const dct_effect_info *dct_effect_at(size_t i);
+/// Effect by name, or NULL.
+const dct_effect_info *dct_effect_find(const char *name);
+
+/// A sensor time offset of one recorded channel (applied by synth to the recording only).
+typedef struct dct_sensor_offset {
+    char channel[64];     ///< measured-format column, e.g. "even_hub_speed_rpm"; "" = none
+    double offset_s;      ///< the channel lags the others by this much (s)
+} dct_sensor_offset;
+
+/// Applies a specification "NAME" or "NAME:key=value,key=value" to fx (and so for
+/// "sensor_offset"). Unlisted keys keep their typical value. DCT_ERR_REFERENCE for an
+/// unknown effect or key, DCT_ERR_VALUE for a malformed or out-of-range value; the
+/// message names the effect, key, value and range.
+dct_status dct_effects_apply_spec(const char *spec, dct_effects *fx, dct_sensor_offset *so, char *err, size_t err_size);
+
+/// Sets parameter p of effect e to value v in fx (no range check).
+void dct_effect_set(const dct_effect_info *e, unsigned p, double v, dct_effects *fx);
+/// Reads parameter p of effect e from fx.
+double dct_effect_get(const dct_effect_info *e, unsigned p, const dct_effects *fx);
+
+#endif
