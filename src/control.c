@@ -10,7 +10,14 @@
 /// which it holds. The actuator is ideal, as in the paper (assumption 2 of 2.5).
 #include <math.h>
 
+#include "dctcal/signal.h"
 #include "sim_impl.h"
+
+/// Linear interpolation of a recorded series, held at the ends.
+static double replay_at(const dct_replay *rp, const double *v, double t)
+{
+    return dct_interp1(rp->time_s, v, rp->sample_count, t);
+}
 
 void dct_control_pressures(const dct_sim *s, double t, double *cmd, double *eff)
 {
@@ -19,6 +26,19 @@ void dct_control_pressures(const dct_sim *s, double t, double *cmd, double *eff)
     for (int k = 0; k < m->clutch_count; ++k) {
         cmd[k] = 0.0;
         eff[k] = 0.0;
+    }
+    const dct_replay *rp = s->opt.replay;
+    if (rp) {
+        // Recorded commands; the on-coming chamber still fills before it can press.
+        for (int k = 0; k < m->clutch_count && k < DCT_MAX_REPLAY_CLUTCHES; ++k) {
+            if (rp->pressure_cmd_bar[k]) {
+                cmd[k] = eff[k] = replay_at(rp, rp->pressure_cmd_bar[k], t);
+            }
+        }
+        if (t >= c->t_command_s && t < c->t_fill_end_s) {
+            eff[m->on_coming_clutch] = 0.0;
+        }
+        return;
     }
     int off = m->off_going_clutch, on = m->on_coming_clutch;
     if (!(t >= c->t_command_s)) { // also true while t_command is NAN

@@ -355,8 +355,13 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
         double w_e = y[2 * m->engine_body + 1];
         double thr = s->ctl.active ? s->ctl.throttle : 0.0;
         s->engine_map_nm = dct_engine_map_torque(e, thr, w_e * 30.0 / DCT_PI);
+        if (s->opt.replay && s->opt.replay->engine_torque_nm) {
+            // The engine controller's reported torque replaces the map (and its intervention).
+            s->engine_map_nm = dct_interp1(s->replay_torque_t, s->replay_torque_v, s->replay_torque_n, t);
+        }
         double u = 0.0, di = 0.0;
-        if (s->pid_index >= 0 && s->ctl.intervention && s->ctl.phase == DCT_PHASE_INERTIA) {
+        if (s->pid_index >= 0 && s->ctl.intervention && s->ctl.phase == DCT_PHASE_INERTIA &&
+            !(s->opt.replay && s->opt.replay->engine_torque_nm)) {
             const dct_intervention_def *pid = &e->intervention;
             int on_hub = m->clutches[m->on_coming_clutch].b;
             double w_target = y[2 * on_hub + 1];

@@ -240,7 +240,9 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
         }
     }
     double v0;
-    if (p->initial.vehicle_speed_kmh > 0.0) {
+    if (s->opt.replay && s->opt.replay->initial_vehicle_speed_kmh > 0.0) {
+        v0 = s->opt.replay->initial_vehicle_speed_kmh / 3.6; // the recorded start
+    } else if (p->initial.vehicle_speed_kmh > 0.0) {
         v0 = p->initial.vehicle_speed_kmh / 3.6;
     } else {
         v0 = s->ctl.upshift_speed_mps;

@@ -326,8 +326,8 @@ typedef struct json_reader {
     size_t len, pos, line;
     const char *file;
     errbuf *e;
-    json_member members[SIDECAR_MAX_MEMBERS];
-    size_t member_count;
+    json_member *members; ///< member_capacity entries, grown on demand
+    size_t member_count, member_capacity;
 } json_reader;
 
 static void json_skip_ws(json_reader *j)
@@ -696,6 +696,15 @@ static dct_status json_parse(json_reader *j)
                 return fail(j->e, DCT_ERR_PARSE, j->file, j->line,
                             "more than %d members: expected a small flat object", SIDECAR_MAX_MEMBERS);
             }
+            if (j->member_count == j->member_capacity) {
+                size_t cap = j->member_capacity == 0 ? 8 : 2 * j->member_capacity;
+                json_member *grown = realloc(j->members, cap * sizeof *grown);
+                if (grown == NULL) {
+                    return fail(j->e, DCT_ERR_NOMEM, j->file, j->line, "out of memory");
+                }
+                j->members = grown;
+                j->member_capacity = cap;
+            }
             json_member *m = &j->members[j->member_count];
             memset(m, 0, sizeof *m);
             m->line = j->line;
@@ -750,7 +759,9 @@ static void json_free(json_reader *j)
         free(j->members[k].key);
         free(j->members[k].str);
     }
-    j->member_count = 0;
+    free(j->members);
+    j->members = NULL;
+    j->member_count = j->member_capacity = 0;
 }
 
 static const json_member *json_get(const json_reader *j, const char *key)
@@ -820,12 +831,8 @@ static dct_status read_sidecar(dct_measured *m, errbuf *e)
     if (st != DCT_OK) {
         return st;
     }
-    json_reader *j = calloc(1, sizeof *j);
-    if (j == NULL) {
-        free(text);
-        return fail(e, DCT_ERR_NOMEM, m->sidecar_path, 0, "out of memory");
-    }
-    *j = (json_reader){.s = text, .len = len, .line = 1, .file = m->sidecar_path, .e = e};
+    json_reader reader = {.s = text, .len = len, .line = 1, .file = m->sidecar_path, .e = e};
+    json_reader *j = &reader;
     st = json_parse(j);
 
     char num[NUM_CAP];
@@ -877,7 +884,6 @@ static dct_status read_sidecar(dct_measured *m, errbuf *e)
                             &m->shift_command_s);
     }
     json_free(j);
-    free(j);
     free(text);
     return st;
 }
@@ -1401,11 +1407,18 @@ static dct_status check_time_axis(csv_state *cs)
 
 static dct_status read_csv(FILE *fp, dct_measured *m, errbuf *e)
 {
-    line_reader *r = calloc(1, sizeof *r);
+    // malloc, not calloc: the 64 KiB chunk needs no zeroing, the other fields are set here.
+    line_reader *r = malloc(sizeof *r);
     if (r == NULL) {
         return fail(e, DCT_ERR_NOMEM, m->source_path, 0, "out of memory");
     }
     r->fp = fp;
+    r->chunk_len = r->chunk_pos = 0;
+    r->eof = false;
+    r->line = NULL;
+    r->len = r->cap = 0;
+    r->line_no = 0;
+    r->read_errno = 0;
     csv_state cs = {.path = m->source_path, .e = e, .r = r, .m = m};
     dct_status st = parse_header(&cs);
     size_t blank_line = 0; // first empty line after the data, 0 = none yet

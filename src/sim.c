@@ -174,7 +174,7 @@ static int roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *user)
     }
     double *gs = g + ROOTS_PER_CLUTCH * m->clutch_count;
     gs[0] = 1.0;
-    if (s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE) {
+    if (s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE && !s->opt.replay) {
         double v = y[2 * m->vehicle_body + 1] * s->problem->vehicle->wheel_radius_m;
         gs[0] = v - s->ctl.upshift_speed_mps;
     }
@@ -450,6 +450,43 @@ static dct_status setup_controller(dct_sim *s, dct_sim_result *r)
     return DCT_OK;
 }
 
+static void free_replay(dct_sim *s)
+{
+    free(s->replay_torque_t);
+    free(s->replay_torque_v);
+    s->replay_torque_t = s->replay_torque_v = NULL;
+}
+
+/// Checks a replay and keeps one engine-torque point per bus message (where the held value changes).
+static dct_status setup_replay(dct_sim *s, dct_sim_result *r)
+{
+    const dct_replay *rp = s->opt.replay;
+    if (!s->ctl.active || rp->sample_count < 2 || !rp->time_s) {
+        r->status = DCT_ERR_VALUE;
+        snprintf(r->message, sizeof r->message, "a replay needs a problem with a shift and at least 2 samples");
+        return DCT_ERR_VALUE;
+    }
+    if (!rp->engine_torque_nm) {
+        return DCT_OK;
+    }
+    s->replay_torque_t = malloc(rp->sample_count * sizeof(double));
+    s->replay_torque_v = malloc(rp->sample_count * sizeof(double));
+    if (!s->replay_torque_t || !s->replay_torque_v) {
+        r->status = DCT_ERR_NOMEM;
+        return DCT_ERR_NOMEM;
+    }
+    size_t n = 0;
+    for (size_t i = 0; i < rp->sample_count; ++i) {
+        if (i == 0 || rp->engine_torque_nm[i] != rp->engine_torque_nm[i - 1]) {
+            s->replay_torque_t[n] = rp->time_s[i];
+            s->replay_torque_v[n] = rp->engine_torque_nm[i];
+            ++n;
+        }
+    }
+    s->replay_torque_n = n;
+    return DCT_OK;
+}
+
 static void layout_state(dct_sim *s)
 {
     const dct_model *m = s->model;
@@ -565,12 +602,13 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     layout_state(s);
     dct_status st = setup_friction(s, r);
     if (st == DCT_OK) st = setup_controller(s, r);
+    if (st == DCT_OK && options->replay) {
+        st = setup_replay(s, r);
+    }
     if (st != DCT_OK) {
+        free_replay(s);
         free(s);
         return st;
-    }
-    for (int g = 0; g < model->mesh_count; ++g) {
-        (void)g;
     }
 
     SUNContext ctx = NULL;
@@ -580,6 +618,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     SUNNonlinearSolver nls = NULL;
     void *cv = NULL;
     if (SUNContext_Create(NULL, &ctx) != 0) {
+        free_replay(s);
         free(s);
         return fail(r, DCT_ERR_SOLVER, "SUNContext_Create failed%.0g%d", 0.0, 0);
     }
@@ -591,6 +630,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     }
     if (!y || !q) {
         free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+        free_replay(s);
         free(s);
         return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
     }
@@ -602,6 +642,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
         r->status = st;
         snprintf(r->message, sizeof r->message, "%s", msg);
         free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+        free_replay(s);
         free(s);
         return st;
     }
@@ -643,6 +684,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     }
     if (flag != 0) {
         free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+        free_replay(s);
         free(s);
         return fail(r, DCT_ERR_SOLVER, "CVODE set-up failed at t = %g s (flag %d)", 0.0, flag);
     }
@@ -654,6 +696,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
         r->trace = make_trace(s, (size_t)(t_limit / dt_out) + 64);
         if (!r->trace) {
             free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+            free_replay(s);
             free(s);
             return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
         }
@@ -675,6 +718,9 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     while (t < t_final) {
         double t_out = (double)k_out * dt_out;
         double t_bp = fmin(s->ctl.active ? dct_control_next_breakpoint(s, t) : INFINITY, next_signal_breakpoint(s, t));
+        if (options->replay && s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE && options->replay->shift_command_s > t) {
+            t_bp = fmin(t_bp, options->replay->shift_command_s);
+        }
         if (s->ctl.active && options->effects.hydraulic_dead_time_s > 0.0) {
             // The applied pressure kinks a dead time after the command does.
             double dead = options->effects.hydraulic_dead_time_s;
@@ -805,6 +851,17 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
             }
             record_row(s, r, t, yd);
         }
+        if (t >= t_bp && options->replay && s->ctl.phase == DCT_PHASE_BEFORE && t >= options->replay->shift_command_s) {
+            // The recorded shift command, as a time event.
+            dct_dyn_eval(s, t, yd, NULL);
+            dct_control_command(s, t, s->clutch_torque[model->off_going_clutch]);
+            r->t_command_s = t;
+            r->t_fill_end_s = s->ctl.t_fill_end_s;
+            CVodeGetQuad(cv, &t_ret, q);
+            memcpy(q_at_command, qd, (size_t)s->n_quad * sizeof(double));
+            push_event(r, t, -1, DCT_PHASE_BEFORE, DCT_PHASE_FILL, 0.0, 0.0);
+            t_final = fmin(t + p->shift->max_shift_time_s, options->replay->time_s[options->replay->sample_count - 1]);
+        }
         if (t >= t_bp) {
             int phase_before = s->ctl.phase;
             dct_control_update_phase(s, t, yd[2 * model->engine_body + 1]);
@@ -906,6 +963,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     }
     r->status = st;
     free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
+    free_replay(s);
     free(s);
     r->wall_time_s = now_s() - wall0;
     return st;

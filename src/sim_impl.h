@@ -62,6 +62,9 @@ typedef struct dct_sim {
     int mode[DCT_MAX_CLUTCHES];        ///< dct_clutch_mode
     dct_controller ctl;
     char solver_message[256];          ///< CVODE's last error text
+    /* replayed engine torque: one point per bus message (the held samples' first instants) */
+    double *replay_torque_t, *replay_torque_v;
+    size_t replay_torque_n;
     /* outputs of dct_dyn_eval (scratch, overwritten each call) */
     double torque[DCT_MAX_BODIES];
     double accel[DCT_MAX_BODIES];

@@ -10,6 +10,8 @@
 #include "dctcal/status.h"
 #include "dctcal/trace.h"
 
+#define DCT_MAX_REPLAY_CLUTCHES 8
+
 /// Clutch modes (paper eq. 14; Modelica PartialFriction).
 typedef enum dct_clutch_mode {
     DCT_CLUTCH_FREE = 0,      ///< no clamp force, no torque
@@ -90,6 +92,17 @@ typedef struct dct_effects {
     double damper_stiffness_ratio;    ///< second-stage / first-stage stiffness (with damper_knee_rad > 0)
 } dct_effects;
 
+/// Inputs recorded on a car, replayed instead of the controller (the diagnosis drives the
+/// plant with what was recorded, so its gap is the plant's). Arrays are borrowed.
+typedef struct dct_replay {
+    size_t sample_count;
+    const double *time_s;
+    const double *pressure_cmd_bar[DCT_MAX_REPLAY_CLUTCHES]; ///< per clutch, NULL = the controller's profile
+    const double *engine_torque_nm;   ///< reported engine torque (held samples), NULL = map and PID
+    double shift_command_s;           ///< the recorded command instant
+    double initial_vehicle_speed_kmh; ///< start speed (the preload is solved for it)
+} dct_replay;
+
 /// What to simulate. Fill with dct_run_options_default, then set fields.
 typedef struct dct_run_options {
     const char *stage;            ///< friction stage name, NULL = first stage
@@ -103,6 +116,7 @@ typedef struct dct_run_options {
     bool record_trace;            ///< fill result->trace
     bool quad_error_control;      ///< include the energy ledger in error control (tests)
     dct_effects effects;          ///< all zero = the nominal plant
+    const dct_replay *replay;     ///< borrowed, NULL = the problem's own controller and schedule
 } dct_run_options;
 
 dct_run_options dct_run_options_default(void);
