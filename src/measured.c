@@ -34,7 +34,7 @@
 
 enum {
     CHUNK_BYTES = 1 << 16,      ///< read size of the CSV stream
-    FIRST_CAPACITY = 1024,      ///< samples allocated before the first growth
+    FIRST_CAPACITY = 256,       ///< samples allocated before the first growth
     SHOWN_BYTES = 40,           ///< how much of a cell a message quotes
     SHOWN_CAP = SHOWN_BYTES * 4 + 8,
     NUM_CAP = 32,               ///< a number formatted by fmt_num

@@ -19,7 +19,7 @@
 /// Sample rate range accepted, Hz.
 #define DCT_MEASURED_MIN_RATE_HZ 50.0
 #define DCT_MEASURED_MAX_RATE_HZ 100000.0
-/// Every time step must be within this fraction of the mean step.
+/// Every time step must be within this fraction of the median step.
 #define DCT_MEASURED_RATE_TOLERANCE 0.01
 /// Longest CSV line accepted, bytes (without the line end).
 #define DCT_MEASURED_MAX_LINE_BYTES ((size_t)1 << 20)
@@ -33,7 +33,7 @@ typedef struct dct_measured {
     double sample_rate_hz; ///< (sample_count - 1) / (last time - first time), in [50, 100000] Hz
 
     // Required columns.
-    double *time_s;                 ///< s, strictly increasing, uniform within 1 %
+    double *time_s;                 ///< s, strictly increasing, every step within 1 % of the median step
     double *engine_speed_rpm;       ///< rpm
     double *drum_speed_rpm;         ///< rpm, the clutch drum (engine side of both clutches)
     double *odd_hub_speed_rpm;      ///< rpm, hub of the odd-gear clutch
@@ -46,7 +46,7 @@ typedef struct dct_measured {
     // Optional columns (NULL when absent).
     double *odd_pressure_bar;  ///< bar, measured pressure of the odd clutch
     double *even_pressure_bar; ///< bar, measured pressure of the even clutch
-    double *engine_torque_nm;  ///< N m, column "engine_torque_Nm": the engine controller's
+    double *engine_torque_nm;  ///< N m, column "engine_torque_Nm" (or "engine_torque_nm"): the engine controller's
                                ///< reported torque as logged (held at its bus rate, not resampled)
 
     // Sidecar: the commanded calibration.
@@ -69,7 +69,7 @@ typedef struct dct_measured {
 /// DCT_ERR_PARSE: a malformed CSV line (bad quoting, wrong cell count, a non-numeric
 ///   cell, a line longer than DCT_MEASURED_MAX_LINE_BYTES) or malformed sidecar JSON;
 /// DCT_ERR_VALUE: NaN, Inf or empty cell; time not strictly increasing; a missing or
-///   repeated column; no header or no data; a non-uniform sample rate or one outside
+///   repeated column; no header or no data; a non-uniform time grid or a rate outside
 ///   [50 Hz, 100 kHz]; fewer than 20 samples; a sidecar key missing, of the wrong type
 ///   or out of range; shift_command_s outside the recorded time span;
 /// DCT_ERR_NOMEM: out of memory.
@@ -79,7 +79,8 @@ dct_status dct_measured_load(const char *csv_path, dct_measured **out, char *err
 void dct_measured_free(dct_measured *measured);
 
 /// The array of the column called `name` (a CSV column name of
-/// docs/measured-format.md, e.g. "time_s", "engine_torque_Nm"), borrowed from
+/// docs/measured-format.md, e.g. "time_s", "engine_torque_Nm" or its accepted
+/// spelling "engine_torque_nm"), borrowed from
 /// `measured`; NULL when the column is optional and absent, the name is unknown, or
 /// either argument is NULL.
 const double *dct_measured_column(const dct_measured *measured, const char *name);

@@ -17,6 +17,7 @@ static void usage(FILE *out)
             "  calibrate PROBLEM.yaml  search every life stage and life point; calibration tables\n"
             "  compare PROBLEM.yaml    every search method against the dense grid, per stage\n"
             "  synth PROBLEM.yaml      synthetic measured shifts with unmodelled effects switched on\n"
+            "  diagnose PROBLEM.yaml MEASURED.csv...  where and why the model departs from measured shifts\n"
             "\n"
             "Run 'dctcal COMMAND --help' for a command's options. Exit codes: 0 success,\n"
             "1 run failure, 2 usage error, 3 bad input file.\n");
@@ -32,7 +33,8 @@ int main(int argc, char **argv)
         const char *name;
         int (*run)(int, char **);
     } commands[] = {{"simulate", cmd_simulate}, {"sweep", cmd_sweep}, {"optimize", cmd_optimize},
-                    {"calibrate", cmd_calibrate}, {"compare", cmd_compare}, {"synth", cmd_synth}};
+                    {"calibrate", cmd_calibrate}, {"compare", cmd_compare}, {"synth", cmd_synth},
+                    {"diagnose", cmd_diagnose}};
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; ++i) {
         if (strcmp(argv[1], commands[i].name) == 0) {
             return commands[i].run(argc - 1, argv + 1);

@@ -1,0 +1,94 @@
+// SPDX-License-Identifier: MIT
+/// Sim-to-real gap diagnosis (docs/diagnose.md): where the simulation departs from measured
+/// shifts, which unmodelled effect of the library explains it, and how far the gap shrinks
+/// on held-out shifts once that effect is added.
+#ifndef DCTCAL_DIAGNOSE_H
+#define DCTCAL_DIAGNOSE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "dctcal/effects.h"
+#include "dctcal/measured.h"
+#include "dctcal/model.h"
+#include "dctcal/sim.h"
+
+#define DCT_DIAG_CHANNELS 6   ///< engine, drum, odd hub, even hub, output shaft, vehicle speed
+#define DCT_DIAG_PHASES 4     ///< before, torque, inertia, after
+#define DCT_DIAG_BANDS 3      ///< shuffle, firing order, high frequency
+#define DCT_DIAG_MAX_CANDIDATES 16
+
+/// Static names of channels (measured-format columns), phases and bands.
+const char *dct_diag_channel_name(int c);
+const char *dct_diag_phase_name(int p);
+const char *dct_diag_band_name(int b);
+
+/// Settings. Fill with dct_diag_def_default().
+typedef struct dct_diag_def {
+    dct_fidelity fidelity;        ///< of the model the diagnosis simulates (default fast)
+    unsigned fit_evaluations;     ///< NLopt budget per candidate fit (default 24)
+    double complexity_penalty;    ///< added to the normalised held-out score per fitted parameter (default 0.02)
+    double none_gap;              ///< a normalised gap below this is explained by noise and plant tolerance: "none"
+    double min_shrink;            ///< the best candidate must shrink the held-out gap by this fraction, else "unknown"
+    double same_class_cosine;     ///< two candidates whose gap signatures align this well are one class
+    unsigned threads;             ///< candidates fitted in parallel (default 2)
+} dct_diag_def;
+
+dct_diag_def dct_diag_def_default(void);
+
+/// Per shift, per phase and channel statistics of a residual (simulation - measurement).
+typedef struct dct_diag_stats {
+    double rms[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS];          ///< after aligning the phase events, channel units
+    double rms_unaligned[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS];
+    double band_energy[DCT_DIAG_BANDS][DCT_DIAG_CHANNELS];   ///< mean square of the band-passed residual
+    double event_error_s[DCT_DIAG_PHASES];                   ///< sim - measured start time of each phase
+    double shift_time_error_s;                               ///< sim - measured shift time
+    double noise[DCT_DIAG_CHANNELS];                         ///< noise estimate of each measured channel
+    double normalised_gap;                                   ///< sqrt(mean over channels/phases of (rms/noise)^2)
+    bool flagged[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS];        ///< above what noise alone gives
+} dct_diag_stats;
+
+/// One candidate's outcome.
+typedef struct dct_diag_candidate {
+    char name[48];                ///< effect name, or "none"
+    unsigned param_count;
+    double params[DCT_EFFECT_MAX_PARAMS];
+    double train_gap, heldout_gap;///< normalised gaps (lower is better)
+    double score;                 ///< heldout_gap + complexity_penalty * param_count
+    int class_id;                 ///< candidates with the same id cannot be told apart
+    double signature_cosine;      ///< with the best candidate's signature
+} dct_diag_candidate;
+
+typedef struct dct_diag_report {
+    size_t shift_count, train_count, heldout_count;
+    bool holdout;                 ///< false with a single shift: scored on the training shift
+    char where_phase[16];
+    char where_channel[40];
+    char effect[48];              ///< the chosen candidate, "none" or "unknown"
+    char same_class[256];         ///< candidates that cannot be told apart from it ("a, b")
+    double confidence;            ///< 0..1
+    double params[DCT_EFFECT_MAX_PARAMS];
+    unsigned param_count;
+    double gap_before, gap_after, shrink_fraction; ///< held-out normalised gaps
+    double shift_time_error_before_s, shift_time_error_after_s; ///< held-out mean |error|
+    dct_diag_stats before, after; ///< of the first held-out shift
+    dct_diag_candidate candidates[DCT_DIAG_MAX_CANDIDATES];
+    size_t candidate_count;       ///< sorted by score
+} dct_diag_report;
+
+/// Diagnoses measured shifts (at least 1) against the model. The last third (at least one)
+/// of the shifts is held out when there are 2 or more. DCT_ERR_VALUE if a shift cannot be
+/// replayed (message in err).
+dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, size_t shift_count, const dct_diag_def *def,
+                        dct_diag_report *out, char *err, size_t err_size);
+
+/// Residual statistics of one shift with the given effects (NULL = nominal).
+dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, const dct_effects *fx,
+                                const dct_diag_def *def, dct_diag_stats *out, char *err, size_t err_size);
+
+/// Writes diagnosis.json and report.md (with the overlay picture of the first held-out shift) to dir.
+dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
+                          const dct_diag_def *def, const dct_diag_report *report, const char *dir, char *err,
+                          size_t err_size);
+
+#endif
