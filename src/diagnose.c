@@ -32,7 +32,7 @@ dct_diag_def dct_diag_def_default(void)
     d.fidelity = DCT_FIDELITY_FAST;
     d.fit_evaluations = 24;
     d.complexity_penalty = 0.02;
-    d.none_gap = 20.0; // measured: a ±5 % perturbed plant with no effect gives 16-18 (results/blindtest)
+    d.none_gap = 13.0; // a ±5 % perturbed plant with no effect gives about 9 (results/blindtest/blindtest.md)
     d.min_shrink = 0.35;
     d.same_class_cosine = 0.9;
     d.threads = 2;
@@ -226,10 +226,23 @@ static void bandpass(const double *x, double *y, size_t n, double fs, double f0,
     biquad(x, y, n, alpha / a0, 0.0, -alpha / a0, -2.0 * cos(w) / a0, (1.0 - alpha) / a0);
 }
 
+static void lowpass2(const double *x, double *y, size_t n, double fs, double f0)
+{
+    double w = 2.0 * 3.141592653589793 * f0 / fs, alpha = sin(w) / (2.0 * 0.7071), cw = cos(w), a0 = 1.0 + alpha;
+    biquad(x, y, n, (1.0 - cw) / 2.0 / a0, (1.0 - cw) / a0, (1.0 - cw) / 2.0 / a0, -2.0 * cw / a0, (1.0 - alpha) / a0);
+}
+
 static void highpass(const double *x, double *y, size_t n, double fs, double f0)
 {
     double w = 2.0 * 3.141592653589793 * f0 / fs, alpha = sin(w) / (2.0 * 0.7071), cw = cos(w), a0 = 1.0 + alpha;
     biquad(x, y, n, (1.0 + cw) / 2.0 / a0, -(1.0 + cw) / a0, (1.0 + cw) / 2.0 / a0, -2.0 * cw / a0, (1.0 - alpha) / a0);
+}
+
+static void band_filter(int b, const double *x, double *y, size_t n, double fs)
+{
+    if (b == 0) bandpass(x, y, n, fs, 4.0, 0.7);                          // driveline shuffle
+    else if (b == 1) bandpass(x, y, n, fs, fmin(90.0, 0.35 * fs), 1.0);   // firing order at ~2500 rpm
+    else highpass(x, y, n, fs, fmin(150.0, 0.4 * fs));                    // mesh and sensor
 }
 
 /// Noise of a measured channel: the second difference of white noise has variance 6 sigma^2;
@@ -277,33 +290,52 @@ static void compute_stats(const channels *meas, const channels *sim, dct_diag_st
     double sum_a[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS] = {{0}}, sum_u[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS] = {{0}};
     long cnt[DCT_DIAG_PHASES] = {0};
     size_t n = meas->n;
+    double fs = (double)(n - 1) / (meas->t[n - 1] - meas->t[0]);
     double *res = malloc(n * sizeof(double)), *filt = malloc(n * sizeof(double));
+    double *low[DCT_DIAG_CHANNELS] = {NULL};
+    // The time-domain residual is taken below 30 Hz: above it (firing order, mesh ripple) the
+    // phase of an oscillation is not reproducible, only its amplitude, compared per band below.
+    for (int k = 0; k < DCT_DIAG_CHANNELS && res; ++k) {
+        low[k] = malloc(n * sizeof(double));
+        if (!low[k]) continue;
+        for (size_t i = 0; i < n; ++i) res[i] = sim->v[k][i] - meas->v[k][i];
+        lowpass2(res, low[k], n, fs, fmin(30.0, 0.2 * fs));
+    }
     for (size_t i = 0; i < n; ++i) {
         double t = meas->t[i];
         int p = 0;
         while (p < DCT_DIAG_PHASES - 1 && t >= ms[p + 1]) ++p;
         double ta = map_time(t, ms, ss);
         for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) {
-            double du = sim->v[k][i] - meas->v[k][i];
+            double du = low[k] ? low[k][i] : sim->v[k][i] - meas->v[k][i];
             double da = interp_channel(sim, k, ta) - meas->v[k][i];
             sum_u[p][k] += du * du;
             sum_a[p][k] += da * da;
         }
         ++cnt[p];
     }
-    double fs = (double)(n - 1) / (meas->t[n - 1] - meas->t[0]);
+    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) free(low[k]);
     for (int k = 0; k < DCT_DIAG_CHANNELS && res && filt; ++k) {
         size_t i0 = 0;
         while (i0 < n && meas->t[i0] < meas->t_command - 0.05) ++i0;
         size_t m = n - i0;
         for (size_t i = 0; i < m; ++i) res[i] = sim->v[k][i0 + i] - meas->v[k][i0 + i];
         for (int b = 0; b < DCT_DIAG_BANDS; ++b) {
-            if (b == 0) bandpass(res, filt, m, fs, 4.0, 0.7);               // driveline shuffle
-            else if (b == 1) bandpass(res, filt, m, fs, fmin(90.0, 0.35 * fs), 1.0); // firing order at ~2500 rpm
-            else highpass(res, filt, m, fs, fmin(150.0, 0.4 * fs));          // mesh and sensor
+            band_filter(b, res, filt, m, fs);
             double e = 0.0;
             for (size_t i = 0; i < m; ++i) e += filt[i] * filt[i];
             st->band_energy[b][k] = m ? e / (double)m : 0.0;
+            if (b > 0) {
+                // Amplitude of each signal in the band (not of their difference): phase-free.
+                double es = 0.0, em = 0.0;
+                for (size_t i = 0; i < m; ++i) res[i] = sim->v[k][i0 + i];
+                band_filter(b, res, filt, m, fs);
+                for (size_t i = 0; i < m; ++i) es += filt[i] * filt[i];
+                for (size_t i = 0; i < m; ++i) res[i] = meas->v[k][i0 + i];
+                band_filter(b, res, filt, m, fs);
+                for (size_t i = 0; i < m; ++i) em += filt[i] * filt[i];
+                st->band_amplitude_gap[b][k] = m ? fabs(sqrt(es / (double)m) - sqrt(em / (double)m)) : 0.0;
+            }
         }
     }
     free(res);
@@ -321,6 +353,13 @@ static void compute_stats(const channels *meas, const channels *sim, dct_diag_st
                 gap += z * z;
                 ++terms;
             }
+        }
+    }
+    for (int b = 1; b < DCT_DIAG_BANDS; ++b) {
+        for (int k = 0; k < 5; ++k) {
+            double z = st->band_amplitude_gap[b][k] / st->noise[k];
+            gap += z * z;
+            ++terms;
         }
     }
     st->normalised_gap = terms ? sqrt(gap / terms) : 0.0;
@@ -524,7 +563,10 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
     jobs[nj++] = (fit_job){model, train_set, train, def, NULL, {0}, 0, 0};
     for (size_t e = 0; e < dct_effect_count() && nj < DCT_DIAG_MAX_CANDIDATES; ++e) {
         const dct_effect_info *ei = dct_effect_at(e);
-        if (ei->candidate) jobs[nj++] = (fit_job){model, train_set, train, def, ei, {0}, 0, 0};
+        // An effect that acts only through the engine torque is in the recording when the
+        // reported torque is replayed: it cannot be what the replay misses.
+        bool explained = strcmp(ei->name, "intervention_delay") == 0 && shifts[0]->engine_torque_nm;
+        if (ei->candidate && !explained) jobs[nj++] = (fit_job){model, train_set, train, def, ei, {0}, 0, 0};
     }
     fit_pool pool = {jobs, nj, 0, PTHREAD_MUTEX_INITIALIZER};
     unsigned nt = def->threads ? def->threads : 1;

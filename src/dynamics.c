@@ -222,11 +222,12 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
     double p_source = 0.0;
     if (m->engine_body >= 0) {
         double te = y[s->engine_torque_index];
+        // The engine controller reports its mean torque: the firing pulses are not in it.
+        s->engine_torque_nm = te;
         if (s->opt.effects.firing_amplitude_nm > 0.0) {
             // Firing order of a 4-cylinder engine: two torque pulses per crank revolution.
             te += s->opt.effects.firing_amplitude_nm * sin(2.0 * y[2 * m->engine_body]);
         }
-        s->engine_torque_nm = te;
         s->torque[m->engine_body] += te;
         p_source += te * y[2 * m->engine_body + 1];
     }

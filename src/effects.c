@@ -29,7 +29,7 @@ static const dct_effect_info effects[] = {
      {P("s", "s", 0.005, 0.15, 0.05, intervention_delay_s)}},
     // Kept outside the diagnosis's candidate library: the blind test's "unknown" effect.
     {"damper_two_stage", "two-stage torsional damper: stiffer beyond a knee", false, 2,
-     {P("knee_rad", "rad", 0.01, 0.2, 0.05, damper_knee_rad), P("stiffness_ratio", "-", 1.5, 6.0, 3.0, damper_stiffness_ratio)}},
+     {P("knee_rad", "rad", 0.02, 0.12, 0.08, damper_knee_rad), P("stiffness_ratio", "-", 1.5, 6.0, 3.0, damper_stiffness_ratio)}},
 };
 
 size_t dct_effect_count(void)

@@ -41,6 +41,7 @@ typedef struct dct_diag_stats {
     double rms[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS];          ///< after aligning the phase events, channel units
     double rms_unaligned[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS];
     double band_energy[DCT_DIAG_BANDS][DCT_DIAG_CHANNELS];   ///< mean square of the band-passed residual
+    double band_amplitude_gap[DCT_DIAG_BANDS][DCT_DIAG_CHANNELS]; ///< |RMS(sim band) - RMS(measured band)|
     double event_error_s[DCT_DIAG_PHASES];                   ///< sim - measured start time of each phase
     double shift_time_error_s;                               ///< sim - measured shift time
     double noise[DCT_DIAG_CHANNELS];                         ///< noise estimate of each measured channel

@@ -58,5 +58,6 @@ int cmd_sweep(int argc, char **argv);
 int cmd_compare(int argc, char **argv);
 int cmd_synth(int argc, char **argv);
 int cmd_diagnose(int argc, char **argv);
+int cmd_blindtest(int argc, char **argv);
 
 #endif

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// dctcal diagnose: where the model departs from measured shifts, and which effect explains it.
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -94,5 +95,184 @@ int cmd_diagnose(int argc, char **argv)
     for (size_t i = 0; i < n; ++i) dct_measured_free(shifts[i]);
     dct_model_destroy(model);
     dct_problem_free(problem);
+    return rc;
+}
+
+/* ---- blindtest ---- */
+
+#include "dctcal/blindtest.h"
+#include "dctcal/fsutil.h"
+
+static const char *const blind_known[] = {"cases", "seed", "out", "shifts", "perturb", "noise-rpm", "fit-evaluations",
+                                          "quiet", "help", NULL};
+static const char *const blind_flags[] = {"quiet", "help", NULL};
+
+static void blind_usage(FILE *out)
+{
+    fprintf(out,
+            "usage: dctcal blindtest PROBLEM.yaml [--cases N] [--seed K] --out DIR\n"
+            "\n"
+            "For each case draws an effect class (every library effect, none, two effects at once, and\n"
+            "an effect kept outside the candidate library), synthesises training and held-out shifts at\n"
+            "several operating points with a perturbed plant, runs the diagnosis without the truth and\n"
+            "scores it. Writes DIR/blindtest.md and DIR/blindtest.csv (the synthetic shifts in DIR/cases/).\n"
+            "\n"
+            "options: --cases N (default 30), --seed K (default 1), --shifts N per case (default 3),\n"
+            "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 24)\n");
+}
+
+static void blind_progress(void *user, unsigned done, unsigned total, const dct_blind_case *c)
+{
+    if (*(const bool *)user) return;
+    fprintf(stderr, "case %u/%u: truth %-36s verdict %-20s %s (gap %.1f -> %.1f)%s%s\n", done, total, c->truth,
+            c->done ? c->verdict : "-", c->done ? (c->correct ? "correct" : "wrong") : "not run", c->gap_before,
+            c->gap_after, c->note[0] ? " " : "", c->note);
+}
+
+static double ratio(unsigned a, unsigned b)
+{
+    return b ? (double)a / (double)b : NAN;
+}
+
+int cmd_blindtest(int argc, char **argv)
+{
+    cli_args a;
+    if (!cli_parse(argc, argv, blind_flags, &a)) return DCT_EXIT_USAGE;
+    if (cli_flag(&a, "help")) {
+        blind_usage(stdout);
+        return DCT_EXIT_OK;
+    }
+    if (!cli_check_known(&a, blind_known)) return DCT_EXIT_USAGE;
+    const char *out = cli_get(&a, "out");
+    if (a.positional_count != 1 || !out) {
+        blind_usage(stderr);
+        return DCT_EXIT_USAGE;
+    }
+    dct_blind_def def = dct_blind_def_default();
+    double cases = def.cases, seed = 1, shifts = def.shifts_per_case, fe = def.diag.fit_evaluations;
+    if (!cli_double(&a, "cases", &cases) || !cli_double(&a, "seed", &seed) || !cli_double(&a, "shifts", &shifts) ||
+        !cli_double(&a, "perturb", &def.perturb_fraction) || !cli_double(&a, "noise-rpm", &def.noise_rpm) ||
+        !cli_double(&a, "fit-evaluations", &fe) || cases < 1 || cases > DCT_BLIND_MAX_CASES || seed < 0 ||
+        shifts < 1 || shifts > 8 || fe < 5 || def.perturb_fraction < 0 || def.perturb_fraction > 0.3 || def.noise_rpm < 0) {
+        fprintf(stderr, "dctcal blindtest: expected 1 <= --cases <= %d, --seed >= 0, 1 <= --shifts <= 8, "
+                        "--fit-evaluations >= 5, 0 <= --perturb <= 0.3, --noise-rpm >= 0\n",
+                DCT_BLIND_MAX_CASES);
+        return DCT_EXIT_USAGE;
+    }
+    def.cases = (unsigned)cases;
+    def.seed = (uint64_t)seed;
+    def.shifts_per_case = (unsigned)shifts;
+    def.diag.fit_evaluations = (unsigned)fe;
+    bool quiet = cli_flag(&a, "quiet");
+    def.progress = blind_progress;
+    def.progress_user = &quiet;
+    dct_blind_summary *sum = calloc(1, sizeof *sum);
+    if (!sum || dct_mkdirs(out) != DCT_OK) {
+        fprintf(stderr, "dctcal blindtest: cannot create %s\n", out);
+        free(sum);
+        return DCT_EXIT_FAILURE;
+    }
+    char err[512];
+    dct_status st = dct_blindtest_run(a.positional[0], &def, out, sum, err, sizeof err);
+    if (st != DCT_OK) {
+        fprintf(stderr, "dctcal blindtest: %s\n", err);
+        free(sum);
+        return st == DCT_ERR_PARSE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+    }
+    dct_blind_scores sc;
+    dct_blind_score(sum, &sc);
+    char path[4096];
+    dct_atomic_file f;
+    int rc = DCT_EXIT_OK;
+    if (dct_atomic_open(&f, dct_path_join(path, sizeof path, out, "blindtest.csv")) == DCT_OK) {
+        fprintf(f.fp, "case,truth,truth_class,injected,verdict,same_class,correct,top2,separable,confidence,gap_before,gap_after,shrink,note\n");
+        for (size_t k = 0; k < sum->case_count; ++k) {
+            const dct_blind_case *c = &sum->cases[k];
+            char spec[256], sc2[256];
+            snprintf(spec, sizeof spec, "%s", c->spec);
+            snprintf(sc2, sizeof sc2, "%s", c->same_class);
+            for (char *p = spec; *p; ++p) if (*p == ',') *p = ';';
+            for (char *p = sc2; *p; ++p) if (*p == ',') *p = ';';
+            fprintf(f.fp, "%zu,%s,%s,%s,%s,%s,%d,%d,%d,%.4f,%.4f,%.4f,%.4f,%s\n", k, c->truth, c->truth_class, spec,
+                    c->verdict, sc2, c->correct, c->top2, c->separable, c->confidence, c->gap_before, c->gap_after,
+                    c->shrink, c->note);
+        }
+        if (dct_atomic_commit(&f) != DCT_OK) rc = DCT_EXIT_FAILURE;
+    } else {
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && dct_atomic_open(&f, dct_path_join(path, sizeof path, out, "blindtest.md")) == DCT_OK) {
+        fprintf(f.fp, "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --out %s` "
+                      "(%u shifts per case at rise rates 12-32 bar/s, the last third held out; plant perturbed by ±%.0f %% "
+                      "in every inertia and shaft stiffness; %.1f rpm speed noise; synthetic data from the fast-fidelity "
+                      "plant, diagnosis with the fast model; %u evaluations per candidate fit).\n\n",
+                a.positional[0], def.cases, (unsigned long long)def.seed, out, def.shifts_per_case,
+                100.0 * def.perturb_fraction, def.noise_rpm, def.diag.fit_evaluations);
+        fprintf(f.fp, "| score | value | target |\n|---|---|---|\n");
+        fprintf(f.fp, "| top-1, separable single effects (%u cases) | %.2f | >= 0.85 |\n", sc.separable, ratio(sc.top1_separable, sc.separable));
+        fprintf(f.fp, "| top-2, separable single effects | %.2f | |\n", ratio(sc.top2_separable, sc.separable));
+        fprintf(f.fp, "| top-1, every single library effect (%u cases) | %.2f | |\n", sc.library, ratio(sc.top1_library, sc.library));
+        fprintf(f.fp, "| false alarms on none (%u cases) | %.2f | <= 0.10 |\n", sc.none_cases, ratio(sc.false_alarms, sc.none_cases));
+        fprintf(f.fp, "| outside-library effect called unknown (%u cases) | %.2f | >= 0.70 |\n", sc.outside_cases, ratio(sc.outside_unknown, sc.outside_cases));
+        fprintf(f.fp, "| two-effect cases, one of the two named (%u cases) | %.2f | |\n", sc.two_cases, ratio(sc.two_correct, sc.two_cases));
+        fprintf(f.fp, "| median held-out shrink, separable effect cases | %.2f | >= 0.7 |\n", sc.median_shrink);
+        fprintf(f.fp, "| cases that could not be run | %u | |\n\n", sc.failed);
+        fprintf(f.fp, "\"Separable\": the injected effect left a held-out gap above the none threshold (%.0f, the level a "
+                      "perturbed plant with no effect reaches); smaller effects are indistinguishable from the plant "
+                      "tolerance with these channels and are expected to be called none.\n\n",
+                def.diag.none_gap);
+        fprintf(f.fp, "## Confidence calibration\n\n| confidence bin | cases | mean confidence | fraction correct |\n|---|---|---|---|\n");
+        static const char *bins[3] = {"[0, 0.5)", "[0.5, 0.8)", "[0.8, 1]"};
+        for (int b = 0; b < 3; ++b) {
+            fprintf(f.fp, "| %s | %u | %.2f | %.2f |\n", bins[b], sc.conf_count[b], sc.conf_mean[b], ratio(sc.conf_correct[b], sc.conf_count[b]));
+        }
+        // Confusion matrix: truth class (rows) x verdict (columns).
+        const char *labels[24];
+        size_t nl = 0;
+        labels[nl++] = "none";
+        for (size_t i = 0; i < dct_effect_count() && nl < 22; ++i) {
+            if (dct_effect_at(i)->candidate) labels[nl++] = dct_effect_at(i)->name;
+        }
+        labels[nl++] = "unknown";
+        fprintf(f.fp, "\n## Confusion matrix (rows: injected class, columns: verdict)\n\n| injected |");
+        for (size_t j = 0; j < nl; ++j) fprintf(f.fp, " %s |", labels[j]);
+        fprintf(f.fp, "\n|---|");
+        for (size_t j = 0; j < nl; ++j) fprintf(f.fp, "---|");
+        fprintf(f.fp, "\n");
+        const char *rows[26];
+        size_t nr = 0;
+        for (size_t j = 0; j + 1 < nl; ++j) rows[nr++] = labels[j];
+        rows[nr++] = "two effects";
+        rows[nr++] = "outside library";
+        for (size_t i = 0; i < nr; ++i) {
+            fprintf(f.fp, "| %s |", rows[i]);
+            for (size_t j = 0; j < nl; ++j) {
+                unsigned n = 0;
+                for (size_t k = 0; k < sum->case_count; ++k) {
+                    const dct_blind_case *c = &sum->cases[k];
+                    n += c->done && strcmp(c->truth_class, rows[i]) == 0 && strcmp(c->verdict, labels[j]) == 0;
+                }
+                if (n) fprintf(f.fp, " %u |", n);
+                else fprintf(f.fp, "  |");
+            }
+            fprintf(f.fp, "\n");
+        }
+        fprintf(f.fp, "\n## Cases\n\n| # | injected | verdict | same class | correct | confidence | gap before | gap after | shrink |\n|---|---|---|---|---|---|---|---|---|\n");
+        for (size_t k = 0; k < sum->case_count; ++k) {
+            const dct_blind_case *c = &sum->cases[k];
+            fprintf(f.fp, "| %zu | %s | %s | %s | %s | %.2f | %.1f | %.1f | %.2f |\n", k, c->spec, c->done ? c->verdict : c->note,
+                    c->same_class, c->correct ? "yes" : "no", c->confidence, c->gap_before, c->gap_after, c->shrink);
+        }
+        if (dct_atomic_commit(&f) != DCT_OK) rc = DCT_EXIT_FAILURE;
+    } else {
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && !quiet) {
+        printf("top-1 (separable) %.2f over %u, false alarms %.2f over %u, outside-library unknown %.2f over %u, "
+               "median shrink %.2f\nwrote %s/blindtest.md\n",
+               ratio(sc.top1_separable, sc.separable), sc.separable, ratio(sc.false_alarms, sc.none_cases), sc.none_cases,
+               ratio(sc.outside_unknown, sc.outside_cases), sc.outside_cases, sc.median_shrink, out);
+    }
+    free(sum);
     return rc;
 }

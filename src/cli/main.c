@@ -18,6 +18,7 @@ static void usage(FILE *out)
             "  compare PROBLEM.yaml    every search method against the dense grid, per stage\n"
             "  synth PROBLEM.yaml      synthetic measured shifts with unmodelled effects switched on\n"
             "  diagnose PROBLEM.yaml MEASURED.csv...  where and why the model departs from measured shifts\n"
+            "  blindtest PROBLEM.yaml  the diagnosis checked on synthetic shifts whose effect it is not told\n"
             "\n"
             "Run 'dctcal COMMAND --help' for a command's options. Exit codes: 0 success,\n"
             "1 run failure, 2 usage error, 3 bad input file.\n");
@@ -34,7 +35,7 @@ int main(int argc, char **argv)
         int (*run)(int, char **);
     } commands[] = {{"simulate", cmd_simulate}, {"sweep", cmd_sweep}, {"optimize", cmd_optimize},
                     {"calibrate", cmd_calibrate}, {"compare", cmd_compare}, {"synth", cmd_synth},
-                    {"diagnose", cmd_diagnose}};
+                    {"diagnose", cmd_diagnose}, {"blindtest", cmd_blindtest}};
     for (size_t i = 0; i < sizeof commands / sizeof commands[0]; ++i) {
         if (strcmp(argv[1], commands[i].name) == 0) {
             return commands[i].run(argc - 1, argv + 1);

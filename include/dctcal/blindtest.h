@@ -1,0 +1,63 @@
+// SPDX-License-Identifier: MIT
+/// Blind check of the gap diagnosis: known effects injected, the diagnosis not told.
+#ifndef DCTCAL_BLINDTEST_H
+#define DCTCAL_BLINDTEST_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "dctcal/diagnose.h"
+
+#define DCT_BLIND_MAX_CASES 200
+
+typedef struct dct_blind_case {
+    char truth[96];          ///< effect name, "a+b", "none", or the outside effect's name
+    char truth_class[32];    ///< effect name, "none", "two effects", "outside library"
+    char spec[256];          ///< injected specification with parameters
+    char verdict[48];
+    char same_class[256];
+    char note[256];          ///< why a case could not be run
+    double confidence, gap_before, gap_after, shrink;
+    bool done, correct, top2, separable;
+} dct_blind_case;
+
+typedef struct dct_blind_summary {
+    size_t case_count;
+    dct_blind_case cases[DCT_BLIND_MAX_CASES];
+} dct_blind_summary;
+
+typedef void (*dct_blind_progress_fn)(void *user, unsigned done, unsigned total, const dct_blind_case *c);
+
+typedef struct dct_blind_def {
+    unsigned cases;
+    uint64_t seed;
+    unsigned shifts_per_case;    ///< synthesised shifts per case; the diagnosis holds out the last third
+    double perturb_fraction;     ///< plant tolerance of the synthetic car (±)
+    double noise_rpm;
+    dct_diag_def diag;
+    dct_blind_progress_fn progress;
+    void *progress_user;
+} dct_blind_def;
+
+dct_blind_def dct_blind_def_default(void);
+
+/// Runs the blind check; synthetic shifts go to out_dir/cases/. Cases that cannot be run
+/// are recorded with a note, never a crash.
+dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def, const char *out_dir,
+                             dct_blind_summary *summary, char *err, size_t err_size);
+
+typedef struct dct_blind_scores {
+    unsigned failed;
+    unsigned separable, top1_separable, top2_separable; ///< single in-library effects with a gap above none_gap
+    unsigned library, top1_library;                     ///< every single in-library effect
+    unsigned none_cases, false_alarms;
+    unsigned outside_cases, outside_unknown;
+    unsigned two_cases, two_correct;
+    double median_shrink;                                 ///< held-out shrink of separable effect cases
+    unsigned conf_count[3], conf_correct[3];              ///< confidence bins [0,0.5), [0.5,0.8), [0.8,1]
+    double conf_mean[3];
+} dct_blind_scores;
+
+void dct_blind_score(const dct_blind_summary *summary, dct_blind_scores *out);
+
+#endif

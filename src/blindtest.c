@@ -1,0 +1,271 @@
+// SPDX-License-Identifier: MIT
+/// Blind check of the diagnosis (docs/diagnose.md, "Blind check"): draw an effect class and
+/// its parameters per case, synthesise training and held-out shifts with a perturbed plant,
+/// diagnose them without the truth, and score the answers.
+#include "dctcal/blindtest.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dctcal/diagnose.h"
+#include "dctcal/fsutil.h"
+#include "dctcal/measured.h"
+#include "dctcal/synth.h"
+
+static uint64_t next_u64(uint64_t *s)
+{
+    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+}
+
+static double uniform(uint64_t *s, double lo, double hi)
+{
+    return lo + (hi - lo) * ((double)(next_u64(s) >> 11) / 9007199254740992.0);
+}
+
+dct_blind_def dct_blind_def_default(void)
+{
+    dct_blind_def d;
+    memset(&d, 0, sizeof d);
+    d.cases = 30;
+    d.seed = 1;
+    d.shifts_per_case = 3;
+    d.perturb_fraction = 0.05;
+    d.noise_rpm = 2.0;
+    d.diag = dct_diag_def_default();
+    return d;
+}
+
+/// Draws an effect's parameters in the upper part of its documented range (half to full),
+/// where an effect is large enough to matter for a calibration.
+static void draw_effect(const dct_effect_info *e, uint64_t *rng, dct_effects *fx, char *spec, size_t spec_size)
+{
+    char err[128];
+    char name[64];
+    snprintf(name, sizeof name, "%s", e->name);
+    dct_effects_apply_spec(name, fx, NULL, err, sizeof err);
+    size_t used = (size_t)snprintf(spec, spec_size, "%s:", e->name);
+    for (unsigned p = 0; p < e->param_count; ++p) {
+        const dct_effect_param *pp = &e->params[p];
+        double lo = pp->min + 0.5 * (pp->max - pp->min), hi = pp->max;
+        if (pp->min < 0.0 && pp->max > 0.0) { // a signed effect: either sign, large magnitude
+            double mag = uniform(rng, 0.5, 1.0);
+            double v = (next_u64(rng) & 1) ? mag * pp->max : mag * pp->min;
+            dct_effect_set(e, p, v, fx);
+        } else if (pp->max <= 0.0) {
+            dct_effect_set(e, p, uniform(rng, pp->min, pp->min + 0.5 * (pp->max - pp->min)), fx);
+        } else {
+            dct_effect_set(e, p, uniform(rng, lo, hi), fx);
+        }
+        if (used < spec_size) {
+            used += (size_t)snprintf(spec + used, spec_size - used, "%s%s=%.4g", p ? "," : "", pp->key,
+                                     dct_effect_get(e, p, fx));
+        }
+    }
+}
+
+static bool verdict_matches(const dct_diag_report *r, const char *truth)
+{
+    if (strcmp(r->effect, truth) == 0) return true;
+    // A verdict that names its indistinguishable class counts when the truth is in it.
+    const char *hit = strstr(r->same_class, truth);
+    size_t n = strlen(truth);
+    return hit && (hit == r->same_class || hit[-1] == ' ') && (hit[n] == '\0' || hit[n] == ',');
+}
+
+dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def, const char *out_dir,
+                             dct_blind_summary *sum, char *err, size_t err_size)
+{
+    memset(sum, 0, sizeof *sum);
+    dct_problem *problem = NULL;
+    dct_problem_error perr;
+    if (dct_problem_load(problem_path, &problem, &perr) != DCT_OK) {
+        snprintf(err, err_size, "%s", perr.message);
+        return DCT_ERR_PARSE;
+    }
+    char msg[256];
+    dct_model *model = dct_model_create(problem, msg, sizeof msg);
+    if (!model) {
+        snprintf(err, err_size, "%s", msg);
+        dct_problem_free(problem);
+        return DCT_ERR_VALUE;
+    }
+    char cases_dir[4096];
+    dct_path_join(cases_dir, sizeof cases_dir, out_dir, "cases");
+    if (dct_mkdirs(cases_dir) != DCT_OK) {
+        snprintf(err, err_size, "cannot create %s", cases_dir);
+        dct_model_destroy(model);
+        dct_problem_free(problem);
+        return DCT_ERR_IO;
+    }
+    // The classes drawn in turn: every candidate, none, two effects, and one outside the library.
+    const dct_effect_info *library[32];
+    size_t nlib = 0;
+    const dct_effect_info *outside = NULL;
+    for (size_t i = 0; i < dct_effect_count(); ++i) {
+        const dct_effect_info *e = dct_effect_at(i);
+        // intervention_delay acts through the engine torque, which the recording holds and the
+        // diagnosis replays: a blind case of it would be a "none" case in disguise.
+        if (e->candidate && strcmp(e->name, "intervention_delay") != 0 && nlib < 32) library[nlib++] = e;
+        else if (!e->candidate) outside = e;
+    }
+    size_t n_classes = nlib + 3; // + none, two-effect, out-of-library
+    uint64_t rng = def->seed * 0x9E3779B97F4A7C15ULL + 7;
+    dct_status st = DCT_OK;
+    for (unsigned k = 0; k < def->cases && k < DCT_BLIND_MAX_CASES && st == DCT_OK; ++k) {
+        dct_blind_case *c = &sum->cases[k];
+        size_t cls = (k + (size_t)def->seed) % n_classes;
+        dct_effects fx;
+        memset(&fx, 0, sizeof fx);
+        char spec[256] = "none";
+        if (cls < nlib) {
+            snprintf(c->truth, sizeof c->truth, "%s", library[cls]->name);
+            snprintf(c->truth_class, sizeof c->truth_class, "%s", library[cls]->name);
+            draw_effect(library[cls], &rng, &fx, spec, sizeof spec);
+        } else if (cls == nlib) {
+            snprintf(c->truth, sizeof c->truth, "none");
+            snprintf(c->truth_class, sizeof c->truth_class, "none");
+        } else if (cls == nlib + 1) {
+            size_t a = next_u64(&rng) % nlib, b = (a + 1 + next_u64(&rng) % (nlib - 1)) % nlib;
+            char s1[120], s2[120];
+            draw_effect(library[a], &rng, &fx, s1, sizeof s1);
+            draw_effect(library[b], &rng, &fx, s2, sizeof s2);
+            snprintf(c->truth, sizeof c->truth, "%s+%s", library[a]->name, library[b]->name);
+            snprintf(c->truth_class, sizeof c->truth_class, "two effects");
+            snprintf(spec, sizeof spec, "%.120s + %.120s", s1, s2);
+        } else {
+            snprintf(c->truth, sizeof c->truth, "%s", outside ? outside->name : "none");
+            snprintf(c->truth_class, sizeof c->truth_class, "outside library");
+            if (outside) draw_effect(outside, &rng, &fx, spec, sizeof spec);
+        }
+        snprintf(c->spec, sizeof c->spec, "%s", spec);
+        // Training and held-out shifts at several operating points (rise rate, max pressure).
+        dct_measured *shifts[8] = {0};
+        unsigned ns = def->shifts_per_case < 8 ? def->shifts_per_case : 8;
+        bool ok = true;
+        for (unsigned j = 0; j < ns && ok; ++j) {
+            dct_synth_def sd = dct_synth_def_default();
+            sd.rise_rate_bar_per_s = 12.0 + 20.0 * j / (ns > 1 ? ns - 1 : 1) + uniform(&rng, -1.0, 1.0);
+            sd.max_pressure_bar = uniform(&rng, 4.5, 6.5);
+            sd.effects = fx;
+            sd.noise_rpm = def->noise_rpm;
+            sd.perturb_fraction = def->perturb_fraction;
+            sd.seed = next_u64(&rng) & 0xffffffffULL;
+            sd.fidelity = DCT_FIDELITY_FAST;
+            sd.effect_names = spec;
+            char prefix[4200], path[4300];
+            snprintf(prefix, sizeof prefix, "%s/case%02u_shift%u", cases_dir, k, j);
+            if (dct_synth_write(problem_path, &sd, prefix, msg, sizeof msg) != DCT_OK) {
+                snprintf(c->note, sizeof c->note, "synth failed: %.200s", msg);
+                ok = false;
+                break;
+            }
+            snprintf(path, sizeof path, "%s.csv", prefix);
+            if (dct_measured_load(path, &shifts[j], msg, sizeof msg) != DCT_OK) {
+                snprintf(c->note, sizeof c->note, "reading the synthetic shift failed: %.200s", msg);
+                ok = false;
+            }
+        }
+        if (ok) {
+            dct_diag_report *rep = calloc(1, sizeof *rep);
+            if (rep && dct_diagnose(model, shifts, ns, &def->diag, rep, msg, sizeof msg) == DCT_OK) {
+                snprintf(c->verdict, sizeof c->verdict, "%s", rep->effect);
+                snprintf(c->same_class, sizeof c->same_class, "%s", rep->same_class);
+                c->confidence = rep->confidence;
+                c->gap_before = rep->gap_before;
+                c->gap_after = rep->gap_after;
+                c->shrink = rep->shrink_fraction;
+                c->done = true;
+                // Top-2: the two best-scoring effects (not "none").
+                size_t seen = 0;
+                for (size_t r = 0; r < rep->candidate_count && seen < 2; ++r) {
+                    if (strcmp(rep->candidates[r].name, "none") == 0) continue;
+                    if (strstr(c->truth, rep->candidates[r].name)) c->top2 = true;
+                    ++seen;
+                }
+                if (strchr(c->truth, '+')) {
+                    char a[64], b[64];
+                    const char *plus = strchr(c->truth, '+');
+                    snprintf(a, sizeof a, "%.*s", (int)(plus - c->truth), c->truth);
+                    snprintf(b, sizeof b, "%s", plus + 1);
+                    c->correct = verdict_matches(rep, a) || verdict_matches(rep, b);
+                } else if (strcmp(c->truth_class, "outside library") == 0) {
+                    c->correct = strcmp(rep->effect, "unknown") == 0;
+                } else {
+                    c->correct = verdict_matches(rep, c->truth);
+                    if (strcmp(c->truth, "none") == 0) c->top2 = c->correct;
+                }
+                // Separable: the injected effect left a gap the noise and the plant tolerance do not explain.
+                c->separable = strcmp(c->truth_class, "none") != 0 && rep->gap_before >= def->diag.none_gap;
+            } else {
+                snprintf(c->note, sizeof c->note, "diagnosis failed: %.200s", msg);
+            }
+            free(rep);
+        }
+        for (unsigned j = 0; j < ns; ++j) dct_measured_free(shifts[j]);
+        ++sum->case_count;
+        if (def->progress) def->progress(def->progress_user, k + 1, def->cases, c);
+    }
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    return st;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+void dct_blind_score(const dct_blind_summary *s, dct_blind_scores *out)
+{
+    memset(out, 0, sizeof *out);
+    double shrinks[DCT_BLIND_MAX_CASES];
+    size_t ns = 0;
+    for (size_t k = 0; k < s->case_count; ++k) {
+        const dct_blind_case *c = &s->cases[k];
+        if (!c->done) {
+            ++out->failed;
+            continue;
+        }
+        bool in_lib = strcmp(c->truth_class, "none") != 0 && strcmp(c->truth_class, "outside library") != 0 &&
+                      strcmp(c->truth_class, "two effects") != 0;
+        if (in_lib && c->separable) {
+            ++out->separable;
+            out->top1_separable += c->correct;
+            out->top2_separable += c->top2;
+        }
+        if (in_lib) {
+            ++out->library;
+            out->top1_library += c->correct;
+        }
+        if (strcmp(c->truth_class, "none") == 0) {
+            ++out->none_cases;
+            out->false_alarms += strcmp(c->verdict, "none") != 0;
+        }
+        if (strcmp(c->truth_class, "outside library") == 0) {
+            ++out->outside_cases;
+            out->outside_unknown += strcmp(c->verdict, "unknown") == 0;
+        }
+        if (strcmp(c->truth_class, "two effects") == 0) {
+            ++out->two_cases;
+            out->two_correct += c->correct;
+        }
+        if ((in_lib || strcmp(c->truth_class, "two effects") == 0) && c->separable && ns < DCT_BLIND_MAX_CASES) {
+            shrinks[ns++] = c->shrink;
+        }
+        int bin = c->confidence < 0.5 ? 0 : c->confidence < 0.8 ? 1 : 2;
+        ++out->conf_count[bin];
+        out->conf_correct[bin] += c->correct;
+        out->conf_mean[bin] += c->confidence;
+    }
+    for (int b = 0; b < 3; ++b) {
+        if (out->conf_count[b]) out->conf_mean[b] /= out->conf_count[b];
+    }
+    qsort(shrinks, ns, sizeof shrinks[0], cmp_double);
+    out->median_shrink = ns ? (ns % 2 ? shrinks[ns / 2] : 0.5 * (shrinks[ns / 2 - 1] + shrinks[ns / 2])) : NAN;
+}
