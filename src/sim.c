@@ -724,7 +724,11 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
         if (s->ctl.active && options->effects.hydraulic_dead_time_s > 0.0) {
             // The applied pressure kinks a dead time after the command does.
             double dead = options->effects.hydraulic_dead_time_s;
-            t_bp = fmin(t_bp, dct_control_next_breakpoint(s, t - dead) + dead);
+            double tb = dct_control_next_breakpoint(s, t - dead);
+            if (tb + dead <= t) { // (t - dead) + dead rounds back onto a kink already passed
+                tb = dct_control_next_breakpoint(s, tb);
+            }
+            t_bp = fmin(t_bp, tb + dead);
         }
         double t_stop = fmin(t_bp, t_final);
         CVodeSetStopTime(cv, t_stop);
