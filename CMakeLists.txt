@@ -14,7 +14,7 @@ option(DCTCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitiz
 option(DCTCAL_TESTS "Build the test suite" ON)
 
 # Same floating-point results on every build: no fused multiply-add contraction.
-add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -ffp-contract=off)
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -ffp-contract=off)
 if(DCTCAL_WERROR)
   add_compile_options(-Werror)
 endif()

@@ -224,7 +224,7 @@ static int cmp_double(const void *a, const void *b)
 void dct_blind_score(const dct_blind_summary *s, dct_blind_scores *out)
 {
     memset(out, 0, sizeof *out);
-    double shrinks[DCT_BLIND_MAX_CASES];
+    double shrinks[DCT_BLIND_MAX_CASES] = {0};
     size_t ns = 0;
     for (size_t k = 0; k < s->case_count; ++k) {
         const dct_blind_case *c = &s->cases[k];

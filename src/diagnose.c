@@ -444,7 +444,7 @@ static void run_fit(fit_job *j)
         return;
     }
     unsigned k = j->effect->param_count;
-    double u[DCT_EFFECT_MAX_PARAMS], lo[DCT_EFFECT_MAX_PARAMS], hi[DCT_EFFECT_MAX_PARAMS];
+    double u[DCT_EFFECT_MAX_PARAMS] = {0}, lo[DCT_EFFECT_MAX_PARAMS] = {0}, hi[DCT_EFFECT_MAX_PARAMS] = {0};
     for (unsigned p = 0; p < k; ++p) {
         const dct_effect_param *pp = &j->effect->params[p];
         u[p] = (pp->typical - pp->min) / (pp->max - pp->min);

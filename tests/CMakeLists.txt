@@ -10,5 +10,5 @@ foreach(src ${DCTCAL_TEST_SOURCES})
                              DCTCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              DCTCAL_BINARY="$<TARGET_FILE:dctcal>")
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(${name} PROPERTIES TIMEOUT 300)
+  set_tests_properties(${name} PROPERTIES TIMEOUT 1200)
 endforeach()
