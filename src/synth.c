@@ -169,7 +169,7 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
             double bus_s = 0.01, held_torque = 0.0, next_bus = -1.0;
             for (size_t i = 0; i < rec->row_count; ++i) {
                 double t = dct_trace_at(rec, i, 0);
-                fprintf(f.fp, "%.6f", t);
+                fprintf(f.fp, "%.9f", t);
                 for (int k = 1; k < CH_COUNT; ++k) {
                     double v;
                     if (def->sensor_offset.channel[0] && strcmp(channel_names[k], def->sensor_offset.channel) == 0) {
@@ -204,7 +204,14 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
     if (st == DCT_OK) {
         dct_atomic_file f;
         snprintf(path, sizeof path, "%s.json", prefix);
-        const char *stage = def->stage ? def->stage : p->frictions[0].stages[0].name;
+        const char *stage_raw = def->stage ? def->stage : p->frictions[0].stages[0].name;
+        char stage[160];
+        size_t w = 0;
+        for (const char *c = stage_raw; *c && w + 2 < sizeof stage; ++c) { // JSON string escape
+            if (*c == '"' || *c == '\\') stage[w++] = '\\';
+            stage[w++] = *c;
+        }
+        stage[w] = '\0';
         if (dct_atomic_open(&f, path) == DCT_OK) {
             fprintf(f.fp, "{\n  \"stage\": \"%s\",\n  \"rise_rate_bar_per_s\": %.10g,\n  \"max_pressure_bar\": %.10g,\n"
                           "  \"throttle\": %.10g,\n  \"shift_command_s\": %.6f\n}\n",

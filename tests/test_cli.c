@@ -144,6 +144,41 @@ static void life_position_should_interpolate(void)
     CHECK(run(cmd, out, sizeof out) == 2);
 }
 
+static void diagnose_inputs_should_be_checked(void)
+{
+    char cmd[1024], out[8192], dir[300];
+    snprintf(dir, sizeof dir, "%s/diag", tmpdir);
+    // A measured CSV without its sidecar: exit 3, the missing file named, nothing written.
+    char csv[400];
+    snprintf(csv, sizeof csv, "%s/shift.csv", tmpdir);
+    FILE *f = fopen(csv, "w");
+    fprintf(f, "time_s,engine_speed_rpm\n0,1\n");
+    fclose(f);
+    snprintf(cmd, sizeof cmd, "%s diagnose problems/sedan_dct6.yaml %s --out %s", DCTCAL_BINARY, csv, dir);
+    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "shift.json");
+    struct stat st;
+    CHECK(stat(dir, &st) != 0);
+    // synth: an unknown effect and an out-of-range parameter are usage errors.
+    snprintf(cmd, sizeof cmd, "%s synth problems/sedan_dct6.yaml --effect warp_drive --out %s/x", DCTCAL_BINARY, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "unknown effect 'warp_drive'");
+    snprintf(cmd, sizeof cmd, "%s synth problems/sedan_dct6.yaml --effect hydraulic_lag:tau_s=9 --out %s/x", DCTCAL_BINARY, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "tau_s=9");
+    // A synthesised shift reads back and diagnoses; the truth file is not among the inputs.
+    snprintf(cmd, sizeof cmd, "%s synth problems/sedan_dct6.yaml --fidelity fast --out %s/s1 --quiet && %s diagnose "
+             "problems/sedan_dct6.yaml %s/s1.csv --out %s --fit-evaluations 6 --quiet", DCTCAL_BINARY, tmpdir,
+             DCTCAL_BINARY, tmpdir, dir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    static char json[65536];
+    CHECK(read_file(dir, "diagnosis.json", json, sizeof json));
+    const char *keys[] = {"\"where\"", "\"effect\"", "\"confidence\"", "\"parameters\"", "\"gap_before\"",
+                          "\"gap_after\"", "\"shrink_fraction\"", "\"ranking\"", "\"holdout\": false"};
+    for (int i = 0; i < 9; ++i) CHECK_STR_CONTAINS(json, keys[i]);
+    CHECK(exists(dir, "report.md"));
+}
+
 int main(void)
 {
     snprintf(tmpdir, sizeof tmpdir, "/tmp/dctcal_cli_XXXXXX");
@@ -155,6 +190,7 @@ int main(void)
     bad_input_should_fail_cleanly();
     help_should_answer_everywhere();
     life_position_should_interpolate();
+    diagnose_inputs_should_be_checked();
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf %s", tmpdir);
     if (system(cmd) != 0) {
