@@ -77,6 +77,9 @@ dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eva
     out->g[0] = m.friction_loss_j - cal->limits.max_friction_loss_J;
     out->g[1] = shift_time - cal->limits.max_shift_time_s;
     if (!m.synchronised) {
+        out->g[1] = fmax(out->g[1], 1e-3); // infeasible even when the limit equals the controller's
+    }
+    if (!m.synchronised) {
         snprintf(out->reason, sizeof out->reason, "not synchronised within %.3g s", p->shift->max_shift_time_s);
     }
     dct_sim_result_destroy(r);
@@ -303,7 +306,13 @@ static void report_progress(batch_shared *sh, double t0)
     pr.expected_evaluations = sh->task_count * (b->model->problem->calibration.max_evaluations + 1u);
     pr.elapsed_s = now_s() - t0;
     // Finished tasks are reported in index order, so logs read the same whatever the threads.
-    while (sh->reported < sh->task_count && sh->tasks[sh->reported].done) {
+    for (;;) {
+        pthread_mutex_lock(&sh->lock);
+        bool next_done = sh->reported < sh->task_count && sh->tasks[sh->reported].done;
+        pthread_mutex_unlock(&sh->lock);
+        if (!next_done) {
+            break;
+        }
         b->progress(b->progress_user, &pr, &sh->tasks[sh->reported]);
         ++sh->reported;
     }

@@ -130,14 +130,19 @@ static dct_status simulate_channels(const dct_model *model, const dct_measured *
 {
     int odd = clutch_named(model, "odd", model->off_going_clutch);
     int even = clutch_named(model, "even", model->on_coming_clutch);
+    // The simulation starts at 0: the recording's own clock is shifted to match.
+    double t0 = m->time_s[0];
+    double *t_rel = malloc(m->sample_count * sizeof(double));
+    if (!t_rel) return DCT_ERR_NOMEM;
+    for (size_t i = 0; i < m->sample_count; ++i) t_rel[i] = m->time_s[i] - t0;
     dct_replay rp;
     memset(&rp, 0, sizeof rp);
     rp.sample_count = m->sample_count;
-    rp.time_s = m->time_s;
+    rp.time_s = t_rel;
     if (odd < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[odd] = m->odd_pressure_cmd_bar;
     if (even < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[even] = m->even_pressure_cmd_bar;
     rp.engine_torque_nm = m->engine_torque_nm;
-    rp.shift_command_s = m->shift_command_s;
+    rp.shift_command_s = m->shift_command_s - t0;
     rp.initial_vehicle_speed_kmh = m->vehicle_speed_kmh[0];
     dct_run_options opt = dct_run_options_default();
     opt.stage = m->stage;
@@ -148,7 +153,10 @@ static dct_status simulate_channels(const dct_model *model, const dct_measured *
     opt.wall_time_limit_s = 60.0;
     if (fx) opt.effects = *fx;
     dct_sim_result *r = dct_sim_result_create();
-    if (!r) return DCT_ERR_NOMEM;
+    if (!r) {
+        free(t_rel);
+        return DCT_ERR_NOMEM;
+    }
     dct_status st = dct_sim_run(model, &opt, r);
     dct_trace *rec = NULL;
     if (st == DCT_OK) {
@@ -158,11 +166,13 @@ static dct_status simulate_channels(const dct_model *model, const dct_measured *
     if (st != DCT_OK) {
         snprintf(err, err_size, "replay of %s failed: %s", m->source_path ? m->source_path : "shift", r->message);
         dct_sim_result_destroy(r);
+        free(t_rel);
         return st;
     }
     if (!channels_alloc(out, m->sample_count)) {
         dct_trace_destroy(rec);
         dct_sim_result_destroy(r);
+        free(t_rel);
         return DCT_ERR_NOMEM;
     }
     char names[DCT_DIAG_CHANNELS][96];
@@ -176,9 +186,10 @@ static dct_status simulate_channels(const dct_model *model, const dct_measured *
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) cols[k] = dct_trace_column(rec, names[k]);
     for (size_t i = 0; i < m->sample_count; ++i) {
         out->t[i] = m->time_s[i];
-        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) out->v[k][i] = interp_col(rec, cols[k], m->time_s[i]);
+        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) out->v[k][i] = interp_col(rec, cols[k], t_rel[i]);
     }
-    out->t_command = r->t_command_s;
+    out->t_command = r->t_command_s + t0;
+    free(t_rel);
     out->synchronised = r->synchronised;
     dct_trace_destroy(rec);
     dct_sim_result_destroy(r);
@@ -238,11 +249,19 @@ static void highpass(const double *x, double *y, size_t n, double fs, double f0)
     biquad(x, y, n, (1.0 + cw) / 2.0 / a0, -(1.0 + cw) / a0, (1.0 + cw) / 2.0 / a0, -2.0 * cw / a0, (1.0 - alpha) / a0);
 }
 
-static void band_filter(int b, const double *x, double *y, size_t n, double fs)
+static void band_filter(int b, const double *x_in, double *y, size_t n, double fs)
 {
+    // Filters start from rest: remove the first value so a 2000 rpm step is not filtered.
+    double *x = malloc((n ? n : 1) * sizeof(double));
+    if (!x) {
+        for (size_t i = 0; i < n; ++i) y[i] = 0.0;
+        return;
+    }
+    for (size_t i = 0; i < n; ++i) x[i] = x_in[i] - x_in[0];
     if (b == 0) bandpass(x, y, n, fs, 4.0, 0.7);                          // driveline shuffle
     else if (b == 1) bandpass(x, y, n, fs, fmin(90.0, 0.35 * fs), 1.0);   // firing order at ~2500 rpm
     else highpass(x, y, n, fs, fmin(150.0, 0.4 * fs));                    // mesh and sensor
+    free(x);
 }
 
 /// Noise of a measured channel: the second difference of white noise has variance 6 sigma^2;
@@ -662,6 +681,9 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
         out->param_count = best->param_count;
         memcpy(out->params, best->params, sizeof out->params);
         out->confidence = fmin(1.0, fmax(0.0, out->shrink_fraction)) * (1.0 - exp(-margin / 0.1));
+    }
+    if (strcmp(out->effect, "none") == 0 || strcmp(out->effect, "unknown") == 0) {
+        out->same_class[0] = '\0'; // a class is only named with an effect
     }
     // Where, and the before/after statistics, on the first held-out shift.
     {

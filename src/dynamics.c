@@ -126,7 +126,7 @@ static void clutch_forces(dct_sim *s, double t, const double *y, int c)
     }
     s->clutch_engage[c] = engage;
     s->clutch_force_n[c] = force;
-    double mu0 = dct_friction_mu(&s->friction[c], 0.0, NULL) + thermal_dmu(s, y, c);
+    double mu0 = fmax(s->friction[c].mu_min, dct_friction_mu(&s->friction[c], 0.0, NULL) + thermal_dmu(s, y, c));
     s->clutch_hold_nm[c] = s->friction[c].peak * mu0 * force * cl->arm_m;
 }
 
@@ -222,6 +222,10 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
     double p_source = 0.0;
     if (m->engine_body >= 0) {
         double te = y[s->engine_torque_index];
+        if (s->opt.replay && s->opt.replay->engine_torque_nm) {
+            // The reported torque is the engine's output: used as it is (no second lag).
+            te = dct_interp1(s->opt.replay->time_s, s->opt.replay->engine_torque_nm, s->opt.replay->sample_count, t);
+        }
         // The engine controller reports its mean torque: the firing pulses are not in it.
         s->engine_torque_nm = te;
         if (s->opt.effects.firing_amplitude_nm > 0.0) {
@@ -274,12 +278,14 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
         double dmu_thermal = thermal_dmu(s, y, c);
         s->power_friction_w[c] = 0.0;
         if (s->opt.friction_mode == DCT_FRICTION_REGULARISED) {
-            double mu = dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL) + dmu_thermal;
+            double mu = fmax(s->friction[c].mu_min,
+                             dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL) + dmu_thermal);
             tau = tanh(w_rel / s->opt.regularisation_radps) * mu * s->clutch_force_n[c] * cl->arm_m;
         } else if (s->mode[c] == DCT_CLUTCH_SLIP_FWD || s->mode[c] == DCT_CLUTCH_SLIP_BWD) {
             // The direction comes from the mode, not sign(w_rel): the right-hand side stays
             // smooth until the stick event fires at w_rel = 0.
-            double mu = dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL) + dmu_thermal;
+            double mu = fmax(s->friction[c].mu_min,
+                             dct_friction_mu(&s->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL) + dmu_thermal);
             tau = (double)s->mode[c] * mu * s->clutch_force_n[c] * cl->arm_m;
         } else if (s->mode[c] == DCT_CLUTCH_LOCKED) {
             locked[n_locked++] = c;
@@ -357,8 +363,7 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
         double thr = s->ctl.active ? s->ctl.throttle : 0.0;
         s->engine_map_nm = dct_engine_map_torque(e, thr, w_e * 30.0 / DCT_PI);
         if (s->opt.replay && s->opt.replay->engine_torque_nm) {
-            // The engine controller's reported torque replaces the map (and its intervention).
-            s->engine_map_nm = dct_interp1(s->replay_torque_t, s->replay_torque_v, s->replay_torque_n, t);
+            s->engine_map_nm = s->engine_torque_nm; // the lag state just follows the recording
         }
         double u = 0.0, di = 0.0;
         if (s->pid_index >= 0 && s->ctl.intervention && s->ctl.phase == DCT_PHASE_INERTIA &&

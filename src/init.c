@@ -8,6 +8,7 @@
 /// uniform acceleration (no start-up transient). Explicit: speeds from the file.
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "dctcal/signal.h"
@@ -58,7 +59,7 @@ static int find_root(int *parent, int i)
 /// Solves angles, bearing displacements and the common acceleration so that every
 /// body accelerates at ratio_i * alpha (a rigid-body motion). Newton with a
 /// finite-difference Jacobian; the system is linear at fast fidelity.
-static dct_status preload(dct_sim *s, double *y, const double *ratio, char *msg, size_t msg_size)
+static dct_status preload(dct_sim *s, double *y, const double *ratio, double alpha0, char *msg, size_t msg_size)
 {
     const dct_model *m = s->model;
     int nb = m->body_count;
@@ -112,6 +113,13 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, char *msg,
     static _Thread_local double jac[NMAX * NMAX];
     double z[NMAX], res0[NMAX], res1[NMAX];
     memset(z, 0, sizeof z);
+    // Start from the angles already in y (a previous, simpler solve) and its acceleration.
+    for (int g = 0; g < nb; ++g) {
+        if (unknown_of_group[g] >= 0) {
+            z[unknown_of_group[g]] = y[2 * g] - y[2 * ref];
+        }
+    }
+    z[alpha_unknown] = alpha0;
 
     // Maps z into y and evaluates the residual.
 #define APPLY_Z(zv)                                                                  \
@@ -130,7 +138,8 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, char *msg,
     } while (0)
 
     double ydot[DCT_MAX_BODIES * 8];
-    for (int iter = 0; iter < 6; ++iter) {
+    bool converged = false;
+    for (int iter = 0; iter < 8 && !converged; ++iter) {
         APPLY_Z(z);
         if (dct_dyn_eval(s, 0.0, y, ydot) != 0) {
             snprintf(msg, msg_size, "initial state: model evaluation failed");
@@ -150,7 +159,14 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, char *msg,
         for (int k = 0; k < n; ++k) {
             norm = fmax(norm, fabs(res0[k]));
         }
-        if (norm < 1e-9) {
+        if (getenv("DCT_DEBUG_INIT")) fprintf(stderr, "preload iter %d: residual %g\n", iter, norm);
+        // Accelerations to 1e-7 of the largest rigid-body one (the FD Jacobian limits more).
+        double scale = 1e-9;
+        for (int g = 0; g < n_groups; ++g) {
+            scale = fmax(scale, fabs(ratio[group_rep[g]] * z[alpha_unknown]));
+        }
+        if (norm < 1e-7 * scale + 1e-9) {
+            converged = true;
             break;
         }
         for (int j = 0; j < n; ++j) {
@@ -158,7 +174,10 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, char *msg,
             double h = j == alpha_unknown ? 1e-3 : (j >= bearing_unknown0 ? 1e-9 : 1e-7);
             z[j] = zj + h;
             APPLY_Z(z);
-            dct_dyn_eval(s, 0.0, y, ydot);
+            if (dct_dyn_eval(s, 0.0, y, ydot) != 0) {
+                snprintf(msg, msg_size, "initial state: model evaluation failed");
+                return DCT_ERR_SOLVER;
+            }
             e = 0;
             for (int g = 0; g < n_groups; ++g) {
                 res1[e++] = s->accel[group_rep[g]] - ratio[group_rep[g]] * z[alpha_unknown];
@@ -188,6 +207,11 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, char *msg,
     }
     APPLY_Z(z);
 #undef APPLY_Z
+    s->preload_alpha = z[alpha_unknown];
+    if (!converged) {
+        snprintf(msg, msg_size, "initial state: the static preload did not converge in 8 Newton steps");
+        return DCT_ERR_SOLVER;
+    }
     return DCT_OK;
 }
 
@@ -271,15 +295,32 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
         snprintf(msg, msg_size, "initial state: locked clutches form a loop");
         return DCT_ERR_SINGULAR;
     }
+    // The mean-stiffness model is linear in the angles: solve it first, then refine with the
+    // full one (mesh harmonics make a Newton start from zero angles diverge).
+    bool full = s->full;
+    s->full = false;
+    // The firing pulses depend on the crank angle and average out: the preload is for the mean torque.
+    double firing = s->opt.effects.firing_amplitude_nm;
+    s->opt.effects.firing_amplitude_nm = 0.0;
+    dct_status st = preload(s, y, ratio, 0.0, msg, msg_size);
+    s->full = full;
+    if (st == DCT_OK && full) {
+        st = preload(s, y, ratio, s->preload_alpha, msg, msg_size);
+    }
+    s->opt.effects.firing_amplitude_nm = firing;
+    if (st != DCT_OK) {
+        return st;
+    }
+    if (dct_resolve_modes(s, 0.0, y, 0u) != 0) {
+        snprintf(msg, msg_size, "initial state: locked clutches form a loop");
+        return DCT_ERR_SINGULAR;
+    }
+    // Checked with the springs preloaded: only now does the clutch carry the engine torque.
     if (s->mode[m->off_going_clutch] != DCT_CLUTCH_LOCKED) {
-        snprintf(msg, msg_size, "initial state: the off-going clutch '%s' cannot hold the engine torque "
+        snprintf(msg, msg_size, "initial state: the off-going clutch '%s' cannot hold the driveline torque "
                                 "at its holding pressure %.2f bar",
                  m->clutches[m->off_going_clutch].name, s->ctl.holding_pressure_bar);
         return DCT_ERR_VALUE;
     }
-    dct_status st = preload(s, y, ratio, msg, msg_size);
-    if (st != DCT_OK) {
-        return st;
-    }
-    return dct_resolve_modes(s, 0.0, y, 0u) == 0 ? DCT_OK : DCT_ERR_SINGULAR;
+    return DCT_OK;
 }

@@ -111,6 +111,10 @@ dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
         snprintf(err, err_size, "at most %d bodies are supported", DCT_MAX_BODIES);
         return NULL;
     }
+    if (p->mesh_count > DCT_MAX_BODIES) {
+        snprintf(err, err_size, "at most %d meshes are supported", DCT_MAX_BODIES);
+        return NULL;
+    }
     if (p->clutch_count > DCT_MAX_CLUTCHES) {
         snprintf(err, err_size, "at most %d clutches are supported", DCT_MAX_CLUTCHES);
         return NULL;

@@ -457,7 +457,8 @@ static void free_replay(dct_sim *s)
     s->replay_torque_t = s->replay_torque_v = NULL;
 }
 
-/// Checks a replay and keeps one engine-torque point per bus message (where the held value changes).
+/// Checks a replay (the recorded engine torque is interpolated sample by sample: the held
+/// bus values stay constant between messages).
 static dct_status setup_replay(dct_sim *s, dct_sim_result *r)
 {
     const dct_replay *rp = s->opt.replay;
@@ -466,24 +467,11 @@ static dct_status setup_replay(dct_sim *s, dct_sim_result *r)
         snprintf(r->message, sizeof r->message, "a replay needs a problem with a shift and at least 2 samples");
         return DCT_ERR_VALUE;
     }
-    if (!rp->engine_torque_nm) {
-        return DCT_OK;
+    if (rp->time_s[0] != 0.0) {
+        r->status = DCT_ERR_VALUE;
+        snprintf(r->message, sizeof r->message, "a replay's time axis must start at 0 s (got %g s)", rp->time_s[0]);
+        return DCT_ERR_VALUE;
     }
-    s->replay_torque_t = malloc(rp->sample_count * sizeof(double));
-    s->replay_torque_v = malloc(rp->sample_count * sizeof(double));
-    if (!s->replay_torque_t || !s->replay_torque_v) {
-        r->status = DCT_ERR_NOMEM;
-        return DCT_ERR_NOMEM;
-    }
-    size_t n = 0;
-    for (size_t i = 0; i < rp->sample_count; ++i) {
-        if (i == 0 || rp->engine_torque_nm[i] != rp->engine_torque_nm[i - 1]) {
-            s->replay_torque_t[n] = rp->time_s[i];
-            s->replay_torque_v[n] = rp->engine_torque_nm[i];
-            ++n;
-        }
-    }
-    s->replay_torque_n = n;
     return DCT_OK;
 }
 
@@ -536,6 +524,12 @@ static void layout_state(dct_sim *s)
     }
     s->n_state = n;
     s->n_quad = DCT_Q_FRICTION0 + m->clutch_count;
+}
+
+/// The state must fit the fixed scratch arrays of dct_sim.
+static bool state_fits(const dct_sim *s)
+{
+    return s->n_state <= DCT_MAX_STATE;
 }
 
 /// Instants where a signal jumps or starts (steps, delayed sines): time events, since a
@@ -600,6 +594,10 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     const dct_problem *p = s->problem;
     const dct_solver_def *sv = &p->solver;
     layout_state(s);
+    if (!state_fits(s)) {
+        free(s);
+        return fail(r, DCT_ERR_VALUE, "the model has too many states (at most %.0f)%d", (double)DCT_MAX_STATE, 0);
+    }
     dct_status st = setup_friction(s, r);
     if (st == DCT_OK) st = setup_controller(s, r);
     if (st == DCT_OK && options->replay) {
@@ -636,7 +634,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     }
     double *yd = N_VGetArrayPointer(y);
     double *qd = N_VGetArrayPointer(q);
-    char msg[400];
+    char msg[400] = "initial state failed";
     st = dct_init_state(s, yd, msg, sizeof msg);
     if (st != DCT_OK) {
         r->status = st;
@@ -692,6 +690,9 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
 
     double dt_out = sv->output_interval_s;
     double t_limit = p->shift ? p->shift->settle_time_s * 4.0 + p->shift->max_shift_time_s : sv->end_time_s;
+    if (options->replay) {
+        t_limit = options->replay->time_s[options->replay->sample_count - 1]; // the whole recording
+    }
     if (options->record_trace) {
         r->trace = make_trace(s, (size_t)(t_limit / dt_out) + 64);
         if (!r->trace) {
@@ -718,8 +719,8 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     while (t < t_final) {
         double t_out = (double)k_out * dt_out;
         double t_bp = fmin(s->ctl.active ? dct_control_next_breakpoint(s, t) : INFINITY, next_signal_breakpoint(s, t));
-        if (options->replay && s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE && options->replay->shift_command_s > t) {
-            t_bp = fmin(t_bp, options->replay->shift_command_s);
+        if (options->replay && s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE) {
+            t_bp = fmin(t_bp, fmax(options->replay->shift_command_s, t)); // at t: a command at the start
         }
         if (s->ctl.active && options->effects.hydraulic_dead_time_s > 0.0) {
             // The applied pressure kinks a dead time after the command does.
@@ -847,7 +848,9 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
                 s->ctl.t_sync_s = r->t_sync_s;
                 r->synchronised = true;
                 push_event(r, t, -1, DCT_PHASE_INERTIA, DCT_PHASE_AFTER, 0.0, 0.0);
-                t_final = fmin(t_final, r->t_sync_s + p->shift->post_shift_time_s);
+                if (!options->replay) {
+                    t_final = fmin(t_final, r->t_sync_s + p->shift->post_shift_time_s);
+                }
                 reinit = true;
             }
             if (found[ROOTS_PER_CLUTCH * model->clutch_count]) {
@@ -864,11 +867,11 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
             CVodeGetQuad(cv, &t_ret, q);
             memcpy(q_at_command, qd, (size_t)s->n_quad * sizeof(double));
             push_event(r, t, -1, DCT_PHASE_BEFORE, DCT_PHASE_FILL, 0.0, 0.0);
-            t_final = fmin(t + p->shift->max_shift_time_s, options->replay->time_s[options->replay->sample_count - 1]);
+            t_final = options->replay->time_s[options->replay->sample_count - 1];
         }
         if (t >= t_bp) {
             int phase_before = s->ctl.phase;
-            dct_control_update_phase(s, t, yd[2 * model->engine_body + 1]);
+            dct_control_update_phase(s, t, model->engine_body >= 0 ? yd[2 * model->engine_body + 1] : 0.0);
             if (s->ctl.phase == DCT_PHASE_INERTIA && phase_before != DCT_PHASE_INERTIA) {
                 r->t_inertia_start_s = t;
                 push_event(r, t, -1, phase_before, DCT_PHASE_INERTIA, 0.0, 0.0);

@@ -62,6 +62,7 @@ typedef struct dct_sim {
     int mode[DCT_MAX_CLUTCHES];        ///< dct_clutch_mode
     dct_controller ctl;
     char solver_message[256];          ///< CVODE's last error text
+    double preload_alpha;              ///< common acceleration found by the initial preload solve
     /* replayed engine torque: one point per bus message (the held samples' first instants) */
     double *replay_torque_t, *replay_torque_v;
     size_t replay_torque_n;

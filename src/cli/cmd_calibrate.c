@@ -184,8 +184,9 @@ static int setup_open(const cli_args *a, const char *out_dir, search_setup *s)
     if (!sp) {
         sp = dct_path_join(store_path, sizeof store_path, out_dir, "evaluations.sqlite");
     }
-    if (!s->resume) {
-        // A fresh run starts from an empty store (a stale one would feed --resume later).
+    if (!s->resume && !cli_get(a, "store")) {
+        // A fresh run starts from an empty default store (a stale one would feed --resume
+        // later); a store the user names is never deleted.
         char aux[4200];
         unlink(sp);
         snprintf(aux, sizeof aux, "%s-wal", sp);
