@@ -137,7 +137,7 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
         }                                                                            \
     } while (0)
 
-    double ydot[DCT_MAX_BODIES * 8];
+    double ydot[DCT_MAX_STATE] = {0}; // entries the reduced (stage-1) model does not write stay 0
     bool converged = false;
     for (int iter = 0; iter < 8 && !converged; ++iter) {
         APPLY_Z(z);
