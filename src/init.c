@@ -159,7 +159,6 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
         for (int k = 0; k < n; ++k) {
             norm = fmax(norm, fabs(res0[k]));
         }
-        if (getenv("DCT_DEBUG_INIT")) fprintf(stderr, "preload iter %d: residual %g\n", iter, norm);
         // Accelerations to 1e-7 of the largest rigid-body one (the FD Jacobian limits more).
         double scale = 1e-9;
         for (int g = 0; g < n_groups; ++g) {

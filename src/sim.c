@@ -717,6 +717,11 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     st = DCT_OK;
 
     while (t < t_final) {
+        // An event exactly on a grid time returns there as a root: its rows stand for that
+        // grid sample, and the next target must lie ahead (CVODE refuses tout == t).
+        while ((double)k_out * dt_out <= t + 1e-12 * fmax(1.0, t)) {
+            ++k_out;
+        }
         double t_out = (double)k_out * dt_out;
         double t_bp = fmin(s->ctl.active ? dct_control_next_breakpoint(s, t) : INFINITY, next_signal_breakpoint(s, t));
         if (options->replay && s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE) {
