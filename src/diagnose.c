@@ -41,28 +41,6 @@ dct_diag_def dct_diag_def_default(void)
 
 /* ---- simulated channels at the measured sample times ---- */
 
-static int clutch_named(const dct_model *m, const char *name, int fallback)
-{
-    for (int c = 0; c < m->clutch_count; ++c) {
-        if (strcmp(m->clutches[c].name, name) == 0) return c;
-    }
-    return fallback;
-}
-
-static int output_body(const dct_model *m)
-{
-    int best = m->vehicle_body, best_n = 1;
-    for (int b = 0; b < m->body_count; ++b) {
-        int n = 0;
-        for (int g = 0; g < m->mesh_count; ++g) n += m->meshes[g].b == b;
-        if (n > best_n) {
-            best = b;
-            best_n = n;
-        }
-    }
-    return best;
-}
-
 /// Channels of one shift, on the measured time stamps.
 typedef struct channels {
     size_t n;
@@ -108,28 +86,13 @@ static void measured_channels(const dct_measured *m, channels *c)
     c->synchronised = true;
 }
 
-static double interp_col(const dct_trace *tr, int col, double t)
-{
-    size_t lo = 0, hi = tr->row_count - 1;
-    if (t <= dct_trace_at(tr, 0, 0)) return dct_trace_at(tr, 0, (size_t)col);
-    if (t >= dct_trace_at(tr, hi, 0)) return dct_trace_at(tr, hi, (size_t)col);
-    while (hi - lo > 1) {
-        size_t mid = (lo + hi) / 2;
-        if (dct_trace_at(tr, mid, 0) <= t) lo = mid;
-        else hi = mid;
-    }
-    double t0 = dct_trace_at(tr, lo, 0), t1 = dct_trace_at(tr, hi, 0);
-    double y0 = dct_trace_at(tr, lo, (size_t)col), y1 = dct_trace_at(tr, hi, (size_t)col);
-    return t1 > t0 ? y0 + (y1 - y0) * (t - t0) / (t1 - t0) : y1;
-}
-
 /// Replays the measured inputs through the model with effects fx; the simulated channels
 /// are filtered like the recorder and sampled at the measured times.
 static dct_status simulate_channels(const dct_model *model, const dct_measured *m, const dct_effects *fx,
                                     dct_fidelity fid, channels *out, char *err, size_t err_size)
 {
-    int odd = clutch_named(model, "odd", model->off_going_clutch);
-    int even = clutch_named(model, "even", model->on_coming_clutch);
+    int odd = dct_model_clutch_by_name(model, "odd", model->off_going_clutch);
+    int even = dct_model_clutch_by_name(model, "even", model->on_coming_clutch);
     // The simulation starts at 0: the recording's own clock is shifted to match.
     double t0 = m->time_s[0];
     double *t_rel = malloc(m->sample_count * sizeof(double));
@@ -180,13 +143,13 @@ static dct_status simulate_channels(const dct_model *model, const dct_measured *
     snprintf(names[1], 96, "%s_speed_rpm", model->bodies[model->clutches[odd].a].name);
     snprintf(names[2], 96, "%s_speed_rpm", model->bodies[model->clutches[odd].b].name);
     snprintf(names[3], 96, "%s_speed_rpm", model->bodies[model->clutches[even].b].name);
-    snprintf(names[4], 96, "%s_speed_rpm", model->bodies[output_body(model)].name);
+    snprintf(names[4], 96, "%s_speed_rpm", model->bodies[dct_model_output_body(model)].name);
     snprintf(names[5], 96, "vehicle_speed_kmh");
     int cols[DCT_DIAG_CHANNELS];
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) cols[k] = dct_trace_column(rec, names[k]);
     for (size_t i = 0; i < m->sample_count; ++i) {
         out->t[i] = m->time_s[i];
-        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) out->v[k][i] = interp_col(rec, cols[k], t_rel[i]);
+        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) out->v[k][i] = dct_trace_interp(rec, (size_t)cols[k], t_rel[i]);
     }
     out->t_command = r->t_command_s + t0;
     free(t_rel);

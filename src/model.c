@@ -248,3 +248,29 @@ void dct_model_kinematic_ratios(const dct_model *m, unsigned locked_mask, int re
         }
     }
 }
+
+int dct_model_clutch_by_name(const dct_model *m, const char *name, int fallback)
+{
+    for (int c = 0; c < m->clutch_count; ++c) {
+        if (strcmp(m->clutches[c].name, name) == 0) {
+            return c;
+        }
+    }
+    return fallback;
+}
+
+int dct_model_output_body(const dct_model *m)
+{
+    int best = m->vehicle_body, best_n = 1;
+    for (int b = 0; b < m->body_count; ++b) {
+        int n = 0;
+        for (int g = 0; g < m->mesh_count; ++g) {
+            n += m->meshes[g].b == b;
+        }
+        if (n > best_n) {
+            best = b;
+            best_n = n;
+        }
+    }
+    return best;
+}

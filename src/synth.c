@@ -45,45 +45,6 @@ static double gaussian(uint64_t *s)
     return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
 }
 
-/// The body most meshes drive (the differential ring of the torque-coupling gear set).
-static int output_body(const dct_model *m)
-{
-    int best = m->vehicle_body, best_n = 1;
-    for (int b = 0; b < m->body_count; ++b) {
-        int n = 0;
-        for (int g = 0; g < m->mesh_count; ++g) n += m->meshes[g].b == b;
-        if (n > best_n) {
-            best = b;
-            best_n = n;
-        }
-    }
-    return best;
-}
-
-static int clutch_named(const dct_model *m, const char *name, int fallback)
-{
-    for (int c = 0; c < m->clutch_count; ++c) {
-        if (strcmp(m->clutches[c].name, name) == 0) return c;
-    }
-    return fallback;
-}
-
-/// Linear interpolation of column col of a trace at time t (rows increasing in time).
-static double sample_at(const dct_trace *tr, int col, double t)
-{
-    size_t lo = 0, hi = tr->row_count - 1;
-    if (t <= dct_trace_at(tr, 0, 0)) return dct_trace_at(tr, 0, (size_t)col);
-    if (t >= dct_trace_at(tr, hi, 0)) return dct_trace_at(tr, hi, (size_t)col);
-    while (hi - lo > 1) {
-        size_t mid = (lo + hi) / 2;
-        if (dct_trace_at(tr, mid, 0) <= t) lo = mid;
-        else hi = mid;
-    }
-    double t0 = dct_trace_at(tr, lo, 0), t1 = dct_trace_at(tr, hi, 0);
-    double y0 = dct_trace_at(tr, lo, (size_t)col), y1 = dct_trace_at(tr, hi, (size_t)col);
-    return t1 > t0 ? y0 + (y1 - y0) * (t - t0) / (t1 - t0) : y1;
-}
-
 enum { CH_COUNT = 12 };
 static const char *const channel_names[CH_COUNT] = {
     "time_s", "engine_speed_rpm", "drum_speed_rpm", "odd_hub_speed_rpm", "even_hub_speed_rpm",
@@ -142,7 +103,7 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
     }
     char path[4096];
     if (st == DCT_OK) {
-        int odd = clutch_named(m, "odd", m->off_going_clutch), even = clutch_named(m, "even", m->on_coming_clutch);
+        int odd = dct_model_clutch_by_name(m, "odd", m->off_going_clutch), even = dct_model_clutch_by_name(m, "even", m->on_coming_clutch);
         char col_names[CH_COUNT][96];
         snprintf(col_names[1], 96, "%s_speed_rpm", m->bodies[m->engine_body].name);
         snprintf(col_names[2], 96, "%s_speed_rpm", m->bodies[m->clutches[odd].a].name);
@@ -150,7 +111,7 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
         snprintf(col_names[4], 96, "%s_speed_rpm", m->bodies[m->clutches[even].b].name);
         snprintf(col_names[5], 96, "%s_pressure_cmd_bar", m->clutches[odd].name);
         snprintf(col_names[6], 96, "%s_pressure_cmd_bar", m->clutches[even].name);
-        snprintf(col_names[7], 96, "%s_speed_rpm", m->bodies[output_body(m)].name);
+        snprintf(col_names[7], 96, "%s_speed_rpm", m->bodies[dct_model_output_body(m)].name);
         snprintf(col_names[8], 96, "vehicle_speed_kmh");
         snprintf(col_names[9], 96, "%s_pressure_bar", m->clutches[odd].name);
         snprintf(col_names[10], 96, "%s_pressure_bar", m->clutches[even].name);
@@ -173,7 +134,7 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
                 for (int k = 1; k < CH_COUNT; ++k) {
                     double v;
                     if (def->sensor_offset.channel[0] && strcmp(channel_names[k], def->sensor_offset.channel) == 0) {
-                        v = sample_at(rec, cols[k], t - def->sensor_offset.offset_s); // this channel lags
+                        v = dct_trace_interp(rec, (size_t)cols[k], t - def->sensor_offset.offset_s); // this channel lags
                     } else {
                         v = dct_trace_at(rec, i, (size_t)cols[k]);
                     }

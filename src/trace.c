@@ -211,3 +211,18 @@ dct_status dct_trace_write_csv(const dct_trace *trace, const char *path)
     free(tmp);
     return failed ? DCT_ERR_IO : DCT_OK;
 }
+
+double dct_trace_interp(const dct_trace *tr, size_t col, double t)
+{
+    size_t lo = 0, hi = tr->row_count - 1;
+    if (t <= dct_trace_at(tr, 0, 0)) return dct_trace_at(tr, 0, col);
+    if (t >= dct_trace_at(tr, hi, 0)) return dct_trace_at(tr, hi, col);
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (dct_trace_at(tr, mid, 0) <= t) lo = mid;
+        else hi = mid;
+    }
+    double t0 = dct_trace_at(tr, lo, 0), t1 = dct_trace_at(tr, hi, 0);
+    double y0 = dct_trace_at(tr, lo, col), y1 = dct_trace_at(tr, hi, col);
+    return t1 > t0 ? y0 + (y1 - y0) * (t - t0) / (t1 - t0) : y1;
+}

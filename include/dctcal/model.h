@@ -76,4 +76,11 @@ dct_model *dct_model_create(const dct_problem *problem, char *err, size_t err_si
 /// Frees a model. Accepts NULL.
 void dct_model_destroy(dct_model *model);
 
+/// Index of the clutch named `name`, or `fallback` when there is none.
+int dct_model_clutch_by_name(const dct_model *model, const char *name, int fallback);
+
+/// The body most meshes drive (the DCT's differential ring, the "output shaft" of a
+/// recording); the vehicle body when no body is driven by two meshes.
+int dct_model_output_body(const dct_model *model);
+
 #endif

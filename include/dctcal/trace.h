@@ -29,6 +29,8 @@ dct_status dct_trace_append(dct_trace *trace, const double *row);
 int dct_trace_column(const dct_trace *trace, const char *name);
 /// Value at (row, column); no bounds check beyond assert.
 double dct_trace_at(const dct_trace *trace, size_t row, size_t column);
+/// Value of `column` at time t by linear interpolation between rows (held at the ends).
+double dct_trace_interp(const dct_trace *trace, size_t column, double t);
 /// Writes the trace as CSV (header row, %.9g values) to `path` atomically: the data go
 /// to a temporary file in the same folder, which is renamed over `path` only when
 /// complete. On failure nothing is left at `path` and DCT_ERR_IO is returned.
