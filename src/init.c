@@ -299,14 +299,24 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
     bool full = s->full;
     s->full = false;
     // The firing pulses depend on the crank angle and average out: the preload is for the mean torque.
-    double firing = s->opt.effects.firing_amplitude_nm;
+    double firing = s->opt.effects.firing_amplitude_nm, backlash = s->opt.effects.backlash_deg;
     s->opt.effects.firing_amplitude_nm = 0.0;
+    s->opt.effects.backlash_deg = 0.0;
     dct_status st = preload(s, y, ratio, 0.0, msg, msg_size);
     s->full = full;
     if (st == DCT_OK && full) {
         st = preload(s, y, ratio, s->preload_alpha, msg, msg_size);
     }
+    // Backlash makes the springs flat around zero deflection: grow it in steps (continuation),
+    // each Newton solve starting from the last, instead of starting inside the dead zone.
+    for (int k = 1; k <= 4 && st == DCT_OK && backlash > 0.0; ++k) {
+        s->opt.effects.backlash_deg = backlash * k / 4.0;
+        // An unloaded mesh has no preferred place inside its dead zone, so the solve may not
+        // converge: the last iterate is kept and the run starts with a small settling motion.
+        (void)preload(s, y, ratio, s->preload_alpha, msg, msg_size);
+    }
     s->opt.effects.firing_amplitude_nm = firing;
+    s->opt.effects.backlash_deg = backlash;
     if (st != DCT_OK) {
         return st;
     }
