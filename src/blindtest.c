@@ -81,6 +81,7 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
                              dct_blind_summary *sum, char *err, size_t err_size)
 {
     memset(sum, 0, sizeof *sum);
+    sum->none_gap = def->diag.none_gap;
     dct_problem *problem = NULL;
     dct_problem_error perr;
     if (dct_problem_load(problem_path, &problem, &perr) != DCT_OK) {
@@ -250,6 +251,10 @@ void dct_blind_score(const dct_blind_summary *s, dct_blind_scores *out)
         if (strcmp(c->truth_class, "outside library") == 0) {
             ++out->outside_cases;
             out->outside_unknown += strcmp(c->verdict, "unknown") == 0;
+            if (c->gap_before >= s->none_gap) {
+                ++out->outside_detectable;
+                out->outside_detectable_unknown += strcmp(c->verdict, "unknown") == 0;
+            }
         }
         if (strcmp(c->truth_class, "two effects") == 0) {
             ++out->two_cases;

@@ -23,6 +23,7 @@ typedef struct dct_blind_case {
 
 typedef struct dct_blind_summary {
     size_t case_count;
+    double none_gap;         ///< the diagnosis's none threshold the cases were judged with
     dct_blind_case cases[DCT_BLIND_MAX_CASES];
 } dct_blind_summary;
 
@@ -52,6 +53,7 @@ typedef struct dct_blind_scores {
     unsigned library, top1_library;                     ///< every single in-library effect
     unsigned none_cases, false_alarms;
     unsigned outside_cases, outside_unknown;
+    unsigned outside_detectable, outside_detectable_unknown; ///< those with a gap above none_gap
     unsigned two_cases, two_correct;
     double median_shrink;                                 ///< held-out shrink of separable effect cases
     unsigned conf_count[3], conf_correct[3];              ///< confidence bins [0,0.5), [0.5,0.8), [0.8,1]

@@ -214,6 +214,8 @@ int cmd_blindtest(int argc, char **argv)
         fprintf(f.fp, "| top-1, every single library effect (%u cases) | %.2f | |\n", sc.library, ratio(sc.top1_library, sc.library));
         fprintf(f.fp, "| false alarms on none (%u cases) | %.2f | <= 0.10 |\n", sc.none_cases, ratio(sc.false_alarms, sc.none_cases));
         fprintf(f.fp, "| outside-library effect called unknown (%u cases) | %.2f | >= 0.70 |\n", sc.outside_cases, ratio(sc.outside_unknown, sc.outside_cases));
+        fprintf(f.fp, "| outside-library effect called unknown, where it left a gap above the none threshold (%u cases) | %.2f | |\n",
+                sc.outside_detectable, ratio(sc.outside_detectable_unknown, sc.outside_detectable));
         fprintf(f.fp, "| two-effect cases, one of the two named (%u cases) | %.2f | |\n", sc.two_cases, ratio(sc.two_correct, sc.two_cases));
         fprintf(f.fp, "| median held-out shrink, separable effect cases | %.2f | >= 0.7 |\n", sc.median_shrink);
         fprintf(f.fp, "| cases that could not be run | %u | |\n\n", sc.failed);
