@@ -201,6 +201,19 @@ int main(void)
     dct_model_destroy(f.model);
     dct_problem_free(f.problem);
 
+    // 4b. A non-finite right-hand side (NaN/Inf in the state derivative) is a failed evaluation too.
+    CHECK(dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) == DCT_OK);
+    f.problem->engine->torque_time_constant_s = 1e-320; // the torque lag's derivative overflows
+    f.model = dct_model_create(f.problem, NULL, 0);
+    dct_calib_objective nan_obj = {f.model, {"early", "early", NAN}, DCT_FIDELITY_FAST, 0.0};
+    dct_calib_search_problem(&nan_obj, "test", "early@fast", &sp);
+    CHECK(dct_search_run(&sp, &def, NULL, NULL, &res) == DCT_OK);
+    CHECK(res.n_evals == 9 && res.n_failed == 9 && !res.feasible);
+    if (res.n_trials) CHECK(res.trials[0].eval.status == DCT_ERR_SOLVER);
+    dct_search_result_clear(&res);
+    dct_model_destroy(f.model);
+    dct_problem_free(f.problem);
+
     // 5. Where the shift dynamics are smooth (early stage), the surrogate's central-difference
     //    gradient (Ipopt's) agrees with a Richardson estimate; results/gradient_check.md has
     //    the rough final stage, where it does not.
