@@ -3,6 +3,8 @@
 /// docs/metrics.md and this file computes exactly those.
 #include "dctcal/metrics.h"
 
+#include "dctcal/fsutil.h"
+
 #include <assert.h>
 #include <errno.h>
 #include <limits.h>
@@ -443,39 +445,15 @@ static dct_status write_atomically(const char *path, const json_ctx *ctx)
     if (path == NULL || path[0] == '\0') {
         return DCT_ERR_IO;
     }
-    static const char suffix[] = ".tmp.XXXXXX";
-    size_t len = strlen(path);
-    char *tmp = malloc(len + sizeof suffix);
-    if (tmp == NULL) {
+    dct_atomic_file f;
+    if (dct_atomic_open(&f, path) != DCT_OK) {
         return DCT_ERR_IO;
     }
-    memcpy(tmp, path, len);
-    memcpy(tmp + len, suffix, sizeof suffix);
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        free(tmp);
+    if (json_emit(f.fp, ctx) != 0) {
+        dct_atomic_abort(&f);
         return DCT_ERR_IO;
     }
-    int failed = fchmod(fd, 0644) != 0;
-    FILE *f = failed ? NULL : fdopen(fd, "w");
-    if (f == NULL) {
-        close(fd);
-        failed = 1;
-    } else {
-        failed = json_emit(f, ctx) != 0;
-        failed = failed || fflush(f) != 0 || fsync(fileno(f)) != 0;
-        failed = (fclose(f) != 0) || failed;
-    }
-    if (!failed && rename(tmp, path) != 0) {
-        failed = 1;
-    }
-    if (failed) {
-        int saved = errno;
-        unlink(tmp);
-        errno = saved;
-    }
-    free(tmp);
-    return failed ? DCT_ERR_IO : DCT_OK;
+    return dct_atomic_commit(&f);
 }
 
 dct_status dct_metrics_write_json(const dct_metrics *m, const dct_sim_result *r, const char *problem_name,

@@ -2,6 +2,8 @@
 /// Simulation trace: a growable row-major buffer of named columns, and its CSV writer.
 #include "dctcal/trace.h"
 
+#include "dctcal/fsutil.h"
+
 #include <assert.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -172,44 +174,17 @@ dct_status dct_trace_write_csv(const dct_trace *trace, const char *path)
     if (path == NULL || path[0] == '\0') {
         return DCT_ERR_IO;
     }
-    /* The temporary name is the target name plus a suffix, so it is in the same
-       directory (same file system): rename() is then atomic and a reader sees either
-       the old file or the complete new one, never a partial write. */
-    static const char suffix[] = ".tmp.XXXXXX";
-    size_t len = strlen(path);
-    char *tmp = malloc(len + sizeof suffix);
-    if (tmp == NULL) {
-        return DCT_ERR_IO; /* the header promises DCT_ERR_IO for every failure */
-    }
-    memcpy(tmp, path, len);
-    memcpy(tmp + len, suffix, sizeof suffix);
-
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        free(tmp);
+    // A temporary file beside the target, renamed only when complete (dctcal/fsutil.h):
+    // a reader sees the old file or the whole new one, never a partial write.
+    dct_atomic_file f;
+    if (dct_atomic_open(&f, path) != DCT_OK) {
         return DCT_ERR_IO;
     }
-    /* mkstemp creates mode 0600; a trace is an ordinary result file. */
-    int failed = fchmod(fd, 0644) != 0;
-    FILE *f = failed ? NULL : fdopen(fd, "w");
-    if (f == NULL) {
-        close(fd);
-        failed = 1;
-    } else {
-        failed = csv_emit(f, trace) != 0;
-        failed = failed || fflush(f) != 0 || fsync(fileno(f)) != 0;
-        failed = (fclose(f) != 0) || failed; /* fclose also closes fd */
+    if (csv_emit(f.fp, trace) != 0) {
+        dct_atomic_abort(&f);
+        return DCT_ERR_IO;
     }
-    if (!failed && rename(tmp, path) != 0) {
-        failed = 1;
-    }
-    if (failed) {
-        int saved = errno;
-        unlink(tmp);
-        errno = saved;
-    }
-    free(tmp);
-    return failed ? DCT_ERR_IO : DCT_OK;
+    return dct_atomic_commit(&f);
 }
 
 double dct_trace_interp(const dct_trace *tr, size_t col, double t)
