@@ -72,25 +72,10 @@ dct_status dct_mesh_stiffness_init(double k_single_n_per_m, double k_double_n_pe
 
 double dct_mesh_stiffness_eval(const dct_mesh_stiffness *k, double phi, double *dk_dphi)
 {
-    // sin(n phi), cos(n phi) by the Chebyshev recurrence x_{n+1} = 2 cos(phi) x_n - x_{n-1}
-    // from one sin and one cos: the phases are folded into the precomputed sin/cos
-    // coefficients, so no per-harmonic libm call is needed.
-    const double s1 = sin(phi), c1 = cos(phi), two_c1 = 2.0 * c1;
-    double s_prev = 0.0, c_prev = 1.0; // n = 0
-    double s = s1, c = c1;             // n = 1
-    double value = k->mean_n_per_m, slope = 0.0, n = 1.0;
-    for (unsigned i = 0; i < k->harmonics; ++i) {
-        const double bs = k->sin_coeff_n_per_m[i], ac = k->cos_coeff_n_per_m[i];
-        value += bs * s + ac * c;
-        slope += n * (bs * c - ac * s);
-        const double s_next = two_c1 * s - s_prev;
-        const double c_next = two_c1 * c - c_prev;
-        s_prev = s;
-        c_prev = c;
-        s = s_next;
-        c = c_next;
-        n += 1.0;
-    }
+    // The fused evaluator with no transmission error: one code path for the series.
+    static const dct_mesh_te no_te = {0, {0}, {0}};
+    double value, slope, e, de;
+    dct_mesh_eval(k, &no_te, phi, &value, &slope, &e, &de);
     if (dk_dphi != NULL) {
         *dk_dphi = slope;
     }
