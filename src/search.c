@@ -57,9 +57,14 @@ dct_search_def dct_search_def_default(void)
     d.population = 0;
     d.penalty_weight = 2.0;
     d.auglag_local = true;
-    d.fd_step = 1e-3;
+    d.fd_step = 0.03;
     d.ipopt_grid_start = true;
     d.ipopt_tol = 1e-7;
+    d.ipopt_acceptable_tol = 1e-3;
+    d.ipopt_starts = 2;
+    d.ipopt_start_margin = 0.1;
+    d.ipopt_first_step = 0.1;
+    d.ipopt_mu_init = 1e-2;
     return d;
 }
 

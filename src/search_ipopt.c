@@ -32,6 +32,16 @@ static const dct_search_param ipopt_params[] = {
     {"ipopt_grid_start", DCT_SEARCH_PARAM_BOOL, DCT_SEARCH_OFF(ipopt_grid_start), 0, 1, "",
      "start from the best of a 3x3 grid (else the centre)"},
     {"ipopt_tol", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_tol), 1e-14, 1, "", "Ipopt tol"},
+    {"ipopt_start_margin", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_start_margin), 0, 0.49, "",
+     "start grid at margin, 1/2, 1 - margin of each range"},
+    {"ipopt_mu_init", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_mu_init), 1e-9, 1, "",
+     "Ipopt mu_init (monotone barrier)"},
+    {"ipopt_first_step", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_first_step), 1e-3, 1, "",
+     "longest first quasi-Newton step, normalised (sets limited_memory_init_val)"},
+    {"ipopt_starts", DCT_SEARCH_PARAM_UINT, DCT_SEARCH_OFF(ipopt_starts), 1, 9, "",
+     "Ipopt solves from the best grid points (multi-start)"},
+    {"ipopt_acceptable_tol", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_acceptable_tol), 1e-14, 1, "",
+     "Ipopt acceptable_tol (with 2 settled iterations)"},
     {"fd_step", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(fd_step), 1e-9, 0.25, "",
      "central-difference step, normalised"},
 };
@@ -209,50 +219,65 @@ static bool opt_int(IpoptProblem p, const char *key, int val)
     return AddIpoptIntOption(p, k, val) != FALSE;
 }
 
-/// Starting point: the best (feasible first, then smooth_cost) of a 3x3 grid at 1/6,
-/// 1/2, 5/6 of each range, or the centre.
-static void start_point(dct_search_ctx *ctx, double u[DCT_SEARCH_DIM])
+/// Starting points: the 3x3 grid at margin, 1/2, 1 - margin of each range, best first
+/// (feasible first, then smooth_cost); or the centre alone. A small margin puts starts
+/// near the bounds, where calibration optima often sit (a pressure limit) and which an
+/// interior-point method otherwise approaches only slowly. Returns how many were filled.
+static int start_points(dct_search_ctx *ctx, double u[9][DCT_SEARCH_DIM])
 {
-    u[0] = u[1] = 0.5;
-    if (!ctx->def->ipopt_grid_start)
-        return;
-    static const double f[3] = {1.0 / 6.0, 0.5, 5.0 / 6.0};
+    if (!ctx->def->ipopt_grid_start) {
+        u[0][0] = u[0][1] = 0.5;
+        return 1;
+    }
+    const double m = ctx->def->ipopt_start_margin;
+    const double f[3] = {m, 0.5, 1.0 - m};
     ctx->phase = DCT_SEARCH_PHASE_START;
-    bool have = false;
-    dct_eval best;
-    memset(&best, 0, sizeof best);
+    dct_eval e[9];
+    int n = 0;
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
             double v[DCT_SEARCH_DIM] = {f[i], f[j]};
-            dct_eval e;
-            if (!dct_search_ctx_request_u(ctx, v, &e))
-                return;
-            if (!have || dct_search_better_smooth(ctx->problem, &e, &best)) {
-                best = e;
-                have = true;
-                u[0] = v[0];
-                u[1] = v[1];
-            }
+            if (!dct_search_ctx_request_u(ctx, v, &e[n]))
+                return n; // stopped: the points so far, unsorted
+            // Insertion by rank keeps the grid order among equals (deterministic).
+            int k = n;
+            while (k > 0 && dct_search_better_smooth(ctx->problem, &e[n], &e[k - 1]))
+                --k;
+            dct_eval tmp = e[n];
+            memmove(&e[k + 1], &e[k], (size_t)(n - k) * sizeof e[0]);
+            memmove(&u[k + 1], &u[k], (size_t)(n - k) * sizeof u[0]);
+            e[k] = tmp;
+            u[k][0] = v[0];
+            u[k][1] = v[1];
+            ++n;
         }
+    return n;
 }
 
-static dct_status ipopt_run(dct_search_ctx *ctx, const char *suffix)
+/// One Ipopt solve from u0, ending when Ipopt converges (to the acceptable level: the
+/// surrogate is only smooth to ~1e-4) or the run stops.
+/// u0 is overwritten with the solution.
+static enum ApplicationReturnStatus solve_from(ipopt_job *job, double u0[DCT_SEARCH_DIM])
 {
-    (void)suffix;
+    dct_search_ctx *ctx = job->ctx;
     const dct_search_def *d = ctx->def;
-    dct_search_result *r = ctx->res;
-    double u0[DCT_SEARCH_DIM];
-    start_point(ctx, u0);
-    if (ctx->stopped) {
-        dct_search_status_append(r, "Ipopt not started: %s", dct_search_stop_reason_name(r->stop_reason));
-        r->final = r->best;
-        return DCT_OK;
-    }
     Number xl[DCT_SEARCH_DIM] = {0.0, 0.0}, xu[DCT_SEARCH_DIM] = {1.0, 1.0};
     Number gl[DCT_SEARCH_CONSTRAINTS] = {-1e20, -1e20}, gu[DCT_SEARCH_CONSTRAINTS] = {0.0, 0.0};
     Number x[DCT_SEARCH_DIM] = {u0[0], u0[1]};
     Number gv[DCT_SEARCH_CONSTRAINTS], obj = NAN;
-    ipopt_job job = {.ctx = ctx};
+    enum ApplicationReturnStatus s = Invalid_Option;
+    // L-BFGS starts from B0 = b I, so the first step is -grad / b. Ipopt's b = 1 sends a
+    // gradient of a few units per range far across the box, past the basin the start
+    // point was chosen for; b = |grad|_inf / first_step bounds that step instead. The
+    // stencil is the one Ipopt asks for next (memo), so this costs no simulation.
+    double b0 = 1.0;
+    ctx->phase = DCT_SEARCH_PHASE_NLP;
+    if (stencil(job, x)) {
+        double gmax = fmax(fabs(job->fd.df[0]), fabs(job->fd.df[1]));
+        b0 = fmax(1.0, gmax / d->ipopt_first_step);
+    } else if (ctx->stopped) {
+        return User_Requested_Stop;
+    }
 
     pthread_mutex_lock(&ipopt_lock);
     IpoptProblem p = CreateIpoptProblem(DCT_SEARCH_DIM, xl, xu, DCT_SEARCH_CONSTRAINTS, gl, gu,
@@ -260,42 +285,79 @@ static dct_status ipopt_run(dct_search_ctx *ctx, const char *suffix)
                                         eval_jac_g, eval_h);
     if (!p) {
         pthread_mutex_unlock(&ipopt_lock);
-        dct_search_status_append(r, "Ipopt: CreateIpoptProblem failed");
-        r->stop_reason = DCT_SEARCH_STOP_ERROR;
-        return DCT_ERR_NOMEM;
+        return Insufficient_Memory;
     }
     double left_s = d->stop.max_wall_s - (dct_search_now_s() - ctx->t0_s);
     bool ok = opt_int(p, "print_level", 0) && opt_str(p, "sb", "yes") &&
-              opt_str(p, "hessian_approximation", "limited-memory") && opt_num(p, "tol", d->ipopt_tol) &&
+              opt_str(p, "hessian_approximation", "limited-memory") && opt_num(p, "limited_memory_init_val", b0) &&
+              opt_num(p, "tol", d->ipopt_tol) &&
+              // Stop once the cost has settled for two iterations: past that the steps
+              // chase integrator noise and spend the budget other starts need.
+              opt_num(p, "acceptable_tol", d->ipopt_acceptable_tol) && opt_int(p, "acceptable_iter", 2) &&
+              opt_num(p, "acceptable_obj_change_tol", 1e-5) &&
               opt_int(p, "max_iter", (int)(d->stop.max_iter < 1000000000u ? d->stop.max_iter : 1000000000u)) &&
               // CPU time is a backstop; the wall-time limit is enforced by the callbacks.
               opt_num(p, "max_cpu_time", left_s > 1e-3 ? left_s : 1e-3) &&
               // Keep iterates inside the box: the evaluator is only defined there, and a
               // relaxed bound would make the stencil see a clamped, flat function.
               opt_num(p, "bound_relax_factor", 0.0) && opt_str(p, "honor_original_bounds", "yes") &&
-              opt_str(p, "mu_strategy", "adaptive");
+              // The starts lie well inside the box: a small monotone barrier keeps the
+              // first steps in the start's basin instead of pulling them to the centre.
+              opt_str(p, "mu_strategy", "monotone") && opt_num(p, "mu_init", d->ipopt_mu_init);
     ok = ok && SetIntermediateCallback(p, intermediate) != FALSE;
-    enum ApplicationReturnStatus s = Invalid_Option;
     ctx->phase = DCT_SEARCH_PHASE_NLP;
     if (ok)
-        s = IpoptSolve(p, x, gv, &obj, NULL, NULL, NULL, &job);
+        s = IpoptSolve(p, x, gv, &obj, NULL, NULL, NULL, job);
     FreeIpoptProblem(p);
     pthread_mutex_unlock(&ipopt_lock);
-    if (s == Maximum_CpuTime_Exceeded)
-        dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_WALL_TIME);
+    copy_u(x, u0);
+    return s;
+}
 
-    dct_search_status_append(r, "Ipopt: %s (%d iterations)", ipopt_status_name(s), job.iterations);
+static dct_status ipopt_run(dct_search_ctx *ctx, const char *suffix)
+{
+    (void)suffix;
+    const dct_search_def *d = ctx->def;
+    dct_search_result *r = ctx->res;
+    double starts[9][DCT_SEARCH_DIM];
+    int n_starts = start_points(ctx, starts);
+    if (ctx->stopped || n_starts == 0) {
+        dct_search_status_append(r, "Ipopt not started: %s", dct_search_stop_reason_name(r->stop_reason));
+        r->final = r->best;
+        return DCT_OK;
+    }
+    if (n_starts > (int)d->ipopt_starts)
+        n_starts = (int)d->ipopt_starts;
+    // Multi-start: Ipopt is a local method and the cost surface has several basins
+    // (results/compare). Each solve runs to convergence; the next start gets what the
+    // budget has left, so a good first basin costs nothing extra.
+    bool have_final = false, setup_failed = false;
+    for (int k = 0; k < n_starts && !ctx->stopped; ++k) {
+        ipopt_job job = {.ctx = ctx};
+        double u[DCT_SEARCH_DIM] = {starts[k][0], starts[k][1]};
+        enum ApplicationReturnStatus s = solve_from(&job, u);
+        if (s == Maximum_CpuTime_Exceeded)
+            dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_WALL_TIME);
+        dct_search_status_append(r, "Ipopt start %d (%.3g, %.3g): %s (%d iterations)", k + 1, starts[k][0],
+                                 starts[k][1], ipopt_status_name(s), job.iterations);
+        if ((int)s <= (int)Not_Enough_Degrees_Of_Freedom && s != User_Requested_Stop && !ctx->stopped) {
+            setup_failed = true; // set-up or internal failure: another start will not help
+            break;
+        }
+        // The solution's TRUE cost: Ipopt optimised smooth_cost; the answer is judged by cost.
+        ctx->phase = DCT_SEARCH_PHASE_NLP;
+        dct_eval e;
+        if (dct_search_ctx_request_u(ctx, u, &e) && (!have_final || dct_search_better(ctx->problem, &e, &r->final))) {
+            r->final = e;
+            have_final = true;
+        }
+    }
     if (ctx->stopped)
         dct_search_status_append(r, "stopped by %s", dct_search_stop_reason_name(r->stop_reason));
-    // The solution's TRUE cost: Ipopt optimised smooth_cost; the answer is judged by cost.
-    double u[DCT_SEARCH_DIM];
-    copy_u(x, u);
-    ctx->phase = DCT_SEARCH_PHASE_NLP;
-    dct_eval e;
-    if (dct_search_ctx_request_u(ctx, u, &e))
-        r->final = e;
-    if ((int)s <= (int)Not_Enough_Degrees_Of_Freedom && !ctx->stopped) {
-        r->stop_reason = DCT_SEARCH_STOP_ERROR; // set-up or internal failure
+    if (!have_final)
+        r->final = r->best;
+    if (setup_failed) {
+        r->stop_reason = DCT_SEARCH_STOP_ERROR;
         return r->n_evals == 0 ? DCT_ERR_VALUE : DCT_OK;
     }
     return DCT_OK;
@@ -304,7 +366,7 @@ static dct_status ipopt_run(dct_search_ctx *ctx, const char *suffix)
 const dct_search_method dct_search_method_ipopt = {
     .info = {.name = "ipopt",
              .takes_suffix = false,
-             .summary = "Ipopt on smooth_cost s.t. g <= 0, central differences, L-BFGS, 3x3 grid start",
+             .summary = "Ipopt on smooth_cost s.t. g <= 0, central differences, L-BFGS, multi-start from a 3x3 grid",
              .params = ipopt_params,
              .param_count = sizeof ipopt_params / sizeof ipopt_params[0]},
     .validate = NULL,

@@ -32,7 +32,13 @@ typedef enum objective_kind {
     KIND_STEPS,       ///< bowl + 0.05 floor(8 dist); smooth_cost = bowl
     KIND_FAIL,        ///< bowl, but x0 > 33 fails (solver) and x1 < 3.4 returns NaN
     KIND_NOISY,       ///< bowl + 1e-4 sin(1e5 x0) in smooth_cost too (gradient-check noise)
+    KIND_TWO_WELLS,   ///< a shallow well holding the best start point, a deeper one elsewhere
 } objective_kind;
+
+// Two wells in normalised u: depth 1 at WELL_A (width 0.2), depth 1.5 at WELL_B (width
+// 0.12). On the start grid {0.1, 0.5, 0.9}^2 the best point (0.5, 0.5) lies in A's basin
+// and the second best (0.1, 0.1) in B's, the global one.
+static const double WELL_A[2] = {0.55, 0.55}, WELL_B[2] = {0.22, 0.20};
 
 typedef struct analytic {
     objective_kind kind;
@@ -85,6 +91,13 @@ static dct_status analytic_objective(void *vctx, const double x[2], dct_eval *ou
         out->smooth_cost = f + 1e-4 * sin(1e5 * x[0]);
         out->cost = out->smooth_cost;
         break;
+    case KIND_TWO_WELLS: {
+        double u0 = (x[0] - LO0) / (HI0 - LO0), u1 = (x[1] - LO1) / (HI1 - LO1);
+        double da = (u0 - WELL_A[0]) * (u0 - WELL_A[0]) + (u1 - WELL_A[1]) * (u1 - WELL_A[1]);
+        double db = (u0 - WELL_B[0]) * (u0 - WELL_B[0]) + (u1 - WELL_B[1]) * (u1 - WELL_B[1]);
+        out->cost = out->smooth_cost = 1.0 - exp(-da / 0.04) - 1.5 * exp(-db / 0.0144);
+        break;
+    }
     }
     return DCT_OK;
 }
@@ -312,7 +325,7 @@ static void methods_should_find_the_bowl_minimum(void)
     a.calls = 0;
     CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_OK);
     print_result("bowl", &r);
-    CHECK_STR_CONTAINS(r.method_status, "Solve_Succeeded");
+    CHECK(strstr(r.method_status, "Solve_Succeeded") || strstr(r.method_status, "Solved_To_Acceptable_Level"));
     CHECK_NEAR(r.final.x[0], C0, 1e-3 * (HI0 - LO0));
     CHECK_NEAR(r.final.x[1], C1, 1e-3 * (HI1 - LO1));
     CHECK_NEAR(r.best.x[0], C0, 1e-3 * (HI0 - LO0));
@@ -436,7 +449,7 @@ static void ipopt_should_use_the_surrogate_and_report_the_true_cost(void)
     dct_search_result r;
     CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_OK);
     print_result("steps", &r);
-    CHECK_STR_CONTAINS(r.method_status, "Solve_Succeeded");
+    CHECK(strstr(r.method_status, "Solve_Succeeded") || strstr(r.method_status, "Solved_To_Acceptable_Level"));
     CHECK_NEAR(r.final.x[0], C0, 1e-3 * (HI0 - LO0));
     CHECK_NEAR(r.final.x[1], C1, 1e-3 * (HI1 - LO1));
     // The reported true cost is exactly the callback's true cost at that point.
@@ -456,6 +469,31 @@ static void ipopt_should_use_the_surrogate_and_report_the_true_cost(void)
     CHECK_NEAR(r.best.x[0], C0, 0.01 * (HI0 - LO0));
     CHECK_NEAR(r.best.x[1], C1, 0.01 * (HI1 - LO1));
     dct_search_result_clear(&r);
+}
+
+/// Ipopt is local: from the best start point it stays in the shallow well; the second
+/// start (the next best grid point) reaches the deeper one within the same budget.
+static void ipopt_multistart_should_leave_the_basin_of_the_best_start_point(void)
+{
+    printf("two wells (Ipopt multi-start, budget 120):\n");
+    analytic a;
+    dct_search_problem p = make_problem(&a, KIND_TWO_WELLS);
+    const double centre[2][2] = {{WELL_A[0], WELL_A[1]}, {WELL_B[0], WELL_B[1]}};
+    for (unsigned starts = 1; starts <= 2; ++starts) {
+        dct_search_def d = make_def("ipopt", 120);
+        d.ipopt_starts = starts;
+        dct_search_result r;
+        CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_OK);
+        print_result("two-wells", &r);
+        const double *c = centre[starts - 1];
+        // The wells' own pull shifts each minimum by < 1e-3 of a range from its centre.
+        CHECK_NEAR((r.final.x[0] - LO0) / (HI0 - LO0), c[0], 2e-3);
+        CHECK_NEAR((r.final.x[1] - LO1) / (HI1 - LO1), c[1], 2e-3);
+        CHECK(r.final.cost < (starts == 1 ? 0.01 : -0.49));
+        CHECK(r.n_evals <= 120);
+        check_result_invariants(&p, &r);
+        dct_search_result_clear(&r);
+    }
 }
 
 static void cache_should_never_evaluate_a_point_twice(void)
@@ -743,6 +781,7 @@ int main(void)
     every_nlopt_algorithm_should_run_through_the_interface();
     methods_should_respect_the_limits();
     ipopt_should_use_the_surrogate_and_report_the_true_cost();
+    ipopt_multistart_should_leave_the_basin_of_the_best_start_point();
     cache_should_never_evaluate_a_point_twice();
     failed_evaluations_should_be_penalised_counted_and_avoided();
     fixed_seed_should_repeat_the_evaluation_sequence();

@@ -129,10 +129,15 @@ typedef struct dct_search_def {
                                  ///< minimise NLopt's augmented Lagrangian (AUGLAG, the algorithm as
                                  ///< subsidiary) instead of the fixed penalty. Default true
     // derivatives (ipopt, gradient-based NLopt algorithms)
-    double fd_step;              ///< central-difference step, normalised units. Default 1e-3
+    double fd_step;              ///< central-difference step, normalised units. Default 0.03
     // ipopt
     bool ipopt_grid_start;       ///< start from the best of a 3x3 grid (true) or the centre. Default true
     double ipopt_tol;            ///< Ipopt "tol". Default 1e-7
+    double ipopt_acceptable_tol; ///< Ipopt "acceptable_tol" (2 settled iterations end a solve). Default 1e-3
+    unsigned ipopt_starts;       ///< solves from the best 3x3 grid points, 1..9. Default 2
+    double ipopt_mu_init;        ///< initial barrier parameter (monotone strategy). Default 1e-2
+    double ipopt_first_step;     ///< longest first quasi-Newton step (normalised). Default 0.1
+    double ipopt_start_margin;   ///< start grid at margin, 1/2, 1 - margin (normalised). Default 0.1
 } dct_search_def;
 
 /// The defaults listed in dct_search_def.
