@@ -26,11 +26,11 @@ int main(int argc, char **argv)
     if (!out) { perror(out_path); return 1; }
     static const char *stages[3] = {"early", "metaphase", "final"};
     static const double pts[3][2] = {{12.37, 4.61}, {21.9, 5.73}, {31.4, 6.62}};
-    static const double steps[3] = {1e-3, 3e-3, 1e-2};
+    static const double steps[4] = {1e-3, 3e-3, 1e-2, 3e-2}; // 3e-2: the default fd_step
     fprintf(out, "| stage | rise rate | max pressure | step | d/d rise (central) | d/d rise (Richardson) | d/d pmax (central) | d/d pmax (Richardson) | max rel. error |\n|---|---|---|---|---|---|---|---|---|\n");
     for (int s = 0; s < 3; ++s) {
         for (int k = 0; k < 3; ++k) {
-            for (int h = 0; h < 3; ++h) {
+            for (int h = 0; h < 4; ++h) {
                 dct_calib_objective obj = {m, {"", "", NAN}, DCT_FIDELITY_FAST, 0.0};
                 snprintf(obj.point.label, sizeof obj.point.label, "%s", stages[s]);
                 snprintf(obj.point.stage, sizeof obj.point.stage, "%s", stages[s]);

@@ -9,6 +9,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "dctcal/friction.h"
 #include "dctcal/metrics.h"
 
 static double now_s(void)
@@ -157,9 +158,11 @@ typedef struct batch_shared {
     const dct_calib_batch *b;
     dct_calib_task *tasks;
     size_t task_count;
+    size_t run_count;          ///< tasks that run a search (the others share one)
     size_t next_task;          ///< guarded by lock: index into order
-    size_t order[256];         ///< task indices, most expensive first
-    size_t tasks_done;         ///< guarded by lock
+    size_t order[256];         ///< indices of the tasks that run, most expensive first
+    size_t runs_done;          ///< guarded by lock: of the run_count
+    size_t tasks_done;         ///< guarded by lock: all tasks, sharing ones included
     size_t evaluations;        ///< guarded by lock
     bool failed;
     pthread_mutex_t lock;
@@ -264,12 +267,33 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
     dct_search_cache_destroy(cache);
 }
 
+/// Hands a finished search to the tasks that share it (deep copies: each task owns its
+/// result). Called without the lock: only this worker touches those tasks until done.
+static void share_result(batch_shared *sh, size_t k)
+{
+    const dct_calib_task *src = &sh->tasks[k];
+    for (size_t j = 0; j < sh->task_count; ++j) {
+        dct_calib_task *t = &sh->tasks[j];
+        if (t->same_as != (int)k) {
+            continue;
+        }
+        t->status = src->status;
+        snprintf(t->message, sizeof t->message, "%s", src->message);
+        if (dct_search_result_copy(&t->search, &src->search) != DCT_OK && t->status == DCT_OK) {
+            t->status = DCT_ERR_NOMEM;
+            snprintf(t->message, sizeof t->message, "out of memory copying the result of %s", src->point.label);
+        }
+        t->full = src->full;
+        t->have_full = src->have_full;
+    }
+}
+
 static void *worker(void *arg)
 {
     batch_shared *sh = arg;
     for (;;) {
         pthread_mutex_lock(&sh->lock);
-        bool stop = sh->next_task >= sh->task_count || (sh->b->interrupt && *sh->b->interrupt);
+        bool stop = sh->next_task >= sh->run_count || (sh->b->interrupt && *sh->b->interrupt);
         size_t k = stop ? 0 : sh->order[sh->next_task];
         if (!stop) {
             ++sh->next_task;
@@ -279,11 +303,15 @@ static void *worker(void *arg)
             break;
         }
         run_task(sh, &sh->tasks[k]);
+        share_result(sh, k);
         pthread_mutex_lock(&sh->lock);
-        sh->tasks[k].done = true;
-        ++sh->tasks_done;
-        if (sh->tasks[k].status != DCT_OK) {
-            sh->failed = true;
+        ++sh->runs_done;
+        for (size_t j = 0; j < sh->task_count; ++j) {
+            if (j == k || sh->tasks[j].same_as == (int)k) {
+                sh->tasks[j].done = true;
+                ++sh->tasks_done;
+                sh->failed = sh->failed || sh->tasks[j].status != DCT_OK;
+            }
         }
         pthread_cond_broadcast(&sh->changed);
         pthread_mutex_unlock(&sh->lock);
@@ -333,6 +361,47 @@ static double stage_midpoint_km(const dct_problem *p, const char *stage)
     return 0.0;
 }
 
+/// Friction parameters of clutch c at a point (the simulator's own resolution).
+static dct_status point_friction(const dct_problem *p, unsigned c, const dct_calib_point *pt, dct_friction_params *out)
+{
+    int f = dct_problem_friction_index(p, p->clutches[c].friction);
+    if (f < 0) {
+        return DCT_ERR_REFERENCE;
+    }
+    memset(out, 0, sizeof *out);
+    return isnan(pt->life_km) ? dct_friction_for_stage(&p->frictions[f], pt->stage, out)
+                              : dct_friction_for_life(&p->frictions[f], pt->life_km, out);
+}
+
+static bool same_bits(double a, double b)
+{
+    return memcmp(&a, &b, sizeof a) == 0;
+}
+
+/// True when two points give every clutch bit-identical friction: the simulations, and so
+/// the searches, are then the same (a life point on a stage's plateau is that stage).
+static bool same_friction(const dct_problem *p, const dct_calib_point *a, const dct_calib_point *b)
+{
+    for (unsigned c = 0; c < p->clutch_count; ++c) {
+        dct_friction_params fa, fb;
+        if (point_friction(p, c, a, &fa) != DCT_OK || point_friction(p, c, b, &fb) != DCT_OK) {
+            return false; // let the search report the error
+        }
+        if (fa.law != fb.law || !same_bits(fa.mu_s, fb.mu_s) || !same_bits(fa.k_per_mps, fb.k_per_mps) ||
+            !same_bits(fa.mu_k, fb.mu_k) || !same_bits(fa.alpha_s_per_m, fb.alpha_s_per_m) ||
+            !same_bits(fa.peak, fb.peak) || !same_bits(fa.mu_min, fb.mu_min)) {
+            return false;
+        }
+    }
+    return true;
+}
+
+static const char *task_method(const dct_calib_batch *b, const dct_calib_task *t)
+{
+    const char *m = t->method ? t->method : b->method;
+    return m ? m : b->model->problem->calibration.method;
+}
+
 dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, char *msg,
                                size_t msg_size)
 {
@@ -347,17 +416,33 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
         snprintf(msg, msg_size, "at most %zu points per batch", sizeof sh.order / sizeof sh.order[0]);
         return DCT_ERR_VALUE;
     }
+    // A point whose friction equals an earlier one's shares that search (first one wins,
+    // so the sharing is the same whatever the threads).
+    const dct_problem *p = b->model->problem;
+    for (size_t k = 0; k < task_count; ++k) {
+        tasks[k].same_as = -1;
+        for (size_t j = 0; j < k && tasks[k].same_as < 0; ++j) {
+            if (tasks[j].same_as < 0 && strcmp(task_method(b, &tasks[j]), task_method(b, &tasks[k])) == 0 &&
+                same_friction(p, &tasks[j].point, &tasks[k].point)) {
+                tasks[k].same_as = (int)j;
+            }
+        }
+    }
     // Late-life points simulate judder and take longest: start them first so the two
     // cores finish together. The order changes only the schedule, never a result.
     double weight[256];
     for (size_t k = 0; k < task_count; ++k) {
-        sh.order[k] = k;
+        if (tasks[k].same_as >= 0) {
+            continue;
+        }
+        sh.order[sh.run_count] = k;
         weight[k] = tasks[k].point.life_km;
         if (isnan(weight[k])) {
-            weight[k] = stage_midpoint_km(b->model->problem, tasks[k].point.stage);
+            weight[k] = stage_midpoint_km(p, tasks[k].point.stage);
         }
+        ++sh.run_count;
     }
-    for (size_t i = 1; i < task_count; ++i) {
+    for (size_t i = 1; i < sh.run_count; ++i) {
         for (size_t j = i; j > 0 && weight[sh.order[j]] > weight[sh.order[j - 1]]; --j) {
             size_t tmp = sh.order[j];
             sh.order[j] = sh.order[j - 1];
@@ -371,8 +456,8 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
         tasks[k].done = tasks[k].have_full = false;
     }
     unsigned n_threads = b->threads >= 1 ? b->threads : 1;
-    if (n_threads > task_count) {
-        n_threads = (unsigned)task_count;
+    if (n_threads > sh.run_count) {
+        n_threads = (unsigned)sh.run_count;
     }
     pthread_t threads[64];
     if (n_threads > 64) {
@@ -390,7 +475,7 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     }
     // The calling thread draws the progress while the workers run.
     pthread_mutex_lock(&sh.lock);
-    while (sh.tasks_done < task_count && !(b->interrupt && *b->interrupt && sh.next_task == sh.tasks_done)) {
+    while (sh.tasks_done < task_count && !(b->interrupt && *b->interrupt && sh.next_task == sh.runs_done)) {
         struct timespec until;
         clock_gettime(CLOCK_REALTIME, &until);
         until.tv_nsec += 250000000L;

@@ -410,6 +410,21 @@ void dct_search_result_clear(dct_search_result *result)
     memset(result, 0, sizeof *result);
 }
 
+dct_status dct_search_result_copy(dct_search_result *dst, const dct_search_result *src)
+{
+    *dst = *src;
+    dst->trials = NULL;
+    if (src->n_trials > 0) {
+        dst->trials = malloc(src->n_trials * sizeof *dst->trials);
+        if (!dst->trials) {
+            dst->n_trials = 0;
+            return DCT_ERR_NOMEM;
+        }
+        memcpy(dst->trials, src->trials, src->n_trials * sizeof *dst->trials);
+    }
+    return DCT_OK;
+}
+
 dct_status dct_search_run(const dct_search_problem *problem, const dct_search_def *def, dct_search_cache *cache,
                           dct_evalstore *store, dct_search_result *out)
 {

@@ -98,6 +98,21 @@ static bool tables_identical(const char *d1, const char *d2)
     return all;
 }
 
+/// True when the calibration.csv rows starting with prefix_a and prefix_b hold the same
+/// values from the rise rate on (the columns after kind, stage, life_km).
+static bool same_values(const char *out, const char *prefix_a, const char *prefix_b)
+{
+    char path[600], line[1024], a[1024] = "", b[1024] = "";
+    snprintf(path, sizeof path, "%s/calibration.csv", out);
+    FILE *f = fopen(path, "r");
+    while (f && fgets(line, sizeof line, f)) {
+        if (strncmp(line, prefix_a, strlen(prefix_a)) == 0) snprintf(a, sizeof a, "%s", line + strlen(prefix_a));
+        if (strncmp(line, prefix_b, strlen(prefix_b)) == 0) snprintf(b, sizeof b, "%s", line + strlen(prefix_b));
+    }
+    if (f) fclose(f);
+    return a[0] && strcmp(a, b) == 0;
+}
+
 static size_t store_records(const char *out)
 {
     char path[600];
@@ -137,7 +152,13 @@ int main(void)
     CHECK(tables_identical(ref, two));
     size_t ref_records = store_records(ref);
     printf("uninterrupted batch: %zu evaluations stored\n", ref_records);
-    CHECK(ref_records >= 10 * 10);
+    // 10 points, 5 distinct frictions (0 and 50 000 km are the early stage's plateau,
+    // 150 000 km is the metaphase midpoint, 250 000 and 300 000 km the final plateau):
+    // 5 searches of at most 12 evaluations, the other 5 points share them.
+    CHECK(ref_records >= 5 * 10 && ref_records <= 5 * 12);
+    CHECK(same_values(ref, "stage,early,,", "life,,0.0,"));
+    CHECK(same_values(ref, "stage,final,,", "life,,300000.0,"));
+    CHECK(!same_values(ref, "stage,early,,", "life,,100000.0,"));
 
     // 2. Killed with SIGKILL at random moments (at least 5 kills that landed mid-run),
     //    resumed each time, then finished.

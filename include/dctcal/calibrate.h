@@ -66,6 +66,9 @@ typedef struct dct_calib_task {
     dct_eval full;                  ///< the search's best point re-simulated at full fidelity
     bool have_full;
     bool done;
+    /// -1, or the index of the task whose search this one shares: the same friction at
+    /// every clutch and the same method pose the same search, which runs once.
+    int same_as;
 } dct_calib_task;
 
 /// Progress of a running batch (for the progress bar).

@@ -288,6 +288,9 @@ typedef struct dct_search_result {
 /// Frees the trials of a result and zeroes it. Accepts NULL.
 void dct_search_result_clear(dct_search_result *result);
 
+/// Deep copy (dst owns its own trials). DCT_ERR_NOMEM leaves dst without trials.
+dct_status dct_search_result_copy(dct_search_result *dst, const dct_search_result *src);
+
 /// Runs def->method on problem. `cache` (borrowed, may be NULL = private cache for this
 /// run) is read and filled; `store` (borrowed, may be NULL) receives every real
 /// evaluation as it completes. `out` is always initialised (clear it afterwards).

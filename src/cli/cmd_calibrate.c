@@ -75,9 +75,16 @@ static void on_progress(void *user, const dct_calib_progress *p, const dct_calib
             fprintf(stderr, "\r\033[K");
         }
         if (finished->status == DCT_OK && r->found) {
-            fprintf(stderr, "%s %-16s rise %6.2f bar/s  max %5.2f bar  cost %.4f%s  %zu evals (%zu cached)\n", ps->what,
-                    finished->point.label, r->best.x[0], r->best.x[1], r->best.cost, r->feasible ? "" : " INFEASIBLE",
-                    r->n_evals, r->n_cache_hits);
+            if (finished->same_as >= 0) {
+                fprintf(stderr, "%s %-16s rise %6.2f bar/s  max %5.2f bar  cost %.4f%s  (same friction as an earlier "
+                                "point: its search, not re-run)\n",
+                        ps->what, finished->point.label, r->best.x[0], r->best.x[1], r->best.cost,
+                        r->feasible ? "" : " INFEASIBLE");
+            } else {
+                fprintf(stderr, "%s %-16s rise %6.2f bar/s  max %5.2f bar  cost %.4f%s  %zu evals (%zu cached)\n",
+                        ps->what, finished->point.label, r->best.x[0], r->best.x[1], r->best.cost,
+                        r->feasible ? "" : " INFEASIBLE", r->n_evals, r->n_cache_hits);
+            }
         } else {
             fprintf(stderr, "%s %-16s failed: %s\n", ps->what, finished->point.label, finished->message);
         }
