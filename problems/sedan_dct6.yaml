@@ -189,8 +189,10 @@ calibration:
     max_friction_loss_J: 6000
     max_shift_time_s: 0.8       # <= shift.max_shift_time_s
   dense_grid: [25, 25]          # "grid" method: rise rate x max pressure points
-  # clutch life at which a calibration is searched: one table row each
-  life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]
+  # clutch life at which a calibration is searched: one table row each, every 25 000 km
+  # (below 50 000 and above 250 000 km the life law holds the early / final stage: those
+  # points share the stage's search, so 13 points cost 9 searches)
+  life_points_km: [0, 25000, 50000, 75000, 100000, 125000, 150000, 175000, 200000, 225000, 250000, 275000, 300000]
   method: nlopt                 # grid, ipopt, nlopt or nlopt:<NLopt algorithm>
   fidelity: full                # full: all mesh harmonics, TE, bearing DOFs (results/fidelity.md: fast misranks the final stage)
   max_evaluations: 60           # simulations per life point

@@ -1365,7 +1365,10 @@ static void default_range(dct_control_range *r, const key_map *km, const char *p
 
 /// Life axis of the calibration tables when the file gives none: every 50 000 km up
 /// to 300 000 km, the end of the last friction stage of the reference problem.
-static const double default_life_points_km[] = {0.0, 50000.0, 100000.0, 150000.0, 200000.0, 250000.0, 300000.0};
+// Every 25 000 km: the friction changes between the first and last stage midpoints, so the
+// table resolves that range (points on the end plateaus share one search, docs/calibration.md).
+static const double default_life_points_km[] = {0.0,      25000.0,  50000.0,  75000.0,  100000.0, 125000.0, 150000.0,
+                                                175000.0, 200000.0, 225000.0, 250000.0, 275000.0, 300000.0};
 
 /// Defaults of the calibration section, key by key: a partial section keeps the
 /// defaults of the keys it leaves out. Runs after the metrics and shift defaults,

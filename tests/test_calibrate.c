@@ -152,10 +152,10 @@ int main(void)
     CHECK(tables_identical(ref, two));
     size_t ref_records = store_records(ref);
     printf("uninterrupted batch: %zu evaluations stored\n", ref_records);
-    // 10 points, 5 distinct frictions (0 and 50 000 km are the early stage's plateau,
-    // 150 000 km is the metaphase midpoint, 250 000 and 300 000 km the final plateau):
-    // 5 searches of at most 12 evaluations, the other 5 points share them.
-    CHECK(ref_records >= 5 * 10 && ref_records <= 5 * 12);
+    // 16 points, 9 distinct frictions (0, 25 000 and 50 000 km are the early stage's
+    // plateau, 150 000 km is the metaphase midpoint, 250 000 to 300 000 km the final
+    // plateau): 9 searches of at most 12 evaluations, the other 7 points share them.
+    CHECK(ref_records >= 9 * 10 && ref_records <= 9 * 12);
     CHECK(same_values(ref, "stage,early,,", "life,,0.0,"));
     CHECK(same_values(ref, "stage,final,,", "life,,300000.0,"));
     CHECK(!same_values(ref, "stage,early,,", "life,,100000.0,"));

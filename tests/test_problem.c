@@ -352,10 +352,9 @@ static void check_calibration_defaults(const dct_calibration_def *c, double soft
     CHECK_NEAR(c->limits.max_friction_loss_J, 6000.0, 0.0);
     CHECK_NEAR(c->limits.max_shift_time_s, max_shift_time_s, 0.0);
     CHECK(c->dense_grid_count == 2 && c->dense_grid[0] == 25 && c->dense_grid[1] == 25);
-    static const double life_km[] = {0.0, 50000.0, 100000.0, 150000.0, 200000.0, 250000.0, 300000.0};
-    CHECK(c->life_point_count == 7);
-    for (unsigned k = 0; k < 7 && k < c->life_point_count; ++k) {
-        CHECK_NEAR(c->life_points_km[k], life_km[k], 0.0);
+    CHECK(c->life_point_count == 13); // every 25 000 km from 0 to 300 000
+    for (unsigned k = 0; k < 13 && k < c->life_point_count; ++k) {
+        CHECK_NEAR(c->life_points_km[k], 25000.0 * k, 0.0);
     }
     CHECK(strcmp(c->method, "nlopt") == 0);
     // (fidelity is checked by the callers: the default problem searches at full fidelity.)
