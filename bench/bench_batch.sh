@@ -1,14 +1,22 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# Batch speed-up of `dctcal calibrate` on this machine: the whole default calibration
-# (3 stages + 7 life points) with 1 and with 2 threads, twice each, alternating, and
-# whether the tables are byte-identical. Writes a markdown table to stdout.
-# usage: bench/bench_batch.sh [BUILD_DIR] [PROBLEM]
+# Batch speed-up of `dctcal calibrate` on this machine: the whole calibration of PROBLEM
+# (default: the default problem, 3 stages + 13 life points, 9 distinct searches) with 1 and
+# with 2 threads, twice each, alternating, and whether the tables are byte-identical.
+# With --life7 the problem's life axis is replaced by the former 7 points (0, 50 000, ...,
+# 300 000 km: 5 distinct searches) to show how the speed-up depends on the number of searches.
+# Writes a markdown table to stdout, the individual runs to stderr.
+# usage: bench/bench_batch.sh [BUILD_DIR] [PROBLEM] [--life7]
 set -euo pipefail
 build=${1:-build}
 problem=${2:-problems/sedan_dct6.yaml}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+if [ "${3:-}" = "--life7" ]; then
+  sed 's/^  life_points_km: .*/  life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]/' "$problem" > "$tmp/life7.yaml"
+  grep -q '^  life_points_km: \[0, 50000, 100000,' "$tmp/life7.yaml" || { echo "no life_points_km line in $problem" >&2; exit 2; }
+  problem=$tmp/life7.yaml
+fi
 declare -A best
 for round in 1 2; do
   for t in 1 2; do
