@@ -1,0 +1,109 @@
+// SPDX-License-Identifier: MIT
+/// dctcal optimize: one life point, one method, result.json.
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dctcal/fsutil.h"
+
+#include "search_cli.h"
+
+/// Writes the fields of an evaluation as JSON members; `more` adds a comma after the last.
+static void json_eval(FILE *f, const char *indent, const dct_eval *e, bool more)
+{
+    fprintf(f, "%s\"rise_rate_bar_per_s\": %.10g,\n", indent, e->x[0]);
+    fprintf(f, "%s\"max_pressure_bar\": %.10g,\n", indent, e->x[1]);
+    if (isfinite(e->cost)) fprintf(f, "%s\"cost\": %.10g,\n", indent, e->cost);
+    else fprintf(f, "%s\"cost\": null,\n", indent);
+    fprintf(f, "%s\"feasible\": %s,\n", indent, e->feasible ? "true" : "false");
+    double v[3] = {e->hub_speed_std_rpm, e->friction_loss_j, e->shift_time_s};
+    const char *k[3] = {"hub_speed_std_rpm", "friction_loss_J", "shift_time_s"};
+    for (int i = 0; i < 3; ++i) {
+        if (isfinite(v[i])) fprintf(f, "%s\"%s\": %.10g,\n", indent, k[i], v[i]);
+        else fprintf(f, "%s\"%s\": null,\n", indent, k[i]);
+    }
+    fprintf(f, "%s\"stick_slip_count\": %u,\n", indent, e->stick_slip_count);
+    fprintf(f, "%s\"status\": \"%s\"%s\n", indent, dct_status_name(e->status), more ? "," : "");
+}
+
+static const char *const optimize_known[] = {"stage", "life-km", "method", "fidelity", "out", "quiet", "store",
+                                             "resume", "threads", "no-verify", "help", NULL};
+static const char *const optimize_flags[] = {"quiet", "resume", "no-verify", "help", NULL};
+
+static void optimize_usage(FILE *out)
+{
+    fprintf(out,
+            "usage: dctcal optimize PROBLEM.yaml [--stage S | --life-km KM] [--method M] [--out DIR]\n"
+            "\n"
+            "Searches one life point and writes DIR/result.json (optimum, cost, feasibility,\n"
+            "evaluations, wall time, the four metrics, the method's status, the full-fidelity\n"
+            "re-simulation) and DIR/evaluations.csv (every point requested, in order).\n"
+            "\n"
+            "options:\n"
+            "  --stage S          life stage (default: the first)\n"
+            "  --life-km KM       a life position instead\n"
+            "  --method M         grid | grid:levels | nlopt | nlopt:<ALGORITHM> | ipopt (default: problem)\n"
+            "  --fidelity F       fast|full (default: problem)\n"
+            "  --out DIR          output folder (default out/optimize)\n"
+            "  --resume           reuse the evaluations in the store\n"
+            "  --store PATH       evaluation store (default DIR/evaluations.sqlite)\n"
+            "  --no-verify        skip the full-fidelity re-simulation\n"
+            "  --quiet            print nothing on success\n");
+}
+
+int cmd_optimize(int argc, char **argv)
+{
+    cli_args a;
+    if (!cli_parse(argc, argv, optimize_flags, &a)) return DCT_EXIT_USAGE;
+    if (cli_flag(&a, "help")) {
+        optimize_usage(stdout);
+        return DCT_EXIT_OK;
+    }
+    if (!cli_check_known(&a, optimize_known)) return DCT_EXIT_USAGE;
+    if (a.positional_count != 1) {
+        optimize_usage(stderr);
+        return DCT_EXIT_USAGE;
+    }
+    const char *out = cli_get(&a, "out") ? cli_get(&a, "out") : "out/optimize";
+    search_setup s;
+    int rc = search_setup_open(&a, out, &s);
+    dct_calib_task task;
+    memset(&task, 0, sizeof task);
+    if (rc == DCT_EXIT_OK) rc = search_single_point(&a, &s, &task.point);
+    if (rc == DCT_EXIT_OK) rc = search_run_batch("optimize", &s, &task, 1, !cli_flag(&a, "no-verify"));
+    if (rc == DCT_EXIT_OK) {
+        const dct_search_result *r = &task.search;
+        char path[4096];
+        dct_atomic_file f;
+        if (dct_atomic_open(&f, dct_path_join(path, sizeof path, out, "result.json")) != DCT_OK) {
+            rc = DCT_EXIT_FAILURE;
+        } else {
+            fprintf(f.fp, "{\n  \"problem\": \"%s\",\n  \"point\": \"%s\",\n  \"method\": \"%s\",\n  \"fidelity\": \"%s\",\n",
+                    s.problem->name, task.point.label, r->method, fidelity_label(s.fidelity));
+            json_eval(f.fp, "  ", &r->best, true);
+            fprintf(f.fp, "  \"found\": %s,\n  \"evaluations\": %zu,\n  \"cache_hits\": %zu,\n  \"failed_evaluations\": %zu,\n"
+                          "  \"wall_time_s\": %.6g,\n  \"stop_reason\": \"%s\",\n  \"method_status\": \"%s\",\n  \"seed\": %lu",
+                    r->found ? "true" : "false", r->n_evals, r->n_cache_hits, r->n_failed, r->wall_s,
+                    dct_search_stop_reason_name(r->stop_reason), r->method_status, r->seed);
+            if (task.have_full) {
+                fprintf(f.fp, ",\n  \"full_fidelity\": {\n");
+                json_eval(f.fp, "    ", &task.full, false);
+                fprintf(f.fp, "  }");
+            }
+            fprintf(f.fp, "\n}\n");
+            if (dct_atomic_commit(&f) != DCT_OK ||
+                write_trials_csv(dct_path_join(path, sizeof path, out, "evaluations.csv"), r) != DCT_OK) {
+                fprintf(stderr, "dctcal optimize: cannot write the results in %s\n", out);
+                rc = DCT_EXIT_FAILURE;
+            } else if (!s.quiet) {
+                printf("%s %s: rise rate %.3f bar/s, max pressure %.3f bar, cost %.4f (%s), %zu evaluations, %.2f s\n",
+                       r->method, task.point.label, r->best.x[0], r->best.x[1], r->best.cost,
+                       r->feasible ? "feasible" : "INFEASIBLE", r->n_evals, r->wall_s);
+            }
+        }
+    }
+    dct_calib_tasks_clear(&task, 1);
+    search_setup_free(&s);
+    return rc;
+}

@@ -1,0 +1,133 @@
+// SPDX-License-Identifier: MIT
+/// dctcal sweep: a dense grid at one life point, sweep.csv and heat maps.
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dctcal/fsutil.h"
+#include "dctcal/plot.h"
+
+#include "search_cli.h"
+
+static const char *const sweep_known[] = {"stage", "life-km", "grid", "fidelity", "out", "quiet", "store", "resume",
+                                          "threads", "help", NULL};
+static const char *const sweep_flags[] = {"quiet", "resume", "help", NULL};
+
+static void sweep_usage(FILE *out)
+{
+    fprintf(out,
+            "usage: dctcal sweep PROBLEM.yaml [--stage S | --life-km KM] [--grid NxM|levels] [--out DIR]\n"
+            "\n"
+            "Simulates every point of a grid over rise rate x max pressure and writes\n"
+            "DIR/sweep.csv (x, the four metrics, cost, feasibility per point) and heat maps of\n"
+            "each metric and the cost (DIR/sweep_metrics.png, DIR/sweep_cost.png), like the\n"
+            "paper's Fig. 20-22. --grid levels runs the paper's 3x3 levels.\n"
+            "\n"
+            "options: --grid NxM (default: problem dense_grid), --fidelity fast|full, --resume,\n"
+            "         --store PATH, --quiet\n");
+}
+
+static dct_status write_sweep_plots(const char *out, const dct_search_result *r, unsigned n, unsigned m,
+                                    const char *title, char *err, size_t err_size)
+{
+    // gnuplot needs the grid as blocks of equal rise rate separated by blank lines.
+    char dat[4096], png[4096], script[20000];
+    dct_path_join(dat, sizeof dat, out, "sweep_grid.dat");
+    dct_atomic_file f;
+    if (dct_atomic_open(&f, dat) != DCT_OK) return DCT_ERR_IO;
+    fprintf(f.fp, "# rise_rate max_pressure shift_time_s hub_std_rpm friction_loss_J stick_slip cost\n");
+    for (unsigned i = 0; i < n; ++i) {
+        for (unsigned j = 0; j < m; ++j) {
+            size_t k = (size_t)i * m + j;
+            if (k >= r->n_trials) break;
+            const dct_eval *e = &r->trials[k].eval;
+            fprintf(f.fp, "%.6g %.6g %.6g %.6g %.6g %u %.6g\n", e->x[0], e->x[1], e->shift_time_s, e->hub_speed_std_rpm,
+                    e->friction_loss_j, e->stick_slip_count, e->cost);
+        }
+        fprintf(f.fp, "\n");
+    }
+    if (dct_atomic_commit(&f) != DCT_OK) return DCT_ERR_IO;
+    snprintf(script, sizeof script,
+             "set terminal pngcairo noenhanced size 1200,900 font 'sans,10'\nset output '@OUT@'\n"
+             "set multiplot layout 2,2 title '%s'\nset view map\nset xlabel 'rise rate (bar/s)'\n"
+             "set ylabel 'max pressure (bar)'\nset pm3d map interpolate 0,0\nunset key\n"
+             "set title '(a) shift time (s)'\nsplot '%s' using 1:2:3 with pm3d\n"
+             "set title '(b) hub speed std (rpm)'\nsplot '%s' using 1:2:4 with pm3d\n"
+             "set title '(c) friction loss (J)'\nsplot '%s' using 1:2:5 with pm3d\n"
+             "set title '(d) stick-slip count'\nsplot '%s' using 1:2:6 with pm3d\nunset multiplot\n",
+             title, dat, dat, dat, dat);
+    dct_status st = dct_plot_run_script(script, dct_path_join(png, sizeof png, out, "sweep_metrics.png"), err, err_size);
+    if (st != DCT_OK) return st;
+    snprintf(script, sizeof script,
+             "set terminal pngcairo noenhanced size 800,650 font 'sans,10'\nset output '@OUT@'\n"
+             "set title 'cost, %s'\nset view map\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
+             "set pm3d map interpolate 0,0\nunset key\nsplot '%s' using 1:2:7 with pm3d\n",
+             title, dat);
+    return dct_plot_run_script(script, dct_path_join(png, sizeof png, out, "sweep_cost.png"), err, err_size);
+}
+
+int cmd_sweep(int argc, char **argv)
+{
+    cli_args a;
+    if (!cli_parse(argc, argv, sweep_flags, &a)) return DCT_EXIT_USAGE;
+    if (cli_flag(&a, "help")) {
+        sweep_usage(stdout);
+        return DCT_EXIT_OK;
+    }
+    if (!cli_check_known(&a, sweep_known)) return DCT_EXIT_USAGE;
+    if (a.positional_count != 1) {
+        sweep_usage(stderr);
+        return DCT_EXIT_USAGE;
+    }
+    const char *out = cli_get(&a, "out") ? cli_get(&a, "out") : "out/sweep";
+    search_setup s;
+    int rc = search_setup_open(&a, out, &s);
+    dct_calib_task task;
+    memset(&task, 0, sizeof task);
+    unsigned n = 0, m = 0;
+    const char *grid = cli_get(&a, "grid");
+    if (rc == DCT_EXIT_OK) {
+        n = s.problem->calibration.dense_grid[0];
+        m = s.problem->calibration.dense_grid[1];
+        s.method = "grid";
+        if (grid && strcmp(grid, "levels") == 0) {
+            s.method = "grid:levels";
+            n = s.problem->shift->rise_rate_bar_per_s.level_count;
+            m = s.problem->shift->max_pressure_bar.level_count;
+        } else if (grid) {
+            char x;
+            if (sscanf(grid, "%u%c%u", &n, &x, &m) != 3 || (x != 'x' && x != 'X') || n < 2 || m < 2 || n > 201 || m > 201) {
+                fprintf(stderr, "dctcal sweep: --grid '%s': expected NxM with 2 <= N, M <= 201, or 'levels'\n", grid);
+                rc = DCT_EXIT_USAGE;
+            } else {
+                s.problem->calibration.dense_grid[0] = n;
+                s.problem->calibration.dense_grid[1] = m;
+            }
+        }
+    }
+    if (rc == DCT_EXIT_OK) rc = search_single_point(&a, &s, &task.point);
+    if (rc == DCT_EXIT_OK) rc = search_run_batch("sweep", &s, &task, 1, false);
+    if (rc == DCT_EXIT_OK) {
+        char path[4096], err[512], title[256];
+        if (write_trials_csv(dct_path_join(path, sizeof path, out, "sweep.csv"), &task.search) != DCT_OK) {
+            fprintf(stderr, "dctcal sweep: cannot write %s\n", path);
+            rc = DCT_EXIT_FAILURE;
+        } else {
+            snprintf(title, sizeof title, "%s, %s, %ux%u grid, %s fidelity", s.problem->name, task.point.label, n, m,
+                     fidelity_label(s.fidelity));
+            if (write_sweep_plots(out, &task.search, n, m, title, err, sizeof err) != DCT_OK) {
+                fprintf(stderr, "dctcal sweep: %s\n", err);
+                rc = DCT_EXIT_FAILURE;
+            } else if (!s.quiet) {
+                const dct_search_result *r = &task.search;
+                printf("%ux%u sweep of %s: best rise rate %.3f bar/s, max pressure %.3f bar, cost %.4f (%s), %zu evaluations\n",
+                       n, m, task.point.label, r->best.x[0], r->best.x[1], r->best.cost,
+                       r->feasible ? "feasible" : "INFEASIBLE", r->n_evals);
+            }
+        }
+    }
+    dct_calib_tasks_clear(&task, 1);
+    search_setup_free(&s);
+    return rc;
+}
