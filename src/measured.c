@@ -26,6 +26,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "decimal.h"
+
 #if defined(__GNUC__)
 #define DCT_PRINTF(fmt_index, first_arg) __attribute__((format(printf, fmt_index, first_arg)))
 #else
@@ -225,8 +227,8 @@ static bool equals_ci(const char *s, size_t len, const char *word)
     return true;
 }
 
-/// Parses s[0..len) (s[len] == '\0') as a whole decimal number:
-/// [+-]? (digits [. digits?] | . digits) ([eE] [+-]? digits)?
+/// Parses s[0..len) (s[len] == '\0') as a whole decimal number (decimal.h's grammar),
+/// naming nan/inf spellings as non-finite rather than malformed.
 static number_result parse_decimal(const char *s, size_t len, double *out)
 {
     if (len == 0) {
@@ -244,36 +246,7 @@ static number_result parse_decimal(const char *s, size_t len, double *out)
         (word_len > 4 && equals_ci(word, 4, "nan(") && word[word_len - 1] == ')')) {
         return NUMBER_NOT_FINITE;
     }
-    size_t digits = 0;
-    while (i < len && is_digit(s[i])) {
-        ++i;
-        ++digits;
-    }
-    if (i < len && s[i] == '.') {
-        ++i;
-        while (i < len && is_digit(s[i])) {
-            ++i;
-            ++digits;
-        }
-    }
-    if (digits == 0) {
-        return NUMBER_MALFORMED;
-    }
-    if (i < len && (s[i] == 'e' || s[i] == 'E')) {
-        ++i;
-        if (i < len && (s[i] == '+' || s[i] == '-')) {
-            ++i;
-        }
-        size_t exp_digits = 0;
-        while (i < len && is_digit(s[i])) {
-            ++i;
-            ++exp_digits;
-        }
-        if (exp_digits == 0) {
-            return NUMBER_MALFORMED;
-        }
-    }
-    if (i != len) {
+    if (!dct_decimal_syntax_ok(s, len)) {
         return NUMBER_MALFORMED;
     }
     char *end = NULL;

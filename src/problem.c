@@ -27,6 +27,8 @@
 #include <cyaml/cyaml.h>
 #include <yaml.h>
 
+#include "decimal.h"
+
 #if defined(__GNUC__)
 #define DCT_PRINTF(fmt_index, first_arg) __attribute__((format(printf, fmt_index, first_arg)))
 #else
@@ -743,43 +745,6 @@ static bool is_digit(char c)
 }
 
 /// Decimal number syntax of YAML 1.2's core schema, without the special values.
-static bool float_syntax_ok(const char *s, size_t len)
-{
-    size_t i = 0, digits = 0;
-    if (i < len && (s[i] == '+' || s[i] == '-')) {
-        ++i;
-    }
-    while (i < len && is_digit(s[i])) {
-        ++i;
-        ++digits;
-    }
-    if (i < len && s[i] == '.') {
-        ++i;
-        while (i < len && is_digit(s[i])) {
-            ++i;
-            ++digits;
-        }
-    }
-    if (digits == 0) {
-        return false;
-    }
-    if (i < len && (s[i] == 'e' || s[i] == 'E')) {
-        ++i;
-        if (i < len && (s[i] == '+' || s[i] == '-')) {
-            ++i;
-        }
-        size_t exp_digits = 0;
-        while (i < len && is_digit(s[i])) {
-            ++i;
-            ++exp_digits;
-        }
-        if (exp_digits == 0) {
-            return false;
-        }
-    }
-    return i == len;
-}
-
 static bool names_non_finite(const char *s, size_t len)
 {
     if (len > 0 && (s[0] == '+' || s[0] == '-')) {
@@ -807,7 +772,7 @@ static dct_status pp_check_scalar(prepass *pp, const cyaml_schema_value_t *schem
             return set_error(pp->err, DCT_ERR_VALUE, pp->file, line,
                              "key '%s': value '%s': expected a finite number", path, shown);
         }
-        if (!float_syntax_ok(s, len)) {
+        if (!dct_decimal_syntax_ok(s, len)) {
             return set_error(pp->err, DCT_ERR_VALUE, pp->file, line,
                              "key '%s': value '%s': expected a number", path, shown);
         }
