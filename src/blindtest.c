@@ -40,8 +40,25 @@ dct_blind_def dct_blind_def_default(void)
     return d;
 }
 
-/// Draws an effect's parameters in the upper part of its documented range (half to full),
-/// where an effect is large enough to matter for a calibration.
+/// Draws a parameter in the strong half of its documented range (the end its table row names,
+/// include/dctcal/effects.h), where an effect is large enough to matter for a calibration.
+static double draw_param(const dct_effect_param *pp, uint64_t *rng)
+{
+    double mid = pp->min + 0.5 * (pp->max - pp->min);
+    switch (pp->strong) {
+    case DCT_STRONG_LOW:
+        return uniform(rng, pp->min, mid);
+    case DCT_STRONG_MAGNITUDE: { // either sign, large magnitude
+        double mag = uniform(rng, 0.5, 1.0);
+        return (next_u64(rng) & 1) ? mag * pp->max : mag * pp->min;
+    }
+    case DCT_STRONG_HIGH:
+    default:
+        return uniform(rng, mid, pp->max);
+    }
+}
+
+/// Sets effect e with every parameter drawn in its strong half; spec receives "name:k=v,...".
 static void draw_effect(const dct_effect_info *e, uint64_t *rng, dct_effects *fx, char *spec, size_t spec_size)
 {
     char err[128];
@@ -51,16 +68,7 @@ static void draw_effect(const dct_effect_info *e, uint64_t *rng, dct_effects *fx
     size_t used = (size_t)snprintf(spec, spec_size, "%s:", e->name);
     for (unsigned p = 0; p < e->param_count; ++p) {
         const dct_effect_param *pp = &e->params[p];
-        double lo = pp->min + 0.5 * (pp->max - pp->min), hi = pp->max;
-        if (pp->min < 0.0 && pp->max > 0.0) { // a signed effect: either sign, large magnitude
-            double mag = uniform(rng, 0.5, 1.0);
-            double v = (next_u64(rng) & 1) ? mag * pp->max : mag * pp->min;
-            dct_effect_set(e, p, v, fx);
-        } else if (pp->max <= 0.0) {
-            dct_effect_set(e, p, uniform(rng, pp->min, pp->min + 0.5 * (pp->max - pp->min)), fx);
-        } else {
-            dct_effect_set(e, p, uniform(rng, lo, hi), fx);
-        }
+        dct_effect_set(e, p, draw_param(pp, rng), fx);
         if (used < spec_size) {
             used += (size_t)snprintf(spec + used, spec_size - used, "%s%s=%.4g", p ? "," : "", pp->key,
                                      dct_effect_get(e, p, fx));
@@ -82,6 +90,7 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
 {
     memset(sum, 0, sizeof *sum);
     sum->none_gap = def->diag.none_gap;
+    sum->none_twist_gap = def->diag.none_twist_gap;
     dct_problem *problem = NULL;
     dct_problem_error perr;
     if (dct_problem_load(problem_path, &problem, &perr) != DCT_OK) {
@@ -180,6 +189,8 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
                 c->gap_before = rep->gap_before;
                 c->gap_after = rep->gap_after;
                 c->shrink = rep->shrink_fraction;
+                c->twist_before = rep->twist_gap_before;
+                c->twist_after = rep->twist_gap_after;
                 c->done = true;
                 // Top-2: the two best-scoring effects (not "none").
                 size_t seen = 0;
@@ -200,8 +211,10 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
                     c->correct = verdict_matches(rep, c->truth);
                     if (strcmp(c->truth, "none") == 0) c->top2 = c->correct;
                 }
-                // Separable: the injected effect left a gap the noise and the plant tolerance do not explain.
-                c->separable = strcmp(c->truth_class, "none") != 0 && rep->gap_before >= def->diag.none_gap;
+                // Separable: the injected effect left a gap the noise and the plant tolerance do not
+                // explain (the diagnosis's none test: overall gap or damper twist-rate gap).
+                c->separable = strcmp(c->truth_class, "none") != 0 && (rep->gap_before >= def->diag.none_gap ||
+                                                                        rep->twist_gap_before >= def->diag.none_twist_gap);
             } else {
                 snprintf(c->note, sizeof c->note, "diagnosis failed: %.200s", msg);
             }
@@ -251,7 +264,7 @@ void dct_blind_score(const dct_blind_summary *s, dct_blind_scores *out)
         if (strcmp(c->truth_class, "outside library") == 0) {
             ++out->outside_cases;
             out->outside_unknown += strcmp(c->verdict, "unknown") == 0;
-            if (c->gap_before >= s->none_gap) {
+            if (c->separable) {
                 ++out->outside_detectable;
                 out->outside_detectable_unknown += strcmp(c->verdict, "unknown") == 0;
             }

@@ -33,6 +33,9 @@ dct_diag_def dct_diag_def_default(void)
     d.fit_evaluations = 24;
     d.complexity_penalty = 0.02;
     d.none_gap = 13.0; // a ±5 % perturbed plant with no effect gives about 9 (results/blindtest/blindtest.md)
+    // The twist-rate gap of a ±5 % plant with no effect stays below 3.2 (600 calibration shifts,
+    // seeds other than the blind check's); 5 leaves a margin of 1.5 (docs/diagnose.md).
+    d.none_twist_gap = 5.0;
     d.min_shrink = 0.35;
     d.same_class_cosine = 0.9;
     d.threads = 2;
@@ -260,6 +263,26 @@ static double interp_channel(const channels *c, int k, double t)
     return dct_interp1(c->t, c->v[k], c->n, t);
 }
 
+/// The damper twist-rate gap: RMS from the command on of the low-passed residual of engine -
+/// drum speed (channels 0 and 1), over the noise of that difference. The twist rate is set by
+/// the engine torque and the damper's characteristic, d/dt(T / k): a plant within its tolerance
+/// scales it by a few per cent, while the absolute speeds it moves by far more (the inertia
+/// phase starts and ends at other instants). A damper the model lacks changes its shape.
+static double twist_gap(const channels *meas, double *const low[DCT_DIAG_CHANNELS], const double noise[])
+{
+    if (!low[0] || !low[1]) return 0.0;
+    double sum = 0.0;
+    long cnt = 0;
+    for (size_t i = 0; i < meas->n; ++i) {
+        if (meas->t[i] < meas->t_command) continue;
+        double d = low[0][i] - low[1][i];
+        sum += d * d;
+        ++cnt;
+    }
+    double sigma = sqrt(noise[0] * noise[0] + noise[1] * noise[1]);
+    return cnt ? sqrt(sum / (double)cnt) / sigma : 0.0;
+}
+
 static void compute_stats(const channels *meas, const channels *sim, dct_diag_stats *st)
 {
     memset(st, 0, sizeof *st);
@@ -283,6 +306,7 @@ static void compute_stats(const channels *meas, const channels *sim, dct_diag_st
         for (size_t i = 0; i < n; ++i) res[i] = sim->v[k][i] - meas->v[k][i];
         lowpass2(res, low[k], n, fs, fmin(30.0, 0.2 * fs));
     }
+    st->twist_gap = twist_gap(meas, low, st->noise);
     for (size_t i = 0; i < n; ++i) {
         double t = meas->t[i];
         int p = 0;
@@ -385,11 +409,13 @@ static void params_to_effects(const dct_effect_info *e, const double *u, dct_eff
     }
 }
 
-/// Root-mean-square normalised gap over a set of shifts.
+/// Root-mean-square normalised gap over a set of shifts; *twist (if given) receives the
+/// root-mean-square twist-rate gap.
 static double gap_over(const dct_model *model, dct_measured *const *shifts, size_t n, const dct_effects *fx,
-                       const dct_diag_def *def)
+                       const dct_diag_def *def, double *twist)
 {
-    double sum = 0.0;
+    double sum = 0.0, sum_tw = 0.0;
+    if (twist) *twist = 1e6;
     for (size_t i = 0; i < n; ++i) {
         dct_diag_stats st;
         char err[256];
@@ -397,7 +423,9 @@ static double gap_over(const dct_model *model, dct_measured *const *shifts, size
             return 1e6; // a failed replay is as bad as it gets
         }
         sum += st.normalised_gap * st.normalised_gap;
+        sum_tw += st.twist_gap * st.twist_gap;
     }
+    if (twist) *twist = sqrt(sum_tw / (double)n);
     return sqrt(sum / (double)n);
 }
 
@@ -408,7 +436,7 @@ static double fit_objective(unsigned n, const double *u, double *grad, void *dat
     fit_job *j = data;
     dct_effects fx;
     params_to_effects(j->effect, u, &fx);
-    double g = gap_over(j->model, j->train, j->train_count, &fx, j->def);
+    double g = gap_over(j->model, j->train, j->train_count, &fx, j->def, NULL);
     ++j->evals;
     if (g < j->best_gap) {
         j->best_gap = g;
@@ -422,7 +450,7 @@ static void run_fit(fit_job *j)
     j->best_gap = INFINITY;
     j->evals = 0;
     if (!j->effect) {
-        j->best_gap = gap_over(j->model, j->train, j->train_count, NULL, j->def);
+        j->best_gap = gap_over(j->model, j->train, j->train_count, NULL, j->def, NULL);
         return;
     }
     unsigned k = j->effect->param_count;
@@ -561,7 +589,8 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
     for (unsigned i = 0; i < started; ++i) pthread_join(th[i], NULL);
 
     // Score on the held-out shifts.
-    double gap_none = gap_over(model, held_set, held, NULL, def);
+    double twist_none;
+    double gap_none = gap_over(model, held_set, held, NULL, def, &twist_none);
     for (size_t k = 0; k < nj; ++k) {
         dct_diag_candidate *c = &out->candidates[k];
         const dct_effect_info *ei = jobs[k].effect;
@@ -571,7 +600,8 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
         params_to_effects(ei, jobs[k].params, &fx);
         for (unsigned p = 0; p < c->param_count; ++p) c->params[p] = dct_effect_get(ei, p, &fx);
         c->train_gap = jobs[k].best_gap;
-        c->heldout_gap = ei ? gap_over(model, held_set, held, &fx, def) : gap_none;
+        c->heldout_twist_gap = twist_none;
+        c->heldout_gap = ei ? gap_over(model, held_set, held, &fx, def, &c->heldout_twist_gap) : gap_none;
         c->score = c->heldout_gap / fmax(gap_none, 1e-9) + def->complexity_penalty * c->param_count;
         c->class_id = (int)k;
     }
@@ -624,6 +654,8 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
     out->gap_before = gap_none;
     out->gap_after = best->heldout_gap;
     out->shrink_fraction = gap_none > 0 ? 1.0 - best->heldout_gap / gap_none : 0.0;
+    out->twist_gap_before = twist_none;
+    out->twist_gap_after = best->heldout_twist_gap;
     double margin = 1.0;
     for (size_t k = 1; k < nj; ++k) {
         if (out->candidates[k].class_id != best->class_id) {
@@ -631,10 +663,14 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
             break;
         }
     }
-    if (gap_none < def->none_gap) {
+    // None: both the overall gap and the damper twist-rate gap are what noise and the plant
+    // tolerance give (the twist catches a gap the overall RMS hides under the tolerance).
+    double none_ratio = fmax(gap_none / def->none_gap, twist_none / def->none_twist_gap);
+    if (none_ratio < 1.0) {
         snprintf(out->effect, sizeof out->effect, "none");
-        out->confidence = fmin(1.0, fmax(0.0, 1.0 - gap_none / def->none_gap) + 0.5);
+        out->confidence = fmin(1.0, fmax(0.0, 1.0 - none_ratio) + 0.5);
         out->gap_after = gap_none;
+        out->twist_gap_after = twist_none;
         out->shrink_fraction = 0.0;
     } else if (strcmp(best->name, "none") == 0 || out->shrink_fraction < def->min_shrink) {
         snprintf(out->effect, sizeof out->effect, "unknown");
@@ -720,10 +756,12 @@ dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, s
         fprintf(f.fp, "%s\"%s\": %.6g", p ? ", " : "", ei->params[p].key, r->params[p]);
     }
     fprintf(f.fp, "},\n  \"gap_before\": %.6g,\n  \"gap_after\": %.6g,\n  \"shrink_fraction\": %.6g,\n"
+                  "  \"twist_gap_before\": %.6g,\n  \"twist_gap_after\": %.6g,\n"
                   "  \"shift_time_error_before_s\": %.6g,\n  \"shift_time_error_after_s\": %.6g,\n"
                   "  \"shifts\": %zu,\n  \"training_shifts\": %zu,\n  \"heldout_shifts\": %zu,\n  \"holdout\": %s,\n"
                   "  \"ranking\": [",
-            r->gap_before, r->gap_after, r->shrink_fraction, r->shift_time_error_before_s, r->shift_time_error_after_s,
+            r->gap_before, r->gap_after, r->shrink_fraction, r->twist_gap_before, r->twist_gap_after,
+            r->shift_time_error_before_s, r->shift_time_error_after_s,
             r->shift_count, r->train_count, r->heldout_count, r->holdout ? "true" : "false");
     for (size_t k = 0; k < r->candidate_count; ++k) {
         const dct_diag_candidate *c = &r->candidates[k];
@@ -788,6 +826,9 @@ dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, s
     fprintf(f.fp, "- where: phase **%s**, channel **%s**\n", r->where_phase, r->where_channel);
     fprintf(f.fp, "- normalised gap (held-out, RMS residual / sensor noise): before %.2f, after %.2f, shrink %.0f %%\n",
             r->gap_before, r->gap_after, 100.0 * r->shrink_fraction);
+    fprintf(f.fp, "- damper twist-rate gap (held-out, engine - drum speed residual / its noise): before %.2f, after %.2f "
+                  "(none below %.1f)\n",
+            r->twist_gap_before, r->twist_gap_after, def->none_twist_gap);
     fprintf(f.fp, "- shift-time error (held-out mean |error|): before %.1f ms, after %.1f ms\n",
             1e3 * r->shift_time_error_before_s, 1e3 * r->shift_time_error_after_s);
     if (ei) {

@@ -1,8 +1,10 @@
 // SPDX-License-Identifier: MIT
 /// The gap diagnosis on synthetic shifts whose truth it is not told: the paper's own
 /// situation (a hydraulic lag the nominal model lacks) is found, its shift-time error
-/// shrinks; a car with no effect is called "none"; a small blind check (8 cases) scores
-/// above stated bounds; bad measured files fail with a clear message.
+/// shrinks; a car with no effect is called "none"; a two-stage damper (outside the library)
+/// whose overall gap hides under the plant tolerance is called "unknown" through its twist
+/// rate; a small blind check (8 cases) scores above stated bounds; bad measured files fail
+/// with a clear message.
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -69,12 +71,25 @@ int main(void)
     dct_measured *clean[3] = {0};
     make_shifts("clean", NULL, clean, 3);
     CHECK(dct_diagnose(f.model, clean, 3, &def, rep, err, sizeof err) == DCT_OK);
-    printf("none: verdict %s, gap %.1f\n", rep->effect, rep->gap_before);
+    printf("none: verdict %s, gap %.1f, twist gap %.1f\n", rep->effect, rep->gap_before, rep->twist_gap_before);
     CHECK(strcmp(rep->effect, "none") == 0);
+    CHECK(rep->twist_gap_before < def.none_twist_gap);
     // One shift only: answered, and flagged as without hold-out.
     CHECK(dct_diagnose(f.model, clean, 1, &def, rep, err, sizeof err) == DCT_OK);
     CHECK(!rep->holdout);
     for (int i = 0; i < 3; ++i) dct_measured_free(clean[i]);
+
+    // 2b. A weak two-stage damper the library lacks: its overall gap stays at the plant tolerance's
+    // (measured 12.7, below none_gap), its damper twist rate does not (6.4), and no candidate
+    // explains it. Without the twist test this car would be called none.
+    dct_measured *damper[3] = {0};
+    make_shifts("damper", "damper_two_stage:knee_rad=0.11,stiffness_ratio=1.8", damper, 3);
+    CHECK(dct_diagnose(f.model, damper, 3, &def, rep, err, sizeof err) == DCT_OK);
+    printf("damper: verdict %s, gap %.1f -> %.1f, twist gap %.1f -> %.1f\n", rep->effect, rep->gap_before,
+           rep->gap_after, rep->twist_gap_before, rep->twist_gap_after);
+    CHECK(strcmp(rep->effect, "unknown") == 0);
+    CHECK(rep->twist_gap_before >= def.none_twist_gap);
+    for (int i = 0; i < 3; ++i) dct_measured_free(damper[i]);
 
     // 3. A small blind check.
     dct_blind_def bd = dct_blind_def_default();

@@ -18,12 +18,15 @@ typedef struct dct_blind_case {
     char same_class[256];
     char note[256];          ///< why a case could not be run
     double confidence, gap_before, gap_after, shrink;
-    bool done, correct, top2, separable;
+    double twist_before, twist_after;  ///< held-out damper twist-rate gaps
+    bool done, correct, top2;
+    bool separable;          ///< the diagnosis's none test does not explain the gap (overall or twist)
 } dct_blind_case;
 
 typedef struct dct_blind_summary {
     size_t case_count;
-    double none_gap;         ///< the diagnosis's none threshold the cases were judged with
+    double none_gap;         ///< the diagnosis's none thresholds the cases were judged with
+    double none_twist_gap;
     dct_blind_case cases[DCT_BLIND_MAX_CASES];
 } dct_blind_summary;
 
@@ -49,11 +52,11 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
 
 typedef struct dct_blind_scores {
     unsigned failed;
-    unsigned separable, top1_separable, top2_separable; ///< single in-library effects with a gap above none_gap
+    unsigned separable, top1_separable, top2_separable; ///< single in-library effects the none test does not explain
     unsigned library, top1_library;                     ///< every single in-library effect
     unsigned none_cases, false_alarms;
     unsigned outside_cases, outside_unknown;
-    unsigned outside_detectable, outside_detectable_unknown; ///< those with a gap above none_gap
+    unsigned outside_detectable, outside_detectable_unknown; ///< those the none test does not explain
     unsigned two_cases, two_correct;
     double median_shrink;                                 ///< held-out shrink of separable effect cases
     unsigned conf_count[3], conf_correct[3];              ///< confidence bins [0,0.5), [0.5,0.8), [0.8,1]

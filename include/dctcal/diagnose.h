@@ -29,6 +29,7 @@ typedef struct dct_diag_def {
     unsigned fit_evaluations;     ///< NLopt budget per candidate fit (default 24)
     double complexity_penalty;    ///< added to the normalised held-out score per fitted parameter (default 0.02)
     double none_gap;              ///< a normalised gap below this is explained by noise and plant tolerance: "none"
+    double none_twist_gap;        ///< ... and so is a damper twist-rate gap below this (both must hold for "none")
     double min_shrink;            ///< the best candidate must shrink the held-out gap by this fraction, else "unknown"
     double same_class_cosine;     ///< two candidates whose gap signatures align this well are one class
     unsigned threads;             ///< candidates fitted in parallel (default 2)
@@ -46,6 +47,7 @@ typedef struct dct_diag_stats {
     double shift_time_error_s;                               ///< sim - measured shift time
     double noise[DCT_DIAG_CHANNELS];                         ///< noise estimate of each measured channel
     double normalised_gap;                                   ///< sqrt(mean over channels/phases of (rms/noise)^2)
+    double twist_gap;                                        ///< RMS residual of engine - drum speed from the command on / its noise
     bool flagged[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS];        ///< above what noise alone gives
 } dct_diag_stats;
 
@@ -55,6 +57,7 @@ typedef struct dct_diag_candidate {
     unsigned param_count;
     double params[DCT_EFFECT_MAX_PARAMS];
     double train_gap, heldout_gap;///< normalised gaps (lower is better)
+    double heldout_twist_gap;     ///< held-out damper twist-rate gap
     double score;                 ///< heldout_gap + complexity_penalty * param_count
     int class_id;                 ///< candidates with the same id cannot be told apart
     double signature_cosine;      ///< with the best candidate's signature
@@ -71,6 +74,7 @@ typedef struct dct_diag_report {
     double params[DCT_EFFECT_MAX_PARAMS];
     unsigned param_count;
     double gap_before, gap_after, shrink_fraction; ///< held-out normalised gaps
+    double twist_gap_before, twist_gap_after;      ///< held-out damper twist-rate gaps
     double shift_time_error_before_s, shift_time_error_after_s; ///< held-out mean |error|
     dct_diag_stats before, after; ///< of the first held-out shift
     dct_diag_candidate candidates[DCT_DIAG_MAX_CANDIDATES];

@@ -16,6 +16,14 @@
 
 #define DCT_EFFECT_MAX_PARAMS 3
 
+/// Which end of a parameter's range makes its effect strong (the blind check draws its cases
+/// in the strong half of every range, docs/diagnose.md).
+typedef enum dct_effect_strength {
+    DCT_STRONG_HIGH,      ///< larger is stronger (a longer lag, a larger drag torque)
+    DCT_STRONG_LOW,       ///< smaller is stronger (an earlier damper knee, a smaller heat capacity)
+    DCT_STRONG_MAGNITUDE, ///< a signed range: the farther from 0 the stronger, either sign
+} dct_effect_strength;
+
 /// One parameter of an effect.
 typedef struct dct_effect_param {
     const char *key;      ///< e.g. "tau_s"
@@ -23,6 +31,7 @@ typedef struct dct_effect_param {
     double min, max;      ///< documented range (also the fitting bounds)
     double typical;       ///< a representative value (reference magnitudes)
     size_t offset;        ///< offsetof(dct_effects, field)
+    dct_effect_strength strong; ///< the end of the range where the effect is strong
 } dct_effect_param;
 
 /// One effect of the library.

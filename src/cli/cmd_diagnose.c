@@ -104,7 +104,7 @@ int cmd_diagnose(int argc, char **argv)
 #include "dctcal/fsutil.h"
 
 static const char *const blind_known[] = {"cases", "seed", "out", "shifts", "perturb", "noise-rpm", "fit-evaluations",
-                                          "quiet", "help", NULL};
+                                          "threads", "quiet", "help", NULL};
 static const char *const blind_flags[] = {"quiet", "help", NULL};
 
 static void blind_usage(FILE *out)
@@ -118,15 +118,16 @@ static void blind_usage(FILE *out)
             "scores it. Writes DIR/blindtest.md and DIR/blindtest.csv (the synthetic shifts in DIR/cases/).\n"
             "\n"
             "options: --cases N (default 30), --seed K (default 1), --shifts N per case (default 3),\n"
-            "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 24)\n");
+            "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 24),\n"
+            "         --threads N candidate fits in parallel (default 2)\n");
 }
 
 static void blind_progress(void *user, unsigned done, unsigned total, const dct_blind_case *c)
 {
     if (*(const bool *)user) return;
-    fprintf(stderr, "case %u/%u: truth %-36s verdict %-20s %s (gap %.1f -> %.1f)%s%s\n", done, total, c->truth,
-            c->done ? c->verdict : "-", c->done ? (c->correct ? "correct" : "wrong") : "not run", c->gap_before,
-            c->gap_after, c->note[0] ? " " : "", c->note);
+    fprintf(stderr, "case %u/%u: truth %-36s verdict %-20s %s (gap %.1f -> %.1f, twist %.1f -> %.1f)%s%s\n", done,
+            total, c->truth, c->done ? c->verdict : "-", c->done ? (c->correct ? "correct" : "wrong") : "not run",
+            c->gap_before, c->gap_after, c->twist_before, c->twist_after, c->note[0] ? " " : "", c->note);
 }
 
 static double ratio(unsigned a, unsigned b)
@@ -150,12 +151,14 @@ int cmd_blindtest(int argc, char **argv)
     }
     dct_blind_def def = dct_blind_def_default();
     double cases = def.cases, seed = 1, shifts = def.shifts_per_case, fe = def.diag.fit_evaluations;
+    double threads = def.diag.threads;
     if (!cli_double(&a, "cases", &cases) || !cli_double(&a, "seed", &seed) || !cli_double(&a, "shifts", &shifts) ||
         !cli_double(&a, "perturb", &def.perturb_fraction) || !cli_double(&a, "noise-rpm", &def.noise_rpm) ||
-        !cli_double(&a, "fit-evaluations", &fe) || cases < 1 || cases > DCT_BLIND_MAX_CASES || seed < 0 ||
+        !cli_double(&a, "fit-evaluations", &fe) || !cli_double(&a, "threads", &threads) || threads < 1 || threads > 8 ||
+        cases < 1 || cases > DCT_BLIND_MAX_CASES || seed < 0 ||
         shifts < 1 || shifts > 8 || fe < 5 || def.perturb_fraction < 0 || def.perturb_fraction > 0.3 || def.noise_rpm < 0) {
         fprintf(stderr, "dctcal blindtest: expected 1 <= --cases <= %d, --seed >= 0, 1 <= --shifts <= 8, "
-                        "--fit-evaluations >= 5, 0 <= --perturb <= 0.3, --noise-rpm >= 0\n",
+                        "--fit-evaluations >= 5, 0 <= --perturb <= 0.3, --noise-rpm >= 0, 1 <= --threads <= 8\n",
                 DCT_BLIND_MAX_CASES);
         return DCT_EXIT_USAGE;
     }
@@ -163,6 +166,7 @@ int cmd_blindtest(int argc, char **argv)
     def.seed = (uint64_t)seed;
     def.shifts_per_case = (unsigned)shifts;
     def.diag.fit_evaluations = (unsigned)fe;
+    def.diag.threads = (unsigned)threads;
     bool quiet = cli_flag(&a, "quiet");
     def.progress = blind_progress;
     def.progress_user = &quiet;
@@ -185,7 +189,7 @@ int cmd_blindtest(int argc, char **argv)
     dct_atomic_file f;
     int rc = DCT_EXIT_OK;
     if (dct_atomic_open(&f, dct_path_join(path, sizeof path, out, "blindtest.csv")) == DCT_OK) {
-        fprintf(f.fp, "case,truth,truth_class,injected,verdict,same_class,correct,top2,separable,confidence,gap_before,gap_after,shrink,note\n");
+        fprintf(f.fp, "case,truth,truth_class,injected,verdict,same_class,correct,top2,separable,confidence,gap_before,gap_after,shrink,twist_before,twist_after,note\n");
         for (size_t k = 0; k < sum->case_count; ++k) {
             const dct_blind_case *c = &sum->cases[k];
             char spec[256], sc2[256];
@@ -193,20 +197,20 @@ int cmd_blindtest(int argc, char **argv)
             snprintf(sc2, sizeof sc2, "%s", c->same_class);
             for (char *p = spec; *p; ++p) if (*p == ',') *p = ';';
             for (char *p = sc2; *p; ++p) if (*p == ',') *p = ';';
-            fprintf(f.fp, "%zu,%s,%s,%s,%s,%s,%d,%d,%d,%.4f,%.4f,%.4f,%.4f,%s\n", k, c->truth, c->truth_class, spec,
-                    c->verdict, sc2, c->correct, c->top2, c->separable, c->confidence, c->gap_before, c->gap_after,
-                    c->shrink, c->note);
+            fprintf(f.fp, "%zu,%s,%s,%s,%s,%s,%d,%d,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%s\n", k, c->truth, c->truth_class,
+                    spec, c->verdict, sc2, c->correct, c->top2, c->separable, c->confidence, c->gap_before, c->gap_after,
+                    c->shrink, c->twist_before, c->twist_after, c->note);
         }
         if (dct_atomic_commit(&f) != DCT_OK) rc = DCT_EXIT_FAILURE;
     } else {
         rc = DCT_EXIT_FAILURE;
     }
     if (rc == DCT_EXIT_OK && dct_atomic_open(&f, dct_path_join(path, sizeof path, out, "blindtest.md")) == DCT_OK) {
-        fprintf(f.fp, "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --out %s` "
+        fprintf(f.fp, "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --threads %u --out %s` "
                       "(%u shifts per case at rise rates 12-32 bar/s, the last third held out; plant perturbed by ±%.0f %% "
                       "in every inertia and shaft stiffness; %.1f rpm speed noise; synthetic data from the fast-fidelity "
                       "plant, diagnosis with the fast model; %u evaluations per candidate fit).\n\n",
-                a.positional[0], def.cases, (unsigned long long)def.seed, out, def.shifts_per_case,
+                a.positional[0], def.cases, (unsigned long long)def.seed, def.diag.threads, out, def.shifts_per_case,
                 100.0 * def.perturb_fraction, def.noise_rpm, def.diag.fit_evaluations);
         fprintf(f.fp, "| score | value | target |\n|---|---|---|\n");
         fprintf(f.fp, "| top-1, separable single effects (%u cases) | %.2f | >= 0.85 |\n", sc.separable, ratio(sc.top1_separable, sc.separable));
@@ -214,15 +218,16 @@ int cmd_blindtest(int argc, char **argv)
         fprintf(f.fp, "| top-1, every single library effect (%u cases) | %.2f | |\n", sc.library, ratio(sc.top1_library, sc.library));
         fprintf(f.fp, "| false alarms on none (%u cases) | %.2f | <= 0.10 |\n", sc.none_cases, ratio(sc.false_alarms, sc.none_cases));
         fprintf(f.fp, "| outside-library effect called unknown (%u cases) | %.2f | >= 0.70 |\n", sc.outside_cases, ratio(sc.outside_unknown, sc.outside_cases));
-        fprintf(f.fp, "| outside-library effect called unknown, where it left a gap above the none threshold (%u cases) | %.2f | |\n",
+        fprintf(f.fp, "| outside-library effect called unknown, where the none test did not explain its gap (%u cases) | %.2f | |\n",
                 sc.outside_detectable, ratio(sc.outside_detectable_unknown, sc.outside_detectable));
         fprintf(f.fp, "| two-effect cases, one of the two named (%u cases) | %.2f | |\n", sc.two_cases, ratio(sc.two_correct, sc.two_cases));
         fprintf(f.fp, "| median held-out shrink, separable effect cases | %.2f | >= 0.7 |\n", sc.median_shrink);
         fprintf(f.fp, "| cases that could not be run | %u | |\n\n", sc.failed);
         fprintf(f.fp, "\"Separable\": the injected effect left a held-out gap above the none threshold (%.0f, the level a "
-                      "perturbed plant with no effect reaches); smaller effects are indistinguishable from the plant "
-                      "tolerance with these channels and are expected to be called none.\n\n",
-                def.diag.none_gap);
+                      "perturbed plant with no effect reaches) or a damper twist-rate gap above its none threshold "
+                      "(%.1f); smaller effects are indistinguishable from the plant tolerance with these channels and "
+                      "are expected to be called none.\n\n",
+                def.diag.none_gap, def.diag.none_twist_gap);
         fprintf(f.fp, "## Confidence calibration\n\n| confidence bin | cases | mean confidence | fraction correct |\n|---|---|---|---|\n");
         static const char *bins[3] = {"[0, 0.5)", "[0.5, 0.8)", "[0.8, 1]"};
         for (int b = 0; b < 3; ++b) {
@@ -259,11 +264,13 @@ int cmd_blindtest(int argc, char **argv)
             }
             fprintf(f.fp, "\n");
         }
-        fprintf(f.fp, "\n## Cases\n\n| # | injected | verdict | same class | correct | confidence | gap before | gap after | shrink |\n|---|---|---|---|---|---|---|---|---|\n");
+        fprintf(f.fp, "\n## Cases\n\n| # | injected | verdict | same class | correct | confidence | gap before | gap after | "
+                      "shrink | twist gap before | twist gap after |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
         for (size_t k = 0; k < sum->case_count; ++k) {
             const dct_blind_case *c = &sum->cases[k];
-            fprintf(f.fp, "| %zu | %s | %s | %s | %s | %.2f | %.1f | %.1f | %.2f |\n", k, c->spec, c->done ? c->verdict : c->note,
-                    c->same_class, c->correct ? "yes" : "no", c->confidence, c->gap_before, c->gap_after, c->shrink);
+            fprintf(f.fp, "| %zu | %s | %s | %s | %s | %.2f | %.1f | %.1f | %.2f | %.1f | %.1f |\n", k, c->spec,
+                    c->done ? c->verdict : c->note, c->same_class, c->correct ? "yes" : "no", c->confidence, c->gap_before,
+                    c->gap_after, c->shrink, c->twist_before, c->twist_after);
         }
         if (dct_atomic_commit(&f) != DCT_OK) rc = DCT_EXIT_FAILURE;
     } else {
