@@ -238,7 +238,7 @@ static int start_points(dct_search_ctx *ctx, double u[9][DCT_SEARCH_DIM])
         for (int j = 0; j < 3; ++j) {
             double v[DCT_SEARCH_DIM] = {f[i], f[j]};
             if (!dct_search_ctx_request_u(ctx, v, &e[n]))
-                return n; // stopped: the points so far, unsorted
+                return n; // stopped: the points evaluated so far, ranked
             // Insertion by rank keeps the grid order among equals (deterministic).
             int k = n;
             while (k > 0 && dct_search_better_smooth(ctx->problem, &e[n], &e[k - 1]))

@@ -110,7 +110,7 @@ static const char *const blind_flags[] = {"quiet", "help", NULL};
 static void blind_usage(FILE *out)
 {
     fprintf(out,
-            "usage: dctcal blindtest PROBLEM.yaml [--cases N] [--seed K] --out DIR\n"
+            "usage: dctcal blindtest PROBLEM.yaml [--cases N] [--seed K] [--threads N] --out DIR\n"
             "\n"
             "For each case draws an effect class (every library effect, none, two effects at once, and\n"
             "an effect kept outside the candidate library), synthesises training and held-out shifts at\n"
