@@ -20,7 +20,8 @@ if [ "${3:-}" = "--life7" ]; then
 fi
 rounds=${ROUNDS:-2}
 # CPU time the hypervisor gave to other guests (steal), in seconds, from /proc/stat.
-steal_s() { awk '/^cpu / { print $9 / 100 }' /proc/stat; }
+hz=$(getconf CLK_TCK)
+steal_s() { awk -v hz="$hz" '/^cpu / { print $9 / hz }' /proc/stat; }
 declare -A best
 for round in $(seq 1 "$rounds"); do
   for t in 1 2; do

@@ -28,6 +28,10 @@ void dct_calib_cost_terms(const dct_problem *p, const dct_eval *e, double terms[
     terms[3] = c->weights.shift_time * e->shift_time_s / c->reference.shift_time_s;
 }
 
+/// The point reaches the simulation only as its friction parameters (stage or life_km,
+/// resolved by the simulator's setup_friction): the batch relies on this to let points with
+/// identical friction share one search. A new point-dependent input must join that test
+/// (same_friction below).
 dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eval *out)
 {
     const dct_calib_objective *obj = ctx;
@@ -130,6 +134,35 @@ dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_se
     if (strncmp(m, "grid", 4) == 0) {
         out->stop.max_evals = out->grid_n * out->grid_m > out->stop.max_evals ? out->grid_n * out->grid_m + 9
                                                                                : out->stop.max_evals;
+    }
+    return DCT_OK;
+}
+
+dct_status dct_calib_apply_settings(dct_search_def *def, const char *const *settings, size_t count, char *msg,
+                                    size_t msg_size)
+{
+    for (size_t i = 0; i < count; ++i) {
+        const char *eq = strchr(settings[i], '=');
+        char name[64];
+        for (const char *c = settings[i]; *c; ++c) {
+            if (*c == '"' || *c == '\\' || (unsigned char)*c < 0x20) {
+                snprintf(msg, msg_size, "search setting '%.100s': quotes, backslashes and control characters are not allowed",
+                         settings[i]);
+                return DCT_ERR_VALUE;
+            }
+        }
+        if (!eq || eq == settings[i] || (size_t)(eq - settings[i]) >= sizeof name) {
+            snprintf(msg, msg_size, "search setting '%.100s': expected NAME=VALUE", settings[i]);
+            return DCT_ERR_VALUE;
+        }
+        memcpy(name, settings[i], (size_t)(eq - settings[i]));
+        name[eq - settings[i]] = '\0';
+        char why[256];
+        dct_status st = dct_search_def_set(def, name, eq + 1, why, sizeof why);
+        if (st != DCT_OK) {
+            snprintf(msg, msg_size, "%s", why);
+            return st;
+        }
     }
     return DCT_OK;
 }
@@ -240,6 +273,9 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
     sp.interrupt = b->interrupt;
     dct_search_def def;
     t->status = dct_calib_search_def(p, t->method ? t->method : b->method, &def, t->message, sizeof t->message);
+    if (t->status == DCT_OK) {
+        t->status = dct_calib_apply_settings(&def, b->settings, b->setting_count, t->message, sizeof t->message);
+    }
     dct_search_cache *cache = NULL;
     if (t->status == DCT_OK) {
         cache = dct_search_cache_create(1024);
@@ -278,7 +314,9 @@ static void share_result(batch_shared *sh, size_t k)
             continue;
         }
         t->status = src->status;
-        snprintf(t->message, sizeof t->message, "%s", src->message);
+        if (src->status != DCT_OK) {
+            snprintf(t->message, sizeof t->message, "%.150s (search shared with %.60s)", src->message, src->point.label);
+        }
         if (dct_search_result_copy(&t->search, &src->search) != DCT_OK && t->status == DCT_OK) {
             t->status = DCT_ERR_NOMEM;
             snprintf(t->message, sizeof t->message, "out of memory copying the result of %s", src->point.label);
@@ -331,7 +369,7 @@ static void report_progress(batch_shared *sh, double t0)
     pr.task_count = sh->task_count;
     pr.evaluations = sh->evaluations;
     pthread_mutex_unlock(&sh->lock);
-    pr.expected_evaluations = sh->task_count * (b->model->problem->calibration.max_evaluations + 1u);
+    pr.expected_evaluations = sh->run_count * (b->model->problem->calibration.max_evaluations + 1u); // shared ones cost nothing
     pr.elapsed_s = now_s() - t0;
     // Finished tasks are reported in index order, so logs read the same whatever the threads.
     for (;;) {

@@ -744,7 +744,7 @@ static bool is_digit(char c)
     return c >= '0' && c <= '9';
 }
 
-/// Decimal number syntax of YAML 1.2's core schema, without the special values.
+/// YAML's and C's spellings of the non-finite values, with an optional sign.
 static bool names_non_finite(const char *s, size_t len)
 {
     if (len > 0 && (s[0] == '+' || s[0] == '-')) {
@@ -1328,10 +1328,10 @@ static void default_range(dct_control_range *r, const key_map *km, const char *p
     }
 }
 
-/// Life axis of the calibration tables when the file gives none: every 50 000 km up
-/// to 300 000 km, the end of the last friction stage of the reference problem.
-// Every 25 000 km: the friction changes between the first and last stage midpoints, so the
-// table resolves that range (points on the end plateaus share one search, docs/calibration.md).
+/// Life axis of the calibration tables when the file gives none: every 25 000 km up to
+/// 300 000 km, the end of the last friction stage of the reference problem. The friction
+/// changes between the first and last stage midpoints, so the table resolves that range
+/// (points on the end plateaus share one search, docs/calibration.md).
 static const double default_life_points_km[] = {0.0,      25000.0,  50000.0,  75000.0,  100000.0, 125000.0, 150000.0,
                                                 175000.0, 200000.0, 225000.0, 250000.0, 275000.0, 300000.0};
 

@@ -32,13 +32,13 @@ static const dct_search_param ipopt_params[] = {
     {"ipopt_grid_start", DCT_SEARCH_PARAM_BOOL, DCT_SEARCH_OFF(ipopt_grid_start), 0, 1, "",
      "start from the best of a 3x3 grid (else the centre)"},
     {"ipopt_tol", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_tol), 1e-14, 1, "", "Ipopt tol"},
-    {"ipopt_start_margin", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_start_margin), 0, 0.49, "",
+    {"ipopt_start_margin", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_start_margin), 0.01, 0.49, "",
      "start grid at margin, 1/2, 1 - margin of each range"},
     {"ipopt_mu_init", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_mu_init), 1e-9, 1, "",
      "Ipopt mu_init (monotone barrier)"},
     {"ipopt_first_step", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_first_step), 1e-3, 1, "",
      "longest first quasi-Newton step, normalised (sets limited_memory_init_val)"},
-    {"ipopt_starts", DCT_SEARCH_PARAM_UINT, DCT_SEARCH_OFF(ipopt_starts), 1, 9, "",
+    {"ipopt_starts", DCT_SEARCH_PARAM_UINT, DCT_SEARCH_OFF(ipopt_starts), 1, 4, "",
      "Ipopt solves from the best grid points (multi-start)"},
     {"ipopt_acceptable_tol", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(ipopt_acceptable_tol), 1e-14, 1, "",
      "Ipopt acceptable_tol (with 2 settled iterations)"},
@@ -167,7 +167,21 @@ static Bool intermediate(Index alg_mod, Index iter, Number obj, Number inf_pr, N
     dct_search_ctx *ctx = job->ctx;
     if (ctx->stopped)
         return FALSE;
-    return dct_search_now_s() - ctx->t0_s < ctx->def->stop.max_wall_s ? TRUE : FALSE;
+    if (dct_search_now_s() - ctx->t0_s >= ctx->def->stop.max_wall_s) {
+        dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_WALL_TIME); // and no further start
+        return FALSE;
+    }
+    return TRUE;
+}
+
+/// Statuses that say the problem or Ipopt itself is broken: another start would fail the
+/// same way. (Invalid_Number_Detected is not one: it is what a failed gradient stencil
+/// gives, and another start may not meet that point.)
+static bool setup_failure(enum ApplicationReturnStatus s)
+{
+    return s == Invalid_Option || s == Invalid_Problem_Definition || s == Not_Enough_Degrees_Of_Freedom ||
+           s == Insufficient_Memory || s == Unrecoverable_Exception || s == NonIpopt_Exception_Thrown ||
+           s == Internal_Error;
 }
 
 static const char *ipopt_status_name(enum ApplicationReturnStatus s)
@@ -254,10 +268,17 @@ static int start_points(dct_search_ctx *ctx, double u[9][DCT_SEARCH_DIM])
     return n;
 }
 
+typedef enum start_outcome {
+    START_SOLVED,         ///< Ipopt ran; its status says how it ended
+    START_STOPPED,        ///< the run stopped (budget, wall time) before Ipopt started
+    START_STENCIL_FAILED, ///< a simulation of the start's stencil failed: skip this start
+    START_NOMEM,          ///< CreateIpoptProblem failed
+} start_outcome;
+
 /// One Ipopt solve from u0, ending when Ipopt converges (to the acceptable level: the
-/// surrogate is only smooth to ~1e-4) or the run stops.
-/// u0 is overwritten with the solution.
-static enum ApplicationReturnStatus solve_from(ipopt_job *job, double u0[DCT_SEARCH_DIM])
+/// surrogate is only smooth to ~1e-4) or the run stops. u0 is overwritten with the
+/// solution; *status is Ipopt's when START_SOLVED.
+static start_outcome solve_from(ipopt_job *job, double u0[DCT_SEARCH_DIM], enum ApplicationReturnStatus *status)
 {
     dct_search_ctx *ctx = job->ctx;
     const dct_search_def *d = ctx->def;
@@ -265,19 +286,16 @@ static enum ApplicationReturnStatus solve_from(ipopt_job *job, double u0[DCT_SEA
     Number gl[DCT_SEARCH_CONSTRAINTS] = {-1e20, -1e20}, gu[DCT_SEARCH_CONSTRAINTS] = {0.0, 0.0};
     Number x[DCT_SEARCH_DIM] = {u0[0], u0[1]};
     Number gv[DCT_SEARCH_CONSTRAINTS], obj = NAN;
-    enum ApplicationReturnStatus s = Invalid_Option;
     // L-BFGS starts from B0 = b I, so the first step is -grad / b. Ipopt's b = 1 sends a
     // gradient of a few units per range far across the box, past the basin the start
     // point was chosen for; b = |grad|_inf / first_step bounds that step instead. The
     // stencil is the one Ipopt asks for next (memo), so this costs no simulation.
-    double b0 = 1.0;
     ctx->phase = DCT_SEARCH_PHASE_NLP;
-    if (stencil(job, x)) {
-        double gmax = fmax(fabs(job->fd.df[0]), fabs(job->fd.df[1]));
-        b0 = fmax(1.0, gmax / d->ipopt_first_step);
-    } else if (ctx->stopped) {
-        return User_Requested_Stop;
+    if (!stencil(job, x)) {
+        return ctx->stopped ? START_STOPPED : START_STENCIL_FAILED;
     }
+    double gmax = fmax(fabs(job->fd.df[0]), fabs(job->fd.df[1]));
+    double b0 = fmax(1.0, gmax / d->ipopt_first_step);
 
     pthread_mutex_lock(&ipopt_lock);
     IpoptProblem p = CreateIpoptProblem(DCT_SEARCH_DIM, xl, xu, DCT_SEARCH_CONSTRAINTS, gl, gu,
@@ -285,7 +303,7 @@ static enum ApplicationReturnStatus solve_from(ipopt_job *job, double u0[DCT_SEA
                                         eval_jac_g, eval_h);
     if (!p) {
         pthread_mutex_unlock(&ipopt_lock);
-        return Insufficient_Memory;
+        return START_NOMEM;
     }
     double left_s = d->stop.max_wall_s - (dct_search_now_s() - ctx->t0_s);
     bool ok = opt_int(p, "print_level", 0) && opt_str(p, "sb", "yes") &&
@@ -295,23 +313,23 @@ static enum ApplicationReturnStatus solve_from(ipopt_job *job, double u0[DCT_SEA
               // chase integrator noise and spend the budget other starts need.
               opt_num(p, "acceptable_tol", d->ipopt_acceptable_tol) && opt_int(p, "acceptable_iter", 2) &&
               opt_num(p, "acceptable_obj_change_tol", 1e-5) &&
+              // ... but never on a point that breaks a limit by more than the strict test allows.
+              opt_num(p, "acceptable_constr_viol_tol", 1e-4) && opt_num(p, "acceptable_compl_inf_tol", 1e-4) &&
               opt_int(p, "max_iter", (int)(d->stop.max_iter < 1000000000u ? d->stop.max_iter : 1000000000u)) &&
               // CPU time is a backstop; the wall-time limit is enforced by the callbacks.
               opt_num(p, "max_cpu_time", left_s > 1e-3 ? left_s : 1e-3) &&
               // Keep iterates inside the box: the evaluator is only defined there, and a
               // relaxed bound would make the stencil see a clamped, flat function.
               opt_num(p, "bound_relax_factor", 0.0) && opt_str(p, "honor_original_bounds", "yes") &&
-              // The starts lie well inside the box: a small monotone barrier keeps the
-              // first steps in the start's basin instead of pulling them to the centre.
+              // A small monotone barrier keeps the first steps in the start's basin instead
+              // of pulling them towards the centre of the box.
               opt_str(p, "mu_strategy", "monotone") && opt_num(p, "mu_init", d->ipopt_mu_init);
     ok = ok && SetIntermediateCallback(p, intermediate) != FALSE;
-    ctx->phase = DCT_SEARCH_PHASE_NLP;
-    if (ok)
-        s = IpoptSolve(p, x, gv, &obj, NULL, NULL, NULL, job);
+    *status = ok ? IpoptSolve(p, x, gv, &obj, NULL, NULL, NULL, job) : Invalid_Option;
     FreeIpoptProblem(p);
     pthread_mutex_unlock(&ipopt_lock);
     copy_u(x, u0);
-    return s;
+    return START_SOLVED;
 }
 
 static dct_status ipopt_run(dct_search_ctx *ctx, const char *suffix)
@@ -330,22 +348,35 @@ static dct_status ipopt_run(dct_search_ctx *ctx, const char *suffix)
         n_starts = (int)d->ipopt_starts;
     // Multi-start: Ipopt is a local method and the cost surface has several basins
     // (results/compare). Each solve runs to convergence; the next start gets what the
-    // budget has left, so a good first basin costs nothing extra.
+    // budget has left (none, when the first solve used it all).
     bool have_final = false, setup_failed = false;
     for (int k = 0; k < n_starts && !ctx->stopped; ++k) {
         ipopt_job job = {.ctx = ctx};
         double u[DCT_SEARCH_DIM] = {starts[k][0], starts[k][1]};
-        enum ApplicationReturnStatus s = solve_from(&job, u);
+        enum ApplicationReturnStatus s = Invalid_Option;
+        start_outcome o = solve_from(&job, u, &s);
+        const char *pre = k == 0 ? "Ipopt " : ""; // "; "-separated, start points in normalised u
+        if (o == START_NOMEM) {
+            dct_search_status_append(r, "%sstart %d: CreateIpoptProblem failed", pre, k + 1);
+            r->stop_reason = DCT_SEARCH_STOP_ERROR;
+            if (!have_final)
+                r->final = r->best;
+            return DCT_ERR_NOMEM;
+        }
+        if (o != START_SOLVED) {
+            dct_search_status_append(r, "%sstart %d u=(%.2g,%.2g): not run (%s)", pre, k + 1, starts[k][0], starts[k][1],
+                                     o == START_STOPPED ? "stopped" : "a stencil simulation failed");
+            continue;
+        }
         if (s == Maximum_CpuTime_Exceeded)
             dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_WALL_TIME);
-        dct_search_status_append(r, "Ipopt start %d (%.3g, %.3g): %s (%d iterations)", k + 1, starts[k][0],
-                                 starts[k][1], ipopt_status_name(s), job.iterations);
-        if ((int)s <= (int)Not_Enough_Degrees_Of_Freedom && s != User_Requested_Stop && !ctx->stopped) {
-            setup_failed = true; // set-up or internal failure: another start will not help
+        dct_search_status_append(r, "%sstart %d u=(%.2g,%.2g): %s, %d it", pre, k + 1, starts[k][0], starts[k][1],
+                                 ipopt_status_name(s), job.iterations);
+        if (setup_failure(s)) {
+            setup_failed = true; // another start would fail the same way
             break;
         }
         // The solution's TRUE cost: Ipopt optimised smooth_cost; the answer is judged by cost.
-        ctx->phase = DCT_SEARCH_PHASE_NLP;
         dct_eval e;
         if (dct_search_ctx_request_u(ctx, u, &e) && (!have_final || dct_search_better(ctx->problem, &e, &r->final))) {
             r->final = e;

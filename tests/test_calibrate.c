@@ -236,8 +236,9 @@ int main(void)
     dct_problem_free(f.problem);
 
     // 5. Where the shift dynamics are smooth (early stage), the surrogate's central-difference
-    //    gradient (Ipopt's) agrees with a Richardson estimate; results/gradient_check.md has
-    //    the rough final stage, where it does not.
+    //    gradient at a fine step (1e-3; Ipopt's default step is 0.03, chosen to see across the
+    //    ripple) agrees with a Richardson estimate; results/gradient_check.md has the rough
+    //    final stage, where it does not.
     CHECK(dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) == DCT_OK);
     f.model = dct_model_create(f.problem, NULL, 0);
     dct_calib_objective smooth = {f.model, {"early", "early", NAN}, DCT_FIDELITY_FAST, 0.0};

@@ -179,6 +179,33 @@ static void diagnose_inputs_should_be_checked(void)
     CHECK(exists(dir, "report.md"));
 }
 
+/// --set NAME=VALUE reaches the search (a smaller budget is obeyed and recorded) and a bad
+/// setting is a usage error that names it, before anything runs.
+static void search_settings_should_apply_or_fail_by_name(void)
+{
+    char cmd[1024], out[4096], dir[300];
+    snprintf(dir, sizeof dir, "%s/opt", tmpdir);
+    snprintf(cmd, sizeof cmd, "%s optimize problems/sedan_dct6.yaml --stage early --method ipopt --fidelity fast "
+             "--no-verify --quiet --set max_evals=11 --set fd_step=0.01 --out %s", DCTCAL_BINARY, dir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    static char json[65536];
+    CHECK(read_file(dir, "result.json", json, sizeof json));
+    CHECK_STR_CONTAINS(json, "\"evaluations\": 11,");
+    CHECK_STR_CONTAINS(json, "\"settings\": [\"max_evals=11\", \"fd_step=0.01\"]");
+    const char *bad[][2] = {{"fd_step=2", "\"fd_step\" = \"2\": expected a number in"},
+                            {"no_such_knob=1", "\"no_such_knob\": unknown name"},
+                            {"fd_step", "'fd_step': expected NAME=VALUE"}};
+    for (int i = 0; i < 3; ++i) {
+        snprintf(cmd, sizeof cmd, "%s optimize problems/sedan_dct6.yaml --set %s --out %s/bad%d", DCTCAL_BINARY,
+                 bad[i][0], tmpdir, i);
+        CHECK(run(cmd, out, sizeof out) == 2);
+        CHECK_STR_CONTAINS(out, bad[i][1]);
+        char name[16];
+        snprintf(name, sizeof name, "bad%d", i);
+        CHECK(!exists(tmpdir, name)); // refused before the output folder is made
+    }
+}
+
 int main(void)
 {
     snprintf(tmpdir, sizeof tmpdir, "/tmp/dctcal_cli_XXXXXX");
@@ -191,6 +218,7 @@ int main(void)
     help_should_answer_everywhere();
     life_position_should_interpolate();
     diagnose_inputs_should_be_checked();
+    search_settings_should_apply_or_fail_by_name();
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf %s", tmpdir);
     if (system(cmd) != 0) {

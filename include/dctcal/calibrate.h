@@ -94,7 +94,14 @@ typedef struct dct_calib_batch {
     dct_calib_progress_fn progress; ///< may be NULL; called from the calling thread
     void *progress_user;
     volatile sig_atomic_t *interrupt; ///< may be NULL; non-zero stops every task before its next evaluation
+    const char *const *settings;    ///< "NAME=VALUE" search parameters (docs/search.md §5) for every task, borrowed
+    size_t setting_count;
 } dct_calib_batch;
+
+/// Applies "NAME=VALUE" search parameters to def, in order (dct_search_def_set). On error
+/// msg names the setting and the reason.
+dct_status dct_calib_apply_settings(dct_search_def *def, const char *const *settings, size_t count, char *msg,
+                                    size_t msg_size);
 
 /// Runs all tasks. Returns DCT_OK when every task ran, DCT_ERR_TIMEOUT when interrupted
 /// (finished evaluations are in the store), or the first task's failure status.

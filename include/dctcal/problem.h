@@ -304,7 +304,7 @@ typedef struct dct_calibration_def {
     unsigned dense_grid[2];            ///< points of the dense grid along rise rate, max pressure; each 2..201, default 25, 25
     unsigned dense_grid_count;         ///< 2
     double life_points_km[DCT_CALIBRATION_MAX_LIFE_POINTS]; ///< km; strictly increasing, first 0, last >= 300000
-    unsigned life_point_count;         ///< 7..DCT_CALIBRATION_MAX_LIFE_POINTS; default 7 (0, 50000, ..., 300000)
+    unsigned life_point_count;         ///< 7..DCT_CALIBRATION_MAX_LIFE_POINTS; default 13 (0, 25000, ..., 300000)
     char method[DCT_CALIBRATION_METHOD_MAX]; ///< "grid", "ipopt", "nlopt" or "nlopt:<NAME>" (NAME checked by search); default "nlopt"
     dct_calibration_fidelity fidelity; ///< default DCT_CALIB_FIDELITY_FAST
     unsigned max_evaluations;          ///< evaluation budget per life point, 4..100000; default 60

@@ -94,7 +94,7 @@ typedef struct dct_search_stop {
     double xtol_abs;             ///< step tolerance in normalised [0,1] units (NLopt xtol_abs). Default 1e-4
     double ftol_rel;             ///< relative cost tolerance (NLopt ftol_rel); 0 = off. Default 1e-10
     double ftol_abs;             ///< absolute cost tolerance (NLopt ftol_abs); 0 = off. Default 0
-    unsigned max_iter;           ///< Ipopt iterations. Default 200
+    unsigned max_iter;           ///< Ipopt iterations per solve (each multi-start solve). Default 200
 } dct_search_stop;
 
 /// Values of one axis of "grid:levels" (physical units, inside the bounds).
@@ -134,7 +134,7 @@ typedef struct dct_search_def {
     bool ipopt_grid_start;       ///< start from the best of a 3x3 grid (true) or the centre. Default true
     double ipopt_tol;            ///< Ipopt "tol". Default 1e-7
     double ipopt_acceptable_tol; ///< Ipopt "acceptable_tol" (2 settled iterations end a solve). Default 1e-3
-    unsigned ipopt_starts;       ///< solves from the best 3x3 grid points, 1..9. Default 2
+    unsigned ipopt_starts;       ///< solves from the best 3x3 grid points, 1..4. Default 2
     double ipopt_mu_init;        ///< initial barrier parameter (monotone strategy). Default 1e-2
     double ipopt_first_step;     ///< longest first quasi-Newton step (normalised). Default 0.1
     double ipopt_start_margin;   ///< start grid at margin, 1/2, 1 - margin (normalised). Default 0.1
@@ -268,8 +268,8 @@ typedef struct dct_search_result {
     bool feasible;               ///< `best` is feasible
     dct_eval best;               ///< best feasible point by true cost; if none is feasible, the
                                  ///< successful point of least scaled violation (feasible = false)
-    dct_eval final;              ///< the point the method itself returned (NLopt's x, Ipopt's
-                                 ///< solution with its TRUE cost; grid: = best), evaluated through the cache
+    dct_eval final;              ///< the point the method itself returned (NLopt's x, the best of
+                                 ///< Ipopt's solutions with its TRUE cost; grid: = best), evaluated through the cache
     size_t n_evals;              ///< real evaluations (objective calls) of this run
     size_t n_cache_hits;         ///< requests served by the cache
     size_t n_resumed;            ///< of those, evaluations of an interrupted run read from the store

@@ -64,7 +64,7 @@ static dct_status write_verification(const char *path, const dct_calib_task *tas
     return dct_atomic_commit(&f);
 }
 
-static const char *const calibrate_known[] = {"out", "method", "fidelity", "threads", "resume", "quiet", "store",
+static const char *const calibrate_known[] = {"out", "method", "set", "fidelity", "threads", "resume", "quiet", "store",
                                               "no-verify", "help", NULL};
 static const char *const calibrate_flags[] = {"resume", "quiet", "no-verify", "help", NULL};
 
@@ -83,6 +83,7 @@ static void calibrate_usage(FILE *out)
             "options:\n"
             "  --out DIR          output folder (default calibration)\n"
             "  --method M         grid | grid:levels | nlopt | nlopt:<ALGORITHM> | ipopt (default: problem)\n"
+            "  --set NAME=VALUE   a search parameter (docs/search.md section 5), repeatable\n"
             "  --fidelity F       search fidelity, fast|full (default: problem, fast)\n"
             "  --threads N        parallel points (default: all cores)\n"
             "  --resume           continue a batch that was stopped: nothing finished is recomputed\n"

@@ -14,7 +14,7 @@ static const char *const compare_methods[] = {"grid", "grid:levels", "nlopt", "n
                                               "ipopt"};
 enum { COMPARE_METHODS = sizeof compare_methods / sizeof compare_methods[0] };
 
-static const char *const compare_known[] = {"out", "fidelity", "threads", "quiet", "store", "resume", "stages", "help", NULL};
+static const char *const compare_known[] = {"out", "set", "fidelity", "threads", "quiet", "store", "resume", "stages", "help", NULL};
 static const char *const compare_flags[] = {"quiet", "resume", "help", NULL};
 
 static void compare_usage(FILE *out)
@@ -29,7 +29,8 @@ static void compare_usage(FILE *out)
             "until within 1 %% of it) and DIR/surface_<stage>.png (the cost surface with every\n"
             "method's evaluated points).\n"
             "\n"
-            "options: --stages LIST (default all), --fidelity fast|full, --threads N, --quiet\n");
+            "options: --stages LIST (default all), --fidelity fast|full, --threads N, --quiet,\n"
+            "         --set NAME=VALUE (a search parameter for every method, repeatable; e.g. fd_step=0.01)\n");
 }
 
 /// Real evaluations until the best feasible cost so far is within 1 % of `target`; 0 if never.
@@ -149,12 +150,17 @@ int cmd_compare(int argc, char **argv)
         bool ok = dct_atomic_open(&md, dct_path_join(md_path, sizeof md_path, out, "compare.md")) == DCT_OK;
         ok = ok && dct_atomic_open(&csv, dct_path_join(csv_path, sizeof csv_path, out, "compare.csv")) == DCT_OK;
         if (ok) {
-            fprintf(md.fp, "# Method comparison: %s\n\nMade by `dctcal compare %s --out %s` (%s fidelity, budget %u evaluations "
-                           "per search, seed %lu). Gap = (best cost - dense-grid best) / dense-grid best. "
+            char sets[1024] = "";
+            for (size_t i = 0; i < s.setting_count; ++i) {
+                size_t used = strlen(sets);
+                snprintf(sets + used, sizeof sets - used, " --set %s", s.settings[i]);
+            }
+            fprintf(md.fp, "# Method comparison: %s\n\nMade by `dctcal compare %s --fidelity %s%s --out %s` (budget %u evaluations "
+                           "per search, seed %lu, %u threads). Gap = (best cost - dense-grid best) / dense-grid best. "
                            "\"To 1 %%\" = real evaluations until the best feasible cost was within 1 %% of the dense-grid "
                            "optimum (- = never).\n",
-                    s.problem->name, a.positional[0], out, fidelity_label(s.fidelity), s.problem->calibration.max_evaluations,
-                    s.problem->calibration.seed);
+                    s.problem->name, a.positional[0], fidelity_label(s.fidelity), sets, out, s.problem->calibration.max_evaluations,
+                    s.problem->calibration.seed, s.threads);
             fprintf(csv.fp, "stage,method,rise_rate_bar_per_s,max_pressure_bar,cost,feasible,evaluations,cache_hits,"
                             "failed,wall_time_s,gap_to_dense_grid,evaluations_to_1pct,method_status\n");
             for (size_t i = 0; i < ns; ++i) {

@@ -27,7 +27,7 @@ static void json_eval(FILE *f, const char *indent, const dct_eval *e, bool more)
     fprintf(f, "%s\"status\": \"%s\"%s\n", indent, dct_status_name(e->status), more ? "," : "");
 }
 
-static const char *const optimize_known[] = {"stage", "life-km", "method", "fidelity", "out", "quiet", "store",
+static const char *const optimize_known[] = {"stage", "life-km", "method", "set", "fidelity", "out", "quiet", "store",
                                              "resume", "threads", "no-verify", "help", NULL};
 static const char *const optimize_flags[] = {"quiet", "resume", "no-verify", "help", NULL};
 
@@ -44,6 +44,7 @@ static void optimize_usage(FILE *out)
             "  --stage S          life stage (default: the first)\n"
             "  --life-km KM       a life position instead\n"
             "  --method M         grid | grid:levels | nlopt | nlopt:<ALGORITHM> | ipopt (default: problem)\n"
+            "  --set NAME=VALUE   a search parameter (docs/search.md section 5), repeatable\n"
             "  --fidelity F       fast|full (default: problem)\n"
             "  --out DIR          output folder (default out/optimize)\n"
             "  --resume           reuse the evaluations in the store\n"
@@ -86,6 +87,12 @@ int cmd_optimize(int argc, char **argv)
                           "  \"wall_time_s\": %.6g,\n  \"stop_reason\": \"%s\",\n  \"method_status\": \"%s\",\n  \"seed\": %lu",
                     r->found ? "true" : "false", r->n_evals, r->n_cache_hits, r->n_failed, r->wall_s,
                     dct_search_stop_reason_name(r->stop_reason), r->method_status, r->seed);
+            // Validated settings hold no quote or backslash (names, numbers, NLopt names).
+            fprintf(f.fp, ",\n  \"settings\": [");
+            for (size_t i = 0; i < s.setting_count; ++i) {
+                fprintf(f.fp, "%s\"%s\"", i ? ", " : "", s.settings[i]);
+            }
+            fprintf(f.fp, "]");
             if (task.have_full) {
                 fprintf(f.fp, ",\n  \"full_fidelity\": {\n");
                 json_eval(f.fp, "    ", &task.full, false);

@@ -10,7 +10,7 @@
 
 #include "search_cli.h"
 
-static const char *const sweep_known[] = {"stage", "life-km", "grid", "fidelity", "out", "quiet", "store", "resume",
+static const char *const sweep_known[] = {"stage", "life-km", "grid", "set", "fidelity", "out", "quiet", "store", "resume",
                                           "threads", "help", NULL};
 static const char *const sweep_flags[] = {"quiet", "resume", "help", NULL};
 
@@ -25,7 +25,7 @@ static void sweep_usage(FILE *out)
             "paper's Fig. 20-22. --grid levels runs the paper's 3x3 levels.\n"
             "\n"
             "options: --grid NxM (default: problem dense_grid), --fidelity fast|full, --resume,\n"
-            "         --store PATH, --quiet\n");
+            "         --store PATH, --quiet, --set NAME=VALUE (a search parameter, repeatable)\n");
 }
 
 static dct_status write_sweep_plots(const char *out, const dct_search_result *r, unsigned n, unsigned m,

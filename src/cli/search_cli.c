@@ -149,7 +149,13 @@ int search_setup_open(const cli_args *a, const char *out_dir, search_setup *s)
     s->method = cli_get(a, "method");
     s->resume = cli_flag(a, "resume");
     s->quiet = cli_flag(a, "quiet");
-    if (s->method) {
+    int n_set = cli_get_all(a, "set", s->settings, 16);
+    if (n_set > 15) {
+        fprintf(stderr, "dctcal %s: at most 15 --set options\n", a->command);
+        return DCT_EXIT_USAGE;
+    }
+    s->setting_count = (size_t)n_set;
+    {
         dct_search_def def;
         char msg[256];
         dct_search_problem sp = dct_search_problem_default();
@@ -159,8 +165,10 @@ int search_setup_open(const cli_args *a, const char *out_dir, search_setup *s)
         sp.upper[1] = s->problem->shift->max_pressure_bar.max;
         sp.objective = dct_calib_evaluate;
         if (dct_calib_search_def(s->problem, s->method, &def, msg, sizeof msg) != DCT_OK ||
+            dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) != DCT_OK ||
             dct_search_def_validate(&def, &sp, msg, sizeof msg) != DCT_OK) {
-            fprintf(stderr, "dctcal %s: --method %s: %s\n", a->command, s->method, msg);
+            fprintf(stderr, "dctcal %s: %s%s: %s\n", a->command, s->method ? "--method " : "search set-up",
+                    s->method ? s->method : "", msg);
             return DCT_EXIT_USAGE;
         }
     }
@@ -198,7 +206,7 @@ int search_run_batch(const char *command, search_setup *s, dct_calib_task *tasks
 {
     progress_state ps = {s->quiet, isatty(STDERR_FILENO) != 0, command};
     dct_calib_batch b = {s->model, s->key, s->method, s->fidelity, s->threads, s->store, s->resume, verify,
-                         on_progress, &ps, &interrupted};
+                         on_progress, &ps, &interrupted, s->settings, s->setting_count};
     char msg[512];
     dct_status st = dct_calib_run_batch(&b, tasks, n, msg, sizeof msg);
     if (st == DCT_ERR_TIMEOUT) {

@@ -20,6 +20,8 @@ typedef struct search_setup {
     const char *method;
     bool resume, quiet;
     dct_evalstore *store;
+    const char *settings[16];   ///< --set NAME=VALUE, in order
+    size_t setting_count;
 } search_setup;
 
 /// Loads the problem, reads the common options, opens the store. Returns an exit code;
