@@ -466,19 +466,18 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
             }
         }
     }
-    // Late-life points simulate judder and take longest: start them first so the two
-    // cores finish together. The order changes only the schedule, never a result.
-    double weight[256];
+    // Late-life points simulate judder and tend to take longest (results/bench_calibrate.md):
+    // start them first so the cores finish closer together. The order changes only the
+    // schedule, never a result.
+    double weight[256] = {0.0};
     for (size_t k = 0; k < task_count; ++k) {
-        if (tasks[k].same_as >= 0) {
-            continue;
-        }
-        sh.order[sh.run_count] = k;
         weight[k] = tasks[k].point.life_km;
         if (isnan(weight[k])) {
             weight[k] = stage_midpoint_km(p, tasks[k].point.stage);
         }
-        ++sh.run_count;
+        if (tasks[k].same_as < 0) {
+            sh.order[sh.run_count++] = k;
+        }
     }
     for (size_t i = 1; i < sh.run_count; ++i) {
         for (size_t j = i; j > 0 && weight[sh.order[j]] > weight[sh.order[j - 1]]; --j) {
