@@ -571,9 +571,47 @@ static void track_peak(const dct_sim *s, dct_sim_result *r, const oncoming_track
     }
 }
 
-dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, dct_sim_result *r)
+/// State of one dct_sim_run shared by its steps: the CVODE objects, the root
+/// bookkeeping and the running sums that become the result at the end.
+typedef struct sim_run {
+    dct_sim *s;
+    const dct_model *model;
+    const dct_run_options *options;
+    dct_sim_result *r;
+    double wall0;
+    SUNContext ctx;
+    N_Vector y, q;
+    SUNMatrix a_mat;
+    SUNLinearSolver ls;
+    SUNNonlinearSolver nls;
+    void *cv;
+    double *yd, *qd; ///< data of y and q
+    dct_integrator integ;
+    int dirs[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
+    int found[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
+    double t;
+    double dt_out;
+    long k_out;     ///< index of the next output grid time
+    double t_final; ///< moved by the shift command and by synchronisation
+    double q_at_command[DCT_Q_FRICTION0 + DCT_MAX_CLUTCHES];
+    oncoming_tracker tk;
+    double end_slip_sum;
+    long end_slip_n;
+    int on; ///< on-coming clutch, or -1
+} sim_run;
+
+/// Frees everything the run owns except the result.
+static void free_run(sim_run *rr)
 {
-    double wall0 = now_s();
+    free_cvode(&rr->cv, &rr->y, &rr->q, &rr->a_mat, &rr->ls, &rr->nls, &rr->ctx);
+    free_replay(rr->s);
+    free(rr->s);
+    rr->s = NULL;
+}
+
+/// Clears a (possibly reused) result; the times stay NAN until they happen.
+static void reset_result(dct_sim_result *r, const dct_run_options *options)
+{
     dct_trace_destroy(r->trace);
     free(r->events);
     free(r->episodes);
@@ -582,7 +620,12 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     r->end_slip_radps = NAN;
     r->rise_rate_bar_per_s = r->max_pressure_bar = NAN;
     r->fidelity = options->fidelity;
+}
 
+/// Allocates the simulation data and resolves friction, controller and replay.
+/// On failure nothing is left allocated.
+static dct_status create_sim(const dct_model *model, const dct_run_options *options, dct_sim_result *r, dct_sim **out)
+{
     dct_sim *s = calloc(1, sizeof *s);
     if (!s) {
         return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
@@ -591,8 +634,6 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     s->problem = model->problem;
     s->opt = *options;
     s->full = options->fidelity == DCT_FIDELITY_FULL;
-    const dct_problem *p = s->problem;
-    const dct_solver_def *sv = &p->solver;
     layout_state(s);
     if (!state_fits(s)) {
         free(s);
@@ -608,375 +649,546 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
         free(s);
         return st;
     }
+    *out = s;
+    return DCT_OK;
+}
 
-    SUNContext ctx = NULL;
-    N_Vector y = NULL, q = NULL;
-    SUNMatrix a_mat = NULL;
-    SUNLinearSolver ls = NULL;
-    SUNNonlinearSolver nls = NULL;
-    void *cv = NULL;
-    if (SUNContext_Create(NULL, &ctx) != 0) {
+/// SUNDIALS context, state and quadrature vectors, and the initial state.
+/// On failure the run is freed.
+static dct_status create_vectors(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    if (SUNContext_Create(NULL, &rr->ctx) != 0) {
         free_replay(s);
         free(s);
+        rr->s = NULL;
         return fail(r, DCT_ERR_SOLVER, "SUNContext_Create failed%.0g%d", 0.0, 0);
     }
-    y = N_VNew_Serial(s->n_state, ctx);
-    q = N_VNew_Serial(s->n_quad, ctx);
-    if (y && q) {
-        dct_nvector_use_fast_kernels(y);
-        dct_nvector_use_fast_kernels(q);
+    rr->y = N_VNew_Serial(s->n_state, rr->ctx);
+    rr->q = N_VNew_Serial(s->n_quad, rr->ctx);
+    if (rr->y && rr->q) {
+        dct_nvector_use_fast_kernels(rr->y);
+        dct_nvector_use_fast_kernels(rr->q);
     }
-    if (!y || !q) {
-        free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
-        free_replay(s);
-        free(s);
+    if (!rr->y || !rr->q) {
+        free_run(rr);
         return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
     }
-    double *yd = N_VGetArrayPointer(y);
-    double *qd = N_VGetArrayPointer(q);
+    rr->yd = N_VGetArrayPointer(rr->y);
+    rr->qd = N_VGetArrayPointer(rr->q);
     char msg[400] = "initial state failed";
-    st = dct_init_state(s, yd, msg, sizeof msg);
+    dct_status st = dct_init_state(s, rr->yd, msg, sizeof msg);
     if (st != DCT_OK) {
         r->status = st;
         snprintf(r->message, sizeof r->message, "%s", msg);
-        free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
-        free_replay(s);
-        free(s);
+        free_run(rr);
         return st;
     }
-    N_VConst(0.0, q);
+    N_VConst(0.0, rr->q);
+    return DCT_OK;
+}
 
-    dct_integrator integ = s->full ? sv->integrator_full : sv->integrator_fast;
-    if (options->friction_mode == DCT_FRICTION_REGULARISED) {
-        integ = DCT_INTEGRATOR_BDF; // the regularised law is stiff where slip is small
+/// Integrator, solvers, roots and quadratures. On failure the run is freed.
+static dct_status setup_cvode(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    const dct_solver_def *sv = &s->problem->solver;
+    rr->integ = s->full ? sv->integrator_full : sv->integrator_fast;
+    if (rr->options->friction_mode == DCT_FRICTION_REGULARISED) {
+        rr->integ = DCT_INTEGRATOR_BDF; // the regularised law is stiff where slip is small
     }
-    cv = CVodeCreate(integ == DCT_INTEGRATOR_ADAMS ? CV_ADAMS : CV_BDF, ctx);
-    int flag = cv ? CVodeInit(cv, rhs, 0.0, y) : -1;
+    rr->cv = CVodeCreate(rr->integ == DCT_INTEGRATOR_ADAMS ? CV_ADAMS : CV_BDF, rr->ctx);
+    void *cv = rr->cv;
+    int flag = cv ? CVodeInit(cv, rhs, 0.0, rr->y) : -1;
     if (flag == 0) flag = CVodeSetUserData(cv, s);
     if (flag == 0) flag = CVodeWFtolerances(cv, error_weights);
     if (flag == 0) flag = CVodeSetMaxNumSteps(cv, sv->max_steps);
     if (flag == 0 && sv->max_order > 0) flag = CVodeSetMaxOrd(cv, (int)sv->max_order);
     if (flag == 0) {
-        if (integ == DCT_INTEGRATOR_ADAMS) {
-            nls = SUNNonlinSol_FixedPoint(y, 0, ctx);
-            flag = nls ? CVodeSetNonlinearSolver(cv, nls) : -1;
+        if (rr->integ == DCT_INTEGRATOR_ADAMS) {
+            rr->nls = SUNNonlinSol_FixedPoint(rr->y, 0, rr->ctx);
+            flag = rr->nls ? CVodeSetNonlinearSolver(cv, rr->nls) : -1;
         } else {
-            a_mat = SUNDenseMatrix(s->n_state, s->n_state, ctx);
-            ls = a_mat ? SUNLinSol_Dense(y, a_mat, ctx) : NULL;
-            flag = ls ? CVodeSetLinearSolver(cv, ls, a_mat) : -1;
+            rr->a_mat = SUNDenseMatrix(s->n_state, s->n_state, rr->ctx);
+            rr->ls = rr->a_mat ? SUNLinSol_Dense(rr->y, rr->a_mat, rr->ctx) : NULL;
+            flag = rr->ls ? CVodeSetLinearSolver(cv, rr->ls, rr->a_mat) : -1;
         }
     }
-    int n_roots = ROOTS_PER_CLUTCH * model->clutch_count + 1;
-    int dirs[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
-    int found[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
+    int n_roots = ROOTS_PER_CLUTCH * rr->model->clutch_count + 1;
     if (flag == 0) flag = CVodeRootInit(cv, n_roots, roots);
     if (flag == 0) {
-        root_directions(s, dirs);
-        flag = CVodeSetRootDirection(cv, dirs);
+        root_directions(s, rr->dirs);
+        flag = CVodeSetRootDirection(cv, rr->dirs);
     }
     if (flag == 0) flag = CVodeSetNoInactiveRootWarn(cv);
-    if (flag == 0) flag = CVodeQuadInit(cv, quad_rhs, q);
-    if (flag == 0 && options->quad_error_control) {
+    if (flag == 0) flag = CVodeQuadInit(cv, quad_rhs, rr->q);
+    if (flag == 0 && rr->options->quad_error_control) {
         flag = CVodeSetQuadErrCon(cv, SUNTRUE);
         if (flag == 0) flag = CVodeQuadSStolerances(cv, sv->rtol, 1e-6);
     }
     if (flag != 0) {
-        free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
-        free_replay(s);
-        free(s);
-        return fail(r, DCT_ERR_SOLVER, "CVODE set-up failed at t = %g s (flag %d)", 0.0, flag);
+        free_run(rr);
+        return fail(rr->r, DCT_ERR_SOLVER, "CVODE set-up failed at t = %g s (flag %d)", 0.0, flag);
     }
     CVodeSetErrHandlerFn(cv, cvode_error_handler, s);
+    return DCT_OK;
+}
 
-    double dt_out = sv->output_interval_s;
-    double t_limit = p->shift ? p->shift->settle_time_s * 4.0 + p->shift->max_shift_time_s : sv->end_time_s;
+/// Output grid, trace, start energy and the loop state at t = 0 (first trace row).
+/// On failure the run is freed.
+static dct_status setup_output(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    const dct_problem *p = s->problem;
+    const dct_run_options *options = rr->options;
+    dct_sim_result *r = rr->r;
+    rr->dt_out = p->solver.output_interval_s;
+    double t_limit = p->shift ? p->shift->settle_time_s * 4.0 + p->shift->max_shift_time_s : p->solver.end_time_s;
     if (options->replay) {
         t_limit = options->replay->time_s[options->replay->sample_count - 1]; // the whole recording
     }
     if (options->record_trace) {
-        r->trace = make_trace(s, (size_t)(t_limit / dt_out) + 64);
+        r->trace = make_trace(s, (size_t)(t_limit / rr->dt_out) + 64);
         if (!r->trace) {
-            free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
-            free_replay(s);
-            free(s);
+            free_run(rr);
             return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
         }
     }
-    dct_dyn_energy(s, yd, &r->energy.kinetic_start_j, &r->energy.potential_start_j);
+    dct_dyn_energy(s, rr->yd, &r->energy.kinetic_start_j, &r->energy.potential_start_j);
 
-    double t = 0.0;
-    long k_out = 1;
-    double t_final = t_limit;
-    double q_at_command[DCT_Q_FRICTION0 + DCT_MAX_CLUTCHES];
-    memset(q_at_command, 0, sizeof q_at_command);
-    oncoming_tracker tk = {false, false};
-    double end_slip_sum = 0.0;
-    long end_slip_n = 0;
-    int on = model->on_coming_clutch;
-    record_row(s, r, t, yd);
-    st = DCT_OK;
+    rr->t = 0.0;
+    rr->k_out = 1;
+    rr->t_final = t_limit;
+    memset(rr->q_at_command, 0, sizeof rr->q_at_command);
+    rr->tk = (oncoming_tracker){false, false};
+    rr->end_slip_sum = 0.0;
+    rr->end_slip_n = 0;
+    rr->on = rr->model->on_coming_clutch;
+    record_row(s, r, rr->t, rr->yd);
+    return DCT_OK;
+}
 
-    while (t < t_final) {
-        // An event exactly on a grid time returns there as a root: its rows stand for that
-        // grid sample, and the next target must lie ahead (CVODE refuses tout == t).
-        while ((double)k_out * dt_out <= t + 1e-12 * fmax(1.0, t)) {
-            ++k_out;
+/// Next time event after t: a pressure kink, a signal jump, the replayed shift
+/// command or a kink of the dead-time-delayed applied pressure.
+static double next_time_event(const sim_run *rr)
+{
+    const dct_sim *s = rr->s;
+    const dct_run_options *options = rr->options;
+    double t = rr->t;
+    double t_bp = fmin(s->ctl.active ? dct_control_next_breakpoint(s, t) : INFINITY, next_signal_breakpoint(s, t));
+    if (options->replay && s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE) {
+        t_bp = fmin(t_bp, fmax(options->replay->shift_command_s, t)); // at t: a command at the start
+    }
+    if (s->ctl.active && options->effects.hydraulic_dead_time_s > 0.0) {
+        // The applied pressure kinks a dead time after the command does.
+        double dead = options->effects.hydraulic_dead_time_s;
+        double tb = dct_control_next_breakpoint(s, t - dead);
+        if (tb + dead <= t) { // (t - dead) + dead rounds back onto a kink already passed
+            tb = dct_control_next_breakpoint(s, tb);
         }
-        double t_out = (double)k_out * dt_out;
-        double t_bp = fmin(s->ctl.active ? dct_control_next_breakpoint(s, t) : INFINITY, next_signal_breakpoint(s, t));
-        if (options->replay && s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE) {
-            t_bp = fmin(t_bp, fmax(options->replay->shift_command_s, t)); // at t: a command at the start
-        }
-        if (s->ctl.active && options->effects.hydraulic_dead_time_s > 0.0) {
-            // The applied pressure kinks a dead time after the command does.
-            double dead = options->effects.hydraulic_dead_time_s;
-            double tb = dct_control_next_breakpoint(s, t - dead);
-            if (tb + dead <= t) { // (t - dead) + dead rounds back onto a kink already passed
-                tb = dct_control_next_breakpoint(s, tb);
+        t_bp = fmin(t_bp, tb + dead);
+    }
+    return t_bp;
+}
+
+/// Integrates to the next output time, time event or end, whichever comes first
+/// (a root may stop it earlier). Sets the output target, the time event and CVode's flag.
+static dct_status advance(sim_run *rr, double *t_out, double *t_bp, int *flag)
+{
+    dct_sim_result *r = rr->r;
+    double t = rr->t;
+    // An event exactly on a grid time returns there as a root: its rows stand for that
+    // grid sample, and the next target must lie ahead (CVODE refuses tout == t).
+    while ((double)rr->k_out * rr->dt_out <= t + 1e-12 * fmax(1.0, t)) {
+        ++rr->k_out;
+    }
+    *t_out = (double)rr->k_out * rr->dt_out;
+    *t_bp = next_time_event(rr);
+    double t_stop = fmin(*t_bp, rr->t_final);
+    CVodeSetStopTime(rr->cv, t_stop);
+    double t_target = fmin(*t_out, t_stop);
+    double t_ret = t;
+    *flag = CVode(rr->cv, t_target, rr->y, &t_ret, CV_NORMAL);
+    if (*flag < 0) {
+        dct_status st = fail(r, DCT_ERR_SOLVER, "CVODE failed at t = %.6f s (flag %d)", t_ret, *flag);
+        size_t used = strlen(r->message);
+        snprintf(r->message + used, sizeof r->message - used, ": %s", rr->s->solver_message);
+        return st;
+    }
+    rr->t = t_ret;
+    if (rr->options->wall_time_limit_s > 0.0 && now_s() - rr->wall0 > rr->options->wall_time_limit_s) {
+        return fail(r, DCT_ERR_TIMEOUT, "wall-time limit reached at simulated t = %.6f s%d", rr->t, 0);
+    }
+    return DCT_OK;
+}
+
+/// Starts the shift at the current time (the off-going torque of the last evaluation):
+/// records the command and keeps the quadratures there for the shift's friction losses.
+/// The caller sets the new end time.
+static void command_shift(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    double t = rr->t;
+    dct_control_command(s, t, s->clutch_torque[rr->model->off_going_clutch]);
+    r->t_command_s = t;
+    r->t_fill_end_s = s->ctl.t_fill_end_s;
+    double t_q = t;
+    CVodeGetQuad(rr->cv, &t_q, rr->q);
+    memcpy(rr->q_at_command, rr->qd, (size_t)s->n_quad * sizeof(double));
+    push_event(r, t, -1, DCT_PHASE_BEFORE, DCT_PHASE_FILL, 0.0, 0.0);
+}
+
+/// Changes each clutch's mode as its roots say (a break-away is taken as found, not
+/// re-tested) and notes a synchronisation root. Returns the clutches that just broke away.
+static unsigned switch_modes_at_root(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    const dct_model *model = rr->model;
+    const double *yd = rr->yd;
+    double t = rr->t;
+    int on = rr->on;
+    unsigned forced = 0;
+    for (int c = 0; c < model->clutch_count; ++c) {
+        const int *f = rr->found + ROOTS_PER_CLUTCH * c;
+        if (rr->options->friction_mode == DCT_FRICTION_REGULARISED) {
+            if (f[2] != 0 && c == on && fabs(slip_of(s, yd, c)) <= model->clutches[c].lock_tolerance_radps * 1.000001 &&
+                isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_BEFORE) {
+                r->t_sync_s = t;
             }
-            t_bp = fmin(t_bp, tb + dead);
+            continue;
         }
-        double t_stop = fmin(t_bp, t_final);
-        CVodeSetStopTime(cv, t_stop);
-        double t_target = fmin(t_out, t_stop);
-        double t_ret = t;
-        flag = CVode(cv, t_target, y, &t_ret, CV_NORMAL);
-        if (flag < 0) {
-            st = fail(r, DCT_ERR_SOLVER, "CVODE failed at t = %.6f s (flag %d)", t_ret, flag);
-            size_t used = strlen(r->message);
-            snprintf(r->message + used, sizeof r->message - used, ": %s", s->solver_message);
+        switch (s->mode[c]) {
+        case DCT_CLUTCH_FREE:
+            if (f[0]) {
+                double w = slip_of(s, yd, c);
+                s->mode[c] = w > 0.0 ? DCT_CLUTCH_SLIP_FWD : w < 0.0 ? DCT_CLUTCH_SLIP_BWD : DCT_CLUTCH_LOCKED;
+            }
+            break;
+        case DCT_CLUTCH_SLIP_FWD:
+        case DCT_CLUTCH_SLIP_BWD:
+            if (f[1]) {
+                s->mode[c] = DCT_CLUTCH_FREE;
+            } else if (f[0]) {
+                s->mode[c] = DCT_CLUTCH_LOCKED; // tentative: tested by dct_resolve_modes
+            }
+            if (f[2] && c == on && isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_BEFORE &&
+                fabs(slip_of(s, yd, c)) <= model->clutches[c].lock_tolerance_radps * 1.000001) {
+                r->t_sync_s = t;
+            }
+            break;
+        case DCT_CLUTCH_LOCKED:
+            if (f[2]) {
+                s->mode[c] = DCT_CLUTCH_FREE;
+            } else if (f[0]) {
+                s->mode[c] = DCT_CLUTCH_SLIP_FWD;
+                forced |= 1u << c;
+            } else if (f[1]) {
+                s->mode[c] = DCT_CLUTCH_SLIP_BWD;
+                forced |= 1u << c;
+            }
+            break;
+        default:
             break;
         }
-        t = t_ret;
-        if (options->wall_time_limit_s > 0.0 && now_s() - wall0 > options->wall_time_limit_s) {
-            st = fail(r, DCT_ERR_TIMEOUT, "wall-time limit reached at simulated t = %.6f s%d", t, 0);
-            break;
+    }
+    return forced;
+}
+
+/// Events for the mode changes of a root, and the on-coming clutch's first lock,
+/// synchronisation and stick-slip episodes. Returns whether any mode changed.
+static bool record_root_mode_changes(sim_run *rr, const int *before, const double *torque_before)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    double t = rr->t;
+    bool changed = false;
+    for (int c = 0; c < rr->model->clutch_count; ++c) {
+        if (s->mode[c] == before[c]) {
+            continue;
+        }
+        changed = true;
+        push_event(r, t, c, before[c], s->mode[c], slip_of(s, rr->yd, c), torque_before[c]);
+        ++r->root_events;
+        if (c != rr->on || s->ctl.phase == DCT_PHASE_BEFORE) {
+            continue;
+        }
+        if (s->mode[c] == DCT_CLUTCH_LOCKED) {
+            if (!rr->tk.locked_once) {
+                rr->tk.locked_once = true;
+                r->t_first_lock_s = t;
+            }
+            if (rr->tk.in_episode && r->episode_count > 0) {
+                r->episodes[r->episode_count - 1].end_s = t;
+            }
+            rr->tk.in_episode = false;
+            if (isnan(r->t_sync_s)) {
+                r->t_sync_s = t;
+            }
+        } else if (before[c] == DCT_CLUTCH_LOCKED && rr->tk.locked_once) {
+            ++r->raw_lock_to_slip;
+            push_episode(r, t);
+            rr->tk.in_episode = true;
+        }
+    }
+    return changed;
+}
+
+/// Ends the shift once synchronisation is known: the post-shift time then bounds
+/// the run (a replay runs to the end of its recording). Returns whether it ended now.
+static bool end_shift_at_sync(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    if (!(s->ctl.active && !isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_AFTER)) {
+        return false;
+    }
+    s->ctl.phase = DCT_PHASE_AFTER;
+    s->ctl.t_sync_s = r->t_sync_s;
+    r->synchronised = true;
+    push_event(r, rr->t, -1, DCT_PHASE_INERTIA, DCT_PHASE_AFTER, 0.0, 0.0);
+    if (!rr->options->replay) {
+        rr->t_final = fmin(rr->t_final, r->t_sync_s + s->problem->shift->post_shift_time_s);
+    }
+    return true;
+}
+
+/// A root return: mode switches, the shift command, the event iteration and its
+/// events, with a trace row before and after. Sets *reinit when the model changed.
+static dct_status handle_root(sim_run *rr, bool *reinit)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    const dct_model *model = rr->model;
+    double t = rr->t;
+    CVodeGetRootInfo(rr->cv, rr->found);
+    record_row(s, r, t, rr->yd);
+    dct_dyn_eval(s, t, rr->yd, NULL);
+    int before[DCT_MAX_CLUTCHES];
+    double torque_before[DCT_MAX_CLUTCHES];
+    for (int c = 0; c < model->clutch_count; ++c) {
+        before[c] = s->mode[c];
+        torque_before[c] = s->clutch_torque[c];
+    }
+    unsigned forced = switch_modes_at_root(rr);
+    bool command_root = rr->found[ROOTS_PER_CLUTCH * model->clutch_count] != 0;
+    if (command_root && s->ctl.phase == DCT_PHASE_BEFORE) {
+        command_shift(rr);
+        rr->t_final = t + s->problem->shift->max_shift_time_s;
+    }
+    if (dct_resolve_modes(s, t, rr->yd, forced) != 0) {
+        return fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s%d", t, 0);
+    }
+    if (record_root_mode_changes(rr, before, torque_before)) {
+        *reinit = true;
+    }
+    if (end_shift_at_sync(rr)) {
+        *reinit = true;
+    }
+    if (command_root) {
+        *reinit = true;
+    }
+    record_row(s, r, t, rr->yd);
+    return DCT_OK;
+}
+
+/// At a time event: the recorded shift command, once its time has come.
+static void replay_command(sim_run *rr)
+{
+    const dct_replay *rp = rr->options->replay;
+    if (!rp || rr->s->ctl.phase != DCT_PHASE_BEFORE || !(rr->t >= rp->shift_command_s)) {
+        return;
+    }
+    dct_dyn_eval(rr->s, rr->t, rr->yd, NULL);
+    command_shift(rr);
+    rr->t_final = rp->time_s[rp->sample_count - 1];
+}
+
+/// A time event (pressure kink or signal jump): the shift phase, then every clutch
+/// whose clamp force vanished or appeared, re-resolved.
+static dct_status handle_breakpoint(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    const dct_model *model = rr->model;
+    const double *yd = rr->yd;
+    double t = rr->t;
+    int phase_before = s->ctl.phase;
+    dct_control_update_phase(s, t, model->engine_body >= 0 ? yd[2 * model->engine_body + 1] : 0.0);
+    if (s->ctl.phase == DCT_PHASE_INERTIA && phase_before != DCT_PHASE_INERTIA) {
+        r->t_inertia_start_s = t;
+        push_event(r, t, -1, phase_before, DCT_PHASE_INERTIA, 0.0, 0.0);
+    }
+    // Free where the clamp force vanished, engaged where it appeared (a tentative lock
+    // is tested by dct_resolve_modes). The clamp force is judged just after the kink:
+    // a ramp that starts at the kiss point is 0 at t.
+    dct_dyn_eval(s, t + 1e-9 * fmax(1.0, t), yd, NULL);
+    int before_bp[DCT_MAX_CLUTCHES];
+    for (int c = 0; c < model->clutch_count; ++c) {
+        before_bp[c] = s->mode[c];
+        if (rr->options->friction_mode != DCT_FRICTION_EVENTS) {
+            continue;
+        }
+        double w = slip_of(s, yd, c);
+        if (s->mode[c] != DCT_CLUTCH_FREE && s->clutch_engage[c] <= 0.0) {
+            s->mode[c] = DCT_CLUTCH_FREE;
+        } else if (s->mode[c] == DCT_CLUTCH_FREE && s->clutch_engage[c] > 0.0) {
+            s->mode[c] = w > 0.0 ? DCT_CLUTCH_SLIP_FWD : w < 0.0 ? DCT_CLUTCH_SLIP_BWD : DCT_CLUTCH_LOCKED;
+        }
+    }
+    if (dct_resolve_modes(s, t, yd, 0u) != 0) {
+        return fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s%d", t, 0);
+    }
+    for (int c = 0; c < model->clutch_count; ++c) {
+        if (s->mode[c] != before_bp[c]) {
+            push_event(r, t, c, before_bp[c], s->mode[c], slip_of(s, yd, c), s->clutch_torque[c]);
+            ++r->root_events;
+        }
+    }
+    return DCT_OK;
+}
+
+/// Restarts the integrator at the current time with the new modes' root directions.
+static dct_status reinit_solver(sim_run *rr)
+{
+    double t_q = rr->t;
+    CVodeGetQuad(rr->cv, &t_q, rr->q);
+    ++rr->r->reinits;
+    if (CVodeReInit(rr->cv, rr->t, rr->y) != 0 || CVodeQuadReInit(rr->cv, rr->q) != 0) {
+        return fail(rr->r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s%d", rr->t, 0);
+    }
+    root_directions(rr->s, rr->dirs);
+    CVodeSetRootDirection(rr->cv, rr->dirs);
+    return DCT_OK;
+}
+
+/// The integration loop, from t = 0 to t_final (which events move). Returns the first failure.
+static dct_status integrate(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    while (rr->t < rr->t_final) {
+        double t_out = 0.0, t_bp = 0.0;
+        int flag = 0;
+        dct_status st = advance(rr, &t_out, &t_bp, &flag);
+        if (st != DCT_OK) {
+            return st;
         }
         bool reinit = false;
         if (flag == CV_ROOT_RETURN) {
-            CVodeGetRootInfo(cv, found);
-            record_row(s, r, t, yd);
-            dct_dyn_eval(s, t, yd, NULL);
-            int before[DCT_MAX_CLUTCHES];
-            double torque_before[DCT_MAX_CLUTCHES];
-            for (int c = 0; c < model->clutch_count; ++c) {
-                before[c] = s->mode[c];
-                torque_before[c] = s->clutch_torque[c];
+            st = handle_root(rr, &reinit);
+            if (st != DCT_OK) {
+                return st;
             }
-            unsigned forced = 0;
-            for (int c = 0; c < model->clutch_count; ++c) {
-                int *f = found + ROOTS_PER_CLUTCH * c;
-                if (options->friction_mode == DCT_FRICTION_REGULARISED) {
-                    if (f[2] != 0 && c == on && fabs(slip_of(s, yd, c)) <= model->clutches[c].lock_tolerance_radps * 1.000001 &&
-                        isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_BEFORE) {
-                        r->t_sync_s = t;
-                    }
-                    continue;
-                }
-                switch (s->mode[c]) {
-                case DCT_CLUTCH_FREE:
-                    if (f[0]) {
-                        double w = slip_of(s, yd, c);
-                        s->mode[c] = w > 0.0 ? DCT_CLUTCH_SLIP_FWD : w < 0.0 ? DCT_CLUTCH_SLIP_BWD : DCT_CLUTCH_LOCKED;
-                    }
-                    break;
-                case DCT_CLUTCH_SLIP_FWD:
-                case DCT_CLUTCH_SLIP_BWD:
-                    if (f[1]) {
-                        s->mode[c] = DCT_CLUTCH_FREE;
-                    } else if (f[0]) {
-                        s->mode[c] = DCT_CLUTCH_LOCKED; // tentative: tested below
-                    }
-                    if (f[2] && c == on && isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_BEFORE &&
-                        fabs(slip_of(s, yd, c)) <= model->clutches[c].lock_tolerance_radps * 1.000001) {
-                        r->t_sync_s = t;
-                    }
-                    break;
-                case DCT_CLUTCH_LOCKED:
-                    if (f[2]) {
-                        s->mode[c] = DCT_CLUTCH_FREE;
-                    } else if (f[0]) {
-                        s->mode[c] = DCT_CLUTCH_SLIP_FWD;
-                        forced |= 1u << c;
-                    } else if (f[1]) {
-                        s->mode[c] = DCT_CLUTCH_SLIP_BWD;
-                        forced |= 1u << c;
-                    }
-                    break;
-                default:
-                    break;
-                }
-            }
-            if (found[ROOTS_PER_CLUTCH * model->clutch_count] && s->ctl.phase == DCT_PHASE_BEFORE) {
-                dct_control_command(s, t, s->clutch_torque[model->off_going_clutch]);
-                r->t_command_s = t;
-                r->t_fill_end_s = s->ctl.t_fill_end_s;
-                CVodeGetQuad(cv, &t_ret, q);
-                memcpy(q_at_command, qd, (size_t)s->n_quad * sizeof(double));
-                push_event(r, t, -1, DCT_PHASE_BEFORE, DCT_PHASE_FILL, 0.0, 0.0);
-                t_final = t + p->shift->max_shift_time_s;
-            }
-            if (dct_resolve_modes(s, t, yd, forced) != 0) {
-                st = fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s%d", t, 0);
-                break;
-            }
-            for (int c = 0; c < model->clutch_count; ++c) {
-                if (s->mode[c] == before[c]) {
-                    continue;
-                }
-                reinit = true;
-                push_event(r, t, c, before[c], s->mode[c], slip_of(s, yd, c), torque_before[c]);
-                ++r->root_events;
-                if (c != on || s->ctl.phase == DCT_PHASE_BEFORE) {
-                    continue;
-                }
-                if (s->mode[c] == DCT_CLUTCH_LOCKED) {
-                    if (!tk.locked_once) {
-                        tk.locked_once = true;
-                        r->t_first_lock_s = t;
-                    }
-                    if (tk.in_episode && r->episode_count > 0) {
-                        r->episodes[r->episode_count - 1].end_s = t;
-                    }
-                    tk.in_episode = false;
-                    if (isnan(r->t_sync_s)) {
-                        r->t_sync_s = t;
-                    }
-                } else if (before[c] == DCT_CLUTCH_LOCKED && tk.locked_once) {
-                    ++r->raw_lock_to_slip;
-                    push_episode(r, t);
-                    tk.in_episode = true;
-                }
-            }
-            if (s->ctl.active && !isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_AFTER) {
-                s->ctl.phase = DCT_PHASE_AFTER;
-                s->ctl.t_sync_s = r->t_sync_s;
-                r->synchronised = true;
-                push_event(r, t, -1, DCT_PHASE_INERTIA, DCT_PHASE_AFTER, 0.0, 0.0);
-                if (!options->replay) {
-                    t_final = fmin(t_final, r->t_sync_s + p->shift->post_shift_time_s);
-                }
-                reinit = true;
-            }
-            if (found[ROOTS_PER_CLUTCH * model->clutch_count]) {
-                reinit = true;
-            }
-            record_row(s, r, t, yd);
         }
-        if (t >= t_bp && options->replay && s->ctl.phase == DCT_PHASE_BEFORE && t >= options->replay->shift_command_s) {
-            // The recorded shift command, as a time event.
-            dct_dyn_eval(s, t, yd, NULL);
-            dct_control_command(s, t, s->clutch_torque[model->off_going_clutch]);
-            r->t_command_s = t;
-            r->t_fill_end_s = s->ctl.t_fill_end_s;
-            CVodeGetQuad(cv, &t_ret, q);
-            memcpy(q_at_command, qd, (size_t)s->n_quad * sizeof(double));
-            push_event(r, t, -1, DCT_PHASE_BEFORE, DCT_PHASE_FILL, 0.0, 0.0);
-            t_final = options->replay->time_s[options->replay->sample_count - 1];
-        }
-        if (t >= t_bp) {
-            int phase_before = s->ctl.phase;
-            dct_control_update_phase(s, t, model->engine_body >= 0 ? yd[2 * model->engine_body + 1] : 0.0);
-            if (s->ctl.phase == DCT_PHASE_INERTIA && phase_before != DCT_PHASE_INERTIA) {
-                r->t_inertia_start_s = t;
-                push_event(r, t, -1, phase_before, DCT_PHASE_INERTIA, 0.0, 0.0);
-            }
-            // A pressure kink or signal jump: free where the clamp force vanished, engaged
-            // where it appeared (a tentative lock is tested by dct_resolve_modes). The clamp
-            // force is judged just after the kink: a ramp that starts at the kiss point is 0 at t.
-            dct_dyn_eval(s, t + 1e-9 * fmax(1.0, t), yd, NULL);
-            int before_bp[DCT_MAX_CLUTCHES];
-            for (int c = 0; c < model->clutch_count; ++c) {
-                before_bp[c] = s->mode[c];
-                if (options->friction_mode != DCT_FRICTION_EVENTS) {
-                    continue;
-                }
-                double w = slip_of(s, yd, c);
-                if (s->mode[c] != DCT_CLUTCH_FREE && s->clutch_engage[c] <= 0.0) {
-                    s->mode[c] = DCT_CLUTCH_FREE;
-                } else if (s->mode[c] == DCT_CLUTCH_FREE && s->clutch_engage[c] > 0.0) {
-                    s->mode[c] = w > 0.0 ? DCT_CLUTCH_SLIP_FWD : w < 0.0 ? DCT_CLUTCH_SLIP_BWD : DCT_CLUTCH_LOCKED;
-                }
-            }
-            if (dct_resolve_modes(s, t, yd, 0u) != 0) {
-                st = fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s%d", t, 0);
-                break;
-            }
-            for (int c = 0; c < model->clutch_count; ++c) {
-                if (s->mode[c] != before_bp[c]) {
-                    push_event(r, t, c, before_bp[c], s->mode[c], slip_of(s, yd, c), s->clutch_torque[c]);
-                    ++r->root_events;
-                }
+        if (rr->t >= t_bp) {
+            replay_command(rr); // the recorded shift command is one of these time events
+            st = handle_breakpoint(rr);
+            if (st != DCT_OK) {
+                return st;
             }
             reinit = true;
         }
-        if (t >= t_out - 1e-12 * fmax(1.0, t_out) && flag != CV_ROOT_RETURN) {
-            record_row(s, r, t, yd);
-            ++k_out;
+        // A root return has written its rows already.
+        if (rr->t >= t_out - 1e-12 * fmax(1.0, t_out) && flag != CV_ROOT_RETURN) {
+            record_row(s, rr->r, rr->t, rr->yd);
+            ++rr->k_out;
         }
-        if (s->ctl.phase == DCT_PHASE_AFTER && on >= 0) {
-            end_slip_sum += fabs(slip_of(s, yd, on));
-            ++end_slip_n;
+        if (s->ctl.phase == DCT_PHASE_AFTER && rr->on >= 0) {
+            rr->end_slip_sum += fabs(slip_of(s, rr->yd, rr->on));
+            ++rr->end_slip_n;
         }
-        track_peak(s, r, &tk, yd);
+        track_peak(s, rr->r, &rr->tk, rr->yd);
         if (reinit) {
-            CVodeGetQuad(cv, &t_ret, q);
-            ++r->reinits;
-            if (CVodeReInit(cv, t, y) != 0 || CVodeQuadReInit(cv, q) != 0) {
-                st = fail(r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s%d", t, 0);
-                break;
+            st = reinit_solver(rr);
+            if (st != DCT_OK) {
+                return st;
             }
-            root_directions(s, dirs);
-            CVodeSetRootDirection(cv, dirs);
         }
     }
+    return DCT_OK;
+}
 
-    CVodeGetQuad(cv, &t, q);
-    dct_dyn_energy(s, yd, &r->energy.kinetic_end_j, &r->energy.potential_end_j);
-    r->energy.source_work_j = qd[DCT_Q_SOURCE];
-    r->energy.damping_j = qd[DCT_Q_DAMPING];
-    r->energy.road_j = qd[DCT_Q_ROAD];
-    r->energy.constraint_j = qd[DCT_Q_CONSTRAINT];
-    r->energy.friction_j = 0.0;
-    for (int c = 0; c < model->clutch_count; ++c) {
-        r->energy.friction_j += qd[DCT_Q_FRICTION0 + c];
-        r->friction_loss_j[c] = qd[DCT_Q_FRICTION0 + c] - q_at_command[DCT_Q_FRICTION0 + c];
-    }
-    r->t_end_s = t;
-    r->end_slip_radps = end_slip_n > 0 ? end_slip_sum / (double)end_slip_n : NAN;
-    long nst = 0, nfe = 0, nje = 0;
-    CVodeGetNumSteps(cv, &nst);
-    CVodeGetNumRhsEvals(cv, &nfe);
-    if (integ == DCT_INTEGRATOR_BDF) CVodeGetNumJacEvals(cv, &nje);
-    r->steps = nst;
-    r->rhs_evals = nfe;
-    r->jac_evals = nje;
-    // Highest mesh-harmonic frequency: harmonics x tooth-pass frequency at the fastest pinion speed seen.
+/// Highest mesh-harmonic frequency: harmonics x tooth-pass frequency at the fastest
+/// pinion speed of the trace (full fidelity only: fast has no harmonics).
+static double max_mesh_frequency(const dct_sim *s, const dct_trace *trace)
+{
+    const dct_model *model = s->model;
     double f_max = 0.0;
-    if (r->trace && s->full) {
+    if (trace && s->full) {
         for (int g = 0; g < model->mesh_count; ++g) {
             const dct_model_mesh *me = &model->meshes[g];
             int col = 1 + me->a;
             double w_max = 0.0;
-            for (size_t i = 0; i < r->trace->row_count; ++i) {
-                w_max = fmax(w_max, fabs(dct_trace_at(r->trace, i, (size_t)col)));
+            for (size_t i = 0; i < trace->row_count; ++i) {
+                w_max = fmax(w_max, fabs(dct_trace_at(trace, i, (size_t)col)));
             }
             double f = me->stiffness.harmonics * me->teeth_a * w_max / 60.0;
             f_max = fmax(f_max, f);
         }
     }
-    r->max_mesh_frequency_hz = f_max;
+    return f_max;
+}
+
+/// Energy ledger, end slip, solver counters, mesh frequency and the message of a shift
+/// that did not complete; also after a failure, with what was reached.
+static void finish_result(sim_run *rr, dct_status st)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    const double *qd = rr->qd;
+    CVodeGetQuad(rr->cv, &rr->t, rr->q);
+    dct_dyn_energy(s, rr->yd, &r->energy.kinetic_end_j, &r->energy.potential_end_j);
+    r->energy.source_work_j = qd[DCT_Q_SOURCE];
+    r->energy.damping_j = qd[DCT_Q_DAMPING];
+    r->energy.road_j = qd[DCT_Q_ROAD];
+    r->energy.constraint_j = qd[DCT_Q_CONSTRAINT];
+    r->energy.friction_j = 0.0;
+    for (int c = 0; c < rr->model->clutch_count; ++c) {
+        r->energy.friction_j += qd[DCT_Q_FRICTION0 + c];
+        r->friction_loss_j[c] = qd[DCT_Q_FRICTION0 + c] - rr->q_at_command[DCT_Q_FRICTION0 + c];
+    }
+    r->t_end_s = rr->t;
+    r->end_slip_radps = rr->end_slip_n > 0 ? rr->end_slip_sum / (double)rr->end_slip_n : NAN;
+    long nst = 0, nfe = 0, nje = 0;
+    CVodeGetNumSteps(rr->cv, &nst);
+    CVodeGetNumRhsEvals(rr->cv, &nfe);
+    if (rr->integ == DCT_INTEGRATOR_BDF) CVodeGetNumJacEvals(rr->cv, &nje);
+    r->steps = nst;
+    r->rhs_evals = nfe;
+    r->jac_evals = nje;
+    r->max_mesh_frequency_hz = max_mesh_frequency(s, r->trace);
     if (st == DCT_OK && s->ctl.active && !r->synchronised) {
         snprintf(r->message, sizeof r->message, "the on-coming clutch did not synchronise within %.3g s of the shift command",
-                 p->shift->max_shift_time_s);
+                 s->problem->shift->max_shift_time_s);
         if (isnan(r->t_command_s)) {
             snprintf(r->message, sizeof r->message, "the shift command never came (vehicle speed stayed below the schedule)");
         }
     }
     r->status = st;
-    free_cvode(&cv, &y, &q, &a_mat, &ls, &nls, &ctx);
-    free_replay(s);
-    free(s);
-    r->wall_time_s = now_s() - wall0;
+}
+
+dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, dct_sim_result *r)
+{
+    sim_run rr;
+    memset(&rr, 0, sizeof rr);
+    rr.wall0 = now_s();
+    rr.model = model;
+    rr.options = options;
+    rr.r = r;
+    reset_result(r, options);
+    // Each set-up step frees the run itself when it fails.
+    dct_status st = create_sim(model, options, r, &rr.s);
+    if (st == DCT_OK) st = create_vectors(&rr);
+    if (st == DCT_OK) st = setup_cvode(&rr);
+    if (st == DCT_OK) st = setup_output(&rr);
+    if (st != DCT_OK) {
+        return st;
+    }
+    st = integrate(&rr);
+    finish_result(&rr, st);
+    free_run(&rr);
+    r->wall_time_s = now_s() - rr.wall0;
     return st;
 }
