@@ -33,6 +33,7 @@ typedef enum objective_kind {
     KIND_FAIL,        ///< bowl, but x0 > 33 fails (solver) and x1 < 3.4 returns NaN
     KIND_NOISY,       ///< bowl + 1e-4 sin(1e5 x0) in smooth_cost too (gradient-check noise)
     KIND_TWO_WELLS,   ///< a shallow well holding the best start point, a deeper one elsewhere
+    KIND_STENCIL_FAIL, ///< bowl, but both x0 neighbours of u = (0.5, 0.5) at the default fd_step fail
 } objective_kind;
 
 // Two wells in normalised u: depth 1 at WELL_A (width 0.2), depth 1.5 at WELL_B (width
@@ -91,6 +92,14 @@ static dct_status analytic_objective(void *vctx, const double x[2], dct_eval *ou
         out->smooth_cost = f + 1e-4 * sin(1e5 * x[0]);
         out->cost = out->smooth_cost;
         break;
+    case KIND_STENCIL_FAIL: {
+        double u0 = (x[0] - LO0) / (HI0 - LO0), u1 = (x[1] - LO1) / (HI1 - LO1);
+        if (fabs(u1 - 0.5) < 1e-9 && fabs(fabs(u0 - 0.5) - 0.03) < 1e-9) {
+            snprintf(out->reason, sizeof out->reason, "CVODE convergence failure (synthetic, stencil)");
+            return DCT_ERR_SOLVER;
+        }
+        break;
+    }
     case KIND_TWO_WELLS: {
         double u0 = (x[0] - LO0) / (HI0 - LO0), u1 = (x[1] - LO1) / (HI1 - LO1);
         double da = (u0 - WELL_A[0]) * (u0 - WELL_A[0]) + (u1 - WELL_A[1]) * (u1 - WELL_A[1]);
@@ -496,6 +505,26 @@ static void ipopt_multistart_should_leave_the_basin_of_the_best_start_point(void
     }
 }
 
+/// A start whose own gradient stencil cannot be simulated is skipped, not fatal: the next
+/// start runs and finds the optimum, and the run ends normally.
+static void ipopt_should_skip_a_start_whose_stencil_fails(void)
+{
+    analytic a;
+    dct_search_problem p = make_problem(&a, KIND_STENCIL_FAIL);
+    dct_search_def d = make_def("ipopt", 200);
+    dct_search_result r;
+    CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_OK);
+    print_result("stencil-fail", &r);
+    CHECK_STR_CONTAINS(r.method_status, "start 1 u=(0.5,0.5): not run (a stencil simulation failed)");
+    CHECK_STR_CONTAINS(r.method_status, "start 2");
+    CHECK(r.stop_reason == DCT_SEARCH_STOP_METHOD);
+    CHECK(r.n_failed == 2);
+    CHECK_NEAR(r.final.x[0], C0, 1e-3 * (HI0 - LO0));
+    CHECK_NEAR(r.final.x[1], C1, 1e-3 * (HI1 - LO1));
+    check_result_invariants(&p, &r);
+    dct_search_result_clear(&r);
+}
+
 static void cache_should_never_evaluate_a_point_twice(void)
 {
     analytic a;
@@ -782,6 +811,7 @@ int main(void)
     methods_should_respect_the_limits();
     ipopt_should_use_the_surrogate_and_report_the_true_cost();
     ipopt_multistart_should_leave_the_basin_of_the_best_start_point();
+    ipopt_should_skip_a_start_whose_stencil_fails();
     cache_should_never_evaluate_a_point_twice();
     failed_evaluations_should_be_penalised_counted_and_avoided();
     fixed_seed_should_repeat_the_evaluation_sequence();
