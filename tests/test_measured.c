@@ -14,6 +14,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "bad_corpus.h"
 #include "check.h"
 
 static const char *const bad_dir = "tests/bad_measured";
@@ -533,68 +534,33 @@ static void check_failed_load(const dct_measured *m, const char *err)
     CHECK_STR_CONTAINS(err, "expected");
 }
 
-static bool tsv_lists(const char *tsv_text, const char *file_name)
+static void measured_case(const char *path, const char *status, const char *substring, void *user)
 {
-    size_t n = strlen(file_name);
-    for (const char *s = strstr(tsv_text, file_name); s != NULL; s = strstr(s + 1, file_name)) {
-        if ((s == tsv_text || s[-1] == '\n') && s[n] == '\t') {
-            return true;
-        }
+    (void)user;
+    static dct_measured not_written;
+    dct_measured *m = &not_written; // must be overwritten with NULL
+    char err[1024] = "";
+    dct_status st = dct_measured_load(path, &m, err, sizeof err);
+    if (strcmp(dct_status_name(st), status) != 0 || strstr(err, substring) == NULL) {
+        fprintf(stderr, "%s: got %s \"%s\"; expected %s with \"%s\"\n", path, dct_status_name(st), err, status,
+                substring);
     }
-    return false;
+    CHECK(strcmp(dct_status_name(st), status) == 0);
+    CHECK_STR_CONTAINS(err, substring);
+    CHECK(strncmp(err, bad_dir, strlen(bad_dir)) == 0);
+    check_failed_load(m, err);
+    if (m != NULL && m != &not_written) {
+        dct_measured_free(m);
+    }
 }
 
 static void measured_should_reject_every_bad_file(void)
 {
-    char tsv_path[256];
-    snprintf(tsv_path, sizeof tsv_path, "%s/expected.tsv", bad_dir);
-    FILE *f = fopen(tsv_path, "rb");
-    CHECK(f != NULL);
-    if (f == NULL) {
+    static char tsv[1 << 16];
+    if (!corpus_read(bad_dir, tsv, sizeof tsv)) {
         return;
     }
-    static char tsv[1 << 16];
-    size_t tsv_len = fread(tsv, 1, sizeof tsv - 1, f);
-    fclose(f);
-    tsv[tsv_len] = '\0';
-
-    unsigned cases = 0;
-    char *save = NULL;
-    static char copy[sizeof tsv];
-    memcpy(copy, tsv, tsv_len + 1);
-    for (char *line = strtok_r(copy, "\n", &save); line != NULL; line = strtok_r(NULL, "\n", &save)) {
-        if (line[0] == '#' || line[0] == '\0') {
-            continue;
-        }
-        char *status = strchr(line, '\t');
-        char *substring = status != NULL ? strchr(status + 1, '\t') : NULL;
-        CHECK(substring != NULL);
-        if (substring == NULL) {
-            fprintf(stderr, "expected.tsv: malformed line: %s\n", line);
-            continue;
-        }
-        *status++ = '\0';
-        *substring++ = '\0';
-
-        char path[512];
-        snprintf(path, sizeof path, "%s/%s", bad_dir, line);
-        static dct_measured not_written;
-        dct_measured *m = &not_written; // must be overwritten with NULL
-        char err[1024] = "";
-        dct_status st = dct_measured_load(path, &m, err, sizeof err);
-        ++cases;
-        if (strcmp(dct_status_name(st), status) != 0 || strstr(err, substring) == NULL) {
-            fprintf(stderr, "%s: got %s \"%s\"; expected %s with \"%s\"\n", path, dct_status_name(st), err, status,
-                    substring);
-        }
-        CHECK(strcmp(dct_status_name(st), status) == 0);
-        CHECK_STR_CONTAINS(err, substring);
-        CHECK(strncmp(err, bad_dir, strlen(bad_dir)) == 0);
-        check_failed_load(m, err);
-        if (m != NULL && m != &not_written) {
-            dct_measured_free(m);
-        }
-    }
+    unsigned cases = corpus_each(bad_dir, tsv, measured_case, NULL);
     CHECK(cases >= 30);
 
     // Every CSV is listed, and every sidecar belongs to a listed CSV: none is silently left out.
@@ -615,10 +581,10 @@ static void measured_should_reject_every_bad_file(void)
                   strcmp(d->d_name, "expected.tsv") == 0);
             continue;
         }
-        if (!tsv_lists(tsv, name)) {
+        if (!corpus_lists(tsv, name)) {
             fprintf(stderr, "%s/%s: %s is not listed in expected.tsv\n", bad_dir, d->d_name, name);
         }
-        CHECK(tsv_lists(tsv, name));
+        CHECK(corpus_lists(tsv, name));
     }
     closedir(dir);
 }

@@ -10,6 +10,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "bad_corpus.h"
 #include "check.h"
 
 static const char *const bad_dir = "tests/bad_problems";
@@ -699,67 +700,32 @@ static void check_failed_load(const char *path, dct_problem *p, const dct_proble
     CHECK_STR_CONTAINS(err->message, "expected");
 }
 
-static bool tsv_lists(const char *tsv_text, const char *file_name)
+static void problem_case(const char *path, const char *status, const char *substring, void *user)
 {
-    size_t n = strlen(file_name);
-    for (const char *s = strstr(tsv_text, file_name); s != NULL; s = strstr(s + 1, file_name)) {
-        if ((s == tsv_text || s[-1] == '\n') && s[n] == '\t') {
-            return true;
-        }
+    (void)user;
+    static dct_problem not_written;
+    dct_problem *p = &not_written; // must be overwritten with NULL
+    dct_problem_error err = {{0}};
+    dct_status st = dct_problem_load(path, &p, &err);
+    if (strcmp(dct_status_name(st), status) != 0 || strstr(err.message, substring) == NULL) {
+        fprintf(stderr, "%s: got %s \"%s\"; expected %s with \"%s\"\n", path, dct_status_name(st), err.message,
+                status, substring);
     }
-    return false;
+    CHECK(strcmp(dct_status_name(st), status) == 0);
+    CHECK_STR_CONTAINS(err.message, substring);
+    check_failed_load(path, p, &err);
+    if (p != NULL && p != &not_written) {
+        dct_problem_free(p);
+    }
 }
 
 static void problem_should_reject_every_bad_file(void)
 {
-    char tsv_path[256];
-    snprintf(tsv_path, sizeof tsv_path, "%s/expected.tsv", bad_dir);
-    FILE *f = fopen(tsv_path, "rb");
-    CHECK(f != NULL);
-    if (f == NULL) {
+    static char tsv[1 << 16];
+    if (!corpus_read(bad_dir, tsv, sizeof tsv)) {
         return;
     }
-    static char tsv[1 << 16];
-    size_t tsv_len = fread(tsv, 1, sizeof tsv - 1, f);
-    fclose(f);
-    tsv[tsv_len] = '\0';
-
-    unsigned cases = 0;
-    char *save = NULL;
-    char copy[sizeof tsv];
-    memcpy(copy, tsv, tsv_len + 1);
-    for (char *line = strtok_r(copy, "\n", &save); line != NULL; line = strtok_r(NULL, "\n", &save)) {
-        if (line[0] == '#' || line[0] == '\0') {
-            continue;
-        }
-        char *status = strchr(line, '\t');
-        char *substring = status != NULL ? strchr(status + 1, '\t') : NULL;
-        CHECK(substring != NULL);
-        if (substring == NULL) {
-            fprintf(stderr, "expected.tsv: malformed line: %s\n", line);
-            continue;
-        }
-        *status++ = '\0';
-        *substring++ = '\0';
-
-        char path[512];
-        snprintf(path, sizeof path, "%s/%s", bad_dir, line);
-        static dct_problem not_written;
-        dct_problem *p = &not_written; // must be overwritten with NULL
-        dct_problem_error err = {{0}};
-        dct_status st = dct_problem_load(path, &p, &err);
-        ++cases;
-        if (strcmp(dct_status_name(st), status) != 0 || strstr(err.message, substring) == NULL) {
-            fprintf(stderr, "%s: got %s \"%s\"; expected %s with \"%s\"\n", path, dct_status_name(st), err.message,
-                    status, substring);
-        }
-        CHECK(strcmp(dct_status_name(st), status) == 0);
-        CHECK_STR_CONTAINS(err.message, substring);
-        check_failed_load(path, p, &err);
-        if (p != NULL && p != &not_written) {
-            dct_problem_free(p);
-        }
-    }
+    unsigned cases = corpus_each(bad_dir, tsv, problem_case, NULL);
     CHECK(cases >= 20);
 
     // Every file of the corpus is listed, so none is silently left out.
@@ -771,10 +737,10 @@ static void problem_should_reject_every_bad_file(void)
     for (struct dirent *d = readdir(dir); d != NULL; d = readdir(dir)) {
         size_t n = strlen(d->d_name);
         if (n > 5 && strcmp(d->d_name + n - 5, ".yaml") == 0) {
-            if (!tsv_lists(tsv, d->d_name)) {
+            if (!corpus_lists(tsv, d->d_name)) {
                 fprintf(stderr, "%s/%s is not listed in expected.tsv\n", bad_dir, d->d_name);
             }
-            CHECK(tsv_lists(tsv, d->d_name));
+            CHECK(corpus_lists(tsv, d->d_name));
         }
     }
     closedir(dir);
