@@ -198,7 +198,7 @@ int main(void)
     CHECK(store_records(stopped) > 0);
 
     // 4. A solver failure inside a search is a recorded failed evaluation, never a crash.
-    fixture f;
+    fixture f = {0};
     dct_problem_error err;
     CHECK(dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) == DCT_OK);
     f.problem->solver.max_steps = 5; // CVODE gives up: "too much work"

@@ -8,7 +8,7 @@
 
 static void single_engagement_should_match_closed_form(void)
 {
-    fixture f;
+    fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     CHECK(fixture_run(&f, "tests/problems/single_clutch.yaml", &opt) == DCT_OK);
     const double j1 = 0.385, j2 = 0.917, w10 = 150.0, drive = 23.7, tc = 0.613 * 1000.0 * 0.1;
@@ -49,7 +49,7 @@ static void single_engagement_should_match_closed_form(void)
 
 static void locked_clutch_should_break_away_at_its_capacity(void)
 {
-    fixture f;
+    fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     CHECK(fixture_run(&f, "tests/problems/breakaway.yaml", &opt) == DCT_OK);
     const double j1 = 0.3, j2 = 0.7, amp = 80.0, freq = 0.5;

@@ -57,7 +57,7 @@ int main(void)
     static ref_row ref[1024];
     size_t n = read_reference(REF_PATH, ref, 1024);
     CHECK(n == 538);
-    fixture f;
+    fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     CHECK(fixture_run(&f, "problems/coupled_clutches.yaml", &opt) == DCT_OK);
 

@@ -46,7 +46,7 @@ static void *run_job(void *arg)
 
 int main(void)
 {
-    fixture f;
+    fixture f = {0};
     dct_problem_error err;
     if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) != DCT_OK) return 2;
     f.model = dct_model_create(f.problem, NULL, 0);

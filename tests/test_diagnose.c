@@ -44,7 +44,7 @@ int main(void)
 {
     snprintf(dir, sizeof dir, "/tmp/dctcal_diag_XXXXXX");
     if (!mkdtemp(dir)) return 2;
-    fixture f;
+    fixture f = {0};
     dct_problem_error perr;
     if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &perr) != DCT_OK) return 2;
     f.model = dct_model_create(f.problem, NULL, 0);

@@ -10,7 +10,7 @@
 
 static void check_balance(const char *stage, dct_fidelity fidelity)
 {
-    fixture f;
+    fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     opt.stage = stage;
     opt.fidelity = fidelity;

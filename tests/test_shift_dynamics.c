@@ -43,7 +43,7 @@ typedef struct growth {
 /// Oscillation in the first and last 40 % of the inertia phase (off-going open, on-coming slipping).
 static growth slip_growth(const char *stage, double gradient_override, dct_fidelity fidelity)
 {
-    fixture f;
+    fixture f = {0};
     dct_problem_error err;
     if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) != DCT_OK) {
         fprintf(stderr, "%s\n", err.message);
@@ -99,7 +99,7 @@ static void default_shift_should_synchronise_in_time(void)
 {
     static const char *stages[] = {"early", "metaphase", "final"};
     for (int s = 0; s < 3; ++s) {
-        fixture f;
+        fixture f = {0};
         dct_run_options opt = dct_run_options_default();
         opt.stage = stages[s];
         opt.record_trace = true;
@@ -116,7 +116,7 @@ static void default_shift_should_synchronise_in_time(void)
 /// Another upshift is another problem file: 2nd -> 3rd swaps the clutch roles.
 static void other_upshift_should_work_from_its_problem_file(void)
 {
-    fixture f;
+    fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     opt.fidelity = DCT_FIDELITY_FAST;
     CHECK(fixture_run(&f, "problems/sedan_dct6_2to3.yaml", &opt) == DCT_OK);

@@ -9,7 +9,7 @@
 
 static void tie_up_should_share_the_load_exactly(void)
 {
-    fixture f;
+    fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     CHECK(fixture_run(&f, "tests/problems/tie_up.yaml", &opt) == DCT_OK);
     const double j0 = 0.2, j1 = 0.05, j2 = 0.08, drive = 30.0, w0 = 50.0;
@@ -30,7 +30,7 @@ static void tie_up_should_share_the_load_exactly(void)
 
 static void locked_ring_should_be_reported(void)
 {
-    fixture f;
+    fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     dct_status st = fixture_run(&f, "tests/problems/locked_loop.yaml", &opt);
     CHECK(st == DCT_ERR_SINGULAR);
