@@ -31,9 +31,8 @@ int main(int argc, char **argv)
     for (int s = 0; s < 3; ++s) {
         for (int k = 0; k < 3; ++k) {
             for (int h = 0; h < 4; ++h) {
-                dct_calib_objective obj = {m, {"", "", NAN}, DCT_FIDELITY_FAST, 0.0};
-                snprintf(obj.point.label, sizeof obj.point.label, "%s", stages[s]);
-                snprintf(obj.point.stage, sizeof obj.point.stage, "%s", stages[s]);
+                dct_calib_objective obj = {.model = m, .fidelity = DCT_FIDELITY_FAST};
+                dct_calib_stage_point(stages[s], &obj.point);
                 dct_search_problem sp;
                 dct_calib_search_problem(&obj, "bench", stages[s], &sp);
                 dct_gradient_check gc;

@@ -11,6 +11,7 @@
 
 #include "dctcal/friction.h"
 #include "dctcal/metrics.h"
+#include "dctcal/tables.h"
 
 static double now_s(void)
 {
@@ -167,22 +168,148 @@ dct_status dct_calib_apply_settings(dct_search_def *def, const char *const *sett
     return DCT_OK;
 }
 
-size_t dct_calib_points(const dct_problem *p, dct_calib_point *points, size_t max)
+/// The shortest decimal that reads back as exactly v (integers < 1e15 without exponent), so
+/// that two different life positions never share a label or a key.
+static void exact_decimal(double v, char *buf, size_t size)
 {
-    size_t n = 0;
+    if (v == floor(v) && fabs(v) < 1e15) {
+        snprintf(buf, size, "%.0f", v);
+        return;
+    }
+    for (int prec = 1; prec <= 17; ++prec) {
+        snprintf(buf, size, "%.*g", prec, v);
+        double back = strtod(buf, NULL);
+        if (memcmp(&back, &v, sizeof v) == 0) {
+            return;
+        }
+    }
+}
+
+void dct_calib_stage_point(const char *stage, dct_calib_point *out)
+{
+    memset(out, 0, sizeof *out);
+    snprintf(out->label, sizeof out->label, "%s", stage);
+    snprintf(out->key, sizeof out->key, "stage:%s", stage);
+    snprintf(out->stage, sizeof out->stage, "%s", stage);
+    out->life_km = NAN;
+}
+
+void dct_calib_life_point(double life_km, dct_calib_point *out)
+{
+    char km[40];
+    exact_decimal(life_km, km, sizeof km);
+    memset(out, 0, sizeof *out);
+    snprintf(out->label, sizeof out->label, "life_%skm", km);
+    snprintf(out->key, sizeof out->key, "life:%s", km);
+    out->life_km = life_km;
+}
+
+/// Friction of the on-coming clutch (where the points come from); -1 if unresolved.
+static int oncoming_friction(const dct_problem *p)
+{
     int on = dct_problem_clutch_index(p, p->shift->on_coming_clutch);
-    const dct_friction_def *fr = &p->frictions[dct_problem_friction_index(p, p->clutches[on].friction)];
-    for (unsigned s = 0; s < fr->stage_count && n < max; ++s, ++n) {
-        snprintf(points[n].label, sizeof points[n].label, "%s", fr->stages[s].name);
-        snprintf(points[n].stage, sizeof points[n].stage, "%s", fr->stages[s].name);
-        points[n].life_km = NAN;
+    return on < 0 ? -1 : dct_problem_friction_index(p, p->clutches[on].friction);
+}
+
+dct_status dct_calib_points(const dct_problem *p, dct_calib_point **points, size_t *count)
+{
+    *points = NULL;
+    *count = 0;
+    int f = oncoming_friction(p);
+    if (f < 0) {
+        return DCT_ERR_REFERENCE;
     }
-    for (unsigned k = 0; k < p->calibration.life_point_count && n < max; ++k, ++n) {
-        snprintf(points[n].label, sizeof points[n].label, "life_%.0fkm", p->calibration.life_points_km[k]);
-        points[n].stage[0] = '\0';
-        points[n].life_km = p->calibration.life_points_km[k];
+    const dct_friction_def *fr = &p->frictions[f];
+    size_t n = (size_t)fr->stage_count + p->calibration.life_point_count;
+    dct_calib_point *pts = calloc(n ? n : 1, sizeof *pts);
+    if (!pts) {
+        return DCT_ERR_NOMEM;
     }
-    return n;
+    size_t k = 0;
+    for (unsigned s = 0; s < fr->stage_count; ++s) {
+        dct_calib_stage_point(fr->stages[s].name, &pts[k++]);
+    }
+    for (unsigned i = 0; i < p->calibration.life_point_count; ++i) {
+        dct_calib_life_point(p->calibration.life_points_km[i], &pts[k++]);
+    }
+    *points = pts;
+    *count = n;
+    return DCT_OK;
+}
+
+static bool table_identifier(const char *s)
+{
+    if (!*s) {
+        return false;
+    }
+    for (const char *c = s; *c; ++c) {
+        if (!((*c >= 'A' && *c <= 'Z') || (*c >= 'a' && *c <= 'z') || (*c >= '0' && *c <= '9') || *c == '_')) {
+            return false;
+        }
+    }
+    return true;
+}
+
+static dct_status point_refused(char *msg, size_t msg_size, const char *file, const char *key, const char *value,
+                                const char *expected)
+{
+    snprintf(msg, msg_size, "%s: key '%s': value '%s': expected %s", file, key, value, expected);
+    return DCT_ERR_VALUE;
+}
+
+dct_status dct_calib_points_check(const dct_problem *p, const char *file, const dct_calib_point *points,
+                                  size_t count, char *msg, size_t msg_size)
+{
+    int f = oncoming_friction(p);
+    char key[96], why[256], a[32], b[32];
+    unsigned stage_index = 0, life_index = 0;
+    for (size_t i = 0; i < count; ++i) {
+        const dct_calib_point *pt = &points[i];
+        if (!pt->stage[0]) {
+            continue;
+        }
+        snprintf(key, sizeof key, "frictions[%d].stages[%u].name", f, stage_index++);
+        if (!table_identifier(pt->stage)) {
+            return point_refused(msg, msg_size, file, key, pt->stage,
+                                 "a name of [A-Za-z0-9_]+ (it becomes part of the DCM/CDFX table names)");
+        }
+        if (strcmp(pt->stage, "Life") == 0) {
+            return point_refused(msg, msg_size, file, key, pt->stage,
+                                 "another name: the life curves are named <prefix>_<quantity>_Life");
+        }
+        for (size_t j = 0; j < count; ++j) {
+            if (!points[j].stage[0] && strcmp(points[j].label, pt->stage) == 0) {
+                char km[40];
+                exact_decimal(points[j].life_km, km, sizeof km);
+                snprintf(why, sizeof why, "another name: the life point at %s km is labelled '%s' too (in the "
+                                          "progress output and full_fidelity_check.csv)", km, points[j].label);
+                return point_refused(msg, msg_size, file, key, pt->stage, why);
+            }
+        }
+    }
+    for (size_t i = 0; i < count; ++i) {
+        if (points[i].stage[0]) {
+            continue;
+        }
+        for (size_t j = 0; j < i; ++j) {
+            if (points[j].stage[0]) {
+                continue;
+            }
+            snprintf(a, sizeof a, "%.*g", DCT_TABLES_SIGNIFICANT_DIGITS, points[i].life_km);
+            snprintf(b, sizeof b, "%.*g", DCT_TABLES_SIGNIFICANT_DIGITS, points[j].life_km);
+            if (strcmp(a, b) == 0) {
+                snprintf(key, sizeof key, "calibration.life_points_km[%u]", life_index);
+                snprintf(why, sizeof why, "life points that differ within %d significant digits (the tables print "
+                                          "this one as %s km, like an earlier point)",
+                         DCT_TABLES_SIGNIFICANT_DIGITS, a);
+                char value[40];
+                exact_decimal(points[i].life_km, value, sizeof value);
+                return point_refused(msg, msg_size, file, key, value, why);
+            }
+        }
+        ++life_index;
+    }
+    return DCT_OK;
 }
 
 /* ---- the batch ---- */
@@ -193,11 +320,12 @@ typedef struct batch_shared {
     size_t task_count;
     size_t run_count;          ///< tasks that run a search (the others share one)
     size_t next_task;          ///< guarded by lock: index into order
-    size_t order[256];         ///< indices of the tasks that run, most expensive first
+    size_t *order;             ///< task_count entries: indices of the tasks that run, most expensive first
     size_t runs_done;          ///< guarded by lock: of the run_count
     size_t tasks_done;         ///< guarded by lock: all tasks, sharing ones included
     size_t evaluations;        ///< guarded by lock
     bool failed;
+    bool store_failed;         ///< guarded by lock: a store write failed, start no new task
     pthread_mutex_t lock;
     pthread_cond_t changed;
     size_t reported;           ///< tasks already passed to the progress callback (calling thread only)
@@ -224,6 +352,19 @@ static const char *fidelity_name(dct_fidelity f)
     return f == DCT_FIDELITY_FULL ? "full" : "fast";
 }
 
+/// A store write failed: the task fails with the store's message and no new task starts
+/// (the evaluations could not be kept for --resume, and the disk is likely full).
+static void store_failure(batch_shared *sh, dct_calib_task *t)
+{
+    char why[200];
+    dct_evalstore_last_error(sh->b->store, why, sizeof why);
+    t->status = DCT_ERR_IO;
+    snprintf(t->message, sizeof t->message, "cannot write the evaluation store, the run stops: %s", why);
+    pthread_mutex_lock(&sh->lock);
+    sh->store_failed = true;
+    pthread_mutex_unlock(&sh->lock);
+}
+
 /// Re-simulates the optimum at full fidelity, through the store (resume never recomputes it).
 static void verify_full(batch_shared *sh, dct_calib_task *t, const char *problem_key)
 {
@@ -231,8 +372,8 @@ static void verify_full(batch_shared *sh, dct_calib_task *t, const char *problem
     if (!t->search.found) {
         return;
     }
-    char label[96];
-    snprintf(label, sizeof label, "%s@full", t->point.label);
+    char label[DCT_CALIB_KEY_MAX + 8];
+    snprintf(label, sizeof label, "%s@full", t->point.key);
     bool found = false;
     if (b->store && b->resume) {
         dct_evalstore_get(b->store, problem_key, label, t->search.best.x, &t->full, &found);
@@ -252,8 +393,9 @@ static void verify_full(batch_shared *sh, dct_calib_task *t, const char *problem
             e.cost = e.smooth_cost = b->model->problem->calibration.failure_penalty;
         }
         t->full = e;
-        if (b->store) {
-            dct_evalstore_put(b->store, problem_key, label, &e);
+        if (b->store && dct_evalstore_put(b->store, problem_key, label, &e) != DCT_OK) {
+            store_failure(sh, t);
+            return;
         }
     }
     t->have_full = true;
@@ -264,8 +406,8 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
     const dct_calib_batch *b = sh->b;
     const dct_problem *p = b->model->problem;
     counting_ctx cctx = {{b->model, t->point, b->fidelity, 120.0}, sh};
-    char label[96];
-    snprintf(label, sizeof label, "%s@%s", t->point.label, fidelity_name(b->fidelity));
+    char label[DCT_CALIB_KEY_MAX + 8];
+    snprintf(label, sizeof label, "%s@%s", t->point.key, fidelity_name(b->fidelity));
     dct_search_problem sp;
     dct_calib_search_problem(&cctx.obj, b->problem_key, label, &sp);
     sp.objective = counting_evaluate;
@@ -289,7 +431,9 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
     }
     if (t->status == DCT_OK) {
         t->status = dct_search_run(&sp, &def, cache, b->store, &t->search);
-        if (t->status != DCT_OK) {
+        if (t->search.n_store_errors > 0) {
+            store_failure(sh, t);
+        } else if (t->status != DCT_OK) {
             snprintf(t->message, sizeof t->message, "search %s failed on %s (%s)", def.method, label,
                      dct_status_name(t->status));
         } else if (t->search.stop_reason == DCT_SEARCH_STOP_INTERRUPTED) {
@@ -331,7 +475,7 @@ static void *worker(void *arg)
     batch_shared *sh = arg;
     for (;;) {
         pthread_mutex_lock(&sh->lock);
-        bool stop = sh->next_task >= sh->run_count || (sh->b->interrupt && *sh->b->interrupt);
+        bool stop = sh->next_task >= sh->run_count || (sh->b->interrupt && *sh->b->interrupt) || sh->store_failed;
         size_t k = stop ? 0 : sh->order[sh->next_task];
         if (!stop) {
             ++sh->next_task;
@@ -448,12 +592,16 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     sh.b = b;
     sh.tasks = tasks;
     sh.task_count = task_count;
+    sh.order = calloc(task_count ? task_count : 1, sizeof *sh.order);
+    double *weight = calloc(task_count ? task_count : 1, sizeof *weight);
+    if (!sh.order || !weight) {
+        free(sh.order);
+        free(weight);
+        snprintf(msg, msg_size, "out of memory for a batch of %zu points", task_count);
+        return DCT_ERR_NOMEM;
+    }
     pthread_mutex_init(&sh.lock, NULL);
     pthread_cond_init(&sh.changed, NULL);
-    if (task_count > sizeof sh.order / sizeof sh.order[0]) {
-        snprintf(msg, msg_size, "at most %zu points per batch", sizeof sh.order / sizeof sh.order[0]);
-        return DCT_ERR_VALUE;
-    }
     // A point whose friction equals an earlier one's shares that search (first one wins,
     // so the sharing is the same whatever the threads).
     const dct_problem *p = b->model->problem;
@@ -469,7 +617,6 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     // Late-life points simulate judder and tend to take longest (results/bench_calibrate.md):
     // start them first so the cores finish closer together. The order changes only the
     // schedule, never a result.
-    double weight[256] = {0.0};
     for (size_t k = 0; k < task_count; ++k) {
         weight[k] = tasks[k].point.life_km;
         if (isnan(weight[k])) {
@@ -512,7 +659,9 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     }
     // The calling thread draws the progress while the workers run.
     pthread_mutex_lock(&sh.lock);
-    while (sh.tasks_done < task_count && !(b->interrupt && *b->interrupt && sh.next_task == sh.runs_done)) {
+    // Interrupted or stopped by a store failure: wait only for the searches in flight.
+    while (sh.tasks_done < task_count &&
+           !(((b->interrupt && *b->interrupt) || sh.store_failed) && sh.next_task == sh.runs_done)) {
         struct timespec until;
         clock_gettime(CLOCK_REALTIME, &until);
         until.tv_nsec += 250000000L;
@@ -532,6 +681,17 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     report_progress(&sh, t0);
     pthread_mutex_destroy(&sh.lock);
     pthread_cond_destroy(&sh.changed);
+    free(sh.order);
+    free(weight);
+    if (sh.store_failed) {
+        for (size_t k = 0; k < task_count; ++k) {
+            if (tasks[k].status == DCT_ERR_IO && tasks[k].same_as < 0) {
+                snprintf(msg, msg_size, "%s", tasks[k].message);
+                break;
+            }
+        }
+        return DCT_ERR_IO;
+    }
     if (b->interrupt && *b->interrupt) {
         snprintf(msg, msg_size, "interrupted: %zu of %zu points finished; every finished evaluation is stored, "
                                 "run again with --resume",

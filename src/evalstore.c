@@ -19,6 +19,7 @@ struct dct_evalstore {
     sqlite3_stmt *get;
     pthread_mutex_t lock;  ///< one connection, many threads: every use is serialised
     char errmsg[256];
+    char *path;            ///< for the messages
 };
 
 static const char schema_sql[] =
@@ -78,7 +79,7 @@ char *dct_evalstore_last_error(dct_evalstore *store, char *buf, size_t size)
         return buf;
     }
     pthread_mutex_lock(&store->lock);
-    snprintf(buf, size, "%s", store->errmsg);
+    snprintf(buf, size, "'%s': %s", store->path ? store->path : "", store->errmsg);
     pthread_mutex_unlock(&store->lock);
     return buf;
 }
@@ -170,7 +171,9 @@ dct_status dct_evalstore_open(const char *path, const dct_evalstore_def *def, dc
     dct_evalstore *s = calloc(1, sizeof *s);
     if (!s)
         return DCT_ERR_NOMEM;
-    if (pthread_mutex_init(&s->lock, NULL) != 0) {
+    s->path = strdup(path);
+    if (!s->path || pthread_mutex_init(&s->lock, NULL) != 0) {
+        free(s->path);
         free(s);
         return DCT_ERR_NOMEM;
     }
@@ -248,6 +251,7 @@ void dct_evalstore_close(dct_evalstore *store)
     if (store->db)
         sqlite3_close(store->db); // last connection: checkpoints the WAL into the database
     pthread_mutex_destroy(&store->lock);
+    free(store->path);
     free(store);
 }
 

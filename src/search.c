@@ -453,6 +453,8 @@ dct_status dct_search_run(const dct_search_problem *problem, const dct_search_de
         st = m->run(&ctx, suffix);
     if (st == DCT_OK && ctx.nomem)
         st = DCT_ERR_NOMEM;
+    if (st == DCT_OK && out->n_store_errors > 0)
+        st = DCT_ERR_IO;
     if (st != DCT_OK)
         out->stop_reason = DCT_SEARCH_STOP_ERROR;
     out->wall_s = dct_search_now_s() - ctx.t0_s;

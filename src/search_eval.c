@@ -261,10 +261,14 @@ bool dct_search_ctx_request(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM],
             ++r->n_failed;
         if (dct_search_cache_insert(ctx->cache, &e) != DCT_OK)
             ctx->nomem = true;
-        // Written as soon as it exists: a kill after this line loses nothing.
+        // Written as soon as it exists: a kill after this line loses nothing. A failed write
+        // stops the search (dct_search_run returns DCT_ERR_IO): going on would compute results
+        // that --resume cannot find.
         if (ctx->store &&
-            dct_evalstore_put(ctx->store, ctx->problem->name, ctx->problem->stage, &e) != DCT_OK)
+            dct_evalstore_put(ctx->store, ctx->problem->name, ctx->problem->stage, &e) != DCT_OK) {
             ++r->n_store_errors;
+            dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_ERROR);
+        }
         append_trial(ctx, &e, false);
         track_best(ctx, &e);
     }

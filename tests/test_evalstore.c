@@ -475,7 +475,7 @@ static void store_errors_should_be_values(void)
     CHECK_STR_CONTAINS(dct_evalstore_last_error(s, buf, sizeof buf), "ear");
     CHECK(dct_evalstore_put(s, "sedan", "early", &e) == DCT_OK);
     dct_evalstore_close(s);
-    // A read-only store refuses writes; a run using it counts store errors and goes on.
+    // A read-only store refuses writes; a run using it stops at the first store error.
     dct_evalstore_def ro = dct_evalstore_def_default();
     ro.read_only = true;
     CHECK(dct_evalstore_open(path, &ro, &s, msg, sizeof msg) == DCT_OK && s != NULL);
@@ -492,8 +492,8 @@ static void store_errors_should_be_values(void)
     snprintf(d.method, sizeof d.method, "grid");
     d.grid_n = d.grid_m = 4;
     dct_search_result r;
-    CHECK(dct_search_run(&p, &d, NULL, s, &r) == DCT_OK);
-    CHECK(r.n_evals == 16 && r.n_store_errors == 16 && r.found);
+    CHECK(dct_search_run(&p, &d, NULL, s, &r) == DCT_ERR_IO);
+    CHECK(r.n_evals == 1 && r.n_store_errors == 1 && r.stop_reason == DCT_SEARCH_STOP_ERROR);
     dct_search_result_clear(&r);
     dct_evalstore_close(s);
     remove_db(path);

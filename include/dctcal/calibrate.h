@@ -20,11 +20,16 @@
 #include "dctcal/search.h"
 #include "dctcal/sim.h"
 
+/// Longest point key (dct_calib_point.key) and label, terminator included.
+#define DCT_CALIB_KEY_MAX 96
+
 /// One point of the life axis to calibrate: a named stage or a position in km.
 typedef struct dct_calib_point {
-    char label[64];       ///< "early", "life_150000km": the store key and table label
-    char stage[64];       ///< stage name ("" for a life position)
-    double life_km;       ///< life position; NAN for a stage
+    char label[DCT_CALIB_KEY_MAX]; ///< what the user reads: "early", "life_150000km", "life_75000.2km"
+    char key[DCT_CALIB_KEY_MAX];   ///< the store key, unique by construction: "stage:early", "life:75000.2"
+                                   ///< (kind + exact value: the shortest decimal that reads back bit-exact)
+    char stage[64];                ///< stage name ("" for a life position)
+    double life_km;                ///< life position; NAN for a stage
 } dct_calib_point;
 
 /// Objective context for one point at one fidelity. The model is borrowed.
@@ -52,9 +57,24 @@ void dct_calib_search_problem(dct_calib_objective *obj, const char *problem_key,
 dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_search_def *out, char *msg,
                                 size_t msg_size);
 
-/// The stage points followed by the life points of the calibration section.
-/// Returns the count written (<= max).
-size_t dct_calib_points(const dct_problem *p, dct_calib_point *points, size_t max);
+/// A named stage point (stage: a name of at most 63 bytes).
+void dct_calib_stage_point(const char *stage, dct_calib_point *out);
+/// A life-position point; life_km must be finite.
+void dct_calib_life_point(double life_km, dct_calib_point *out);
+
+/// Every stage point of the on-coming clutch's friction followed by every life point of the
+/// calibration section, in a malloc'ed array (*points, caller frees with free()). No cap:
+/// the problem loader bounds both lists (docs/problem-format.md). DCT_ERR_NOMEM.
+dct_status dct_calib_points(const dct_problem *p, dct_calib_point **points, size_t *count);
+
+/// Refuses a point list whose rows would be ambiguous in the calibration tables or the
+/// store: a stage name that is not [A-Za-z0-9_]+ (it becomes part of DCM/CDFX names), the
+/// name "Life" (the life curves are <prefix>_<quantity>_Life), a stage named like a life
+/// point's label ("life_75000km"), or two life points that print alike at
+/// DCT_TABLES_SIGNIFICANT_DIGITS. DCT_ERR_VALUE with "FILE: key 'K': value 'V': expected ..."
+/// in msg (file = the problem file's path, for the message).
+dct_status dct_calib_points_check(const dct_problem *p, const char *file, const dct_calib_point *points,
+                                  size_t count, char *msg, size_t msg_size);
 
 /// One task of a batch and its outcome.
 typedef struct dct_calib_task {
@@ -103,8 +123,11 @@ typedef struct dct_calib_batch {
 dct_status dct_calib_apply_settings(dct_search_def *def, const char *const *settings, size_t count, char *msg,
                                     size_t msg_size);
 
-/// Runs all tasks. Returns DCT_OK when every task ran, DCT_ERR_TIMEOUT when interrupted
-/// (finished evaluations are in the store), or the first task's failure status.
+/// Runs all tasks (no cap on their number). Returns DCT_OK when every task ran,
+/// DCT_ERR_TIMEOUT when interrupted (finished evaluations are in the store), DCT_ERR_IO as
+/// soon as a store write fails (no new task starts, running ones stop at their next
+/// evaluation: a result the store cannot keep is not worth computing), or the first task's
+/// failure status.
 dct_status dct_calib_run_batch(const dct_calib_batch *batch, dct_calib_task *tasks, size_t task_count, char *msg,
                                size_t msg_size);
 

@@ -275,7 +275,7 @@ typedef struct dct_search_result {
     size_t n_resumed;            ///< of those, evaluations of an interrupted run read from the store
                                  ///< (they count against stop.max_evals, as they did then)
     size_t n_failed;             ///< real evaluations with status != DCT_OK
-    size_t n_store_errors;       ///< records the store failed to write (run continues)
+    size_t n_store_errors;       ///< records the store failed to write: the first stops the run (DCT_ERR_IO)
     double wall_s;               ///< wall time of the run [s]
     dct_search_stop_reason stop_reason;
     char method_status[DCT_SEARCH_TEXT_MAX]; ///< method's own text, e.g. "GN_DIRECT_L: MAXEVAL_REACHED;
@@ -296,7 +296,8 @@ dct_status dct_search_result_copy(dct_search_result *dst, const dct_search_resul
 /// evaluation as it completes. `out` is always initialised (clear it afterwards).
 /// Returns DCT_OK when the method ran (check out->found / out->feasible and
 /// out->stop_reason), DCT_ERR_REFERENCE / DCT_ERR_VALUE for an invalid definition or
-/// problem (nothing evaluated), DCT_ERR_NOMEM. A failing evaluator never fails the run.
+/// problem (nothing evaluated), DCT_ERR_NOMEM, DCT_ERR_IO when a store write failed (the
+/// run stopped there; out->n_store_errors = 1). A failing evaluator never fails the run.
 /// Ipopt runs are serialised process-wide (MUMPS in Ipopt 3.11 is not thread-safe);
 /// other methods may run concurrently on different caches.
 dct_status dct_search_run(const dct_search_problem *problem, const dct_search_def *def, dct_search_cache *cache,

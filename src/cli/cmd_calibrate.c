@@ -108,20 +108,30 @@ int cmd_calibrate(int argc, char **argv)
     }
     const char *out = cli_get(&a, "out") ? cli_get(&a, "out") : "calibration";
     search_setup s;
-    int rc = search_setup_open(&a, out, &s);
+    int rc = search_setup_load(&a, out, &s);
+    if (rc == DCT_EXIT_OK) rc = search_setup_open_store(&a, out, &s);
     if (rc != DCT_EXIT_OK) {
         search_setup_free(&s);
         return rc;
     }
-    dct_calib_task tasks[96];
-    dct_calib_point points[96];
-    size_t n = dct_calib_points(s.problem, points, 96);
-    memset(tasks, 0, sizeof tasks);
-    for (size_t k = 0; k < n; ++k) tasks[k].point = points[k];
+    // Every point the problem declares: one task and one table row each, no cap.
+    size_t n = s.point_count;
+    dct_calib_task *tasks = calloc(n, sizeof *tasks);
+    dct_tables_row *rows = calloc(n, sizeof *rows);
+    if (!tasks || !rows) {
+        fprintf(stderr, "dctcal calibrate: out of memory for %zu points\n", n);
+        free(tasks);
+        free(rows);
+        search_setup_free(&s);
+        return DCT_EXIT_FAILURE;
+    }
+    for (size_t k = 0; k < n; ++k) tasks[k].point = s.points[k];
     rc = search_run_batch("calibrate", &s, tasks, n, !cli_flag(&a, "no-verify"));
     if (rc == DCT_EXIT_OK) {
-        dct_tables_row stage_rows[96], life_rows[96];
-        size_t ns = 0, nl = 0;
+        // One array: the stage rows, then the life rows.
+        size_t stage_total = 0, ns = 0, nl = 0;
+        for (size_t k = 0; k < n; ++k) stage_total += tasks[k].point.stage[0] ? 1u : 0u;
+        dct_tables_row *stage_rows = rows, *life_rows = rows + stage_total;
         for (size_t k = 0; k < n; ++k) {
             if (tasks[k].point.stage[0]) fill_row(s.problem, &tasks[k], &stage_rows[ns++]);
             else fill_row(s.problem, &tasks[k], &life_rows[nl++]);
@@ -155,6 +165,8 @@ int cmd_calibrate(int argc, char **argv)
         }
     }
     dct_calib_tasks_clear(tasks, n);
+    free(tasks);
+    free(rows);
     search_setup_free(&s);
     return rc;
 }

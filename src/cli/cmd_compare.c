@@ -92,6 +92,50 @@ static dct_status write_surface(const char *out, const char *stage, const dct_ca
     return dct_plot_run_script(script, dct_path_join(png, sizeof png, out, name), err, err_size);
 }
 
+/// True when `name` is one of the comma-separated items of `list`.
+static bool listed(const char *list, const char *name)
+{
+    size_t len = strlen(name);
+    for (const char *item = list; item; item = strchr(item, ',') ? strchr(item, ',') + 1 : NULL) {
+        if (strncmp(item, name, len) == 0 && (item[len] == ',' || item[len] == '\0')) return true;
+    }
+    return false;
+}
+
+/// The stages to compare (--stages LIST, default all) in problem order, malloc'ed. Every
+/// item of LIST must name a stage: a typo is a usage error, never a silently shorter run.
+static int select_stages(const cli_args *a, const search_setup *s, dct_calib_point **out, size_t *count)
+{
+    const char *only = cli_get(a, "stages");
+    *out = calloc(s->point_count ? s->point_count : 1, sizeof **out);
+    *count = 0;
+    if (!*out) {
+        fprintf(stderr, "dctcal compare: out of memory\n");
+        return DCT_EXIT_FAILURE;
+    }
+    for (const char *item = only; item; item = strchr(item, ',') ? strchr(item, ',') + 1 : NULL) {
+        size_t len = strcspn(item, ",");
+        bool known = false;
+        for (size_t k = 0; k < s->point_count && !known; ++k) {
+            known = s->points[k].stage[0] && strlen(s->points[k].stage) == len &&
+                    strncmp(s->points[k].stage, item, len) == 0;
+        }
+        if (!known) {
+            fprintf(stderr, "dctcal compare: --stages '%s': '%.*s' is no life stage of %s\n", only, (int)len, item,
+                    a->positional[0]);
+            return DCT_EXIT_USAGE;
+        }
+    }
+    for (size_t k = 0; k < s->point_count; ++k) {
+        if (s->points[k].stage[0] && (!only || listed(only, s->points[k].stage))) (*out)[(*count)++] = s->points[k];
+    }
+    if (*count == 0) {
+        fprintf(stderr, "dctcal compare: --stages '%s': no such life stage\n", only ? only : "");
+        return DCT_EXIT_USAGE;
+    }
+    return DCT_EXIT_OK;
+}
+
 int cmd_compare(int argc, char **argv)
 {
     cli_args a;
@@ -107,33 +151,20 @@ int cmd_compare(int argc, char **argv)
     }
     const char *out = cli_get(&a, "out") ? cli_get(&a, "out") : "results/compare";
     search_setup s;
-    int rc = search_setup_open(&a, out, &s);
+    int rc = search_setup_load(&a, out, &s);
+    dct_calib_point *stages = NULL;
+    size_t ns = 0;
+    if (rc == DCT_EXIT_OK) rc = select_stages(&a, &s, &stages, &ns);
+    if (rc == DCT_EXIT_OK) rc = search_setup_open_store(&a, out, &s); // after every check: see search_setup_load
     if (rc != DCT_EXIT_OK) {
+        free(stages);
         search_setup_free(&s);
         return rc;
-    }
-    dct_calib_point pts[96];
-    size_t np = dct_calib_points(s.problem, pts, 96);
-    const char *only = cli_get(&a, "stages");
-    dct_calib_point stages[32];
-    size_t ns = 0;
-    for (size_t k = 0; k < np && ns < 32; ++k) {
-        if (!pts[k].stage[0]) continue;
-        if (only) {
-            const char *hit = strstr(only, pts[k].stage);
-            size_t len = strlen(pts[k].stage);
-            if (!hit || (hit != only && hit[-1] != ',') || (hit[len] != '\0' && hit[len] != ',')) continue;
-        }
-        stages[ns++] = pts[k];
-    }
-    if (ns == 0) {
-        fprintf(stderr, "dctcal compare: --stages '%s': no such life stage\n", only ? only : "");
-        search_setup_free(&s);
-        return DCT_EXIT_USAGE;
     }
     size_t nt = ns * COMPARE_METHODS;
     dct_calib_task *tasks = calloc(nt, sizeof *tasks);
     if (!tasks) {
+        free(stages);
         search_setup_free(&s);
         return DCT_EXIT_FAILURE;
     }
@@ -205,6 +236,7 @@ int cmd_compare(int argc, char **argv)
     }
     dct_calib_tasks_clear(tasks, nt);
     free(tasks);
+    free(stages);
     search_setup_free(&s);
     return rc;
 }

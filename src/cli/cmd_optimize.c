@@ -68,10 +68,11 @@ int cmd_optimize(int argc, char **argv)
     }
     const char *out = cli_get(&a, "out") ? cli_get(&a, "out") : "out/optimize";
     search_setup s;
-    int rc = search_setup_open(&a, out, &s);
+    int rc = search_setup_load(&a, out, &s);
     dct_calib_task task;
     memset(&task, 0, sizeof task);
     if (rc == DCT_EXIT_OK) rc = search_single_point(&a, &s, &task.point);
+    if (rc == DCT_EXIT_OK) rc = search_setup_open_store(&a, out, &s); // after every check: see search_setup_load
     if (rc == DCT_EXIT_OK) rc = search_run_batch("optimize", &s, &task, 1, !cli_flag(&a, "no-verify"));
     if (rc == DCT_EXIT_OK) {
         const dct_search_result *r = &task.search;

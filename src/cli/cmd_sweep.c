@@ -82,7 +82,7 @@ int cmd_sweep(int argc, char **argv)
     }
     const char *out = cli_get(&a, "out") ? cli_get(&a, "out") : "out/sweep";
     search_setup s;
-    int rc = search_setup_open(&a, out, &s);
+    int rc = search_setup_load(&a, out, &s);
     dct_calib_task task;
     memset(&task, 0, sizeof task);
     unsigned n = 0, m = 0;
@@ -107,6 +107,7 @@ int cmd_sweep(int argc, char **argv)
         }
     }
     if (rc == DCT_EXIT_OK) rc = search_single_point(&a, &s, &task.point);
+    if (rc == DCT_EXIT_OK) rc = search_setup_open_store(&a, out, &s); // after every check: see search_setup_load
     if (rc == DCT_EXIT_OK) rc = search_run_batch("sweep", &s, &task, 1, false);
     if (rc == DCT_EXIT_OK) {
         char path[4096], err[512], title[256];

@@ -8,6 +8,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <sys/file.h>
 
 #include "dctcal/fsutil.h"
 
@@ -98,32 +101,21 @@ static void on_progress(void *user, const dct_calib_progress *p, const dct_calib
 
 /* ---- shared set-up ---- */
 
-
 void search_setup_free(search_setup *s)
 {
+    // The store closes before its lock descriptor: closing any descriptor of the database
+    // file would drop SQLite's own POSIX locks while it is open.
     dct_evalstore_close(s->store);
+    if (s->store_lock_fd >= 0) close(s->store_lock_fd);
+    if (s->out_lock_fd >= 0) close(s->out_lock_fd);
+    free(s->points);
     dct_model_destroy(s->model);
     dct_problem_free(s->problem);
 }
 
-/// Loads the problem, reads the common options, opens the store. Returns an exit code.
-int search_setup_open(const cli_args *a, const char *out_dir, search_setup *s)
+/// --fidelity, --threads, --method, --set: the search set-up every command shares.
+static int read_search_options(const cli_args *a, search_setup *s)
 {
-    memset(s, 0, sizeof *s);
-    int rc = cli_load_problem(a->positional[0], &s->problem, &s->model);
-    if (rc != DCT_EXIT_OK) {
-        return rc;
-    }
-    if (!s->problem->shift) {
-        fprintf(stderr, "dctcal %s: %s has no shift section: nothing to calibrate\n", a->command, a->positional[0]);
-        return DCT_EXIT_INPUT;
-    }
-    char hash[17];
-    if (dct_calib_file_hash(a->positional[0], hash) != DCT_OK) {
-        fprintf(stderr, "dctcal %s: cannot read %s\n", a->command, a->positional[0]);
-        return DCT_EXIT_INPUT;
-    }
-    snprintf(s->key, sizeof s->key, "%s-%s", s->problem->name, hash);
     s->fidelity = s->problem->calibration.fidelity == DCT_CALIB_FIDELITY_FULL ? DCT_FIDELITY_FULL : DCT_FIDELITY_FAST;
     const char *fid = cli_get(a, "fidelity");
     if (fid) {
@@ -155,25 +147,126 @@ int search_setup_open(const cli_args *a, const char *out_dir, search_setup *s)
         return DCT_EXIT_USAGE;
     }
     s->setting_count = (size_t)n_set;
-    {
-        dct_search_def def;
-        char msg[256];
-        dct_search_problem sp = dct_search_problem_default();
-        sp.lower[0] = s->problem->shift->rise_rate_bar_per_s.min;
-        sp.upper[0] = s->problem->shift->rise_rate_bar_per_s.max;
-        sp.lower[1] = s->problem->shift->max_pressure_bar.min;
-        sp.upper[1] = s->problem->shift->max_pressure_bar.max;
-        sp.objective = dct_calib_evaluate;
-        if (dct_calib_search_def(s->problem, s->method, &def, msg, sizeof msg) != DCT_OK ||
-            dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) != DCT_OK ||
-            dct_search_def_validate(&def, &sp, msg, sizeof msg) != DCT_OK) {
-            fprintf(stderr, "dctcal %s: %s%s: %s\n", a->command, s->method ? "--method " : "search set-up",
-                    s->method ? s->method : "", msg);
-            return DCT_EXIT_USAGE;
-        }
+    dct_search_def def;
+    char msg[256];
+    dct_search_problem sp = dct_search_problem_default();
+    sp.lower[0] = s->problem->shift->rise_rate_bar_per_s.min;
+    sp.upper[0] = s->problem->shift->rise_rate_bar_per_s.max;
+    sp.lower[1] = s->problem->shift->max_pressure_bar.min;
+    sp.upper[1] = s->problem->shift->max_pressure_bar.max;
+    sp.objective = dct_calib_evaluate;
+    if (dct_calib_search_def(s->problem, s->method, &def, msg, sizeof msg) != DCT_OK ||
+        dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) != DCT_OK ||
+        dct_search_def_validate(&def, &sp, msg, sizeof msg) != DCT_OK) {
+        fprintf(stderr, "dctcal %s: %s%s: %s\n", a->command, s->method ? "--method " : "search set-up",
+                s->method ? s->method : "", msg);
+        return DCT_EXIT_USAGE;
     }
+    return DCT_EXIT_OK;
+}
+
+int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s)
+{
+    memset(s, 0, sizeof *s);
+    s->out_lock_fd = s->store_lock_fd = -1;
+    const char *store = cli_get(a, "store");
+    if (!out_dir[0] || (store && !store[0])) {
+        fprintf(stderr, "dctcal %s: %s '': expected a path\n", a->command, out_dir[0] ? "--store" : "--out");
+        return DCT_EXIT_USAGE;
+    }
+    int rc = cli_load_problem(a->positional[0], &s->problem, &s->model);
+    if (rc != DCT_EXIT_OK) {
+        return rc;
+    }
+    if (!s->problem->shift) {
+        fprintf(stderr, "dctcal %s: %s has no shift section: nothing to calibrate\n", a->command, a->positional[0]);
+        return DCT_EXIT_INPUT;
+    }
+    char hash[17];
+    if (dct_calib_file_hash(a->positional[0], hash) != DCT_OK) {
+        fprintf(stderr, "dctcal %s: cannot read %s\n", a->command, a->positional[0]);
+        return DCT_EXIT_INPUT;
+    }
+    snprintf(s->key, sizeof s->key, "%s-%s", s->problem->name, hash);
+    char msg[512];
+    if (dct_calib_points(s->problem, &s->points, &s->point_count) != DCT_OK) {
+        fprintf(stderr, "dctcal %s: out of memory\n", a->command);
+        return DCT_EXIT_FAILURE;
+    }
+    if (dct_calib_points_check(s->problem, a->positional[0], s->points, s->point_count, msg, sizeof msg) != DCT_OK) {
+        fprintf(stderr, "dctcal %s: %s\n", a->command, msg);
+        return DCT_EXIT_INPUT;
+    }
+    return read_search_options(a, s);
+}
+
+/// An exclusive lock that the kernel drops when the process ends, SIGKILL included, so a
+/// killed run never blocks --resume. Returns the descriptor, or -1 with a message printed.
+static int take_lock(const char *command, const char *path, bool directory, const char *what)
+{
+    int fd = directory ? open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC)
+                       : open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) {
+        fprintf(stderr, "dctcal %s: %s '%s': cannot open: %s\n", command, what, path, strerror(errno));
+        return -1;
+    }
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+        if (errno == EWOULDBLOCK) {
+            fprintf(stderr, "dctcal %s: %s '%s' is in use by another dctcal run; wait for it to finish or choose "
+                            "another --out / --store\n", command, what, path);
+        } else {
+            fprintf(stderr, "dctcal %s: %s '%s': cannot lock: %s\n", command, what, path, strerror(errno));
+        }
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/// Writes and removes a 4 KiB file in dir, so that a full or read-only disk stops the run
+/// before the search, not after it.
+static bool folder_writable(const char *dir, char *why, size_t why_size)
+{
+    char name[64], path[4200];
+    snprintf(name, sizeof name, ".dctcal-write-check-%ld", (long)getpid());
+    dct_path_join(path, sizeof path, dir, name);
+    int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    if (fd < 0) {
+        snprintf(why, why_size, "%s", strerror(errno));
+        return false;
+    }
+    static const char block[4096];
+    ssize_t w = write(fd, block, sizeof block);
+    int err = w == (ssize_t)sizeof block ? 0 : w < 0 ? errno : ENOSPC;
+    if (close(fd) != 0 && err == 0) err = errno;
+    unlink(path);
+    if (err) snprintf(why, why_size, "%s", strerror(err));
+    return err == 0;
+}
+
+/// A fresh run starts from an empty default store (a stale one would feed --resume later):
+/// emptied in place, under the lock, so the locked file stays the store.
+static bool reset_store(int fd, const char *path)
+{
+    char aux[4200];
+    snprintf(aux, sizeof aux, "%s-wal", path);
+    unlink(aux);
+    snprintf(aux, sizeof aux, "%s-shm", path);
+    unlink(aux);
+    return ftruncate(fd, 0) == 0;
+}
+
+int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup *s)
+{
+    char why[256];
     if (dct_mkdirs(out_dir) != DCT_OK) {
         fprintf(stderr, "dctcal %s: cannot create output folder '%s'\n", a->command, out_dir);
+        return DCT_EXIT_FAILURE;
+    }
+    s->out_lock_fd = take_lock(a->command, out_dir, true, "output folder");
+    if (s->out_lock_fd < 0) return DCT_EXIT_FAILURE;
+    if (!folder_writable(out_dir, why, sizeof why)) {
+        fprintf(stderr, "dctcal %s: output folder '%s' is not writable: %s\n", a->command, out_dir, why);
         return DCT_EXIT_FAILURE;
     }
     char store_path[4096];
@@ -181,15 +274,13 @@ int search_setup_open(const cli_args *a, const char *out_dir, search_setup *s)
     if (!sp) {
         sp = dct_path_join(store_path, sizeof store_path, out_dir, "evaluations.sqlite");
     }
-    if (!s->resume && !cli_get(a, "store")) {
-        // A fresh run starts from an empty default store (a stale one would feed --resume
-        // later); a store the user names is never deleted.
-        char aux[4200];
-        unlink(sp);
-        snprintf(aux, sizeof aux, "%s-wal", sp);
-        unlink(aux);
-        snprintf(aux, sizeof aux, "%s-shm", sp);
-        unlink(aux);
+    // Taken before the store is emptied or opened: a second run never touches a live store.
+    s->store_lock_fd = take_lock(a->command, sp, false, "evaluation store");
+    if (s->store_lock_fd < 0) return DCT_EXIT_FAILURE;
+    // A store the user names is never emptied.
+    if (!s->resume && !cli_get(a, "store") && !reset_store(s->store_lock_fd, sp)) {
+        fprintf(stderr, "dctcal %s: evaluation store '%s': cannot empty it: %s\n", a->command, sp, strerror(errno));
+        return DCT_EXIT_FAILURE;
     }
     dct_evalstore_def sd = dct_evalstore_def_default();
     char msg[512];
@@ -231,27 +322,23 @@ int search_single_point(const cli_args *a, search_setup *s, dct_calib_point *pt)
     const char *stage = cli_get(a, "stage");
     double life = NAN;
     if (!cli_double(a, "life-km", &life)) return DCT_EXIT_USAGE;
-    memset(pt, 0, sizeof *pt);
-    pt->life_km = NAN;
-    if (!isnan(life)) {
-        if (stage || life < 0.0) {
-            fprintf(stderr, "dctcal %s: give --stage or a --life-km >= 0, not both\n", a->command);
+    if (cli_get(a, "life-km")) {
+        if (stage || !(life >= 0.0) || !isfinite(life)) {
+            fprintf(stderr, "dctcal %s: give --stage or a finite --life-km >= 0, not both\n", a->command);
             return DCT_EXIT_USAGE;
         }
-        pt->life_km = life;
-        snprintf(pt->label, sizeof pt->label, "life_%.0fkm", life);
+        dct_calib_life_point(life, pt);
         return DCT_EXIT_OK;
     }
-    dct_calib_point pts[96];
-    size_t n = dct_calib_points(s->problem, pts, 96);
-    if (!stage) stage = pts[0].stage;
-    for (size_t k = 0; k < n; ++k) {
-        if (pts[k].stage[0] && strcmp(pts[k].stage, stage) == 0) {
-            *pt = pts[k];
+    for (size_t k = 0; k < s->point_count; ++k) {
+        const dct_calib_point *p = &s->points[k];
+        if (p->stage[0] && (!stage || strcmp(p->stage, stage) == 0)) {
+            *pt = *p;
             return DCT_EXIT_OK;
         }
     }
-    fprintf(stderr, "dctcal %s: --stage '%s': no such life stage in %s\n", a->command, stage, a->positional[0]);
+    fprintf(stderr, "dctcal %s: --stage '%s': no such life stage in %s\n", a->command, stage ? stage : "",
+            a->positional[0]);
     return DCT_EXIT_USAGE;
 }
 

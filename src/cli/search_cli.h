@@ -22,11 +22,21 @@ typedef struct search_setup {
     dct_evalstore *store;
     const char *settings[16];   ///< --set NAME=VALUE, in order
     size_t setting_count;
+    dct_calib_point *points;    ///< every stage and life point of the problem (owned)
+    size_t point_count;
+    int out_lock_fd;            ///< flock on the output folder, -1 if not taken
+    int store_lock_fd;          ///< flock on the store file, -1 if not taken
 } search_setup;
 
-/// Loads the problem, reads the common options, opens the store. Returns an exit code;
-/// call search_setup_free whatever it returns.
-int search_setup_open(const cli_args *a, const char *out_dir, search_setup *s);
+/// Step 1, touches no file: loads the problem (exit 3 if its points would be ambiguous in
+/// the tables or the store), reads the common options (exit 2). A command validates its own
+/// options between step 1 and step 2, so that a usage error never creates or empties a store.
+/// Call search_setup_free whatever it returns.
+int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s);
+/// Step 2: creates out_dir, locks it and the store (a second run on either is refused with
+/// exit 1), checks that out_dir takes a file, empties the default store of a fresh run and
+/// opens the store. Returns an exit code.
+int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup *s);
 void search_setup_free(search_setup *s);
 
 /// Runs the batch with progress and SIGINT/SIGTERM handling; returns an exit code.
