@@ -271,7 +271,7 @@ dct_status dct_calib_points_check(const dct_problem *p, const char *file, const 
         snprintf(key, sizeof key, "frictions[%d].stages[%u].name", f, stage_index++);
         if (!table_identifier(pt->stage)) {
             return point_refused(msg, msg_size, file, key, pt->stage,
-                                 "a name of [A-Za-z0-9_]+ (it becomes part of the DCM/CDFX table names)");
+                                 "a name of [A-Za-z0-9_]+ (it becomes part of DCM/CDFX names, file names and JSON)");
         }
         if (strcmp(pt->stage, "Life") == 0) {
             return point_refused(msg, msg_size, file, key, pt->stage,

@@ -107,7 +107,7 @@ typedef struct dct_calib_batch {
     const char *problem_key;        ///< store key of the problem (name + content hash), borrowed
     const char *method;             ///< NULL = problem calibration.method
     dct_fidelity fidelity;
-    unsigned threads;               ///< >= 1
+    unsigned threads;               ///< >= 1; at most 64 run at once (the command line refuses more)
     dct_evalstore *store;           ///< borrowed, may be NULL
     bool resume;                    ///< prefill each task's cache from the store
     bool verify_full;               ///< re-simulate each optimum at full fidelity

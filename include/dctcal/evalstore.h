@@ -67,7 +67,7 @@ dct_status dct_evalstore_count(dct_evalstore *store, const char *problem, const 
 dct_status dct_evalstore_load(dct_evalstore *store, const char *problem, const char *stage, dct_search_cache *cache,
                               bool skip_failed, size_t *loaded);
 
-/// Copies the last error message of this store (thread-safe). Returns buf.
+/// Copies "'PATH': <last error message>" of this store (thread-safe). Returns buf.
 char *dct_evalstore_last_error(dct_evalstore *store, char *buf, size_t size);
 
 #endif
