@@ -27,6 +27,7 @@ typedef struct problem_spec {
     const char *life_points;  ///< the calibration.life_points_km list, without brackets
     const char *middle_stage; ///< name of the second stage (default metaphase)
     unsigned stages;          ///< 0: the three stages of sedan_dct6; else that many identical stages
+    const char *name;         ///< problem name (default sedan_dct6)
 } problem_spec;
 
 /// problems/sedan_dct6.yaml with a 4x3 grid at fast fidelity (seconds per run) and spec's
@@ -54,6 +55,8 @@ static void write_problem(const char *path, const problem_spec *spec)
             } else if (!spec->stages) {
                 fputs(line, out);
             }
+        } else if (strncmp(line, "name: ", 6) == 0 && spec->name) {
+            fprintf(out, "name: \"%s\"\n", spec->name);
         } else if (strncmp(line, "  life_points_km:", 17) == 0) {
             fprintf(out, "  life_points_km: [%s]\n", spec->life_points);
         } else if (strncmp(line, "  dense_grid:", 13) == 0) {
@@ -351,9 +354,10 @@ static void stage_named_like_a_life_point_should_have_its_own_key(void)
     }
 }
 
-/// Names that would be ambiguous in the tables are refused at load (exit 3) before any
-/// file is made: a stage named like a life point's label, the name of the life curves,
-/// life points the tables print alike.
+/// Names that would be ambiguous in the tables or the store are refused at load (exit 3)
+/// before any file is made: a stage named like a life point's label, the name of the life
+/// curves, life points the tables print alike, a stage name that cannot be part of a table
+/// name, a problem name with the store key's separator.
 static void ambiguous_names_should_be_refused_at_load(void)
 {
     struct {
@@ -366,6 +370,10 @@ static void ambiguous_names_should_be_refused_at_load(void)
          "frictions[0].stages[1].name", "Life"},
         {{.life_points = "0, 75000.00000001, 75000.00000002, 150000, 200000, 250000, 300000"},
          "calibration.life_points_km[2]", "75000.00000002"},
+        {{.life_points = "0, 75000, 150000, 200000, 250000, 275000, 300000", .middle_stage = "mid-life"},
+         "frictions[0].stages[1].name", "mid-life"},
+        {{.life_points = "0, 75000, 150000, 200000, 250000, 275000, 300000", .name = "sedan|dct6"},
+         "key 'name'", "sedan|dct6"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
         char problem[400], out[300];

@@ -187,6 +187,11 @@ int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s)
         fprintf(stderr, "dctcal %s: cannot read %s\n", a->command, a->positional[0]);
         return DCT_EXIT_INPUT;
     }
+    if (strchr(s->problem->name, '|')) {
+        fprintf(stderr, "dctcal %s: %s: key 'name': value '%s': expected a name without '|' (it separates the "
+                        "fields of the evaluation store's keys)\n", a->command, a->positional[0], s->problem->name);
+        return DCT_EXIT_INPUT;
+    }
     snprintf(s->key, sizeof s->key, "%s-%s", s->problem->name, hash);
     char msg[512];
     if (dct_calib_points(s->problem, &s->points, &s->point_count) != DCT_OK) {
@@ -227,10 +232,10 @@ static int take_lock(const char *command, const char *path, bool directory, cons
 /// before the search, not after it.
 static bool folder_writable(const char *dir, char *why, size_t why_size)
 {
-    char name[64], path[4200];
-    snprintf(name, sizeof name, ".dctcal-write-check-%ld", (long)getpid());
-    dct_path_join(path, sizeof path, dir, name);
-    int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    char path[4200];
+    // The folder is locked: no other run uses this name; a killed run's leftover is reused.
+    dct_path_join(path, sizeof path, dir, ".dctcal-write-check");
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
     if (fd < 0) {
         snprintf(why, why_size, "%s", strerror(errno));
         return false;
