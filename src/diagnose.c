@@ -798,16 +798,19 @@ dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, s
             }
             dct_atomic_commit(&f);
         }
-        char script[16384], png[4096];
-        snprintf(script, sizeof script,
-                 "set terminal pngcairo noenhanced size 1100,700 font 'sans,10'\nset output '@OUT@'\n"
-                 "set title 'measured vs simulated (first held-out shift): nominal and with %s'\n"
-                 "set xlabel 'time (s)'\nset ylabel 'speed (rpm)'\nset key below\nset grid\n"
-                 "plot '%s' u 1:2 w l lw 2 lc rgb '#1f77b4' t 'drum measured', '' u 1:4 w l dt 2 lc rgb '#1f77b4' t 'drum nominal',"
-                 " '' u 1:6 w l lc rgb '#17becf' t 'drum with effect', '' u 1:3 w l lw 2 lc rgb '#d62728' t 'even hub measured',"
-                 " '' u 1:5 w l dt 2 lc rgb '#d62728' t 'even hub nominal', '' u 1:7 w l lc rgb '#ff7f0e' t 'even hub with effect'\n",
-                 r->effect, dat);
-        dct_plot_run_script(script, dct_path_join(png, sizeof png, dir, "overlay.png"), err, err_size);
+        // The picture is optional: without gnuplot the report is still written.
+        dct_plot *p = dct_plot_create(1100, 700);
+        if (p) {
+            char title[256];
+            snprintf(title, sizeof title, "measured vs simulated (first held-out shift): nominal and with %s", r->effect);
+            dct_plot_cmd(p, "set title %s\nset xlabel 'time (s)'\nset ylabel 'speed (rpm)'\nset key below\nset grid\n"
+                            "plot 'overlay.dat' u 1:2 w l lw 2 lc rgb '#1f77b4' t 'drum measured', '' u 1:4 w l dt 2 lc rgb '#1f77b4' t 'drum nominal',"
+                            " '' u 1:6 w l lc rgb '#17becf' t 'drum with effect', '' u 1:3 w l lw 2 lc rgb '#d62728' t 'even hub measured',"
+                            " '' u 1:5 w l dt 2 lc rgb '#d62728' t 'even hub nominal', '' u 1:7 w l lc rgb '#ff7f0e' t 'even hub with effect'\n",
+                         dct_plot_label(p, title));
+            dct_plot_run(p, dir, "overlay.png", err, err_size);
+            dct_plot_destroy(p);
+        }
         channels_free(&sim1);
     }
     if (have) channels_free(&sim0);

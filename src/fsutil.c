@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: MIT
+#define _XOPEN_SOURCE 700 // nftw
 #include "dctcal/fsutil.h"
 
 #include <errno.h>
+#include <ftw.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -9,6 +12,14 @@
 
 dct_status dct_mkdirs(const char *path)
 {
+    return dct_mkdirs_noting(path, NULL, 0);
+}
+
+dct_status dct_mkdirs_noting(const char *path, char *created, size_t created_size)
+{
+    if (created && created_size) {
+        created[0] = '\0';
+    }
     char buf[4096];
     size_t n = strlen(path);
     if (n == 0 || n >= sizeof buf) {
@@ -19,7 +30,11 @@ dct_status dct_mkdirs(const char *path)
         if (buf[i] == '/' || buf[i] == '\0') {
             char saved = buf[i];
             buf[i] = '\0';
-            if (mkdir(buf, 0777) != 0 && errno != EEXIST) {
+            if (mkdir(buf, 0777) == 0) {
+                if (created && created_size && !created[0]) {
+                    snprintf(created, created_size, "%s", buf);
+                }
+            } else if (errno != EEXIST) {
                 return DCT_ERR_IO;
             }
             buf[i] = saved;
@@ -91,4 +106,21 @@ char *dct_path_join(char *out, size_t out_size, const char *dir, const char *nam
     size_t n = strlen(dir);
     snprintf(out, out_size, "%s%s%s", dir, (n > 0 && dir[n - 1] == '/') ? "" : "/", name);
     return out;
+}
+
+static int remove_entry(const char *path, const struct stat *st, int type, struct FTW *ftw)
+{
+    (void)st;
+    (void)type;
+    (void)ftw;
+    return remove(path) == 0 || errno == ENOENT ? 0 : -1;
+}
+
+dct_status dct_remove_tree(const char *path)
+{
+    struct stat st;
+    if (lstat(path, &st) != 0) {
+        return errno == ENOENT ? DCT_OK : DCT_ERR_IO;
+    }
+    return nftw(path, remove_entry, 16, FTW_DEPTH | FTW_PHYS) == 0 ? DCT_OK : DCT_ERR_IO;
 }

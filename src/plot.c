@@ -1,96 +1,281 @@
 // SPDX-License-Identifier: MIT
-/// gnuplot pictures. gnuplot reads the CSV itself (columns by header name), so no
-/// data pass through this process; only a short script is piped to it.
+/// gnuplot pictures (dctcal/plot.h). gnuplot reads the data files itself; this process
+/// only writes a script, whose input-derived text lives in a datablock.
+#define _DEFAULT_SOURCE // prctl, vfork-free fork/exec helpers
 #include "dctcal/plot.h"
 
+#include <errno.h>
+#include <stdarg.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
-dct_status dct_plot_run_script(const char *script, const char *out_path, char *err, size_t err_size)
+#include "dctcal/interrupt.h"
+
+enum { PLOT_MAX_LABELS = 256 };
+
+typedef struct text_buf {
+    char *s;
+    size_t len, cap;
+} text_buf;
+
+struct dct_plot {
+    text_buf labels; ///< datablock lines, each "L" + text
+    text_buf body;   ///< the commands
+    int width, height;
+    int label_count;
+    bool failed;     ///< out of memory or too many labels
+    char refs[PLOT_MAX_LABELS][24];
+};
+
+static void buf_vappend(text_buf *b, bool *failed, const char *fmt, va_list ap)
 {
-    char temp[4200];
-    snprintf(temp, sizeof temp, "%s.tmpXXXXXX", out_path);
-    int fd = mkstemp(temp);
-    if (fd < 0) {
-        snprintf(err, err_size, "cannot create a temporary file beside '%s'", out_path);
+    va_list copy;
+    va_copy(copy, ap);
+    int n = vsnprintf(NULL, 0, fmt, copy);
+    va_end(copy);
+    if (n < 0) {
+        *failed = true;
+        return;
+    }
+    size_t need = b->len + (size_t)n + 1;
+    if (need > b->cap) {
+        size_t cap = need * 2;
+        char *s = realloc(b->s, cap);
+        if (!s) {
+            *failed = true;
+            return;
+        }
+        b->s = s;
+        b->cap = cap;
+    }
+    vsnprintf(b->s + b->len, b->cap - b->len, fmt, ap);
+    b->len += (size_t)n;
+}
+
+static void buf_append(text_buf *b, bool *failed, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    buf_vappend(b, failed, fmt, ap);
+    va_end(ap);
+}
+
+dct_plot *dct_plot_create(int width, int height)
+{
+    dct_plot *p = calloc(1, sizeof *p);
+    if (p) {
+        p->width = width;
+        p->height = height;
+    }
+    return p;
+}
+
+void dct_plot_destroy(dct_plot *p)
+{
+    if (p) {
+        free(p->labels.s);
+        free(p->body.s);
+        free(p);
+    }
+}
+
+void dct_plot_cmd(dct_plot *p, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    buf_vappend(&p->body, &p->failed, fmt, ap);
+    va_end(ap);
+}
+
+const char *dct_plot_label(dct_plot *p, const char *text)
+{
+    if (p->label_count >= PLOT_MAX_LABELS) {
+        p->failed = true;
+        return "''";
+    }
+    char *line = strdup(text ? text : "");
+    if (!line) {
+        p->failed = true;
+        return "''";
+    }
+    // One datablock line per label: a newline or any other control character would end it.
+    for (char *c = line; *c; ++c) {
+        if ((unsigned char)*c < 0x20 || *c == 0x7f) {
+            *c = ' ';
+        }
+    }
+    // The "L" keeps every line different from the terminator "EOD".
+    buf_append(&p->labels, &p->failed, "L%s\n", line);
+    free(line);
+    int k = ++p->label_count;
+    snprintf(p->refs[k - 1], sizeof p->refs[k - 1], "$L[%d][2:]", k);
+    return p->refs[k - 1];
+}
+
+static bool plain_name(const char *name)
+{
+    if (!name[0] || name[0] == '.') {
+        return false;
+    }
+    for (const char *c = name; *c; ++c) {
+        if (!(*c >= 'a' && *c <= 'z') && !(*c >= 'A' && *c <= 'Z') && !(*c >= '0' && *c <= '9') && *c != '_' &&
+            *c != '-' && *c != '.') {
+            return false;
+        }
+    }
+    return true;
+}
+
+/// The whole script: labels, terminal, output (a fixed plain name), body.
+static FILE *script_file(const dct_plot *p, const char *temp_png)
+{
+    FILE *f = tmpfile(); // already unlinked: nothing to leave behind
+    if (!f) {
+        return NULL;
+    }
+    if (p->label_count) {
+        fprintf(f, "$L << EOD\n%s" "EOD\n", p->labels.s);
+    }
+    fprintf(f, "set terminal pngcairo noenhanced size %d,%d font 'sans,10'\nset output '%s'\n%s\nunset output\n",
+            p->width, p->height, temp_png, p->body.s ? p->body.s : "");
+    if (fflush(f) != 0 || ferror(f) || fseek(f, 0, SEEK_SET) != 0) {
+        fclose(f);
+        return NULL;
+    }
+    return f;
+}
+
+/// The child: dies with dctcal, runs in dir, reads the script on stdin. Only system calls
+/// between fork and exec (the parent has threads).
+static void exec_gnuplot(pid_t parent, const char *dir, int script_fd, int log_fd)
+{
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) {
+        _exit(125); // the parent died before prctl
+    }
+    sigset_t none;
+    sigemptyset(&none);
+    sigprocmask(SIG_SETMASK, &none, NULL); // dctcal blocks its stop signals (interrupt.h)
+    if (chdir(dir) != 0 || dup2(script_fd, STDIN_FILENO) < 0 || dup2(log_fd, STDOUT_FILENO) < 0 ||
+        dup2(log_fd, STDERR_FILENO) < 0) {
+        _exit(126);
+    }
+    execlp("gnuplot", "gnuplot", (char *)NULL);
+    _exit(127);
+}
+
+/// Waits for the child without reaping it first, so that the interrupt watcher never
+/// kills a reused pid (dctcal/interrupt.h). Returns its wait status, -1 on failure.
+static int wait_child(pid_t pid)
+{
+    siginfo_t info;
+    while (waitid(P_PID, (id_t)pid, &info, WEXITED | WNOWAIT) != 0 && errno == EINTR) {
+    }
+    dct_interrupt_children_lock();
+    dct_interrupt_set_child(0);
+    int status = -1;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    dct_interrupt_children_unlock();
+    return status;
+}
+
+/// gnuplot's first complaint (the line after its "line N:" context), for the message.
+static void first_complaint(FILE *log, char *out, size_t out_size)
+{
+    out[0] = '\0';
+    char line[512];
+    rewind(log);
+    while (fgets(line, sizeof line, log)) {
+        line[strcspn(line, "\n")] = '\0';
+        if (strstr(line, "line ") && (strstr(line, "error") || strchr(line, ':'))) {
+            snprintf(out, out_size, ": %.300s", line);
+            return;
+        }
+    }
+}
+
+dct_status dct_plot_run(dct_plot *p, const char *dir, const char *png_name, char *err, size_t err_size)
+{
+    if (p->failed) {
+        snprintf(err, err_size, "cannot build the gnuplot script for '%s' (out of memory or over %d labels)", png_name,
+                 PLOT_MAX_LABELS);
+        return DCT_ERR_NOMEM;
+    }
+    if (strchr(png_name, '/') || !png_name[0]) {
+        snprintf(err, err_size, "internal error: picture name '%s' is not a plain name", png_name);
         return DCT_ERR_IO;
     }
-    close(fd);
-    // Substitute every @OUT@ with the temporary name.
-    size_t need = strlen(script) + 1;
-    for (const char *q = strstr(script, "@OUT@"); q; q = strstr(q + 5, "@OUT@")) {
-        need += strlen(temp);
+    char temp_png[64], temp_path[4200], png_path[4200];
+    snprintf(temp_png, sizeof temp_png, ".dctcal-plot-%ld.png", (long)getpid());
+    snprintf(temp_path, sizeof temp_path, "%s/%s", dir, temp_png);
+    snprintf(png_path, sizeof png_path, "%s/%s", dir, png_name);
+    FILE *script = script_file(p, temp_png);
+    FILE *log = tmpfile();
+    if (!script || !log) {
+        if (script) fclose(script);
+        if (log) fclose(log);
+        snprintf(err, err_size, "cannot create the temporary files to run gnuplot for '%s'", png_path);
+        return DCT_ERR_IO;
     }
-    char *text = malloc(need);
-    if (!text) {
-        unlink(temp);
+    fflush(stdout);
+    fflush(stderr);
+    pid_t parent = getpid();
+    dct_interrupt_children_lock();
+    pid_t pid = fork();
+    if (pid == 0) {
+        exec_gnuplot(parent, dir, fileno(script), fileno(log));
+    }
+    dct_interrupt_set_child(pid > 0 ? pid : 0);
+    dct_interrupt_children_unlock();
+    int status = pid > 0 ? wait_child(pid) : -1;
+    fclose(script);
+    int code = status != -1 && WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    dct_status st = DCT_OK;
+    if (pid < 0 || code == 127 || code == 125) {
+        snprintf(err, err_size, "cannot start gnuplot for '%s' (install the Debian package gnuplot-nox)", png_path);
+        st = DCT_ERR_IO;
+    } else if (code != 0) {
+        char why[400];
+        first_complaint(log, why, sizeof why);
+        snprintf(err, err_size, "gnuplot failed (exit status %d) drawing '%s'%s", code, png_path, why);
+        st = DCT_ERR_IO;
+    } else if (rename(temp_path, png_path) != 0) {
+        snprintf(err, err_size, "cannot rename the picture to '%s' (%s)", png_path, strerror(errno));
+        st = DCT_ERR_IO;
+    }
+    fclose(log);
+    if (st != DCT_OK) {
+        unlink(temp_path);
+    }
+    return st;
+}
+
+dct_status dct_plot_shift(const dct_model *m, const char *dir, const char *csv_name, const char *png_name,
+                          const char *title, char *err, size_t err_size)
+{
+    static const char *colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
+    if (!plain_name(csv_name)) {
+        snprintf(err, err_size, "internal error: data file name '%s' is not a plain name", csv_name);
+        return DCT_ERR_IO;
+    }
+    dct_plot *p = dct_plot_create(1100, 800);
+    if (!p) {
         snprintf(err, err_size, "out of memory");
         return DCT_ERR_NOMEM;
     }
-    char *w = text;
-    for (const char *r = script; *r;) {
-        if (strncmp(r, "@OUT@", 5) == 0) {
-            w += sprintf(w, "%s", temp);
-            r += 5;
-        } else {
-            *w++ = *r++;
-        }
-    }
-    *w = '\0';
-    FILE *gp = popen("gnuplot 2>&1", "w");
-    if (!gp) {
-        free(text);
-        unlink(temp);
-        snprintf(err, err_size, "cannot start gnuplot (install the Debian package gnuplot-nox)");
-        return DCT_ERR_IO;
-    }
-    fputs(text, gp);
-    free(text);
-    int rc = pclose(gp);
-    if (rc != 0 || !WIFEXITED(rc) || WEXITSTATUS(rc) != 0) {
-        unlink(temp);
-        snprintf(err, err_size, "gnuplot failed (exit status %d) drawing '%s'; is gnuplot-nox installed?",
-                 WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, out_path);
-        return DCT_ERR_IO;
-    }
-    if (rename(temp, out_path) != 0) {
-        unlink(temp);
-        snprintf(err, err_size, "cannot rename the picture to '%s'", out_path);
-        return DCT_ERR_IO;
-    }
-    return DCT_OK;
-}
-
-/// Appends to buf (bounded).
-static void append(char *buf, size_t size, const char *fmt, const char *a, const char *b)
-{
-    size_t n = strlen(buf);
-    if (n < size) {
-        snprintf(buf + n, size - n, fmt, a, b);
-    }
-}
-
-dct_status dct_plot_shift(const dct_model *m, const char *csv_path, const char *png_path, const char *title,
-                          char *err, size_t err_size)
-{
-    static const char *colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
-    char script[16384];
-    snprintf(script, sizeof script,
-             "set terminal pngcairo noenhanced size 1100,800 font 'sans,10'\n"
-             "set output '@OUT@'\n"
-             "set datafile separator ','\n"
-             "set key autotitle columnhead outside right\n"
-             "set grid\n"
-             "set multiplot layout 2,1 title '%s'\n"
-             "set ylabel 'speed (rpm)'\n"
-             "plot ",
-             title);
+    dct_plot_cmd(p, "set datafile separator ','\nset key outside right\nset grid\n"
+                    "set multiplot layout 2,1 title %s\nset ylabel 'speed (rpm)'\nplot ",
+                 dct_plot_label(p, title));
     // Speeds of every body a clutch touches (drum and hubs in the DCT), without repeats.
     int seen[64] = {0};
     int k = 0;
+    char col[160];
     for (int c = 0; c < m->clutch_count; ++c) {
         int ends[2] = {m->clutches[c].a, m->clutches[c].b};
         for (int e = 0; e < 2; ++e) {
@@ -99,28 +284,27 @@ dct_status dct_plot_shift(const dct_model *m, const char *csv_path, const char *
                 continue;
             }
             if (b < 64) seen[b] = 1;
-            char col[128];
             snprintf(col, sizeof col, "%s_speed_rpm", m->bodies[b].name);
-            char item[400];
-            snprintf(item, sizeof item, "%s'%s' using 'time_s':'%s' with lines lw 1.5 lc rgb '%s' title '%s'",
-                     k ? ", " : "", csv_path, col, colors[k % 8], m->bodies[b].name);
-            append(script, sizeof script, "%s%s", item, "");
+            dct_plot_cmd(p, "%s'%s' using (column('time_s')):(column(%s)) with lines lw 1.5 lc rgb '%s' title %s",
+                         k ? ", " : "", csv_name, dct_plot_label(p, col), colors[k % 8], dct_plot_label(p, m->bodies[b].name));
             ++k;
         }
     }
-    append(script, sizeof script, "%s%s", "\nset xlabel 'time (s)'\nset ylabel 'clutch torque (N m)'\nplot ", "");
+    dct_plot_cmd(p, "\nset xlabel 'time (s)'\nset ylabel 'clutch torque (N m)'\nplot ");
     for (int c = 0; c < m->clutch_count; ++c) {
-        char item[400];
-        snprintf(item, sizeof item, "%s'%s' using 'time_s':'%s_torque_nm' with lines lw 1.5 lc rgb '%s' title '%s clutch'",
-                 c ? ", " : "", csv_path, m->clutches[c].name, colors[c % 8], m->clutches[c].name);
-        append(script, sizeof script, "%s%s", item, "");
+        char name[160];
+        snprintf(col, sizeof col, "%s_torque_nm", m->clutches[c].name);
+        snprintf(name, sizeof name, "%s clutch", m->clutches[c].name);
+        dct_plot_cmd(p, "%s'%s' using (column('time_s')):(column(%s)) with lines lw 1.5 lc rgb '%s' title %s",
+                     c ? ", " : "", csv_name, dct_plot_label(p, col), colors[c % 8], dct_plot_label(p, name));
     }
     if (m->engine_body >= 0) {
-        char item[400];
-        snprintf(item, sizeof item, ", '%s' using 'time_s':'engine_torque_nm' with lines lw 1 dt 2 lc rgb '#555555' title 'engine'",
-                 csv_path);
-        append(script, sizeof script, "%s%s", item, "");
+        dct_plot_cmd(p, ", '%s' using (column('time_s')):(column('engine_torque_nm')) with lines lw 1 dt 2 "
+                        "lc rgb '#555555' title 'engine'",
+                     csv_name);
     }
-    append(script, sizeof script, "%s%s", "\nunset multiplot\n", "");
-    return dct_plot_run_script(script, png_path, err, err_size);
+    dct_plot_cmd(p, "\nunset multiplot\n");
+    dct_status st = dct_plot_run(p, dir, png_name, err, err_size);
+    dct_plot_destroy(p);
+    return st;
 }

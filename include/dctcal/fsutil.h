@@ -9,6 +9,13 @@
 
 /// Creates a directory and its parents (like mkdir -p). DCT_ERR_IO on failure.
 dct_status dct_mkdirs(const char *path);
+/// Like dct_mkdirs; also copies into `created` the topmost folder it had to create ("" if
+/// none), so that a failed run can remove what it made.
+dct_status dct_mkdirs_noting(const char *path, char *created, size_t created_size);
+
+/// Removes a file or a folder with everything in it (like rm -rf; symbolic links are
+/// removed, never followed). DCT_OK also when `path` does not exist.
+dct_status dct_remove_tree(const char *path);
 
 /// An output file being written: data go to `temp_path` until commit renames it.
 typedef struct dct_atomic_file {

@@ -1,21 +1,49 @@
 // SPDX-License-Identifier: MIT
 /// Pictures drawn with gnuplot (Debian package gnuplot-nox), run as a child process.
+///
+/// No text from input ever reaches gnuplot as code. A script is constant text written by
+/// dctcal (dct_plot_cmd); every text derived from input (problem, body, clutch and stage
+/// names, titles, column names) goes through dct_plot_label, which stores it as a line of
+/// a datablock and returns the gnuplot expression that reads it back ("$L[3][2:]").
+/// gnuplot does no quote parsing, backquote substitution or @macro expansion on datablock
+/// lines. gnuplot is started with fork/exec (no shell) in the folder of its data files,
+/// which the script names by fixed plain names, so no path appears in a script either.
 #ifndef DCTCAL_PLOT_H
 #define DCTCAL_PLOT_H
 
 #include "dctcal/model.h"
 #include "dctcal/status.h"
 
-/// Draws a shift like the paper's Fig. 13 from a trace CSV written by dct_trace_write_csv:
-/// the clutch drum/hub speeds (rpm) above, the clutch torques (N m) below. The PNG goes
-/// to a temporary file renamed to `png_path` when gnuplot succeeds. DCT_ERR_IO when
-/// gnuplot is missing or fails (message in err).
-dct_status dct_plot_shift(const dct_model *model, const char *csv_path, const char *png_path, const char *title,
-                          char *err, size_t err_size);
+/// A script under construction.
+typedef struct dct_plot dct_plot;
 
-/// Runs a gnuplot script (text) whose output file is `out_path`: the script must use the
-/// placeholder "@OUT@" for the output file name; it is replaced by a temporary name that
-/// is renamed to out_path on success.
-dct_status dct_plot_run_script(const char *script, const char *out_path, char *err, size_t err_size);
+/// A new script for a PNG of width x height pixels; NULL when out of memory.
+dct_plot *dct_plot_create(int width, int height);
+void dct_plot_destroy(dct_plot *p);
+
+/// Appends script text (printf format). Only constant text, numbers and the references
+/// dct_plot_label returns may go in; never a string from input.
+void dct_plot_cmd(dct_plot *p, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/// Stores `text` (control characters replaced by spaces) and returns a gnuplot string
+/// expression whose value it is, valid while p lives. The one way input text enters a
+/// script: use it for titles, labels and column names alike.
+const char *dct_plot_label(dct_plot *p, const char *text);
+
+/// Runs the script with gnuplot in folder `dir` (its data files are plain names there).
+/// The picture goes to a temporary name in dir, renamed to dir/png_name (a plain name)
+/// when gnuplot succeeds. DCT_ERR_IO when gnuplot is missing or fails (message in err,
+/// with gnuplot's first complaint). The child dies with dctcal (dctcal/interrupt.h).
+dct_status dct_plot_run(dct_plot *p, const char *dir, const char *png_name, char *err, size_t err_size);
+
+/// Draws a shift like the paper's Fig. 13 from the trace CSV dir/csv_name written by
+/// dct_trace_write_csv: the clutch drum/hub speeds (rpm) above, the clutch torques (N m)
+/// below, into dir/png_name. csv_name and png_name are plain names ([A-Za-z0-9_.-]).
+dct_status dct_plot_shift(const dct_model *model, const char *dir, const char *csv_name, const char *png_name,
+                          const char *title, char *err, size_t err_size);
 
 #endif

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "dctcal/fsutil.h"
+#include "dctcal/outputs.h"
 #include "dctcal/tables.h"
 
 #ifndef DCTCAL_GIT_REVISION
@@ -118,6 +119,13 @@ int cmd_calibrate(int argc, char **argv)
     size_t n = dct_calib_points(s.problem, points, 96);
     memset(tasks, 0, sizeof tasks);
     for (size_t k = 0; k < n; ++k) tasks[k].point = points[k];
+    char err[512];
+    dct_outputs outs;
+    if (dct_outputs_begin(&outs, out, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal calibrate: %s\n", err);
+        search_setup_free(&s);
+        return DCT_EXIT_FAILURE;
+    }
     rc = search_run_batch("calibrate", &s, tasks, n, !cli_flag(&a, "no-verify"));
     if (rc == DCT_EXIT_OK) {
         dct_tables_row stage_rows[96], life_rows[96];
@@ -139,21 +147,25 @@ int cmd_calibrate(int argc, char **argv)
         t.life_rows = life_rows;
         t.life_count = nl;
         char report[8192];
-        dct_status st = dct_tables_write_all(&t, out, report, sizeof report);
+        dct_status st = dct_tables_write_all(&t, outs.stage, report, sizeof report);
         if (st != DCT_OK) {
             fprintf(stderr, "dctcal calibrate: the tables were not written:\n%s\n", report);
             rc = st == DCT_ERR_VALUE ? DCT_EXIT_FAILURE : DCT_EXIT_FAILURE;
         } else {
             if (strstr(report, "warning:") && !s.quiet) fprintf(stderr, "%s\n", report);
             char path[4096];
-            if (write_verification(dct_path_join(path, sizeof path, out, "full_fidelity_check.csv"), tasks, n, s.fidelity) != DCT_OK) {
-                fprintf(stderr, "dctcal calibrate: cannot write %s\n", path);
+            if (write_verification(dct_outputs_path(&outs, "full_fidelity_check.csv", path, sizeof path), tasks, n, s.fidelity) != DCT_OK) {
+                fprintf(stderr, "dctcal calibrate: cannot write %s/full_fidelity_check.csv\n", out);
+                rc = DCT_EXIT_FAILURE;
+            } else if (dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+                fprintf(stderr, "dctcal calibrate: %s\n", err);
                 rc = DCT_EXIT_FAILURE;
             } else if (!s.quiet) {
                 printf("wrote the calibration tables of %s (%zu stages, %zu life points) to %s/\n", s.problem->name, ns, nl, out);
             }
         }
     }
+    dct_outputs_abort(&outs);
     dct_calib_tasks_clear(tasks, n);
     search_setup_free(&s);
     return rc;

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "dctcal/fsutil.h"
+#include "dctcal/outputs.h"
 #include "dctcal/plot.h"
 
 #include "search_cli.h"
@@ -47,14 +48,26 @@ static size_t evals_to_target(const dct_search_result *r, double target)
     return 0;
 }
 
-static dct_status write_surface(const char *out, const char *stage, const dct_calib_task *tasks, unsigned n, unsigned m,
+/// Renames a staged file (written under a fixed name for gnuplot) to its stage's name.
+static dct_status rename_staged(const char *dir, const char *from, const char *to, char *err, size_t err_size)
+{
+    char a[4096], b[4096];
+    if (rename(dct_path_join(a, sizeof a, dir, from), dct_path_join(b, sizeof b, dir, to)) != 0) {
+        snprintf(err, err_size, "cannot rename %s to %s", from, to);
+        return DCT_ERR_IO;
+    }
+    return DCT_OK;
+}
+
+/// surface_<stage>.dat, surface_<stage>_points.dat and surface_<stage>.png in the staging
+/// folder `dir`. gnuplot sees the data only under fixed names; the stage names the files
+/// afterwards.
+static dct_status write_surface(const char *dir, const char *stage, const dct_calib_task *tasks, unsigned n, unsigned m,
                                 const char *title, char *err, size_t err_size)
 {
-    char dat[4096], pts[4096], png[4096], name[128];
-    snprintf(name, sizeof name, "surface_%s.dat", stage);
-    dct_path_join(dat, sizeof dat, out, name);
+    char dat[4096], pts[4096];
     dct_atomic_file f;
-    if (dct_atomic_open(&f, dat) != DCT_OK) return DCT_ERR_IO;
+    if (dct_atomic_open(&f, dct_path_join(dat, sizeof dat, dir, "surface.dat")) != DCT_OK) return DCT_ERR_IO;
     const dct_search_result *g = &tasks[0].search; // the dense grid, in grid order
     for (unsigned i = 0; i < n; ++i) {
         for (unsigned j = 0; j < m; ++j) {
@@ -64,9 +77,7 @@ static dct_status write_surface(const char *out, const char *stage, const dct_ca
         fprintf(f.fp, "\n");
     }
     if (dct_atomic_commit(&f) != DCT_OK) return DCT_ERR_IO;
-    snprintf(name, sizeof name, "surface_%s_points.dat", stage);
-    dct_path_join(pts, sizeof pts, out, name);
-    if (dct_atomic_open(&f, pts) != DCT_OK) return DCT_ERR_IO;
+    if (dct_atomic_open(&f, dct_path_join(pts, sizeof pts, dir, "surface_points.dat")) != DCT_OK) return DCT_ERR_IO;
     for (int k = 1; k < (int)COMPARE_METHODS; ++k) {
         fprintf(f.fp, "# %s\n", compare_methods[k]);
         for (size_t i = 0; i < tasks[k].search.n_trials; ++i) {
@@ -76,20 +87,31 @@ static dct_status write_surface(const char *out, const char *stage, const dct_ca
         fprintf(f.fp, "\n\n");
     }
     if (dct_atomic_commit(&f) != DCT_OK) return DCT_ERR_IO;
-    char script[20000];
-    snprintf(script, sizeof script,
-             "set terminal pngcairo noenhanced size 1000,750 font 'sans,10'\nset output '@OUT@'\n"
-             "set title '%s'\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
-             "set view map\nset key below horizontal\nset logscale cb\nset cblabel 'cost (log scale)'\nset pm3d map interpolate 0,0\n"
-             "splot '%s' using 1:2:3 with pm3d notitle, "
-             "'%s' index 0 using 1:2:3 with points pt 5 ps 1.6 lc rgb 'white' title 'paper 3x3', "
-             "'' index 1 using 1:2:3 with points pt 7 ps 0.8 lc rgb 'black' title 'nlopt', "
-             "'' index 2 using 1:2:3 with points pt 1 ps 1.0 lc rgb '#00aa00' title 'nlopt:GN_CRS2_LM', "
-             "'' index 3 using 1:2:3 with points pt 2 ps 1.0 lc rgb 'red' title 'nlopt:LN_BOBYQA', "
-             "'' index 4 using 1:2:3 with points pt 6 ps 1.0 lc rgb 'cyan' title 'ipopt'\n",
-             title, dat, pts);
-    snprintf(name, sizeof name, "surface_%s.png", stage);
-    return dct_plot_run_script(script, dct_path_join(png, sizeof png, out, name), err, err_size);
+    dct_plot *p = dct_plot_create(1000, 750);
+    if (!p) return DCT_ERR_NOMEM;
+    dct_plot_cmd(p, "set title %s\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
+                    "set view map\nset key below horizontal\nset logscale cb\nset cblabel 'cost (log scale)'\nset pm3d map interpolate 0,0\n"
+                    "splot 'surface.dat' using 1:2:3 with pm3d notitle, "
+                    "'surface_points.dat' index 0 using 1:2:3 with points pt 5 ps 1.6 lc rgb 'white' title 'paper 3x3', "
+                    "'' index 1 using 1:2:3 with points pt 7 ps 0.8 lc rgb 'black' title 'nlopt', "
+                    "'' index 2 using 1:2:3 with points pt 1 ps 1.0 lc rgb '#00aa00' title 'nlopt:GN_CRS2_LM', "
+                    "'' index 3 using 1:2:3 with points pt 2 ps 1.0 lc rgb 'red' title 'nlopt:LN_BOBYQA', "
+                    "'' index 4 using 1:2:3 with points pt 6 ps 1.0 lc rgb 'cyan' title 'ipopt'\n",
+                 dct_plot_label(p, title));
+    dct_status st = dct_plot_run(p, dir, "surface.png", err, err_size);
+    dct_plot_destroy(p);
+    const char *suffixes[3][2] = {{"surface.dat", ".dat"}, {"surface_points.dat", "_points.dat"}, {"surface.png", ".png"}};
+    char safe[128];
+    snprintf(safe, sizeof safe, "%s", stage);
+    for (char *c = safe; *c; ++c) {
+        if (*c == '/' || (unsigned char)*c < 0x20) *c = '_'; // a file name, not a path
+    }
+    for (int i = 0; i < 3 && st == DCT_OK; ++i) {
+        char name[256];
+        snprintf(name, sizeof name, "surface_%s%s", safe, suffixes[i][1]);
+        st = rename_staged(dir, suffixes[i][0], name, err, err_size);
+    }
+    return st;
 }
 
 int cmd_compare(int argc, char **argv)
@@ -143,12 +165,22 @@ int cmd_compare(int argc, char **argv)
             tasks[i * COMPARE_METHODS + k].method = compare_methods[k];
         }
     }
-    rc = search_run_batch("compare", &s, tasks, nt, false);
+    char err[512];
+    dct_outputs outs;
+    memset(&outs, 0, sizeof outs);
+    if (dct_outputs_begin(&outs, out, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal compare: %s\n", err);
+        rc = DCT_EXIT_FAILURE;
+    } else {
+        rc = search_run_batch("compare", &s, tasks, nt, false);
+    }
     if (rc == DCT_EXIT_OK) {
-        char md_path[4096], csv_path[4096], err[512], title[256];
+        char md_path[4096], csv_path[4096], title[256];
         dct_atomic_file md, csv;
-        bool ok = dct_atomic_open(&md, dct_path_join(md_path, sizeof md_path, out, "compare.md")) == DCT_OK;
-        ok = ok && dct_atomic_open(&csv, dct_path_join(csv_path, sizeof csv_path, out, "compare.csv")) == DCT_OK;
+        memset(&md, 0, sizeof md);
+        memset(&csv, 0, sizeof csv);
+        bool ok = dct_atomic_open(&md, dct_outputs_path(&outs, "compare.md", md_path, sizeof md_path)) == DCT_OK;
+        ok = ok && dct_atomic_open(&csv, dct_outputs_path(&outs, "compare.csv", csv_path, sizeof csv_path)) == DCT_OK;
         if (ok) {
             char sets[1024] = "";
             for (size_t i = 0; i < s.setting_count; ++i) {
@@ -188,7 +220,7 @@ int cmd_compare(int argc, char **argv)
                 }
                 snprintf(title, sizeof title, "%s, stage %s: cost surface (%ux%u grid) and evaluated points", s.problem->name,
                          stages[i].stage, s.problem->calibration.dense_grid[0], s.problem->calibration.dense_grid[1]);
-                if (write_surface(out, stages[i].stage, ts, s.problem->calibration.dense_grid[0],
+                if (rc == DCT_EXIT_OK && write_surface(outs.stage, stages[i].stage, ts, s.problem->calibration.dense_grid[0],
                                   s.problem->calibration.dense_grid[1], title, err, sizeof err) != DCT_OK) {
                     fprintf(stderr, "dctcal compare: %s\n", err);
                     rc = DCT_EXIT_FAILURE;
@@ -196,13 +228,19 @@ int cmd_compare(int argc, char **argv)
             }
             if (dct_atomic_commit(&md) != DCT_OK || dct_atomic_commit(&csv) != DCT_OK) ok = false;
         }
+        dct_atomic_abort(&md);
+        dct_atomic_abort(&csv);
         if (!ok) {
             fprintf(stderr, "dctcal compare: cannot write the comparison in %s\n", out);
             rc = DCT_EXIT_FAILURE;
-        } else if (!s.quiet) {
-            printf("wrote %s and %s\n", md_path, csv_path);
+        } else if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+            fprintf(stderr, "dctcal compare: %s\n", err);
+            rc = DCT_EXIT_FAILURE;
+        } else if (rc == DCT_EXIT_OK && !s.quiet) {
+            printf("wrote %s/compare.md and %s/compare.csv\n", out, out);
         }
     }
+    dct_outputs_abort(&outs);
     dct_calib_tasks_clear(tasks, nt);
     free(tasks);
     search_setup_free(&s);

@@ -8,6 +8,7 @@
 #include "cli.h"
 #include "dctcal/diagnose.h"
 #include "dctcal/measured.h"
+#include "dctcal/outputs.h"
 
 static const char *const diagnose_known[] = {"out", "fidelity", "threads", "fit-evaluations", "quiet", "help", NULL};
 static const char *const diagnose_flags[] = {"quiet", "help", NULL};
@@ -76,9 +77,16 @@ int cmd_diagnose(int argc, char **argv)
     }
     dct_diag_report *rep = rc == DCT_EXIT_OK ? calloc(1, sizeof *rep) : NULL;
     if (rc == DCT_EXIT_OK && !rep) rc = DCT_EXIT_FAILURE;
+    dct_outputs outs;
+    memset(&outs, 0, sizeof outs);
+    if (rc == DCT_EXIT_OK && dct_outputs_begin(&outs, out, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal diagnose: %s\n", err);
+        rc = DCT_EXIT_FAILURE;
+    }
     if (rc == DCT_EXIT_OK) {
         dct_status st = dct_diagnose(model, shifts, n, &def, rep, err, sizeof err);
-        if (st == DCT_OK) st = dct_diag_write(model, shifts, n, &def, rep, out, err, sizeof err);
+        if (st == DCT_OK) st = dct_diag_write(model, shifts, n, &def, rep, outs.stage, err, sizeof err);
+        if (st == DCT_OK) st = dct_outputs_commit(&outs, err, sizeof err);
         if (st != DCT_OK) {
             fprintf(stderr, "dctcal diagnose: %s\n", err);
             rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
@@ -91,6 +99,7 @@ int cmd_diagnose(int argc, char **argv)
             if (!rep->holdout) printf("warning: one shift only: no hold-out was possible (see the report)\n");
         }
     }
+    dct_outputs_abort(&outs);
     free(rep);
     for (size_t i = 0; i < n; ++i) dct_measured_free(shifts[i]);
     dct_model_destroy(model);
@@ -170,16 +179,18 @@ int cmd_blindtest(int argc, char **argv)
     bool quiet = cli_flag(&a, "quiet");
     def.progress = blind_progress;
     def.progress_user = &quiet;
+    char err[512];
+    dct_outputs outs;
     dct_blind_summary *sum = calloc(1, sizeof *sum);
-    if (!sum || dct_mkdirs(out) != DCT_OK) {
-        fprintf(stderr, "dctcal blindtest: cannot create %s\n", out);
+    if (!sum || dct_outputs_begin(&outs, out, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal blindtest: %s\n", sum ? err : "out of memory");
         free(sum);
         return DCT_EXIT_FAILURE;
     }
-    char err[512];
-    dct_status st = dct_blindtest_run(a.positional[0], &def, out, sum, err, sizeof err);
+    dct_status st = dct_blindtest_run(a.positional[0], &def, outs.stage, sum, err, sizeof err);
     if (st != DCT_OK) {
         fprintf(stderr, "dctcal blindtest: %s\n", err);
+        dct_outputs_abort(&outs);
         free(sum);
         return st == DCT_ERR_PARSE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
     }
@@ -188,7 +199,7 @@ int cmd_blindtest(int argc, char **argv)
     char path[4096];
     dct_atomic_file f;
     int rc = DCT_EXIT_OK;
-    if (dct_atomic_open(&f, dct_path_join(path, sizeof path, out, "blindtest.csv")) == DCT_OK) {
+    if (dct_atomic_open(&f, dct_outputs_path(&outs, "blindtest.csv", path, sizeof path)) == DCT_OK) {
         fprintf(f.fp, "case,truth,truth_class,injected,verdict,same_class,correct,top2,separable,confidence,gap_before,gap_after,shrink,twist_before,twist_after,note\n");
         for (size_t k = 0; k < sum->case_count; ++k) {
             const dct_blind_case *c = &sum->cases[k];
@@ -205,7 +216,7 @@ int cmd_blindtest(int argc, char **argv)
     } else {
         rc = DCT_EXIT_FAILURE;
     }
-    if (rc == DCT_EXIT_OK && dct_atomic_open(&f, dct_path_join(path, sizeof path, out, "blindtest.md")) == DCT_OK) {
+    if (rc == DCT_EXIT_OK && dct_atomic_open(&f, dct_outputs_path(&outs, "blindtest.md", path, sizeof path)) == DCT_OK) {
         fprintf(f.fp, "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --threads %u --out %s` "
                       "(%u shifts per case at rise rates 12-32 bar/s, the last third held out; plant perturbed by ±%.0f %% "
                       "in every inertia and shaft stiffness; %.1f rpm speed noise; synthetic data from the fast-fidelity "
@@ -276,6 +287,13 @@ int cmd_blindtest(int argc, char **argv)
     } else {
         rc = DCT_EXIT_FAILURE;
     }
+    if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal blindtest: %s\n", err);
+        rc = DCT_EXIT_FAILURE;
+    } else if (rc != DCT_EXIT_OK) {
+        fprintf(stderr, "dctcal blindtest: cannot write the results in %s\n", out);
+    }
+    dct_outputs_abort(&outs);
     if (rc == DCT_EXIT_OK && !quiet) {
         printf("top-1 (separable) %.2f over %u, false alarms %.2f over %u, outside-library unknown %.2f over %u, "
                "median shrink %.2f\nwrote %s/blindtest.md\n",

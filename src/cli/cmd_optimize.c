@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "dctcal/fsutil.h"
+#include "dctcal/outputs.h"
 
 #include "search_cli.h"
 
@@ -72,12 +73,20 @@ int cmd_optimize(int argc, char **argv)
     dct_calib_task task;
     memset(&task, 0, sizeof task);
     if (rc == DCT_EXIT_OK) rc = search_single_point(&a, &s, &task.point);
+    char err[512];
+    dct_outputs outs;
+    memset(&outs, 0, sizeof outs);
+    if (rc == DCT_EXIT_OK && dct_outputs_begin(&outs, out, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal optimize: %s\n", err);
+        rc = DCT_EXIT_FAILURE;
+    }
     if (rc == DCT_EXIT_OK) rc = search_run_batch("optimize", &s, &task, 1, !cli_flag(&a, "no-verify"));
     if (rc == DCT_EXIT_OK) {
         const dct_search_result *r = &task.search;
         char path[4096];
         dct_atomic_file f;
-        if (dct_atomic_open(&f, dct_path_join(path, sizeof path, out, "result.json")) != DCT_OK) {
+        if (dct_atomic_open(&f, dct_outputs_path(&outs, "result.json", path, sizeof path)) != DCT_OK) {
+            fprintf(stderr, "dctcal optimize: cannot write %s/result.json\n", out);
             rc = DCT_EXIT_FAILURE;
         } else {
             fprintf(f.fp, "{\n  \"problem\": \"%s\",\n  \"point\": \"%s\",\n  \"method\": \"%s\",\n  \"fidelity\": \"%s\",\n",
@@ -100,8 +109,11 @@ int cmd_optimize(int argc, char **argv)
             }
             fprintf(f.fp, "\n}\n");
             if (dct_atomic_commit(&f) != DCT_OK ||
-                write_trials_csv(dct_path_join(path, sizeof path, out, "evaluations.csv"), r) != DCT_OK) {
+                write_trials_csv(dct_outputs_path(&outs, "evaluations.csv", path, sizeof path), r) != DCT_OK) {
                 fprintf(stderr, "dctcal optimize: cannot write the results in %s\n", out);
+                rc = DCT_EXIT_FAILURE;
+            } else if (dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+                fprintf(stderr, "dctcal optimize: %s\n", err);
                 rc = DCT_EXIT_FAILURE;
             } else if (!s.quiet) {
                 printf("%s %s: rise rate %.3f bar/s, max pressure %.3f bar, cost %.4f (%s), %zu evaluations, %.2f s\n",
@@ -110,6 +122,7 @@ int cmd_optimize(int argc, char **argv)
             }
         }
     }
+    dct_outputs_abort(&outs);
     dct_calib_tasks_clear(&task, 1);
     search_setup_free(&s);
     return rc;

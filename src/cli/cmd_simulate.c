@@ -7,6 +7,7 @@
 #include "cli.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/metrics.h"
+#include "dctcal/outputs.h"
 #include "dctcal/plot.h"
 #include "dctcal/sensor.h"
 #include "dctcal/trace.h"
@@ -66,6 +67,53 @@ static dct_status write_events(const dct_model *m, const dct_sim_result *r, cons
     return dct_atomic_commit(&f);
 }
 
+/// Every result file, into the staging folder; prints what failed. Returns an exit code.
+static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_problem *problem, const dct_model *model,
+                         const dct_run_options *opt, const dct_sim_result *r, const dct_metrics *met, char *err,
+                         size_t err_size)
+{
+    char path[4096];
+    const char *out = outs->dir;
+    const char *fid = opt->fidelity == DCT_FIDELITY_FULL ? "full" : "fast";
+    const char *stage = opt->stage ? opt->stage : (isnan(opt->life_km) ? problem->frictions[0].stages[0].name : "life");
+    if (dct_trace_write_csv(r->trace, dct_outputs_path(outs, "trace.csv", path, sizeof path)) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: cannot write '%s/trace.csv'\n", out);
+        return DCT_EXIT_FAILURE;
+    }
+    if (write_events(model, r, dct_outputs_path(outs, "events.csv", path, sizeof path)) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: cannot write '%s/events.csv'\n", out);
+        return DCT_EXIT_FAILURE;
+    }
+    if (met && dct_metrics_write_json(met, r, problem->name, stage, fid,
+                                               dct_outputs_path(outs, "metrics.json", path, sizeof path)) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: cannot write '%s/metrics.json'\n", out);
+        return DCT_EXIT_FAILURE;
+    }
+    if (cli_flag(a, "sensor")) {
+        dct_trace *sensor = NULL;
+        bool ok = dct_sensor_view(r->trace, problem->metrics.sensor_sample_hz, problem->metrics.sensor_cutoff_hz, &sensor) == DCT_OK &&
+                  dct_trace_write_csv(sensor, dct_outputs_path(outs, "sensor.csv", path, sizeof path)) == DCT_OK;
+        dct_trace_destroy(sensor);
+        if (!ok) {
+            fprintf(stderr, "dctcal simulate: cannot make the sensor view '%s/sensor.csv'\n", out);
+            return DCT_EXIT_FAILURE;
+        }
+    }
+    if (!cli_flag(a, "no-plot")) {
+        char title[512];
+        snprintf(title, sizeof title, "%s, stage %s, %.3g bar/s, %.3g bar, %s fidelity", problem->name, stage,
+                 r->rise_rate_bar_per_s, r->max_pressure_bar, fid);
+        if (isnan(r->rise_rate_bar_per_s)) {
+            snprintf(title, sizeof title, "%s", problem->name);
+        }
+        if (dct_plot_shift(model, outs->stage, "trace.csv", "shift.png", title, err, err_size) != DCT_OK) {
+            fprintf(stderr, "dctcal simulate: %s/shift.png: %s\n", out, err);
+            return DCT_EXIT_FAILURE;
+        }
+    }
+    return DCT_EXIT_OK;
+}
+
 int cmd_simulate(int argc, char **argv)
 {
     cli_args a;
@@ -100,60 +148,34 @@ int cmd_simulate(int argc, char **argv)
         out = "out/simulate";
     }
     bool quiet = cli_flag(&a, "quiet");
+    char err[512];
+    dct_outputs outs;
+    if (dct_outputs_begin(&outs, out, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: %s\n", err);
+        dct_model_destroy(model);
+        dct_problem_free(problem);
+        return DCT_EXIT_FAILURE;
+    }
     dct_sim_result *r = dct_sim_result_create();
     dct_status st = r ? dct_sim_run(model, &opt, r) : DCT_ERR_NOMEM;
     if (st != DCT_OK) {
         fprintf(stderr, "dctcal simulate: %s: %s (%s)\n", a.positional[0], r ? r->message : "out of memory",
                 dct_status_name(st));
+        dct_outputs_abort(&outs);
         dct_sim_result_destroy(r);
         dct_model_destroy(model);
         dct_problem_free(problem);
         return st == DCT_ERR_VALUE || st == DCT_ERR_REFERENCE ? DCT_EXIT_USAGE : DCT_EXIT_FAILURE;
     }
-    rc = DCT_EXIT_OK;
-    char path[4096], csv[4096], err[512];
-    const char *fid = opt.fidelity == DCT_FIDELITY_FULL ? "full" : "fast";
-    const char *stage = opt.stage ? opt.stage : (isnan(opt.life_km) ? problem->frictions[0].stages[0].name : "life");
     dct_metrics met;
     bool have_metrics = model->on_coming_clutch >= 0 && dct_metrics_compute(model, r, &met) == DCT_OK;
-    if (dct_mkdirs(out) != DCT_OK) {
-        fprintf(stderr, "dctcal simulate: cannot create output folder '%s'\n", out);
+    rc = write_outputs(&a, &outs, problem, model, &opt, r, have_metrics ? &met : NULL, err, sizeof err);
+    if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal simulate: %s\n", err);
         rc = DCT_EXIT_FAILURE;
     }
-    if (rc == DCT_EXIT_OK && dct_trace_write_csv(r->trace, dct_path_join(csv, sizeof csv, out, "trace.csv")) != DCT_OK) {
-        fprintf(stderr, "dctcal simulate: cannot write '%s'\n", csv);
-        rc = DCT_EXIT_FAILURE;
-    }
-    if (rc == DCT_EXIT_OK && write_events(model, r, dct_path_join(path, sizeof path, out, "events.csv")) != DCT_OK) {
-        fprintf(stderr, "dctcal simulate: cannot write '%s'\n", path);
-        rc = DCT_EXIT_FAILURE;
-    }
-    if (rc == DCT_EXIT_OK && have_metrics &&
-        dct_metrics_write_json(&met, r, problem->name, stage, fid, dct_path_join(path, sizeof path, out, "metrics.json")) != DCT_OK) {
-        fprintf(stderr, "dctcal simulate: cannot write '%s'\n", path);
-        rc = DCT_EXIT_FAILURE;
-    }
-    if (rc == DCT_EXIT_OK && cli_flag(&a, "sensor")) {
-        dct_trace *sensor = NULL;
-        if (dct_sensor_view(r->trace, problem->metrics.sensor_sample_hz, problem->metrics.sensor_cutoff_hz, &sensor) != DCT_OK ||
-            dct_trace_write_csv(sensor, dct_path_join(path, sizeof path, out, "sensor.csv")) != DCT_OK) {
-            fprintf(stderr, "dctcal simulate: cannot make the sensor view '%s'\n", path);
-            rc = DCT_EXIT_FAILURE;
-        }
-        dct_trace_destroy(sensor);
-    }
-    if (rc == DCT_EXIT_OK && !cli_flag(&a, "no-plot")) {
-        char title[256];
-        snprintf(title, sizeof title, "%s, stage %s, %.3g bar/s, %.3g bar, %s fidelity", problem->name, stage,
-                 r->rise_rate_bar_per_s, r->max_pressure_bar, fid);
-        if (isnan(r->rise_rate_bar_per_s)) {
-            snprintf(title, sizeof title, "%s", problem->name);
-        }
-        if (dct_plot_shift(model, csv, dct_path_join(path, sizeof path, out, "shift.png"), title, err, sizeof err) != DCT_OK) {
-            fprintf(stderr, "dctcal simulate: %s\n", err);
-            rc = DCT_EXIT_FAILURE;
-        }
-    }
+    dct_outputs_abort(&outs);
+    const char *fid = opt.fidelity == DCT_FIDELITY_FULL ? "full" : "fast";
     if (rc == DCT_EXIT_OK && !quiet) {
         printf("%s: %s fidelity, %ld steps, %ld RHS evaluations, %ld clutch events, %.3f s wall\n", problem->name, fid,
                r->steps, r->rhs_evals, r->root_events, r->wall_time_s);

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "dctcal/fsutil.h"
+#include "dctcal/outputs.h"
 #include "dctcal/plot.h"
 
 #include "search_cli.h"
@@ -28,14 +29,17 @@ static void sweep_usage(FILE *out)
             "         --store PATH, --quiet, --set NAME=VALUE (a search parameter, repeatable)\n");
 }
 
-static dct_status write_sweep_plots(const char *out, const dct_search_result *r, unsigned n, unsigned m,
+/// sweep_grid.dat and the two heat maps, in the staging folder `dir`.
+static dct_status write_sweep_plots(const char *dir, const dct_search_result *r, unsigned n, unsigned m,
                                     const char *title, char *err, size_t err_size)
 {
     // gnuplot needs the grid as blocks of equal rise rate separated by blank lines.
-    char dat[4096], png[4096], script[20000];
-    dct_path_join(dat, sizeof dat, out, "sweep_grid.dat");
+    char dat[4096];
     dct_atomic_file f;
-    if (dct_atomic_open(&f, dat) != DCT_OK) return DCT_ERR_IO;
+    if (dct_atomic_open(&f, dct_path_join(dat, sizeof dat, dir, "sweep_grid.dat")) != DCT_OK) {
+        snprintf(err, err_size, "cannot write sweep_grid.dat");
+        return DCT_ERR_IO;
+    }
     fprintf(f.fp, "# rise_rate max_pressure shift_time_s hub_std_rpm friction_loss_J stick_slip cost\n");
     for (unsigned i = 0; i < n; ++i) {
         for (unsigned j = 0; j < m; ++j) {
@@ -47,24 +51,30 @@ static dct_status write_sweep_plots(const char *out, const dct_search_result *r,
         }
         fprintf(f.fp, "\n");
     }
-    if (dct_atomic_commit(&f) != DCT_OK) return DCT_ERR_IO;
-    snprintf(script, sizeof script,
-             "set terminal pngcairo noenhanced size 1200,900 font 'sans,10'\nset output '@OUT@'\n"
-             "set multiplot layout 2,2 title '%s'\nset view map\nset xlabel 'rise rate (bar/s)'\n"
-             "set ylabel 'max pressure (bar)'\nset pm3d map interpolate 0,0\nunset key\n"
-             "set title '(a) shift time (s)'\nsplot '%s' using 1:2:3 with pm3d\n"
-             "set title '(b) hub speed std (rpm)'\nsplot '%s' using 1:2:4 with pm3d\n"
-             "set title '(c) friction loss (J)'\nsplot '%s' using 1:2:5 with pm3d\n"
-             "set title '(d) stick-slip count'\nsplot '%s' using 1:2:6 with pm3d\nunset multiplot\n",
-             title, dat, dat, dat, dat);
-    dct_status st = dct_plot_run_script(script, dct_path_join(png, sizeof png, out, "sweep_metrics.png"), err, err_size);
+    if (dct_atomic_commit(&f) != DCT_OK) {
+        snprintf(err, err_size, "cannot write sweep_grid.dat");
+        return DCT_ERR_IO;
+    }
+    static const char *const axes = "set view map\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
+                                    "set pm3d map interpolate 0,0\nunset key\n";
+    dct_plot *p = dct_plot_create(1200, 900);
+    if (!p) return DCT_ERR_NOMEM;
+    dct_plot_cmd(p, "set multiplot layout 2,2 title %s\n%s", dct_plot_label(p, title), axes);
+    dct_plot_cmd(p, "set title '(a) shift time (s)'\nsplot 'sweep_grid.dat' using 1:2:3 with pm3d\n"
+                    "set title '(b) hub speed std (rpm)'\nsplot 'sweep_grid.dat' using 1:2:4 with pm3d\n"
+                    "set title '(c) friction loss (J)'\nsplot 'sweep_grid.dat' using 1:2:5 with pm3d\n"
+                    "set title '(d) stick-slip count'\nsplot 'sweep_grid.dat' using 1:2:6 with pm3d\nunset multiplot\n");
+    dct_status st = dct_plot_run(p, dir, "sweep_metrics.png", err, err_size);
+    dct_plot_destroy(p);
     if (st != DCT_OK) return st;
-    snprintf(script, sizeof script,
-             "set terminal pngcairo noenhanced size 800,650 font 'sans,10'\nset output '@OUT@'\n"
-             "set title 'cost, %s'\nset view map\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
-             "set pm3d map interpolate 0,0\nunset key\nsplot '%s' using 1:2:7 with pm3d\n",
-             title, dat);
-    return dct_plot_run_script(script, dct_path_join(png, sizeof png, out, "sweep_cost.png"), err, err_size);
+    char cost_title[600];
+    snprintf(cost_title, sizeof cost_title, "cost, %s", title);
+    p = dct_plot_create(800, 650);
+    if (!p) return DCT_ERR_NOMEM;
+    dct_plot_cmd(p, "set title %s\n%ssplot 'sweep_grid.dat' using 1:2:7 with pm3d\n", dct_plot_label(p, cost_title), axes);
+    st = dct_plot_run(p, dir, "sweep_cost.png", err, err_size);
+    dct_plot_destroy(p);
+    return st;
 }
 
 int cmd_sweep(int argc, char **argv)
@@ -107,17 +117,25 @@ int cmd_sweep(int argc, char **argv)
         }
     }
     if (rc == DCT_EXIT_OK) rc = search_single_point(&a, &s, &task.point);
+    char err[512];
+    dct_outputs outs;
+    memset(&outs, 0, sizeof outs);
+    if (rc == DCT_EXIT_OK && dct_outputs_begin(&outs, out, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal sweep: %s\n", err);
+        rc = DCT_EXIT_FAILURE;
+    }
     if (rc == DCT_EXIT_OK) rc = search_run_batch("sweep", &s, &task, 1, false);
     if (rc == DCT_EXIT_OK) {
-        char path[4096], err[512], title[256];
-        if (write_trials_csv(dct_path_join(path, sizeof path, out, "sweep.csv"), &task.search) != DCT_OK) {
-            fprintf(stderr, "dctcal sweep: cannot write %s\n", path);
+        char path[4096], title[256];
+        if (write_trials_csv(dct_outputs_path(&outs, "sweep.csv", path, sizeof path), &task.search) != DCT_OK) {
+            fprintf(stderr, "dctcal sweep: cannot write %s/sweep.csv\n", out);
             rc = DCT_EXIT_FAILURE;
         } else {
             snprintf(title, sizeof title, "%s, %s, %ux%u grid, %s fidelity", s.problem->name, task.point.label, n, m,
                      fidelity_label(s.fidelity));
-            if (write_sweep_plots(out, &task.search, n, m, title, err, sizeof err) != DCT_OK) {
-                fprintf(stderr, "dctcal sweep: %s\n", err);
+            if (write_sweep_plots(outs.stage, &task.search, n, m, title, err, sizeof err) != DCT_OK ||
+                dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+                fprintf(stderr, "dctcal sweep: %s: %s\n", out, err);
                 rc = DCT_EXIT_FAILURE;
             } else if (!s.quiet) {
                 const dct_search_result *r = &task.search;
@@ -127,6 +145,7 @@ int cmd_sweep(int argc, char **argv)
             }
         }
     }
+    dct_outputs_abort(&outs);
     dct_calib_tasks_clear(&task, 1);
     search_setup_free(&s);
     return rc;

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "dctcal/outputs.h"
 #include "dctcal/synth.h"
 
 static const char *const synth_known[] = {"stage", "rise-rate", "max-pressure", "effect", "noise-rpm", "sample-hz",
@@ -75,8 +76,24 @@ int cmd_synth(int argc, char **argv)
         snprintf(names + used, sizeof names - used, "%s%s", i ? " + " : "", specs[i]);
     }
     def.effect_names = n ? names : "none";
-    char err[512];
-    dct_status st = dct_synth_write(a.positional[0], &def, prefix, err, sizeof err);
+    // PREFIX = DIR/NAME: the files are staged and committed into DIR together.
+    const char *slash = strrchr(prefix, '/');
+    const char *base = slash ? slash + 1 : prefix;
+    if (!base[0] || strcmp(base, ".") == 0 || strcmp(base, "..") == 0) {
+        fprintf(stderr, "dctcal synth: --out '%s': expected a file name prefix (DIR/NAME), not a folder\n", prefix);
+        return DCT_EXIT_USAGE;
+    }
+    char dir[4096], err[512], staged[8192];
+    snprintf(dir, sizeof dir, "%.*s", slash ? (int)(slash - prefix) : 1, slash ? (slash == prefix ? "/" : prefix) : ".");
+    dct_outputs outs;
+    if (dct_outputs_begin(&outs, dir, err, sizeof err) != DCT_OK) {
+        fprintf(stderr, "dctcal synth: %s\n", err);
+        return DCT_EXIT_FAILURE;
+    }
+    dct_status st = dct_synth_write(a.positional[0], &def, dct_outputs_path(&outs, base, staged, sizeof staged), err,
+                                    sizeof err);
+    if (st == DCT_OK) st = dct_outputs_commit(&outs, err, sizeof err);
+    dct_outputs_abort(&outs);
     if (st != DCT_OK) {
         fprintf(stderr, "dctcal synth: %s\n", err);
         return st == DCT_ERR_PARSE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;

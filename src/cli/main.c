@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "dctcal/interrupt.h"
 
 static void usage(FILE *out)
 {
@@ -26,6 +27,11 @@ static void usage(FILE *out)
 
 int main(int argc, char **argv)
 {
+    // Before any thread: every command stops cleanly on SIGINT/SIGTERM/SIGHUP.
+    if (dct_interrupt_install() != DCT_OK) {
+        fprintf(stderr, "dctcal: cannot set up the signal handling\n");
+        return DCT_EXIT_FAILURE;
+    }
     if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "help") == 0) {
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? DCT_EXIT_USAGE : DCT_EXIT_OK;

@@ -10,25 +10,7 @@
 #include <unistd.h>
 
 #include "dctcal/fsutil.h"
-
-static volatile sig_atomic_t interrupted = 0;
-
-static void on_signal(int sig)
-{
-    (void)sig;
-    interrupted = 1;
-}
-
-/// SIGINT/SIGTERM stop the batch before the next evaluation; what is done stays stored.
-static void install_signal_handlers(void)
-{
-    struct sigaction sa;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-}
+#include "dctcal/interrupt.h"
 
 /* ---- progress ---- */
 
@@ -197,7 +179,6 @@ int search_setup_open(const cli_args *a, const char *out_dir, search_setup *s)
         fprintf(stderr, "dctcal %s: evaluation store '%s': %s\n", a->command, sp, msg);
         return DCT_EXIT_FAILURE;
     }
-    install_signal_handlers();
     return DCT_EXIT_OK;
 }
 
@@ -206,9 +187,13 @@ int search_run_batch(const char *command, search_setup *s, dct_calib_task *tasks
 {
     progress_state ps = {s->quiet, isatty(STDERR_FILENO) != 0, command};
     dct_calib_batch b = {s->model, s->key, s->method, s->fidelity, s->threads, s->store, s->resume, verify,
-                         on_progress, &ps, &interrupted, s->settings, s->setting_count};
+                         on_progress, &ps, dct_interrupt_flag(), s->settings, s->setting_count};
     char msg[512];
+    // SIGINT/SIGTERM stop the batch before the next evaluation; what is done stays stored
+    // (dctcal/interrupt.h).
+    dct_interrupt_defer(true);
     dct_status st = dct_calib_run_batch(&b, tasks, n, msg, sizeof msg);
+    dct_interrupt_defer(false);
     if (st == DCT_ERR_TIMEOUT) {
         fprintf(stderr, "dctcal %s: %s\n", command, msg);
         return DCT_EXIT_FAILURE;

@@ -1,0 +1,35 @@
+// SPDX-License-Identifier: MIT
+/// SIGINT, SIGTERM and SIGHUP for every command. The signals are blocked in every thread
+/// and taken by one watcher thread, so no work is done in a signal handler:
+/// - while the search batch runs (dct_interrupt_defer(true)) a first signal only raises
+///   the flag the batch polls; the batch stops after the evaluations in flight, the store
+///   keeps them and the command exits 1 without result files;
+/// - otherwise (and on a second signal) the run stops at once: the gnuplot child is killed
+///   and reaped, the staged result files are removed (dctcal/outputs.h) and dctcal exits 1.
+#ifndef DCTCAL_INTERRUPT_H
+#define DCTCAL_INTERRUPT_H
+
+#include <signal.h>
+#include <stdbool.h>
+#include <sys/types.h>
+
+#include "dctcal/status.h"
+
+/// Blocks the signals and starts the watcher. Call first in main, before any other
+/// thread exists (threads inherit the blocked set). DCT_ERR_IO if the thread cannot start.
+dct_status dct_interrupt_install(void);
+
+/// Non-zero once a signal came. The search batch polls it (dct_calib_batch.interrupt).
+volatile sig_atomic_t *dct_interrupt_flag(void);
+
+/// While on, a first signal only raises the flag (the caller polls it and cleans up).
+void dct_interrupt_defer(bool on);
+
+/// The child process (gnuplot) the watcher kills and reaps before it exits. Start the
+/// child and record it between lock and unlock; clear it (pid 0) under the lock before
+/// reaping it, so that the watcher never signals a reaped (reusable) pid.
+void dct_interrupt_children_lock(void);
+void dct_interrupt_children_unlock(void);
+void dct_interrupt_set_child(pid_t pid);
+
+#endif
