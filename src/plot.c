@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// gnuplot pictures (dctcal/plot.h). gnuplot reads the data files itself; this process
 /// only writes a script, whose input-derived text lives in a datablock.
-#define _DEFAULT_SOURCE // prctl, vfork-free fork/exec helpers
+#define _DEFAULT_SOURCE // setpgid, prctl
 #include "dctcal/plot.h"
 
 #include <errno.h>
@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "dctcal/interrupt.h"
+#include "dctcal/trace.h"
 
 enum { PLOT_MAX_LABELS = 256 };
 
@@ -158,9 +159,12 @@ static void exec_gnuplot(pid_t parent, const char *dir, int script_fd, int log_f
     if (getppid() != parent) {
         _exit(125); // the parent died before prctl
     }
+    // Its own process group: a Ctrl-C reaches dctcal alone, whose watcher then kills this
+    // child; dctcal blocks its stop signals (interrupt.h), gnuplot must not.
+    setpgid(0, 0);
     sigset_t none;
     sigemptyset(&none);
-    sigprocmask(SIG_SETMASK, &none, NULL); // dctcal blocks its stop signals (interrupt.h)
+    sigprocmask(SIG_SETMASK, &none, NULL);
     if (chdir(dir) != 0 || dup2(script_fd, STDIN_FILENO) < 0 || dup2(log_fd, STDOUT_FILENO) < 0 ||
         dup2(log_fd, STDERR_FILENO) < 0) {
         _exit(126);
@@ -256,8 +260,28 @@ dct_status dct_plot_run(dct_plot *p, const char *dir, const char *png_name, char
     return st;
 }
 
-dct_status dct_plot_shift(const dct_model *m, const char *dir, const char *csv_name, const char *png_name,
-                          const char *title, char *err, size_t err_size)
+/// The gnuplot column number (1-based) of trace column `name`, 0 if there is none. Columns
+/// go by number: gnuplot does not undo the CSV quoting of a header name.
+static int column_number(const dct_trace *trace, const char *name)
+{
+    int k = dct_trace_column(trace, name);
+    return k >= 0 ? k + 1 : 0;
+}
+
+/// One line of a plot command: column `y` against column `x` of the CSV, titled `title`.
+static void add_series(dct_plot *p, int *series, const char *csv_name, int x, int y, const char *color,
+                       const char *style, const char *title)
+{
+    if (x == 0 || y == 0) {
+        return; // not in the trace
+    }
+    dct_plot_cmd(p, "%s'%s' skip 1 using %d:%d with lines %s lc rgb '%s' title %s", *series ? ", " : "", csv_name, x, y,
+                 style, color, dct_plot_label(p, title));
+    ++*series;
+}
+
+dct_status dct_plot_shift(const dct_model *m, const dct_trace *trace, const char *dir, const char *csv_name,
+                          const char *png_name, const char *title, char *err, size_t err_size)
 {
     static const char *colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
     if (!plain_name(csv_name)) {
@@ -269,13 +293,14 @@ dct_status dct_plot_shift(const dct_model *m, const char *dir, const char *csv_n
         snprintf(err, err_size, "out of memory");
         return DCT_ERR_NOMEM;
     }
+    int time_col = column_number(trace, "time_s");
     dct_plot_cmd(p, "set datafile separator ','\nset key outside right\nset grid\n"
                     "set multiplot layout 2,1 title %s\nset ylabel 'speed (rpm)'\nplot ",
                  dct_plot_label(p, title));
     // Speeds of every body a clutch touches (drum and hubs in the DCT), without repeats.
     int seen[64] = {0};
-    int k = 0;
-    char col[160];
+    int series = 0;
+    char col[160], name[160];
     for (int c = 0; c < m->clutch_count; ++c) {
         int ends[2] = {m->clutches[c].a, m->clutches[c].b};
         for (int e = 0; e < 2; ++e) {
@@ -285,23 +310,20 @@ dct_status dct_plot_shift(const dct_model *m, const char *dir, const char *csv_n
             }
             if (b < 64) seen[b] = 1;
             snprintf(col, sizeof col, "%s_speed_rpm", m->bodies[b].name);
-            dct_plot_cmd(p, "%s'%s' using (column('time_s')):(column(%s)) with lines lw 1.5 lc rgb '%s' title %s",
-                         k ? ", " : "", csv_name, dct_plot_label(p, col), colors[k % 8], dct_plot_label(p, m->bodies[b].name));
-            ++k;
+            add_series(p, &series, csv_name, time_col, column_number(trace, col), colors[series % 8], "lw 1.5",
+                       m->bodies[b].name);
         }
     }
     dct_plot_cmd(p, "\nset xlabel 'time (s)'\nset ylabel 'clutch torque (N m)'\nplot ");
+    series = 0;
     for (int c = 0; c < m->clutch_count; ++c) {
-        char name[160];
         snprintf(col, sizeof col, "%s_torque_nm", m->clutches[c].name);
         snprintf(name, sizeof name, "%s clutch", m->clutches[c].name);
-        dct_plot_cmd(p, "%s'%s' using (column('time_s')):(column(%s)) with lines lw 1.5 lc rgb '%s' title %s",
-                     c ? ", " : "", csv_name, dct_plot_label(p, col), colors[c % 8], dct_plot_label(p, name));
+        add_series(p, &series, csv_name, time_col, column_number(trace, col), colors[series % 8], "lw 1.5", name);
     }
     if (m->engine_body >= 0) {
-        dct_plot_cmd(p, ", '%s' using (column('time_s')):(column('engine_torque_nm')) with lines lw 1 dt 2 "
-                        "lc rgb '#555555' title 'engine'",
-                     csv_name);
+        add_series(p, &series, csv_name, time_col, column_number(trace, "engine_torque_nm"), "#555555", "lw 1 dt 2",
+                   "engine");
     }
     dct_plot_cmd(p, "\nunset multiplot\n");
     dct_status st = dct_plot_run(p, dir, png_name, err, err_size);

@@ -1,0 +1,690 @@
+// SPDX-License-Identifier: MIT
+/// Hostile names and interrupted runs, end to end through the dctcal binary:
+/// - text from the problem file or the command line never runs as gnuplot code (problem,
+///   body, clutch and stage names, the --out path), for every command that plots;
+/// - a run's outputs appear together or not at all: SIGINT/SIGTERM at several moments leave
+///   no result files (or the complete previous set), no temporaries, no gnuplot process;
+///   a SIGKILL (also during the commit) is repaired by the next run into the same folder;
+/// - every output file is an ordinary 0644 file (under umask 022).
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "check.h"
+
+static char root[256];    ///< every run works in here (its current folder)
+static char logpath[300]; ///< stdout + stderr of the last run, outside root
+
+/* ---- helpers ---- */
+
+static void path_in(char *out, size_t size, const char *name)
+{
+    snprintf(out, size, "%s/%s", root, name);
+}
+
+static char *read_text(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *s = malloc((size_t)n + 1);
+    if (s && fread(s, 1, (size_t)n, f) != (size_t)n) n = 0;
+    if (s) s[n] = '\0';
+    fclose(f);
+    return s;
+}
+
+static void write_text(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "wb");
+    if (f) {
+        fputs(text, f);
+        fclose(f);
+    }
+}
+
+/// Copies problems/sedan_dct6.yaml to root/name with every pairs[2i] replaced by pairs[2i+1].
+static void write_variant(const char *name, const char *const *pairs, size_t n_pairs)
+{
+    char *s = read_text("problems/sedan_dct6.yaml");
+    if (!s) {
+        CHECK(!"problems/sedan_dct6.yaml readable");
+        return;
+    }
+    for (size_t i = 0; i < n_pairs; ++i) {
+        const char *from = pairs[2 * i], *to = pairs[2 * i + 1];
+        size_t lf = strlen(from), lt = strlen(to), count = 0;
+        for (const char *p = strstr(s, from); p; p = strstr(p + lf, from)) ++count;
+        char *r = malloc(strlen(s) + count * lt + 1), *w = r;
+        for (const char *p = s;;) {
+            const char *hit = strstr(p, from);
+            if (!hit) {
+                strcpy(w, p);
+                break;
+            }
+            memcpy(w, p, (size_t)(hit - p));
+            w += hit - p;
+            memcpy(w, to, lt);
+            w += lt;
+            p = hit + lf;
+        }
+        free(s);
+        s = r;
+    }
+    char path[512];
+    path_in(path, sizeof path, name);
+    write_text(path, s);
+    free(s);
+}
+
+/// Starts dctcal with argv (no shell: every byte of an argument reaches it as is) in root.
+static pid_t start(const char *const *args)
+{
+    const char *argv[32];
+    size_t n = 0;
+    argv[n++] = DCTCAL_BINARY;
+    for (; args[n - 1] && n < 31; ++n) argv[n] = args[n - 1];
+    argv[n] = NULL;
+    fflush(stdout);
+    pid_t pid = fork();
+    if (pid == 0) {
+        int fd = open(logpath, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (fd < 0 || chdir(root) != 0) _exit(99);
+        dup2(fd, STDOUT_FILENO);
+        dup2(fd, STDERR_FILENO);
+        execv(DCTCAL_BINARY, (char *const *)argv);
+        _exit(98);
+    }
+    return pid;
+}
+
+static int finish(pid_t pid)
+{
+    int status = 0;
+    if (waitpid(pid, &status, 0) != pid) return -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+static int run(const char *const *args)
+{
+    int rc = finish(start(args));
+    if (rc != 0) {
+        char *log = read_text(logpath);
+        fprintf(stderr, "(dctcal exit %d: %s)\n", rc, log ? log : "");
+        free(log);
+    }
+    return rc;
+}
+
+static void sleep_ms(long ms)
+{
+    struct timespec ts = {ms / 1000, (ms % 1000) * 1000000L};
+    nanosleep(&ts, NULL);
+}
+
+/// Counts entries under dir (recursively) whose name contains `part` (starts with it if
+/// `prefix`).
+static int count_matching(const char *dir, const char *part, bool prefix)
+{
+    DIR *d = opendir(dir);
+    if (!d) return 0;
+    int n = 0;
+    for (struct dirent *e = readdir(d); e; e = readdir(d)) {
+        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0) continue;
+        if (prefix ? strncmp(e->d_name, part, strlen(part)) == 0 : strstr(e->d_name, part) != NULL) ++n;
+        char sub[4096];
+        snprintf(sub, sizeof sub, "%s/%s", dir, e->d_name);
+        struct stat st;
+        if (lstat(sub, &st) == 0 && S_ISDIR(st.st_mode)) n += count_matching(sub, part, prefix);
+    }
+    closedir(d);
+    return n;
+}
+
+/// Entries under dir whose name contains `part`, not counting inside staging folders.
+static int count_outside_staging(const char *dir, const char *part)
+{
+    DIR *d = opendir(dir);
+    if (!d) return 0;
+    int n = 0;
+    for (struct dirent *e = readdir(d); e; e = readdir(d)) {
+        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0 || strstr(e->d_name, "dctcal-staging")) continue;
+        if (strstr(e->d_name, part)) ++n;
+        char sub[4096];
+        snprintf(sub, sizeof sub, "%s/%s", dir, e->d_name);
+        struct stat st;
+        if (lstat(sub, &st) == 0 && S_ISDIR(st.st_mode)) n += count_outside_staging(sub, part);
+    }
+    closedir(d);
+    return n;
+}
+
+static int count_named(const char *dir, const char *part)
+{
+    return count_matching(dir, part, false);
+}
+
+/// Nothing that looks like a temporary or a staging folder anywhere under root.
+static bool no_leftovers(void)
+{
+    return count_named(root, ".tmp") == 0 && count_named(root, "dctcal-staging") == 0 &&
+           count_named(root, "dctcal-plot") == 0;
+}
+
+/// No PWN* file: the payloads' commands never ran (folder names hold "touch PWN..." only
+/// inside longer names).
+static bool injected_nothing(void)
+{
+    return count_matching(root, "PWN", true) == 0;
+}
+
+static bool is_png_0644(const char *dir, const char *name)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    struct stat st;
+    if (stat(path, &st) != 0 || (st.st_mode & 0777) != 0644) return false;
+    FILE *f = fopen(path, "rb");
+    unsigned char sig[4] = {0};
+    if (!f) return false;
+    size_t got = fread(sig, 1, 4, f);
+    fclose(f);
+    return got == 4 && sig[1] == 'P' && sig[2] == 'N' && sig[3] == 'G';
+}
+
+static bool present(const char *dir, const char *name)
+{
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    struct stat st;
+    return stat(path, &st) == 0;
+}
+
+/// Every regular file directly in dir has mode 0644.
+static bool all_0644(const char *dir)
+{
+    DIR *d = opendir(dir);
+    if (!d) return false;
+    bool ok = true;
+    for (struct dirent *e = readdir(d); e; e = readdir(d)) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        struct stat st;
+        if (lstat(path, &st) == 0 && S_ISREG(st.st_mode) && (st.st_mode & 0777) != 0644) {
+            fprintf(stderr, "mode %o: %s\n", (unsigned)(st.st_mode & 0777), path);
+            ok = false;
+        }
+    }
+    closedir(d);
+    return ok;
+}
+
+/// The pid of a process named `comm` whose parent is `parent`, 0 if none.
+static pid_t child_named(pid_t parent, const char *comm)
+{
+    DIR *d = opendir("/proc");
+    pid_t found = 0;
+    for (struct dirent *e = d ? readdir(d) : NULL; e && !found; e = readdir(d)) {
+        char path[300], buf[512];
+        snprintf(path, sizeof path, "/proc/%s/stat", e->d_name);
+        FILE *f = fopen(path, "r");
+        if (!f) continue;
+        size_t n = fread(buf, 1, sizeof buf - 1, f);
+        fclose(f);
+        buf[n] = '\0';
+        char *open_paren = strchr(buf, '('), *close_paren = strrchr(buf, ')');
+        if (!open_paren || !close_paren) continue;
+        int ppid = 0;
+        char state;
+        if (sscanf(close_paren + 1, " %c %d", &state, &ppid) == 2 && ppid == parent &&
+            (size_t)(close_paren - open_paren - 1) == strlen(comm) && strncmp(open_paren + 1, comm, strlen(comm)) == 0) {
+            found = (pid_t)atoi(e->d_name);
+        }
+    }
+    if (d) closedir(d);
+    return found;
+}
+
+/// Processes (other than this test) whose current folder is under root: a gnuplot left
+/// behind runs in a staging folder there.
+static int processes_under_root(void)
+{
+    DIR *d = opendir("/proc");
+    int n = 0;
+    for (struct dirent *e = d ? readdir(d) : NULL; e; e = readdir(d)) {
+        if (e->d_name[0] < '0' || e->d_name[0] > '9' || atoi(e->d_name) == getpid()) continue;
+        char path[300], target[4096];
+        snprintf(path, sizeof path, "/proc/%s/cwd", e->d_name);
+        ssize_t len = readlink(path, target, sizeof target - 1);
+        if (len <= 0) continue;
+        target[len] = '\0';
+        if (strncmp(target, root, strlen(root)) == 0) ++n;
+    }
+    if (d) closedir(d);
+    return n;
+}
+
+/// Waits (up to 20 s) until `ready` holds for the running pid; false if it exited first
+/// (then it is a zombie: kill() cannot reach another process).
+static bool wait_until(pid_t pid, bool (*ready)(pid_t pid, const void *arg), const void *arg)
+{
+    for (int i = 0; i < 10000; ++i) {
+        if (ready(pid, arg)) return true;
+        // Exited before the moment? Not reaped here, so that kill() and finish() stay safe.
+        siginfo_t info;
+        memset(&info, 0, sizeof info);
+        if (waitid(P_PID, (id_t)pid, &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == pid) {
+            return false;
+        }
+        sleep_ms(2);
+    }
+    return false;
+}
+
+static bool has_gnuplot(pid_t pid, const void *arg)
+{
+    (void)arg;
+    return child_named(pid, "gnuplot") != 0;
+}
+
+static bool has_staging(pid_t pid, const void *arg)
+{
+    (void)pid;
+    (void)arg;
+    return count_named(root, "dctcal-staging") > 0;
+}
+
+static bool after_ms(pid_t pid, const void *arg)
+{
+    static struct timespec t0;
+    static pid_t started = 0;
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    if (started != pid) {
+        started = pid;
+        t0 = now;
+    }
+    double ms = (double)(now.tv_sec - t0.tv_sec) * 1e3 + (double)(now.tv_nsec - t0.tv_nsec) / 1e6;
+    return ms >= (double)*(const long *)arg;
+}
+
+static bool has_store(pid_t pid, const void *arg)
+{
+    (void)pid;
+    return present((const char *)arg, "evaluations.sqlite") && count_named(root, "dctcal-staging") > 0;
+}
+
+/* ---- hostile names ---- */
+
+// Quote, double quote, backslash, semicolon, dollar, pipe, backquote and @: gnuplot's quoting,
+// command separator, backquote substitution and macro expansion, each with a command that
+// would leave a PWN* file behind.
+// (YAML double-quoted: \" is a quote, \\ a backslash.)
+#define NAME_PAYLOAD "x'; system('touch PWN1'); print '\\\" \\\\ ;$|`touch PWN2`@x"
+#define NAME_PAYLOAD_NO_PIPE "x'; system('touch PWN3'); print '\\\" \\\\ ;$`touch PWN4`@x"
+#define OUT_PAYLOAD "o'; system('touch PWN5'); print '\" \\ ;$|`touch PWN6`@x\nz"
+
+static void problem_name_should_never_run_as_gnuplot_code(void)
+{
+    const char *pairs[] = {"name: sedan_dct6", "name: \"" NAME_PAYLOAD "\""};
+    write_variant("name.yaml", pairs, 1);
+    char dir[4096];
+    path_in(dir, sizeof dir, "sim/" OUT_PAYLOAD);
+    const char *args[] = {"simulate", "name.yaml", "--fidelity", "fast", "--quiet", "--out", "sim/" OUT_PAYLOAD, NULL};
+    CHECK(run(args) == 0);
+    CHECK(injected_nothing());
+    CHECK(is_png_0644(dir, "shift.png"));
+    CHECK(all_0644(dir));
+    CHECK(no_leftovers());
+}
+
+static void body_clutch_and_stage_names_should_never_run_as_gnuplot_code(void)
+{
+    // Every use of the names: the bodies, the shafts and clutch ends that name them, the
+    // on-coming clutch and the first stage. The loader may refuse such names (exit 3).
+    const char *pairs[] = {"even_hub", "e'v\"h\\;$|`touch PWN7`@x",
+                           "{name: early,", "{name: \"ea'r\\\"l\\\\;$|`touch PWN8`@x\",",
+                           "  - name: even ", "  - name: \"k'2\\\"\\\\;$|`touch PWN9`@x\" ",
+                           "on_coming_clutch: even", "on_coming_clutch: \"k'2\\\"\\\\;$|`touch PWN9`@x\""};
+    write_variant("names.yaml", pairs, 4);
+    const char *args[] = {"simulate", "names.yaml", "--fidelity", "fast", "--quiet", "--out", "names", NULL};
+    int rc = run(args);
+    CHECK(rc == 0 || rc == 3);
+    CHECK(injected_nothing());
+    char dir[512];
+    path_in(dir, sizeof dir, "names");
+    if (rc == 0) {
+        CHECK(is_png_0644(dir, "shift.png"));
+    } else {
+        CHECK(!present(dir, "."));
+    }
+    CHECK(no_leftovers());
+}
+
+static void sweep_should_plot_hostile_names_as_text(void)
+{
+    // The store of the search commands refuses '|' in a problem name (its own check).
+    const char *pairs[] = {"name: sedan_dct6", "name: \"" NAME_PAYLOAD_NO_PIPE "\""};
+    write_variant("name_search.yaml", pairs, 1);
+    const char *args[] = {"sweep", "name_search.yaml", "--fidelity", "fast", "--grid", "3x3", "--quiet", "--out",
+                          "sweep/" OUT_PAYLOAD, NULL};
+    CHECK(run(args) == 0);
+    CHECK(injected_nothing());
+    char dir[4096];
+    path_in(dir, sizeof dir, "sweep/" OUT_PAYLOAD);
+    CHECK(is_png_0644(dir, "sweep_metrics.png"));
+    CHECK(is_png_0644(dir, "sweep_cost.png"));
+    CHECK(present(dir, "sweep.csv"));
+    CHECK(all_0644(dir));
+    CHECK(no_leftovers());
+}
+
+static void compare_should_plot_hostile_names_as_text(void)
+{
+    // A 3x3 dense grid and 12 evaluations per search keep it quick.
+    const char *stage = "ea'r\\\"l\\\\;$`touch PWN10`@x";
+    const char *stage_arg = "ea'r\"l\\;$`touch PWN10`@x";
+    char quoted[256];
+    snprintf(quoted, sizeof quoted, "{name: \"%s\",", stage);
+    const char *pairs[] = {"name: sedan_dct6", "name: \"" NAME_PAYLOAD_NO_PIPE "\"",
+                           "dense_grid: [25, 25]", "dense_grid: [3, 3]",
+                           "max_evaluations: 60 ", "max_evaluations: 12 ",
+                           "{name: early,", quoted};
+    write_variant("compare.yaml", pairs, 4);
+    const char *args[] = {"compare", "compare.yaml", "--fidelity", "fast", "--stages", stage_arg, "--quiet", "--out",
+                          "cmp/" OUT_PAYLOAD, NULL};
+    int rc = run(args);
+    if (rc == 3) {
+        // The loader refuses such stage names: the problem name and --out path still count.
+        write_variant("compare.yaml", pairs, 3);
+        const char *args2[] = {"compare", "compare.yaml", "--fidelity", "fast", "--stages", "final", "--quiet", "--out",
+                               "cmp/" OUT_PAYLOAD, NULL};
+        stage_arg = "final";
+        rc = run(args2);
+    }
+    CHECK(rc == 0);
+    CHECK(injected_nothing());
+    char dir[4096], png[512];
+    path_in(dir, sizeof dir, "cmp/" OUT_PAYLOAD);
+    snprintf(png, sizeof png, "surface_%s.png", stage_arg);
+    CHECK(is_png_0644(dir, png));
+    CHECK(present(dir, "compare.md"));
+    CHECK(all_0644(dir));
+    CHECK(no_leftovers());
+}
+
+static void diagnose_should_plot_into_a_hostile_out_path(void)
+{
+    char problem[512];
+    snprintf(problem, sizeof problem, "%s/problems/sedan_dct6.yaml", DCTCAL_SOURCE_DIR);
+    const char *s_args[] = {"synth", problem, "--fidelity", "fast", "--quiet", "--out", "meas/" OUT_PAYLOAD, NULL};
+    CHECK(run(s_args) == 0);
+    char dir[4096];
+    path_in(dir, sizeof dir, "meas");
+    CHECK(all_0644(dir));
+    const char *d_args[] = {"diagnose", problem, "meas/" OUT_PAYLOAD ".csv", "--fit-evaluations", "5", "--quiet",
+                            "--out", "diag/" OUT_PAYLOAD, NULL};
+    CHECK(run(d_args) == 0);
+    CHECK(injected_nothing());
+    path_in(dir, sizeof dir, "diag/" OUT_PAYLOAD);
+    CHECK(is_png_0644(dir, "overlay.png"));
+    CHECK(present(dir, "report.md") && present(dir, "diagnosis.json"));
+    CHECK(all_0644(dir));
+    CHECK(no_leftovers());
+}
+
+/* ---- interrupted runs ---- */
+
+static const char *const simulate_files[] = {"trace.csv", "events.csv", "metrics.json", "shift.png"};
+
+/// Interrupts a full-fidelity simulate into a new folder at the moment `ready` says.
+static void interrupt_simulate_into_new_folder(int sig, bool (*ready)(pid_t, const void *), const void *arg,
+                                               const char *what)
+{
+    fprintf(stderr, "interrupt simulate (%s) with signal %d\n", what, sig);
+    const char *args[] = {"simulate", DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml", "--quiet", "--out", "int/new/run",
+                          NULL};
+    pid_t pid = start(args);
+    CHECK(wait_until(pid, ready, arg));
+    pid_t gnuplot = child_named(pid, "gnuplot");
+    kill(pid, sig);
+    CHECK(finish(pid) == 1);
+    char dir[512];
+    path_in(dir, sizeof dir, "int/new");
+    CHECK(!present(dir, ".")); // the folders the run created are gone
+    CHECK(no_leftovers());
+    if (gnuplot) {
+        sleep_ms(50);
+        CHECK(kill(gnuplot, 0) != 0 || child_named(1, "gnuplot") != gnuplot);
+    }
+    CHECK(processes_under_root() == 0);
+}
+
+static void interrupted_simulate_should_leave_nothing(void)
+{
+    char dir[512];
+    path_in(dir, sizeof dir, "int");
+    mkdir(dir, 0755);
+    long early = 30;
+    interrupt_simulate_into_new_folder(SIGINT, after_ms, &early, "at start-up");
+    interrupt_simulate_into_new_folder(SIGTERM, has_staging, NULL, "while simulating");
+    interrupt_simulate_into_new_folder(SIGINT, has_gnuplot, NULL, "while gnuplot draws");
+    interrupt_simulate_into_new_folder(SIGTERM, has_gnuplot, NULL, "while gnuplot draws");
+}
+
+static void interrupted_simulate_should_keep_the_previous_set(void)
+{
+    const char *first[] = {"simulate", DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml", "--stage", "final", "--fidelity",
+                           "fast", "--quiet", "--out", "prev", NULL};
+    CHECK(run(first) == 0);
+    const char *second[] = {"simulate", DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml", "--stage", "early", "--quiet",
+                            "--out", "prev", NULL};
+    bool (*moments[2])(pid_t, const void *) = {has_staging, has_gnuplot};
+    for (int m = 0; m < 2; ++m) {
+        pid_t pid = start(second);
+        CHECK(wait_until(pid, moments[m], NULL));
+        kill(pid, SIGINT);
+        CHECK(finish(pid) == 1);
+        char dir[512], path[600];
+        path_in(dir, sizeof dir, "prev");
+        for (int i = 0; i < 4; ++i) CHECK(present(dir, simulate_files[i]));
+        snprintf(path, sizeof path, "%s/metrics.json", dir);
+        char *json = read_text(path);
+        CHECK(json && strstr(json, "\"stage\": \"final\"")); // the previous run's set, untouched
+        free(json);
+        CHECK(no_leftovers());
+        CHECK(processes_under_root() == 0);
+    }
+}
+
+/// A search command stopped by one SIGINT/SIGTERM while its batch runs: exit 1, the store
+/// kept, no result file; --resume then writes the complete set.
+static void interrupted_search(const char *command, int sig, const char *const *files, size_t n_files)
+{
+    fprintf(stderr, "interrupt %s with signal %d\n", command, sig);
+    const char *pairs[] = {"dense_grid: [25, 25]", "dense_grid: [3, 3]",
+                           "life_points_km: [0, 25000, 50000, 75000, 100000, 125000, 150000, 175000, 200000, 225000, 250000, 275000, 300000]",
+                           "life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]"};
+    write_variant("small.yaml", pairs, 2);
+    char out[64], dir[512];
+    snprintf(out, sizeof out, "search_%s", command);
+    path_in(dir, sizeof dir, out);
+    const char *args[] = {command, "small.yaml", "--fidelity", "fast", "--method", "grid", "--threads", "1", "--quiet",
+                          "--out", out, NULL};
+    const char *sweep_args[] = {command, "small.yaml", "--fidelity", "fast", "--grid", "6x6", "--threads", "1", "--quiet",
+                                "--out", out, NULL};
+    const char *const *use = strcmp(command, "sweep") == 0 ? sweep_args : args;
+    pid_t pid = start(use);
+    CHECK(wait_until(pid, has_store, dir));
+    sleep_ms(150); // inside the batch
+    kill(pid, sig);
+    CHECK(finish(pid) == 1);
+    CHECK(present(dir, "evaluations.sqlite"));
+    for (size_t i = 0; i < n_files; ++i) CHECK(!present(dir, files[i]));
+    CHECK(no_leftovers());
+    const char *resume[16];
+    size_t n = 0;
+    for (; use[n]; ++n) resume[n] = use[n];
+    resume[n++] = "--resume";
+    resume[n] = NULL;
+    CHECK(run(resume) == 0);
+    for (size_t i = 0; i < n_files; ++i) CHECK(present(dir, files[i]));
+    CHECK(all_0644(dir));
+    CHECK(no_leftovers());
+}
+
+/// calibrate --resume on a complete store is mostly the table write: SIGKILL at moments
+/// spread over it. Right after, no temporary is in the folder (a killed run's files are in
+/// its staging folder); the next run leaves the complete set and nothing else.
+static void killed_table_writes_should_leave_no_temporaries(const char *const *files, size_t n_files)
+{
+    const char *args[] = {"calibrate", "small.yaml", "--fidelity", "fast", "--method", "grid", "--threads", "1", "--quiet",
+                          "--out", "search_calibrate", "--resume", NULL};
+    char dir[512];
+    path_in(dir, sizeof dir, "search_calibrate");
+    for (long delay = 2; delay <= 90; delay += 8) {
+        pid_t pid = start(args);
+        wait_until(pid, after_ms, &delay);
+        kill(pid, SIGKILL);
+        finish(pid);
+        CHECK(count_outside_staging(dir, ".tmp") == 0);
+        CHECK(run(args) == 0);
+        for (size_t i = 0; i < n_files; ++i) CHECK(present(dir, files[i]));
+        CHECK(no_leftovers());
+    }
+}
+
+static void interrupted_searches_should_leave_no_result_files(void)
+{
+    static const char *const calibration[] = {"calibration.csv", "calibration.json", "calibration.dcm",
+                                              "calibration.cdfx", "full_fidelity_check.csv"};
+    static const char *const sweep[] = {"sweep.csv", "sweep_grid.dat", "sweep_metrics.png", "sweep_cost.png"};
+    interrupted_search("calibrate", SIGINT, calibration, 5);
+    killed_table_writes_should_leave_no_temporaries(calibration, 5);
+    interrupted_search("sweep", SIGTERM, sweep, 4);
+}
+
+/// SIGKILL at moments spread over a run, the commit included: right after, the folder holds
+/// nothing or a complete set, or a journalled commit the next run finishes; the next run
+/// always leaves the complete set and no leftovers.
+static void killed_runs_should_be_repaired_by_the_next_run(void)
+{
+    const char *args[] = {"simulate", DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml", "--fidelity", "fast", "--quiet",
+                          "--out", "killed", NULL};
+    char dir[512];
+    path_in(dir, sizeof dir, "killed");
+    for (long delay = 100; delay <= 500; delay += 50) {
+        pid_t pid = start(args);
+        wait_until(pid, after_ms, &delay);
+        kill(pid, SIGKILL);
+        finish(pid);
+        int have = 0;
+        for (int i = 0; i < 4; ++i) have += present(dir, simulate_files[i]);
+        CHECK(have == 0 || have == 4 || count_named(root, ".committing") == 1);
+        CHECK(run(args) == 0);
+        for (int i = 0; i < 4; ++i) CHECK(present(dir, simulate_files[i]));
+        CHECK(no_leftovers());
+        CHECK(processes_under_root() == 0);
+    }
+}
+
+/// What a SIGKILL can leave, made by hand: a journalled commit (marker written, one file
+/// moved, one not) is rolled forward; a staging folder without the marker is deleted.
+static void next_run_should_roll_forward_or_delete_staging_folders(void)
+{
+    char dir[512], stage[600], path[700];
+    path_in(dir, sizeof dir, "repair");
+    mkdir(dir, 0755);
+    snprintf(stage, sizeof stage, "%s/.dctcal-staging.AAAAAA", dir);
+    mkdir(stage, 0700);
+    snprintf(path, sizeof path, "%s/.committing", stage);
+    write_text(path, "");
+    snprintf(path, sizeof path, "%s/rolled_forward.txt", stage);
+    write_text(path, "complete\n");
+    snprintf(stage, sizeof stage, "%s/.dctcal-staging.BBBBBB", dir);
+    mkdir(stage, 0700);
+    snprintf(path, sizeof path, "%s/stale.txt", stage);
+    write_text(path, "half\n");
+    char parent_stage[600];
+    path_in(parent_stage, sizeof parent_stage, ".repair.dctcal-staging.CCCCCC");
+    mkdir(parent_stage, 0700);
+    const char *args[] = {"simulate", DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml", "--fidelity", "fast", "--no-plot",
+                          "--quiet", "--out", "repair", NULL};
+    CHECK(run(args) == 0);
+    snprintf(path, sizeof path, "%s/rolled_forward.txt", dir);
+    char *text = read_text(path);
+    CHECK(text && strcmp(text, "complete\n") == 0);
+    free(text);
+    CHECK(!present(dir, "stale.txt"));
+    CHECK(!present(parent_stage, "."));
+    CHECK(no_leftovers());
+}
+
+static bool has_cases(pid_t pid, const void *arg)
+{
+    (void)pid;
+    (void)arg;
+    return count_named(root, "case00") > 0;
+}
+
+/// blindtest reads its problem after its output folder is set up: a bad problem (exit 3)
+/// and an interrupt while it diagnoses its synthetic cases must leave no folder, no cases/.
+static void failed_or_interrupted_blindtest_should_leave_no_folder(void)
+{
+    const char *bad[] = {"blindtest", DCTCAL_SOURCE_DIR "/tests/bad_problems/negative_inertia.yaml", "--cases", "1",
+                         "--quiet", "--out", "blind/a/b", NULL};
+    CHECK(run(bad) == 3);
+    char dir[512];
+    path_in(dir, sizeof dir, "blind");
+    CHECK(!present(dir, "."));
+    const char *args[] = {"blindtest", DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml", "--cases", "2", "--shifts", "2",
+                          "--fit-evaluations", "5", "--quiet", "--out", "blind/a/b", NULL};
+    pid_t pid = start(args);
+    CHECK(wait_until(pid, has_cases, NULL));
+    kill(pid, SIGINT);
+    CHECK(finish(pid) == 1);
+    CHECK(!present(dir, "."));
+    CHECK(count_named(root, "case00") == 0);
+    CHECK(no_leftovers());
+}
+
+static void remove_tree(const char *path)
+{
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", path);
+    if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", path);
+}
+
+int main(void)
+{
+    umask(022);
+    snprintf(root, sizeof root, "/tmp/dctcal_hostile_XXXXXX");
+    if (!mkdtemp(root)) {
+        perror("mkdtemp");
+        return 1;
+    }
+    snprintf(logpath, sizeof logpath, "%s.log", root);
+    problem_name_should_never_run_as_gnuplot_code();
+    body_clutch_and_stage_names_should_never_run_as_gnuplot_code();
+    sweep_should_plot_hostile_names_as_text();
+    compare_should_plot_hostile_names_as_text();
+    diagnose_should_plot_into_a_hostile_out_path();
+    failed_or_interrupted_blindtest_should_leave_no_folder();
+    interrupted_simulate_should_leave_nothing();
+    interrupted_simulate_should_keep_the_previous_set();
+    interrupted_searches_should_leave_no_result_files();
+    next_run_should_roll_forward_or_delete_staging_folders();
+    killed_runs_should_be_repaired_by_the_next_run();
+    remove_tree(root);
+    unlink(logpath);
+    return check_report("test_hostile_outputs");
+}
