@@ -120,7 +120,8 @@ static bool finish_commit(const char *stage, const char *dir)
 }
 
 /// A staging folder whose run is gone: finish its commit or delete it. A live run holds
-/// the flock of its folder and is left alone.
+/// the flock of its folder and is left alone. A journalled set that cannot be moved now is
+/// kept for a later run rather than lost.
 static void recover_one(const char *stage, const char *dir)
 {
     int fd = open(stage, O_RDONLY | O_DIRECTORY);
@@ -130,8 +131,10 @@ static void recover_one(const char *stage, const char *dir)
     if (flock(fd, LOCK_EX | LOCK_NB) == 0) {
         char marker[8192];
         path_printf(marker, sizeof marker, "%s/%s", stage, MARKER);
-        if (!exists(marker) || !finish_commit(stage, dir)) {
+        if (!exists(marker)) {
             dct_remove_tree(stage);
+        } else {
+            finish_commit(stage, dir);
         }
     }
     close(fd);

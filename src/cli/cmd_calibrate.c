@@ -91,7 +91,8 @@ static void calibrate_usage(FILE *out)
             "  --store PATH       evaluation store (default DIR/evaluations.sqlite)\n"
             "  --no-verify        skip the full-fidelity re-simulation of each optimum\n"
             "  --quiet            no progress output\n"
-            "Ctrl-C (SIGINT) or SIGTERM stops after the evaluations in flight; run again with --resume.\n");
+            "Ctrl-C (SIGINT) or SIGTERM stops after the evaluations in flight (a second one at once); no\n"
+            "result file is written, the store keeps what was done: run again with --resume.\n");
 }
 
 int cmd_calibrate(int argc, char **argv)
