@@ -10,11 +10,13 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "dctcal/friction.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/plot.h"
 #include "dctcal/sensor.h"
 #include "dctcal/signal.h"
 #include "dctcal/trace.h"
+#include "json_number.h"
 
 static const char *const channel_names[DCT_DIAG_CHANNELS] = {"engine_speed_rpm", "drum_speed_rpm", "odd_hub_speed_rpm",
                                                              "even_hub_speed_rpm", "output_shaft_speed_rpm",
@@ -29,6 +31,7 @@ const char *dct_diag_band_name(int b) { return b >= 0 && b < DCT_DIAG_BANDS ? ba
 dct_diag_def dct_diag_def_default(void)
 {
     dct_diag_def d;
+    memset(&d, 0, sizeof d); // no progress callback
     d.fidelity = DCT_FIDELITY_FAST;
     d.fit_evaluations = 24;
     d.complexity_penalty = 0.02;
@@ -489,10 +492,14 @@ static void run_fit(fit_job *j)
     nlopt_destroy(o);
 }
 
+typedef struct progress_ctx progress_ctx;
+static void report_progress(progress_ctx *pc, const char *what);
+
 typedef struct fit_pool {
     fit_job *jobs;
     size_t count, next;
     pthread_mutex_t lock;
+    progress_ctx *progress;
 } fit_pool;
 
 static void *fit_worker(void *arg)
@@ -504,6 +511,9 @@ static void *fit_worker(void *arg)
         pthread_mutex_unlock(&pool->lock);
         if (k >= pool->count) return NULL;
         run_fit(&pool->jobs[k]);
+        char what[96];
+        snprintf(what, sizeof what, "candidate %s fitted", pool->jobs[k].effect ? pool->jobs[k].effect->name : "none");
+        report_progress(pool->progress, what);
     }
 }
 
@@ -546,6 +556,69 @@ static int cmp_score(const void *a, const void *b)
     return (x->score > y->score) - (x->score < y->score);
 }
 
+void dct_diag_window(const dct_model *model, const dct_measured *m, double *from_s, double *to_s)
+{
+    double max_shift = model->problem->shift ? model->problem->shift->max_shift_time_s : 0.0;
+    *from_s = m->shift_command_s - DCT_DIAG_WINDOW_BEFORE_S;
+    *to_s = m->shift_command_s + max_shift + DCT_DIAG_WINDOW_AFTER_S;
+}
+
+/// Every life stage of friction fd, "a, b, c", for a message.
+static void stage_list(const dct_friction_def *fd, char *out, size_t size)
+{
+    size_t used = 0;
+    out[0] = '\0';
+    for (unsigned i = 0; i < fd->stage_count && used < size; ++i) {
+        int w = snprintf(out + used, size - used, "%s%s", i ? ", " : "", fd->stages[i].name);
+        used += w > 0 ? (size_t)w : 0;
+    }
+}
+
+dct_status dct_diag_check_shift(const dct_model *model, const dct_measured *m, char *err, size_t err_size)
+{
+    const dct_problem *p = model->problem;
+    for (int c = 0; c < model->clutch_count; ++c) {
+        const dct_friction_def *fd = &p->frictions[model->clutches[c].friction];
+        dct_friction_params fp;
+        if (dct_friction_for_stage(fd, m->stage, &fp) != DCT_OK) {
+            char stages[512];
+            stage_list(fd, stages, sizeof stages);
+            snprintf(err, err_size, "%s: key 'stage': value \"%.64s\": expected a life stage of friction '%s' (%s)",
+                     m->sidecar_path, m->stage, fd->name, stages);
+            return DCT_ERR_VALUE;
+        }
+    }
+    const dct_shift_def *sh = p->shift;
+    if (!sh) return DCT_OK;
+    if (!(m->rise_rate_bar_per_s >= sh->rise_rate_bar_per_s.min && m->rise_rate_bar_per_s <= sh->rise_rate_bar_per_s.max)) {
+        snprintf(err, err_size, "%s: key 'rise_rate_bar_per_s': value %.6g: expected the problem's range [%g, %g] bar/s",
+                 m->sidecar_path, m->rise_rate_bar_per_s, sh->rise_rate_bar_per_s.min, sh->rise_rate_bar_per_s.max);
+        return DCT_ERR_VALUE;
+    }
+    if (!(m->max_pressure_bar >= sh->max_pressure_bar.min && m->max_pressure_bar <= sh->max_pressure_bar.max)) {
+        snprintf(err, err_size, "%s: key 'max_pressure_bar': value %.6g: expected the problem's range [%g, %g] bar",
+                 m->sidecar_path, m->max_pressure_bar, sh->max_pressure_bar.min, sh->max_pressure_bar.max);
+        return DCT_ERR_VALUE;
+    }
+    return DCT_OK;
+}
+
+/// Progress, one call at a time (the fits report from their threads).
+typedef struct progress_ctx {
+    const dct_diag_def *def;
+    pthread_mutex_t lock;
+    unsigned done, total;
+} progress_ctx;
+
+static void report_progress(progress_ctx *pc, const char *what)
+{
+    if (!pc->def->progress) return;
+    pthread_mutex_lock(&pc->lock);
+    ++pc->done;
+    pc->def->progress(pc->def->progress_user, what, pc->done, pc->total);
+    pthread_mutex_unlock(&pc->lock);
+}
+
 dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, size_t shift_count, const dct_diag_def *def,
                         dct_diag_report *out, char *err, size_t err_size)
 {
@@ -562,6 +635,10 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
     dct_measured *const *held_set = out->holdout ? shifts + train : shifts;
     out->train_count = train;
     out->heldout_count = held;
+    for (size_t i = 0; i < shift_count; ++i) {
+        dct_status s = dct_diag_check_shift(model, shifts[i], err, err_size);
+        if (s != DCT_OK) return s;
+    }
     // Check every shift replays before fitting anything.
     for (size_t i = 0; i < shift_count; ++i) {
         dct_diag_stats st;
@@ -578,7 +655,9 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
         bool explained = strcmp(ei->name, "intervention_delay") == 0 && shifts[0]->engine_torque_nm;
         if (ei->candidate && !explained) jobs[nj++] = (fit_job){model, train_set, train, def, ei, {0}, 0, 0};
     }
-    fit_pool pool = {jobs, nj, 0, PTHREAD_MUTEX_INITIALIZER};
+    progress_ctx pc = {def, PTHREAD_MUTEX_INITIALIZER, 0, (unsigned)nj + 2};
+    report_progress(&pc, "every shift replays");
+    fit_pool pool = {jobs, nj, 0, PTHREAD_MUTEX_INITIALIZER, &pc};
     unsigned nt = def->threads ? def->threads : 1;
     pthread_t th[8];
     unsigned started = 0;
@@ -717,10 +796,14 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
     }
     out->shift_time_error_before_s = e_before;
     out->shift_time_error_after_s = e_after;
+    report_progress(&pc, "held-out shifts scored");
     return DCT_OK;
 }
 
 /* ---- report ---- */
+
+/// A number of diagnosis.json: null when not finite (json_number.h).
+#define JNUM(v, digits) dct_json_number((v), (digits)).text
 
 static void json_str(FILE *f, const char *s)
 {
@@ -750,25 +833,26 @@ dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, s
     json_str(f.fp, r->effect);
     fprintf(f.fp, ",\n  \"same_class\": ");
     json_str(f.fp, r->same_class);
-    fprintf(f.fp, ",\n  \"confidence\": %.4f,\n  \"parameters\": {", r->confidence);
+    fprintf(f.fp, ",\n  \"confidence\": %s,\n  \"parameters\": {", JNUM(r->confidence, 4));
     const dct_effect_info *ei = dct_effect_find(r->effect);
     for (unsigned p = 0; ei && p < r->param_count; ++p) {
-        fprintf(f.fp, "%s\"%s\": %.6g", p ? ", " : "", ei->params[p].key, r->params[p]);
+        fprintf(f.fp, "%s\"%s\": %s", p ? ", " : "", ei->params[p].key, JNUM(r->params[p], 6));
     }
-    fprintf(f.fp, "},\n  \"gap_before\": %.6g,\n  \"gap_after\": %.6g,\n  \"shrink_fraction\": %.6g,\n"
-                  "  \"twist_gap_before\": %.6g,\n  \"twist_gap_after\": %.6g,\n"
-                  "  \"shift_time_error_before_s\": %.6g,\n  \"shift_time_error_after_s\": %.6g,\n"
+    fprintf(f.fp, "},\n  \"gap_before\": %s,\n  \"gap_after\": %s,\n  \"shrink_fraction\": %s,\n"
+                  "  \"twist_gap_before\": %s,\n  \"twist_gap_after\": %s,\n"
+                  "  \"shift_time_error_before_s\": %s,\n  \"shift_time_error_after_s\": %s,\n"
                   "  \"shifts\": %zu,\n  \"training_shifts\": %zu,\n  \"heldout_shifts\": %zu,\n  \"holdout\": %s,\n"
                   "  \"ranking\": [",
-            r->gap_before, r->gap_after, r->shrink_fraction, r->twist_gap_before, r->twist_gap_after,
-            r->shift_time_error_before_s, r->shift_time_error_after_s,
+            JNUM(r->gap_before, 6), JNUM(r->gap_after, 6), JNUM(r->shrink_fraction, 6), JNUM(r->twist_gap_before, 6),
+            JNUM(r->twist_gap_after, 6), JNUM(r->shift_time_error_before_s, 6), JNUM(r->shift_time_error_after_s, 6),
             r->shift_count, r->train_count, r->heldout_count, r->holdout ? "true" : "false");
     for (size_t k = 0; k < r->candidate_count; ++k) {
         const dct_diag_candidate *c = &r->candidates[k];
-        fprintf(f.fp, "%s\n    {\"effect\": \"%s\", \"score\": %.6g, \"train_gap\": %.6g, \"heldout_gap\": %.6g, "
-                      "\"class\": %d, \"signature_cosine\": %.4f, \"parameters\": [",
-                k ? "," : "", c->name, c->score, c->train_gap, c->heldout_gap, c->class_id, c->signature_cosine);
-        for (unsigned p = 0; p < c->param_count; ++p) fprintf(f.fp, "%s%.6g", p ? ", " : "", c->params[p]);
+        fprintf(f.fp, "%s\n    {\"effect\": \"%s\", \"score\": %s, \"train_gap\": %s, \"heldout_gap\": %s, "
+                      "\"class\": %d, \"signature_cosine\": %s, \"parameters\": [",
+                k ? "," : "", c->name, JNUM(c->score, 6), JNUM(c->train_gap, 6), JNUM(c->heldout_gap, 6), c->class_id,
+                JNUM(c->signature_cosine, 4));
+        for (unsigned p = 0; p < c->param_count; ++p) fprintf(f.fp, "%s%s", p ? ", " : "", JNUM(c->params[p], 6));
         fprintf(f.fp, "]}");
     }
     fprintf(f.fp, "\n  ]\n}\n");

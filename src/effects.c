@@ -9,6 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "decimal.h"
+
 // The last argument is the end of the range where the effect is strong: HIGH, LOW or MAGNITUDE.
 #define P(key, unit, lo, hi, typ, field, strong) {key, unit, lo, hi, typ, offsetof(dct_effects, field), DCT_STRONG_##strong}
 
@@ -75,63 +77,99 @@ static void effect_defaults(const dct_effect_info *e, dct_effects *fx)
     }
 }
 
-dct_status dct_effects_apply_spec(const char *spec, dct_effects *fx, dct_sensor_offset *so, char *err, size_t err_size)
+/// A parameter value: the problem file's strict decimal grammar (decimal.h), finite.
+static bool parse_value(const char *text, double *out)
 {
-    char buf[512];
-    if (strlen(spec) >= sizeof buf) {
-        snprintf(err, err_size, "effect specification too long");
+    size_t len = strlen(text);
+    if (!dct_decimal_syntax_ok(text, len)) {
+        return false;
+    }
+    char *end = NULL;
+    double v = strtod(text, &end);
+    if (end != text + len || !isfinite(v)) {
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
+/// The recorded channels a sensor offset can delay (docs/measured-format.md).
+static bool is_recorded_channel(const char *name)
+{
+    static const char *const channels[] = {"engine_speed_rpm", "drum_speed_rpm", "odd_hub_speed_rpm",
+                                           "even_hub_speed_rpm", "odd_pressure_cmd_bar", "even_pressure_cmd_bar",
+                                           "output_shaft_speed_rpm", "vehicle_speed_kmh", "odd_pressure_bar",
+                                           "even_pressure_bar", "engine_torque_Nm"};
+    for (size_t i = 0; i < sizeof channels / sizeof channels[0]; ++i) {
+        if (strcmp(channels[i], name) == 0) {
+            return true;
+        }
+    }
+    return false;
+}
+
+static dct_status apply_sensor_offset(char *colon, dct_sensor_offset *so, char *err, size_t err_size)
+{
+    // sensor_offset:channel=even_hub_speed_rpm,s=0.01
+    if (!so) {
+        snprintf(err, err_size, "sensor_offset applies to recordings only (dctcal synth)");
         return DCT_ERR_VALUE;
     }
-    strcpy(buf, spec);
+    snprintf(so->channel, sizeof so->channel, "even_hub_speed_rpm");
+    so->offset_s = 0.005;
+    char *save = NULL; // strtok_r: the diagnosis applies specs from several threads
+    for (char *kv = colon ? strtok_r(colon + 1, ",", &save) : NULL; kv; kv = strtok_r(NULL, ",", &save)) {
+        char *eq = strchr(kv, '=');
+        if (!eq) {
+            snprintf(err, err_size, "effect sensor_offset: '%s': expected key=value", kv);
+            return DCT_ERR_VALUE;
+        }
+        *eq = '\0';
+        if (strcmp(kv, "channel") == 0) {
+            if (!is_recorded_channel(eq + 1)) {
+                snprintf(err, err_size, "effect sensor_offset: channel=%.80s: expected a recorded column of "
+                         "docs/measured-format.md other than time_s (e.g. even_hub_speed_rpm)", eq + 1);
+                return DCT_ERR_VALUE;
+            }
+            snprintf(so->channel, sizeof so->channel, "%s", eq + 1);
+        } else if (strcmp(kv, "s") == 0) {
+            if (!parse_value(eq + 1, &so->offset_s) || fabs(so->offset_s) > 0.05) {
+                snprintf(err, err_size, "effect sensor_offset: s=%.80s: expected a number in [-0.05, 0.05] s", eq + 1);
+                return DCT_ERR_VALUE;
+            }
+        } else {
+            snprintf(err, err_size, "effect sensor_offset has no key '%.80s' (keys: channel, s)", kv);
+            return DCT_ERR_REFERENCE;
+        }
+    }
+    return DCT_OK;
+}
+
+/// Applies a spec held in a writable buffer (cut in place by strtok_r).
+static dct_status apply_spec(char *buf, dct_effects *fx, dct_sensor_offset *so, char *err, size_t err_size)
+{
     char *colon = strchr(buf, ':');
     if (colon) {
         *colon = '\0';
     }
     const char *name = buf;
     if (strcmp(name, "sensor_offset") == 0) {
-        // sensor_offset:channel=even_hub_speed_rpm,s=0.01
-        if (!so) {
-            snprintf(err, err_size, "sensor_offset applies to recordings only (dctcal synth)");
-            return DCT_ERR_VALUE;
-        }
-        snprintf(so->channel, sizeof so->channel, "even_hub_speed_rpm");
-        so->offset_s = 0.005;
-        for (char *kv = colon ? strtok(colon + 1, ",") : NULL; kv; kv = strtok(NULL, ",")) {
-            char *eq = strchr(kv, '=');
-            if (!eq) {
-                snprintf(err, err_size, "effect sensor_offset: '%s': expected key=value", kv);
-                return DCT_ERR_VALUE;
-            }
-            *eq = '\0';
-            if (strcmp(kv, "channel") == 0) {
-                snprintf(so->channel, sizeof so->channel, "%s", eq + 1);
-            } else if (strcmp(kv, "s") == 0) {
-                char *end;
-                so->offset_s = strtod(eq + 1, &end);
-                if (*end || !isfinite(so->offset_s) || fabs(so->offset_s) > 0.05) {
-                    snprintf(err, err_size, "effect sensor_offset: s=%s: expected a number in [-0.05, 0.05] s", eq + 1);
-                    return DCT_ERR_VALUE;
-                }
-            } else {
-                snprintf(err, err_size, "effect sensor_offset has no key '%s' (keys: channel, s)", kv);
-                return DCT_ERR_REFERENCE;
-            }
-        }
-        return DCT_OK;
+        return apply_sensor_offset(colon, so, err, err_size);
     }
     const dct_effect_info *e = dct_effect_find(name);
     if (!e) {
-        snprintf(err, err_size, "unknown effect '%s' (see docs/effects.md)", name);
+        snprintf(err, err_size, "unknown effect '%.80s' (see docs/effects.md)", name);
         return DCT_ERR_REFERENCE;
     }
     for (unsigned p = 0; p < e->param_count; ++p) {
         dct_effect_set(e, p, e->params[p].typical, fx);
     }
     effect_defaults(e, fx);
-    for (char *kv = colon ? strtok(colon + 1, ",") : NULL; kv; kv = strtok(NULL, ",")) {
+    char *save = NULL;
+    for (char *kv = colon ? strtok_r(colon + 1, ",", &save) : NULL; kv; kv = strtok_r(NULL, ",", &save)) {
         char *eq = strchr(kv, '=');
         if (!eq) {
-            snprintf(err, err_size, "effect %s: '%s': expected key=value", e->name, kv);
+            snprintf(err, err_size, "effect %s: '%.80s': expected key=value", e->name, kv);
             return DCT_ERR_VALUE;
         }
         *eq = '\0';
@@ -140,18 +178,31 @@ dct_status dct_effects_apply_spec(const char *spec, dct_effects *fx, dct_sensor_
             ++p;
         }
         if (p == e->param_count) {
-            snprintf(err, err_size, "effect %s has no key '%s'", e->name, kv);
+            snprintf(err, err_size, "effect %s has no key '%.80s'", e->name, kv);
             return DCT_ERR_REFERENCE;
         }
-        char *end;
-        double v = strtod(eq + 1, &end);
+        double v = 0.0;
         const dct_effect_param *pp = &e->params[p];
-        if (*end || !isfinite(v) || v < pp->min || v > pp->max) {
-            snprintf(err, err_size, "effect %s: %s=%s: expected a number in [%g, %g] %s", e->name, kv, eq + 1, pp->min,
-                     pp->max, pp->unit);
+        if (!parse_value(eq + 1, &v) || v < pp->min || v > pp->max) {
+            snprintf(err, err_size, "effect %s: %s=%.80s: expected a decimal number in [%g, %g] %s", e->name, kv, eq + 1,
+                     pp->min, pp->max, pp->unit);
             return DCT_ERR_VALUE;
         }
         dct_effect_set(e, p, v, fx);
     }
     return DCT_OK;
+}
+
+dct_status dct_effects_apply_spec(const char *spec, dct_effects *fx, dct_sensor_offset *so, char *err, size_t err_size)
+{
+    // A copy to cut in place, as long as the spec is (no length limit).
+    char *buf = malloc(strlen(spec) + 1);
+    if (!buf) {
+        snprintf(err, err_size, "out of memory");
+        return DCT_ERR_NOMEM;
+    }
+    strcpy(buf, spec);
+    dct_status st = apply_spec(buf, fx, so, err, err_size);
+    free(buf);
+    return st;
 }

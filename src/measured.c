@@ -126,24 +126,32 @@ typedef struct column_spec {
     const char *alias; ///< accepted second spelling, or NULL
     size_t offset;     ///< of the double* member in dct_measured
     bool required;
+    double min, max;   ///< physical range (docs/measured-format.md): beyond it the value is not a measurement
+    const char *unit;
 } column_spec;
 
 // The simulator writes "engine_torque_nm" (trace.h naming); the recorder format says
 // "engine_torque_Nm". Both are accepted so a simulated trace written as CSV does not
 // silently lose its torque column; a file with both is rejected as a repeated column.
+// The ranges are generous physical bounds, far outside any car's operation; they keep
+// an absurd value (1e300 rpm) from turning the diagnosis into inf and nan.
+#define SPEED_RANGE -DCT_MEASURED_MAX_SPEED_RPM, DCT_MEASURED_MAX_SPEED_RPM, "rpm"
+#define PRESSURE_RANGE DCT_MEASURED_MIN_PRESSURE_BAR, DCT_MEASURED_MAX_PRESSURE_BAR, "bar"
 static const column_spec column_specs[] = {
-    {"time_s", NULL, offsetof(dct_measured, time_s), true},
-    {"engine_speed_rpm", NULL, offsetof(dct_measured, engine_speed_rpm), true},
-    {"drum_speed_rpm", NULL, offsetof(dct_measured, drum_speed_rpm), true},
-    {"odd_hub_speed_rpm", NULL, offsetof(dct_measured, odd_hub_speed_rpm), true},
-    {"even_hub_speed_rpm", NULL, offsetof(dct_measured, even_hub_speed_rpm), true},
-    {"odd_pressure_cmd_bar", NULL, offsetof(dct_measured, odd_pressure_cmd_bar), true},
-    {"even_pressure_cmd_bar", NULL, offsetof(dct_measured, even_pressure_cmd_bar), true},
-    {"output_shaft_speed_rpm", NULL, offsetof(dct_measured, output_shaft_speed_rpm), true},
-    {"vehicle_speed_kmh", NULL, offsetof(dct_measured, vehicle_speed_kmh), true},
-    {"odd_pressure_bar", NULL, offsetof(dct_measured, odd_pressure_bar), false},
-    {"even_pressure_bar", NULL, offsetof(dct_measured, even_pressure_bar), false},
-    {"engine_torque_Nm", "engine_torque_nm", offsetof(dct_measured, engine_torque_nm), false},
+    {"time_s", NULL, offsetof(dct_measured, time_s), true, -DCT_MEASURED_MAX_TIME_S, DCT_MEASURED_MAX_TIME_S, "s"},
+    {"engine_speed_rpm", NULL, offsetof(dct_measured, engine_speed_rpm), true, SPEED_RANGE},
+    {"drum_speed_rpm", NULL, offsetof(dct_measured, drum_speed_rpm), true, SPEED_RANGE},
+    {"odd_hub_speed_rpm", NULL, offsetof(dct_measured, odd_hub_speed_rpm), true, SPEED_RANGE},
+    {"even_hub_speed_rpm", NULL, offsetof(dct_measured, even_hub_speed_rpm), true, SPEED_RANGE},
+    {"odd_pressure_cmd_bar", NULL, offsetof(dct_measured, odd_pressure_cmd_bar), true, PRESSURE_RANGE},
+    {"even_pressure_cmd_bar", NULL, offsetof(dct_measured, even_pressure_cmd_bar), true, PRESSURE_RANGE},
+    {"output_shaft_speed_rpm", NULL, offsetof(dct_measured, output_shaft_speed_rpm), true, SPEED_RANGE},
+    {"vehicle_speed_kmh", NULL, offsetof(dct_measured, vehicle_speed_kmh), true, -DCT_MEASURED_MAX_VEHICLE_SPEED_KMH,
+     DCT_MEASURED_MAX_VEHICLE_SPEED_KMH, "km/h"},
+    {"odd_pressure_bar", NULL, offsetof(dct_measured, odd_pressure_bar), false, PRESSURE_RANGE},
+    {"even_pressure_bar", NULL, offsetof(dct_measured, even_pressure_bar), false, PRESSURE_RANGE},
+    {"engine_torque_Nm", "engine_torque_nm", offsetof(dct_measured, engine_torque_nm), false,
+     -DCT_MEASURED_MAX_TORQUE_NM, DCT_MEASURED_MAX_TORQUE_NM, "N m"},
 };
 #define COLUMN_COUNT (sizeof column_specs / sizeof column_specs[0])
 
@@ -838,12 +846,18 @@ static dct_status read_sidecar(dct_measured *m, errbuf *e)
                   "never engages the clutch)",
                   fmt_num(num, m->rise_rate_bar_per_s));
     }
+    if (st == DCT_OK && !(m->rise_rate_bar_per_s <= DCT_MEASURED_MAX_RISE_RATE_BAR_PER_S)) {
+        st = fail(e, DCT_ERR_VALUE, j->file, json_get(j, "rise_rate_bar_per_s")->line,
+                  "key 'rise_rate_bar_per_s': value %s: expected at most %g bar/s (the physical range)",
+                  fmt_num(num, m->rise_rate_bar_per_s), DCT_MEASURED_MAX_RISE_RATE_BAR_PER_S);
+    }
     if (st == DCT_OK) {
         st = sidecar_number(j, "max_pressure_bar", "the commanded maximum pressure, bar", &m->max_pressure_bar);
     }
-    if (st == DCT_OK && !(m->max_pressure_bar > 0.0)) {
+    if (st == DCT_OK && !(m->max_pressure_bar > 0.0 && m->max_pressure_bar <= DCT_MEASURED_MAX_PRESSURE_BAR)) {
         st = fail(e, DCT_ERR_VALUE, j->file, json_get(j, "max_pressure_bar")->line,
-                  "key 'max_pressure_bar': value %s: expected > 0 (bar)", fmt_num(num, m->max_pressure_bar));
+                  "key 'max_pressure_bar': value %s: expected > 0 and at most %g (bar)", fmt_num(num, m->max_pressure_bar),
+                  DCT_MEASURED_MAX_PRESSURE_BAR);
     }
     if (st == DCT_OK) {
         st = sidecar_number(j, "throttle", "the throttle, 0 to 1", &m->throttle);
@@ -1227,6 +1241,12 @@ static dct_status parse_header(csv_state *cs)
 /// Makes room for one more sample in every present column.
 static dct_status grow_columns(csv_state *cs)
 {
+    if (cs->m->sample_count == DCT_MEASURED_MAX_SAMPLES) {
+        return fail(cs->e, DCT_ERR_VALUE, cs->path, cs->r->line_no,
+                    "more than %zu samples: expected at most %zu (docs/measured-format.md; the diagnosis replays "
+                    "only the shift window of a recording)",
+                    (size_t)DCT_MEASURED_MAX_SAMPLES, (size_t)DCT_MEASURED_MAX_SAMPLES);
+    }
     if (cs->m->sample_count < cs->capacity) {
         return DCT_OK;
     }
@@ -1284,6 +1304,13 @@ static dct_status parse_row(csv_state *cs)
         double v = 0.0;
         switch (parse_decimal(cell, len, &v)) {
         case NUMBER_OK:
+            if (!(v >= column_specs[c].min && v <= column_specs[c].max)) {
+                return fail(cs->e, DCT_ERR_VALUE, cs->path, cs->r->line_no,
+                            "column '%s' (cell %zu): value '%s': expected a value in [%g, %g] %s (the channel's "
+                            "physical range)",
+                            column_specs[c].name, k + 1, show(shown, cell, len), column_specs[c].min,
+                            column_specs[c].max, column_specs[c].unit);
+            }
             (*column_slot(m, (size_t)c))[n] = v;
             break;
         case NUMBER_EMPTY:
@@ -1487,5 +1514,52 @@ dct_status dct_measured_load(const char *csv_path, dct_measured **out, char *err
         }
     }
     *out = m;
+    return DCT_OK;
+}
+
+dct_status dct_measured_window(const dct_measured *measured, double from_s, double to_s, dct_measured **out)
+{
+    assert(measured != NULL && out != NULL);
+    *out = NULL;
+    const dct_measured *m = measured;
+    size_t first = 0, end = m->sample_count;
+    while (first < end && m->time_s[first] < from_s) {
+        ++first;
+    }
+    while (end > first && m->time_s[end - 1] > to_s) {
+        --end;
+    }
+    const size_t n = end - first;
+    if (n < DCT_MEASURED_MIN_SAMPLES || !(m->shift_command_s >= m->time_s[first] && m->shift_command_s <= m->time_s[end - 1])) {
+        return DCT_ERR_VALUE;
+    }
+    dct_measured *w = calloc(1, sizeof *w);
+    if (w == NULL) {
+        return DCT_ERR_NOMEM;
+    }
+    *w = *m; // the scalars; every owned pointer is replaced below
+    w->sample_count = n;
+    w->stage = dup_string(m->stage);
+    w->source_path = dup_string(m->source_path);
+    w->sidecar_path = dup_string(m->sidecar_path);
+    bool ok = w->stage != NULL && w->source_path != NULL && w->sidecar_path != NULL;
+    for (size_t c = 0; c < COLUMN_COUNT; ++c) {
+        const double *src = column_array(m, c);
+        double **slot = column_slot(w, c);
+        *slot = NULL; // not the source's array: every slot is set before anything can fail
+        if (src != NULL && ok) {
+            *slot = malloc(n * sizeof **slot);
+            ok = *slot != NULL;
+            if (ok) {
+                memcpy(*slot, src + first, n * sizeof **slot);
+            }
+        }
+    }
+    if (!ok) {
+        dct_measured_free(w); // every slot is NULL or this copy's own
+        return DCT_ERR_NOMEM;
+    }
+    w->sample_rate_hz = (double)(n - 1) / (w->time_s[n - 1] - w->time_s[0]);
+    *out = w;
     return DCT_OK;
 }

@@ -5,6 +5,8 @@
 
 #include "dctcal/fsutil.h"
 
+#include "json_number.h"
+
 #include <assert.h>
 #include <errno.h>
 #include <limits.h>
@@ -304,12 +306,8 @@ static void jw_key(json_writer *w, const char *key)
 
 static void jw_number(json_writer *w, double v)
 {
-    /* JSON has no NaN/Infinity: an undefined metric is null. %.17g round-trips. */
-    if (isfinite(v)) {
-        jw_printf(w, "%.17g", v);
-    } else {
-        jw_printf(w, "null");
-    }
+    /* JSON has no NaN/Infinity: an undefined metric is null. 17 digits round-trip. */
+    jw_printf(w, "%s", dct_json_number(v, 17).text);
 }
 
 static void jw_num(json_writer *w, const char *key, double v)

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "decimal.h"
 #include "search_impl.h"
 
 /// The registry: adding a method = one file defining a dct_search_method + one line here.
@@ -142,13 +143,14 @@ static void msgf(char *msg, size_t size, const char *fmt, const char *a, const c
         snprintf(msg, size, fmt, a, b, c);
 }
 
+/// The problem file's strict decimal grammar (decimal.h): no hex, inf, nan or spaces.
 static bool parse_double(const char *s, double *out)
 {
+    if (!dct_decimal_syntax_ok(s, strlen(s)))
+        return false;
     char *end = NULL;
     errno = 0;
     double v = strtod(s, &end);
-    while (end && (*end == ' ' || *end == '\t'))
-        ++end;
     if (end == s || !end || *end != '\0' || errno == ERANGE || !isfinite(v))
         return false;
     *out = v;

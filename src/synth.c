@@ -3,6 +3,7 @@
 #include "dctcal/synth.h"
 
 #include <math.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,6 +12,10 @@
 #include "dctcal/model.h"
 #include "dctcal/sensor.h"
 #include "dctcal/trace.h"
+#include "json_number.h"
+
+/// A number of a JSON file: null when not finite (json_number.h).
+#define JNUM(v, digits) dct_json_number((v), (digits)).text
 
 dct_synth_def dct_synth_def_default(void)
 {
@@ -128,6 +133,7 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
             for (int k = 0; k < CH_COUNT; ++k) fprintf(f.fp, "%s%s", k ? "," : "", channel_names[k]);
             fprintf(f.fp, "\n");
             double bus_s = 0.01, held_torque = 0.0, next_bus = -1.0;
+            bool non_finite = false; // never written: a recording has no inf or nan
             for (size_t i = 0; i < rec->row_count; ++i) {
                 double t = dct_trace_at(rec, i, 0);
                 fprintf(f.fp, "%.9f", t);
@@ -152,11 +158,16 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
                     } else if (k >= 9) {
                         v += (def->noise_rpm > 0 ? 0.01 : 0.0) * gaussian(&rng);
                     }
+                    non_finite = non_finite || !isfinite(v);
                     fprintf(f.fp, ",%.6f", v);
                 }
                 fprintf(f.fp, "\n");
             }
-            if (dct_atomic_commit(&f) != DCT_OK) {
+            if (non_finite) {
+                dct_atomic_abort(&f);
+                snprintf(err, err_size, "the simulated recording holds a value that is not finite: %s not written", path);
+                st = DCT_ERR_SOLVER;
+            } else if (dct_atomic_commit(&f) != DCT_OK) {
                 snprintf(err, err_size, "cannot write %s", path);
                 st = DCT_ERR_IO;
             }
@@ -174,9 +185,11 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
         }
         stage[w] = '\0';
         if (dct_atomic_open(&f, path) == DCT_OK) {
-            fprintf(f.fp, "{\n  \"stage\": \"%s\",\n  \"rise_rate_bar_per_s\": %.10g,\n  \"max_pressure_bar\": %.10g,\n"
-                          "  \"throttle\": %.10g,\n  \"shift_command_s\": %.6f\n}\n",
-                    stage, r->rise_rate_bar_per_s, r->max_pressure_bar, p->shift->throttle, r->t_command_s);
+            // A non-finite value becomes null, which the measured-shift reader refuses.
+            fprintf(f.fp, "{\n  \"stage\": \"%s\",\n  \"rise_rate_bar_per_s\": %s,\n  \"max_pressure_bar\": %s,\n"
+                          "  \"throttle\": %s,\n  \"shift_command_s\": %s\n}\n",
+                    stage, JNUM(r->rise_rate_bar_per_s, 10), JNUM(r->max_pressure_bar, 10), JNUM(p->shift->throttle, 10),
+                    JNUM(round(r->t_command_s * 1e6) / 1e6, 0)); // to the microsecond, as before
             st = dct_atomic_commit(&f);
         } else {
             st = DCT_ERR_IO;
@@ -188,10 +201,11 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
         dct_atomic_file f;
         snprintf(path, sizeof path, "%s.truth.json", prefix);
         if (dct_atomic_open(&f, path) == DCT_OK) {
-            fprintf(f.fp, "{\n  \"effects\": \"%s\",\n  \"seed\": %llu,\n  \"noise_rpm\": %.6g,\n  \"sample_hz\": %.6g,\n"
-                          "  \"perturb_fraction\": %.6g,\n  \"fidelity\": \"%s\",\n  \"parameters\": {",
-                    def->effect_names ? def->effect_names : "none", (unsigned long long)def->seed, def->noise_rpm,
-                    def->sample_hz, def->perturb_fraction, def->fidelity == DCT_FIDELITY_FULL ? "full" : "fast");
+            fprintf(f.fp, "{\n  \"effects\": \"%s\",\n  \"seed\": %llu,\n  \"noise_rpm\": %s,\n  \"sample_hz\": %s,\n"
+                          "  \"perturb_fraction\": %s,\n  \"fidelity\": \"%s\",\n  \"parameters\": {",
+                    def->effect_names ? def->effect_names : "none", (unsigned long long)def->seed, JNUM(def->noise_rpm, 6),
+                    JNUM(def->sample_hz, 6), JNUM(def->perturb_fraction, 6),
+                    def->fidelity == DCT_FIDELITY_FULL ? "full" : "fast");
             int first = 1;
             for (size_t e = 0; e < dct_effect_count(); ++e) {
                 const dct_effect_info *ei = dct_effect_at(e);
@@ -201,13 +215,13 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
                 for (unsigned k = 0; k < ei->param_count; ++k) {
                     double v = dct_effect_get(ei, k, &def->effects);
                     if (v != 0.0) {
-                        fprintf(f.fp, "%s\n    \"%s.%s\": %.10g", first ? "" : ",", ei->name, ei->params[k].key, v);
+                        fprintf(f.fp, "%s\n    \"%s.%s\": %s", first ? "" : ",", ei->name, ei->params[k].key, JNUM(v, 10));
                         first = 0;
                     }
                 }
             }
-            fprintf(f.fp, "\n  },\n  \"sensor_offset\": {\"channel\": \"%s\", \"s\": %.6g}\n}\n", def->sensor_offset.channel,
-                    def->sensor_offset.channel[0] ? def->sensor_offset.offset_s : 0.0);
+            fprintf(f.fp, "\n  },\n  \"sensor_offset\": {\"channel\": \"%s\", \"s\": %s}\n}\n", def->sensor_offset.channel,
+                    JNUM(def->sensor_offset.channel[0] ? def->sensor_offset.offset_s : 0.0, 6));
             st = dct_atomic_commit(&f);
         } else {
             st = DCT_ERR_IO;

@@ -12,6 +12,8 @@
 
 #include "dctcal/fsutil.h"
 
+#include "json_number.h"
+
 dct_tables dct_tables_default(void)
 {
     dct_tables t;
@@ -692,12 +694,9 @@ dct_status dct_tables_write_csv(const dct_tables *t, const char *path, char *rep
 
 static void json_number(FILE *f, double v)
 {
-    char n[NUM_BUF];
-    if (isfinite(v)) {
-        fputs(fmt_num(n, v), f);
-    } else {
-        fputs("null", f); // unreachable after the check; JSON has no NaN
-    }
+    // The same digits as the other three files (no ".0": JSON readers need none);
+    // null is unreachable after the check.
+    fputs(dct_json_number(v, DCT_TABLES_SIGNIFICANT_DIGITS).text, f);
 }
 
 static void json_num_field(FILE *f, const char *key, double v, bool last)

@@ -33,6 +33,11 @@ typedef struct dct_diag_def {
     double min_shrink;            ///< the best candidate must shrink the held-out gap by this fraction, else "unknown"
     double same_class_cosine;     ///< two candidates whose gap signatures align this well are one class
     unsigned threads;             ///< candidates fitted in parallel (default 2)
+    /// Called (from any thread, one call at a time) as the run advances: `done` of `total`
+    /// steps (the replay check, each candidate fit, the scoring); `what` names the step.
+    /// NULL (the default): no progress.
+    void (*progress)(void *user, const char *what, unsigned done, unsigned total);
+    void *progress_user;
 } dct_diag_def;
 
 dct_diag_def dct_diag_def_default(void);
@@ -81,9 +86,26 @@ typedef struct dct_diag_report {
     size_t candidate_count;       ///< sorted by score
 } dct_diag_report;
 
+/// The part of a recording the diagnosis replays (docs/diagnose.md): from
+/// DCT_DIAG_WINDOW_BEFORE_S before the shift command to the problem's max_shift_time_s
+/// plus DCT_DIAG_WINDOW_AFTER_S after it: the shift must synchronise within
+/// max_shift_time_s, so nothing later can change the diagnosis, and its cost no longer
+/// grows with the recording's length.
+#define DCT_DIAG_WINDOW_BEFORE_S 0.5
+#define DCT_DIAG_WINDOW_AFTER_S 0.5
+/// [*from_s, *to_s]: the window of shift m under the model's problem.
+void dct_diag_window(const dct_model *model, const dct_measured *m, double *from_s, double *to_s);
+
+/// Checks a measured shift against the problem before anything is replayed: its sidecar's
+/// stage is a life stage of every clutch's friction, and its rise rate and maximum pressure
+/// lie in the problem's calibration ranges. DCT_ERR_VALUE with "SIDECAR: key 'k': value
+/// ...: expected ..." in err otherwise.
+dct_status dct_diag_check_shift(const dct_model *model, const dct_measured *m, char *err, size_t err_size);
+
 /// Diagnoses measured shifts (at least 1) against the model. The last third (at least one)
-/// of the shifts is held out when there are 2 or more. DCT_ERR_VALUE if a shift cannot be
-/// replayed (message in err).
+/// of the shifts is held out when there are 2 or more. DCT_ERR_VALUE if a shift does not
+/// pass dct_diag_check_shift or cannot be replayed (message in err). Each shift is replayed
+/// as given: cut it to dct_diag_window first (dctcal diagnose does).
 dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, size_t shift_count, const dct_diag_def *def,
                         dct_diag_report *out, char *err, size_t err_size);
 

@@ -25,6 +25,17 @@
 #define DCT_MEASURED_MAX_LINE_BYTES ((size_t)1 << 20)
 /// Largest sidecar accepted, bytes.
 #define DCT_MEASURED_MAX_SIDECAR_BYTES ((size_t)1 << 16)
+/// Most samples a file may have (2000 s at 2 kHz; about 400 MB of columns).
+#define DCT_MEASURED_MAX_SAMPLES 4000000
+/// Physical range of each channel (docs/measured-format.md): a value beyond it is refused
+/// at load, with the file, line and column named. Generous: far outside any car's operation.
+#define DCT_MEASURED_MAX_TIME_S 1e6               ///< |time_s| <= this, s
+#define DCT_MEASURED_MAX_SPEED_RPM 50000.0        ///< |every shaft speed| <= this, rpm
+#define DCT_MEASURED_MIN_PRESSURE_BAR -5.0        ///< pressures (commanded, measured) >= this, bar (sensor offset)
+#define DCT_MEASURED_MAX_PRESSURE_BAR 100.0       ///< pressures, and the sidecar's max_pressure_bar, <= this, bar
+#define DCT_MEASURED_MAX_VEHICLE_SPEED_KMH 500.0  ///< |vehicle_speed_kmh| <= this
+#define DCT_MEASURED_MAX_TORQUE_NM 5000.0         ///< |engine_torque_Nm| <= this
+#define DCT_MEASURED_MAX_RISE_RATE_BAR_PER_S 10000.0 ///< the sidecar's rise_rate_bar_per_s <= this
 
 /// A measured shift. Every array has sample_count entries and is owned by the struct;
 /// an optional column that the CSV does not have is NULL.
@@ -68,12 +79,18 @@ typedef struct dct_measured {
 /// DCT_ERR_IO: the CSV cannot be opened or read, or the sidecar is missing or unreadable;
 /// DCT_ERR_PARSE: a malformed CSV line (bad quoting, wrong cell count, a non-numeric
 ///   cell, a line longer than DCT_MEASURED_MAX_LINE_BYTES) or malformed sidecar JSON;
-/// DCT_ERR_VALUE: NaN, Inf or empty cell; time not strictly increasing; a missing or
+/// DCT_ERR_VALUE: NaN, Inf or empty cell; a value outside its channel's physical range;
+///   more than DCT_MEASURED_MAX_SAMPLES samples; time not strictly increasing; a missing or
 ///   repeated column; no header or no data; a non-uniform time grid or a rate outside
 ///   [50 Hz, 100 kHz]; fewer than 20 samples; a sidecar key missing, of the wrong type
 ///   or out of range; shift_command_s outside the recorded time span;
 /// DCT_ERR_NOMEM: out of memory.
 dct_status dct_measured_load(const char *csv_path, dct_measured **out, char *err, size_t err_size);
+
+/// A copy of `measured` holding only its samples with from_s <= time_s <= to_s (the
+/// sidecar values are kept; shift_command_s must lie inside). DCT_ERR_VALUE when fewer
+/// than DCT_MEASURED_MIN_SAMPLES remain or the command is outside, DCT_ERR_NOMEM.
+dct_status dct_measured_window(const dct_measured *measured, double from_s, double to_s, dct_measured **out);
 
 /// Frees a shift from dct_measured_load. Accepts NULL.
 void dct_measured_free(dct_measured *measured);

@@ -1,28 +1,47 @@
 // SPDX-License-Identifier: MIT
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cli.h"
+#include "decimal.h"
+
+/// The parser's block: every cli_args array of the one command line of this process.
+/// Kept until exit (reachable, so no leak report) or the next cli_parse.
+static const char **parsed_block = NULL;
+
+static void free_parsed_block(void)
+{
+    free(parsed_block);
+    parsed_block = NULL;
+}
 
 bool cli_parse(int argc, char **argv, const char *const *flags, cli_args *out)
 {
     memset(out, 0, sizeof *out);
     out->command = argv[0];
+    // argc entries per array bound every count: no cap on positionals or options.
+    size_t n = argc > 0 ? (size_t)argc : 1;
+    const char **block = calloc(3 * n, sizeof *block);
+    if (!block) {
+        fprintf(stderr, "dctcal %s: out of memory reading the command line\n", out->command);
+        return false;
+    }
+    if (!parsed_block) {
+        atexit(free_parsed_block);
+    }
+    free(parsed_block);
+    parsed_block = block;
+    out->positional = block;
+    out->keys = block + n;
+    out->values = block + 2 * n;
     for (int i = 1; i < argc; ++i) {
         const char *arg = argv[i];
         if (strncmp(arg, "--", 2) != 0 || strlen(arg) == 2) {
-            if (out->positional_count == 16) {
-                fprintf(stderr, "dctcal %s: too many arguments\n", out->command);
-                return false;
-            }
             out->positional[out->positional_count++] = arg;
             continue;
-        }
-        if (out->option_count == 32) {
-            fprintf(stderr, "dctcal %s: too many options\n", out->command);
-            return false;
         }
         const char *key = arg + 2;
         bool is_flag = false;
@@ -82,19 +101,77 @@ bool cli_check_known(const cli_args *a, const char *const *known)
     return ok;
 }
 
+bool cli_text_is_double(const char *s, size_t len, double *out)
+{
+    // The grammar first: strtod alone would take hex, inf, nan and leading spaces.
+    if (!dct_decimal_syntax_ok(s, len)) {
+        return false;
+    }
+    char *end = NULL;
+    double x = strtod(s, &end);
+    if (end != s + len || !isfinite(x)) {
+        return false;
+    }
+    *out = x;
+    return true;
+}
+
+bool cli_text_is_long(const char *s, size_t len, long long min, long long max, long long *out)
+{
+    size_t i = len > 0 && (s[0] == '+' || s[0] == '-') ? 1 : 0;
+    size_t first = i;
+    while (i < len && s[i] >= '0' && s[i] <= '9') {
+        ++i;
+    }
+    // As in the problem file: digits only, and no leading zero (YAML would read 010 as octal).
+    if (i != len || i == first || (s[first] == '0' && len - first > 1)) {
+        return false;
+    }
+    errno = 0;
+    char *end = NULL;
+    long long v = strtoll(s, &end, 10);
+    if (end != s + len || errno == ERANGE || v < min || v > max) {
+        return false;
+    }
+    *out = v;
+    return true;
+}
+
 bool cli_double(const cli_args *a, const char *key, double *out)
 {
     const char *v = cli_get(a, key);
     if (!v) {
         return true;
     }
-    char *end = NULL;
-    double x = strtod(v, &end);
-    if (end == v || *end != '\0' || !isfinite(x)) {
-        fprintf(stderr, "dctcal %s: --%s '%s': expected a finite number\n", a->command, key, v);
+    if (!cli_text_is_double(v, strlen(v), out)) {
+        fprintf(stderr, "dctcal %s: --%s '%s': expected a finite decimal number (like 12, -0.5 or 2.5e-3)\n",
+                a->command, key, v);
         return false;
     }
-    *out = x;
+    return true;
+}
+
+bool cli_long(const cli_args *a, const char *key, long long min, long long max, long long *out)
+{
+    const char *v = cli_get(a, key);
+    if (!v) {
+        return true;
+    }
+    if (!cli_text_is_long(v, strlen(v), min, max, out)) {
+        fprintf(stderr, "dctcal %s: --%s '%s': expected a whole number in %lld..%lld (decimal digits only)\n",
+                a->command, key, v, min, max);
+        return false;
+    }
+    return true;
+}
+
+bool cli_unsigned(const cli_args *a, const char *key, unsigned min, unsigned max, unsigned *out)
+{
+    long long v = *out;
+    if (!cli_long(a, key, min, max, &v)) {
+        return false;
+    }
+    *out = (unsigned)v;
     return true;
 }
 
@@ -176,27 +253,46 @@ bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_opti
     return true;
 }
 
-int cli_get_all(const cli_args *a, const char *key, const char **values, int max)
+bool cli_get_all(const cli_args *a, const char *key, const char ***values, size_t *count)
 {
-    int n = 0;
-    for (int i = 0; i < a->option_count && n < max; ++i) {
+    size_t n = 0;
+    for (int i = 0; i < a->option_count; ++i) {
+        n += strcmp(a->keys[i], key) == 0;
+    }
+    *values = NULL;
+    *count = 0;
+    if (n == 0) {
+        return true;
+    }
+    const char **v = malloc(n * sizeof *v);
+    if (!v) {
+        fprintf(stderr, "dctcal %s: out of memory reading --%s\n", a->command, key);
+        return false;
+    }
+    for (int i = 0; i < a->option_count; ++i) {
         if (strcmp(a->keys[i], key) == 0) {
-            values[n++] = a->values[i];
+            v[(*count)++] = a->values[i];
         }
     }
-    return n;
+    *values = v;
+    return true;
 }
 
 bool cli_effects(const cli_args *a, dct_effects *fx, dct_sensor_offset *so)
 {
-    const char *specs[16];
-    int n = cli_get_all(a, "effect", specs, 16);
-    for (int i = 0; i < n; ++i) {
+    const char **specs = NULL;
+    size_t n = 0;
+    if (!cli_get_all(a, "effect", &specs, &n)) {
+        return false;
+    }
+    bool ok = true;
+    for (size_t i = 0; i < n && ok; ++i) {
         char err[256];
         if (dct_effects_apply_spec(specs[i], fx, so, err, sizeof err) != DCT_OK) {
             fprintf(stderr, "dctcal %s: --effect %s: %s\n", a->command, specs[i], err);
-            return false;
+            ok = false;
         }
     }
-    return true;
+    free(specs);
+    return ok;
 }

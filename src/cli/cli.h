@@ -4,6 +4,7 @@
 #define DCTCAL_CLI_H
 
 #include <stdbool.h>
+#include <stddef.h>
 
 #include "dctcal/effects.h"
 #include "dctcal/model.h"
@@ -18,13 +19,21 @@ enum {
     DCT_EXIT_INPUT = 3,   ///< bad input file
 };
 
-/// A parsed command line: positional arguments and --key value / --flag options.
+/// Every calibration point a problem can have: at most 64 life stages (the problem
+/// schema) and DCT_CALIBRATION_MAX_LIFE_POINTS life points. Sizes the commands' arrays,
+/// so none is ever cut short.
+enum { CLI_MAX_POINTS = 64 + DCT_CALIBRATION_MAX_LIFE_POINTS };
+
+/// A parsed command line: positional arguments and --key value / --flag options. The
+/// arrays hold as many entries as the command line has (no cap); they point into argv
+/// and into one block owned by the parser for the rest of the process (one command line
+/// per run: a second cli_parse frees the first one's block).
 typedef struct cli_args {
     const char *command;
-    const char *positional[16];
+    const char **positional;
     int positional_count;
-    const char *keys[32];
-    const char *values[32]; ///< NULL for flags
+    const char **keys;
+    const char **values; ///< NULL for flags
     int option_count;
 } cli_args;
 
@@ -36,11 +45,23 @@ const char *cli_get(const cli_args *a, const char *key);
 bool cli_flag(const cli_args *a, const char *key);
 /// Prints an error for any option not in `known` (NULL-terminated); false if any.
 bool cli_check_known(const cli_args *a, const char *const *known);
-/// Parses a finite double option; false (with a message) if malformed. Leaves *out if absent.
+/// Parses a number option with the problem file's strict decimal grammar (src/decimal.h:
+/// no hex, no inf/nan, no spaces or trailing text, finite). Leaves *out if absent; false,
+/// with "dctcal CMD: --key 'value': expected ..." on stderr, if malformed.
 bool cli_double(const cli_args *a, const char *key, double *out);
+/// The same for a whole number in [min, max]: decimal digits with an optional sign, no
+/// leading zero, no exponent or fraction (the problem file's integer grammar).
+bool cli_long(const cli_args *a, const char *key, long long min, long long max, long long *out);
+/// cli_long for an unsigned option in [min, max].
+bool cli_unsigned(const cli_args *a, const char *key, unsigned min, unsigned max, unsigned *out);
+/// The text checks behind cli_double / cli_long, for a part of an option's value
+/// (e.g. one side of --grid NxM). s[0..len) is the text; no message is printed.
+bool cli_text_is_double(const char *s, size_t len, double *out);
+bool cli_text_is_long(const char *s, size_t len, long long min, long long max, long long *out);
 
-/// Every value of a repeatable option, in order; returns the count (<= max).
-int cli_get_all(const cli_args *a, const char *key, const char **values, int max);
+/// Every value of a repeatable option, in order, in a new array *values (free() it; NULL
+/// when there is none) of *count entries. False, with a message, when memory runs out.
+bool cli_get_all(const cli_args *a, const char *key, const char ***values, size_t *count);
 /// Applies every --effect NAME:key=value,... to fx (and a sensor offset to so, may be NULL).
 bool cli_effects(const cli_args *a, dct_effects *fx, dct_sensor_offset *so);
 

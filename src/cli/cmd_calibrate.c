@@ -113,14 +113,14 @@ int cmd_calibrate(int argc, char **argv)
         search_setup_free(&s);
         return rc;
     }
-    dct_calib_task tasks[96];
-    dct_calib_point points[96];
-    size_t n = dct_calib_points(s.problem, points, 96);
+    dct_calib_task tasks[CLI_MAX_POINTS];
+    dct_calib_point points[CLI_MAX_POINTS];
+    size_t n = dct_calib_points(s.problem, points, CLI_MAX_POINTS);
     memset(tasks, 0, sizeof tasks);
     for (size_t k = 0; k < n; ++k) tasks[k].point = points[k];
     rc = search_run_batch("calibrate", &s, tasks, n, !cli_flag(&a, "no-verify"));
     if (rc == DCT_EXIT_OK) {
-        dct_tables_row stage_rows[96], life_rows[96];
+        dct_tables_row stage_rows[CLI_MAX_POINTS], life_rows[CLI_MAX_POINTS];
         size_t ns = 0, nl = 0;
         for (size_t k = 0; k < n; ++k) {
             if (tasks[k].point.stage[0]) fill_row(s.problem, &tasks[k], &stage_rows[ns++]);

@@ -112,12 +112,12 @@ int cmd_compare(int argc, char **argv)
         search_setup_free(&s);
         return rc;
     }
-    dct_calib_point pts[96];
-    size_t np = dct_calib_points(s.problem, pts, 96);
+    dct_calib_point pts[CLI_MAX_POINTS];
+    size_t np = dct_calib_points(s.problem, pts, CLI_MAX_POINTS);
     const char *only = cli_get(&a, "stages");
-    dct_calib_point stages[32];
+    dct_calib_point stages[CLI_MAX_POINTS];
     size_t ns = 0;
-    for (size_t k = 0; k < np && ns < 32; ++k) {
+    for (size_t k = 0; k < np; ++k) {
         if (!pts[k].stage[0]) continue;
         if (only) {
             const char *hit = strstr(only, pts[k].stage);
@@ -150,17 +150,20 @@ int cmd_compare(int argc, char **argv)
         bool ok = dct_atomic_open(&md, dct_path_join(md_path, sizeof md_path, out, "compare.md")) == DCT_OK;
         ok = ok && dct_atomic_open(&csv, dct_path_join(csv_path, sizeof csv_path, out, "compare.csv")) == DCT_OK;
         if (ok) {
-            char sets[1024] = "";
-            for (size_t i = 0; i < s.setting_count; ++i) {
-                size_t used = strlen(sets);
-                snprintf(sets + used, sizeof sets - used, " --set %s", s.settings[i]);
+            // The command line as given: every --set, however many (no fixed buffer).
+            size_t sets_size = 1;
+            for (size_t i = 0; i < s.setting_count; ++i) sets_size += strlen(s.settings[i]) + 7;
+            char *sets = calloc(sets_size, 1);
+            for (size_t i = 0, used = 0; sets && i < s.setting_count; ++i) {
+                used += (size_t)snprintf(sets + used, sets_size - used, " --set %s", s.settings[i]);
             }
             fprintf(md.fp, "# Method comparison: %s\n\nMade by `dctcal compare %s --fidelity %s%s --out %s` (budget %u evaluations "
                            "per search, seed %lu, %u threads). Gap = (best cost - dense-grid best) / dense-grid best. "
                            "\"To 1 %%\" = real evaluations until the best feasible cost was within 1 %% of the dense-grid "
                            "optimum (- = never).\n",
-                    s.problem->name, a.positional[0], fidelity_label(s.fidelity), sets, out, s.problem->calibration.max_evaluations,
-                    s.problem->calibration.seed, s.threads);
+                    s.problem->name, a.positional[0], fidelity_label(s.fidelity), sets ? sets : " (--set options: out of memory)", out,
+                    s.problem->calibration.max_evaluations, s.problem->calibration.seed, s.threads);
+            free(sets);
             fprintf(csv.fp, "stage,method,rise_rate_bar_per_s,max_pressure_bar,cost,feasible,evaluations,cache_hits,"
                             "failed,wall_time_s,gap_to_dense_grid,evaluations_to_1pct,method_status\n");
             for (size_t i = 0; i < ns; ++i) {

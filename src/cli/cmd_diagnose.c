@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: MIT
 /// dctcal diagnose: where the model departs from measured shifts, and which effect explains it.
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <time.h>
 
 #include "cli.h"
 #include "dctcal/diagnose.h"
@@ -28,6 +31,85 @@ static void diagnose_usage(FILE *out)
             "         --fit-evaluations N (default 24), --quiet\n");
 }
 
+/// True when the files at a and b hold the same bytes (sizes already equal).
+static bool same_content(const char *a, const char *b)
+{
+    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+    bool same = fa && fb;
+    char ba[65536], bb[65536];
+    while (same) {
+        size_t na = fread(ba, 1, sizeof ba, fa), nb = fread(bb, 1, sizeof bb, fb);
+        same = na == nb && memcmp(ba, bb, na) == 0;
+        if (na < sizeof ba) break;
+    }
+    if (fa) fclose(fa);
+    if (fb) fclose(fb);
+    return same;
+}
+
+/// Refuses a measured shift given twice: the same file by another path (./a.csv, a
+/// symlink, a hard link: same device and inode) or a byte-identical copy. A file that
+/// cannot be read is left to the loader, which names it.
+static bool check_duplicates(const char *const *paths, size_t n)
+{
+    for (size_t i = 0; i < n; ++i) {
+        struct stat si;
+        if (stat(paths[i], &si) != 0) continue;
+        for (size_t j = i + 1; j < n; ++j) {
+            struct stat sj;
+            if (stat(paths[j], &sj) != 0) continue;
+            const char *why = NULL;
+            if (si.st_dev == sj.st_dev && si.st_ino == sj.st_ino) why = "are the same file";
+            else if (si.st_size == sj.st_size && same_content(paths[i], paths[j])) why = "are byte-identical copies";
+            if (why) {
+                fprintf(stderr, "dctcal diagnose: '%s' and '%s' %s: expected each measured shift once (a shift "
+                                "given twice would be scored as its own held-out shift)\n",
+                        paths[i], paths[j], why);
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
+/// Replaces *m by its shift window (dct_diag_window) when that is shorter; returns an exit code.
+static int cut_to_window(const dct_model *model, dct_measured **m, bool quiet)
+{
+    double from = 0.0, to = 0.0;
+    dct_diag_window(model, *m, &from, &to);
+    const double t0 = (*m)->time_s[0], t1 = (*m)->time_s[(*m)->sample_count - 1];
+    if (from <= t0 && to >= t1) return DCT_EXIT_OK;
+    dct_measured *w = NULL;
+    dct_status st = dct_measured_window(*m, from, to, &w);
+    if (st != DCT_OK) {
+        fprintf(stderr, "dctcal diagnose: %s: the shift window [%.6g, %.6g] s %s\n", (*m)->source_path, from, to,
+                st == DCT_ERR_NOMEM ? "does not fit in memory" : "holds fewer than 20 samples: expected at least 20");
+        return st == DCT_ERR_NOMEM ? DCT_EXIT_FAILURE : DCT_EXIT_INPUT;
+    }
+    if (!quiet) {
+        fprintf(stderr, "dctcal diagnose: %s: replaying its shift window [%.6g, %.6g] s of the recorded [%.6g, %.6g] s "
+                        "(docs/diagnose.md)\n",
+                (*m)->source_path, w->time_s[0], w->time_s[w->sample_count - 1], t0, t1);
+    }
+    dct_measured_free(*m);
+    *m = w;
+    return DCT_EXIT_OK;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/// Progress on stderr: one line per step (a diagnosis takes seconds to minutes).
+static void diagnose_progress(void *user, const char *what, unsigned done, unsigned total)
+{
+    const double *start = user;
+    fprintf(stderr, "diagnose: [%u/%u] %s, %.1f s\n", done, total, what, now_s() - *start);
+}
+
 int cmd_diagnose(int argc, char **argv)
 {
     cli_args a;
@@ -49,29 +131,32 @@ int cmd_diagnose(int argc, char **argv)
         fprintf(stderr, "dctcal diagnose: --fidelity '%s': expected full or fast\n", fid);
         return DCT_EXIT_USAGE;
     }
-    double v = def.threads;
-    if (!cli_double(&a, "threads", &v) || v < 1 || v > 8) {
-        fprintf(stderr, "dctcal diagnose: --threads: expected 1..8\n");
+    if (!cli_unsigned(&a, "threads", 1, 8, &def.threads) ||
+        !cli_unsigned(&a, "fit-evaluations", 5, 500, &def.fit_evaluations)) {
         return DCT_EXIT_USAGE;
     }
-    def.threads = (unsigned)v;
-    v = def.fit_evaluations;
-    if (!cli_double(&a, "fit-evaluations", &v) || v < 5 || v > 500) {
-        fprintf(stderr, "dctcal diagnose: --fit-evaluations: expected 5..500\n");
-        return DCT_EXIT_USAGE;
+    size_t n = (size_t)a.positional_count - 1;
+    const char *const *paths = a.positional + 1;
+    if (!check_duplicates(paths, n)) return DCT_EXIT_USAGE;
+    bool quiet = cli_flag(&a, "quiet");
+    double start = now_s();
+    if (!quiet) {
+        def.progress = diagnose_progress;
+        def.progress_user = &start;
     }
-    def.fit_evaluations = (unsigned)v;
     dct_problem *problem = NULL;
     dct_model *model = NULL;
     int rc = cli_load_problem(a.positional[0], &problem, &model);
     if (rc != DCT_EXIT_OK) return rc;
-    size_t n = (size_t)a.positional_count - 1;
-    dct_measured *shifts[15] = {0};
+    dct_measured **shifts = calloc(n, sizeof *shifts); // as many as given
     char err[1024];
+    if (!shifts) rc = DCT_EXIT_FAILURE;
     for (size_t i = 0; i < n && rc == DCT_EXIT_OK; ++i) {
-        if (dct_measured_load(a.positional[i + 1], &shifts[i], err, sizeof err) != DCT_OK) {
+        if (dct_measured_load(paths[i], &shifts[i], err, sizeof err) != DCT_OK) {
             fprintf(stderr, "dctcal diagnose: %s\n", err);
             rc = DCT_EXIT_INPUT;
+        } else {
+            rc = cut_to_window(model, &shifts[i], quiet);
         }
     }
     dct_diag_report *rep = rc == DCT_EXIT_OK ? calloc(1, sizeof *rep) : NULL;
@@ -82,7 +167,7 @@ int cmd_diagnose(int argc, char **argv)
         if (st != DCT_OK) {
             fprintf(stderr, "dctcal diagnose: %s\n", err);
             rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
-        } else if (!cli_flag(&a, "quiet")) {
+        } else if (!quiet) {
             printf("effect: %s (confidence %.2f)%s%s; where: %s / %s; held-out gap %.2f -> %.2f (shrink %.0f %%); "
                    "shift-time error %.1f -> %.1f ms\nwrote %s/diagnosis.json and %s/report.md\n",
                    rep->effect, rep->confidence, rep->same_class[0] ? ", same class as " : "", rep->same_class,
@@ -92,7 +177,8 @@ int cmd_diagnose(int argc, char **argv)
         }
     }
     free(rep);
-    for (size_t i = 0; i < n; ++i) dct_measured_free(shifts[i]);
+    for (size_t i = 0; shifts && i < n; ++i) dct_measured_free(shifts[i]);
+    free(shifts);
     dct_model_destroy(model);
     dct_problem_free(problem);
     return rc;
@@ -150,23 +236,19 @@ int cmd_blindtest(int argc, char **argv)
         return DCT_EXIT_USAGE;
     }
     dct_blind_def def = dct_blind_def_default();
-    double cases = def.cases, seed = 1, shifts = def.shifts_per_case, fe = def.diag.fit_evaluations;
-    double threads = def.diag.threads;
-    if (!cli_double(&a, "cases", &cases) || !cli_double(&a, "seed", &seed) || !cli_double(&a, "shifts", &shifts) ||
-        !cli_double(&a, "perturb", &def.perturb_fraction) || !cli_double(&a, "noise-rpm", &def.noise_rpm) ||
-        !cli_double(&a, "fit-evaluations", &fe) || !cli_double(&a, "threads", &threads) || threads < 1 || threads > 8 ||
-        cases < 1 || cases > DCT_BLIND_MAX_CASES || seed < 0 ||
-        shifts < 1 || shifts > 8 || fe < 5 || def.perturb_fraction < 0 || def.perturb_fraction > 0.3 || def.noise_rpm < 0) {
-        fprintf(stderr, "dctcal blindtest: expected 1 <= --cases <= %d, --seed >= 0, 1 <= --shifts <= 8, "
-                        "--fit-evaluations >= 5, 0 <= --perturb <= 0.3, --noise-rpm >= 0, 1 <= --threads <= 8\n",
-                DCT_BLIND_MAX_CASES);
+    long long seed = 1;
+    if (!cli_unsigned(&a, "cases", 1, DCT_BLIND_MAX_CASES, &def.cases) || !cli_long(&a, "seed", 0, LLONG_MAX, &seed) ||
+        !cli_unsigned(&a, "shifts", 1, 8, &def.shifts_per_case) ||
+        !cli_unsigned(&a, "fit-evaluations", 5, 500, &def.diag.fit_evaluations) ||
+        !cli_unsigned(&a, "threads", 1, 8, &def.diag.threads) || !cli_double(&a, "perturb", &def.perturb_fraction) ||
+        !cli_double(&a, "noise-rpm", &def.noise_rpm)) {
         return DCT_EXIT_USAGE;
     }
-    def.cases = (unsigned)cases;
+    if (def.perturb_fraction < 0 || def.perturb_fraction > 0.3 || def.noise_rpm < 0) {
+        fprintf(stderr, "dctcal blindtest: expected 0 <= --perturb <= 0.3 and --noise-rpm >= 0\n");
+        return DCT_EXIT_USAGE;
+    }
     def.seed = (uint64_t)seed;
-    def.shifts_per_case = (unsigned)shifts;
-    def.diag.fit_evaluations = (unsigned)fe;
-    def.diag.threads = (unsigned)threads;
     bool quiet = cli_flag(&a, "quiet");
     def.progress = blind_progress;
     def.progress_user = &quiet;

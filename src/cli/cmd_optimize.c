@@ -6,22 +6,22 @@
 #include <string.h>
 
 #include "dctcal/fsutil.h"
+#include "json_number.h"
 
 #include "search_cli.h"
 
 /// Writes the fields of an evaluation as JSON members; `more` adds a comma after the last.
 static void json_eval(FILE *f, const char *indent, const dct_eval *e, bool more)
 {
-    fprintf(f, "%s\"rise_rate_bar_per_s\": %.10g,\n", indent, e->x[0]);
-    fprintf(f, "%s\"max_pressure_bar\": %.10g,\n", indent, e->x[1]);
-    if (isfinite(e->cost)) fprintf(f, "%s\"cost\": %.10g,\n", indent, e->cost);
-    else fprintf(f, "%s\"cost\": null,\n", indent);
+    // Every number through dct_json_number: null when not finite.
+    fprintf(f, "%s\"rise_rate_bar_per_s\": %s,\n", indent, dct_json_number(e->x[0], 10).text);
+    fprintf(f, "%s\"max_pressure_bar\": %s,\n", indent, dct_json_number(e->x[1], 10).text);
+    fprintf(f, "%s\"cost\": %s,\n", indent, dct_json_number(e->cost, 10).text);
     fprintf(f, "%s\"feasible\": %s,\n", indent, e->feasible ? "true" : "false");
     double v[3] = {e->hub_speed_std_rpm, e->friction_loss_j, e->shift_time_s};
     const char *k[3] = {"hub_speed_std_rpm", "friction_loss_J", "shift_time_s"};
     for (int i = 0; i < 3; ++i) {
-        if (isfinite(v[i])) fprintf(f, "%s\"%s\": %.10g,\n", indent, k[i], v[i]);
-        else fprintf(f, "%s\"%s\": null,\n", indent, k[i]);
+        fprintf(f, "%s\"%s\": %s,\n", indent, k[i], dct_json_number(v[i], 10).text);
     }
     fprintf(f, "%s\"stick_slip_count\": %u,\n", indent, e->stick_slip_count);
     fprintf(f, "%s\"status\": \"%s\"%s\n", indent, dct_status_name(e->status), more ? "," : "");
@@ -84,8 +84,8 @@ int cmd_optimize(int argc, char **argv)
                     s.problem->name, task.point.label, r->method, fidelity_label(s.fidelity));
             json_eval(f.fp, "  ", &r->best, true);
             fprintf(f.fp, "  \"found\": %s,\n  \"evaluations\": %zu,\n  \"cache_hits\": %zu,\n  \"failed_evaluations\": %zu,\n"
-                          "  \"wall_time_s\": %.6g,\n  \"stop_reason\": \"%s\",\n  \"method_status\": \"%s\",\n  \"seed\": %lu",
-                    r->found ? "true" : "false", r->n_evals, r->n_cache_hits, r->n_failed, r->wall_s,
+                          "  \"wall_time_s\": %s,\n  \"stop_reason\": \"%s\",\n  \"method_status\": \"%s\",\n  \"seed\": %lu",
+                    r->found ? "true" : "false", r->n_evals, r->n_cache_hits, r->n_failed, dct_json_number(r->wall_s, 6).text,
                     dct_search_stop_reason_name(r->stop_reason), r->method_status, r->seed);
             // Validated settings hold no quote or backslash (names, numbers, NLopt names).
             fprintf(f.fp, ",\n  \"settings\": [");

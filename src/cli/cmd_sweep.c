@@ -67,6 +67,20 @@ static dct_status write_sweep_plots(const char *out, const dct_search_result *r,
     return dct_plot_run_script(script, dct_path_join(png, sizeof png, out, "sweep_cost.png"), err, err_size);
 }
 
+/// --grid NxM: two whole numbers in 2..201 (strict integer grammar) around one 'x'.
+static bool parse_grid(const char *grid, unsigned *n, unsigned *m)
+{
+    const char *x = strpbrk(grid, "xX");
+    long long a = 0, b = 0;
+    if (!x || !cli_text_is_long(grid, (size_t)(x - grid), 2, 201, &a) ||
+        !cli_text_is_long(x + 1, strlen(x + 1), 2, 201, &b)) {
+        return false;
+    }
+    *n = (unsigned)a;
+    *m = (unsigned)b;
+    return true;
+}
+
 int cmd_sweep(int argc, char **argv)
 {
     cli_args a;
@@ -96,8 +110,7 @@ int cmd_sweep(int argc, char **argv)
             n = s.problem->shift->rise_rate_bar_per_s.level_count;
             m = s.problem->shift->max_pressure_bar.level_count;
         } else if (grid) {
-            char x;
-            if (sscanf(grid, "%u%c%u", &n, &x, &m) != 3 || (x != 'x' && x != 'X') || n < 2 || m < 2 || n > 201 || m > 201) {
+            if (!parse_grid(grid, &n, &m)) {
                 fprintf(stderr, "dctcal sweep: --grid '%s': expected NxM with 2 <= N, M <= 201, or 'levels'\n", grid);
                 rc = DCT_EXIT_USAGE;
             } else {

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// dctcal synth: synthetic "measured" shifts from the plant with effects switched on.
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,6 +32,23 @@ static void synth_usage(FILE *out)
             "defaults: --noise-rpm 2, --sample-hz 500, --seed 1, no perturbation, full fidelity\n");
 }
 
+/// "a + b + c": every --effect, for the truth file (any number, any length).
+static char *join_effects(const char **specs, size_t n)
+{
+    size_t size = 1;
+    for (size_t i = 0; i < n; ++i) size += strlen(specs[i]) + 3;
+    char *names = malloc(size);
+    if (!names) {
+        fprintf(stderr, "dctcal synth: out of memory\n");
+        return NULL;
+    }
+    names[0] = '\0';
+    for (size_t i = 0, used = 0; i < n; ++i) {
+        used += (size_t)snprintf(names + used, size - used, "%s%s", i ? " + " : "", specs[i]);
+    }
+    return names;
+}
+
 int cmd_synth(int argc, char **argv)
 {
     cli_args a;
@@ -47,16 +65,16 @@ int cmd_synth(int argc, char **argv)
     }
     dct_synth_def def = dct_synth_def_default();
     def.stage = cli_get(&a, "stage");
-    double seed = 1.0;
+    long long seed = 1;
     if (!cli_double(&a, "rise-rate", &def.rise_rate_bar_per_s) || !cli_double(&a, "max-pressure", &def.max_pressure_bar) ||
         !cli_double(&a, "noise-rpm", &def.noise_rpm) || !cli_double(&a, "sample-hz", &def.sample_hz) ||
-        !cli_double(&a, "seed", &seed) || !cli_double(&a, "perturb", &def.perturb_fraction) ||
+        !cli_long(&a, "seed", 0, LLONG_MAX, &seed) || !cli_double(&a, "perturb", &def.perturb_fraction) ||
         !cli_effects(&a, &def.effects, &def.sensor_offset)) {
         return DCT_EXIT_USAGE;
     }
-    if (def.noise_rpm < 0.0 || def.sample_hz < 50.0 || def.sample_hz > 20000.0 || seed < 0.0 || seed != floor(seed) ||
-        def.perturb_fraction < 0.0 || def.perturb_fraction > 0.3) {
-        fprintf(stderr, "dctcal synth: expected --noise-rpm >= 0, 50 <= --sample-hz <= 20000, a whole --seed >= 0, "
+    if (def.noise_rpm < 0.0 || def.sample_hz < 50.0 || def.sample_hz > 20000.0 || def.perturb_fraction < 0.0 ||
+        def.perturb_fraction > 0.3) {
+        fprintf(stderr, "dctcal synth: expected --noise-rpm >= 0, 50 <= --sample-hz <= 20000, "
                         "0 <= --perturb <= 0.3\n");
         return DCT_EXIT_USAGE;
     }
@@ -67,22 +85,24 @@ int cmd_synth(int argc, char **argv)
         fprintf(stderr, "dctcal synth: --fidelity '%s': expected full or fast\n", fid);
         return DCT_EXIT_USAGE;
     }
-    const char *specs[16];
-    int n = cli_get_all(&a, "effect", specs, 16);
-    char names[1024] = "";
-    for (int i = 0; i < n; ++i) {
-        size_t used = strlen(names);
-        snprintf(names + used, sizeof names - used, "%s%s", i ? " + " : "", specs[i]);
+    const char **specs = NULL;
+    size_t n = 0;
+    char *names = NULL;
+    if (!cli_get_all(&a, "effect", &specs, &n) || !(names = join_effects(specs, n))) {
+        free(specs);
+        return DCT_EXIT_FAILURE;
     }
+    free(specs);
     def.effect_names = n ? names : "none";
     char err[512];
     dct_status st = dct_synth_write(a.positional[0], &def, prefix, err, sizeof err);
+    if (!cli_flag(&a, "quiet") && st == DCT_OK) {
+        printf("wrote %s.csv, %s.json and %s.truth.json (effects: %s)\n", prefix, prefix, prefix, def.effect_names);
+    }
+    free(names);
     if (st != DCT_OK) {
         fprintf(stderr, "dctcal synth: %s\n", err);
         return st == DCT_ERR_PARSE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
-    }
-    if (!cli_flag(&a, "quiet")) {
-        printf("wrote %s.csv, %s.json and %s.truth.json (effects: %s)\n", prefix, prefix, prefix, def.effect_names);
     }
     return DCT_EXIT_OK;
 }

@@ -104,6 +104,7 @@ void search_setup_free(search_setup *s)
     dct_evalstore_close(s->store);
     dct_model_destroy(s->model);
     dct_problem_free(s->problem);
+    free(s->settings);
 }
 
 /// Loads the problem, reads the common options, opens the store. Returns an exit code.
@@ -136,25 +137,15 @@ int search_setup_open(const cli_args *a, const char *out_dir, search_setup *s)
     }
     long n_cpu = sysconf(_SC_NPROCESSORS_ONLN);
     s->threads = n_cpu > 0 ? (unsigned)n_cpu : 1;
-    const char *th = cli_get(a, "threads");
-    if (th) {
-        char *end;
-        long v = strtol(th, &end, 10);
-        if (*end || v < 1 || v > 64) {
-            fprintf(stderr, "dctcal %s: --threads '%s': expected 1..64\n", a->command, th);
-            return DCT_EXIT_USAGE;
-        }
-        s->threads = (unsigned)v;
+    if (!cli_unsigned(a, "threads", 1, 64, &s->threads)) {
+        return DCT_EXIT_USAGE;
     }
     s->method = cli_get(a, "method");
     s->resume = cli_flag(a, "resume");
     s->quiet = cli_flag(a, "quiet");
-    int n_set = cli_get_all(a, "set", s->settings, 16);
-    if (n_set > 15) {
-        fprintf(stderr, "dctcal %s: at most 15 --set options\n", a->command);
-        return DCT_EXIT_USAGE;
+    if (!cli_get_all(a, "set", &s->settings, &s->setting_count)) {
+        return DCT_EXIT_FAILURE;
     }
-    s->setting_count = (size_t)n_set;
     {
         dct_search_def def;
         char msg[256];
@@ -242,8 +233,8 @@ int search_single_point(const cli_args *a, search_setup *s, dct_calib_point *pt)
         snprintf(pt->label, sizeof pt->label, "life_%.0fkm", life);
         return DCT_EXIT_OK;
     }
-    dct_calib_point pts[96];
-    size_t n = dct_calib_points(s->problem, pts, 96);
+    dct_calib_point pts[CLI_MAX_POINTS];
+    size_t n = dct_calib_points(s->problem, pts, CLI_MAX_POINTS);
     if (!stage) stage = pts[0].stage;
     for (size_t k = 0; k < n; ++k) {
         if (pts[k].stage[0] && strcmp(pts[k].stage, stage) == 0) {

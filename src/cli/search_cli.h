@@ -20,7 +20,7 @@ typedef struct search_setup {
     const char *method;
     bool resume, quiet;
     dct_evalstore *store;
-    const char *settings[16];   ///< --set NAME=VALUE, in order
+    const char **settings;      ///< --set NAME=VALUE, in order (owned, any number)
     size_t setting_count;
 } search_setup;
 
