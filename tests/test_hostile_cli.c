@@ -1,0 +1,632 @@
+// SPDX-License-Identifier: MIT
+/// Hostile command lines and inputs (issue 9, items 7, 8, 10, 13, 15): every numeric option
+/// of every command takes the problem file's strict number grammar (exit 2 with the option,
+/// the value and what was expected); no argument, option, --effect or --set is dropped
+/// silently; absurd measured values are refused at load (exit 3); no JSON file holds inf
+/// or nan; a measured shift given twice is refused (exit 2); a long recording is cut to its
+/// shift window. Every command runs under `timeout`, so a run the old code would start
+/// (and never finish) fails the check instead of hanging the suite.
+#include <math.h>
+#include <stdbool.h>
+#include <stdlib.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "dctcal/diagnose.h"
+#include "dctcal/measured.h"
+#include "json_number.h"
+
+#define PROBLEM "problems/sedan_dct6.yaml"
+
+static char tmpdir[256];
+
+/// Runs a shell command under a time limit, captures stdout+stderr into `out`, returns the exit code.
+static int run(const char *cmd, char *out, size_t out_size)
+{
+    size_t size = strlen(cmd) + 64;
+    char *full = malloc(size);
+    if (!full) return -1;
+    const char *limit = getenv("DCTCAL_TEST_TIMEOUT"); // seconds; default 60
+    snprintf(full, size, "timeout %s %s 2>&1", limit ? limit : "60", cmd);
+    FILE *p = popen(full, "r");
+    free(full);
+    size_t n = p ? fread(out, 1, out_size - 1, p) : 0;
+    out[n] = '\0';
+    if (p) {
+        char sink[4096];
+        while (fread(sink, 1, sizeof sink, p) > 0) {
+        }
+    }
+    int rc = p ? pclose(p) : -1;
+    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+static char *read_text(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *s = malloc((size_t)n + 1);
+    if (s && fread(s, 1, (size_t)n, f) != (size_t)n) {
+        free(s);
+        s = NULL;
+    }
+    if (s) s[n] = '\0';
+    fclose(f);
+    return s;
+}
+
+static bool exists(const char *path)
+{
+    struct stat st;
+    return stat(path, &st) == 0;
+}
+
+/* ---- a strict JSON reader (RFC 8259 grammar): inf, nan, NaN, Infinity are not JSON ---- */
+
+static void ws(const char **p)
+{
+    while (**p == ' ' || **p == '\t' || **p == '\n' || **p == '\r') ++*p;
+}
+
+static bool json_value(const char **p, int depth);
+
+static bool json_string(const char **p)
+{
+    if (**p != '"') return false;
+    for (++*p; **p && **p != '"'; ++*p) {
+        if ((unsigned char)**p < 0x20) return false;
+        if (**p == '\\' && !*++*p) return false;
+    }
+    if (**p != '"') return false;
+    ++*p;
+    return true;
+}
+
+static bool digits(const char **p)
+{
+    const char *s = *p;
+    while (**p >= '0' && **p <= '9') ++*p;
+    return *p > s;
+}
+
+static bool json_number(const char **p)
+{
+    if (**p == '-') ++*p;
+    if (**p == '0') ++*p;
+    else if (!digits(p)) return false;
+    if (**p == '.') {
+        ++*p;
+        if (!digits(p)) return false;
+    }
+    if (**p == 'e' || **p == 'E') {
+        ++*p;
+        if (**p == '+' || **p == '-') ++*p;
+        if (!digits(p)) return false;
+    }
+    return true;
+}
+
+static bool json_word(const char **p, const char *w)
+{
+    size_t n = strlen(w);
+    if (strncmp(*p, w, n) != 0) return false;
+    *p += n;
+    return true;
+}
+
+static bool json_members(const char **p, char close, int depth)
+{
+    ++*p;
+    ws(p);
+    if (**p == close) {
+        ++*p;
+        return true;
+    }
+    for (;;) {
+        ws(p);
+        if (close == '}') {
+            if (!json_string(p)) return false;
+            ws(p);
+            if (**p != ':') return false;
+            ++*p;
+        }
+        if (!json_value(p, depth + 1)) return false;
+        ws(p);
+        if (**p == ',') {
+            ++*p;
+            continue;
+        }
+        if (**p != close) return false;
+        ++*p;
+        return true;
+    }
+}
+
+static bool json_value(const char **p, int depth)
+{
+    ws(p);
+    if (depth > 64) return false;
+    switch (**p) {
+    case '{': return json_members(p, '}', depth);
+    case '[': return json_members(p, ']', depth);
+    case '"': return json_string(p);
+    case 't': return json_word(p, "true");
+    case 'f': return json_word(p, "false");
+    case 'n': return json_word(p, "null");
+    default: return json_number(p);
+    }
+}
+
+/// True when the file at path is one valid JSON document.
+static bool json_file_valid(const char *path)
+{
+    char *text = read_text(path);
+    if (!text) {
+        fprintf(stderr, "cannot read %s\n", path);
+        return false;
+    }
+    const char *p = text;
+    bool ok = json_value(&p, 0);
+    ws(&p);
+    ok = ok && *p == '\0';
+    if (!ok) fprintf(stderr, "%s: not valid JSON near byte %ld\n", path, (long)(p - text));
+    free(text);
+    return ok;
+}
+
+/* ---- fixtures ---- */
+
+/// PREFIX.csv/.json from synth at fast fidelity; false if it failed.
+static bool synth(const char *prefix, int seed)
+{
+    char cmd[1024], out[4096];
+    snprintf(cmd, sizeof cmd, "%s synth %s --fidelity fast --seed %d --quiet --out %s", DCTCAL_BINARY, PROBLEM, seed,
+             prefix);
+    return run(cmd, out, sizeof out) == 0;
+}
+
+static bool copy_file(const char *from, const char *to)
+{
+    char *s = read_text(from);
+    FILE *f = s ? fopen(to, "wb") : NULL;
+    bool ok = f && fputs(s, f) >= 0;
+    if (f) ok = fclose(f) == 0 && ok;
+    free(s);
+    return ok;
+}
+
+/* ---- item 13: strict numbers on every command ---- */
+
+typedef struct bad_number_case {
+    const char *command; ///< everything before the option, %s = the binary, the problem
+    const char *option;
+    bool integer;
+} bad_number_case;
+
+static void numbers_should_follow_the_file_grammar_on_every_command(void)
+{
+    // A malformed value must stop the command before it runs anything (exit 2); the outputs
+    // go to tmpdir/n; the measured files need not exist (options are checked first).
+    static const bad_number_case cases[] = {
+        {"simulate %s --fidelity fast --no-plot", "rise-rate", false},
+        {"simulate %s --fidelity fast --no-plot", "max-pressure", false},
+        {"simulate %s --fidelity fast --no-plot", "life-km", false},
+        {"simulate %s --fidelity fast --no-plot", "life-engagements", false},
+        {"sweep %s --fidelity fast --grid 2x2", "threads", true},
+        {"sweep %s --fidelity fast --grid 2x2", "life-km", false},
+        {"optimize %s --fidelity fast --no-verify --set max_evals=2", "threads", true},
+        {"optimize %s --fidelity fast --no-verify --set max_evals=2", "life-km", false},
+        {"calibrate %s --fidelity fast", "threads", true},
+        {"compare %s --fidelity fast", "threads", true},
+        {"synth %s --fidelity fast", "seed", true},
+        {"synth %s --fidelity fast", "noise-rpm", false},
+        {"synth %s --fidelity fast", "sample-hz", false},
+        {"synth %s --fidelity fast", "rise-rate", false},
+        {"diagnose %s nowhere.csv", "threads", true},
+        {"diagnose %s nowhere.csv", "fit-evaluations", true},
+        {"blindtest %s --cases 1 --shifts 1 --fit-evaluations 5", "seed", true},
+        {"blindtest %s --shifts 1 --fit-evaluations 5", "cases", true},
+        {"blindtest %s --cases 1 --fit-evaluations 5", "shifts", true},
+        {"blindtest %s --cases 1 --shifts 1", "fit-evaluations", true},
+        {"blindtest %s --cases 1 --shifts 1 --fit-evaluations 5", "perturb", false},
+    };
+    // Trailing junk, hex, inf/nan, overflow, spaces, an empty value, a lone exponent.
+    static const char *const bad_any[] = {"3junk", "0x10", "inf", "-inf", "nan", "1e999", " 5", "5 ", "", "1e", "1,5"};
+    // What an integer option also refuses: a fraction, an exponent, a leading zero, a huge value.
+    static const char *const bad_integer[] = {"1.9", "1e300", "1e1", "02", "99999999999999999999", "-1"};
+    char fmt[512], cmd[1024], out[8192], needle[128];
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; ++c) {
+        size_t nb = sizeof bad_any / sizeof bad_any[0] + (cases[c].integer ? sizeof bad_integer / sizeof bad_integer[0] : 0);
+        for (size_t b = 0; b < nb; ++b) {
+            const char *v = b < sizeof bad_any / sizeof bad_any[0] ? bad_any[b] : bad_integer[b - sizeof bad_any / sizeof bad_any[0]];
+            snprintf(fmt, sizeof fmt, "%%s %s --%s '%%s' --out %s/n", cases[c].command, cases[c].option, tmpdir);
+            snprintf(cmd, sizeof cmd, fmt, DCTCAL_BINARY, PROBLEM, v);
+            int rc = run(cmd, out, sizeof out);
+            snprintf(needle, sizeof needle, "--%s '%s': expected a ", cases[c].option, v);
+            if (rc != 2 || !strstr(out, needle)) {
+                fprintf(stderr, "  %s -> exit %d: %s\n", cmd, rc, out);
+            }
+            CHECK(rc == 2);
+            CHECK_STR_CONTAINS(out, needle);
+        }
+    }
+    // A leading '+' is a number in the file grammar: accepted (the run then stops on the
+    // duplicate measured shift, after every option passed).
+    snprintf(cmd, sizeof cmd, "%s diagnose %s %s/a.csv %s/a.csv --threads +2 --out %s/n", DCTCAL_BINARY, PROBLEM, tmpdir,
+             tmpdir, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "are the same file");
+    CHECK(strstr(out, "--threads") == NULL);
+}
+
+static void grid_should_be_two_strict_integers(void)
+{
+    static const char *const bad[] = {"3x3junk", "4294967298x3", "3x4294967298", "3.5x3", "3x", "x3", "3x 3",
+                                      " 3x3", "1x3", "3x202", "0x3x3", "3x3x3", "1e1x3", "03x3", "-3x3"};
+    char cmd[1024], out[8192], needle[128];
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        snprintf(cmd, sizeof cmd, "%s sweep %s --fidelity fast --grid '%s' --out %s/g", DCTCAL_BINARY, PROBLEM, bad[i],
+                 tmpdir);
+        snprintf(needle, sizeof needle, "--grid '%s': expected NxM", bad[i]);
+        int rc = run(cmd, out, sizeof out);
+        if (rc != 2) fprintf(stderr, "  --grid '%s' -> exit %d\n", bad[i], rc);
+        CHECK(rc == 2);
+        CHECK_STR_CONTAINS(out, needle);
+    }
+}
+
+static void effect_and_setting_numbers_should_be_strict(void)
+{
+    static const char *const bad[] = {"0x1p-5", "0.01junk", "inf", "nan", " 0.01", "0.01 ", "", "1e"};
+    char cmd[1024], out[8192], needle[160];
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        snprintf(cmd, sizeof cmd, "%s simulate %s --fidelity fast --no-plot --effect 'hydraulic_lag:tau_s=%s' --out %s/e",
+                 DCTCAL_BINARY, PROBLEM, bad[i], tmpdir);
+        snprintf(needle, sizeof needle, "tau_s=%s: expected a decimal number in", bad[i]);
+        CHECK(run(cmd, out, sizeof out) == 2);
+        CHECK_STR_CONTAINS(out, needle);
+        snprintf(cmd, sizeof cmd, "%s synth %s --fidelity fast --effect 'sensor_offset:s=%s' --out %s/e", DCTCAL_BINARY,
+                 PROBLEM, bad[i], tmpdir);
+        snprintf(needle, sizeof needle, "s=%s: expected a number in", bad[i]);
+        CHECK(run(cmd, out, sizeof out) == 2);
+        CHECK_STR_CONTAINS(out, needle);
+        // --set values (numbers of the search definition) take the same grammar.
+        snprintf(cmd, sizeof cmd, "%s optimize %s --fidelity fast --no-verify --set 'fd_step=%s' --out %s/e",
+                 DCTCAL_BINARY, PROBLEM, bad[i], tmpdir);
+        snprintf(needle, sizeof needle, "\"fd_step\" = \"%s\": expected a number", bad[i]);
+        CHECK(run(cmd, out, sizeof out) == 2);
+        CHECK_STR_CONTAINS(out, needle);
+    }
+    snprintf(cmd, sizeof cmd, "%s optimize %s --fidelity fast --no-verify --set max_evals=0x10 --out %s/e", DCTCAL_BINARY,
+             PROBLEM, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "\"max_evals\" = \"0x10\": expected an integer");
+    // A sensor offset on a channel the recording does not have is an error, not a no-op.
+    snprintf(cmd, sizeof cmd, "%s synth %s --fidelity fast --effect 'sensor_offset:channel=no_such_rpm' --out %s/e",
+             DCTCAL_BINARY, PROBLEM, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "channel=no_such_rpm: expected a recorded column");
+}
+
+/* ---- item 8: no silent caps ---- */
+
+static void no_argument_should_be_dropped(void)
+{
+    char *cmd = malloc(65536), out[8192], path[512];
+    if (!cmd) return;
+    // 16 valid effects and a bad 17th: the 17th is read (an error), not dropped.
+    int n = snprintf(cmd, 65536, "%s simulate %s --fidelity fast --no-plot --out %s/c", DCTCAL_BINARY, PROBLEM, tmpdir);
+    for (int i = 0; i < 16; ++i) n += snprintf(cmd + n, 65536 - (size_t)n, " --effect clutch_drag");
+    snprintf(cmd + n, 65536 - (size_t)n, " --effect no_such_effect");
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "unknown effect 'no_such_effect'");
+    // The same for synth; and 40 valid effects whose names pass 1 KiB all reach the truth file.
+    n = snprintf(cmd, 65536, "%s synth %s --fidelity fast --quiet --out %s/c", DCTCAL_BINARY, PROBLEM, tmpdir);
+    for (int i = 0; i < 16; ++i) n += snprintf(cmd + n, 65536 - (size_t)n, " --effect clutch_drag");
+    snprintf(cmd + n, 65536 - (size_t)n, " --effect no_such_effect");
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "unknown effect 'no_such_effect'");
+    n = snprintf(cmd, 65536, "%s synth %s --fidelity fast --quiet --out %s/c", DCTCAL_BINARY, PROBLEM, tmpdir);
+    for (int i = 0; i < 39; ++i) n += snprintf(cmd + n, 65536 - (size_t)n, " --effect clutch_drag:torque_nm=5.000000000000000");
+    snprintf(cmd + n, 65536 - (size_t)n, " --effect gear_backlash:deg=0.25");
+    CHECK(run(cmd, out, sizeof out) == 0);
+    snprintf(path, sizeof path, "%s/c.truth.json", tmpdir);
+    char *truth = read_text(path);
+    CHECK(truth && strstr(truth, "gear_backlash:deg=0.25\""));
+    CHECK(truth && strstr(truth, "\"gear_backlash.deg\": 0.25"));
+    CHECK(json_file_valid(path));
+    free(truth);
+    // 40 options (flags count too) run.
+    n = snprintf(cmd, 65536, "%s simulate %s --fidelity fast --no-plot --out %s/c", DCTCAL_BINARY, PROBLEM, tmpdir);
+    for (int i = 0; i < 40; ++i) n += snprintf(cmd + n, 65536 - (size_t)n, " --quiet");
+    CHECK(run(cmd, out, sizeof out) == 0);
+    // 20 --set options: every one applies and is recorded.
+    n = snprintf(cmd, 65536, "%s optimize %s --fidelity fast --no-verify --method grid --quiet --out %s/o", DCTCAL_BINARY,
+                 PROBLEM, tmpdir);
+    for (int i = 0; i < 19; ++i) n += snprintf(cmd + n, 65536 - (size_t)n, " --set max_evals=9");
+    snprintf(cmd + n, 65536 - (size_t)n, " --set max_evals=3");
+    CHECK(run(cmd, out, sizeof out) == 0);
+    snprintf(path, sizeof path, "%s/o/result.json", tmpdir);
+    char *result = read_text(path);
+    CHECK(result && strstr(result, "\"evaluations\": 3,"));
+    int sets = 0;
+    for (const char *p = result; p && (p = strstr(p, "\"max_evals=")); ++p) ++sets;
+    CHECK(sets == 20);
+    CHECK(json_file_valid(path));
+    free(result);
+    // 17 measured shifts: the 17th is read (here it is missing: exit 3 naming it).
+    n = snprintf(cmd, 65536, "%s diagnose %s --quiet --out %s/d", DCTCAL_BINARY, PROBLEM, tmpdir);
+    bool made = true;
+    for (int i = 0; i < 16; ++i) {
+        char prefix[400];
+        snprintf(prefix, sizeof prefix, "%s/many%d", tmpdir, i);
+        made = made && synth(prefix, 100 + i);
+        n += snprintf(cmd + n, 65536 - (size_t)n, " %s.csv", prefix);
+    }
+    CHECK(made);
+    snprintf(cmd + n, 65536 - (size_t)n, " %s/the_seventeenth.csv", tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "the_seventeenth.csv: cannot open");
+    free(cmd);
+}
+
+/* ---- items 7 and 10: absurd measured values, JSON numbers ---- */
+
+static void absurd_measured_values_should_be_refused_at_load(void)
+{
+    char cmd[2048], out[8192], csv[400], json[400];
+    snprintf(csv, sizeof csv, "%s/huge.csv", tmpdir);
+    snprintf(json, sizeof json, "%s/huge.json", tmpdir);
+    char src[400];
+    snprintf(src, sizeof src, "%s/a.csv", tmpdir);
+    // Every hub speed 1e300 rpm (the issue's case).
+    char *text = read_text(src);
+    FILE *f = fopen(csv, "w");
+    CHECK(text && f);
+    if (text && f) {
+        int line = 0;
+        for (char *row = strtok(text, "\n"); row; row = strtok(NULL, "\n"), ++line) {
+            if (line == 0) {
+                fprintf(f, "%s\n", row);
+                continue;
+            }
+            int cell = 0;
+            for (char *c = row; c; ++cell) {
+                char *comma = strchr(c, ',');
+                if (comma) *comma = '\0';
+                fprintf(f, "%s%s", cell ? "," : "", cell == 3 || cell == 4 ? "1e300" : c);
+                c = comma ? comma + 1 : NULL;
+            }
+            fprintf(f, "\n");
+        }
+    }
+    if (f) fclose(f);
+    free(text);
+    snprintf(src, sizeof src, "%s/a.json", tmpdir);
+    CHECK(copy_file(src, json));
+    snprintf(cmd, sizeof cmd, "%s diagnose %s %s --fit-evaluations 5 --out %s/huge_out", DCTCAL_BINARY, PROBLEM, csv, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "huge.csv:2: column 'odd_hub_speed_rpm' (cell 4): value '1e300': expected a value in");
+    snprintf(src, sizeof src, "%s/huge_out/diagnosis.json", tmpdir);
+    CHECK(!exists(src));
+    // An unknown sidecar stage and an out-of-range sidecar value: both input-file content (exit 3).
+    char *side = read_text(json);
+    CHECK(side != NULL);
+    if (side) {
+        snprintf(src, sizeof src, "%s/a.csv", tmpdir);
+        CHECK(copy_file(src, csv));
+        char *stage = strstr(side, "\"early\"");
+        f = fopen(json, "w");
+        if (stage && f) {
+            fprintf(f, "%.*s\"no_such_stage\"%s", (int)(stage - side), side, stage + strlen("\"early\""));
+        }
+        if (f) fclose(f);
+        CHECK(run(cmd, out, sizeof out) == 3);
+        CHECK_STR_CONTAINS(out, "huge.json: key 'stage': value \"no_such_stage\": expected a life stage");
+        free(side);
+    }
+}
+
+static void json_numbers_should_never_be_inf_or_nan(void)
+{
+    CHECK(strcmp(dct_json_number(NAN, 0).text, "null") == 0);
+    CHECK(strcmp(dct_json_number(-NAN, 6).text, "null") == 0);
+    CHECK(strcmp(dct_json_number(INFINITY, 17).text, "null") == 0);
+    CHECK(strcmp(dct_json_number(-INFINITY, 10).text, "null") == 0);
+    CHECK(strtod(dct_json_number(0.1, 0).text, NULL) == 0.1);
+    CHECK(strtod(dct_json_number(-1e300, 0).text, NULL) == -1e300);
+    CHECK(strtod(dct_json_number(5e-324, 0).text, NULL) == 5e-324);
+    // The diagnosis writer with a report full of non-finite numbers: valid JSON, nulls.
+    dct_problem *problem = NULL;
+    dct_problem_error perr;
+    CHECK(dct_problem_load(PROBLEM, &problem, &perr) == DCT_OK);
+    char msg[256], err[512], path[600];
+    dct_model *model = problem ? dct_model_create(problem, msg, sizeof msg) : NULL;
+    dct_measured *m = NULL;
+    snprintf(path, sizeof path, "%s/a.csv", tmpdir);
+    CHECK(dct_measured_load(path, &m, err, sizeof err) == DCT_OK);
+    dct_diag_report *rep = calloc(1, sizeof *rep);
+    if (model && m && rep) {
+        snprintf(rep->effect, sizeof rep->effect, "hydraulic_lag");
+        rep->param_count = 2;
+        rep->params[0] = NAN;
+        rep->params[1] = INFINITY;
+        rep->confidence = NAN;
+        rep->gap_before = rep->gap_after = INFINITY;
+        rep->shrink_fraction = -NAN;
+        rep->twist_gap_before = -INFINITY;
+        rep->shift_count = rep->train_count = rep->heldout_count = 1;
+        rep->candidate_count = 2;
+        snprintf(rep->candidates[0].name, sizeof rep->candidates[0].name, "none");
+        rep->candidates[0].score = NAN;
+        rep->candidates[0].train_gap = INFINITY;
+        snprintf(rep->candidates[1].name, sizeof rep->candidates[1].name, "clutch_drag");
+        rep->candidates[1].param_count = 1;
+        rep->candidates[1].params[0] = NAN;
+        rep->candidates[1].signature_cosine = NAN;
+        dct_diag_def def = dct_diag_def_default();
+        char dir[400];
+        snprintf(dir, sizeof dir, "%s/nan_report", tmpdir);
+        CHECK(dct_diag_write(model, &m, 1, &def, rep, dir, err, sizeof err) == DCT_OK);
+        snprintf(path, sizeof path, "%s/diagnosis.json", dir);
+        CHECK(json_file_valid(path));
+        char *text = read_text(path);
+        CHECK(text && strstr(text, "\"gap_before\": null") && strstr(text, "\"shrink_fraction\": null"));
+        free(text);
+    }
+    free(rep);
+    dct_measured_free(m);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    // Every JSON file the commands write parses.
+    char cmd[1024], out[8192];
+    snprintf(cmd, sizeof cmd, "%s simulate %s --fidelity fast --no-plot --quiet --out %s/sim", DCTCAL_BINARY, PROBLEM, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    snprintf(path, sizeof path, "%s/sim/metrics.json", tmpdir);
+    CHECK(json_file_valid(path));
+    snprintf(path, sizeof path, "%s/a.json", tmpdir);
+    CHECK(json_file_valid(path));
+    snprintf(path, sizeof path, "%s/a.truth.json", tmpdir);
+    CHECK(json_file_valid(path));
+}
+
+/* ---- item 15: duplicates, long recordings, progress ---- */
+
+static void the_same_shift_twice_should_be_refused(void)
+{
+    char cmd[2048], out[8192], a[400], b[400], j[400];
+    snprintf(a, sizeof a, "%s/a.csv", tmpdir);
+    // By another spelling of the path, a symlink, a hard link and a byte-identical copy.
+    const char *kinds[] = {"dot", "symlink", "hardlink", "copy"};
+    for (int k = 0; k < 4; ++k) {
+        snprintf(b, sizeof b, "%s/dup_%s.csv", tmpdir, kinds[k]);
+        snprintf(j, sizeof j, "%s/dup_%s.json", tmpdir, kinds[k]);
+        snprintf(cmd, sizeof cmd, "%s/a.json", tmpdir);
+        CHECK(copy_file(cmd, j));
+        if (k == 0) snprintf(b, sizeof b, "%s/./a.csv", tmpdir);
+        if (k == 1) CHECK(symlink(a, b) == 0);
+        if (k == 2) CHECK(link(a, b) == 0);
+        if (k == 3) CHECK(copy_file(a, b));
+        snprintf(cmd, sizeof cmd, "%s diagnose %s %s %s --fit-evaluations 5 --out %s/dup_out", DCTCAL_BINARY, PROBLEM, a,
+                 b, tmpdir);
+        CHECK(run(cmd, out, sizeof out) == 2);
+        CHECK_STR_CONTAINS(out, a);
+        CHECK_STR_CONTAINS(out, b);
+        CHECK_STR_CONTAINS(out, k == 3 ? "are byte-identical copies" : "are the same file");
+    }
+    snprintf(cmd, sizeof cmd, "%s/dup_out/diagnosis.json", tmpdir);
+    CHECK(!exists(cmd));
+}
+
+/// PREFIX.csv: the synthetic shift a.csv with `before_s` of steady pre-roll and `after_s` of
+/// steady tail at its sample rate (the shift command moves by before_s).
+static bool make_long_recording(const char *prefix, double before_s, double after_s)
+{
+    char path[600];
+    snprintf(path, sizeof path, "%s/a.csv", tmpdir);
+    dct_measured *m = NULL;
+    char err[512];
+    if (dct_measured_load(path, &m, err, sizeof err) != DCT_OK) return false;
+    snprintf(path, sizeof path, "%s.csv", prefix);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+        dct_measured_free(m);
+        return false;
+    }
+    const char *cols[] = {"time_s", "engine_speed_rpm", "drum_speed_rpm", "odd_hub_speed_rpm", "even_hub_speed_rpm",
+                          "odd_pressure_cmd_bar", "even_pressure_cmd_bar", "output_shaft_speed_rpm", "vehicle_speed_kmh",
+                          "engine_torque_Nm"};
+    const size_t nc = sizeof cols / sizeof cols[0];
+    for (size_t c = 0; c < nc; ++c) fprintf(f, "%s%s", c ? "," : "", cols[c]);
+    fprintf(f, "\n");
+    const double dt = 1.0 / m->sample_rate_hz;
+    const size_t pre = (size_t)(before_s / dt), post = (size_t)(after_s / dt), n = m->sample_count;
+    for (size_t i = 0; i < pre + n + post; ++i) {
+        size_t k = i < pre ? 0 : i - pre < n ? i - pre : n - 1;
+        fprintf(f, "%.9f", (double)i * dt);
+        for (size_t c = 1; c < nc; ++c) fprintf(f, ",%.6f", dct_measured_column(m, cols[c])[k]);
+        fprintf(f, "\n");
+    }
+    fclose(f);
+    snprintf(path, sizeof path, "%s.json", prefix);
+    f = fopen(path, "w");
+    if (f) {
+        fprintf(f, "{\"stage\": \"%s\", \"rise_rate_bar_per_s\": %.17g, \"max_pressure_bar\": %.17g, \"throttle\": %.17g, "
+                   "\"shift_command_s\": %.17g}\n",
+                m->stage, m->rise_rate_bar_per_s, m->max_pressure_bar, m->throttle,
+                m->shift_command_s - m->time_s[0] + (double)pre * dt);
+        fclose(f);
+    }
+    dct_measured_free(m);
+    return f != NULL;
+}
+
+static void a_long_recording_should_be_cut_to_its_shift_window(void)
+{
+    char prefix[400], cmd[2048], path[600];
+    static char out[65536];
+    snprintf(prefix, sizeof prefix, "%s/long", tmpdir);
+    CHECK(make_long_recording(prefix, 60.0, 30.0)); // 91 s: replayed whole, it takes minutes
+    snprintf(cmd, sizeof cmd, "%s diagnose %s %s.csv --fit-evaluations 5 --out %s/long_out", DCTCAL_BINARY, PROBLEM,
+             prefix, tmpdir);
+    int rc = run(cmd, out, sizeof out);
+    CHECK(rc == 0);
+    CHECK_STR_CONTAINS(out, "long.csv: replaying its shift window [");
+    CHECK_STR_CONTAINS(out, "of the recorded [0, 90.");
+    // Progress on stderr, one line per step.
+    CHECK_STR_CONTAINS(out, "diagnose: [1/");
+    CHECK_STR_CONTAINS(out, "candidate hydraulic_lag fitted");
+    CHECK_STR_CONTAINS(out, "held-out shifts scored");
+    snprintf(path, sizeof path, "%s/long_out/diagnosis.json", tmpdir);
+    CHECK(json_file_valid(path));
+    // The window itself: command - 0.5 s to command + max_shift_time_s + 0.5 s.
+    dct_problem *problem = NULL;
+    dct_problem_error perr;
+    char msg[256], err[512];
+    CHECK(dct_problem_load(PROBLEM, &problem, &perr) == DCT_OK);
+    dct_model *model = problem ? dct_model_create(problem, msg, sizeof msg) : NULL;
+    dct_measured *m = NULL, *w = NULL;
+    snprintf(path, sizeof path, "%s.csv", prefix);
+    CHECK(dct_measured_load(path, &m, err, sizeof err) == DCT_OK);
+    if (model && m) {
+        double from = 0, to = 0;
+        dct_diag_window(model, m, &from, &to);
+        CHECK_NEAR(from, m->shift_command_s - DCT_DIAG_WINDOW_BEFORE_S, 1e-12);
+        CHECK_NEAR(to, m->shift_command_s + problem->shift->max_shift_time_s + DCT_DIAG_WINDOW_AFTER_S, 1e-12);
+        CHECK(dct_measured_window(m, from, to, &w) == DCT_OK);
+        CHECK(w && w->time_s[0] >= from && w->time_s[w->sample_count - 1] <= to);
+        CHECK(w && w->time_s[0] - from < 2.0 / m->sample_rate_hz);
+        CHECK(w && w->shift_command_s == m->shift_command_s && w->engine_torque_nm != NULL);
+        CHECK(w && w->odd_pressure_bar == NULL);
+    }
+    dct_measured_free(w);
+    dct_measured_free(m);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+}
+
+int main(void)
+{
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/dctcal_hostile_XXXXXX");
+    if (!mkdtemp(tmpdir)) return 1;
+    char prefix[300];
+    snprintf(prefix, sizeof prefix, "%s/a", tmpdir);
+    CHECK(synth(prefix, 1));
+    numbers_should_follow_the_file_grammar_on_every_command();
+    grid_should_be_two_strict_integers();
+    effect_and_setting_numbers_should_be_strict();
+    no_argument_should_be_dropped();
+    absurd_measured_values_should_be_refused_at_load();
+    json_numbers_should_never_be_inf_or_nan();
+    the_same_shift_twice_should_be_refused();
+    a_long_recording_should_be_cut_to_its_shift_window();
+    char cmd[400];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
+    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", tmpdir);
+    return check_report("test_hostile_cli");
+}
