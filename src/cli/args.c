@@ -107,13 +107,20 @@ bool cli_text_is_double(const char *s, size_t len, double *out)
     if (!dct_decimal_syntax_ok(s, len)) {
         return false;
     }
-    char *end = NULL;
-    double x = strtod(s, &end);
-    if (end != s + len || !isfinite(x)) {
+    char *text = malloc(len + 1); // strtod needs the text alone, s may go on
+    if (!text) {
         return false;
     }
-    *out = x;
-    return true;
+    memcpy(text, s, len);
+    text[len] = '\0';
+    char *end = NULL;
+    double x = strtod(text, &end);
+    bool ok = end == text + len && isfinite(x);
+    free(text);
+    if (ok) {
+        *out = x;
+    }
+    return ok;
 }
 
 bool cli_text_is_long(const char *s, size_t len, long long min, long long max, long long *out)
@@ -127,10 +134,16 @@ bool cli_text_is_long(const char *s, size_t len, long long min, long long max, l
     if (i != len || i == first || (s[first] == '0' && len - first > 1)) {
         return false;
     }
+    char text[32]; // strtoll needs the text alone; a longer one is out of range anyway
+    if (len >= sizeof text) {
+        return false;
+    }
+    memcpy(text, s, len);
+    text[len] = '\0';
     errno = 0;
     char *end = NULL;
-    long long v = strtoll(s, &end, 10);
-    if (end != s + len || errno == ERANGE || v < min || v > max) {
+    long long v = strtoll(text, &end, 10);
+    if (end != text + len || errno == ERANGE || v < min || v > max) {
         return false;
     }
     *out = v;

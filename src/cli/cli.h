@@ -55,7 +55,7 @@ bool cli_long(const cli_args *a, const char *key, long long min, long long max, 
 /// cli_long for an unsigned option in [min, max].
 bool cli_unsigned(const cli_args *a, const char *key, unsigned min, unsigned max, unsigned *out);
 /// The text checks behind cli_double / cli_long, for a part of an option's value
-/// (e.g. one side of --grid NxM). s[0..len) is the text; no message is printed.
+/// (e.g. one side of --grid NxM). s[0..len) is the text (s may go on); no message is printed.
 bool cli_text_is_double(const char *s, size_t len, double *out);
 bool cli_text_is_long(const char *s, size_t len, long long min, long long max, long long *out);
 
