@@ -28,8 +28,8 @@ static int run(const char *cmd, char *out, size_t out_size)
     size_t size = strlen(cmd) + 64;
     char *full = malloc(size);
     if (!full) return -1;
-    const char *limit = getenv("DCTCAL_TEST_TIMEOUT"); // seconds; default 60
-    snprintf(full, size, "timeout %s %s 2>&1", limit ? limit : "60", cmd);
+    const char *limit = getenv("DCTCAL_TEST_TIMEOUT"); // seconds; default 120 (sanitizer builds are slow)
+    snprintf(full, size, "timeout %s %s 2>&1", limit ? limit : "120", cmd);
     FILE *p = popen(full, "r");
     free(full);
     size_t n = p ? fread(out, 1, out_size - 1, p) : 0;
@@ -570,21 +570,25 @@ static void a_long_recording_should_be_cut_to_its_shift_window(void)
 {
     char prefix[400], cmd[2048], path[600];
     static char out[65536];
+    // 61 s of which 60 s before the shift: replayed whole, it takes minutes; its window
+    // costs what the short shift costs.
     snprintf(prefix, sizeof prefix, "%s/long", tmpdir);
-    CHECK(make_long_recording(prefix, 60.0, 30.0)); // 91 s: replayed whole, it takes minutes
+    CHECK(make_long_recording(prefix, 60.0, 0.0));
     snprintf(cmd, sizeof cmd, "%s diagnose %s %s.csv --fit-evaluations 5 --out %s/long_out", DCTCAL_BINARY, PROBLEM,
              prefix, tmpdir);
     int rc = run(cmd, out, sizeof out);
     CHECK(rc == 0);
     CHECK_STR_CONTAINS(out, "long.csv: replaying its shift window [");
-    CHECK_STR_CONTAINS(out, "of the recorded [0, 90.");
+    CHECK_STR_CONTAINS(out, "of the recorded [0, 60.");
     // Progress on stderr, one line per step.
     CHECK_STR_CONTAINS(out, "diagnose: [1/");
     CHECK_STR_CONTAINS(out, "candidate hydraulic_lag fitted");
     CHECK_STR_CONTAINS(out, "held-out shifts scored");
     snprintf(path, sizeof path, "%s/long_out/diagnosis.json", tmpdir);
     CHECK(json_file_valid(path));
-    // The window itself: command - 0.5 s to command + max_shift_time_s + 0.5 s.
+    // The window itself, on a recording cut at both ends (60 s before, 30 s after the shift):
+    // command - 0.5 s to command + max_shift_time_s + 0.5 s.
+    CHECK(make_long_recording(prefix, 60.0, 30.0));
     dct_problem *problem = NULL;
     dct_problem_error perr;
     char msg[256], err[512];
@@ -601,6 +605,8 @@ static void a_long_recording_should_be_cut_to_its_shift_window(void)
         CHECK(dct_measured_window(m, from, to, &w) == DCT_OK);
         CHECK(w && w->time_s[0] >= from && w->time_s[w->sample_count - 1] <= to);
         CHECK(w && w->time_s[0] - from < 2.0 / m->sample_rate_hz);
+        CHECK(w && to - w->time_s[w->sample_count - 1] < 2.0 / m->sample_rate_hz);
+        CHECK(w && w->sample_count < m->sample_count / 10);
         CHECK(w && w->shift_command_s == m->shift_command_s && w->engine_torque_nm != NULL);
         CHECK(w && w->odd_pressure_bar == NULL);
     }
