@@ -93,6 +93,7 @@ void search_setup_free(search_setup *s)
     free(s->points);
     dct_model_destroy(s->model);
     dct_problem_free(s->problem);
+    free(s->settings);
 }
 
 /// --fidelity, --threads, --method, --set: the search set-up every command shares.
@@ -110,25 +111,15 @@ static int read_search_options(const cli_args *a, search_setup *s)
     }
     long n_cpu = sysconf(_SC_NPROCESSORS_ONLN);
     s->threads = n_cpu > 0 ? (unsigned)n_cpu : 1;
-    const char *th = cli_get(a, "threads");
-    if (th) {
-        char *end;
-        long v = strtol(th, &end, 10);
-        if (*end || v < 1 || v > 64) {
-            fprintf(stderr, "dctcal %s: --threads '%s': expected 1..64\n", a->command, th);
-            return DCT_EXIT_USAGE;
-        }
-        s->threads = (unsigned)v;
+    if (!cli_unsigned(a, "threads", 1, 64, &s->threads)) {
+        return DCT_EXIT_USAGE;
     }
     s->method = cli_get(a, "method");
     s->resume = cli_flag(a, "resume");
     s->quiet = cli_flag(a, "quiet");
-    int n_set = cli_get_all(a, "set", s->settings, 16);
-    if (n_set > 15) {
-        fprintf(stderr, "dctcal %s: at most 15 --set options\n", a->command);
-        return DCT_EXIT_USAGE;
+    if (!cli_get_all(a, "set", &s->settings, &s->setting_count)) {
+        return DCT_EXIT_FAILURE;
     }
-    s->setting_count = (size_t)n_set;
     dct_search_def def;
     char msg[256];
     dct_search_problem sp = dct_search_problem_default();
