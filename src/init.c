@@ -103,12 +103,12 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
     int alpha_unknown = n++;
     if (n != n_groups + n_bearing) {
         snprintf(msg, msg_size, "initial state: %d unknowns for %d equations", n, n_groups + n_bearing);
-        return DCT_ERR_VALUE;
+        return DCT_ERR_SOLVER;
     }
     enum { NMAX = DCT_MAX_BODIES * 3 };
     if (n > NMAX) {
         snprintf(msg, msg_size, "initial state: too many unknowns (%d)", n);
-        return DCT_ERR_VALUE;
+        return DCT_ERR_SOLVER;
     }
     static _Thread_local double jac[NMAX * NMAX];
     double z[NMAX], res0[NMAX], res1[NMAX];
@@ -230,6 +230,47 @@ static void init_effect_states(dct_sim *s, double *y)
     }
 }
 
+/// Torques at the wheels of the driveline moving rigidly in the old gear at vehicle speed v.
+typedef struct wheel_torques {
+    double drive_nm; ///< engine map torque at the shift throttle, through the old gear
+    double road_nm;  ///< road load (rolling, air, grade)
+    double grade_nm; ///< the grade's part of the road load
+} wheel_torques;
+
+static wheel_torques torques_at(const dct_sim *s, const double *ratio, double v_mps)
+{
+    const dct_problem *p = s->problem;
+    const dct_model *m = s->model;
+    double w_w = v_mps / p->vehicle->wheel_radius_m;
+    double w_e = w_w * ratio[m->engine_body];
+    wheel_torques t;
+    t.drive_nm = dct_engine_map_torque(p->engine, s->ctl.throttle, w_e * 30.0 / DCT_PI) * ratio[m->engine_body];
+    t.road_nm = road_torque(p, w_w);
+    t.grade_nm = p->vehicle->mass_kg * p->vehicle->gravity_m_s2 * sin(p->vehicle->road_grade_rad) *
+                 p->vehicle->wheel_radius_m;
+    return t;
+}
+
+/// The shift command fires when the vehicle speed rises through the upshift speed, so the
+/// car must still accelerate there. A fault of the file: the message names the key, in the
+/// loader's form (the grade when it alone outweighs the drive, else the throttle).
+static dct_status check_reaches_upshift(const dct_sim *s, const double *ratio, char *msg, size_t msg_size)
+{
+    double v_up = s->ctl.upshift_speed_mps;
+    wheel_torques t = torques_at(s, ratio, v_up);
+    if (t.drive_nm > t.road_nm) {
+        return DCT_OK;
+    }
+    bool grade = t.grade_nm > 0.0 && t.grade_nm >= t.drive_nm;
+    dct_problem_key_message(s->problem, grade ? "vehicle.road_grade_rad" : "shift.throttle", NULL, msg, msg_size,
+                            "%s: at the upshift speed %.4g km/h the engine drives the wheels with %.4g N m at "
+                            "throttle %.4g but the road load is %.4g N m (%.4g N m of it the grade), so the vehicle "
+                            "never reaches the upshift and the shift command never comes",
+                            grade ? "a grade the vehicle can climb" : "a throttle that accelerates the vehicle",
+                            v_up * 3.6, t.drive_nm, s->ctl.throttle, t.road_nm, t.grade_nm);
+    return DCT_ERR_VALUE;
+}
+
 dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
 {
     const dct_model *m = s->model;
@@ -262,6 +303,12 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
             j_eff += m->bodies[i].inertia_kgm2 * ratio[i] * ratio[i];
         }
     }
+    if (!s->opt.replay) {
+        dct_status st = check_reaches_upshift(s, ratio, msg, msg_size);
+        if (st != DCT_OK) {
+            return st;
+        }
+    }
     double v0;
     if (s->opt.replay && s->opt.replay->initial_vehicle_speed_kmh > 0.0) {
         v0 = s->opt.replay->initial_vehicle_speed_kmh / 3.6; // the recorded start
@@ -278,10 +325,14 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
         }
     }
     if (!(v0 > 0.0)) {
-        snprintf(msg, msg_size,
-                 "initial state: the vehicle cannot accelerate to the upshift speed %.2f km/h "
-                 "(the engine torque at throttle %.2f does not overcome the road load)",
-                 s->ctl.upshift_speed_mps * 3.6, s->ctl.throttle);
+        // The car accelerates so hard that it would pass the upshift speed within the
+        // settle time from standstill.
+        char shown[48];
+        snprintf(shown, sizeof shown, "%g (default)", p->shift->settle_time_s);
+        dct_problem_key_message(p, "shift.settle_time_s", shown, msg, msg_size,
+                                "a settle time the vehicle needs to reach the upshift speed %.4g km/h from rest at "
+                                "throttle %.4g or less (it would start at %.4g km/h)",
+                                s->ctl.upshift_speed_mps * 3.6, s->ctl.throttle, v0 * 3.6);
         return DCT_ERR_VALUE;
     }
     double w_w = v0 / r_w;
@@ -326,9 +377,10 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
     }
     // Checked with the springs preloaded: only now does the clutch carry the engine torque.
     if (s->mode[m->off_going_clutch] != DCT_CLUTCH_LOCKED) {
-        snprintf(msg, msg_size, "initial state: the off-going clutch '%s' cannot hold the driveline torque "
-                                "at its holding pressure %.2f bar",
-                 m->clutches[m->off_going_clutch].name, s->ctl.holding_pressure_bar);
+        dct_problem_key_message(p, "shift.holding_pressure_bar", NULL, msg, msg_size,
+                                "a pressure at which the off-going clutch '%s' holds the driveline torque before the "
+                                "shift",
+                                m->clutches[m->off_going_clutch].name);
         return DCT_ERR_VALUE;
     }
     return DCT_OK;

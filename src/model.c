@@ -38,9 +38,10 @@ static double mesh_equivalent_mass(double ja, double ra, double jb, double rb)
     return ma * mb / (ma + mb);
 }
 
-static int compile_mesh(const dct_problem *p, const dct_mesh_def *d, dct_model *m, dct_model_mesh *out,
-                        char *err, size_t err_size)
+static int compile_mesh(const dct_problem *p, unsigned index, dct_model *m, dct_model_mesh *out, char *err,
+                        size_t err_size)
 {
+    const dct_mesh_def *d = &p->meshes[index];
     copy_name(out->name, d->name);
     out->a = find_body(p, d->driver);
     out->b = find_body(p, d->driven);
@@ -57,8 +58,13 @@ static int compile_mesh(const dct_problem *p, const dct_mesh_def *d, dct_model *
                                               d->pressure_angle_deg);
     dct_status st = dct_mesh_stiffness_init(d->single_pair_stiffness_n_per_m, d->double_pair_stiffness_n_per_m,
                                             eps, d->harmonics, &out->stiffness);
-    if (st != DCT_OK) {
-        snprintf(err, err_size, "mesh '%s': contact ratio %.4f or stiffness invalid", d->name, eps);
+    if (st != DCT_OK) { // the loader checks all of this; a guard for hand-made problems
+        char path[64], shown[64];
+        snprintf(path, sizeof path, "meshes[%u].contact_ratio", index);
+        snprintf(shown, sizeof shown, "%.4g (computed)", eps);
+        dct_problem_key_message(p, path, shown, err, err_size,
+                                "a contact ratio in (1, 2) and 0 < single_pair_stiffness_n_per_m <= "
+                                "double_pair_stiffness_n_per_m");
         return -1;
     }
     double meq = mesh_equivalent_mass(m->bodies[out->a].inertia_kgm2, out->radius_a_m,
@@ -107,16 +113,11 @@ dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
         err_size = sizeof dummy;
     }
     err[0] = '\0';
-    if (p->body_count > DCT_MAX_BODIES) {
-        snprintf(err, err_size, "at most %d bodies are supported", DCT_MAX_BODIES);
-        return NULL;
-    }
-    if (p->mesh_count > DCT_MAX_BODIES) {
-        snprintf(err, err_size, "at most %d meshes are supported", DCT_MAX_BODIES);
-        return NULL;
-    }
-    if (p->clutch_count > DCT_MAX_CLUTCHES) {
-        snprintf(err, err_size, "at most %d clutches are supported", DCT_MAX_CLUTCHES);
+    // The loader enforces these counts; guards for problems built by hand.
+    if (p->body_count > DCT_MAX_BODIES || p->mesh_count > DCT_PROBLEM_MAX_MESHES || p->clutch_count > DCT_MAX_CLUTCHES) {
+        dct_problem_key_message(p, p->body_count > DCT_MAX_BODIES ? "bodies" : p->mesh_count > DCT_PROBLEM_MAX_MESHES ? "meshes" : "clutches",
+                                NULL, err, err_size, "at most %d bodies, %d meshes and %d clutches", DCT_MAX_BODIES,
+                                DCT_PROBLEM_MAX_MESHES, DCT_MAX_CLUTCHES);
         return NULL;
     }
     dct_model *m = calloc(1, sizeof *m);
@@ -165,7 +166,7 @@ dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
         compile_clutch(p, &p->clutches[i], &m->clutches[i]);
     }
     for (unsigned i = 0; i < p->mesh_count; ++i) {
-        if (compile_mesh(p, &p->meshes[i], m, &m->meshes[i], err, err_size) != 0) {
+        if (compile_mesh(p, i, m, &m->meshes[i], err, err_size) != 0) {
             dct_model_destroy(m);
             return NULL;
         }
@@ -177,21 +178,18 @@ dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
     m->new_gear_ratio = NAN;
     if (m->engine_body >= 0 && m->vehicle_body >= 0 && m->off_going_clutch >= 0) {
         double ratio[DCT_MAX_BODIES];
-        if (m->body_count > DCT_MAX_BODIES) {
-            snprintf(err, err_size, "at most %d bodies are supported", DCT_MAX_BODIES);
-            dct_model_destroy(m);
-            return NULL;
-        }
         unsigned old_mask = 1u << m->off_going_clutch, new_mask = 1u << m->on_coming_clutch;
         dct_model_kinematic_ratios(m, old_mask, m->vehicle_body, ratio);
         m->old_gear_ratio = ratio[m->engine_body];
         dct_model_kinematic_ratios(m, new_mask, m->vehicle_body, ratio);
         m->new_gear_ratio = ratio[m->engine_body];
         if (!isfinite(m->old_gear_ratio) || !isfinite(m->new_gear_ratio)) {
-            snprintf(err, err_size,
-                     "the engine is not connected to the vehicle through clutch '%s' and '%s' "
-                     "(check shafts and meshes)",
-                     m->clutches[m->off_going_clutch].name, m->clutches[m->on_coming_clutch].name);
+            bool old_ok = isfinite(m->old_gear_ratio);
+            dct_problem_key_message(p, old_ok ? "shift.on_coming_clutch" : "shift.off_going_clutch", NULL, err,
+                                    err_size,
+                                    "a clutch that, locked, connects engine body '%s' to vehicle body '%s' "
+                                    "(check shafts and meshes)",
+                                    m->bodies[m->engine_body].name, m->bodies[m->vehicle_body].name);
             dct_model_destroy(m);
             return NULL;
         }

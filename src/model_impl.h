@@ -5,9 +5,12 @@
 
 #include "dctcal/model.h"
 
-#define DCT_MAX_CLUTCHES 8
-#define DCT_MAX_BODIES 64
-#define DCT_MAX_STATE (DCT_MAX_BODIES * 6 + 2)
+// The loader enforces these limits (problem.h), so a loaded problem always fits.
+#define DCT_MAX_CLUTCHES DCT_PROBLEM_MAX_CLUTCHES
+#define DCT_MAX_BODIES DCT_PROBLEM_MAX_BODIES
+/// Angle and speed of every body, bearing x/y and their rates, engine torque, PID and
+/// intervention lag, and per clutch an actuator (pressure and rate) and a pack temperature.
+#define DCT_MAX_STATE (DCT_MAX_BODIES * 6 + 3 + DCT_MAX_CLUTCHES * 3)
 #define DCT_PI 3.14159265358979323846
 
 /// Kinematic speed ratios w_i / w_reference of every body when the clutches in

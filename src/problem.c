@@ -27,6 +27,8 @@
 #include <cyaml/cyaml.h>
 #include <yaml.h>
 
+#include "dctcal/mesh.h"
+#include "dctcal/signal.h"
 #include "decimal.h"
 
 #if defined(__GNUC__)
@@ -39,11 +41,14 @@ enum {
     /// Real problem files are a few kB; the caps keep hostile input from taking the machine.
     PROBLEM_MAX_FILE_BYTES = 32 * 1024 * 1024,
     PROBLEM_MAX_NODES = 100000,
-    PROBLEM_MAX_CLUTCHES = 8,
-    PROBLEM_MAX_ELEMENTS = 1024, ///< per sequence of bodies, shafts, meshes, map rows, ...
+    PROBLEM_MAX_CLUTCHES = DCT_PROBLEM_MAX_CLUTCHES,
+    PROBLEM_MAX_BODIES = DCT_PROBLEM_MAX_BODIES,
+    PROBLEM_MAX_MESHES = DCT_PROBLEM_MAX_MESHES,
+    PROBLEM_MAX_ELEMENTS = 1024, ///< per sequence of shafts, frictions, map rows, ...
     PROBLEM_MAX_HARMONICS = 15,
     NAME_MAX_BYTES = 63,
     LABEL_MAX_BYTES = 15,
+    MESH_MAX_TEETH = 1000,
     TEXT_MAX_BYTES = 4096,
     PATH_CAP = 256,
     SHOWN_SOURCE_BYTES = 48,           ///< how much of a value a message quotes
@@ -57,6 +62,18 @@ enum {
     CALIBRATION_MIN_EVALUATIONS = 4,
     CALIBRATION_MAX_EVALUATIONS = 100000,
 };
+
+/// Largest magnitude of any number in a problem file. No physical quantity of a driveline
+/// comes near it, and products of a few such numbers stay far from overflow.
+static const double PROBLEM_MAX_MAGNITUDE = 1e12;
+/// Bounds that keep a run's time finite: every period and time constant is resolved
+/// by the integrator, so tiny ones make it take steps without end.
+static const double SIGNAL_MAX_FREQUENCY_HZ = 1e4;
+static const double PROBLEM_MAX_DURATION_S = 10.0; ///< settle, fill, shift, post-shift times, sync time
+static const double PROBLEM_MAX_END_TIME_S = 100.0;
+static const double MAX_VEHICLE_SPEED_KMH = 500.0; ///< plausibility bound of every vehicle speed
+static const long SOLVER_MAX_STEPS = 10000000;
+static const double CALIBRATION_MAX_TIME_LIMIT_S = 604800.0; ///< a week per life point
 
 /* ------------------------------------------------------------------------------ */
 /* Schema                                                                          */
@@ -364,7 +381,7 @@ static const cyaml_schema_field_t problem_fields[] = {
     NAME_FIELD("name", REQ, dct_problem, name),
     CYAML_FIELD_STRING_PTR("description", OPT, dct_problem, description, 0, TEXT_MAX_BYTES),
     CYAML_FIELD_SEQUENCE_COUNT("bodies", SEQ_REQ, dct_problem, bodies, body_count, &body_entry, 1,
-                               PROBLEM_MAX_ELEMENTS),
+                               PROBLEM_MAX_BODIES),
     CYAML_FIELD_SEQUENCE_COUNT("shafts", SEQ_OPT, dct_problem, shafts, shaft_count, &shaft_entry, 0,
                                PROBLEM_MAX_ELEMENTS),
     CYAML_FIELD_SEQUENCE_COUNT("frictions", SEQ_OPT, dct_problem, frictions, friction_count, &friction_entry,
@@ -372,7 +389,7 @@ static const cyaml_schema_field_t problem_fields[] = {
     CYAML_FIELD_SEQUENCE_COUNT("clutches", SEQ_OPT, dct_problem, clutches, clutch_count, &clutch_entry, 0,
                                PROBLEM_MAX_CLUTCHES),
     CYAML_FIELD_SEQUENCE_COUNT("meshes", SEQ_OPT, dct_problem, meshes, mesh_count, &mesh_entry, 0,
-                               PROBLEM_MAX_ELEMENTS),
+                               PROBLEM_MAX_MESHES),
     CYAML_FIELD_MAPPING_PTR("engine", OPT, dct_problem, engine, engine_fields),
     CYAML_FIELD_SEQUENCE_COUNT("torque_sources", SEQ_OPT, dct_problem, torque_sources, torque_source_count,
                                &torque_source_entry, 0, PROBLEM_MAX_ELEMENTS),
@@ -782,6 +799,12 @@ static dct_status pp_check_scalar(prepass *pp, const cyaml_schema_value_t *schem
             return set_error(pp->err, DCT_ERR_VALUE, pp->file, line,
                              "key '%s': value '%s': expected a finite number (out of double range)", path, shown);
         }
+        if (fabs(x) > PROBLEM_MAX_MAGNITUDE) {
+            return set_error(pp->err, DCT_ERR_VALUE, pp->file, line,
+                             "key '%s': value '%s': expected a number of magnitude at most %g (no driveline "
+                             "quantity is larger)",
+                             path, shown, PROBLEM_MAX_MAGNITUDE);
+        }
         return DCT_OK;
     }
     case CYAML_INT:
@@ -1069,6 +1092,15 @@ static dct_status pp_event(prepass *pp, const yaml_event_t *ev, unsigned *docume
         }
         return DCT_OK;
     case YAML_ALIAS_EVENT:
+        // The path of the node the alias stands for: the next entry of a sequence (a
+        // mapping's key has set the path already; an alias used as a key stands in the mapping).
+        if (top != NULL && top->is_mapping && top->field == NULL) {
+            pp->path[top->path_len] = '\0';
+        }
+        if (top != NULL && !top->is_mapping && !pp_set_path(pp, top->path_len, "[%u]", top->next_index)) {
+            return set_error(pp->err, DCT_ERR_PARSE, pp->file, (unsigned)ev->start_mark.line + 1u,
+                             "key path too long: expected less nesting");
+        }
         return set_error(pp->err, DCT_ERR_PARSE, pp->file, (unsigned)ev->start_mark.line + 1u,
                          "key '%s': YAML alias '*%s': expected plain values (anchors and aliases are not "
                          "supported)",
@@ -1676,6 +1708,16 @@ static dct_status v_nonneg(const vctx *v, const char *field, double x)
     return v_range(v, field, x, B_CLOSED, 0.0, B_NONE, 0.0);
 }
 
+/// A bound beyond the sign rule of a key: a plausibility bound, or one that keeps a run's
+/// memory and time finite. Checked after the sign rule, so that message comes first.
+static dct_status v_within(const vctx *v, const char *field, double x, double lo, double hi, const char *why)
+{
+    return v_range_note(v, field, x, B_CLOSED, lo, B_CLOSED, hi, why);
+}
+
+static const char PLAUSIBLE[] = "plausibility bound";
+static const char RESOLVABLE[] = "bound that keeps the run's time and memory finite";
+
 /// "a, b, c" from the `name` members of an array of structs, cut to fit.
 static void join_names(char *out, size_t cap, const void *array, unsigned count, size_t stride, size_t name_offset)
 {
@@ -1728,6 +1770,25 @@ static dct_status v_ref(const vctx *v, const char *field, const char *name, cons
     v_ref(v, field, wanted, (p)->bodies, (p)->body_count, sizeof(dct_body_def), offsetof(dct_body_def, name), \
           "bodies")
 
+static bool name_char_ok(char c)
+{
+    return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+}
+
+/// Names become CSV column headers, DCM/CDFX labels, store keys and plot labels, so
+/// they are kept to [A-Za-z0-9_], which every one of these formats takes as it is.
+static dct_status v_name(const vctx *v, const char *field, const char *name)
+{
+    for (const char *c = name; *c != '\0'; ++c) {
+        if (!name_char_ok(*c)) {
+            return v_fail(v, DCT_ERR_VALUE, field, name,
+                          "a name of letters, digits and '_' only ([A-Za-z0-9_]+; it becomes part of CSV "
+                          "headers and calibration labels)");
+        }
+    }
+    return DCT_OK;
+}
+
 /// Names must be unique among the elements of one kind.
 static dct_status v_unique(vctx *v, const char *seq, const void *array, unsigned count, size_t stride,
                            size_t name_offset)
@@ -1750,6 +1811,7 @@ static dct_status v_signal(vctx *v, const dct_signal_def *s)
     // v->base is the signal's path.
     TRY(v_finite(v, "amplitude", s->amplitude));
     TRY(v_nonneg(v, "frequency_hz", s->frequency_hz));
+    TRY(v_within(v, "frequency_hz", s->frequency_hz, 0.0, SIGNAL_MAX_FREQUENCY_HZ, RESOLVABLE));
     TRY(v_finite(v, "phase_rad", s->phase_rad));
     TRY(v_finite(v, "offset", s->offset));
     TRY(v_finite(v, "start_time_s", s->start_time_s));
@@ -1761,8 +1823,11 @@ static dct_status v_bodies(vctx *v, const dct_problem *p)
     for (unsigned i = 0; i < p->body_count; ++i) {
         const dct_body_def *b = &p->bodies[i];
         v_base(v, "bodies[%u]", i);
+        TRY(v_name(v, "name", b->name));
         TRY(v_positive(v, "inertia_kgm2", b->inertia_kgm2));
+        TRY(v_within(v, "inertia_kgm2", b->inertia_kgm2, 1e-6, 1e4, PLAUSIBLE));
         TRY(v_nonneg(v, "mass_kg", b->mass_kg));
+        TRY(v_within(v, "mass_kg", b->mass_kg, 0.0, 1e4, PLAUSIBLE));
         if (b->mass_kg > 0.0) {
             if (!v_has(v, "bearing_stiffness_n_per_m")) {
                 return v_missing(v, "bearing_stiffness_n_per_m", "a number > 0 (required when mass_kg > 0)");
@@ -1772,7 +1837,7 @@ static dct_status v_bodies(vctx *v, const dct_problem *p)
             TRY(v_nonneg(v, "bearing_stiffness_n_per_m", b->bearing_stiffness_n_per_m));
         }
         TRY(v_nonneg(v, "bearing_damping_ns_per_m", b->bearing_damping_ns_per_m));
-        TRY(v_finite(v, "initial_speed_radps", b->initial_speed_radps));
+        TRY(v_within(v, "initial_speed_radps", b->initial_speed_radps, -1e4, 1e4, PLAUSIBLE));
     }
     return v_unique(v, "bodies", p->bodies, p->body_count, sizeof(dct_body_def), offsetof(dct_body_def, name));
 }
@@ -1793,6 +1858,7 @@ static dct_status v_shafts(vctx *v, const dct_problem *p)
     for (unsigned i = 0; i < p->shaft_count; ++i) {
         const dct_shaft_def *s = &p->shafts[i];
         v_base(v, "shafts[%u]", i);
+        TRY(v_name(v, "name", s->name));
         TRY(v_two_bodies(v, p, "from", s->from, "to", s->to));
         TRY(v_positive(v, "stiffness_nm_per_rad", s->stiffness_nm_per_rad));
         TRY(v_nonneg(v, "damping_nms_per_rad", s->damping_nms_per_rad));
@@ -1805,11 +1871,13 @@ static dct_status v_frictions(vctx *v, const dct_problem *p)
     for (unsigned i = 0; i < p->friction_count; ++i) {
         const dct_friction_def *f = &p->frictions[i];
         v_base(v, "frictions[%u]", i);
+        TRY(v_name(v, "name", f->name));
         TRY(v_range(v, "peak", f->peak, B_CLOSED, 1.0, B_NONE, 0.0));
         TRY(v_range(v, "mu_min", f->mu_min, B_CLOSED, 0.0, B_OPEN, 1.0));
         for (unsigned s = 0; s < f->stage_count; ++s) {
             const dct_friction_stage_def *st = &f->stages[s];
             v_base(v, "frictions[%u].stages[%u]", i, s);
+            TRY(v_name(v, "name", st->name));
             TRY(v_nonneg(v, "life_start_km", st->life_start_km));
             TRY(v_range_note(v, "life_end_km", st->life_end_km, B_OPEN, st->life_start_km, B_NONE, 0.0,
                              "after life_start_km"));
@@ -1844,6 +1912,7 @@ static double mean_friction_radius_m(double outer_m, double inner_m)
 
 static dct_status v_clutch(vctx *v, const dct_problem *p, dct_clutch_def *c)
 {
+    TRY(v_name(v, "name", c->name));
     TRY(v_two_bodies(v, p, "from", c->from, "to", c->to));
     TRY(v_ref(v, "friction", c->friction, p->frictions, p->friction_count, sizeof(dct_friction_def),
               offsetof(dct_friction_def, name), "frictions"));
@@ -1861,17 +1930,21 @@ static dct_status v_clutch(vctx *v, const dct_problem *p, dct_clutch_def *c)
             return v_fail(v, DCT_ERR_VALUE, "lining_inner_radius_m", NULL, "< lining_outer_radius_m (%g)",
                           c->lining_outer_radius_m);
         }
-        TRY(v_finite(v, "lining_outer_radius_m", c->lining_outer_radius_m));
+        TRY(v_within(v, "lining_outer_radius_m", c->lining_outer_radius_m, 0.0, 1.0, PLAUSIBLE));
         if (c->friction_faces < 1) {
             return v_fail(v, DCT_ERR_VALUE, "friction_faces", NULL, ">= 1");
+        }
+        if (c->friction_faces > 100) {
+            return v_fail(v, DCT_ERR_VALUE, "friction_faces", NULL, "<= 100 (%s)", PLAUSIBLE);
         }
         TRY(v_nonneg(v, "piston_inner_radius_m", c->piston_inner_radius_m));
         if (!(c->piston_inner_radius_m < c->piston_outer_radius_m)) {
             return v_fail(v, DCT_ERR_VALUE, "piston_inner_radius_m", NULL, "< piston_outer_radius_m (%g)",
                           c->piston_outer_radius_m);
         }
-        TRY(v_finite(v, "piston_outer_radius_m", c->piston_outer_radius_m));
+        TRY(v_within(v, "piston_outer_radius_m", c->piston_outer_radius_m, 0.0, 1.0, PLAUSIBLE));
         TRY(v_positive(v, "max_line_pressure_bar", c->max_line_pressure_bar));
+        TRY(v_within(v, "max_line_pressure_bar", c->max_line_pressure_bar, 0.0, 1000.0, PLAUSIBLE));
         TRY(v_range_note(v, "kiss_point_bar", c->kiss_point_bar, B_CLOSED, 0.0, B_OPEN, c->max_line_pressure_bar,
                          "below max_line_pressure_bar"));
         if (v_has(v, "torque_arm_m")) {
@@ -1922,6 +1995,7 @@ static dct_status v_meshes(vctx *v, const dct_problem *p)
     for (unsigned i = 0; i < p->mesh_count; ++i) {
         const dct_mesh_def *m = &p->meshes[i];
         v_base(v, "meshes[%u]", i);
+        TRY(v_name(v, "name", m->name));
         TRY(v_two_bodies(v, p, "driver", m->driver, "driven", m->driven));
         if (m->driver_teeth < 5) {
             return v_fail(v, DCT_ERR_VALUE, "driver_teeth", NULL, ">= 5 teeth");
@@ -1929,12 +2003,28 @@ static dct_status v_meshes(vctx *v, const dct_problem *p)
         if (m->driven_teeth < 5) {
             return v_fail(v, DCT_ERR_VALUE, "driven_teeth", NULL, ">= 5 teeth");
         }
+        if (m->driver_teeth > MESH_MAX_TEETH || m->driven_teeth > MESH_MAX_TEETH) {
+            return v_fail(v, DCT_ERR_VALUE, m->driver_teeth > MESH_MAX_TEETH ? "driver_teeth" : "driven_teeth", NULL,
+                          "<= %d teeth (%s)", MESH_MAX_TEETH, PLAUSIBLE);
+        }
         TRY(v_positive(v, "normal_module_mm", m->normal_module_mm));
+        TRY(v_within(v, "normal_module_mm", m->normal_module_mm, 0.0, 100.0, PLAUSIBLE));
         TRY(v_range(v, "pressure_angle_deg", m->pressure_angle_deg, B_OPEN, 10.0, B_OPEN, 30.0));
         if (m->contact_ratio != 0.0) {
             if (!(m->contact_ratio > 1.0 && m->contact_ratio < 2.0)) {
                 return v_fail(v, DCT_ERR_VALUE, "contact_ratio", NULL,
                               "0 (computed from the involute geometry) or a value in (1, 2)");
+            }
+        } else {
+            // The model needs 1 < eps < 2 (one or two pairs in contact): check the computed one now.
+            double eps = dct_mesh_contact_ratio(m->driver_teeth, m->driven_teeth, m->normal_module_mm,
+                                                m->pressure_angle_deg);
+            if (!(eps > 1.0 && eps < 2.0)) {
+                char shown[64];
+                snprintf(shown, sizeof shown, "%.4g (computed)", eps);
+                return v_fail(v, DCT_ERR_VALUE, "contact_ratio", shown,
+                              "a contact ratio in (1, 2) from the teeth, normal_module_mm and pressure_angle_deg "
+                              "(or give contact_ratio)");
             }
         }
         TRY(v_positive(v, "single_pair_stiffness_n_per_m", m->single_pair_stiffness_n_per_m));
@@ -2018,6 +2108,7 @@ static dct_status v_engine(vctx *v, const dct_problem *p)
     }
     v_base(v, "engine");
     TRY(v_positive(v, "torque_time_constant_s", e->torque_time_constant_s));
+    TRY(v_within(v, "torque_time_constant_s", e->torque_time_constant_s, 1e-5, 10.0, RESOLVABLE));
     const dct_intervention_def *iv = &e->intervention;
     v_base(v, "engine.intervention");
     TRY(v_nonneg(v, "kp_nm_per_radps", iv->kp_nm_per_radps));
@@ -2034,6 +2125,7 @@ static dct_status v_engine(vctx *v, const dct_problem *p)
     }
     if (iv->enabled || v_has(v, "sync_time_s")) {
         TRY(v_positive(v, "sync_time_s", iv->sync_time_s));
+        TRY(v_within(v, "sync_time_s", iv->sync_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
     }
     return DCT_OK;
 }
@@ -2043,6 +2135,7 @@ static dct_status v_torque_sources(vctx *v, const dct_problem *p)
     for (unsigned i = 0; i < p->torque_source_count; ++i) {
         const dct_torque_source_def *t = &p->torque_sources[i];
         v_base(v, "torque_sources[%u]", i);
+        TRY(v_name(v, "name", t->name));
         TRY(V_REF_BODY(v, p, "body", t->body));
         v_base(v, "torque_sources[%u].signal", i);
         TRY(v_signal(v, &t->signal));
@@ -2060,13 +2153,16 @@ static dct_status v_vehicle(vctx *v, const dct_problem *p)
     v_base(v, "vehicle");
     TRY(V_REF_BODY(v, p, "body", w->body));
     TRY(v_positive(v, "mass_kg", w->mass_kg));
+    TRY(v_within(v, "mass_kg", w->mass_kg, 0.0, 1e5, PLAUSIBLE));
     TRY(v_positive(v, "wheel_radius_m", w->wheel_radius_m));
+    TRY(v_within(v, "wheel_radius_m", w->wheel_radius_m, 0.0, 2.0, PLAUSIBLE));
     TRY(v_nonneg(v, "drag_coefficient", w->drag_coefficient));
     TRY(v_nonneg(v, "frontal_area_m2", w->frontal_area_m2));
     TRY(v_nonneg(v, "air_density_kg_m3", w->air_density_kg_m3));
     TRY(v_nonneg(v, "rolling_resistance_coefficient", w->rolling_resistance_coefficient));
     TRY(v_range(v, "road_grade_rad", w->road_grade_rad, B_OPEN, -0.5, B_OPEN, 0.5));
     TRY(v_positive(v, "gravity_m_s2", w->gravity_m_s2));
+    TRY(v_within(v, "gravity_m_s2", w->gravity_m_s2, 0.0, 100.0, PLAUSIBLE));
     return DCT_OK;
 }
 
@@ -2089,6 +2185,8 @@ static dct_status v_shift(vctx *v, const dct_problem *p)
         return DCT_OK;
     }
     v_base(v, "shift");
+    TRY(v_name(v, "from_gear", s->from_gear));
+    TRY(v_name(v, "to_gear", s->to_gear));
     static const size_t stride = sizeof(dct_clutch_def), off = offsetof(dct_clutch_def, name);
     TRY(v_ref(v, "off_going_clutch", s->off_going_clutch, p->clutches, p->clutch_count, stride, off, "clutches"));
     TRY(v_ref(v, "on_coming_clutch", s->on_coming_clutch, p->clutches, p->clutch_count, stride, off, "clutches"));
@@ -2116,8 +2214,9 @@ static dct_status v_shift(vctx *v, const dct_problem *p)
     }
     TRY(v_axis(v, "schedule_throttle", s->schedule_throttle, s->schedule_throttle_count, true, B_CLOSED, 0.0,
                B_CLOSED, 1.0));
-    TRY(v_axis(v, "schedule_speed_kmh", s->schedule_speed_kmh, s->schedule_speed_count, false, B_CLOSED, 0.0,
-               B_NONE, 0.0));
+    // An upshift at standstill never comes: the command fires when the speed rises through it.
+    TRY(v_axis(v, "schedule_speed_kmh", s->schedule_speed_kmh, s->schedule_speed_count, false, B_OPEN, 0.0,
+               B_CLOSED, MAX_VEHICLE_SPEED_KMH));
     TRY(v_range(v, "throttle", s->throttle, B_CLOSED, 0.0, B_CLOSED, 1.0));
     TRY(v_range_note(v, "holding_pressure_bar", s->holding_pressure_bar, B_OPEN, off_going->kiss_point_bar,
                      B_CLOSED, off_going->max_line_pressure_bar,
@@ -2127,9 +2226,13 @@ static dct_status v_shift(vctx *v, const dct_problem *p)
     TRY(v_range_note(v, "fill_pressure_bar", s->fill_pressure_bar, B_OPEN, 0.0, B_CLOSED,
                      on_coming->max_line_pressure_bar, "at most the on-coming max_line_pressure_bar"));
     TRY(v_positive(v, "fill_time_s", s->fill_time_s));
+    TRY(v_within(v, "fill_time_s", s->fill_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
     TRY(v_nonneg(v, "settle_time_s", s->settle_time_s));
+    TRY(v_within(v, "settle_time_s", s->settle_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
     TRY(v_nonneg(v, "post_shift_time_s", s->post_shift_time_s));
+    TRY(v_within(v, "post_shift_time_s", s->post_shift_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
     TRY(v_positive(v, "max_shift_time_s", s->max_shift_time_s));
+    TRY(v_within(v, "max_shift_time_s", s->max_shift_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
 
     v_base(v, "shift.rise_rate_bar_per_s");
     TRY(v_positive(v, "min", s->rise_rate_bar_per_s.min));
@@ -2147,7 +2250,14 @@ static dct_status v_shift(vctx *v, const dct_problem *p)
     return DCT_OK;
 }
 
-static dct_status v_initial_solver_metrics(vctx *v, const dct_problem *p)
+/// Simulated time of a run: the shift's settle time (4x, the longest pre-shift run the
+/// schedule start allows) plus its give-up time, or solver.end_time_s without a shift.
+static double simulated_time_s(const dct_problem *p)
+{
+    return p->shift != NULL ? 4.0 * p->shift->settle_time_s + p->shift->max_shift_time_s : p->solver.end_time_s;
+}
+
+static dct_status v_initial(vctx *v, const dct_problem *p)
 {
     v_base(v, "initial");
     if (p->initial.mode == DCT_INITIAL_FROM_SCHEDULE && (p->shift == NULL || p->vehicle == NULL)) {
@@ -2155,28 +2265,64 @@ static dct_status v_initial_solver_metrics(vctx *v, const dct_problem *p)
                       "explicit (from_schedule needs both a shift and a vehicle section)");
     }
     TRY(v_nonneg(v, "vehicle_speed_kmh", p->initial.vehicle_speed_kmh));
+    TRY(v_within(v, "vehicle_speed_kmh", p->initial.vehicle_speed_kmh, 0.0, MAX_VEHICLE_SPEED_KMH, PLAUSIBLE));
+    if (p->initial.mode == DCT_INITIAL_FROM_SCHEDULE && p->initial.vehicle_speed_kmh > 0.0) {
+        // The shift command fires when the speed rises through the upshift speed.
+        double upshift = dct_problem_upshift_speed_kmh(p);
+        TRY(v_range_note(v, "vehicle_speed_kmh", p->initial.vehicle_speed_kmh, B_CLOSED, 0.0, B_OPEN, upshift,
+                         "below the upshift speed of shift.schedule_speed_kmh at shift.throttle"));
+    }
+    return DCT_OK;
+}
 
+static dct_status v_solver(vctx *v, const dct_problem *p)
+{
     const dct_solver_def *s = &p->solver;
     v_base(v, "solver");
+    // Lower bounds on tolerances and time scales bound the number of integrator steps.
     TRY(v_range(v, "rtol", s->rtol, B_OPEN, 0.0, B_CLOSED, 1e-2));
+    TRY(v_within(v, "rtol", s->rtol, 1e-12, 1e-2, RESOLVABLE));
     TRY(v_positive(v, "atol_angle_rad", s->atol_angle_rad));
+    TRY(v_within(v, "atol_angle_rad", s->atol_angle_rad, 1e-15, 1.0, RESOLVABLE));
     TRY(v_positive(v, "atol_speed_radps", s->atol_speed_radps));
+    TRY(v_within(v, "atol_speed_radps", s->atol_speed_radps, 1e-15, 1.0, RESOLVABLE));
     TRY(v_positive(v, "atol_displacement_m", s->atol_displacement_m));
+    TRY(v_within(v, "atol_displacement_m", s->atol_displacement_m, 1e-15, 1.0, RESOLVABLE));
     TRY(v_positive(v, "output_interval_s", s->output_interval_s));
+    TRY(v_within(v, "output_interval_s", s->output_interval_s, 1e-6, 1.0, RESOLVABLE));
     TRY(v_positive(v, "end_time_s", s->end_time_s));
+    TRY(v_within(v, "end_time_s", s->end_time_s, 0.0, PROBLEM_MAX_END_TIME_S, RESOLVABLE));
     if (s->max_steps <= 0) {
         return v_fail(v, DCT_ERR_VALUE, "max_steps", NULL, "> 0");
     }
+    if (s->max_steps > SOLVER_MAX_STEPS) {
+        return v_fail(v, DCT_ERR_VALUE, "max_steps", NULL, "<= %ld (%s)", SOLVER_MAX_STEPS, RESOLVABLE);
+    }
     TRY(v_positive(v, "lock_stabilisation_s", s->lock_stabilisation_s));
+    TRY(v_within(v, "lock_stabilisation_s", s->lock_stabilisation_s, 1e-6, 1.0, RESOLVABLE));
     if (s->max_order > 12 || ((s->integrator_full == DCT_INTEGRATOR_BDF || s->integrator_fast == DCT_INTEGRATOR_BDF) &&
                               s->max_order > 5)) {
         return v_fail(v, DCT_ERR_VALUE, "max_order", NULL, "0 (default) or 1..12 for Adams, 1..5 when BDF is used");
     }
+    // The trace keeps one row per output interval of the simulated time.
+    double rows = simulated_time_s(p) / s->output_interval_s;
+    if (rows > (double)DCT_PROBLEM_MAX_TRACE_ROWS) {
+        return v_fail(v, DCT_ERR_VALUE, "output_interval_s", NULL,
+                      ">= %g s: %s %g s of simulated time would give %.3g trace rows, at most %d are kept",
+                      simulated_time_s(p) / (double)DCT_PROBLEM_MAX_TRACE_ROWS,
+                      p->shift != NULL ? "4 x shift.settle_time_s + shift.max_shift_time_s =" : "end_time_s =",
+                      simulated_time_s(p), rows, DCT_PROBLEM_MAX_TRACE_ROWS);
+    }
+    return DCT_OK;
+}
 
+static dct_status v_metrics(vctx *v, const dct_problem *p)
+{
     const dct_metrics_def *m = &p->metrics;
     v_base(v, "metrics");
     TRY(v_nonneg(v, "stick_slip_hysteresis_radps", m->stick_slip_hysteresis_radps));
     TRY(v_positive(v, "sensor_sample_hz", m->sensor_sample_hz));
+    TRY(v_within(v, "sensor_sample_hz", m->sensor_sample_hz, 1.0, 1e5, RESOLVABLE));
     TRY(v_range_note(v, "sensor_cutoff_hz", m->sensor_cutoff_hz, B_OPEN, 0.0, B_OPEN, 0.5 * m->sensor_sample_hz,
                      "below half of sensor_sample_hz"));
     TRY(v_positive(v, "engagements_per_km", m->engagements_per_km));
@@ -2288,6 +2434,7 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
                       CALIBRATION_MAX_EVALUATIONS);
     }
     TRY(v_positive(v, "time_limit_s", c->time_limit_s));
+    TRY(v_within(v, "time_limit_s", c->time_limit_s, 0.0, CALIBRATION_MAX_TIME_LIMIT_S, RESOLVABLE));
     TRY(v_positive(v, "stick_slip_soft_scale_radps", c->stick_slip_soft_scale_radps));
     TRY(v_positive(v, "failure_penalty", c->failure_penalty));
     if (!table_prefix_ok(c->table_prefix)) {
@@ -2297,8 +2444,21 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
     return DCT_OK;
 }
 
+/// The problem name is also the CDFX SHORT-NAME of the calibrated system: an identifier.
+static dct_status v_problem_name(vctx *v, const dct_problem *p)
+{
+    v->base[0] = '\0';
+    TRY(v_name(v, "name", p->name));
+    if (!ascii_letter(p->name[0])) {
+        return v_fail(v, DCT_ERR_VALUE, "name", p->name,
+                      "a name that starts with a letter ([A-Za-z][A-Za-z0-9_]*; it names the calibrated system)");
+    }
+    return DCT_OK;
+}
+
 static dct_status validate(vctx *v, dct_problem *p)
 {
+    TRY(v_problem_name(v, p));
     TRY(v_bodies(v, p));
     TRY(v_shafts(v, p));
     TRY(v_frictions(v, p));
@@ -2308,7 +2468,9 @@ static dct_status validate(vctx *v, dct_problem *p)
     TRY(v_torque_sources(v, p));
     TRY(v_vehicle(v, p));
     TRY(v_shift(v, p));
-    TRY(v_initial_solver_metrics(v, p));
+    TRY(v_initial(v, p));
+    TRY(v_solver(v, p));
+    TRY(v_metrics(v, p));
     TRY(v_calibration(v, p));
     return DCT_OK;
 }
@@ -2316,6 +2478,10 @@ static dct_status validate(vctx *v, dct_problem *p)
 /* ------------------------------------------------------------------------------ */
 /* Public API                                                                      */
 /* ------------------------------------------------------------------------------ */
+
+struct dct_problem_keys {
+    key_map km;
+};
 
 static dct_status read_file(const char *path, unsigned char **buf_out, size_t *len_out, dct_problem_error *err)
 {
@@ -2405,6 +2571,16 @@ dct_status dct_problem_load(const char *path, dct_problem **out, dct_problem_err
         vctx v = {.file = path, .km = &km, .err = err};
         st = validate(&v, p);
     }
+    if (st == DCT_OK) {
+        // Kept for the messages of faults that only the model or the simulator can see.
+        p->keys = malloc(sizeof *p->keys);
+        if (p->keys == NULL) {
+            st = set_error(err, DCT_ERR_NOMEM, path, 0, "out of memory");
+        } else {
+            p->keys->km = km;
+            memset(&km, 0, sizeof km);
+        }
+    }
     km_free(&km);
     if (st != DCT_OK) {
         dct_problem_free(p);
@@ -2421,6 +2597,11 @@ void dct_problem_free(dct_problem *problem)
     }
     free(problem->source_path); // not part of the schema, so libcyaml does not know it
     problem->source_path = NULL;
+    if (problem->keys != NULL) {
+        km_free(&problem->keys->km);
+        free(problem->keys);
+        problem->keys = NULL;
+    }
     cyaml_free(&free_config, &problem_schema, problem, 0);
 }
 
@@ -2437,4 +2618,67 @@ int dct_problem_clutch_index(const dct_problem *problem, const char *name)
 int dct_problem_friction_index(const dct_problem *problem, const char *name)
 {
     return problem == NULL ? -1 : NAME_INDEX(problem->frictions, problem->friction_count, dct_friction_def, name);
+}
+
+void dct_problem_key_message(const dct_problem *problem, const char *path, const char *shown, char *out,
+                             size_t out_size, const char *fmt, ...)
+{
+    char what[700];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    const key_map *km = problem->keys != NULL ? &problem->keys->km : NULL;
+    const key_entry *e = km != NULL ? km_find(km, path) : NULL;
+    const char *text = e != NULL && e->kind == NODE_SCALAR ? km->chars + e->text_off : shown;
+    unsigned line = km != NULL ? km_line(km, path) : 0;
+    const char *file = problem->source_path != NULL ? problem->source_path : "(problem)";
+    dct_problem_error err;
+    if (text != NULL) {
+        set_error(&err, DCT_ERR_VALUE, file, line, "key '%s': value '%s': expected %s", path, text, what);
+    } else {
+        set_error(&err, DCT_ERR_VALUE, file, line, "key '%s': expected %s", path, what);
+    }
+    snprintf(out, out_size, "%s", err.message);
+}
+
+static bool friction_has_stage(const dct_friction_def *f, const char *stage)
+{
+    for (unsigned s = 0; s < f->stage_count; ++s) {
+        if (strcmp(f->stages[s].name, stage) == 0) {
+            return true;
+        }
+    }
+    return false;
+}
+
+bool dct_problem_has_stage(const dct_problem *problem, const char *stage)
+{
+    if (problem == NULL || stage == NULL) {
+        return false;
+    }
+    if (problem->clutch_count == 0) {
+        for (unsigned i = 0; i < problem->friction_count; ++i) {
+            if (friction_has_stage(&problem->frictions[i], stage)) {
+                return true;
+            }
+        }
+        return false;
+    }
+    for (unsigned c = 0; c < problem->clutch_count; ++c) {
+        int f = dct_problem_friction_index(problem, problem->clutches[c].friction);
+        if (f < 0 || !friction_has_stage(&problem->frictions[f], stage)) {
+            return false;
+        }
+    }
+    return true;
+}
+
+double dct_problem_upshift_speed_kmh(const dct_problem *problem)
+{
+    const dct_shift_def *s = problem != NULL ? problem->shift : NULL;
+    if (s == NULL || s->schedule_throttle_count == 0) {
+        return NAN;
+    }
+    return dct_interp1(s->schedule_throttle, s->schedule_speed_kmh, s->schedule_throttle_count, s->throttle);
 }

@@ -7,6 +7,7 @@
 #include <cvodes/cvodes.h>
 #include <math.h>
 #include <nvector/nvector_serial.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -368,12 +369,17 @@ static void free_cvode(void **cvode, N_Vector *y, N_Vector *q, SUNMatrix *a, SUN
     if (*ctx) SUNContext_Free(ctx);
 }
 
-static dct_status fail(dct_sim_result *r, dct_status st, const char *fmt, double t, int flag)
+/// Records a failure: its status and a printf-formatted message.
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+static dct_status fail(dct_sim_result *r, dct_status st, const char *fmt, ...)
 {
     r->status = st;
-    char tmp[400];
-    snprintf(tmp, sizeof tmp, fmt, t, flag);
-    snprintf(r->message, sizeof r->message, "%s", tmp);
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(r->message, sizeof r->message, fmt, ap);
+    va_end(ap);
     return st;
 }
 
@@ -628,7 +634,7 @@ static dct_status create_sim(const dct_model *model, const dct_run_options *opti
 {
     dct_sim *s = calloc(1, sizeof *s);
     if (!s) {
-        return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
+        return fail(r, DCT_ERR_NOMEM, "out of memory");
     }
     s->model = model;
     s->problem = model->problem;
@@ -636,8 +642,9 @@ static dct_status create_sim(const dct_model *model, const dct_run_options *opti
     s->full = options->fidelity == DCT_FIDELITY_FULL;
     layout_state(s);
     if (!state_fits(s)) {
+        int n_state = s->n_state;
         free(s);
-        return fail(r, DCT_ERR_VALUE, "the model has too many states (at most %.0f)%d", (double)DCT_MAX_STATE, 0);
+        return fail(r, DCT_ERR_VALUE, "the model has %d states, at most %d are supported", n_state, DCT_MAX_STATE);
     }
     dct_status st = setup_friction(s, r);
     if (st == DCT_OK) st = setup_controller(s, r);
@@ -663,7 +670,7 @@ static dct_status create_vectors(sim_run *rr)
         free_replay(s);
         free(s);
         rr->s = NULL;
-        return fail(r, DCT_ERR_SOLVER, "SUNContext_Create failed%.0g%d", 0.0, 0);
+        return fail(r, DCT_ERR_SOLVER, "SUNContext_Create failed");
     }
     rr->y = N_VNew_Serial(s->n_state, rr->ctx);
     rr->q = N_VNew_Serial(s->n_quad, rr->ctx);
@@ -673,7 +680,7 @@ static dct_status create_vectors(sim_run *rr)
     }
     if (!rr->y || !rr->q) {
         free_run(rr);
-        return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
+        return fail(r, DCT_ERR_NOMEM, "out of memory");
     }
     rr->yd = N_VGetArrayPointer(rr->y);
     rr->qd = N_VGetArrayPointer(rr->q);
@@ -729,7 +736,7 @@ static dct_status setup_cvode(sim_run *rr)
     }
     if (flag != 0) {
         free_run(rr);
-        return fail(rr->r, DCT_ERR_SOLVER, "CVODE set-up failed at t = %g s (flag %d)", 0.0, flag);
+        return fail(rr->r, DCT_ERR_SOLVER, "CVODE set-up failed (flag %d)", flag);
     }
     CVodeSetErrHandlerFn(cv, cvode_error_handler, s);
     return DCT_OK;
@@ -748,11 +755,17 @@ static dct_status setup_output(sim_run *rr)
     if (options->replay) {
         t_limit = options->replay->time_s[options->replay->sample_count - 1]; // the whole recording
     }
+    double rows = t_limit / rr->dt_out; // the loader bounds it for the problem's own runs
+    if (!(rows <= (double)DCT_PROBLEM_MAX_TRACE_ROWS)) {
+        free_run(rr);
+        return fail(r, DCT_ERR_VALUE, "a run of %.6g s at an output interval of %.6g s would need %.3g trace rows, at most %d",
+                    t_limit, p->solver.output_interval_s, rows, DCT_PROBLEM_MAX_TRACE_ROWS);
+    }
     if (options->record_trace) {
-        r->trace = make_trace(s, (size_t)(t_limit / rr->dt_out) + 64);
+        r->trace = make_trace(s, (size_t)rows + 64);
         if (!r->trace) {
             free_run(rr);
-            return fail(r, DCT_ERR_NOMEM, "out of memory%.0g%d", 0.0, 0);
+            return fail(r, DCT_ERR_NOMEM, "out of memory");
         }
     }
     dct_dyn_energy(s, rr->yd, &r->energy.kinetic_start_j, &r->energy.potential_start_j);
@@ -818,7 +831,7 @@ static dct_status advance(sim_run *rr, double *t_out, double *t_bp, int *flag)
     }
     rr->t = t_ret;
     if (rr->options->wall_time_limit_s > 0.0 && now_s() - rr->wall0 > rr->options->wall_time_limit_s) {
-        return fail(r, DCT_ERR_TIMEOUT, "wall-time limit reached at simulated t = %.6f s%d", rr->t, 0);
+        return fail(r, DCT_ERR_TIMEOUT, "wall-time limit reached at simulated t = %.6f s", rr->t);
     }
     return DCT_OK;
 }
@@ -979,7 +992,7 @@ static dct_status handle_root(sim_run *rr, bool *reinit)
         rr->t_final = t + s->problem->shift->max_shift_time_s;
     }
     if (dct_resolve_modes(s, t, rr->yd, forced) != 0) {
-        return fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s%d", t, 0);
+        return fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s", t);
     }
     if (record_root_mode_changes(rr, before, torque_before)) {
         *reinit = true;
@@ -1039,7 +1052,7 @@ static dct_status handle_breakpoint(sim_run *rr)
         }
     }
     if (dct_resolve_modes(s, t, yd, 0u) != 0) {
-        return fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s%d", t, 0);
+        return fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s", t);
     }
     for (int c = 0; c < model->clutch_count; ++c) {
         if (s->mode[c] != before_bp[c]) {
@@ -1057,7 +1070,7 @@ static dct_status reinit_solver(sim_run *rr)
     CVodeGetQuad(rr->cv, &t_q, rr->q);
     ++rr->r->reinits;
     if (CVodeReInit(rr->cv, rr->t, rr->y) != 0 || CVodeQuadReInit(rr->cv, rr->q) != 0) {
-        return fail(rr->r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s%d", rr->t, 0);
+        return fail(rr->r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s", rr->t);
     }
     root_directions(rr->s, rr->dirs);
     CVodeSetRootDirection(rr->cv, rr->dirs);
@@ -1132,8 +1145,10 @@ static double max_mesh_frequency(const dct_sim *s, const dct_trace *trace)
 }
 
 /// Energy ledger, end slip, solver counters, mesh frequency and the message of a shift
-/// that did not complete; also after a failure, with what was reached.
-static void finish_result(sim_run *rr, dct_status st)
+/// that did not complete; also after a failure, with what was reached. Returns the run's
+/// status: a shift that never started is a failure (there is no shift to measure), one
+/// that started but did not synchronise is a result.
+static dct_status finish_result(sim_run *rr, dct_status st)
 {
     dct_sim *s = rr->s;
     dct_sim_result *r = rr->r;
@@ -1159,14 +1174,20 @@ static void finish_result(sim_run *rr, dct_status st)
     r->rhs_evals = nfe;
     r->jac_evals = nje;
     r->max_mesh_frequency_hz = max_mesh_frequency(s, r->trace);
-    if (st == DCT_OK && s->ctl.active && !r->synchronised) {
+    if (st == DCT_OK && s->ctl.active && isnan(r->t_command_s) && !rr->options->replay) {
+        double v_end = rr->model->vehicle_body >= 0
+                           ? rr->yd[2 * rr->model->vehicle_body + 1] * s->problem->vehicle->wheel_radius_m * 3.6
+                           : NAN;
+        st = fail(r, DCT_ERR_NOT_SYNCED,
+                  "the shift command never came: the vehicle speed was %.4g km/h at the end, t = %.4g s, and never "
+                  "rose through the upshift speed %.4g km/h",
+                  v_end, rr->t, s->ctl.upshift_speed_mps * 3.6);
+    } else if (st == DCT_OK && s->ctl.active && !r->synchronised) {
         snprintf(r->message, sizeof r->message, "the on-coming clutch did not synchronise within %.3g s of the shift command",
                  s->problem->shift->max_shift_time_s);
-        if (isnan(r->t_command_s)) {
-            snprintf(r->message, sizeof r->message, "the shift command never came (vehicle speed stayed below the schedule)");
-        }
     }
     r->status = st;
+    return st;
 }
 
 dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, dct_sim_result *r)
@@ -1187,7 +1208,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
         return st;
     }
     st = integrate(&rr);
-    finish_result(&rr, st);
+    st = finish_result(&rr, st);
     free_run(&rr);
     r->wall_time_s = now_s() - rr.wall0;
     return st;

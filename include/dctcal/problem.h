@@ -257,6 +257,15 @@ typedef struct dct_metrics_def {
     double engagements_per_km;          ///< on-coming engagements per km, for life in engagements
 } dct_metrics_def;
 
+/// Most bodies and most meshes of a problem (the simulator's fixed state arrays).
+#define DCT_PROBLEM_MAX_BODIES 64
+#define DCT_PROBLEM_MAX_MESHES 64
+/// Most clutches of a problem.
+#define DCT_PROBLEM_MAX_CLUTCHES 8
+/// Most rows of a trace: the simulated time over solver.output_interval_s is checked
+/// against it at load (docs/problem-format.md, solver), so a run's memory is bounded.
+#define DCT_PROBLEM_MAX_TRACE_ROWS 1000000
+
 /// Most points of calibration.life_points_km.
 #define DCT_CALIBRATION_MAX_LIFE_POINTS 64
 /// Buffer sizes of calibration.method and calibration.table_prefix, terminating NUL included.
@@ -341,6 +350,7 @@ typedef struct dct_problem {
     dct_calibration_def calibration;  ///< optional section; defaults when absent (calibration.present false)
     /* not from the file: */
     char *source_path;                ///< path the problem was loaded from
+    struct dct_problem_keys *keys;    ///< line and text of every key, for dct_problem_key_message
 } dct_problem;
 
 /// Error report of a failed load: one line naming file, key, line, value and expectation.
@@ -353,6 +363,25 @@ typedef struct dct_problem_error {
 /// says what is wrong ("FILE:LINE: key 'a.b': value 'x': expected ..."), and the
 /// status is DCT_ERR_IO, DCT_ERR_PARSE, DCT_ERR_VALUE or DCT_ERR_REFERENCE.
 dct_status dct_problem_load(const char *path, dct_problem **out, dct_problem_error *err);
+
+/// Writes "FILE:LINE: key 'PATH': value 'V': expected WHAT" into out, for a fault in a
+/// loaded problem that only the model or the simulator can see (e.g. a throttle at which
+/// the car cannot reach the upshift speed). LINE and V come from the file; a key that is
+/// not in the file gets the line of its closest enclosing key and `shown` (may be NULL)
+/// as its value. WHAT is printf-formatted from fmt.
+#if defined(__GNUC__)
+__attribute__((format(printf, 6, 7)))
+#endif
+void dct_problem_key_message(const dct_problem *problem, const char *path, const char *shown, char *out,
+                             size_t out_size, const char *fmt, ...);
+
+/// True when `stage` names a life stage of the friction of every clutch (of some
+/// friction when there is no clutch): the test for a --stage on the command line.
+bool dct_problem_has_stage(const dct_problem *problem, const char *stage);
+
+/// The vehicle speed of the upshift, km/h: shift.schedule_speed_kmh interpolated at
+/// shift.throttle (clamped to the schedule's ends). NAN without a shift.
+double dct_problem_upshift_speed_kmh(const dct_problem *problem);
 
 /// Frees a problem from dct_problem_load. Accepts NULL.
 void dct_problem_free(dct_problem *problem);

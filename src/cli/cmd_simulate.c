@@ -66,6 +66,63 @@ static dct_status write_events(const dct_model *m, const dct_sim_result *r, cons
     return dct_atomic_commit(&f);
 }
 
+/// "early, metaphase, final": the stages of the first clutch's friction, for messages.
+static void stage_names(const dct_problem *p, char *out, size_t size)
+{
+    out[0] = '\0';
+    int f = p->clutch_count > 0 ? dct_problem_friction_index(p, p->clutches[0].friction) : 0;
+    if (f < 0 || p->friction_count == 0) {
+        snprintf(out, size, "(none)");
+        return;
+    }
+    for (unsigned s = 0, used = 0; s < p->frictions[f].stage_count && used < size; ++s) {
+        int n = snprintf(out + used, size - used, "%s%s", s > 0 ? ", " : "", p->frictions[f].stages[s].name);
+        used += n > 0 ? (unsigned)n : 0;
+    }
+}
+
+/// What the command line names must exist in the problem, so that it fails here (exit 2)
+/// and a run that fails on a value later is the problem file's fault (exit 3).
+static bool options_fit_problem(const char *path, const dct_problem *p, const dct_run_options *opt)
+{
+    if (opt->stage && !dct_problem_has_stage(p, opt->stage)) {
+        char names[512];
+        stage_names(p, names, sizeof names);
+        fprintf(stderr, "dctcal simulate: --stage '%s': no such life stage in %s: expected one of %s\n", opt->stage, path,
+                names);
+        return false;
+    }
+    if (!p->shift) {
+        return true;
+    }
+    const dct_control_range *rise = &p->shift->rise_rate_bar_per_s, *peak = &p->shift->max_pressure_bar;
+    if (!isnan(opt->rise_rate_bar_per_s) && !(opt->rise_rate_bar_per_s >= rise->min && opt->rise_rate_bar_per_s <= rise->max)) {
+        fprintf(stderr, "dctcal simulate: --rise-rate: rise rate %g bar/s is outside the problem's range [%g, %g] "
+                        "(shift.rise_rate_bar_per_s)\n",
+                opt->rise_rate_bar_per_s, rise->min, rise->max);
+        return false;
+    }
+    if (!isnan(opt->max_pressure_bar) && !(opt->max_pressure_bar >= peak->min && opt->max_pressure_bar <= peak->max)) {
+        fprintf(stderr, "dctcal simulate: --max-pressure: max pressure %g bar is outside the problem's range [%g, %g] "
+                        "(shift.max_pressure_bar)\n",
+                opt->max_pressure_bar, peak->min, peak->max);
+        return false;
+    }
+    return true;
+}
+
+/// A failed run: its message (which names the file already when the file is at fault)
+/// and the exit code: 3 when a value of the problem file made it fail, else 1.
+static int report_run_failure(const char *path, const dct_sim_result *r, dct_status st)
+{
+    const char *msg = r ? r->message : "out of memory";
+    bool names_file = strncmp(msg, path, strlen(path)) == 0;
+    fprintf(stderr, "dctcal simulate: %s%s%s (%s)\n", names_file ? "" : path, names_file ? "" : ": ", msg,
+            dct_status_name(st));
+    bool file_at_fault = st == DCT_ERR_VALUE || st == DCT_ERR_REFERENCE || st == DCT_ERR_PARSE;
+    return file_at_fault ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+}
+
 int cmd_simulate(int argc, char **argv)
 {
     cli_args a;
@@ -90,7 +147,8 @@ int cmd_simulate(int argc, char **argv)
         return rc;
     }
     dct_run_options opt;
-    if (!cli_run_options(&a, problem, &opt) || !cli_effects(&a, &opt.effects, NULL)) {
+    if (!cli_run_options(&a, problem, &opt) || !cli_effects(&a, &opt.effects, NULL) ||
+        !options_fit_problem(a.positional[0], problem, &opt)) {
         dct_model_destroy(model);
         dct_problem_free(problem);
         return DCT_EXIT_USAGE;
@@ -102,20 +160,25 @@ int cmd_simulate(int argc, char **argv)
     bool quiet = cli_flag(&a, "quiet");
     dct_sim_result *r = dct_sim_result_create();
     dct_status st = r ? dct_sim_run(model, &opt, r) : DCT_ERR_NOMEM;
+    // A shift that started always has metrics (a non-synchronised one says so in them).
+    dct_metrics met;
+    bool have_metrics = st == DCT_OK && problem->shift && dct_metrics_compute(model, r, &met) == DCT_OK;
+    if (st == DCT_OK && problem->shift && !have_metrics) {
+        snprintf(r->message, sizeof r->message, "the metrics of the shift could not be computed");
+        st = DCT_ERR_SOLVER;
+    }
     if (st != DCT_OK) {
-        fprintf(stderr, "dctcal simulate: %s: %s (%s)\n", a.positional[0], r ? r->message : "out of memory",
-                dct_status_name(st));
+        rc = report_run_failure(a.positional[0], r, st);
         dct_sim_result_destroy(r);
         dct_model_destroy(model);
         dct_problem_free(problem);
-        return st == DCT_ERR_VALUE || st == DCT_ERR_REFERENCE ? DCT_EXIT_USAGE : DCT_EXIT_FAILURE;
+        return rc;
     }
     rc = DCT_EXIT_OK;
     char path[4096], csv[4096], err[512];
     const char *fid = opt.fidelity == DCT_FIDELITY_FULL ? "full" : "fast";
-    const char *stage = opt.stage ? opt.stage : (isnan(opt.life_km) ? problem->frictions[0].stages[0].name : "life");
-    dct_metrics met;
-    bool have_metrics = model->on_coming_clutch >= 0 && dct_metrics_compute(model, r, &met) == DCT_OK;
+    const char *first_stage = problem->friction_count > 0 ? problem->frictions[0].stages[0].name : "none";
+    const char *stage = opt.stage ? opt.stage : (isnan(opt.life_km) ? first_stage : "life");
     if (dct_mkdirs(out) != DCT_OK) {
         fprintf(stderr, "dctcal simulate: cannot create output folder '%s'\n", out);
         rc = DCT_EXIT_FAILURE;
@@ -157,6 +220,9 @@ int cmd_simulate(int argc, char **argv)
     if (rc == DCT_EXIT_OK && !quiet) {
         printf("%s: %s fidelity, %ld steps, %ld RHS evaluations, %ld clutch events, %.3f s wall\n", problem->name, fid,
                r->steps, r->rhs_evals, r->root_events, r->wall_time_s);
+        if (!problem->shift) {
+            printf("no shift section: trace and events only, no metrics.json\n");
+        }
         if (have_metrics) {
             printf("shift time %.4f s, hub speed std %.2f rpm, stick-slip %u (raw %u), friction loss %.1f J, end slip %.2f rpm\n",
                    met.shift_time_s, met.hub_speed_std_rpm, met.stick_slip_count, met.raw_lock_to_slip,
