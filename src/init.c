@@ -37,17 +37,6 @@ static int initial_modes(dct_sim *s, double *y)
     return dct_resolve_modes(s, 0.0, y, 0u);
 }
 
-static double road_torque(const dct_problem *p, double w)
-{
-    const dct_vehicle_def *v = p->vehicle;
-    double speed = w * v->wheel_radius_m;
-    double normal = v->mass_kg * v->gravity_m_s2;
-    double f = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed / 0.05) +
-               0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed * fabs(speed) +
-               normal * sin(v->road_grade_rad);
-    return f * v->wheel_radius_m;
-}
-
 static int find_root(int *parent, int i)
 {
     while (parent[i] != i) {
@@ -230,47 +219,6 @@ static void init_effect_states(dct_sim *s, double *y)
     }
 }
 
-/// Torques at the wheels of the driveline moving rigidly in the old gear at vehicle speed v.
-typedef struct wheel_torques {
-    double drive_nm; ///< engine map torque at the shift throttle, through the old gear
-    double road_nm;  ///< road load (rolling, air, grade)
-    double grade_nm; ///< the grade's part of the road load
-} wheel_torques;
-
-static wheel_torques torques_at(const dct_sim *s, const double *ratio, double v_mps)
-{
-    const dct_problem *p = s->problem;
-    const dct_model *m = s->model;
-    double w_w = v_mps / p->vehicle->wheel_radius_m;
-    double w_e = w_w * ratio[m->engine_body];
-    wheel_torques t;
-    t.drive_nm = dct_engine_map_torque(p->engine, s->ctl.throttle, w_e * 30.0 / DCT_PI) * ratio[m->engine_body];
-    t.road_nm = road_torque(p, w_w);
-    t.grade_nm = p->vehicle->mass_kg * p->vehicle->gravity_m_s2 * sin(p->vehicle->road_grade_rad) *
-                 p->vehicle->wheel_radius_m;
-    return t;
-}
-
-/// The shift command fires when the vehicle speed rises through the upshift speed, so the
-/// car must still accelerate there. A fault of the file: the message names the key, in the
-/// loader's form (the grade when it alone outweighs the drive, else the throttle).
-static dct_status check_reaches_upshift(const dct_sim *s, const double *ratio, char *msg, size_t msg_size)
-{
-    double v_up = s->ctl.upshift_speed_mps;
-    wheel_torques t = torques_at(s, ratio, v_up);
-    if (t.drive_nm > t.road_nm) {
-        return DCT_OK;
-    }
-    bool grade = t.grade_nm > 0.0 && t.grade_nm >= t.drive_nm;
-    dct_problem_key_message(s->problem, grade ? "vehicle.road_grade_rad" : "shift.throttle", NULL, msg, msg_size,
-                            "%s: at the upshift speed %.4g km/h the engine drives the wheels with %.4g N m at "
-                            "throttle %.4g but the road load is %.4g N m (%.4g N m of it the grade), so the vehicle "
-                            "never reaches the upshift and the shift command never comes",
-                            grade ? "a grade the vehicle can climb" : "a throttle that accelerates the vehicle",
-                            v_up * 3.6, t.drive_nm, s->ctl.throttle, t.road_nm, t.grade_nm);
-    return DCT_ERR_VALUE;
-}
-
 dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
 {
     const dct_model *m = s->model;
@@ -303,12 +251,6 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
             j_eff += m->bodies[i].inertia_kgm2 * ratio[i] * ratio[i];
         }
     }
-    if (!s->opt.replay) {
-        dct_status st = check_reaches_upshift(s, ratio, msg, msg_size);
-        if (st != DCT_OK) {
-            return st;
-        }
-    }
     double v0;
     if (s->opt.replay && s->opt.replay->initial_vehicle_speed_kmh > 0.0) {
         v0 = s->opt.replay->initial_vehicle_speed_kmh / 3.6; // the recorded start
@@ -320,7 +262,7 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
             double w_w = v0 / r_w;
             double w_e = w_w * ratio[m->engine_body];
             double t_e = dct_engine_map_torque(p->engine, s->ctl.throttle, w_e * 30.0 / DCT_PI);
-            double alpha = (t_e * ratio[m->engine_body] - road_torque(p, w_w)) / j_eff;
+            double alpha = (t_e * ratio[m->engine_body] - dct_model_road_torque(p, w_w)) / j_eff;
             v0 = s->ctl.upshift_speed_mps - alpha * r_w * p->shift->settle_time_s;
         }
     }

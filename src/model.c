@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "dctcal/signal.h"
 #include "model_impl.h"
 
 static void copy_name(char *dst, const char *src)
@@ -105,6 +106,43 @@ static void compile_clutch(const dct_problem *p, const dct_clutch_def *d, dct_mo
     }
 }
 
+double dct_model_road_torque(const dct_problem *p, double w_radps)
+{
+    const dct_vehicle_def *v = p->vehicle;
+    double speed = w_radps * v->wheel_radius_m;
+    double normal = v->mass_kg * v->gravity_m_s2;
+    double f = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed / 0.05) +
+               0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed * fabs(speed) +
+               normal * sin(v->road_grade_rad);
+    return f * v->wheel_radius_m;
+}
+
+/// The shift command fires when the vehicle speed rises through the upshift speed, so in
+/// the old gear at the shift throttle the engine must out-pull the road load there. A fault
+/// of the file, named in the loader's form: the grade when it alone outweighs the drive,
+/// else the throttle.
+static bool reaches_upshift(const dct_model *m, char *err, size_t err_size)
+{
+    const dct_problem *p = m->problem;
+    double v_up = dct_problem_upshift_speed_kmh(p) / 3.6;
+    double w_wheel = v_up / p->vehicle->wheel_radius_m, w_engine = w_wheel * m->old_gear_ratio;
+    double drive = dct_engine_map_torque(p->engine, p->shift->throttle, w_engine * 30.0 / DCT_PI) * m->old_gear_ratio;
+    double road = dct_model_road_torque(p, w_wheel);
+    if (drive > road) {
+        return true;
+    }
+    const dct_vehicle_def *v = p->vehicle;
+    double grade = v->mass_kg * v->gravity_m_s2 * sin(v->road_grade_rad) * v->wheel_radius_m;
+    bool blame_grade = grade > 0.0 && grade >= drive;
+    dct_problem_key_message(p, blame_grade ? "vehicle.road_grade_rad" : "shift.throttle", NULL, err, err_size,
+                            "%s: at the upshift speed %.4g km/h the engine drives the wheels with %.4g N m at "
+                            "throttle %.4g but the road load is %.4g N m (%.4g N m of it the grade), so the vehicle "
+                            "never reaches the upshift and the shift command never comes",
+                            blame_grade ? "a grade the vehicle can climb" : "a throttle that accelerates the vehicle",
+                            v_up * 3.6, drive, p->shift->throttle, road, grade);
+    return false;
+}
+
 dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
 {
     char dummy[8];
@@ -190,6 +228,10 @@ dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
                                     "a clutch that, locked, connects engine body '%s' to vehicle body '%s' "
                                     "(check shafts and meshes)",
                                     m->bodies[m->engine_body].name, m->bodies[m->vehicle_body].name);
+            dct_model_destroy(m);
+            return NULL;
+        }
+        if (!reaches_upshift(m, err, err_size)) {
             dct_model_destroy(m);
             return NULL;
         }

@@ -17,4 +17,7 @@
 /// `locked_mask` are locked and all elastic elements rigid; NAN where unreachable.
 void dct_model_kinematic_ratios(const dct_model *m, unsigned locked_mask, int reference, double *ratio);
 
+/// Road load of eq. (38) at wheel speed w (rad/s), as a torque on the wheel body (N m).
+double dct_model_road_torque(const dct_problem *p, double w_radps);
+
 #endif

@@ -2266,6 +2266,15 @@ static dct_status v_initial(vctx *v, const dct_problem *p)
     }
     TRY(v_nonneg(v, "vehicle_speed_kmh", p->initial.vehicle_speed_kmh));
     TRY(v_within(v, "vehicle_speed_kmh", p->initial.vehicle_speed_kmh, 0.0, MAX_VEHICLE_SPEED_KMH, PLAUSIBLE));
+    if (p->initial.mode == DCT_INITIAL_FROM_SCHEDULE && p->initial.vehicle_speed_kmh == 0.0 &&
+        p->shift->settle_time_s == 0.0) {
+        // The derived start is the upshift speed itself, and the command fires only when
+        // the speed rises through it.
+        v_base(v, "shift");
+        return v_fail(v, DCT_ERR_VALUE, "settle_time_s", "0 (default)",
+                      "> 0 with initial.mode from_schedule (the run would start at the upshift speed, "
+                      "and the shift command fires only when the speed rises through it)");
+    }
     if (p->initial.mode == DCT_INITIAL_FROM_SCHEDULE && p->initial.vehicle_speed_kmh > 0.0) {
         // The shift command fires when the speed rises through the upshift speed.
         double upshift = dct_problem_upshift_speed_kmh(p);

@@ -109,7 +109,8 @@ int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
     char msg[512];
     *model = dct_model_create(*problem, msg, sizeof msg);
     if (!*model) {
-        fprintf(stderr, "dctcal: %s: %s\n", path, msg);
+        bool names_file = strncmp(msg, path, strlen(path)) == 0; // a key message names it already
+        fprintf(stderr, "dctcal: %s%s%s\n", names_file ? "" : path, names_file ? "" : ": ", msg);
         dct_problem_free(*problem);
         *problem = NULL;
         return DCT_EXIT_INPUT;

@@ -51,6 +51,13 @@ int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
 /// --max-pressure --fidelity --friction). Returns false (message printed) on bad values.
 bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_options *opt);
 
+/// What a command line names must exist in the problem: the --stage (may be NULL) and a
+/// --rise-rate / --max-pressure (NAN when absent) within the shift's ranges. Prints the
+/// fault and returns false (exit 2) before anything runs, so that a run failing later on
+/// a value is the problem file's fault (exit 3).
+bool cli_options_fit_problem(const char *command, const char *path, const dct_problem *p, const char *stage,
+                             double rise_rate_bar_per_s, double max_pressure_bar);
+
 int cmd_simulate(int argc, char **argv);
 int cmd_calibrate(int argc, char **argv);
 int cmd_optimize(int argc, char **argv);

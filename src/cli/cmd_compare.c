@@ -92,6 +92,46 @@ static dct_status write_surface(const char *out, const char *stage, const dct_ca
     return dct_plot_run_script(script, dct_path_join(png, sizeof png, out, name), err, err_size);
 }
 
+/// The first name of the comma-separated list that is no life stage of pts, or NULL.
+static const char *first_unknown_stage(const char *list, const dct_calib_point *pts, size_t n)
+{
+    for (const char *name = list;; ++name) {
+        size_t len = strcspn(name, ",");
+        bool known = false;
+        for (size_t k = 0; k < n && !known; ++k) {
+            known = pts[k].stage[0] && strlen(pts[k].stage) == len && strncmp(pts[k].stage, name, len) == 0;
+        }
+        if (!known) return name;
+        name += len;
+        if (*name == '\0') return NULL;
+    }
+}
+
+/// Every name of --stages must be a life stage of the problem (exit 2), checked before the
+/// output folder and the store are made.
+static int check_stages_option(const cli_args *a)
+{
+    const char *only = cli_get(a, "stages");
+    if (!only) return DCT_EXIT_OK;
+    dct_problem *problem = NULL;
+    dct_model *model = NULL;
+    int rc = cli_load_problem(a->positional[0], &problem, &model);
+    if (rc != DCT_EXIT_OK) return rc;
+    const char *unknown = NULL;
+    if (problem->shift) {
+        dct_calib_point pts[96];
+        unknown = first_unknown_stage(only, pts, dct_calib_points(problem, pts, 96));
+    }
+    if (unknown) {
+        fprintf(stderr, "dctcal compare: --stages '%s': no such life stage '%.*s' in %s\n", only,
+                (int)strcspn(unknown, ","), unknown, a->positional[0]);
+        rc = DCT_EXIT_USAGE;
+    }
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    return rc;
+}
+
 int cmd_compare(int argc, char **argv)
 {
     cli_args a;
@@ -106,8 +146,10 @@ int cmd_compare(int argc, char **argv)
         return DCT_EXIT_USAGE;
     }
     const char *out = cli_get(&a, "out") ? cli_get(&a, "out") : "results/compare";
+    int rc = check_stages_option(&a);
+    if (rc != DCT_EXIT_OK) return rc;
     search_setup s;
-    int rc = search_setup_open(&a, out, &s);
+    rc = search_setup_open(&a, out, &s);
     if (rc != DCT_EXIT_OK) {
         search_setup_free(&s);
         return rc;
@@ -126,8 +168,11 @@ int cmd_compare(int argc, char **argv)
         }
         stages[ns++] = pts[k];
     }
-    if (ns == 0) {
-        fprintf(stderr, "dctcal compare: --stages '%s': no such life stage\n", only ? only : "");
+    const char *unknown = only ? first_unknown_stage(only, pts, np) : NULL;
+    if (ns == 0 || unknown) {
+        fprintf(stderr, "dctcal compare: --stages '%s': no such life stage%s%.*s%s\n", only ? only : "",
+                unknown ? " '" : "", unknown ? (int)strcspn(unknown, ",") : 0, unknown ? unknown : "",
+                unknown ? "'" : "");
         search_setup_free(&s);
         return DCT_EXIT_USAGE;
     }

@@ -81,14 +81,13 @@ static void stage_names(const dct_problem *p, char *out, size_t size)
     }
 }
 
-/// What the command line names must exist in the problem, so that it fails here (exit 2)
-/// and a run that fails on a value later is the problem file's fault (exit 3).
-static bool options_fit_problem(const char *path, const dct_problem *p, const dct_run_options *opt)
+bool cli_options_fit_problem(const char *command, const char *path, const dct_problem *p, const char *stage,
+                             double rise_rate_bar_per_s, double max_pressure_bar)
 {
-    if (opt->stage && !dct_problem_has_stage(p, opt->stage)) {
+    if (stage && !dct_problem_has_stage(p, stage)) {
         char names[512];
         stage_names(p, names, sizeof names);
-        fprintf(stderr, "dctcal simulate: --stage '%s': no such life stage in %s: expected one of %s\n", opt->stage, path,
+        fprintf(stderr, "dctcal %s: --stage '%s': no such life stage in %s: expected one of %s\n", command, stage, path,
                 names);
         return false;
     }
@@ -96,16 +95,16 @@ static bool options_fit_problem(const char *path, const dct_problem *p, const dc
         return true;
     }
     const dct_control_range *rise = &p->shift->rise_rate_bar_per_s, *peak = &p->shift->max_pressure_bar;
-    if (!isnan(opt->rise_rate_bar_per_s) && !(opt->rise_rate_bar_per_s >= rise->min && opt->rise_rate_bar_per_s <= rise->max)) {
-        fprintf(stderr, "dctcal simulate: --rise-rate: rise rate %g bar/s is outside the problem's range [%g, %g] "
+    if (!isnan(rise_rate_bar_per_s) && !(rise_rate_bar_per_s >= rise->min && rise_rate_bar_per_s <= rise->max)) {
+        fprintf(stderr, "dctcal %s: --rise-rate: rise rate %g bar/s is outside the problem's range [%g, %g] "
                         "(shift.rise_rate_bar_per_s)\n",
-                opt->rise_rate_bar_per_s, rise->min, rise->max);
+                command, rise_rate_bar_per_s, rise->min, rise->max);
         return false;
     }
-    if (!isnan(opt->max_pressure_bar) && !(opt->max_pressure_bar >= peak->min && opt->max_pressure_bar <= peak->max)) {
-        fprintf(stderr, "dctcal simulate: --max-pressure: max pressure %g bar is outside the problem's range [%g, %g] "
+    if (!isnan(max_pressure_bar) && !(max_pressure_bar >= peak->min && max_pressure_bar <= peak->max)) {
+        fprintf(stderr, "dctcal %s: --max-pressure: max pressure %g bar is outside the problem's range [%g, %g] "
                         "(shift.max_pressure_bar)\n",
-                opt->max_pressure_bar, peak->min, peak->max);
+                command, max_pressure_bar, peak->min, peak->max);
         return false;
     }
     return true;
@@ -148,7 +147,8 @@ int cmd_simulate(int argc, char **argv)
     }
     dct_run_options opt;
     if (!cli_run_options(&a, problem, &opt) || !cli_effects(&a, &opt.effects, NULL) ||
-        !options_fit_problem(a.positional[0], problem, &opt)) {
+        !cli_options_fit_problem("simulate", a.positional[0], problem, opt.stage, opt.rise_rate_bar_per_s,
+                                 opt.max_pressure_bar)) {
         dct_model_destroy(model);
         dct_problem_free(problem);
         return DCT_EXIT_USAGE;

@@ -75,11 +75,23 @@ int cmd_synth(int argc, char **argv)
         snprintf(names + used, sizeof names - used, "%s%s", i ? " + " : "", specs[i]);
     }
     def.effect_names = n ? names : "none";
-    char err[512];
+    // The problem is read here first so that its faults (exit 3) and names the command line
+    // gives that it lacks (exit 2) are told apart before the run.
+    dct_problem *problem = NULL;
+    dct_model *model = NULL;
+    int rc = cli_load_problem(a.positional[0], &problem, &model);
+    if (rc != DCT_EXIT_OK) return rc;
+    bool fits = cli_options_fit_problem("synth", a.positional[0], problem, def.stage, def.rise_rate_bar_per_s,
+                                        def.max_pressure_bar);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    if (!fits) return DCT_EXIT_USAGE;
+    char err[1024];
     dct_status st = dct_synth_write(a.positional[0], &def, prefix, err, sizeof err);
     if (st != DCT_OK) {
         fprintf(stderr, "dctcal synth: %s\n", err);
-        return st == DCT_ERR_PARSE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+        bool file_at_fault = st == DCT_ERR_PARSE || st == DCT_ERR_VALUE || st == DCT_ERR_REFERENCE;
+        return file_at_fault ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
     }
     if (!cli_flag(&a, "quiet")) {
         printf("wrote %s.csv, %s.json and %s.truth.json (effects: %s)\n", prefix, prefix, prefix, def.effect_names);
