@@ -170,6 +170,13 @@ int cmd_blindtest(int argc, char **argv)
     bool quiet = cli_flag(&a, "quiet");
     def.progress = blind_progress;
     def.progress_user = &quiet;
+    // The problem's faults (exit 3) are found before the output folder is made.
+    dct_problem *problem = NULL;
+    dct_model *model = NULL;
+    int load_rc = cli_load_problem(a.positional[0], &problem, &model);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    if (load_rc != DCT_EXIT_OK) return load_rc;
     dct_blind_summary *sum = calloc(1, sizeof *sum);
     if (!sum || dct_mkdirs(out) != DCT_OK) {
         fprintf(stderr, "dctcal blindtest: cannot create %s\n", out);
@@ -181,7 +188,7 @@ int cmd_blindtest(int argc, char **argv)
     if (st != DCT_OK) {
         fprintf(stderr, "dctcal blindtest: %s\n", err);
         free(sum);
-        return st == DCT_ERR_PARSE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+        return st == DCT_ERR_PARSE || st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
     }
     dct_blind_scores sc;
     dct_blind_score(sum, &sc);
