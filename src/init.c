@@ -37,17 +37,6 @@ static int initial_modes(dct_sim *s, double *y)
     return dct_resolve_modes(s, 0.0, y, 0u);
 }
 
-static double road_torque(const dct_problem *p, double w)
-{
-    const dct_vehicle_def *v = p->vehicle;
-    double speed = w * v->wheel_radius_m;
-    double normal = v->mass_kg * v->gravity_m_s2;
-    double f = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed / 0.05) +
-               0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed * fabs(speed) +
-               normal * sin(v->road_grade_rad);
-    return f * v->wheel_radius_m;
-}
-
 static int find_root(int *parent, int i)
 {
     while (parent[i] != i) {
@@ -103,12 +92,12 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
     int alpha_unknown = n++;
     if (n != n_groups + n_bearing) {
         snprintf(msg, msg_size, "initial state: %d unknowns for %d equations", n, n_groups + n_bearing);
-        return DCT_ERR_VALUE;
+        return DCT_ERR_SOLVER;
     }
     enum { NMAX = DCT_MAX_BODIES * 3 };
     if (n > NMAX) {
         snprintf(msg, msg_size, "initial state: too many unknowns (%d)", n);
-        return DCT_ERR_VALUE;
+        return DCT_ERR_SOLVER;
     }
     static _Thread_local double jac[NMAX * NMAX];
     double z[NMAX], res0[NMAX], res1[NMAX];
@@ -273,15 +262,19 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
             double w_w = v0 / r_w;
             double w_e = w_w * ratio[m->engine_body];
             double t_e = dct_engine_map_torque(p->engine, s->ctl.throttle, w_e * 30.0 / DCT_PI);
-            double alpha = (t_e * ratio[m->engine_body] - road_torque(p, w_w)) / j_eff;
+            double alpha = (t_e * ratio[m->engine_body] - dct_model_road_torque(p, w_w)) / j_eff;
             v0 = s->ctl.upshift_speed_mps - alpha * r_w * p->shift->settle_time_s;
         }
     }
     if (!(v0 > 0.0)) {
-        snprintf(msg, msg_size,
-                 "initial state: the vehicle cannot accelerate to the upshift speed %.2f km/h "
-                 "(the engine torque at throttle %.2f does not overcome the road load)",
-                 s->ctl.upshift_speed_mps * 3.6, s->ctl.throttle);
+        // The car accelerates so hard that it would pass the upshift speed within the
+        // settle time from standstill.
+        char shown[48];
+        snprintf(shown, sizeof shown, "%g (default)", p->shift->settle_time_s);
+        dct_problem_key_message(p, "shift.settle_time_s", shown, msg, msg_size,
+                                "a settle time the vehicle needs to reach the upshift speed %.4g km/h from rest at "
+                                "throttle %.4g or less (it would start at %.4g km/h)",
+                                s->ctl.upshift_speed_mps * 3.6, s->ctl.throttle, v0 * 3.6);
         return DCT_ERR_VALUE;
     }
     double w_w = v0 / r_w;
@@ -326,9 +319,10 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
     }
     // Checked with the springs preloaded: only now does the clutch carry the engine torque.
     if (s->mode[m->off_going_clutch] != DCT_CLUTCH_LOCKED) {
-        snprintf(msg, msg_size, "initial state: the off-going clutch '%s' cannot hold the driveline torque "
-                                "at its holding pressure %.2f bar",
-                 m->clutches[m->off_going_clutch].name, s->ctl.holding_pressure_bar);
+        dct_problem_key_message(p, "shift.holding_pressure_bar", NULL, msg, msg_size,
+                                "a pressure at which the off-going clutch '%s' holds the driveline torque before the "
+                                "shift",
+                                m->clutches[m->off_going_clutch].name);
         return DCT_ERR_VALUE;
     }
     return DCT_OK;

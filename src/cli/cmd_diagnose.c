@@ -261,6 +261,13 @@ int cmd_blindtest(int argc, char **argv)
     bool quiet = cli_flag(&a, "quiet");
     def.progress = blind_progress;
     def.progress_user = &quiet;
+    // The problem's faults (exit 3) are found before the output folder is made.
+    dct_problem *problem = NULL;
+    dct_model *model = NULL;
+    int load_rc = cli_load_problem(a.positional[0], &problem, &model);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    if (load_rc != DCT_EXIT_OK) return load_rc;
     char err[512];
     dct_outputs outs;
     dct_blind_summary *sum = calloc(1, sizeof *sum);
@@ -274,7 +281,7 @@ int cmd_blindtest(int argc, char **argv)
         fprintf(stderr, "dctcal blindtest: %s\n", err);
         dct_outputs_abort(&outs);
         free(sum);
-        return st == DCT_ERR_PARSE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+        return st == DCT_ERR_PARSE || st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
     }
     dct_blind_scores sc;
     dct_blind_score(sum, &sc);

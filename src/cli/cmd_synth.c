@@ -95,6 +95,23 @@ int cmd_synth(int argc, char **argv)
     }
     free(specs);
     def.effect_names = n ? names : "none";
+    // The problem is read here first so that its faults (exit 3) and names the command line
+    // gives that it lacks (exit 2) are told apart before the run.
+    dct_problem *problem = NULL;
+    dct_model *model = NULL;
+    int rc = cli_load_problem(a.positional[0], &problem, &model);
+    if (rc != DCT_EXIT_OK) {
+        free(names);
+        return rc;
+    }
+    bool fits = cli_options_fit_problem("synth", a.positional[0], problem, def.stage, def.rise_rate_bar_per_s,
+                                        def.max_pressure_bar);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    if (!fits) {
+        free(names);
+        return DCT_EXIT_USAGE;
+    }
     // PREFIX = DIR/NAME: the files are staged and committed into DIR together.
     const char *slash = strrchr(prefix, '/');
     const char *base = slash ? slash + 1 : prefix;
@@ -103,7 +120,7 @@ int cmd_synth(int argc, char **argv)
         free(names);
         return DCT_EXIT_USAGE;
     }
-    char dir[4096], err[512], staged[8192];
+    char dir[4096], err[1024], staged[8192];
     snprintf(dir, sizeof dir, "%.*s", slash ? (int)(slash - prefix) : 1, slash ? (slash == prefix ? "/" : prefix) : ".");
     dct_outputs outs;
     if (dct_outputs_begin(&outs, dir, err, sizeof err) != DCT_OK) {
@@ -118,7 +135,8 @@ int cmd_synth(int argc, char **argv)
     if (st != DCT_OK) {
         fprintf(stderr, "dctcal synth: %s\n", err);
         free(names);
-        return st == DCT_ERR_PARSE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+        bool file_at_fault = st == DCT_ERR_PARSE || st == DCT_ERR_VALUE || st == DCT_ERR_REFERENCE;
+        return file_at_fault ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
     }
     if (!cli_flag(&a, "quiet")) {
         printf("wrote %s.csv, %s.json and %s.truth.json (effects: %s)\n", prefix, prefix, prefix, def.effect_names);
