@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "dctcal/plot.h"
 
 static char root[256];    ///< every run works in here (its current folder)
 static char logpath[300]; ///< stdout + stderr of the last run, outside root
@@ -333,92 +334,114 @@ static bool has_store(pid_t pid, const void *arg)
 #define NAME_PAYLOAD_NO_PIPE "x'; system('touch PWN3'); print '\\\" \\\\ ;$`touch PWN4`@x"
 #define OUT_PAYLOAD "o'; system('touch PWN5'); print '\" \\ ;$|`touch PWN6`@x\nz"
 
-static void problem_name_should_never_run_as_gnuplot_code(void)
+/// A problem name that holds gnuplot's special characters is refused at load (exit 3, key
+/// 'name' named) by every command that plots, before any folder is made; nothing runs.
+static void hostile_problem_names_should_be_refused_by_every_plotting_command(void)
 {
     const char *pairs[] = {"name: sedan_dct6", "name: \"" NAME_PAYLOAD "\""};
     write_variant("name.yaml", pairs, 1);
-    char dir[4096];
-    path_in(dir, sizeof dir, "sim/" OUT_PAYLOAD);
-    const char *args[] = {"simulate", "name.yaml", "--fidelity", "fast", "--quiet", "--out", "sim/" OUT_PAYLOAD, NULL};
-    CHECK(run(args) == 0);
+    const char *commands[][12] = {
+        {"simulate", "name.yaml", "--fidelity", "fast", "--quiet", "--out", "ref_sim", NULL},
+        {"sweep", "name.yaml", "--fidelity", "fast", "--grid", "3x3", "--quiet", "--out", "ref_sweep", NULL},
+        {"compare", "name.yaml", "--fidelity", "fast", "--stages", "final", "--quiet", "--out", "ref_cmp", NULL},
+        {"synth", "name.yaml", "--fidelity", "fast", "--quiet", "--out", "ref_meas/m", NULL},
+    };
+    const char *dirs[] = {"ref_sim", "ref_sweep", "ref_cmp", "ref_meas"};
+    for (int i = 0; i < 4; ++i) {
+        CHECK(run(commands[i]) == 3);
+        char *log = read_text(logpath);
+        CHECK_STR_CONTAINS(log ? log : "", "key 'name'");
+        free(log);
+        char dir[512];
+        path_in(dir, sizeof dir, dirs[i]);
+        CHECK(!present(dir, "."));
+    }
     CHECK(injected_nothing());
-    CHECK(is_png_0644(dir, "shift.png"));
-    CHECK(all_0644(dir));
     CHECK(no_leftovers());
 }
 
 static void body_clutch_and_stage_names_should_never_run_as_gnuplot_code(void)
 {
     // Every use of the names: the bodies, the shafts and clutch ends that name them, the
-    // on-coming clutch and the first stage. The loader may refuse such names (exit 3).
+    // on-coming clutch and the first stage. The loader refuses them (exit 3, names are
+    // [A-Za-z0-9_]) before any folder is made.
     const char *pairs[] = {"even_hub", "e'v\"h\\;$|`touch PWN7`@x",
                            "{name: early,", "{name: \"ea'r\\\"l\\\\;$|`touch PWN8`@x\",",
                            "  - name: even ", "  - name: \"k'2\\\"\\\\;$|`touch PWN9`@x\" ",
                            "on_coming_clutch: even", "on_coming_clutch: \"k'2\\\"\\\\;$|`touch PWN9`@x\""};
     write_variant("names.yaml", pairs, 4);
     const char *args[] = {"simulate", "names.yaml", "--fidelity", "fast", "--quiet", "--out", "names", NULL};
-    int rc = run(args);
-    CHECK(rc == 0 || rc == 3);
+    CHECK(run(args) == 3);
     CHECK(injected_nothing());
     char dir[512];
     path_in(dir, sizeof dir, "names");
-    if (rc == 0) {
-        CHECK(is_png_0644(dir, "shift.png"));
-    } else {
-        CHECK(!present(dir, "."));
-    }
+    CHECK(!present(dir, "."));
     CHECK(no_leftovers());
 }
 
-static void sweep_should_plot_hostile_names_as_text(void)
+/// The labels of a picture reach gnuplot as text whatever they hold: the one label
+/// function (dct_plot_label) is driven directly with every payload, as a title, an axis
+/// label and a key entry, so a later writer that passes free text is covered too.
+static void plot_labels_should_reach_gnuplot_as_text(void)
 {
-    // The store of the search commands refuses '|' in a problem name (its own check).
-    const char *pairs[] = {"name: sedan_dct6", "name: \"" NAME_PAYLOAD_NO_PIPE "\""};
-    write_variant("name_search.yaml", pairs, 1);
-    const char *args[] = {"sweep", "name_search.yaml", "--fidelity", "fast", "--grid", "3x3", "--quiet", "--out",
-                          "sweep/" OUT_PAYLOAD, NULL};
-    CHECK(run(args) == 0);
-    CHECK(injected_nothing());
+    char dir[512];
+    path_in(dir, sizeof dir, "labels");
+    CHECK(mkdir(dir, 0755) == 0);
+    char data[600];
+    snprintf(data, sizeof data, "%s/xy.dat", dir);
+    write_text(data, "0 0\n1 1\n2 4\n");
+    const char *payloads[] = {"x'; system('touch PWN11'); print '", "x\"; system(\"touch PWN12\"); print \"",
+                              "`touch PWN13`", "@PWN14 \\ ; $ | ", "a\nsystem('touch PWN15')\n",
+                              "''; system('touch PWN16') #", "\\\"; system('touch PWN17') #"};
+    for (size_t i = 0; i < sizeof payloads / sizeof payloads[0]; ++i) {
+        char png[600];
+        snprintf(png, sizeof png, "%s/labels.png", dir);
+        unlink(png); // each payload draws its own picture
+        dct_plot *p = dct_plot_create(400, 300);
+        CHECK(p != NULL);
+        if (!p) continue;
+        dct_plot_cmd(p, "set title %s\n", dct_plot_label(p, payloads[i]));
+        dct_plot_cmd(p, "set xlabel %s\n", dct_plot_label(p, payloads[i]));
+        dct_plot_cmd(p, "plot 'xy.dat' using 1:2 with lines title %s\n", dct_plot_label(p, payloads[i]));
+        char err[512];
+        CHECK(dct_plot_run(p, dir, "labels.png", err, sizeof err) == DCT_OK);
+        dct_plot_destroy(p);
+        CHECK(is_png_0644(dir, "labels.png"));
+        CHECK(injected_nothing());
+    }
+    CHECK(count_matching(".", "PWN", true) == 0);
+}
+
+/// The --out path is never script text: any character in it is fine, for every command that
+/// plots (simulate, sweep, compare; diagnose below).
+static void hostile_out_paths_should_never_run_as_gnuplot_code(void)
+{
     char dir[4096];
+    path_in(dir, sizeof dir, "sim/" OUT_PAYLOAD);
+    const char *sim[] = {"simulate", DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml", "--fidelity", "fast", "--quiet", "--out",
+                         "sim/" OUT_PAYLOAD, NULL};
+    CHECK(run(sim) == 0);
+    CHECK(is_png_0644(dir, "shift.png"));
+    CHECK(all_0644(dir));
+    const char *sweep[] = {"sweep", DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml", "--fidelity", "fast", "--grid", "3x3", "--quiet",
+                           "--out", "sweep/" OUT_PAYLOAD, NULL};
+    CHECK(run(sweep) == 0);
     path_in(dir, sizeof dir, "sweep/" OUT_PAYLOAD);
     CHECK(is_png_0644(dir, "sweep_metrics.png"));
     CHECK(is_png_0644(dir, "sweep_cost.png"));
     CHECK(present(dir, "sweep.csv"));
     CHECK(all_0644(dir));
-    CHECK(no_leftovers());
-}
-
-static void compare_should_plot_hostile_names_as_text(void)
-{
-    // A 3x3 dense grid and 12 evaluations per search keep it quick.
-    const char *stage = "ea'r\\\"l\\\\;$`touch PWN10`@x";
-    const char *stage_arg = "ea'r\"l\\;$`touch PWN10`@x";
-    char quoted[256];
-    snprintf(quoted, sizeof quoted, "{name: \"%s\",", stage);
-    const char *pairs[] = {"name: sedan_dct6", "name: \"" NAME_PAYLOAD_NO_PIPE "\"",
-                           "dense_grid: [25, 25]", "dense_grid: [3, 3]",
-                           "max_evaluations: 60 ", "max_evaluations: 12 ",
-                           "{name: early,", quoted};
-    write_variant("compare.yaml", pairs, 4);
-    const char *args[] = {"compare", "compare.yaml", "--fidelity", "fast", "--stages", stage_arg, "--quiet", "--out",
-                          "cmp/" OUT_PAYLOAD, NULL};
-    int rc = run(args);
-    if (rc == 3) {
-        // The loader refuses such stage names: the problem name and --out path still count.
-        write_variant("compare.yaml", pairs, 3);
-        const char *args2[] = {"compare", "compare.yaml", "--fidelity", "fast", "--stages", "final", "--quiet", "--out",
-                               "cmp/" OUT_PAYLOAD, NULL};
-        stage_arg = "final";
-        rc = run(args2);
-    }
-    CHECK(rc == 0);
-    CHECK(injected_nothing());
-    char dir[4096], png[512];
+    // A 3x3 dense grid and 12 evaluations per search keep compare quick.
+    const char *pairs[] = {"dense_grid: [25, 25]", "dense_grid: [3, 3]", "max_evaluations: 60 ", "max_evaluations: 12 "};
+    write_variant("compare.yaml", pairs, 2);
+    const char *cmp[] = {"compare", "compare.yaml", "--fidelity", "fast", "--stages", "final", "--quiet", "--out",
+                         "cmp/" OUT_PAYLOAD, NULL};
+    CHECK(run(cmp) == 0);
     path_in(dir, sizeof dir, "cmp/" OUT_PAYLOAD);
-    snprintf(png, sizeof png, "surface_%s.png", stage_arg);
-    CHECK(is_png_0644(dir, png));
+    CHECK(is_png_0644(dir, "surface_final.png"));
     CHECK(present(dir, "compare.md"));
     CHECK(all_0644(dir));
+    CHECK(injected_nothing());
     CHECK(no_leftovers());
 }
 
@@ -673,10 +696,10 @@ int main(void)
         return 1;
     }
     snprintf(logpath, sizeof logpath, "%s.log", root);
-    problem_name_should_never_run_as_gnuplot_code();
+    hostile_problem_names_should_be_refused_by_every_plotting_command();
     body_clutch_and_stage_names_should_never_run_as_gnuplot_code();
-    sweep_should_plot_hostile_names_as_text();
-    compare_should_plot_hostile_names_as_text();
+    plot_labels_should_reach_gnuplot_as_text();
+    hostile_out_paths_should_never_run_as_gnuplot_code();
     diagnose_should_plot_into_a_hostile_out_path();
     failed_or_interrupted_blindtest_should_leave_no_folder();
     interrupted_simulate_should_leave_nothing();
