@@ -9,7 +9,7 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo)
 endif()
 
-option(DCTCAL_WERROR "Treat warnings as errors" ON)
+option(DCTCAL_WERROR "Treat warnings as errors (CI turns it on; a user build never fails on a warning)" OFF)
 option(DCTCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DCTCAL_TESTS "Build the test suite" ON)
 
