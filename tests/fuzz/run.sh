@@ -5,7 +5,7 @@
 #   tests/fuzz/run.sh [SECONDS]      # SECONDS per target, default 60
 #
 # Targets:
-#   fuzz_problem   problem YAML  -> dct_problem_load   (src/problem.c src/decimal.c src/status.c, libcyaml, yaml-0.1)
+#   fuzz_problem   problem YAML  -> dct_problem_load   (src/problem.c decimal.c status.c mesh.c signal.c, libcyaml, yaml-0.1)
 #   fuzz_measured  CSV bytes     -> dct_measured_load  (src/measured.c src/decimal.c src/status.c), fixed valid sidecar
 #   fuzz_sidecar   sidecar JSON  -> dct_measured_load  (fuzz_measured.c with -DDCT_FUZZ_SIDECAR), fixed valid CSV
 #
@@ -40,7 +40,7 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 echo "== building in $work/bin with $cc"
 # shellcheck disable=SC2046  # pkg-config output is meant to be split into words
 "$cc" "${cflags[@]}" -o "$work/bin/fuzz_problem" "$root/tests/fuzz/fuzz_problem.c" \
-    "$root/src/problem.c" "$root/src/decimal.c" "$root/src/status.c" $(pkg-config --cflags --libs libcyaml yaml-0.1) -lm
+    "$root/src/problem.c" "$root/src/decimal.c" "$root/src/status.c" "$root/src/mesh.c" "$root/src/signal.c" -I"$root/src" $(pkg-config --cflags --libs libcyaml yaml-0.1) -lm
 "$cc" "${cflags[@]}" -o "$work/bin/fuzz_measured" "$root/tests/fuzz/fuzz_measured.c" \
     "$root/src/measured.c" "$root/src/decimal.c" "$root/src/status.c" -lm
 "$cc" "${cflags[@]}" -DDCT_FUZZ_SIDECAR -o "$work/bin/fuzz_sidecar" "$root/tests/fuzz/fuzz_measured.c" \
