@@ -17,6 +17,7 @@
 
 #include <assert.h>
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdbool.h>
@@ -1562,4 +1563,85 @@ dct_status dct_measured_window(const dct_measured *measured, double from_s, doub
     w->sample_rate_hz = (double)(n - 1) / (w->time_s[n - 1] - w->time_s[0]);
     *out = w;
     return DCT_OK;
+}
+
+/* ---- the same shift twice (dct_measured_same_shift) ---- */
+
+/// The unit of the last decimal digit that `v` was written with, as far as the parsed double
+/// tells: 10^-d for the smallest d (0..22) with v the double nearest a whole number of 10^-d
+/// (strtod's result for that many decimals); a number printed with every digit gets a few
+/// units of its last bit.
+static double written_unit(double v)
+{
+    double scale = 1.0; // 10^d, exact up to 10^22
+    for (int d = 0; d <= 22; ++d, scale *= 10.0) {
+        const double whole = v * scale;
+        if (fabs(whole) >= 9007199254740992.0) { // 2^53: no longer a whole number held exactly
+            break;
+        }
+        if (nearbyint(whole) / scale == v) {
+            return 1.0 / scale;
+        }
+    }
+    return 4.0 * DBL_EPSILON * fabs(v);
+}
+
+/// Two written numbers agree when they are within one unit of the last digit of each of
+/// them: a copy rounded or cut to fewer digits still agrees with the original.
+static bool written_agree(double a, double b)
+{
+    return fabs(a - b) <= written_unit(a) + written_unit(b);
+}
+
+/// Sample i of s and j of l at the same time after their shift commands.
+static bool same_time_after_command(const dct_measured *s, size_t i, const dct_measured *l, size_t j)
+{
+    const double gap = (s->time_s[i] - s->shift_command_s) - (l->time_s[j] - l->shift_command_s);
+    return fabs(gap) <= written_unit(s->time_s[i]) + written_unit(s->shift_command_s) + written_unit(l->time_s[j]) +
+                            written_unit(l->shift_command_s);
+}
+
+bool dct_measured_same_shift(const dct_measured *a, const dct_measured *b, char *how, size_t how_size)
+{
+    assert(a != NULL && b != NULL);
+    if (strcmp(a->stage, b->stage) != 0 || !written_agree(a->rise_rate_bar_per_s, b->rise_rate_bar_per_s) ||
+        !written_agree(a->max_pressure_bar, b->max_pressure_bar)) {
+        return false;
+    }
+    // s (short) must lie inside l (long), aligned on the shift command.
+    const dct_measured *s = a->sample_count <= b->sample_count ? a : b, *l = s == a ? b : a;
+    const double step = (l->time_s[l->sample_count - 1] - l->time_s[0]) / (double)(l->sample_count - 1);
+    const double lag = (s->time_s[0] - s->shift_command_s) - (l->time_s[0] - l->shift_command_s);
+    const double first = nearbyint(lag / step);
+    if (!(first >= 0.0 && first + (double)s->sample_count <= (double)l->sample_count)) {
+        return false;
+    }
+    const size_t offset = (size_t)first;
+    for (size_t i = 0; i < s->sample_count; ++i) {
+        if (!same_time_after_command(s, i, l, offset + i)) {
+            return false;
+        }
+    }
+    for (size_t c = 1; c < COLUMN_COUNT; ++c) { // column 0 is the time, compared above
+        const double *sv = column_array(s, c), *lv = column_array(l, c);
+        for (size_t i = 0; sv != NULL && lv != NULL && i < s->sample_count; ++i) {
+            if (!written_agree(sv[i], lv[offset + i])) {
+                return false;
+            }
+        }
+    }
+    if (how != NULL && how_size > 0) {
+        char moved[600] = "";
+        if (!written_agree(a->shift_command_s, b->shift_command_s)) {
+            snprintf(moved, sizeof moved, ", the times of %s offset by %+.9g s", b->source_path,
+                     b->shift_command_s - a->shift_command_s);
+        }
+        if (s->sample_count == l->sample_count) {
+            snprintf(how, how_size, "the same %zu samples%s", s->sample_count, moved);
+        } else {
+            snprintf(how, how_size, "the %zu samples of %s are samples %zu to %zu of the %zu of %s%s", s->sample_count,
+                     s->source_path, offset + 1, offset + s->sample_count, l->sample_count, l->source_path, moved);
+        }
+    }
+    return true;
 }

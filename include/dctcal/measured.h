@@ -10,6 +10,7 @@
 #ifndef DCTCAL_MEASURED_H
 #define DCTCAL_MEASURED_H
 
+#include <stdbool.h>
 #include <stddef.h>
 
 #include "dctcal/status.h"
@@ -91,6 +92,17 @@ dct_status dct_measured_load(const char *csv_path, dct_measured **out, char *err
 /// sidecar values are kept; shift_command_s must lie inside). DCT_ERR_VALUE when fewer
 /// than DCT_MEASURED_MIN_SAMPLES remain or the command is outside, DCT_ERR_NOMEM.
 dct_status dct_measured_window(const dct_measured *measured, double from_s, double to_s, dct_measured **out);
+
+/// True when a and b are the same shift however their files were written (line ends, number
+/// formatting, column order, extra or dropped columns, another clock origin, a cut): the same
+/// stage, and rise rate and max pressure that agree; the samples of the shorter, aligned on the
+/// shift command, are samples of the longer, with every time (after the command) and every
+/// channel present in both agreeing. Two numbers agree when they differ by at most one unit of
+/// the last written digit of each (read from the parsed value; docs/diagnose.md). When true and
+/// how is not NULL, how holds a short account ("the same 462 samples", "..., the times of B
+/// offset by +100 s"). Sample values are compared, not resampled: a copy on another time grid
+/// (resampled, or moved by a fraction of a step) differs.
+bool dct_measured_same_shift(const dct_measured *a, const dct_measured *b, char *how, size_t how_size);
 
 /// Frees a shift from dct_measured_load. Accepts NULL.
 void dct_measured_free(dct_measured *measured);

@@ -73,6 +73,26 @@ static bool check_duplicates(const char *const *paths, size_t n)
     return true;
 }
 
+/// Refuses a measured shift given twice in any spelling of its files (after check_duplicates'
+/// cheap file checks): the loaded shift windows, the samples the diagnosis replays, are
+/// compared with dct_measured_same_shift (docs/diagnose.md).
+static bool check_same_shifts(dct_measured *const *shifts, size_t n)
+{
+    char how[2048];
+    for (size_t i = 0; i < n; ++i) {
+        for (size_t j = i + 1; j < n; ++j) {
+            if (dct_measured_same_shift(shifts[i], shifts[j], how, sizeof how)) {
+                fprintf(stderr, "dctcal diagnose: '%s' and '%s' hold the same shift (%s, every channel within the "
+                                "written precision, the same stage, rise rate and max pressure): expected each measured "
+                                "shift once (a shift given twice would be scored as its own held-out shift)\n",
+                        shifts[i]->source_path, shifts[j]->source_path, how);
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
 /// Replaces *m by its shift window (dct_diag_window) when that is shorter; returns an exit code.
 static int cut_to_window(const dct_model *model, dct_measured **m, bool quiet)
 {
@@ -160,6 +180,7 @@ int cmd_diagnose(int argc, char **argv)
             rc = cut_to_window(model, &shifts[i], quiet);
         }
     }
+    if (rc == DCT_EXIT_OK && !check_same_shifts(shifts, n)) rc = DCT_EXIT_USAGE;
     dct_diag_report *rep = rc == DCT_EXIT_OK ? calloc(1, sizeof *rep) : NULL;
     if (rc == DCT_EXIT_OK && !rep) rc = DCT_EXIT_FAILURE;
     dct_outputs outs;
