@@ -47,7 +47,7 @@ dct_status dct_mkdirs_noting(const char *path, char *created, size_t created_siz
 dct_status dct_atomic_open(dct_atomic_file *f, const char *path)
 {
     memset(f, 0, sizeof *f);
-    if (strlen(path) + 16 >= sizeof f->path) {
+    if (!path || !path[0] || strlen(path) + 16 >= sizeof f->path) {
         return DCT_ERR_IO;
     }
     strcpy(f->path, path);
@@ -104,8 +104,16 @@ void dct_atomic_abort(dct_atomic_file *f)
 char *dct_path_join(char *out, size_t out_size, const char *dir, const char *name)
 {
     size_t n = strlen(dir);
-    snprintf(out, out_size, "%s%s%s", dir, (n > 0 && dir[n - 1] == '/') ? "" : "/", name);
+    int len = snprintf(out, out_size, "%s%s%s", dir, (n > 0 && dir[n - 1] == '/') ? "" : "/", name);
+    if (len < 0 || (size_t)len >= out_size) {
+        out[0] = '\0'; // a truncated path could name another file
+    }
     return out;
+}
+
+bool dct_path_fits(const char *joined)
+{
+    return joined && joined[0];
 }
 
 static int remove_entry(const char *path, const struct stat *st, int type, struct FTW *ftw)

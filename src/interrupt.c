@@ -66,6 +66,10 @@ static void *watch(void *arg)
 
 dct_status dct_interrupt_install(void)
 {
+    // A file past RLIMIT_FSIZE: the write fails with EFBIG and the run reports it like a
+    // full disk (exit 1, message, staging removed) instead of dying silently of SIGXFSZ.
+    // gnuplot inherits the ignored signal and fails the same way.
+    signal(SIGXFSZ, SIG_IGN);
     sigset_t set;
     stop_signals(&set);
     if (pthread_sigmask(SIG_BLOCK, &set, NULL) != 0) {

@@ -6,6 +6,7 @@
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <limits.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -44,6 +45,13 @@ static bool is_dir(const char *path)
     return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
 }
 
+/// A folder itself, not a symbolic link to one.
+static bool is_real_dir(const char *path)
+{
+    struct stat st;
+    return lstat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
 static bool exists(const char *path)
 {
     struct stat st;
@@ -68,7 +76,7 @@ static void split_dir(const char *dir, char *parent, size_t parent_size, const c
 
 static void sync_path(const char *path)
 {
-    int fd = open(path, O_RDONLY);
+    int fd = open(path, O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
     if (fd >= 0) {
         fsync(fd);
         close(fd);
@@ -76,21 +84,21 @@ static void sync_path(const char *path)
 }
 
 /// Renames staged entry `name` into dir. A folder entry (blindtest's cases/) replaces the
-/// old folder of that name, which goes into the staging folder to be removed with it.
+/// old folder of that name, which goes into the staging folder to be removed with it. A
+/// symbolic link in DIR is replaced by the rename, never followed.
 static bool move_into(const char *stage, const char *dir, const char *name)
 {
-    char from[8192], to[8192];
-    path_printf(from, sizeof from, "%s/%s", stage, name);
-    path_printf(to, sizeof to, "%s/%s", dir, name);
+    char from[8192], to[8192], old[8192];
+    if (!path_printf(from, sizeof from, "%s/%s", stage, name) || !path_printf(to, sizeof to, "%s/%s", dir, name) ||
+        !path_printf(old, sizeof old, "%s/.old.%s", stage, name)) {
+        errno = ENAMETOOLONG;
+        return false;
+    }
     if (!exists(from)) {
         return true; // moved before the crash this run recovers from
     }
-    if (is_dir(from) && is_dir(to)) {
-        char old[8192];
-        path_printf(old, sizeof old, "%s/.old.%s", stage, name);
-        if (rename(to, old) != 0) {
-            return false;
-        }
+    if (is_real_dir(from) && is_real_dir(to) && rename(to, old) != 0) {
+        return false;
     }
     return rename(from, to) == 0;
 }
@@ -121,16 +129,16 @@ static bool finish_commit(const char *stage, const char *dir)
 
 /// A staging folder whose run is gone: finish its commit or delete it. A live run holds
 /// the flock of its folder and is left alone. A journalled set that cannot be moved now is
-/// kept for a later run rather than lost.
+/// kept for a later run rather than lost. A symbolic link named like a staging folder is
+/// not ours: never entered.
 static void recover_one(const char *stage, const char *dir)
 {
-    int fd = open(stage, O_RDONLY | O_DIRECTORY);
+    int fd = open(stage, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
     if (fd < 0) {
         return;
     }
-    if (flock(fd, LOCK_EX | LOCK_NB) == 0) {
-        char marker[8192];
-        path_printf(marker, sizeof marker, "%s/%s", stage, MARKER);
+    char marker[8192];
+    if (flock(fd, LOCK_EX | LOCK_NB) == 0 && path_printf(marker, sizeof marker, "%s/%s", stage, MARKER)) {
         if (!exists(marker)) {
             dct_remove_tree(stage);
         } else {
@@ -141,24 +149,24 @@ static void recover_one(const char *stage, const char *dir)
 }
 
 /// Every staging folder for dir: inside dir and, for a dir that was new, beside it.
+/// Call with the parent lock held.
 static void recover(const char *dir, const char *parent, const char *base)
 {
     char prefix[4200];
     const char *where[2] = {dir, parent};
     for (int w = 0; w < 2; ++w) {
-        if (w == 0) {
-            path_printf(prefix, sizeof prefix, "%s", STAGING_TAG);
-        } else {
-            snprintf(prefix, sizeof prefix, ".%s%s", base, STAGING_TAG);
+        if (!(w == 0 ? path_printf(prefix, sizeof prefix, "%s", STAGING_TAG)
+                     : path_printf(prefix, sizeof prefix, ".%s%s", base, STAGING_TAG))) {
+            continue;
         }
         DIR *d = opendir(where[w]);
         if (!d) {
             continue;
         }
         for (struct dirent *e = readdir(d); e; e = readdir(d)) {
-            if (strncmp(e->d_name, prefix, strlen(prefix)) == 0) {
-                char stage[8192];
-                path_printf(stage, sizeof stage, "%s/%s", where[w], e->d_name);
+            char stage[8192];
+            if (strncmp(e->d_name, prefix, strlen(prefix)) == 0 &&
+                path_printf(stage, sizeof stage, "%s/%s", where[w], e->d_name)) {
                 recover_one(stage, dir);
             }
         }
@@ -166,53 +174,193 @@ static void recover(const char *dir, const char *parent, const char *base)
     }
 }
 
-dct_status dct_outputs_begin(dct_outputs *o, const char *dir, char *err, size_t err_size)
+bool dct_outputs_check_dir(const char *dir, char *err, size_t err_size)
 {
-    memset(o, 0, sizeof *o);
-    o->lock_fd = -1;
     size_t n = strlen(dir);
     while (n > 1 && dir[n - 1] == '/') {
         --n;
     }
-    if (n == 0 || n + 64 >= sizeof o->dir) {
-        snprintf(err, err_size, "output folder '%s': expected a path of 1 to %zu characters", dir, sizeof o->dir - 64);
-        return DCT_ERR_IO;
+    if (n == 0 || n > DCT_OUTPUTS_DIR_MAX) {
+        snprintf(err, err_size, "--out '%.200s%s': expected a folder path of 1 to %d characters (got %zu)", dir,
+                 n > 200 ? "..." : "", DCT_OUTPUTS_DIR_MAX, n);
+        return false;
     }
-    snprintf(o->dir, sizeof o->dir, "%.*s", (int)n, dir);
-    char parent[4096];
+    size_t base = n;
+    while (base > 0 && dir[base - 1] != '/') {
+        --base;
+    }
+    if (n - base > DCT_OUTPUTS_BASE_MAX) {
+        snprintf(err, err_size, "--out '%.200s...': expected a last folder name of at most %d characters (got %zu)",
+                 dir, DCT_OUTPUTS_BASE_MAX, n - base);
+        return false;
+    }
+    struct stat st;
+    if (lstat(dir, &st) == 0 && !is_dir(dir)) {
+        snprintf(err, err_size, "--out '%s': exists and is not a folder", dir);
+        return false;
+    }
+    if (lstat(dir, &st) != 0 && errno == ENOTDIR) {
+        snprintf(err, err_size, "--out '%s': a part of the path is a file, not a folder", dir);
+        return false;
+    }
+    return true;
+}
+
+/// The real folder that holds dir (dir resolved if it exists, else its parent): the same
+/// lock for every spelling of DIR. False when neither can be resolved.
+static bool real_parent(const char *dir, const char *parent, char *out)
+{
+    char real[PATH_MAX];
+    if (realpath(dir, real)) {
+        char *slash = strrchr(real, '/');
+        if (slash == real) {
+            slash[1] = '\0'; // "/x" -> "/"; "/" stays "/"
+        } else if (slash) {
+            *slash = '\0';
+        }
+        memcpy(out, real, strlen(real) + 1);
+        return true;
+    }
+    return realpath(parent, out) != NULL;
+}
+
+int dct_outputs_lock_parent(const char *dir, char *created, size_t created_size, char *err, size_t err_size)
+{
+    if (created && created_size) {
+        created[0] = '\0';
+    }
+    char parent[DCT_PATH_MAX], made[DCT_PATH_MAX], lock_path[PATH_MAX];
+    const char *base;
+    split_dir(dir, parent, sizeof parent, &base);
+    // Another run's abort may remove an empty parent it made between our mkdir and our
+    // lock: then the locked folder is no longer the one at that path, and we start again.
+    for (int attempt = 0; attempt < 50; ++attempt) {
+        made[0] = '\0';
+        if (created && dct_mkdirs_noting(parent, made, sizeof made) != DCT_OK) {
+            snprintf(err, err_size, "cannot create output folder '%s' (%s)", dir, strerror(errno));
+            return -1;
+        }
+        if (made[0] && created && created_size && !created[0]) {
+            snprintf(created, created_size, "%s", made);
+        }
+        if (!real_parent(dir, parent, lock_path)) {
+            continue;
+        }
+        int fd = open(lock_path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (fd < 0) {
+            continue;
+        }
+        struct stat held, now;
+        if (flock(fd, LOCK_EX) == 0 && fstat(fd, &held) == 0 && stat(lock_path, &now) == 0 &&
+            held.st_dev == now.st_dev && held.st_ino == now.st_ino) {
+            return fd;
+        }
+        close(fd);
+    }
+    snprintf(err, err_size, "cannot lock the folder that holds '%s' (%s)", dir, strerror(errno));
+    return -1;
+}
+
+void dct_outputs_remove_created(const char *dir, const char *created)
+{
+    if (!created[0]) {
+        return;
+    }
+    char p[DCT_PATH_MAX];
+    if (!path_printf(p, sizeof p, "%s", dir)) {
+        return;
+    }
+    size_t keep = strlen(created);
+    for (;;) {
+        if (rmdir(p) != 0 && errno != ENOENT) {
+            break; // in use (not empty): kept, and so are its parents
+        }
+        char *slash = strrchr(p, '/');
+        if (!slash || (size_t)(slash - p) < keep) {
+            break;
+        }
+        *slash = '\0';
+    }
+}
+
+/// Removes what killed runs left, creates missing parents and the staging folder and locks
+/// it, all under the parent lock. false with a message on failure.
+static bool make_stage(dct_outputs *o, char *err, size_t err_size)
+{
+    char parent[DCT_PATH_MAX];
     const char *base;
     split_dir(o->dir, parent, sizeof parent, &base);
-    recover(o->dir, parent, base);
-    if (exists(o->dir) && !is_dir(o->dir)) {
-        snprintf(err, err_size, "output folder '%s' exists and is not a folder", o->dir);
+    for (int attempt = 0; attempt < 50; ++attempt) {
+        char made[DCT_PATH_MAX];
+        int parent_fd = dct_outputs_lock_parent(o->dir, made, sizeof made, err, err_size);
+        if (parent_fd < 0) {
+            return false;
+        }
+        if (made[0] && !o->created[0]) {
+            memcpy(o->created, made, sizeof made);
+        }
+        recover(o->dir, parent, base);
+        bool ok = is_dir(o->dir) ? path_printf(o->stage, sizeof o->stage, "%s/%sXXXXXX", o->dir, STAGING_TAG)
+                                 : path_printf(o->stage, sizeof o->stage, "%s/.%s%sXXXXXX", parent, base, STAGING_TAG);
+        if (ok && !mkdtemp(o->stage)) {
+            ok = false;
+        }
+        int saved = errno;
+        if (ok && ((o->lock_fd = open(o->stage, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC)) < 0 ||
+                   flock(o->lock_fd, LOCK_EX) != 0)) {
+            saved = errno;
+            dct_remove_tree(o->stage);
+            ok = false;
+        }
+        if (!ok) {
+            o->stage[0] = '\0';
+        }
+        close(parent_fd);
+        if (ok) {
+            return true;
+        }
+        if (saved != ENOENT || is_dir(parent)) { // else a parent removed meanwhile by another run's abort
+            snprintf(err, err_size, "cannot create a staging folder for '%s' (%s)", o->dir, strerror(saved));
+            return false;
+        }
+    }
+    snprintf(err, err_size, "cannot create a staging folder for '%s' (its parent keeps disappearing)", o->dir);
+    return false;
+}
+
+dct_status dct_outputs_begin(dct_outputs *o, const char *dir, char *err, size_t err_size)
+{
+    memset(o, 0, sizeof *o);
+    o->lock_fd = -1;
+    if (!dct_outputs_check_dir(dir, err, err_size)) {
         return DCT_ERR_IO;
     }
-    if (is_dir(o->dir)) {
-        path_printf(o->stage, sizeof o->stage, "%s/%sXXXXXX", o->dir, STAGING_TAG);
-    } else if (dct_mkdirs_noting(parent, o->created, sizeof o->created) == DCT_OK) {
-        path_printf(o->stage, sizeof o->stage, "%s/.%s%sXXXXXX", parent, base, STAGING_TAG);
-    } else {
-        snprintf(err, err_size, "cannot create output folder '%s'", o->dir);
-        dct_outputs_abort(o);
-        return DCT_ERR_IO;
+    size_t n = strlen(dir);
+    while (n > 1 && dir[n - 1] == '/') {
+        --n;
     }
-    if (!mkdtemp(o->stage)) {
-        o->stage[0] = '\0';
-    }
-    if (!o->stage[0] || (o->lock_fd = open(o->stage, O_RDONLY | O_DIRECTORY | O_CLOEXEC)) < 0 || flock(o->lock_fd, LOCK_EX) != 0) {
-        snprintf(err, err_size, "cannot create a staging folder for '%s' (%s)", o->dir, strerror(errno));
-        dct_outputs_abort(o);
-        return DCT_ERR_IO;
-    }
+    snprintf(o->dir, sizeof o->dir, "%.*s", (int)n, dir);
+    // Held for the whole set-up, so that the interrupt watcher's abort never runs inside it.
     pthread_mutex_lock(&outputs_mutex);
-    o->active = true;
-    active = o;
+    bool ok = make_stage(o, err, err_size);
+    if (ok) {
+        o->active = true;
+        active = o;
+    }
     pthread_mutex_unlock(&outputs_mutex);
+    if (!ok) {
+        dct_outputs_abort(o);
+        return DCT_ERR_IO;
+    }
     return DCT_OK;
 }
 
 char *dct_outputs_path(const dct_outputs *o, const char *name, char *out, size_t out_size)
 {
+    if (strlen(name) > DCT_OUTPUTS_NAME_MAX) {
+        out[0] = '\0';
+        return out;
+    }
     return dct_path_join(out, out_size, o->stage, name);
 }
 
@@ -229,11 +377,16 @@ static bool write_marker(const char *stage, const char *dir, char *err, size_t e
     bool ok = true;
     for (struct dirent *e = readdir(d); e && ok; e = readdir(d)) {
         if (e->d_name[0] != '.') {
-            path_printf(path, sizeof path, "%s/%s", stage, e->d_name);
-            path_printf(target, sizeof target, "%s/%s", dir, e->d_name);
-            if (exists(target) && is_dir(target) != is_dir(path)) {
+            if (!path_printf(path, sizeof path, "%s/%s", stage, e->d_name) ||
+                !path_printf(target, sizeof target, "%s/%s", dir, e->d_name)) {
+                snprintf(err, err_size, "nothing written to '%s': the path of '%s' is too long", dir, e->d_name);
+                ok = false;
+                break;
+            }
+            // A symbolic link in DIR counts as a file: the rename replaces it.
+            if (exists(target) && is_real_dir(target) != is_real_dir(path)) {
                 snprintf(err, err_size, "nothing written to '%s': '%s' is in the way (%s)", dir, target,
-                         is_dir(target) ? "a folder where a file goes" : "a file where a folder goes");
+                         is_real_dir(target) ? "a folder where a file goes" : "a file where a folder goes");
                 ok = false;
             }
             sync_path(path);
@@ -244,7 +397,7 @@ static bool write_marker(const char *stage, const char *dir, char *err, size_t e
         return false;
     }
     path_printf(path, sizeof path, "%s/%s", stage, MARKER);
-    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
     ok = fd >= 0 && fsync(fd) == 0;
     if (fd >= 0) {
         close(fd);
@@ -257,6 +410,8 @@ static bool write_marker(const char *stage, const char *dir, char *err, size_t e
 }
 
 /// Removes the staging folder and the folders created for it; call with the mutex held.
+/// The created folders go under the parent lock, so that no other run's begin is between
+/// its mkdir and its staging folder when they are removed.
 static void abort_locked(dct_outputs *o)
 {
     if (!o->active && !o->stage[0] && !o->created[0]) {
@@ -267,15 +422,11 @@ static void abort_locked(dct_outputs *o)
         o->stage[0] = '\0';
     }
     if (o->created[0]) {
-        // The parents this run made, deepest first; rmdir stops at a folder in use.
-        char p[4096];
-        path_printf(p, sizeof p, "%s", o->dir);
-        size_t keep = strlen(o->created);
-        for (char *slash = strrchr(p, '/'); slash && strlen(p) > keep; slash = strrchr(p, '/')) {
-            *slash = '\0';
-            if (strlen(p) >= keep && rmdir(p) != 0) {
-                break;
-            }
+        char err[256];
+        int parent_fd = dct_outputs_lock_parent(o->dir, NULL, 0, err, sizeof err);
+        dct_outputs_remove_created(o->dir, o->created);
+        if (parent_fd >= 0) {
+            close(parent_fd);
         }
         o->created[0] = '\0';
     }
@@ -297,13 +448,19 @@ dct_status dct_outputs_commit(dct_outputs *o, char *err, size_t err_size)
         snprintf(err, err_size, "internal error: no staged outputs to commit");
         return DCT_ERR_IO;
     }
-    bool ok = write_marker(o->stage, o->dir, err, err_size);
+    // Under the parent lock: no other run's commit or recovery moves files into DIR
+    // meanwhile, so the set lands whole (the last complete set wins).
+    int parent_fd = dct_outputs_lock_parent(o->dir, NULL, 0, err, err_size);
+    bool ok = parent_fd >= 0 && write_marker(o->stage, o->dir, err, err_size);
     if (ok && !finish_commit(o->stage, o->dir)) {
         // The set is complete and journalled: the next run into this folder finishes it.
         snprintf(err, err_size, "cannot move the result files into '%s' (%s); the next run into it finishes the move",
                  o->dir, strerror(errno));
         o->stage[0] = '\0';
         ok = false;
+    }
+    if (parent_fd >= 0) {
+        close(parent_fd);
     }
     if (ok || !o->stage[0]) {
         o->stage[0] = '\0';

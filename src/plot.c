@@ -217,8 +217,12 @@ dct_status dct_plot_run(dct_plot *p, const char *dir, const char *png_name, char
     }
     char temp_png[64], temp_path[4200], png_path[4200];
     snprintf(temp_png, sizeof temp_png, ".dctcal-plot-%ld.png", (long)getpid());
-    snprintf(temp_path, sizeof temp_path, "%s/%s", dir, temp_png);
-    snprintf(png_path, sizeof png_path, "%s/%s", dir, png_name);
+    int tn = snprintf(temp_path, sizeof temp_path, "%s/%s", dir, temp_png);
+    int pn = snprintf(png_path, sizeof png_path, "%s/%s", dir, png_name);
+    if (tn < 0 || pn < 0 || (size_t)tn >= sizeof temp_path || (size_t)pn >= sizeof png_path) {
+        snprintf(err, err_size, "cannot draw '%s' in '%.200s...': the path is too long", png_name, dir);
+        return DCT_ERR_IO;
+    }
     FILE *script = script_file(p, temp_png);
     FILE *log = tmpfile();
     if (!script || !log) {

@@ -12,12 +12,15 @@
 #include <signal.h>
 #include <stdbool.h>
 #include <stdlib.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
 #include "check.h"
+#include "dctcal/fsutil.h"
+#include "dctcal/outputs.h"
 #include "dctcal/plot.h"
 
 static char root[256];    ///< every run works in here (its current folder)
@@ -687,6 +690,228 @@ static void remove_tree(const char *path)
     if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", path);
 }
 
+
+/* ---- review of issue 9: symlinks, concurrency, long paths, SIGXFSZ, bad --out ---- */
+
+#define SEDAN DCTCAL_SOURCE_DIR "/problems/sedan_dct6.yaml"
+
+/// A symbolic link planted in the output folder is replaced or ignored, never followed:
+/// under a result file's name (the commit's rename replaces the link) and under a staging
+/// folder's name (recovery never enters it, so nothing of its target moves into DIR).
+static void links_in_the_out_folder_should_never_be_followed(void)
+{
+    char dir[512], precious[512], victim[512], path[600];
+    path_in(dir, sizeof dir, "symsim");
+    path_in(precious, sizeof precious, "precious.txt");
+    path_in(victim, sizeof victim, "victim");
+    mkdir(dir, 0755);
+    mkdir(victim, 0755);
+    write_text(precious, "precious\n");
+    snprintf(path, sizeof path, "%s/.committing", victim);
+    write_text(path, "");
+    snprintf(path, sizeof path, "%s/stolen.txt", victim);
+    write_text(path, "not yours\n");
+    snprintf(path, sizeof path, "%s/trace.csv", dir);
+    CHECK(symlink("../precious.txt", path) == 0);
+    snprintf(path, sizeof path, "%s/.dctcal-staging.planted", dir);
+    CHECK(symlink("../victim", path) == 0);
+    const char *sim[] = {"simulate", SEDAN, "--fidelity", "fast", "--no-plot", "--quiet", "--out", "symsim", NULL};
+    CHECK(run(sim) == 0);
+    char *text = read_text(precious);
+    CHECK(text && strcmp(text, "precious\n") == 0);
+    free(text);
+    struct stat st;
+    snprintf(path, sizeof path, "%s/trace.csv", dir);
+    CHECK(lstat(path, &st) == 0 && S_ISREG(st.st_mode));
+    CHECK(present(victim, "stolen.txt") && present(victim, ".committing"));
+    CHECK(!present(dir, "stolen.txt"));
+    remove_tree(dir);
+    remove_tree(victim);
+    unlink(precious);
+}
+
+/// Four runs at once into one folder, many rounds: every run succeeds and the folder always
+/// holds one run's complete set (trace, events and metrics of the same rise rate).
+static void concurrent_runs_should_never_mix_their_sets(void)
+{
+    const char *rates[4] = {"11", "12", "13", "14"};
+    char *ref_trace[4], *ref_events[4];
+    for (int k = 0; k < 4; ++k) {
+        char out[64], path[600];
+        snprintf(out, sizeof out, "ref%d", k);
+        const char *sim[] = {"simulate", SEDAN, "--fidelity", "fast", "--no-plot", "--quiet", "--rise-rate", rates[k],
+                             "--out", out, NULL};
+        CHECK(run(sim) == 0);
+        snprintf(path, sizeof path, "%s/%s/trace.csv", root, out);
+        ref_trace[k] = read_text(path);
+        snprintf(path, sizeof path, "%s/%s/events.csv", root, out);
+        ref_events[k] = read_text(path);
+    }
+    int mixed = 0, failed = 0;
+    for (int round = 0; round < 25; ++round) {
+        pid_t pids[4];
+        for (int k = 0; k < 4; ++k) {
+            const char *sim[] = {"simulate", SEDAN, "--fidelity", "fast", "--no-plot", "--quiet", "--rise-rate", rates[k],
+                                 "--out", "cc", NULL};
+            pids[k] = start(sim);
+        }
+        for (int k = 0; k < 4; ++k) failed += finish(pids[k]) != 0;
+        char path[600];
+        snprintf(path, sizeof path, "%s/cc/trace.csv", root);
+        char *trace = read_text(path);
+        snprintf(path, sizeof path, "%s/cc/events.csv", root);
+        char *events = read_text(path);
+        snprintf(path, sizeof path, "%s/cc/metrics.json", root);
+        char *metrics = read_text(path);
+        int which = -1;
+        for (int k = 0; k < 4 && trace; ++k) {
+            if (ref_trace[k] && strcmp(trace, ref_trace[k]) == 0) which = k;
+        }
+        char rate_line[64] = "";
+        if (which >= 0) snprintf(rate_line, sizeof rate_line, "\"rise_rate_bar_per_s\": %s,", rates[which]);
+        bool same = which >= 0 && events && ref_events[which] && strcmp(events, ref_events[which]) == 0 && metrics &&
+                    strstr(metrics, rate_line);
+        mixed += !same;
+        free(trace);
+        free(events);
+        free(metrics);
+    }
+    printf("concurrent simulate: %d mixed sets, %d failed runs in 25 rounds of 4\n", mixed, failed);
+    CHECK(mixed == 0);
+    CHECK(failed == 0);
+    CHECK(no_leftovers());
+    for (int k = 0; k < 4; ++k) {
+        free(ref_trace[k]);
+        free(ref_events[k]);
+    }
+}
+
+/// A relative path of `len` characters below root: folders of 200-character names.
+static void long_path(char *out, size_t size, size_t len)
+{
+    size_t n = 0;
+    while (n < len && n + 1 < size) {
+        out[n] = (n % 201 == 200) ? '/' : 'd';
+        ++n;
+    }
+    if (n > 0 && out[n - 1] == '/') out[n - 1] = 'd';
+    out[n] = '\0';
+}
+
+/// A path too long for the fixed names a command writes is refused (exit 2, nothing
+/// created), never cut; up to the documented limit every file arrives under its own name.
+static void long_out_paths_should_be_refused_never_cut(void)
+{
+    char buf[16];
+    CHECK(!dct_path_fits(dct_path_join(buf, sizeof buf, "/tmp/long", "name.csv")));
+    CHECK(strcmp(buf, "") == 0);
+    CHECK(dct_path_fits(dct_path_join(buf, sizeof buf, "/tmp", "a.csv")));
+
+    static char too_long[4200], at_limit[4200];
+    long_path(too_long, sizeof too_long, 4000);
+    const char *pairs[] = {"dense_grid: [25, 25]", "dense_grid: [3, 3]", "max_evaluations: 60 ", "max_evaluations: 12 ",
+                           "{name: final,", "{name: final_stage_with_a_name_of_sixty_three_characters_xxxxxxxxx,"};
+    write_variant("longstage.yaml", pairs, 3);
+    const char *cmp[] = {"compare", "longstage.yaml", "--fidelity", "fast", "--quiet", "--out", too_long, NULL};
+    const char *sim[] = {"simulate", SEDAN, "--fidelity", "fast", "--quiet", "--out", too_long, NULL};
+    char prefix[4300];
+    snprintf(prefix, sizeof prefix, "%s/shift", too_long);
+    const char *syn[] = {"synth", SEDAN, "--fidelity", "fast", "--out", prefix, NULL};
+    const char *const *cases[] = {cmp, sim, syn};
+    for (int i = 0; i < 3; ++i) {
+        CHECK(run(cases[i]) == 2);
+        char *log = read_text(logpath);
+        CHECK_STR_CONTAINS(log ? log : "", "characters");
+        free(log);
+        CHECK(!present(root, "dddd"));
+        CHECK(count_matching(root, "dddd", true) == 0);
+    }
+    // At the limit, with the longest stage name: three surface files, each under its name.
+    long_path(at_limit, sizeof at_limit, DCT_OUTPUTS_DIR_MAX);
+    const char *cmp_ok[] = {"compare", "longstage.yaml", "--fidelity", "fast", "--quiet", "--stages",
+                            "final_stage_with_a_name_of_sixty_three_characters_xxxxxxxxx", "--store", "long.sqlite",
+                            "--out", at_limit, NULL};
+    CHECK(run(cmp_ok) == 0);
+    CHECK(chdir(root) == 0);
+    const char *names[] = {"surface_final_stage_with_a_name_of_sixty_three_characters_xxxxxxxxx.dat",
+                           "surface_final_stage_with_a_name_of_sixty_three_characters_xxxxxxxxx_points.dat",
+                           "surface_final_stage_with_a_name_of_sixty_three_characters_xxxxxxxxx.png", "compare.md",
+                           "compare.csv"};
+    for (int i = 0; i < 5; ++i) {
+        char rel[4400];
+        snprintf(rel, sizeof rel, "%s/%s", at_limit, names[i]);
+        struct stat st;
+        CHECK(stat(rel, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0);
+    }
+    CHECK(chdir(DCTCAL_SOURCE_DIR) == 0);
+    char first[600];
+    snprintf(first, sizeof first, "%s/%.200s", root, at_limit);
+    remove_tree(first);
+    CHECK(no_leftovers());
+}
+
+/// A file over RLIMIT_FSIZE: exit 1 with a message, no staging folder, no new folder (the
+/// default SIGXFSZ would kill dctcal silently and leave its staging folder).
+static void file_size_limit_should_be_an_ordinary_write_error(void)
+{
+    const char *sim[] = {"simulate", SEDAN, "--fidelity", "fast", "--quiet", "--out", "fsize", NULL};
+    fflush(stdout);
+    pid_t pid = fork();
+    if (pid == 0) {
+        struct rlimit rl = {500000, 500000};
+        setrlimit(RLIMIT_FSIZE, &rl);
+        signal(SIGXFSZ, SIG_DFL);
+        int fd = open(logpath, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (fd < 0 || chdir(root) != 0) _exit(99);
+        dup2(fd, STDOUT_FILENO);
+        dup2(fd, STDERR_FILENO);
+        const char *argv[] = {DCTCAL_BINARY, sim[0], sim[1], sim[2], sim[3], sim[4], sim[5], sim[6], NULL};
+        execv(DCTCAL_BINARY, (char *const *)argv);
+        _exit(98);
+    }
+    int rc = finish(pid);
+    CHECK(rc == 1);
+    char *log = read_text(logpath);
+    CHECK_STR_CONTAINS(log ? log : "", "fsize");
+    free(log);
+    CHECK(!present(root, "fsize"));
+    CHECK(no_leftovers());
+}
+
+/// --out that can never work is a command-line fault (exit 2) in every command; a folder
+/// that cannot be created is a run failure (exit 1).
+static void bad_out_should_be_a_usage_error_everywhere(void)
+{
+    char file[512];
+    path_in(file, sizeof file, "plainfile");
+    write_text(file, "x\n");
+    static char too_long[4200];
+    long_path(too_long, sizeof too_long, 4000);
+    const char *outs[] = {"", too_long, "plainfile", "plainfile/sub"};
+    const char *synth_outs[] = {"", too_long, "plainfile/name", "plainfile/sub/name"};
+    const char *commands[] = {"simulate", "synth", "diagnose", "blindtest", "sweep", "optimize", "calibrate", "compare"};
+    for (int c = 0; c < 8; ++c) {
+        for (int o = 0; o < 4; ++o) {
+            char prefix[4300];
+            snprintf(prefix, sizeof prefix, "%s", strcmp(commands[c], "synth") == 0 ? synth_outs[o] : outs[o]);
+            if (strcmp(commands[c], "synth") == 0 && o == 1) snprintf(prefix, sizeof prefix, "%s/name", too_long);
+            const char *args[] = {commands[c], SEDAN, "--fidelity", "fast", "--quiet", "--out", prefix, NULL, NULL};
+            if (strcmp(commands[c], "diagnose") == 0) args[7] = "no_such.csv";
+            int rc = run(args);
+            if (rc != 2) fprintf(stderr, "%s --out '%.40s': exit %d\n", commands[c], prefix, rc);
+            CHECK(rc == 2);
+            CHECK(count_matching(root, "dddd", true) == 0);
+        }
+    }
+    struct stat st;
+    if (stat("/proc/self", &st) == 0) {
+        const char *sim[] = {"simulate", SEDAN, "--fidelity", "fast", "--quiet", "--out", "/proc/self/dctcal-out", NULL};
+        CHECK(run(sim) == 1);
+    }
+    unlink(file);
+    CHECK(no_leftovers());
+}
+
 int main(void)
 {
     umask(022);
@@ -707,6 +932,11 @@ int main(void)
     interrupted_searches_should_leave_no_result_files();
     next_run_should_roll_forward_or_delete_staging_folders();
     killed_runs_should_be_repaired_by_the_next_run();
+    links_in_the_out_folder_should_never_be_followed();
+    concurrent_runs_should_never_mix_their_sets();
+    long_out_paths_should_be_refused_never_cut();
+    file_size_limit_should_be_an_ordinary_write_error();
+    bad_out_should_be_a_usage_error_everywhere();
     remove_tree(root);
     unlink(logpath);
     return check_report("test_hostile_outputs");

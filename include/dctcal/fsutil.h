@@ -3,6 +3,7 @@
 #ifndef DCTCAL_FSUTIL_H
 #define DCTCAL_FSUTIL_H
 
+#include <stdbool.h>
 #include <stdio.h>
 
 #include "dctcal/status.h"
@@ -24,14 +25,22 @@ typedef struct dct_atomic_file {
     char temp_path[4096];
 } dct_atomic_file;
 
-/// Opens a temporary file beside `path`. DCT_ERR_IO on failure.
+/// Opens a temporary file beside `path` (O_EXCL: never through a symbolic link). DCT_ERR_IO
+/// on failure, also for a NULL or "" path or one too long for its temporary name.
 dct_status dct_atomic_open(dct_atomic_file *f, const char *path);
 /// Flushes, syncs and renames over the target; on any error removes the temp file.
 dct_status dct_atomic_commit(dct_atomic_file *f);
 /// Abandons the write: closes and removes the temp file. Safe to call twice.
 void dct_atomic_abort(dct_atomic_file *f);
 
-/// Joins dir and name into out (size out_size). Returns out.
+/// Linux PATH_MAX: the longest path (with its NUL) any file function takes.
+#define DCT_PATH_MAX 4096
+
+/// Joins dir and name into out (size out_size). Returns out; when the path does not fit,
+/// out is "" (never a truncated path: every open of "" fails with ENOENT) and
+/// dct_path_fits(out) is false.
 char *dct_path_join(char *out, size_t out_size, const char *dir, const char *name);
+/// False for the "" that dct_path_join leaves when a path does not fit.
+bool dct_path_fits(const char *joined);
 
 #endif

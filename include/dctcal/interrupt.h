@@ -15,7 +15,8 @@
 
 #include "dctcal/status.h"
 
-/// Blocks the signals and starts the watcher. Call first in main, before any other
+/// Blocks the signals and starts the watcher; also ignores SIGXFSZ, so that a file over
+/// RLIMIT_FSIZE is an ordinary write error (EFBIG). Call first in main, before any other
 /// thread exists (threads inherit the blocked set). DCT_ERR_IO if the thread cannot start.
 dct_status dct_interrupt_install(void);
 

@@ -67,6 +67,9 @@ int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
 /// --max-pressure --fidelity --friction). Returns false (message printed) on bad values.
 bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_options *opt);
 
+/// --out DIR usable (dct_outputs_check_dir); else prints why and returns false (exit 2).
+bool cli_out_dir_ok(const char *command, const char *dir);
+
 /// What a command line names must exist in the problem: the --stage (may be NULL) and a
 /// --rise-rate / --max-pressure (NAN when absent) within the shift's ranges. Prints the
 /// fault and returns false (exit 2) before anything runs, so that a run failing later on

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// dctcal compare: every method against the dense grid, per stage.
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -51,9 +52,13 @@ static size_t evals_to_target(const dct_search_result *r, double target)
 /// Renames a staged file (written under a fixed name for gnuplot) to its stage's name.
 static dct_status rename_staged(const char *dir, const char *from, const char *to, char *err, size_t err_size)
 {
-    char a[4096], b[4096];
-    if (rename(dct_path_join(a, sizeof a, dir, from), dct_path_join(b, sizeof b, dir, to)) != 0) {
-        snprintf(err, err_size, "cannot rename %s to %s", from, to);
+    char a[DCT_PATH_MAX], b[DCT_PATH_MAX];
+    if (!dct_path_fits(dct_path_join(a, sizeof a, dir, from)) || !dct_path_fits(dct_path_join(b, sizeof b, dir, to))) {
+        snprintf(err, err_size, "cannot rename %s to %s: the path is longer than %d characters", from, to, DCT_PATH_MAX - 1);
+        return DCT_ERR_IO;
+    }
+    if (rename(a, b) != 0) {
+        snprintf(err, err_size, "cannot rename %s to %s (%s)", from, to, strerror(errno));
         return DCT_ERR_IO;
     }
     return DCT_OK;

@@ -125,6 +125,7 @@ int cmd_diagnose(int argc, char **argv)
         diagnose_usage(stderr);
         return DCT_EXIT_USAGE;
     }
+    if (!cli_out_dir_ok("diagnose", out)) return DCT_EXIT_USAGE;
     dct_diag_def def = dct_diag_def_default();
     const char *fid = cli_get(&a, "fidelity");
     if (fid && strcmp(fid, "full") == 0) def.fidelity = DCT_FIDELITY_FULL;
@@ -244,6 +245,7 @@ int cmd_blindtest(int argc, char **argv)
         blind_usage(stderr);
         return DCT_EXIT_USAGE;
     }
+    if (!cli_out_dir_ok("blindtest", out)) return DCT_EXIT_USAGE;
     dct_blind_def def = dct_blind_def_default();
     long long seed = 1;
     if (!cli_unsigned(&a, "cases", 1, DCT_BLIND_MAX_CASES, &def.cases) || !cli_long(&a, "seed", 0, LLONG_MAX, &seed) ||

@@ -82,6 +82,14 @@ static void stage_names(const dct_problem *p, char *out, size_t size)
     }
 }
 
+bool cli_out_dir_ok(const char *command, const char *dir)
+{
+    char why[512];
+    if (dct_outputs_check_dir(dir, why, sizeof why)) return true;
+    fprintf(stderr, "dctcal %s: %s\n", command, why);
+    return false;
+}
+
 bool cli_options_fit_problem(const char *command, const char *path, const dct_problem *p, const char *stage,
                              double rise_rate_bar_per_s, double max_pressure_bar)
 {
@@ -208,6 +216,11 @@ int cmd_simulate(int argc, char **argv)
     }
     bool quiet = cli_flag(&a, "quiet");
     char err[512];
+    if (!cli_out_dir_ok("simulate", out)) {
+        dct_model_destroy(model);
+        dct_problem_free(problem);
+        return DCT_EXIT_USAGE;
+    }
     dct_outputs outs;
     if (dct_outputs_begin(&outs, out, err, sizeof err) != DCT_OK) {
         fprintf(stderr, "dctcal simulate: %s\n", err);

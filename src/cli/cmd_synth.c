@@ -7,8 +7,12 @@
 #include <string.h>
 
 #include "cli.h"
+#include "dctcal/fsutil.h"
 #include "dctcal/outputs.h"
 #include "dctcal/synth.h"
+
+/// The longest NAME of --out DIR/NAME: NAME.truth.json.tmpXXXXXX is a valid file name.
+#define SYNTH_NAME_MAX (255 - 21)
 
 static const char *const synth_known[] = {"stage", "rise-rate", "max-pressure", "effect", "noise-rpm", "sample-hz",
                                           "seed", "perturb", "fidelity", "out", "quiet", "help", NULL};
@@ -120,8 +124,21 @@ int cmd_synth(int argc, char **argv)
         free(names);
         return DCT_EXIT_USAGE;
     }
-    char dir[4096], err[1024], staged[8192];
-    snprintf(dir, sizeof dir, "%.*s", slash ? (int)(slash - prefix) : 1, slash ? (slash == prefix ? "/" : prefix) : ".");
+    // The longest file is NAME.truth.json, written as NAME.truth.json.tmpXXXXXX (NAME_MAX 255).
+    if (strlen(base) > SYNTH_NAME_MAX) {
+        fprintf(stderr, "dctcal synth: --out '%.200s...': expected a file name prefix of at most %d characters (got %zu)\n",
+                prefix, SYNTH_NAME_MAX, strlen(base));
+        free(names);
+        return DCT_EXIT_USAGE;
+    }
+    char dir[DCT_PATH_MAX], err[1024], staged[DCT_PATH_MAX];
+    size_t dir_len = slash ? (slash == prefix ? 1 : (size_t)(slash - prefix)) : 1;
+    if (dir_len >= sizeof dir) dir_len = 0; // refused just below, never cut
+    snprintf(dir, sizeof dir, "%.*s", (int)dir_len, slash ? prefix : ".");
+    if (!cli_out_dir_ok("synth", dir)) {
+        free(names);
+        return DCT_EXIT_USAGE;
+    }
     dct_outputs outs;
     if (dct_outputs_begin(&outs, dir, err, sizeof err) != DCT_OK) {
         fprintf(stderr, "dctcal synth: %s\n", err);

@@ -11,9 +11,11 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 
 #include "dctcal/fsutil.h"
 #include "dctcal/interrupt.h"
+#include "dctcal/outputs.h"
 
 /* ---- progress ---- */
 
@@ -83,13 +85,33 @@ static void on_progress(void *user, const dct_calib_progress *p, const dct_calib
 
 /* ---- shared set-up ---- */
 
+/// A run that stopped before its batch: the store file it created and the folders it made
+/// go (under the parent lock, see dctcal/outputs.h); nothing that existed before is touched.
+static void remove_unused(search_setup *s)
+{
+    if (s->keep || (!s->store_created && !s->created[0])) return;
+    char err[256], aux[DCT_PATH_MAX + 8];
+    int parent_fd = dct_outputs_lock_parent(s->out_dir, NULL, 0, err, sizeof err);
+    if (s->store_created) unlink(s->store_path);
+    if (s->store_created && s->store_opened) {
+        const char *suffix[2] = {"-wal", "-shm"};
+        for (int i = 0; i < 2; ++i) {
+            snprintf(aux, sizeof aux, "%s%s", s->store_path, suffix[i]);
+            unlink(aux);
+        }
+    }
+    dct_outputs_remove_created(s->out_dir, s->created);
+    if (parent_fd >= 0) close(parent_fd);
+}
+
 void search_setup_free(search_setup *s)
 {
     // The store closes before its lock descriptor: closing any descriptor of the database
     // file would drop SQLite's own POSIX locks while it is open.
     dct_evalstore_close(s->store);
+    s->store = NULL;
+    remove_unused(s); // while the store lock is held: no other run has it open
     if (s->store_lock_fd >= 0) close(s->store_lock_fd);
-    if (s->out_lock_fd >= 0) close(s->out_lock_fd);
     free(s->points);
     dct_model_destroy(s->model);
     dct_problem_free(s->problem);
@@ -138,13 +160,42 @@ static int read_search_options(const cli_args *a, search_setup *s)
     return DCT_EXIT_OK;
 }
 
+/// SQLite's unix VFS takes a store path of at most STORE_PATH_MAX characters once made
+/// absolute (it refuses a longer one only when the store is opened, after the folder is made).
+#define STORE_PATH_MAX 512
+
+static bool store_path_fits(const cli_args *a, const char *out_dir, const char *store)
+{
+    char cwd[DCT_PATH_MAX] = "";
+    size_t len = store ? strlen(store) : strlen(out_dir) + strlen("/evaluations.sqlite");
+    if ((store ? store[0] : out_dir[0]) != '/') {
+        len += (getcwd(cwd, sizeof cwd) ? strlen(cwd) : sizeof cwd) + 1;
+    }
+    if (len <= STORE_PATH_MAX) return true;
+    fprintf(stderr, "dctcal %s: %s '%.200s%s': the evaluation store path would be %zu characters (absolute); SQLite "
+                    "takes at most %d: choose a shorter %s\n", a->command, store ? "--store" : "--out",
+            store ? store : out_dir, strlen(store ? store : out_dir) > 200 ? "..." : "", len, STORE_PATH_MAX,
+            store ? "--store" : "--out or give --store");
+    return false;
+}
+
 int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s)
 {
     memset(s, 0, sizeof *s);
-    s->out_lock_fd = s->store_lock_fd = -1;
+    s->store_lock_fd = -1;
     const char *store = cli_get(a, "store");
-    if (!out_dir[0] || (store && !store[0])) {
-        fprintf(stderr, "dctcal %s: %s '': expected a path\n", a->command, out_dir[0] ? "--store" : "--out");
+    char why[512];
+    if (!dct_outputs_check_dir(out_dir, why, sizeof why)) {
+        fprintf(stderr, "dctcal %s: %s\n", a->command, why);
+        return DCT_EXIT_USAGE;
+    }
+    snprintf(s->out_dir, sizeof s->out_dir, "%s", out_dir); // fits: checked above
+    if (store && (!store[0] || strlen(store) >= sizeof s->store_path)) {
+        fprintf(stderr, "dctcal %s: --store '%.200s': expected a path of 1 to %zu characters\n", a->command, store,
+                sizeof s->store_path - 1);
+        return DCT_EXIT_USAGE;
+    }
+    if (!store_path_fits(a, out_dir, store)) {
         return DCT_EXIT_USAGE;
     }
     int rc = cli_load_problem(a->positional[0], &s->problem, &s->model);
@@ -178,22 +229,34 @@ int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s)
     return read_search_options(a, s);
 }
 
-/// An exclusive lock that the kernel drops when the process ends, SIGKILL included, so a
-/// killed run never blocks --resume. Returns the descriptor, or -1 with a message printed.
-static int take_lock(const char *command, const char *path, bool directory, const char *what)
+/// The store file, opened without following a symbolic link (created when missing: *created
+/// says so), and locked exclusively; the kernel drops the lock when the process ends,
+/// SIGKILL included, so a killed run never blocks --resume. Returns the descriptor, or -1
+/// with a message printed.
+static int take_store_lock(const char *command, const char *path, bool *created)
 {
-    int fd = directory ? open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC)
-                       : open(path, O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd < 0) {
-        fprintf(stderr, "dctcal %s: %s '%s': cannot open: %s\n", command, what, path, strerror(errno));
+    *created = false;
+    int fd = open(path, O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd >= 0) {
+        *created = true;
+    } else if (errno == EEXIST) {
+        fd = open(path, O_RDWR | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+    }
+    struct stat st;
+    if (fd < 0 || fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        bool link = fd < 0 && errno == ELOOP;
+        fprintf(stderr, "dctcal %s: evaluation store '%s': %s\n", command, path,
+                link ? "is a symbolic link: refused (a store is never written through a link)"
+                     : fd < 0 ? strerror(errno) : "is not a regular file: refused");
+        if (fd >= 0) close(fd);
         return -1;
     }
     if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
         if (errno == EWOULDBLOCK) {
-            fprintf(stderr, "dctcal %s: %s '%s' is in use by another dctcal run; wait for it to finish or choose "
-                            "another --out / --store\n", command, what, path);
+            fprintf(stderr, "dctcal %s: evaluation store '%s' is in use by another dctcal run; wait for it to finish "
+                            "or choose another --out / --store\n", command, path);
         } else {
-            fprintf(stderr, "dctcal %s: %s '%s': cannot lock: %s\n", command, what, path, strerror(errno));
+            fprintf(stderr, "dctcal %s: evaluation store '%s': cannot lock: %s\n", command, path, strerror(errno));
         }
         close(fd);
         return -1;
@@ -201,14 +264,34 @@ static int take_lock(const char *command, const char *path, bool directory, cons
     return fd;
 }
 
-/// Writes and removes a 4 KiB file in dir, so that a full or read-only disk stops the run
-/// before the search, not after it.
+/// SQLite opens PATH-wal and PATH-shm itself: each must be a plain file or absent, never a
+/// symbolic link that would make SQLite write elsewhere.
+static bool store_companions_safe(const char *command, const char *path)
+{
+    const char *suffix[2] = {"-wal", "-shm"};
+    for (int i = 0; i < 2; ++i) {
+        char aux[DCT_PATH_MAX + 8];
+        snprintf(aux, sizeof aux, "%s%s", path, suffix[i]);
+        struct stat st;
+        if (lstat(aux, &st) == 0 && !S_ISREG(st.st_mode)) {
+            fprintf(stderr, "dctcal %s: evaluation store file '%s' is %s: refused\n", command, aux,
+                    S_ISLNK(st.st_mode) ? "a symbolic link" : "not a regular file");
+            return false;
+        }
+    }
+    return true;
+}
+
+/// Writes and removes a 4 KiB file of a fresh name in dir (O_EXCL: never through a link), so
+/// that a full or read-only disk stops the run before the search, not after it.
 static bool folder_writable(const char *dir, char *why, size_t why_size)
 {
-    char path[4200];
-    // The folder is locked: no other run uses this name; a killed run's leftover is reused.
-    dct_path_join(path, sizeof path, dir, ".dctcal-write-check");
-    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    char path[DCT_PATH_MAX];
+    if (!dct_path_fits(dct_path_join(path, sizeof path, dir, ".dctcal-write-check.XXXXXX"))) {
+        snprintf(why, why_size, "%s", strerror(ENAMETOOLONG));
+        return false;
+    }
+    int fd = mkstemp(path);
     if (fd < 0) {
         snprintf(why, why_size, "%s", strerror(errno));
         return false;
@@ -223,10 +306,11 @@ static bool folder_writable(const char *dir, char *why, size_t why_size)
 }
 
 /// A fresh run starts from an empty default store (a stale one would feed --resume later):
-/// emptied in place, under the lock, so the locked file stays the store.
+/// emptied in place, under the lock, so the locked file stays the store. unlink removes a
+/// -wal or -shm link itself, never its target.
 static bool reset_store(int fd, const char *path)
 {
-    char aux[4200];
+    char aux[DCT_PATH_MAX + 8];
     snprintf(aux, sizeof aux, "%s-wal", path);
     unlink(aux);
     snprintf(aux, sizeof aux, "%s-shm", path);
@@ -234,34 +318,59 @@ static bool reset_store(int fd, const char *path)
     return ftruncate(fd, 0) == 0;
 }
 
+/// out_dir is created under the parent lock (dctcal/outputs.h), so that no other run's
+/// clean-up removes it between its creation and the store's.
+static int create_out_dir(const cli_args *a, search_setup *s)
+{
+    char err[512], made[DCT_PATH_MAX];
+    int parent_fd = dct_outputs_lock_parent(s->out_dir, s->created, sizeof s->created, err, sizeof err);
+    if (parent_fd < 0) {
+        fprintf(stderr, "dctcal %s: %s\n", a->command, err);
+        return DCT_EXIT_FAILURE;
+    }
+    int rc = DCT_EXIT_OK;
+    if (dct_mkdirs_noting(s->out_dir, made, sizeof made) != DCT_OK) {
+        fprintf(stderr, "dctcal %s: cannot create output folder '%s' (%s)\n", a->command, s->out_dir, strerror(errno));
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (!s->created[0]) snprintf(s->created, sizeof s->created, "%s", made);
+    const char *sp = cli_get(a, "store");
+    bool own_store = !sp;
+    if (rc == DCT_EXIT_OK && own_store &&
+        !dct_path_fits(dct_path_join(s->store_path, sizeof s->store_path, s->out_dir, "evaluations.sqlite"))) {
+        fprintf(stderr, "dctcal %s: --out '%s': too long for the store path\n", a->command, s->out_dir);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (!own_store) snprintf(s->store_path, sizeof s->store_path, "%s", sp); // fits: checked at load
+    // Taken before the store is emptied or opened: a second run never touches a live store.
+    if (rc == DCT_EXIT_OK) {
+        s->store_lock_fd = take_store_lock(a->command, s->store_path, &s->store_created);
+        if (s->store_lock_fd < 0) rc = DCT_EXIT_FAILURE;
+    }
+    close(parent_fd);
+    return rc;
+}
+
 int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup *s)
 {
+    (void)out_dir; // kept by search_setup_load
     char why[256];
-    if (dct_mkdirs(out_dir) != DCT_OK) {
-        fprintf(stderr, "dctcal %s: cannot create output folder '%s'\n", a->command, out_dir);
+    int rc = create_out_dir(a, s);
+    if (rc != DCT_EXIT_OK) return rc;
+    if (!folder_writable(s->out_dir, why, sizeof why)) {
+        fprintf(stderr, "dctcal %s: output folder '%s' is not writable: %s\n", a->command, s->out_dir, why);
         return DCT_EXIT_FAILURE;
     }
-    s->out_lock_fd = take_lock(a->command, out_dir, true, "output folder");
-    if (s->out_lock_fd < 0) return DCT_EXIT_FAILURE;
-    if (!folder_writable(out_dir, why, sizeof why)) {
-        fprintf(stderr, "dctcal %s: output folder '%s' is not writable: %s\n", a->command, out_dir, why);
-        return DCT_EXIT_FAILURE;
-    }
-    char store_path[4096];
-    const char *sp = cli_get(a, "store");
-    if (!sp) {
-        sp = dct_path_join(store_path, sizeof store_path, out_dir, "evaluations.sqlite");
-    }
-    // Taken before the store is emptied or opened: a second run never touches a live store.
-    s->store_lock_fd = take_lock(a->command, sp, false, "evaluation store");
-    if (s->store_lock_fd < 0) return DCT_EXIT_FAILURE;
+    const char *sp = s->store_path;
     // A store the user names is never emptied.
     if (!s->resume && !cli_get(a, "store") && !reset_store(s->store_lock_fd, sp)) {
         fprintf(stderr, "dctcal %s: evaluation store '%s': cannot empty it: %s\n", a->command, sp, strerror(errno));
         return DCT_EXIT_FAILURE;
     }
+    if (!store_companions_safe(a->command, sp)) return DCT_EXIT_FAILURE;
     dct_evalstore_def sd = dct_evalstore_def_default();
     char msg[512];
+    s->store_opened = true;
     if (dct_evalstore_open(sp, &sd, &s->store, msg, sizeof msg) != DCT_OK) {
         fprintf(stderr, "dctcal %s: evaluation store '%s': %s\n", a->command, sp, msg);
         return DCT_EXIT_FAILURE;
@@ -276,6 +385,7 @@ int search_run_batch(const char *command, search_setup *s, dct_calib_task *tasks
     dct_calib_batch b = {s->model, s->key, s->method, s->fidelity, s->threads, s->store, s->resume, verify,
                          on_progress, &ps, dct_interrupt_flag(), s->settings, s->setting_count};
     char msg[512];
+    s->keep = true; // from now on the store holds evaluations worth a --resume
     // SIGINT/SIGTERM stop the batch before the next evaluation; what is done stays stored
     // (dctcal/interrupt.h).
     dct_interrupt_defer(true);

@@ -10,6 +10,7 @@
 #include "cli.h"
 #include "dctcal/calibrate.h"
 #include "dctcal/evalstore.h"
+#include "dctcal/fsutil.h"
 
 typedef struct search_setup {
     dct_problem *problem;
@@ -24,8 +25,13 @@ typedef struct search_setup {
     size_t setting_count;
     dct_calib_point *points;    ///< every stage and life point of the problem (owned)
     size_t point_count;
-    int out_lock_fd;            ///< flock on the output folder, -1 if not taken
     int store_lock_fd;          ///< flock on the store file, -1 if not taken
+    char out_dir[DCT_PATH_MAX]; ///< --out as given
+    char store_path[DCT_PATH_MAX]; ///< the store file
+    char created[DCT_PATH_MAX]; ///< the topmost folder this run created for out_dir ("" if none)
+    bool store_created;         ///< this run created the store file
+    bool store_opened;          ///< SQLite was given the store (it may have made -wal, -shm)
+    bool keep;                  ///< the batch ran: the store and out_dir stay whatever follows
 } search_setup;
 
 /// Step 1, touches no file: loads the problem (exit 3 if its points would be ambiguous in
@@ -33,9 +39,12 @@ typedef struct search_setup {
 /// options between step 1 and step 2, so that a usage error never creates or empties a store.
 /// Call search_setup_free whatever it returns.
 int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s);
-/// Step 2: creates out_dir, locks it and the store (a second run on either is refused with
-/// exit 1), checks that out_dir takes a file, empties the default store of a fresh run and
-/// opens the store. Returns an exit code.
+/// Step 2: creates out_dir, locks the store (a second run on it is refused with exit 1),
+/// checks that out_dir takes a file, empties the default store of a fresh run and opens
+/// the store. No path is followed through a symbolic link (the store, its -wal and -shm,
+/// the write check). Returns an exit code. Until search_run_batch starts the batch,
+/// search_setup_free removes the store file and the folders this run created, so a failed
+/// or refused run leaves nothing new behind.
 int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup *s);
 void search_setup_free(search_setup *s);
 
