@@ -3,12 +3,14 @@
 /// 2-5 and 14): point keys that could collide, resume after a partial run, more than 96
 /// points, store write failures, usage errors next to a store, concurrent and killed runs.
 /// Every run goes through the dctcal binary, as a user runs it.
+#define _DEFAULT_SOURCE // flock
 #include <dirent.h>
 #include <fcntl.h>
 #include <signal.h>
 #include <stdbool.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/time.h>
@@ -552,6 +554,130 @@ static void concurrent_run_should_be_refused(void)
     CHECK(run(later)->code == 0);
 }
 
+
+/* ---- review of issue 9: links in the folder, nothing left by a failed set-up ---- */
+
+static void write_text_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "w");
+    if (f) {
+        fputs(text, f);
+        fclose(f);
+    }
+}
+
+static bool text_is(const char *path, const char *text)
+{
+    size_t n = 0;
+    char *s = slurp(path, &n);
+    bool same = s && n == strlen(text) && memcmp(s, text, n) == 0;
+    free(s);
+    return same;
+}
+
+/// A symbolic link planted in the output folder under the store's, its -wal's or the write
+/// check's name never makes dctcal write through it: refused (exit 1, the path named) or
+/// replaced, and the link's target stays as it was.
+static void links_in_the_out_folder_should_never_be_written_through(void)
+{
+    char dir[300], precious[300], link[400];
+    snprintf(dir, sizeof dir, "%s/symo", tmp);
+    snprintf(precious, sizeof precious, "%s/precious.txt", tmp);
+    mkdir(dir, 0755);
+    write_text_file(precious, "precious\n");
+    const char *names[] = {"evaluations.sqlite", "evaluations.sqlite-wal", "evaluations.sqlite-shm", ".dctcal-write-check"};
+    for (int i = 0; i < 4; ++i) {
+        for (int resume = 0; resume < 2; ++resume) {
+            snprintf(link, sizeof link, "%s/%s", dir, names[i]);
+            unlink(link);
+            CHECK(symlink("../precious.txt", link) == 0);
+            const char *args[] = {"sweep", "problems/sedan_dct6.yaml", "--grid", "2x2", "--fidelity", "fast", "--quiet",
+                                  "--out", dir, resume ? "--resume" : NULL, NULL};
+            run_result *r = run(args);
+            CHECK(text_is(precious, "precious\n"));
+            if (i == 0 || (i < 3 && resume)) {
+                CHECK(r->code == 1);
+                CHECK_STR_CONTAINS(r->out, names[i]);
+                CHECK_STR_CONTAINS(r->out, "symbolic link");
+            } else {
+                CHECK(r->code == 0); // a fresh run removes the stale -wal / -shm (the link, not its target)
+            }
+            char cmd[700];
+            snprintf(cmd, sizeof cmd, "rm -rf '%s' && mkdir '%s'", dir, dir);
+            CHECK(system(cmd) == 0);
+        }
+    }
+    // --store naming a link is refused too.
+    snprintf(link, sizeof link, "%s/store-link.sqlite", tmp);
+    CHECK(symlink("precious.txt", link) == 0);
+    const char *named[] = {"sweep", "problems/sedan_dct6.yaml", "--grid", "2x2", "--fidelity", "fast", "--quiet",
+                           "--out", dir, "--store", link, NULL};
+    run_result *r = run(named);
+    CHECK(r->code == 1);
+    CHECK_STR_CONTAINS(r->out, "symbolic link");
+    CHECK(text_is(precious, "precious\n"));
+    unlink(link);
+}
+
+/// A search command refused or failing before its batch leaves no new folder and no new
+/// store; a folder or store that existed before stays.
+static void failed_set_up_should_leave_nothing_new(void)
+{
+    char nd[300], out[400], busy[300];
+    snprintf(nd, sizeof nd, "%s/nd", tmp);
+    snprintf(out, sizeof out, "%s/a/b", nd);
+    const char *full[] = {"sweep", "problems/sedan_dct6.yaml", "--grid", "3x3", "--fidelity", "fast", "--quiet",
+                          "--out", out, "--store", "/dev/full", NULL};
+    CHECK(run(full)->code == 1);
+    CHECK(!exists(nd));
+    // A store in use by another run (this test holds its lock).
+    snprintf(busy, sizeof busy, "%s/busy.sqlite", tmp);
+    int fd = open(busy, O_RDWR | O_CREAT, 0644);
+    CHECK(fd >= 0 && flock(fd, LOCK_EX) == 0);
+    const char *locked[] = {"sweep", "problems/sedan_dct6.yaml", "--grid", "3x3", "--fidelity", "fast", "--quiet",
+                            "--out", out, "--store", busy, NULL};
+    run_result *r = run(locked);
+    CHECK(r->code == 1);
+    CHECK_STR_CONTAINS(r->out, "in use");
+    CHECK(!exists(nd));
+    // The same into an existing folder whose default store is busy: both stay.
+    char existing[300], store[400];
+    snprintf(existing, sizeof existing, "%s/existing", tmp);
+    mkdir(existing, 0755);
+    snprintf(store, sizeof store, "%s/evaluations.sqlite", existing);
+    int fd2 = open(store, O_RDWR | O_CREAT, 0644);
+    CHECK(fd2 >= 0 && flock(fd2, LOCK_EX) == 0);
+    const char *locked2[] = {"sweep", "problems/sedan_dct6.yaml", "--grid", "3x3", "--fidelity", "fast", "--quiet",
+                             "--out", existing, NULL};
+    CHECK(run(locked2)->code == 1);
+    CHECK(exists(existing) && exists(store));
+    close(fd);
+    close(fd2);
+    unlink(busy);
+    // A store this run creates and then refuses (a planted -wal link): the new store goes,
+    // the folder and the link stay.
+    unlink(store);
+    char wal[500];
+    snprintf(wal, sizeof wal, "%s-wal", store);
+    CHECK(symlink("nowhere", wal) == 0);
+    const char *resumed[] = {"sweep", "problems/sedan_dct6.yaml", "--grid", "3x3", "--fidelity", "fast", "--quiet",
+                             "--out", existing, "--resume", NULL};
+    CHECK(run(resumed)->code == 1);
+    struct stat st;
+    CHECK(!exists(store) && lstat(wal, &st) == 0 && exists(existing));
+    // A store path SQLite cannot take (over 512 characters): exit 2 before any folder is made.
+    char deep[700];
+    snprintf(deep, sizeof deep, "%s/", nd);
+    for (size_t n = strlen(deep); n < 600; ++n) deep[n] = (n % 100 == 99) ? '/' : 'x';
+    deep[600] = '\0';
+    const char *too_long[] = {"sweep", "problems/sedan_dct6.yaml", "--grid", "3x3", "--fidelity", "fast", "--quiet",
+                              "--out", deep, NULL};
+    r = run(too_long);
+    CHECK(r->code == 2);
+    CHECK_STR_CONTAINS(r->out, "512");
+    CHECK(!exists(nd));
+}
+
 int main(void)
 {
     snprintf(tmp, sizeof tmp, "/tmp/dctcal_hostile_store_XXXXXX");
@@ -564,6 +690,8 @@ int main(void)
     store_write_failure_should_stop_the_run();
     usage_errors_should_touch_no_file();
     concurrent_run_should_be_refused();
+    links_in_the_out_folder_should_never_be_written_through();
+    failed_set_up_should_leave_nothing_new();
     if (check_failures == 0) {
         char cmd[400];
         snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
