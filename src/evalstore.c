@@ -178,7 +178,8 @@ dct_status dct_evalstore_open(const char *path, const dct_evalstore_def *def, dc
         return DCT_ERR_NOMEM;
     }
     int flags = d.read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE;
-    int rc = sqlite3_open_v2(path, &s->db, flags | SQLITE_OPEN_FULLMUTEX, NULL);
+    // NOFOLLOW: a link planted where the store goes must never redirect its writes.
+    int rc = sqlite3_open_v2(path, &s->db, flags | SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_NOFOLLOW, NULL);
     char detail[200] = "";
     dct_status st = DCT_OK;
     if (rc != SQLITE_OK) {
