@@ -16,6 +16,7 @@
 #include "dctcal/sensor.h"
 #include "dctcal/signal.h"
 #include "dctcal/trace.h"
+#include "decimal.h"
 #include "json_number.h"
 
 static const char *const channel_names[DCT_DIAG_CHANNELS] = {"engine_speed_rpm", "drum_speed_rpm", "odd_hub_speed_rpm",
@@ -581,10 +582,11 @@ dct_status dct_diag_check_shift(const dct_model *model, const dct_measured *m, c
         const dct_friction_def *fd = &p->frictions[model->clutches[c].friction];
         dct_friction_params fp;
         if (dct_friction_for_stage(fd, m->stage, &fp) != DCT_OK) {
-            char stages[512];
+            char stages[512], shown[4 * 64 + 8]; // the stage echoed with its control characters escaped
             stage_list(fd, stages, sizeof stages);
-            snprintf(err, err_size, "%s: key 'stage': value \"%.64s\": expected a life stage of friction '%s' (%s)",
-                     m->sidecar_path, m->stage, fd->name, stages);
+            snprintf(err, err_size, "%s: key 'stage': value \"%s\": expected a life stage of friction '%s' (%s)",
+                     m->sidecar_path, dct_text_shown(shown, sizeof shown, m->stage, strlen(m->stage), 64), fd->name,
+                     stages);
             return DCT_ERR_VALUE;
         }
     }

@@ -108,6 +108,56 @@ static bool is_recorded_channel(const char *name)
     return false;
 }
 
+/// The next "key=value" item of a parameter list, cut in place at ','; NULL at the end.
+/// *list advances past the item. An empty item (",," or a trailing ',') is an error.
+static char *next_item(char **list, bool *empty)
+{
+    if (*list == NULL) {
+        return NULL;
+    }
+    char *item = *list;
+    char *comma = strchr(item, ',');
+    if (comma) {
+        *comma = '\0';
+        *list = comma + 1;
+    } else {
+        *list = NULL;
+    }
+    *empty = item[0] == '\0';
+    return item;
+}
+
+/// The parameter list after "NAME:", or NULL without one: "NAME:" with nothing after the
+/// colon is an error (a typo would otherwise leave every parameter at its typical value).
+static dct_status param_list(char *colon, const char *name, char **list, char *err, size_t err_size)
+{
+    *list = colon ? colon + 1 : NULL;
+    if (colon && colon[1] == '\0') {
+        snprintf(err, err_size, "effect %s: empty parameter list after ':': expected key=value,... or no ':'", name);
+        return DCT_ERR_VALUE;
+    }
+    return DCT_OK;
+}
+
+/// A key given twice in one spec is refused: last-wins would hide the first value.
+static dct_status check_once(unsigned *seen, unsigned index, const char *name, const char *key, char *err,
+                             size_t err_size)
+{
+    if (*seen & (1u << index)) {
+        snprintf(err, err_size, "effect %s: key '%.80s' given twice: expected each key at most once", name, key);
+        return DCT_ERR_VALUE;
+    }
+    *seen |= 1u << index;
+    return DCT_OK;
+}
+
+/// An empty item of a parameter list.
+static dct_status empty_item(const char *name, char *err, size_t err_size)
+{
+    snprintf(err, err_size, "effect %s: empty item in the parameter list: expected key=value,...", name);
+    return DCT_ERR_VALUE;
+}
+
 static dct_status apply_sensor_offset(char *colon, dct_sensor_offset *so, char *err, size_t err_size)
 {
     // sensor_offset:channel=even_hub_speed_rpm,s=0.01
@@ -117,15 +167,29 @@ static dct_status apply_sensor_offset(char *colon, dct_sensor_offset *so, char *
     }
     snprintf(so->channel, sizeof so->channel, "even_hub_speed_rpm");
     so->offset_s = 0.005;
-    char *save = NULL; // strtok_r: the diagnosis applies specs from several threads
-    for (char *kv = colon ? strtok_r(colon + 1, ",", &save) : NULL; kv; kv = strtok_r(NULL, ",", &save)) {
+    char *list = NULL;
+    bool empty = false;
+    unsigned seen = 0;
+    dct_status st = param_list(colon, "sensor_offset", &list, err, err_size);
+    if (st != DCT_OK) {
+        return st;
+    }
+    for (char *kv = next_item(&list, &empty); kv; kv = next_item(&list, &empty)) {
+        if (empty) {
+            return empty_item("sensor_offset", err, err_size);
+        }
         char *eq = strchr(kv, '=');
         if (!eq) {
             snprintf(err, err_size, "effect sensor_offset: '%s': expected key=value", kv);
             return DCT_ERR_VALUE;
         }
         *eq = '\0';
-        if (strcmp(kv, "channel") == 0) {
+        bool is_channel = strcmp(kv, "channel") == 0;
+        if ((is_channel || strcmp(kv, "s") == 0) &&
+            (st = check_once(&seen, is_channel ? 0u : 1u, "sensor_offset", kv, err, err_size)) != DCT_OK) {
+            return st;
+        }
+        if (is_channel) {
             if (!is_recorded_channel(eq + 1)) {
                 snprintf(err, err_size, "effect sensor_offset: channel=%.80s: expected a recorded column of "
                          "docs/measured-format.md other than time_s (e.g. even_hub_speed_rpm)", eq + 1);
@@ -165,8 +229,17 @@ static dct_status apply_spec(char *buf, dct_effects *fx, dct_sensor_offset *so, 
         dct_effect_set(e, p, e->params[p].typical, fx);
     }
     effect_defaults(e, fx);
-    char *save = NULL;
-    for (char *kv = colon ? strtok_r(colon + 1, ",", &save) : NULL; kv; kv = strtok_r(NULL, ",", &save)) {
+    char *list = NULL;
+    bool empty = false;
+    unsigned seen = 0;
+    dct_status st = param_list(colon, e->name, &list, err, err_size);
+    if (st != DCT_OK) {
+        return st;
+    }
+    for (char *kv = next_item(&list, &empty); kv; kv = next_item(&list, &empty)) {
+        if (empty) {
+            return empty_item(e->name, err, err_size);
+        }
         char *eq = strchr(kv, '=');
         if (!eq) {
             snprintf(err, err_size, "effect %s: '%.80s': expected key=value", e->name, kv);
@@ -180,6 +253,9 @@ static dct_status apply_spec(char *buf, dct_effects *fx, dct_sensor_offset *so, 
         if (p == e->param_count) {
             snprintf(err, err_size, "effect %s has no key '%.80s'", e->name, kv);
             return DCT_ERR_REFERENCE;
+        }
+        if ((st = check_once(&seen, p, e->name, kv, err, err_size)) != DCT_OK) {
+            return st;
         }
         double v = 0.0;
         const dct_effect_param *pp = &e->params[p];

@@ -77,22 +77,10 @@ static dct_status fail(errbuf *e, dct_status status, const char *file, size_t li
     return status;
 }
 
-/// Copies at most SHOWN_BYTES of s[0..len) into out for a message: control bytes
-/// become '?', a cut is marked with "...".
+/// At most SHOWN_BYTES of s[0..len) for a message, control bytes escaped (dct_text_shown).
 static const char *show(char out[SHOWN_CAP], const char *s, size_t len)
 {
-    size_t take = len < SHOWN_BYTES ? len : SHOWN_BYTES;
-    size_t o = 0;
-    for (size_t i = 0; i < take; ++i) {
-        unsigned char c = (unsigned char)s[i];
-        out[o++] = c < 0x20 || c == 0x7f ? '?' : (char)c;
-    }
-    if (take < len) {
-        memcpy(out + o, "...", 3);
-        o += 3;
-    }
-    out[o] = '\0';
-    return out;
+    return dct_text_shown(out, SHOWN_CAP, s, len, SHOWN_BYTES);
 }
 
 /// The shortest %g text that reads back as x (at most 17 digits).
@@ -267,7 +255,7 @@ static number_result parse_decimal(const char *s, size_t len, double *out)
     if (!isfinite(v)) {
         return NUMBER_NOT_FINITE;
     }
-    *out = v;
+    *out = v == 0.0 ? 0.0 : v; // -0 is read as 0: a signed zero would print as -0 downstream
     return NUMBER_OK;
 }
 
@@ -593,7 +581,7 @@ static dct_status json_number(json_reader *j, const char *key, double *out)
                     show(shown, s + start, i - start));
     }
     j->pos = i;
-    *out = v;
+    *out = v == 0.0 ? 0.0 : v; // -0 is read as 0
     return DCT_OK;
 }
 

@@ -17,6 +17,7 @@
 
 #include <assert.h>
 #include <errno.h>
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -52,7 +53,7 @@ enum {
     TEXT_MAX_BYTES = 4096,
     PATH_CAP = 256,
     SHOWN_SOURCE_BYTES = 48,           ///< how much of a value a message quotes
-    SHOWN_CAP = 2 * SHOWN_SOURCE_BYTES + 8,
+    SHOWN_CAP = 4 * SHOWN_SOURCE_BYTES + 8, ///< room for \xHH escapes
     PP_MAX_DEPTH = 16,
     LOG_LINES = 24,
     LOG_LINE_CAP = 256,
@@ -74,6 +75,11 @@ static const double PROBLEM_MAX_END_TIME_S = 100.0;
 static const double MAX_VEHICLE_SPEED_KMH = 500.0; ///< plausibility bound of every vehicle speed
 static const long SOLVER_MAX_STEPS = 10000000;
 static const double CALIBRATION_MAX_TIME_LIMIT_S = 604800.0; ///< a week per life point
+static const double CALIBRATION_MIN_TIME_LIMIT_S = 0.01;     ///< the search needs >= 1e-3 s
+static const double CALIBRATION_MAX_WEIGHT = 1e6;            ///< cost weights
+static const double CALIBRATION_MIN_REFERENCE = 1e-3;        ///< cost references and limits
+static const double CALIBRATION_MAX_PENALTY = 1e9;           ///< cost of a failed simulation
+static const double CALIBRATION_MAX_LIFE_KM = 1e7;           ///< the life axis
 
 /* ------------------------------------------------------------------------------ */
 /* Schema                                                                          */
@@ -446,36 +452,12 @@ static bool ascii_equal_nocase(const char *a, size_t a_len, const char *b)
     return true;
 }
 
-/// Copies at most max_src bytes of s[0..len) into out as printable one-line text:
-/// control characters are escaped and a cut is marked with "...". The cut backs off
-/// to a UTF-8 character boundary so messages stay valid UTF-8.
+/// Copies at most max_src bytes of s[0..len) into out as printable one-line text
+/// (dct_text_shown: control characters escaped, a cut marked with "...").
 static void copy_shown(char *out, size_t cap, const char *s, size_t len, size_t max_src)
 {
-    assert(cap >= 2 * max_src + 4);
-    (void)cap; // only the assert reads it
-    size_t take = len < max_src ? len : max_src;
-    if (take < len) {
-        while (take > 0 && ((unsigned char)s[take] & 0xC0u) == 0x80u) {
-            --take;
-        }
-    }
-    size_t o = 0;
-    for (size_t i = 0; i < take; ++i) {
-        unsigned char c = (unsigned char)s[i];
-        if (c == '\n' || c == '\r' || c == '\t') {
-            out[o++] = '\\';
-            out[o++] = c == '\n' ? 'n' : (c == '\r' ? 'r' : 't');
-        } else if (c < 0x20u || c == 0x7Fu) {
-            out[o++] = '?';
-        } else {
-            out[o++] = (char)c;
-        }
-    }
-    if (take < len) {
-        memcpy(out + o, "...", 3);
-        o += 3;
-    }
-    out[o] = '\0';
+    assert(cap >= 4 * max_src + 4);
+    dct_text_shown(out, cap, s, len, max_src);
 }
 
 /// Writes "FILE:LINE: <fmt...>" (or "FILE: ..." when line is 0) as one line.
@@ -799,6 +781,17 @@ static dct_status pp_check_scalar(prepass *pp, const cyaml_schema_value_t *schem
             return set_error(pp->err, DCT_ERR_VALUE, pp->file, line,
                              "key '%s': value '%s': expected a finite number (out of double range)", path, shown);
         }
+        if (x == 0.0 && dct_decimal_names_nonzero(s, len)) {
+            return set_error(pp->err, DCT_ERR_VALUE, pp->file, line,
+                             "key '%s': value '%s': expected a number that is 0 or of magnitude at least %g "
+                             "(it underflows to 0)",
+                             path, shown, DBL_TRUE_MIN);
+        }
+        if (dct_decimal_is_negative_zero(s, len)) {
+            // libcyaml would keep the sign, and tables and messages would print "-0".
+            return set_error(pp->err, DCT_ERR_VALUE, pp->file, line,
+                             "key '%s': value '%s': expected 0 written without a minus sign", path, shown);
+        }
         if (fabs(x) > PROBLEM_MAX_MAGNITUDE) {
             return set_error(pp->err, DCT_ERR_VALUE, pp->file, line,
                              "key '%s': value '%s': expected a number of magnitude at most %g (no driveline "
@@ -812,8 +805,8 @@ static dct_status pp_check_scalar(prepass *pp, const cyaml_schema_value_t *schem
         bool is_signed = schema->type == CYAML_INT;
         size_t i = 0;
         bool negative = false;
-        if (i < len && (s[i] == '+' || (is_signed && s[i] == '-'))) {
-            negative = s[i] == '-';
+        if (i < len && is_signed && s[i] == '-') { // no '+': decimal digits with an optional minus only
+            negative = true;
             ++i;
         }
         size_t first = i;
@@ -1717,6 +1710,7 @@ static dct_status v_within(const vctx *v, const char *field, double x, double lo
 
 static const char PLAUSIBLE[] = "plausibility bound";
 static const char RESOLVABLE[] = "bound that keeps the run's time and memory finite";
+static const char COST_FINITE[] = "bound that keeps every cost and constraint finite";
 
 /// "a, b, c" from the `name` members of an array of structs, cut to fit.
 static void join_names(char *out, size_t cap, const void *array, unsigned count, size_t stride, size_t name_offset)
@@ -1789,7 +1783,8 @@ static dct_status v_name(const vctx *v, const char *field, const char *name)
     return DCT_OK;
 }
 
-/// Names must be unique among the elements of one kind.
+/// Names must be unique among the elements of one kind; seq is the sequence's full key
+/// path (e.g. "frictions[0].stages"), so the message names the key from the top, with its line.
 static dct_status v_unique(vctx *v, const char *seq, const void *array, unsigned count, size_t stride,
                            size_t name_offset)
 {
@@ -1895,8 +1890,9 @@ static dct_status v_frictions(vctx *v, const dct_problem *p)
                 return v_fail(v, DCT_ERR_VALUE, "mu_min", NULL, "< mu_s of stages[%u] (%g)", s, st->mu_s);
             }
         }
-        v_base(v, "frictions[%u]", i);
-        TRY(v_unique(v, "stages", f->stages, f->stage_count, sizeof(dct_friction_stage_def),
+        char stages_path[48];
+        snprintf(stages_path, sizeof stages_path, "frictions[%u].stages", i);
+        TRY(v_unique(v, stages_path, f->stages, f->stage_count, sizeof(dct_friction_stage_def),
                      offsetof(dct_friction_stage_def, name)));
     }
     return v_unique(v, "frictions", p->frictions, p->friction_count, sizeof(dct_friction_def),
@@ -2250,11 +2246,12 @@ static dct_status v_shift(vctx *v, const dct_problem *p)
     return DCT_OK;
 }
 
-/// Simulated time of a run: the shift's settle time (4x, the longest pre-shift run the
-/// schedule start allows) plus its give-up time, or solver.end_time_s without a shift.
+/// Longest simulated time of a run: the shift's settle time (4x, the longest pre-shift run
+/// the schedule start allows), its give-up time and the post-shift window after the latest
+/// synchronisation (the simulator runs all of it, src/sim.c); solver.end_time_s without a shift.
 static double simulated_time_s(const dct_problem *p)
 {
-    return p->shift != NULL ? 4.0 * p->shift->settle_time_s + p->shift->max_shift_time_s : p->solver.end_time_s;
+    return p->shift != NULL ? dct_problem_longest_run_s(p) : p->solver.end_time_s;
 }
 
 static dct_status v_initial(vctx *v, const dct_problem *p)
@@ -2319,7 +2316,8 @@ static dct_status v_solver(vctx *v, const dct_problem *p)
         return v_fail(v, DCT_ERR_VALUE, "output_interval_s", NULL,
                       ">= %g s: %s %g s of simulated time would give %.3g trace rows, at most %d are kept",
                       simulated_time_s(p) / (double)DCT_PROBLEM_MAX_TRACE_ROWS,
-                      p->shift != NULL ? "4 x shift.settle_time_s + shift.max_shift_time_s =" : "end_time_s =",
+                      p->shift != NULL ? "4 x shift.settle_time_s + shift.max_shift_time_s + shift.post_shift_time_s ="
+                                      : "end_time_s =",
                       simulated_time_s(p), rows, DCT_PROBLEM_MAX_TRACE_ROWS);
     }
     return DCT_OK;
@@ -2335,6 +2333,8 @@ static dct_status v_metrics(vctx *v, const dct_problem *p)
     TRY(v_range_note(v, "sensor_cutoff_hz", m->sensor_cutoff_hz, B_OPEN, 0.0, B_OPEN, 0.5 * m->sensor_sample_hz,
                      "below half of sensor_sample_hz"));
     TRY(v_positive(v, "engagements_per_km", m->engagements_per_km));
+    // --life-engagements N is divided by it.
+    TRY(v_within(v, "engagements_per_km", m->engagements_per_km, 1e-3, 1e3, PLAUSIBLE));
     return DCT_OK;
 }
 
@@ -2372,10 +2372,14 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
 
     const dct_calibration_weights *w = &c->weights;
     v_base(v, "calibration.weights");
-    TRY(v_nonneg(v, "hub_speed_std", w->hub_speed_std));
-    TRY(v_nonneg(v, "stick_slip", w->stick_slip));
-    TRY(v_nonneg(v, "friction_loss", w->friction_loss));
-    TRY(v_nonneg(v, "shift_time", w->shift_time));
+    // cost = sum of weight * metric / reference: bounding both keeps every cost finite
+    // (each weight / reference at most 1e9) and every term meaningful (docs/problem-format.md).
+    static const char *const weight_keys[] = {"hub_speed_std", "stick_slip", "friction_loss", "shift_time"};
+    const double weights[] = {w->hub_speed_std, w->stick_slip, w->friction_loss, w->shift_time};
+    for (unsigned k = 0; k < 4; ++k) {
+        TRY(v_nonneg(v, weight_keys[k], weights[k]));
+        TRY(v_within(v, weight_keys[k], weights[k], 0.0, CALIBRATION_MAX_WEIGHT, COST_FINITE));
+    }
     if (w->hub_speed_std == 0.0 && w->stick_slip == 0.0 && w->friction_loss == 0.0 && w->shift_time == 0.0) {
         return v_fail(v, DCT_ERR_VALUE, "", NULL,
                       "at least one weight > 0 (hub_speed_std, stick_slip, friction_loss and shift_time are all 0)");
@@ -2384,13 +2388,19 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
     const dct_calibration_reference *r = &c->reference;
     v_base(v, "calibration.reference");
     TRY(v_positive(v, "hub_speed_std_rpm", r->hub_speed_std_rpm));
+    TRY(v_within(v, "hub_speed_std_rpm", r->hub_speed_std_rpm, CALIBRATION_MIN_REFERENCE, 1e4, COST_FINITE));
     TRY(v_positive(v, "stick_slip_count", r->stick_slip_count));
+    TRY(v_within(v, "stick_slip_count", r->stick_slip_count, CALIBRATION_MIN_REFERENCE, 1e4, COST_FINITE));
     TRY(v_positive(v, "friction_loss_J", r->friction_loss_J));
+    TRY(v_within(v, "friction_loss_J", r->friction_loss_J, CALIBRATION_MIN_REFERENCE, 1e9, COST_FINITE));
     TRY(v_positive(v, "shift_time_s", r->shift_time_s));
+    TRY(v_within(v, "shift_time_s", r->shift_time_s, CALIBRATION_MIN_REFERENCE, PROBLEM_MAX_DURATION_S, COST_FINITE));
 
     const dct_calibration_limits *l = &c->limits;
     v_base(v, "calibration.limits");
+    // The limits also scale the constraints (g / limit): a tiny one would make them infinite.
     TRY(v_positive(v, "max_friction_loss_J", l->max_friction_loss_J));
+    TRY(v_within(v, "max_friction_loss_J", l->max_friction_loss_J, CALIBRATION_MIN_REFERENCE, 1e9, COST_FINITE));
     if (p->shift != NULL) {
         // A limit above the simulator's give-up time could never be tested.
         TRY(v_range_note(v, "max_shift_time_s", l->max_shift_time_s, B_OPEN, 0.0, B_CLOSED,
@@ -2398,6 +2408,8 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
     } else {
         TRY(v_positive(v, "max_shift_time_s", l->max_shift_time_s));
     }
+    TRY(v_within(v, "max_shift_time_s", l->max_shift_time_s, CALIBRATION_MIN_REFERENCE, PROBLEM_MAX_DURATION_S,
+                 COST_FINITE));
 
     v_base(v, "calibration");
     if (c->dense_grid_count != 2) { // the schema asks for exactly 2; a second guard
@@ -2424,11 +2436,12 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
         return v_fail(v, DCT_ERR_VALUE, "life_points_km[0]", NULL, "0 (the life axis starts with a new clutch)");
     }
     TRY(v_axis(v, "life_points_km", c->life_points_km, n, true, B_CLOSED, 0.0, B_NONE, 0.0));
+    char last[48];
+    snprintf(last, sizeof last, "life_points_km[%u]", n - 1);
     if (c->life_points_km[n - 1] < 300000.0) {
-        char field[48];
-        snprintf(field, sizeof field, "life_points_km[%u]", n - 1);
-        return v_fail(v, DCT_ERR_VALUE, field, NULL, ">= 300000 (the life axis must reach the end of clutch life)");
+        return v_fail(v, DCT_ERR_VALUE, last, NULL, ">= 300000 (the life axis must reach the end of clutch life)");
     }
+    TRY(v_within(v, last, c->life_points_km[n - 1], 0.0, CALIBRATION_MAX_LIFE_KM, PLAUSIBLE));
 
     if (!calibration_method_ok(c->method)) {
         bool empty_suffix = strcmp(c->method, "nlopt:") == 0;
@@ -2443,9 +2456,13 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
                       CALIBRATION_MAX_EVALUATIONS);
     }
     TRY(v_positive(v, "time_limit_s", c->time_limit_s));
-    TRY(v_within(v, "time_limit_s", c->time_limit_s, 0.0, CALIBRATION_MAX_TIME_LIMIT_S, RESOLVABLE));
+    TRY(v_within(v, "time_limit_s", c->time_limit_s, CALIBRATION_MIN_TIME_LIMIT_S, CALIBRATION_MAX_TIME_LIMIT_S,
+                 "from 0.01 s, shorter stops before the first evaluation, to a week per life point"));
+    // The smooth count divides by the scale squared: a tiny one gives 0/0 at zero slip.
     TRY(v_positive(v, "stick_slip_soft_scale_radps", c->stick_slip_soft_scale_radps));
+    TRY(v_within(v, "stick_slip_soft_scale_radps", c->stick_slip_soft_scale_radps, 1e-6, 1e3, COST_FINITE));
     TRY(v_positive(v, "failure_penalty", c->failure_penalty));
+    TRY(v_within(v, "failure_penalty", c->failure_penalty, 0.0, CALIBRATION_MAX_PENALTY, COST_FINITE));
     if (!table_prefix_ok(c->table_prefix)) {
         return v_fail(v, DCT_ERR_VALUE, "table_prefix", c->table_prefix,
                       "a name matching [A-Za-z][A-Za-z0-9_]* (it starts every table and label name)");
@@ -2659,6 +2676,12 @@ static bool friction_has_stage(const dct_friction_def *f, const char *stage)
         }
     }
     return false;
+}
+
+double dct_problem_longest_run_s(const dct_problem *problem)
+{
+    const dct_shift_def *s = problem->shift;
+    return 4.0 * s->settle_time_s + s->max_shift_time_s + s->post_shift_time_s;
 }
 
 bool dct_problem_has_stage(const dct_problem *problem, const char *stage)

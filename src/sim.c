@@ -751,15 +751,18 @@ static dct_status setup_output(sim_run *rr)
     const dct_run_options *options = rr->options;
     dct_sim_result *r = rr->r;
     rr->dt_out = p->solver.output_interval_s;
+    // Until the shift command the run may last until the latest command plus the give-up
+    // time; the trace is sized for the longest run, post-shift window included.
     double t_limit = p->shift ? p->shift->settle_time_s * 4.0 + p->shift->max_shift_time_s : p->solver.end_time_s;
+    double t_longest = p->shift ? dct_problem_longest_run_s(p) : t_limit;
     if (options->replay) {
-        t_limit = options->replay->time_s[options->replay->sample_count - 1]; // the whole recording
+        t_limit = t_longest = options->replay->time_s[options->replay->sample_count - 1]; // the whole recording
     }
-    double rows = t_limit / rr->dt_out; // the loader bounds it for the problem's own runs
+    double rows = t_longest / rr->dt_out; // the loader bounds it for the problem's own runs
     if (!(rows <= (double)DCT_PROBLEM_MAX_TRACE_ROWS)) {
         free_run(rr);
         return fail(r, DCT_ERR_VALUE, "a run of %.6g s at an output interval of %.6g s would need %.3g trace rows, at most %d",
-                    t_limit, p->solver.output_interval_s, rows, DCT_PROBLEM_MAX_TRACE_ROWS);
+                    t_longest, p->solver.output_interval_s, rows, DCT_PROBLEM_MAX_TRACE_ROWS);
     }
     if (options->record_trace) {
         r->trace = make_trace(s, (size_t)rows + 64);
@@ -949,8 +952,9 @@ static bool record_root_mode_changes(sim_run *rr, const int *before, const doubl
     return changed;
 }
 
-/// Ends the shift once synchronisation is known: the post-shift time then bounds
-/// the run (a replay runs to the end of its recording). Returns whether it ended now.
+/// Ends the shift once synchronisation is known: the run then lasts exactly the post-shift
+/// time more, even past the give-up time of the command (no silent cut of the window the
+/// metrics read; a replay runs to the end of its recording). Returns whether it ended now.
 static bool end_shift_at_sync(sim_run *rr)
 {
     dct_sim *s = rr->s;
@@ -963,7 +967,7 @@ static bool end_shift_at_sync(sim_run *rr)
     r->synchronised = true;
     push_event(r, rr->t, -1, DCT_PHASE_INERTIA, DCT_PHASE_AFTER, 0.0, 0.0);
     if (!rr->options->replay) {
-        rr->t_final = fmin(rr->t_final, r->t_sync_s + s->problem->shift->post_shift_time_s);
+        rr->t_final = r->t_sync_s + s->problem->shift->post_shift_time_s;
     }
     return true;
 }

@@ -901,7 +901,7 @@ static void measured_should_reject_more_column_mistakes(void)
     if (eight != NULL) {
         eight[1] = '\0';
         CHECK(load_csv_text("nul_byte", t.s, t.len, &m, err, sizeof err) == DCT_ERR_PARSE);
-        CHECK_STR_CONTAINS(err, "nul_byte.csv:4: column 'vehicle_speed_kmh' (cell 9): value '?': expected a decimal");
+        CHECK_STR_CONTAINS(err, "nul_byte.csv:4: column 'vehicle_speed_kmh' (cell 9): value '\\x00': expected a decimal");
     }
     free(t.s);
     CHECK(m == NULL);

@@ -378,6 +378,10 @@ void dct_problem_key_message(const dct_problem *problem, const char *path, const
 /// True when `stage` names a life stage of the friction of every clutch (of some
 /// friction when there is no clutch): the test for a --stage on the command line.
 bool dct_problem_has_stage(const dct_problem *problem, const char *stage);
+/// The longest simulated time of a run of a problem with a shift: 4 x settle_time_s (the
+/// latest shift command), max_shift_time_s (the latest synchronisation) and post_shift_time_s
+/// (the window after it, always simulated whole). The loader bounds the trace rows by it.
+double dct_problem_longest_run_s(const dct_problem *problem);
 
 /// The vehicle speed of the upshift, km/h: shift.schedule_speed_kmh interpolated at
 /// shift.throttle (clamped to the schedule's ends). NAN without a shift.

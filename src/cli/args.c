@@ -18,6 +18,37 @@ static void free_parsed_block(void)
     parsed_block = NULL;
 }
 
+const char *cli_shown(const char *s)
+{
+    enum { SHOWN_BYTES = 200, RING = 4 };
+    static char ring[RING][4 * SHOWN_BYTES + 8]; // a message echoes at most a few values at once
+    static unsigned next = 0;
+    char *out = ring[next++ % RING];
+    return dct_text_shown(out, sizeof ring[0], s ? s : "", s ? strlen(s) : 0, SHOWN_BYTES);
+}
+
+/// Only --effect and --set may be given more than once (docs/cli.md): any other option
+/// given twice is a mistake that last-wins would hide.
+static bool option_repeats(const char *key)
+{
+    return strcmp(key, "effect") == 0 || strcmp(key, "set") == 0;
+}
+
+static bool check_no_repeats(const cli_args *a)
+{
+    for (int i = 1; i < a->option_count; ++i) {
+        for (int j = 0; j < i; ++j) {
+            if (strcmp(a->keys[i], a->keys[j]) == 0 && !option_repeats(a->keys[i])) {
+                fprintf(stderr, "dctcal %s: option --%s given twice: expected it at most once (only --effect and "
+                                "--set may repeat)\n",
+                        a->command, cli_shown(a->keys[i]));
+                return false;
+            }
+        }
+    }
+    return true;
+}
+
 bool cli_parse(int argc, char **argv, const char *const *flags, cli_args *out)
 {
     memset(out, 0, sizeof *out);
@@ -53,14 +84,14 @@ bool cli_parse(int argc, char **argv, const char *const *flags, cli_args *out)
         out->keys[out->option_count] = key;
         if (!is_flag) {
             if (i + 1 >= argc) {
-                fprintf(stderr, "dctcal %s: option --%s needs a value\n", out->command, key);
+                fprintf(stderr, "dctcal %s: option --%s needs a value\n", out->command, cli_shown(key));
                 return false;
             }
             out->values[out->option_count] = argv[++i];
         }
         ++out->option_count;
     }
-    return true;
+    return check_no_repeats(out);
 }
 
 const char *cli_get(const cli_args *a, const char *key)
@@ -93,8 +124,8 @@ bool cli_check_known(const cli_args *a, const char *const *known)
             found = found || strcmp(*k, a->keys[i]) == 0;
         }
         if (!found) {
-            fprintf(stderr, "dctcal %s: unknown option --%s (see dctcal %s --help)\n", a->command, a->keys[i],
-                    a->command);
+            fprintf(stderr, "dctcal %s: unknown option --%s (see dctcal %s --help)\n", a->command,
+                    cli_shown(a->keys[i]), a->command);
             ok = false;
         }
     }
@@ -115,17 +146,18 @@ bool cli_text_is_double(const char *s, size_t len, double *out)
     text[len] = '\0';
     char *end = NULL;
     double x = strtod(text, &end);
-    bool ok = end == text + len && isfinite(x);
+    // A nonzero literal that underflows to 0 (5e-400) is refused, not read as 0.
+    bool ok = end == text + len && isfinite(x) && !(x == 0.0 && dct_decimal_names_nonzero(s, len));
     free(text);
     if (ok) {
-        *out = x;
+        *out = x == 0.0 ? 0.0 : x; // -0 is read as 0: it would print as -0
     }
     return ok;
 }
 
 bool cli_text_is_long(const char *s, size_t len, long long min, long long max, long long *out)
 {
-    size_t i = len > 0 && (s[0] == '+' || s[0] == '-') ? 1 : 0;
+    size_t i = len > 0 && s[0] == '-' ? 1 : 0; // no '+': decimal digits with an optional minus
     size_t first = i;
     while (i < len && s[i] >= '0' && s[i] <= '9') {
         ++i;
@@ -157,10 +189,28 @@ bool cli_double(const cli_args *a, const char *key, double *out)
         return true;
     }
     if (!cli_text_is_double(v, strlen(v), out)) {
-        fprintf(stderr, "dctcal %s: --%s '%s': expected a finite decimal number (like 12, -0.5 or 2.5e-3)\n",
-                a->command, key, v);
+        fprintf(stderr,
+                "dctcal %s: --%s '%s': expected a finite decimal number (like 12, -0.5 or 2.5e-3; not one that "
+                "underflows to 0)\n",
+                a->command, key, cli_shown(v));
         return false;
     }
+    return true;
+}
+
+bool cli_double_in(const cli_args *a, const char *key, double min, double max, const char *unit, double *out)
+{
+    double x = *out;
+    if (!cli_double(a, key, &x)) {
+        return false;
+    }
+    const char *v = cli_get(a, key);
+    if (v && !(x >= min && x <= max)) {
+        fprintf(stderr, "dctcal %s: --%s '%s': expected a number in [%g, %g]%s%s (docs/cli.md)\n", a->command, key,
+                cli_shown(v), min, max, unit[0] ? " " : "", unit);
+        return false;
+    }
+    *out = x;
     return true;
 }
 
@@ -172,7 +222,7 @@ bool cli_long(const cli_args *a, const char *key, long long min, long long max, 
     }
     if (!cli_text_is_long(v, strlen(v), min, max, out)) {
         fprintf(stderr, "dctcal %s: --%s '%s': expected a whole number in %lld..%lld (decimal digits only)\n",
-                a->command, key, v, min, max);
+                a->command, key, cli_shown(v), min, max);
         return false;
     }
     return true;
@@ -212,12 +262,14 @@ bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_opti
 {
     *opt = dct_run_options_default();
     opt->stage = cli_get(a, "stage");
-    if (!cli_double(a, "life-km", &opt->life_km) || !cli_double(a, "rise-rate", &opt->rise_rate_bar_per_s) ||
-        !cli_double(a, "max-pressure", &opt->max_pressure_bar)) {
+    if (!cli_double_in(a, "life-km", 0.0, CLI_MAX_LIFE_KM, "km", &opt->life_km) ||
+        !cli_double_in(a, "rise-rate", CLI_MIN_CONTROL, CLI_MAX_RISE_RATE, "bar/s", &opt->rise_rate_bar_per_s) ||
+        !cli_double_in(a, "max-pressure", CLI_MIN_CONTROL, CLI_MAX_PRESSURE, "bar", &opt->max_pressure_bar)) {
         return false;
     }
     double engagements = NAN;
-    if (!cli_double(a, "life-engagements", &engagements)) {
+    if (!cli_double_in(a, "life-engagements", 0.0, CLI_MAX_LIFE_KM * problem->metrics.engagements_per_km,
+                       "engagements", &engagements)) {
         return false;
     }
     if (!isnan(engagements)) {
@@ -231,10 +283,6 @@ bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_opti
         fprintf(stderr, "dctcal %s: give --stage or a life position, not both\n", a->command);
         return false;
     }
-    if (!isnan(opt->life_km) && opt->life_km < 0.0) {
-        fprintf(stderr, "dctcal %s: life %.6g km: expected >= 0\n", a->command, opt->life_km);
-        return false;
-    }
     const char *fid = cli_get(a, "fidelity");
     if (fid) {
         if (strcmp(fid, "full") == 0) {
@@ -242,7 +290,7 @@ bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_opti
         } else if (strcmp(fid, "fast") == 0) {
             opt->fidelity = DCT_FIDELITY_FAST;
         } else {
-            fprintf(stderr, "dctcal %s: --fidelity '%s': expected full or fast\n", a->command, fid);
+            fprintf(stderr, "dctcal %s: --fidelity '%s': expected full or fast\n", a->command, cli_shown(fid));
             return false;
         }
     }
@@ -253,18 +301,13 @@ bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_opti
         } else if (strcmp(fr, "regularised") == 0) {
             opt->friction_mode = DCT_FRICTION_REGULARISED;
         } else {
-            fprintf(stderr, "dctcal %s: --friction '%s': expected events or regularised\n", a->command, fr);
+            fprintf(stderr, "dctcal %s: --friction '%s': expected events or regularised\n", a->command,
+                    cli_shown(fr));
             return false;
         }
     }
-    if (!cli_double(a, "regularisation", &opt->regularisation_radps)) {
-        return false;
-    }
-    if (!(opt->regularisation_radps > 0.0)) {
-        fprintf(stderr, "dctcal %s: --regularisation: expected > 0 rad/s\n", a->command);
-        return false;
-    }
-    return true;
+    return cli_double_in(a, "regularisation", CLI_MIN_REGULARISATION, CLI_MAX_REGULARISATION, "rad/s",
+                         &opt->regularisation_radps);
 }
 
 bool cli_get_all(const cli_args *a, const char *key, const char ***values, size_t *count)
@@ -303,7 +346,7 @@ bool cli_effects(const cli_args *a, dct_effects *fx, dct_sensor_offset *so)
     for (size_t i = 0; i < n && ok; ++i) {
         char err[256];
         if (dct_effects_apply_spec(specs[i], fx, so, err, sizeof err) != DCT_OK) {
-            fprintf(stderr, "dctcal %s: --effect %s: %s\n", a->command, specs[i], err);
+            fprintf(stderr, "dctcal %s: --effect %s: %s\n", a->command, cli_shown(specs[i]), cli_shown(err));
             ok = false;
         }
     }

@@ -32,8 +32,19 @@ typedef struct cli_args {
     int option_count;
 } cli_args;
 
+/// Physical ranges of the numeric options (docs/cli.md#numeric-options), enforced with exit 2.
+#define CLI_MAX_LIFE_KM 1e7          ///< --life-km (and --life-engagements / engagements_per_km)
+#define CLI_MIN_CONTROL 1e-3         ///< --rise-rate, --max-pressure: > 0 (then the problem's range)
+#define CLI_MAX_RISE_RATE 1e5        ///< bar/s
+#define CLI_MAX_PRESSURE 1e3         ///< bar
+#define CLI_MIN_REGULARISATION 1e-4  ///< --regularisation, rad/s
+#define CLI_MAX_REGULARISATION 100.0 ///< rad/s
+#define CLI_MAX_NOISE_RPM 200.0      ///< --noise-rpm: a speed sensor's noise, rpm
+#define CLI_MAX_PERTURB 0.3          ///< --perturb: fraction of a plant parameter
+
 /// Parses argv after the command name. `flags` lists the options that take no value
-/// (NULL-terminated). Returns false and prints a message on a malformed line.
+/// (NULL-terminated). Returns false and prints a message on a malformed line, and on an
+/// option given twice other than --effect and --set (the only repeatable ones).
 bool cli_parse(int argc, char **argv, const char *const *flags, cli_args *out);
 /// Value of an option, or NULL. `used` bookkeeping lets cli_check_unknown find typos.
 const char *cli_get(const cli_args *a, const char *key);
@@ -44,8 +55,11 @@ bool cli_check_known(const cli_args *a, const char *const *known);
 /// no hex, no inf/nan, no spaces or trailing text, finite). Leaves *out if absent; false,
 /// with "dctcal CMD: --key 'value': expected ..." on stderr, if malformed.
 bool cli_double(const cli_args *a, const char *key, double *out);
-/// The same for a whole number in [min, max]: decimal digits with an optional sign, no
-/// leading zero, no exponent or fraction (the problem file's integer grammar).
+/// cli_double, then the value must lie in [min, max] (unit for the message, may be ""):
+/// "dctcal CMD: --key 'value': expected a number in [min, max] unit".
+bool cli_double_in(const cli_args *a, const char *key, double min, double max, const char *unit, double *out);
+/// The same for a whole number in [min, max]: decimal digits with an optional minus, no
+/// '+', no leading zero, no exponent or fraction (the problem file's integer grammar).
 bool cli_long(const cli_args *a, const char *key, long long min, long long max, long long *out);
 /// cli_long for an unsigned option in [min, max].
 bool cli_unsigned(const cli_args *a, const char *key, unsigned min, unsigned max, unsigned *out);
@@ -53,6 +67,11 @@ bool cli_unsigned(const cli_args *a, const char *key, unsigned min, unsigned max
 /// (e.g. one side of --grid NxM). s[0..len) is the text (s may go on); no message is printed.
 bool cli_text_is_double(const char *s, size_t len, double *out);
 bool cli_text_is_long(const char *s, size_t len, long long min, long long max, long long *out);
+
+/// s as one printable line for a message (control characters escaped, long text cut:
+/// src/decimal.h dct_text_shown). Every CLI message that echoes a value uses it. The text
+/// lives in one of a few static buffers, so use it at most four times per message.
+const char *cli_shown(const char *s);
 
 /// Every value of a repeatable option, in order, in a new array *values (free() it; NULL
 /// when there is none) of *count entries. False, with a message, when memory runs out.

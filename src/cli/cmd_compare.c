@@ -143,8 +143,10 @@ static int select_stages(const cli_args *a, const search_setup *s, dct_calib_poi
                     strncmp(s->points[k].stage, item, len) == 0;
         }
         if (!known) {
-            fprintf(stderr, "dctcal compare: --stages '%s': '%.*s' is no life stage of %s\n", only, (int)len, item,
-                    a->positional[0]);
+            char wrong[256];
+            snprintf(wrong, sizeof wrong, "%.*s", (int)(len < 200 ? len : 200), item);
+            fprintf(stderr, "dctcal compare: --stages '%s': '%s' is no life stage of %s\n", cli_shown(only),
+                    cli_shown(wrong), cli_shown(a->positional[0]));
             return DCT_EXIT_USAGE;
         }
     }
@@ -152,7 +154,7 @@ static int select_stages(const cli_args *a, const search_setup *s, dct_calib_poi
         if (s->points[k].stage[0] && (!only || listed(only, s->points[k].stage))) (*out)[(*count)++] = s->points[k];
     }
     if (*count == 0) {
-        fprintf(stderr, "dctcal compare: --stages '%s': no such life stage\n", only ? only : "");
+        fprintf(stderr, "dctcal compare: --stages '%s': no such life stage\n", cli_shown(only));
         return DCT_EXIT_USAGE;
     }
     return DCT_EXIT_OK;
@@ -220,11 +222,14 @@ int cmd_compare(int argc, char **argv)
             for (size_t i = 0, used = 0; sets && i < s.setting_count; ++i) {
                 used += (size_t)snprintf(sets + used, sets_size - used, " --set %s", s.settings[i]);
             }
-            fprintf(md.fp, "# Method comparison: %s\n\nMade by `dctcal compare %s --fidelity %s%s --out %s` (budget %u evaluations "
+            // The command as run: every option that shapes the result (threads are below).
+            const char *only = cli_get(&a, "stages");
+            fprintf(md.fp, "# Method comparison: %s\n\nMade by `dctcal compare %s --fidelity %s%s%s%s --out %s` (budget %u evaluations "
                            "per search, seed %lu, %u threads). Gap = (best cost - dense-grid best) / dense-grid best. "
                            "\"To 1 %%\" = real evaluations until the best feasible cost was within 1 %% of the dense-grid "
                            "optimum (- = never).\n",
-                    s.problem->name, a.positional[0], fidelity_label(s.fidelity), sets ? sets : " (--set options: out of memory)", out,
+                    s.problem->name, a.positional[0], fidelity_label(s.fidelity), only ? " --stages " : "",
+                    only ? only : "", sets ? sets : " (--set options: out of memory)", out,
                     s.problem->calibration.max_evaluations, s.problem->calibration.seed, s.threads);
             free(sets);
             fprintf(csv.fp, "stage,method,rise_rate_bar_per_s,max_pressure_bar,cost,feasible,evaluations,cache_hits,"

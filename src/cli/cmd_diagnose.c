@@ -129,7 +129,7 @@ int cmd_diagnose(int argc, char **argv)
     const char *fid = cli_get(&a, "fidelity");
     if (fid && strcmp(fid, "full") == 0) def.fidelity = DCT_FIDELITY_FULL;
     else if (fid && strcmp(fid, "fast") != 0) {
-        fprintf(stderr, "dctcal diagnose: --fidelity '%s': expected full or fast\n", fid);
+        fprintf(stderr, "dctcal diagnose: --fidelity '%s': expected full or fast\n", cli_shown(fid));
         return DCT_EXIT_USAGE;
     }
     if (!cli_unsigned(&a, "threads", 1, 8, &def.threads) ||
@@ -249,12 +249,9 @@ int cmd_blindtest(int argc, char **argv)
     if (!cli_unsigned(&a, "cases", 1, DCT_BLIND_MAX_CASES, &def.cases) || !cli_long(&a, "seed", 0, LLONG_MAX, &seed) ||
         !cli_unsigned(&a, "shifts", 1, 8, &def.shifts_per_case) ||
         !cli_unsigned(&a, "fit-evaluations", 5, 500, &def.diag.fit_evaluations) ||
-        !cli_unsigned(&a, "threads", 1, 8, &def.diag.threads) || !cli_double(&a, "perturb", &def.perturb_fraction) ||
-        !cli_double(&a, "noise-rpm", &def.noise_rpm)) {
-        return DCT_EXIT_USAGE;
-    }
-    if (def.perturb_fraction < 0 || def.perturb_fraction > 0.3 || def.noise_rpm < 0) {
-        fprintf(stderr, "dctcal blindtest: expected 0 <= --perturb <= 0.3 and --noise-rpm >= 0\n");
+        !cli_unsigned(&a, "threads", 1, 8, &def.diag.threads) ||
+        !cli_double_in(&a, "perturb", 0.0, CLI_MAX_PERTURB, "(fraction)", &def.perturb_fraction) ||
+        !cli_double_in(&a, "noise-rpm", 0.0, CLI_MAX_NOISE_RPM, "rpm", &def.noise_rpm)) {
         return DCT_EXIT_USAGE;
     }
     def.seed = (uint64_t)seed;

@@ -31,14 +31,17 @@ static void simulate_usage(FILE *out)
             "\n"
             "options:\n"
             "  --stage NAME            friction life stage (early|metaphase|final; default: first)\n"
-            "  --life-km KM            life position instead of a stage (friction interpolated)\n"
-            "  --life-engagements N    life position in on-coming engagements\n"
-            "  --rise-rate BAR_PER_S   on-coming pressure rise rate (default: problem nominal)\n"
-            "  --max-pressure BAR      on-coming maximum pressure (default: problem nominal)\n"
+            "  --life-km KM            life position instead of a stage, 0..1e7 (friction interpolated)\n"
+            "  --life-engagements N    life position in on-coming engagements (0..1e7 km worth)\n"
+            "  --rise-rate BAR_PER_S   on-coming pressure rise rate, within shift.rise_rate_bar_per_s\n"
+            "                          (default: problem nominal)\n"
+            "  --max-pressure BAR      on-coming maximum pressure, within shift.max_pressure_bar\n"
+            "                          (default: problem nominal)\n"
             "  --fidelity full|fast    full: mesh harmonics, TE, bearings (default full)\n"
             "  --friction events|regularised  clutch friction model (default events)\n"
-            "  --regularisation RADPS  slip scale of the regularised law (default 0.5)\n"
+            "  --regularisation RADPS  slip scale of the regularised law, 1e-4..100 (default 0.5)\n"
             "  --effect NAME[:k=v,...] switch on an unmodelled effect (repeatable; docs/effects.md)\n"
+            "                          (every other option at most once)\n"
             "  --out DIR               output folder (default out/simulate)\n"
             "  --sensor                also write sensor.csv (problem metrics.sensor_*)\n"
             "  --no-plot               skip shift.png\n"
@@ -88,11 +91,16 @@ bool cli_options_fit_problem(const char *command, const char *path, const dct_pr
     if (stage && !dct_problem_has_stage(p, stage)) {
         char names[512];
         stage_names(p, names, sizeof names);
-        fprintf(stderr, "dctcal %s: --stage '%s': no such life stage in %s: expected one of %s\n", command, stage, path,
-                names);
+        fprintf(stderr, "dctcal %s: --stage '%s': no such life stage in %s: expected one of %s\n", command,
+                cli_shown(stage), cli_shown(path), names);
         return false;
     }
     if (!p->shift) {
+        if (!isnan(rise_rate_bar_per_s) || !isnan(max_pressure_bar)) {
+            fprintf(stderr, "dctcal %s: --%s: %s has no shift section: expected no shift options\n", command,
+                    isnan(rise_rate_bar_per_s) ? "max-pressure" : "rise-rate", cli_shown(path));
+            return false;
+        }
         return true;
     }
     const dct_control_range *rise = &p->shift->rise_rate_bar_per_s, *peak = &p->shift->max_pressure_bar;

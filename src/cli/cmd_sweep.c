@@ -121,7 +121,8 @@ int cmd_sweep(int argc, char **argv)
             m = s.problem->shift->max_pressure_bar.level_count;
         } else if (grid) {
             if (!parse_grid(grid, &n, &m)) {
-                fprintf(stderr, "dctcal sweep: --grid '%s': expected NxM with 2 <= N, M <= 201, or 'levels'\n", grid);
+                fprintf(stderr, "dctcal sweep: --grid '%s': expected NxM with 2 <= N, M <= 201, or 'levels'\n",
+                        cli_shown(grid));
                 rc = DCT_EXIT_USAGE;
             } else {
                 s.problem->calibration.dense_grid[0] = n;

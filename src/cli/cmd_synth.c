@@ -30,7 +30,9 @@ static void synth_usage(FILE *out)
             "effects (docs/effects.md): hydraulic_lag, pressure_overshoot, kiss_offset, thermal_friction,\n"
             "clutch_drag, gear_backlash, firing_pulsation, intervention_delay, damper_two_stage,\n"
             "sensor_offset:channel=COLUMN,s=SECONDS\n"
-            "defaults: --noise-rpm 2, --sample-hz 500, --seed 1, no perturbation, full fidelity\n");
+            "defaults: --noise-rpm 2, --sample-hz 500, --seed 1, no perturbation, full fidelity\n"
+            "ranges: --noise-rpm 0..200, --sample-hz 50..20000, --seed 0..9223372036854775807,\n"
+            "        --perturb 0..0.3; --effect repeats, every other option at most once\n");
 }
 
 /// "a + b + c": every --effect, for the truth file (any number, any length).
@@ -67,23 +69,22 @@ int cmd_synth(int argc, char **argv)
     dct_synth_def def = dct_synth_def_default();
     def.stage = cli_get(&a, "stage");
     long long seed = 1;
-    if (!cli_double(&a, "rise-rate", &def.rise_rate_bar_per_s) || !cli_double(&a, "max-pressure", &def.max_pressure_bar) ||
-        !cli_double(&a, "noise-rpm", &def.noise_rpm) || !cli_double(&a, "sample-hz", &def.sample_hz) ||
-        !cli_long(&a, "seed", 0, LLONG_MAX, &seed) || !cli_double(&a, "perturb", &def.perturb_fraction) ||
+    // Each number within its physical range (docs/cli.md#numeric-options); the rise rate and
+    // pressure then within the problem's ranges (cli_options_fit_problem below).
+    if (!cli_double_in(&a, "rise-rate", CLI_MIN_CONTROL, CLI_MAX_RISE_RATE, "bar/s", &def.rise_rate_bar_per_s) ||
+        !cli_double_in(&a, "max-pressure", CLI_MIN_CONTROL, CLI_MAX_PRESSURE, "bar", &def.max_pressure_bar) ||
+        !cli_double_in(&a, "noise-rpm", 0.0, CLI_MAX_NOISE_RPM, "rpm", &def.noise_rpm) ||
+        !cli_double_in(&a, "sample-hz", 50.0, 20000.0, "Hz", &def.sample_hz) ||
+        !cli_long(&a, "seed", 0, LLONG_MAX, &seed) ||
+        !cli_double_in(&a, "perturb", 0.0, CLI_MAX_PERTURB, "(fraction)", &def.perturb_fraction) ||
         !cli_effects(&a, &def.effects, &def.sensor_offset)) {
-        return DCT_EXIT_USAGE;
-    }
-    if (def.noise_rpm < 0.0 || def.sample_hz < 50.0 || def.sample_hz > 20000.0 || def.perturb_fraction < 0.0 ||
-        def.perturb_fraction > 0.3) {
-        fprintf(stderr, "dctcal synth: expected --noise-rpm >= 0, 50 <= --sample-hz <= 20000, "
-                        "0 <= --perturb <= 0.3\n");
         return DCT_EXIT_USAGE;
     }
     def.seed = (uint64_t)seed;
     const char *fid = cli_get(&a, "fidelity");
     if (fid && strcmp(fid, "fast") == 0) def.fidelity = DCT_FIDELITY_FAST;
     else if (fid && strcmp(fid, "full") != 0) {
-        fprintf(stderr, "dctcal synth: --fidelity '%s': expected full or fast\n", fid);
+        fprintf(stderr, "dctcal synth: --fidelity '%s': expected full or fast\n", cli_shown(fid));
         return DCT_EXIT_USAGE;
     }
     const char **specs = NULL;

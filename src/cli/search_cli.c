@@ -105,7 +105,7 @@ static int read_search_options(const cli_args *a, search_setup *s)
         if (strcmp(fid, "full") == 0) s->fidelity = DCT_FIDELITY_FULL;
         else if (strcmp(fid, "fast") == 0) s->fidelity = DCT_FIDELITY_FAST;
         else {
-            fprintf(stderr, "dctcal %s: --fidelity '%s': expected full or fast\n", a->command, fid);
+            fprintf(stderr, "dctcal %s: --fidelity '%s': expected full or fast\n", a->command, cli_shown(fid));
             return DCT_EXIT_USAGE;
         }
     }
@@ -302,10 +302,10 @@ int search_single_point(const cli_args *a, search_setup *s, dct_calib_point *pt)
 {
     const char *stage = cli_get(a, "stage");
     double life = NAN;
-    if (!cli_double(a, "life-km", &life)) return DCT_EXIT_USAGE;
+    if (!cli_double_in(a, "life-km", 0.0, CLI_MAX_LIFE_KM, "km", &life)) return DCT_EXIT_USAGE;
     if (cli_get(a, "life-km")) {
-        if (stage || !(life >= 0.0) || !isfinite(life)) {
-            fprintf(stderr, "dctcal %s: give --stage or a finite --life-km >= 0, not both\n", a->command);
+        if (stage) {
+            fprintf(stderr, "dctcal %s: give --stage or --life-km, not both\n", a->command);
             return DCT_EXIT_USAGE;
         }
         dct_calib_life_point(life, pt);
@@ -318,7 +318,7 @@ int search_single_point(const cli_args *a, search_setup *s, dct_calib_point *pt)
             return DCT_EXIT_OK;
         }
     }
-    fprintf(stderr, "dctcal %s: --stage '%s': no such life stage in %s\n", a->command, stage ? stage : "",
+    fprintf(stderr, "dctcal %s: --stage '%s': no such life stage in %s\n", a->command, cli_shown(stage),
             a->positional[0]);
     return DCT_EXIT_USAGE;
 }
