@@ -4,7 +4,10 @@
 /// the value and what was expected); no argument, option, --effect or --set is dropped
 /// silently; absurd measured values are refused at load (exit 3); no JSON file holds inf
 /// or nan; a measured shift given twice is refused (exit 2); a long recording is cut to its
-/// shift window. Every command runs under `timeout`, so a run the old code would start
+/// shift window. Hostile review (items 10, 11, 12, 14): numeric options within physical
+/// ranges, no repeated options or effect parameters, control characters escaped in every
+/// echo, -0 read as 0, '+' refused in whole numbers, compare.md's command as run.
+/// Every command runs under `timeout`, so a run the old code would start
 /// (and never finish) fails the check instead of hanging the suite.
 #include <math.h>
 #include <stdbool.h>
@@ -255,13 +258,12 @@ static void numbers_should_follow_the_file_grammar_on_every_command(void)
             CHECK_STR_CONTAINS(out, needle);
         }
     }
-    // A leading '+' is a number in the file grammar: accepted (the run then stops on the
-    // duplicate measured shift, after every option passed).
+    // A leading '+' is no whole number (decimal digits with an optional minus only, as in
+    // the problem file): refused before anything runs, with the message's own wording.
     snprintf(cmd, sizeof cmd, "%s diagnose %s %s/a.csv %s/a.csv --threads +2 --out %s/n", DCTCAL_BINARY, PROBLEM, tmpdir,
              tmpdir, tmpdir);
     CHECK(run(cmd, out, sizeof out) == 2);
-    CHECK_STR_CONTAINS(out, "are the same file");
-    CHECK(strstr(out, "--threads") == NULL);
+    CHECK_STR_CONTAINS(out, "--threads '+2': expected a whole number in 1..8 (decimal digits only)");
 }
 
 static void grid_should_be_two_strict_integers(void)
@@ -341,9 +343,10 @@ static void no_argument_should_be_dropped(void)
     CHECK(truth && strstr(truth, "\"gear_backlash.deg\": 0.25"));
     CHECK(json_file_valid(path));
     free(truth);
-    // 40 options (flags count too) run.
-    n = snprintf(cmd, 65536, "%s simulate %s --fidelity fast --no-plot --out %s/c", DCTCAL_BINARY, PROBLEM, tmpdir);
-    for (int i = 0; i < 40; ++i) n += snprintf(cmd + n, 65536 - (size_t)n, " --quiet");
+    // 40 options run (a repeatable one: any other option given twice is refused).
+    n = snprintf(cmd, 65536, "%s simulate %s --fidelity fast --no-plot --quiet --out %s/c", DCTCAL_BINARY, PROBLEM,
+                 tmpdir);
+    for (int i = 0; i < 40; ++i) n += snprintf(cmd + n, 65536 - (size_t)n, " --effect clutch_drag:torque_nm=5");
     CHECK(run(cmd, out, sizeof out) == 0);
     // 20 --set options: every one applies and is recorded.
     n = snprintf(cmd, 65536, "%s optimize %s --fidelity fast --no-verify --method grid --quiet --out %s/o", DCTCAL_BINARY,
@@ -616,6 +619,185 @@ static void a_long_recording_should_be_cut_to_its_shift_window(void)
     dct_problem_free(problem);
 }
 
+/* ---- hostile review, items 10, 11, 12, 14: ranges, repeats, escaped echoes ---- */
+
+typedef struct refused_case {
+    const char *args;   ///< after "dctcal ", with %s for the problem / tmpdir where noted
+    const char *needle; ///< part of the message
+} refused_case;
+
+/// Each command line exits 2 with the needle in its message and writes nothing.
+static void expect_refused(const refused_case *cases, size_t n)
+{
+    for (size_t i = 0; i < n; ++i) {
+        char cmd[2048], out[8192], dir[512];
+        snprintf(dir, sizeof dir, "%s/refused_%zu", tmpdir, i);
+        snprintf(cmd, sizeof cmd, "%s %s --out %s", DCTCAL_BINARY, cases[i].args, dir);
+        int rc = run(cmd, out, sizeof out);
+        if (rc != 2 || !strstr(out, cases[i].needle)) fprintf(stderr, "%s: exit %d\n%s\n", cmd, rc, out);
+        CHECK(rc == 2);
+        CHECK_STR_CONTAINS(out, cases[i].needle);
+        CHECK(!exists(dir));
+        char prefix_csv[600];
+        snprintf(prefix_csv, sizeof prefix_csv, "%s.csv", dir); // synth's --out is a prefix
+        CHECK(!exists(prefix_csv));
+    }
+}
+
+/// Every numeric option has a physical range (docs/cli.md), enforced with exit 2 naming
+/// the option and echoing the value; a nonzero literal that underflows to 0 is refused.
+static void numeric_options_should_have_physical_ranges(void)
+{
+    static const refused_case cases[] = {
+        {"synth " PROBLEM " --noise-rpm 1e300", "--noise-rpm '1e300': expected a number in [0, 200] rpm"},
+        {"synth " PROBLEM " --noise-rpm -1", "--noise-rpm '-1': expected a number in [0, 200] rpm"},
+        {"synth " PROBLEM " --perturb 0.5", "--perturb '0.5': expected a number in [0, 0.3]"},
+        {"synth " PROBLEM " --sample-hz 1e9", "--sample-hz '1e9': expected a number in [50, 20000] Hz"},
+        {"synth " PROBLEM " --rise-rate 1e300", "--rise-rate '1e300': expected a number in [0.001, 100000] bar/s"},
+        {"synth " PROBLEM " --max-pressure -3", "--max-pressure '-3': expected a number in [0.001, 1000] bar"},
+        {"blindtest " PROBLEM " --noise-rpm 1e300", "--noise-rpm '1e300': expected a number in [0, 200] rpm"},
+        {"simulate " PROBLEM " --regularisation 0", "--regularisation '0': expected a number in [0.0001, 100] rad/s"},
+        {"simulate " PROBLEM " --regularisation 1e300", "--regularisation '1e300': expected a number in"},
+        {"simulate " PROBLEM " --life-km 1e300", "--life-km '1e300': expected a number in [0, 1e+07] km"},
+        {"simulate " PROBLEM " --life-engagements 1e300", "--life-engagements '1e300': expected a number in [0, "},
+        {"simulate " PROBLEM " --life-km 5e-400", "--life-km '5e-400': expected a finite decimal number"},
+        {"simulate " PROBLEM " --rise-rate 1e-400", "--rise-rate '1e-400': expected a finite decimal number"},
+        {"sweep " PROBLEM " --life-km 5e-400", "--life-km '5e-400': expected a finite decimal number"},
+        {"sweep " PROBLEM " --life-km 1e300", "--life-km '1e300': expected a number in [0, 1e+07] km"},
+        {"optimize " PROBLEM " --life-km 1e300", "--life-km '1e300': expected a number in [0, 1e+07] km"},
+        {"sweep " PROBLEM " --threads +2", "--threads '+2': expected a whole number in 1..64 (decimal digits only)"},
+        {"sweep " PROBLEM " --grid +3x3", "--grid '+3x3': expected NxM"},
+        {"sweep " PROBLEM " --grid 3x+3", "--grid '3x+3': expected NxM"},
+        {"blindtest " PROBLEM " --seed +1", "--seed '+1': expected a whole number"},
+    };
+    expect_refused(cases, sizeof cases / sizeof cases[0]);
+}
+
+/// Only --effect and --set repeat: any other option given twice is exit 2 naming it; one
+/// --effect spec may give each parameter once, and "NAME:" needs a parameter after ':'.
+static void repeated_options_should_be_refused(void)
+{
+    static const refused_case cases[] = {
+        {"simulate " PROBLEM " --rise-rate 20 --rise-rate 30", "option --rise-rate given twice"},
+        {"simulate " PROBLEM " --no-plot --no-plot", "option --no-plot given twice"},
+        {"simulate " PROBLEM " --fidelity fast --fidelity full", "option --fidelity given twice"},
+        {"sweep " PROBLEM " --grid 2x2 --grid 3x3", "option --grid given twice"},
+        {"synth " PROBLEM " --seed 1 --seed 2", "option --seed given twice"},
+        {"compare " PROBLEM " --stages early --stages final", "option --stages given twice"},
+        {"diagnose " PROBLEM " a.csv b.csv --threads 1 --threads 2", "option --threads given twice"},
+        {"simulate " PROBLEM " --effect hydraulic_lag:tau_s=0.01,tau_s=0.05", "key 'tau_s' given twice"},
+        {"synth " PROBLEM " --effect sensor_offset:s=0.01,s=0.02", "key 's' given twice"},
+        {"simulate " PROBLEM " --effect hydraulic_lag:", "empty parameter list after ':'"},
+        {"simulate " PROBLEM " --effect hydraulic_lag:tau_s=0.01,", "empty item in the parameter list"},
+        {"simulate " PROBLEM " --effect hydraulic_lag:,tau_s=0.01", "empty item in the parameter list"},
+    };
+    expect_refused(cases, sizeof cases / sizeof cases[0]);
+    // --out given twice is refused like any other option (before any folder is made).
+    char cmd[2048], out[8192], a[512], b[512];
+    snprintf(a, sizeof a, "%s/twice_a", tmpdir);
+    snprintf(b, sizeof b, "%s/twice_b", tmpdir);
+    snprintf(cmd, sizeof cmd, "%s simulate %s --fidelity fast --no-plot --out %s --out %s", DCTCAL_BINARY, PROBLEM, a, b);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "option --out given twice");
+    CHECK(!exists(a) && !exists(b));
+}
+
+/// An echoed input value never carries a raw control byte to the terminal: command-line
+/// values and measured-file values alike are shown with \xHH escapes.
+static void echoed_values_should_escape_control_characters(void)
+{
+    char cmd[2048], out[8192];
+    snprintf(cmd, sizeof cmd, "%s simulate %s --stage \"$(printf 'ea\\033[31mrly')\" --out %s/esc", DCTCAL_BINARY,
+             PROBLEM, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(strchr(out, '\033') == NULL);
+    CHECK_STR_CONTAINS(out, "--stage 'ea\\x1b[31mrly'");
+    snprintf(cmd, sizeof cmd, "%s simulate %s --fidelity \"$(printf 'fa\\033st')\" --out %s/esc", DCTCAL_BINARY, PROBLEM,
+             tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(strchr(out, '\033') == NULL);
+    CHECK_STR_CONTAINS(out, "--fidelity 'fa\\x1bst'");
+    snprintf(cmd, sizeof cmd, "%s simulate %s \"--$(printf 'x\\033y')\" 1 --out %s/esc", DCTCAL_BINARY, PROBLEM, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(strchr(out, '\033') == NULL);
+    CHECK_STR_CONTAINS(out, "unknown option --x\\x1by");
+    // A sidecar stage with an ESC (a valid JSON \u001b escape): diagnose refuses it (exit 3)
+    // and shows it escaped.
+    char csv[512], json[512];
+    snprintf(csv, sizeof csv, "%s/esc.csv", tmpdir);
+    snprintf(json, sizeof json, "%s/esc.json", tmpdir);
+    char prefix[512];
+    snprintf(prefix, sizeof prefix, "%s/esc", tmpdir);
+    CHECK(synth(prefix, 2)); // another shift than a.csv, then its sidecar replaced
+    FILE *f = fopen(json, "wb");
+    CHECK(f != NULL);
+    if (f) {
+        fputs("{\"stage\": \"ea\\u001b[31mrly\", \"rise_rate_bar_per_s\": 20, \"max_pressure_bar\": 5.5, "
+              "\"throttle\": 0.4, \"shift_command_s\": 0.3}\n",
+              f);
+        fclose(f);
+    }
+    snprintf(cmd, sizeof cmd, "%s diagnose %s %s/a.csv %s --fidelity fast --quiet --out %s/esc_d", DCTCAL_BINARY, PROBLEM,
+             tmpdir, csv, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK(strchr(out, '\033') == NULL);
+    CHECK_STR_CONTAINS(out, "ea\\x1b[31mrly");
+}
+
+/// A signed zero on the command line is read as 0 (never printed as -0).
+static void a_signed_zero_should_be_zero(void)
+{
+    char cmd[2048], out[8192], path[512];
+    snprintf(cmd, sizeof cmd, "%s synth %s --fidelity fast --noise-rpm -0 --seed 3 --quiet --out %s/z", DCTCAL_BINARY,
+             PROBLEM, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    snprintf(path, sizeof path, "%s/z.truth.json", tmpdir);
+    char *truth = read_text(path);
+    CHECK(truth != NULL);
+    CHECK(truth && strstr(truth, "\"noise_rpm\": -0") == NULL);
+    CHECK_STR_CONTAINS(truth ? truth : "", "\"noise_rpm\": 0,");
+    free(truth);
+}
+
+/// compare.md's "Made by" line gives the command as run, --stages included.
+static void compare_should_record_its_command(void)
+{
+    static const char *const edit_from[] = {"  dense_grid: [25, 25]", "  max_evaluations: 60"};
+    static const char *const edit_to[] = {"  dense_grid: [3, 3]", "  max_evaluations: 6"};
+    char *text = read_text(PROBLEM);
+    CHECK(text != NULL);
+    if (!text) return;
+    char path[512];
+    snprintf(path, sizeof path, "%s/small.yaml", tmpdir);
+    FILE *f = fopen(path, "wb");
+    CHECK(f != NULL);
+    if (!f) {
+        free(text);
+        return;
+    }
+    const char *at = text;
+    for (int k = 0; k < 2; ++k) {
+        const char *hit = strstr(at, edit_from[k]);
+        CHECK(hit != NULL);
+        if (!hit) break;
+        fwrite(at, 1, (size_t)(hit - at), f);
+        fputs(edit_to[k], f);
+        at = hit + strlen(edit_from[k]);
+    }
+    fputs(at, f);
+    fclose(f);
+    free(text);
+    char cmd[2048], out[8192];
+    snprintf(cmd, sizeof cmd, "%s compare %s --stages early --fidelity fast --threads 1 --quiet --out %s/cmp",
+             DCTCAL_BINARY, path, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    snprintf(path, sizeof path, "%s/cmp/compare.md", tmpdir);
+    char *md = read_text(path);
+    CHECK(md != NULL);
+    CHECK_STR_CONTAINS(md ? md : "", "--fidelity fast --stages early --out ");
+    free(md);
+}
+
 int main(void)
 {
     snprintf(tmpdir, sizeof tmpdir, "/tmp/dctcal_hostile_XXXXXX");
@@ -631,6 +813,11 @@ int main(void)
     json_numbers_should_never_be_inf_or_nan();
     the_same_shift_twice_should_be_refused();
     a_long_recording_should_be_cut_to_its_shift_window();
+    numeric_options_should_have_physical_ranges();
+    repeated_options_should_be_refused();
+    echoed_values_should_escape_control_characters();
+    a_signed_zero_should_be_zero();
+    compare_should_record_its_command();
     char cmd[400];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", tmpdir);

@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: MIT
-/// Issue 9 (items 6, 10, 11, 12): one exit-code rule for every command, checked as a table.
+/// Issue 9 (items 6, 10, 11, 12): one exit-code rule for every command, checked as a table;
+/// hostile review (items 5, 6, 12, 13, 14): calibration values bounded at load with
+/// FILE:LINE: key, full key paths, the post-shift window simulated whole.
 ///   0 success (also a shift that started but did not synchronise: a result)
 ///   1 the run failed (also a shift whose command never came), with a message under --quiet
 ///   2 bad command line, including a name the problem does not have (--stage nosuch)
@@ -253,6 +255,124 @@ static void unsynchronised_shift_should_be_a_result(void)
     CHECK_STR_CONTAINS(json, "did not synchronise within 0.1 s");
 }
 
+/* ---- hostile review, items 5, 6, 12, 13, 14: values bounded at load, full key paths ---- */
+
+/// Line (1-based) of the n-th (1-based) occurrence of needle in tmpdir/name; 0 when absent.
+static unsigned line_of(const char *name, const char *needle, int n)
+{
+    static char text[1 << 16];
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", tmpdir, name);
+    FILE *f = fopen(path, "rb");
+    if (!f) return 0;
+    size_t len = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[len] = '\0';
+    const char *at = text;
+    for (int k = 0; k < n && at; ++k) at = strstr(k ? at + 1 : at, needle);
+    if (!at) return 0;
+    unsigned line = 1;
+    for (const char *c = text; c < at; ++c) line += *c == '\n';
+    return line;
+}
+
+/// A problem value that would make every cost, a constraint scale or the time limit
+/// non-finite or absurd is refused at load by every search command: exit 3 naming
+/// FILE:LINE: key, and no output folder.
+static void calibration_values_should_be_bounded_at_load(void)
+{
+    static const struct {
+        const char *name, *from, *to, *key;
+    } bad[] = {
+        {"k_ref.yaml", "    shift_time_s: 0.4\n", "    shift_time_s: 1e-320\n", "calibration.reference.shift_time_s"},
+        {"k_hub.yaml", "hub_speed_std_rpm: 150", "hub_speed_std_rpm: 1e-300", "calibration.reference.hub_speed_std_rpm"},
+        {"k_weight.yaml", "shift_time: 0.2", "shift_time: 1e12", "calibration.weights.shift_time"},
+        {"k_limit.yaml", "max_friction_loss_J: 6000", "max_friction_loss_J: 1e-300", "calibration.limits.max_friction_loss_J"},
+        {"k_time.yaml", "time_limit_s: 900", "time_limit_s: 1e-300", "calibration.time_limit_s"},
+        {"k_soft.yaml", "stick_slip_soft_scale_radps: 1.0", "stick_slip_soft_scale_radps: 1e-200",
+         "calibration.stick_slip_soft_scale_radps"},
+        {"k_plus.yaml", "max_evaluations: 60", "max_evaluations: +60", "calibration.max_evaluations"},
+        {"k_under.yaml", "stick_slip: 0.2", "stick_slip: 1e-400", "calibration.weights.stick_slip"},
+        {"k_zero.yaml", "life_points_km: [0,", "life_points_km: [-0.0,", "calibration.life_points_km[0]"},
+    };
+    static const char *const commands[] = {"calibrate", "sweep", "optimize"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        const char *const edit[][2] = {{bad[i].from, bad[i].to}};
+        write_variant(bad[i].name, edit, 1);
+        char needle[256];
+        snprintf(needle, sizeof needle, "%s:%u: key '%s': value '", bad[i].name, line_of(bad[i].name, bad[i].to, 1),
+                 bad[i].key);
+        for (size_t c = 0; c < sizeof commands / sizeof commands[0]; ++c) {
+            char cmd[1024], out[8192], dir[512];
+            snprintf(dir, sizeof dir, "%s/out_%zu_%zu", tmpdir, i, c);
+            snprintf(cmd, sizeof cmd, "%s %s %s/%s --method grid --fidelity fast --quiet%s --out %s", DCTCAL_BINARY,
+                     commands[c], tmpdir, bad[i].name, c == 1 ? "" : " --no-verify", dir);
+            if (c == 1) { // sweep has no --method
+                snprintf(cmd, sizeof cmd, "%s sweep %s/%s --grid 2x2 --fidelity fast --quiet --out %s", DCTCAL_BINARY,
+                         tmpdir, bad[i].name, dir);
+            }
+            int rc = run(cmd, out, sizeof out);
+            if (rc != 3) fprintf(stderr, "%s: exit %d\n%s\n", cmd, rc, out);
+            CHECK(rc == 3);
+            CHECK_STR_CONTAINS(out, needle);
+            CHECK(!exists(dir));
+        }
+    }
+}
+
+/// Duplicate stage names: the message has FILE:LINE: and the key from the top.
+static void duplicate_stage_should_name_its_full_key(void)
+{
+    const char *const edit[][2] = {{"{name: metaphase,", "{name: early,"}};
+    write_variant("dup_stage.yaml", edit, 1);
+    char cmd[1024], out[8192], needle[256];
+    snprintf(cmd, sizeof cmd, "%s simulate %s/dup_stage.yaml --fidelity fast --no-plot --quiet --out %s/dup_out",
+             DCTCAL_BINARY, tmpdir, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 3);
+    snprintf(needle, sizeof needle, "dup_stage.yaml:%u: key 'frictions[0].stages[1].name': value 'early': expected a unique name",
+             line_of("dup_stage.yaml", "{name: early,", 2));
+    CHECK_STR_CONTAINS(out, needle);
+}
+
+/// The post-shift window is simulated whole: the trace reaches sync + post_shift_time_s
+/// even when that is past the command's give-up time (no silent cap); a window whose
+/// trace would be too long is refused at load naming the post-shift time.
+static void post_shift_window_should_be_simulated_whole(void)
+{
+    const char *const edit[][2] = {{"post_shift_time_s: 0.30", "post_shift_time_s: 3.0"}};
+    write_variant("post3.yaml", edit, 1);
+    char cmd[1024], out[8192], path[512];
+    snprintf(cmd, sizeof cmd, "%s simulate %s/post3.yaml --fidelity fast --no-plot --quiet --out %s/post3",
+             DCTCAL_BINARY, tmpdir, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 0);
+    static char text[1 << 16];
+    snprintf(path, sizeof path, "%s/post3/metrics.json", tmpdir);
+    FILE *f = fopen(path, "rb");
+    CHECK(f != NULL);
+    double t_sync = -1.0, t_end = -1.0;
+    if (f) {
+        size_t n = fread(text, 1, sizeof text - 1, f);
+        text[n] = '\0';
+        fclose(f);
+        const char *at = strstr(text, "\"t_sync_s\": ");
+        if (at) t_sync = strtod(at + strlen("\"t_sync_s\": "), NULL);
+    }
+    snprintf(cmd, sizeof cmd, "tail -n 1 %s/post3/trace.csv", tmpdir);
+    if (run(cmd, out, sizeof out) == 0) t_end = strtod(out, NULL);
+    CHECK(t_sync > 0.0);
+    CHECK(t_end >= t_sync + 3.0 - 1e-3); // 2.3 s (command + max_shift_time_s) before the fix
+    const char *const edit2[][2] = {{"post_shift_time_s: 0.30", "post_shift_time_s: 10"},
+                                    {"output_interval_s: 2.0e-4", "output_interval_s: 3.3e-6"}};
+    write_variant("post10.yaml", edit2, 2);
+    snprintf(cmd, sizeof cmd, "%s simulate %s/post10.yaml --fidelity fast --no-plot --quiet --out %s/post10",
+             DCTCAL_BINARY, tmpdir, tmpdir);
+    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "key 'solver.output_interval_s'");
+    CHECK_STR_CONTAINS(out, "shift.post_shift_time_s");
+    snprintf(path, sizeof path, "%s/post10", tmpdir);
+    CHECK(!exists(path));
+}
+
 int main(void)
 {
     snprintf(tmpdir, sizeof tmpdir, "/tmp/dctcal_hostile_exit_XXXXXX");
@@ -263,6 +383,9 @@ int main(void)
     write_problems();
     exit_codes_should_follow_one_rule();
     unsynchronised_shift_should_be_a_result();
+    calibration_values_should_be_bounded_at_load();
+    duplicate_stage_should_name_its_full_key();
+    post_shift_window_should_be_simulated_whole();
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf %s", tmpdir);
     if (system(cmd) != 0) {
