@@ -23,6 +23,8 @@ if(DCTCAL_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+include(GNUInstallDirs)
+
 find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvodes nvecserial sunlinsoldense sunmatrixdense)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CYAML REQUIRED IMPORTED_TARGET libcyaml)
@@ -35,24 +37,30 @@ find_package(Threads REQUIRED)
 file(GLOB DCTCAL_LIB_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.c)
 add_library(dctcal_lib STATIC ${DCTCAL_LIB_SOURCES})
 set_target_properties(dctcal_lib PROPERTIES OUTPUT_NAME dctcal)
-target_include_directories(dctcal_lib PUBLIC ${PROJECT_SOURCE_DIR}/include PRIVATE ${PROJECT_SOURCE_DIR}/src)
+set_target_properties(dctcal_lib PROPERTIES EXPORT_NAME dctcal)
+target_include_directories(dctcal_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(dctcal_lib PUBLIC SUNDIALS::cvodes SUNDIALS::nvecserial
                       SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense PkgConfig::CYAML PkgConfig::YAML
                       PkgConfig::NLOPT PkgConfig::IPOPT PkgConfig::SQLITE Threads::Threads m)
 target_compile_definitions(dctcal_lib PRIVATE _POSIX_C_SOURCE=200809L)
 
-# The source revision goes into the calibration tables' provenance.
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                OUTPUT_VARIABLE DCTCAL_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT DCTCAL_GIT_REVISION)
-  set(DCTCAL_GIT_REVISION unknown)
-endif()
+# The source revision (dctcal --version, the calibration tables' provenance) is read at every
+# build, not only at configure time; the header changes only when the revision does.
+set(DCTCAL_REVISION_HEADER ${PROJECT_BINARY_DIR}/generated/dctcal_revision.h)
+add_custom_target(dctcal_revision
+                  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${DCTCAL_REVISION_HEADER}
+                          -DVERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/revision.cmake
+                  BYPRODUCTS ${DCTCAL_REVISION_HEADER} VERBATIM)
 
 file(GLOB DCTCAL_CLI_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/cli/*.c)
 add_executable(dctcal ${DCTCAL_CLI_SOURCES})
+add_dependencies(dctcal dctcal_revision)
 target_link_libraries(dctcal PRIVATE dctcal_lib)
-target_include_directories(dctcal PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_compile_definitions(dctcal PRIVATE _POSIX_C_SOURCE=200809L DCTCAL_GIT_REVISION="${DCTCAL_GIT_REVISION}")
+target_include_directories(dctcal PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_BINARY_DIR}/generated)
+target_compile_definitions(dctcal PRIVATE _POSIX_C_SOURCE=200809L)
+
+include(cmake/install.cmake)
 
 option(DCTCAL_BENCH "Build the benchmarks in bench/" ON)
 if(DCTCAL_BENCH)

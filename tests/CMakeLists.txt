@@ -12,3 +12,9 @@ foreach(src ${DCTCAL_TEST_SOURCES})
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(${name} PROPERTIES TIMEOUT 1200)
 endforeach()
+
+# The installed tree: cmake --install into a temporary prefix, then a C program built against
+# it through pkg-config and through find_package (tests/install/run.sh).
+add_test(NAME test_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/run.sh ${PROJECT_BINARY_DIR}
+                                   ${PROJECT_SOURCE_DIR} ${PROJECT_VERSION})
+set_tests_properties(test_install PROPERTIES TIMEOUT 300 ENVIRONMENT CC=${CMAKE_C_COMPILER})

@@ -8,6 +8,10 @@
 
 #include "dctcal/diagnose.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define DCT_BLIND_MAX_CASES 200
 
 typedef struct dct_blind_case {
@@ -64,5 +68,9 @@ typedef struct dct_blind_scores {
 } dct_blind_scores;
 
 void dct_blind_score(const dct_blind_summary *summary, dct_blind_scores *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

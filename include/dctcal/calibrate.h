@@ -20,6 +20,10 @@
 #include "dctcal/search.h"
 #include "dctcal/sim.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// Longest point key (dct_calib_point.key) and label, terminator included.
 #define DCT_CALIB_KEY_MAX 96
 
@@ -136,5 +140,9 @@ void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count);
 
 /// FNV-1a 64-bit hash of a file's bytes, as 16 hex digits in out[17]; DCT_ERR_IO if unreadable.
 dct_status dct_calib_file_hash(const char *path, char out[17]);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -13,6 +13,10 @@
 #include "dctcal/model.h"
 #include "dctcal/sim.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define DCT_DIAG_CHANNELS 6   ///< engine, drum, odd hub, even hub, output shaft, vehicle speed
 #define DCT_DIAG_PHASES 4     ///< before, torque, inertia, after
 #define DCT_DIAG_BANDS 3      ///< shuffle, firing order, high frequency
@@ -117,5 +121,9 @@ dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, c
 dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                           const dct_diag_def *def, const dct_diag_report *report, const char *dir, char *err,
                           size_t err_size);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -14,6 +14,10 @@
 #include "dctcal/sim.h"
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define DCT_EFFECT_MAX_PARAMS 3
 
 /// Which end of a parameter's range makes its effect strong (the blind check draws its cases
@@ -66,5 +70,9 @@ dct_status dct_effects_apply_spec(const char *spec, dct_effects *fx, dct_sensor_
 void dct_effect_set(const dct_effect_info *e, unsigned p, double v, dct_effects *fx);
 /// Reads parameter p of effect e from fx.
 double dct_effect_get(const dct_effect_info *e, unsigned p, const dct_effects *fx);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

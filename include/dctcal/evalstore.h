@@ -22,6 +22,10 @@
 #include "dctcal/search.h"
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// Schema version written to the `meta` table; a store with another version is refused.
 #define DCT_EVALSTORE_SCHEMA_VERSION 1
 
@@ -69,5 +73,9 @@ dct_status dct_evalstore_load(dct_evalstore *store, const char *problem, const c
 
 /// Copies "'PATH': <last error message>" of this store (thread-safe). Returns buf.
 char *dct_evalstore_last_error(dct_evalstore *store, char *buf, size_t size);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

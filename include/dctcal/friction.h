@@ -7,6 +7,10 @@
 #include "dctcal/problem.h"
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// The friction parameters of one life point.
 typedef struct dct_friction_params {
     dct_friction_law law;
@@ -31,5 +35,9 @@ dct_status dct_friction_for_life(const dct_friction_def *def, double life_km, dc
 /// Friction coefficient at sliding speed v = |w_rel| * R' (m/s, >= 0), floored at mu_min.
 /// *dmu_dv (may be NULL) gets the derivative (0 where the floor is active).
 double dct_friction_mu(const dct_friction_params *p, double sliding_speed_mps, double *dmu_dv);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

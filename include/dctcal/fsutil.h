@@ -8,6 +8,10 @@
 
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// Creates a directory and its parents (like mkdir -p). DCT_ERR_IO on failure.
 dct_status dct_mkdirs(const char *path);
 /// Like dct_mkdirs; also copies into `created` the topmost folder it had to create ("" if
@@ -42,5 +46,9 @@ void dct_atomic_abort(dct_atomic_file *f);
 char *dct_path_join(char *out, size_t out_size, const char *dir, const char *name);
 /// False for the "" that dct_path_join leaves when a path does not fit.
 bool dct_path_fits(const char *joined);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -15,6 +15,10 @@
 
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// Blocks the signals and starts the watcher; also ignores SIGXFSZ, so that a file over
 /// RLIMIT_FSIZE is an ordinary write error (EFBIG). Call first in main, before any other
 /// thread exists (threads inherit the blocked set). DCT_ERR_IO if the thread cannot start.
@@ -32,5 +36,9 @@ void dct_interrupt_defer(bool on);
 void dct_interrupt_children_lock(void);
 void dct_interrupt_children_unlock(void);
 void dct_interrupt_set_child(pid_t pid);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -15,6 +15,10 @@
 
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// Fewest samples a measured shift may have.
 #define DCT_MEASURED_MIN_SAMPLES 20
 /// Sample rate range accepted, Hz.
@@ -113,5 +117,9 @@ void dct_measured_free(dct_measured *measured);
 /// `measured`; NULL when the column is optional and absent, the name is unknown, or
 /// either argument is NULL.
 const double *dct_measured_column(const dct_measured *measured, const char *name);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -10,6 +10,10 @@
 
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define DCT_MESH_MAX_HARMONICS 15
 
 /// Fourier form of the square-wave mesh stiffness:
@@ -64,5 +68,9 @@ void dct_mesh_te_init(const double *amplitude_m, const double *phase_rad, unsign
 /// side's path (equal to dct_mesh_stiffness_eval and dct_mesh_te_eval to rounding).
 void dct_mesh_eval(const dct_mesh_stiffness *k, const dct_mesh_te *te, double phi, double *k_n_per_m,
                    double *dk_dphi, double *e_m, double *de_dphi);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

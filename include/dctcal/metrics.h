@@ -10,6 +10,10 @@
 #include "dctcal/sim.h"
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define DCT_METRICS_SENSITIVITY_POINTS 6
 
 typedef struct dct_metrics {
@@ -55,5 +59,9 @@ double dct_metrics_detrended_std(const double *t, const double *y, size_t n);
 /// Returns DCT_OK or DCT_ERR_IO.
 dct_status dct_metrics_write_json(const dct_metrics *m, const dct_sim_result *r, const char *problem_name,
                                   const char *stage, const char *fidelity, const char *path);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -12,6 +12,10 @@
 #include "dctcal/problem.h"
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define DCT_NAME_MAX 64
 
 typedef struct dct_model_body {
@@ -82,5 +86,9 @@ int dct_model_clutch_by_name(const dct_model *model, const char *name, int fallb
 /// The body most meshes drive (the DCT's differential ring, the "output shaft" of a
 /// recording); the vehicle body when no body is driven by two meshes.
 int dct_model_output_body(const dct_model *model);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -30,6 +30,10 @@
 #include "dctcal/fsutil.h"
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// The longest relative name a command stages: a file name (NAME_MAX, temporary suffixes
 /// included) below one sub-folder (blindtest's cases/).
 #define DCT_OUTPUTS_NAME_MAX 300
@@ -87,5 +91,9 @@ void dct_outputs_abort(dct_outputs *o);
 /// and abort from starting (the process is about to exit). Returns the target folder of
 /// the aborted outputs, or NULL if there were none.
 const char *dct_outputs_abandon_for_exit(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -15,6 +15,10 @@
 #include "dctcal/status.h"
 #include "dctcal/trace.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// A script under construction.
 typedef struct dct_plot dct_plot;
 
@@ -46,5 +50,9 @@ dct_status dct_plot_run(dct_plot *p, const char *dir, const char *png_name, char
 /// into dir/png_name. csv_name and png_name are plain names ([A-Za-z0-9_.-]).
 dct_status dct_plot_shift(const dct_model *model, const dct_trace *trace, const char *dir, const char *csv_name,
                           const char *png_name, const char *title, char *err, size_t err_size);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

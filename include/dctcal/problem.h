@@ -18,6 +18,10 @@
 
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// A time signal, used for torque sources and clutch normal-force actuation.
 typedef enum dct_signal_kind {
     DCT_SIGNAL_CONSTANT, ///< value = offset
@@ -390,5 +394,9 @@ void dct_problem_free(dct_problem *problem);
 int dct_problem_body_index(const dct_problem *problem, const char *name);
 int dct_problem_clutch_index(const dct_problem *problem, const char *name);
 int dct_problem_friction_index(const dct_problem *problem, const char *name);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

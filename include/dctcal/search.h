@@ -24,6 +24,10 @@
 
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// Number of decision variables (rise rate, max pressure).
 #define DCT_SEARCH_DIM 2
 /// Number of inequality limits g_i <= 0 (friction loss, shift time).
@@ -324,5 +328,9 @@ dct_status dct_search_gradient(const dct_search_problem *problem, dct_search_cac
 /// raise fd_step or fix the surrogate. Same statuses as dct_search_gradient.
 dct_status dct_search_gradient_check(const dct_search_problem *problem, dct_search_cache *cache,
                                      const double x[DCT_SEARCH_DIM], double h_norm, dct_gradient_check *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

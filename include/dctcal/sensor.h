@@ -13,6 +13,10 @@
 #include "dctcal/status.h"
 #include "dctcal/trace.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// True for a column that holds an integer-like state (name ending in "_state" or
 /// "_phase", e.g. "even_state", "shift_phase"): such a column is sampled, never
 /// filtered. `name` may be NULL (false).
@@ -45,5 +49,9 @@ bool dct_sensor_column_is_state(const char *name);
 /// with a missing instant, or no sample instant inside the trace span;
 /// DCT_ERR_NOMEM when out of memory.
 dct_status dct_sensor_view(const dct_trace *fine, double sample_hz, double cutoff_hz, dct_trace **out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -7,6 +7,10 @@
 
 #include "dctcal/problem.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// Value of a signal at time t_s (see dct_signal_kind).
 double dct_signal_eval(const dct_signal_def *signal, double t_s);
 
@@ -16,5 +20,9 @@ double dct_interp1(const double *x, const double *y, size_t n, double xq);
 /// Engine map torque (N m) at a throttle (0..1) and speed (rpm): bilinear on the
 /// map's throttle rows and speed axis, clamped at the table edges (eq. 1).
 double dct_engine_map_torque(const dct_engine_def *engine, double throttle, double speed_rpm);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -10,6 +10,10 @@
 #include "dctcal/status.h"
 #include "dctcal/trace.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define DCT_MAX_REPLAY_CLUTCHES 8
 
 /// Clutch modes (paper eq. 14; Modelica PartialFriction).
@@ -159,5 +163,9 @@ void dct_sim_result_destroy(dct_sim_result *result);
 /// Runs one simulation. The model is read only (threads may share it). Returns the
 /// status also stored in result->status; on failure result->message says why.
 dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, dct_sim_result *result);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -3,6 +3,10 @@
 #ifndef DCTCAL_STATUS_H
 #define DCTCAL_STATUS_H
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// X-macro list: name, code, default message.
 #define DCT_STATUS_LIST(X)                                                        \
     X(DCT_OK, 0, "success")                                                        \
@@ -27,5 +31,9 @@ typedef enum dct_status {
 const char *dct_status_message(dct_status status);
 /// Symbolic name of a status code, e.g. "DCT_ERR_SOLVER" (never NULL).
 const char *dct_status_name(dct_status status);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -12,6 +12,10 @@
 #include "dctcal/problem.h"
 #include "dctcal/sim.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct dct_synth_def {
     const char *stage;            ///< life stage (NULL = first)
     double rise_rate_bar_per_s;   ///< NAN = problem nominal
@@ -33,5 +37,9 @@ dct_synth_def dct_synth_def_default(void);
 /// internally when perturbed; `problem_path` is reloaded for that. All-or-nothing per file.
 dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, const char *prefix, char *err,
                            size_t err_size);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

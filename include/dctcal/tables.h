@@ -15,6 +15,10 @@
 
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /// The life axis must hold at least this many points ...
 #define DCT_TABLES_MIN_LIFE_POINTS 7
 /// ... start at this life, km ...
@@ -125,5 +129,9 @@ dct_status dct_tables_write_cdfx(const dct_tables *t, const char *path, char *re
 /// report says which. Returns DCT_OK, DCT_ERR_VALUE (check failed: nothing written,
 /// no directory created) or DCT_ERR_IO.
 dct_status dct_tables_write_all(const dct_tables *t, const char *dir, char *report, size_t report_size);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

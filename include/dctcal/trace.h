@@ -11,6 +11,10 @@
 
 #include "dctcal/status.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct dct_trace {
     size_t column_count;
     char **names;       ///< owned copies, column_count entries
@@ -35,5 +39,9 @@ double dct_trace_interp(const dct_trace *trace, size_t column, double t);
 /// to a temporary file in the same folder, which is renamed over `path` only when
 /// complete. On failure nothing is left at `path` and DCT_ERR_IO is returned.
 dct_status dct_trace_write_csv(const dct_trace *trace, const char *path);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

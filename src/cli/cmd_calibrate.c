@@ -8,11 +8,7 @@
 #include "dctcal/fsutil.h"
 #include "dctcal/outputs.h"
 #include "dctcal/tables.h"
-
-#ifndef DCTCAL_GIT_REVISION
-#define DCTCAL_GIT_REVISION "unknown"
-#endif
-
+#include "dctcal_revision.h"
 #include "search_cli.h"
 
 static void fill_row(const dct_problem *p, const dct_calib_task *t, dct_tables_row *row)

@@ -5,6 +5,7 @@
 
 #include "cli.h"
 #include "dctcal/interrupt.h"
+#include "dctcal_revision.h"
 
 static void usage(FILE *out)
 {
@@ -20,9 +21,21 @@ static void usage(FILE *out)
             "  synth PROBLEM.yaml      synthetic measured shifts with unmodelled effects switched on\n"
             "  diagnose PROBLEM.yaml MEASURED.csv...  where and why the model departs from measured shifts\n"
             "  blindtest PROBLEM.yaml  the diagnosis checked on synthetic shifts whose effect it is not told\n"
+            "  version                 the version and the git revision it was built from (also --version)\n"
             "\n"
             "Run 'dctcal COMMAND --help' for a command's options. Exit codes: 0 success,\n"
             "1 run failure, 2 usage error, 3 bad input file.\n");
+}
+
+/// "dctcal VERSION (git REVISION)"; the revision is read at build time (cmake/revision.cmake).
+static int print_version(int argc, char **argv)
+{
+    if (argc > 2) {
+        fprintf(stderr, "dctcal %s: unexpected argument '%s' (it takes none)\n", argv[1], argv[2]);
+        return DCT_EXIT_USAGE;
+    }
+    printf("dctcal %s (git %s)\n", DCTCAL_VERSION, DCTCAL_GIT_REVISION);
+    return fflush(stdout) == 0 && !ferror(stdout) ? DCT_EXIT_OK : DCT_EXIT_FAILURE;
 }
 
 int main(int argc, char **argv)
@@ -35,6 +48,9 @@ int main(int argc, char **argv)
     if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "help") == 0) {
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? DCT_EXIT_USAGE : DCT_EXIT_OK;
+    }
+    if (strcmp(argv[1], "--version") == 0 || strcmp(argv[1], "version") == 0) {
+        return print_version(argc, argv);
     }
     static const struct {
         const char *name;
