@@ -12,6 +12,7 @@ foreach(src ${DCTCAL_TEST_SOURCES})
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(${name} PROPERTIES TIMEOUT 1200)
 endforeach()
+target_compile_definitions(test_version PRIVATE DCTCAL_PROJECT_VERSION="${PROJECT_VERSION}")
 
 # The installed tree: cmake --install into a temporary prefix, then a C program built against
 # it through pkg-config and through find_package (tests/install/run.sh).
