@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// End-to-end checks of `dctcal simulate` as a user runs it: outputs, exit codes,
 /// error messages, and that nothing is written when a run fails.
+#include <stdarg.h>
 #include <stdbool.h>
 #include <stdlib.h>
 #include <sys/stat.h>
@@ -11,16 +12,33 @@
 
 static char tmpdir[256];
 
-/// Runs a shell command, captures stderr+stdout into `out`, returns the exit code.
-static int run(const char *cmd, char *out, size_t out_size)
+/// Runs the shell command printf-formatted from fmt (allocated: no length limit, so a checkout
+/// at any path works), captures stderr+stdout into `out`, returns the exit code (-1 when it
+/// cannot run).
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+static int
+run(char *out, size_t out_size, const char *fmt, ...)
 {
-    char full[2048];
-    snprintf(full, sizeof full, "%s 2>&1", cmd);
-    FILE *p = popen(full, "r");
+    va_list ap;
+    va_start(ap, fmt);
+    int len = vsnprintf(NULL, 0, fmt, ap);
+    va_end(ap);
+    const char *redirect = " 2>&1";
+    char *cmd = len >= 0 ? malloc((size_t)len + strlen(redirect) + 1) : NULL;
+    out[0] = '\0';
+    if (!cmd) return -1;
+    va_start(ap, fmt);
+    vsnprintf(cmd, (size_t)len + 1, fmt, ap);
+    va_end(ap);
+    strcat(cmd, redirect);
+    FILE *p = popen(cmd, "r");
+    free(cmd);
     size_t n = p ? fread(out, 1, out_size - 1, p) : 0;
     out[n] = '\0';
     int rc = p ? pclose(p) : -1;
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+    return rc != -1 && WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
 static bool exists(const char *dir, const char *name)
@@ -45,11 +63,10 @@ static bool read_file(const char *dir, const char *name, char *buf, size_t size)
 
 static void simulate_should_write_every_output(void)
 {
-    char cmd[1024], out[8192], dir[300];
+    char out[8192], dir[300];
     snprintf(dir, sizeof dir, "%s/ok", tmpdir);
-    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --stage final --fidelity fast --sensor --out %s",
-             DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK(run(out, sizeof out, "%s simulate problems/sedan_dct6.yaml --stage final --fidelity fast --sensor --out %s",
+              DCTCAL_BINARY, dir) == 0);
     CHECK_STR_CONTAINS(out, "shift time");
     const char *files[] = {"trace.csv", "events.csv", "metrics.json", "shift.png", "sensor.csv"};
     for (int i = 0; i < 5; ++i) {
@@ -76,77 +93,70 @@ static void simulate_should_write_every_output(void)
 
 static void bad_input_should_fail_cleanly(void)
 {
-    char cmd[1024], out[8192], dir[300];
+    char out[8192], dir[300];
     struct stat st;
     // A malformed problem file: exit 3, message names file and key, nothing written.
     snprintf(dir, sizeof dir, "%s/bad1", tmpdir);
-    snprintf(cmd, sizeof cmd, "%s simulate tests/bad_problems/negative_inertia.yaml --out %s", DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK(run(out, sizeof out, "%s simulate tests/bad_problems/negative_inertia.yaml --out %s", DCTCAL_BINARY, dir) ==
+          3);
     CHECK_STR_CONTAINS(out, "negative_inertia.yaml");
     CHECK_STR_CONTAINS(out, "inertia_kgm2");
     CHECK(stat(dir, &st) != 0);
     // Out-of-range controllable: exit 2, nothing written.
     snprintf(dir, sizeof dir, "%s/bad2", tmpdir);
-    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --rise-rate 400 --out %s", DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(run(out, sizeof out, "%s simulate problems/sedan_dct6.yaml --rise-rate 400 --out %s", DCTCAL_BINARY, dir) ==
+          2);
     CHECK_STR_CONTAINS(out, "rise rate 400");
     CHECK(stat(dir, &st) != 0);
     // NaN on the command line.
-    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --max-pressure nan --out %s", DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(run(out, sizeof out, "%s simulate problems/sedan_dct6.yaml --max-pressure nan --out %s", DCTCAL_BINARY,
+              dir) == 2);
     CHECK_STR_CONTAINS(out, "--max-pressure");
     // Unknown stage and unknown option.
-    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --stage late --out %s", DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(run(out, sizeof out, "%s simulate problems/sedan_dct6.yaml --stage late --out %s", DCTCAL_BINARY, dir) == 2);
     CHECK_STR_CONTAINS(out, "late");
-    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --rise 20", DCTCAL_BINARY);
-    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(run(out, sizeof out, "%s simulate problems/sedan_dct6.yaml --rise 20", DCTCAL_BINARY) == 2);
     CHECK_STR_CONTAINS(out, "unknown option --rise");
     CHECK(stat(dir, &st) != 0);
     // Missing file.
-    snprintf(cmd, sizeof cmd, "%s simulate no/such/file.yaml", DCTCAL_BINARY);
-    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK(run(out, sizeof out, "%s simulate no/such/file.yaml", DCTCAL_BINARY) == 3);
     CHECK_STR_CONTAINS(out, "no/such/file.yaml");
 }
 
 static void help_should_answer_everywhere(void)
 {
-    char cmd[512], out[8192];
-    snprintf(cmd, sizeof cmd, "%s --help", DCTCAL_BINARY);
-    CHECK(run(cmd, out, sizeof out) == 0);
+    char out[8192];
+    CHECK(run(out, sizeof out, "%s --help", DCTCAL_BINARY) == 0);
     CHECK_STR_CONTAINS(out, "simulate");
-    snprintf(cmd, sizeof cmd, "%s simulate --help", DCTCAL_BINARY);
-    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK(run(out, sizeof out, "%s simulate --help", DCTCAL_BINARY) == 0);
     CHECK_STR_CONTAINS(out, "--rise-rate");
-    snprintf(cmd, sizeof cmd, "%s frobnicate", DCTCAL_BINARY);
-    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(run(out, sizeof out, "%s frobnicate", DCTCAL_BINARY) == 2);
 }
 
 static void life_position_should_interpolate(void)
 {
-    char cmd[1024], out[8192], dir[300];
+    char out[8192], dir[300];
     static char json[65536];
     snprintf(dir, sizeof dir, "%s/life", tmpdir);
     // 150 000 km is the metaphase midpoint: the friction parameters must equal metaphase's.
-    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --life-km 150000 --fidelity fast --no-plot --out %s",
-             DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK(run(out, sizeof out,
+              "%s simulate problems/sedan_dct6.yaml --life-km 150000 --fidelity fast --no-plot --out %s", DCTCAL_BINARY,
+              dir) == 0);
     CHECK(read_file(dir, "metrics.json", json, sizeof json));
     CHECK_STR_CONTAINS(json, "\"mu_s\": 0.125");
     // 120 000 km lies 70 % of the way from the early (50k) to the metaphase (150k) midpoint:
     // mu_s = 0.14 - 0.7 * (0.14 - 0.125) = 0.1295.
-    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --life-km 120000 --fidelity fast --no-plot --out %s",
-             DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK(run(out, sizeof out,
+              "%s simulate problems/sedan_dct6.yaml --life-km 120000 --fidelity fast --no-plot --out %s", DCTCAL_BINARY,
+              dir) == 0);
     CHECK(read_file(dir, "metrics.json", json, sizeof json));
     CHECK_STR_CONTAINS(json, "\"mu_s\": 0.1295");
-    snprintf(cmd, sizeof cmd, "%s simulate problems/sedan_dct6.yaml --life-km -5 --out %s", DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(run(out, sizeof out, "%s simulate problems/sedan_dct6.yaml --life-km -5 --out %s", DCTCAL_BINARY, dir) == 2);
 }
 
 static void diagnose_inputs_should_be_checked(void)
 {
-    char cmd[1024], out[8192], dir[300];
+    char out[8192], dir[300];
     snprintf(dir, sizeof dir, "%s/diag", tmpdir);
     // A measured CSV without its sidecar: exit 3, the missing file named, nothing written.
     char csv[400];
@@ -154,23 +164,22 @@ static void diagnose_inputs_should_be_checked(void)
     FILE *f = fopen(csv, "w");
     fprintf(f, "time_s,engine_speed_rpm\n0,1\n");
     fclose(f);
-    snprintf(cmd, sizeof cmd, "%s diagnose problems/sedan_dct6.yaml %s --out %s", DCTCAL_BINARY, csv, dir);
-    CHECK(run(cmd, out, sizeof out) == 3);
+    CHECK(run(out, sizeof out, "%s diagnose problems/sedan_dct6.yaml %s --out %s", DCTCAL_BINARY, csv, dir) == 3);
     CHECK_STR_CONTAINS(out, "shift.json");
     struct stat st;
     CHECK(stat(dir, &st) != 0);
     // synth: an unknown effect and an out-of-range parameter are usage errors.
-    snprintf(cmd, sizeof cmd, "%s synth problems/sedan_dct6.yaml --effect warp_drive --out %s/x", DCTCAL_BINARY, tmpdir);
-    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(run(out, sizeof out, "%s synth problems/sedan_dct6.yaml --effect warp_drive --out %s/x", DCTCAL_BINARY,
+              tmpdir) == 2);
     CHECK_STR_CONTAINS(out, "unknown effect 'warp_drive'");
-    snprintf(cmd, sizeof cmd, "%s synth problems/sedan_dct6.yaml --effect hydraulic_lag:tau_s=9 --out %s/x", DCTCAL_BINARY, tmpdir);
-    CHECK(run(cmd, out, sizeof out) == 2);
+    CHECK(run(out, sizeof out, "%s synth problems/sedan_dct6.yaml --effect hydraulic_lag:tau_s=9 --out %s/x",
+              DCTCAL_BINARY, tmpdir) == 2);
     CHECK_STR_CONTAINS(out, "tau_s=9");
     // A synthesised shift reads back and diagnoses; the truth file is not among the inputs.
-    snprintf(cmd, sizeof cmd, "%s synth problems/sedan_dct6.yaml --fidelity fast --out %s/s1 --quiet && %s diagnose "
-             "problems/sedan_dct6.yaml %s/s1.csv --out %s --fit-evaluations 6 --quiet", DCTCAL_BINARY, tmpdir,
-             DCTCAL_BINARY, tmpdir, dir);
-    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK(run(out, sizeof out,
+              "%s synth problems/sedan_dct6.yaml --fidelity fast --out %s/s1 --quiet && %s diagnose "
+              "problems/sedan_dct6.yaml %s/s1.csv --out %s --fit-evaluations 6 --quiet",
+              DCTCAL_BINARY, tmpdir, DCTCAL_BINARY, tmpdir, dir) == 0);
     static char json[65536];
     CHECK(read_file(dir, "diagnosis.json", json, sizeof json));
     const char *keys[] = {"\"where\"", "\"effect\"", "\"confidence\"", "\"parameters\"", "\"gap_before\"",
@@ -183,11 +192,12 @@ static void diagnose_inputs_should_be_checked(void)
 /// setting is a usage error that names it, before anything runs.
 static void search_settings_should_apply_or_fail_by_name(void)
 {
-    char cmd[1024], out[4096], dir[300];
+    char out[4096], dir[300];
     snprintf(dir, sizeof dir, "%s/opt", tmpdir);
-    snprintf(cmd, sizeof cmd, "%s optimize problems/sedan_dct6.yaml --stage early --method ipopt --fidelity fast "
-             "--no-verify --quiet --set max_evals=11 --set fd_step=0.01 --out %s", DCTCAL_BINARY, dir);
-    CHECK(run(cmd, out, sizeof out) == 0);
+    CHECK(run(out, sizeof out,
+              "%s optimize problems/sedan_dct6.yaml --stage early --method ipopt --fidelity fast "
+              "--no-verify --quiet --set max_evals=11 --set fd_step=0.01 --out %s",
+              DCTCAL_BINARY, dir) == 0);
     static char json[65536];
     CHECK(read_file(dir, "result.json", json, sizeof json));
     CHECK_STR_CONTAINS(json, "\"evaluations\": 11,");
@@ -196,9 +206,8 @@ static void search_settings_should_apply_or_fail_by_name(void)
                             {"no_such_knob=1", "\"no_such_knob\": unknown name"},
                             {"fd_step", "'fd_step': expected NAME=VALUE"}};
     for (int i = 0; i < 3; ++i) {
-        snprintf(cmd, sizeof cmd, "%s optimize problems/sedan_dct6.yaml --set %s --out %s/bad%d", DCTCAL_BINARY,
-                 bad[i][0], tmpdir, i);
-        CHECK(run(cmd, out, sizeof out) == 2);
+        CHECK(run(out, sizeof out, "%s optimize problems/sedan_dct6.yaml --set %s --out %s/bad%d", DCTCAL_BINARY,
+                  bad[i][0], tmpdir, i) == 2);
         CHECK_STR_CONTAINS(out, bad[i][1]);
         char name[16];
         snprintf(name, sizeof name, "bad%d", i);
@@ -219,9 +228,8 @@ int main(void)
     life_position_should_interpolate();
     diagnose_inputs_should_be_checked();
     search_settings_should_apply_or_fail_by_name();
-    char cmd[300];
-    snprintf(cmd, sizeof cmd, "rm -rf %s", tmpdir);
-    if (system(cmd) != 0) {
+    char out[4096];
+    if (run(out, sizeof out, "rm -rf '%s'", tmpdir) != 0) {
         fprintf(stderr, "could not remove %s\n", tmpdir);
     }
     return check_report("test_cli");
