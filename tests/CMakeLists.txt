@@ -18,4 +18,10 @@ target_compile_definitions(test_version PRIVATE DCTCAL_PROJECT_VERSION="${PROJEC
 # it through pkg-config and through find_package (tests/install/run.sh).
 add_test(NAME test_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/run.sh ${PROJECT_BINARY_DIR}
                                    ${PROJECT_SOURCE_DIR} ${PROJECT_VERSION})
-set_tests_properties(test_install PROPERTIES TIMEOUT 300 ENVIRONMENT CC=${CMAKE_C_COMPILER})
+# A sanitized library needs the sanitizer runtime in every program linked against it.
+set(DCTCAL_INSTALL_TEST_FLAGS "")
+if(DCTCAL_SANITIZE)
+  set(DCTCAL_INSTALL_TEST_FLAGS "-fsanitize=address,undefined")
+endif()
+set_tests_properties(test_install PROPERTIES TIMEOUT 300
+                     ENVIRONMENT "CC=${CMAKE_C_COMPILER};DCTCAL_TEST_FLAGS=${DCTCAL_INSTALL_TEST_FLAGS}")

@@ -8,6 +8,7 @@
 set -euo pipefail
 build=$1 src=$2 version=$3
 cc=${CC:-cc}
+read -r -a flags <<<"${DCTCAL_TEST_FLAGS:-}" # e.g. the sanitizer of a sanitized build
 work=$(mktemp -d /tmp/dctcal-install.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 prefix=$work/prefix
@@ -53,21 +54,21 @@ if [ -n "$cxx" ]; then
   { for h in "$prefix"/include/dctcal/*.h; do printf '#include <dctcal/%s>\n' "$(basename "$h")"; done
     printf 'int main() { return dct_status_name(DCT_OK)[0] == 0; }\n'; } >"$work/all.cpp"
   # shellcheck disable=SC2046
-  "$cxx" -std=c++17 "$work/all.cpp" -o "$work/all_cpp" $(pkg-config --cflags dctcal) \
+  "$cxx" -std=c++17 "${flags[@]}" "$work/all.cpp" -o "$work/all_cpp" $(pkg-config --cflags dctcal) \
     $(pkg-config --static --libs dctcal) || fail "a C++ program does not link (extern \"C\")"
   "$work/all_cpp" || fail "the C++ program failed"
 fi
 
 # A C program through pkg-config (static link: the .private fields).
 # shellcheck disable=SC2046
-"$cc" -std=c17 -Wall -Wextra -Werror "$src/tests/install/consumer.c" -o "$work/consumer_pc" \
+"$cc" -std=c17 -Wall -Wextra -Werror "${flags[@]}" "$src/tests/install/consumer.c" -o "$work/consumer_pc" \
   $(pkg-config --cflags dctcal) $(pkg-config --static --libs dctcal) || fail "pkg-config build"
 out=$("$work/consumer_pc" "$problem") || fail "pkg-config build: consumer exited $?"
 [[ $out == "problem sedan_dct6: "* ]] || fail "pkg-config build printed '$out'"
 
 # The same program through find_package(dctcal) in a project of its own.
 cmake -S "$src/tests/install" -B "$work/consumer" -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_BUILD_TYPE=Release \
-  -DCMAKE_C_FLAGS="-Wall -Wextra -Werror" >"$work/consumer.log" 2>&1 || { cat "$work/consumer.log"; fail "find_package configure"; }
+  -DCMAKE_C_FLAGS="-Wall -Wextra -Werror ${DCTCAL_TEST_FLAGS:-}" >"$work/consumer.log" 2>&1 || { cat "$work/consumer.log"; fail "find_package configure"; }
 cmake --build "$work/consumer" >>"$work/consumer.log" 2>&1 || { cat "$work/consumer.log"; fail "find_package build"; }
 out=$("$work/consumer/consumer" "$problem") || fail "find_package build: consumer exited $?"
 [[ $out == "problem sedan_dct6: "* ]] || fail "find_package build printed '$out'"
