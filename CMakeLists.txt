@@ -34,7 +34,10 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 find_package(Threads REQUIRED)
 
-file(GLOB DCTCAL_LIB_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.c)
+# The library is every part folder under src/ (docs/architecture.md) except src/cli/, which is
+# the executable. Private headers are included by their path under src/ ("model/model_impl.h").
+file(GLOB_RECURSE DCTCAL_LIB_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.c)
+list(FILTER DCTCAL_LIB_SOURCES EXCLUDE REGEX "^${PROJECT_SOURCE_DIR}/src/cli/")
 add_library(dctcal_lib STATIC ${DCTCAL_LIB_SOURCES})
 set_target_properties(dctcal_lib PROPERTIES OUTPUT_NAME dctcal)
 set_target_properties(dctcal_lib PROPERTIES EXPORT_NAME dctcal)

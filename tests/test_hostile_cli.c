@@ -16,10 +16,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "base/json_number.h"
 #include "check.h"
 #include "dctcal/diagnose.h"
 #include "dctcal/measured.h"
-#include "json_number.h"
 
 #define PROBLEM "problems/sedan_dct6.yaml"
 

@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "nvector_fast.h"
+#include "sim/nvector_fast.h"
 
 enum { N = 57 };
 

@@ -5,8 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cli.h"
-#include "decimal.h"
+#include "base/decimal.h"
+#include "cli/cli.h"
 
 /// The parser's block: every cli_args array of the one command line of this process.
 /// Kept until exit (reachable, so no leak report) or the next cli_parse.

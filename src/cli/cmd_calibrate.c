@@ -5,11 +5,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cli/search_cli.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/outputs.h"
 #include "dctcal/tables.h"
 #include "dctcal_revision.h"
-#include "search_cli.h"
 
 static void fill_row(const dct_problem *p, const dct_calib_task *t, dct_tables_row *row)
 {

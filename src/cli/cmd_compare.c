@@ -10,7 +10,7 @@
 #include "dctcal/outputs.h"
 #include "dctcal/plot.h"
 
-#include "search_cli.h"
+#include "cli/search_cli.h"
 
 static const char *const compare_methods[] = {"grid", "grid:levels", "nlopt", "nlopt:GN_CRS2_LM", "nlopt:LN_BOBYQA",
                                               "ipopt"};

@@ -8,7 +8,7 @@
 #include <sys/stat.h>
 #include <time.h>
 
-#include "cli.h"
+#include "cli/cli.h"
 #include "dctcal/diagnose.h"
 #include "dctcal/measured.h"
 #include "dctcal/outputs.h"

@@ -5,11 +5,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/json_number.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/outputs.h"
-#include "json_number.h"
 
-#include "search_cli.h"
+#include "cli/search_cli.h"
 
 /// Writes the fields of an evaluation as JSON members; `more` adds a comma after the last.
 static void json_eval(FILE *f, const char *indent, const dct_eval *e, bool more)

@@ -4,7 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "cli.h"
+#include "cli/cli.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/metrics.h"
 #include "dctcal/outputs.h"

@@ -9,7 +9,7 @@
 #include "dctcal/outputs.h"
 #include "dctcal/plot.h"
 
-#include "search_cli.h"
+#include "cli/search_cli.h"
 
 static const char *const sweep_known[] = {"stage", "life-km", "grid", "set", "fidelity", "out", "quiet", "store", "resume",
                                           "threads", "help", NULL};

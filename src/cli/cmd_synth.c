@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cli.h"
+#include "cli/cli.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/outputs.h"
 #include "dctcal/synth.h"

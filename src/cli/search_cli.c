@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// The search commands' shared set-up, batch runner and progress output (search_cli.h).
-#include "search_cli.h"
+#include "cli/search_cli.h"
 
 #include <math.h>
 #include <signal.h>

@@ -7,7 +7,7 @@
 
 #include <stdbool.h>
 
-#include "cli.h"
+#include "cli/cli.h"
 #include "dctcal/calibrate.h"
 #include "dctcal/evalstore.h"
 #include "dctcal/fsutil.h"

@@ -11,7 +11,7 @@
 #include <string.h>
 
 #include "dctcal/signal.h"
-#include "sim_impl.h"
+#include "sim/sim_impl.h"
 
 /// Speed-dependent road force (N), eq. (38) without the inertial F_j term (the vehicle
 /// mass is part of the wheel body's inertia). Rolling resistance is smoothed near

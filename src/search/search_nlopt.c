@@ -15,7 +15,7 @@
 
 #include <nlopt.h>
 
-#include "search_impl.h"
+#include "search/search_impl.h"
 
 static const dct_search_param default_params[] = {
     {"global_algorithm", DCT_SEARCH_PARAM_STRING, DCT_SEARCH_OFF(global_algorithm), 0, 0, "", "NLopt global stage"},

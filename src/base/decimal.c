@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// The strict decimal-number grammar (decimal.h).
-#include "decimal.h"
+#include "base/decimal.h"
 
 #include <string.h>
 

@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "decimal.h"
+#include "base/decimal.h"
 
 // The last argument is the end of the range where the effect is strong: HIGH, LOW or MAGNITUDE.
 #define P(key, unit, lo, hi, typ, field, strong) {key, unit, lo, hi, typ, offsetof(dct_effects, field), DCT_STRONG_##strong}

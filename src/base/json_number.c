@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// The JSON number writer (json_number.h).
-#include "json_number.h"
+#include "base/json_number.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -8,11 +8,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/json_number.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/model.h"
 #include "dctcal/sensor.h"
 #include "dctcal/trace.h"
-#include "json_number.h"
 
 /// A number of a JSON file: null when not finite (json_number.h).
 #define JNUM(v, digits) dct_json_number((v), (digits)).text

@@ -9,7 +9,7 @@
 #include "dctcal/friction.h"
 #include "dctcal/model.h"
 #include "dctcal/sim.h"
-#include "model_impl.h"
+#include "model/model_impl.h"
 
 /// Quadrature slots (CVODES quadratures, integrated alongside the state).
 enum {

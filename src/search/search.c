@@ -10,8 +10,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "decimal.h"
-#include "search_impl.h"
+#include "base/decimal.h"
+#include "search/search_impl.h"
 
 /// The registry: adding a method = one file defining a dct_search_method + one line here.
 static const dct_search_method *const registry[] = {

@@ -11,7 +11,7 @@
 #include <time.h>
 
 #include "dctcal/evalstore.h"
-#include "search_impl.h"
+#include "search/search_impl.h"
 
 double dct_search_now_s(void)
 {

@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "dctcal/signal.h"
-#include "model_impl.h"
+#include "model/model_impl.h"
 
 static void copy_name(char *dst, const char *src)
 {

@@ -5,7 +5,7 @@
 
 #include "dctcal/fsutil.h"
 
-#include "json_number.h"
+#include "base/json_number.h"
 
 #include <assert.h>
 #include <errno.h>

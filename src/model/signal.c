@@ -3,7 +3,7 @@
 
 #include <math.h>
 
-#include "model_impl.h"
+#include "model/model_impl.h"
 
 double dct_signal_eval(const dct_signal_def *s, double t_s)
 {

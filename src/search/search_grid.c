@@ -6,7 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "search_impl.h"
+#include "search/search_impl.h"
 
 static const dct_search_param grid_params[] = {
     {"grid_n", DCT_SEARCH_PARAM_UINT, DCT_SEARCH_OFF(grid_n), 2, 10000, "", "points along x0 (bounds included)"},

@@ -26,7 +26,7 @@
 #pragma GCC diagnostic pop
 #endif
 
-#include "search_impl.h"
+#include "search/search_impl.h"
 
 static const dct_search_param ipopt_params[] = {
     {"ipopt_grid_start", DCT_SEARCH_PARAM_BOOL, DCT_SEARCH_OFF(ipopt_grid_start), 0, 1, "",

@@ -11,7 +11,7 @@
 #include <math.h>
 
 #include "dctcal/signal.h"
-#include "sim_impl.h"
+#include "sim/sim_impl.h"
 
 /// Linear interpolation of a recorded series, held at the ends.
 static double replay_at(const dct_replay *rp, const double *v, double t)

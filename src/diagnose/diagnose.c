@@ -10,14 +10,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/decimal.h"
+#include "base/json_number.h"
 #include "dctcal/friction.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/plot.h"
 #include "dctcal/sensor.h"
 #include "dctcal/signal.h"
 #include "dctcal/trace.h"
-#include "decimal.h"
-#include "json_number.h"
 
 static const char *const channel_names[DCT_DIAG_CHANNELS] = {"engine_speed_rpm", "drum_speed_rpm", "odd_hub_speed_rpm",
                                                              "even_hub_speed_rpm", "output_shaft_speed_rpm",

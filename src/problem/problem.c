@@ -28,9 +28,9 @@
 #include <cyaml/cyaml.h>
 #include <yaml.h>
 
+#include "base/decimal.h"
 #include "dctcal/mesh.h"
 #include "dctcal/signal.h"
-#include "decimal.h"
 
 #if defined(__GNUC__)
 #define DCT_PRINTF(fmt_index, first_arg) __attribute__((format(printf, fmt_index, first_arg)))

@@ -12,7 +12,7 @@
 
 #include "dctcal/fsutil.h"
 
-#include "json_number.h"
+#include "base/json_number.h"
 
 dct_tables dct_tables_default(void)
 {

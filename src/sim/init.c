@@ -12,7 +12,7 @@
 #include <string.h>
 
 #include "dctcal/signal.h"
-#include "sim_impl.h"
+#include "sim/sim_impl.h"
 
 int dct_solve_dense(int n, double *a, double *b);
 

@@ -8,7 +8,7 @@
 /// vectors from ours, so they inherit the table) removes that cost. Every kernel does
 /// the same floating-point operations in the same order as SUNDIALS's serial version,
 /// so results are bit-identical to the library's own (tests/test_nvector_fast.c).
-#include "nvector_fast.h"
+#include "sim/nvector_fast.h"
 
 #include <math.h>
 #include <nvector/nvector_serial.h>

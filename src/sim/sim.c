@@ -18,8 +18,8 @@
 #include <time.h>
 
 #include "dctcal/signal.h"
-#include "nvector_fast.h"
-#include "sim_impl.h"
+#include "sim/nvector_fast.h"
+#include "sim/sim_impl.h"
 
 enum { ROOTS_PER_CLUTCH = 3 };
 

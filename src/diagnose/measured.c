@@ -27,7 +27,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "decimal.h"
+#include "base/decimal.h"
 
 #if defined(__GNUC__)
 #define DCT_PRINTF(fmt_index, first_arg) __attribute__((format(printf, fmt_index, first_arg)))
