@@ -13,18 +13,6 @@
 #include "dctcal/signal.h"
 #include "sim/sim_impl.h"
 
-/// Speed-dependent road force (N), eq. (38) without the inertial F_j term (the vehicle
-/// mass is part of the wheel body's inertia). Rolling resistance is smoothed near
-/// standstill (tanh over 0.05 m/s) so it changes sign continuously.
-static double road_force_n(const dct_vehicle_def *v, double speed_mps)
-{
-    double normal = v->mass_kg * v->gravity_m_s2;
-    double rolling = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed_mps / 0.05);
-    double aero = 0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed_mps * fabs(speed_mps);
-    double grade = normal * sin(v->road_grade_rad);
-    return rolling + aero + grade;
-}
-
 /// Gaussian elimination with partial pivoting on an n x n system (n small). -1 if singular.
 static int solve_dense(int n, double *a, double *b)
 {
@@ -245,7 +233,7 @@ int dct_dyn_eval(dct_sim *s, double t, const double *y, double *ydot)
     if (m->vehicle_body >= 0) {
         const dct_vehicle_def *v = p->vehicle;
         double w = y[2 * m->vehicle_body + 1];
-        double tr = road_force_n(v, w * v->wheel_radius_m) * v->wheel_radius_m;
+        double tr = dct_model_road_torque(v, w);
         s->torque[m->vehicle_body] -= tr;
         p_road = tr * w;
     }

@@ -106,17 +106,6 @@ static void compile_clutch(const dct_problem *p, const dct_clutch_def *d, dct_mo
     }
 }
 
-double dct_model_road_torque(const dct_problem *p, double w_radps)
-{
-    const dct_vehicle_def *v = p->vehicle;
-    double speed = w_radps * v->wheel_radius_m;
-    double normal = v->mass_kg * v->gravity_m_s2;
-    double f = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed / 0.05) +
-               0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed * fabs(speed) +
-               normal * sin(v->road_grade_rad);
-    return f * v->wheel_radius_m;
-}
-
 /// The shift command fires when the vehicle speed rises through the upshift speed, so in
 /// the old gear at the shift throttle the engine must out-pull the road load there. A fault
 /// of the file, named in the loader's form: the grade when it alone outweighs the drive,
@@ -127,7 +116,7 @@ static bool reaches_upshift(const dct_model *m, char *err, size_t err_size)
     double v_up = dct_problem_upshift_speed_kmh(p) / 3.6;
     double w_wheel = v_up / p->vehicle->wheel_radius_m, w_engine = w_wheel * m->old_gear_ratio;
     double drive = dct_engine_map_torque(p->engine, p->shift->throttle, w_engine * 30.0 / DCT_PI) * m->old_gear_ratio;
-    double road = dct_model_road_torque(p, w_wheel);
+    double road = dct_model_road_torque(p->vehicle, w_wheel);
     if (drive > road) {
         return true;
     }

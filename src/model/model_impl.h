@@ -3,6 +3,8 @@
 #ifndef DCTCAL_MODEL_IMPL_H
 #define DCTCAL_MODEL_IMPL_H
 
+#include <math.h>
+
 #include "dctcal/model.h"
 
 // The loader enforces these limits (problem.h), so a loaded problem always fits.
@@ -17,7 +19,19 @@
 /// `locked_mask` are locked and all elastic elements rigid; NAN where unreachable.
 void dct_model_kinematic_ratios(const dct_model *m, unsigned locked_mask, int reference, double *ratio);
 
-/// Road load of eq. (38) at wheel speed w (rad/s), as a torque on the wheel body (N m).
-double dct_model_road_torque(const dct_problem *p, double w_radps);
+/// Road load of eq. (38) at wheel speed w (rad/s), as a torque on the wheel body (N m): the
+/// one definition the right-hand side, the initial state and the load-time climbing check
+/// share. Without the inertial F_j term (the vehicle mass is part of the wheel body's
+/// inertia); rolling resistance smoothed near standstill (tanh over 0.05 m/s) so that it
+/// changes sign continuously. Inline: the right-hand side calls it at every evaluation.
+static inline double dct_model_road_torque(const dct_vehicle_def *v, double w_radps)
+{
+    double speed = w_radps * v->wheel_radius_m;
+    double normal = v->mass_kg * v->gravity_m_s2;
+    double rolling = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed / 0.05);
+    double aero = 0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed * fabs(speed);
+    double grade = normal * sin(v->road_grade_rad);
+    return (rolling + aero + grade) * v->wheel_radius_m;
+}
 
 #endif

@@ -262,7 +262,7 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
             double w_w = v0 / r_w;
             double w_e = w_w * ratio[m->engine_body];
             double t_e = dct_engine_map_torque(p->engine, s->ctl.throttle, w_e * 30.0 / DCT_PI);
-            double alpha = (t_e * ratio[m->engine_body] - dct_model_road_torque(p, w_w)) / j_eff;
+            double alpha = (t_e * ratio[m->engine_body] - dct_model_road_torque(p->vehicle, w_w)) / j_eff;
             v0 = s->ctl.upshift_speed_mps - alpha * r_w * p->shift->settle_time_s;
         }
     }
