@@ -298,7 +298,7 @@ dct_status dct_plot_shift(const dct_model *m, const dct_trace *trace, const char
         return DCT_ERR_NOMEM;
     }
     int time_col = column_number(trace, "time_s");
-    dct_plot_cmd(p, "set datafile separator ','\nset key outside right\nset grid\n"
+    dct_plot_cmd(p, "set datafile separator ','\nset key outside right\nset grid\nset autoscale xfix\n"
                     "set multiplot layout 2,1 title %s\nset ylabel 'speed (rpm)'\nplot ",
                  dct_plot_label(p, title));
     // Speeds of every body a clutch touches (drum and hubs in the DCT), without repeats.
