@@ -4,6 +4,7 @@
 #include "dctcal/friction.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "check.h"
 
@@ -255,6 +256,64 @@ static void friction_mu_should_be_floored_at_mu_min(void)
     CHECK(slope == 0.0);
 }
 
+/// Issue 11: eq. (11) is the Taylor expansion of eq. (10) at zero slip, so with alpha derived by
+/// the loader both laws of every stage of the default problem share dmu/dv(0) = k, also at
+/// interpolated life points (dct_friction_for_life re-derives alpha there).
+static void derived_alpha_should_give_k_at_zero_slip(void)
+{
+    dct_problem *p = NULL;
+    dct_problem_error err;
+    CHECK(dct_problem_load("problems/sedan_dct6.yaml", &p, &err) == DCT_OK);
+    if (!p) {
+        return;
+    }
+    const dct_friction_def *def = &p->frictions[0];
+    CHECK(def->law == DCT_FRICTION_EXPONENTIAL);
+    for (unsigned s = 0; s < def->stage_count; ++s) {
+        dct_friction_params q;
+        CHECK(dct_friction_for_stage(def, def->stages[s].name, &q) == DCT_OK);
+        CHECK(q.k_per_mps < 0.0 && q.mu_k < q.mu_s);
+        double slope = 0.0;
+        (void)dct_friction_mu(&q, 0.0, &slope);
+        CHECK_NEAR(slope, q.k_per_mps, 1e-12);
+        q.law = DCT_FRICTION_LINEAR;
+        (void)dct_friction_mu(&q, 0.0, &slope);
+        CHECK(slope == q.k_per_mps);
+    }
+    const double lives[4] = {12345.6, 98765.4, 123456.7, 231700.0};
+    for (int j = 0; j < 4; ++j) {
+        dct_friction_params q;
+        CHECK(dct_friction_for_life(def, lives[j], &q) == DCT_OK);
+        double slope = 0.0;
+        (void)dct_friction_mu(&q, 0.0, &slope);
+        CHECK_NEAR(slope, q.k_per_mps, 1e-12);
+    }
+    // No floor decides: over the slip range of a shift (0-15 m/s, 2080 rpm at R' = 0.069 m) the
+    // lowest mu is the final stage's eq. (11) at 15 m/s, 0.11 - 0.002077 * 15 = 0.078845, far
+    // above mu_min = 0.02; eq. (10) stays above its asymptote mu_k.
+    dct_friction_params fin;
+    CHECK(dct_friction_for_stage(def, "final", &fin) == DCT_OK);
+    CHECK_NEAR(dct_friction_mu(&fin, 15.0, NULL), 0.075 + 0.035 * exp(-15.0 * 0.002077 / 0.035), 1e-15);
+    fin.law = DCT_FRICTION_LINEAR;
+    CHECK_NEAR(dct_friction_mu(&fin, 15.0, NULL), 0.078845, 1e-15);
+    CHECK(dct_friction_mu(&fin, 15.0, NULL) > 3.0 * fin.mu_min);
+    dct_problem_free(p);
+}
+
+/// The loader refuses a stage whose two laws disagree at zero slip (the reference's pre-issue-11
+/// pair: -0.8 * 0.015 = -0.012 against k = -0.002), naming the key and the rule.
+static void loader_should_refuse_an_inconsistent_gradient_pair(void)
+{
+    dct_problem *p = NULL;
+    dct_problem_error err;
+    CHECK(dct_problem_load("tests/bad_problems/friction_gradient_inconsistent.yaml", &p, &err) == DCT_ERR_VALUE);
+    CHECK(p == NULL);
+    CHECK(strstr(err.message, "key 'frictions[0].stages[0].alpha_s_per_m': value '0.8'") != NULL);
+    CHECK(strstr(err.message, "inconsistent gradient at zero slip") != NULL);
+    CHECK(dct_friction_gradients_agree(0.14, 0.125, -0.002, 0.8) == false);
+    CHECK(dct_friction_gradients_agree(0.14, 0.125, -0.0012, 0.08));
+}
+
 int main(void)
 {
     friction_for_stage_should_copy_the_named_stage();
@@ -264,5 +323,7 @@ int main(void)
     friction_mu_should_follow_eq10_and_eq11();
     friction_mu_derivative_should_match_finite_difference();
     friction_mu_should_be_floored_at_mu_min();
+    derived_alpha_should_give_k_at_zero_slip();
+    loader_should_refuse_an_inconsistent_gradient_pair();
     return check_report("test_friction");
 }

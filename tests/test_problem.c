@@ -74,15 +74,19 @@ static void problem_should_load_sedan_dct6(void)
 
     CHECK(p->friction_count == 1);
     const dct_friction_def *f = &p->frictions[0];
-    CHECK(f->law == DCT_FRICTION_LINEAR);
+    CHECK(f->law == DCT_FRICTION_EXPONENTIAL); // issue 11: eq. (10) is the default
     CHECK_NEAR(f->peak, 1.0, 0.0);
     CHECK_NEAR(f->mu_min, 0.02, 0.0);
     CHECK(f->stage_count == 3);
     CHECK(strcmp(f->stages[1].name, "metaphase") == 0);
     CHECK_NEAR(f->stages[1].life_start_km, 100000.0, 0.0);
-    CHECK_NEAR(f->stages[2].k_per_mps, -0.006, 0.0);
+    CHECK_NEAR(f->stages[2].k_per_mps, -0.002077, 0.0); // Fig. 17, -1.5e-5 per rpm of slip
     CHECK_NEAR(f->stages[2].mu_k, 0.075, 0.0);
-    CHECK_NEAR(f->stages[2].alpha_s_per_m, 1.2, 0.0);
+    // Not in the file: derived, alpha = -k/(mu_s - mu_k) = 0.002077/0.035 (tests/test_friction.c).
+    CHECK_NEAR(f->stages[2].alpha_s_per_m, 0.002077 / 0.035, 1e-15);
+    CHECK_NEAR(p->meshes[0].backlash_um, 100.0, 0.0); // 4.5 % of the 2.25 mm module
+    CHECK_NEAR(p->meshes[3].backlash_um, 125.0, 0.0); // 4.5 % of 2.75 mm
+    CHECK_NEAR(p->solver.damping_scale, 1.0, 0.0);   // default
 
     CHECK(p->clutch_count == 2);
     const dct_clutch_def *odd = &p->clutches[0], *even = &p->clutches[1];

@@ -31,7 +31,7 @@ typedef struct dct_effects {
     double thermal_capacity_j_per_k;  ///< heat capacity of each clutch pack (used with thermal_dmu_per_k)
     double thermal_conductance_w_per_k; ///< heat loss of each pack to the oil at the reference temperature
     double drag_torque_nm;            ///< viscous drag torque of an open (free) clutch at >= 1 rad/s of slip
-    double backlash_deg;              ///< gear backlash of every mesh, degrees of driver rotation (smoothed dead zone)
+    double backlash_factor;           ///< every mesh's backlash = factor x its nominal backlash_um; 0 = nominal (factor 1)
     double firing_amplitude_nm;       ///< engine torque pulsation at the firing order (2 per revolution)
     double intervention_delay_s;      ///< lag of the engine torque intervention (first-order)
     double damper_knee_rad;           ///< two-stage torsional damper: twist where the second stage starts

@@ -4,6 +4,8 @@
 #ifndef DCTCAL_FRICTION_H
 #define DCTCAL_FRICTION_H
 
+#include <stdbool.h>
+
 #include "dctcal/problem.h"
 #include "dctcal/status.h"
 
@@ -37,6 +39,10 @@ dct_status dct_friction_for_life(const dct_friction_def *def, double life_km, dc
 /// `out` is zeroed first. Statuses as dct_friction_for_stage and dct_friction_for_life.
 dct_status dct_friction_resolve(const dct_friction_def *def, const char *stage, double life_km,
                                 dct_friction_params *out);
+
+/// True when eq. (10) with (mu_s, mu_k, alpha) and eq. (11) with k have the same gradient at
+/// zero slip, to DCT_FRICTION_GRADIENT_TOLERANCE.
+bool dct_friction_gradients_agree(double mu_s, double mu_k, double k_per_mps, double alpha_s_per_m);
 
 /// Friction coefficient at sliding speed v = |w_rel| * R' (m/s, >= 0), floored at mu_min.
 /// *dmu_dv (may be NULL) gets the derivative (0 where the floor is active).

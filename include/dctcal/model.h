@@ -74,6 +74,7 @@ typedef struct dct_model_mesh {
     double teeth_a, teeth_b;
     dct_mesh_stiffness stiffness;
     double damping_ns_per_m;    ///< c of eq. (24), from the mean stiffness and the torsional equivalent mass
+    double backlash_half_m;     ///< half the normal backlash along the line of action, m (0 = none)
     dct_mesh_te te;             ///< static transmission error (eq. 28), Cartesian form
     double sin_phi, cos_phi;    ///< line-of-action direction in the bearing x/y plane
 } dct_model_mesh;

@@ -68,14 +68,18 @@ typedef enum dct_friction_law {
     DCT_FRICTION_LAW_COUNT
 } dct_friction_law;
 
+/// Largest |dmu/dv(0) of eq. (10) - k of eq. (11)| the loader accepts, 1/(m/s): both laws of
+/// a stage share the gradient at zero slip, -alpha (mu_s - mu_k) = k (docs/mesh-and-friction.md).
+#define DCT_FRICTION_GRADIENT_TOLERANCE 1e-9
+
 typedef struct dct_friction_stage_def {
     char *name;              ///< e.g. "early", "metaphase", "final"
     double life_start_km;    ///< km, >= 0
     double life_end_km;      ///< km, > life_start_km
     double mu_s;             ///< static coefficient, (0, 1]
-    double k_per_mps;        ///< linear law gradient, 1/(m/s)
+    double k_per_mps;        ///< linear law gradient, 1/(m/s) (derived from alpha when absent)
     double mu_k;             ///< exponential law asymptote, (0, mu_s]
-    double alpha_s_per_m;    ///< exponential law decay, s/m, >= 0
+    double alpha_s_per_m;    ///< exponential law decay, s/m, >= 0 (derived from k when absent)
 } dct_friction_stage_def;
 
 typedef struct dct_friction_def {
@@ -131,6 +135,7 @@ typedef struct dct_mesh_def {
     double double_pair_stiffness_n_per_m;///< >= single
     double damping_ratio;                ///< zeta_g, [0, 1)
     double line_of_action_angle_deg;     ///< phi of eq. (22-26): direction of the mesh force in the x/y plane
+    double backlash_um;                  ///< normal backlash j_n along the line of action, um, [0, 200 m_n] (default 0)
     unsigned harmonics;                  ///< Fourier terms of eq. (27), 1..15 (default 7)
     double *te_amplitude_m;              ///< static transmission error harmonics, m (eq. 28), at most `harmonics`
     unsigned te_amplitude_count;
@@ -251,6 +256,7 @@ typedef struct dct_solver_def {
     long max_steps;                   ///< per call, > 0
     unsigned max_order;               ///< highest method order; 0 = CVODE's default (12 Adams, 5 BDF)
     double lock_stabilisation_s;      ///< time constant pulling a locked clutch's residual slip to 0
+    double damping_scale;             ///< multiplies every shaft, mesh and bearing damping coefficient, [0.1, 10] (default 1)
 } dct_solver_def;
 
 /// Metric settings (docs/metrics.md).

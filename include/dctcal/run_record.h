@@ -83,6 +83,10 @@ typedef struct dct_sim_result {
     double rise_rate_bar_per_s, max_pressure_bar;
     double mu_s, k_per_mps, mu_k, alpha_s_per_m; ///< friction parameters used (on-coming lining)
     dct_fidelity fidelity;
+    /* friction law and damping of the run (docs/metrics.md) */
+    char friction_law[16];        ///< law of the on-coming lining: "linear", "exponential" or "constant"
+    double damping_scale;         ///< factor on every damping coefficient (1 = the problem's values)
+    double mu_floor_time_s;       ///< time any pressed, slipping clutch spent at the floor mu_min (output grid)
 } dct_sim_result;
 
 /// A zeroed record; NULL when out of memory.

@@ -31,6 +31,8 @@ typedef struct dct_run_options {
     bool record_trace;            ///< fill result->trace
     bool quad_error_control;      ///< include the energy ledger in error control (tests)
     dct_effects effects;          ///< all zero = the nominal plant
+    dct_friction_law friction_law; ///< DCT_FRICTION_LAW_COUNT = each friction's own law; else every clutch's
+    double damping_scale;         ///< NAN = the problem's solver.damping_scale; else [0.1, 10] (docs/model.md)
     const dct_replay *replay;     ///< borrowed, NULL = the problem's own controller and schedule
 } dct_run_options;
 

@@ -368,7 +368,27 @@ bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_opti
         }
     }
     return cli_double_in(a, "regularisation", CLI_MIN_REGULARISATION, CLI_MAX_REGULARISATION, "rad/s",
-                         &opt->regularisation_radps);
+                         &opt->regularisation_radps) &&
+           cli_friction_law(a, &opt->friction_law) &&
+           cli_double_in(a, "damping-scale", CLI_MIN_DAMPING_SCALE, CLI_MAX_DAMPING_SCALE, "", &opt->damping_scale);
+}
+
+bool cli_friction_law(const cli_args *a, dct_friction_law *out)
+{
+    const char *law = cli_get(a, "friction-law");
+    if (!law) {
+        return true;
+    }
+    if (strcmp(law, "linear") == 0) {
+        *out = DCT_FRICTION_LINEAR;
+    } else if (strcmp(law, "exponential") == 0) {
+        *out = DCT_FRICTION_EXPONENTIAL;
+    } else {
+        fprintf(stderr, "dctcal %s: --friction-law '%s': expected linear or exponential\n", a->command,
+                cli_shown(law));
+        return false;
+    }
+    return true;
 }
 
 bool cli_fidelity(const cli_args *a, dct_fidelity *out)

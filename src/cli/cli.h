@@ -63,6 +63,8 @@ typedef struct cli_command {
 #define CLI_MAX_REGULARISATION 100.0 ///< rad/s
 #define CLI_MAX_NOISE_RPM 200.0      ///< --noise-rpm: a speed sensor's noise, rpm
 #define CLI_MAX_PERTURB 0.3          ///< --perturb: fraction of a plant parameter
+#define CLI_MIN_DAMPING_SCALE 0.1    ///< --damping-scale: factor on every damping coefficient
+#define CLI_MAX_DAMPING_SCALE 10.0
 
 /// Reads argv after the command name with getopt_long: long options only, each at most
 /// once but --effect and --set, options and positional arguments in any order. A word not
@@ -110,8 +112,11 @@ bool cli_effects(const cli_args *a, dct_effects *fx, dct_sensor_offset *so);
 int cli_load_problem(const char *path, dct_problem **problem, dct_model **model);
 
 /// Reads the run options shared by commands (--stage --life-km --life-engagements --rise-rate
-/// --max-pressure --fidelity --friction). Returns false (message printed) on bad values.
+/// --max-pressure --fidelity --friction --regularisation --friction-law --damping-scale). Returns
+/// false (message printed) on bad values.
 bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_options *opt);
+/// --friction-law linear|exponential into *out (left as it is when absent); false, with a message, else.
+bool cli_friction_law(const cli_args *a, dct_friction_law *out);
 /// --fidelity full|fast into *out (left as it is when absent); false, with a message, else.
 bool cli_fidelity(const cli_args *a, dct_fidelity *out);
 

@@ -15,7 +15,8 @@
 const cli_option cli_simulate_options[] = {
     {"stage", true},    {"life-km", true},  {"life-engagements", true}, {"rise-rate", true}, {"max-pressure", true},
     {"fidelity", true}, {"friction", true}, {"regularisation", true},   {"out", true},       {"sensor", false},
-    {"no-plot", false}, {"effect", true},   {"quiet", false},           {NULL, false}};
+    {"no-plot", false}, {"effect", true},   {"quiet", false},           {"friction-law", true},
+    {"damping-scale", true}, {NULL, false}};
 
 const char cli_simulate_help[] =
     "usage: dctcal simulate PROBLEM.yaml [options]\n"
@@ -38,6 +39,10 @@ const char cli_simulate_help[] =
     "  --fidelity full|fast    full: mesh harmonics, TE, bearings (default full)\n"
     "  --friction events|regularised  clutch friction model (default events)\n"
     "  --regularisation RADPS  slip scale of the regularised law, 1e-4..100 (default 0.5)\n"
+    "  --friction-law linear|exponential  every lining's law: eq. (11) or eq. (10), same\n"
+    "                          gradient at zero slip (default: the problem's law)\n"
+    "  --damping-scale X       factor on every shaft, mesh and bearing damping coefficient,\n"
+    "                          0.1..10 (default: the problem's solver.damping_scale, 1)\n"
     "  --effect NAME[:k=v,...] switch on an unmodelled effect (repeatable; docs/effects.md)\n"
     "                          (every other option at most once)\n"
     "  --out DIR               output folder (default out/simulate)\n"

@@ -337,6 +337,17 @@ static int add_run(json_t *o, const dct_sim_result *r)
     return ok;
 }
 
+/// The run's friction law, damping factor and time at the friction floor (issue 11: no floor
+/// decides a result; null without a run).
+static int add_friction_and_damping(json_t *o, const dct_sim_result *r)
+{
+    int ok = 1;
+    ok &= dct_json_set(o, "friction_law", text_or_null(r != NULL && r->friction_law[0] ? r->friction_law : NULL));
+    ok &= dct_json_set(o, "damping_scale", num(r != NULL ? r->damping_scale : NAN));
+    ok &= dct_json_set(o, "mu_floor_time_s", num(r != NULL ? r->mu_floor_time_s : NAN));
+    return ok;
+}
+
 dct_status dct_metrics_write_json(const dct_metrics *m, const dct_sim_result *r, const char *problem_name,
                                   const char *stage, const char *fidelity, const char *path)
 {
@@ -351,7 +362,7 @@ dct_status dct_metrics_write_json(const dct_metrics *m, const dct_sim_result *r,
     ok &= dct_json_set(o, "fidelity", text_or_null(fidelity));
     ok &= dct_json_set(o, "status", text_or_null(r != NULL ? dct_status_name(r->status) : NULL));
     ok &= dct_json_set(o, "message", text_or_null(r != NULL ? r->message : NULL));
-    ok = ok && add_metrics(o, m) && add_run(o, r);
+    ok = ok && add_metrics(o, m) && add_run(o, r) && add_friction_and_damping(o, r);
     dct_status st = DCT_ERR_IO;
     dct_atomic_file f;
     // Same rule as dct_trace_write_csv: a temporary file next to the target, renamed over

@@ -59,13 +59,25 @@ int dct_solve_dense(int n, double *a, double *b)
     return 0;
 }
 
-/// Smoothed dead zone: ~0 for |d| < half, d -+ half outside, C-infinity (corner radius 5 % of half).
-static double backlash_dead_zone(double d, double half, double *slope)
+/// Smoothed dead zone D(d): ~0 for |d| < half, d -+ half outside, C-infinity (corner radius
+/// eps = 5 % of half): D(d) = d + (r(d - half) - r(d + half))/2, r(a) = sqrt(a^2 + eps^2).
+/// *slope = D'(d); *integral = W(d) = int_0^d D, in closed form (docs/model.md), so that a
+/// spring k D(d) has the potential k W(d) and the energy ledger stays exact with lash.
+static double backlash_dead_zone(double d, double half, double *slope, double *integral)
 {
     double eps = 0.05 * half;
     double ap = d - half, am = d + half;
     double rp = sqrt(ap * ap + eps * eps), rm = sqrt(am * am + eps * eps);
     *slope = 0.5 * (1.0 + ap / rp) + 0.5 * (1.0 - am / rm);
+    if (integral) {
+        // G(a) = int r = (a r(a) + eps^2 asinh(a/eps))/2 (asinh, odd and well conditioned,
+        // instead of the log form); W(d) = d^2/2 + (G(d - half) - G(d + half) + 2 G(half))/2.
+        double rh = sqrt(half * half + eps * eps);
+        double g_p = 0.5 * (ap * rp + eps * eps * asinh(ap / eps));
+        double g_m = 0.5 * (am * rm + eps * eps * asinh(am / eps));
+        double g_h = 0.5 * (half * rh + eps * eps * asinh(half / eps));
+        *integral = 0.5 * d * d + 0.5 * (g_p - g_m + 2.0 * g_h);
+    }
     return 0.5 * (ap + rp) + 0.5 * (am - rm);
 }
 
@@ -98,16 +110,17 @@ static void shaft_loads(const dct_model *m, const dct_plant *d, const double *y,
         const dct_model_shaft *sh = &m->shafts[k];
         double dth = y[2 * sh->a] - y[2 * sh->b];
         double dw = y[2 * sh->a + 1] - y[2 * sh->b + 1];
-        double tau = sh->stiffness_nm_per_rad * dth + sh->damping_nms_per_rad * dw;
+        double damping = sh->damping_nms_per_rad * d->damping_scale;
+        double tau = sh->stiffness_nm_per_rad * dth + damping * dw;
         if (d->effects.damper_knee_rad > 0.0 && sh->a == m->engine_body) {
             // Two-stage damper: beyond the knee the spring stiffens by the ratio.
             double slope;
             tau += sh->stiffness_nm_per_rad * (d->effects.damper_stiffness_ratio - 1.0) *
-                   backlash_dead_zone(dth, d->effects.damper_knee_rad, &slope);
+                   backlash_dead_zone(dth, d->effects.damper_knee_rad, &slope, NULL);
         }
         out->torque[sh->a] -= tau;
         out->torque[sh->b] += tau;
-        *p_damp += sh->damping_nms_per_rad * dw * dw;
+        *p_damp += damping * dw * dw;
     }
 }
 
@@ -132,17 +145,26 @@ static void mesh_loads(const dct_model *m, const dct_plant *d, const double *y, 
         double lever_a = me->radius_a_m - dte * me->teeth_a; // dd/dth_a
         double defl = me->radius_a_m * th_a + u_a - me->radius_b_m * th_b - u_b - te;
         double dd = lever_a * w_a + du_a - me->radius_b_m * w_b - du_b;
-        if (d->effects.backlash_deg > 0.0) {
-            // Backlash: a smoothed dead zone of the deflection (teeth out of contact inside it).
-            double slope;
-            defl = backlash_dead_zone(defl, 0.5 * d->effects.backlash_deg * DCT_PI / 180.0 * me->radius_a_m, &slope);
-            dd *= slope;
+        double damping = me->damping_ns_per_m * d->damping_scale;
+        double half = d->lash_scale * me->backlash_half_m;
+        double force, parametric;
+        if (half > 0.0) {
+            // Backlash: V = k(phase) W(d) and R = c (D'(d) d')^2 / 2 with D the smoothed dead
+            // zone (teeth out of contact inside it): force k D + c D'^2 d', dissipation
+            // c D'^2 d'^2 >= 0, and the ledger closes with the potential k W (docs/model.md).
+            double slope, w_pot;
+            double dz = backlash_dead_zone(defl, half, &slope, &w_pot);
+            damping *= slope * slope;
+            force = stiff * dz + damping * dd;
+            parametric = dstiff * me->teeth_a * w_pot;
+        } else {
+            force = stiff * defl + damping * dd; // eq. (21)
+            parametric = 0.5 * dstiff * me->teeth_a * defl * defl;
         }
-        double force = stiff * defl + me->damping_ns_per_m * dd; // eq. (21)
         out->mesh_force_n[k] = force;
-        // Q = -dV/dq - dR/dqdot with V = k(phase) d^2 / 2; the k'(phase) term keeps the
-        // time-varying stiffness energy-consistent (docs/model.md).
-        out->torque[me->a] -= force * lever_a + 0.5 * dstiff * me->teeth_a * defl * defl;
+        // Q = -dV/dq - dR/dqdot with V = k(phase) d^2 / 2 (W(d) with lash); the k'(phase) term
+        // keeps the time-varying stiffness energy-consistent (docs/model.md).
+        out->torque[me->a] -= force * lever_a + parametric;
         out->torque[me->b] += force * me->radius_b_m;
         if (d->full) {
             out->bearing_force_x[me->a] -= force * me->sin_phi;
@@ -150,7 +172,7 @@ static void mesh_loads(const dct_model *m, const dct_plant *d, const double *y, 
             out->bearing_force_x[me->b] += force * me->sin_phi;
             out->bearing_force_y[me->b] += force * me->cos_phi;
         }
-        *p_damp += me->damping_ns_per_m * dd * dd;
+        *p_damp += damping * dd * dd;
     }
 }
 
@@ -244,6 +266,16 @@ static void clutch_forces(const dct_model *m, const dct_plant *d, double t, cons
     out->clutch_hold_nm[c] = d->friction[c].peak * mu0 * force * cl->arm_m;
 }
 
+/// Sliding friction coefficient of clutch c at slip w_rel, with the thermal change, floored at
+/// mu_min; *at_floor says whether the floor decided it (mu_floor_time_s, docs/metrics.md).
+static double sliding_mu(const dct_model_clutch *cl, const dct_friction_params *fp, double w_rel,
+                         double dmu_thermal, bool *at_floor)
+{
+    double mu = dct_friction_mu(fp, fabs(w_rel) * cl->sliding_radius_m, NULL);
+    *at_floor = mu <= fp->mu_min || mu + dmu_thermal < fp->mu_min;
+    return fmax(fp->mu_min, mu + dmu_thermal);
+}
+
 /// Clutches (section 2.4, eq. 9-14): the sliding torque by mode (or the regularised law),
 /// open-clutch drag; the locked ones are listed for the constraint solve.
 static void clutch_loads(const dct_model *m, const dct_plant *d, double t, const double *y, dct_plant_out *out,
@@ -252,19 +284,19 @@ static void clutch_loads(const dct_model *m, const dct_plant *d, double t, const
     for (int c = 0; c < m->clutch_count; ++c) {
         const dct_model_clutch *cl = &m->clutches[c];
         clutch_forces(m, d, t, y, c, out);
+        out->mu_at_floor[c] = false;
         double w_rel = y[2 * cl->b + 1] - y[2 * cl->a + 1];
         double tau = 0.0;
         double dmu_thermal = thermal_dmu(d, y, c);
         out->power_friction_w[c] = 0.0;
+        bool at_floor = false;
         if (d->friction_mode == DCT_FRICTION_REGULARISED) {
-            double mu = fmax(d->friction[c].mu_min,
-                             dct_friction_mu(&d->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL) + dmu_thermal);
+            double mu = sliding_mu(cl, &d->friction[c], w_rel, dmu_thermal, &at_floor);
             tau = tanh(w_rel / d->regularisation_radps) * mu * out->clutch_force_n[c] * cl->arm_m;
         } else if (d->mode[c] == DCT_CLUTCH_SLIP_FWD || d->mode[c] == DCT_CLUTCH_SLIP_BWD) {
             // The direction comes from the mode, not sign(w_rel): the right-hand side stays
             // smooth until the stick event fires at w_rel = 0.
-            double mu = fmax(d->friction[c].mu_min,
-                             dct_friction_mu(&d->friction[c], fabs(w_rel) * cl->sliding_radius_m, NULL) + dmu_thermal);
+            double mu = sliding_mu(cl, &d->friction[c], w_rel, dmu_thermal, &at_floor);
             tau = (double)d->mode[c] * mu * out->clutch_force_n[c] * cl->arm_m;
         } else if (d->mode[c] == DCT_CLUTCH_LOCKED) {
             locked[(*n_locked)++] = c;
@@ -273,6 +305,7 @@ static void clutch_loads(const dct_model *m, const dct_plant *d, double t, const
             // Open-clutch drag: viscous oil shear, saturating above 1 rad/s of slip.
             tau = d->effects.drag_torque_nm * tanh(w_rel / 1.0);
         }
+        out->mu_at_floor[c] = at_floor && out->clutch_force_n[c] > 0.0;
         out->clutch_torque[c] = tau;
         out->torque[cl->a] += tau;
         out->torque[cl->b] -= tau;
@@ -334,12 +367,13 @@ static void bearing_dynamics(const dct_model *m, const dct_plant *d, const doubl
         }
         const dct_model_body *b = &m->bodies[i];
         double vx = y[k + 2], vy = y[k + 3];
-        *p_damp += b->bearing_damping_ns_per_m * (vx * vx + vy * vy);
+        double damping = b->bearing_damping_ns_per_m * d->damping_scale;
+        *p_damp += damping * (vx * vx + vy * vy);
         if (ydot) {
             ydot[k] = vx;
             ydot[k + 1] = vy;
-            ydot[k + 2] = (out->bearing_force_x[i] - b->bearing_stiffness_n_per_m * y[k] - b->bearing_damping_ns_per_m * vx) / b->mass_kg;
-            ydot[k + 3] = (out->bearing_force_y[i] - b->bearing_stiffness_n_per_m * y[k + 1] - b->bearing_damping_ns_per_m * vy) / b->mass_kg;
+            ydot[k + 2] = (out->bearing_force_x[i] - b->bearing_stiffness_n_per_m * y[k] - damping * vx) / b->mass_kg;
+            ydot[k + 3] = (out->bearing_force_y[i] - b->bearing_stiffness_n_per_m * y[k + 1] - damping * vy) / b->mass_kg;
         }
     }
 }
@@ -493,6 +527,11 @@ void dct_plant_energy(const dct_model *m, const dct_plant *d, const double *y, d
         const dct_model_shaft *sh = &m->shafts[k];
         double dth = y[2 * sh->a] - y[2 * sh->b];
         pe += 0.5 * sh->stiffness_nm_per_rad * dth * dth;
+        if (d->effects.damper_knee_rad > 0.0 && sh->a == m->engine_body) {
+            double slope, w_pot; // the second stage's spring: potential k (ratio - 1) W
+            (void)backlash_dead_zone(dth, d->effects.damper_knee_rad, &slope, &w_pot);
+            pe += sh->stiffness_nm_per_rad * (d->effects.damper_stiffness_ratio - 1.0) * w_pot;
+        }
     }
     for (int k = 0; k < m->mesh_count; ++k) {
         const dct_model_mesh *me = &m->meshes[k];
@@ -508,7 +547,14 @@ void dct_plant_energy(const dct_model *m, const dct_plant *d, const double *y, d
             stiff = me->stiffness.mean_n_per_m;
         }
         double defl = me->radius_a_m * th_a + u_a - me->radius_b_m * th_b - u_b - te;
-        pe += 0.5 * stiff * defl * defl;
+        double half = d->lash_scale * me->backlash_half_m;
+        if (half > 0.0) {
+            double slope, w_pot;
+            (void)backlash_dead_zone(defl, half, &slope, &w_pot);
+            pe += stiff * w_pot;
+        } else {
+            pe += 0.5 * stiff * defl * defl;
+        }
     }
     *kinetic_j = ke;
     *potential_j = pe;

@@ -27,7 +27,10 @@ static const dct_effect_info effects[] = {
      {P("dmu_per_k", "1/K", -0.003, 0.0, -0.0003, thermal_dmu_per_k, LOW),
       P("capacity_j_per_k", "J/K", 100.0, 2000.0, 400.0, thermal_capacity_j_per_k, LOW)}, false},
     {"clutch_drag", "viscous drag torque of the open clutch", true, 1, {P("torque_nm", "N m", 0.5, 25.0, 5.0, drag_torque_nm, HIGH)}, false},
-    {"gear_backlash", "backlash of every gear mesh (smoothed dead zone)", true, 1, {P("deg", "deg", 0.05, 1.5, 0.5, backlash_deg, HIGH)}, false},
+    // A factor on the problem's nominal lash (meshes[].backlash_um): the hypothesis reads "lash
+    // differs from nominal". 0.1 is the low end: a gear pair needs lash to run (oil film, heat).
+    {"gear_backlash", "every mesh's backlash differs from its nominal backlash_um by a factor", true, 1,
+     {P("factor", "-", 0.1, 3.0, 2.0, backlash_factor, HIGH)}, false},
     {"firing_pulsation", "engine torque pulsation at the firing order (2 per revolution)", true, 1,
      {P("amplitude_nm", "N m", 2.0, 80.0, 25.0, firing_amplitude_nm, HIGH)}, false},
     {"intervention_delay", "the engine torque intervention acts late (first-order lag)", true, 1,

@@ -93,9 +93,22 @@ dct_status dct_friction_for_life(const dct_friction_def *def, double life_km, dc
     out->k_per_mps = lo->k_per_mps + t * (hi->k_per_mps - lo->k_per_mps);
     out->mu_k = lo->mu_k + t * (hi->mu_k - lo->mu_k);
     out->alpha_s_per_m = lo->alpha_s_per_m + t * (hi->alpha_s_per_m - lo->alpha_s_per_m);
+    // One gradient, two shapes (docs/mesh-and-friction.md): when both stages give eq. (10)
+    // and eq. (11) the same gradient at zero slip (the loader's rule), the interpolated
+    // point keeps that property: alpha follows from the interpolated k, mu_s and mu_k.
+    if (dct_friction_gradients_agree(lo->mu_s, lo->mu_k, lo->k_per_mps, lo->alpha_s_per_m) &&
+        dct_friction_gradients_agree(hi->mu_s, hi->mu_k, hi->k_per_mps, hi->alpha_s_per_m) &&
+        out->mu_s > out->mu_k) {
+        out->alpha_s_per_m = -out->k_per_mps / (out->mu_s - out->mu_k);
+    }
     out->peak = def->peak;
     out->mu_min = def->mu_min;
     return DCT_OK;
+}
+
+bool dct_friction_gradients_agree(double mu_s, double mu_k, double k_per_mps, double alpha_s_per_m)
+{
+    return fabs(-alpha_s_per_m * (mu_s - mu_k) - k_per_mps) <= DCT_FRICTION_GRADIENT_TOLERANCE;
 }
 
 double dct_friction_mu(const dct_friction_params *p, double sliding_speed_mps, double *dmu_dv)

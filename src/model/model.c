@@ -126,6 +126,7 @@ static int compile_mesh(const dct_problem *p, unsigned index, dct_model *m, dct_
     double meq = mesh_equivalent_mass(m->bodies[out->a].inertia_kgm2, out->radius_a_m,
                                       m->bodies[out->b].inertia_kgm2, out->radius_b_m);
     out->damping_ns_per_m = 2.0 * d->damping_ratio * sqrt(out->stiffness.mean_n_per_m * meq);
+    out->backlash_half_m = 0.5e-6 * d->backlash_um; // j_n along the line of action: the dead zone is +-j_n/2
     dct_mesh_te_init(d->te_amplitude_m, d->te_phase_rad, d->te_amplitude_count, &out->te);
     double phi = d->line_of_action_angle_deg * DCT_PI / 180.0;
     out->sin_phi = sin(phi);

@@ -20,6 +20,8 @@ typedef struct dct_plant {
     dct_friction_mode friction_mode;
     double regularisation_radps;       ///< slip scale of the tanh law
     dct_effects effects;
+    double damping_scale;              ///< multiplies every shaft, mesh and bearing damping coefficient (1 = the model's)
+    double lash_scale;                 ///< mesh backlash = lash_scale x the mesh's nominal backlash (gear_backlash effect), 0 = none
     int n_state;
     int bearing_index[DCT_MAX_BODIES]; ///< state index of x (then y, vx, vy), or -1
     int engine_torque_index;           ///< state index of the lagged engine torque, or -1
@@ -64,6 +66,7 @@ typedef struct dct_plant_out {
     double power_source_w, power_damping_w, power_road_w, power_constraint_w;
     double power_friction_w[DCT_MAX_CLUTCHES];
     double mesh_force_n[DCT_MAX_BODIES];
+    bool mu_at_floor[DCT_MAX_CLUTCHES]; ///< a slipping, pressed clutch whose mu is the floor mu_min
 } dct_plant_out;
 
 /// Evaluates forces, clutch torques (with the lock constraints solved) and, when ydot is

@@ -221,6 +221,9 @@ void dct_problem_apply_defaults(dct_problem *p, const key_map *km)
     if (!dct_problem_key_map_has(km, "solver.lock_stabilisation_s")) {
         sv->lock_stabilisation_s = 1e-3;
     }
+    if (!dct_problem_key_map_has(km, "solver.damping_scale")) {
+        sv->damping_scale = 1.0;
+    }
     dct_metrics_def *mt = &p->metrics;
     if (!dct_problem_key_map_has(km, "metrics.stick_slip_hysteresis_radps")) {
         mt->stick_slip_hysteresis_radps = 1.0;

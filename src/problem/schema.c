@@ -137,6 +137,7 @@ static const cyaml_schema_field_t mesh_fields[] = {
     CYAML_FIELD_FLOAT("double_pair_stiffness_n_per_m", REQ, dct_mesh_def, double_pair_stiffness_n_per_m),
     CYAML_FIELD_FLOAT("damping_ratio", OPT, dct_mesh_def, damping_ratio),
     CYAML_FIELD_FLOAT("line_of_action_angle_deg", OPT, dct_mesh_def, line_of_action_angle_deg),
+    CYAML_FIELD_FLOAT("backlash_um", OPT, dct_mesh_def, backlash_um),
     CYAML_FIELD_UINT("harmonics", OPT, dct_mesh_def, harmonics),
     CYAML_FIELD_SEQUENCE_COUNT("te_amplitude_m", SEQ_OPT, dct_mesh_def, te_amplitude_m, te_amplitude_count,
                                &double_entry, 0, PROBLEM_MAX_HARMONICS),
@@ -249,6 +250,7 @@ static const cyaml_schema_field_t solver_fields[] = {
     CYAML_FIELD_INT("max_steps", OPT, dct_solver_def, max_steps),
     CYAML_FIELD_UINT("max_order", OPT, dct_solver_def, max_order),
     CYAML_FIELD_FLOAT("lock_stabilisation_s", OPT, dct_solver_def, lock_stabilisation_s),
+    CYAML_FIELD_FLOAT("damping_scale", OPT, dct_solver_def, damping_scale),
     CYAML_FIELD_END,
 };
 

@@ -331,6 +331,50 @@ static dct_status v_frictions(vctx *v, const dct_problem *p)
                     offsetof(dct_friction_def, name));
 }
 
+/// One gradient, two shapes (docs/mesh-and-friction.md): eq. (11) is the Taylor expansion of
+/// eq. (10) at zero slip, so a stage's k and alpha must satisfy -alpha (mu_s - mu_k) = k. The
+/// one given alone derives the other; both given must agree (to DCT_FRICTION_GRADIENT_TOLERANCE).
+static dct_status v_friction_stage_gradient(vctx *v, dct_friction_stage_def *st)
+{
+    const double drop = st->mu_s - st->mu_k; // >= 0 (mu_k <= mu_s is checked before)
+    const bool has_k = v_has(v, "k_per_mps"), has_alpha = v_has(v, "alpha_s_per_m");
+    if (has_alpha && !has_k) {
+        st->k_per_mps = -st->alpha_s_per_m * drop;
+        return DCT_OK;
+    }
+    if (!has_alpha) {
+        if (drop > 0.0 && st->k_per_mps > 0.0) {
+            return v_fail(v, DCT_ERR_VALUE, "k_per_mps", NULL,
+                          "<= 0 when mu_k < mu_s (eq. 10 falls from mu_s to mu_k, so its gradient at zero slip, "
+                          "which alpha_s_per_m is derived from, is negative)");
+        }
+        // Without a drop (mu_k = mu_s) eq. (10) is constant: alpha has no effect.
+        st->alpha_s_per_m = drop > 0.0 ? -st->k_per_mps / drop : 0.0;
+        return DCT_OK;
+    }
+    const double slope0 = -st->alpha_s_per_m * drop;
+    if (!(fabs(slope0 - st->k_per_mps) <= DCT_FRICTION_GRADIENT_TOLERANCE)) {
+        char shown[64];
+        snprintf(shown, sizeof shown, "%.9g", st->alpha_s_per_m);
+        return v_fail(v, DCT_ERR_VALUE, "alpha_s_per_m", shown,
+                      "-alpha_s_per_m * (mu_s - mu_k) = k_per_mps to %g: inconsistent gradient at zero slip "
+                      "(eq. 10 gives %.6g, eq. 11 k_per_mps = %.6g; give only k_per_mps and alpha is derived)",
+                      DCT_FRICTION_GRADIENT_TOLERANCE, slope0, st->k_per_mps);
+    }
+    return DCT_OK;
+}
+
+static dct_status v_friction_gradients(vctx *v, dct_problem *p)
+{
+    for (unsigned i = 0; i < p->friction_count; ++i) {
+        for (unsigned s = 0; s < p->frictions[i].stage_count; ++s) {
+            v_base(v, "frictions[%u].stages[%u]", i, s);
+            TRY(v_friction_stage_gradient(v, &p->frictions[i].stages[s]));
+        }
+    }
+    return DCT_OK;
+}
+
 /// R' of eq. (9): the mean friction radius of an annular lining, uniform wear.
 static double mean_friction_radius_m(double outer_m, double inner_m)
 {
@@ -919,6 +963,27 @@ static dct_status v_problem_name(vctx *v, const dct_problem *p)
     return DCT_OK;
 }
 
+/// Backlash of each mesh (docs/problem-format.md): the normal backlash j_n along the line of
+/// action. New gears have 3-6 % of the module; more than 20 % of it is not a meshing pair.
+static dct_status v_mesh_backlash(vctx *v, const dct_problem *p)
+{
+    for (unsigned i = 0; i < p->mesh_count; ++i) {
+        const dct_mesh_def *m = &p->meshes[i];
+        v_base(v, "meshes[%u]", i);
+        TRY(v_range_note(v, "backlash_um", m->backlash_um, B_CLOSED, 0.0, B_CLOSED, 200.0 * m->normal_module_mm,
+                         "at most 20 % of normal_module_mm"));
+    }
+    return DCT_OK;
+}
+
+/// solver.damping_scale: the sensitivity factor on every damping coefficient (docs/model.md).
+static dct_status v_damping_scale(vctx *v, const dct_problem *p)
+{
+    v_base(v, "solver");
+    return v_range_note(v, "damping_scale", p->solver.damping_scale, B_CLOSED, 0.1, B_CLOSED, 10.0,
+                        "a factor on every shaft, mesh and bearing damping coefficient");
+}
+
 dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem_error *err, dct_problem *p)
 {
     vctx ctx = {.file = file, .km = km, .err = err};
@@ -927,14 +992,17 @@ dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem
     TRY(v_bodies(v, p));
     TRY(v_shafts(v, p));
     TRY(v_frictions(v, p));
+    TRY(v_friction_gradients(v, p));
     TRY(v_clutches(v, p));
     TRY(v_meshes(v, p));
+    TRY(v_mesh_backlash(v, p));
     TRY(v_engine(v, p));
     TRY(v_torque_sources(v, p));
     TRY(v_vehicle(v, p));
     TRY(v_shift(v, p));
     TRY(v_initial(v, p));
     TRY(v_solver(v, p));
+    TRY(v_damping_scale(v, p));
     TRY(v_metrics(v, p));
     TRY(v_calibration(v, p));
     return DCT_OK;

@@ -316,9 +316,9 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
     bool full = s->plant.full;
     s->plant.full = false;
     // The firing pulses depend on the crank angle and average out: the preload is for the mean torque.
-    double firing = s->plant.effects.firing_amplitude_nm, backlash = s->plant.effects.backlash_deg;
+    double firing = s->plant.effects.firing_amplitude_nm, backlash = s->plant.lash_scale;
     s->plant.effects.firing_amplitude_nm = 0.0;
-    s->plant.effects.backlash_deg = 0.0;
+    s->plant.lash_scale = 0.0;
     dct_status st = preload(s, y, ratio, 0.0, msg, msg_size);
     s->plant.full = full;
     if (st == DCT_OK && full) {
@@ -326,14 +326,18 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
     }
     // Backlash makes the springs flat around zero deflection: grow it in steps (continuation),
     // each Newton solve starting from the last, instead of starting inside the dead zone.
-    for (int k = 1; k <= 4 && st == DCT_OK && backlash > 0.0; ++k) {
-        s->plant.effects.backlash_deg = backlash * k / 4.0;
+    bool lash = false;
+    for (int g = 0; g < m->mesh_count; ++g) {
+        lash = lash || m->meshes[g].backlash_half_m > 0.0;
+    }
+    for (int k = 1; k <= 4 && st == DCT_OK && lash && backlash > 0.0; ++k) {
+        s->plant.lash_scale = backlash * k / 4.0;
         // An unloaded mesh has no preferred place inside its dead zone, so the solve may not
         // converge: the last iterate is kept and the run starts with a small settling motion.
         (void)preload(s, y, ratio, s->preload_alpha, msg, msg_size);
     }
     s->plant.effects.firing_amplitude_nm = firing;
-    s->plant.effects.backlash_deg = backlash;
+    s->plant.lash_scale = backlash;
     if (st != DCT_OK) {
         return st;
     }

@@ -38,6 +38,8 @@ dct_run_options dct_run_options_default(void)
     o.wall_time_limit_s = 0.0;
     o.record_trace = true;
     o.quad_error_control = false;
+    o.friction_law = DCT_FRICTION_LAW_COUNT;
+    o.damping_scale = NAN;
     return o;
 }
 
@@ -360,6 +362,54 @@ static dct_status fail(dct_sim_result *r, dct_status st, const char *fmt, ...)
     return st;
 }
 
+/// The run's friction law (--friction-law overrides every lining's; both laws share the
+/// gradient at zero slip, so only the shape at high slip changes) and its record.
+static void set_friction_law(dct_sim *s, dct_sim_result *r)
+{
+    static const char *const names[DCT_FRICTION_LAW_COUNT] = {"linear", "exponential", "constant"};
+    for (int c = 0; c < s->model->clutch_count; ++c) {
+        if (s->opt.friction_law < DCT_FRICTION_LAW_COUNT) {
+            s->plant.friction[c].law = s->opt.friction_law;
+        }
+    }
+    int fc = s->model->on_coming_clutch >= 0 ? s->model->on_coming_clutch : 0;
+    unsigned law = s->model->clutch_count > 0 ? (unsigned)s->plant.friction[fc].law : DCT_FRICTION_LAW_COUNT;
+    snprintf(r->friction_law, sizeof r->friction_law, "%s", law < DCT_FRICTION_LAW_COUNT ? names[law] : "");
+}
+
+/// The run's damping factor and lash factor (plant data; the shared model is never changed).
+static dct_status set_damping_and_lash(dct_sim *s, dct_sim_result *r)
+{
+    double scale = s->opt.damping_scale;
+    if (isnan(scale)) {
+        // A problem built by hand, without the loader's default, has 0 here: its own values.
+        scale = s->model->solver.damping_scale > 0.0 ? s->model->solver.damping_scale : 1.0;
+    }
+    if (!(scale >= 0.1 && scale <= 10.0)) {
+        return fail(r, DCT_ERR_VALUE, "damping scale %g: expected a factor in [0.1, 10]", scale);
+    }
+    s->plant.damping_scale = scale;
+    r->damping_scale = scale;
+    // gear_backlash: a factor on the nominal lash; 0 in the effects = the nominal lash.
+    s->plant.lash_scale = s->plant.effects.backlash_factor > 0.0 ? s->plant.effects.backlash_factor : 1.0;
+    return DCT_OK;
+}
+
+/// Time any pressed, slipping clutch spends at the friction floor, on the output grid.
+static void track_mu_floor(dct_sim *s, dct_sim_result *r, double t, const double *y)
+{
+    // With a trace, record_row has just evaluated (t, y).
+    if (!r->trace && dct_sim_eval(s, t, y, NULL) < 0) {
+        return;
+    }
+    for (int c = 0; c < s->model->clutch_count; ++c) {
+        if (s->out.mu_at_floor[c]) {
+            r->mu_floor_time_s += s->model->solver.output_interval_s;
+            return;
+        }
+    }
+}
+
 /// Resolves the friction parameters for every clutch.
 static dct_status setup_friction(dct_sim *s, dct_sim_result *r)
 {
@@ -378,6 +428,7 @@ static dct_status setup_friction(dct_sim *s, dct_sim_result *r)
             return st;
         }
     }
+    set_friction_law(s, r);
     int fc = s->model->on_coming_clutch >= 0 ? s->model->on_coming_clutch : 0;
     if (s->model->clutch_count > 0) {
         r->mu_s = s->plant.friction[fc].mu_s;
@@ -586,7 +637,8 @@ static dct_status create_sim(const dct_model *model, const dct_run_options *opti
         free(s);
         return fail(r, DCT_ERR_VALUE, "the model has %d states, at most %d are supported", n_state, DCT_MAX_STATE);
     }
-    dct_status st = setup_friction(s, r);
+    dct_status st = set_damping_and_lash(s, r);
+    if (st == DCT_OK) st = setup_friction(s, r);
     if (st == DCT_OK) st = setup_controller(s, r);
     if (st == DCT_OK && options->replay) {
         st = setup_replay(s, r);
@@ -1049,6 +1101,7 @@ static dct_status integrate(sim_run *rr)
         // A root return has written its rows already.
         if (rr->t >= t_out - 1e-12 * fmax(1.0, t_out) && flag != CV_ROOT_RETURN) {
             record_row(s, rr->r, rr->t, rr->yd);
+            track_mu_floor(s, rr->r, rr->t, rr->yd);
             ++rr->k_out;
         }
         if (s->ctl.phase == DCT_PHASE_AFTER && rr->on >= 0) {
