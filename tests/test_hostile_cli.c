@@ -192,12 +192,12 @@ static void no_argument_should_be_dropped(void)
     CHECK_STR_CONTAINS(out, "unknown effect 'no_such_effect'");
     n = snprintf(cmd, 65536, "%s synth %s --fidelity fast --quiet --out %s/c", DCTCAL_BINARY, PROBLEM, tmpdir);
     for (int i = 0; i < 39; ++i) n += snprintf(cmd + n, 65536 - (size_t)n, " --effect clutch_drag:torque_nm=5.000000000000000");
-    snprintf(cmd + n, 65536 - (size_t)n, " --effect gear_backlash:deg=0.25");
+    snprintf(cmd + n, 65536 - (size_t)n, " --effect gear_backlash:factor=0.25");
     CHECK(cli_run_timed(cmd, out, sizeof out) == 0);
     snprintf(path, sizeof path, "%s/c.truth.json", tmpdir);
     char *truth = cli_read_text(path, NULL);
-    CHECK(truth && strstr(truth, "gear_backlash:deg=0.25\""));
-    CHECK(truth && strstr(truth, "\"gear_backlash.deg\": 0.25"));
+    CHECK(truth && strstr(truth, "gear_backlash:factor=0.25\""));
+    CHECK(truth && strstr(truth, "\"gear_backlash.factor\": 0.25"));
     CHECK(json_file_valid(path));
     free(truth);
     // 40 options run (a repeatable one: any other option given twice is refused).
