@@ -19,15 +19,61 @@ extern "C" {
 
 #define DCT_MAX_REPLAY_CLUTCHES 8
 
-/// Phases of the shift (docs/metrics.md): set by the controller's state machine.
+/// Phases of the shift (docs/metrics.md): set by the controller's state machine. The codes
+/// are not the time order: MICROSLIP comes between INERTIA and AFTER, its code is new (the
+/// codes of the paper mode's phases, written in every trace, stay as they were).
 typedef enum dct_shift_phase {
-    DCT_PHASE_BEFORE = 0,  ///< driving in the old gear
-    DCT_PHASE_FILL = 1,    ///< on-coming chamber filling, off-going stepped down
-    DCT_PHASE_TORQUE = 2,  ///< torque handover: on-coming ramps, off-going releases
-    DCT_PHASE_INERTIA = 3, ///< off-going open: engine speed pulled to the new gear
-    DCT_PHASE_AFTER = 4,   ///< on-coming synchronised
+    DCT_PHASE_BEFORE = 0,    ///< driving in the old gear
+    DCT_PHASE_FILL = 1,      ///< on-coming chamber filling, off-going stepped down
+    DCT_PHASE_TORQUE = 2,    ///< torque handover: on-coming ramps, off-going releases
+    DCT_PHASE_INERTIA = 3,   ///< off-going open: engine speed pulled to the new gear
+    DCT_PHASE_AFTER = 4,     ///< on-coming synchronised
+    DCT_PHASE_MICROSLIP = 5, ///< coordinated mode: on-coming slip held by the slip loop, not yet synchronised
     DCT_PHASE_COUNT
 } dct_shift_phase;
+
+/// Coordinated controller states in the integrator's state vector, in this order.
+enum {
+    DCT_CONTROL_FILTER_WHEEL = 0, ///< filtered wheel speed (rad/s): its derivative is the vehicle's acceleration
+    DCT_CONTROL_INTEGRAL_OFF = 1, ///< off-going PI integral of the flare (rad)
+    DCT_CONTROL_INTEGRAL_ON = 2,  ///< on-coming PI integral of s - s_ref (rad)
+    DCT_CONTROL_STATES = 3
+};
+
+/// Controller root slots (coordinated mode), after the simulator's own.
+enum {
+    DCT_CONTROL_ROOT_HANDOVER = 0, ///< T_in - T_on crossing 0 downwards (torque phase)
+    DCT_CONTROL_ROOT_ENGAGE = 1,   ///< time-to-target at the approach rate = approach time (inertia phase)
+    DCT_CONTROL_ROOT_BAND = 2,     ///< fallback engagement: slip enters the band (inertia phase)
+    DCT_CONTROL_ROOTS = 3
+};
+
+/// Which clutch a controller quantity belongs to.
+enum { DCT_CONTROL_OFF = 0, DCT_CONTROL_ON = 1 };
+
+/// What the controller (a TCU) reads at one instant: sensor signals and its own states, never
+/// the plant's constraint torques or effect-perturbed parameters (docs/model.md).
+typedef struct dct_control_signals {
+    double time_s;
+    double drum_speed_radps;
+    double hub_speed_radps[2];      ///< off-going and on-coming hub (input-shaft speed sensors)
+    double wheel_speed_radps;       ///< wheel speed (ABS sensors)
+    double engine_torque_nm;        ///< as the engine reports it (lagged mean, no firing pulses)
+    double pressure_bar[2];         ///< applied (pressure sensors); NAN = ideal actuator, the command itself
+    double state[DCT_CONTROL_STATES];
+} dct_control_signals;
+
+/// The controller's estimates, each defined once (dct_control_estimate).
+typedef struct dct_control_estimates {
+    double slip_radps[2];           ///< drive-sense slip s = w_drum - w_hub (> 0 in a power-on upshift)
+    double wheel_accel_radps2;      ///< filtered derivative of the wheel speed
+    double input_torque_nm[2];      ///< T_in,c = T_e,rep - J_in i_c a_wheel: what clutch c carries to move the drum with the car in gear c
+    double clutch_torque_nm[2];     ///< from the applied pressure with the nominal friction law
+    double input_torque_law_nm;     ///< the T_in of the law in force (off-going hub until it opens, then on-coming)
+    double slip_decel_radps2;       ///< a = (T_on - T_in,on) / J_in: estimated deceleration of the on-coming slip
+    double slip_ref_radps;          ///< micro-slip reference, NAN outside MICROSLIP/AFTER
+    double slip_ref_rate_radps2;
+} dct_control_estimates;
 
 /// Inputs recorded on a car, replayed instead of the controller (the diagnosis drives the
 /// plant with what was recorded, so its gap is the plant's). Arrays are borrowed.
@@ -62,6 +108,21 @@ typedef struct dct_controller {
     double engine_speed_at_inertia_radps;
     bool intervention;
     const dct_replay *replay;   ///< borrowed, NULL = the planned profiles
+    /* coordinated mode (docs/model.md "Coordinated handover", "Micro-slip end state") */
+    bool coordinated;           ///< closed-loop handover and micro-slip (no replay)
+    double t_handover_s;        ///< handover root: T_in - T_on reached 0
+    double t_engage_s;          ///< micro-slip engagement
+    double engage_slip_radps;   ///< s_e, slip at engagement
+    double tie_margin_nm;       ///< M_tie
+    double tie_pressure_bar;    ///< off-going pressure whose capacity is M_tie
+    double j_in_kgm2;           ///< drum-side inertia (engine + drum), nominal
+    double gain_b_nm_per_n[2];  ///< b = mu_s R z (capacity per clamp force)
+    double kp_n_per_radps[2];   ///< K_p = J_in w_c / b
+    double ki_n_per_rad[2];     ///< K_i = K_p / T_i, T_i = 4 / w_c
+    double tracking_time_s;     ///< back-calculation T_t = T_i / 2
+    double filter_s;            ///< hub-speed derivative filter
+    double target_radps, band_radps, approach_s;
+    dct_friction_params friction[2]; ///< nominal friction of the off-going and on-coming clutch
 } dct_controller;
 
 /// Sets up the controller of one run: inactive without a shift, else before the command with
@@ -92,6 +153,39 @@ bool dct_control_intervenes(const dct_controller *c);
 /// planned sync time, then the target.
 void dct_control_speed_reference(const dct_model *m, const dct_controller *c, double t, double target_radps,
                                  double *ref_radps, double *ref_rate_radps2);
+
+/// Coordinated mode set-up (after dct_control_init, with the nominal friction of both
+/// clutches): J_in, the loop gains from the crossover, the micro-slip parameters. Does nothing
+/// in paper mode or with a replay.
+void dct_control_setup_coordinated(dct_controller *c, const dct_model *m, const dct_friction_params *off_going,
+                                   const dct_friction_params *on_coming);
+
+/// Clutch torque estimate of clutch `role` from its applied pressure and slip (nominal law).
+double dct_control_torque_estimate(const dct_model *m, const dct_controller *c, int role, double pressure_bar,
+                                   double slip_radps);
+
+/// The estimates from the signals (clutch torques where the pressure is known).
+void dct_control_estimate(const dct_model *m, const dct_controller *c, const dct_control_signals *sig,
+                          dct_control_estimates *est);
+
+/// Coordinated mode: commanded and ideal-actuator pressures of every clutch, the estimates,
+/// and the rates of the controller states.
+void dct_control_coordinated(const dct_model *m, const dct_controller *c, const dct_control_signals *sig,
+                             dct_control_estimates *est, double *cmd_bar, double *eff_bar,
+                             double rates[DCT_CONTROL_STATES]);
+
+/// At the command (coordinated mode): M_tie from the input torque then; the release waits for the handover.
+void dct_control_command_coordinated(const dct_model *m, dct_controller *c, double input_torque_nm);
+
+/// Controller root values (1 where inactive) and their directions.
+void dct_control_roots(const dct_controller *c, const dct_control_estimates *est, double g[DCT_CONTROL_ROOTS]);
+void dct_control_root_directions(int dir[DCT_CONTROL_ROOTS]);
+
+/// Handover root: the off-going target drops to M_tie and ramps out; plans its kiss and zero times.
+void dct_control_handover(dct_controller *c, const dct_model *m, double t);
+
+/// Engagement root: phase MICROSLIP, the slip reference starts from slip_radps.
+void dct_control_engage(dct_controller *c, double t, double slip_radps);
 
 #ifdef __cplusplus
 }

@@ -113,6 +113,9 @@ typedef struct dct_model_shift {
     double post_shift_time_s;
     double max_shift_time_s;
     double longest_run_s;              ///< dct_problem_longest_run_s
+    dct_shift_control control;         ///< coordinated or paper (docs/model.md "Shift control")
+    double tie_up_margin;              ///< M_tie / input torque at the command
+    dct_slip_control_def slip_control;
 } dct_model_shift;
 
 /// A problem key's location, compiled for messages the simulator may give at run time

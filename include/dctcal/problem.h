@@ -200,6 +200,23 @@ typedef struct dct_control_range {
 } dct_control_range;
 
 /// The upshift: schedule, which clutches swap, and the pressure profiles (Fig. 12).
+/// Shift control mode (docs/model.md "Shift control"): the coordinated handover with the
+/// micro-slip end state (default), or the paper's open-loop release (section 2.7, Fig. 12).
+typedef enum dct_shift_control {
+    DCT_SHIFT_CONTROL_COORDINATED = 0,
+    DCT_SHIFT_CONTROL_PAPER = 1,
+    DCT_SHIFT_CONTROL_COUNT
+} dct_shift_control;
+
+/// The slip loops of the coordinated mode (docs/model.md "Coordinated handover").
+typedef struct dct_slip_control_def {
+    double crossover_radps;            ///< loop crossover w_c; gains K_p = J_in w_c / b, T_i = 4 / w_c
+    double accel_filter_s;             ///< time constant of the filtered hub-speed derivative
+    double target_rpm;                 ///< micro-slip target s*
+    double band_rpm;                   ///< micro-slip band [0, band]; also the engagement fallback
+    double approach_time_s;            ///< time constant of the slip reference towards s*
+} dct_slip_control_def;
+
 typedef struct dct_shift_def {
     char *from_gear;                   ///< label, e.g. "1"
     char *to_gear;                     ///< e.g. "2"
@@ -220,6 +237,9 @@ typedef struct dct_shift_def {
     double settle_time_s;              ///< pre-shift time simulated before the shift command
     double post_shift_time_s;          ///< time simulated after synchronisation
     double max_shift_time_s;           ///< give up (not synchronised) after this
+    dct_shift_control control;         ///< coordinated (default) or paper
+    double tie_up_margin;              ///< off-going capacity margin M_tie / input torque at the command, [0, 1]
+    dct_slip_control_def slip_control;
 } dct_shift_def;
 
 typedef enum dct_initial_mode {

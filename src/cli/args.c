@@ -307,13 +307,18 @@ bool cli_unsigned(const cli_args *a, const char *key, unsigned min, unsigned max
     return true;
 }
 
-int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
+/// Loads and compiles a problem; `control` (DCT_SHIFT_CONTROL_COUNT = the file's) replaces
+/// the shift section's control mode before the compile.
+static int load_problem(const char *path, dct_shift_control control, dct_problem **problem, dct_model **model)
 {
     dct_problem_error err;
     dct_status st = dct_problem_load(path, problem, &err);
     if (st != DCT_OK) {
         fprintf(stderr, "dctcal: %s\n", err.message);
         return DCT_EXIT_INPUT;
+    }
+    if ((*problem)->shift && control != DCT_SHIFT_CONTROL_COUNT) {
+        (*problem)->shift->control = control;
     }
     char msg[512];
     *model = dct_model_create(*problem, msg, sizeof msg);
@@ -325,6 +330,27 @@ int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
         return DCT_EXIT_INPUT;
     }
     return DCT_EXIT_OK;
+}
+
+int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
+{
+    return load_problem(path, DCT_SHIFT_CONTROL_COUNT, problem, model);
+}
+
+int cli_load_problem_control(const cli_args *a, const char *path, dct_problem **problem, dct_model **model)
+{
+    const char *mode = cli_get(a, "shift-control");
+    dct_shift_control control = DCT_SHIFT_CONTROL_COUNT;
+    if (mode && strcmp(mode, "paper") == 0) {
+        control = DCT_SHIFT_CONTROL_PAPER;
+    } else if (mode && strcmp(mode, "coordinated") == 0) {
+        control = DCT_SHIFT_CONTROL_COORDINATED;
+    } else if (mode) {
+        fprintf(stderr, "dctcal %s: --shift-control '%s': expected paper or coordinated\n", a->command,
+                cli_shown(mode));
+        return DCT_EXIT_USAGE;
+    }
+    return load_problem(path, control, problem, model);
 }
 
 bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_options *opt)

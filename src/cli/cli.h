@@ -109,6 +109,10 @@ bool cli_effects(const cli_args *a, dct_effects *fx, dct_sensor_offset *so);
 /// Loads and compiles a problem, printing errors; returns the exit code.
 int cli_load_problem(const char *path, dct_problem **problem, dct_model **model);
 
+/// cli_load_problem with --shift-control paper|coordinated applied to the problem's shift
+/// section before it is compiled (exit code DCT_EXIT_USAGE for another value).
+int cli_load_problem_control(const cli_args *a, const char *path, dct_problem **problem, dct_model **model);
+
 /// Reads the run options shared by commands (--stage --life-km --life-engagements --rise-rate
 /// --max-pressure --fidelity --friction). Returns false (message printed) on bad values.
 bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_options *opt);

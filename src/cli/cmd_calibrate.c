@@ -65,7 +65,8 @@ static dct_status write_verification(const char *path, const dct_calib_task *tas
 
 const cli_option cli_calibrate_options[] = {
     {"out", true},     {"method", true}, {"set", true},   {"fidelity", true},   {"threads", true},
-    {"resume", false}, {"quiet", false}, {"store", true}, {"no-verify", false}, {NULL, false}};
+    {"resume", false}, {"quiet", false}, {"store", true}, {"no-verify", false}, {"shift-control", true},
+    {NULL, false}};
 
 const char cli_calibrate_help[] =
     "usage: dctcal calibrate PROBLEM.yaml [options]\n"
@@ -82,6 +83,7 @@ const char cli_calibrate_help[] =
     "  --method M         grid | grid:levels | nlopt | nlopt:<ALGORITHM> | ipopt (default: problem)\n"
     "  --set NAME=VALUE   a search parameter (docs/search.md section 5), repeatable\n"
     "  --fidelity F       search fidelity, fast|full (default: problem, fast)\n"
+    "  --shift-control M  paper|coordinated (default: problem shift.control)\n"
     "  --threads N        parallel points (default: all cores)\n"
     "  --resume           continue a batch that was stopped: nothing finished is recomputed\n"
     "  --store PATH       evaluation store (default DIR/evaluations.sqlite)\n"

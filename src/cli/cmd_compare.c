@@ -18,7 +18,7 @@ enum { COMPARE_METHODS = sizeof compare_methods / sizeof compare_methods[0] };
 
 const cli_option cli_compare_options[] = {{"out", true},     {"set", true},    {"fidelity", true},
                                           {"threads", true}, {"quiet", false}, {"store", true},
-                                          {"resume", false}, {"stages", true}, {NULL, false}};
+                                          {"resume", false}, {"stages", true}, {"shift-control", true}, {NULL, false}};
 
 const char cli_compare_help[] =
     "usage: dctcal compare PROBLEM.yaml [--out DIR] [--stages early,final] [--fidelity F]\n"
@@ -31,7 +31,8 @@ const char cli_compare_help[] =
     "method's evaluated points).\n"
     "\n"
     "options: --stages LIST (default all), --fidelity fast|full, --threads N, --quiet,\n"
-    "         --set NAME=VALUE (a search parameter for every method, repeatable; e.g. fd_step=0.01)\n";
+    "         --set NAME=VALUE (a search parameter for every method, repeatable; e.g. fd_step=0.01),\n"
+    "         --shift-control paper|coordinated (default: problem shift.control)\n";
 
 /// Real evaluations until the best feasible cost so far is within 1 % of `target`; 0 if never.
 static size_t evals_to_target(const dct_search_result *r, double target)

@@ -81,7 +81,7 @@ static bool write_result(dct_atomic_file *f, const search_setup *s, const dct_ca
 
 const cli_option cli_optimize_options[] = {{"stage", true},    {"life-km", true}, {"method", true},     {"set", true},
                                            {"fidelity", true}, {"out", true},     {"quiet", false},     {"store", true},
-                                           {"resume", false},  {"threads", true}, {"no-verify", false}, {NULL, false}};
+                                           {"resume", false},  {"threads", true}, {"no-verify", false}, {"shift-control", true}, {NULL, false}};
 
 const char cli_optimize_help[] =
     "usage: dctcal optimize PROBLEM.yaml [--stage S | --life-km KM] [--method M] [--out DIR]\n"
@@ -96,6 +96,7 @@ const char cli_optimize_help[] =
     "  --method M         grid | grid:levels | nlopt | nlopt:<ALGORITHM> | ipopt (default: problem)\n"
     "  --set NAME=VALUE   a search parameter (docs/search.md section 5), repeatable\n"
     "  --fidelity F       fast|full (default: problem)\n"
+    "  --shift-control M  paper|coordinated (default: problem shift.control)\n"
     "  --out DIR          output folder (default out/optimize)\n"
     "  --resume           reuse the evaluations in the store\n"
     "  --store PATH       evaluation store (default DIR/evaluations.sqlite)\n"

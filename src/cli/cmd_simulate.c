@@ -15,7 +15,7 @@
 const cli_option cli_simulate_options[] = {
     {"stage", true},    {"life-km", true},  {"life-engagements", true}, {"rise-rate", true}, {"max-pressure", true},
     {"fidelity", true}, {"friction", true}, {"regularisation", true},   {"out", true},       {"sensor", false},
-    {"no-plot", false}, {"effect", true},   {"quiet", false},           {NULL, false}};
+    {"no-plot", false}, {"effect", true},   {"quiet", false},           {"shift-control", true}, {NULL, false}};
 
 const char cli_simulate_help[] =
     "usage: dctcal simulate PROBLEM.yaml [options]\n"
@@ -36,6 +36,7 @@ const char cli_simulate_help[] =
     "  --max-pressure BAR      on-coming maximum pressure, within shift.max_pressure_bar\n"
     "                          (default: problem nominal)\n"
     "  --fidelity full|fast    full: mesh harmonics, TE, bearings (default full)\n"
+    "  --shift-control paper|coordinated  shift control mode (default: problem shift.control)\n"
     "  --friction events|regularised  clutch friction model (default events)\n"
     "  --regularisation RADPS  slip scale of the regularised law, 1e-4..100 (default 0.5)\n"
     "  --effect NAME[:k=v,...] switch on an unmodelled effect (repeatable; docs/effects.md)\n"
@@ -48,7 +49,7 @@ const char cli_simulate_help[] =
 static dct_status write_events(const dct_model *m, const dct_sim_result *r, const char *path)
 {
     static const char *clutch_modes[] = {"slip_backward", "free", "slip_forward", "locked"};
-    static const char *phases[] = {"before", "fill", "torque", "inertia", "after"};
+    static const char *phases[] = {"before", "fill", "torque", "inertia", "after", "microslip"}; // by code
     dct_atomic_file f;
     if (dct_atomic_open(&f, path) != DCT_OK) {
         return DCT_ERR_IO;
@@ -188,7 +189,7 @@ int cmd_simulate(const cli_args *a)
 {
     dct_problem *problem = NULL;
     dct_model *model = NULL;
-    int rc = cli_load_problem(a->positional[0], &problem, &model);
+    int rc = cli_load_problem_control(a, a->positional[0], &problem, &model);
     if (rc != DCT_EXIT_OK) {
         return rc;
     }

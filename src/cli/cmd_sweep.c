@@ -13,7 +13,7 @@
 
 const cli_option cli_sweep_options[] = {{"stage", true},    {"life-km", true}, {"grid", true},   {"set", true},
                                         {"fidelity", true}, {"out", true},     {"quiet", false}, {"store", true},
-                                        {"resume", false},  {"threads", true}, {NULL, false}};
+                                        {"resume", false},  {"threads", true}, {"shift-control", true}, {NULL, false}};
 
 const char cli_sweep_help[] =
     "usage: dctcal sweep PROBLEM.yaml [--stage S | --life-km KM] [--grid NxM|levels] [--out DIR]\n"
@@ -24,7 +24,8 @@ const char cli_sweep_help[] =
     "paper's Fig. 20-22. --grid levels runs the paper's 3x3 levels.\n"
     "\n"
     "options: --grid NxM (default: problem dense_grid), --fidelity fast|full, --resume,\n"
-    "         --store PATH, --quiet, --set NAME=VALUE (a search parameter, repeatable)\n";
+    "         --store PATH, --quiet, --set NAME=VALUE (a search parameter, repeatable),\n"
+    "         --shift-control paper|coordinated (default: problem shift.control)\n";
 
 /// sweep_grid.dat and the two heat maps, in the staging folder `dir`.
 static dct_status write_sweep_plots(const char *dir, const dct_search_result *r, unsigned n, unsigned m,

@@ -189,7 +189,7 @@ int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s)
     if (!store_path_fits(a, out_dir, store)) {
         return DCT_EXIT_USAGE;
     }
-    int rc = cli_load_problem(a->positional[0], &s->problem, &s->model);
+    int rc = cli_load_problem_control(a, a->positional[0], &s->problem, &s->model);
     if (rc != DCT_EXIT_OK) {
         return rc;
     }
@@ -207,7 +207,9 @@ int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s)
                         "fields of the evaluation store's keys)\n", a->command, a->positional[0], s->problem->name);
         return DCT_EXIT_INPUT;
     }
-    snprintf(s->key, sizeof s->key, "%s-%s", s->problem->name, hash);
+    // A mode given on the command line is not in the file's hash: it goes into the store key.
+    const char *mode = cli_get(a, "shift-control");
+    snprintf(s->key, sizeof s->key, "%s-%s%s%s", s->problem->name, hash, mode ? "-" : "", mode ? mode : "");
     char msg[512];
     if (dct_calib_points(s->problem, &s->points, &s->point_count) != DCT_OK) {
         fprintf(stderr, "dctcal %s: out of memory\n", a->command);

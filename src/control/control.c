@@ -39,6 +39,7 @@ dct_status dct_control_init(dct_controller *c, const dct_model *m, double rise_r
 {
     memset(c, 0, sizeof *c);
     c->t_command_s = c->t_fill_end_s = c->t_inertia_s = c->t_off_zero_s = c->t_ramp_end_s = c->t_sync_s = NAN;
+    c->t_handover_s = c->t_engage_s = c->engage_slip_radps = NAN;
     c->replay = replay;
     const dct_model_shift *sh = &m->shift;
     if (!sh->present) {
@@ -131,7 +132,7 @@ double dct_control_next_breakpoint(const dct_controller *c, double t)
 
 void dct_control_update_phase(dct_controller *c, double t, double engine_speed_radps)
 {
-    if (!c->active || c->phase == DCT_PHASE_AFTER || c->phase == DCT_PHASE_BEFORE) {
+    if (!c->active || c->phase == DCT_PHASE_AFTER || c->phase == DCT_PHASE_BEFORE || c->phase == DCT_PHASE_MICROSLIP) {
         return;
     }
     if (t >= c->t_inertia_s) {

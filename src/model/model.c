@@ -240,6 +240,9 @@ static void compile_shift(const dct_problem *p, dct_model_shift *out)
     out->post_shift_time_s = sh->post_shift_time_s;
     out->max_shift_time_s = sh->max_shift_time_s;
     out->longest_run_s = dct_problem_longest_run_s(p);
+    out->control = sh->control;
+    out->tie_up_margin = sh->tie_up_margin;
+    out->slip_control = sh->slip_control;
 }
 
 /// A unit separator stands for the explanation: what comes before and after it is the key's

@@ -20,6 +20,33 @@ static void default_range(dct_control_range *r, const key_map *km, const char *p
     }
 }
 
+/// Defaults of the shift-control keys (docs/model.md "Coordinated handover" derives each).
+static void default_shift_control(dct_shift_def *s, const key_map *km)
+{
+    if (!dct_problem_key_map_has(km, "shift.control")) {
+        s->control = DCT_SHIFT_CONTROL_COORDINATED;
+    }
+    if (!dct_problem_key_map_has(km, "shift.tie_up_margin")) {
+        s->tie_up_margin = 0.1;
+    }
+    dct_slip_control_def *sc = &s->slip_control;
+    if (!dct_problem_key_map_has(km, "shift.slip_control.crossover_radps")) {
+        sc->crossover_radps = 12.0;
+    }
+    if (!dct_problem_key_map_has(km, "shift.slip_control.accel_filter_s")) {
+        sc->accel_filter_s = 0.02;
+    }
+    if (!dct_problem_key_map_has(km, "shift.slip_control.target_rpm")) {
+        sc->target_rpm = 25.0;
+    }
+    if (!dct_problem_key_map_has(km, "shift.slip_control.band_rpm")) {
+        sc->band_rpm = 50.0;
+    }
+    if (!dct_problem_key_map_has(km, "shift.slip_control.approach_time_s")) {
+        sc->approach_time_s = 0.05;
+    }
+}
+
 /// Life axis of the calibration tables when the file gives none: every 25 000 km up to
 /// 300 000 km, the end of the last friction stage of the reference problem. The friction
 /// changes between the first and last stage midpoints, so the table resolves that range
@@ -186,6 +213,7 @@ void dct_problem_apply_defaults(dct_problem *p, const key_map *km)
         }
         default_range(&s->rise_rate_bar_per_s, km, "shift.rise_rate_bar_per_s");
         default_range(&s->max_pressure_bar, km, "shift.max_pressure_bar");
+        default_shift_control(s, km);
     }
     if (!dct_problem_key_map_has(km, "initial.mode")) {
         p->initial.mode = DCT_INITIAL_EXPLICIT;

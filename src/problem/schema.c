@@ -27,6 +27,10 @@ static const cyaml_strval_t integrator_strings[] = {
     {"adams", DCT_INTEGRATOR_ADAMS},
     {"bdf", DCT_INTEGRATOR_BDF},
 };
+static const cyaml_strval_t shift_control_strings[] = {
+    {"coordinated", DCT_SHIFT_CONTROL_COORDINATED},
+    {"paper", DCT_SHIFT_CONTROL_PAPER},
+};
 static const cyaml_strval_t calibration_fidelity_strings[] = {
     {"fast", DCT_CALIB_FIDELITY_FAST},
     {"full", DCT_CALIB_FIDELITY_FULL},
@@ -208,6 +212,15 @@ static const cyaml_schema_field_t control_range_fields[] = {
     CYAML_FIELD_END,
 };
 
+static const cyaml_schema_field_t slip_control_fields[] = {
+    CYAML_FIELD_FLOAT("crossover_radps", OPT, dct_slip_control_def, crossover_radps),
+    CYAML_FIELD_FLOAT("accel_filter_s", OPT, dct_slip_control_def, accel_filter_s),
+    CYAML_FIELD_FLOAT("target_rpm", OPT, dct_slip_control_def, target_rpm),
+    CYAML_FIELD_FLOAT("band_rpm", OPT, dct_slip_control_def, band_rpm),
+    CYAML_FIELD_FLOAT("approach_time_s", OPT, dct_slip_control_def, approach_time_s),
+    CYAML_FIELD_END,
+};
+
 static const cyaml_schema_field_t shift_fields[] = {
     CYAML_FIELD_STRING_PTR("from_gear", REQ, dct_shift_def, from_gear, 1, LABEL_MAX_BYTES),
     CYAML_FIELD_STRING_PTR("to_gear", REQ, dct_shift_def, to_gear, 1, LABEL_MAX_BYTES),
@@ -228,6 +241,9 @@ static const cyaml_schema_field_t shift_fields[] = {
     CYAML_FIELD_FLOAT("settle_time_s", OPT, dct_shift_def, settle_time_s),
     CYAML_FIELD_FLOAT("post_shift_time_s", OPT, dct_shift_def, post_shift_time_s),
     CYAML_FIELD_FLOAT("max_shift_time_s", OPT, dct_shift_def, max_shift_time_s),
+    ENUM_FIELD("control", OPT, dct_shift_def, control, shift_control_strings),
+    CYAML_FIELD_FLOAT("tie_up_margin", OPT, dct_shift_def, tie_up_margin),
+    CYAML_FIELD_MAPPING("slip_control", OPT, dct_shift_def, slip_control, slip_control_fields),
     CYAML_FIELD_END,
 };
 

@@ -686,6 +686,27 @@ static double simulated_time_s(const dct_problem *p)
     return p->shift != NULL ? dct_problem_longest_run_s(p) : p->solver.end_time_s;
 }
 
+/// The coordinated mode's keys (docs/problem-format.md): each bound keeps the loop a loop
+/// (crossover below the slipping shuffle mode, filter faster than the loop, target inside the band).
+static dct_status v_shift_control(vctx *v, const dct_problem *p)
+{
+    const dct_shift_def *s = p->shift;
+    if (s == NULL) {
+        return DCT_OK;
+    }
+    v_base(v, "shift");
+    TRY(v_range(v, "tie_up_margin", s->tie_up_margin, B_OPEN, 0.0, B_CLOSED, 1.0));
+    v_base(v, "shift.slip_control");
+    const dct_slip_control_def *sc = &s->slip_control;
+    TRY(v_range(v, "crossover_radps", sc->crossover_radps, B_OPEN, 0.0, B_CLOSED, 100.0));
+    TRY(v_range_note(v, "accel_filter_s", sc->accel_filter_s, B_OPEN, 0.0, B_OPEN, 1.0 / sc->crossover_radps,
+                     "faster than the loop: below 1 / crossover_radps"));
+    TRY(v_range(v, "band_rpm", sc->band_rpm, B_OPEN, 0.0, B_CLOSED, 1000.0));
+    TRY(v_range_note(v, "target_rpm", sc->target_rpm, B_OPEN, 0.0, B_OPEN, sc->band_rpm, "inside (0, band_rpm)"));
+    TRY(v_range(v, "approach_time_s", sc->approach_time_s, B_OPEN, 0.0, B_CLOSED, 1.0));
+    return DCT_OK;
+}
+
 static dct_status v_initial(vctx *v, const dct_problem *p)
 {
     v_base(v, "initial");
@@ -933,6 +954,7 @@ dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem
     TRY(v_torque_sources(v, p));
     TRY(v_vehicle(v, p));
     TRY(v_shift(v, p));
+    TRY(v_shift_control(v, p));
     TRY(v_initial(v, p));
     TRY(v_solver(v, p));
     TRY(v_metrics(v, p));

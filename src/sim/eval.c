@@ -13,7 +13,9 @@ static void plant_inputs(dct_sim *s, double t, const double *y)
     dct_plant_inputs *in = &s->in;
     in->controlled = s->ctl.active;
     in->lagged = false;
-    if (s->ctl.active) {
+    if (s->ctl.active && s->ctl.coordinated) {
+        dct_sim_coordinated_inputs(s, t, y);
+    } else if (s->ctl.active) {
         dct_control_pressures(m, &s->ctl, t, in->pressure_cmd_bar, in->pressure_bar);
         const dct_effects *fx = &s->plant.effects;
         if (fx->hydraulic_dead_time_s > 0.0 || fx->hydraulic_lag_s > 0.0) {
@@ -42,6 +44,9 @@ int dct_sim_eval(dct_sim *s, double t, const double *y, double *ydot)
 {
     s->cache_valid = false;
     plant_inputs(s, t, y);
+    if (ydot) {
+        dct_sim_control_rates(s, ydot); // the plant leaves the controller's states alone
+    }
     return dct_plant_eval(s->model, &s->plant, &s->in, t, y, ydot, &s->out);
 }
 

@@ -242,6 +242,7 @@ static void init_effect_states(dct_sim *s, double *y)
             y[s->plant.actuator_index[c]] = eff[c];
         }
     }
+    dct_sim_init_control(s, y); // dead-time stages at the command, before the preload reads them
 }
 
 dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)

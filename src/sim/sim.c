@@ -163,6 +163,9 @@ static int roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *user)
         double v = y[2 * m->vehicle_body + 1] * s->model->vehicle.wheel_radius_m;
         gs[0] = v - s->ctl.upshift_speed_mps;
     }
+    if (s->control_index >= 0) { // CONTROL_ROOTS: the coordinated controller's block, after the command
+        dct_control_roots(&s->ctl, &s->est, gs + 1);
+    }
     return 0;
 }
 
@@ -198,6 +201,9 @@ static void root_directions(const dct_sim *s, int *dir)
         }
     }
     dir[ROOTS_PER_CLUTCH * m->clutch_count] = 1;
+    if (s->control_index >= 0) {
+        dct_control_root_directions(dir + ROOTS_PER_CLUTCH * m->clutch_count + 1);
+    }
 }
 
 /// Error weights: angles and bearing displacements get absolute weights only, since
@@ -267,7 +273,8 @@ static int push_episode(dct_sim_result *r, double t)
 static dct_trace *make_trace(const dct_sim *s, size_t rows)
 {
     const dct_model *m = s->model;
-    size_t n = 1 + (size_t)m->body_count + 5 * (size_t)m->clutch_count + (size_t)m->mesh_count + 4;
+    size_t n = 1 + (size_t)m->body_count + 5 * (size_t)m->clutch_count + (size_t)m->mesh_count + 4 +
+               dct_sim_extra_column_count(m);
     char **names = calloc(n, sizeof *names);
     if (!names) {
         return NULL;
@@ -295,6 +302,11 @@ static dct_trace *make_trace(const dct_sim *s, size_t rows)
     ADD_NAME("engine_intervention_nm");
     ADD_NAME("vehicle_speed_kmh");
     ADD_NAME("shift_phase");
+    for (size_t i = 0; k < n; ++i) {
+        char extra[96];
+        dct_sim_extra_column_name(m, i, extra, sizeof extra);
+        ADD_NAME("%s", extra);
+    }
 #undef ADD_NAME
     dct_trace *tr = NULL;
     bool ok = true;
@@ -331,6 +343,7 @@ static int record_row(dct_sim *s, dct_sim_result *r, double t, const double *y)
     row[k++] = m->engine_body >= 0 ? s->out.engine_intervention_nm : 0.0;
     row[k++] = m->vehicle_body >= 0 ? y[2 * m->vehicle_body + 1] * s->model->vehicle.wheel_radius_m * 3.6 : 0.0;
     row[k++] = (double)s->ctl.phase;
+    k += dct_sim_extra_row(s, y, row + k);
     return dct_trace_append(r->trace, row) == DCT_OK ? 0 : -1;
 }
 
@@ -399,6 +412,8 @@ static dct_status setup_controller(dct_sim *s, dct_sim_result *r)
     }
     r->rise_rate_bar_per_s = c->rise_rate_bar_per_s;
     r->max_pressure_bar = c->max_pressure_bar;
+    dct_control_setup_coordinated(c, s->model, &s->plant.friction[s->model->off_going_clutch],
+                                  &s->plant.friction[s->model->on_coming_clutch]);
     const dct_model_clutch *on = &s->model->clutches[s->model->on_coming_clutch];
     const dct_friction_params *fp = &s->plant.friction[s->model->on_coming_clutch];
     r->micro_slip_threshold_nm = fp->peak * dct_friction_mu(fp, 0.0, NULL) *
@@ -470,6 +485,7 @@ static void layout_state(dct_sim *s)
             s->plant.thermal_index[c] = n++;
         }
     }
+    dct_sim_layout_control(s, &n);
     s->plant.n_state = n;
     s->n_quad = DCT_Q_FRICTION0 + m->clutch_count;
 }
@@ -535,8 +551,8 @@ typedef struct sim_run {
     void *cv;
     double *yd, *qd; ///< data of y and q
     dct_integrator integ;
-    int dirs[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
-    int found[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
+    int dirs[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1 + DCT_CONTROL_ROOTS];
+    int found[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1 + DCT_CONTROL_ROOTS];
     double t;
     double dt_out;
     long k_out;     ///< index of the next output grid time
@@ -630,6 +646,7 @@ static dct_status create_vectors(sim_run *rr)
         free_run(rr);
         return st;
     }
+    dct_sim_init_control(s, rr->yd); // the filters start at the preloaded speeds
     N_VConst(0.0, rr->q);
     return DCT_OK;
 }
@@ -660,7 +677,7 @@ static dct_status setup_cvode(sim_run *rr)
             flag = rr->ls ? CVodeSetLinearSolver(cv, rr->ls, rr->a_mat) : -1;
         }
     }
-    int n_roots = ROOTS_PER_CLUTCH * rr->model->clutch_count + 1;
+    int n_roots = ROOTS_PER_CLUTCH * rr->model->clutch_count + 1 + (s->control_index >= 0 ? DCT_CONTROL_ROOTS : 0);
     if (flag == 0) flag = CVodeRootInit(cv, n_roots, roots);
     if (flag == 0) {
         root_directions(s, rr->dirs);
@@ -734,7 +751,7 @@ static double next_time_event(const sim_run *rr)
     if (options->replay && s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE) {
         t_bp = fmin(t_bp, fmax(options->replay->shift_command_s, t)); // at t: a command at the start
     }
-    if (s->ctl.active && options->effects.hydraulic_dead_time_s > 0.0) {
+    if (s->ctl.active && !s->ctl.coordinated && options->effects.hydraulic_dead_time_s > 0.0) {
         // The applied pressure kinks a dead time after the command does.
         double dead = options->effects.hydraulic_dead_time_s;
         double tb = dct_control_next_breakpoint(&s->ctl, t - dead);
@@ -787,6 +804,7 @@ static void command_shift(sim_run *rr)
     double t = rr->t;
     dct_control_command(rr->model, &s->ctl, &s->plant.friction[rr->model->off_going_clutch], t,
                         s->out.clutch_torque[rr->model->off_going_clutch]);
+    dct_control_command_coordinated(rr->model, &s->ctl, s->est.input_torque_nm[DCT_CONTROL_OFF]);
     r->t_command_s = t;
     r->t_fill_end_s = s->ctl.t_fill_end_s;
     double t_q = t;
@@ -901,10 +919,11 @@ static bool end_shift_at_sync(sim_run *rr)
     if (!(s->ctl.active && !isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_AFTER)) {
         return false;
     }
+    int phase_before = s->ctl.phase == DCT_PHASE_MICROSLIP ? DCT_PHASE_MICROSLIP : DCT_PHASE_INERTIA;
     s->ctl.phase = DCT_PHASE_AFTER;
     s->ctl.t_sync_s = r->t_sync_s;
     r->synchronised = true;
-    push_event(r, rr->t, -1, DCT_PHASE_INERTIA, DCT_PHASE_AFTER, 0.0, 0.0);
+    push_event(r, rr->t, -1, phase_before, DCT_PHASE_AFTER, 0.0, 0.0);
     if (!rr->options->replay) {
         rr->t_final = r->t_sync_s + s->model->shift.post_shift_time_s;
     }
@@ -946,6 +965,11 @@ static dct_status handle_root(sim_run *rr, bool *reinit)
     if (command_root) {
         *reinit = true;
     }
+    int ctl_event = dct_sim_control_roots(s, rr->found + ROOTS_PER_CLUTCH * model->clutch_count + 1, t);
+    if (ctl_event == DCT_PHASE_MICROSLIP) {
+        push_event(r, t, -1, DCT_PHASE_INERTIA, DCT_PHASE_MICROSLIP, 0.0, 0.0);
+    }
+    *reinit = *reinit || ctl_event >= 0;
     record_row(s, r, t, rr->yd);
     return DCT_OK;
 }

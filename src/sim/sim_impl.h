@@ -40,6 +40,12 @@ typedef struct dct_sim {
     double cache_t;
     double cache_y[DCT_MAX_STATE];
     double cache_ydot[DCT_MAX_STATE];
+    /* coordinated controller (src/sim/control_link.c) */
+    int control_index;                 ///< first of the DCT_CONTROL_STATES controller states, or -1 (paper mode)
+    int dead_index[DCT_MAX_CLUTCHES];  ///< Pade-0 dead-time stage of a clutch's command, or -1
+    dct_control_estimates est;         ///< the controller's estimates at the last evaluation
+    double control_rates[DCT_CONTROL_STATES];
+    double dead_rates[DCT_MAX_CLUTCHES];
 } dct_sim;
 
 /// The controller's inputs at (t, y), then the plant's right-hand side (dct_plant_eval):
@@ -57,5 +63,33 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size);
 /// their static limit and broken away where needed, until nothing changes.
 /// `forced` marks clutches that must not re-lock in this event (just broke away).
 int dct_resolve_modes(dct_sim *s, double t, const double *y, unsigned forced);
+
+/// Coordinated mode: appends the controller states and the dead-time stages to the state
+/// layout at index *n (advanced); sets -1 everywhere in paper mode.
+void dct_sim_layout_control(dct_sim *s, int *n);
+
+/// Initial values of the controller states: filters at the hub speeds, integrators 0,
+/// dead-time stages at the command of t = 0.
+void dct_sim_init_control(dct_sim *s, double *y);
+
+/// The controller's inputs in coordinated mode (signals from y, then the law): fills s->in's
+/// pressures and the controller's rates.
+void dct_sim_coordinated_inputs(dct_sim *s, double t, const double *y);
+
+/// Writes the controller and dead-time rates into ydot.
+void dct_sim_control_rates(const dct_sim *s, double *ydot);
+
+/// CONTROL_ROOTS (coordinated mode; `found` is the block's root info): the handover (the
+/// off-going ramps out from M_tie; the inertia phase starts at its kiss point, a breakpoint)
+/// and the micro-slip engagement. Returns -1 when nothing happened, DCT_PHASE_TORQUE after
+/// a handover, DCT_PHASE_MICROSLIP after an engagement (the caller records its event).
+int dct_sim_control_roots(dct_sim *s, const int *found, double t);
+
+/// Trace columns appended after the original ones: per clutch its capacity, then the
+/// controller's input-torque and on-coming torque estimates and the slip reference.
+size_t dct_sim_extra_column_count(const dct_model *m);
+void dct_sim_extra_column_name(const dct_model *m, size_t i, char *buf, size_t size);
+/// The extra columns' values at the last evaluation; returns how many were written.
+size_t dct_sim_extra_row(const dct_sim *s, const double *y, double *row);
 
 #endif
