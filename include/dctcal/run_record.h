@@ -67,6 +67,8 @@ typedef struct dct_sim_result {
     double t_command_s;           ///< shift command
     double t_fill_end_s;
     double t_inertia_start_s;
+    double t_handover_s;        ///< coordinated mode: the handover root (T_in - T_on reached 0), else NAN
+    double t_engage_s;          ///< coordinated mode: the micro-slip engagement, else NAN
     double t_sync_s;              ///< first |w_rel| <= lock tolerance of the on-coming clutch
     double t_first_lock_s;        ///< first lock of the on-coming clutch
     double t_end_s;               ///< end of the run (t_sync + post_shift_time, or the limit)

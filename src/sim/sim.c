@@ -577,6 +577,7 @@ static void reset_result(dct_sim_result *r, const dct_run_options *options)
 {
     dct_sim_result_clear(r);
     r->t_command_s = r->t_fill_end_s = r->t_inertia_start_s = r->t_sync_s = r->t_first_lock_s = NAN;
+    r->t_handover_s = r->t_engage_s = NAN;
     r->end_slip_radps = NAN;
     r->rise_rate_bar_per_s = r->max_pressure_bar = NAN;
     r->fidelity = options->fidelity;
@@ -966,6 +967,8 @@ static dct_status handle_root(sim_run *rr, bool *reinit)
         *reinit = true;
     }
     int ctl_event = dct_sim_control_roots(s, rr->found + ROOTS_PER_CLUTCH * model->clutch_count + 1, t);
+    r->t_handover_s = s->ctl.t_handover_s;
+    r->t_engage_s = s->ctl.t_engage_s;
     if (ctl_event == DCT_PHASE_MICROSLIP) {
         push_event(r, t, -1, DCT_PHASE_INERTIA, DCT_PHASE_MICROSLIP, 0.0, 0.0);
     }
