@@ -37,7 +37,8 @@ enum {
     DCT_CONTROL_FILTER_WHEEL = 0, ///< filtered wheel speed (rad/s): its derivative is the vehicle's acceleration
     DCT_CONTROL_INTEGRAL_OFF = 1, ///< off-going PI integral of the flare (rad)
     DCT_CONTROL_INTEGRAL_ON = 2,  ///< on-coming PI integral of s - s_ref (rad)
-    DCT_CONTROL_STATES = 3
+    DCT_CONTROL_FILTER_OFF_HUB = 3, ///< filtered off-going hub speed (rad/s)
+    DCT_CONTROL_STATES = 4
 };
 
 /// Controller root slots (coordinated mode), after the simulator's own.
@@ -67,7 +68,9 @@ typedef struct dct_control_signals {
 typedef struct dct_control_estimates {
     double slip_radps[2];           ///< drive-sense slip s = w_drum - w_hub (> 0 in a power-on upshift)
     double wheel_accel_radps2;      ///< filtered derivative of the wheel speed
-    double input_torque_nm[2];      ///< T_in,c = T_e,rep - J_in i_c a_wheel: what clutch c carries to move the drum with the car in gear c
+    double off_hub_accel_radps2;    ///< filtered derivative of the off-going hub speed
+    double input_torque_nm[2];      ///< off-going: T_e,rep - J_in a_hub,off (what it carries while locked, shuffle included);
+                                    ///< on-coming: T_e,rep - J_in i_new a_wheel (to move the drum with the car in the new gear)
     double clutch_torque_nm[2];     ///< from the applied pressure with the nominal friction law
     double input_torque_law_nm;     ///< the T_in of the law in force (off-going hub until it opens, then on-coming)
     double slip_decel_radps2;       ///< a = (T_on - T_in,on) / J_in: estimated deceleration of the on-coming slip

@@ -105,13 +105,16 @@ void dct_control_estimate(const dct_model *m, const dct_controller *c, const dct
                           dct_control_estimates *est)
 {
     est->wheel_accel_radps2 = (sig->wheel_speed_radps - sig->state[DCT_CONTROL_FILTER_WHEEL]) / c->filter_s;
+    est->off_hub_accel_radps2 =
+        (sig->hub_speed_radps[DCT_CONTROL_OFF] - sig->state[DCT_CONTROL_FILTER_OFF_HUB]) / c->filter_s;
     for (int role = 0; role < 2; ++role) {
         est->slip_radps[role] = sig->drum_speed_radps - sig->hub_speed_radps[role];
-        // The vehicle's acceleration, not the hub's: the hub's shuffle and hub/transfer ripple
-        // would pass into the command, and the drum's own acceleration would close a loop
-        // with gain (1 + m) > 1 on the flare (docs/model.md).
-        double ratio = role == DCT_CONTROL_OFF ? m->old_gear_ratio : m->new_gear_ratio;
-        est->input_torque_nm[role] = sig->engine_torque_nm - c->j_in_kgm2 * ratio * est->wheel_accel_radps2;
+        // Off-going: its own hub's acceleration, so the locked clutch's load includes the
+        // shuffle the handover excites (not the drum's: in a flare that would close a loop of
+        // gain 1 + m > 1). On-coming: the car's, so the slip loop absorbs the shuffle instead
+        // of passing it on (docs/model.md).
+        double accel = role == DCT_CONTROL_OFF ? est->off_hub_accel_radps2 : m->new_gear_ratio * est->wheel_accel_radps2;
+        est->input_torque_nm[role] = sig->engine_torque_nm - c->j_in_kgm2 * accel;
         double p = sig->pressure_bar[role];
         est->clutch_torque_nm[role] = isnan(p) ? NAN : dct_control_torque_estimate(m, c, role, p, est->slip_radps[role]);
     }
@@ -223,6 +226,7 @@ void dct_control_coordinated(const dct_model *m, const dct_controller *c, const 
         rates[DCT_CONTROL_INTEGRAL_OFF] = 0.0; // the flare PI acts in the torque phase only
     }
     rates[DCT_CONTROL_FILTER_WHEEL] = est->wheel_accel_radps2;
+    rates[DCT_CONTROL_FILTER_OFF_HUB] = est->off_hub_accel_radps2;
 }
 
 void dct_control_command_coordinated(const dct_model *m, dct_controller *c, double input_torque_nm)

@@ -12,9 +12,9 @@
 #define DCT_MAX_BODIES DCT_PROBLEM_MAX_BODIES
 /// Angle and speed of every body, bearing x/y and their rates, engine torque, PID and
 /// intervention lag, and per clutch an actuator (pressure and rate) and a pack temperature;
-/// then the coordinated controller's 3 states (DCT_CONTROL_STATES, control.h: the wheel-speed
-/// filter, two integrators) and per clutch its dead-time stage (docs/effects.md).
-#define DCT_MAX_STATE (DCT_MAX_BODIES * 6 + 3 + DCT_MAX_CLUTCHES * 3 + 3 + DCT_MAX_CLUTCHES)
+/// then the coordinated controller's 4 states (DCT_CONTROL_STATES, control.h: wheel and
+/// off-going hub speed filters, two integrators) and per clutch its dead-time stage (docs/effects.md).
+#define DCT_MAX_STATE (DCT_MAX_BODIES * 6 + 3 + DCT_MAX_CLUTCHES * 3 + 4 + DCT_MAX_CLUTCHES)
 #define DCT_PI 3.14159265358979323846
 
 /// Kinematic speed ratios w_i / w_reference of every body when the clutches in

@@ -42,6 +42,7 @@ void dct_sim_init_control(dct_sim *s, double *y)
     }
     const dct_model *m = s->model;
     y[s->control_index + DCT_CONTROL_FILTER_WHEEL] = m->vehicle_body >= 0 ? y[2 * m->vehicle_body + 1] : 0.0;
+    y[s->control_index + DCT_CONTROL_FILTER_OFF_HUB] = y[2 * m->clutches[m->off_going_clutch].b + 1];
     y[s->control_index + DCT_CONTROL_INTEGRAL_OFF] = 0.0;
     y[s->control_index + DCT_CONTROL_INTEGRAL_ON] = 0.0;
     double cmd[DCT_MAX_CLUTCHES], eff[DCT_MAX_CLUTCHES];
