@@ -54,6 +54,11 @@ static growth slip_growth(const char *stage, double gradient_override, dct_fidel
             f.problem->frictions[0].stages[s].k_per_mps = gradient_override;
         }
     }
+    // The growth toward lock-up is the plant's (friction gradient against damping) under the
+    // paper's open-loop release, which runs the inertia phase to lock-up. The coordinated
+    // mode ends it at the micro-slip engagement hundreds of rpm before lock-up, so it has no
+    // such window (tests/test_shift_control.c covers it).
+    f.problem->shift->control = DCT_SHIFT_CONTROL_PAPER;
     f.model = dct_model_create(f.problem, NULL, 0);
     f.result = dct_sim_result_create();
     dct_run_options opt = dct_run_options_default();
@@ -95,6 +100,22 @@ static void negative_gradient_should_self_excite(void)
     CHECK(positive.ratio < 0.25 * final.ratio);
 }
 
+/// fixture_run in the paper's control mode. The synchronisation test here is still the first
+/// zero crossing of the slip, which a micro-slip end state (slip held at 25 rpm) never meets;
+/// with the band-and-dwell synchronisation (issue 11 step 6) these run in the default mode.
+static dct_status run_paper_mode(fixture *f, const char *path, const dct_run_options *opt)
+{
+    dct_problem_error err;
+    if (dct_problem_load(path, &f->problem, &err) != DCT_OK) {
+        fprintf(stderr, "%s\n", err.message);
+        exit(2);
+    }
+    f->problem->shift->control = DCT_SHIFT_CONTROL_PAPER;
+    f->model = dct_model_create(f->problem, NULL, 0);
+    f->result = dct_sim_result_create();
+    return dct_sim_run(f->model, opt, f->result);
+}
+
 static void default_shift_should_synchronise_in_time(void)
 {
     static const char *stages[] = {"early", "metaphase", "final"};
@@ -103,7 +124,7 @@ static void default_shift_should_synchronise_in_time(void)
         dct_run_options opt = dct_run_options_default();
         opt.stage = stages[s];
         opt.record_trace = true;
-        CHECK(fixture_run(&f, "problems/sedan_dct6.yaml", &opt) == DCT_OK);
+        CHECK(run_paper_mode(&f, "problems/sedan_dct6.yaml", &opt) == DCT_OK);
         dct_metrics m;
         CHECK(dct_metrics_compute(f.model, f.result, &m) == DCT_OK);
         printf("%s full, 20 bar/s, 5.5 bar: shift time %.4f s\n", stages[s], m.shift_time_s);
@@ -119,7 +140,7 @@ static void other_upshift_should_work_from_its_problem_file(void)
     fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     opt.fidelity = DCT_FIDELITY_FAST;
-    CHECK(fixture_run(&f, "problems/sedan_dct6_2to3.yaml", &opt) == DCT_OK);
+    CHECK(run_paper_mode(&f, "problems/sedan_dct6_2to3.yaml", &opt) == DCT_OK);
     CHECK(f.result->synchronised);
     CHECK_NEAR(f.model->old_gear_ratio, 2.05 * 70.0 / 17.0, 1e-3);
     CHECK_NEAR(f.model->new_gear_ratio, 39.0 / 30.0 * 70.0 / 17.0, 1e-3);
