@@ -240,6 +240,10 @@ int main(void)
     //    ripple) agrees with a Richardson estimate; results/gradient_check.md has the rough
     //    final stage, where it does not.
     CHECK(dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) == DCT_OK);
+    // Smooth in the paper's control mode. In the coordinated mode the micro-slip end state
+    // sticks and breaks away (docs/model.md §5.2) and, until the band-and-dwell sync lands,
+    // never meets the first-zero-crossing sync: the cost there is not smooth at a 1e-3 step.
+    f.problem->shift->control = DCT_SHIFT_CONTROL_PAPER;
     f.model = dct_model_create(f.problem, NULL, 0);
     dct_calib_objective smooth = {f.problem, f.model, {.label = "early", .stage = "early", .life_km = NAN}, DCT_FIDELITY_FAST, 0.0};
     dct_calib_search_problem(&smooth, "test", "early@fast", &sp);

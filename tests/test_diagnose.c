@@ -47,6 +47,11 @@ int main(void)
     fixture f = {0};
     dct_problem_error perr;
     if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &perr) != DCT_OK) return 2;
+    // The thresholds below (the weak damper's twist gap, the blind cases) were measured on
+    // shifts made with the paper's open-loop release, whose torque hole excites the damper
+    // mode; the coordinated handover has no hole and excites it less (twist gap 2.6 against
+    // 6.4), so the synthetic cars keep the paper's control until the thresholds are re-derived.
+    f.problem->shift->control = DCT_SHIFT_CONTROL_PAPER;
     f.model = dct_model_create(f.problem, NULL, 0);
     dct_diag_def def = dct_diag_def_default();
     dct_diag_report *rep = calloc(1, sizeof *rep);
