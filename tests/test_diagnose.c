@@ -17,6 +17,25 @@
 #include "sim_fixture.h"
 
 static char dir[256];
+static char problem_path[300]; ///< the sedan in the paper's control mode (see main)
+
+/// problems/sedan_dct6.yaml with `control: paper` added to its shift section, written to path.
+static int write_paper_problem(const char *path)
+{
+    FILE *in = fopen("problems/sedan_dct6.yaml", "r"), *out = fopen(path, "w");
+    if (!in || !out) {
+        if (in) fclose(in);
+        if (out) fclose(out);
+        return -1;
+    }
+    char line[1024];
+    while (fgets(line, sizeof line, in)) {
+        fputs(line, out);
+        if (strcmp(line, "shift:\n") == 0) fputs("  control: paper\n", out);
+    }
+    fclose(in);
+    return fclose(out) == 0 ? 0 : -1;
+}
 
 static void make_shifts(const char *name, const char *effect_spec, dct_measured **shifts, unsigned n)
 {
@@ -34,7 +53,7 @@ static void make_shifts(const char *name, const char *effect_spec, dct_measured 
         sd.effect_names = effect_spec;
         char prefix[400], path[420];
         snprintf(prefix, sizeof prefix, "%s/%s%u", dir, name, j);
-        CHECK(dct_synth_write("problems/sedan_dct6.yaml", &sd, prefix, err, sizeof err) == DCT_OK);
+        CHECK(dct_synth_write(problem_path, &sd, prefix, err, sizeof err) == DCT_OK);
         snprintf(path, sizeof path, "%s.csv", prefix);
         CHECK(dct_measured_load(path, &shifts[j], err, sizeof err) == DCT_OK);
     }
@@ -46,12 +65,13 @@ int main(void)
     if (!mkdtemp(dir)) return 2;
     fixture f = {0};
     dct_problem_error perr;
-    if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &perr) != DCT_OK) return 2;
     // The thresholds below (the weak damper's twist gap, the blind cases) were measured on
     // shifts made with the paper's open-loop release, whose torque hole excites the damper
     // mode; the coordinated handover has no hole and excites it less (twist gap 2.6 against
     // 6.4), so the synthetic cars keep the paper's control until the thresholds are re-derived.
-    f.problem->shift->control = DCT_SHIFT_CONTROL_PAPER;
+    snprintf(problem_path, sizeof problem_path, "%s/sedan_paper.yaml", dir);
+    if (write_paper_problem(problem_path) != 0) return 2;
+    if (dct_problem_load(problem_path, &f.problem, &perr) != DCT_OK) return 2;
     f.model = dct_model_create(f.problem, NULL, 0);
     dct_diag_def def = dct_diag_def_default();
     dct_diag_report *rep = calloc(1, sizeof *rep);
