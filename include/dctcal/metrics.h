@@ -15,6 +15,8 @@ extern "C" {
 #endif
 
 #define DCT_METRICS_SENSITIVITY_POINTS 6
+/// Most meshes whose dynamic factor the metrics keep (= DCT_PROBLEM_MAX_MESHES).
+#define DCT_METRICS_MAX_MESHES 64
 
 typedef struct dct_metrics {
     bool synchronised;
@@ -30,10 +32,24 @@ typedef struct dct_metrics {
     double hysteresis_radps;      ///< the rule used for stick_slip_count
     double sensitivity_hysteresis_radps[DCT_METRICS_SENSITIVITY_POINTS];
     unsigned sensitivity_count[DCT_METRICS_SENSITIVITY_POINTS]; ///< count at each hysteresis
+    /* metrics that separate the phenomena (docs/metrics.md); NAN when not synchronised */
+    double self_excitation_rpm;   ///< sqrt2 x RMS of the on-coming hub speed high-passed, before t_sync
+    double shuffle_rpm;           ///< half peak-to-peak of the hub speed band-passed, after t_sync
+    double handover_share_min;    ///< least clutch share of the engine torque in the handover / its pre-shift value
+    double tie_up_nm;             ///< largest off-going torque against its pre-shift sense before it opens
+    double tie_up_j;              ///< friction work done while tied up
+    double mesh_dynamic_factor[DCT_METRICS_MAX_MESHES]; ///< per mesh: peak |F| / peak |50 ms average of F|
+    char mesh_names[DCT_METRICS_MAX_MESHES][DCT_NAME_MAX];
+    int mesh_count;
+    double mesh_dynamic_factor_max;
+    double min_hub_speed_rpm;     ///< lowest speed of either hub over the run
+    int slip_reversal;            ///< 1: the on-coming slipped in reverse after the off-going opened; 0 no; -1 unknown
 } dct_metrics;
 
 /// Computes the metrics of a finished run (needs result->trace) exactly as defined in
-/// docs/metrics.md. model, result and out are borrowed. Only rows on the uniform output
+/// docs/metrics.md. A run that did not synchronise (result->synchronised false, the honest
+/// rule of docs/metrics.md "Synchronisation") gets no metric: every value is NAN (counts 0,
+/// slip_reversal -1) and metrics.json writes null. model, result and out are borrowed. Only rows on the uniform output
 /// grid (model->solver.output_interval_s, origin at the first row; the first row of
 /// each grid instant) enter the trace-based metrics; event rows are skipped; the
 /// hysteresis is model->metrics.stick_slip_hysteresis_radps.

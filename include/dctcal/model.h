@@ -113,6 +113,8 @@ typedef struct dct_model_shift {
     double post_shift_time_s;
     double max_shift_time_s;
     double longest_run_s;              ///< dct_problem_longest_run_s
+    double sync_band_radps;            ///< synchronised: drive-sense slip in [0, band] ...
+    double sync_dwell_s;               ///< ... for this long (docs/metrics.md)
 } dct_model_shift;
 
 /// A problem key's location, compiled for messages the simulator may give at run time

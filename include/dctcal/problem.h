@@ -220,6 +220,8 @@ typedef struct dct_shift_def {
     double settle_time_s;              ///< pre-shift time simulated before the shift command
     double post_shift_time_s;          ///< time simulated after synchronisation
     double max_shift_time_s;           ///< give up (not synchronised) after this
+    double sync_band_rpm;              ///< synchronised: drive-sense slip in [0, band] (docs/metrics.md), default 50
+    double sync_dwell_s;               ///< ... without a break for this long, default 0.2
 } dct_shift_def;
 
 typedef enum dct_initial_mode {
@@ -259,6 +261,12 @@ typedef struct dct_metrics_def {
     double sensor_sample_hz;            ///< recorder sample rate for the sensor view, > 0
     double sensor_cutoff_hz;            ///< recorder anti-alias low-pass, (0, sample/2)
     double engagements_per_km;          ///< on-coming engagements per km, for life in engagements
+    double self_excitation_highpass_hz; ///< high-pass corner of self_excitation_rpm, default 25
+    double self_excitation_window_s;    ///< its window before t_sync, default 0.1
+    double shuffle_band_hz[2];          ///< band-pass corners of shuffle_rpm, default [1.5, 12]
+    unsigned shuffle_band_count;        ///< 2
+    double shuffle_window_s;            ///< its window after t_sync, default 0.5
+    double mesh_average_window_s;       ///< centred moving average of mesh_dynamic_factor, default 0.05
 } dct_metrics_def;
 
 /// Most bodies and most meshes of a problem (the simulator's fixed state arrays).
@@ -291,6 +299,8 @@ typedef struct dct_calibration_weights {
     double stick_slip;    ///< default 0.2
     double friction_loss; ///< default 0.2
     double shift_time;    ///< default 0.2
+    double self_excitation; ///< default 0 (not in the paper's cost)
+    double shuffle;         ///< default 0 (not in the paper's cost)
 } dct_calibration_weights;
 
 /// Reference values that normalise each metric (metric / reference); each > 0.
@@ -299,6 +309,8 @@ typedef struct dct_calibration_reference {
     double stick_slip_count;  ///< episodes, default 5
     double friction_loss_J;   ///< J, default 3000
     double shift_time_s;      ///< s, default 0.4
+    double self_excitation_rpm; ///< rpm, default 25
+    double shuffle_rpm;         ///< rpm, default 50
 } dct_calibration_reference;
 
 /// Limits a feasible calibration must meet (g <= 0 in the search); each > 0.

@@ -67,13 +67,15 @@ typedef struct dct_sim_result {
     double t_command_s;           ///< shift command
     double t_fill_end_s;
     double t_inertia_start_s;
-    double t_sync_s;              ///< first |w_rel| <= lock tolerance of the on-coming clutch
+    double t_sync_s;              ///< start of the first stay of the on-coming slip in the sync band that
+                                  ///< lasted the dwell (docs/metrics.md "Synchronisation"); NAN if none
     double t_first_lock_s;        ///< first lock of the on-coming clutch
     double t_end_s;               ///< end of the run (t_sync + post_shift_time, or the limit)
     bool synchronised;
     double end_slip_radps;        ///< mean |w_rel| of the on-coming over the post-shift window
     double micro_slip_threshold_nm; ///< on-coming capacity mu_s*F(p_max)*arm at the end
-    double friction_loss_j[8];    ///< per clutch, integral of tau*w_rel from t_command to t_end
+    double friction_loss_j[8];    ///< per clutch, integral of tau*w_rel from t_command to the end of the
+                                  ///< sync dwell (t_sync_confirmed_s), or to t_end when not synchronised
     dct_energy energy;
     /* solver statistics */
     long steps, rhs_evals, jac_evals, root_events, reinits;
@@ -83,6 +85,18 @@ typedef struct dct_sim_result {
     double rise_rate_bar_per_s, max_pressure_bar;
     double mu_s, k_per_mps, mu_k, alpha_s_per_m; ///< friction parameters used (on-coming lining)
     dct_fidelity fidelity;
+    /* synchronisation (docs/metrics.md, "Synchronisation") */
+    char sync_reason[384];        ///< why the run did not synchronise; "" when it did or never shifted
+    double sync_band_rpm;         ///< the band's upper edge (drive-sense slip), rpm
+    double sync_dwell_s;          ///< the stay it needs
+    double t_sync_confirmed_s;    ///< t_sync + dwell: friction loss and stick-slip count end here; NAN if none
+    double t_slip_end_s;          ///< the controller's end of the inertia phase: first |w_rel| <= lock
+                                  ///< tolerance or first lock after the command (phase AFTER); NAN if none
+    unsigned band_entries;        ///< entries of the slip into the band after the command
+    unsigned band_exits;          ///< exits (a reversal included)
+    unsigned slip_reversals;      ///< entries of the on-coming into reverse slip (hub faster than drum)
+    double t_first_reversal_s;    ///< NAN if none
+    double longest_band_stay_s;   ///< longest stay in the band before confirmation (s)
 } dct_sim_result;
 
 /// A zeroed record; NULL when out of memory.

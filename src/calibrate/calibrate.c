@@ -29,6 +29,20 @@ void dct_calib_cost_terms(const dct_problem *p, const dct_eval *e, double terms[
     terms[3] = c->weights.shift_time * e->shift_time_s / c->reference.shift_time_s;
 }
 
+/// The cost terms beyond the paper's four (self-excitation, shuffle): weight x metric /
+/// reference, and exactly 0 at weight 0 (the default), whatever the metric.
+static double extra_cost(const dct_calibration_def *c, const dct_metrics *m)
+{
+    double cost = 0.0;
+    if (c->weights.self_excitation != 0.0) {
+        cost += c->weights.self_excitation * m->self_excitation_rpm / c->reference.self_excitation_rpm;
+    }
+    if (c->weights.shuffle != 0.0) {
+        cost += c->weights.shuffle * m->shuffle_rpm / c->reference.shuffle_rpm;
+    }
+    return cost;
+}
+
 /// The point reaches the simulation only as its friction parameters (stage or life_km,
 /// resolved by the simulator's setup_friction): the batch relies on this to let points with
 /// identical friction share one search. A new point-dependent input must join that test
@@ -63,31 +77,33 @@ dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eva
         dct_sim_result_destroy(r);
         return st;
     }
-    // Not synchronised: the shift time is the controller's limit, so the point is
-    // infeasible and its cost is honest, not clipped.
-    double shift_time = m.synchronised ? m.shift_time_s : p->shift->max_shift_time_s;
+    // Not synchronised (the honest rule, docs/metrics.md): no metric exists, so the point is
+    // infeasible with the search's failure record (cost = failure_penalty, g = one
+    // constraint-scale unit) and the run's reason; its metrics never enter a cost.
+    if (!m.synchronised) {
+        snprintf(out->reason, sizeof out->reason, "not synchronised: %.140s", r->sync_reason);
+        dct_sim_result_destroy(r);
+        return DCT_ERR_NOT_SYNCED;
+    }
+    double shift_time = m.shift_time_s;
     out->hub_speed_std_rpm = m.hub_speed_std_rpm;
     out->stick_slip_count = m.stick_slip_count;
     out->friction_loss_j = m.friction_loss_j;
     out->shift_time_s = shift_time;
     double terms[4];
     dct_calib_cost_terms(p, out, terms);
-    out->cost = terms[0] + terms[1] + terms[2] + terms[3];
+    double extra = extra_cost(cal, &m);
+    out->cost = terms[0] + terms[1] + terms[2] + terms[3] + extra;
     // The surrogate replaces the integer count by a smooth one (docs/calibration.md).
     double h = cal->stick_slip_soft_scale_radps, soft = 0.0;
     for (size_t e = 0; e < r->episode_count; ++e) {
         double pk = r->episodes[e].peak_slip_radps;
         soft += pk * pk / (pk * pk + h * h);
     }
-    out->smooth_cost = terms[0] + terms[2] + terms[3] + cal->weights.stick_slip * soft / cal->reference.stick_slip_count;
+    out->smooth_cost = terms[0] + terms[2] + terms[3] + cal->weights.stick_slip * soft / cal->reference.stick_slip_count +
+                       extra;
     out->g[0] = m.friction_loss_j - cal->limits.max_friction_loss_J;
     out->g[1] = shift_time - cal->limits.max_shift_time_s;
-    if (!m.synchronised) {
-        out->g[1] = fmax(out->g[1], 1e-3); // infeasible even when the limit equals the controller's
-    }
-    if (!m.synchronised) {
-        snprintf(out->reason, sizeof out->reason, "not synchronised within %.3g s", p->shift->max_shift_time_s);
-    }
     dct_sim_result_destroy(r);
     return DCT_OK;
 }

@@ -6,6 +6,7 @@
 #include "dctcal/fsutil.h"
 
 #include "base/json.h"
+#include "metrics/phenomena.h"
 
 #include <assert.h>
 #include <errno.h>
@@ -110,9 +111,33 @@ static unsigned count_episodes(const dct_sim_result *result, double hysteresis_r
     return count;
 }
 
+static void phenomena_clear(dct_metrics *m)
+{
+    m->self_excitation_rpm = m->shuffle_rpm = m->handover_share_min = NAN;
+    m->tie_up_nm = m->tie_up_j = m->mesh_dynamic_factor_max = m->min_hub_speed_rpm = NAN;
+    for (int g = 0; g < DCT_METRICS_MAX_MESHES; ++g) {
+        m->mesh_dynamic_factor[g] = NAN;
+    }
+    m->slip_reversal = -1;
+}
+
+/// A run that did not synchronise has no metric (docs/metrics.md): only the counters that
+/// say why stay (raw_lock_to_slip, the sensitivity table is cleared with the count).
+static void blank_unsynchronised(dct_metrics *m)
+{
+    m->shift_time_s = m->hub_speed_std_rpm = m->friction_loss_j = m->end_slip_rpm = NAN;
+    m->stick_slip_soft = NAN;
+    m->stick_slip_count = 0;
+    for (int i = 0; i < DCT_METRICS_SENSITIVITY_POINTS; ++i) {
+        m->sensitivity_count[i] = 0;
+    }
+    phenomena_clear(m);
+}
+
 static void metrics_clear(dct_metrics *m)
 {
     memset(m, 0, sizeof *m);
+    phenomena_clear(m);
     m->synchronised = false;
     m->shift_time_s = NAN;
     m->hub_speed_std_rpm = NAN;
@@ -209,13 +234,19 @@ dct_status dct_metrics_compute(const dct_model *model, const dct_sim_result *res
         return DCT_ERR_NOMEM;
     }
 
-    /* Eq. (51) as read in docs/metrics.md: hub speed about its LS trend. */
-    size_t n = grid_window(trace, time_col, hub_col, dt, result->t_command_s, result->t_end_s, ts, vs);
+    /* Eq. (51) as read in docs/metrics.md: hub speed about its LS trend, over the command
+       to the post-shift time after synchronisation (the run itself lasts longer when the
+       shuffle window does). */
+    double t_hi = out->synchronised ? fmin(result->t_sync_s + model->shift.post_shift_time_s, result->t_end_s)
+                                    : result->t_end_s;
+    out->window_end_s = t_hi;
+    size_t n = grid_window(trace, time_col, hub_col, dt, result->t_command_s, t_hi, ts, vs);
     out->hub_speed_std_rpm = dct_metrics_detrended_std(ts, vs, n);
 
     /* End-of-shift slip: the micro-slip the clutch runs in after synchronisation. */
+    dct_status st = DCT_OK;
     if (out->synchronised) {
-        n = grid_window(trace, time_col, slip_col, dt, result->t_sync_s, result->t_end_s, ts, vs);
+        n = grid_window(trace, time_col, slip_col, dt, result->t_sync_s, t_hi, ts, vs);
         if (n > 0) {
             double sum = 0.0;
             for (size_t i = 0; i < n; ++i) {
@@ -223,10 +254,19 @@ dct_status dct_metrics_compute(const dct_model *model, const dct_sim_result *res
             }
             out->end_slip_rpm = sum / (double)n;
         }
+        size_t *grid = malloc(cap * sizeof *grid);
+        st = grid != NULL ? DCT_OK : DCT_ERR_NOMEM;
+        if (grid != NULL) {
+            size_t ng = dct_metrics_grid_rows(trace, time_col, dt, grid);
+            st = dct_metrics_phenomena(model, result, grid, ng, t_hi, out);
+        }
+        free(grid);
+    } else {
+        blank_unsynchronised(out);
     }
     free(ts);
     free(vs);
-    return DCT_OK;
+    return st;
 }
 
 /* ---- metrics.json ------------------------------------------------------- */
@@ -269,6 +309,45 @@ static json_t *count_or_null(const dct_sim_result *r, long long v)
     return r != NULL ? json_integer(v) : json_null();
 }
 
+/// The metrics that separate the phenomena (docs/metrics.md): null when not synchronised.
+static int add_phenomena(json_t *o, const dct_metrics *m)
+{
+    int ok = 1;
+    ok &= dct_json_set(o, "self_excitation_rpm", num(m->self_excitation_rpm));
+    ok &= dct_json_set(o, "shuffle_rpm", num(m->shuffle_rpm));
+    ok &= dct_json_set(o, "handover_share_min", num(m->handover_share_min));
+    ok &= dct_json_set(o, "tie_up_Nm", num(m->tie_up_nm));
+    ok &= dct_json_set(o, "tie_up_J", num(m->tie_up_j));
+    json_t *meshes = json_object();
+    ok &= dct_json_set(o, "mesh_dynamic_factor", meshes);
+    for (int g = 0; ok && g < m->mesh_count; ++g) {
+        ok &= dct_json_set(meshes, m->mesh_names[g], num(m->mesh_dynamic_factor[g]));
+    }
+    ok &= dct_json_set(o, "mesh_dynamic_factor_max", num(m->mesh_dynamic_factor_max));
+    ok &= dct_json_set(o, "min_hub_speed_rpm", num(m->min_hub_speed_rpm));
+    ok &= dct_json_set(o, "slip_reversal", m->slip_reversal < 0 ? json_null() : json_boolean(m->slip_reversal));
+    return ok;
+}
+
+/// The synchronisation record of the run (docs/metrics.md, "Synchronisation"): the rule,
+/// the counters and why it did not synchronise; null without a run.
+static int add_sync(json_t *o, const dct_sim_result *r)
+{
+    double nan = NAN;
+    int ok = 1;
+    ok &= dct_json_set(o, "sync_reason", text_or_null(r != NULL && r->sync_reason[0] ? r->sync_reason : NULL));
+    ok &= dct_json_set(o, "sync_band_rpm", num(r != NULL ? r->sync_band_rpm : nan));
+    ok &= dct_json_set(o, "sync_dwell_s", num(r != NULL ? r->sync_dwell_s : nan));
+    ok &= dct_json_set(o, "t_sync_confirmed_s", num(r != NULL ? r->t_sync_confirmed_s : nan));
+    ok &= dct_json_set(o, "t_slip_end_s", num(r != NULL ? r->t_slip_end_s : nan));
+    ok &= dct_json_set(o, "band_entries", count_or_null(r, r != NULL ? r->band_entries : 0));
+    ok &= dct_json_set(o, "band_exits", count_or_null(r, r != NULL ? r->band_exits : 0));
+    ok &= dct_json_set(o, "slip_reversal_count", count_or_null(r, r != NULL ? r->slip_reversals : 0));
+    ok &= dct_json_set(o, "t_first_reversal_s", num(r != NULL ? r->t_first_reversal_s : nan));
+    ok &= dct_json_set(o, "longest_band_stay_s", num(r != NULL ? r->longest_band_stay_s : nan));
+    return ok;
+}
+
 /// The metrics proper: the shift-quality values and the stick-slip sensitivity table.
 static int add_metrics(json_t *o, const dct_metrics *m)
 {
@@ -276,7 +355,8 @@ static int add_metrics(json_t *o, const dct_metrics *m)
     ok &= dct_json_set(o, "synchronised", json_boolean(m->synchronised));
     ok &= dct_json_set(o, "shift_time_s", num(m->shift_time_s));
     ok &= dct_json_set(o, "hub_speed_std_rpm", num(m->hub_speed_std_rpm));
-    ok &= dct_json_set(o, "stick_slip_count", json_integer(m->stick_slip_count));
+    // A count is a metric too: null when the run did not synchronise.
+    ok &= dct_json_set(o, "stick_slip_count", m->synchronised ? json_integer(m->stick_slip_count) : json_null());
     ok &= dct_json_set(o, "stick_slip_soft", num(m->stick_slip_soft));
     ok &= dct_json_set(o, "stick_slip_hysteresis_radps", num(m->hysteresis_radps));
     ok &= dct_json_set(o, "raw_lock_to_slip", json_integer(m->raw_lock_to_slip));
@@ -285,7 +365,7 @@ static int add_metrics(json_t *o, const dct_metrics *m)
     for (int i = 0; ok && i < DCT_METRICS_SENSITIVITY_POINTS; ++i) {
         json_t *row = json_object();
         ok &= dct_json_set(row, "hysteresis_radps", num(m->sensitivity_hysteresis_radps[i]));
-        ok &= dct_json_set(row, "count", json_integer(m->sensitivity_count[i]));
+        ok &= dct_json_set(row, "count", m->synchronised ? json_integer(m->sensitivity_count[i]) : json_null());
         ok &= row != NULL && json_array_append_new(table, row) == 0;
     }
     ok &= dct_json_set(o, "friction_loss_J", num(m->friction_loss_j));
@@ -293,7 +373,7 @@ static int add_metrics(json_t *o, const dct_metrics *m)
     ok &= dct_json_set(o, "micro_slip_threshold_Nm", num(m->micro_slip_threshold_nm));
     ok &= dct_json_set(o, "window_start_s", num(m->window_start_s));
     ok &= dct_json_set(o, "window_end_s", num(m->window_end_s));
-    return ok;
+    return ok && add_phenomena(o, m);
 }
 
 /// Key instants and effective inputs of the run, its solver statistics and energy ledger
@@ -311,6 +391,7 @@ static int add_run(json_t *o, const dct_sim_result *r)
     ok &= dct_json_set(o, "k_per_mps", num(r != NULL ? r->k_per_mps : nan));
     ok &= dct_json_set(o, "mu_k", num(r != NULL ? r->mu_k : nan));
     ok &= dct_json_set(o, "alpha_s_per_m", num(r != NULL ? r->alpha_s_per_m : nan));
+    ok &= add_sync(o, r);
 
     json_t *solver = json_object();
     ok &= dct_json_set(o, "solver", solver);

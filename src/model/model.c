@@ -240,6 +240,8 @@ static void compile_shift(const dct_problem *p, dct_model_shift *out)
     out->post_shift_time_s = sh->post_shift_time_s;
     out->max_shift_time_s = sh->max_shift_time_s;
     out->longest_run_s = dct_problem_longest_run_s(p);
+    out->sync_band_radps = sh->sync_band_rpm * DCT_PI / 30.0;
+    out->sync_dwell_s = sh->sync_dwell_s;
 }
 
 /// A unit separator stands for the explanation: what comes before and after it is the key's

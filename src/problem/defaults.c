@@ -27,6 +27,51 @@ static void default_range(dct_control_range *r, const key_map *km, const char *p
 static const double default_life_points_km[] = {0.0,      25000.0,  50000.0,  75000.0,  100000.0, 125000.0, 150000.0,
                                                 175000.0, 200000.0, 225000.0, 250000.0, 275000.0, 300000.0};
 
+/// Defaults of the cost terms beyond the paper's four: weight 0, so the cost stays the
+/// paper's unless the file asks for them; the references are the micro-slip band's half
+/// width (25 rpm) and its width (50 rpm), the sizes that matter for the end state.
+static void default_calibration_extra(dct_calibration_def *c, const key_map *km)
+{
+    if (!dct_problem_key_map_has(km, "calibration.reference.self_excitation_rpm")) {
+        c->reference.self_excitation_rpm = 25.0;
+    }
+    if (!dct_problem_key_map_has(km, "calibration.reference.shuffle_rpm")) {
+        c->reference.shuffle_rpm = 50.0;
+    }
+}
+
+/// Defaults of the metrics added for issue 11 and of the synchronisation rule
+/// (docs/metrics.md, "Synchronisation" and "Metrics that separate the phenomena").
+static void default_sync_metrics(dct_problem *p, const key_map *km)
+{
+    if (p->shift != NULL) {
+        if (!dct_problem_key_map_has(km, "shift.sync_band_rpm")) {
+            p->shift->sync_band_rpm = 50.0;
+        }
+        if (!dct_problem_key_map_has(km, "shift.sync_dwell_s")) {
+            p->shift->sync_dwell_s = 0.2;
+        }
+    }
+    dct_metrics_def *mt = &p->metrics;
+    if (!dct_problem_key_map_has(km, "metrics.self_excitation_highpass_hz")) {
+        mt->self_excitation_highpass_hz = 25.0;
+    }
+    if (!dct_problem_key_map_has(km, "metrics.self_excitation_window_s")) {
+        mt->self_excitation_window_s = 0.1;
+    }
+    if (!dct_problem_key_map_has(km, "metrics.shuffle_band_hz")) {
+        mt->shuffle_band_hz[0] = 1.5;
+        mt->shuffle_band_hz[1] = 12.0;
+        mt->shuffle_band_count = 2;
+    }
+    if (!dct_problem_key_map_has(km, "metrics.shuffle_window_s")) {
+        mt->shuffle_window_s = 0.5;
+    }
+    if (!dct_problem_key_map_has(km, "metrics.mesh_average_window_s")) {
+        mt->mesh_average_window_s = 0.05;
+    }
+}
+
 /// Defaults of the calibration section, key by key: a partial section keeps the
 /// defaults of the keys it leaves out. Runs after the metrics and shift defaults,
 /// because two defaults derive from them.
@@ -62,6 +107,7 @@ static void default_calibration(dct_problem *p, const key_map *km)
     if (!dct_problem_key_map_has(km, "calibration.reference.shift_time_s")) {
         r->shift_time_s = 0.4;
     }
+    default_calibration_extra(c, km);
 
     dct_calibration_limits *l = &c->limits;
     if (!dct_problem_key_map_has(km, "calibration.limits.max_friction_loss_J")) {
@@ -234,5 +280,6 @@ void dct_problem_apply_defaults(dct_problem *p, const key_map *km)
     if (!dct_problem_key_map_has(km, "metrics.engagements_per_km")) {
         mt->engagements_per_km = 4.805;
     }
+    default_sync_metrics(p, km);
     default_calibration(p, km);
 }

@@ -49,7 +49,11 @@ static bool friction_has_stage(const dct_friction_def *f, const char *stage)
 double dct_problem_longest_run_s(const dct_problem *problem)
 {
     const dct_shift_def *s = problem->shift;
-    return 4.0 * s->settle_time_s + s->max_shift_time_s + s->post_shift_time_s;
+    // A synchronised run lasts max(post-shift time, shuffle window) after t_sync, and t_sync
+    // is confirmed by the give-up time (docs/metrics.md, "Synchronisation").
+    double after = s->post_shift_time_s > problem->metrics.shuffle_window_s ? s->post_shift_time_s
+                                                                           : problem->metrics.shuffle_window_s;
+    return 4.0 * s->settle_time_s + s->max_shift_time_s + after;
 }
 
 bool dct_problem_has_stage(const dct_problem *problem, const char *stage)

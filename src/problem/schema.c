@@ -228,6 +228,8 @@ static const cyaml_schema_field_t shift_fields[] = {
     CYAML_FIELD_FLOAT("settle_time_s", OPT, dct_shift_def, settle_time_s),
     CYAML_FIELD_FLOAT("post_shift_time_s", OPT, dct_shift_def, post_shift_time_s),
     CYAML_FIELD_FLOAT("max_shift_time_s", OPT, dct_shift_def, max_shift_time_s),
+    CYAML_FIELD_FLOAT("sync_band_rpm", OPT, dct_shift_def, sync_band_rpm),
+    CYAML_FIELD_FLOAT("sync_dwell_s", OPT, dct_shift_def, sync_dwell_s),
     CYAML_FIELD_END,
 };
 
@@ -257,6 +259,12 @@ static const cyaml_schema_field_t metrics_fields[] = {
     CYAML_FIELD_FLOAT("sensor_sample_hz", OPT, dct_metrics_def, sensor_sample_hz),
     CYAML_FIELD_FLOAT("sensor_cutoff_hz", OPT, dct_metrics_def, sensor_cutoff_hz),
     CYAML_FIELD_FLOAT("engagements_per_km", OPT, dct_metrics_def, engagements_per_km),
+    CYAML_FIELD_FLOAT("self_excitation_highpass_hz", OPT, dct_metrics_def, self_excitation_highpass_hz),
+    CYAML_FIELD_FLOAT("self_excitation_window_s", OPT, dct_metrics_def, self_excitation_window_s),
+    CYAML_FIELD_SEQUENCE_COUNT("shuffle_band_hz", OPT, dct_metrics_def, shuffle_band_hz, shuffle_band_count,
+                               &double_entry, 2, 2),
+    CYAML_FIELD_FLOAT("shuffle_window_s", OPT, dct_metrics_def, shuffle_window_s),
+    CYAML_FIELD_FLOAT("mesh_average_window_s", OPT, dct_metrics_def, mesh_average_window_s),
     CYAML_FIELD_END,
 };
 
@@ -265,6 +273,8 @@ static const cyaml_schema_field_t calibration_weights_fields[] = {
     CYAML_FIELD_FLOAT("stick_slip", OPT, dct_calibration_weights, stick_slip),
     CYAML_FIELD_FLOAT("friction_loss", OPT, dct_calibration_weights, friction_loss),
     CYAML_FIELD_FLOAT("shift_time", OPT, dct_calibration_weights, shift_time),
+    CYAML_FIELD_FLOAT("self_excitation", OPT, dct_calibration_weights, self_excitation),
+    CYAML_FIELD_FLOAT("shuffle", OPT, dct_calibration_weights, shuffle),
     CYAML_FIELD_END,
 };
 
@@ -273,6 +283,8 @@ static const cyaml_schema_field_t calibration_reference_fields[] = {
     CYAML_FIELD_FLOAT("stick_slip_count", OPT, dct_calibration_reference, stick_slip_count),
     CYAML_FIELD_FLOAT("friction_loss_J", OPT, dct_calibration_reference, friction_loss_J),
     CYAML_FIELD_FLOAT("shift_time_s", OPT, dct_calibration_reference, shift_time_s),
+    CYAML_FIELD_FLOAT("self_excitation_rpm", OPT, dct_calibration_reference, self_excitation_rpm),
+    CYAML_FIELD_FLOAT("shuffle_rpm", OPT, dct_calibration_reference, shuffle_rpm),
     CYAML_FIELD_END,
 };
 

@@ -748,7 +748,8 @@ static dct_status v_solver(vctx *v, const dct_problem *p)
         return v_fail(v, DCT_ERR_VALUE, "output_interval_s", NULL,
                       ">= %g s: %s %g s of simulated time would give %.3g trace rows, at most %d are kept",
                       simulated_time_s(p) / (double)DCT_PROBLEM_MAX_TRACE_ROWS,
-                      p->shift != NULL ? "4 x shift.settle_time_s + shift.max_shift_time_s + shift.post_shift_time_s ="
+                      p->shift != NULL ? "4 x shift.settle_time_s + shift.max_shift_time_s + max(shift.post_shift_time_s, "
+                                        "metrics.shuffle_window_s) ="
                                       : "end_time_s =",
                       simulated_time_s(p), rows, DCT_PROBLEM_MAX_TRACE_ROWS);
     }
@@ -767,6 +768,59 @@ static dct_status v_metrics(vctx *v, const dct_problem *p)
     TRY(v_positive(v, "engagements_per_km", m->engagements_per_km));
     // --life-engagements N is divided by it.
     TRY(v_within(v, "engagements_per_km", m->engagements_per_km, 1e-3, 1e3, PLAUSIBLE));
+    return DCT_OK;
+}
+
+/// The synchronisation rule and the filters of the phenomenon metrics (docs/metrics.md).
+/// The corners must lie below the trace's Nyquist frequency, or the filter is undefined.
+static dct_status v_sync_metrics(vctx *v, const dct_problem *p)
+{
+    if (p->shift != NULL) {
+        const dct_shift_def *s = p->shift;
+        v_base(v, "shift");
+        TRY(v_positive(v, "sync_band_rpm", s->sync_band_rpm));
+        TRY(v_within(v, "sync_band_rpm", s->sync_band_rpm, 0.0, 1000.0, PLAUSIBLE));
+        TRY(v_range_note(v, "sync_dwell_s", s->sync_dwell_s, B_CLOSED, 0.0, B_OPEN, s->max_shift_time_s,
+                         "below shift.max_shift_time_s, or no shift could be confirmed"));
+    }
+    const dct_metrics_def *m = &p->metrics;
+    double nyquist = 0.5 / p->solver.output_interval_s;
+    char note[160];
+    snprintf(note, sizeof note, "below %g Hz, half the trace rate 1/solver.output_interval_s", nyquist);
+    v_base(v, "metrics");
+    TRY(v_range_note(v, "self_excitation_highpass_hz", m->self_excitation_highpass_hz, B_OPEN, 0.0, B_OPEN, nyquist,
+                     note));
+    TRY(v_positive(v, "self_excitation_window_s", m->self_excitation_window_s));
+    TRY(v_within(v, "self_excitation_window_s", m->self_excitation_window_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
+    if (m->shuffle_band_count != 2) { // the schema asks for exactly 2; a second guard
+        return v_fail(v, DCT_ERR_VALUE, "shuffle_band_hz", NULL, "exactly 2 entries [low, high]");
+    }
+    TRY(v_range_note(v, "shuffle_band_hz", m->shuffle_band_hz[0], B_OPEN, 0.0, B_OPEN, m->shuffle_band_hz[1],
+                     "the low corner: above 0, below the high corner"));
+    TRY(v_range_note(v, "shuffle_band_hz", m->shuffle_band_hz[1], B_OPEN, m->shuffle_band_hz[0], B_OPEN, nyquist,
+                     note));
+    TRY(v_positive(v, "shuffle_window_s", m->shuffle_window_s));
+    TRY(v_within(v, "shuffle_window_s", m->shuffle_window_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
+    TRY(v_range_note(v, "mesh_average_window_s", m->mesh_average_window_s, B_CLOSED, 2.0 * p->solver.output_interval_s,
+                     B_CLOSED, 10.0, "at least two trace samples, at most 10 s"));
+    return DCT_OK;
+}
+
+/// The cost terms beyond the paper's four: weights >= 0, references > 0.
+static dct_status v_calibration_extra(vctx *v, const dct_problem *p)
+{
+    const dct_calibration_def *c = &p->calibration;
+    v_base(v, "calibration.weights");
+    TRY(v_nonneg(v, "self_excitation", c->weights.self_excitation));
+    TRY(v_within(v, "self_excitation", c->weights.self_excitation, 0.0, CALIBRATION_MAX_WEIGHT, COST_FINITE));
+    TRY(v_nonneg(v, "shuffle", c->weights.shuffle));
+    TRY(v_within(v, "shuffle", c->weights.shuffle, 0.0, CALIBRATION_MAX_WEIGHT, COST_FINITE));
+    v_base(v, "calibration.reference");
+    TRY(v_positive(v, "self_excitation_rpm", c->reference.self_excitation_rpm));
+    TRY(v_within(v, "self_excitation_rpm", c->reference.self_excitation_rpm, CALIBRATION_MIN_REFERENCE, 1e4,
+                 COST_FINITE));
+    TRY(v_positive(v, "shuffle_rpm", c->reference.shuffle_rpm));
+    TRY(v_within(v, "shuffle_rpm", c->reference.shuffle_rpm, CALIBRATION_MIN_REFERENCE, 1e4, COST_FINITE));
     return DCT_OK;
 }
 
@@ -936,6 +990,8 @@ dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem
     TRY(v_initial(v, p));
     TRY(v_solver(v, p));
     TRY(v_metrics(v, p));
+    TRY(v_sync_metrics(v, p));
     TRY(v_calibration(v, p));
+    TRY(v_calibration_extra(v, p));
     return DCT_OK;
 }

@@ -22,7 +22,13 @@
 #include "sim/nvector_fast.h"
 #include "sim/sim_impl.h"
 
-enum { ROOTS_PER_CLUTCH = 3 };
+enum { ROOTS_PER_CLUTCH = 3, SYNC_ROOTS = 2 };
+
+/// First root slot of the synchronisation block (after the clutches and the shift command).
+static int sync_root_base(const dct_model *m)
+{
+    return ROOTS_PER_CLUTCH * m->clutch_count + 1;
+}
 
 dct_run_options dct_run_options_default(void)
 {
@@ -163,6 +169,7 @@ static int roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *user)
         double v = y[2 * m->vehicle_body + 1] * s->model->vehicle.wheel_radius_m;
         gs[0] = v - s->ctl.upshift_speed_mps;
     }
+    dct_sync_roots(s, y, g + sync_root_base(m));
     return 0;
 }
 
@@ -198,6 +205,7 @@ static void root_directions(const dct_sim *s, int *dir)
         }
     }
     dir[ROOTS_PER_CLUTCH * m->clutch_count] = 1;
+    dir[sync_root_base(m)] = dir[sync_root_base(m) + 1] = 0; // band entries and exits (SYNC_ROOTS)
 }
 
 /// Error weights: angles and bearing displacements get absolute weights only, since
@@ -506,11 +514,12 @@ static double next_signal_breakpoint(const dct_sim *s, double t)
 typedef struct oncoming_tracker {
     bool locked_once;
     bool in_episode;
+    bool closed; ///< the count ends with the sync dwell (docs/metrics.md)
 } oncoming_tracker;
 
 static void track_peak(const dct_sim *s, dct_sim_result *r, const oncoming_tracker *tk, const double *y)
 {
-    if (tk->in_episode && r->episode_count > 0) {
+    if (tk->in_episode && !tk->closed && r->episode_count > 0) {
         double w = fabs(slip_of(s, y, s->model->on_coming_clutch));
         dct_slip_episode *e = &r->episodes[r->episode_count - 1];
         if (w > e->peak_slip_radps) {
@@ -535,13 +544,14 @@ typedef struct sim_run {
     void *cv;
     double *yd, *qd; ///< data of y and q
     dct_integrator integ;
-    int dirs[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
-    int found[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1];
+    int dirs[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1 + SYNC_ROOTS];
+    int found[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1 + SYNC_ROOTS];
     double t;
     double dt_out;
     long k_out;     ///< index of the next output grid time
     double t_final; ///< moved by the shift command and by synchronisation
     double q_at_command[DCT_Q_FRICTION0 + DCT_MAX_CLUTCHES];
+    double q_at_sync[DCT_Q_FRICTION0 + DCT_MAX_CLUTCHES]; ///< at the end of the sync dwell
     oncoming_tracker tk;
     double end_slip_sum;
     long end_slip_n;
@@ -561,6 +571,7 @@ static void reset_result(dct_sim_result *r, const dct_run_options *options)
 {
     dct_sim_result_clear(r);
     r->t_command_s = r->t_fill_end_s = r->t_inertia_start_s = r->t_sync_s = r->t_first_lock_s = NAN;
+    r->t_sync_confirmed_s = r->t_slip_end_s = r->t_first_reversal_s = NAN;
     r->end_slip_radps = NAN;
     r->rise_rate_bar_per_s = r->max_pressure_bar = NAN;
     r->fidelity = options->fidelity;
@@ -660,7 +671,7 @@ static dct_status setup_cvode(sim_run *rr)
             flag = rr->ls ? CVodeSetLinearSolver(cv, rr->ls, rr->a_mat) : -1;
         }
     }
-    int n_roots = ROOTS_PER_CLUTCH * rr->model->clutch_count + 1;
+    int n_roots = sync_root_base(rr->model) + SYNC_ROOTS;
     if (flag == 0) flag = CVodeRootInit(cv, n_roots, roots);
     if (flag == 0) {
         root_directions(s, rr->dirs);
@@ -715,7 +726,8 @@ static dct_status setup_output(sim_run *rr)
     rr->k_out = 1;
     rr->t_final = t_limit;
     memset(rr->q_at_command, 0, sizeof rr->q_at_command);
-    rr->tk = (oncoming_tracker){false, false};
+    rr->tk = (oncoming_tracker){false, false, false};
+    dct_sync_start(s, r);
     rr->end_slip_sum = 0.0;
     rr->end_slip_n = 0;
     rr->on = rr->model->on_coming_clutch;
@@ -748,7 +760,7 @@ static double next_time_event(const sim_run *rr)
 
 /// Integrates to the next output time, time event or end, whichever comes first
 /// (a root may stop it earlier). Sets the output target, the time event and CVode's flag.
-static dct_status advance(sim_run *rr, double *t_out, double *t_bp, int *flag)
+static dct_status advance(sim_run *rr, double *t_out, double *t_bp, double *t_sync_ev, int *flag)
 {
     dct_sim_result *r = rr->r;
     double t = rr->t;
@@ -759,7 +771,8 @@ static dct_status advance(sim_run *rr, double *t_out, double *t_bp, int *flag)
     }
     *t_out = (double)rr->k_out * rr->dt_out;
     *t_bp = next_time_event(rr);
-    double t_stop = fmin(*t_bp, rr->t_final);
+    *t_sync_ev = dct_sync_next_event(&rr->s->sync);
+    double t_stop = fmin(fmin(*t_bp, *t_sync_ev), rr->t_final);
     CVodeSetStopTime(rr->cv, t_stop);
     double t_target = fmin(*t_out, t_stop);
     double t_ret = t;
@@ -793,10 +806,11 @@ static void command_shift(sim_run *rr)
     CVodeGetQuad(rr->cv, &t_q, rr->q);
     memcpy(rr->q_at_command, rr->qd, (size_t)s->n_quad * sizeof(double));
     push_event(r, t, -1, DCT_PHASE_BEFORE, DCT_PHASE_FILL, 0.0, 0.0);
+    dct_sync_arm(&s->sync, t);
 }
 
 /// Changes each clutch's mode as its roots say (a break-away is taken as found, not
-/// re-tested) and notes a synchronisation root. Returns the clutches that just broke away.
+/// re-tested) and notes the controller's end of slip. Returns the clutches that broke away.
 static unsigned switch_modes_at_root(sim_run *rr)
 {
     dct_sim *s = rr->s;
@@ -810,8 +824,8 @@ static unsigned switch_modes_at_root(sim_run *rr)
         const int *f = rr->found + ROOTS_PER_CLUTCH * c;
         if (rr->options->friction_mode == DCT_FRICTION_REGULARISED) {
             if (f[2] != 0 && c == on && fabs(slip_of(s, yd, c)) <= model->clutches[c].lock_tolerance_radps * 1.000001 &&
-                isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_BEFORE) {
-                r->t_sync_s = t;
+                isnan(r->t_slip_end_s) && s->ctl.phase != DCT_PHASE_BEFORE) {
+                r->t_slip_end_s = t;
             }
             continue;
         }
@@ -829,9 +843,9 @@ static unsigned switch_modes_at_root(sim_run *rr)
             } else if (f[0]) {
                 s->plant.mode[c] = DCT_CLUTCH_LOCKED; // tentative: tested by dct_resolve_modes
             }
-            if (f[2] && c == on && isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_BEFORE &&
+            if (f[2] && c == on && isnan(r->t_slip_end_s) && s->ctl.phase != DCT_PHASE_BEFORE &&
                 fabs(slip_of(s, yd, c)) <= model->clutches[c].lock_tolerance_radps * 1.000001) {
-                r->t_sync_s = t;
+                r->t_slip_end_s = t;
             }
             break;
         case DCT_CLUTCH_LOCKED:
@@ -852,8 +866,8 @@ static unsigned switch_modes_at_root(sim_run *rr)
     return forced;
 }
 
-/// Events for the mode changes of a root, and the on-coming clutch's first lock,
-/// synchronisation and stick-slip episodes. Returns whether any mode changed.
+/// Events for the mode changes of a root, and the on-coming clutch's first lock, end of
+/// slip and stick-slip episodes (until the sync dwell ends). Returns whether any mode changed.
 static bool record_root_mode_changes(sim_run *rr, const int *before, const double *torque_before)
 {
     dct_sim *s = rr->s;
@@ -875,14 +889,14 @@ static bool record_root_mode_changes(sim_run *rr, const int *before, const doubl
                 rr->tk.locked_once = true;
                 r->t_first_lock_s = t;
             }
-            if (rr->tk.in_episode && r->episode_count > 0) {
+            if (rr->tk.in_episode && !rr->tk.closed && r->episode_count > 0) {
                 r->episodes[r->episode_count - 1].end_s = t;
             }
             rr->tk.in_episode = false;
-            if (isnan(r->t_sync_s)) {
-                r->t_sync_s = t;
+            if (isnan(r->t_slip_end_s)) {
+                r->t_slip_end_s = t;
             }
-        } else if (before[c] == DCT_CLUTCH_LOCKED && rr->tk.locked_once) {
+        } else if (before[c] == DCT_CLUTCH_LOCKED && rr->tk.locked_once && !rr->tk.closed) {
             ++r->raw_lock_to_slip;
             push_episode(r, t);
             rr->tk.in_episode = true;
@@ -891,24 +905,41 @@ static bool record_root_mode_changes(sim_run *rr, const int *before, const doubl
     return changed;
 }
 
-/// Ends the shift once synchronisation is known: the run then lasts exactly the post-shift
-/// time more, even past the give-up time of the command (no silent cut of the window the
-/// metrics read; a replay runs to the end of its recording). Returns whether it ended now.
+/// The controller's end of the inertia phase (phase AFTER, the engine intervention stops):
+/// the first time the on-coming slip reached the lock tolerance or locked. This is what the
+/// TCU sees; it is not the synchronisation, which needs the stay of confirm_sync.
+/// Returns whether the phase changed now.
 static bool end_shift_at_sync(sim_run *rr)
 {
     dct_sim *s = rr->s;
     dct_sim_result *r = rr->r;
-    if (!(s->ctl.active && !isnan(r->t_sync_s) && s->ctl.phase != DCT_PHASE_AFTER)) {
+    if (!(s->ctl.active && !isnan(r->t_slip_end_s) && s->ctl.phase != DCT_PHASE_AFTER)) {
         return false;
     }
+    int before = s->ctl.phase;
     s->ctl.phase = DCT_PHASE_AFTER;
-    s->ctl.t_sync_s = r->t_sync_s;
-    r->synchronised = true;
-    push_event(r, rr->t, -1, DCT_PHASE_INERTIA, DCT_PHASE_AFTER, 0.0, 0.0);
-    if (!rr->options->replay) {
-        rr->t_final = r->t_sync_s + s->model->shift.post_shift_time_s;
-    }
+    s->ctl.t_sync_s = r->t_slip_end_s;
+    push_event(r, rr->t, -1, before, DCT_PHASE_AFTER, 0.0, 0.0);
     return true;
+}
+
+/// The dwell ends: synchronised. The friction loss and stick-slip count end here; the run ends
+/// max(post-shift, shuffle window) after t_sync (a replay: its recording). Plant untouched.
+static void confirm_sync(sim_run *rr)
+{
+    dct_sim *s = rr->s;
+    dct_sim_result *r = rr->r;
+    if (!dct_sync_confirm_run(s, r, rr->t)) {
+        return;
+    }
+    double t_q = rr->t;
+    CVodeGetQuad(rr->cv, &t_q, rr->q);
+    memcpy(rr->q_at_sync, rr->qd, (size_t)s->n_quad * sizeof(double));
+    rr->tk.closed = true;
+    if (!rr->options->replay) {
+        double after = fmax(s->model->shift.post_shift_time_s, s->model->metrics.shuffle_window_s);
+        rr->t_final = fmax(r->t_sync_s + after, rr->t);
+    }
 }
 
 /// A root return: mode switches, the shift command, the event iteration and its
@@ -940,6 +971,7 @@ static dct_status handle_root(sim_run *rr, bool *reinit)
     if (record_root_mode_changes(rr, before, torque_before)) {
         *reinit = true;
     }
+    dct_sync_observe_state(s, t, rr->yd, rr->found + sync_root_base(model));
     if (end_shift_at_sync(rr)) {
         *reinit = true;
     }
@@ -1003,6 +1035,7 @@ static dct_status handle_breakpoint(sim_run *rr)
             ++r->root_events;
         }
     }
+    dct_sync_observe_state(s, t, yd, NULL);
     return DCT_OK;
 }
 
@@ -1025,9 +1058,9 @@ static dct_status integrate(sim_run *rr)
 {
     dct_sim *s = rr->s;
     while (rr->t < rr->t_final) {
-        double t_out = 0.0, t_bp = 0.0;
+        double t_out = 0.0, t_bp = 0.0, t_sync_ev = 0.0;
         int flag = 0;
-        dct_status st = advance(rr, &t_out, &t_bp, &flag);
+        dct_status st = advance(rr, &t_out, &t_bp, &t_sync_ev, &flag);
         if (st != DCT_OK) {
             return st;
         }
@@ -1037,6 +1070,9 @@ static dct_status integrate(sim_run *rr)
             if (st != DCT_OK) {
                 return st;
             }
+        }
+        if (rr->t >= t_sync_ev) {
+            confirm_sync(rr); // bookkeeping only: no re-initialisation
         }
         if (rr->t >= t_bp) {
             replay_command(rr); // the recorded shift command is one of these time events
@@ -1050,6 +1086,7 @@ static dct_status integrate(sim_run *rr)
         if (rr->t >= t_out - 1e-12 * fmax(1.0, t_out) && flag != CV_ROOT_RETURN) {
             record_row(s, rr->r, rr->t, rr->yd);
             ++rr->k_out;
+            dct_sync_observe_state(s, rr->t, rr->yd, NULL);
         }
         if (s->ctl.phase == DCT_PHASE_AFTER && rr->on >= 0) {
             rr->end_slip_sum += fabs(slip_of(s, rr->yd, rr->on));
@@ -1103,10 +1140,13 @@ static dct_status finish_result(sim_run *rr, dct_status st)
     r->energy.road_j = qd[DCT_Q_ROAD];
     r->energy.constraint_j = qd[DCT_Q_CONSTRAINT];
     r->energy.friction_j = 0.0;
+    // Friction loss of the shift: to the end of the sync dwell when synchronised.
+    const double *q_loss_end = r->synchronised ? rr->q_at_sync : qd;
     for (int c = 0; c < rr->model->clutch_count; ++c) {
         r->energy.friction_j += qd[DCT_Q_FRICTION0 + c];
-        r->friction_loss_j[c] = qd[DCT_Q_FRICTION0 + c] - rr->q_at_command[DCT_Q_FRICTION0 + c];
+        r->friction_loss_j[c] = q_loss_end[DCT_Q_FRICTION0 + c] - rr->q_at_command[DCT_Q_FRICTION0 + c];
     }
+    dct_sync_finish(s, r, rr->t, rr->options->replay != NULL);
     r->t_end_s = rr->t;
     r->end_slip_radps = rr->end_slip_n > 0 ? rr->end_slip_sum / (double)rr->end_slip_n : NAN;
     long nst = 0, nfe = 0, nje = 0;
@@ -1126,8 +1166,8 @@ static dct_status finish_result(sim_run *rr, dct_status st)
                   "rose through the upshift speed %.4g km/h",
                   v_end, rr->t, s->ctl.upshift_speed_mps * 3.6);
     } else if (st == DCT_OK && s->ctl.active && !r->synchronised) {
-        snprintf(r->message, sizeof r->message, "the on-coming clutch did not synchronise within %.3g s of the shift command",
-                 s->model->shift.max_shift_time_s);
+        snprintf(r->message, sizeof r->message, "the on-coming clutch did not synchronise within %.3g s of the shift command: %s",
+                 s->model->shift.max_shift_time_s, r->sync_reason);
     }
     r->status = st;
     return st;

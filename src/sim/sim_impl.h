@@ -13,6 +13,7 @@
 #include "dctcal/sim.h"
 #include "model/model_impl.h"
 #include "model/plant.h"
+#include "sim/sync.h"
 
 /// Quadrature slots (CVODES quadratures, integrated alongside the state).
 enum {
@@ -29,6 +30,7 @@ typedef struct dct_sim {
     int n_quad;
     dct_plant plant;                   ///< the run's plant data (fidelity, effects, layout, friction, modes)
     dct_controller ctl;
+    dct_sync_tracker sync;             ///< honest synchronisation of the on-coming clutch (sim/sync.h)
     char solver_message[256];          ///< CVODE's last error text
     double preload_alpha;              ///< common acceleration found by the initial preload solve
     dct_plant_inputs in;               ///< inputs of the last evaluation (scratch)
@@ -52,6 +54,26 @@ int dct_sim_eval_cached(dct_sim *s, double t, const double *y, double *ydot);
 
 /// Initial state (speeds, preloaded angles, modes). 0 on success, else writes msg.
 dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size);
+
+/* Honest synchronisation driven by the simulator (src/sim/sync.c, docs/metrics.md). */
+
+/// Initialises the run's tracker from the model and writes the band and dwell into the record.
+void dct_sync_start(dct_sim *s, dct_sim_result *r);
+
+/// The SYNC_ROOTS root functions (2 slots) at state y: the on-coming slip crossing the band's
+/// upper edge while it slips in the drive sense, and (regularised law) crossing +lock
+/// tolerance into reverse slip; 1 when inactive.
+void dct_sync_roots(const dct_sim *s, const double *y, double *g);
+
+/// One observation at (t, y) after the modes of an event or grid step are settled; `found`
+/// is the root report of the two sync slots at a root return, else NULL.
+void dct_sync_observe_state(dct_sim *s, double t, const double *y, const int *found);
+
+/// At the dwell's time event: confirms and writes t_sync, t_sync_confirmed into the record.
+bool dct_sync_confirm_run(dct_sim *s, dct_sim_result *r, double t);
+
+/// At the run's end (t): counters and, for a shift that did not synchronise, the reason.
+void dct_sync_finish(dct_sim *s, dct_sim_result *r, double t, bool replay);
 
 /// Resolves each clutch's mode at an event: tentative locks are tested against
 /// their static limit and broken away where needed, until nothing changes.
