@@ -243,7 +243,10 @@ int main(void)
     f.model = dct_model_create(f.problem, NULL, 0);
     dct_calib_objective smooth = {f.problem, f.model, {.label = "early", .stage = "early", .life_km = NAN}, DCT_FIDELITY_FAST, 0.0};
     dct_calib_search_problem(&smooth, "test", "early@fast", &sp);
-    const double at[2][2] = {{12.37, 4.61}, {21.9, 5.73}};
+    // 12.37 bar/s (the earlier first point) is now a stationary point of the cost in the rise
+    // rate: the shift time ends at the band entry (docs/metrics.md), whose slope in the rate
+    // balances the std's there, so a relative gradient error means nothing; 8.37 has a slope.
+    const double at[2][2] = {{8.37, 4.61}, {21.9, 5.73}};
     for (int k = 0; k < 2; ++k) {
         dct_gradient_check gc;
         CHECK(dct_search_gradient_check(&sp, NULL, at[k], 1e-3, &gc) == DCT_OK);

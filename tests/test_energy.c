@@ -28,7 +28,10 @@ static void check_balance(const char *stage, dct_fidelity fidelity)
     CHECK(e->friction_j > 0.05 * e->source_work_j);
     CHECK(e->damping_j > 1e-3 * e->source_work_j);
     CHECK(e->road_j > 0.01 * e->source_work_j);
-    CHECK(fabs(e->potential_end_j - e->potential_start_j) > 1.0);
+    // The springs carry energy at both ends (preloaded before, loaded by the drive after);
+    // their difference is a snapshot of the post-lock shuffle at the run's end (now 0.5 s
+    // after t_sync, the shuffle window), so it may be anything and is not asserted.
+    CHECK(e->potential_start_j > 1.0 && e->potential_end_j > 1.0);
     CHECK(fabs(e->constraint_j) < 1e-6 * e->source_work_j);
     // Friction is dissipation: never negative.
     CHECK(e->friction_j > 0.0 && e->damping_j > 0.0);

@@ -179,6 +179,7 @@ static void fixture_init(fixture *fx)
     memset(fx, 0, sizeof *fx);
     fx->model.solver.output_interval_s = DT;
     fx->model.metrics.stick_slip_hysteresis_radps = 0.5;
+    fx->model.shift.post_shift_time_s = T_END - T_SYNC; /* the std window ends at t_sync + post */
 
     snprintf(fx->bodies[0].name, DCT_NAME_MAX, "engine");
     snprintf(fx->bodies[1].name, DCT_NAME_MAX, "odd_hub");
@@ -275,8 +276,12 @@ static void metrics_should_report_unsynchronised_shift_as_nan(void)
     CHECK(!m.synchronised);
     CHECK(isnan(m.shift_time_s));
     CHECK(isnan(m.end_slip_rpm));
-    CHECK_NEAR(m.hub_speed_std_rpm, HUB_AMP / sqrt(2.0), 1e-6 * HUB_AMP);
-    CHECK_NEAR(m.friction_loss_j, 1912.75, 1e-9);
+    /* No metric on a shift that did not synchronise (docs/metrics.md, "Synchronisation"):
+       the std and the loss of an unfinished shift describe no shift. */
+    CHECK(isnan(m.hub_speed_std_rpm));
+    CHECK(isnan(m.friction_loss_j));
+    CHECK(m.stick_slip_count == 0 && isnan(m.stick_slip_soft));
+    CHECK(m.raw_lock_to_slip == 7); /* a counter, kept */
 
     /* The flag decides even if a sync time was recorded. */
     fx.result.t_sync_s = T_SYNC;
@@ -361,13 +366,15 @@ static void json_should_contain_every_key_and_write_nan_as_null(void)
     const char *text = read_all(path);
     CHECK(text != NULL);
     if (text != NULL) {
-        const char *keys[] = {"\"shift_time_s\": null", "\"hub_speed_std_rpm\": ", "\"stick_slip_count\": 3",
-                              "\"friction_loss_J\": 1912.75", "\"raw_lock_to_slip\": 7",
+        const char *keys[] = {"\"shift_time_s\": null", "\"hub_speed_std_rpm\": ", " \"stick_slip_count\": null",
+                              "\"friction_loss_J\": null", "\"sync_reason\": null", "\"self_excitation_rpm\": null",
+                              "\"shuffle_rpm\": null", "\"mesh_dynamic_factor\": {}", "\"slip_reversal\": null",
+                              "\"band_entries\": 0", "\"handover_share_min\": null", "\"raw_lock_to_slip\": 7",
                               "\"end_slip_rpm\": null", "\"micro_slip_threshold_Nm\": 212.75",
                               "\"synchronised\": false", "\"window_start_s\": 0.2",
                               "\"window_end_s\": 0.79", "\"stick_slip_hysteresis_radps\": 0.5",
                               "\"stick_slip_sensitivity\": [", "\"hysteresis_radps\": 5",
-                              "\"count\": 4", "\"count\": 0", "\"rise_rate_bar_per_s\": 18.5",
+                              " \"count\": null", "\"rise_rate_bar_per_s\": 18.5",
                               "\"max_pressure_bar\": 9.25", "\"fidelity\": \"full\"", "\"stage\": \"early\"",
                               "\"problem\": \"sedan \\\"dct6\\\"\"", "\"mu_s\": 0.13", "\"k_per_mps\": -1",
                               "\"steps\": 12345", "\"rhs_evals\": 67890", "\"root_events\": 42",
@@ -411,7 +418,8 @@ static void json_should_contain_every_key_and_write_nan_as_null(void)
     if (text != NULL) {
         CHECK_STR_CONTAINS(text, "\"steps\": null");
         CHECK_STR_CONTAINS(text, "\"problem\": null");
-        CHECK_STR_CONTAINS(text, "\"friction_loss_J\": 1912.75");
+        CHECK_STR_CONTAINS(text, "\"friction_loss_J\": null");
+        CHECK_STR_CONTAINS(text, "\"band_entries\": null");
     }
     unlink(path);
 
