@@ -780,8 +780,9 @@ static dct_status v_sync_metrics(vctx *v, const dct_problem *p)
         v_base(v, "shift");
         TRY(v_positive(v, "sync_band_rpm", s->sync_band_rpm));
         TRY(v_within(v, "sync_band_rpm", s->sync_band_rpm, 0.0, 1000.0, PLAUSIBLE));
-        TRY(v_range_note(v, "sync_dwell_s", s->sync_dwell_s, B_CLOSED, 0.0, B_OPEN, s->max_shift_time_s,
-                         "below shift.max_shift_time_s, or no shift could be confirmed"));
+        // A dwell as long as the give-up time is allowed: no run then synchronises (a result).
+        TRY(v_nonneg(v, "sync_dwell_s", s->sync_dwell_s));
+        TRY(v_within(v, "sync_dwell_s", s->sync_dwell_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
     }
     const dct_metrics_def *m = &p->metrics;
     double nyquist = 0.5 / p->solver.output_interval_s;
