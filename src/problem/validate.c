@@ -796,9 +796,9 @@ static dct_status v_sync_metrics(vctx *v, const dct_problem *p)
     if (m->shuffle_band_count != 2) { // the schema asks for exactly 2; a second guard
         return v_fail(v, DCT_ERR_VALUE, "shuffle_band_hz", NULL, "exactly 2 entries [low, high]");
     }
-    TRY(v_range_note(v, "shuffle_band_hz", m->shuffle_band_hz[0], B_OPEN, 0.0, B_OPEN, m->shuffle_band_hz[1],
+    TRY(v_range_note(v, "shuffle_band_hz[0]", m->shuffle_band_hz[0], B_OPEN, 0.0, B_OPEN, m->shuffle_band_hz[1],
                      "the low corner: above 0, below the high corner"));
-    TRY(v_range_note(v, "shuffle_band_hz", m->shuffle_band_hz[1], B_OPEN, m->shuffle_band_hz[0], B_OPEN, nyquist,
+    TRY(v_range_note(v, "shuffle_band_hz[1]", m->shuffle_band_hz[1], B_OPEN, m->shuffle_band_hz[0], B_OPEN, nyquist,
                      note));
     TRY(v_positive(v, "shuffle_window_s", m->shuffle_window_s));
     TRY(v_within(v, "shuffle_window_s", m->shuffle_window_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
