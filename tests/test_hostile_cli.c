@@ -448,7 +448,9 @@ static void a_long_recording_should_be_cut_to_its_shift_window(void)
     int rc = cli_run_timed(cmd, out, sizeof out);
     CHECK(rc == 0);
     CHECK_STR_CONTAINS(out, "long.csv: replaying its shift window [");
-    CHECK_STR_CONTAINS(out, "of the recorded [0, 60.");
+    // 60 s + the simulated shift (0.3 s settle, ~0.29 s shift, then the 0.5 s shuffle window
+    // after t_sync, which the run simulates since issue 11): ends past 61 s.
+    CHECK_STR_CONTAINS(out, "of the recorded [0, 61.");
     // Progress on stderr, one line per step.
     CHECK_STR_CONTAINS(out, "diagnose: [1/");
     CHECK_STR_CONTAINS(out, "candidate hydraulic_lag fitted");
