@@ -39,7 +39,10 @@ static void check_balance(const char *stage, dct_fidelity fidelity, dct_shift_co
     // not to (no torque hole), so there the damping term is only required to be exercised.
     CHECK(e->damping_j > (control == DCT_SHIFT_CONTROL_PAPER ? 1e-3 : 1e-4) * e->source_work_j);
     CHECK(e->road_j > 0.01 * e->source_work_j);
-    CHECK(fabs(e->potential_end_j - e->potential_start_j) > 1.0);
+    // The springs carry energy at both ends (preloaded before, loaded by the drive after);
+    // their difference is a snapshot of the post-lock shuffle at the run's end (now 0.5 s
+    // after t_sync, the shuffle window), so it may be anything and is not asserted.
+    CHECK(e->potential_start_j > 1.0 && e->potential_end_j > 1.0);
     CHECK(fabs(e->constraint_j) < 1e-6 * e->source_work_j);
     // Friction is dissipation: never negative.
     CHECK(e->friction_j > 0.0 && e->damping_j > 0.0);

@@ -117,6 +117,8 @@ typedef struct dct_model_shift {
     dct_shift_control control;         ///< coordinated or paper (docs/model.md "Shift control")
     double tie_up_margin;              ///< M_tie / input torque at the command
     dct_slip_control_def slip_control;
+    double sync_band_radps;            ///< synchronised: drive-sense slip in [0, band] ...
+    double sync_dwell_s;               ///< ... for this long (docs/metrics.md)
 } dct_model_shift;
 
 /// A problem key's location, compiled for messages the simulator may give at run time

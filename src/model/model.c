@@ -244,6 +244,8 @@ static void compile_shift(const dct_problem *p, dct_model_shift *out)
     out->control = sh->control;
     out->tie_up_margin = sh->tie_up_margin;
     out->slip_control = sh->slip_control;
+    out->sync_band_radps = sh->sync_band_rpm * DCT_PI / 30.0;
+    out->sync_dwell_s = sh->sync_dwell_s;
 }
 
 /// A unit separator stands for the explanation: what comes before and after it is the key's
