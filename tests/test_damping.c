@@ -109,7 +109,10 @@ static modal model_modes(const dct_model *m, double damping_scale)
             for (int i = 0; i < nb; ++i) am[i] = ydot[2 * i + 1];
             for (int i = 0; i < nb; ++i) {
                 double v = -m->bodies[i].inertia_kgm2 * (ap[i] - am[i]) / (2.0 * h);
-                if (which == 0) kmat[i][j] = v; else cmat[i][j] = v;
+                if (which == 0)
+                    kmat[i][j] = v;
+                else
+                    cmat[i][j] = v;
             }
         }
     }
@@ -151,7 +154,8 @@ static int hub_mode(const modal *md)
 {
     int best = -1;
     for (int r = 0; r < md->n; ++r) {
-        if (md->hz[r] > 30.0 && md->hz[r] < 500.0 && (best < 0 || md->even_hub_kinetic[r] > md->even_hub_kinetic[best])) {
+        if (md->hz[r] > 30.0 && md->hz[r] < 500.0 &&
+            (best < 0 || md->even_hub_kinetic[r] > md->even_hub_kinetic[best])) {
             best = r;
         }
     }

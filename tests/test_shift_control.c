@@ -267,8 +267,8 @@ static void offgoing_should_stay_locked_then_release(const run *r, double input_
             p_late = fmax(p_late, at(r, i, c_p));
         }
     }
-    printf("off-going: M_tie %.2f N m, least capacity margin while locked %.2f N m, t_h %.4f s\n", m_tie,
-           margin_min, t_h);
+    printf("off-going: M_tie %.2f N m, least capacity margin while locked %.2f N m, t_h %.4f s\n", m_tie, margin_min,
+           t_h);
     double need = fmin(0.5 * m_tie, m_tie - m->shift.off_going_step_margin * input_error_nm);
     CHECK(margin_min >= need - 1e-9);
     CHECK(p_late <= kiss);
@@ -326,8 +326,8 @@ static void phases_and_microslip_should_follow_the_law(const run *r)
         int p = (int)at(r, i, c_ph);
         if (n == 0 || seq[n - 1] != p) seq[n++] = p;
     }
-    const int want[] = {DCT_PHASE_BEFORE, DCT_PHASE_FILL, DCT_PHASE_TORQUE, DCT_PHASE_INERTIA, DCT_PHASE_MICROSLIP,
-                        DCT_PHASE_AFTER};
+    const int want[] = {DCT_PHASE_BEFORE,  DCT_PHASE_FILL,      DCT_PHASE_TORQUE,
+                        DCT_PHASE_INERTIA, DCT_PHASE_MICROSLIP, DCT_PHASE_AFTER};
     int n_want = r->result->synchronised ? 6 : 5;
     CHECK(n == n_want);
     for (int k = 0; k < n && k < n_want; ++k) CHECK(seq[k] == want[k]);

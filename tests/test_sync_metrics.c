@@ -13,7 +13,7 @@
 #include "sim/sync.h"
 #include "sim_fixture.h"
 
-#define PI 3.14159265358979323846
+#define PI  3.14159265358979323846
 #define RPM (PI / 30.0)
 
 /* ---- the sync rule on constructed slip histories ------------------------ */
@@ -37,7 +37,9 @@ static void sync_should_refuse_a_stay_shorter_than_the_dwell(void)
 {
     /* 1000 rpm falling at 1960 rpm/s (below 50 rpm from t = 0.4847 s), held at 20 rpm to
        t = 0.6 s, then back out at 200 rpm: one stay of 0.115 s < 0.2 s, not synchronised. */
-    enum { n = 2000 };
+    enum {
+        n = 2000
+    };
     static double s[n];
     const double dt = 1e-3;
     for (int i = 0; i < n; ++i) {
@@ -62,7 +64,9 @@ static void sync_should_confirm_a_stay_of_the_dwell_at_its_entry(void)
 {
     /* Same approach, then held at 20 rpm: synchronised with t_sync at the entry. The entry
        is the first sample with s <= 50 rpm: 1000 - 1960 t <= 50 at t >= 0.48469 s. */
-    enum { n = 2000 };
+    enum {
+        n = 2000
+    };
     static double s[n];
     const double dt = 1e-3;
     for (int i = 0; i < n; ++i) {
@@ -84,7 +88,9 @@ static void sync_should_count_a_reversal_as_outside(void)
 {
     /* In the band 0.15 s, reversed (hub overtakes the drum) for 5 ms, back in for 0.15 s:
        two stays of 0.15 s, neither is 0.2 s. */
-    enum { n = 400 };
+    enum {
+        n = 400
+    };
     static double s[n];
     const double dt = 1e-3;
     for (int i = 0; i < n; ++i) {
@@ -105,7 +111,9 @@ static void sync_should_count_a_reversal_as_outside(void)
 
 static void sync_should_say_when_the_band_was_never_reached(void)
 {
-    enum { n = 100 };
+    enum {
+        n = 100
+    };
     static double s[n];
     for (int i = 0; i < n; ++i) {
         s[i] = 400.0 + fabs(i - 60.0); /* minimum 400 rpm at i = 60 */
@@ -122,8 +130,20 @@ static void sync_should_say_when_the_band_was_never_reached(void)
 
 /* ---- phenomenon metrics on a synthetic trace ---------------------------- */
 
-enum { COL_TIME, COL_ENGINE, COL_ODD_HUB, COL_EVEN_HUB, COL_ODD_SLIP, COL_ODD_TORQUE, COL_EVEN_SLIP,
-       COL_EVEN_TORQUE, COL_MESH_A, COL_MESH_B, COL_ENGINE_TORQUE, COL_COUNT };
+enum {
+    COL_TIME,
+    COL_ENGINE,
+    COL_ODD_HUB,
+    COL_EVEN_HUB,
+    COL_ODD_SLIP,
+    COL_ODD_TORQUE,
+    COL_EVEN_SLIP,
+    COL_EVEN_TORQUE,
+    COL_MESH_A,
+    COL_MESH_B,
+    COL_ENGINE_TORQUE,
+    COL_COUNT
+};
 
 typedef struct synth {
     dct_model model;
@@ -134,7 +154,7 @@ typedef struct synth {
     dct_sim_event events[2];
 } synth;
 
-static const double S_DT = 2e-4;                    /* the sedan's output grid */
+static const double S_DT = 2e-4; /* the sedan's output grid */
 static const double S_CMD = 0.3, S_SYNC = 0.9, S_AMP = 1.75;
 /* The record runs past the shuffle window by the settling time of the 1.5 Hz zero-phase
    section, ln(100) / (zeta w_c) = 4.6 / (0.707 x 2 pi x 1.5 Hz) = 0.69 s, so its end
@@ -150,8 +170,8 @@ static void synth_row(int k, double *row)
     row[COL_TIME] = t;
     row[COL_ENGINE] = 2500.0;
     row[COL_ODD_HUB] = t > 1.0 && t < 1.01 ? -143.0 : 2500.0;
-    row[COL_EVEN_HUB] = 1400.0 + 80.0 * t + S_AMP * sin(2.0 * PI * 100.0 * t + 0.3) +
-                        10.0 * S_AMP * sin(2.0 * PI * 4.0 * t + 1.1);
+    row[COL_EVEN_HUB] =
+        1400.0 + 80.0 * t + S_AMP * sin(2.0 * PI * 100.0 * t + 0.3) + 10.0 * S_AMP * sin(2.0 * PI * 4.0 * t + 1.1);
     row[COL_EVEN_SLIP] = t < S_SYNC ? -(1000.0 - 1000.0 * (t - S_CMD) / (S_SYNC - S_CMD)) : 0.0;
     /* Handover: before the command the off-going carries -100 N m (sigma = -1); it falls
        linearly to 0 over [0.3, 0.4] s while the two together carry -100, except a flat
@@ -256,8 +276,8 @@ static void phenomena_should_match_closed_forms_on_a_synthetic_trace(void)
     double g4 = dct_filter_zero_phase_gain(DCT_FILTER_HIGHPASS, 1.5, S_DT, 4.0) *
                 dct_filter_zero_phase_gain(DCT_FILTER_LOWPASS, 12.0, S_DT, 4.0);
     double leak100 = dct_filter_zero_phase_gain(DCT_FILTER_LOWPASS, 12.0, S_DT, 100.0) / 10.0;
-    fprintf(stderr, "self_excitation %.6f A (gain %.6f), shuffle %.6f x 10A (gain %.6f)\n", m.self_excitation_rpm / S_AMP,
-            g100, m.shuffle_rpm / (10.0 * S_AMP), g4);
+    fprintf(stderr, "self_excitation %.6f A (gain %.6f), shuffle %.6f x 10A (gain %.6f)\n",
+            m.self_excitation_rpm / S_AMP, g100, m.shuffle_rpm / (10.0 * S_AMP), g4);
     CHECK_NEAR(m.shuffle_rpm / (10.0 * S_AMP), g4, 2.0 * leak100 + 0.01 * g4);
     CHECK_NEAR(m.shuffle_rpm / (10.0 * S_AMP), 1.0, 0.05); /* the design's +-5 % */
 
@@ -296,7 +316,9 @@ static void phenomena_should_match_closed_forms_on_a_synthetic_trace(void)
 
 /* ---- the rule on real runs of the default problem ------------------------ */
 
-enum { GRID_RUNS = 27 };
+enum {
+    GRID_RUNS = 27
+};
 static const char *const stages[3] = {"early", "metaphase", "final"};
 static const double rates[3] = {10.0, 20.0, 35.0};
 static const double pressures[3] = {4.0, 5.5, 7.0};

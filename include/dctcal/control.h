@@ -34,9 +34,9 @@ typedef enum dct_shift_phase {
 
 /// Coordinated controller states in the integrator's state vector, in this order.
 enum {
-    DCT_CONTROL_FILTER_WHEEL = 0, ///< filtered wheel speed (rad/s): its derivative is the vehicle's acceleration
-    DCT_CONTROL_INTEGRAL_OFF = 1, ///< off-going PI integral of the flare (rad)
-    DCT_CONTROL_INTEGRAL_ON = 2,  ///< on-coming PI integral of s - s_ref (rad)
+    DCT_CONTROL_FILTER_WHEEL = 0,   ///< filtered wheel speed (rad/s): its derivative is the vehicle's acceleration
+    DCT_CONTROL_INTEGRAL_OFF = 1,   ///< off-going PI integral of the flare (rad)
+    DCT_CONTROL_INTEGRAL_ON = 2,    ///< on-coming PI integral of s - s_ref (rad)
     DCT_CONTROL_FILTER_OFF_HUB = 3, ///< filtered off-going hub speed (rad/s)
     DCT_CONTROL_STATES = 4
 };
@@ -50,31 +50,35 @@ enum {
 };
 
 /// Which clutch a controller quantity belongs to.
-enum { DCT_CONTROL_OFF = 0, DCT_CONTROL_ON = 1 };
+enum {
+    DCT_CONTROL_OFF = 0,
+    DCT_CONTROL_ON = 1
+};
 
 /// What the controller (a TCU) reads at one instant: sensor signals and its own states, never
 /// the plant's constraint torques or effect-perturbed parameters (docs/model.md).
 typedef struct dct_control_signals {
     double time_s;
     double drum_speed_radps;
-    double hub_speed_radps[2];      ///< off-going and on-coming hub (input-shaft speed sensors)
-    double wheel_speed_radps;       ///< wheel speed (ABS sensors)
-    double engine_torque_nm;        ///< as the engine reports it (lagged mean, no firing pulses)
-    double pressure_bar[2];         ///< applied (pressure sensors); NAN = ideal actuator, the command itself
+    double hub_speed_radps[2]; ///< off-going and on-coming hub (input-shaft speed sensors)
+    double wheel_speed_radps;  ///< wheel speed (ABS sensors)
+    double engine_torque_nm;   ///< as the engine reports it (lagged mean, no firing pulses)
+    double pressure_bar[2];    ///< applied (pressure sensors); NAN = ideal actuator, the command itself
     double state[DCT_CONTROL_STATES];
 } dct_control_signals;
 
 /// The controller's estimates, each defined once (dct_control_estimate).
 typedef struct dct_control_estimates {
-    double slip_radps[2];           ///< drive-sense slip s = w_drum - w_hub (> 0 in a power-on upshift)
-    double wheel_accel_radps2;      ///< filtered derivative of the wheel speed
-    double off_hub_accel_radps2;    ///< filtered derivative of the off-going hub speed
-    double input_torque_nm[2];      ///< off-going: T_e,rep - J_in a_hub,off (what it carries while locked, shuffle included);
-                                    ///< on-coming: T_e,rep - J_in i_new a_wheel (to move the drum with the car in the new gear)
-    double clutch_torque_nm[2];     ///< from the applied pressure with the nominal friction law
-    double input_torque_law_nm;     ///< the T_in of the law in force (off-going hub until it opens, then on-coming)
-    double slip_decel_radps2;       ///< a = (T_on - T_in,on) / J_in: estimated deceleration of the on-coming slip
-    double slip_ref_radps;          ///< micro-slip reference, NAN outside MICROSLIP/AFTER
+    double slip_radps[2];        ///< drive-sense slip s = w_drum - w_hub (> 0 in a power-on upshift)
+    double wheel_accel_radps2;   ///< filtered derivative of the wheel speed
+    double off_hub_accel_radps2; ///< filtered derivative of the off-going hub speed
+    double
+        input_torque_nm[2]; ///< off-going: T_e,rep - J_in a_hub,off (what it carries while locked, shuffle included);
+                            ///< on-coming: T_e,rep - J_in i_new a_wheel (to move the drum with the car in the new gear)
+    double clutch_torque_nm[2]; ///< from the applied pressure with the nominal friction law
+    double input_torque_law_nm; ///< the T_in of the law in force (off-going hub until it opens, then on-coming)
+    double slip_decel_radps2;   ///< a = (T_on - T_in,on) / J_in: estimated deceleration of the on-coming slip
+    double slip_ref_radps;      ///< micro-slip reference, NAN outside MICROSLIP/AFTER
     double slip_ref_rate_radps2;
 } dct_control_estimates;
 
@@ -91,39 +95,39 @@ typedef struct dct_replay {
 
 /// Shift controller state (section 2.6-2.7, Fig. 12). Times are NAN until known.
 typedef struct dct_controller {
-    bool active;                ///< the problem has a shift
+    bool active; ///< the problem has a shift
     dct_shift_phase phase;
     double throttle;
-    double upshift_speed_mps;   ///< schedule speed at this throttle
+    double upshift_speed_mps; ///< schedule speed at this throttle
     double rise_rate_bar_per_s;
     double max_pressure_bar;
     double holding_pressure_bar;
-    double off_step_bar;        ///< off-going pressure after the command
+    double off_step_bar; ///< off-going pressure after the command
     double release_rate_bar_per_s;
     double fill_pressure_bar;
     double fill_time_s;
     double t_command_s;
     double t_fill_end_s;
-    double t_inertia_s;         ///< off-going reaches its kiss point
-    double t_off_zero_s;        ///< off-going reaches 0 bar
-    double t_ramp_end_s;        ///< on-coming reaches max pressure
+    double t_inertia_s;  ///< off-going reaches its kiss point
+    double t_off_zero_s; ///< off-going reaches 0 bar
+    double t_ramp_end_s; ///< on-coming reaches max pressure
     double t_sync_s;
     double engine_speed_at_inertia_radps;
     bool intervention;
-    const dct_replay *replay;   ///< borrowed, NULL = the planned profiles
+    const dct_replay *replay; ///< borrowed, NULL = the planned profiles
     /* coordinated mode (docs/model.md "Coordinated handover", "Micro-slip end state") */
-    bool coordinated;           ///< closed-loop handover and micro-slip (no replay)
-    double t_handover_s;        ///< handover root: T_in - T_on reached 0
-    double t_engage_s;          ///< micro-slip engagement
-    double engage_slip_radps;   ///< s_e, slip at engagement
-    double tie_margin_nm;       ///< M_tie
-    double tie_pressure_bar;    ///< off-going pressure whose capacity is M_tie
-    double j_in_kgm2;           ///< drum-side inertia (engine + drum), nominal
-    double gain_b_nm_per_n[2];  ///< b = mu_s R z (capacity per clamp force)
-    double kp_n_per_radps[2];   ///< K_p = J_in w_c / b
-    double ki_n_per_rad[2];     ///< K_i = K_p / T_i, T_i = 4 / w_c
-    double tracking_time_s;     ///< back-calculation T_t = T_i / 2
-    double filter_s;            ///< hub-speed derivative filter
+    bool coordinated;          ///< closed-loop handover and micro-slip (no replay)
+    double t_handover_s;       ///< handover root: T_in - T_on reached 0
+    double t_engage_s;         ///< micro-slip engagement
+    double engage_slip_radps;  ///< s_e, slip at engagement
+    double tie_margin_nm;      ///< M_tie
+    double tie_pressure_bar;   ///< off-going pressure whose capacity is M_tie
+    double j_in_kgm2;          ///< drum-side inertia (engine + drum), nominal
+    double gain_b_nm_per_n[2]; ///< b = mu_s R z (capacity per clamp force)
+    double kp_n_per_radps[2];  ///< K_p = J_in w_c / b
+    double ki_n_per_rad[2];    ///< K_i = K_p / T_i, T_i = 4 / w_c
+    double tracking_time_s;    ///< back-calculation T_t = T_i / 2
+    double filter_s;           ///< hub-speed derivative filter
     double target_radps, band_radps, approach_s;
     dct_friction_params friction[2]; ///< nominal friction of the off-going and on-coming clutch
 } dct_controller;
@@ -131,8 +135,8 @@ typedef struct dct_controller {
 /// Sets up the controller of one run: inactive without a shift, else before the command with
 /// the rise rate and maximum pressure given (NAN = the problem's nominal). DCT_ERR_VALUE with
 /// a message when either lies outside the problem's range. `replay` is borrowed (may be NULL).
-dct_status dct_control_init(dct_controller *c, const dct_model *m, double rise_rate_bar_per_s,
-                            double max_pressure_bar, const dct_replay *replay, char *msg, size_t msg_size);
+dct_status dct_control_init(dct_controller *c, const dct_model *m, double rise_rate_bar_per_s, double max_pressure_bar,
+                            const dct_replay *replay, char *msg, size_t msg_size);
 
 /// Commanded and effective pressures of every clutch at time t (bar).
 void dct_control_pressures(const dct_model *m, const dct_controller *c, double t, double *cmd_bar, double *eff_bar);

@@ -20,30 +20,30 @@ extern "C" {
 
 typedef struct dct_metrics {
     bool synchronised;
-    double shift_time_s;          ///< t_sync - t_command; NAN if not synchronised
-    double hub_speed_std_rpm;     ///< on-coming hub speed about its least-squares line, window [t_command, t_end]
-    unsigned stick_slip_count;    ///< on-coming break-aways after first lock whose episode peak >= hysteresis
-    double stick_slip_soft;       ///< smooth count: sum over episodes of p^2/(p^2 + h^2), p = peak slip, h = hysteresis
-    unsigned raw_lock_to_slip;    ///< the same without the hysteresis
-    double friction_loss_j;       ///< both clutches, integral of tau*|w_rel| over [t_command, t_end]
-    double end_slip_rpm;          ///< mean |slip| of the on-coming over the post-shift window
+    double shift_time_s;       ///< t_sync - t_command; NAN if not synchronised
+    double hub_speed_std_rpm;  ///< on-coming hub speed about its least-squares line, window [t_command, t_end]
+    unsigned stick_slip_count; ///< on-coming break-aways after first lock whose episode peak >= hysteresis
+    double stick_slip_soft;    ///< smooth count: sum over episodes of p^2/(p^2 + h^2), p = peak slip, h = hysteresis
+    unsigned raw_lock_to_slip; ///< the same without the hysteresis
+    double friction_loss_j;    ///< both clutches, integral of tau*|w_rel| over [t_command, t_end]
+    double end_slip_rpm;       ///< mean |slip| of the on-coming over the post-shift window
     double micro_slip_threshold_nm; ///< on-coming capacity at max pressure (T_hold)
     double window_start_s, window_end_s;
-    double hysteresis_radps;      ///< the rule used for stick_slip_count
+    double hysteresis_radps; ///< the rule used for stick_slip_count
     double sensitivity_hysteresis_radps[DCT_METRICS_SENSITIVITY_POINTS];
     unsigned sensitivity_count[DCT_METRICS_SENSITIVITY_POINTS]; ///< count at each hysteresis
     /* metrics that separate the phenomena (docs/metrics.md); NAN when not synchronised */
-    double self_excitation_rpm;   ///< sqrt2 x RMS of the on-coming hub speed high-passed, before t_sync
-    double shuffle_rpm;           ///< half peak-to-peak of the hub speed band-passed, after t_sync
-    double handover_share_min;    ///< least clutch share of the engine torque in the handover / its pre-shift value
-    double tie_up_nm;             ///< largest off-going torque against its pre-shift sense before it opens
-    double tie_up_j;              ///< friction work done while tied up
+    double self_excitation_rpm; ///< sqrt2 x RMS of the on-coming hub speed high-passed, before t_sync
+    double shuffle_rpm;         ///< half peak-to-peak of the hub speed band-passed, after t_sync
+    double handover_share_min;  ///< least clutch share of the engine torque in the handover / its pre-shift value
+    double tie_up_nm;           ///< largest off-going torque against its pre-shift sense before it opens
+    double tie_up_j;            ///< friction work done while tied up
     double mesh_dynamic_factor[DCT_METRICS_MAX_MESHES]; ///< per mesh: peak |F| / peak |50 ms average of F|
     char mesh_names[DCT_METRICS_MAX_MESHES][DCT_NAME_MAX];
     int mesh_count;
     double mesh_dynamic_factor_max;
-    double min_hub_speed_rpm;     ///< lowest speed of either hub over the run
-    int slip_reversal;            ///< 1: the on-coming slipped in reverse after the off-going opened; 0 no; -1 unknown
+    double min_hub_speed_rpm; ///< lowest speed of either hub over the run
+    int slip_reversal;        ///< 1: the on-coming slipped in reverse after the off-going opened; 0 no; -1 unknown
 } dct_metrics;
 
 /// Computes the metrics of a finished run (needs result->trace) exactly as defined in

@@ -113,14 +113,17 @@ void dct_control_estimate(const dct_model *m, const dct_controller *c, const dct
         // shuffle the handover excites (not the drum's: in a flare that would close a loop of
         // gain 1 + m > 1). On-coming: the car's, so the slip loop absorbs the shuffle instead
         // of passing it on (docs/model.md).
-        double accel = role == DCT_CONTROL_OFF ? est->off_hub_accel_radps2 : m->new_gear_ratio * est->wheel_accel_radps2;
+        double accel =
+            role == DCT_CONTROL_OFF ? est->off_hub_accel_radps2 : m->new_gear_ratio * est->wheel_accel_radps2;
         est->input_torque_nm[role] = sig->engine_torque_nm - c->j_in_kgm2 * accel;
         double p = sig->pressure_bar[role];
-        est->clutch_torque_nm[role] = isnan(p) ? NAN : dct_control_torque_estimate(m, c, role, p, est->slip_radps[role]);
+        est->clutch_torque_nm[role] =
+            isnan(p) ? NAN : dct_control_torque_estimate(m, c, role, p, est->slip_radps[role]);
     }
     bool off_open = sig->time_s >= c->t_inertia_s; // NAN compares false: not open yet
     est->input_torque_law_nm = est->input_torque_nm[off_open ? DCT_CONTROL_ON : DCT_CONTROL_OFF];
-    est->slip_decel_radps2 = (est->clutch_torque_nm[DCT_CONTROL_ON] - est->input_torque_nm[DCT_CONTROL_ON]) / c->j_in_kgm2;
+    est->slip_decel_radps2 =
+        (est->clutch_torque_nm[DCT_CONTROL_ON] - est->input_torque_nm[DCT_CONTROL_ON]) / c->j_in_kgm2;
     slip_reference(c, sig->time_s, &est->slip_ref_radps, &est->slip_ref_rate_radps2);
 }
 

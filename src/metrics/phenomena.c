@@ -18,8 +18,8 @@
 #define PHEN_HANDOVER_AVERAGE_S 0.01
 /// Pre-shift averaging time of the off-going torque and its share.
 #define PHEN_PRESHIFT_S 0.05
-#define PHEN_GRID_TOL 1e-3
-#define PHEN_PI 3.14159265358979323846
+#define PHEN_GRID_TOL   1e-3
+#define PHEN_PI         3.14159265358979323846
 
 size_t dct_metrics_grid_rows(const dct_trace *trace, int time_col, double dt_s, size_t *idx)
 {
@@ -53,8 +53,8 @@ typedef struct phen_ctx {
     const size_t *grid;
     size_t n;
     double dt, tol;
-    double *t;      ///< grid times
-    double *a, *b;  ///< scratch, n each
+    double *t;     ///< grid times
+    double *a, *b; ///< scratch, n each
 } phen_ctx;
 
 static int column(const phen_ctx *c, const char *fmt, const char *name)
@@ -328,8 +328,16 @@ dct_status dct_metrics_phenomena(const dct_model *model, const dct_sim_result *r
         return DCT_ERR_NOMEM;
     }
     int time_col = dct_trace_column(r->trace, "time_s");
-    phen_ctx c = {model, r, r->trace, grid, n, model->solver.output_interval_s,
-                  PHEN_GRID_TOL * model->solver.output_interval_s, buf, buf + n, buf + 2 * n};
+    phen_ctx c = {model,
+                  r,
+                  r->trace,
+                  grid,
+                  n,
+                  model->solver.output_interval_s,
+                  PHEN_GRID_TOL * model->solver.output_interval_s,
+                  buf,
+                  buf + n,
+                  buf + 2 * n};
     for (size_t i = 0; i < n; ++i) c.t[i] = dct_trace_at(r->trace, grid[i], (size_t)time_col);
     out->self_excitation_rpm = self_excitation(&c);
     out->shuffle_rpm = shuffle(&c);

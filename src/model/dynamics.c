@@ -244,8 +244,7 @@ static void clutch_pressures(const dct_model *m, const dct_plant *d, const dct_p
 }
 
 /// Clutch clamp force from its actuation; also the engagement root value and T_hold.
-static void clutch_forces(const dct_model *m, const dct_plant *d, double t, const double *y, int c,
-                          dct_plant_out *out)
+static void clutch_forces(const dct_model *m, const dct_plant *d, double t, const double *y, int c, dct_plant_out *out)
 {
     const dct_model_clutch *cl = &m->clutches[c];
     double engage, force;
@@ -268,8 +267,8 @@ static void clutch_forces(const dct_model *m, const dct_plant *d, double t, cons
 
 /// Sliding friction coefficient of clutch c at slip w_rel, with the thermal change, floored at
 /// mu_min; *at_floor says whether the floor decided it (mu_floor_time_s, docs/metrics.md).
-static double sliding_mu(const dct_model_clutch *cl, const dct_friction_params *fp, double w_rel,
-                         double dmu_thermal, bool *at_floor)
+static double sliding_mu(const dct_model_clutch *cl, const dct_friction_params *fp, double w_rel, double dmu_thermal,
+                         bool *at_floor)
 {
     double mu = dct_friction_mu(fp, fabs(w_rel) * cl->sliding_radius_m, NULL);
     *at_floor = mu <= fp->mu_min || mu + dmu_thermal < fp->mu_min;
@@ -315,8 +314,8 @@ static void clutch_loads(const dct_model *m, const dct_plant *d, double t, const
 
 /// Locked clutches: their torques are the Lagrange multipliers of w_a = w_b, found from a
 /// small dense solve. Adds their power to *p_constraint; -1 when the constraints are singular.
-static int lock_constraints(const dct_model *m, const double *y, const int *locked, int n_locked,
-                            dct_plant_out *out, double *p_constraint)
+static int lock_constraints(const dct_model *m, const double *y, const int *locked, int n_locked, dct_plant_out *out,
+                            double *p_constraint)
 {
     if (n_locked == 0) {
         return 0;
@@ -373,7 +372,8 @@ static void bearing_dynamics(const dct_model *m, const dct_plant *d, const doubl
             ydot[k] = vx;
             ydot[k + 1] = vy;
             ydot[k + 2] = (out->bearing_force_x[i] - b->bearing_stiffness_n_per_m * y[k] - damping * vx) / b->mass_kg;
-            ydot[k + 3] = (out->bearing_force_y[i] - b->bearing_stiffness_n_per_m * y[k + 1] - damping * vy) / b->mass_kg;
+            ydot[k + 3] =
+                (out->bearing_force_y[i] - b->bearing_stiffness_n_per_m * y[k + 1] - damping * vy) / b->mass_kg;
         }
     }
 }
@@ -437,8 +437,8 @@ static void engine_dynamics(const dct_model *m, const dct_plant *d, const dct_pl
 
 /// Angles and speeds of the bodies, then the effect states: the lagged pressure actuators
 /// (first or second order) and the lumped thermal model of each pack.
-static void body_and_effect_rates(const dct_model *m, const dct_plant *d, const dct_plant_inputs *in,
-                                  const double *y, double *ydot, const dct_plant_out *out)
+static void body_and_effect_rates(const dct_model *m, const dct_plant *d, const dct_plant_inputs *in, const double *y,
+                                  double *ydot, const dct_plant_out *out)
 {
     for (int i = 0; i < m->body_count; ++i) {
         ydot[2 * i] = y[2 * i + 1];

@@ -97,8 +97,7 @@ dct_status dct_friction_for_life(const dct_friction_def *def, double life_km, dc
     // and eq. (11) the same gradient at zero slip (the loader's rule), the interpolated
     // point keeps that property: alpha follows from the interpolated k, mu_s and mu_k.
     if (dct_friction_gradients_agree(lo->mu_s, lo->mu_k, lo->k_per_mps, lo->alpha_s_per_m) &&
-        dct_friction_gradients_agree(hi->mu_s, hi->mu_k, hi->k_per_mps, hi->alpha_s_per_m) &&
-        out->mu_s > out->mu_k) {
+        dct_friction_gradients_agree(hi->mu_s, hi->mu_k, hi->k_per_mps, hi->alpha_s_per_m) && out->mu_s > out->mu_k) {
         out->alpha_s_per_m = -out->k_per_mps / (out->mu_s - out->mu_k);
     }
     out->peak = def->peak;

@@ -52,7 +52,7 @@ double dct_problem_longest_run_s(const dct_problem *problem)
     // A synchronised run lasts max(post-shift time, shuffle window) after t_sync, and t_sync
     // is confirmed by the give-up time (docs/metrics.md, "Synchronisation").
     double after = s->post_shift_time_s > problem->metrics.shuffle_window_s ? s->post_shift_time_s
-                                                                           : problem->metrics.shuffle_window_s;
+                                                                            : problem->metrics.shuffle_window_s;
     return 4.0 * s->settle_time_s + s->max_shift_time_s + after;
 }
 

@@ -28,13 +28,13 @@ typedef struct dct_sim {
     const dct_model *model;
     dct_run_options opt;
     int n_quad;
-    dct_plant plant;                   ///< the run's plant data (fidelity, effects, layout, friction, modes)
+    dct_plant plant; ///< the run's plant data (fidelity, effects, layout, friction, modes)
     dct_controller ctl;
-    dct_sync_tracker sync;             ///< honest synchronisation of the on-coming clutch (sim/sync.h)
-    char solver_message[256];          ///< CVODE's last error text
-    double preload_alpha;              ///< common acceleration found by the initial preload solve
-    dct_plant_inputs in;               ///< inputs of the last evaluation (scratch)
-    dct_plant_out out;                 ///< outputs of the last evaluation (scratch, overwritten each call)
+    dct_sync_tracker sync;    ///< honest synchronisation of the on-coming clutch (sim/sync.h)
+    char solver_message[256]; ///< CVODE's last error text
+    double preload_alpha;     ///< common acceleration found by the initial preload solve
+    dct_plant_inputs in;      ///< inputs of the last evaluation (scratch)
+    dct_plant_out out;        ///< outputs of the last evaluation (scratch, overwritten each call)
     /* last evaluation, reused when CVODE asks again at the same (t, y): the root and
        quadrature functions are evaluated at the accepted step, often where the RHS was */
     bool cache_valid;
@@ -43,9 +43,9 @@ typedef struct dct_sim {
     double cache_y[DCT_MAX_STATE];
     double cache_ydot[DCT_MAX_STATE];
     /* coordinated controller (src/sim/control_link.c) */
-    int control_index;                 ///< first of the DCT_CONTROL_STATES controller states, or -1 (paper mode)
-    int dead_index[DCT_MAX_CLUTCHES];  ///< Pade-0 dead-time stage of a clutch's command, or -1
-    dct_control_estimates est;         ///< the controller's estimates at the last evaluation
+    int control_index;                ///< first of the DCT_CONTROL_STATES controller states, or -1 (paper mode)
+    int dead_index[DCT_MAX_CLUTCHES]; ///< Pade-0 dead-time stage of a clutch's command, or -1
+    dct_control_estimates est;        ///< the controller's estimates at the last evaluation
     double control_rates[DCT_CONTROL_STATES];
     double dead_rates[DCT_MAX_CLUTCHES];
 } dct_sim;

@@ -96,7 +96,8 @@ void dct_sync_reason(const dct_sync_tracker *z, size_t stick_slips, double give_
     double band_rpm = z->band_radps * to_rpm;
     int n = 0;
     if (z->entries == 0) {
-        n = snprintf(buf, size, "the slip never entered the %.4g rpm band within %.4g s (minimum %.4g rpm at t = %.4f s)",
+        n = snprintf(buf, size,
+                     "the slip never entered the %.4g rpm band within %.4g s (minimum %.4g rpm at t = %.4f s)",
                      band_rpm, give_up_s, z->min_slip_radps * to_rpm, z->t_min_slip_s);
     } else {
         n = snprintf(buf, size, "the slip entered the %.4g rpm band %u times but never stayed %.4g s (longest %.4g ms)",

@@ -12,20 +12,20 @@
 #include <stddef.h>
 
 typedef struct dct_sync_tracker {
-    double band_radps;          ///< upper edge of the band (drive sense), rad/s
-    double dwell_s;             ///< required stay
-    bool armed;                 ///< observing: from the shift command until confirmed or given up
-    bool confirmed;             ///< synchronised
-    bool inside;                ///< in the band at the last observation
-    bool reversed;              ///< slipping in reverse (hub faster than drum) at the last observation
-    double t_enter_s;           ///< start of the current stay, NAN outside
-    double t_sync_s;            ///< start of the confirmed stay, NAN until confirmed
-    unsigned entries;           ///< band entries since the command
-    unsigned exits;             ///< band exits (a reversal included)
-    unsigned reversals;         ///< entries into reverse slip since the command
-    double t_first_reversal_s;  ///< NAN if none
-    double longest_stay_s;      ///< longest finished (or, at give-up, pending) stay
-    double min_slip_radps;      ///< smallest drive-sense slip seen before the first entry
+    double band_radps;         ///< upper edge of the band (drive sense), rad/s
+    double dwell_s;            ///< required stay
+    bool armed;                ///< observing: from the shift command until confirmed or given up
+    bool confirmed;            ///< synchronised
+    bool inside;               ///< in the band at the last observation
+    bool reversed;             ///< slipping in reverse (hub faster than drum) at the last observation
+    double t_enter_s;          ///< start of the current stay, NAN outside
+    double t_sync_s;           ///< start of the confirmed stay, NAN until confirmed
+    unsigned entries;          ///< band entries since the command
+    unsigned exits;            ///< band exits (a reversal included)
+    unsigned reversals;        ///< entries into reverse slip since the command
+    double t_first_reversal_s; ///< NAN if none
+    double longest_stay_s;     ///< longest finished (or, at give-up, pending) stay
+    double min_slip_radps;     ///< smallest drive-sense slip seen before the first entry
     double t_min_slip_s;
 } dct_sync_tracker;
 
