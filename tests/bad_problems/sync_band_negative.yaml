@@ -41,9 +41,9 @@ frictions:
     peak: 1.0              # break-away = sliding torque at zero slip (mu(0) = mu_s)
     mu_min: 0.02
     stages:
-      - {name: early,     life_start_km: 0,      life_end_km: 100000, mu_s: 0.14,  k_per_mps: -0.002, mu_k: 0.125, alpha_s_per_m: 0.8}
-      - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125, k_per_mps: -0.004, mu_k: 0.100, alpha_s_per_m: 1.0}
-      - {name: final,     life_start_km: 200000, life_end_km: 300000, mu_s: 0.11,  k_per_mps: -0.006, mu_k: 0.075, alpha_s_per_m: 1.2}
+      - {name: early,     life_start_km: 0,      life_end_km: 100000, mu_s: 0.14,  k_per_mps: -0.002, mu_k: 0.125}
+      - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125, k_per_mps: -0.004, mu_k: 0.100}
+      - {name: final,     life_start_km: 200000, life_end_km: 300000, mu_s: 0.11,  k_per_mps: -0.006, mu_k: 0.075}
 
 clutches:
   - name: odd              # K1, outer pack: gears 1, 3, 5, R
