@@ -86,16 +86,16 @@ static const exit_case cases[] = {
      "{T}/sim/metrics.json"},
     {"simulate bad command line", "simulate {T}/ok.yaml --no-such-option 1 --out {T}/sim_cl", 2, "--no-such-option",
      "{T}/sim_cl", NULL},
-    {"simulate bad file (load)", "simulate {T}/heavy.yaml --out {T}/sim_f1", 3, "heavy.yaml:125: key 'vehicle.mass_kg'",
+    {"simulate bad file (load)", "simulate {T}/heavy.yaml --out {T}/sim_f1", 3, "heavy.yaml:{L:mass_kg: 1500}: key 'vehicle.mass_kg'",
      "{T}/sim_f1", NULL},
     {"simulate tiny output interval", "simulate {T}/tiny_interval.yaml --out {T}/sim_f2", 3,
      "key 'solver.output_interval_s'", "{T}/sim_f2", NULL},
     {"simulate upshift at standstill", "simulate {T}/standstill.yaml --out {T}/sim_f3", 3,
      "key 'shift.schedule_speed_kmh[0]'", "{T}/sim_f3", NULL},
     {"simulate grade too steep (model)", "simulate {T}/steep.yaml --out {T}/sim_f4", 3,
-     "steep.yaml:131: key 'vehicle.road_grade_rad'", "{T}/sim_f4", NULL},
+     "steep.yaml:{L:road_grade_rad: 0.0}: key 'vehicle.road_grade_rad'", "{T}/sim_f4", NULL},
     {"simulate throttle 0 (model)", "simulate {T}/idle.yaml --quiet --out {T}/sim_f5", 3,
-     "idle.yaml:141: key 'shift.throttle'", "{T}/sim_f5", NULL},
+     "idle.yaml:{L:  throttle: 0.4}: key 'shift.throttle'", "{T}/sim_f5", NULL},
     {"simulate no such stage", "simulate {T}/ok.yaml --stage nosuch --out {T}/sim_n", 2, "--stage 'nosuch'",
      "{T}/sim_n", NULL},
     {"simulate rise rate outside the range", "simulate {T}/ok.yaml --rise-rate 400 --out {T}/sim_n2", 2,
@@ -179,14 +179,39 @@ static const exit_case cases[] = {
     {"blindtest no such problem file", "blindtest {T}/nosuch.yaml --out {T}/bt_n", 3, "nosuch.yaml", "{T}/bt_n", NULL},
 };
 
-/// Copies `text` with every {T} replaced by the temporary folder.
+/// The 1-based line of the reference problem on which `needle` (of `len` bytes) first
+/// occurs, 0 if absent. The variants edit values in place, so their lines are the same.
+static int reference_line_of(const char *needle, size_t len)
+{
+    static char text[1 << 16];
+    FILE *f = fopen("problems/sedan_dct6.yaml", "rb");
+    if (!f) return 0;
+    size_t n = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[n] = '\0';
+    int line = 1;
+    for (const char *c = text; *c; ++c) {
+        if (strncmp(c, needle, len) == 0) return line;
+        if (*c == '\n') ++line;
+    }
+    return 0;
+}
+
+/// Copies `text` with every {T} replaced by the temporary folder and every {L:text} by the
+/// reference problem's line holding that text (the expected FILE:LINE follows the file).
 static void expand(const char *text, char *out, size_t size)
 {
     size_t o = 0;
     for (const char *c = text; *c && o + 1 < size; ++c) {
+        const char *end = strncmp(c, "{L:", 3) == 0 ? strchr(c, '}') : NULL;
         if (strncmp(c, "{T}", 3) == 0) {
             o += (size_t)snprintf(out + o, size - o, "%s", tmpdir);
             c += 2;
+        } else if (end) {
+            int line = reference_line_of(c + 3, (size_t)(end - c - 3));
+            CHECK(line > 0);
+            o += (size_t)snprintf(out + o, size - o, "%d", line);
+            c = end;
         } else {
             out[o++] = *c;
         }
@@ -209,7 +234,9 @@ static void exit_codes_should_follow_one_rule(void)
         }
         CHECK(rc == c->rc);
         if (c->message) {
-            CHECK_STR_CONTAINS(out, c->message);
+            char message[512];
+            expand(c->message, message, sizeof message);
+            CHECK_STR_CONTAINS(out, message);
         }
         if (c->rc == 3 && c->message && strstr(c->message, "key '")) {
             CHECK_STR_CONTAINS(out, "expected"); // the FILE:LINE: key 'x': value 'v': expected ... form

@@ -45,12 +45,13 @@ static void write_problem(const char *path, const problem_spec *spec)
         if (strncmp(line, "      - {name: ", 15) == 0 && strstr(line, "life_start_km")) {
             ++stage_line;
             if (spec->stages && stage_line == 1) {
-                // Identical friction in every stage: every point shares one search, so a
+                // Identical friction in every stage (the early stage's; alpha_s_per_m is derived
+                // from k by the loader, an explicit old one is refused): every point shares one search, so a
                 // hundred points cost one search.
                 for (unsigned i = 0; i < spec->stages; ++i) {
                     fprintf(out,
                             "      - {name: s%02u, life_start_km: %u, life_end_km: %u, mu_s: 0.14, "
-                            "k_per_mps: -0.002, mu_k: 0.125, alpha_s_per_m: 0.8}\n",
+                            "k_per_mps: -0.001384, mu_k: 0.125}\n",
                             i, i * (300000u / spec->stages), (i + 1) * (300000u / spec->stages));
                 }
             } else if (!spec->stages && stage_line == 2 && spec->middle_stage) {
