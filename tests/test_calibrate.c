@@ -244,15 +244,30 @@ int main(void)
     dct_model_destroy(f.model);
     dct_problem_free(f.problem);
 
-    // 5. Where the shift dynamics are smooth (early stage), the surrogate's central-difference
-    //    gradient at a fine step (1e-3; Ipopt's default step is 0.03, chosen to see across the
-    //    ripple) agrees with a Richardson estimate; results/gradient_check.md has the rough
-    //    final stage, where it does not.
+    // 5. Where the shift dynamics are smooth, the surrogate's central-difference gradient at a
+    //    fine step (1e-3 = 0.035 bar/s; Ipopt's default step is 0.03, chosen to see across the
+    //    ripple) agrees with a Richardson estimate: this checks the evaluator (solver tolerances,
+    //    event location, the stencil), not the plant. results/gradient_check.md has the rough
+    //    final stage and the full plant.
+    //    The full plant is not smooth at this scale, for two physical reasons (issue 11):
+    //    - gear lash: vibro-impacts. After the off-going clutch opens, the odd path carries only
+    //      its drag and rattles through its dead zone (gear1/fd1 flank forces of -3..+2 kN and
+    //      -7..+5 kN at (8.37, 4.61)); at (21.9, 5.73) the lock-up jolt's shuffle reverses the
+    //      loaded even path's flanks inside the dwell (fd2 down to -9.5 kN against +33 kN).
+    //      Each impact's time and strength move with the rise rate, so the cost has curvature on
+    //      the scale of a few hundredths of a bar/s: with lash the check gives 0.112 and 0.134
+    //      at these points, 8e-5 and 5e-4 with every backlash_um set to 0.
+    //    - coordinated mode: the micro-slip end state sticks and breaks away inside the 0.2 s
+    //      dwell (docs/model.md §5.2; e.g. locked 0.918 s, slipping again 0.973 s at
+    //      (8.37, 4.61)), and with lash the off-going clutch chatters while its load nears zero
+    //      at the handover. Each stick or break-away is a hybrid event that appears or moves with
+    //      x: 0.05-0.17 at these points even without lash, so the check stays in paper mode now
+    //      that the band-and-dwell sync has landed (it was not the sync rule).
+    //    So the check runs on the lash-free plant in the paper's mode, where no contact or
+    //    clutch event sits inside the cost's windows after the release.
     CHECK(dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) == DCT_OK);
-    // Smooth in the paper's control mode. In the coordinated mode the micro-slip end state
-    // sticks and breaks away (docs/model.md §5.2) and, until the band-and-dwell sync lands,
-    // never meets the first-zero-crossing sync: the cost there is not smooth at a 1e-3 step.
     f.problem->shift->control = DCT_SHIFT_CONTROL_PAPER;
+    for (unsigned i = 0; i < f.problem->mesh_count; ++i) f.problem->meshes[i].backlash_um = 0.0;
     f.model = dct_model_create(f.problem, NULL, 0);
     dct_calib_objective smooth = {
         f.problem, f.model, {.label = "early", .stage = "early", .life_km = NAN}, DCT_FIDELITY_FAST, 0.0};

@@ -117,17 +117,17 @@ static void negative_gradient_should_self_excite(void)
     CHECK(positive.ratio < 0.25 * final.ratio);
 }
 
-/// fixture_run in the paper's control mode. The synchronisation test here is still the first
-/// zero crossing of the slip, which a micro-slip end state (slip held at 25 rpm) never meets;
-/// with the band-and-dwell synchronisation (issue 11 step 6) these run in the default mode.
-static dct_status run_paper_mode(fixture *f, const char *path, const dct_run_options *opt)
+/// Loads and runs a problem in its own (default: coordinated) control mode. These ran in the
+/// paper's mode while the sync was the slip's first zero crossing, which the micro-slip end
+/// state (slip held near 25 rpm) never meets; with the band-and-dwell synchronisation (slip in
+/// 0..50 rpm for 0.2 s) the coordinated end state synchronises and they run in the default mode.
+static dct_status run_problem(fixture *f, const char *path, const dct_run_options *opt)
 {
     dct_problem_error err;
     if (dct_problem_load(path, &f->problem, &err) != DCT_OK) {
         fprintf(stderr, "%s\n", err.message);
         exit(2);
     }
-    f->problem->shift->control = DCT_SHIFT_CONTROL_PAPER;
     f->model = dct_model_create(f->problem, NULL, 0);
     f->result = dct_sim_result_create();
     return dct_sim_run(f->model, opt, f->result);
@@ -141,7 +141,7 @@ static void default_shift_should_synchronise_in_time(void)
         dct_run_options opt = dct_run_options_default();
         opt.stage = stages[s];
         opt.record_trace = true;
-        CHECK(run_paper_mode(&f, "problems/sedan_dct6.yaml", &opt) == DCT_OK);
+        CHECK(run_problem(&f, "problems/sedan_dct6.yaml", &opt) == DCT_OK);
         dct_metrics m;
         CHECK(dct_metrics_compute(f.model, f.result, &m) == DCT_OK);
         printf("%s full, 20 bar/s, 5.5 bar: shift time %.4f s\n", stages[s], m.shift_time_s);
@@ -157,7 +157,7 @@ static void other_upshift_should_work_from_its_problem_file(void)
     fixture f = {0};
     dct_run_options opt = dct_run_options_default();
     opt.fidelity = DCT_FIDELITY_FAST;
-    CHECK(run_paper_mode(&f, "problems/sedan_dct6_2to3.yaml", &opt) == DCT_OK);
+    CHECK(run_problem(&f, "problems/sedan_dct6_2to3.yaml", &opt) == DCT_OK);
     CHECK(f.result->synchronised);
     CHECK_NEAR(f.model->old_gear_ratio, 2.05 * 70.0 / 17.0, 1e-3);
     CHECK_NEAR(f.model->new_gear_ratio, 39.0 / 30.0 * 70.0 / 17.0, 1e-3);
