@@ -28,21 +28,33 @@ shafts:
   - {name: damper,        from: engine,     to: drum,       stiffness_nm_per_rad: 600,    damping_nms_per_rad: 3}
   - {name: odd_input,     from: odd_hub,    to: g1_pinion,  stiffness_nm_per_rad: 14000,  damping_nms_per_rad: 1}
   - {name: even_input,    from: even_hub,   to: g2_pinion,  stiffness_nm_per_rad: 150000, damping_nms_per_rad: 2}
-  # transfer shafts between the speed gear and the final-drive pinion [est: d30 L150 mm steel]
-  - {name: odd_transfer,  from: g1_wheel,   to: fd1_pinion, stiffness_nm_per_rad: 50000,  damping_nms_per_rad: 1}
-  - {name: even_transfer, from: g2_wheel,   to: fd2_pinion, stiffness_nm_per_rad: 50000,  damping_nms_per_rad: 1}
+  # transfer shafts between the speed gear and the final-drive pinion [est: d30 L150 mm steel];
+  # damping [est: modal zeta_T = 0.03 on the hub/transfer mode (109 Hz, both clutches slipping),
+  # per element by the modal strain-energy method: python3 tools/modal_damping.py --derive,
+  # docs/model.md "Damping"] (was 1 N m s/rad, a guess: zeta 0.013 on that mode)
+  - {name: odd_transfer,  from: g1_wheel,   to: fd1_pinion, stiffness_nm_per_rad: 50000,  damping_nms_per_rad: 4.84}
+  - {name: even_transfer, from: g2_wheel,   to: fd2_pinion, stiffness_nm_per_rad: 50000,  damping_nms_per_rad: 4.84}
   # two half shafts in parallel (5000 N m/rad and 20 N m s/rad each)
   - {name: half_shafts,   from: diff_ring,  to: wheels,     stiffness_nm_per_rad: 10000,  damping_nms_per_rad: 40}
 
 frictions:
   - name: wet_lining
-    law: linear            # eq. (11); "exponential" selects eq. (10)
+    # eq. (10), the default: bounded below by mu_k, its gradient fading at high slip. "linear"
+    # selects eq. (11), its Taylor expansion at zero slip (same k; --friction-law linear).
+    law: exponential
     peak: 1.0              # break-away = sliding torque at zero slip (mu(0) = mu_s)
-    mu_min: 0.02
+    mu_min: 0.02           # a guard only: mu stays >= 0.079 here (mu_floor_time_s reports it)
+    # k: Fig. 17's gradients (-0.00001, -0.000015, unit not printed) read per rpm of slip and
+    # converted at K2's mean friction radius R' = 0.06897 m (1 rpm = 0.007223 m/s): early
+    # -1.0e-5/rpm, final -1.5e-5/rpm, metaphase the midpoint [est: stage assignment of the two
+    # printed values]. mu_s, mu_k: reference [est]. alpha_s_per_m is derived by the loader,
+    # alpha = -k/(mu_s - mu_k) (0.0920, 0.0692, 0.0594 s/m), so eq. (10) and (11) share the
+    # gradient at zero slip (docs/mesh-and-friction.md). The reference's steeper k
+    # (-0.002/-0.004/-0.006): problems/sedan_dct6_refk.yaml.
     stages:
-      - {name: early,     life_start_km: 0,      life_end_km: 100000, mu_s: 0.14,  k_per_mps: -0.002, mu_k: 0.125, alpha_s_per_m: 0.8}
-      - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125, k_per_mps: -0.004, mu_k: 0.100, alpha_s_per_m: 1.0}
-      - {name: final,     life_start_km: 200000, life_end_km: 300000, mu_s: 0.11,  k_per_mps: -0.006, mu_k: 0.075, alpha_s_per_m: 1.2}
+      - {name: early,     life_start_km: 0,      life_end_km: 100000, mu_s: 0.14,  k_per_mps: -0.001384, mu_k: 0.125}
+      - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125, k_per_mps: -0.001731, mu_k: 0.100}
+      - {name: final,     life_start_km: 200000, life_end_km: 300000, mu_s: 0.11,  k_per_mps: -0.002077, mu_k: 0.075}
 
 clutches:
   - name: odd              # K1, outer pack: gears 1, 3, 5, R
@@ -74,19 +86,21 @@ clutches:
 
 meshes:
   # line_of_action_angle_deg [est]: where each mesh sits around its gears
+  # backlash_um [est]: normal backlash j_n ~ 4.5 % of the normal module, inside the 3-6 %-of-module
+  # rule for new gears (docs/model.md): m_n 2.25 mm -> 100 um, 2.75 mm -> 125 um, 2.0 mm -> 90 um
   - {name: gear1, driver: g1_pinion,  driven: g1_wheel,  driver_teeth: 13, driven_teeth: 45, normal_module_mm: 2.25,
      pressure_angle_deg: 20, single_pair_stiffness_n_per_m: 2.8e8, double_pair_stiffness_n_per_m: 4.5e8,
-     damping_ratio: 0.07, line_of_action_angle_deg: 20, te_amplitude_m: [5.0e-6, 1.5e-6], te_phase_rad: [0.0, 0.7]}
+     damping_ratio: 0.07, backlash_um: 100, line_of_action_angle_deg: 20, te_amplitude_m: [5.0e-6, 1.5e-6], te_phase_rad: [0.0, 0.7]}
   - {name: gear2, driver: g2_pinion,  driven: g2_wheel,  driver_teeth: 20, driven_teeth: 41, normal_module_mm: 2.25,
      pressure_angle_deg: 20, single_pair_stiffness_n_per_m: 2.8e8, double_pair_stiffness_n_per_m: 4.5e8,
-     damping_ratio: 0.07, line_of_action_angle_deg: 20, te_amplitude_m: [5.0e-6, 1.5e-6], te_phase_rad: [0.0, 0.7]}
+     damping_ratio: 0.07, backlash_um: 100, line_of_action_angle_deg: 20, te_amplitude_m: [5.0e-6, 1.5e-6], te_phase_rad: [0.0, 0.7]}
   # both final-drive pinions use the FD1 teeth 17/70 (reference: keeps 1st/2nd overall at 14.25/8.44)
   - {name: fd1, driver: fd1_pinion, driven: diff_ring, driver_teeth: 17, driven_teeth: 70, normal_module_mm: 2.75,
      pressure_angle_deg: 20, single_pair_stiffness_n_per_m: 2.8e8, double_pair_stiffness_n_per_m: 4.5e8,
-     damping_ratio: 0.07, line_of_action_angle_deg: 20, te_amplitude_m: [6.0e-6, 2.0e-6], te_phase_rad: [0.0, 1.1]}
+     damping_ratio: 0.07, backlash_um: 125, line_of_action_angle_deg: 20, te_amplitude_m: [6.0e-6, 2.0e-6], te_phase_rad: [0.0, 1.1]}
   - {name: fd2, driver: fd2_pinion, driven: diff_ring, driver_teeth: 17, driven_teeth: 70, normal_module_mm: 2.75,
      pressure_angle_deg: 20, single_pair_stiffness_n_per_m: 2.8e8, double_pair_stiffness_n_per_m: 4.5e8,
-     damping_ratio: 0.07, line_of_action_angle_deg: 140, te_amplitude_m: [6.0e-6, 2.0e-6], te_phase_rad: [0.4, 1.5]}
+     damping_ratio: 0.07, backlash_um: 125, line_of_action_angle_deg: 140, te_amplitude_m: [6.0e-6, 2.0e-6], te_phase_rad: [0.4, 1.5]}
 
 engine:
   body: engine
@@ -189,8 +203,10 @@ calibration:
     max_friction_loss_J: 6000
     max_shift_time_s: 0.8       # <= shift.max_shift_time_s
   dense_grid: [25, 25]          # "grid" method: rise rate x max pressure points
-  # clutch life at which a calibration is searched: one table row each
-  life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]
+  # clutch life at which a calibration is searched: one table row each, every 25 000 km
+  # (below 50 000 and above 250 000 km the life law holds the early / final stage: those
+  # points share the stage's search, so 13 points cost 9 searches)
+  life_points_km: [0, 25000, 50000, 75000, 100000, 125000, 150000, 175000, 200000, 225000, 250000, 275000, 300000]
   method: nlopt                 # grid, ipopt, nlopt or nlopt:<NLopt algorithm>
   fidelity: full                # full: all mesh harmonics, TE, bearing DOFs (results/fidelity.md: fast misranks the final stage)
   max_evaluations: 60           # simulations per life point

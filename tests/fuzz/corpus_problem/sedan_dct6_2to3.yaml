@@ -30,7 +30,10 @@ bodies:
 
 shafts:
   - {name: damper,        from: engine,     to: drum,       stiffness_nm_per_rad: 600,    damping_nms_per_rad: 3}
-  - {name: odd_input,     from: odd_hub,    to: g3_pinion,  stiffness_nm_per_rad: 14000,  damping_nms_per_rad: 1}
+  # odd input damping [est: modal zeta_T = 0.03 on the hub/input mode (136 Hz, both slipping), where
+  # this shaft holds 43 % of the strain energy: python3 tools/modal_damping.py
+  # problems/sedan_dct6_2to3.yaml --derive, docs/model.md "Damping"] (was 1 N m s/rad: zeta 0.018)
+  - {name: odd_input,     from: odd_hub,    to: g3_pinion,  stiffness_nm_per_rad: 14000,  damping_nms_per_rad: 1.94}
   - {name: even_input,    from: even_hub,   to: g2_pinion,  stiffness_nm_per_rad: 150000, damping_nms_per_rad: 2}
   # transfer shafts between the speed gear and the final-drive pinion [est: d30 L150 mm steel]
   - {name: odd_transfer,  from: g3_wheel,   to: fd1_pinion, stiffness_nm_per_rad: 50000,  damping_nms_per_rad: 1}
@@ -40,13 +43,22 @@ shafts:
 
 frictions:
   - name: wet_lining
-    law: linear            # eq. (11); "exponential" selects eq. (10)
+    # eq. (10), the default: bounded below by mu_k, its gradient fading at high slip. "linear"
+    # selects eq. (11), its Taylor expansion at zero slip (same k; --friction-law linear).
+    law: exponential
     peak: 1.0              # break-away = sliding torque at zero slip (mu(0) = mu_s)
-    mu_min: 0.02
+    mu_min: 0.02           # a guard only: mu stays >= 0.079 here (mu_floor_time_s reports it)
+    # k: Fig. 17's gradients (-0.00001, -0.000015, unit not printed) read per rpm of slip and
+    # converted at K2's mean friction radius R' = 0.06897 m (1 rpm = 0.007223 m/s): early
+    # -1.0e-5/rpm, final -1.5e-5/rpm, metaphase the midpoint [est: stage assignment of the two
+    # printed values]. mu_s, mu_k: reference [est]. alpha_s_per_m is derived by the loader,
+    # alpha = -k/(mu_s - mu_k) (0.0920, 0.0692, 0.0594 s/m), so eq. (10) and (11) share the
+    # gradient at zero slip (docs/mesh-and-friction.md). The reference's steeper k
+    # (-0.002/-0.004/-0.006): problems/sedan_dct6_refk.yaml.
     stages:
-      - {name: early,     life_start_km: 0,      life_end_km: 100000, mu_s: 0.14,  k_per_mps: -0.002, mu_k: 0.125, alpha_s_per_m: 0.8}
-      - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125, k_per_mps: -0.004, mu_k: 0.100, alpha_s_per_m: 1.0}
-      - {name: final,     life_start_km: 200000, life_end_km: 300000, mu_s: 0.11,  k_per_mps: -0.006, mu_k: 0.075, alpha_s_per_m: 1.2}
+      - {name: early,     life_start_km: 0,      life_end_km: 100000, mu_s: 0.14,  k_per_mps: -0.001384, mu_k: 0.125}
+      - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125, k_per_mps: -0.001731, mu_k: 0.100}
+      - {name: final,     life_start_km: 200000, life_end_km: 300000, mu_s: 0.11,  k_per_mps: -0.002077, mu_k: 0.075}
 
 clutches:
   - name: odd              # K1, outer pack: gears 1, 3, 5, R
@@ -78,19 +90,21 @@ clutches:
 
 meshes:
   # line_of_action_angle_deg [est]: where each mesh sits around its gears
+  # backlash_um [est]: normal backlash j_n ~ 4.5 % of the normal module, inside the 3-6 %-of-module
+  # rule for new gears (docs/model.md): m_n 2.25 mm -> 100 um, 2.75 mm -> 125 um, 2.0 mm -> 90 um
   - {name: gear3, driver: g3_pinion,  driven: g3_wheel,  driver_teeth: 30, driven_teeth: 39, normal_module_mm: 2.0,
      pressure_angle_deg: 20, single_pair_stiffness_n_per_m: 2.8e8, double_pair_stiffness_n_per_m: 4.5e8,
-     damping_ratio: 0.07, line_of_action_angle_deg: 20, te_amplitude_m: [5.0e-6, 1.5e-6], te_phase_rad: [0.0, 0.7]}
+     damping_ratio: 0.07, backlash_um: 90, line_of_action_angle_deg: 20, te_amplitude_m: [5.0e-6, 1.5e-6], te_phase_rad: [0.0, 0.7]}
   - {name: gear2, driver: g2_pinion,  driven: g2_wheel,  driver_teeth: 20, driven_teeth: 41, normal_module_mm: 2.25,
      pressure_angle_deg: 20, single_pair_stiffness_n_per_m: 2.8e8, double_pair_stiffness_n_per_m: 4.5e8,
-     damping_ratio: 0.07, line_of_action_angle_deg: 20, te_amplitude_m: [5.0e-6, 1.5e-6], te_phase_rad: [0.0, 0.7]}
+     damping_ratio: 0.07, backlash_um: 100, line_of_action_angle_deg: 20, te_amplitude_m: [5.0e-6, 1.5e-6], te_phase_rad: [0.0, 0.7]}
   # both final-drive pinions use the FD1 teeth 17/70 (reference: keeps 1st/2nd overall at 14.25/8.44)
   - {name: fd1, driver: fd1_pinion, driven: diff_ring, driver_teeth: 17, driven_teeth: 70, normal_module_mm: 2.75,
      pressure_angle_deg: 20, single_pair_stiffness_n_per_m: 2.8e8, double_pair_stiffness_n_per_m: 4.5e8,
-     damping_ratio: 0.07, line_of_action_angle_deg: 20, te_amplitude_m: [6.0e-6, 2.0e-6], te_phase_rad: [0.0, 1.1]}
+     damping_ratio: 0.07, backlash_um: 125, line_of_action_angle_deg: 20, te_amplitude_m: [6.0e-6, 2.0e-6], te_phase_rad: [0.0, 1.1]}
   - {name: fd2, driver: fd2_pinion, driven: diff_ring, driver_teeth: 17, driven_teeth: 70, normal_module_mm: 2.75,
      pressure_angle_deg: 20, single_pair_stiffness_n_per_m: 2.8e8, double_pair_stiffness_n_per_m: 4.5e8,
-     damping_ratio: 0.07, line_of_action_angle_deg: 140, te_amplitude_m: [6.0e-6, 2.0e-6], te_phase_rad: [0.4, 1.5]}
+     damping_ratio: 0.07, backlash_um: 125, line_of_action_angle_deg: 140, te_amplitude_m: [6.0e-6, 2.0e-6], te_phase_rad: [0.4, 1.5]}
 
 engine:
   body: engine
