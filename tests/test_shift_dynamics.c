@@ -174,8 +174,54 @@ static void other_upshift_should_work_from_its_problem_file(void)
     fixture_free(&f);
 }
 
+/// Min and max of a trace column over grid rows with t in [a, b).
+static void column_range(const fixture *f, const char *name, double a, double b, double *lo, double *hi)
+{
+    const dct_trace *tr = f->result->trace;
+    *lo = INFINITY;
+    *hi = -INFINITY;
+    for (size_t i = 0; i < tr->row_count; ++i) {
+        double t = dct_trace_at(tr, i, 0);
+        if (t >= a && t < b) {
+            double v = fixture_col(f, name, i);
+            *lo = fmin(*lo, v);
+            *hi = fmax(*hi, v);
+        }
+    }
+}
+
+/// Issue 11, backlash on: in steady driving before the command the old-gear path carries the
+/// engine torque (~100 N m at the clutch, kN at the teeth), so its meshes must stay on the drive
+/// flank, F > 0 throughout (a reversal would be a flank separation: rattle of a loaded path,
+/// which the mesh excitation alone cannot cause while |F~| < F_mean, design 5.6). The idle new-gear
+/// path carries only drag and may rattle through its lash (docs/model.md 2.2): printed, not
+/// asserted. The preload starts on the drive flank: the first row carries the static load.
+static void loaded_path_meshes_should_not_reverse_before_the_command(void)
+{
+    fixture f = {0};
+    dct_run_options opt = dct_run_options_default();
+    opt.stage = "early";
+    opt.fidelity = DCT_FIDELITY_FULL;
+    CHECK(run_problem(&f, "problems/sedan_dct6.yaml", &opt) == DCT_OK);
+    double t_cmd = f.result->t_command_s;
+    CHECK(t_cmd > 0.1);
+    static const char *loaded[] = {"gear1_mesh_force_n", "fd1_mesh_force_n"};
+    static const char *idle[] = {"gear2_mesh_force_n", "fd2_mesh_force_n"};
+    for (unsigned k = 0; k < 2; ++k) {
+        double lo, hi;
+        column_range(&f, loaded[k], 0.0, t_cmd, &lo, &hi);
+        printf("before t_cmd %.3f s: loaded %-20s %8.0f .. %8.0f N\n", t_cmd, loaded[k], lo, hi);
+        CHECK(lo > 0.0);
+        CHECK(fixture_col(&f, loaded[k], 0) > 0.0);
+        column_range(&f, idle[k], 0.0, t_cmd, &lo, &hi);
+        printf("before t_cmd %.3f s: idle   %-20s %8.0f .. %8.0f N (rattle allowed)\n", t_cmd, idle[k], lo, hi);
+    }
+    fixture_free(&f);
+}
+
 int main(void)
 {
+    loaded_path_meshes_should_not_reverse_before_the_command();
     other_upshift_should_work_from_its_problem_file();
     negative_gradient_should_self_excite();
     default_shift_should_synchronise_in_time();
