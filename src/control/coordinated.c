@@ -171,8 +171,16 @@ static void oncoming_law(const dct_model *m, const dct_controller *c, const dct_
     // mu at the measured slip: the feed-forward cancels the static part of the negative gradient.
     double mu = fmax(fp->mu_min, dct_friction_mu(fp, fmax(s, 0.0) * cl->sliding_radius_m, NULL));
     double force_ff = torque_ff / (mu * cl->arm_m);
-    *cmd = *eff = pi_on_force(m, c, DCT_CONTROL_ON, force_ff, s - est->slip_ref_radps,
-                              sig->state[DCT_CONTROL_INTEGRAL_ON], c->max_pressure_bar, rate);
+    double err = s - est->slip_ref_radps;
+    *cmd = *eff = pi_on_force(m, c, DCT_CONTROL_ON, force_ff, err, sig->state[DCT_CONTROL_INTEGRAL_ON],
+                              c->max_pressure_bar, rate);
+    // Conditional integration: the integrator removes the estimate's steady offset only. An error
+    // beyond half the band is the shuffle the landing excites (8.6 Hz, above the loop): integrated,
+    // it winds up and drives the slip to lock-up a shuffle period later (docs/model.md 5.2). Near
+    // lock (slip under a quarter of the band) it integrates whatever the error, to break away.
+    if (fabs(err) > 0.5 * c->band_radps && s > 0.25 * c->band_radps) {
+        *rate = 0.0;
+    }
 }
 
 /// Off-going: holding, the fill step, then the capacity target (1 + m) max(T_in - T_on, 0) +
