@@ -129,7 +129,8 @@ typedef struct dct_controller {
     double tracking_time_s;    ///< back-calculation T_t = T_i / 2
     double filter_s;           ///< hub-speed derivative filter
     double target_radps, band_radps, approach_s;
-    dct_friction_params friction[2]; ///< nominal friction of the off-going and on-coming clutch
+    double mu_hat[2]; ///< the TCU's adapted friction coefficient (at lock-up) of the off-going and on-coming clutch
+    double peak[2];   ///< break-away over sliding friction at zero slip, per role
 } dct_controller;
 
 /// Sets up the controller of one run: inactive without a shift, else before the command with
@@ -162,14 +163,15 @@ void dct_control_speed_reference(const dct_model *m, const dct_controller *c, do
                                  double *ref_radps, double *ref_rate_radps2);
 
 /// Coordinated mode set-up (after dct_control_init, with the nominal friction of both
-/// clutches): J_in, the loop gains from the crossover, the micro-slip parameters. Does nothing
+/// clutches): J_in, the loop gains from the crossover, the micro-slip parameters. J_in comes
+/// from `nominal` (the car the TCU was calibrated on, same layout as m; NULL = m). Does nothing
 /// in paper mode or with a replay.
-void dct_control_setup_coordinated(dct_controller *c, const dct_model *m, const dct_friction_params *off_going,
-                                   const dct_friction_params *on_coming);
+void dct_control_setup_coordinated(dct_controller *c, const dct_model *m, const dct_model *nominal,
+                                   const dct_friction_params *off_going, const dct_friction_params *on_coming);
 
-/// Clutch torque estimate of clutch `role` from its applied pressure and slip (nominal law).
-double dct_control_torque_estimate(const dct_model *m, const dct_controller *c, int role, double pressure_bar,
-                                   double slip_radps);
+/// Clutch torque estimate of clutch `role` from its applied pressure, with the TCU's adapted
+/// friction coefficient mu^ (no slip dependence).
+double dct_control_torque_estimate(const dct_model *m, const dct_controller *c, int role, double pressure_bar);
 
 /// The estimates from the signals (clutch torques where the pressure is known).
 void dct_control_estimate(const dct_model *m, const dct_controller *c, const dct_control_signals *sig,

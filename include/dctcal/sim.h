@@ -34,6 +34,8 @@ typedef struct dct_run_options {
     dct_friction_law friction_law; ///< DCT_FRICTION_LAW_COUNT = each friction's own law; else every clutch's
     double damping_scale;          ///< NAN = the problem's solver.damping_scale; else [0.1, 10] (docs/model.md)
     const dct_replay *replay;      ///< borrowed, NULL = the problem's own controller and schedule
+    const dct_model *tcu_model;    ///< borrowed: the nominal car the controller is tuned on (same
+                                   ///< layout); NULL = the simulated model (synth perturbs the plant)
 } dct_run_options;
 
 dct_run_options dct_run_options_default(void);

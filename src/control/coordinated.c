@@ -49,24 +49,31 @@ static double force_per_bar(const dct_model *m, int role)
     return 1e5 * m->clutches[clutch_of(m, role)].piston_area_m2;
 }
 
-void dct_control_setup_coordinated(dct_controller *c, const dct_model *m, const dct_friction_params *off_going,
-                                   const dct_friction_params *on_coming)
+void dct_control_setup_coordinated(dct_controller *c, const dct_model *m, const dct_model *nominal,
+                                   const dct_friction_params *off_going, const dct_friction_params *on_coming)
 {
     c->coordinated = c->active && !c->replay && m->shift.control == DCT_SHIFT_CONTROL_COORDINATED;
     c->t_handover_s = c->t_engage_s = c->engage_slip_radps = NAN;
-    c->friction[DCT_CONTROL_OFF] = *off_going; // also in paper mode: the trace's torque estimate
-    c->friction[DCT_CONTROL_ON] = *on_coming;
+    // The TCU's friction knowledge: the coefficient at lock-up that its adaptation learns over
+    // life (touch point and friction coefficient adaptation), not the slip curve: mu^ is
+    // constant, so the feed-forward sees neither the gradient nor the fall at high slip, and
+    // the PI absorbs the difference. Also in paper mode: the trace's torque estimate.
+    c->mu_hat[DCT_CONTROL_OFF] = dct_friction_mu(off_going, 0.0, NULL);
+    c->mu_hat[DCT_CONTROL_ON] = dct_friction_mu(on_coming, 0.0, NULL);
+    c->peak[DCT_CONTROL_OFF] = off_going->peak;
+    c->peak[DCT_CONTROL_ON] = on_coming->peak;
     if (!c->coordinated) {
         return;
     }
     const dct_slip_control_def *sc = &m->shift.slip_control;
-    c->j_in_kgm2 = drum_side_inertia(m, m->clutches[m->off_going_clutch].a);
+    // The inertia the TCU was calibrated with: the nominal car's, not a perturbed plant's.
+    const dct_model *tcu = nominal ? nominal : m;
+    c->j_in_kgm2 = drum_side_inertia(tcu, tcu->clutches[tcu->off_going_clutch].a);
     double w_c = sc->crossover_radps;
     double t_i = 4.0 / w_c; // PI corner a factor 4 under the crossover: 14 deg of phase at w_c
     for (int role = 0; role < 2; ++role) {
-        const dct_friction_params *fp = &c->friction[role];
         // The off-going is held locked, its capacity is the break-away one; the on-coming slips.
-        double mu = dct_friction_mu(fp, 0.0, NULL) * (role == DCT_CONTROL_OFF ? fp->peak : 1.0);
+        double mu = c->mu_hat[role] * (role == DCT_CONTROL_OFF ? c->peak[role] : 1.0);
         c->gain_b_nm_per_n[role] = mu * m->clutches[clutch_of(m, role)].arm_m;
         // Rigid drum side: J_in ds/dt = T_in - b F, so the loop crosses over at w_c with K_p = J_in w_c / b.
         c->kp_n_per_radps[role] = c->j_in_kgm2 * w_c / c->gain_b_nm_per_n[role];
@@ -79,13 +86,10 @@ void dct_control_setup_coordinated(dct_controller *c, const dct_model *m, const 
     c->approach_s = sc->approach_time_s;
 }
 
-double dct_control_torque_estimate(const dct_model *m, const dct_controller *c, int role, double pressure_bar,
-                                   double slip_radps)
+double dct_control_torque_estimate(const dct_model *m, const dct_controller *c, int role, double pressure_bar)
 {
     const dct_model_clutch *cl = &m->clutches[clutch_of(m, role)];
-    const dct_friction_params *fp = &c->friction[role];
-    double mu = fmax(fp->mu_min, dct_friction_mu(fp, fabs(slip_radps) * cl->sliding_radius_m, NULL));
-    return mu * fmax(0.0, pressure_bar - cl->kiss_point_bar) * force_per_bar(m, role) * cl->arm_m;
+    return c->mu_hat[role] * fmax(0.0, pressure_bar - cl->kiss_point_bar) * force_per_bar(m, role) * cl->arm_m;
 }
 
 /// The slip reference of the micro-slip phase: s* + (s_e - s*) exp(-(t - t_e) / tau_r).
@@ -118,7 +122,7 @@ void dct_control_estimate(const dct_model *m, const dct_controller *c, const dct
         est->input_torque_nm[role] = sig->engine_torque_nm - c->j_in_kgm2 * accel;
         double p = sig->pressure_bar[role];
         est->clutch_torque_nm[role] =
-            isnan(p) ? NAN : dct_control_torque_estimate(m, c, role, p, est->slip_radps[role]);
+            isnan(p) ? NAN : dct_control_torque_estimate(m, c, role, p);
     }
     bool off_open = sig->time_s >= c->t_inertia_s; // NAN compares false: not open yet
     est->input_torque_law_nm = est->input_torque_nm[off_open ? DCT_CONTROL_ON : DCT_CONTROL_OFF];
@@ -167,10 +171,7 @@ static void oncoming_law(const dct_model *m, const dct_controller *c, const dct_
     double torque_ff = est->input_torque_nm[DCT_CONTROL_ON] - c->j_in_kgm2 * est->slip_ref_rate_radps2;
     double s = est->slip_radps[DCT_CONTROL_ON];
     const dct_model_clutch *cl = &m->clutches[m->on_coming_clutch];
-    const dct_friction_params *fp = &c->friction[DCT_CONTROL_ON];
-    // mu at the measured slip: the feed-forward cancels the static part of the negative gradient.
-    double mu = fmax(fp->mu_min, dct_friction_mu(fp, fmax(s, 0.0) * cl->sliding_radius_m, NULL));
-    double force_ff = torque_ff / (mu * cl->arm_m);
+    double force_ff = torque_ff / (c->mu_hat[DCT_CONTROL_ON] * cl->arm_m);
     double err = s - est->slip_ref_radps;
     *cmd = *eff = pi_on_force(m, c, DCT_CONTROL_ON, force_ff, err, sig->state[DCT_CONTROL_INTEGRAL_ON],
                               c->max_pressure_bar, rate);
@@ -222,7 +223,7 @@ void dct_control_coordinated(const dct_model *m, const dct_controller *c, const 
     oncoming_law(m, c, sig, est, &cmd[on], &eff[on], &rates[DCT_CONTROL_INTEGRAL_ON]);
     if (isnan(sig->pressure_bar[DCT_CONTROL_ON])) { // ideal actuator: applied = commanded
         est->clutch_torque_nm[DCT_CONTROL_ON] =
-            dct_control_torque_estimate(m, c, DCT_CONTROL_ON, eff[on], est->slip_radps[DCT_CONTROL_ON]);
+            dct_control_torque_estimate(m, c, DCT_CONTROL_ON, eff[on]);
         est->slip_decel_radps2 =
             (est->clutch_torque_nm[DCT_CONTROL_ON] - est->input_torque_nm[DCT_CONTROL_ON]) / c->j_in_kgm2;
     }
@@ -230,7 +231,7 @@ void dct_control_coordinated(const dct_model *m, const dct_controller *c, const 
     eff[off] = cmd[off];
     if (isnan(sig->pressure_bar[DCT_CONTROL_OFF])) {
         est->clutch_torque_nm[DCT_CONTROL_OFF] =
-            dct_control_torque_estimate(m, c, DCT_CONTROL_OFF, eff[off], est->slip_radps[DCT_CONTROL_OFF]);
+            dct_control_torque_estimate(m, c, DCT_CONTROL_OFF, eff[off]);
     }
     bool handover = sig->time_s >= c->t_fill_end_s && isnan(c->t_handover_s);
     if (!handover) {

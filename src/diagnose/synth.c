@@ -65,10 +65,12 @@ static const char *const channel_names[CH_COUNT] = {"time_s",
 
 /// The problem at problem_path, its inertias and stiffnesses perturbed by def->perturb_fraction
 /// (a slightly different car from the nominal model: no diagnosis fits it exactly), and its
-/// model. *rng advances by one draw per perturbed value.
+/// model, and the nominal car's model in *nominal_out (the one the TCU was calibrated on; NULL
+/// when nothing is perturbed). *rng advances by one draw per perturbed value.
 static dct_status load_plant(const char *problem_path, const dct_synth_def *def, uint64_t *rng, dct_problem **p_out,
-                             dct_model **m_out, char *err, size_t err_size)
+                             dct_model **m_out, dct_model **nominal_out, char *err, size_t err_size)
 {
+    *nominal_out = NULL;
     dct_problem *p = NULL;
     dct_problem_error perr;
     if (dct_problem_load(problem_path, &p, &perr) != DCT_OK) {
@@ -80,7 +82,14 @@ static dct_status load_plant(const char *problem_path, const dct_synth_def *def,
         dct_problem_free(p);
         return DCT_ERR_VALUE;
     }
+    char msg[256];
     if (def->perturb_fraction > 0.0) {
+        *nominal_out = dct_model_create(p, msg, sizeof msg);
+        if (!*nominal_out) {
+            snprintf(err, err_size, "%s: %s", problem_path, msg);
+            dct_problem_free(p);
+            return DCT_ERR_VALUE;
+        }
         for (unsigned i = 0; i < p->body_count; ++i) {
             p->bodies[i].inertia_kgm2 *= 1.0 + def->perturb_fraction * (2.0 * uniform01(rng) - 1.0);
         }
@@ -88,10 +97,11 @@ static dct_status load_plant(const char *problem_path, const dct_synth_def *def,
             p->shafts[i].stiffness_nm_per_rad *= 1.0 + def->perturb_fraction * (2.0 * uniform01(rng) - 1.0);
         }
     }
-    char msg[256];
     dct_model *m = dct_model_create(p, msg, sizeof msg);
     if (!m) {
         snprintf(err, err_size, "%s: %s", problem_path, msg);
+        dct_model_destroy(*nominal_out);
+        *nominal_out = NULL;
         dct_problem_free(p);
         return DCT_ERR_VALUE;
     }
@@ -101,10 +111,12 @@ static dct_status load_plant(const char *problem_path, const dct_synth_def *def,
 }
 
 /// Simulates the shift into r and records it like a data recorder into *rec.
-static dct_status simulate_recording(const dct_model *m, const dct_problem *p, const dct_synth_def *def,
-                                     dct_sim_result *r, dct_trace **rec, char *err, size_t err_size)
+static dct_status simulate_recording(const dct_model *m, const dct_model *nominal, const dct_problem *p,
+                                     const dct_synth_def *def, dct_sim_result *r, dct_trace **rec, char *err,
+                                     size_t err_size)
 {
     dct_run_options opt = dct_run_options_default();
+    opt.tcu_model = nominal;
     opt.stage = def->stage;
     opt.rise_rate_bar_per_s = def->rise_rate_bar_per_s;
     opt.max_pressure_bar = def->max_pressure_bar;
@@ -293,12 +305,12 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
 {
     uint64_t rng = def->seed * 0x2545F4914F6CDD1DULL + 17;
     dct_problem *p = NULL;
-    dct_model *m = NULL;
-    dct_status st = load_plant(problem_path, def, &rng, &p, &m, err, err_size);
+    dct_model *m = NULL, *nominal = NULL;
+    dct_status st = load_plant(problem_path, def, &rng, &p, &m, &nominal, err, err_size);
     if (st != DCT_OK) return st;
     dct_sim_result *r = dct_sim_result_create();
     dct_trace *rec = NULL;
-    st = r ? simulate_recording(m, p, def, r, &rec, err, err_size) : DCT_ERR_NOMEM;
+    st = r ? simulate_recording(m, nominal, p, def, r, &rec, err, err_size) : DCT_ERR_NOMEM;
     if (!r) snprintf(err, err_size, "simulation failed: out of memory");
     if (st == DCT_OK) st = write_csv(m, rec, def, &rng, prefix, err, err_size);
     if (st == DCT_OK) st = write_sidecar(p, def, r, prefix, err, err_size);
@@ -311,6 +323,7 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
     dct_trace_destroy(rec);
     dct_sim_result_destroy(r);
     dct_model_destroy(m);
+    dct_model_destroy(nominal);
     dct_problem_free(p);
     return st;
 }

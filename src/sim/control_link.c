@@ -142,7 +142,7 @@ void dct_sim_extra_column_name(const dct_model *m, size_t i, char *buf, size_t s
     }
 }
 
-size_t dct_sim_extra_row(const dct_sim *s, const double *y, double *row)
+size_t dct_sim_extra_row(const dct_sim *s, double *row)
 {
     const dct_model *m = s->model;
     size_t k = 0;
@@ -156,13 +156,11 @@ size_t dct_sim_extra_row(const dct_sim *s, const double *y, double *row)
         return k;
     }
     // Paper mode: no filter states, so no input-torque estimate; the on-coming torque from
-    // its applied pressure with the nominal law.
+    // its applied pressure with the TCU's adapted coefficient.
     row[k++] = NAN;
     if (s->ctl.active && !s->opt.replay) {
         int on = m->on_coming_clutch;
-        const dct_model_clutch *cl = &m->clutches[on];
-        double slip = y[2 * cl->a + 1] - y[2 * cl->b + 1];
-        row[k++] = dct_control_torque_estimate(m, &s->ctl, DCT_CONTROL_ON, s->out.pressure_bar[on], slip);
+        row[k++] = dct_control_torque_estimate(m, &s->ctl, DCT_CONTROL_ON, s->out.pressure_bar[on]);
     } else {
         row[k++] = NAN;
     }

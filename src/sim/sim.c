@@ -358,7 +358,7 @@ static int record_row(dct_sim *s, dct_sim_result *r, double t, const double *y)
     row[k++] = m->engine_body >= 0 ? s->out.engine_intervention_nm : 0.0;
     row[k++] = m->vehicle_body >= 0 ? y[2 * m->vehicle_body + 1] * s->model->vehicle.wheel_radius_m * 3.6 : 0.0;
     row[k++] = (double)s->ctl.phase;
-    k += dct_sim_extra_row(s, y, row + k);
+    k += dct_sim_extra_row(s, row + k);
     return dct_trace_append(r->trace, row) == DCT_OK ? 0 : -1;
 }
 
@@ -477,7 +477,7 @@ static dct_status setup_controller(dct_sim *s, dct_sim_result *r)
     }
     r->rise_rate_bar_per_s = c->rise_rate_bar_per_s;
     r->max_pressure_bar = c->max_pressure_bar;
-    dct_control_setup_coordinated(c, s->model, &s->plant.friction[s->model->off_going_clutch],
+    dct_control_setup_coordinated(c, s->model, s->opt.tcu_model, &s->plant.friction[s->model->off_going_clutch],
                                   &s->plant.friction[s->model->on_coming_clutch]);
     const dct_model_clutch *on = &s->model->clutches[s->model->on_coming_clutch];
     const dct_friction_params *fp = &s->plant.friction[s->model->on_coming_clutch];

@@ -112,6 +112,6 @@ int dct_sim_control_roots(dct_sim *s, const int *found, double t);
 size_t dct_sim_extra_column_count(const dct_model *m);
 void dct_sim_extra_column_name(const dct_model *m, size_t i, char *buf, size_t size);
 /// The extra columns' values at the last evaluation; returns how many were written.
-size_t dct_sim_extra_row(const dct_sim *s, const double *y, double *row);
+size_t dct_sim_extra_row(const dct_sim *s, double *row);
 
 #endif
