@@ -312,11 +312,10 @@ static double tie_up_should_stay_within_its_bound(const run *r)
 }
 
 /// Design 8.6 (e, f): the phases run BEFORE, FILL, TORQUE, INERTIA, MICROSLIP (then AFTER
-/// once synchronised), the inertia phase starting at the off-going's kiss point after the
-/// handover; after 3 tau_r of micro-slip the slip stays inside the band [0, band_rpm] (a lock
-/// is inside; a reversal is not). |s - s_ref| is reported: the design asked for <= half the
-/// band, which the shuffle the engagement excites (8.6 Hz, above the 1.9 Hz loop) and the
-/// sticking it causes do not allow (docs/model.md).
+/// if the clutch locks), the inertia phase starting at the off-going's kiss point after the
+/// handover; after 3 tau_r of micro-slip the slip stays inside the band (0, band_rpm] and
+/// within half the band of its reference (the conditional integration keeps the shuffle the
+/// engagement excites from winding the loop up into lock-up, docs/model.md 5.2).
 static void phases_and_microslip_should_follow_the_law(const run *r)
 {
     const dct_model *m = r->model;
@@ -328,7 +327,9 @@ static void phases_and_microslip_should_follow_the_law(const run *r)
     }
     const int want[] = {DCT_PHASE_BEFORE,  DCT_PHASE_FILL,      DCT_PHASE_TORQUE,
                         DCT_PHASE_INERTIA, DCT_PHASE_MICROSLIP, DCT_PHASE_AFTER};
-    int n_want = r->result->synchronised ? 6 : 5;
+    // AFTER marks the on-coming's first lock (the TCU's end of the inertia phase); a clutch the
+    // slip loop holds in micro-slip through the run never gets there.
+    int n_want = isfinite(r->result->t_first_lock_s) ? 6 : 5;
     CHECK(n == n_want);
     for (int k = 0; k < n && k < n_want; ++k) CHECK(seq[k] == want[k]);
     double m_tie, p_tie;
@@ -351,6 +352,10 @@ static void phases_and_microslip_should_follow_the_law(const run *r)
     printf("micro-slip: engaged at %.4f s, after 3 tau_r slip in [%.2f, %.2f] rpm, worst |s - s_ref| %.1f rpm\n",
            r->result->t_engage_s, s_lo, s_hi, worst);
     CHECK(s_lo >= -1e-6 && s_hi <= m->shift.slip_control.band_rpm);
+    // Micro-slip, not stick and break-away: the slip stays off zero and within half the band of
+    // its reference (the design's tracking requirement).
+    CHECK(s_lo > 0.0);
+    CHECK(worst <= 0.5 * m->shift.slip_control.band_rpm);
 }
 
 /// p_max stays a knob in micro-slip: it sets the inertia-phase torque (so the approach rate,
