@@ -43,7 +43,7 @@ static void default_shift_control(dct_shift_def *s, const key_map *km)
         sc->band_rpm = 50.0;
     }
     if (!dct_problem_key_map_has(km, "shift.slip_control.approach_time_s")) {
-        sc->approach_time_s = 0.05;
+        sc->approach_time_s = 0.07;
     }
 }
 
