@@ -141,6 +141,8 @@ enum {
     COL_EVEN_TORQUE,
     COL_MESH_A,
     COL_MESH_B,
+    COL_MESH_C,
+    COL_MESH_D,
     COL_ENGINE_TORQUE,
     COL_COUNT
 };
@@ -149,7 +151,7 @@ typedef struct synth {
     dct_model model;
     dct_model_body bodies[3];
     dct_model_clutch clutches[2];
-    dct_model_mesh meshes[2];
+    dct_model_mesh meshes[4];
     dct_sim_result result;
     dct_sim_event events[2];
 } synth;
@@ -162,6 +164,14 @@ static const double S_CMD = 0.3, S_SYNC = 0.9, S_AMP = 1.75;
    window's end, where it is not). */
 static const double S_END = 0.9 + 0.5 + 0.7;
 
+/// Mean load of the meshes c and d: `base` N, ramping linearly over [0.35, 0.45] s to a 4 kN
+/// plateau (the inertia-phase bump) and back to `base` over [0.55, 0.65] s.
+static double mesh_load(double t, double base)
+{
+    double up = fmin(fmax((t - 0.35) / 0.1, 0.0), 1.0), down = fmin(fmax((t - 0.55) / 0.1, 0.0), 1.0);
+    return base + (4000.0 - base) * (up - down);
+}
+
 /// The even (on-coming) hub: a 100 Hz sine of amplitude A and a 4 Hz sine of 10 A on a
 /// ramp; the torques tell the handover story of the test below.
 static void synth_row(int k, double *row)
@@ -169,7 +179,9 @@ static void synth_row(int k, double *row)
     double t = k * S_DT;
     row[COL_TIME] = t;
     row[COL_ENGINE] = 2500.0;
-    row[COL_ODD_HUB] = t > 1.0 && t < 1.01 ? -143.0 : 2500.0;
+    /* The odd hub: -500 rpm before t = 0.1 s (before the command: outside the window), a
+       10 ms (50-sample) dip to -143 rpm from k = 5000 (t = 1.0 s, inside it). */
+    row[COL_ODD_HUB] = k < 500 ? -500.0 : (k >= 5000 && k < 5050) ? -143.0 : 2500.0;
     row[COL_EVEN_HUB] =
         1400.0 + 80.0 * t + S_AMP * sin(2.0 * PI * 100.0 * t + 0.3) + 10.0 * S_AMP * sin(2.0 * PI * 4.0 * t + 1.1);
     row[COL_EVEN_SLIP] = t < S_SYNC ? -(1000.0 - 1000.0 * (t - S_CMD) / (S_SYNC - S_CMD)) : 0.0;
@@ -193,6 +205,8 @@ static void synth_row(int k, double *row)
     row[COL_ENGINE_TORQUE] = 130.0;
     row[COL_MESH_A] = 1000.0 + 800.0 * cos(2.0 * PI * 100.0 * t);
     row[COL_MESH_B] = 500.0;
+    row[COL_MESH_C] = mesh_load(t, 1200.0) + 1500.0 * cos(2.0 * PI * 100.0 * t);
+    row[COL_MESH_D] = mesh_load(t, 800.0) + 1000.0 * cos(2.0 * PI * 100.0 * t);
 }
 
 static void synth_init(synth *sx)
@@ -219,9 +233,11 @@ static void synth_init(synth *sx)
     sx->clutches[1].lock_tolerance_radps = 0.5;
     snprintf(sx->meshes[0].name, DCT_NAME_MAX, "ma");
     snprintf(sx->meshes[1].name, DCT_NAME_MAX, "mb");
+    snprintf(sx->meshes[2].name, DCT_NAME_MAX, "mc");
+    snprintf(sx->meshes[3].name, DCT_NAME_MAX, "md");
     m->body_count = 3;
     m->clutch_count = 2;
-    m->mesh_count = 2;
+    m->mesh_count = 4;
     m->bodies = sx->bodies;
     m->clutches = sx->clutches;
     m->meshes = sx->meshes;
@@ -232,7 +248,8 @@ static void synth_init(synth *sx)
 
     const char *names[COL_COUNT] = {"time_s",          "engine_speed_rpm", "odd_hub_speed_rpm", "even_hub_speed_rpm",
                                     "odd_slip_rpm",    "odd_torque_nm",    "even_slip_rpm",     "even_torque_nm",
-                                    "ma_mesh_force_n", "mb_mesh_force_n",  "engine_torque_nm"};
+                                    "ma_mesh_force_n", "mb_mesh_force_n",  "mc_mesh_force_n",   "md_mesh_force_n",
+                                    "engine_torque_nm"};
     dct_trace *tr = dct_trace_create(COL_COUNT, names, 11000);
     double row[COL_COUNT];
     for (int k = 0; k * S_DT <= S_END + 1e-12; ++k) {
@@ -251,6 +268,52 @@ static void synth_init(synth *sx)
     sx->events[1] = (dct_sim_event){1.1, 1, DCT_CLUTCH_LOCKED, DCT_CLUTCH_SLIP_FWD, 0.0, 0.0};
     r->events = sx->events;
     r->event_count = 1;
+}
+
+/// The local factor and the separations of the four synthetic meshes (window [0.3, 1.2] s,
+/// every sample of it has its whole 251-sample average on the record).
+static void mesh_local_should_match_closed_forms(const dct_metrics *m)
+{
+    /* The centred average of cos(w t) over N = 251 samples is d cos(w t), d the signed
+       Dirichlet kernel (-0.004 here); the average of the linear ramps is exact, and away from
+       their kinks (> 25 ms) the average of a mesh is M + A d cos. F/MA = (M + A c)/(M + A d c)
+       grows with c, so it is largest at c = 1 (on the grid every 50 samples). */
+    double wdt = 2.0 * PI * 100.0 * S_DT, big_n = 251.0;
+    double d = sin(big_n * wdt / 2.0) / (big_n * sin(wdt / 2.0)), ad = fabs(d);
+    CHECK(d < 0.0 && ad < 0.005);
+    /* ma: 1000 + 800 cos, loaded throughout: 1800/(1000 - 800|d|) at c = 1, above its
+       peak-over-peak factor 1800/(1000 + 800|d|); never reverses. mb: constant. */
+    CHECK_NEAR(m->mesh_local_factor[0], 1800.0 / (1000.0 - 800.0 * ad), 1e-9);
+    CHECK(m->mesh_separations[0] == 0);
+    CHECK_NEAR(m->mesh_local_factor[1], 1.0, 1e-12);
+    CHECK(m->mesh_separations[1] == 0);
+    /* mc: 1200 N with 1500 N of 100 Hz, and the 4 kN bump. Peak over peak: 5500 on the
+       plateau over its largest mean 4000 + 1500|d| = 1.37, under 2, while at the low mean
+       load the force reverses every period. Loaded everywhere (1200 - 6 > 0.25 x 4006). The
+       local factor is the low load's 2700/(1200 - 1500|d|) = 2.26: the ramps (larger M) and
+       the plateau's concave kinks (MA >= 4000 - 175) give less. */
+    CHECK_NEAR(m->mesh_dynamic_factor[2], 5500.0 / (4000.0 + 1500.0 * ad), 1e-9);
+    CHECK_NEAR(m->mesh_local_factor[2], 2700.0 / (1200.0 - 1500.0 * ad), 1e-9);
+    CHECK(m->mesh_dynamic_factor[2] < 2.0 && m->mesh_local_factor[2] > 2.0);
+    /* Separations of mc: F < 0 needs M < 1500 at a trough (t = 0.005 + 0.01 j); it leaves the
+       flank 5.1 samples before each (cos = -0.8), inside the window for the first trough at
+       0.305 s too. Troughs with M < 1500: 0.305-0.345 (5), 0.355 on the up ramp (M = 1340;
+       0.365 has 1620), 0.645 on the down ramp, 0.655-1.195 (55): 62. */
+    CHECK(m->mesh_separations[2] == 62);
+    /* md: base 800 N, under a quarter of its peak mean (4000 + 1000|d|): its low-load ratio
+       1800/(800 - 1000|d|) = 2.26 and its 60 reversals there are the rattle of an unloaded
+       mesh and do not count. At loaded samples F = MA + 1000 c (1 - d) <= MA + 1000(1 + |d|), so
+       the factor is at most 1 + 1000(1 + |d|)/thr; a loaded reversal needs MA in
+       [thr, 1000(1 + |d|)], 3 N wide, under one sample (5.8 N) of each 32 kN/s ramp: <= 2. */
+    double thr = 0.25 * (4000.0 + 1000.0 * ad);
+    CHECK_NEAR(m->mesh_dynamic_factor[3], 5000.0 / (4000.0 + 1000.0 * ad), 1e-9);
+    CHECK(m->mesh_local_factor[3] <= 1.0 + 1000.0 * (1.0 + ad) / thr + 1e-12);
+    CHECK(m->mesh_local_factor[3] < 1800.0 / (800.0 - 1000.0 * ad));
+    CHECK(m->mesh_separations[3] >= 0 && m->mesh_separations[3] <= 2);
+    CHECK_NEAR(m->mesh_local_factor_max, m->mesh_local_factor[2], 0.0);
+    fprintf(stderr, "mesh local factors %.6f %.6f %.6f %.6f, separations %d %d %d %d\n", m->mesh_local_factor[0],
+            m->mesh_local_factor[1], m->mesh_local_factor[2], m->mesh_local_factor[3], m->mesh_separations[0],
+            m->mesh_separations[1], m->mesh_separations[2], m->mesh_separations[3]);
 }
 
 static void phenomena_should_match_closed_forms_on_a_synthetic_trace(void)
@@ -290,7 +353,7 @@ static void phenomena_should_match_closed_forms_on_a_synthetic_trace(void)
     CHECK_NEAR(m.tie_up_j, 15.0 * 200.0 * RPM * 249 * S_DT, 1e-9);
     /* Mesh: 1000 + 800 cos(100 Hz): the 50 ms average is 1000 (5 whole periods), the peak
        1800 on the grid (50 samples a period): 1.8; a constant force: 1. */
-    CHECK(m.mesh_count == 2);
+    CHECK(m.mesh_count == 4);
     /* The average is over 2h+1 = 251 samples (50.2 ms), so the cosine leaves 800 D on it,
        D the Dirichlet kernel sin(N w dt / 2) / (N sin(w dt / 2)). */
     double wdt = 2.0 * PI * 100.0 * S_DT, big_n = 251.0;
@@ -298,7 +361,14 @@ static void phenomena_should_match_closed_forms_on_a_synthetic_trace(void)
     CHECK_NEAR(m.mesh_dynamic_factor[0], 1800.0 / (1000.0 + 800.0 * dirichlet), 1e-9);
     CHECK_NEAR(m.mesh_dynamic_factor[1], 1.0, 1e-12);
     CHECK_NEAR(m.mesh_dynamic_factor_max, m.mesh_dynamic_factor[0], 0.0);
+    mesh_local_should_match_closed_forms(&m);
+    /* The lowest hub speed in [t_command, window end] is the dip's -143 rpm, not the -500 rpm
+       before the command. The dip's 50 samples all sit inside the 251-sample average of each
+       of them, so the average there is 2500 - 2643 x 50/251 and the drop below it
+       2643 x 201/251; elsewhere the odd hub is at 2500 >= its average, and the even hub's
+       drop is at most its 4 Hz and 100 Hz ripple, 1.1 A (< 2 rpm). */
     CHECK_NEAR(m.min_hub_speed_rpm, -143.0, 0.0);
+    CHECK_NEAR(m.hub_speed_dip_rpm, 2643.0 * 201.0 / 251.0, 1e-6);
     CHECK(m.slip_reversal == 0);
     sx.result.event_count = 2; /* a SLIP_FWD event after the off-going opened */
     CHECK(dct_metrics_compute(&sx.model, &sx.result, &m) == DCT_OK);
@@ -309,6 +379,8 @@ static void phenomena_should_match_closed_forms_on_a_synthetic_trace(void)
     CHECK(dct_metrics_compute(&sx.model, &sx.result, &m) == DCT_OK);
     CHECK(isnan(m.self_excitation_rpm) && isnan(m.shuffle_rpm) && isnan(m.handover_share_min));
     CHECK(isnan(m.tie_up_nm) && isnan(m.mesh_dynamic_factor_max) && isnan(m.min_hub_speed_rpm));
+    CHECK(isnan(m.mesh_local_factor_max) && isnan(m.hub_speed_dip_rpm));
+    for (int g = 0; g < 4; ++g) CHECK(isnan(m.mesh_local_factor[g]) && m.mesh_separations[g] == -1);
     CHECK(isnan(m.hub_speed_std_rpm) && isnan(m.shift_time_s) && isnan(m.friction_loss_j));
     CHECK(m.slip_reversal == -1 && m.stick_slip_count == 0);
     dct_trace_destroy(sx.result.trace);

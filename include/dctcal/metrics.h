@@ -42,7 +42,13 @@ typedef struct dct_metrics {
     char mesh_names[DCT_METRICS_MAX_MESHES][DCT_NAME_MAX];
     int mesh_count;
     double mesh_dynamic_factor_max;
-    double min_hub_speed_rpm; ///< lowest speed of either hub over the run
+    /// per mesh: max |F|/|50 ms average of F| at the samples where the mesh is loaded
+    /// (|average| >= 0.25 x its peak in the window)
+    double mesh_local_factor[DCT_METRICS_MAX_MESHES];
+    double mesh_local_factor_max;
+    int mesh_separations[DCT_METRICS_MAX_MESHES]; ///< loaded mesh leaves its drive flank; -1 unknown
+    double min_hub_speed_rpm;                     ///< lowest speed of either hub, window [t_command, window_end]
+    double hub_speed_dip_rpm; ///< largest drop of either hub below its 50 ms centred average, same window
     int slip_reversal;        ///< 1: the on-coming slipped in reverse after the off-going opened; 0 no; -1 unknown
 } dct_metrics;
 

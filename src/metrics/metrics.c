@@ -114,8 +114,10 @@ static void phenomena_clear(dct_metrics *m)
 {
     m->self_excitation_rpm = m->shuffle_rpm = m->handover_share_min = NAN;
     m->tie_up_nm = m->tie_up_j = m->mesh_dynamic_factor_max = m->min_hub_speed_rpm = NAN;
+    m->mesh_local_factor_max = m->hub_speed_dip_rpm = NAN;
     for (int g = 0; g < DCT_METRICS_MAX_MESHES; ++g) {
-        m->mesh_dynamic_factor[g] = NAN;
+        m->mesh_dynamic_factor[g] = m->mesh_local_factor[g] = NAN;
+        m->mesh_separations[g] = -1;
     }
     m->slip_reversal = -1;
 }
@@ -299,7 +301,19 @@ static int add_phenomena(json_t *o, const dct_metrics *m)
         ok &= dct_json_set(meshes, m->mesh_names[g], num(m->mesh_dynamic_factor[g]));
     }
     ok &= dct_json_set(o, "mesh_dynamic_factor_max", num(m->mesh_dynamic_factor_max));
+    json_t *local = json_object(), *separations = json_object();
+    ok &= dct_json_set(o, "mesh_local_factor", local);
+    for (int g = 0; ok && g < m->mesh_count; ++g) {
+        ok &= dct_json_set(local, m->mesh_names[g], num(m->mesh_local_factor[g]));
+    }
+    ok &= dct_json_set(o, "mesh_local_factor_max", num(m->mesh_local_factor_max));
+    ok &= dct_json_set(o, "mesh_separations", separations);
+    for (int g = 0; ok && g < m->mesh_count; ++g) {
+        int s = m->mesh_separations[g];
+        ok &= dct_json_set(separations, m->mesh_names[g], s < 0 ? json_null() : json_integer(s));
+    }
     ok &= dct_json_set(o, "min_hub_speed_rpm", num(m->min_hub_speed_rpm));
+    ok &= dct_json_set(o, "hub_speed_dip_rpm", num(m->hub_speed_dip_rpm));
     ok &= dct_json_set(o, "slip_reversal", m->slip_reversal < 0 ? json_null() : json_boolean(m->slip_reversal));
     return ok;
 }

@@ -256,14 +256,41 @@ static void handover(phen_ctx *c, dct_metrics *out)
     free(raw);
 }
 
-/// Per mesh, peak |F| over the peak |centred moving average of F| in [t_cmd, window end].
+/// A mesh is loaded where its mean force is at least this share of its own peak mean force in
+/// the window; below it the ratio F/MA(F) measures the rattle of an unloaded mesh (the idle
+/// path's drag, docs/model.md 2.2), not the dynamic load of a loaded one.
+#define PHEN_MESH_LOADED_SHARE 0.25
+
+/// Local factor (max |F|/|MA| at loaded samples) and separations (F leaves the flank that MA
+/// loads, at loaded samples) of one mesh over grid indices [a, b); pk_avg = max |MA| there.
+static void mesh_local(const double *f, const double *ma, size_t a, size_t b, double pk_avg, double *local,
+                       int *separations)
+{
+    double thr = PHEN_MESH_LOADED_SHARE * pk_avg, worst = -INFINITY;
+    int count = 0;
+    for (size_t i = a; i < b; ++i) {
+        if (!(fabs(ma[i]) >= thr)) {
+            continue;
+        }
+        worst = fmax(worst, fabs(f[i]) / fabs(ma[i]));
+        double sigma = ma[i] > 0.0 ? 1.0 : -1.0; /* the drive flank of the mean load */
+        if (i > a && sigma * f[i - 1] >= 0.0 && sigma * f[i] < 0.0) {
+            ++count;
+        }
+    }
+    *local = pk_avg > 0.0 && isfinite(worst) ? worst : NAN;
+    *separations = isfinite(*local) ? count : -1;
+}
+
+/// Per mesh, in [t_cmd, window end]: peak |F| over the peak |centred moving average of F|
+/// (the factor), the local factor and the tooth separations of the loaded mesh.
 static void mesh_factors(phen_ctx *c, double window_end_s, dct_metrics *out)
 {
     const dct_model *m = c->model;
     size_t h = (size_t)lround(0.5 * m->metrics.mesh_average_window_s / c->dt);
     size_t a = first_at(c, c->r->t_command_s), b = end_at(c, window_end_s);
     out->mesh_count = m->mesh_count < DCT_METRICS_MAX_MESHES ? m->mesh_count : DCT_METRICS_MAX_MESHES;
-    double worst = -INFINITY;
+    double worst = -INFINITY, worst_local = -INFINITY;
     for (int g = 0; g < out->mesh_count; ++g) {
         snprintf(out->mesh_names[g], DCT_NAME_MAX, "%s", m->meshes[g].name);
         int col = column(c, "%s_mesh_force_n", m->meshes[g].name);
@@ -279,16 +306,24 @@ static void mesh_factors(phen_ctx *c, double window_end_s, dct_metrics *out)
         }
         out->mesh_dynamic_factor[g] = pk_avg > 0.0 ? pk / pk_avg : NAN;
         worst = fmax(worst, out->mesh_dynamic_factor[g]);
+        mesh_local(c->b, c->a, a, b, pk_avg, &out->mesh_local_factor[g], &out->mesh_separations[g]);
+        worst_local = fmax(worst_local, out->mesh_local_factor[g]);
     }
     out->mesh_dynamic_factor_max = isfinite(worst) ? worst : NAN;
+    out->mesh_local_factor_max = isfinite(worst_local) ? worst_local : NAN;
 }
 
-/// Lowest speed of either hub over the run, and whether the on-coming slipped in reverse
-/// (event into SLIP_FWD, or grid slip above +lock tolerance) after the off-going opened.
-static void kinematics(phen_ctx *c, dct_metrics *out)
+/// Lowest speed of either hub and its largest drop below its own centred moving average
+/// (the mesh window) in [t_cmd, window end]: before the command a hub only runs at the
+/// schedule speed the car accelerates from, so the whole-run minimum is the start speed.
+/// Then whether the on-coming slipped in reverse (event into SLIP_FWD, or grid slip above
+/// +lock tolerance) after the off-going opened.
+static void kinematics(phen_ctx *c, double window_end_s, dct_metrics *out)
 {
     const dct_model *m = c->model;
-    double lo = INFINITY;
+    size_t h = (size_t)lround(0.5 * m->metrics.mesh_average_window_s / c->dt);
+    size_t a = first_at(c, c->r->t_command_s), b = end_at(c, window_end_s);
+    double lo = INFINITY, dip = -INFINITY;
     int clutches[2] = {m->off_going_clutch, m->on_coming_clutch};
     for (int k = 0; k < 2; ++k) {
         int col = column(c, "%s_speed_rpm", m->bodies[m->clutches[clutches[k]].b].name);
@@ -296,9 +331,14 @@ static void kinematics(phen_ctx *c, dct_metrics *out)
             continue;
         }
         gather(c, col, c->a);
-        for (size_t i = 0; i < c->n; ++i) lo = fmin(lo, c->a[i]);
+        moving_average(c->a, c->n, h, c->b);
+        for (size_t i = a; i < b; ++i) {
+            lo = fmin(lo, c->a[i]);
+            dip = fmax(dip, c->b[i] - c->a[i]);
+        }
     }
     out->min_hub_speed_rpm = isfinite(lo) ? lo : NAN;
+    out->hub_speed_dip_rpm = isfinite(dip) ? dip : NAN;
     double t_open = off_going_open_s(c);
     int slip = column(c, "%s_slip_rpm", m->clutches[m->on_coming_clutch].name);
     if (!isfinite(t_open) || slip < 0) {
@@ -343,7 +383,7 @@ dct_status dct_metrics_phenomena(const dct_model *model, const dct_sim_result *r
     out->shuffle_rpm = shuffle(&c);
     if (model->off_going_clutch >= 0 && model->off_going_clutch < model->clutch_count) {
         handover(&c, out);
-        kinematics(&c, out);
+        kinematics(&c, window_end_s, out);
     }
     mesh_factors(&c, window_end_s, out);
     free(buf);
