@@ -313,7 +313,8 @@ static double tie_up_should_stay_within_its_bound(const run *r)
 
 /// Design 8.6 (e, f): the phases run BEFORE, FILL, TORQUE, INERTIA, MICROSLIP (then AFTER
 /// if the clutch locks), the inertia phase starting at the off-going's kiss point after the
-/// handover; after 3 tau_r of micro-slip the slip stays inside the band (0, band_rpm] and
+/// handover; from the synchronisation to the end of the run (0.5 s) the slip stays inside the
+/// band (0, band_rpm] and
 /// within half the band of its reference (the conditional integration keeps the shuffle the
 /// engagement excites from winding the loop up into lock-up, docs/model.md 5.2).
 static void phases_and_microslip_should_follow_the_law(const run *r)
@@ -337,20 +338,20 @@ static void phases_and_microslip_should_follow_the_law(const run *r)
     double kiss = m->clutches[m->off_going_clutch].kiss_point_bar;
     CHECK_NEAR(r->result->t_inertia_start_s,
                r->result->t_handover_s + (p_tie - kiss) / m->shift.off_going_release_rate_bar_per_s, 1e-9);
-    double tau = m->shift.slip_control.approach_time_s;
     double worst = 0.0, s_lo = INFINITY, s_hi = -INFINITY;
     grid g = grid_rows(r);
     for (size_t i = 0; i < g.n; ++i) {
         double t = at(r, g.row[i], 0), slip = -at(r, g.row[i], c_s);
-        if (t > r->result->t_engage_s + 3.0 * tau) {
+        if (t >= r->result->t_sync_s) {
             worst = fmax(worst, fabs(slip - at(r, g.row[i], c_ref)));
             s_lo = fmin(s_lo, slip);
             s_hi = fmax(s_hi, slip);
         }
     }
     free(g.row);
-    printf("micro-slip: engaged at %.4f s, after 3 tau_r slip in [%.2f, %.2f] rpm, worst |s - s_ref| %.1f rpm\n",
-           r->result->t_engage_s, s_lo, s_hi, worst);
+    printf("micro-slip: engaged at %.4f s, from t_sync %.4f s to the end slip in [%.2f, %.2f] rpm, worst |s - s_ref| "
+           "%.1f rpm\n",
+           r->result->t_engage_s, r->result->t_sync_s, s_lo, s_hi, worst);
     CHECK(s_lo >= -1e-6 && s_hi <= m->shift.slip_control.band_rpm);
     // Micro-slip, not stick and break-away: the slip stays off zero and within half the band of
     // its reference (the design's tracking requirement).
@@ -358,23 +359,32 @@ static void phases_and_microslip_should_follow_the_law(const run *r)
     CHECK(worst <= 0.5 * m->shift.slip_control.band_rpm);
 }
 
-/// p_max stays a knob in micro-slip: it sets the inertia-phase torque (so the approach rate,
-/// the engagement slip and the heat) and caps the slip loop. At one stage and rise rate the
-/// friction loss and stick-slip count cannot all coincide over the three levels.
+/// p_max stays a knob in micro-slip where the ramp reaches it: it sets the inertia-phase torque
+/// (so the approach rate, the engagement slip and the heat). Final stage, 20 bar/s: the ramp
+/// reaches 4 bar before the slip loop takes over, so 4 and 5.5 bar differ. And causality: where
+/// the ramp has not reached 5.5 bar when the loop takes over (the loop then only lowers the
+/// pressure), 5.5 and 7 bar are the same shift.
 static void max_pressure_should_stay_a_knob(void)
 {
-    double loss[3];
-    unsigned slips[3];
+    double loss[3], reached[3];
     for (int j = 0; j < 3; ++j) {
-        const run *r = get_run("early", 20.0, pmaxes[j], DCT_SHIFT_CONTROL_COORDINATED, false);
+        const run *r = get_run("final", 20.0, pmaxes[j], DCT_SHIFT_CONTROL_COORDINATED, false);
         const dct_model *m = r->model;
         loss[j] = r->result->friction_loss_j[m->on_coming_clutch] + r->result->friction_loss_j[m->off_going_clutch];
-        slips[j] = (unsigned)r->result->raw_lock_to_slip;
-        printf("p_max %.1f bar: friction loss %.1f J, raw stick-slips %u\n", pmaxes[j], loss[j], slips[j]);
+        size_t c_p = col(r, "even_pressure_bar"), c_ph = col(r, "shift_phase");
+        reached[j] = 0.0;
+        for (size_t i = 0; i < r->result->trace->row_count && (int)at(r, i, c_ph) != DCT_PHASE_MICROSLIP; ++i) {
+            reached[j] = fmax(reached[j], at(r, i, c_p));
+        }
+        printf("p_max %.1f bar: friction loss %.1f J, ramp at the engagement %.2f bar\n", pmaxes[j], loss[j],
+               reached[j]);
     }
     // Equal would mean within the solver's relative tolerance (1e-5): ask for 100x that.
-    double spread = fmax(fabs(loss[0] - loss[1]), fabs(loss[1] - loss[2]));
-    CHECK(spread > 1e-3 * loss[1] || slips[0] != slips[1] || slips[1] != slips[2]);
+    CHECK(reached[0] >= pmaxes[0] - 1e-9);
+    CHECK(fabs(loss[0] - loss[1]) > 1e-3 * loss[1]);
+    if (reached[2] < pmaxes[1]) {
+        CHECK(fabs(loss[1] - loss[2]) <= 1e-4 * loss[1]);
+    }
 }
 
 int main(void)
