@@ -30,7 +30,9 @@ def run(binary, problem, mode, law, stage, rate, p, out):
              T=m["shift_time_s"], fl=m["friction_loss_J"], ss=m["stick_slip_count"],
              raw=m["raw_lock_to_slip"], std=m["hub_speed_std_rpm"], se=m["self_excitation_rpm"],
              sh=m["shuffle_rpm"], share=m["handover_share_min"], mesh=m["mesh_dynamic_factor_max"],
-             hub=m["min_hub_speed_rpm"], rev=m["slip_reversal"])
+             hub=m["min_hub_speed_rpm"], rev=m["slip_reversal"], local=m["mesh_local_factor_max"],
+             sep=sum(v for v in (m["mesh_separations"] or {}).values() if v is not None),
+             dip=m["hub_speed_dip_rpm"])
     # Done-when 1: |slip| <= band for the dwell after t_sync (the trace, not the run's own flag).
     r["dwell_ok"] = None
     r["dwell_locks"] = r["dwell_mean"] = None
@@ -93,6 +95,12 @@ def main():
              f"{fmt(min((r['share'] for r in runs if r['share'] is not None), default=None), 3)} (≥ 0.9 asked) |",
              f"| largest mesh peak / peak of its 50 ms average | "
              f"{fmt(max((r['mesh'] for r in runs if r['mesh'] is not None), default=None), 2)} (≤ 2 asked) |",
+             f"| largest local mesh factor (peak over the local 50 ms average where the mesh is loaded) | "
+             f"{fmt(max((r['local'] for r in runs if r['local'] is not None), default=None), 2)} |",
+             f"| tooth separations of a loaded mesh (force leaves its drive flank), all runs | "
+             f"{sum(r['sep'] for r in runs)} |",
+             f"| largest hub speed dip below its 50 ms average | "
+             f"{fmt(max((r['dip'] for r in runs if r['dip'] is not None), default=None), 0)} rpm |",
              f"| lowest hub speed | {fmt(min((r['hub'] for r in runs if r['hub'] is not None), default=None), 0)} rpm (≥ 0 asked) |",
              f"| runs with an on-coming slip reversal after the off-going opened | "
              f"{sum(1 for r in runs if r['rev'])} |",
