@@ -144,6 +144,7 @@ enum {
     COL_MESH_C,
     COL_MESH_D,
     COL_ENGINE_TORQUE,
+    COL_VEHICLE,
     COL_COUNT
 };
 
@@ -207,6 +208,10 @@ static void synth_row(int k, double *row)
     row[COL_MESH_B] = 500.0;
     row[COL_MESH_C] = mesh_load(t, 1200.0) + 1500.0 * cos(2.0 * PI * 100.0 * t);
     row[COL_MESH_D] = mesh_load(t, 800.0) + 1000.0 * cos(2.0 * PI * 100.0 * t);
+    /* The vehicle: 1 m/s^2 plus a Gaussian shunt of 3 m/s^2 at t = 0.6 s (width 50 ms), so
+       v = 20 km/h + 3.6 (t + 3 w sqrt(pi)/2 (erf((t - 0.6)/w) + erf(0.6/w))). */
+    const double w = 0.05;
+    row[COL_VEHICLE] = 20.0 + 3.6 * (t + 3.0 * w * sqrt(PI) / 2.0 * (erf((t - 0.6) / w) + erf(0.6 / w)));
 }
 
 static void synth_init(synth *sx)
@@ -249,7 +254,7 @@ static void synth_init(synth *sx)
     const char *names[COL_COUNT] = {"time_s",          "engine_speed_rpm", "odd_hub_speed_rpm", "even_hub_speed_rpm",
                                     "odd_slip_rpm",    "odd_torque_nm",    "even_slip_rpm",     "even_torque_nm",
                                     "ma_mesh_force_n", "mb_mesh_force_n",  "mc_mesh_force_n",   "md_mesh_force_n",
-                                    "engine_torque_nm"};
+                                    "engine_torque_nm", "vehicle_speed_kmh"};
     dct_trace *tr = dct_trace_create(COL_COUNT, names, 11000);
     double row[COL_COUNT];
     for (int k = 0; k * S_DT <= S_END + 1e-12; ++k) {
@@ -331,6 +336,12 @@ static void phenomena_should_match_closed_forms_on_a_synthetic_trace(void)
     CHECK(g100 > 0.99 && leak4 < 0.01);
     CHECK_NEAR(m.self_excitation_rpm / S_AMP, g100, leak4 + 1e-3);
     CHECK_NEAR(m.self_excitation_rpm / S_AMP, 1.0, 0.03); /* the design's +-3 % */
+
+    /* Vehicle shunt: before the command the Gaussian is 3 exp(-36) ~ 0, so exactly 1 m/s^2;
+       the peak is 1 + 3 less the centred difference's error a'' h^2 / 6 = 2400 (5 ms)^2 / 6
+       = 0.01 m/s^2. */
+    CHECK_NEAR(m.vehicle_accel_before_mps2, 1.0, 1e-6);
+    CHECK_NEAR(m.vehicle_accel_peak_mps2, 4.0 - 0.01, 2e-3);
 
     /* Shuffle: half peak-to-peak of the 1.5-12 Hz band over [t_sync, t_sync + 0.5] (2
        periods of 4 Hz): 10 A |H_hp(4)|^2 |H_lp(4)|^2; the 100 Hz sine leaks with

@@ -115,6 +115,7 @@ static void phenomena_clear(dct_metrics *m)
     m->self_excitation_rpm = m->shuffle_rpm = m->handover_share_min = NAN;
     m->tie_up_nm = m->tie_up_j = m->mesh_dynamic_factor_max = m->min_hub_speed_rpm = NAN;
     m->mesh_local_factor_max = m->hub_speed_dip_rpm = NAN;
+    m->vehicle_accel_before_mps2 = m->vehicle_accel_peak_mps2 = NAN;
     for (int g = 0; g < DCT_METRICS_MAX_MESHES; ++g) {
         m->mesh_dynamic_factor[g] = m->mesh_local_factor[g] = NAN;
         m->mesh_separations[g] = -1;
@@ -314,6 +315,8 @@ static int add_phenomena(json_t *o, const dct_metrics *m)
     }
     ok &= dct_json_set(o, "min_hub_speed_rpm", num(m->min_hub_speed_rpm));
     ok &= dct_json_set(o, "hub_speed_dip_rpm", num(m->hub_speed_dip_rpm));
+    ok &= dct_json_set(o, "vehicle_accel_before_mps2", num(m->vehicle_accel_before_mps2));
+    ok &= dct_json_set(o, "vehicle_accel_peak_mps2", num(m->vehicle_accel_peak_mps2));
     ok &= dct_json_set(o, "slip_reversal", m->slip_reversal < 0 ? json_null() : json_boolean(m->slip_reversal));
     return ok;
 }

@@ -18,6 +18,8 @@
 #define PHEN_HANDOVER_AVERAGE_S 0.01
 /// Pre-shift averaging time of the off-going torque and its share.
 #define PHEN_PRESHIFT_S 0.05
+/// Span of the centred difference of the vehicle speed in the shunt metric.
+#define PHEN_ACCEL_SPAN_S 0.01
 #define PHEN_GRID_TOL   1e-3
 #define PHEN_PI         3.14159265358979323846
 
@@ -360,6 +362,40 @@ static void kinematics(phen_ctx *c, double window_end_s, dct_metrics *out)
     }
 }
 
+/// The longitudinal shunt a driver feels: the vehicle's acceleration (a centred difference of
+/// the vehicle speed over PHEN_ACCEL_SPAN_S, which passes the 8.6 Hz shuffle and removes the
+/// mesh ripple) before the command (mean over PHEN_PRESHIFT_S) and its peak in
+/// [t_command, window_end]. The inertia-phase torque is the on-coming capacity at the ramp
+/// pressure, so this is where the calibrated profile's harshness shows (docs/metrics.md).
+static void vehicle_shunt(phen_ctx *c, double window_end_s, dct_metrics *out)
+{
+    int col = dct_trace_column(c->tr, "vehicle_speed_kmh");
+    double tc = c->r->t_command_s;
+    if (col < 0 || !isfinite(tc)) {
+        return;
+    }
+    gather(c, col, c->a);
+    size_t h = (size_t)lround(0.5 * PHEN_ACCEL_SPAN_S / c->dt);
+    if (h == 0) {
+        h = 1;
+    }
+    size_t a = first_at(c, tc), b = end_at(c, window_end_s), p = first_at(c, tc - PHEN_PRESHIFT_S);
+    if (a < h || b + h > c->n || b <= a) {
+        return;
+    }
+    double peak = -INFINITY, pre = 0.0;
+    for (size_t i = p; i < b; ++i) {
+        double acc = (c->a[i + h] - c->a[i - h]) / 3.6 / (c->t[i + h] - c->t[i - h]);
+        if (i < a) {
+            pre += acc / (double)(a - p);
+        } else {
+            peak = fmax(peak, acc);
+        }
+    }
+    out->vehicle_accel_before_mps2 = a > p ? pre : NAN;
+    out->vehicle_accel_peak_mps2 = peak;
+}
+
 dct_status dct_metrics_phenomena(const dct_model *model, const dct_sim_result *r, const size_t *grid, size_t n,
                                  double window_end_s, dct_metrics *out)
 {
@@ -386,6 +422,7 @@ dct_status dct_metrics_phenomena(const dct_model *model, const dct_sim_result *r
         kinematics(&c, window_end_s, out);
     }
     mesh_factors(&c, window_end_s, out);
+    vehicle_shunt(&c, window_end_s, out);
     free(buf);
     return DCT_OK;
 }
