@@ -2,7 +2,7 @@
 """The issue-11 "done when" checks on the paper's 3x3 levels x 3 stages, from each run's
 trace.csv, events.csv and metrics.json, in one control mode. Writes a Markdown report.
 
-usage: bench/shift_physics_grid.py BIN PROBLEM MODE OUT.md [--friction-law L]
+usage: bench/shift_physics_grid.py BIN PROBLEM MODE OUT.md [--friction-law L] [--effect SPEC]...
   BIN      the dctcal binary (build/dctcal)
   PROBLEM  problems/sedan_dct6.yaml
   MODE     coordinated | paper (passed as --shift-control)
@@ -14,11 +14,13 @@ RATES = [10, 20, 35]
 PRESSURES = [4.0, 5.5, 7.0]
 
 
-def run(binary, problem, mode, law, stage, rate, p, out):
+def run(binary, problem, mode, law, effects, stage, rate, p, out):
     cmd = [binary, "simulate", problem, "--stage", stage, "--rise-rate", str(rate), "--max-pressure", str(p),
            "--shift-control", mode, "--out", out, "--no-plot", "--quiet"]
     if law:
         cmd += ["--friction-law", law]
+    for e in effects:
+        cmd += ["--effect", e]
     subprocess.run(cmd, check=True)
     m = json.load(open(os.path.join(out, "metrics.json")))
     rows = list(csv.DictReader(open(os.path.join(out, "trace.csv"))))
@@ -68,13 +70,20 @@ def main():
         print(__doc__)
         sys.exit(0 if len(sys.argv) > 1 and sys.argv[1] in ("-h", "--help") else 2)
     binary, problem, mode, out_md = sys.argv[1:5]
-    law = sys.argv[6] if len(sys.argv) > 6 and sys.argv[5] == "--friction-law" else None
+    law, effects, rest = None, [], sys.argv[5:]
+    while rest:
+        if rest[0] == "--friction-law" and len(rest) > 1:
+            law, rest = rest[1], rest[2:]
+        elif rest[0] == "--effect" and len(rest) > 1:
+            effects, rest = effects + [rest[1]], rest[2:]
+        else:
+            sys.exit(f"shift_physics_grid.py: unknown argument '{rest[0]}'")
     runs = []
     with tempfile.TemporaryDirectory() as tmp:
         for st in STAGES:
             for rate in RATES:
                 for p in PRESSURES:
-                    runs.append(run(binary, problem, mode, law, st, rate, p, os.path.join(tmp, f"{st}_{rate}_{p}")))
+                    runs.append(run(binary, problem, mode, law, effects, st, rate, p, os.path.join(tmp, f"{st}_{rate}_{p}")))
     synced = [r for r in runs if r["sync"]]
     mono = True
     for st in STAGES:
@@ -82,9 +91,10 @@ def main():
             T = [next(r["T"] for r in runs if r["stage"] == st and r["rate"] == q and r["p"] == p) for q in RATES]
             if any(x is None for x in T) or not all(T[i + 1] < T[i] for i in range(2)):
                 mono = False
-    lines = [f"# Shift physics on the paper's levels: `{mode}` mode" + (f", `{law}` friction law" if law else ""), "",
-             f"Made by `bench/shift_physics_grid.py build/dctcal {problem} {mode} {out_md}"
-             + (f" --friction-law {law}" if law else "") + "`: 27 full-fidelity runs, read from each run's",
+    extra = (f" --friction-law {law}" if law else "") + "".join(f" --effect {e}" for e in effects)
+    lines = [f"# Shift physics on the paper's levels: `{mode}` mode" + (f", `{law}` friction law" if law else "")
+             + "".join(f", effect `{e}`" for e in effects), "",
+             f"Made by `bench/shift_physics_grid.py build/dctcal {problem} {mode} {out_md}{extra}`: 27 full-fidelity runs, read from each run's",
              "trace.csv, events.csv and metrics.json.", "",
              "## The issue's checks", "",
              "| check | result |", "|---|---|",

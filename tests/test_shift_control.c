@@ -9,6 +9,8 @@
 
 #include "check.h"
 #include "dctcal/control.h"
+#include "dctcal/effects.h"
+#include "dctcal/metrics.h"
 #include "sim_fixture.h"
 
 #define MAX_RUNS 40
@@ -387,6 +389,42 @@ static void max_pressure_should_stay_a_knob(void)
     }
 }
 
+/// Design 8.7: the TCU's estimates are wrong when the actuator is (kiss point off by 0.3 bar,
+/// a 25 ms lag with 10 ms dead time, a 10 % overshoot), but the feedback must still finish
+/// the shift. Final stage, 20 bar/s, 5.5 bar: synchronised, the handover share >= 0.8, and the
+/// tie-up within the bound of the design's 2.2 with the kiss error as the estimate error:
+/// M_tie + (1 + m) x 0.3 bar x the off-going capacity per bar.
+static void coordinated_control_should_survive_actuator_errors(void)
+{
+    const char *specs[] = {"kiss_offset:bar=0.3", "kiss_offset:bar=-0.3", "hydraulic_lag:tau_s=0.025,dead_time_s=0.01",
+                           "pressure_overshoot:fraction=0.1"};
+    const run *nominal = get_run("final", 20.0, 5.5, DCT_SHIFT_CONTROL_COORDINATED, false);
+    const dct_model *m = nominal->model;
+    const dct_model_clutch *off = &m->clutches[m->off_going_clutch];
+    CHECK(off->friction == m->clutches[m->on_coming_clutch].friction); // one lining: result->mu_s is the off-going's
+    double m_tie, p_tie;
+    tie_margin(nominal, &m_tie, &p_tie);
+    double per_bar = nominal->result->mu_s * 1e5 * off->piston_area_m2 * off->arm_m;
+    double bound = m_tie + m->shift.off_going_step_margin * 0.3 * per_bar;
+    for (size_t k = 0; k < sizeof specs / sizeof specs[0]; ++k) {
+        dct_run_options opt = dct_run_options_default();
+        opt.stage = "final";
+        opt.rise_rate_bar_per_s = 20.0;
+        opt.max_pressure_bar = 5.5;
+        char err[256];
+        CHECK(dct_effects_apply_spec(specs[k], &opt.effects, NULL, err, sizeof err) == DCT_OK);
+        dct_sim_result *r = dct_sim_result_create();
+        dct_metrics met;
+        CHECK(dct_sim_run(m, &opt, r) == DCT_OK && dct_metrics_compute(m, r, &met) == DCT_OK);
+        printf("%s: synchronised %d, handover share %.3f, tie-up %.2f N m (bound %.2f)\n", specs[k], r->synchronised,
+               met.handover_share_min, met.tie_up_nm, bound);
+        CHECK(r->synchronised);
+        CHECK(met.handover_share_min >= 0.8);
+        CHECK(!(met.tie_up_nm > bound)); // NaN (no tie-up at all) passes
+        dct_sim_result_destroy(r);
+    }
+}
+
 int main(void)
 {
     const run *def = get_run("early", 20.0, 5.5, DCT_SHIFT_CONTROL_COORDINATED, false);
@@ -397,6 +435,7 @@ int main(void)
     max_pressure_should_stay_a_knob();
     handover_share_should_stay_above_0_9();
     paper_release_should_open_a_torque_hole();
+    coordinated_control_should_survive_actuator_errors();
     for (int i = 0; i < cache_count; ++i) {
         dct_sim_result_destroy(cache[i].result);
         dct_model_destroy(cache[i].model);

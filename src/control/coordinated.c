@@ -175,11 +175,13 @@ static void oncoming_law(const dct_model *m, const dct_controller *c, const dct_
     double err = s - est->slip_ref_radps;
     *cmd = *eff = pi_on_force(m, c, DCT_CONTROL_ON, force_ff, err, sig->state[DCT_CONTROL_INTEGRAL_ON],
                               c->max_pressure_bar, rate);
-    // Conditional integration: the integrator removes the estimate's steady offset only. An error
-    // beyond half the band is the shuffle the landing excites (8.6 Hz, above the loop): integrated,
-    // it winds up and drives the slip to lock-up a shuffle period later (docs/model.md 5.2). Near
-    // lock (slip under a quarter of the band) it integrates whatever the error, to break away.
-    if (fabs(err) > 0.5 * c->band_radps && s > 0.25 * c->band_radps) {
+    // Conditional integration during the landing: there an error beyond half the band is the
+    // shuffle the engagement excites (8.6 Hz, above the loop); integrated, it winds up and drives
+    // the slip to lock-up a shuffle period later (docs/model.md 5.2). Near lock (slip under a
+    // quarter of the band) it integrates whatever the error, to break away; after the landing
+    // (3 tau_r) always, so that a steady estimate error (a kiss point 0.3 bar off) is removed.
+    bool landing = sig->time_s - c->t_engage_s < 3.0 * c->approach_s;
+    if (landing && fabs(err) > 0.5 * c->band_radps && s > 0.25 * c->band_radps) {
         *rate = 0.0;
     }
 }
