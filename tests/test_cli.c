@@ -172,6 +172,86 @@ static void diagnose_inputs_should_be_checked(void)
     CHECK(exists(dir, "report.md"));
 }
 
+/// The value of column `col` in the last row of DIR/NAME (a CSV with a header row); NAN when
+/// the file or the column is missing.
+static double last_row_value(const char *dir, const char *name, const char *col)
+{
+    static char csv[1 << 20];
+    if (!read_file(dir, name, csv, sizeof csv)) return NAN;
+    size_t len = strlen(csv);
+    while (len > 0 && csv[len - 1] == '\n') csv[--len] = '\0';
+    const char *last = strrchr(csv, '\n');
+    if (!last) return NAN;
+    int index = 0;
+    const char *h = csv, *found = NULL;
+    for (; h < last; ++index) {
+        size_t n = strcspn(h, ",\n");
+        if (n == strlen(col) && strncmp(h, col, n) == 0) {
+            found = h;
+            break;
+        }
+        if (h[n] != ',') break;
+        h += n + 1;
+    }
+    if (!found) return NAN;
+    const char *v = last + 1;
+    for (int i = 0; i < index && v; ++i) {
+        v = strchr(v, ',');
+        if (v) ++v;
+    }
+    return v ? strtod(v, NULL) : NAN;
+}
+
+/// synth --shift-control: the mode reaches the TCU of the synthetic car. sedan_dct6's 1->2
+/// upshift has the even clutch on-coming: in paper mode it is held at the maximum pressure to
+/// the end (docs/model.md, shift control: the paper's open loop), while the coordinated end state
+/// regulates a micro-slip, so its command ends below that saturation (the commands carry no
+/// noise: 1e-3 bar is above the file's 6-decimal resolution). The problem's own mode
+/// (coordinated) is the default; a bad value is exit 2 naming it, and writes nothing.
+static void synth_shift_control_should_reach_the_recording(void)
+{
+    char out[4096], dir[300];
+    snprintf(dir, sizeof dir, "%s/mode", tmpdir);
+    CHECK(mkdir(dir, 0755) == 0);
+    const char *modes[] = {"paper", "coordinated", NULL};
+    for (int i = 0; i < 3; ++i) {
+        char opt[64] = "";
+        if (modes[i]) snprintf(opt, sizeof opt, "--shift-control %s", modes[i]);
+        CHECK(cli_runf(out, sizeof out, "%s synth problems/sedan_dct6.yaml --fidelity fast %s --quiet --out %s/m%d",
+                       DCTCAL_BINARY, opt, dir, i) == 0);
+        char truth[400];
+        snprintf(truth, sizeof truth, "%s/m%d.truth.json", dir, i);
+        json_t *t = cli_read_json(truth);
+        CHECK(strcmp(cli_json_string(t, "shift_control"), modes[i] ? modes[i] : "coordinated") == 0);
+        json_decref(t);
+    }
+    char path[400];
+    snprintf(path, sizeof path, "%s/m0.json", dir);
+    json_t *sidecar = cli_read_json(path);
+    const double p_max_bar = cli_json_number(sidecar, "max_pressure_bar");
+    json_decref(sidecar);
+    const double paper_end = last_row_value(dir, "m0.csv", "even_pressure_cmd_bar");
+    const double coordinated_end = last_row_value(dir, "m1.csv", "even_pressure_cmd_bar");
+    printf("on-coming command at the end: paper %.6f bar, coordinated %.6f bar (p_max %.6f bar)\n", paper_end,
+           coordinated_end, p_max_bar);
+    CHECK(fabs(paper_end - p_max_bar) < 1e-6);
+    CHECK(coordinated_end < p_max_bar - 1e-3);
+    // The default is the problem's mode: the same recording as --shift-control coordinated.
+    CHECK(cli_runf(out, sizeof out, "cmp -s %s/m1.csv %s/m2.csv", dir, dir) == 0);
+    CHECK(cli_runf(out, sizeof out, "%s synth problems/sedan_dct6.yaml --shift-control Paper --out %s/bad",
+                   DCTCAL_BINARY, dir) == 2);
+    CHECK_STR_CONTAINS(out, "--shift-control 'Paper': expected paper or coordinated");
+    CHECK(!exists(dir, "bad.csv") && !exists(dir, "bad.json") && !exists(dir, "bad.truth.json"));
+    CHECK(cli_runf(out, sizeof out, "%s blindtest problems/sedan_dct6.yaml --shift-control open --out %s/bt",
+                   DCTCAL_BINARY, dir) == 2);
+    CHECK_STR_CONTAINS(out, "dctcal blindtest: --shift-control 'open': expected paper or coordinated");
+    CHECK(!exists(dir, "bt"));
+    CHECK(cli_runf(out, sizeof out, "%s synth --help", DCTCAL_BINARY) == 0);
+    CHECK_STR_CONTAINS(out, "--shift-control paper|coordinated");
+    CHECK(cli_runf(out, sizeof out, "%s blindtest --help", DCTCAL_BINARY) == 0);
+    CHECK_STR_CONTAINS(out, "--shift-control paper|coordinated");
+}
+
 /// --set NAME=VALUE reaches the search (a smaller budget is obeyed and recorded) and a bad
 /// setting is a usage error that names it, before anything runs.
 static void search_settings_should_apply_or_fail_by_name(void)
@@ -214,6 +294,7 @@ int main(void)
     help_should_answer_everywhere();
     life_position_should_interpolate();
     diagnose_inputs_should_be_checked();
+    synth_shift_control_should_reach_the_recording();
     search_settings_should_apply_or_fail_by_name();
     cli_remove_tree(tmpdir);
     return check_report("test_cli");

@@ -31,6 +31,7 @@ typedef struct dct_blind_summary {
     size_t case_count;
     double none_gap; ///< the diagnosis's none thresholds the cases were judged with
     double none_twist_gap;
+    dct_shift_control control; ///< the shift control the shifts were synthesised under (never COUNT)
     dct_blind_case cases[DCT_BLIND_MAX_CASES];
 } dct_blind_summary;
 
@@ -42,6 +43,7 @@ typedef struct dct_blind_def {
     unsigned shifts_per_case; ///< synthesised shifts per case; the diagnosis holds out the last third
     double perturb_fraction;  ///< plant tolerance of the synthetic car (±)
     double noise_rpm;
+    dct_shift_control control; ///< of every synthesised shift (DCT_SHIFT_CONTROL_COUNT = the problem's)
     dct_diag_def diag;
     dct_blind_progress_fn progress;
     void *progress_user;

@@ -26,11 +26,13 @@ typedef struct dct_synth_def {
     double sample_hz;        ///< recorder sample rate
     double perturb_fraction; ///< inertias and stiffnesses scaled by 1 + U(-f, f) (0 = none)
     uint64_t seed;
-    dct_fidelity fidelity;    ///< of the plant that makes the data (default full)
-    const char *effect_names; ///< for the truth file: the specs as given (may be NULL)
+    dct_fidelity fidelity;     ///< of the plant that makes the data (default full)
+    dct_shift_control control; ///< the TCU's shift control (DCT_SHIFT_CONTROL_COUNT = the problem's shift.control)
+    const char *effect_names;  ///< for the truth file: the specs as given (may be NULL)
 } dct_synth_def;
 
-/// Defaults: nominal controls, no effects, 2 rpm noise, 500 Hz, no perturbation, seed 1, full fidelity.
+/// Defaults: nominal controls, no effects, 2 rpm noise, 500 Hz, no perturbation, seed 1, full
+/// fidelity, the problem's shift control.
 dct_synth_def dct_synth_def_default(void);
 
 /// Writes PREFIX.csv, PREFIX.json (sidecar) and PREFIX.truth.json. The problem is copied

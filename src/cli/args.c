@@ -342,17 +342,28 @@ int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
     return load_problem(path, DCT_SHIFT_CONTROL_COUNT, problem, model);
 }
 
-int cli_load_problem_control(const cli_args *a, const char *path, dct_problem **problem, dct_model **model)
+bool cli_shift_control(const cli_args *a, dct_shift_control *out)
 {
     const char *mode = cli_get(a, "shift-control");
-    dct_shift_control control = DCT_SHIFT_CONTROL_COUNT;
-    if (mode && strcmp(mode, "paper") == 0) {
-        control = DCT_SHIFT_CONTROL_PAPER;
-    } else if (mode && strcmp(mode, "coordinated") == 0) {
-        control = DCT_SHIFT_CONTROL_COORDINATED;
-    } else if (mode) {
-        fprintf(stderr, "dctcal %s: --shift-control '%s': expected paper or coordinated\n", a->command,
-                cli_shown(mode));
+    *out = DCT_SHIFT_CONTROL_COUNT;
+    if (!mode) {
+        return true;
+    }
+    if (strcmp(mode, "paper") == 0) {
+        *out = DCT_SHIFT_CONTROL_PAPER;
+    } else if (strcmp(mode, "coordinated") == 0) {
+        *out = DCT_SHIFT_CONTROL_COORDINATED;
+    } else {
+        cli_error("dctcal %s: --shift-control '%s': expected paper or coordinated\n", a->command, cli_shown(mode));
+        return false;
+    }
+    return true;
+}
+
+int cli_load_problem_control(const cli_args *a, const char *path, dct_problem **problem, dct_model **model)
+{
+    dct_shift_control control;
+    if (!cli_shift_control(a, &control)) {
         return DCT_EXIT_USAGE;
     }
     return load_problem(path, control, problem, model);

@@ -112,6 +112,9 @@ bool cli_effects(const cli_args *a, dct_effects *fx, dct_sensor_offset *so);
 /// Loads and compiles a problem, printing errors; returns the exit code.
 int cli_load_problem(const char *path, dct_problem **problem, dct_model **model);
 
+/// --shift-control paper|coordinated into *out (DCT_SHIFT_CONTROL_COUNT, the problem's own
+/// shift.control, when absent); false, with a message naming the value, else (exit 2).
+bool cli_shift_control(const cli_args *a, dct_shift_control *out);
 /// cli_load_problem with --shift-control paper|coordinated applied to the problem's shift
 /// section before it is compiled (exit code DCT_EXIT_USAGE for another value).
 int cli_load_problem_control(const cli_args *a, const char *path, dct_problem **problem, dct_model **model);

@@ -25,6 +25,8 @@ const char cli_diagnose_help[] =
     "scores it on the held-out ones (the last third), and writes DIR/diagnosis.json and\n"
     "DIR/report.md (with DIR/overlay.png). Each CSV needs its sidecar (same name, .json);\n"
     "the format is docs/measured-format.md. Any other file beside them is not read.\n"
+    "No --shift-control: the replay drives the clutches with the recorded commands, bypassing\n"
+    "the shift controller, so its mode (shift.control) does not enter the diagnosis.\n"
     "\n"
     "options: --fidelity fast|full (default fast), --threads N (default 2),\n"
     "         --fit-evaluations N (default 24), --quiet\n";
@@ -202,19 +204,14 @@ int cmd_diagnose(const cli_args *a)
 #include "dctcal/blindtest.h"
 #include "dctcal/fsutil.h"
 
-const cli_option cli_blindtest_options[] = {{"cases", true},
-                                            {"seed", true},
-                                            {"out", true},
-                                            {"shifts", true},
-                                            {"perturb", true},
-                                            {"noise-rpm", true},
-                                            {"fit-evaluations", true},
-                                            {"threads", true},
-                                            {"quiet", false},
-                                            {NULL, false}};
+const cli_option cli_blindtest_options[] = {{"cases", true},           {"seed", true},    {"out", true},
+                                            {"shifts", true},          {"perturb", true}, {"noise-rpm", true},
+                                            {"fit-evaluations", true}, {"threads", true}, {"quiet", false},
+                                            {"shift-control", true},   {NULL, false}};
 
 const char cli_blindtest_help[] =
-    "usage: dctcal blindtest PROBLEM.yaml [--cases N] [--seed K] [--threads N] --out DIR\n"
+    "usage: dctcal blindtest PROBLEM.yaml [--cases N] [--seed K] [--threads N]\n"
+    "                        [--shift-control paper|coordinated] --out DIR\n"
     "\n"
     "For each case draws an effect class (every library effect, none, two effects at once, and\n"
     "an effect kept outside the candidate library), synthesises training and held-out shifts at\n"
@@ -223,7 +220,9 @@ const char cli_blindtest_help[] =
     "\n"
     "options: --cases N (default 30), --seed K (default 1), --shifts N per case (default 3),\n"
     "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 24),\n"
-    "         --threads N candidate fits in parallel (default 2)\n";
+    "         --threads N candidate fits in parallel (default 2),\n"
+    "         --shift-control M the shift control of every synthesised shift (paper|coordinated;\n"
+    "         default: the problem's shift.control; the diagnosis replays the recorded commands)\n";
 
 static void blind_progress(void *user, unsigned done, unsigned total, const dct_blind_case *c)
 {
@@ -249,7 +248,8 @@ int cmd_blindtest(const cli_args *a)
         !cli_unsigned(a, "fit-evaluations", 5, 500, &def.diag.fit_evaluations) ||
         !cli_unsigned(a, "threads", 1, 8, &def.diag.threads) ||
         !cli_double_in(a, "perturb", 0.0, CLI_MAX_PERTURB, "(fraction)", &def.perturb_fraction) ||
-        !cli_double_in(a, "noise-rpm", 0.0, CLI_MAX_NOISE_RPM, "rpm", &def.noise_rpm)) {
+        !cli_double_in(a, "noise-rpm", 0.0, CLI_MAX_NOISE_RPM, "rpm", &def.noise_rpm) ||
+        !cli_shift_control(a, &def.control)) {
         return DCT_EXIT_USAGE;
     }
     def.seed = (uint64_t)seed;

@@ -14,21 +14,22 @@
 /// The longest NAME of --out DIR/NAME: NAME.truth.json.tmpXXXXXX is a valid file name.
 #define SYNTH_NAME_MAX (255 - 21)
 
-const cli_option cli_synth_options[] = {{"stage", true},  {"rise-rate", true}, {"max-pressure", true},
-                                        {"effect", true}, {"noise-rpm", true}, {"sample-hz", true},
-                                        {"seed", true},   {"perturb", true},   {"fidelity", true},
-                                        {"out", true},    {"quiet", false},    {NULL, false}};
+const cli_option cli_synth_options[] = {
+    {"stage", true},     {"rise-rate", true},     {"max-pressure", true}, {"effect", true},   {"noise-rpm", true},
+    {"sample-hz", true}, {"seed", true},          {"perturb", true},      {"fidelity", true}, {"out", true},
+    {"quiet", false},    {"shift-control", true}, {NULL, false}};
 
 const char cli_synth_help[] =
     "usage: dctcal synth PROBLEM.yaml --out PREFIX [--stage S] [--rise-rate R] [--max-pressure P]\n"
     "                    [--effect NAME[:key=val,...]]... [--noise-rpm N] [--sample-hz F] [--seed K]\n"
-    "                    [--perturb FRACTION] [--fidelity full|fast]\n"
+    "                    [--perturb FRACTION] [--fidelity full|fast] [--shift-control paper|coordinated]\n"
     "\n"
     "Simulates the problem's shift with the given effects switched on and records it like a\n"
     "vehicle data recorder (anti-alias filter, sampling at F Hz, Gaussian speed noise of N rpm,\n"
     "the engine torque held at a 10 ms bus rate). Writes PREFIX.csv and PREFIX.json in the\n"
     "measured-shift format (docs/measured-format.md) and the injected truth in\n"
-    "PREFIX.truth.json, which dctcal diagnose never reads.\n"
+    "PREFIX.truth.json, which dctcal diagnose never reads. --shift-control sets the TCU's shift\n"
+    "control mode (default: the problem's shift.control); the truth file records the one used.\n"
     "\n"
     "effects (docs/effects.md): hydraulic_lag, pressure_overshoot, kiss_offset, thermal_friction,\n"
     "clutch_drag, gear_backlash, firing_pulsation, intervention_delay, damper_two_stage,\n"
@@ -72,7 +73,7 @@ int cmd_synth(const cli_args *a)
         return DCT_EXIT_USAGE;
     }
     def.seed = (uint64_t)seed;
-    if (!cli_fidelity(a, &def.fidelity)) return DCT_EXIT_USAGE;
+    if (!cli_fidelity(a, &def.fidelity) || !cli_shift_control(a, &def.control)) return DCT_EXIT_USAGE;
     const char **specs = NULL;
     size_t n = 0;
     char *names = NULL;

@@ -36,6 +36,7 @@ dct_blind_def dct_blind_def_default(void)
     d.shifts_per_case = 3;
     d.perturb_fraction = 0.05;
     d.noise_rpm = 2.0;
+    d.control = DCT_SHIFT_CONTROL_COUNT;
     d.diag = dct_diag_def_default();
     return d;
 }
@@ -136,6 +137,10 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
         snprintf(err, err_size, "%s", perr.message);
         return DCT_ERR_PARSE;
     }
+    // The diagnosis replays the recorded commands (no controller): only the synthesis uses it.
+    sum->control = def->control != DCT_SHIFT_CONTROL_COUNT ? def->control
+                   : problem->shift                        ? problem->shift->control
+                                                           : DCT_SHIFT_CONTROL_COORDINATED;
     char msg[256];
     dct_model *model = dct_model_create(problem, msg, sizeof msg);
     if (!model) {
@@ -207,6 +212,7 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
             sd.perturb_fraction = def->perturb_fraction;
             sd.seed = next_u64(&rng) & 0xffffffffULL;
             sd.fidelity = DCT_FIDELITY_FAST;
+            sd.control = def->control;
             sd.effect_names = spec;
             char prefix[4200], path[4300];
             snprintf(prefix, sizeof prefix, "%s/case%02u_shift%u", cases_dir, k, j);

@@ -33,18 +33,23 @@ static void write_csv_rows(FILE *fp, const dct_blind_summary *sum)
     }
 }
 
-/// How the check was made, and the scores against their targets.
+/// How the check was made (the shift control the shifts were synthesised under: `control`),
+/// and the scores against their targets.
 static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_scores *sc, const char *problem_path,
-                            const char *out_dir)
+                            const char *out_dir, dct_shift_control control)
 {
+    const char *mode = control == DCT_SHIFT_CONTROL_PAPER ? "paper" : "coordinated";
+    const bool given = def->control != DCT_SHIFT_CONTROL_COUNT;
     fprintf(fp,
             "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --threads %u "
-            "--out %s` "
+            "%s%s%s--out %s` "
             "(%u shifts per case at rise rates 12-32 bar/s, the last third held out; plant perturbed by ±%.0f %% "
             "in every inertia and shaft stiffness; %.1f rpm speed noise; synthetic data from the fast-fidelity "
-            "plant, diagnosis with the fast model; %u evaluations per candidate fit).\n\n",
-            problem_path, def->cases, (unsigned long long)def->seed, def->diag.threads, out_dir, def->shifts_per_case,
-            100.0 * def->perturb_fraction, def->noise_rpm, def->diag.fit_evaluations);
+            "plant under the %s shift control (%s), diagnosis with the fast model replaying the recorded "
+            "commands; %u evaluations per candidate fit).\n\n",
+            problem_path, def->cases, (unsigned long long)def->seed, def->diag.threads, given ? "--shift-control " : "",
+            given ? mode : "", given ? " " : "", out_dir, def->shifts_per_case, 100.0 * def->perturb_fraction,
+            def->noise_rpm, mode, given ? "--shift-control" : "the problem's shift.control", def->diag.fit_evaluations);
     fprintf(fp, "| score | value | target |\n|---|---|---|\n");
     fprintf(fp, "| top-1, separable single effects (%u cases) | %.2f | >= 0.85 |\n", sc->separable,
             ratio(sc->top1_separable, sc->separable));
@@ -137,7 +142,7 @@ dct_status dct_blind_write_report(const dct_blind_summary *summary, const dct_bl
     write_csv_rows(f.fp, summary);
     if (dct_atomic_commit(&f) != DCT_OK) return DCT_ERR_IO;
     if (dct_atomic_open(&f, dct_path_join(path, sizeof path, dir, "blindtest.md")) != DCT_OK) return DCT_ERR_IO;
-    write_md_scores(f.fp, def, scores, problem_path, out_dir);
+    write_md_scores(f.fp, def, scores, problem_path, out_dir, summary->control);
     write_md_confusion(f.fp, summary);
     write_md_cases(f.fp, summary);
     return dct_atomic_commit(&f) != DCT_OK ? DCT_ERR_IO : DCT_OK;

@@ -24,6 +24,7 @@ dct_synth_def dct_synth_def_default(void)
     d.sample_hz = 500.0;
     d.seed = 1;
     d.fidelity = DCT_FIDELITY_FULL;
+    d.control = DCT_SHIFT_CONTROL_COUNT;
     return d;
 }
 
@@ -66,7 +67,9 @@ static const char *const channel_names[CH_COUNT] = {"time_s",
 /// The problem at problem_path, its inertias and stiffnesses perturbed by def->perturb_fraction
 /// (a slightly different car from the nominal model: no diagnosis fits it exactly), and its
 /// model, and the nominal car's model in *nominal_out (the one the TCU was calibrated on; NULL
-/// when nothing is perturbed). *rng advances by one draw per perturbed value.
+/// when nothing is perturbed). def->control, unless COUNT, replaces the shift's control mode of
+/// both (the TCU runs one mode on the car and on its model). *rng advances by one draw per
+/// perturbed value.
 static dct_status load_plant(const char *problem_path, const dct_synth_def *def, uint64_t *rng, dct_problem **p_out,
                              dct_model **m_out, dct_model **nominal_out, char *err, size_t err_size)
 {
@@ -81,6 +84,9 @@ static dct_status load_plant(const char *problem_path, const dct_synth_def *def,
         snprintf(err, err_size, "%s: synth needs a shift, an engine and a vehicle", problem_path);
         dct_problem_free(p);
         return DCT_ERR_VALUE;
+    }
+    if (def->control != DCT_SHIFT_CONTROL_COUNT) {
+        p->shift->control = def->control;
     }
     char msg[256];
     if (def->perturb_fraction > 0.0) {
@@ -262,7 +268,7 @@ static dct_status write_sidecar(const dct_problem *p, const dct_synth_def *def, 
 }
 
 /// PREFIX.truth.json: what was injected, which the diagnosis never reads.
-static json_t *truth_json(const dct_synth_def *def)
+static json_t *truth_json(const dct_synth_def *def, dct_shift_control control)
 {
     json_t *root = json_object(), *params = json_object(), *offset = json_object();
     int ok = dct_json_set(root, "effects", dct_json_text(def->effect_names ? def->effect_names : "none"));
@@ -274,6 +280,8 @@ static json_t *truth_json(const dct_synth_def *def)
     ok &= dct_json_set(root, "sample_hz", dct_json_real(def->sample_hz, 6));
     ok &= dct_json_set(root, "perturb_fraction", dct_json_real(def->perturb_fraction, 6));
     ok &= dct_json_set(root, "fidelity", dct_json_text(def->fidelity == DCT_FIDELITY_FULL ? "full" : "fast"));
+    ok &= dct_json_set(root, "shift_control",
+                       dct_json_text(control == DCT_SHIFT_CONTROL_PAPER ? "paper" : "coordinated"));
     for (size_t e = 0; e < dct_effect_count(); ++e) {
         const dct_effect_info *ei = dct_effect_at(e);
         if (dct_effect_get(ei, 0, &def->effects) == 0.0) {
@@ -317,7 +325,7 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
     if (st == DCT_OK) {
         char path[4096];
         snprintf(path, sizeof path, "%s.truth.json", prefix);
-        st = dct_json_file_write(path, truth_json(def), 10);
+        st = dct_json_file_write(path, truth_json(def, p->shift->control), 10);
         if (st != DCT_OK) snprintf(err, err_size, "cannot write %s", path);
     }
     dct_trace_destroy(rec);
