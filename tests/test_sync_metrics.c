@@ -251,9 +251,9 @@ static void synth_init(synth *sx)
     m->off_going_clutch = 0;
     m->on_coming_clutch = 1;
 
-    const char *names[COL_COUNT] = {"time_s",          "engine_speed_rpm", "odd_hub_speed_rpm", "even_hub_speed_rpm",
-                                    "odd_slip_rpm",    "odd_torque_nm",    "even_slip_rpm",     "even_torque_nm",
-                                    "ma_mesh_force_n", "mb_mesh_force_n",  "mc_mesh_force_n",   "md_mesh_force_n",
+    const char *names[COL_COUNT] = {"time_s",           "engine_speed_rpm", "odd_hub_speed_rpm", "even_hub_speed_rpm",
+                                    "odd_slip_rpm",     "odd_torque_nm",    "even_slip_rpm",     "even_torque_nm",
+                                    "ma_mesh_force_n",  "mb_mesh_force_n",  "mc_mesh_force_n",   "md_mesh_force_n",
                                     "engine_torque_nm", "vehicle_speed_kmh"};
     dct_trace *tr = dct_trace_create(COL_COUNT, names, 11000);
     double row[COL_COUNT];
@@ -537,6 +537,55 @@ static void limit_cycle_case_should_be_honest(void)
     CHECK_STR_CONTAINS(e.reason, head);
 }
 
+/// The load and kinematic limits on the 27 default-mode runs: each mesh's peak force
+/// within 2x the peak of its 50 ms average, no loaded mesh leaving its drive flank (with the
+/// backlash on, a reversal under load is a tooth impact), no hub below 0 rpm, no on-coming slip
+/// reversal after the off-going opened, and micro-slip, not stick: no lock of the on-coming in
+/// the dwell (the slip loop's target is 25 rpm inside the 0-50 rpm band).
+static void grid_loads_and_kinematics_should_hold(void)
+{
+    grid_load();
+    for (int k = 0; k < GRID_RUNS; ++k) {
+        const dct_sim_result *r = cache.runs[k];
+        dct_metrics m;
+        CHECK(r->synchronised && dct_metrics_compute(cache.model, r, &m) == DCT_OK);
+        if (!r->synchronised) {
+            continue;
+        }
+        CHECK(m.mesh_dynamic_factor_max <= 2.0);
+        for (int g = 0; g < m.mesh_count; ++g) CHECK(m.mesh_separations[g] == 0);
+        CHECK(m.min_hub_speed_rpm >= 0.0);
+        CHECK(m.slip_reversal == 0);
+        for (size_t e = 0; e < r->event_count; ++e) {
+            const dct_sim_event *ev = &r->events[e];
+            if (ev->clutch == cache.model->on_coming_clutch && ev->time_s >= r->t_sync_s &&
+                ev->time_s <= r->t_sync_s + 0.2) {
+                CHECK(ev->mode_after != DCT_CLUTCH_LOCKED);
+            }
+        }
+    }
+}
+
+/// Shift time falls with the rise rate at every stage and pressure (the only required
+/// trend: a faster torque build-up ends the inertia phase sooner).
+static void grid_shift_time_should_fall_with_the_rise_rate(void)
+{
+    grid_load();
+    for (int st = 0; st < 3; ++st) {
+        for (int p = 0; p < 3; ++p) {
+            for (int i = 0; i + 1 < 3; ++i) {
+                const dct_sim_result *a = cache.runs[9 * st + 3 * i + p], *b = cache.runs[9 * st + 3 * (i + 1) + p];
+                double ta = a->t_sync_s - a->t_command_s, tb = b->t_sync_s - b->t_command_s;
+                if (!(tb < ta)) {
+                    fprintf(stderr, "  %s %g bar: %g bar/s %.4f s, %g bar/s %.4f s\n", stages[st], pressures[p],
+                            rates[i], ta, rates[i + 1], tb);
+                }
+                CHECK(tb < ta);
+            }
+        }
+    }
+}
+
 int main(void)
 {
     sync_should_refuse_a_stay_shorter_than_the_dwell();
@@ -547,6 +596,8 @@ int main(void)
     grid_synchronised_runs_should_stay_in_the_band_for_the_dwell();
     grid_unsynchronised_runs_should_have_a_reason_and_no_metric();
     limit_cycle_case_should_be_honest();
+    grid_loads_and_kinematics_should_hold();
+    grid_shift_time_should_fall_with_the_rise_rate();
     for (int k = 0; k < GRID_RUNS; ++k) dct_sim_result_destroy(cache.runs[k]);
     dct_model_destroy(cache.model);
     dct_problem_free(cache.problem);
