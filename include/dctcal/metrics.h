@@ -48,10 +48,10 @@ typedef struct dct_metrics {
     double mesh_local_factor_max;
     int mesh_separations[DCT_METRICS_MAX_MESHES]; ///< loaded mesh leaves its drive flank; -1 unknown
     double min_hub_speed_rpm;                     ///< lowest speed of either hub, window [t_command, window_end]
-    double hub_speed_dip_rpm; ///< largest drop of either hub below its 50 ms centred average, same window
+    double hub_speed_dip_rpm;         ///< largest drop of either hub below its 50 ms centred average, same window
     double vehicle_accel_before_mps2; ///< mean vehicle acceleration over 50 ms before the command
     double vehicle_accel_peak_mps2;   ///< peak vehicle acceleration, [t_command, window_end], 10 ms difference
-    int slip_reversal;        ///< 1: the on-coming slipped in reverse after the off-going opened; 0 no; -1 unknown
+    int slip_reversal; ///< 1: the on-coming slipped in reverse after the off-going opened; 0 no; -1 unknown
 } dct_metrics;
 
 /// Computes the metrics of a finished run (needs result->trace) exactly as defined in
