@@ -121,8 +121,7 @@ void dct_control_estimate(const dct_model *m, const dct_controller *c, const dct
             role == DCT_CONTROL_OFF ? est->off_hub_accel_radps2 : m->new_gear_ratio * est->wheel_accel_radps2;
         est->input_torque_nm[role] = sig->engine_torque_nm - c->j_in_kgm2 * accel;
         double p = sig->pressure_bar[role];
-        est->clutch_torque_nm[role] =
-            isnan(p) ? NAN : dct_control_torque_estimate(m, c, role, p);
+        est->clutch_torque_nm[role] = isnan(p) ? NAN : dct_control_torque_estimate(m, c, role, p);
     }
     bool off_open = sig->time_s >= c->t_inertia_s; // NAN compares false: not open yet
     est->input_torque_law_nm = est->input_torque_nm[off_open ? DCT_CONTROL_ON : DCT_CONTROL_OFF];
@@ -224,16 +223,14 @@ void dct_control_coordinated(const dct_model *m, const dct_controller *c, const 
     dct_control_estimate(m, c, sig, est);
     oncoming_law(m, c, sig, est, &cmd[on], &eff[on], &rates[DCT_CONTROL_INTEGRAL_ON]);
     if (isnan(sig->pressure_bar[DCT_CONTROL_ON])) { // ideal actuator: applied = commanded
-        est->clutch_torque_nm[DCT_CONTROL_ON] =
-            dct_control_torque_estimate(m, c, DCT_CONTROL_ON, eff[on]);
+        est->clutch_torque_nm[DCT_CONTROL_ON] = dct_control_torque_estimate(m, c, DCT_CONTROL_ON, eff[on]);
         est->slip_decel_radps2 =
             (est->clutch_torque_nm[DCT_CONTROL_ON] - est->input_torque_nm[DCT_CONTROL_ON]) / c->j_in_kgm2;
     }
     offgoing_law(m, c, sig, est, &cmd[off], &rates[DCT_CONTROL_INTEGRAL_OFF]);
     eff[off] = cmd[off];
     if (isnan(sig->pressure_bar[DCT_CONTROL_OFF])) {
-        est->clutch_torque_nm[DCT_CONTROL_OFF] =
-            dct_control_torque_estimate(m, c, DCT_CONTROL_OFF, eff[off]);
+        est->clutch_torque_nm[DCT_CONTROL_OFF] = dct_control_torque_estimate(m, c, DCT_CONTROL_OFF, eff[off]);
     }
     bool handover = sig->time_s >= c->t_fill_end_s && isnan(c->t_handover_s);
     if (!handover) {

@@ -20,8 +20,8 @@
 #define PHEN_PRESHIFT_S 0.05
 /// Span of the centred difference of the vehicle speed in the shunt metric.
 #define PHEN_ACCEL_SPAN_S 0.01
-#define PHEN_GRID_TOL   1e-3
-#define PHEN_PI         3.14159265358979323846
+#define PHEN_GRID_TOL     1e-3
+#define PHEN_PI           3.14159265358979323846
 
 size_t dct_metrics_grid_rows(const dct_trace *trace, int time_col, double dt_s, size_t *idx)
 {
