@@ -49,6 +49,37 @@ static void check_balance(const char *stage, dct_fidelity fidelity, dct_shift_co
     fixture_free(&f);
 }
 
+/// The initial state is the static preload of the driveline accelerating as a rigid body: its
+/// spring energy does not depend on the damping (relative speeds are 0, damping forces vanish)
+/// nor on the friction law that carries the locked clutch's torque (regularised: with the slip
+/// at which tanh carries it). A start that is not that equilibrium shows as extra spring energy
+/// that the settling time burns off (it did: 76 859 J at damping x5, 2 047 J regularised).
+static double start_energy(double damping_scale, dct_friction_mode mode)
+{
+    fixture f = {0};
+    dct_run_options opt = dct_run_options_default();
+    opt.damping_scale = damping_scale;
+    opt.friction_mode = mode;
+    opt.record_trace = false;
+    CHECK(fixture_run(&f, "problems/sedan_dct6.yaml", &opt) == DCT_OK);
+    double e = f.result->energy.potential_start_j, t_cmd = f.result->t_command_s;
+    printf("damping x%g, %s friction: spring energy at t = 0 %.4f J, command at %.4f s\n", damping_scale,
+           mode == DCT_FRICTION_REGULARISED ? "regularised" : "event", e, t_cmd);
+    CHECK(fabs(t_cmd - 0.3) < 0.01); // the settle time: no transient has cost speed
+    fixture_free(&f);
+    return e;
+}
+
+static void initial_preload_should_not_depend_on_damping_or_friction_law(void)
+{
+    double nominal = start_energy(1.0, DCT_FRICTION_EVENTS);
+    const double scales[] = {0.1, 5.0, 9.5, 10.0};
+    for (size_t k = 0; k < sizeof scales / sizeof scales[0]; ++k) {
+        CHECK(fabs(start_energy(scales[k], DCT_FRICTION_EVENTS) - nominal) < 1e-3 * nominal);
+    }
+    CHECK(fabs(start_energy(1.0, DCT_FRICTION_REGULARISED) - nominal) < 1e-3 * nominal);
+}
+
 int main(void)
 {
     for (int c = 0; c < 2; ++c) {
@@ -58,5 +89,6 @@ int main(void)
         check_balance("early", DCT_FIDELITY_FAST, control);
         check_balance("final", DCT_FIDELITY_FAST, control);
     }
+    initial_preload_should_not_depend_on_damping_or_friction_law();
     return check_report("test_energy");
 }

@@ -37,6 +37,8 @@ static int initial_modes(dct_sim *s, double *y)
 
 /// Largest preload system: an angle per body, bearing x/y per body, the acceleration.
 #define PRELOAD_NMAX (DCT_MAX_BODIES * 3)
+/// Damped Newton steps of one preload solve.
+#define PRELOAD_ITER 40
 
 static int find_root(const int *parent, int i)
 {
@@ -155,6 +157,24 @@ static int preload_residual(dct_sim *s, const preload_layout *L, const double *r
 /// Solves angles, bearing displacements and the common acceleration so that every
 /// body accelerates at ratio_i * alpha (a rigid-body motion). Newton with a
 /// finite-difference Jacobian; the system is linear at fast fidelity.
+/// Largest residual at z (the convergence measure of the preload), or INFINITY when the model
+/// evaluation fails there.
+static double preload_norm(dct_sim *s, const preload_layout *L, const double *ratio, const double *z, double *y,
+                           double *ydot, double *res)
+{
+    if (preload_residual(s, L, ratio, z, y, ydot, res) != 0) {
+        return INFINITY;
+    }
+    double norm = 0.0;
+    for (int k = 0; k < L->n; ++k) {
+        norm = fmax(norm, fabs(res[k]));
+    }
+    return norm;
+}
+
+/// The static preload by a damped Newton method: each step is halved until the largest
+/// residual falls (the dead zone of a lashed mesh makes the full step overshoot), at most
+/// PRELOAD_ITER steps. The state is the best iterate found.
 static dct_status preload(dct_sim *s, double *y, const double *ratio, double alpha0, char *msg, size_t msg_size)
 {
     preload_layout L;
@@ -164,7 +184,7 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
     }
     int n = L.n;
     static _Thread_local double jac[PRELOAD_NMAX * PRELOAD_NMAX];
-    double z[PRELOAD_NMAX], res0[PRELOAD_NMAX], res1[PRELOAD_NMAX];
+    double z[PRELOAD_NMAX], trial[PRELOAD_NMAX], res0[PRELOAD_NMAX], res1[PRELOAD_NMAX];
     memset(z, 0, sizeof z);
     // Start from the angles already in y (a previous, simpler solve) and its acceleration.
     for (int g = 0; g < L.nb; ++g) {
@@ -176,14 +196,11 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
 
     double ydot[DCT_MAX_STATE] = {0}; // entries the reduced (stage-1) model does not write stay 0
     bool converged = false;
-    for (int iter = 0; iter < 8 && !converged; ++iter) {
-        if (preload_residual(s, &L, ratio, z, y, ydot, res0) != 0) {
+    double norm = preload_norm(s, &L, ratio, z, y, ydot, res0);
+    for (int iter = 0; iter < PRELOAD_ITER && !converged; ++iter) {
+        if (!isfinite(norm)) {
             snprintf(msg, msg_size, "initial state: model evaluation failed");
             return DCT_ERR_SOLVER;
-        }
-        double norm = 0.0;
-        for (int k = 0; k < n; ++k) {
-            norm = fmax(norm, fabs(res0[k]));
         }
         // Accelerations to 1e-7 of the largest rigid-body one (the FD Jacobian limits more).
         double scale = 1e-9;
@@ -216,14 +233,30 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
                      "(a body is not held by any spring?)");
             return DCT_ERR_SINGULAR;
         }
-        for (int k = 0; k < n; ++k) {
-            z[k] += res0[k];
+        double step = 1.0, trial_norm = INFINITY;
+        for (int halving = 0; halving < 20; ++halving, step *= 0.5) {
+            for (int k = 0; k < n; ++k) {
+                trial[k] = z[k] + step * res0[k];
+            }
+            trial_norm = preload_norm(s, &L, ratio, trial, y, ydot, res1);
+            if (trial_norm < norm) {
+                break;
+            }
         }
+        if (!(trial_norm < norm)) {
+            break; // no descent along the Newton direction: the best iterate is z
+        }
+        memcpy(z, trial, sizeof trial);
+        memcpy(res0, res1, sizeof res1);
+        norm = trial_norm;
     }
     preload_apply(s, &L, z, y);
     s->preload_alpha = z[L.alpha_unknown];
     if (!converged) {
-        snprintf(msg, msg_size, "initial state: the static preload did not converge in 8 Newton steps");
+        snprintf(msg, msg_size,
+                 "initial state: the static preload did not converge in %d damped Newton steps "
+                 "(largest residual %.3g rad/s^2)",
+                 PRELOAD_ITER, norm);
         return DCT_ERR_SOLVER;
     }
     return DCT_OK;
@@ -246,7 +279,7 @@ static void init_effect_states(dct_sim *s, double *y)
     dct_sim_init_control(s, y); // dead-time stages at the command, before the preload reads them
 }
 
-dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
+static dct_status init_state_locked(dct_sim *s, double *y, char *msg, size_t msg_size)
 {
     const dct_model *m = s->model;
     for (int i = 0; i < s->plant.n_state; ++i) {
@@ -334,9 +367,13 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
     }
     for (int k = 1; k <= 4 && st == DCT_OK && lash && backlash > 0.0; ++k) {
         s->plant.lash_scale = backlash * k / 4.0;
-        // An unloaded mesh has no preferred place inside its dead zone, so the solve may not
-        // converge: the last iterate is kept and the run starts with a small settling motion.
-        (void)preload(s, y, ratio, s->preload_alpha, msg, msg_size);
+        // The intermediate lashes are stepping stones: their best iterate starts the next; the
+        // full lash must converge, or the run would start wound up (and burn the preload off in
+        // its settling time as a torsional transient).
+        dct_status lst = preload(s, y, ratio, s->preload_alpha, msg, msg_size);
+        if (k == 4) {
+            st = lst;
+        }
     }
     s->plant.effects.firing_amplitude_nm = firing;
     s->plant.lash_scale = backlash;
@@ -357,4 +394,65 @@ dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
         return DCT_ERR_VALUE;
     }
     return DCT_OK;
+}
+
+/// Adds dw to the speed of every body reachable from `body` through shafts alone.
+static void shift_shaft_group(const dct_model *m, int body, double dw, double *y)
+{
+    bool seen[DCT_MAX_BODIES] = {false};
+    int stack[DCT_MAX_BODIES], n = 0;
+    stack[n++] = body;
+    seen[body] = true;
+    while (n > 0) {
+        int b = stack[--n];
+        y[2 * b + 1] += dw;
+        for (int k = 0; k < m->shaft_count; ++k) {
+            int o = m->shafts[k].a == b ? m->shafts[k].b : m->shafts[k].b == b ? m->shafts[k].a : -1;
+            if (o >= 0 && !seen[o]) {
+                seen[o] = true;
+                stack[n++] = o;
+            }
+        }
+    }
+}
+
+dct_status dct_init_state(dct_sim *s, double *y, char *msg, size_t msg_size)
+{
+    if (s->plant.friction_mode != DCT_FRICTION_REGULARISED) {
+        return init_state_locked(s, y, msg, msg_size);
+    }
+    // The regularised law carries torque only with slip: solve the preload with the clutches
+    // locked (the event model), then give each locked clutch the slip at which tanh carries the
+    // torque it held, w = w_reg atanh(T / (mu F R)), on its input side's shaft group. Started
+    // with no slip, the clutch would carry nothing and the driveline would unwind (docs/model.md).
+    s->plant.friction_mode = DCT_FRICTION_EVENTS;
+    s->opt.friction_mode = DCT_FRICTION_EVENTS;
+    dct_status st = init_state_locked(s, y, msg, msg_size);
+    double slip[DCT_MAX_CLUTCHES] = {0};
+    const dct_model *m = s->model;
+    if (st == DCT_OK && dct_sim_eval(s, 0.0, y, NULL) == 0) {
+        for (int c = 0; c < m->clutch_count; ++c) {
+            double cap =
+                dct_friction_mu(&s->plant.friction[c], 0.0, NULL) * s->out.clutch_force_n[c] * m->clutches[c].arm_m;
+            if (s->plant.mode[c] == DCT_CLUTCH_LOCKED && cap > 0.0) {
+                double share = s->out.clutch_torque[c] / cap;
+                if (!(fabs(share) < 1.0)) {
+                    snprintf(msg, msg_size,
+                             "initial state: clutch '%s' cannot carry its torque with slip (regularised law)",
+                             m->clutches[c].name);
+                    st = DCT_ERR_VALUE;
+                    break;
+                }
+                slip[c] = s->opt.regularisation_radps * atanh(share);
+            }
+        }
+    }
+    s->plant.friction_mode = DCT_FRICTION_REGULARISED;
+    s->opt.friction_mode = DCT_FRICTION_REGULARISED;
+    for (int c = 0; st == DCT_OK && c < m->clutch_count; ++c) {
+        if (slip[c] != 0.0) {
+            shift_shaft_group(m, m->clutches[c].a, -slip[c], y); // w_rel = w_b - w_a
+        }
+    }
+    return st;
 }
