@@ -155,10 +155,19 @@ static dct_status v_nonneg(const vctx *v, const char *field, double x)
 }
 
 /// A bound beyond the sign rule of a key: a plausibility bound, or one that keeps a run's
-/// memory and time finite. Checked after the sign rule, so that message comes first.
+/// memory and time finite. Checked after the sign rule, so that message comes first. Both ends
+/// are closed: a positive key with no lower bound of its own uses v_positive_upto.
 static dct_status v_within(const vctx *v, const char *field, double x, double lo, double hi, const char *why)
 {
     return v_range_note(v, field, x, B_CLOSED, lo, B_CLOSED, hi, why);
+}
+
+/// A positive key's bound: the sign rule's "> 0" first, then the whole interval (0, hi], so a
+/// value above hi is told the lower end is open too (v_within's "[0, hi]" would offer 0).
+static dct_status v_positive_upto(const vctx *v, const char *field, double x, double hi, const char *why)
+{
+    TRY(v_positive(v, field, x));
+    return v_range_note(v, field, x, B_OPEN, 0.0, B_CLOSED, hi, why);
 }
 
 static const char PLAUSIBLE[] = "plausibility bound";
@@ -337,7 +346,7 @@ static dct_status v_frictions(vctx *v, const dct_problem *p)
 /// One gradient, two shapes (docs/mesh-and-friction.md): eq. (11) is the Taylor expansion of
 /// eq. (10) at zero slip, so a stage's k and alpha must satisfy -alpha (mu_s - mu_k) = k. The
 /// one given alone derives the other; both given must agree (to DCT_FRICTION_GRADIENT_TOLERANCE).
-static dct_status v_friction_stage_gradient(vctx *v, dct_friction_stage_def *st)
+static dct_status v_friction_stage_gradient(vctx *v, dct_friction_law law, dct_friction_stage_def *st)
 {
     const double drop = st->mu_s - st->mu_k; // >= 0 (mu_k <= mu_s is checked before)
     const bool has_k = v_has(v, "k_per_mps"), has_alpha = v_has(v, "alpha_s_per_m");
@@ -351,7 +360,14 @@ static dct_status v_friction_stage_gradient(vctx *v, dct_friction_stage_def *st)
                           "<= 0 when mu_k < mu_s (eq. 10 falls from mu_s to mu_k, so its gradient at zero slip, "
                           "which alpha_s_per_m is derived from, is negative)");
         }
-        // Without a drop (mu_k = mu_s) eq. (10) is constant: alpha has no effect.
+        // Without a drop (mu_k = mu_s) eq. (10) is constant, its gradient 0 for every alpha: an
+        // exponential stage would drop k. (A linear stage without mu_k is eq. 11 alone.)
+        if (law == DCT_FRICTION_EXPONENTIAL && drop == 0.0 &&
+            !(fabs(st->k_per_mps) <= DCT_FRICTION_GRADIENT_TOLERANCE)) {
+            return v_fail(v, DCT_ERR_VALUE, "k_per_mps", NULL,
+                          "0 when mu_k = mu_s under law exponential (eq. 10 is then constant, its gradient at "
+                          "zero slip 0 for every alpha_s_per_m, so it cannot carry k; give mu_k < mu_s)");
+        }
         st->alpha_s_per_m = drop > 0.0 ? -st->k_per_mps / drop : 0.0;
         return DCT_OK;
     }
@@ -372,7 +388,7 @@ static dct_status v_friction_gradients(vctx *v, dct_problem *p)
     for (unsigned i = 0; i < p->friction_count; ++i) {
         for (unsigned s = 0; s < p->frictions[i].stage_count; ++s) {
             v_base(v, "frictions[%u].stages[%u]", i, s);
-            TRY(v_friction_stage_gradient(v, &p->frictions[i].stages[s]));
+            TRY(v_friction_stage_gradient(v, p->frictions[i].law, &p->frictions[i].stages[s]));
         }
     }
     return DCT_OK;
@@ -405,7 +421,8 @@ static dct_status v_clutch(vctx *v, const dct_problem *p, dct_clutch_def *c)
             return v_fail(v, DCT_ERR_VALUE, "lining_inner_radius_m", NULL, "< lining_outer_radius_m (%g)",
                           c->lining_outer_radius_m);
         }
-        TRY(v_within(v, "lining_outer_radius_m", c->lining_outer_radius_m, 0.0, 1.0, PLAUSIBLE));
+        // outer > inner > 0: the interval is open at 0.
+        TRY(v_positive_upto(v, "lining_outer_radius_m", c->lining_outer_radius_m, 1.0, PLAUSIBLE));
         if (c->friction_faces < 1) {
             return v_fail(v, DCT_ERR_VALUE, "friction_faces", NULL, ">= 1");
         }
@@ -417,9 +434,8 @@ static dct_status v_clutch(vctx *v, const dct_problem *p, dct_clutch_def *c)
             return v_fail(v, DCT_ERR_VALUE, "piston_inner_radius_m", NULL, "< piston_outer_radius_m (%g)",
                           c->piston_outer_radius_m);
         }
-        TRY(v_within(v, "piston_outer_radius_m", c->piston_outer_radius_m, 0.0, 1.0, PLAUSIBLE));
-        TRY(v_positive(v, "max_line_pressure_bar", c->max_line_pressure_bar));
-        TRY(v_within(v, "max_line_pressure_bar", c->max_line_pressure_bar, 0.0, 1000.0, PLAUSIBLE));
+        TRY(v_positive_upto(v, "piston_outer_radius_m", c->piston_outer_radius_m, 1.0, PLAUSIBLE)); // outer > inner >= 0
+        TRY(v_positive_upto(v, "max_line_pressure_bar", c->max_line_pressure_bar, 1000.0, PLAUSIBLE));
         TRY(v_range_note(v, "kiss_point_bar", c->kiss_point_bar, B_CLOSED, 0.0, B_OPEN, c->max_line_pressure_bar,
                          "below max_line_pressure_bar"));
         if (v_has(v, "torque_arm_m")) {
@@ -482,8 +498,7 @@ static dct_status v_meshes(vctx *v, const dct_problem *p)
             return v_fail(v, DCT_ERR_VALUE, m->driver_teeth > MESH_MAX_TEETH ? "driver_teeth" : "driven_teeth", NULL,
                           "<= %d teeth (%s)", MESH_MAX_TEETH, PLAUSIBLE);
         }
-        TRY(v_positive(v, "normal_module_mm", m->normal_module_mm));
-        TRY(v_within(v, "normal_module_mm", m->normal_module_mm, 0.0, 100.0, PLAUSIBLE));
+        TRY(v_positive_upto(v, "normal_module_mm", m->normal_module_mm, 100.0, PLAUSIBLE));
         TRY(v_range(v, "pressure_angle_deg", m->pressure_angle_deg, B_OPEN, 10.0, B_OPEN, 30.0));
         if (m->contact_ratio != 0.0) {
             if (!(m->contact_ratio > 1.0 && m->contact_ratio < 2.0)) {
@@ -599,8 +614,7 @@ static dct_status v_engine(vctx *v, const dct_problem *p)
         }
     }
     if (iv->enabled || v_has(v, "sync_time_s")) {
-        TRY(v_positive(v, "sync_time_s", iv->sync_time_s));
-        TRY(v_within(v, "sync_time_s", iv->sync_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
+        TRY(v_positive_upto(v, "sync_time_s", iv->sync_time_s, PROBLEM_MAX_DURATION_S, RESOLVABLE));
     }
     return DCT_OK;
 }
@@ -627,17 +641,14 @@ static dct_status v_vehicle(vctx *v, const dct_problem *p)
     }
     v_base(v, "vehicle");
     TRY(V_REF_BODY(v, p, "body", w->body));
-    TRY(v_positive(v, "mass_kg", w->mass_kg));
-    TRY(v_within(v, "mass_kg", w->mass_kg, 0.0, 1e5, PLAUSIBLE));
-    TRY(v_positive(v, "wheel_radius_m", w->wheel_radius_m));
-    TRY(v_within(v, "wheel_radius_m", w->wheel_radius_m, 0.0, 2.0, PLAUSIBLE));
+    TRY(v_positive_upto(v, "mass_kg", w->mass_kg, 1e5, PLAUSIBLE));
+    TRY(v_positive_upto(v, "wheel_radius_m", w->wheel_radius_m, 2.0, PLAUSIBLE));
     TRY(v_nonneg(v, "drag_coefficient", w->drag_coefficient));
     TRY(v_nonneg(v, "frontal_area_m2", w->frontal_area_m2));
     TRY(v_nonneg(v, "air_density_kg_m3", w->air_density_kg_m3));
     TRY(v_nonneg(v, "rolling_resistance_coefficient", w->rolling_resistance_coefficient));
     TRY(v_range(v, "road_grade_rad", w->road_grade_rad, B_OPEN, -0.5, B_OPEN, 0.5));
-    TRY(v_positive(v, "gravity_m_s2", w->gravity_m_s2));
-    TRY(v_within(v, "gravity_m_s2", w->gravity_m_s2, 0.0, 100.0, PLAUSIBLE));
+    TRY(v_positive_upto(v, "gravity_m_s2", w->gravity_m_s2, 100.0, PLAUSIBLE));
     return DCT_OK;
 }
 
@@ -700,14 +711,12 @@ static dct_status v_shift(vctx *v, const dct_problem *p)
     TRY(v_positive(v, "off_going_release_rate_bar_per_s", s->off_going_release_rate_bar_per_s));
     TRY(v_range_note(v, "fill_pressure_bar", s->fill_pressure_bar, B_OPEN, 0.0, B_CLOSED,
                      on_coming->max_line_pressure_bar, "at most the on-coming max_line_pressure_bar"));
-    TRY(v_positive(v, "fill_time_s", s->fill_time_s));
-    TRY(v_within(v, "fill_time_s", s->fill_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
+    TRY(v_positive_upto(v, "fill_time_s", s->fill_time_s, PROBLEM_MAX_DURATION_S, RESOLVABLE));
     TRY(v_nonneg(v, "settle_time_s", s->settle_time_s));
     TRY(v_within(v, "settle_time_s", s->settle_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
     TRY(v_nonneg(v, "post_shift_time_s", s->post_shift_time_s));
     TRY(v_within(v, "post_shift_time_s", s->post_shift_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
-    TRY(v_positive(v, "max_shift_time_s", s->max_shift_time_s));
-    TRY(v_within(v, "max_shift_time_s", s->max_shift_time_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
+    TRY(v_positive_upto(v, "max_shift_time_s", s->max_shift_time_s, PROBLEM_MAX_DURATION_S, RESOLVABLE));
 
     v_base(v, "shift.rise_rate_bar_per_s");
     TRY(v_positive(v, "min", s->rise_rate_bar_per_s.min));
@@ -745,7 +754,10 @@ static dct_status v_shift_control(vctx *v, const dct_problem *p)
     TRY(v_range(v, "tie_up_margin", s->tie_up_margin, B_OPEN, 0.0, B_CLOSED, 1.0));
     v_base(v, "shift.slip_control");
     const dct_slip_control_def *sc = &s->slip_control;
-    TRY(v_range(v, "crossover_radps", sc->crossover_radps, B_OPEN, 0.0, B_CLOSED, 100.0));
+    // A loop slower than 1/(0.1 rad/s) = 10 s, the longest give-up time max_shift_time_s allows,
+    // cannot act within any shift; its anti-windup divides by K_i T_t = K_p / 2, which is prop. to w_c.
+    TRY(v_range_note(v, "crossover_radps", sc->crossover_radps, B_CLOSED, 0.1, B_CLOSED, 100.0,
+                     "1 / crossover_radps at most 10 s, the longest shift.max_shift_time_s"));
     TRY(v_range_note(v, "accel_filter_s", sc->accel_filter_s, B_OPEN, 0.0, B_OPEN, 1.0 / sc->crossover_radps,
                      "faster than the loop: below 1 / crossover_radps"));
     TRY(v_range(v, "band_rpm", sc->band_rpm, B_OPEN, 0.0, B_CLOSED, 1000.0));
@@ -796,8 +808,7 @@ static dct_status v_solver(vctx *v, const dct_problem *p)
     TRY(v_within(v, "atol_displacement_m", s->atol_displacement_m, 1e-15, 1.0, RESOLVABLE));
     TRY(v_positive(v, "output_interval_s", s->output_interval_s));
     TRY(v_within(v, "output_interval_s", s->output_interval_s, 1e-6, 1.0, RESOLVABLE));
-    TRY(v_positive(v, "end_time_s", s->end_time_s));
-    TRY(v_within(v, "end_time_s", s->end_time_s, 0.0, PROBLEM_MAX_END_TIME_S, RESOLVABLE));
+    TRY(v_positive_upto(v, "end_time_s", s->end_time_s, PROBLEM_MAX_END_TIME_S, RESOLVABLE));
     if (s->max_steps <= 0) {
         return v_fail(v, DCT_ERR_VALUE, "max_steps", NULL, "> 0");
     }
@@ -847,8 +858,7 @@ static dct_status v_sync_metrics(vctx *v, const dct_problem *p)
     if (p->shift != NULL) {
         const dct_shift_def *s = p->shift;
         v_base(v, "shift");
-        TRY(v_positive(v, "sync_band_rpm", s->sync_band_rpm));
-        TRY(v_within(v, "sync_band_rpm", s->sync_band_rpm, 0.0, 1000.0, PLAUSIBLE));
+        TRY(v_positive_upto(v, "sync_band_rpm", s->sync_band_rpm, 1000.0, PLAUSIBLE));
         // A dwell as long as the give-up time is allowed: no run then synchronises (a result).
         TRY(v_nonneg(v, "sync_dwell_s", s->sync_dwell_s));
         TRY(v_within(v, "sync_dwell_s", s->sync_dwell_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
@@ -860,8 +870,9 @@ static dct_status v_sync_metrics(vctx *v, const dct_problem *p)
     v_base(v, "metrics");
     TRY(v_range_note(v, "self_excitation_highpass_hz", m->self_excitation_highpass_hz, B_OPEN, 0.0, B_OPEN, nyquist,
                      note));
-    TRY(v_positive(v, "self_excitation_window_s", m->self_excitation_window_s));
-    TRY(v_within(v, "self_excitation_window_s", m->self_excitation_window_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
+    TRY(v_range_note(v, "self_excitation_window_s", m->self_excitation_window_s, B_CLOSED,
+                     2.0 * p->solver.output_interval_s, B_CLOSED, PROBLEM_MAX_DURATION_S,
+                     "at least two trace samples, at most 10 s"));
     if (m->shuffle_band_count != 2) { // the schema asks for exactly 2; a second guard
         return v_fail(v, DCT_ERR_VALUE, "shuffle_band_hz", NULL, "exactly 2 entries [low, high]");
     }
@@ -869,11 +880,66 @@ static dct_status v_sync_metrics(vctx *v, const dct_problem *p)
                      "the low corner: above 0, below the high corner"));
     TRY(v_range_note(v, "shuffle_band_hz[1]", m->shuffle_band_hz[1], B_OPEN, m->shuffle_band_hz[0], B_OPEN, nyquist,
                      note));
-    TRY(v_positive(v, "shuffle_window_s", m->shuffle_window_s));
-    TRY(v_within(v, "shuffle_window_s", m->shuffle_window_s, 0.0, PROBLEM_MAX_DURATION_S, RESOLVABLE));
+    TRY(v_range_note(v, "shuffle_window_s", m->shuffle_window_s, B_CLOSED, 2.0 * p->solver.output_interval_s,
+                     B_CLOSED, PROBLEM_MAX_DURATION_S, "at least two trace samples, at most 10 s"));
     TRY(v_range_note(v, "mesh_average_window_s", m->mesh_average_window_s, B_CLOSED, 2.0 * p->solver.output_interval_s,
                      B_CLOSED, 10.0, "at least two trace samples, at most 10 s"));
     return DCT_OK;
+}
+
+/// The synchronisation band must hold the band the slip controller keeps the slip in, or a run
+/// the controller holds at its target is judged unsynchronised. The message names
+/// shift.sync_band_rpm when the file gives it (the metric's rule is what contradicts the
+/// controller), else the slip_control key the file gives (the defaults agree, so one is given).
+static dct_status v_sync_band_holds_slip_band(vctx *v, const dct_shift_def *s)
+{
+    const dct_slip_control_def *sc = &s->slip_control;
+    const double sync = s->sync_band_rpm;
+    const bool sync_given = dct_problem_key_map_find(v->km, "shift.sync_band_rpm") != NULL;
+    static const char HELD[] = "the slip controller holds the slip at slip_control.target_rpm in [0, "
+                               "slip_control.band_rpm]; a narrower synchronisation band judges every run it holds "
+                               "unsynchronised";
+    if (!(sync > sc->target_rpm)) {
+        if (sync_given) {
+            v_base(v, "shift");
+            return v_fail(v, DCT_ERR_VALUE, "sync_band_rpm", NULL, "> %g, shift.slip_control.target_rpm (%s)",
+                          sc->target_rpm, HELD);
+        }
+        v_base(v, "shift.slip_control");
+        return v_fail(v, DCT_ERR_VALUE, "target_rpm", NULL, "< %g, shift.sync_band_rpm (%s)", sync, HELD);
+    }
+    if (!(sync >= sc->band_rpm)) {
+        if (sync_given) {
+            v_base(v, "shift");
+            return v_fail(v, DCT_ERR_VALUE, "sync_band_rpm", NULL, ">= %g, shift.slip_control.band_rpm (%s)",
+                          sc->band_rpm, HELD);
+        }
+        v_base(v, "shift.slip_control");
+        return v_fail(v, DCT_ERR_VALUE, "band_rpm", NULL, "<= %g, shift.sync_band_rpm (%s)", sync, HELD);
+    }
+    return DCT_OK;
+}
+
+/// Keys each in range alone that contradict another section (docs/problem-format.md,
+/// "Cross-key bounds"): checked after solver and metrics, whose values they use.
+static dct_status v_shift_cross_keys(vctx *v, const dct_problem *p)
+{
+    const dct_shift_def *s = p->shift;
+    if (s == NULL) {
+        return DCT_OK;
+    }
+    const dct_slip_control_def *sc = &s->slip_control;
+    const double two_samples_s = 2.0 * p->solver.output_interval_s;
+    v_base(v, "shift.slip_control");
+    // A time constant under two trace samples is no TCU filter or reference the trace can show,
+    // and as 1/tau grows the filter's eigenvalue stalls the integrator (mxstep) and the
+    // reference's rate -(s_e - s*)/tau at the engagement grows without bound.
+    TRY(v_range_note(v, "accel_filter_s", sc->accel_filter_s, B_CLOSED, two_samples_s, B_OPEN,
+                     1.0 / sc->crossover_radps,
+                     "at least two trace samples, 2 x solver.output_interval_s; below 1 / crossover_radps"));
+    TRY(v_range_note(v, "approach_time_s", sc->approach_time_s, B_CLOSED, two_samples_s, B_CLOSED, 1.0,
+                     "at least two trace samples, 2 x solver.output_interval_s"));
+    return v_sync_band_holds_slip_band(v, s);
 }
 
 /// The cost terms beyond the paper's four: weights >= 0, references > 0.
@@ -1023,8 +1089,7 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
     // The smooth count divides by the scale squared: a tiny one gives 0/0 at zero slip.
     TRY(v_positive(v, "stick_slip_soft_scale_radps", c->stick_slip_soft_scale_radps));
     TRY(v_within(v, "stick_slip_soft_scale_radps", c->stick_slip_soft_scale_radps, 1e-6, 1e3, COST_FINITE));
-    TRY(v_positive(v, "failure_penalty", c->failure_penalty));
-    TRY(v_within(v, "failure_penalty", c->failure_penalty, 0.0, CALIBRATION_MAX_PENALTY, COST_FINITE));
+    TRY(v_positive_upto(v, "failure_penalty", c->failure_penalty, CALIBRATION_MAX_PENALTY, COST_FINITE));
     if (!table_prefix_ok(c->table_prefix)) {
         return v_fail(v, DCT_ERR_VALUE, "table_prefix", c->table_prefix,
                       "a name matching [A-Za-z][A-Za-z0-9_]* (it starts every table and label name)");
@@ -1087,6 +1152,7 @@ dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem
     TRY(v_damping_scale(v, p));
     TRY(v_metrics(v, p));
     TRY(v_sync_metrics(v, p));
+    TRY(v_shift_cross_keys(v, p));
     TRY(v_calibration(v, p));
     TRY(v_calibration_extra(v, p));
     return DCT_OK;
