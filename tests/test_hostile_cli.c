@@ -674,6 +674,46 @@ static void no_argument_should_reach_the_terminal_raw(void)
     free(text);
 }
 
+/// The class beside the control bytes: a byte of no valid UTF-8 sequence in any argument of
+/// any command is shown as \xHH (never raw), while a valid character is shown as itself.
+static void no_argument_should_reach_the_terminal_as_invalid_utf8(void)
+{
+    static const char *const commands[] = {"simulate", "sweep",    "optimize",  "calibrate", "compare",
+                                           "synth",    "diagnose", "blindtest", "version"};
+    const char *bad = "e\xff\xfe\xc3x"; // two bytes no UTF-8 starts with, then a cut 2-byte lead
+    char log[600];
+    snprintf(log, sizeof log, "%s/utf8_all.log", tmpdir);
+    for (size_t c = 0; c < sizeof commands / sizeof commands[0]; ++c) {
+        const char *const cases[][6] = {
+            {commands[c], bad, NULL},
+            {commands[c], PROBLEM, "--fidelity", bad, NULL},
+            {commands[c], PROBLEM, bad, "1", NULL},
+            {commands[c], PROBLEM, "--stage", bad, NULL},
+        };
+        for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
+            pid_t pid = cli_spawn(cases[k], NULL, log, 0);
+            int rc = cli_wait(pid);
+            size_t n = 0;
+            char *text = cli_read_text(log, &n);
+            CHECK(text != NULL && rc != 0);
+            if (text && (memchr(text, 0xff, n) || memchr(text, 0xfe, n) || memchr(text, 0xc3, n))) {
+                fprintf(stderr, "raw invalid UTF-8 from: dctcal %s ... (case %zu):\n%s\n", commands[c], k, text);
+                CHECK(false);
+            }
+            free(text);
+        }
+    }
+    char cmd[2048], out[8192];
+    snprintf(cmd, sizeof cmd, "%s simulate %s --shift-control \"$(printf '\\377\\376')\" --out %s/u8", DCTCAL_BINARY,
+             PROBLEM, tmpdir);
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "--shift-control '\\xff\\xfe': expected paper or coordinated");
+    snprintf(cmd, sizeof cmd, "%s simulate %s --stage \"$(printf 'fr\\303\\251h')\" --out %s/u8", DCTCAL_BINARY, PROBLEM,
+             tmpdir);
+    CHECK(cli_run_timed(cmd, out, sizeof out) != 0);
+    CHECK_STR_CONTAINS(out, "fr\xc3\xa9h"); // "fréh": a valid character is not escaped
+}
+
 /// A signed zero on the command line is read as 0 (never printed as -0).
 static void a_signed_zero_should_be_zero(void)
 {
@@ -745,6 +785,7 @@ int main(void)
     numeric_options_should_have_physical_ranges();
     repeated_options_should_be_refused();
     echoed_values_should_escape_control_characters();
+    no_argument_should_reach_the_terminal_as_invalid_utf8();
     no_argument_should_reach_the_terminal_raw();
     a_signed_zero_should_be_zero();
     compare_should_record_its_command();

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// The strict decimal-number grammar (decimal.h).
 #include "base/decimal.h"
+#include "base/utf8.h"
 
 #include <string.h>
 
@@ -61,6 +62,15 @@ bool dct_decimal_is_negative_zero(const char *s, size_t len)
     return len > 0 && s[0] == '-' && !dct_decimal_names_nonzero(s, len);
 }
 
+/// Length of the valid UTF-8 sequence at s that lies inside s[0..left), else 0 (bounded:
+/// the text need not end in a NUL).
+static size_t shown_utf8_length(const char *s, size_t left)
+{
+    unsigned char seq[5] = {0};
+    memcpy(seq, s, left < 4 ? left : 4);
+    return dct_utf8_sequence(seq);
+}
+
 const char *dct_text_shown(char *out, size_t cap, const char *s, size_t len, size_t max_src)
 {
     static const char hex[] = "0123456789abcdef";
@@ -73,10 +83,16 @@ const char *dct_text_shown(char *out, size_t cap, const char *s, size_t len, siz
     size_t o = 0;
     for (size_t i = 0; i < take && o + 8 < cap; ++i) {
         unsigned char c = (unsigned char)s[i];
-        if (c == '\n' || c == '\r' || c == '\t') {
+        size_t seq = c >= 0x80u ? shown_utf8_length(s + i, take - i) : 1;
+        if (seq > 1) { // a whole valid character, shown as itself
+            memcpy(out + o, s + i, seq);
+            o += seq;
+            i += seq - 1;
+        } else if (c == '\n' || c == '\r' || c == '\t') {
             out[o++] = '\\';
             out[o++] = c == '\n' ? 'n' : (c == '\r' ? 'r' : 't');
-        } else if (c < 0x20u || c == 0x7Fu) {
+        } else if (c < 0x20u || c == 0x7Fu || seq == 0) {
+            // A control byte or a byte of no valid UTF-8 sequence would reach the terminal raw.
             out[o++] = '\\';
             out[o++] = 'x';
             out[o++] = hex[c >> 4];

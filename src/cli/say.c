@@ -6,13 +6,19 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "base/utf8.h"
 #include "cli/cli.h"
 
-/// Writes text with every control byte but the message's own line breaks shown as an escape.
+/// Writes text with every control byte but the message's own line breaks, and every byte of
+/// no valid UTF-8 sequence, shown as an escape (a backstop: echoed values pass cli_shown).
 static void put_shown(FILE *f, const char *text)
 {
     for (const unsigned char *p = (const unsigned char *)text; *p; ++p) {
-        if (*p == '\n' || (*p >= 0x20 && *p != 0x7f)) {
+        size_t seq = *p >= 0x80 ? dct_utf8_sequence(p) : 1; // text ends in a NUL: bounded
+        if (seq > 1) {
+            fwrite(p, 1, seq, f);
+            p += seq - 1;
+        } else if (*p == '\n' || (*p >= 0x20 && *p != 0x7f && seq == 1)) {
             fputc(*p, f);
         } else if (*p == '\r') {
             fputs("\\r", f);
