@@ -714,6 +714,20 @@ static void no_argument_should_reach_the_terminal_as_invalid_utf8(void)
     CHECK_STR_CONTAINS(out, "fr\xc3\xa9h"); // "fréh": a valid character is not escaped
 }
 
+/// --shift-control on a problem without a shift is refused (exit 2), not ignored in silence,
+/// by every command that loads the problem and takes the option.
+static void shift_control_without_a_shift_should_be_refused(void)
+{
+    static const char *const commands[] = {"simulate", "sweep", "optimize", "calibrate", "compare"};
+    char cmd[2048], out[8192];
+    for (size_t c = 0; c < sizeof commands / sizeof commands[0]; ++c) {
+        snprintf(cmd, sizeof cmd, "%s %s problems/coupled_clutches.yaml --shift-control paper --out %s/nosh",
+                 DCTCAL_BINARY, commands[c], tmpdir);
+        CHECK(cli_run_timed(cmd, out, sizeof out) == 2);
+        CHECK_STR_CONTAINS(out, "--shift-control: the problem has no shift");
+    }
+}
+
 /// A signed zero on the command line is read as 0 (never printed as -0).
 static void a_signed_zero_should_be_zero(void)
 {
@@ -786,6 +800,7 @@ int main(void)
     repeated_options_should_be_refused();
     echoed_values_should_escape_control_characters();
     no_argument_should_reach_the_terminal_as_invalid_utf8();
+    shift_control_without_a_shift_should_be_refused();
     no_argument_should_reach_the_terminal_raw();
     a_signed_zero_should_be_zero();
     compare_should_record_its_command();

@@ -366,7 +366,18 @@ int cli_load_problem_control(const cli_args *a, const char *path, dct_problem **
     if (!cli_shift_control(a, &control)) {
         return DCT_EXIT_USAGE;
     }
-    return load_problem(path, control, problem, model);
+    int rc = load_problem(path, control, problem, model);
+    if (rc == DCT_EXIT_OK && control != DCT_SHIFT_CONTROL_COUNT && (*problem)->shift == NULL) {
+        // A mode for a shift that is not there would be ignored in silence.
+        cli_error("dctcal %s: --shift-control: the problem has no shift (%s has no shift section)\n", a->command,
+                  cli_shown(path));
+        dct_model_destroy(*model);
+        dct_problem_free(*problem);
+        *model = NULL;
+        *problem = NULL;
+        return DCT_EXIT_USAGE;
+    }
+    return rc;
 }
 
 bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_options *opt)
