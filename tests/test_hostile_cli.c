@@ -708,8 +708,8 @@ static void no_argument_should_reach_the_terminal_as_invalid_utf8(void)
              PROBLEM, tmpdir);
     CHECK(cli_run_timed(cmd, out, sizeof out) == 2);
     CHECK_STR_CONTAINS(out, "--shift-control '\\xff\\xfe': expected paper or coordinated");
-    snprintf(cmd, sizeof cmd, "%s simulate %s --stage \"$(printf 'fr\\303\\251h')\" --out %s/u8", DCTCAL_BINARY, PROBLEM,
-             tmpdir);
+    snprintf(cmd, sizeof cmd, "%s simulate %s --stage \"$(printf 'fr\\303\\251h')\" --out %s/u8", DCTCAL_BINARY,
+             PROBLEM, tmpdir);
     CHECK(cli_run_timed(cmd, out, sizeof out) != 0);
     CHECK_STR_CONTAINS(out, "fr\xc3\xa9h"); // "fréh": a valid character is not escaped
 }

@@ -434,7 +434,8 @@ static dct_status v_clutch(vctx *v, const dct_problem *p, dct_clutch_def *c)
             return v_fail(v, DCT_ERR_VALUE, "piston_inner_radius_m", NULL, "< piston_outer_radius_m (%g)",
                           c->piston_outer_radius_m);
         }
-        TRY(v_positive_upto(v, "piston_outer_radius_m", c->piston_outer_radius_m, 1.0, PLAUSIBLE)); // outer > inner >= 0
+        TRY(v_positive_upto(v, "piston_outer_radius_m", c->piston_outer_radius_m, 1.0,
+                            PLAUSIBLE)); // outer > inner >= 0
         TRY(v_positive_upto(v, "max_line_pressure_bar", c->max_line_pressure_bar, 1000.0, PLAUSIBLE));
         TRY(v_range_note(v, "kiss_point_bar", c->kiss_point_bar, B_CLOSED, 0.0, B_OPEN, c->max_line_pressure_bar,
                          "below max_line_pressure_bar"));
@@ -880,8 +881,8 @@ static dct_status v_sync_metrics(vctx *v, const dct_problem *p)
                      "the low corner: above 0, below the high corner"));
     TRY(v_range_note(v, "shuffle_band_hz[1]", m->shuffle_band_hz[1], B_OPEN, m->shuffle_band_hz[0], B_OPEN, nyquist,
                      note));
-    TRY(v_range_note(v, "shuffle_window_s", m->shuffle_window_s, B_CLOSED, 2.0 * p->solver.output_interval_s,
-                     B_CLOSED, PROBLEM_MAX_DURATION_S, "at least two trace samples, at most 10 s"));
+    TRY(v_range_note(v, "shuffle_window_s", m->shuffle_window_s, B_CLOSED, 2.0 * p->solver.output_interval_s, B_CLOSED,
+                     PROBLEM_MAX_DURATION_S, "at least two trace samples, at most 10 s"));
     TRY(v_range_note(v, "mesh_average_window_s", m->mesh_average_window_s, B_CLOSED, 2.0 * p->solver.output_interval_s,
                      B_CLOSED, 10.0, "at least two trace samples, at most 10 s"));
     return DCT_OK;
