@@ -374,54 +374,6 @@ static void free_cvode(void **cvode, N_Vector *y, N_Vector *q, SUNMatrix *a, SUN
     if (*ctx) SUNContext_Free(ctx);
 }
 
-/// Records a failure: its status and a printf-formatted message.
-#if defined(__GNUC__)
-__attribute__((format(printf, 3, 4)))
-#endif
-static dct_status
-fail(dct_sim_result *r, dct_status st, const char *fmt, ...)
-{
-    r->status = st;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(r->message, sizeof r->message, fmt, ap);
-    va_end(ap);
-    return st;
-}
-
-/// The run's friction law (--friction-law overrides every lining's; both laws share the
-/// gradient at zero slip, so only the shape at high slip changes) and its record.
-static void set_friction_law(dct_sim *s, dct_sim_result *r)
-{
-    static const char *const names[DCT_FRICTION_LAW_COUNT] = {"linear", "exponential", "constant"};
-    for (int c = 0; c < s->model->clutch_count; ++c) {
-        if (s->opt.friction_law < DCT_FRICTION_LAW_COUNT) {
-            s->plant.friction[c].law = s->opt.friction_law;
-        }
-    }
-    int fc = s->model->on_coming_clutch >= 0 ? s->model->on_coming_clutch : 0;
-    unsigned law = s->model->clutch_count > 0 ? (unsigned)s->plant.friction[fc].law : DCT_FRICTION_LAW_COUNT;
-    snprintf(r->friction_law, sizeof r->friction_law, "%s", law < DCT_FRICTION_LAW_COUNT ? names[law] : "");
-}
-
-/// The run's damping factor and lash factor (plant data; the shared model is never changed).
-static dct_status set_damping_and_lash(dct_sim *s, dct_sim_result *r)
-{
-    double scale = s->opt.damping_scale;
-    if (isnan(scale)) {
-        // A problem built by hand, without the loader's default, has 0 here: its own values.
-        scale = s->model->solver.damping_scale > 0.0 ? s->model->solver.damping_scale : 1.0;
-    }
-    if (!(scale >= 0.1 && scale <= 10.0)) {
-        return fail(r, DCT_ERR_VALUE, "damping scale %g: expected a factor in [0.1, 10]", scale);
-    }
-    s->plant.damping_scale = scale;
-    r->damping_scale = scale;
-    // gear_backlash: a factor on the nominal lash; 0 in the effects = the nominal lash.
-    s->plant.lash_scale = s->plant.effects.backlash_factor > 0.0 ? s->plant.effects.backlash_factor : 1.0;
-    return DCT_OK;
-}
-
 /// Time any pressed, slipping clutch spends at the friction floor, on the output grid.
 static void track_mu_floor(dct_sim *s, dct_sim_result *r, double t, const double *y)
 {
@@ -435,131 +387,6 @@ static void track_mu_floor(dct_sim *s, dct_sim_result *r, double t, const double
             return;
         }
     }
-}
-
-/// Resolves the friction parameters for every clutch.
-static dct_status setup_friction(dct_sim *s, dct_sim_result *r)
-{
-    for (int c = 0; c < s->model->clutch_count; ++c) {
-        const dct_friction_def *fd = &s->model->frictions[s->model->clutches[c].friction];
-        dct_status st = dct_friction_resolve(fd, s->opt.stage, s->opt.life_km, &s->plant.friction[c]);
-        if (st != DCT_OK) {
-            r->status = st;
-            if (isnan(s->opt.life_km)) {
-                snprintf(r->message, sizeof r->message, "friction '%s' has no life stage '%s'", fd->name,
-                         s->opt.stage ? s->opt.stage : "(none)");
-            } else {
-                snprintf(r->message, sizeof r->message, "life %.6g km is not valid (expected a finite value >= 0)",
-                         s->opt.life_km);
-            }
-            return st;
-        }
-    }
-    set_friction_law(s, r);
-    int fc = s->model->on_coming_clutch >= 0 ? s->model->on_coming_clutch : 0;
-    if (s->model->clutch_count > 0) {
-        r->mu_s = s->plant.friction[fc].mu_s;
-        r->k_per_mps = s->plant.friction[fc].k_per_mps;
-        r->mu_k = s->plant.friction[fc].mu_k;
-        r->alpha_s_per_m = s->plant.friction[fc].alpha_s_per_m;
-    }
-    return DCT_OK;
-}
-
-static dct_status setup_controller(dct_sim *s, dct_sim_result *r)
-{
-    dct_controller *c = &s->ctl;
-    dct_status st = dct_control_init(c, s->model, s->opt.rise_rate_bar_per_s, s->opt.max_pressure_bar, s->opt.replay,
-                                     r->message, sizeof r->message);
-    if (st != DCT_OK || !c->active) {
-        r->status = st;
-        return st;
-    }
-    r->rise_rate_bar_per_s = c->rise_rate_bar_per_s;
-    r->max_pressure_bar = c->max_pressure_bar;
-    dct_control_setup_coordinated(c, s->model, s->opt.tcu_model, &s->plant.friction[s->model->off_going_clutch],
-                                  &s->plant.friction[s->model->on_coming_clutch]);
-    const dct_model_clutch *on = &s->model->clutches[s->model->on_coming_clutch];
-    const dct_friction_params *fp = &s->plant.friction[s->model->on_coming_clutch];
-    r->micro_slip_threshold_nm = fp->peak * dct_friction_mu(fp, 0.0, NULL) *
-                                 fmax(0.0, c->max_pressure_bar - on->kiss_point_bar) * 1e5 * on->piston_area_m2 *
-                                 on->arm_m;
-    return DCT_OK;
-}
-
-/// Checks a replay.
-static dct_status setup_replay(dct_sim *s, dct_sim_result *r)
-{
-    const dct_replay *rp = s->opt.replay;
-    if (!s->ctl.active || rp->sample_count < 2 || !rp->time_s) {
-        r->status = DCT_ERR_VALUE;
-        snprintf(r->message, sizeof r->message, "a replay needs a problem with a shift and at least 2 samples");
-        return DCT_ERR_VALUE;
-    }
-    if (rp->time_s[0] != 0.0) {
-        r->status = DCT_ERR_VALUE;
-        snprintf(r->message, sizeof r->message, "a replay's time axis must start at 0 s (got %g s)", rp->time_s[0]);
-        return DCT_ERR_VALUE;
-    }
-    return DCT_OK;
-}
-
-static void layout_state(dct_sim *s)
-{
-    const dct_model *m = s->model;
-    int n = 2 * m->body_count;
-    for (int i = 0; i < m->body_count; ++i) {
-        s->plant.bearing_index[i] = -1;
-        if (s->plant.full && m->bodies[i].mass_kg > 0.0) {
-            s->plant.bearing_index[i] = n;
-            n += 4;
-        }
-    }
-    s->plant.engine_torque_index = -1;
-    s->plant.pid_index = -1;
-    s->plant.intervention_lag_index = -1;
-    if (m->engine_body >= 0) {
-        s->plant.engine_torque_index = n++;
-        if (m->engine.intervention.enabled && m->shift.present) {
-            s->plant.pid_index = n++;
-            if (s->plant.effects.intervention_delay_s > 0.0) {
-                s->plant.intervention_lag_index = n++;
-            }
-        }
-    }
-    const dct_effects *fx = &s->plant.effects;
-    s->plant.actuator_omega_radps = 0.0;
-    s->plant.actuator_zeta = 1.0;
-    if (fx->hydraulic_lag_s > 0.0 && fx->pressure_overshoot > 0.0) {
-        // Second-order actuator with the given step overshoot: zeta from the overshoot,
-        // natural frequency so that the response has the lag's time scale.
-        double l = log(fx->pressure_overshoot);
-        s->plant.actuator_zeta = -l / sqrt(DCT_PI * DCT_PI + l * l);
-        s->plant.actuator_omega_radps = 1.0 / fx->hydraulic_lag_s;
-    }
-    for (int c = 0; c < m->clutch_count; ++c) {
-        s->plant.actuator_index[c] = -1;
-        s->plant.thermal_index[c] = -1;
-        if (m->clutches[c].actuation != DCT_ACTUATION_PRESSURE) {
-            continue;
-        }
-        if (fx->hydraulic_lag_s > 0.0) {
-            s->plant.actuator_index[c] = n;
-            n += s->plant.actuator_omega_radps > 0.0 ? 2 : 1;
-        }
-        if (fx->thermal_dmu_per_k != 0.0) {
-            s->plant.thermal_index[c] = n++;
-        }
-    }
-    dct_sim_layout_control(s, &n);
-    s->plant.n_state = n;
-    s->n_quad = DCT_Q_FRICTION0 + m->clutch_count;
-}
-
-/// The state must fit the fixed scratch arrays of dct_sim.
-static bool state_fits(const dct_sim *s)
-{
-    return s->plant.n_state <= DCT_MAX_STATE;
 }
 
 /// Instants where a signal jumps or starts (steps, delayed sines): time events, since a
@@ -652,40 +479,6 @@ static void reset_result(dct_sim_result *r, const dct_run_options *options)
     r->fidelity = options->fidelity;
 }
 
-/// Allocates the simulation data and resolves friction, controller and replay.
-/// On failure nothing is left allocated.
-static dct_status create_sim(const dct_model *model, const dct_run_options *options, dct_sim_result *r, dct_sim **out)
-{
-    dct_sim *s = calloc(1, sizeof *s);
-    if (!s) {
-        return fail(r, DCT_ERR_NOMEM, "out of memory");
-    }
-    s->model = model;
-    s->opt = *options;
-    s->plant.full = options->fidelity == DCT_FIDELITY_FULL;
-    s->plant.friction_mode = options->friction_mode;
-    s->plant.regularisation_radps = options->regularisation_radps;
-    s->plant.effects = options->effects;
-    layout_state(s);
-    if (!state_fits(s)) {
-        int n_state = s->plant.n_state;
-        free(s);
-        return fail(r, DCT_ERR_VALUE, "the model has %d states, at most %d are supported", n_state, DCT_MAX_STATE);
-    }
-    dct_status st = set_damping_and_lash(s, r);
-    if (st == DCT_OK) st = setup_friction(s, r);
-    if (st == DCT_OK) st = setup_controller(s, r);
-    if (st == DCT_OK && options->replay) {
-        st = setup_replay(s, r);
-    }
-    if (st != DCT_OK) {
-        free(s);
-        return st;
-    }
-    *out = s;
-    return DCT_OK;
-}
-
 /// SUNDIALS context, state and quadrature vectors, and the initial state.
 /// On failure the run is freed.
 static dct_status create_vectors(sim_run *rr)
@@ -695,7 +488,7 @@ static dct_status create_vectors(sim_run *rr)
     if (SUNContext_Create(NULL, &rr->ctx) != 0) {
         free(s);
         rr->s = NULL;
-        return fail(r, DCT_ERR_SOLVER, "SUNContext_Create failed");
+        return dct_sim_fail(r, DCT_ERR_SOLVER, "SUNContext_Create failed");
     }
     rr->y = N_VNew_Serial(s->plant.n_state, rr->ctx);
     rr->q = N_VNew_Serial(s->n_quad, rr->ctx);
@@ -705,7 +498,7 @@ static dct_status create_vectors(sim_run *rr)
     }
     if (!rr->y || !rr->q) {
         free_run(rr);
-        return fail(r, DCT_ERR_NOMEM, "out of memory");
+        return dct_sim_fail(r, DCT_ERR_NOMEM, "out of memory");
     }
     rr->yd = N_VGetArrayPointer(rr->y);
     rr->qd = N_VGetArrayPointer(rr->q);
@@ -762,7 +555,7 @@ static dct_status setup_cvode(sim_run *rr)
     }
     if (flag != 0) {
         free_run(rr);
-        return fail(rr->r, DCT_ERR_SOLVER, "CVODE set-up failed (flag %d)", flag);
+        return dct_sim_fail(rr->r, DCT_ERR_SOLVER, "CVODE set-up failed (flag %d)", flag);
     }
     CVodeSetErrHandlerFn(cv, cvode_error_handler, s);
     return DCT_OK;
@@ -787,15 +580,15 @@ static dct_status setup_output(sim_run *rr)
     double rows = t_longest / rr->dt_out; // the loader bounds it for the problem's own runs
     if (!(rows <= (double)DCT_PROBLEM_MAX_TRACE_ROWS)) {
         free_run(rr);
-        return fail(r, DCT_ERR_VALUE,
-                    "a run of %.6g s at an output interval of %.6g s would need %.3g trace rows, at most %d", t_longest,
-                    m->solver.output_interval_s, rows, DCT_PROBLEM_MAX_TRACE_ROWS);
+        return dct_sim_fail(r, DCT_ERR_VALUE,
+                            "a run of %.6g s at an output interval of %.6g s would need %.3g trace rows, at most %d",
+                            t_longest, m->solver.output_interval_s, rows, DCT_PROBLEM_MAX_TRACE_ROWS);
     }
     if (options->record_trace) {
         r->trace = make_trace(s, (size_t)rows + 64);
         if (!r->trace) {
             free_run(rr);
-            return fail(r, DCT_ERR_NOMEM, "out of memory");
+            return dct_sim_fail(r, DCT_ERR_NOMEM, "out of memory");
         }
     }
     dct_plant_energy(s->model, &s->plant, rr->yd, &r->energy.kinetic_start_j, &r->energy.potential_start_j);
@@ -857,14 +650,14 @@ static dct_status advance(sim_run *rr, double *t_out, double *t_bp, double *t_sy
     double t_ret = t;
     *flag = CVode(rr->cv, t_target, rr->y, &t_ret, CV_NORMAL);
     if (*flag < 0) {
-        dct_status st = fail(r, DCT_ERR_SOLVER, "CVODE failed at t = %.6f s (flag %d)", t_ret, *flag);
+        dct_status st = dct_sim_fail(r, DCT_ERR_SOLVER, "CVODE failed at t = %.6f s (flag %d)", t_ret, *flag);
         size_t used = strlen(r->message);
         snprintf(r->message + used, sizeof r->message - used, ": %s", rr->s->solver_message);
         return st;
     }
     rr->t = t_ret;
     if (rr->options->wall_time_limit_s > 0.0 && now_s() - rr->wall0 > rr->options->wall_time_limit_s) {
-        return fail(r, DCT_ERR_TIMEOUT, "wall-time limit reached at simulated t = %.6f s", rr->t);
+        return dct_sim_fail(r, DCT_ERR_TIMEOUT, "wall-time limit reached at simulated t = %.6f s", rr->t);
     }
     return DCT_OK;
 }
@@ -1046,7 +839,7 @@ static dct_status handle_root(sim_run *rr, bool *reinit)
         rr->t_final = t + s->model->shift.max_shift_time_s;
     }
     if (dct_resolve_modes(s, t, rr->yd, forced) != 0) {
-        return fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s", t);
+        return dct_sim_fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s", t);
     }
     if (record_root_mode_changes(rr, before, torque_before)) {
         *reinit = true;
@@ -1114,7 +907,7 @@ static dct_status handle_breakpoint(sim_run *rr)
         }
     }
     if (dct_resolve_modes(s, t, yd, 0u) != 0) {
-        return fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s", t);
+        return dct_sim_fail(r, DCT_ERR_SINGULAR, "locked clutches form a loop at t = %.6f s", t);
     }
     for (int c = 0; c < model->clutch_count; ++c) {
         if (s->plant.mode[c] != before_bp[c]) {
@@ -1133,7 +926,7 @@ static dct_status reinit_solver(sim_run *rr)
     CVodeGetQuad(rr->cv, &t_q, rr->q);
     ++rr->r->reinits;
     if (CVodeReInit(rr->cv, rr->t, rr->y) != 0 || CVodeQuadReInit(rr->cv, rr->q) != 0) {
-        return fail(rr->r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s", rr->t);
+        return dct_sim_fail(rr->r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s", rr->t);
     }
     root_directions(rr->s, rr->dirs);
     CVodeSetRootDirection(rr->cv, rr->dirs);
@@ -1249,10 +1042,11 @@ static dct_status finish_result(sim_run *rr, dct_status st)
         double v_end = rr->model->vehicle_body >= 0
                            ? rr->yd[2 * rr->model->vehicle_body + 1] * s->model->vehicle.wheel_radius_m * 3.6
                            : NAN;
-        st = fail(r, DCT_ERR_NOT_SYNCED,
-                  "the shift command never came: the vehicle speed was %.4g km/h at the end, t = %.4g s, and never "
-                  "rose through the upshift speed %.4g km/h",
-                  v_end, rr->t, s->ctl.upshift_speed_mps * 3.6);
+        st = dct_sim_fail(
+            r, DCT_ERR_NOT_SYNCED,
+            "the shift command never came: the vehicle speed was %.4g km/h at the end, t = %.4g s, and never "
+            "rose through the upshift speed %.4g km/h",
+            v_end, rr->t, s->ctl.upshift_speed_mps * 3.6);
     } else if (st == DCT_OK && s->ctl.active && !r->synchronised) {
         snprintf(r->message, sizeof r->message,
                  "the on-coming clutch did not synchronise within %.3g s of the shift command: %s",
@@ -1272,7 +1066,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     rr.r = r;
     reset_result(r, options);
     // Each set-up step frees the run itself when it fails.
-    dct_status st = create_sim(model, options, r, &rr.s);
+    dct_status st = dct_sim_create(model, options, r, &rr.s);
     if (st == DCT_OK) st = create_vectors(&rr);
     if (st == DCT_OK) st = setup_cvode(&rr);
     if (st == DCT_OK) st = setup_output(&rr);

@@ -8,6 +8,7 @@
 
 #include <stdbool.h>
 
+#include "base/printf_check.h"
 #include "dctcal/control.h"
 #include "dctcal/model.h"
 #include "dctcal/sim.h"
@@ -106,6 +107,13 @@ void dct_sim_control_rates(const dct_sim *s, double *ydot);
 /// and the micro-slip engagement. Returns -1 when nothing happened, DCT_PHASE_TORQUE after
 /// a handover, DCT_PHASE_MICROSLIP after an engagement (the caller records its event).
 int dct_sim_control_roots(dct_sim *s, const int *found, double t);
+
+/// Records a failure in r: its status and a printf-formatted message. Returns st.
+dct_status dct_sim_fail(dct_sim_result *r, dct_status st, const char *fmt, ...) DCT_PRINTF(3, 4);
+
+/// Allocates one run's simulation data and resolves the state layout, damping and lash,
+/// friction, controller and replay (src/sim/setup.c). On failure nothing is left allocated.
+dct_status dct_sim_create(const dct_model *model, const dct_run_options *options, dct_sim_result *r, dct_sim **out);
 
 /// Trace columns appended after the original ones: per clutch its capacity, then the
 /// controller's input-torque and on-coming torque estimates and the slip reference.
