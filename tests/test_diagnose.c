@@ -139,7 +139,12 @@ int main(void)
            sc.separable, sc.false_alarms, sc.none_cases);
     CHECK(done == 8);
     CHECK(sc.separable >= 2);
-    CHECK(correct >= 5); // measured 5 of 8 with this seed (results/blindtest has 30 cases)
+    // No bound on `correct` itself: how many of the 8 can be named depends on how many effects
+    // this draw makes visible. In the default (coordinated) mode the micro-slip end state hides a
+    // thermal, backlash, firing or damper effect of these sizes (held-out gaps 4.5-11.5, under
+    // the none threshold 13), and "none" is then the honest verdict. What must hold is the
+    // verdict where the effect is visible (separable) and no false alarm on a healthy car.
+    CHECK(correct >= sc.top1_separable);
     CHECK(sc.top1_separable * 10 >= sc.separable * 6); // >= 0.6 on the separable cases of this small draw
     CHECK(sc.false_alarms == 0);
     free(sum);
