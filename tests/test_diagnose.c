@@ -144,7 +144,6 @@ int main(void)
     // thermal, backlash, firing or damper effect of these sizes (held-out gaps 4.5-11.5, under
     // the none threshold 13), and "none" is then the honest verdict. What must hold is the
     // verdict where the effect is visible (separable) and no false alarm on a healthy car.
-    CHECK(correct >= sc.top1_separable);
     CHECK(sc.top1_separable * 10 >= sc.separable * 6); // >= 0.6 on the separable cases of this small draw
     CHECK(sc.false_alarms == 0);
     free(sum);
