@@ -844,6 +844,15 @@ static dct_status handle_root(sim_run *rr, bool *reinit)
     if (record_root_mode_changes(rr, before, torque_before)) {
         *reinit = true;
     }
+    // A stick or break-away root whose transition was refused leaves its root function at 0
+    // (a clutch exactly at its capacity): without a restart CVODE stops with "root found at and
+    // very near t". CVodeReInit deactivates a root that is zero at the new start.
+    for (int c = 0; c < model->clutch_count; ++c) {
+        const int *f = rr->found + ROOTS_PER_CLUTCH * c;
+        if ((f[0] || f[1]) && s->plant.mode[c] == before[c]) {
+            *reinit = true;
+        }
+    }
     dct_sync_observe_state(s, t, rr->yd, rr->found + sync_root_base(s));
     if (end_shift_at_sync(rr)) {
         *reinit = true;
