@@ -75,7 +75,7 @@ typedef struct dct_control_estimates {
     double
         input_torque_nm[2]; ///< off-going: T_e,rep - J_in a_hub,off (what it carries while locked, shuffle included);
                             ///< on-coming: T_e,rep - J_in i_new a_wheel (to move the drum with the car in the new gear)
-    double clutch_torque_nm[2]; ///< from the applied pressure with the nominal friction law
+    double clutch_torque_nm[2]; ///< from the applied pressure with the TCU's adapted coefficient mu^
     double input_torque_law_nm; ///< the T_in of the law in force (off-going hub until it opens, then on-coming)
     double slip_decel_radps2;   ///< a = (T_on - T_in,on) / J_in: estimated deceleration of the on-coming slip
     double slip_ref_radps;      ///< micro-slip reference, NAN outside MICROSLIP/AFTER
