@@ -29,6 +29,13 @@ extern "C" {
 /// neighbouring life points by more than this fraction of the variable's range
 /// (max - min of the two rows' bounds, see docs/tables.md).
 #define DCT_TABLES_JUMP_FRACTION 0.25
+/// A curve over life may change its direction at most this often (a warning beyond).
+#define DCT_TABLES_MAX_REVERSALS 1
+/// The table's cost against the best cost any search found: summed over a level's
+/// life rows at most DCT_TABLES_SUM_COST_RATIO x, and at no entry more than
+/// DCT_TABLES_ENTRY_COST_RATIO x (a warning beyond; docs/calibration.md).
+#define DCT_TABLES_SUM_COST_RATIO 1.03
+#define DCT_TABLES_ENTRY_COST_RATIO 1.10
 /// Significant digits of every number written by the emitters (C "%.10g", with a
 /// decimal point always present). A value read back from any of the four files equals
 /// the written double to within half a unit in the 10th significant digit.
@@ -54,8 +61,10 @@ typedef struct dct_tables_cost_terms {
 } dct_tables_cost_terms;
 
 /// Search bounds of the two calibration variables at one row. The check requires
-/// min < max and the row's optimum inside [min, max]; the DCM and CDFX files state
-/// the envelope (smallest min, largest max) of each curve in their comments.
+/// min < max and the row's value inside [min, max]; a value on a bound (within
+/// DCT_TABLES_ON_BOUND_FRACTION of the range) is a warning that names the bound.
+/// max_pressure_min_bar is the larger of the problem's bound and the torque-capacity
+/// reserve's pressure (reserve_pressure_bar below).
 typedef struct dct_tables_bounds {
     double rise_rate_min_bar_per_s;
     double rise_rate_max_bar_per_s;
@@ -63,41 +72,90 @@ typedef struct dct_tables_bounds {
     double max_pressure_max_bar;
 } dct_tables_bounds;
 
-/// One optimum: either a named life stage ("stage row") or a point on the life axis
-/// ("life row"). Every double must be finite (the check rejects NaN and Inf, so a
-/// search that failed to synchronise must store a finite stand-in, e.g. the time
-/// limit, and clear `feasible`).
+/// A value within this fraction of its range from a search bound is "on the bound".
+#define DCT_TABLES_ON_BOUND_FRACTION 0.01
+
+/// One table entry: a named life stage ("stage row") or a point on the life axis
+/// ("life row"), at one input-torque level. Every double must be finite (the check
+/// rejects NaN and Inf, so a search that failed to synchronise must store a finite
+/// stand-in, e.g. the time limit, and clear `feasible`).
 typedef struct dct_tables_row {
     const char *stage;           ///< stage rows: stage name, required, [A-Za-z0-9_]+ (it becomes
                                  ///< part of DCM/CDFX names); life rows: optional label of the
                                  ///< stage the point falls in (NULL = none), CSV/JSON only
     double life_km;              ///< life rows: clutch life, km, >= 0; ignored for stage rows
-    double rise_rate_bar_per_s;  ///< optimal on-coming pressure rise rate, bar/s
-    double max_pressure_bar;     ///< optimal on-coming maximum pressure, bar
-    double cost;                 ///< objective value at the optimum (dimensionless)
-    bool feasible;               ///< the optimum met the search's constraints (e.g. synchronised)
+    unsigned level;              ///< index into dct_tables.levels (the input-torque level)
+    double rise_rate_bar_per_s;  ///< the table's on-coming pressure rise rate, bar/s
+    double max_pressure_bar;     ///< the table's on-coming maximum pressure, bar
+    double cost;                 ///< cost of the table's calibration at this entry (dimensionless)
+    double best_cost;            ///< lowest cost any search found for this entry (<= cost)
+    double best_rise_rate_bar_per_s; ///< where that lowest cost was found
+    double best_max_pressure_bar;
+    bool feasible;               ///< the table's calibration met the constraints (synchronised, limits)
     double hub_speed_std_rpm;    ///< on-coming hub speed std (docs/metrics.md), rpm, >= 0
     unsigned stick_slip_count;   ///< stick-slip events (docs/metrics.md)
     double friction_loss_j;      ///< frictional loss, J, >= 0 (written as "friction_loss_J")
     double shift_time_s;         ///< synchronising time, s, >= 0
+    double reserve_pressure_bar; ///< lowest maximum pressure whose clutch capacity (mu at lock-up
+                                 ///< of this entry's friction) is reserve_factor x the input torque
+    double capacity_ratio;       ///< clutch capacity at max_pressure_bar / input torque (>= reserve_factor)
     dct_tables_cost_terms terms; ///< weighted cost terms
     dct_tables_bounds bounds;    ///< search bounds of the two variables at this row
 } dct_tables_row;
 
-/// A table set: provenance plus stage rows and life rows (both arrays borrowed).
+/// Limits and cost references of one input-torque level (docs/problem-format.md#calibration).
+typedef struct dct_tables_level {
+    double input_torque_nm;  ///< the map's torque axis: engine torque at the shift command, N m
+    double throttle;         ///< the throttle that gives it (0..1)
+    double ref_hub_speed_std_rpm;
+    double ref_stick_slip_count;
+    double ref_friction_loss_j;
+    double ref_shift_time_s;
+    double max_friction_loss_j; ///< a calibration beyond either limit is infeasible
+    double max_shift_time_s;
+} dct_tables_level;
+
+/// Provenance written into every file (DCM comments, CDFX SW-CS-HISTORY and
+/// SW-ADMIN-DATA, CSV comment lines, JSON "provenance").
+typedef struct dct_tables_provenance {
+    const char *created_utc;     ///< ISO 8601, e.g. "2026-12-17T08:30:00Z", required
+    const char *version;         ///< `dctcal --version` text (version and revision), required
+    const char *problem_path;    ///< the problem file as given on the command line, required
+    const char *problem_sha256;  ///< 64 lower-case hex digits of the problem file, required
+    double weight_hub_speed_std; ///< the cost weights
+    double weight_stick_slip;
+    double weight_friction_loss;
+    double weight_shift_time;
+    double weight_self_excitation;
+    double weight_shuffle;
+    double reserve_factor;       ///< torque-capacity reserve at the end of the shift (>= 1)
+    double smoothing_weight;     ///< weight of the penalty on the change between neighbours
+    const char *smoothing;       ///< one line: how the maps were made smooth (docs/calibration.md)
+} dct_tables_provenance;
+
+struct dct_labelmap; ///< include/dctcal/labelmap.h
+
+/// A table set: provenance, the torque levels, stage rows and life rows (all borrowed).
+/// Rows are level-major: stage_rows[l * stage_count + s], life_rows[l * life_count + i];
+/// every level has the same stages (same order) and the same life axis.
 typedef struct dct_tables {
     const char *problem;              ///< problem name, required (non-empty)
     const char *method;               ///< search method name, required (non-empty)
     const char *fidelity;             ///< "fast" or "full", required
     uint64_t seed;                    ///< random seed of the search
     const char *git_revision;         ///< source revision; NULL is written as "unknown"
-    const char *note;                 ///< free creation note (e.g. date, host); NULL = ""
+    const char *note;                 ///< free creation note; NULL = ""
     const char *label_prefix;         ///< calibration-name prefix, [A-Za-z_][A-Za-z0-9_]*, e.g. "DCT_K2"
-                                      ///< (the on-coming clutch); NULL or "" = DCT_TABLES_DEFAULT_PREFIX
-    const dct_tables_row *stage_rows; ///< one per named life stage, >= 1, unique names
-    size_t stage_count;
-    const dct_tables_row *life_rows; ///< along the life axis, life_km strictly increasing
-    size_t life_count;               ///< >= DCT_TABLES_MIN_LIFE_POINTS
+                                      ///< (the on-coming clutch); NULL or "" = DCT_TABLES_DEFAULT_PREFIX;
+                                      ///< used only for names the label map does not give
+    const struct dct_labelmap *labels;///< ECU names, axes, units, limits, resolution; NULL = defaults
+    dct_tables_provenance provenance;
+    const dct_tables_level *levels;   ///< input-torque levels, input_torque_nm strictly increasing, >= 1
+    size_t level_count;
+    const dct_tables_row *stage_rows; ///< level_count x stage_count
+    size_t stage_count;               ///< stages per level, >= 1, unique names
+    const dct_tables_row *life_rows;  ///< level_count x life_count, life_km strictly increasing per level
+    size_t life_count;                ///< life points per level, >= DCT_TABLES_MIN_LIFE_POINTS
 } dct_tables;
 
 /// An empty table set: every pointer NULL, counts and seed 0.
