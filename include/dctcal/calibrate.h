@@ -34,6 +34,15 @@ typedef struct dct_calib_point {
                                    ///< (kind + exact value: the shortest decimal that reads back bit-exact)
     char stage[64];                ///< stage name ("" for a life position)
     double life_km;                ///< life position; NAN for a stage
+    /// The input-torque level (calibration maps): false = the problem's own shift throttle with
+    /// the section's references and limits (what the point constructors below give).
+    bool has_level;
+    unsigned level;                      ///< index of the level in calibration.torque_levels
+    double input_torque_nm;              ///< engine torque at the shift command, N m
+    double throttle;                     ///< the throttle that gives it
+    dct_calibration_reference reference; ///< the level's cost references
+    dct_calibration_limits limits;       ///< the level's limits
+    double reserve_pressure_bar;         ///< lowest max pressure of the torque-capacity reserve; NAN = none
 } dct_calib_point;
 
 /// Objective context for one point at one fidelity. The model is borrowed.
@@ -48,8 +57,11 @@ typedef struct dct_calib_objective {
 /// The objective callback (dct_objective_fn): simulates x = (rise rate, max pressure).
 dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eval *out);
 
-/// The four weighted cost terms of an evaluation (for the tables' breakdown).
+/// The four weighted cost terms of an evaluation (for the tables' breakdown), with the
+/// section's references.
 void dct_calib_cost_terms(const dct_problem *p, const dct_eval *e, double terms[4]);
+/// The same with the point's references (its torque level's when it has one).
+void dct_calib_cost_terms_at(const dct_problem *p, const dct_calib_point *pt, const dct_eval *e, double terms[4]);
 
 /// The search box, x = (rise rate bar/s, max pressure bar): the problem's
 /// shift.rise_rate_bar_per_s and shift.max_pressure_bar [min, max] (the shift must exist).
@@ -88,6 +100,7 @@ dct_status dct_calib_points_check(const dct_problem *p, const char *file, const 
 /// One task of a batch and its outcome.
 typedef struct dct_calib_task {
     dct_calib_point point;
+    const dct_model *model; ///< borrowed: the model at the point's torque level; NULL = the batch's
     const char *method; ///< NULL = the batch's method (borrowed)
     dct_status status;  ///< DCT_OK when the search ran
     char message[256];
@@ -143,6 +156,35 @@ dct_status dct_calib_run_batch(const dct_calib_batch *batch, dct_calib_task *tas
 
 /// Frees what the tasks own (their search results).
 void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count);
+
+/// One input-torque level of the maps, resolved: the throttle that gives the torque and the
+/// model at that throttle (owned).
+typedef struct dct_calib_level {
+    double input_torque_nm;
+    double throttle;
+    dct_calibration_reference reference;
+    dct_calibration_limits limits;
+    dct_model *model;
+} dct_calib_level;
+
+/// The problem's torque levels (calibration.torque_levels; none = one level at the shift's
+/// own throttle), each with its throttle and model. DCT_ERR_VALUE with a FILE:LINE message
+/// when the engine cannot give a level's torque at the upshift.
+dct_status dct_calib_levels_make(const dct_problem *p, const dct_model *model, dct_calib_level **levels,
+                                 size_t *count, char *msg, size_t msg_size);
+void dct_calib_levels_free(dct_calib_level *levels, size_t count);
+
+/// The point `base` at torque level `index`: the level's references, limits and reserve
+/// pressure; with a torque axis in the file its key and label name the torque.
+void dct_calib_point_at_level(const dct_problem *p, const dct_calib_point *base, unsigned index,
+                              const dct_calib_level *level, dct_calib_point *out);
+
+/// Lowest maximum pressure whose on-coming clutch capacity, mu at lock-up of the point's
+/// friction, is factor x input_torque_nm (bar); NAN without an on-coming clutch.
+double dct_calib_reserve_pressure(const dct_problem *p, const dct_model *m, const dct_calib_point *pt,
+                                  double input_torque_nm, double factor);
+/// On-coming clutch capacity at a pressure, N m (mu at lock-up of the point's friction).
+double dct_calib_capacity_nm(const dct_problem *p, const dct_model *m, const dct_calib_point *pt, double pressure_bar);
 
 /// FNV-1a 64-bit hash of a file's bytes, as 16 hex digits in out[17]; DCT_ERR_IO if unreadable.
 dct_status dct_calib_file_hash(const char *path, char out[17]);

@@ -156,6 +156,14 @@ typedef struct dct_model {
 /// Compiles a validated problem; the model copies what it needs (the problem may be freed
 /// afterwards). On failure returns NULL and writes a message to `err` (may be NULL).
 dct_model *dct_model_create(const dct_problem *problem, char *err, size_t err_size);
+/// The same at another shift throttle in [0, 1] (a torque level of a calibration map): the
+/// upshift speed follows the problem's schedule; fails like dct_model_create when the
+/// vehicle cannot reach the upshift at that throttle.
+dct_model *dct_model_create_at_throttle(const dct_problem *problem, double throttle, char *err, size_t err_size);
+/// Engine torque at the shift command (the map at the shift throttle and the engine speed of
+/// the upshift speed in the old gear), N m: the input torque the clutches hand over. NAN
+/// without a shift, engine or vehicle.
+double dct_model_shift_input_torque_nm(const dct_model *model, const dct_problem *problem);
 /// Frees a model. Accepts NULL.
 void dct_model_destroy(dct_model *model);
 

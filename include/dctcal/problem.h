@@ -309,6 +309,10 @@ typedef struct dct_metrics_def {
 /// Buffer sizes of calibration.method and calibration.table_prefix, terminating NUL included.
 #define DCT_CALIBRATION_METHOD_MAX 64
 #define DCT_CALIBRATION_PREFIX_MAX 32
+/// Most levels of calibration.torque_levels.
+#define DCT_CALIBRATION_MAX_TORQUE_LEVELS 16
+/// Buffer size of calibration.label_map (a path), terminating NUL included.
+#define DCT_CALIBRATION_PATH_MAX 1024
 
 /// Simulation fidelity of the calibration runs. Mirrors dct_fidelity of sim.h without
 /// including it (problem.h stays free of the simulator); the caller maps one onto the other.
@@ -345,6 +349,15 @@ typedef struct dct_calibration_limits {
     double max_shift_time_s;    ///< s, <= shift.max_shift_time_s; default 0.8 (or shift.max_shift_time_s if smaller)
 } dct_calibration_limits;
 
+/// One input-torque level of the calibration maps: the engine torque at the shift command
+/// (the throttle that gives it is found from the engine map and the upshift schedule), with
+/// its own cost references and limits (each key defaults to the calibration section's).
+typedef struct dct_calibration_level {
+    double input_torque_Nm;             ///< N m, > 0, strictly increasing over the levels
+    dct_calibration_reference reference;
+    dct_calibration_limits limits;
+} dct_calibration_level;
+
 /// The calibration run: cost, limits, search settings and table output (docs/problem-format.md).
 /// Optional in the file; every key has a default, so the struct is always usable.
 typedef struct dct_calibration_def {
@@ -366,6 +379,11 @@ typedef struct dct_calibration_def {
                                                    ///< metrics.stick_slip_hysteresis_radps, or 1.0 if that is 0
     double failure_penalty;                        ///< cost of a failed evaluation, > 0; default 100
     char table_prefix[DCT_CALIBRATION_PREFIX_MAX]; ///< [A-Za-z][A-Za-z0-9_]*, 1..31 chars; default "DCT"
+    dct_calibration_level torque_levels[DCT_CALIBRATION_MAX_TORQUE_LEVELS]; ///< the maps' torque axis
+    unsigned torque_level_count; ///< 0..16; 0 (default) = one level, the shift's own throttle
+    double torque_reserve_factor; ///< clutch capacity at the maximum pressure / input torque, >= 1; default 1.2
+    double smoothing_weight;      ///< penalty weight on the change between life neighbours, >= 0; default 0.02
+    char label_map[DCT_CALIBRATION_PATH_MAX]; ///< label-map file, relative to the problem file; "" = default names
 } dct_calibration_def;
 
 /// The whole problem file.

@@ -21,25 +21,46 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+static void cost_terms(const dct_calibration_weights *w, const dct_calibration_reference *r, const dct_eval *e,
+                       double terms[4])
+{
+    terms[0] = w->hub_speed_std * e->hub_speed_std_rpm / r->hub_speed_std_rpm;
+    terms[1] = w->stick_slip * (double)e->stick_slip_count / r->stick_slip_count;
+    terms[2] = w->friction_loss * e->friction_loss_j / r->friction_loss_J;
+    terms[3] = w->shift_time * e->shift_time_s / r->shift_time_s;
+}
+
 void dct_calib_cost_terms(const dct_problem *p, const dct_eval *e, double terms[4])
 {
-    const dct_calibration_def *c = &p->calibration;
-    terms[0] = c->weights.hub_speed_std * e->hub_speed_std_rpm / c->reference.hub_speed_std_rpm;
-    terms[1] = c->weights.stick_slip * (double)e->stick_slip_count / c->reference.stick_slip_count;
-    terms[2] = c->weights.friction_loss * e->friction_loss_j / c->reference.friction_loss_J;
-    terms[3] = c->weights.shift_time * e->shift_time_s / c->reference.shift_time_s;
+    cost_terms(&p->calibration.weights, &p->calibration.reference, e, terms);
+}
+
+/// The point's references and limits: its torque level's, else the section's.
+static const dct_calibration_reference *point_reference(const dct_problem *p, const dct_calib_point *pt)
+{
+    return pt->has_level ? &pt->reference : &p->calibration.reference;
+}
+
+static const dct_calibration_limits *point_limits(const dct_problem *p, const dct_calib_point *pt)
+{
+    return pt->has_level ? &pt->limits : &p->calibration.limits;
+}
+
+void dct_calib_cost_terms_at(const dct_problem *p, const dct_calib_point *pt, const dct_eval *e, double terms[4])
+{
+    cost_terms(&p->calibration.weights, point_reference(p, pt), e, terms);
 }
 
 /// The cost terms beyond the paper's four (self-excitation, shuffle): weight x metric /
 /// reference, and exactly 0 at weight 0 (the default), whatever the metric.
-static double extra_cost(const dct_calibration_def *c, const dct_metrics *m)
+static double extra_cost(const dct_calibration_weights *w, const dct_calibration_reference *r, const dct_metrics *m)
 {
     double cost = 0.0;
-    if (c->weights.self_excitation != 0.0) {
-        cost += c->weights.self_excitation * m->self_excitation_rpm / c->reference.self_excitation_rpm;
+    if (w->self_excitation != 0.0) {
+        cost += w->self_excitation * m->self_excitation_rpm / r->self_excitation_rpm;
     }
-    if (c->weights.shuffle != 0.0) {
-        cost += c->weights.shuffle * m->shuffle_rpm / c->reference.shuffle_rpm;
+    if (w->shuffle != 0.0) {
+        cost += w->shuffle * m->shuffle_rpm / r->shuffle_rpm;
     }
     return cost;
 }
@@ -91,9 +112,11 @@ dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eva
     out->stick_slip_count = m.stick_slip_count;
     out->friction_loss_j = m.friction_loss_j;
     out->shift_time_s = shift_time;
+    const dct_calibration_reference *ref = point_reference(p, &obj->point);
+    const dct_calibration_limits *lim = point_limits(p, &obj->point);
     double terms[4];
-    dct_calib_cost_terms(p, out, terms);
-    double extra = extra_cost(cal, &m);
+    cost_terms(&cal->weights, ref, out, terms);
+    double extra = extra_cost(&cal->weights, ref, &m);
     out->cost = terms[0] + terms[1] + terms[2] + terms[3] + extra;
     // The surrogate replaces the integer count by a smooth one (docs/calibration.md).
     double h = cal->stick_slip_soft_scale_radps, soft = 0.0;
@@ -102,9 +125,9 @@ dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eva
         soft += pk * pk / (pk * pk + h * h);
     }
     out->smooth_cost =
-        terms[0] + terms[2] + terms[3] + cal->weights.stick_slip * soft / cal->reference.stick_slip_count + extra;
-    out->g[0] = m.friction_loss_j - cal->limits.max_friction_loss_J;
-    out->g[1] = shift_time - cal->limits.max_shift_time_s;
+        terms[0] + terms[2] + terms[3] + cal->weights.stick_slip * soft / ref->stick_slip_count + extra;
+    out->g[0] = m.friction_loss_j - lim->max_friction_loss_J;
+    out->g[1] = shift_time - lim->max_shift_time_s;
     dct_sim_result_destroy(r);
     return DCT_OK;
 }
@@ -125,10 +148,16 @@ void dct_calib_search_problem(dct_calib_objective *obj, const char *problem_key,
     out->name = problem_key;
     out->stage = label;
     dct_calib_search_bounds(p, out->lower, out->upper);
+    // The torque-capacity reserve raises the lowest maximum pressure (docs/calibration.md).
+    double reserve = obj->point.reserve_pressure_bar;
+    if (obj->point.has_level && isfinite(reserve) && reserve > out->lower[1]) {
+        out->lower[1] = reserve;
+    }
     out->objective = dct_calib_evaluate;
     out->ctx = obj;
-    out->constraint_scale[0] = p->calibration.limits.max_friction_loss_J;
-    out->constraint_scale[1] = p->calibration.limits.max_shift_time_s;
+    const dct_calibration_limits *lim = point_limits(p, &obj->point);
+    out->constraint_scale[0] = lim->max_friction_loss_J;
+    out->constraint_scale[1] = lim->max_shift_time_s;
     out->failure_cost = p->calibration.failure_penalty;
 }
 
@@ -405,7 +434,7 @@ static void verify_full(batch_shared *sh, dct_calib_task *t, const char *problem
         dct_evalstore_get(b->store, problem_key, label, t->search.best.x, &t->full, &found);
     }
     if (!found) {
-        dct_calib_objective obj = {b->problem, b->model, t->point, DCT_FIDELITY_FULL, 0.0};
+        dct_calib_objective obj = {b->problem, t->model ? t->model : b->model, t->point, DCT_FIDELITY_FULL, 0.0};
         dct_eval e;
         memset(&e, 0, sizeof e);
         e.x[0] = t->search.best.x[0];
@@ -431,7 +460,7 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
 {
     const dct_calib_batch *b = sh->b;
     const dct_problem *p = b->problem;
-    counting_ctx cctx = {{b->problem, b->model, t->point, b->fidelity, 120.0}, sh};
+    counting_ctx cctx = {{b->problem, t->model ? t->model : b->model, t->point, b->fidelity, 120.0}, sh};
     char label[DCT_CALIB_KEY_MAX + 8];
     snprintf(label, sizeof label, "%s@%s", t->point.key, fidelity_name(b->fidelity));
     dct_search_problem sp;
@@ -591,6 +620,9 @@ static bool same_bits(double a, double b)
 /// the searches, are then the same (a life point on a stage's plateau is that stage).
 static bool same_friction(const dct_problem *p, const dct_calib_point *a, const dct_calib_point *b)
 {
+    if (a->has_level != b->has_level || (a->has_level && a->level != b->level)) {
+        return false; // another torque level is another shift
+    }
     for (unsigned c = 0; c < p->clutch_count; ++c) {
         dct_friction_params fa, fb;
         if (point_friction(p, c, a, &fa) != DCT_OK || point_friction(p, c, b, &fb) != DCT_OK) {
@@ -649,6 +681,8 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
         if (isnan(weight[k])) {
             weight[k] = stage_midpoint_km(p, tasks[k].point.stage);
         }
+        // A higher torque slips longer: at equal life it starts first.
+        weight[k] += tasks[k].point.has_level ? 1e-3 * tasks[k].point.input_torque_nm : 0.0;
         if (tasks[k].same_as < 0) {
             sh.order[sh.run_count++] = k;
         }

@@ -319,9 +319,9 @@ static int compile_settings(const dct_problem *p, dct_model *m)
 /// else the throttle.
 static bool reaches_upshift(const dct_problem *p, const dct_model *m, char *err, size_t err_size)
 {
-    double v_up = dct_problem_upshift_speed_kmh(p) / 3.6;
+    double v_up = m->shift.upshift_speed_mps;
     double w_wheel = v_up / p->vehicle->wheel_radius_m, w_engine = w_wheel * m->old_gear_ratio;
-    double drive = dct_engine_map_torque(p->engine, p->shift->throttle, w_engine * 30.0 / DCT_PI) * m->old_gear_ratio;
+    double drive = dct_engine_map_torque(p->engine, m->shift.throttle, w_engine * 30.0 / DCT_PI) * m->old_gear_ratio;
     double road = dct_model_road_torque(&m->vehicle, w_wheel);
     if (drive > road) {
         return true;
@@ -334,11 +334,12 @@ static bool reaches_upshift(const dct_problem *p, const dct_model *m, char *err,
                             "throttle %.4g but the road load is %.4g N m (%.4g N m of it the grade), so the vehicle "
                             "never reaches the upshift and the shift command never comes",
                             blame_grade ? "a grade the vehicle can climb" : "a throttle that accelerates the vehicle",
-                            v_up * 3.6, drive, p->shift->throttle, road, grade);
+                            v_up * 3.6, drive, m->shift.throttle, road, grade);
     return false;
 }
 
-dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
+/// dct_model_create at the given shift throttle (NAN = the problem's shift.throttle).
+static dct_model *create_at_throttle(const dct_problem *p, double throttle, char *err, size_t err_size)
 {
     char dummy[8];
     if (!err) {
@@ -379,6 +380,14 @@ dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
         snprintf(err, err_size, "out of memory");
         dct_model_destroy(m);
         return NULL;
+    }
+    if (!isnan(throttle)) {
+        // Another torque level of the same shift (a calibration map's torque axis): the
+        // schedule gives the upshift speed at that throttle.
+        const dct_shift_def *sh = p->shift;
+        m->shift.throttle = throttle;
+        m->shift.upshift_speed_mps =
+            dct_interp1(sh->schedule_throttle, sh->schedule_speed_kmh, sh->schedule_throttle_count, throttle) / 3.6;
     }
     for (unsigned i = 0; i < p->body_count; ++i) {
         const dct_body_def *b = &p->bodies[i];
@@ -516,4 +525,29 @@ int dct_model_output_body(const dct_model *m)
         }
     }
     return best;
+}
+
+dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
+{
+    return create_at_throttle(p, NAN, err, err_size);
+}
+
+dct_model *dct_model_create_at_throttle(const dct_problem *p, double throttle, char *err, size_t err_size)
+{
+    if (!p->shift || !(throttle >= 0.0 && throttle <= 1.0)) {
+        if (err && err_size) {
+            snprintf(err, err_size, "%s", p->shift ? "a throttle in [0, 1]" : "the problem has no shift");
+        }
+        return NULL;
+    }
+    return create_at_throttle(p, throttle, err, err_size);
+}
+
+double dct_model_shift_input_torque_nm(const dct_model *m, const dct_problem *p)
+{
+    if (!m->shift.present || !p->vehicle || !p->engine || !isfinite(m->old_gear_ratio)) {
+        return NAN;
+    }
+    double w_engine = m->shift.upshift_speed_mps / p->vehicle->wheel_radius_m * m->old_gear_ratio;
+    return dct_engine_map_torque(p->engine, m->shift.throttle, w_engine * 30.0 / DCT_PI);
 }

@@ -99,6 +99,45 @@ static void default_sync_metrics(dct_problem *p, const key_map *km)
     }
 }
 
+/// Each torque level's reference and limit defaults to the calibration section's, key by key.
+static void default_calibration_levels(dct_calibration_def *c, const key_map *km)
+{
+    if (!dct_problem_key_map_has(km, "calibration.torque_reserve_factor")) {
+        c->torque_reserve_factor = 1.2;
+    }
+    if (!dct_problem_key_map_has(km, "calibration.smoothing_weight")) {
+        c->smoothing_weight = 0.02;
+    }
+    for (unsigned i = 0; i < c->torque_level_count; ++i) {
+        dct_calibration_level *l = &c->torque_levels[i];
+        const dct_calibration_reference *r = &c->reference;
+        if (!dct_problem_key_map_has(km, "calibration.torque_levels[%u].reference.hub_speed_std_rpm", i)) {
+            l->reference.hub_speed_std_rpm = r->hub_speed_std_rpm;
+        }
+        if (!dct_problem_key_map_has(km, "calibration.torque_levels[%u].reference.stick_slip_count", i)) {
+            l->reference.stick_slip_count = r->stick_slip_count;
+        }
+        if (!dct_problem_key_map_has(km, "calibration.torque_levels[%u].reference.friction_loss_J", i)) {
+            l->reference.friction_loss_J = r->friction_loss_J;
+        }
+        if (!dct_problem_key_map_has(km, "calibration.torque_levels[%u].reference.shift_time_s", i)) {
+            l->reference.shift_time_s = r->shift_time_s;
+        }
+        if (!dct_problem_key_map_has(km, "calibration.torque_levels[%u].reference.self_excitation_rpm", i)) {
+            l->reference.self_excitation_rpm = r->self_excitation_rpm;
+        }
+        if (!dct_problem_key_map_has(km, "calibration.torque_levels[%u].reference.shuffle_rpm", i)) {
+            l->reference.shuffle_rpm = r->shuffle_rpm;
+        }
+        if (!dct_problem_key_map_has(km, "calibration.torque_levels[%u].limits.max_friction_loss_J", i)) {
+            l->limits.max_friction_loss_J = c->limits.max_friction_loss_J;
+        }
+        if (!dct_problem_key_map_has(km, "calibration.torque_levels[%u].limits.max_shift_time_s", i)) {
+            l->limits.max_shift_time_s = c->limits.max_shift_time_s;
+        }
+    }
+}
+
 /// Defaults of the calibration section, key by key: a partial section keeps the
 /// defaults of the keys it leaves out. Runs after the metrics and shift defaults,
 /// because two defaults derive from them.
@@ -188,6 +227,7 @@ static void default_calibration(dct_problem *p, const key_map *km)
     if (!dct_problem_key_map_has(km, "calibration.table_prefix")) {
         snprintf(c->table_prefix, sizeof c->table_prefix, "%s", "DCT");
     }
+    default_calibration_levels(c, km);
 }
 
 /// Fills optional keys the file did not give (docs/problem-format.md lists them).

@@ -306,6 +306,17 @@ static const cyaml_schema_field_t calibration_limits_fields[] = {
     CYAML_FIELD_END,
 };
 
+static const cyaml_schema_field_t calibration_level_fields[] = {
+    CYAML_FIELD_FLOAT("input_torque_Nm", REQ, dct_calibration_level, input_torque_Nm),
+    CYAML_FIELD_MAPPING("reference", OPT, dct_calibration_level, reference, calibration_reference_fields),
+    CYAML_FIELD_MAPPING("limits", OPT, dct_calibration_level, limits, calibration_limits_fields),
+    CYAML_FIELD_END,
+};
+
+static const cyaml_schema_value_t calibration_level_entry = {
+    CYAML_VALUE_MAPPING(CYAML_FLAG_DEFAULT, dct_calibration_level, calibration_level_fields),
+};
+
 // Strings and arrays are inline (no CYAML_FLAG_POINTER), so the defaults of an absent
 // section are plain copies and dct_problem_free has nothing extra to free.
 static const cyaml_schema_field_t calibration_fields[] = {
@@ -323,6 +334,11 @@ static const cyaml_schema_field_t calibration_fields[] = {
     CYAML_FIELD_FLOAT("stick_slip_soft_scale_radps", OPT, dct_calibration_def, stick_slip_soft_scale_radps),
     CYAML_FIELD_FLOAT("failure_penalty", OPT, dct_calibration_def, failure_penalty),
     CYAML_FIELD_STRING("table_prefix", OPT, dct_calibration_def, table_prefix, 1),
+    CYAML_FIELD_SEQUENCE_COUNT("torque_levels", OPT, dct_calibration_def, torque_levels, torque_level_count,
+                               &calibration_level_entry, 1, DCT_CALIBRATION_MAX_TORQUE_LEVELS),
+    CYAML_FIELD_FLOAT("torque_reserve_factor", OPT, dct_calibration_def, torque_reserve_factor),
+    CYAML_FIELD_FLOAT("smoothing_weight", OPT, dct_calibration_def, smoothing_weight),
+    CYAML_FIELD_STRING("label_map", OPT, dct_calibration_def, label_map, 1),
     CYAML_FIELD_END,
 };
 

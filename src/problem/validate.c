@@ -943,6 +943,40 @@ static dct_status v_shift_cross_keys(vctx *v, const dct_problem *p)
     return v_sync_band_holds_slip_band(v, s);
 }
 
+/// The four references of the cost (the section's or a torque level's), under `base`.
+static dct_status v_reference(vctx *v, const char *base, const dct_calibration_reference *r)
+{
+    v_base(v, "%s.reference", base);
+    TRY(v_positive(v, "hub_speed_std_rpm", r->hub_speed_std_rpm));
+    TRY(v_within(v, "hub_speed_std_rpm", r->hub_speed_std_rpm, CALIBRATION_MIN_REFERENCE, 1e4, COST_FINITE));
+    TRY(v_positive(v, "stick_slip_count", r->stick_slip_count));
+    TRY(v_within(v, "stick_slip_count", r->stick_slip_count, CALIBRATION_MIN_REFERENCE, 1e4, COST_FINITE));
+    TRY(v_positive(v, "friction_loss_J", r->friction_loss_J));
+    TRY(v_within(v, "friction_loss_J", r->friction_loss_J, CALIBRATION_MIN_REFERENCE, 1e9, COST_FINITE));
+    TRY(v_positive(v, "shift_time_s", r->shift_time_s));
+    TRY(v_within(v, "shift_time_s", r->shift_time_s, CALIBRATION_MIN_REFERENCE, PROBLEM_MAX_DURATION_S, COST_FINITE));
+    return DCT_OK;
+}
+
+/// The two limits (the section's or a torque level's), under `base`.
+static dct_status v_limits(vctx *v, const char *base, const dct_calibration_limits *l, const dct_problem *p)
+{
+    v_base(v, "%s.limits", base);
+    // The limits also scale the constraints (g / limit): a tiny one would make them infinite.
+    TRY(v_positive(v, "max_friction_loss_J", l->max_friction_loss_J));
+    TRY(v_within(v, "max_friction_loss_J", l->max_friction_loss_J, CALIBRATION_MIN_REFERENCE, 1e9, COST_FINITE));
+    if (p->shift != NULL) {
+        // A limit above the simulator's give-up time could never be tested.
+        TRY(v_range_note(v, "max_shift_time_s", l->max_shift_time_s, B_OPEN, 0.0, B_CLOSED, p->shift->max_shift_time_s,
+                         "at most shift.max_shift_time_s"));
+    } else {
+        TRY(v_positive(v, "max_shift_time_s", l->max_shift_time_s));
+    }
+    TRY(v_within(v, "max_shift_time_s", l->max_shift_time_s, CALIBRATION_MIN_REFERENCE, PROBLEM_MAX_DURATION_S,
+                 COST_FINITE));
+    return DCT_OK;
+}
+
 /// The cost terms beyond the paper's four: weights >= 0, references > 0.
 static dct_status v_calibration_extra(vctx *v, const dct_problem *p)
 {
@@ -958,6 +992,35 @@ static dct_status v_calibration_extra(vctx *v, const dct_problem *p)
                  COST_FINITE));
     TRY(v_positive(v, "shuffle_rpm", c->reference.shuffle_rpm));
     TRY(v_within(v, "shuffle_rpm", c->reference.shuffle_rpm, CALIBRATION_MIN_REFERENCE, 1e4, COST_FINITE));
+    v_base(v, "calibration");
+    TRY(v_range_note(v, "torque_reserve_factor", c->torque_reserve_factor, B_CLOSED, 1.0, B_CLOSED, 10.0,
+                     "from 1 (the capacity just holds the input torque) to 10"));
+    TRY(v_range_note(v, "smoothing_weight", c->smoothing_weight, B_CLOSED, 0.0, B_CLOSED, 100.0,
+                     "from 0 (no penalty on changes between life points) to 100"));
+    return DCT_OK;
+}
+
+/// Torque levels: torques strictly increasing within what an engine delivers; each level's
+/// references and limits as the section's (docs/problem-format.md#calibration).
+static dct_status v_calibration_levels(vctx *v, const dct_problem *p)
+{
+    const dct_calibration_def *c = &p->calibration;
+    for (unsigned i = 0; i < c->torque_level_count; ++i) {
+        const dct_calibration_level *l = &c->torque_levels[i];
+        char base[64];
+        snprintf(base, sizeof base, "calibration.torque_levels[%u]", i);
+        v_base(v, "%s", base);
+        TRY(v_range_note(v, "input_torque_Nm", l->input_torque_Nm, B_OPEN, 0.0, B_CLOSED, 1e4,
+                         "a drive torque in (0, 10000] N m"));
+        if (i > 0 && !(l->input_torque_Nm > c->torque_levels[i - 1].input_torque_Nm)) {
+            char shown[48];
+            snprintf(shown, sizeof shown, "%g", l->input_torque_Nm);
+            return v_fail(v, DCT_ERR_VALUE, "input_torque_Nm", shown, "a torque above the previous level's %g N m",
+                          c->torque_levels[i - 1].input_torque_Nm);
+        }
+        TRY(v_reference(v, base, &l->reference));
+        TRY(v_limits(v, base, &l->limits, p));
+    }
     return DCT_OK;
 }
 
@@ -1014,31 +1077,8 @@ static dct_status v_calibration(vctx *v, const dct_problem *p)
                       "at least one weight > 0 (hub_speed_std, stick_slip, friction_loss and shift_time are all 0)");
     }
 
-    const dct_calibration_reference *r = &c->reference;
-    v_base(v, "calibration.reference");
-    TRY(v_positive(v, "hub_speed_std_rpm", r->hub_speed_std_rpm));
-    TRY(v_within(v, "hub_speed_std_rpm", r->hub_speed_std_rpm, CALIBRATION_MIN_REFERENCE, 1e4, COST_FINITE));
-    TRY(v_positive(v, "stick_slip_count", r->stick_slip_count));
-    TRY(v_within(v, "stick_slip_count", r->stick_slip_count, CALIBRATION_MIN_REFERENCE, 1e4, COST_FINITE));
-    TRY(v_positive(v, "friction_loss_J", r->friction_loss_J));
-    TRY(v_within(v, "friction_loss_J", r->friction_loss_J, CALIBRATION_MIN_REFERENCE, 1e9, COST_FINITE));
-    TRY(v_positive(v, "shift_time_s", r->shift_time_s));
-    TRY(v_within(v, "shift_time_s", r->shift_time_s, CALIBRATION_MIN_REFERENCE, PROBLEM_MAX_DURATION_S, COST_FINITE));
-
-    const dct_calibration_limits *l = &c->limits;
-    v_base(v, "calibration.limits");
-    // The limits also scale the constraints (g / limit): a tiny one would make them infinite.
-    TRY(v_positive(v, "max_friction_loss_J", l->max_friction_loss_J));
-    TRY(v_within(v, "max_friction_loss_J", l->max_friction_loss_J, CALIBRATION_MIN_REFERENCE, 1e9, COST_FINITE));
-    if (p->shift != NULL) {
-        // A limit above the simulator's give-up time could never be tested.
-        TRY(v_range_note(v, "max_shift_time_s", l->max_shift_time_s, B_OPEN, 0.0, B_CLOSED, p->shift->max_shift_time_s,
-                         "at most shift.max_shift_time_s"));
-    } else {
-        TRY(v_positive(v, "max_shift_time_s", l->max_shift_time_s));
-    }
-    TRY(v_within(v, "max_shift_time_s", l->max_shift_time_s, CALIBRATION_MIN_REFERENCE, PROBLEM_MAX_DURATION_S,
-                 COST_FINITE));
+    TRY(v_reference(v, "calibration", &c->reference));
+    TRY(v_limits(v, "calibration", &c->limits, p));
 
     v_base(v, "calibration");
     if (c->dense_grid_count != 2) { // the schema asks for exactly 2; a second guard
@@ -1156,5 +1196,6 @@ dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem
     TRY(v_shift_cross_keys(v, p));
     TRY(v_calibration(v, p));
     TRY(v_calibration_extra(v, p));
+    TRY(v_calibration_levels(v, p));
     return DCT_OK;
 }
