@@ -186,6 +186,24 @@ double dct_calib_reserve_pressure(const dct_problem *p, const dct_model *m, cons
 /// On-coming clutch capacity at a pressure, N m (mu at lock-up of the point's friction).
 double dct_calib_capacity_nm(const dct_problem *p, const dct_model *m, const dct_calib_point *pt, double pressure_bar);
 
+/// One life entry of a smoothed map.
+typedef struct dct_calib_map_entry {
+    dct_eval chosen;   ///< the table's calibration there (a simulated one)
+    dct_eval best;     ///< the best evaluation any search found there
+    size_t candidates; ///< calibrations simulated there that the smoothing chose from
+    unsigned breaches; ///< rules the entry's curve still breaks (its level, 0 when smooth)
+} dct_calib_map_entry;
+
+/// After dct_calib_run_batch: re-simulates each life entry's neighbours' optima at the
+/// entry (store label "<key>@<fidelity>#neighbour", so --resume recomputes nothing), then
+/// chooses each level's life curve by dct_smooth_path (docs/calibration.md). life[l * n_life
+/// + i] is the task index of level l's i-th life point (life increasing); out has levels x
+/// n_life entries; *rechecks receives the number of re-simulations. DCT_ERR_IO (store),
+/// DCT_ERR_TIMEOUT (interrupted), DCT_ERR_NOMEM.
+dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task *tasks, const size_t *life,
+                                 size_t levels, size_t n_life, dct_calib_map_entry *out, size_t *rechecks, char *msg,
+                                 size_t msg_size);
+
 /// FNV-1a 64-bit hash of a file's bytes, as 16 hex digits in out[17]; DCT_ERR_IO if unreadable.
 dct_status dct_calib_file_hash(const char *path, char out[17]);
 

@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT
-/// dctcal calibrate: the calibration tables of every life stage and life point.
+/// dctcal calibrate: the calibration maps over input torque x life and the stage tables.
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "cli/search_cli.h"
 #include "dctcal/fsutil.h"
@@ -11,32 +12,69 @@
 #include "dctcal/tables.h"
 #include "dctcal_revision.h"
 
-static void fill_row(const dct_problem *p, const dct_calib_task *t, dct_tables_row *row)
+/// What the table rows borrow while the files are written.
+typedef struct calib_run {
+    dct_calib_level *levels;
+    size_t level_count;
+    size_t points_per_level; ///< stage points, then life points (search_setup order)
+    size_t stage_count, life_count;
+    dct_calib_task *tasks;   ///< level-major: tasks[l * points_per_level + k]
+    size_t task_count;
+    size_t *life;            ///< task index of level l's i-th life point
+    dct_calib_map_entry *map;
+    dct_tables_level *table_levels;
+    dct_tables_row *stage_rows, *life_rows;
+    size_t rechecks;
+} calib_run;
+
+static void run_free(calib_run *r)
 {
-    const dct_eval *e = &t->search.best;
+    if (r->tasks) dct_calib_tasks_clear(r->tasks, r->task_count);
+    free(r->tasks);
+    free(r->life);
+    free(r->map);
+    free(r->table_levels);
+    free(r->stage_rows);
+    free(r->life_rows);
+    dct_calib_levels_free(r->levels, r->level_count);
+    memset(r, 0, sizeof *r);
+}
+
+/// One row from an evaluation at a point: the metrics, the cost terms, the bounds with the reserve.
+static void fill_row(const dct_problem *p, const dct_calib_task *t, const dct_eval *e, const dct_eval *best,
+                     dct_tables_row *row)
+{
     memset(row, 0, sizeof *row);
-    row->stage = t->point.stage[0] ? t->point.stage : NULL;
-    row->life_km = t->point.life_km;
+    const dct_calib_point *pt = &t->point;
+    row->stage = pt->stage[0] ? pt->stage : NULL;
+    row->life_km = pt->life_km;
+    row->level = pt->level;
     row->rise_rate_bar_per_s = e->x[0];
     row->max_pressure_bar = e->x[1];
     row->cost = e->cost;
-    row->feasible = t->search.feasible;
-    row->hub_speed_std_rpm = e->hub_speed_std_rpm;
+    row->best_cost = best->cost;
+    row->best_rise_rate_bar_per_s = best->x[0];
+    row->best_max_pressure_bar = best->x[1];
+    row->feasible = e->feasible;
+    row->hub_speed_std_rpm = isfinite(e->hub_speed_std_rpm) ? e->hub_speed_std_rpm : 0.0;
     row->stick_slip_count = e->stick_slip_count;
-    row->friction_loss_j = e->friction_loss_j;
-    row->shift_time_s = e->shift_time_s;
+    row->friction_loss_j = isfinite(e->friction_loss_j) ? e->friction_loss_j : 0.0;
+    row->shift_time_s = isfinite(e->shift_time_s) ? e->shift_time_s : p->calibration.limits.max_shift_time_s;
     double terms[4];
-    dct_calib_cost_terms(p, e, terms);
-    row->terms.hub_speed_std = terms[0];
-    row->terms.stick_slip = terms[1];
-    row->terms.friction_loss = terms[2];
-    row->terms.shift_time = terms[3];
+    dct_calib_cost_terms_at(p, pt, e, terms);
+    row->terms.hub_speed_std = isfinite(terms[0]) ? terms[0] : 0.0;
+    row->terms.stick_slip = isfinite(terms[1]) ? terms[1] : 0.0;
+    row->terms.friction_loss = isfinite(terms[2]) ? terms[2] : 0.0;
+    row->terms.shift_time = isfinite(terms[3]) ? terms[3] : 0.0;
     double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM];
     dct_calib_search_bounds(p, lower, upper);
+    row->reserve_pressure_bar = pt->reserve_pressure_bar;
     row->bounds.rise_rate_min_bar_per_s = lower[0];
     row->bounds.rise_rate_max_bar_per_s = upper[0];
-    row->bounds.max_pressure_min_bar = lower[1];
+    row->bounds.max_pressure_min_bar = fmax(lower[1], pt->reserve_pressure_bar);
     row->bounds.max_pressure_max_bar = upper[1];
+    double capacity = dct_calib_capacity_nm(p, t->model, pt, e->x[1]);
+    row->capacity_ratio = capacity / pt->input_torque_nm;
 }
 
 /// The search-fidelity optimum next to its full-fidelity re-simulation.
@@ -46,8 +84,8 @@ static dct_status write_verification(const char *path, const dct_calib_task *tas
     if (dct_atomic_open(&f, path) != DCT_OK) {
         return DCT_ERR_IO;
     }
-    fprintf(f.fp, "label,stage,life_km,rise_rate_bar_per_s,max_pressure_bar,fidelity,cost,feasible,hub_speed_std_rpm,"
-                  "stick_slip_count,friction_loss_J,shift_time_s\n");
+    fprintf(f.fp, "label,stage,life_km,input_torque_Nm,rise_rate_bar_per_s,max_pressure_bar,fidelity,cost,feasible,"
+                  "hub_speed_std_rpm,stick_slip_count,friction_loss_J,shift_time_s\n");
     for (size_t k = 0; k < n; ++k) {
         const dct_calib_task *t = &tasks[k];
         const dct_eval *rows[2] = {&t->search.best, t->have_full ? &t->full : NULL};
@@ -55,13 +93,92 @@ static dct_status write_verification(const char *path, const dct_calib_task *tas
         for (int i = 0; i < 2; ++i) {
             if (!rows[i]) continue;
             const dct_eval *e = rows[i];
-            fprintf(f.fp, "%s,%s,%.10g,%.10g,%.10g,%s,%.10g,%d,%.10g,%u,%.10g,%.10g\n", t->point.label, t->point.stage,
-                    isnan(t->point.life_km) ? -1.0 : t->point.life_km, e->x[0], e->x[1], fids[i], e->cost,
-                    e->feasible ? 1 : 0, e->hub_speed_std_rpm, e->stick_slip_count, e->friction_loss_j,
-                    e->shift_time_s);
+            fprintf(f.fp, "%s,%s,%.10g,%.10g,%.10g,%.10g,%s,%.10g,%d,%.10g,%u,%.10g,%.10g\n", t->point.label,
+                    t->point.stage, isnan(t->point.life_km) ? -1.0 : t->point.life_km, t->point.input_torque_nm,
+                    e->x[0], e->x[1], fids[i], e->cost, e->feasible ? 1 : 0, e->hub_speed_std_rpm,
+                    e->stick_slip_count, e->friction_loss_j, e->shift_time_s);
         }
     }
     return dct_atomic_commit(&f);
+}
+
+/// Levels, their points and tasks; refuses a reserve the pressure range cannot give (exit 3).
+static int plan(const char *file, search_setup *s, calib_run *r)
+{
+    char msg[768];
+    if (dct_calib_levels_make(s->problem, s->model, &r->levels, &r->level_count, msg, sizeof msg) != DCT_OK) {
+        cli_error("dctcal calibrate: %s\n", msg);
+        return DCT_EXIT_INPUT;
+    }
+    r->points_per_level = s->point_count;
+    for (size_t k = 0; k < s->point_count; ++k) {
+        if (s->points[k].stage[0]) ++r->stage_count;
+        else ++r->life_count;
+    }
+    r->task_count = r->level_count * r->points_per_level;
+    r->tasks = calloc(r->task_count, sizeof *r->tasks);
+    r->life = calloc(r->level_count * r->life_count + 1, sizeof *r->life);
+    r->map = calloc(r->level_count * r->life_count + 1, sizeof *r->map);
+    if (!r->tasks || !r->life || !r->map) {
+        cli_error("dctcal calibrate: out of memory for %zu table entries\n", r->task_count);
+        return DCT_EXIT_FAILURE;
+    }
+    const dct_control_range *mp = &s->problem->shift->max_pressure_bar;
+    for (size_t l = 0; l < r->level_count; ++l) {
+        size_t li = 0;
+        for (size_t k = 0; k < r->points_per_level; ++k) {
+            dct_calib_task *t = &r->tasks[l * r->points_per_level + k];
+            dct_calib_point_at_level(s->problem, &s->points[k], (unsigned)l, &r->levels[l], &t->point);
+            t->model = r->levels[l].model;
+            if (!s->points[k].stage[0]) r->life[l * r->life_count + li++] = l * r->points_per_level + k;
+            double reserve = t->point.reserve_pressure_bar;
+            if (!(reserve < mp->max)) {
+                cli_error("%s: key 'calibration.torque_reserve_factor': value '%g': expected a reserve the clutch "
+                          "can give: at %s and %.4g N m it needs %.3g bar, above shift.max_pressure_bar's "
+                          "upper bound %g bar\n",
+                          file, s->problem->calibration.torque_reserve_factor, t->point.label,
+                          t->point.input_torque_nm, reserve, mp->max);
+                return DCT_EXIT_INPUT;
+            }
+        }
+    }
+    return DCT_EXIT_OK;
+}
+
+/// The table rows: stage rows from each search's optimum, life rows from the smoothed maps.
+static int build_rows(const search_setup *s, calib_run *r)
+{
+    r->table_levels = calloc(r->level_count, sizeof *r->table_levels);
+    r->stage_rows = calloc(r->level_count * r->stage_count + 1, sizeof *r->stage_rows);
+    r->life_rows = calloc(r->level_count * r->life_count + 1, sizeof *r->life_rows);
+    if (!r->table_levels || !r->stage_rows || !r->life_rows) {
+        cli_error("dctcal calibrate: out of memory for the tables\n");
+        return DCT_EXIT_FAILURE;
+    }
+    for (size_t l = 0; l < r->level_count; ++l) {
+        const dct_calib_level *lv = &r->levels[l];
+        dct_tables_level *tl = &r->table_levels[l];
+        tl->input_torque_nm = lv->input_torque_nm;
+        tl->throttle = lv->throttle;
+        tl->ref_hub_speed_std_rpm = lv->reference.hub_speed_std_rpm;
+        tl->ref_stick_slip_count = lv->reference.stick_slip_count;
+        tl->ref_friction_loss_j = lv->reference.friction_loss_J;
+        tl->ref_shift_time_s = lv->reference.shift_time_s;
+        tl->max_friction_loss_j = lv->limits.max_friction_loss_J;
+        tl->max_shift_time_s = lv->limits.max_shift_time_s;
+        size_t si = 0, li = 0;
+        for (size_t k = 0; k < r->points_per_level; ++k) {
+            const dct_calib_task *t = &r->tasks[l * r->points_per_level + k];
+            if (t->point.stage[0]) {
+                fill_row(s->problem, t, &t->search.best, &t->search.best, &r->stage_rows[l * r->stage_count + si++]);
+            } else {
+                const dct_calib_map_entry *m = &r->map[l * r->life_count + li];
+                fill_row(s->problem, t, &m->chosen, &m->best, &r->life_rows[l * r->life_count + li]);
+                ++li;
+            }
+        }
+    }
+    return DCT_EXIT_OK;
 }
 
 const cli_option cli_calibrate_options[] = {{"out", true},           {"method", true},  {"set", true},
@@ -72,11 +189,12 @@ const cli_option cli_calibrate_options[] = {{"out", true},           {"method", 
 const char cli_calibrate_help[] =
     "usage: dctcal calibrate PROBLEM.yaml [options]\n"
     "\n"
-    "Searches the optimal on-coming rise rate and maximum pressure for every life stage\n"
-    "and every life point of the problem's calibration section, in parallel, and writes\n"
-    "the calibration tables (docs/tables.md) to DIR:\n"
+    "Searches the optimal on-coming rise rate and maximum pressure for every life stage and\n"
+    "every life point of the problem's calibration section, at every input-torque level\n"
+    "(calibration.torque_levels), in parallel; makes each level's curves over life smooth\n"
+    "(docs/calibration.md) and writes to DIR (docs/tables.md):\n"
     "  calibration.csv, calibration.json, calibration.dcm, calibration.cdfx\n"
-    "  full_fidelity_check.csv  each optimum re-simulated at full fidelity\n"
+    "  full_fidelity_check.csv  each search's optimum re-simulated at full fidelity\n"
     "  evaluations.sqlite       every evaluation, written as it completes (for --resume)\n"
     "\n"
     "options:\n"
@@ -93,80 +211,105 @@ const char cli_calibrate_help[] =
     "Ctrl-C (SIGINT) or SIGTERM stops after the evaluations in flight (a second one at once); no\n"
     "result file is written, the store keeps what was done: run again with --resume.\n";
 
+static void utc_now(char out[32])
+{
+    time_t now = time(NULL);
+    struct tm tm;
+    gmtime_r(&now, &tm);
+    strftime(out, 32, "%Y-%m-%dT%H:%M:%SZ", &tm);
+}
+
+/// Writes the tables and the check file into the staging folder; returns an exit code.
+static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_outputs *outs)
+{
+    const dct_problem *p = s->problem;
+    char created[32], version[160], sha[65], path[4096];
+    utc_now(created);
+    snprintf(version, sizeof version, "dctcal %s (git %s)", DCTCAL_VERSION, DCTCAL_GIT_REVISION);
+    if (dct_file_sha256(a->positional[0], sha) != DCT_OK) {
+        cli_error("dctcal calibrate: cannot read %s\n", a->positional[0]);
+        return DCT_EXIT_FAILURE;
+    }
+    dct_tables t = dct_tables_default();
+    t.problem = p->name;
+    t.method = s->method ? s->method : p->calibration.method;
+    t.fidelity = fidelity_label(s->fidelity);
+    t.seed = p->calibration.seed;
+    t.git_revision = DCTCAL_GIT_REVISION;
+    t.note = "dctcal calibrate; the search fidelity made these tables, full_fidelity_check.csv re-simulates each "
+             "search's optimum at full fidelity";
+    t.label_prefix = p->calibration.table_prefix;
+    t.provenance.created_utc = created;
+    t.provenance.version = version;
+    t.provenance.problem_path = a->positional[0];
+    t.provenance.problem_sha256 = sha;
+    const dct_calibration_weights *w = &p->calibration.weights;
+    t.provenance.weight_hub_speed_std = w->hub_speed_std;
+    t.provenance.weight_stick_slip = w->stick_slip;
+    t.provenance.weight_friction_loss = w->friction_loss;
+    t.provenance.weight_shift_time = w->shift_time;
+    t.provenance.weight_self_excitation = w->self_excitation;
+    t.provenance.weight_shuffle = w->shuffle;
+    t.provenance.reserve_factor = p->calibration.torque_reserve_factor;
+    t.provenance.smoothing_weight = p->calibration.smoothing_weight;
+    char smoothing[256];
+    snprintf(smoothing, sizeof smoothing,
+             "least summed cost along life from each entry's simulated calibrations and its neighbours' optima "
+             "(%zu re-simulations), penalty weight %g on (change/range)^2",
+             r->rechecks, p->calibration.smoothing_weight);
+    t.provenance.smoothing = smoothing;
+    t.levels = r->table_levels;
+    t.level_count = r->level_count;
+    t.stage_rows = r->stage_rows;
+    t.stage_count = r->stage_count;
+    t.life_rows = r->life_rows;
+    t.life_count = r->life_count;
+    static char report[65536];
+    dct_status st = dct_tables_write_all(&t, outs->stage, report, sizeof report);
+    if (st != DCT_OK) {
+        cli_error("dctcal calibrate: the tables were not written:\n%s\n", report);
+        return DCT_EXIT_FAILURE;
+    }
+    if (strstr(report, "warning:") && !s->quiet) cli_error("%s\n", report);
+    if (write_verification(dct_outputs_path(outs, "full_fidelity_check.csv", path, sizeof path), r->tasks,
+                           r->task_count, s->fidelity) != DCT_OK) {
+        cli_error("dctcal calibrate: cannot write %s/full_fidelity_check.csv\n", cli_get(a, "out"));
+        return DCT_EXIT_FAILURE;
+    }
+    return DCT_EXIT_OK;
+}
+
 int cmd_calibrate(const cli_args *a)
 {
     const char *out = cli_get(a, "out") ? cli_get(a, "out") : "calibration";
     search_setup s;
+    calib_run r;
+    memset(&r, 0, sizeof r);
     int rc = search_setup_load(a, out, &s);
+    if (rc == DCT_EXIT_OK) rc = plan(a->positional[0], &s, &r);
     if (rc == DCT_EXIT_OK) rc = search_setup_open_store(a, out, &s);
     if (rc != DCT_EXIT_OK) {
+        run_free(&r);
         search_setup_free(&s);
         return rc;
     }
-    // Every point the problem declares: one task and one table row each, no cap.
-    size_t n = s.point_count;
-    dct_calib_task *tasks = calloc(n, sizeof *tasks);
-    dct_tables_row *rows = calloc(n, sizeof *rows);
-    if (!tasks || !rows) {
-        cli_error("dctcal calibrate: out of memory for %zu points\n", n);
-        free(tasks);
-        free(rows);
-        search_setup_free(&s);
-        return DCT_EXIT_FAILURE;
-    }
-    for (size_t k = 0; k < n; ++k) tasks[k].point = s.points[k];
-    char err[512];
     dct_outputs outs;
-    rc = search_stage_and_run("calibrate", out, &s, &outs, tasks, n, !cli_flag(a, "no-verify"));
-    if (rc == DCT_EXIT_OK) {
-        // One array: the stage rows, then the life rows.
-        size_t stage_total = 0, ns = 0, nl = 0;
-        for (size_t k = 0; k < n; ++k) stage_total += tasks[k].point.stage[0] ? 1u : 0u;
-        dct_tables_row *stage_rows = rows, *life_rows = rows + stage_total;
-        for (size_t k = 0; k < n; ++k) {
-            if (tasks[k].point.stage[0])
-                fill_row(s.problem, &tasks[k], &stage_rows[ns++]);
-            else
-                fill_row(s.problem, &tasks[k], &life_rows[nl++]);
-        }
-        dct_tables t = dct_tables_default();
-        t.problem = s.problem->name;
-        t.method = s.method ? s.method : s.problem->calibration.method;
-        t.fidelity = fidelity_label(s.fidelity);
-        t.seed = s.problem->calibration.seed;
-        t.git_revision = DCTCAL_GIT_REVISION;
-        t.note = "dctcal calibrate; the search fidelity made these tables, full_fidelity_check.csv re-simulates each "
-                 "optimum at full fidelity";
-        t.label_prefix = s.problem->calibration.table_prefix;
-        t.stage_rows = stage_rows;
-        t.stage_count = ns;
-        t.life_rows = life_rows;
-        t.life_count = nl;
-        char report[8192];
-        dct_status st = dct_tables_write_all(&t, outs.stage, report, sizeof report);
-        if (st != DCT_OK) {
-            cli_error("dctcal calibrate: the tables were not written:\n%s\n", report);
-            rc = st == DCT_ERR_VALUE ? DCT_EXIT_FAILURE : DCT_EXIT_FAILURE;
-        } else {
-            if (strstr(report, "warning:") && !s.quiet) cli_error("%s\n", report);
-            char path[4096];
-            if (write_verification(dct_outputs_path(&outs, "full_fidelity_check.csv", path, sizeof path), tasks, n,
-                                   s.fidelity) != DCT_OK) {
-                cli_error("dctcal calibrate: cannot write %s/full_fidelity_check.csv\n", out);
-                rc = DCT_EXIT_FAILURE;
-            } else if (dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
-                cli_error("dctcal calibrate: %s\n", err);
-                rc = DCT_EXIT_FAILURE;
-            } else if (!s.quiet) {
-                cli_say("wrote the calibration tables of %s (%zu stages, %zu life points) to %s/\n", s.problem->name,
-                        ns, nl, out);
-            }
-        }
+    rc = search_stage_and_run("calibrate", out, &s, &outs, r.tasks, r.task_count, !cli_flag(a, "no-verify"));
+    if (rc == DCT_EXIT_OK)
+        rc = search_smooth_maps("calibrate", &s, r.tasks, r.life, r.level_count, r.life_count, r.map, &r.rechecks);
+    if (rc == DCT_EXIT_OK) rc = build_rows(&s, &r);
+    if (rc == DCT_EXIT_OK) rc = write_outputs(a, &s, &r, &outs);
+    char err[512];
+    if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+        cli_error("dctcal calibrate: %s\n", err);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && !s.quiet) {
+        cli_say("wrote the calibration tables of %s (%zu torque levels x %zu stages and %zu life points) to %s/\n",
+                s.problem->name, r.level_count, r.stage_count, r.life_count, out);
     }
     dct_outputs_abort(&outs);
-    dct_calib_tasks_clear(tasks, n);
-    free(tasks);
-    free(rows);
+    run_free(&r);
     search_setup_free(&s);
     return rc;
 }

@@ -1,0 +1,271 @@
+// SPDX-License-Identifier: MIT
+/// The calibration maps made smooth (docs/calibration.md, "Smoothing"): each life entry's
+/// neighbours' optima are re-simulated at the entry, then one calibration per entry is
+/// chosen along each torque level's life curve by dct_smooth_path.
+#include "dctcal/calibrate.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dctcal/interrupt.h"
+#include "dctcal/smooth.h"
+#include "dctcal/tables.h"
+
+/// One re-simulation: the optimum of task `source` at the entry of task `target`.
+typedef struct recheck_job {
+    size_t target, source;
+    dct_eval result;
+    dct_status status;
+} recheck_job;
+
+typedef struct recheck_pool {
+    const dct_calib_batch *b;
+    const dct_calib_task *tasks;
+    recheck_job *jobs;
+    size_t job_count, next;
+    bool store_failed;
+    pthread_mutex_t lock;
+} recheck_pool;
+
+static const char *fid_name(dct_fidelity f)
+{
+    return f == DCT_FIDELITY_FULL ? "full" : "fast";
+}
+
+/// Simulates one job through the store under its own label (the search's label stays the
+/// search's, so --resume replays the same search).
+static void run_job(recheck_pool *pool, recheck_job *j)
+{
+    const dct_calib_batch *b = pool->b;
+    const dct_calib_task *t = &pool->tasks[j->target];
+    char label[DCT_CALIB_KEY_MAX + 24];
+    snprintf(label, sizeof label, "%s@%s#neighbour", t->point.key, fid_name(b->fidelity));
+    const double *x = pool->tasks[j->source].search.best.x;
+    bool found = false;
+    if (b->store && b->resume) {
+        pthread_mutex_lock(&pool->lock);
+        dct_evalstore_get(b->store, b->problem_key, label, x, &j->result, &found);
+        pthread_mutex_unlock(&pool->lock);
+    }
+    if (found) {
+        j->status = DCT_OK;
+        return;
+    }
+    dct_calib_objective obj = {b->problem, t->model ? t->model : b->model, t->point, b->fidelity, 120.0};
+    dct_eval *e = &j->result;
+    memset(e, 0, sizeof *e);
+    e->x[0] = x[0];
+    e->x[1] = x[1];
+    e->hub_speed_std_rpm = e->friction_loss_j = e->shift_time_s = e->cost = e->smooth_cost = NAN;
+    e->status = dct_calib_evaluate(&obj, e->x, e);
+    e->feasible = e->status == DCT_OK && e->g[0] <= 0.0 && e->g[1] <= 0.0;
+    if (e->status != DCT_OK) {
+        e->cost = e->smooth_cost = b->problem->calibration.failure_penalty;
+    }
+    j->status = DCT_OK;
+    if (b->store) {
+        pthread_mutex_lock(&pool->lock);
+        if (dct_evalstore_put(b->store, b->problem_key, label, e) != DCT_OK) {
+            pool->store_failed = true;
+            j->status = DCT_ERR_IO;
+        }
+        pthread_mutex_unlock(&pool->lock);
+    }
+}
+
+static void *recheck_worker(void *arg)
+{
+    recheck_pool *pool = arg;
+    for (;;) {
+        pthread_mutex_lock(&pool->lock);
+        bool stop = pool->next >= pool->job_count || pool->store_failed || dct_interrupt_is_set(pool->b->interrupt);
+        size_t k = pool->next++;
+        pthread_mutex_unlock(&pool->lock);
+        if (stop) {
+            return NULL;
+        }
+        run_job(pool, &pool->jobs[k]);
+    }
+}
+
+/// The task whose search a task uses (itself, or the one it shares).
+static size_t search_root(const dct_calib_task *tasks, size_t k)
+{
+    return tasks[k].same_as >= 0 ? (size_t)tasks[k].same_as : k;
+}
+
+/// Jobs: for every life entry, each neighbour's optimum when that neighbour ran another
+/// search (entries that share a search share their optimum already).
+static size_t plan_jobs(const dct_calib_task *tasks, const size_t *life, size_t levels, size_t n_life,
+                        recheck_job *jobs)
+{
+    size_t count = 0;
+    for (size_t l = 0; l < levels; ++l) {
+        for (size_t i = 0; i < n_life; ++i) {
+            size_t k = life[l * n_life + i];
+            for (int side = -1; side <= 1; side += 2) {
+                if ((side < 0 && i == 0) || (side > 0 && i + 1 == n_life)) {
+                    continue;
+                }
+                size_t j = life[l * n_life + (size_t)((long)i + side)];
+                if (search_root(tasks, j) == search_root(tasks, k) || !tasks[j].search.found) {
+                    continue;
+                }
+                if (jobs) {
+                    jobs[count].target = k;
+                    jobs[count].source = j;
+                }
+                ++count;
+            }
+        }
+    }
+    return count;
+}
+
+/// Candidates of one entry: its search's successful trials (distinct x) and its jobs.
+static size_t gather(const dct_calib_task *t, size_t k, const recheck_job *jobs, size_t job_count,
+                     dct_eval *evals, size_t cap)
+{
+    size_t n = 0;
+    const dct_search_result *r = &t->search;
+    for (size_t i = 0; i < r->n_trials && n < cap; ++i) {
+        const dct_eval *e = &r->trials[i].eval;
+        if (e->status != DCT_OK) {
+            continue;
+        }
+        bool seen = false;
+        for (size_t m = 0; m < n && !seen; ++m) {
+            seen = evals[m].x[0] == e->x[0] && evals[m].x[1] == e->x[1];
+        }
+        if (!seen) {
+            evals[n++] = *e;
+        }
+    }
+    for (size_t i = 0; i < job_count && n < cap; ++i) {
+        if (jobs[i].target == k && jobs[i].status == DCT_OK && jobs[i].result.status == DCT_OK) {
+            evals[n++] = jobs[i].result;
+        }
+    }
+    if (n == 0 && cap > 0) {
+        evals[n++] = r->best; // nothing succeeded: the search's record of the failure
+    }
+    return n;
+}
+
+static void pick_best(const dct_eval *evals, size_t n, dct_eval *best)
+{
+    size_t b = 0;
+    for (size_t i = 1; i < n; ++i) {
+        bool fi = evals[i].feasible, fb = evals[b].feasible;
+        if ((fi && !fb) || (fi == fb && evals[i].cost < evals[b].cost)) {
+            b = i;
+        }
+    }
+    *best = evals[b];
+}
+
+/// Runs the jobs on the batch's threads.
+static dct_status run_jobs(const dct_calib_batch *b, const dct_calib_task *tasks, recheck_job *jobs, size_t n,
+                           char *msg, size_t msg_size)
+{
+    recheck_pool pool = {b, tasks, jobs, n, 0, false, PTHREAD_MUTEX_INITIALIZER};
+    unsigned threads = b->threads >= 1 ? b->threads : 1;
+    if (threads > 64) {
+        threads = 64;
+    }
+    pthread_t th[64];
+    unsigned started = 0;
+    for (unsigned i = 0; i < threads && i < n; ++i) {
+        if (pthread_create(&th[i], NULL, recheck_worker, &pool) == 0) {
+            ++started;
+        }
+    }
+    if (started == 0) {
+        recheck_worker(&pool);
+    }
+    for (unsigned i = 0; i < started; ++i) {
+        pthread_join(th[i], NULL);
+    }
+    pthread_mutex_destroy(&pool.lock);
+    if (pool.store_failed) {
+        char why[200];
+        dct_evalstore_last_error(b->store, why, sizeof why);
+        snprintf(msg, msg_size, "cannot write the evaluation store, the run stops: %s", why);
+        return DCT_ERR_IO;
+    }
+    if (dct_interrupt_is_set(b->interrupt)) {
+        snprintf(msg, msg_size, "interrupted while re-simulating neighbours' optima; every finished evaluation is "
+                                "stored, run again with --resume");
+        return DCT_ERR_TIMEOUT;
+    }
+    return DCT_OK;
+}
+
+dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task *tasks, const size_t *life,
+                                 size_t levels, size_t n_life, dct_calib_map_entry *out, size_t *rechecks, char *msg,
+                                 size_t msg_size)
+{
+    size_t job_count = plan_jobs(tasks, life, levels, n_life, NULL);
+    recheck_job *jobs = calloc(job_count ? job_count : 1, sizeof *jobs);
+    size_t cap = 4096;
+    dct_eval *evals = malloc(n_life * cap * sizeof *evals);
+    dct_smooth_candidate *cands = malloc(n_life * cap * sizeof *cands);
+    dct_smooth_entry *entries = calloc(n_life ? n_life : 1, sizeof *entries);
+    size_t *choice = calloc(n_life ? n_life : 1, sizeof *choice);
+    dct_status st = DCT_OK;
+    if (!jobs || !evals || !cands || !entries || !choice) {
+        snprintf(msg, msg_size, "out of memory for the map smoothing");
+        st = DCT_ERR_NOMEM;
+    }
+    if (st == DCT_OK) {
+        plan_jobs(tasks, life, levels, n_life, jobs);
+        *rechecks = job_count;
+        st = run_jobs(b, tasks, jobs, job_count, msg, msg_size);
+    }
+    const dct_calibration_def *cal = &b->problem->calibration;
+    dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO,
+                              cal->smoothing_weight, 1e3};
+    for (size_t l = 0; st == DCT_OK && l < levels; ++l) {
+        for (size_t i = 0; i < n_life; ++i) {
+            size_t k = life[l * n_life + i];
+            dct_eval *ev = evals + i * cap;
+            size_t n = gather(&tasks[k], k, jobs, job_count, ev, cap);
+            dct_smooth_candidate *cd = cands + i * cap;
+            for (size_t c = 0; c < n; ++c) {
+                cd[c].x[0] = ev[c].x[0];
+                cd[c].x[1] = ev[c].x[1];
+                cd[c].cost = ev[c].cost;
+                cd[c].feasible = ev[c].feasible;
+            }
+            double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM];
+            dct_calib_search_bounds(b->problem, lower, upper);
+            entries[i].candidates = cd;
+            entries[i].count = n;
+            entries[i].range[0] = upper[0] - lower[0];
+            // The tables' jump rule measures against the row's bounds, the reserve included.
+            double reserve = tasks[k].point.reserve_pressure_bar;
+            entries[i].range[1] = upper[1] - (isfinite(reserve) && reserve > lower[1] ? reserve : lower[1]);
+            out[l * n_life + i].candidates = n;
+            pick_best(ev, n, &out[l * n_life + i].best);
+        }
+        unsigned breaches = 0;
+        st = dct_smooth_path(entries, n_life, &rules, choice, &breaches);
+        if (st != DCT_OK) {
+            snprintf(msg, msg_size, "the map smoothing failed (%s)", dct_status_name(st));
+            break;
+        }
+        for (size_t i = 0; i < n_life; ++i) {
+            out[l * n_life + i].chosen = evals[i * cap + choice[i]];
+            out[l * n_life + i].breaches = breaches;
+        }
+    }
+    free(jobs);
+    free(evals);
+    free(cands);
+    free(entries);
+    free(choice);
+    return st;
+}
