@@ -33,6 +33,7 @@ pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.14)
+pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
 find_package(Threads REQUIRED)
 
 # The library is every part folder under src/ (docs/architecture.md) except src/cli/, which is
@@ -46,7 +47,8 @@ target_include_directories(dctcal_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_
                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(dctcal_lib PUBLIC SUNDIALS::cvodes SUNDIALS::nvecserial
                       SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense PkgConfig::CYAML PkgConfig::YAML
-                      PkgConfig::NLOPT PkgConfig::IPOPT PkgConfig::SQLITE PkgConfig::JANSSON Threads::Threads m)
+                      PkgConfig::NLOPT PkgConfig::IPOPT PkgConfig::SQLITE PkgConfig::JANSSON PkgConfig::NETTLE
+                      Threads::Threads m)
 target_compile_definitions(dctcal_lib PRIVATE _POSIX_C_SOURCE=200809L)
 
 # The source revision (dctcal --version, the calibration tables' provenance) is read at every
@@ -76,6 +78,8 @@ if(DCTCAL_BENCH)
 endif()
 
 if(DCTCAL_TESTS)
+  # The tests read the CDFX back with an XML parser of their own (the library writes it as text).
+  pkg_check_modules(LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
   enable_testing()
   add_subdirectory(tests)
 endif()

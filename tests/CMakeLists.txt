@@ -26,6 +26,7 @@ foreach(src ${DCTCAL_TEST_SOURCES})
   set_tests_properties(${name} PROPERTIES TIMEOUT 1200)
 endforeach()
 target_compile_definitions(test_version PRIVATE DCTCAL_PROJECT_VERSION="${PROJECT_VERSION}")
+target_link_libraries(test_tables PRIVATE PkgConfig::LIBXML2)
 
 # The installed tree: cmake --install into a temporary prefix, then a C program built against
 # it through pkg-config and through find_package (tests/install/run.sh).

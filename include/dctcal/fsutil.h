@@ -47,6 +47,11 @@ char *dct_path_join(char *out, size_t out_size, const char *dir, const char *nam
 /// False for the "" that dct_path_join leaves when a path does not fit.
 bool dct_path_fits(const char *joined);
 
+/// SHA-256 (FIPS 180-4) of the file's bytes as 64 lower-case hex digits and a NUL in `out`
+/// (src/base/sha256.c, with nettle). DCT_ERR_IO when the file cannot be opened or read
+/// (`out` is then ""). The calibration tables name the problem file by it.
+dct_status dct_file_sha256(const char *path, char out[65]);
+
 #ifdef __cplusplus
 }
 #endif
