@@ -215,3 +215,15 @@ calibration:
   stick_slip_soft_scale_radps: 1.0  # = metrics.stick_slip_hysteresis_radps
   failure_penalty: 100          # cost of a simulation that fails (solver failure); a shift that does not synchronise is infeasible instead
   table_prefix: DCT_K2          # start of every table and label name (K2: the on-coming clutch)
+  label_map: sedan_dct6.labels.yaml  # ECU label names, axes, units, limits, resolution (docs/tables.md)
+  # The maps' torque axis: engine torque at the shift command (part load at throttle 0.2, the
+  # shift's own 0.4, and near the 237 N m the engine gives at full throttle at its upshift).
+  # Each level's friction-loss reference scales with the slip energy, input torque x engine speed
+  # at the upshift (1 859, 2 479, 3 960 rpm): 1 000, 3 000 and 8 500 J; every limit is twice its
+  # reference, so a shift's loss counts against what that load needs (docs/calibration.md).
+  torque_levels:
+    - {input_torque_Nm: 60,  reference: {friction_loss_J: 1000}, limits: {max_friction_loss_J: 2000}}
+    - {input_torque_Nm: 130, reference: {friction_loss_J: 3000}, limits: {max_friction_loss_J: 6000}}
+    - {input_torque_Nm: 230, reference: {friction_loss_J: 8500}, limits: {max_friction_loss_J: 17000}}
+  torque_reserve_factor: 1.2    # clutch capacity at the maximum pressure / input torque at the end of the shift
+  smoothing_weight: 0.02        # penalty on (change / range)^2 between life neighbours

@@ -473,6 +473,11 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
     if (t->status == DCT_OK) {
         t->status = dct_calib_apply_settings(&def, b->settings, b->setting_count, t->message, sizeof t->message);
     }
+    // The paper's levels of the maximum pressure below the torque-capacity reserve are raised
+    // to it: a level the clutch cannot hold the torque at is no calibration.
+    for (unsigned i = 0; i < def.levels_x1.count; ++i) {
+        def.levels_x1.value[i] = fmin(fmax(def.levels_x1.value[i], sp.lower[1]), sp.upper[1]);
+    }
     dct_search_cache *cache = NULL;
     if (t->status == DCT_OK) {
         cache = dct_search_cache_create(1024);

@@ -161,7 +161,7 @@ void dct_calib_point_at_level(const dct_problem *p, const dct_calib_point *base,
         // Another level is another search: its key and label name the torque (exact decimal).
         char tq[40];
         snprintf(tq, sizeof tq, "%.17g", level->input_torque_nm);
-        for (int prec = 1; prec <= 17; ++prec) {
+        for (int prec = 1; prec <= 17 && level->input_torque_nm != floor(level->input_torque_nm); ++prec) {
             snprintf(tq, sizeof tq, "%.*g", prec, level->input_torque_nm);
             if (strtod(tq, NULL) == level->input_torque_nm) {
                 break;

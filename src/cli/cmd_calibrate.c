@@ -8,6 +8,7 @@
 
 #include "cli/search_cli.h"
 #include "dctcal/fsutil.h"
+#include "dctcal/labelmap.h"
 #include "dctcal/outputs.h"
 #include "dctcal/tables.h"
 #include "dctcal_revision.h"
@@ -25,6 +26,7 @@ typedef struct calib_run {
     dct_tables_level *table_levels;
     dct_tables_row *stage_rows, *life_rows;
     size_t rechecks;
+    dct_labelmap labels;
 } calib_run;
 
 static void run_free(calib_run *r)
@@ -102,10 +104,39 @@ static dct_status write_verification(const char *path, const dct_calib_task *tas
     return dct_atomic_commit(&f);
 }
 
+/// The problem's label map (calibration.label_map, relative to the problem file's folder),
+/// or the default names; returns an exit code.
+static int load_labels(const char *file, const dct_problem *p, dct_labelmap *map)
+{
+    const char *name = p->calibration.label_map;
+    if (!name[0]) {
+        dct_labelmap_default(p->calibration.table_prefix, map);
+        return DCT_EXIT_OK;
+    }
+    char path[DCT_PATH_MAX + DCT_CALIBRATION_PATH_MAX];
+    const char *slash = strrchr(file, '/');
+    if (name[0] == '/' || !slash) {
+        snprintf(path, sizeof path, "%s", name);
+    } else {
+        snprintf(path, sizeof path, "%.*s/%s", (int)(slash - file), file, name);
+    }
+    char msg[768];
+    dct_status st = dct_labelmap_load(path, map, msg, sizeof msg);
+    if (st != DCT_OK) {
+        cli_error("dctcal calibrate: label map of %s (calibration.label_map): %s\n", file, msg);
+        return st == DCT_ERR_NOMEM ? DCT_EXIT_FAILURE : DCT_EXIT_INPUT;
+    }
+    return DCT_EXIT_OK;
+}
+
 /// Levels, their points and tasks; refuses a reserve the pressure range cannot give (exit 3).
 static int plan(const char *file, search_setup *s, calib_run *r)
 {
     char msg[768];
+    int rc = load_labels(file, s->problem, &r->labels);
+    if (rc != DCT_EXIT_OK) {
+        return rc;
+    }
     if (dct_calib_levels_make(s->problem, s->model, &r->levels, &r->level_count, msg, sizeof msg) != DCT_OK) {
         cli_error("dctcal calibrate: %s\n", msg);
         return DCT_EXIT_INPUT;
@@ -239,6 +270,7 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
     t.note = "dctcal calibrate; the search fidelity made these tables, full_fidelity_check.csv re-simulates each "
              "search's optimum at full fidelity";
     t.label_prefix = p->calibration.table_prefix;
+    t.labels = &r->labels;
     t.provenance.created_utc = created;
     t.provenance.version = version;
     t.provenance.problem_path = a->positional[0];
