@@ -38,3 +38,7 @@ if(DCTCAL_SANITIZE)
 endif()
 set_tests_properties(test_install PROPERTIES TIMEOUT 300
                      ENVIRONMENT "CC=${CMAKE_C_COMPILER};DCTCAL_TEST_FLAGS=${DCTCAL_INSTALL_TEST_FLAGS}")
+
+# The report test reads the HTML back with libxml2's HTML parser (Debian libxml2-dev).
+pkg_check_modules(DCTCAL_TEST_LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
+target_link_libraries(test_tables_report PRIVATE PkgConfig::DCTCAL_TEST_LIBXML2)
