@@ -71,9 +71,10 @@ static double pm_lower_bar(double torque, double life_km)
     return r > PM_PROBLEM_MIN_BAR ? r : PM_PROBLEM_MIN_BAR;
 }
 
+/// Above the loss of every table entry (at most 7.4 J per N m here): the table is feasible.
 static double max_loss_j(double torque)
 {
-    return 5.3 * torque;
+    return 7.6 * torque;
 }
 
 /// Shift time, friction loss and hub std of a calibration: a faster rise shortens the
@@ -124,7 +125,10 @@ static void fill_row(dct_tables_row *r, size_t l, size_t i, double life_km, cons
     double best_pm = r->max_pressure_bar + 0.11 * cos(0.9 * (double)i + (double)l);
     r->best_max_pressure_bar = best_pm > pm_lower_bar(T, life_km) ? best_pm : pm_lower_bar(T, life_km) + 0.01;
     r->reserve_pressure_bar = reserve_bar(T, life_km);
-    r->capacity_ratio = r->max_pressure_bar * CAPACITY_NM_PER_BAR_PER_MU * mu_at(life_km) / T;
+    // On the reserve bound the ratio is the reserve factor by definition (no round-off).
+    r->capacity_ratio = r->max_pressure_bar == r->reserve_pressure_bar
+                            ? RESERVE_FACTOR
+                            : r->max_pressure_bar * CAPACITY_NM_PER_BAR_PER_MU * mu_at(life_km) / T;
     r->bounds.rise_rate_min_bar_per_s = RR_MIN_BAR_PER_S;
     r->bounds.rise_rate_max_bar_per_s = RR_MAX_BAR_PER_S;
     r->bounds.max_pressure_min_bar = pm_lower_bar(T, life_km);
@@ -434,7 +438,9 @@ static void check_html(const char *html, const fixture *fx, const char *const *p
     // Two warning lines in, two list items out, escaped.
     xmlNode *items[8];
     size_t n = 0;
-    collect(root, "li", items, &n, 8);
+    xmlNode *list = find_element(root, "ul", "warnings-list");
+    CHECK(list != NULL);
+    if (list) collect(list->children, "li", items, &n, 8);
     CHECK(n == 2);
     if (n == 2) {
         xmlChar *second = xmlNodeGetContent(items[1]);

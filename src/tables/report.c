@@ -31,7 +31,8 @@ static const char report_css[] =
     ".note{color:#555;font-size:0.9em}code{background:#f4f4f4;padding:0 0.2em}\n"
     "figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ccc}\n"
     "figcaption{color:#333;font-size:0.92em;margin-top:0.3em}\n"
-    "ul.warnings li{font-family:monospace;font-size:0.88em;margin:0.2em 0}\n";
+    "ul.warnings li{font-family:monospace;font-size:0.88em;margin:0.2em 0}\n"
+    "ul.findings{font-size:0.88em;color:#444;margin-top:-0.6em}\n";
 
 /// Text with & < > " ' escaped, control characters as spaces and bytes that are not
 /// UTF-8 as U+FFFD: the file declares UTF-8 and stays valid whatever the input holds.
@@ -47,11 +48,21 @@ static void html_text(FILE *f, const char *s)
             continue;
         }
         switch (*u) {
-        case '&': fputs("&amp;", f); break;
-        case '<': fputs("&lt;", f); break;
-        case '>': fputs("&gt;", f); break;
-        case '"': fputs("&quot;", f); break;
-        case '\'': fputs("&#39;", f); break;
+        case '&':
+            fputs("&amp;", f);
+            break;
+        case '<':
+            fputs("&lt;", f);
+            break;
+        case '>':
+            fputs("&gt;", f);
+            break;
+        case '"':
+            fputs("&quot;", f);
+            break;
+        case '\'':
+            fputs("&#39;", f);
+            break;
         default:
             if (*u < 0x20 || *u == 0x7f) {
                 fputc(' ', f);
@@ -141,9 +152,9 @@ static void provenance_section(FILE *f, const dct_tables *t)
     for (size_t l = 0; l < t->level_count; ++l) {
         const dct_tables_level *lv = &t->levels[l];
         fputs("<tr>", f);
-        const double v[8] = {lv->input_torque_nm,      lv->throttle,          lv->ref_hub_speed_std_rpm,
-                             lv->ref_stick_slip_count, lv->ref_friction_loss_j, lv->ref_shift_time_s,
-                             lv->max_friction_loss_j,  lv->max_shift_time_s};
+        const double v[8] = {
+            lv->input_torque_nm,     lv->throttle,         lv->ref_hub_speed_std_rpm, lv->ref_stick_slip_count,
+            lv->ref_friction_loss_j, lv->ref_shift_time_s, lv->max_friction_loss_j,   lv->max_shift_time_s};
         for (int k = 0; k < 8; ++k) fprintf(f, "<td class=\"n\">%.10g</td>", v[k]);
         fputs("</tr>\n", f);
     }
@@ -157,7 +168,8 @@ static void life_header(FILE *f, const dct_tables *t, const char *corner)
     for (size_t i = 0; i < t->life_count; ++i) fprintf(f, "<th>%.0f</th>", t->life_rows[i].life_km);
     fputs("</tr>\n", f);
     bool labelled = false;
-    for (size_t i = 0; i < t->life_count; ++i) labelled = labelled || (t->life_rows[i].stage && t->life_rows[i].stage[0]);
+    for (size_t i = 0; i < t->life_count; ++i)
+        labelled = labelled || (t->life_rows[i].stage && t->life_rows[i].stage[0]);
     if (!labelled) return;
     fputs("<tr><th>stage</th>", f);
     for (size_t i = 0; i < t->life_count; ++i) {
@@ -166,6 +178,26 @@ static void life_header(FILE *f, const dct_tables *t, const char *corner)
         fputs("</th>", f);
     }
     fputs("</tr>\n", f);
+}
+
+/// The highlighted cells of a map as a list, for a reader who cannot hover (print, PDF).
+static void map_findings(FILE *f, const dct_tables *t, bool rise_rate)
+{
+    char why[1024];
+    size_t count = 0;
+    for (size_t l = 0; l < t->level_count; ++l) {
+        for (size_t i = 0; i < t->life_count; ++i) {
+            const dct_tables_row *r = &t->life_rows[l * t->life_count + i];
+            unsigned flags = dct_tables_life_flags(t, l, i) & (rise_rate ? DCT_TF_RR_MASK : DCT_TF_PM_MASK);
+            if (!flags) continue;
+            dct_tables_flags_text(t, r, i > 0 ? r - 1 : NULL, flags, why, sizeof why);
+            fprintf(f, "%s<li>%g N m, %.0f km: ", count++ ? "" : "<ul class=\"findings\">\n",
+                    t->levels[l].input_torque_nm, r->life_km);
+            html_text(f, why);
+            fputs("</li>\n", f);
+        }
+    }
+    if (count) fputs("</ul>\n", f);
 }
 
 /// One map (torque rows x life columns) of the rise rate or the maximum pressure.
@@ -186,6 +218,7 @@ static void map_table(FILE *f, const dct_tables *t, bool rise_rate)
         fputs("</tr>\n", f);
     }
     fputs("</table>\n", f);
+    map_findings(f, t, rise_rate);
 }
 
 static void maps_section(FILE *f, const dct_tables *t)
@@ -337,7 +370,7 @@ static void warnings_section(FILE *f, const char *warnings)
         bool blank = true;
         for (size_t k = 0; k < n; ++k) blank = blank && (s[k] == ' ' || s[k] == '\t' || s[k] == '\r');
         if (!blank) {
-            fputs(count++ ? "<li>" : "<ul class=\"warnings\">\n<li>", f);
+            fputs(count++ ? "<li>" : "<ul class=\"warnings\" id=\"warnings-list\">\n<li>", f);
             char *line = strndup(s, n);
             html_text(f, line ? line : "(out of memory)");
             free(line);

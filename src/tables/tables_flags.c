@@ -10,7 +10,10 @@
 #include <stdio.h>
 #include <string.h>
 
-typedef enum var { VAR_RISE_RATE, VAR_MAX_PRESSURE } var;
+typedef enum var {
+    VAR_RISE_RATE,
+    VAR_MAX_PRESSURE
+} var;
 
 static double value_of(const dct_tables_row *r, var v)
 {
@@ -137,7 +140,8 @@ void dct_tables_flags_text(const dct_tables *t, const dct_tables_row *r, const d
         say(&o, "maximum pressure on its lower bound %.4g bar (%s)", b->max_pressure_min_bar,
             reserve ? "the torque-capacity reserve" : "the problem's bound");
     }
-    if (flags & DCT_TF_PM_UPPER) say(&o, "maximum pressure on its upper search bound %.4g bar", b->max_pressure_max_bar);
+    if (flags & DCT_TF_PM_UPPER)
+        say(&o, "maximum pressure on its upper search bound %.4g bar", b->max_pressure_max_bar);
     if (flags & DCT_TF_COST)
         say(&o, "cost %.4g is %.3f x the best cost found %.4g (limit %.2f x)", r->cost, dct_tables_cost_ratio(r),
             r->best_cost, DCT_TABLES_ENTRY_COST_RATIO);

@@ -45,7 +45,6 @@ double dct_tables_cost_ratio(const dct_tables_row *r);
 void dct_tables_flags_text(const dct_tables *t, const dct_tables_row *r, const dct_tables_row *prev, unsigned flags,
                            char *out, size_t out_size);
 
-
 /// The precondition of every picture and of the report: the shape the view promises
 /// (levels, rows level-major with matching level indices) and dct_tables_check without
 /// errors. DCT_OK, or DCT_ERR_VALUE with the first error in msg (prefixed by `what`).

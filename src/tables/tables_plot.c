@@ -77,17 +77,27 @@ static void torque_text(char *out, size_t size, const dct_tables_level *lv)
 // Curves over life
 
 /// Columns of $D<l>: life (1000 km), rise rate, max pressure, best rise rate, best max
-/// pressure, rise-rate bounds, max-pressure bounds.
-static void life_datablock(dct_plot *p, const dct_tables *t, size_t l)
+/// pressure. $S<l>: the bounds of each life row as a step line that holds from midway
+/// to the previous point to midway to the next (columns: life, rise-rate min, max,
+/// max-pressure min, max), so each point is read against its own bound.
+static void life_datablocks(dct_plot *p, const dct_tables *t, size_t l)
 {
+    const dct_tables_row *r = &t->life_rows[l * t->life_count];
+    const size_t n = t->life_count;
     dct_plot_cmd(p, "$D%zu << EOD\n", l);
-    for (size_t i = 0; i < t->life_count; ++i) {
-        const dct_tables_row *r = &t->life_rows[l * t->life_count + i];
-        const dct_tables_bounds *b = &r->bounds;
-        dct_plot_cmd(p, "%.10g %.10g %.10g %.10g %.10g %.10g %.10g %.10g %.10g\n", r->life_km / 1000.0,
-                     r->rise_rate_bar_per_s, r->max_pressure_bar, r->best_rise_rate_bar_per_s,
-                     r->best_max_pressure_bar, b->rise_rate_min_bar_per_s, b->rise_rate_max_bar_per_s,
-                     b->max_pressure_min_bar, b->max_pressure_max_bar);
+    for (size_t i = 0; i < n; ++i) {
+        dct_plot_cmd(p, "%.10g %.10g %.10g %.10g %.10g\n", r[i].life_km / 1000.0, r[i].rise_rate_bar_per_s,
+                     r[i].max_pressure_bar, r[i].best_rise_rate_bar_per_s, r[i].best_max_pressure_bar);
+    }
+    dct_plot_cmd(p, "EOD\n$S%zu << EOD\n", l);
+    for (size_t i = 0; i < n; ++i) {
+        const dct_tables_bounds *b = &r[i].bounds;
+        double x[2] = {i > 0 ? 0.5 * (r[i - 1].life_km + r[i].life_km) : r[i].life_km,
+                       i + 1 < n ? 0.5 * (r[i].life_km + r[i + 1].life_km) : r[i].life_km};
+        for (int k = 0; k < 2; ++k) {
+            dct_plot_cmd(p, "%.10g %.10g %.10g %.10g %.10g\n", x[k] / 1000.0, b->rise_rate_min_bar_per_s,
+                         b->rise_rate_max_bar_per_s, b->max_pressure_min_bar, b->max_pressure_max_bar);
+        }
     }
     dct_plot_cmd(p, "EOD\n");
 }
@@ -112,16 +122,16 @@ static size_t flag_datablock(dct_plot *p, const dct_tables *t, const char *name,
     return count;
 }
 
-/// Bound column `col` (1-based in $D<l>) of the life rows: the same value on every row of
+/// Bound column `col` (2..5 of $S<l>) of the life rows: the same value on every row of
 /// every level, so one grey line says it all.
 static bool bound_shared(const dct_tables *t, int col)
 {
     double first = NAN;
     for (size_t k = 0; k < t->level_count * t->life_count; ++k) {
         const dct_tables_bounds *b = &t->life_rows[k].bounds;
-        double v = col == 6   ? b->rise_rate_min_bar_per_s
-                   : col == 7 ? b->rise_rate_max_bar_per_s
-                   : col == 8 ? b->max_pressure_min_bar
+        double v = col == 2   ? b->rise_rate_min_bar_per_s
+                   : col == 3 ? b->rise_rate_max_bar_per_s
+                   : col == 4 ? b->max_pressure_min_bar
                               : b->max_pressure_max_bar;
         if (k == 0) first = v;
         if (v != first) return false;
@@ -138,11 +148,11 @@ static void life_panel(dct_plot *p, const dct_tables *t, int col, int lo, int hi
     const int bound_cols[2] = {lo, hi};
     for (int k = 0; k < 2; ++k) {
         if (bound_shared(t, bound_cols[k])) {
-            dct_plot_cmd(p, "$D0 using 1:%d with histeps dt 2 lw 1.5 lc rgb '#555555' notitle, ", bound_cols[k]);
+            dct_plot_cmd(p, "$S0 using 1:%d with lines dt 2 lw 1.5 lc rgb '#555555' notitle, ", bound_cols[k]);
             continue;
         }
         for (size_t l = 0; l < t->level_count; ++l) {
-            dct_plot_cmd(p, "$D%zu using 1:%d with histeps dt 2 lw 1.2 lc rgb '%s' notitle, ", l, bound_cols[k],
+            dct_plot_cmd(p, "$S%zu using 1:%d with lines dt 2 lw 1.2 lc rgb '%s' notitle, ", l, bound_cols[k],
                          LEVEL_COLOR(l));
         }
     }
@@ -150,9 +160,11 @@ static void life_panel(dct_plot *p, const dct_tables *t, int col, int lo, int hi
     for (size_t l = 0; l < t->level_count; ++l) {
         torque_text(text, sizeof text, &t->levels[l]);
         dct_plot_cmd(p,
-                     "$D%zu using 1:%d with linespoints pt 7 ps 1.1 lw 2 lc rgb '%s' title %s, "
-                     "$D%zu using 1:%d with points pt 6 ps 0.8 lw 1 lc rgb '%s' notitle, ",
-                     l, col, LEVEL_COLOR(l), dct_plot_label(p, text), l, col + 2, LEVEL_COLOR(l));
+                     "$D%zu using 1:%d:(0):($%d-$%d) with vectors nohead lw 1 lc rgb '%s' notitle, "
+                     "$D%zu using 1:%d with points pt 6 ps 1.0 lw 1 lc rgb '%s' notitle, "
+                     "$D%zu using 1:%d with linespoints pt 7 ps 1.1 lw 2 lc rgb '%s' title %s, ",
+                     l, col, col + 2, col, LEVEL_COLOR(l), l, col + 2, LEVEL_COLOR(l), l, col, LEVEL_COLOR(l),
+                     dct_plot_label(p, text));
     }
     if (counts[0]) {
         dct_plot_cmd(p, "$%cB using 1:2 with points pt 6 ps 2.8 lw 2 lc rgb '%s' title 'on a search bound', ", prefix,
@@ -166,12 +178,12 @@ static void life_panel(dct_plot *p, const dct_tables *t, int col, int lo, int hi
         dct_plot_cmd(p, "$%cI using 1:2 with points pt 2 ps 2.4 lw 2 lc rgb 'black' title 'infeasible', ", prefix);
     }
     dct_plot_cmd(p,
-                 "keyentry with points pt 6 ps 0.8 lc rgb 'black' title 'best point found (open)', "
+                 "keyentry with points pt 6 ps 1.0 lc rgb 'black' title 'best point found for the entry', "
                  "keyentry with lines dt 2 lw 1.5 lc rgb '#555555' title %s\n",
                  dct_plot_label(p, bound_title));
 }
 
-/// Panel title: what is ringed, or that nothing is.
+/// Panel title: what is marked, or that nothing is.
 static void panel_title(dct_plot *p, const char *what, const size_t counts[3])
 {
     char text[256];
@@ -180,7 +192,7 @@ static void panel_title(dct_plot *p, const char *what, const size_t counts[3])
         snprintf(text, sizeof text, "%s: no entry on a bound, above %.2f x its best cost or infeasible", what,
                  DCT_TABLES_ENTRY_COST_RATIO);
     } else {
-        snprintf(text, sizeof text, "%s: %zu on a bound, %zu above %.2f x best cost, %zu infeasible (ringed)", what,
+        snprintf(text, sizeof text, "%s: %zu on a bound, %zu above %.2f x best cost, %zu infeasible (marked)", what,
                  counts[0], counts[1], DCT_TABLES_ENTRY_COST_RATIO, counts[2]);
     }
     dct_plot_cmd(p, "set title %s\n", dct_plot_label(p, text));
@@ -198,7 +210,7 @@ dct_status dct_tables_plot_life(const dct_tables *t, const char *png_path, char 
         dct_tables_msg(msg, msg_size, "out of memory drawing '%s'", png_path);
         return DCT_ERR_NOMEM;
     }
-    for (size_t l = 0; l < t->level_count; ++l) life_datablock(p, t, l);
+    for (size_t l = 0; l < t->level_count; ++l) life_datablocks(p, t, l);
     size_t rr[3], pm[3];
     rr[0] = flag_datablock(p, t, "$RB", DCT_TF_RR_LOWER | DCT_TF_RR_UPPER, true);
     rr[1] = flag_datablock(p, t, "$RC", DCT_TF_COST, true);
@@ -212,19 +224,21 @@ dct_status dct_tables_plot_life(const dct_tables *t, const char *png_path, char 
     // Fixed margins: both panels get the same plot width whatever their keys hold.
     dct_plot_cmd(p,
                  "set multiplot layout 2,1 title %s font 'sans,12'\n"
-                 "set lmargin at screen 0.07\nset rmargin at screen 0.73\n"
-                 "set key outside right top vertical Left reverse spacing 1.15 samplen 2.5\n"
-                 "set grid\nset offsets graph 0.02, graph 0.02, graph 0.06, graph 0.06\n"
+                 "set lmargin at screen 0.07\nset rmargin at screen 0.72\n"
+                 "set key vertical Left reverse spacing 1.15 samplen 2.5\n"
+                 "set grid\nset autoscale xfix\nset offsets graph 0.03, graph 0.03, graph 0.06, graph 0.06\n"
                  "set xlabel 'clutch life (1000 km)'\n",
                  dct_plot_label(p, title));
-    dct_plot_cmd(p, "set tmargin at screen 0.90\nset bmargin at screen 0.53\n");
+    dct_plot_cmd(
+        p, "set tmargin at screen 0.90\nset bmargin at screen 0.53\nset key at screen 0.74, screen 0.90 left top\n");
     panel_title(p, "on-coming pressure rise rate", rr);
     dct_plot_cmd(p, "set ylabel 'rise rate (bar/s)'\n");
-    life_panel(p, t, 2, 6, 7, 'R', rr, "search bounds");
-    dct_plot_cmd(p, "set tmargin at screen 0.44\nset bmargin at screen 0.07\n");
+    life_panel(p, t, 2, 2, 3, 'R', rr, "search bounds");
+    dct_plot_cmd(
+        p, "set tmargin at screen 0.44\nset bmargin at screen 0.07\nset key at screen 0.74, screen 0.44 left top\n");
     panel_title(p, "on-coming maximum pressure", pm);
     dct_plot_cmd(p, "set ylabel 'maximum pressure (bar)'\n");
-    life_panel(p, t, 3, 8, 9, 'P', pm, "bounds (lower: max of problem bound and torque reserve)");
+    life_panel(p, t, 3, 4, 5, 'P', pm, "bounds (lower: reserve or problem)");
     dct_plot_cmd(p, "unset multiplot\n");
     st = run_plot(p, dir, name, png_path, msg, msg_size);
     dct_plot_destroy(p);
@@ -331,29 +345,53 @@ static void shift_time_range(const dct_eval *const *evals, const size_t *counts,
     }
 }
 
-/// One level's panel at its place in the grid (fixed screen margins, so the panels are
-/// equal and the common legend and colour box fit around them).
+/// Pixel layout of the Pareto picture: panels of PANEL_W x PANEL_H, a title band on top,
+/// a legend band at the bottom, the colour box on the right.
+/// The legend band: a row of five entries fits under three panels, two rows under two,
+/// three under one.
+static size_t legend_px(size_t cols)
+{
+    return cols >= 3 ? 60 : cols == 2 ? 85 : 115;
+}
+
+enum {
+    PANEL_W_PX = 480,
+    PANEL_H_PX = 430,
+    TITLE_PX = 50,
+    CBOX_PX = 130,
+    PANEL_LEFT_PX = 80,   ///< y tics and label
+    PANEL_RIGHT_PX = 20,  ///< gap to the next panel
+    PANEL_TOP_PX = 45,    ///< two title lines
+    PANEL_BOTTOM_PX = 60, ///< x tics and label
+};
+
+/// One level's panel at its place in the grid (fixed margins, so the panels are equal
+/// and the common legend and colour box fit around them whatever the level count).
 static void pareto_panel(dct_plot *p, const dct_tables *t, size_t l, const pareto_counts *c, size_t cols, size_t rows)
 {
-    const double left = 0.02, right = 0.88, top = 0.91, bottom = 0.10;
-    const double w = (right - left) / (double)cols, h = (top - bottom) / (double)rows;
-    const double col = (double)(l % cols), row = (double)(l / cols);
-    dct_plot_cmd(p, "set lmargin at screen %.4f\nset rmargin at screen %.4f\n", left + col * w + 0.065,
-                 left + (col + 1) * w - 0.012);
-    dct_plot_cmd(p, "set tmargin at screen %.4f\nset bmargin at screen %.4f\n", top - row * h - 0.04,
-                 top - (row + 1) * h + 0.075);
-    char text[256];
-    snprintf(text, sizeof text, "%g N m (throttle %.2f): %zu feasible, %zu infeasible%s", t->levels[l].input_torque_nm,
-             t->levels[l].throttle, c->feasible, c->infeasible, c->failed ? "," : "");
+    const double width = (double)(PANEL_W_PX * cols + CBOX_PX),
+                 height = (double)(PANEL_H_PX * rows + TITLE_PX + legend_px(cols));
+    const double x0 = (double)(PANEL_W_PX * (l % cols)), y0 = (double)(TITLE_PX + PANEL_H_PX * (l / cols));
+    dct_plot_cmd(p, "set lmargin at screen %.4f\nset rmargin at screen %.4f\n", (x0 + PANEL_LEFT_PX) / width,
+                 (x0 + PANEL_W_PX - PANEL_RIGHT_PX) / width);
+    dct_plot_cmd(p, "set tmargin at screen %.4f\nset bmargin at screen %.4f\n", 1.0 - (y0 + PANEL_TOP_PX) / height,
+                 1.0 - (y0 + PANEL_H_PX - PANEL_BOTTOM_PX) / height);
+    // Two title lines: the level, then what its search gave.
+    char level[128], counts[160];
+    snprintf(level, sizeof level, "%g N m (throttle %.2f)", t->levels[l].input_torque_nm, t->levels[l].throttle);
+    snprintf(counts, sizeof counts, "%zu feasible, %zu infeasible evaluations", c->feasible, c->infeasible);
     if (c->failed) {
-        size_t n = strlen(text);
-        snprintf(text + n, sizeof text - n, " %zu failed (not drawn)", c->failed);
+        size_t n = strlen(counts);
+        snprintf(counts + n, sizeof counts - n, ", %zu failed (not drawn)", c->failed);
     }
-    dct_plot_cmd(p, "set title %s\n", dct_plot_label(p, text));
-    // The colour box once, right of the last panel of the top row.
-    if (l == (cols < t->level_count ? cols : t->level_count) - 1) {
-        dct_plot_cmd(p, "set colorbox user origin screen 0.905, screen %.4f size screen 0.022, screen %.4f\n",
-                     bottom + 0.075, top - bottom - 0.115);
+    const char *level_ref = dct_plot_label(p, level);
+    dct_plot_cmd(p, "set title %s.\"\\n\".%s\n", level_ref, dct_plot_label(p, counts));
+    // The colour box once, right of the panels, as tall as the top row's plot area.
+    if (l == 0) {
+        dct_plot_cmd(p, "set colorbox user origin screen %.4f, screen %.4f size screen %.4f, screen %.4f\n",
+                     ((double)(PANEL_W_PX * cols) + 25.0) / width,
+                     1.0 - (TITLE_PX + PANEL_H_PX - PANEL_BOTTOM_PX) / height, 22.0 / width,
+                     (PANEL_H_PX - PANEL_TOP_PX - PANEL_BOTTOM_PX) / height);
     } else {
         dct_plot_cmd(p, "unset colorbox\n");
     }
@@ -366,16 +404,26 @@ static void pareto_panel(dct_plot *p, const dct_tables *t, size_t l, const paret
                      l, l);
     }
     if (c->lowest) dct_plot_cmd(p, "$B%zu using 1:2 with points pt 6 ps 2.6 lw 2 lc rgb 'black' notitle, ", l);
-    dct_plot_cmd(p, "$C%zu using 1:2 with points pt 13 ps 3.2 lc rgb '%s' notitle", l, FINDING_COLOR);
-    if (l == 0) {
-        // The legend, once for all panels, as a row under them.
-        dct_plot_cmd(p, ", keyentry with points pt 7 ps 0.9 lc rgb '#21918c' title 'feasible (colour: shift time)', "
-                        "keyentry with points pt 2 ps 0.9 lc rgb '#a0a0a0' title 'infeasible', "
-                        "keyentry with lines lw 2 lc rgb 'black' title 'non-dominated front of the feasible', "
-                        "keyentry with points pt 6 ps 2.6 lw 2 lc rgb 'black' title 'lowest-cost evaluation', "
-                        "keyentry with points pt 13 ps 3.2 lc rgb '" FINDING_COLOR "' title 'the table (stage row)'");
-    }
-    dct_plot_cmd(p, "\n");
+    dct_plot_cmd(p, "$C%zu using 1:2 with points pt 13 ps 3.2 lc rgb '%s' notitle\n", l, FINDING_COLOR);
+}
+
+/// The legend, once for all panels, as a row across the bottom (a key inside a panel is
+/// as narrow as the panel).
+static void pareto_legend(dct_plot *p, size_t cols, size_t rows)
+{
+    const double height = (double)(PANEL_H_PX * rows + TITLE_PX + legend_px(cols));
+    dct_plot_cmd(p,
+                 "set lmargin at screen 0.02\nset rmargin at screen 0.98\nset bmargin at screen 0.0\n"
+                 "set tmargin at screen %.4f\nunset border\nunset tics\nunset xlabel\nunset ylabel\n"
+                 "unset title\nunset grid\nunset colorbox\nset xrange [0:1]\nset yrange [0:1]\n"
+                 "set key inside center center horizontal Left reverse samplen 1.5 width 2\n"
+                 "plot NaN notitle, "
+                 "keyentry with points pt 7 ps 0.9 lc rgb '#21918c' title 'feasible evaluation (colour: shift time)', "
+                 "keyentry with points pt 2 ps 0.9 lc rgb '#a0a0a0' title 'infeasible', "
+                 "keyentry with lines lw 2 lc rgb 'black' title 'non-dominated front of the feasible', "
+                 "keyentry with points pt 6 ps 2.6 lw 2 lc rgb 'black' title 'lowest-cost evaluation', "
+                 "keyentry with points pt 13 ps 3.2 lc rgb '" FINDING_COLOR "' title 'the table (stage row)'\n",
+                 (double)legend_px(cols) / height);
 }
 
 dct_status dct_tables_plot_pareto(const dct_tables *t, size_t stage_index, const dct_eval *const *evals,
@@ -399,23 +447,23 @@ dct_status dct_tables_plot_pareto(const dct_tables *t, size_t stage_index, const
         }
     }
     const size_t cols = t->level_count < 3 ? t->level_count : 3, rows = (t->level_count + cols - 1) / cols;
-    dct_plot *p = dct_plot_create((int)(480 * cols + 200), (int)(430 * rows + 140));
+    dct_plot *p =
+        dct_plot_create((int)(PANEL_W_PX * cols + CBOX_PX), (int)(PANEL_H_PX * rows + TITLE_PX + legend_px(cols)));
     if (!p) {
         dct_tables_msg(msg, msg_size, "out of memory drawing '%s'", png_path);
         return DCT_ERR_NOMEM;
     }
     const char *stage = t->stage_rows[stage_index].stage;
     char title[512];
-    snprintf(title, sizeof title, "%s, stage %s: hub speed std against friction loss of every evaluation",
-             t->problem, stage ? stage : "?");
+    snprintf(title, sizeof title, "%s, stage %s: hub speed std against friction loss of every evaluation", t->problem,
+             stage ? stage : "?");
     double cb_lo, cb_hi;
     shift_time_range(evals, eval_counts, t->level_count, &cb_lo, &cb_hi);
     dct_plot_cmd(p,
                  "set multiplot title %s font 'sans,12'\nset grid\nset offsets graph 0.04, graph 0.04, graph 0.06, "
                  "graph 0.06\nset xlabel 'friction loss (J)'\nset ylabel 'hub speed std (rpm)'\n"
                  "set palette defined (0 '#440154', 0.25 '#3b528b', 0.5 '#21918c', 0.75 '#5ec962', 1 '#c8e020')\n"
-                 "set cbrange [%.10g:%.10g]\nset cblabel 'shift time, s'\n"
-                 "set key at screen 0.5, screen 0.012 center bottom horizontal maxrows 1 samplen 1.5 width 1\n",
+                 "set cbrange [%.10g:%.10g]\nset cblabel 'shift time, s'\nunset key\n",
                  dct_plot_label(p, title), cb_lo, cb_hi);
     bool ok = true;
     for (size_t l = 0; l < t->level_count && ok; ++l) {
@@ -424,6 +472,7 @@ dct_status dct_tables_plot_pareto(const dct_tables *t, size_t stage_index, const
         ok = front_datablock(p, l, evals[l], eval_counts[l]);
         pareto_panel(p, t, l, &c, cols, rows);
     }
+    pareto_legend(p, cols, rows);
     dct_plot_cmd(p, "unset multiplot\n");
     st = ok ? run_plot(p, dir, name, png_path, msg, msg_size) : DCT_ERR_NOMEM;
     if (!ok) dct_tables_msg(msg, msg_size, "out of memory drawing '%s'", png_path);
