@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: MIT
-/// The calibration's pictures and report (dctcal/tables_report.h, docs/tables.md
-/// "Pictures and report"): a table set of 3 torque levels x 13 life points x 3 stages
-/// with made-up but consistent numbers (one plant formula gives the rows and the
-/// evaluations) is drawn and reported into a temporary folder; the PNGs are checked by
-/// signature and mode, the HTML is parsed back with libxml2's HTML parser and every
-/// map entry, picture and escape is compared with what went in.
+/// The calibration's pictures and report (dctcal/tables_report.h, docs/report.md): a
+/// table set of 3 torque levels x 13 life points x 3 stages with made-up but consistent
+/// numbers (one plant formula gives the rows and the evaluations) is drawn and reported
+/// into a temporary folder; the PNGs are checked by signature and mode, the HTML is
+/// parsed back with libxml2's HTML parser and every map entry, picture and escape is
+/// compared with what went in.
 #include <dirent.h>
 #include <errno.h>
 #include <stdbool.h>
@@ -508,6 +508,17 @@ static void failures_should_leave_nothing(fixture *fx, const char *dir)
     snprintf(path, sizeof path, "%s/missing_dir/report.html", sub);
     CHECK(dct_tables_write_report(&fx->t, path, NULL, NULL, 0, NULL, msg, sizeof msg) == DCT_ERR_IO);
     CHECK(entry_count(sub) == 1);
+    if (geteuid() != 0) { // root writes into a read-only folder anyway
+        char locked[520];
+        snprintf(locked, sizeof locked, "%s/locked", sub);
+        CHECK(mkdir(locked, 0555) == 0);
+        snprintf(path, sizeof path, "%s/report.html", locked);
+        CHECK(dct_tables_write_report(&fx->t, path, NULL, NULL, 0, NULL, msg, sizeof msg) == DCT_ERR_IO);
+        snprintf(path, sizeof path, "%s/life.png", locked);
+        CHECK(dct_tables_plot_life(&fx->t, path, msg, sizeof msg) == DCT_ERR_IO);
+        CHECK(entry_count(locked) == 0);
+        CHECK(rmdir(locked) == 0);
+    }
 
     // An existing report stays as it was when a picture is missing or not a PNG.
     char html[600];

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
-/// Pictures and the HTML report of a calibration table set (docs/tables.md, "Pictures
-/// and report"). Everything here reads a `const dct_tables *` (dctcal/tables.h) and
-/// borrows it for the call only; nothing is kept after a function returns.
+/// Pictures and the HTML report of a calibration table set (docs/report.md). Everything
+/// here reads a `const dct_tables *` (dctcal/tables.h) and borrows it for the call only;
+/// nothing is kept after a function returns.
 ///
 /// Each function first runs dct_tables_check: a table set with errors gives
 /// DCT_ERR_VALUE and no file. Pictures are drawn by gnuplot through dctcal/plot.h (no

@@ -74,7 +74,7 @@ static void html_text(FILE *f, const char *s)
     }
 }
 
-/// 4 significant digits in fixed notation (docs/tables.md): what a reader compares.
+/// 4 significant digits in fixed notation (docs/report.md): what a reader compares.
 static const char *num4(char buf[48], double v)
 {
     if (!isfinite(v)) {

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// Private: the findings of one table entry that the pictures mark and the report
 /// highlights, computed from the entry itself and its neighbours on the life axis with
-/// the rules of dctcal/tables.h (docs/tables.md, "Pictures and report").
+/// the rules of dctcal/tables.h (docs/report.md).
 #ifndef DCTCAL_TABLES_FLAGS_H
 #define DCTCAL_TABLES_FLAGS_H
 
