@@ -406,6 +406,23 @@ static void check_pictures(xmlDoc *doc, const char *const *pngs, size_t png_coun
     }
 }
 
+/// libxml2's HTML parser knows HTML 4: it calls the HTML5 elements the report uses
+/// unknown. Any other complaint (a tag not closed, a bad entity, bad UTF-8) counts.
+static int html_errors = 0;
+
+static void count_html_error(void *ctx, xmlErrorPtr e)
+{
+    (void)ctx;
+    static const char *const html5[] = {"details", "summary", "figure", "figcaption"};
+    if (e->code == XML_HTML_UNKNOWN_TAG && e->str1) {
+        for (size_t k = 0; k < sizeof html5 / sizeof html5[0]; ++k) {
+            if (strcmp(e->str1, html5[k]) == 0) return;
+        }
+    }
+    ++html_errors;
+    fprintf(stderr, "HTML parser: line %d: %s", e->line, e->message ? e->message : "?\n");
+}
+
 static void check_html(const char *html, const fixture *fx, const char *const *pngs, size_t png_count)
 {
     size_t size = 0;
@@ -422,8 +439,12 @@ static void check_html(const char *html, const fixture *fx, const char *const *p
     CHECK_STR_CONTAINS(raw, "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef");
     free(raw);
 
-    xmlDoc *doc = htmlReadFile(html, "UTF-8", HTML_PARSE_NONET | HTML_PARSE_NOERROR | HTML_PARSE_NOWARNING);
+    html_errors = 0;
+    xmlSetStructuredErrorFunc(NULL, count_html_error);
+    xmlDoc *doc = htmlReadFile(html, "UTF-8", HTML_PARSE_NONET);
+    xmlSetStructuredErrorFunc(NULL, NULL);
     CHECK(doc != NULL);
+    CHECK(html_errors == 0);
     if (!doc) return;
     xmlNode *root = xmlDocGetRootElement(doc);
     xmlNode *title = find_element(root, "title", NULL);
