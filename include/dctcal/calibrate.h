@@ -200,9 +200,17 @@ typedef struct dct_calib_map_entry {
 /// + i] is the task index of level l's i-th life point (life increasing); out has levels x
 /// n_life entries; *rechecks receives the number of re-simulations. DCT_ERR_IO (store),
 /// DCT_ERR_TIMEOUT (interrupted), DCT_ERR_NOMEM.
+/// stages[l * n_stage + s] is the task of level l's stage s; stage_out (levels x n_stage)
+/// receives each stage row's choice among its search's evaluations (the same tie rule).
 dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task *tasks, const size_t *life,
-                                 size_t levels, size_t n_life, dct_calib_map_entry *out, size_t *rechecks, char *msg,
+                                 size_t levels, size_t n_life, const size_t *stages, size_t n_stage,
+                                 dct_calib_map_entry *out, dct_calib_map_entry *stage_out, size_t *rechecks, char *msg,
                                  size_t msg_size);
+
+/// Tie rule of the smoothing (dct_smooth_rules.tie_weight): 1e-4 in cost units per full range
+/// of the maximum pressure, ten times the relative cost noise of repeated simulations (1e-5,
+/// results/fidelity.md) at a typical cost of 0.5.
+#define DCT_CALIB_TIE_WEIGHT 1e-4
 
 /// FNV-1a 64-bit hash of a file's bytes, as 16 hex digits in out[17]; DCT_ERR_IO if unreadable.
 dct_status dct_calib_file_hash(const char *path, char out[17]);

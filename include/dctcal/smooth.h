@@ -41,6 +41,10 @@ typedef struct dct_smooth_rules {
     double entry_cost_ratio;  ///< largest cost / the entry's best feasible cost (e.g. 1.10)
     double weight;            ///< penalty weight on sum over variables of (change / range)^2
     double breach_cost;       ///< added per breached rule (e.g. 1e3)
+    /// Added per unit of (maximum pressure - the entry's lowest candidate's) / range: among
+    /// calibrations whose costs differ by less than the simulation's noise, the lower maximum
+    /// pressure (less clamp load, an earlier micro-slip threshold) wins (e.g. 1e-4).
+    double tie_weight;
 } dct_smooth_rules;
 
 /// Chooses choice[i] (an index into entries[i].candidates) for every entry. Infeasible

@@ -204,8 +204,33 @@ static dct_status run_jobs(const dct_calib_batch *b, const dct_calib_task *tasks
     return DCT_OK;
 }
 
+/// A stage row: the entry's own choice (a one-entry curve), so that ties break as on the maps.
+static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *tasks, size_t k, dct_eval *ev,
+                               dct_smooth_candidate *cd, size_t cap, dct_calib_map_entry *out)
+{
+    const dct_calibration_def *cal = &b->problem->calibration;
+    dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO,
+                              cal->smoothing_weight, 1e3, DCT_CALIB_TIE_WEIGHT};
+    size_t n = gather(&tasks[k], k, NULL, 0, ev, cap);
+    for (size_t c = 0; c < n; ++c) {
+        cd[c] = (dct_smooth_candidate){{ev[c].x[0], ev[c].x[1]}, ev[c].cost, ev[c].feasible};
+    }
+    double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM];
+    dct_calib_search_bounds(b->problem, lower, upper);
+    double reserve = tasks[k].point.reserve_pressure_bar;
+    dct_smooth_entry entry = {cd, n, {upper[0] - lower[0],
+                                      upper[1] - (isfinite(reserve) && reserve > lower[1] ? reserve : lower[1])}};
+    size_t choice = 0;
+    dct_status st = dct_smooth_path(&entry, 1, &rules, &choice, &out->breaches);
+    out->candidates = n;
+    pick_best(ev, n, &out->best);
+    out->chosen = ev[choice];
+    return st;
+}
+
 dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task *tasks, const size_t *life,
-                                 size_t levels, size_t n_life, dct_calib_map_entry *out, size_t *rechecks, char *msg,
+                                 size_t levels, size_t n_life, const size_t *stages, size_t n_stage,
+                                 dct_calib_map_entry *out, dct_calib_map_entry *stage_out, size_t *rechecks, char *msg,
                                  size_t msg_size)
 {
     size_t job_count = plan_jobs(tasks, life, levels, n_life, NULL);
@@ -227,7 +252,7 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
     }
     const dct_calibration_def *cal = &b->problem->calibration;
     dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO,
-                              cal->smoothing_weight, 1e3};
+                              cal->smoothing_weight, 1e3, DCT_CALIB_TIE_WEIGHT};
     for (size_t l = 0; st == DCT_OK && l < levels; ++l) {
         for (size_t i = 0; i < n_life; ++i) {
             size_t k = life[l * n_life + i];
@@ -260,6 +285,12 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
         for (size_t i = 0; i < n_life; ++i) {
             out[l * n_life + i].chosen = evals[i * cap + choice[i]];
             out[l * n_life + i].breaches = breaches;
+        }
+    }
+    for (size_t k = 0; st == DCT_OK && k < levels * n_stage; ++k) {
+        st = choose_stage(b, tasks, stages[k], evals, cands, cap, &stage_out[k]);
+        if (st != DCT_OK) {
+            snprintf(msg, msg_size, "the stage choice failed (%s)", dct_status_name(st));
         }
     }
     free(jobs);

@@ -39,7 +39,11 @@ static double own_cost(const dct_smooth_entry *e, size_t c, const dct_smooth_rul
     if (any_feasible && !k->feasible) {
         return INFINITY;
     }
-    double v = k->cost;
+    double lowest = INFINITY;
+    for (size_t i = 0; i < e->count; ++i) {
+        lowest = fmin(lowest, e->candidates[i].x[1]);
+    }
+    double v = k->cost + r->tie_weight * (k->x[1] - lowest) / e->range[1];
     if (best > 0.0 && k->cost > r->entry_cost_ratio * best * (1.0 + 1e-12)) {
         *breach = 1;
         v += r->breach_cost;

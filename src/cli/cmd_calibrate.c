@@ -11,6 +11,7 @@
 #include "dctcal/labelmap.h"
 #include "dctcal/outputs.h"
 #include "dctcal/tables.h"
+#include "dctcal/tables_report.h"
 #include "dctcal_revision.h"
 
 /// What the table rows borrow while the files are written.
@@ -22,7 +23,8 @@ typedef struct calib_run {
     dct_calib_task *tasks;   ///< level-major: tasks[l * points_per_level + k]
     size_t task_count;
     size_t *life;            ///< task index of level l's i-th life point
-    dct_calib_map_entry *map;
+    size_t *stage;           ///< task index of level l's s-th stage point
+    dct_calib_map_entry *map, *stage_map;
     dct_tables_level *table_levels;
     dct_tables_row *stage_rows, *life_rows;
     size_t rechecks;
@@ -34,7 +36,9 @@ static void run_free(calib_run *r)
     if (r->tasks) dct_calib_tasks_clear(r->tasks, r->task_count);
     free(r->tasks);
     free(r->life);
+    free(r->stage);
     free(r->map);
+    free(r->stage_map);
     free(r->table_levels);
     free(r->stage_rows);
     free(r->life_rows);
@@ -150,18 +154,21 @@ static int plan(const char *file, search_setup *s, calib_run *r)
     r->tasks = calloc(r->task_count, sizeof *r->tasks);
     r->life = calloc(r->level_count * r->life_count + 1, sizeof *r->life);
     r->map = calloc(r->level_count * r->life_count + 1, sizeof *r->map);
-    if (!r->tasks || !r->life || !r->map) {
+    r->stage = calloc(r->level_count * r->stage_count + 1, sizeof *r->stage);
+    r->stage_map = calloc(r->level_count * r->stage_count + 1, sizeof *r->stage_map);
+    if (!r->tasks || !r->life || !r->map || !r->stage || !r->stage_map) {
         cli_error("dctcal calibrate: out of memory for %zu table entries\n", r->task_count);
         return DCT_EXIT_FAILURE;
     }
     const dct_control_range *mp = &s->problem->shift->max_pressure_bar;
     for (size_t l = 0; l < r->level_count; ++l) {
-        size_t li = 0;
+        size_t li = 0, si = 0;
         for (size_t k = 0; k < r->points_per_level; ++k) {
             dct_calib_task *t = &r->tasks[l * r->points_per_level + k];
             dct_calib_point_at_level(s->problem, &s->points[k], (unsigned)l, &r->levels[l], &t->point);
             t->model = r->levels[l].model;
             if (!s->points[k].stage[0]) r->life[l * r->life_count + li++] = l * r->points_per_level + k;
+            else r->stage[l * r->stage_count + si++] = l * r->points_per_level + k;
             double reserve = t->point.reserve_pressure_bar;
             if (!(reserve < mp->max)) {
                 cli_error("%s: key 'calibration.torque_reserve_factor': value '%g': expected a reserve the clutch "
@@ -201,7 +208,9 @@ static int build_rows(const search_setup *s, calib_run *r)
         for (size_t k = 0; k < r->points_per_level; ++k) {
             const dct_calib_task *t = &r->tasks[l * r->points_per_level + k];
             if (t->point.stage[0]) {
-                fill_row(s->problem, t, &t->search.best, &t->search.best, &r->stage_rows[l * r->stage_count + si++]);
+                const dct_calib_map_entry *m = &r->stage_map[l * r->stage_count + si];
+                fill_row(s->problem, t, &m->chosen, &m->best, &r->stage_rows[l * r->stage_count + si]);
+                ++si;
             } else {
                 const dct_calib_map_entry *m = &r->map[l * r->life_count + li];
                 fill_row(s->problem, t, &m->chosen, &m->best, &r->life_rows[l * r->life_count + li]);
@@ -248,6 +257,76 @@ static void utc_now(char out[32])
     struct tm tm;
     gmtime_r(&now, &tm);
     strftime(out, 32, "%Y-%m-%dT%H:%M:%SZ", &tm);
+}
+
+/// The pictures (life curves, a Pareto view per stage) and report.html; returns an exit code.
+static int write_pictures_and_report(const search_setup *s, const calib_run *r, const dct_tables *t,
+                                     const dct_outputs *outs, const char *warnings)
+{
+    enum { MAX_PICTURES = 64 };
+    static char paths[MAX_PICTURES][4096];
+    static char captions[MAX_PICTURES][256];
+    const char *path_ptr[MAX_PICTURES], *caption_ptr[MAX_PICTURES];
+    size_t n_pictures = 0;
+    char msg[1024];
+    dct_outputs_path(outs, "life.png", paths[0], sizeof paths[0]);
+    if (dct_tables_plot_life(t, paths[0], msg, sizeof msg) != DCT_OK) {
+        cli_error("dctcal calibrate: %s\n", msg);
+        return DCT_EXIT_FAILURE;
+    }
+    snprintf(captions[0], sizeof captions[0],
+             "Rise rate and maximum pressure over life at each input-torque level: the table (lines), each "
+             "entry's own best (open circles), the search bounds with the torque-capacity reserve (dashed)");
+    n_pictures = 1;
+    dct_eval *evals = NULL;
+    for (size_t st = 0; st < r->stage_count && n_pictures < MAX_PICTURES; ++st) {
+        const dct_eval *per_level[DCT_CALIBRATION_MAX_TORQUE_LEVELS];
+        size_t counts[DCT_CALIBRATION_MAX_TORQUE_LEVELS], total = 0;
+        for (size_t l = 0; l < r->level_count; ++l) {
+            total += r->tasks[l * r->points_per_level + st].search.n_trials;
+        }
+        dct_eval *grown = realloc(evals, (total ? total : 1) * sizeof *evals);
+        if (!grown) {
+            free(evals);
+            cli_error("dctcal calibrate: out of memory for the Pareto views\n");
+            return DCT_EXIT_FAILURE;
+        }
+        evals = grown;
+        size_t k = 0;
+        for (size_t l = 0; l < r->level_count; ++l) {
+            const dct_search_result *sr = &r->tasks[l * r->points_per_level + st].search; // stage points first
+            per_level[l] = evals + k;
+            for (size_t i = 0; i < sr->n_trials; ++i) evals[k++] = sr->trials[i].eval;
+            counts[l] = sr->n_trials;
+        }
+        const char *stage = r->stage_rows[st].stage;
+        char name[128];
+        snprintf(name, sizeof name, "pareto_%s.png", stage);
+        dct_outputs_path(outs, name, paths[n_pictures], sizeof paths[n_pictures]);
+        if (dct_tables_plot_pareto(t, st, per_level, counts, paths[n_pictures], msg, sizeof msg) != DCT_OK) {
+            free(evals);
+            cli_error("dctcal calibrate: %s\n", msg);
+            return DCT_EXIT_FAILURE;
+        }
+        snprintf(captions[n_pictures], sizeof captions[n_pictures],
+                 "Stage %s: every evaluation of its searches, hub-speed std against friction loss, shift time as "
+                 "colour; the table's point marked",
+                 stage);
+        ++n_pictures;
+    }
+    free(evals);
+    for (size_t i = 0; i < n_pictures; ++i) {
+        path_ptr[i] = paths[i];
+        caption_ptr[i] = captions[i];
+    }
+    char html[4096];
+    dct_outputs_path(outs, "report.html", html, sizeof html);
+    if (dct_tables_write_report(t, html, path_ptr, caption_ptr, n_pictures, warnings, msg, sizeof msg) != DCT_OK) {
+        cli_error("dctcal calibrate: %s\n", msg);
+        return DCT_EXIT_FAILURE;
+    }
+    (void)s;
+    return DCT_EXIT_OK;
 }
 
 /// Writes the tables and the check file into the staging folder; returns an exit code.
@@ -303,6 +382,8 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
         return DCT_EXIT_FAILURE;
     }
     if (strstr(report, "warning:") && !s->quiet) cli_error("%s\n", report);
+    int rc = write_pictures_and_report(s, r, &t, outs, report);
+    if (rc != DCT_EXIT_OK) return rc;
     if (write_verification(dct_outputs_path(outs, "full_fidelity_check.csv", path, sizeof path), r->tasks,
                            r->task_count, s->fidelity) != DCT_OK) {
         cli_error("dctcal calibrate: cannot write %s/full_fidelity_check.csv\n", cli_get(a, "out"));
@@ -328,7 +409,8 @@ int cmd_calibrate(const cli_args *a)
     dct_outputs outs;
     rc = search_stage_and_run("calibrate", out, &s, &outs, r.tasks, r.task_count, !cli_flag(a, "no-verify"));
     if (rc == DCT_EXIT_OK)
-        rc = search_smooth_maps("calibrate", &s, r.tasks, r.life, r.level_count, r.life_count, r.map, &r.rechecks);
+        rc = search_smooth_maps("calibrate", &s, r.tasks, r.life, r.level_count, r.life_count, r.stage,
+                                r.stage_count, r.map, r.stage_map, &r.rechecks);
     if (rc == DCT_EXIT_OK) rc = build_rows(&s, &r);
     if (rc == DCT_EXIT_OK) rc = write_outputs(a, &s, &r, &outs);
     char err[512];

@@ -59,7 +59,8 @@ int search_stage_and_run(const char *command, const char *out, search_setup *s, 
 /// After the batch: the smoothed life curves of every level (dct_calib_smooth_maps), with the
 /// batch's threads, store and signal handling; returns an exit code.
 int search_smooth_maps(const char *command, search_setup *s, const dct_calib_task *tasks, const size_t *life,
-                       size_t levels, size_t n_life, dct_calib_map_entry *out, size_t *rechecks);
+                       size_t levels, size_t n_life, const size_t *stages, size_t n_stage, dct_calib_map_entry *out,
+                       dct_calib_map_entry *stage_out, size_t *rechecks);
 
 /// "full" or "fast".
 const char *fidelity_label(dct_fidelity f);
