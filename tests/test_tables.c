@@ -1,43 +1,56 @@
 // SPDX-License-Identifier: MIT
-/// Calibration-table emitters (docs/tables.md): every value written to the four files
-/// is parsed back here by small readers of our own and compared with the CSV; the
-/// hygiene rules and the atomic writes are provoked one by one.
+/// Calibration tables (docs/tables.md): the table set over input torque x life is written in
+/// all four formats and read back here: the CSV by a small reader of our own, the DCM by a
+/// block reader (KENNFELD sizes, axes, value counts, shared-axis references), the CDFX with
+/// libxml2 (the ASAM CDF 2.0 structure MSRSW / SW-INSTANCE / MAP, CURVE, COM_AXIS /
+/// SW-AXIS-CONTS / SW-CS-HISTORY) and xmllint. The label map's load errors, the hygiene
+/// rules and the atomic writes are provoked one by one.
 ///
-/// Precision: the emitters print 10 significant digits (DCT_TABLES_SIGNIFICANT_DIGITS).
-/// CSV values must match the source doubles to half a unit in the 10th digit
-/// (relative 5e-10); DCM, CDFX and JSON values must equal the CSV values exactly
-/// (the same digits parse to the same double).
+/// Precision: the emitters print 10 significant digits (DCT_TABLES_SIGNIFICANT_DIGITS), so
+/// a value read back equals the source to half a unit in the 10th digit (relative 5e-10).
+/// DCM/CDFX values are the source rounded to the label map's resolution (round half away
+/// from zero to a multiple of it), then printed the same way.
 #include <dirent.h>
 #include <errno.h>
 #include <stdlib.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <jansson.h>
+#include <libxml/parser.h>
+#include <libxml/tree.h>
 #include <stdbool.h>
 #include <string.h>
 
 #include "check.h"
+#include "dctcal/fsutil.h"
+#include "dctcal/labelmap.h"
 #include "dctcal/tables.h"
 
 enum {
+    LEVELS = 3,
     STAGES = 3,
     LIFE = 7,
     MAXV = 64,
-    REPORT = 16384
+    REPORT = 32768
 };
+
+static const char *const SHA = "0123456789abcdef0123456789abcdef0123456789abcdef0123456789abcdef";
 
 /* ---- fixture: a table set with high-entropy values --------------------- */
 
 typedef struct fixture {
-    dct_tables_row stages[STAGES];
-    dct_tables_row life[LIFE];
+    dct_tables_level levels[LEVELS];
+    dct_tables_row stages[LEVELS * STAGES];
+    dct_tables_row life[LEVELS * LIFE];
     dct_tables t;
 } fixture;
 
-static void fill_row(dct_tables_row *r, double rise, double pmax, double k)
+static void fill_row(dct_tables_row *r, unsigned level, double rise, double pmax, double k)
 {
     memset(r, 0, sizeof *r);
+    r->level = level;
     r->rise_rate_bar_per_s = rise;
     r->max_pressure_bar = pmax;
     r->feasible = true;
@@ -50,6 +63,11 @@ static void fill_row(dct_tables_row *r, double rise, double pmax, double k)
     r->terms.friction_loss = 0.2218 + 0.00917 * k;
     r->terms.shift_time = 0.1937 - 0.00413 * k;
     r->cost = r->terms.hub_speed_std + r->terms.stick_slip + r->terms.friction_loss + r->terms.shift_time;
+    r->best_cost = r->cost / 1.0137; // 1.37 % above the best: inside both cost ratios
+    r->best_rise_rate_bar_per_s = rise + 0.213;
+    r->best_max_pressure_bar = pmax - 0.0917;
+    r->reserve_pressure_bar = 2.183 + 0.611 * level;
+    r->capacity_ratio = 1.25 * pmax / r->reserve_pressure_bar; // capacity is linear in pressure
     r->bounds.rise_rate_min_bar_per_s = 5.25;
     r->bounds.rise_rate_max_bar_per_s = 40.75;
     r->bounds.max_pressure_min_bar = 5.5;
@@ -66,29 +84,59 @@ static void fixture_init(fixture *fx)
     static const double life_pmax[LIFE] = {7.213, 7.486, 7.752, 8.031, 8.317, 8.604, 8.889};
     static const char *life_label[LIFE] = {"early", "early \xc3\xa9\xff", "early, worn", NULL, "metaphase", "final",
                                            "final"};
+    static const double torque_nm[LEVELS] = {83.7, 161.3, 238.9};
     memset(fx, 0, sizeof *fx);
-    for (int i = 0; i < STAGES; ++i) {
-        fill_row(&fx->stages[i], stage_rise[i], stage_pmax[i], 1.37 * i);
-        fx->stages[i].stage = stage_names[i];
-    }
-    for (int i = 0; i < LIFE; ++i) {
-        fill_row(&fx->life[i], life_rise[i], life_pmax[i], 0.913 * i);
-        fx->life[i].life_km = life_km[i];
-        fx->life[i].stage = life_label[i];
+    for (unsigned l = 0; l < LEVELS; ++l) {
+        dct_tables_level *lv = &fx->levels[l];
+        lv->input_torque_nm = torque_nm[l];
+        lv->throttle = 0.3125 + 0.3125 * l;
+        lv->ref_hub_speed_std_rpm = 11.37 + l;
+        lv->ref_stick_slip_count = 1.0;
+        lv->ref_friction_loss_j = 3123.0 * (1 + l);
+        lv->ref_shift_time_s = 0.513;
+        lv->max_friction_loss_j = 6217.0 * (1 + l);
+        lv->max_shift_time_s = 1.137;
+        for (int i = 0; i < STAGES; ++i) {
+            dct_tables_row *r = &fx->stages[l * STAGES + (unsigned)i];
+            fill_row(r, l, stage_rise[i] + 1.37 * l, stage_pmax[i] + 0.413 * l, 1.37 * i + l);
+            r->stage = stage_names[i];
+        }
+        for (int i = 0; i < LIFE; ++i) {
+            dct_tables_row *r = &fx->life[l * LIFE + (unsigned)i];
+            fill_row(r, l, life_rise[i] + 1.37 * l, life_pmax[i] + 0.413 * l, 0.913 * i + l);
+            r->life_km = life_km[i];
+            r->stage = life_label[i];
+        }
     }
     fx->life[6].stick_slip_count = 4;
-    fx->t = dct_tables_default();
-    fx->t.problem = "sedan_dct6 \"1->2\" <&>";
-    fx->t.method = "grid";
-    fx->t.fidelity = "full";
-    fx->t.seed = 0x3e736088863897bfull;
-    fx->t.git_revision = "a1b2c3d";
-    fx->t.note = "made on bench, 2024 -- test\nsecond line";
-    fx->t.label_prefix = "DCT_K2";
-    fx->t.stage_rows = fx->stages;
-    fx->t.stage_count = STAGES;
-    fx->t.life_rows = fx->life;
-    fx->t.life_count = LIFE;
+    dct_tables *t = &fx->t;
+    *t = dct_tables_default();
+    t->problem = "sedan_dct6 \"1->2\" <&>";
+    t->method = "grid";
+    t->fidelity = "full";
+    t->seed = 0x3e736088863897bfull;
+    t->git_revision = "a1b2c3d";
+    t->note = "made on bench, 2024 -- test\nsecond line";
+    t->label_prefix = "DCT_K2";
+    t->provenance.created_utc = "2026-12-17T08:30:00Z";
+    t->provenance.version = "dctcal 0.1.0 (a1b2c3d)";
+    t->provenance.problem_path = "problems/sedan_dct6.yaml";
+    t->provenance.problem_sha256 = SHA;
+    t->provenance.weight_hub_speed_std = 1.0;
+    t->provenance.weight_stick_slip = 0.5;
+    t->provenance.weight_friction_loss = 0.75;
+    t->provenance.weight_shift_time = 0.25;
+    t->provenance.weight_self_excitation = 0.125;
+    t->provenance.weight_shuffle = 0.0625;
+    t->provenance.reserve_factor = 1.25;
+    t->provenance.smoothing_weight = 0.37;
+    t->provenance.smoothing = "warm start from the neighbour, penalty on the change between neighbours";
+    t->levels = fx->levels;
+    t->level_count = LEVELS;
+    t->stage_rows = fx->stages;
+    t->stage_count = STAGES;
+    t->life_rows = fx->life;
+    t->life_count = LIFE;
 }
 
 /* ---- file helpers ------------------------------------------------------ */
@@ -172,8 +220,8 @@ static void join(char *out, size_t size, const char *dir, const char *name)
 /* ---- CSV reader -------------------------------------------------------- */
 
 enum {
-    CSV_ROWS = 16,
-    CSV_COLS = 24,
+    CSV_ROWS = 48,
+    CSV_COLS = 32,
     CSV_CELL = 128
 };
 
@@ -191,6 +239,10 @@ static bool csv_read(const char *text, csv_table *out)
     size_t len = 0;
     char field[CSV_CELL];
     const char *p = text;
+    while (*p == '#') { // provenance lines before the header
+        p = strchr(p, '\n');
+        p = p ? p + 1 : "";
+    }
     while (*p) {
         bool quoted = false;
         len = 0;
@@ -272,36 +324,102 @@ static double csv_num(const csv_table *c, int row, const char *name)
     return (end == c->cell[row][col] || *end) ? NAN : v;
 }
 
+/* ---- label map files --------------------------------------------------- */
+
+/// The label map of the fixture: shared axes, limits and resolutions as in the default
+/// problem's map (problems/sedan_dct6.labels.yaml), with the fixture's point counts.
+static const char *const LABELS_YAML =
+    "format: dctcal-label-map\n"
+    "format_version: 1\n"
+    "axes:\n"
+    "  input_torque: {name: DCT_K2_InputTorque_Ax, unit: Nm, points: 3, kind: shared}\n"
+    "  life:\n"
+    "    name: DCT_K2_Life_Ax\n"
+    "    unit: km\n"
+    "    points: 7\n"
+    "    kind: shared\n"
+    "outputs:\n"
+    "  rise_rate_map: {name: DCT_K2_RiseRate_Map, unit: bar/s, limits: [0.0, 100.0], resolution: 0.1}\n"
+    "  max_pressure_map: {name: DCT_K2_MaxPressure_Map, unit: bar, limits: [0.0, 20.0], resolution: 0.01}\n"
+    "  rise_rate_stage_curve: {name: 'DCT_K2_RiseRate_{stage}', unit: bar/s, limits: [0.0, 100.0], resolution: 0.1}\n"
+    "  max_pressure_stage_curve: {name: 'DCT_K2_MaxPressure_{stage}', unit: bar, limits: [0.0, 20.0], "
+    "resolution: 0.01}\n";
+
+static void write_text(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "wb");
+    if (!f) {
+        perror(path);
+        exit(2);
+    }
+    fputs(text, f);
+    fclose(f);
+}
+
+/// Loads `text` as a label map from dir/name; returns the status, message in msg.
+static dct_status load_text(const char *dir, const char *text, dct_labelmap *m, char *msg, size_t size)
+{
+    char path[256];
+    join(path, sizeof path, dir, "labels.yaml");
+    write_text(path, text);
+    return dct_labelmap_load(path, m, msg, size);
+}
+
+/// LABELS_YAML with the first `from` replaced by `to`.
+static const char *labels_with(const char *from, const char *to)
+{
+    static char buf[4096];
+    const char *at = strstr(LABELS_YAML, from);
+    if (!at) {
+        fprintf(stderr, "fixture: '%s' not in the label map\n", from);
+        exit(2);
+    }
+    snprintf(buf, sizeof buf, "%.*s%s%s", (int)(at - LABELS_YAML), LABELS_YAML, to, at + strlen(from));
+    return buf;
+}
+
+/// The value DCM/CDFX must hold: the source at the map's resolution.
+static double at_resolution(double v, double resolution)
+{
+    return round(v / resolution) * resolution;
+}
+
+/// |a - b| within what 10 printed significant digits allow.
+static double printed_tol(double x)
+{
+    return 5e-10 * fabs(x) + 1e-300;
+}
+
 /* ---- DCM reader -------------------------------------------------------- */
 
 typedef struct dcm_block {
-    char kind[16]; ///< KENNLINIE or FESTWERT
+    char kind[32];
     char name[128];
-    int declared; ///< N after a KENNLINIE name
-    char langname[256], unit_x[32], unit_w[32];
-    double x[MAXV], w[MAXV];
-    int nx, nw;
-    int max_per_line;
+    int dims[2]; ///< declared sizes (nx, ny); 0 when absent
+    char sstx[128], ssty[128];
+    char unit_x[32], unit_y[32], unit_w[32];
+    double x[MAXV], y[MAXV], w[MAXV * 8];
+    int nx, ny, nw;
+    int wert_per_y[MAXV]; ///< values on the WERT lines after each ST/Y
 } dcm_block;
 
 typedef struct dcm_file {
     bool header_ok;
-    dcm_block blocks[32];
+    dcm_block blocks[24];
     int count;
+    char comments[16384];
 } dcm_file;
 
 static void dcm_quoted(const char *s, char *out, size_t size)
 {
     const char *a = strchr(s, '"'), *b = a ? strchr(a + 1, '"') : NULL;
     size_t n = (a && b) ? (size_t)(b - a - 1) : 0;
-    if (n >= size) {
-        n = size - 1;
-    }
+    n = n >= size ? size - 1 : n;
     memcpy(out, a ? a + 1 : "", n);
     out[n] = '\0';
 }
 
-static int dcm_numbers(const char *s, double *out, int *count)
+static int dcm_numbers(const char *s, double *out, int *count, int cap)
 {
     int k = 0;
     char *end;
@@ -310,7 +428,7 @@ static int dcm_numbers(const char *s, double *out, int *count)
         if (end == s) {
             break;
         }
-        if (*count < MAXV) {
+        if (*count < cap) {
             out[(*count)++] = v;
         }
         ++k;
@@ -319,62 +437,75 @@ static int dcm_numbers(const char *s, double *out, int *count)
     return k;
 }
 
-/// Reads KENNLINIE and FESTWERT blocks; '*', '!' and '.' start comment lines.
+static void dcm_body_line(dcm_block *b, const char *l)
+{
+    if (strncmp(l, "*SSTX ", 6) == 0) {
+        sscanf(l + 6, "%127s", b->sstx);
+    } else if (strncmp(l, "*SSTY ", 6) == 0) {
+        sscanf(l + 6, "%127s", b->ssty);
+    } else {
+        while (*l == ' ') {
+            ++l;
+        }
+        if (strncmp(l, "EINHEIT_X", 9) == 0) {
+            dcm_quoted(l, b->unit_x, sizeof b->unit_x);
+        } else if (strncmp(l, "EINHEIT_Y", 9) == 0) {
+            dcm_quoted(l, b->unit_y, sizeof b->unit_y);
+        } else if (strncmp(l, "EINHEIT_W", 9) == 0) {
+            dcm_quoted(l, b->unit_w, sizeof b->unit_w);
+        } else if (strncmp(l, "ST/X", 4) == 0) {
+            dcm_numbers(l + 4, b->x, &b->nx, MAXV);
+        } else if (strncmp(l, "ST/Y", 4) == 0) {
+            dcm_numbers(l + 4, b->y, &b->ny, MAXV);
+        } else if (strncmp(l, "WERT", 4) == 0) {
+            int k = dcm_numbers(l + 4, b->w, &b->nw, MAXV * 8);
+            if (b->ny > 0 && b->ny <= MAXV) {
+                b->wert_per_y[b->ny - 1] += k;
+            }
+        }
+    }
+}
+
+/// Reads every block from its keyword line to END; '*' lines outside blocks are comments.
 static bool dcm_read(const char *text, dcm_file *out)
 {
     memset(out, 0, sizeof *out);
     dcm_block *b = NULL;
-    bool seen_code = false;
     const char *p = text;
     char line[1024];
+    size_t co = 0;
     while (*p) {
-        size_t n = strcspn(p, "\n");
+        const char *e = strchr(p, '\n');
+        size_t n = e ? (size_t)(e - p) : strlen(p);
         if (n >= sizeof line) {
             return false;
         }
         memcpy(line, p, n);
         line[n] = '\0';
-        p += n + (p[n] == '\n');
-        const char *s = line;
-        while (*s == ' ') {
-            ++s;
-        }
-        if (*s == '\0' || *s == '*' || *s == '!' || *s == '.') {
-            continue;
-        }
-        if (!seen_code) {
-            seen_code = true;
-            out->header_ok = strcmp(s, "KONSERVIERUNG_FORMAT 2.0") == 0;
-            continue;
-        }
-        char kw[32] = "";
-        sscanf(s, "%31s", kw);
-        const char *rest = s + strlen(kw);
-        if (!b) {
-            if (out->count >= 32 || (strcmp(kw, "KENNLINIE") && strcmp(kw, "FESTWERT"))) {
+        p = e ? e + 1 : p + n;
+        if (b) {
+            if (strcmp(line, "END") == 0) {
+                b = NULL;
+            } else {
+                dcm_body_line(b, line);
+            }
+        } else if (line[0] == '*') {
+            int w = snprintf(out->comments + co, sizeof out->comments - co, "%s\n", line);
+            co += w > 0 && (size_t)w < sizeof out->comments - co ? (size_t)w : 0;
+        } else if (strcmp(line, "KONSERVIERUNG_FORMAT 2.0") == 0) {
+            out->header_ok = out->count == 0;
+        } else if (line[0] != '\0') {
+            if (out->count >= 24) {
                 return false;
             }
             b = &out->blocks[out->count++];
-            strcpy(b->kind, kw);
-            if (sscanf(rest, "%127s %d", b->name, &b->declared) < 1) {
+            memset(b, 0, sizeof *b);
+            if (sscanf(line, "%31s %127s %d %d", b->kind, b->name, &b->dims[0], &b->dims[1]) < 2) {
                 return false;
             }
-        } else if (strcmp(kw, "END") == 0) {
-            b = NULL;
-        } else if (strcmp(kw, "LANGNAME") == 0) {
-            dcm_quoted(rest, b->langname, sizeof b->langname);
-        } else if (strcmp(kw, "EINHEIT_X") == 0) {
-            dcm_quoted(rest, b->unit_x, sizeof b->unit_x);
-        } else if (strcmp(kw, "EINHEIT_W") == 0) {
-            dcm_quoted(rest, b->unit_w, sizeof b->unit_w);
-        } else if (strcmp(kw, "ST/X") == 0 || strcmp(kw, "WERT") == 0) {
-            int k = kw[0] == 'S' ? dcm_numbers(rest, b->x, &b->nx) : dcm_numbers(rest, b->w, &b->nw);
-            b->max_per_line = k > b->max_per_line ? k : b->max_per_line;
-        } else {
-            return false;
         }
     }
-    return b == NULL && out->header_ok;
+    return b == NULL;
 }
 
 static const dcm_block *dcm_find(const dcm_file *d, const char *name)
@@ -388,385 +519,518 @@ static const dcm_block *dcm_find(const dcm_file *d, const char *name)
     return NULL;
 }
 
-/* ---- CDFX scan --------------------------------------------------------- */
+/* ---- CDFX through libxml2 ---------------------------------------------- */
 
-typedef struct cdfx_instance {
-    char short_name[128], category[32], unit[32], axis_category[32], axis_unit[32];
-    double v[MAXV], axis[MAXV];
-    int nv, naxis;
-} cdfx_instance;
-
-/// Text of the first <tag>...</tag> in [from, to), or "" (no entity decoding).
-static void xml_first(const char *from, const char *to, const char *tag, char *out, size_t size)
+static xmlNode *xml_child(const xmlNode *n, const char *name)
 {
-    char open[64], close[64];
-    snprintf(open, sizeof open, "<%s>", tag);
-    snprintf(close, sizeof close, "</%s>", tag);
-    out[0] = '\0';
-    const char *a = strstr(from, open);
-    if (!a || a >= to) {
-        return;
+    for (xmlNode *c = n ? n->children : NULL; c; c = c->next) {
+        if (c->type == XML_ELEMENT_NODE && strcmp((const char *)c->name, name) == 0) {
+            return c;
+        }
     }
-    a += strlen(open);
-    const char *b = strstr(a, close);
-    if (!b || b > to) {
-        return;
-    }
-    size_t n = (size_t)(b - a) < size - 1 ? (size_t)(b - a) : size - 1;
-    memcpy(out, a, n);
-    out[n] = '\0';
+    return NULL;
 }
 
-/// All <V> numbers in [from, to), in order.
-static int xml_values(const char *from, const char *to, double *out)
+static int xml_count(const xmlNode *n, const char *name)
 {
-    int n = 0;
-    for (const char *p = strstr(from, "<V>"); p && p < to && n < MAXV; p = strstr(p, "<V>")) {
-        p += 3;
-        out[n++] = strtod(p, NULL);
+    int k = 0;
+    for (xmlNode *c = n ? n->children : NULL; c; c = c->next) {
+        k += c->type == XML_ELEMENT_NODE && strcmp((const char *)c->name, name) == 0;
     }
-    return n;
+    return k;
 }
 
-static int cdfx_scan(const char *text, cdfx_instance *out, int max)
+/// Text of the child element `name` ("" when absent), in a static buffer per call slot.
+static const char *xml_text_of(const xmlNode *n, const char *name, char *buf, size_t size)
 {
-    int n = 0;
-    for (const char *p = strstr(text, "<SW-INSTANCE>"); p && n < max; p = strstr(p, "<SW-INSTANCE>")) {
-        const char *end = strstr(p, "</SW-INSTANCE>");
-        if (!end) {
-            return -1;
-        }
-        cdfx_instance *in = &out[n++];
-        memset(in, 0, sizeof *in);
-        xml_first(p, end, "SHORT-NAME", in->short_name, sizeof in->short_name);
-        xml_first(p, end, "CATEGORY", in->category, sizeof in->category);
-        const char *vc = strstr(p, "<SW-VALUE-CONT>"), *vce = vc ? strstr(vc, "</SW-VALUE-CONT>") : NULL;
-        if (vc && vce && vce < end) {
-            xml_first(vc, vce, "UNIT-DISPLAY-NAME", in->unit, sizeof in->unit);
-            in->nv = xml_values(vc, vce, in->v);
-        }
-        const char *ac = strstr(p, "<SW-AXIS-CONT>"), *ace = ac ? strstr(ac, "</SW-AXIS-CONT>") : NULL;
-        if (ac && ace && ace < end) {
-            xml_first(ac, ace, "CATEGORY", in->axis_category, sizeof in->axis_category);
-            xml_first(ac, ace, "UNIT-DISPLAY-NAME", in->axis_unit, sizeof in->axis_unit);
-            in->naxis = xml_values(ac, ace, in->axis);
-        }
-        p = end;
-    }
-    return n;
+    xmlNode *c = xml_child(n, name);
+    xmlChar *s = c ? xmlNodeGetContent(c) : NULL;
+    snprintf(buf, size, "%s", s ? (const char *)s : "");
+    xmlFree(s);
+    return buf;
 }
 
-static const cdfx_instance *cdfx_find(const cdfx_instance *in, int n, const char *name)
+/// The numbers of the V children of `n` (SW-VALUES-PHYS or VG).
+static int xml_values(const xmlNode *n, double *out, int cap)
 {
-    for (int i = 0; i < n; ++i) {
-        if (strcmp(in[i].short_name, name) == 0) {
-            return &in[i];
+    int k = 0;
+    for (xmlNode *c = n ? n->children : NULL; c; c = c->next) {
+        if (c->type == XML_ELEMENT_NODE && strcmp((const char *)c->name, "V") == 0) {
+            xmlChar *s = xmlNodeGetContent(c);
+            char *end;
+            double v = strtod((const char *)s, &end);
+            if (k < cap) {
+                out[k] = *end == '\0' ? v : NAN;
+            }
+            ++k;
+            xmlFree(s);
+        }
+    }
+    return k;
+}
+
+/// The SW-INSTANCE of the tree named `name`, or NULL.
+static xmlNode *cdfx_instance(xmlNode *tree, const char *name)
+{
+    char buf[256];
+    for (xmlNode *c = tree ? tree->children : NULL; c; c = c->next) {
+        if (c->type == XML_ELEMENT_NODE && strcmp((const char *)c->name, "SW-INSTANCE") == 0 &&
+            strcmp(xml_text_of(c, "SHORT-NAME", buf, sizeof buf), name) == 0) {
+            return c;
         }
     }
     fprintf(stderr, "CDFX instance '%s' missing\n", name);
     return NULL;
 }
 
-/* ---- JSON key scan (jansson) ------------------------------------------ */
+/* ---- the four files read back ------------------------------------------ */
 
-/// The number under `key` in `v`, searched depth-first (a row keeps some values in sub-objects).
-static bool json_find_number(const json_t *v, const char *key, double *out)
+static const char *const stage_names[STAGES] = {"early", "metaphase", "final"};
+
+static void check_csv(const char *text, const fixture *fx)
 {
-    const char *k;
-    json_t *m;
-    json_object_foreach((json_t *)v, k, m)
-    {
-        if (strcmp(k, key) == 0 && json_is_number(m)) {
-            *out = json_number_value(m);
-            return true;
-        }
-        if (json_is_object(m) && json_find_number(m, key, out)) return true;
-    }
-    return false;
-}
-
-/// The number under `key` in every row of the array `section`, in order.
-static int json_numbers(const char *text, const char *section, const char *key, double *out)
-{
-    json_error_t e;
-    json_t *doc = json_loads(text, JSON_REJECT_DUPLICATES, &e);
-    json_t *rows = json_object_get(doc, section);
-    int n = 0;
-    for (size_t i = 0; i < json_array_size(rows) && n < MAXV; ++i) {
-        n += json_find_number(json_array_get(rows, i), key, &out[n]);
-    }
-    json_decref(doc);
-    return n;
-}
-
-/* ---- the round trip ---------------------------------------------------- */
-
-static const char *numeric_columns[] = {
-    "rise_rate_bar_per_s",
-    "max_pressure_bar",
-    "cost",
-    "hub_speed_std_rpm",
-    "stick_slip_count",
-    "friction_loss_J",
-    "shift_time_s",
-    "cost_hub_speed_std",
-    "cost_stick_slip",
-    "cost_friction_loss",
-    "cost_shift_time",
-    "rise_rate_min_bar_per_s",
-    "rise_rate_max_bar_per_s",
-    "max_pressure_min_bar",
-    "max_pressure_max_bar",
-};
-enum {
-    NUMERIC_COLUMNS = sizeof numeric_columns / sizeof numeric_columns[0]
-};
-
-static double row_value(const dct_tables_row *r, int column)
-{
-    const double v[NUMERIC_COLUMNS] = {
-        r->rise_rate_bar_per_s,
-        r->max_pressure_bar,
-        r->cost,
-        r->hub_speed_std_rpm,
-        r->stick_slip_count,
-        r->friction_loss_j,
-        r->shift_time_s,
-        r->terms.hub_speed_std,
-        r->terms.stick_slip,
-        r->terms.friction_loss,
-        r->terms.shift_time,
-        r->bounds.rise_rate_min_bar_per_s,
-        r->bounds.rise_rate_max_bar_per_s,
-        r->bounds.max_pressure_min_bar,
-        r->bounds.max_pressure_max_bar,
-    };
-    return v[column];
-}
-
-/// Half a unit in the 10th significant digit of x.
-static double printed_tol(double x)
-{
-    return 5.0000001e-10 * fabs(x) + 1e-300;
-}
-
-static void check_csv(const csv_table *c, const fixture *fx)
-{
-    CHECK(c->rows == STAGES + LIFE);
-    CHECK(c->cols == 19);
-    CHECK(strcmp(c->header[0], "kind") == 0);
-    for (int r = 0; r < STAGES + LIFE && r < c->rows; ++r) {
-        bool is_stage = r < STAGES;
-        const dct_tables_row *src = is_stage ? &fx->stages[r] : &fx->life[r - STAGES];
-        CHECK(strcmp(c->cell[r][csv_col(c, "kind")], is_stage ? "stage" : "life") == 0);
-        CHECK(strcmp(c->cell[r][csv_col(c, "stage")], src->stage ? src->stage : "") == 0);
-        CHECK(strcmp(c->cell[r][csv_col(c, "feasible")], "1") == 0);
-        if (is_stage) {
-            CHECK(c->cell[r][csv_col(c, "life_km")][0] == '\0');
-        } else {
-            CHECK_NEAR(csv_num(c, r, "life_km"), src->life_km, printed_tol(src->life_km));
-        }
-        for (int k = 0; k < NUMERIC_COLUMNS; ++k) {
-            double want = row_value(src, k);
-            CHECK_NEAR(csv_num(c, r, numeric_columns[k]), want, printed_tol(want));
+    static csv_table c;
+    CHECK(csv_read(text, &c));
+    CHECK(c.rows == LEVELS * (STAGES + LIFE));
+    CHECK_STR_CONTAINS(text, "# problem_sha256: 0123456789abcdef");
+    CHECK_STR_CONTAINS(text, "# created_utc: 2026-12-17T08:30:00Z");
+    CHECK_STR_CONTAINS(text, "# level 2: input_torque_nm 238.9");
+    for (int r = 0; r < c.rows && r < CSV_ROWS; ++r) {
+        bool is_stage = r < LEVELS * STAGES;
+        const dct_tables_row *row = is_stage ? &fx->stages[r] : &fx->life[r - LEVELS * STAGES];
+        CHECK(strcmp(c.cell[r][csv_col(&c, "kind")], is_stage ? "stage" : "life") == 0);
+        CHECK_NEAR(csv_num(&c, r, "level"), row->level, 0.0);
+        CHECK_NEAR(csv_num(&c, r, "input_torque_nm"), fx->levels[row->level].input_torque_nm, 1e-9);
+        const struct {
+            const char *col;
+            double v;
+        } cols[] = {{"rise_rate_bar_per_s", row->rise_rate_bar_per_s},   {"max_pressure_bar", row->max_pressure_bar},
+                    {"cost", row->cost},                                 {"best_cost", row->best_cost},
+                    {"best_rise_rate_bar_per_s", row->best_rise_rate_bar_per_s},
+                    {"best_max_pressure_bar", row->best_max_pressure_bar}, {"reserve_pressure_bar", row->reserve_pressure_bar},
+                    {"capacity_ratio", row->capacity_ratio},             {"friction_loss_J", row->friction_loss_j},
+                    {"max_pressure_max_bar", row->bounds.max_pressure_max_bar}};
+        for (size_t k = 0; k < sizeof cols / sizeof cols[0]; ++k) {
+            CHECK_NEAR(csv_num(&c, r, cols[k].col), cols[k].v, printed_tol(cols[k].v));
         }
     }
 }
 
-static void check_dcm(const dcm_file *d, const csv_table *c, const fixture *fx)
+/// A DCM map or curve against the fixture: sizes, axes, value counts and values.
+static void check_dcm_object(const dcm_file *d, const fixture *fx, const char *name, bool is_map, bool rise, int stage,
+                             bool shared, double resolution)
 {
-    static const char *curve_columns[3] = {"rise_rate_bar_per_s", "max_pressure_bar", "cost"};
-    static const char *curve_names[3] = {"DCT_K2_RiseRate_Life", "DCT_K2_MaxPressure_Life", "DCT_K2_Cost_Life"};
-    static const char *units[3] = {"bar/s", "bar", "-"};
-    static const char *labels[3] = {"RiseRate", "MaxPressure", "Cost"};
-    CHECK(d->header_ok);
-    CHECK(d->count == 3 + 3 * STAGES);
-    for (int q = 0; q < 3; ++q) {
-        const dcm_block *b = dcm_find(d, curve_names[q]);
+    const dcm_block *b = dcm_find(d, name);
+    if (!b) {
         CHECK(b != NULL);
-        if (!b) {
-            continue;
-        }
-        CHECK(strcmp(b->kind, "KENNLINIE") == 0);
-        CHECK(b->declared == LIFE && b->nx == LIFE && b->nw == LIFE);
-        CHECK(b->max_per_line <= 6);
-        CHECK(strcmp(b->unit_x, "km") == 0);
-        CHECK(strcmp(b->unit_w, units[q]) == 0);
-        CHECK_STR_CONTAINS(b->langname, "vs clutch life");
-        for (int i = 0; i < LIFE && i < b->nx; ++i) {
-            CHECK_NEAR(b->x[i], csv_num(c, STAGES + i, "life_km"), 0.0);
-            CHECK_NEAR(b->w[i], csv_num(c, STAGES + i, curve_columns[q]), 0.0);
-        }
+        return;
     }
-    for (int s = 0; s < STAGES; ++s) {
-        for (int q = 0; q < 3; ++q) {
-            char name[128];
-            snprintf(name, sizeof name, "DCT_K2_%s_%s", labels[q], fx->stages[s].stage);
-            const dcm_block *b = dcm_find(d, name);
-            CHECK(b != NULL);
-            if (!b) {
-                continue;
-            }
-            CHECK(strcmp(b->kind, "FESTWERT") == 0);
-            CHECK(b->nw == 1 && b->nx == 0);
-            CHECK(strcmp(b->unit_w, units[q]) == 0);
-            CHECK_STR_CONTAINS(b->langname, fx->stages[s].stage);
-            CHECK_NEAR(b->w[0], csv_num(c, s, curve_columns[q]), 0.0);
+    const char *kind = is_map ? (shared ? "GRUPPENKENNFELD" : "KENNFELD") : (shared ? "GRUPPENKENNLINIE" : "KENNLINIE");
+    CHECK(strcmp(b->kind, kind) == 0);
+    CHECK(b->dims[0] == LEVELS && b->nx == LEVELS);
+    CHECK(strcmp(b->unit_x, "Nm") == 0 && strcmp(b->unit_w, rise ? "bar/s" : "bar") == 0);
+    for (int l = 0; l < LEVELS && l < b->nx; ++l) {
+        CHECK_NEAR(b->x[l], fx->levels[l].input_torque_nm, printed_tol(b->x[l]));
+    }
+    if (is_map) {
+        CHECK(b->dims[1] == LIFE && b->ny == LIFE && b->nw == LEVELS * LIFE);
+        CHECK(strcmp(b->unit_y, "km") == 0);
+        for (int j = 0; j < LIFE; ++j) {
+            CHECK(b->wert_per_y[j] == LEVELS);
+            CHECK_NEAR(b->y[j], fx->life[j].life_km, 0.0);
         }
-    }
-}
-
-static void check_cdfx(const char *text, const csv_table *c, const fixture *fx)
-{
-    static const char *curve_columns[3] = {"rise_rate_bar_per_s", "max_pressure_bar", "cost"};
-    static const char *curve_names[3] = {"DCT_K2_RiseRate_Life", "DCT_K2_MaxPressure_Life", "DCT_K2_Cost_Life"};
-    static const char *units[3] = {"bar/s", "bar", "-"};
-    static const char *labels[3] = {"RiseRate", "MaxPressure", "Cost"};
-    cdfx_instance in[32];
-    int n = cdfx_scan(text, in, 32);
-    CHECK(n == 3 + 3 * STAGES);
-    CHECK_STR_CONTAINS(text, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>");
-    CHECK_STR_CONTAINS(text, "<MSRSW>");
-    CHECK_STR_CONTAINS(text, "<CATEGORY>CDF20</CATEGORY>");
-    CHECK_STR_CONTAINS(text, "<SW-INSTANCE-TREE>");
-    // The problem name carries quotes, '<' and '&': escaped, never raw.
-    CHECK_STR_CONTAINS(text, "<SHORT-NAME>sedan_dct6 &quot;1-&gt;2&quot; &lt;&amp;&gt;</SHORT-NAME>");
-    for (int q = 0; q < 3; ++q) {
-        const cdfx_instance *i = cdfx_find(in, n, curve_names[q]);
-        CHECK(i != NULL);
-        if (!i) {
-            continue;
-        }
-        CHECK(strcmp(i->category, "CURVE") == 0);
-        CHECK(strcmp(i->unit, units[q]) == 0);
-        CHECK(strcmp(i->axis_category, "STD_AXIS") == 0);
-        CHECK(strcmp(i->axis_unit, "km") == 0);
-        CHECK(i->nv == LIFE && i->naxis == LIFE);
-        for (int k = 0; k < LIFE && k < i->nv && k < i->naxis; ++k) {
-            CHECK_NEAR(i->axis[k], csv_num(c, STAGES + k, "life_km"), 0.0);
-            CHECK_NEAR(i->v[k], csv_num(c, STAGES + k, curve_columns[q]), 0.0);
-        }
-    }
-    for (int s = 0; s < STAGES; ++s) {
-        for (int q = 0; q < 3; ++q) {
-            char name[128];
-            snprintf(name, sizeof name, "DCT_K2_%s_%s", labels[q], fx->stages[s].stage);
-            const cdfx_instance *i = cdfx_find(in, n, name);
-            CHECK(i != NULL);
-            if (!i) {
-                continue;
-            }
-            CHECK(strcmp(i->category, "VALUE") == 0);
-            CHECK(strcmp(i->unit, units[q]) == 0);
-            CHECK(i->nv == 1 && i->naxis == 0);
-            CHECK_NEAR(i->v[0], csv_num(c, s, curve_columns[q]), 0.0);
-        }
-    }
-}
-
-static void check_json(const char *text, const csv_table *c)
-{
-    CHECK_STR_CONTAINS(text, "\"problem\": \"sedan_dct6 \\\"1->2\\\" <&>\"");
-    CHECK_STR_CONTAINS(text, "\"fidelity\": \"full\"");
-    CHECK_STR_CONTAINS(text, "\"seed\": 4500046592156932031");
-    CHECK_STR_CONTAINS(text, "\"note\": \"made on bench, 2024 -- test\\nsecond line\"");
-    CHECK_STR_CONTAINS(text, "\"warnings\": []");
-    CHECK_STR_CONTAINS(text, "\"stage\": \"early, worn\"");
-    CHECK_STR_CONTAINS(text, "\"stage\": null");
-    // Valid UTF-8 passes through, an invalid byte becomes U+FFFD (jansson writes it as UTF-8).
-    CHECK_STR_CONTAINS(text, "\"stage\": \"early \xc3\xa9\xef\xbf\xbd\"");
-    CHECK(strstr(text, "NaN") == NULL && strstr(text, "nan") == NULL && strstr(text, "inf") == NULL);
-    double v[MAXV];
-    CHECK(json_numbers(text, "life", "life_km", v) == LIFE);
-    for (int i = 0; i < LIFE; ++i) {
-        CHECK_NEAR(v[i], csv_num(c, STAGES + i, "life_km"), 0.0);
-    }
-    for (int k = 0; k < NUMERIC_COLUMNS; ++k) {
-        int ns = json_numbers(text, "stages", numeric_columns[k], v);
-        CHECK(ns == STAGES);
-        for (int i = 0; i < ns && i < STAGES; ++i) {
-            CHECK_NEAR(v[i], csv_num(c, i, numeric_columns[k]), 0.0);
-        }
-        int nl = json_numbers(text, "life", numeric_columns[k], v);
-        CHECK(nl == LIFE);
-        for (int i = 0; i < nl && i < LIFE; ++i) {
-            CHECK_NEAR(v[i], csv_num(c, STAGES + i, numeric_columns[k]), 0.0);
-        }
-    }
-}
-
-static void tables_should_round_trip_every_value_through_all_four_formats(void)
-{
-    fixture fx;
-    fixture_init(&fx);
-    char dir[64], path[256], report[REPORT];
-    make_temp_dir(dir, sizeof dir);
-
-    dct_status st = dct_tables_write_all(&fx.t, dir, report, sizeof report);
-    CHECK(st == DCT_OK);
-    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
-    CHECK_STR_CONTAINS(report, "calibration.cdfx");
-    CHECK(count_temporaries(dir) == 0);
-
-    join(path, sizeof path, dir, DCT_TABLES_CSV_NAME);
-    char *csv_text = read_text(path);
-    static csv_table csv;
-    CHECK(csv_text && csv_read(csv_text, &csv));
-    check_csv(&csv, &fx);
-
-    join(path, sizeof path, dir, DCT_TABLES_DCM_NAME);
-    char *dcm_text = read_text(path);
-    static dcm_file dcm;
-    CHECK(dcm_text && dcm_read(dcm_text, &dcm));
-    check_dcm(&dcm, &csv, &fx);
-    if (dcm_text) {
-        CHECK(strncmp(dcm_text, "KONSERVIERUNG_FORMAT 2.0\n", 25) == 0);
-        CHECK_STR_CONTAINS(dcm_text, "* problem       sedan_dct6 \"1->2\" <&>\n");
-        CHECK_STR_CONTAINS(dcm_text, "* seed          4500046592156932031\n");
-        CHECK_STR_CONTAINS(dcm_text, "* note          made on bench, 2024 -- test second line\n");
-        CHECK_STR_CONTAINS(dcm_text, "* limits        DCT_K2_RiseRate_Life 5.25 .. 40.75 bar/s\n");
-        CHECK_STR_CONTAINS(dcm_text, "* limits        DCT_K2_MaxPressure_final 5.5 .. 11.5 bar\n");
-        CHECK_STR_CONTAINS(dcm_text, "   ST/X   0.0   50000.0   100000.0   150000.0   200000.0   250000.0\n"
-                                     "   ST/X   300000.0\n");
-        CHECK_STR_CONTAINS(dcm_text, "FESTWERT DCT_K2_RiseRate_early\n");
-    }
-
-    join(path, sizeof path, dir, DCT_TABLES_CDFX_NAME);
-    char *cdfx_text = read_text(path);
-    CHECK(cdfx_text != NULL);
-    if (cdfx_text) {
-        check_cdfx(cdfx_text, &csv, &fx);
-        // The "--" in the note must not end the provenance comment early.
-        CHECK(strstr(cdfx_text, "2024 -- test") == NULL);
-    }
-    if (system("command -v xmllint >/dev/null 2>&1") == 0) {
-        char cmd[512];
-        snprintf(cmd, sizeof cmd, "xmllint --noout '%s'", path);
-        CHECK(system(cmd) == 0);
     } else {
-        printf("test_tables: xmllint not found, CDFX well-formedness check skipped\n");
+        CHECK(b->ny == 0 && b->nw == LEVELS);
     }
+    // The shared axes are referenced by name and hold the same points.
+    const char *refs[2] = {b->sstx, b->ssty};
+    for (int a = 0; a < (is_map ? 2 : 1); ++a) {
+        CHECK(shared == (refs[a][0] != '\0'));
+        if (!shared) {
+            continue;
+        }
+        const dcm_block *ax = dcm_find(d, refs[a]);
+        CHECK(ax && strcmp(ax->kind, "STUETZSTELLENVERTEILUNG") == 0);
+        const double *mine = a == 0 ? b->x : b->y;
+        for (int i = 0; ax && i < ax->nx && i < (a == 0 ? b->nx : b->ny); ++i) {
+            CHECK_NEAR(ax->x[i], mine[i], 0.0);
+        }
+        CHECK(ax && ax->nx == (a == 0 ? LEVELS : LIFE) && ax->dims[0] == ax->nx);
+    }
+    for (int l = 0; l < LEVELS; ++l) {
+        for (int j = 0; j < (is_map ? LIFE : 1); ++j) {
+            const dct_tables_row *r = is_map ? &fx->life[l * LIFE + j] : &fx->stages[l * STAGES + stage];
+            double v = rise ? r->rise_rate_bar_per_s : r->max_pressure_bar;
+            double want = resolution > 0.0 ? at_resolution(v, resolution) : v;
+            CHECK_NEAR(b->w[j * LEVELS + l], want, printed_tol(want));
+        }
+    }
+}
 
-    join(path, sizeof path, dir, DCT_TABLES_JSON_NAME);
-    char *json_text = read_text(path);
-    CHECK(json_text != NULL);
-    if (json_text) {
-        check_json(json_text, &csv);
+static void check_dcm(const char *text, const fixture *fx, bool shared)
+{
+    static dcm_file d;
+    CHECK(dcm_read(text, &d));
+    CHECK(d.header_ok);
+    CHECK(d.count == (shared ? 2 : 0) + 2 + 2 * STAGES);
+    CHECK(strstr(text, "Cost") == NULL); // costs go to CSV/JSON only
+    CHECK_STR_CONTAINS(d.comments, "* problem sha256  0123456789abcdef0123456789abcdef");
+    CHECK_STR_CONTAINS(d.comments, "* created         2026-12-17T08:30:00Z");
+    CHECK_STR_CONTAINS(d.comments, "* dctcal          dctcal 0.1.0 (a1b2c3d)");
+    CHECK_STR_CONTAINS(d.comments, "* cost weights    hub_speed_std 1.0, stick_slip 0.5, friction_loss 0.75");
+    CHECK_STR_CONTAINS(d.comments, "* level 1         input torque 161.3 N m");
+    CHECK_STR_CONTAINS(d.comments, "* reserve factor  1.25");
+    CHECK_STR_CONTAINS(d.comments, "* smoothing       weight 0.37: warm start");
+    CHECK_STR_CONTAINS(d.comments, "* seed            4500046592156932031");
+    double rr = shared ? 0.1 : 0.0, rp = shared ? 0.01 : 0.0;
+    check_dcm_object(&d, fx, "DCT_K2_RiseRate_Map", true, true, 0, shared, rr);
+    check_dcm_object(&d, fx, "DCT_K2_MaxPressure_Map", true, false, 0, shared, rp);
+    char name[64];
+    for (int s = 0; s < STAGES; ++s) {
+        snprintf(name, sizeof name, "DCT_K2_RiseRate_%s", stage_names[s]);
+        check_dcm_object(&d, fx, name, false, true, s, shared, rr);
+        snprintf(name, sizeof name, "DCT_K2_MaxPressure_%s", stage_names[s]);
+        check_dcm_object(&d, fx, name, false, false, s, shared, rp);
     }
-    if (system("command -v python3 >/dev/null 2>&1") == 0) {
-        char cmd[512];
-        snprintf(cmd, sizeof cmd, "python3 -c 'import json,sys; json.load(open(sys.argv[1]))' '%s'", path);
-        CHECK(system(cmd) == 0);
-    }
+}
 
-    free(csv_text);
-    free(dcm_text);
-    free(cdfx_text);
-    free(json_text);
+/// The CS-ENTRY of an instance names the date and the problem's hash.
+static void check_cdfx_history(xmlNode *inst)
+{
+    char buf[256];
+    xmlNode *entry = xml_child(xml_child(inst, "SW-CS-HISTORY"), "CS-ENTRY");
+    CHECK(entry != NULL);
+    CHECK(strcmp(xml_text_of(entry, "DATE", buf, sizeof buf), "2026-12-17T08:30:00Z") == 0);
+    CHECK(strcmp(xml_text_of(entry, "STATE", buf, sizeof buf), "prelimcalibrated") == 0);
+    CHECK_STR_CONTAINS(xml_text_of(entry, "REMARK", buf, sizeof buf), SHA);
+}
+
+/// One SW-AXIS-CONT: a COM_AXIS reference that resolves, or a STD_AXIS with the points.
+static void check_cdfx_axis(xmlNode *tree, xmlNode *cont, const double *points, int n, bool shared)
+{
+    char buf[256];
+    double v[MAXV];
+    CHECK(strcmp(xml_text_of(cont, "CATEGORY", buf, sizeof buf), shared ? "COM_AXIS" : "STD_AXIS") == 0);
+    xmlNode *values = xml_child(cont, "SW-VALUES-PHYS");
+    if (shared) {
+        xmlNode *axis = cdfx_instance(tree, xml_text_of(cont, "SW-INSTANCE-REF", buf, sizeof buf));
+        CHECK(axis && strcmp(xml_text_of(axis, "CATEGORY", buf, sizeof buf), "COM_AXIS") == 0);
+        values = xml_child(xml_child(axis, "SW-VALUE-CONT"), "SW-VALUES-PHYS");
+    }
+    CHECK(xml_values(values, v, MAXV) == n);
+    for (int i = 0; i < n; ++i) {
+        CHECK_NEAR(v[i], points[i], printed_tol(points[i]));
+    }
+}
+
+static void check_cdfx_object(xmlNode *tree, const fixture *fx, const char *name, bool is_map, bool rise, int stage,
+                              bool shared, double resolution)
+{
+    char buf[256];
+    double v[MAXV], torque[LEVELS], life[LIFE];
+    xmlNode *inst = cdfx_instance(tree, name);
+    if (!inst) {
+        CHECK(inst != NULL);
+        return;
+    }
+    for (int l = 0; l < LEVELS; ++l) {
+        torque[l] = fx->levels[l].input_torque_nm;
+    }
+    for (int j = 0; j < LIFE; ++j) {
+        life[j] = fx->life[j].life_km;
+    }
+    CHECK(strcmp(xml_text_of(inst, "CATEGORY", buf, sizeof buf), is_map ? "MAP" : "CURVE") == 0);
+    xmlNode *cont = xml_child(inst, "SW-VALUE-CONT");
+    CHECK(strcmp(xml_text_of(cont, "UNIT-DISPLAY-NAME", buf, sizeof buf), rise ? "bar/s" : "bar") == 0);
+    xmlNode *phys = xml_child(cont, "SW-VALUES-PHYS");
+    xmlNode *axes = xml_child(inst, "SW-AXIS-CONTS");
+    CHECK(xml_count(axes, "SW-AXIS-CONT") == (is_map ? 2 : 1));
+    xmlNode *ax = xml_child(axes, "SW-AXIS-CONT");
+    check_cdfx_axis(tree, ax, torque, LEVELS, shared);
+    if (is_map) {
+        double size[2];
+        CHECK(xml_values(xml_child(cont, "SW-ARRAYSIZE"), size, 2) == 2 && size[0] == LEVELS && size[1] == LIFE);
+        CHECK(xml_count(phys, "VG") == LEVELS && xml_count(phys, "V") == 0);
+        for (ax = ax->next; ax && ax->type != XML_ELEMENT_NODE; ax = ax->next) {
+        }
+        check_cdfx_axis(tree, ax, life, LIFE, shared);
+    } else {
+        CHECK(xml_values(phys, v, MAXV) == LEVELS);
+    }
+    int l = 0;
+    for (xmlNode *vg = phys ? phys->children : NULL; is_map && vg; vg = vg->next) {
+        if (vg->type != XML_ELEMENT_NODE) {
+            continue;
+        }
+        CHECK(xml_values(vg, v, MAXV) == LIFE); // one VG per X (torque) point, the values over Y (life)
+        for (int j = 0; j < LIFE && l < LEVELS; ++j) {
+            const dct_tables_row *r = &fx->life[l * LIFE + j];
+            double want = rise ? r->rise_rate_bar_per_s : r->max_pressure_bar;
+            want = resolution > 0.0 ? at_resolution(want, resolution) : want;
+            CHECK_NEAR(v[j], want, printed_tol(want));
+        }
+        ++l;
+    }
+    for (l = 0; !is_map && l < LEVELS; ++l) {
+        const dct_tables_row *r = &fx->stages[l * STAGES + stage];
+        double want = rise ? r->rise_rate_bar_per_s : r->max_pressure_bar;
+        want = resolution > 0.0 ? at_resolution(want, resolution) : want;
+        CHECK_NEAR(v[l], want, printed_tol(want));
+    }
+    check_cdfx_history(inst);
+}
+
+/// xmllint --noout: well-formed XML (the DTD is not shipped; --noout does not need it).
+static void check_xmllint(const char *path)
+{
+    if (access("/usr/bin/xmllint", X_OK) != 0) {
+        fprintf(stderr, "note: /usr/bin/xmllint not installed, well-formedness checked by libxml2 only\n");
+        return;
+    }
+    pid_t pid = fork();
+    if (pid == 0) {
+        execl("/usr/bin/xmllint", "xmllint", "--noout", "--nonet", path, (char *)NULL);
+        _exit(127);
+    }
+    int status = 0;
+    CHECK(pid > 0 && waitpid(pid, &status, 0) == pid);
+    CHECK(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+}
+
+static void check_cdfx(const char *path, const fixture *fx, bool shared)
+{
+    check_xmllint(path);
+    xmlDoc *doc = xmlReadFile(path, NULL, XML_PARSE_NONET);
+    CHECK(doc != NULL);
+    xmlNode *root = doc ? xmlDocGetRootElement(doc) : NULL;
+    char buf[256];
+    CHECK(root && strcmp((const char *)root->name, "MSRSW") == 0);
+    CHECK(strcmp(xml_text_of(root, "CATEGORY", buf, sizeof buf), "CDF20") == 0);
+    xmlNode *system = xml_child(xml_child(root, "SW-SYSTEMS"), "SW-SYSTEM");
+    xmlNode *tree = xml_child(xml_child(system, "SW-INSTANCE-SPEC"), "SW-INSTANCE-TREE");
+    CHECK(tree != NULL);
+    CHECK(strcmp(xml_text_of(system, "SHORT-NAME", buf, sizeof buf), "sedan_dct6 \"1->2\" <&>") == 0);
+    CHECK(xml_count(tree, "SW-INSTANCE") == (shared ? 2 : 0) + 2 + 2 * STAGES);
+    double rr = shared ? 0.1 : 0.0, rp = shared ? 0.01 : 0.0;
+    check_cdfx_object(tree, fx, "DCT_K2_RiseRate_Map", true, true, 0, shared, rr);
+    check_cdfx_object(tree, fx, "DCT_K2_MaxPressure_Map", true, false, 0, shared, rp);
+    char name[64];
+    for (int s = 0; s < STAGES; ++s) {
+        snprintf(name, sizeof name, "DCT_K2_RiseRate_%s", stage_names[s]);
+        check_cdfx_object(tree, fx, name, false, true, s, shared, rr);
+        snprintf(name, sizeof name, "DCT_K2_MaxPressure_%s", stage_names[s]);
+        check_cdfx_object(tree, fx, name, false, false, s, shared, rp);
+    }
+    if (shared) {
+        check_cdfx_history(cdfx_instance(tree, "DCT_K2_Life_Ax"));
+    }
+    xmlFreeDoc(doc);
+}
+
+static void check_json(const char *text, const fixture *fx)
+{
+    json_error_t err;
+    json_t *root = json_loads(text, 0, &err);
+    CHECK(root != NULL);
+    json_t *prov = json_object_get(root, "provenance");
+    CHECK(json_is_string(json_object_get(prov, "problem_sha256")) &&
+          strcmp(json_string_value(json_object_get(prov, "problem_sha256")), SHA) == 0);
+    CHECK_NEAR(json_real_value(json_object_get(json_object_get(prov, "weights"), "friction_loss")), 0.75, 0.0);
+    CHECK(strcmp(json_string_value(json_object_get(prov, "created_utc")), "2026-12-17T08:30:00Z") == 0);
+    json_t *levels = json_object_get(root, "levels");
+    CHECK(json_array_size(levels) == LEVELS);
+    CHECK_NEAR(json_real_value(json_object_get(json_array_get(levels, 1), "input_torque_nm")), 161.3, 1e-12);
+    CHECK_NEAR(json_real_value(json_object_get(json_array_get(levels, 2), "max_friction_loss_J")), 3 * 6217.0, 0.0);
+    CHECK(json_array_size(json_object_get(root, "stages")) == LEVELS * STAGES);
+    json_t *life = json_object_get(root, "life");
+    CHECK(json_array_size(life) == LEVELS * LIFE);
+    for (size_t k = 0; k < LEVELS * LIFE; ++k) { // full precision, not the resolution
+        json_t *r = json_array_get(life, k);
+        CHECK_NEAR(json_real_value(json_object_get(r, "rise_rate_bar_per_s")), fx->life[k].rise_rate_bar_per_s,
+                   printed_tol(fx->life[k].rise_rate_bar_per_s));
+        CHECK_NEAR(json_real_value(json_object_get(r, "best_cost")), fx->life[k].best_cost,
+                   printed_tol(fx->life[k].best_cost));
+        CHECK(json_integer_value(json_object_get(r, "level")) == (json_int_t)fx->life[k].level);
+    }
+    CHECK(json_array_size(json_object_get(root, "warnings")) == 0);
+    json_decref(root);
+}
+
+static void tables_should_write_maps_that_read_back_in_all_four_formats(void)
+{
+    for (int shared = 1; shared >= 0; --shared) {
+        fixture fx;
+        fixture_init(&fx);
+        char dir[64], path[256], msg[512], report[REPORT];
+        make_temp_dir(dir, sizeof dir);
+        dct_labelmap m;
+        CHECK(load_text(dir, LABELS_YAML, &m, msg, sizeof msg) == DCT_OK);
+        fx.t.labels = shared ? &m : NULL; // NULL: the default map, standard axes, full precision
+        CHECK(dct_tables_write_all(&fx.t, dir, report, sizeof report) == DCT_OK);
+        CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+        char *text;
+        join(path, sizeof path, dir, DCT_TABLES_CSV_NAME);
+        check_csv(text = read_text(path), &fx);
+        free(text);
+        join(path, sizeof path, dir, DCT_TABLES_DCM_NAME);
+        check_dcm(text = read_text(path), &fx, shared);
+        free(text);
+        join(path, sizeof path, dir, DCT_TABLES_CDFX_NAME);
+        check_cdfx(path, &fx, shared);
+        join(path, sizeof path, dir, DCT_TABLES_JSON_NAME);
+        check_json(text = read_text(path), &fx);
+        free(text);
+        if (getenv("DCTCAL_TEST_KEEP")) { // to look at the files: DCTCAL_TEST_KEEP=1 build/tests/test_tables
+            printf("kept %s\n", dir);
+        } else {
+            remove_tree(dir);
+        }
+    }
+}
+
+/* ---- the label map ----------------------------------------------------- */
+
+static void labelmap_should_load_the_default_problems_map(void)
+{
+    dct_labelmap m;
+    char msg[512];
+    CHECK(dct_labelmap_load(DCTCAL_SOURCE_DIR "/problems/sedan_dct6.labels.yaml", &m, msg, sizeof msg) == DCT_OK);
+    CHECK(strcmp(msg, "") == 0);
+    CHECK(m.axes[DCT_LABELMAP_AXIS_TORQUE].point_count == 3 && m.axes[DCT_LABELMAP_AXIS_LIFE].point_count == 13);
+    CHECK(m.axes[DCT_LABELMAP_AXIS_TORQUE].kind == DCT_LABELMAP_AXIS_SHARED);
+    CHECK(m.axes[DCT_LABELMAP_AXIS_LIFE].kind == DCT_LABELMAP_AXIS_SHARED);
+    const dct_labelmap_output *rr = &m.outputs[DCT_LABELMAP_RISE_RATE_MAP];
+    CHECK(rr->has_limits && rr->min == 0.0 && rr->max == 100.0 && rr->resolution == 0.1);
+    CHECK(strcmp(rr->name, "DCT_K2_RiseRate_Map") == 0 && strcmp(rr->unit, "bar/s") == 0);
+    const dct_labelmap_output *mp = &m.outputs[DCT_LABELMAP_MAX_PRESSURE_STAGE_CURVE];
+    CHECK(mp->has_limits && mp->max == 20.0 && mp->resolution == 0.01);
+    char name[DCT_LABELMAP_NAME_MAX + 1];
+    CHECK(dct_labelmap_output_name(&m, DCT_LABELMAP_MAX_PRESSURE_STAGE_CURVE, "final", name, sizeof name));
+    CHECK(strcmp(name, "DCT_K2_MaxPressure_final") == 0);
+    // Rounding to the resolution: half away from zero, to the nearest multiple.
+    CHECK_NEAR(dct_labelmap_quantize(rr, 12.36), 12.4, 1e-12);
+    CHECK_NEAR(dct_labelmap_quantize(rr, 12.34), 12.3, 1e-12);
+    CHECK_NEAR(dct_labelmap_quantize(mp, 7.2134), 7.21, 1e-12);
+
+    // The default map: names from the prefix, standard axes, no limits, full precision.
+    dct_labelmap_default("DCT_K3", &m);
+    CHECK(strcmp(m.outputs[DCT_LABELMAP_RISE_RATE_MAP].name, "DCT_K3_RiseRate_Map") == 0);
+    CHECK(strcmp(m.axes[DCT_LABELMAP_AXIS_LIFE].name, "DCT_K3_Life_Ax") == 0);
+    CHECK(m.axes[DCT_LABELMAP_AXIS_LIFE].kind == DCT_LABELMAP_AXIS_STANDARD);
+    CHECK(!m.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP].has_limits && m.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP].resolution == 0.0);
+    CHECK_NEAR(dct_labelmap_quantize(&m.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP], 7.2134567891), 7.2134567891, 0.0);
+    dct_labelmap_free(&m);
+    dct_labelmap_free(NULL);
+}
+
+static void labelmap_should_reject_bad_files_with_file_line_key(void)
+{
+    char dir[64], msg[512], want[512];
+    make_temp_dir(dir, sizeof dir);
+    dct_labelmap m;
+    const struct {
+        const char *from, *to, *message;
+    } cases[] = {
+        // YAML syntax: an unclosed flow mapping.
+        {"  input_torque: {name: DCT_K2_InputTorque_Ax, unit: Nm, points: 3, kind: shared}\n",
+         "  input_torque: {name: DCT_K2_InputTorque_Ax, unit: Nm\n", "YAML syntax:"},
+        {"    kind: shared\n", "    kind: shared\n    colour: red\n", ":10: key 'axes.life.colour': unknown"},
+        {"    unit: km\n", "", ":5: key 'axes.life.unit': missing"},
+        {"    points: 7\n", "    points: 7.5\n", "key 'axes.life.points': value '7.5'"},
+        {"    kind: shared\n", "    kind: sharred\n", ":9: key 'axes.life.kind': value 'sharred': expected standard or shared"},
+        {"unit: bar/s, limits: [0.0, 100.0]", "unit: bar/min, limits: [0.0, 100.0]",
+         ":11: key 'outputs.rise_rate_map.unit': value 'bar/min': expected one of 'bar/s'"},
+        {"limits: [0.0, 20.0], resolution: 0.01}\n  rise", "limits: [20.0, 0.0], resolution: 0.01}\n  rise",
+         ":12: key 'outputs.max_pressure_map.limits[1]': value '0.0': expected a maximum above the minimum"},
+        {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0.0, 100.0], resolution: -0.1}\n  max",
+         ":11: key 'outputs.rise_rate_map.resolution': value '-0.1': expected a number > 0"},
+        {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0.0, 1.0e999], resolution: 0.1}\n  max",
+         "key 'outputs.rise_rate_map.limits"},
+        {"'DCT_K2_RiseRate_{stage}'", "DCT_K2_RiseRate_early", ":13: key 'outputs.rise_rate_stage_curve.name': value "
+         "'DCT_K2_RiseRate_early': expected a label name of [A-Za-z_][A-Za-z0-9_.]* holding {stage} once"},
+        {"name: DCT_K2_MaxPressure_Map", "name: DCT_K2_RiseRate_Map",
+         ":12: key 'outputs.max_pressure_map.name': value 'DCT_K2_RiseRate_Map': expected a name other than that of "
+         "outputs.rise_rate_map.name"},
+        {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0.0], resolution: 0.1}\n  max",
+         "key 'outputs.rise_rate_map.limits': expected exactly 2 entries [min, max]"},
+        {"format_version: 1\n", "format_version: 2\n", ":2: key 'format_version': value '2': expected 1"},
+        {"format_version: 1\n", "format_version: 1\nformat: dctcal-label-map\n", ":3: key 'format': repeated"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+        memset(msg, 0, sizeof msg);
+        CHECK(load_text(dir, labels_with(cases[i].from, cases[i].to), &m, msg, sizeof msg) == DCT_ERR_VALUE);
+        snprintf(want, sizeof want, "%s/labels.yaml", dir);
+        CHECK(strncmp(msg, want, strlen(want)) == 0); // FILE first
+        CHECK_STR_CONTAINS(msg, cases[i].message);
+        CHECK(strchr(msg, '\n') == NULL); // one line
+        // On failure the map is the default one.
+        CHECK(strcmp(m.outputs[DCT_LABELMAP_RISE_RATE_MAP].name, "DCT_RiseRate_Map") == 0);
+    }
+    CHECK(load_text(dir, "", &m, msg, sizeof msg) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(msg, "empty: expected a YAML mapping");
+    char path[256];
+    join(path, sizeof path, dir, "missing.yaml");
+    CHECK(dct_labelmap_load(path, &m, msg, sizeof msg) == DCT_ERR_IO);
+    CHECK_STR_CONTAINS(msg, "cannot open the label map");
     remove_tree(dir);
 }
 
-/* ---- hygiene ----------------------------------------------------------- */
+static void write_should_refuse_a_table_the_label_map_does_not_fit(void)
+{
+    fixture fx;
+    fixture_init(&fx);
+    char dir[64], out[128], msg[512], report[REPORT];
+    make_temp_dir(dir, sizeof dir);
+    join(out, sizeof out, dir, "calibration");
+    dct_labelmap m;
+
+    // Wrong point count: the ECU's life axis has 13 points, the table 7.
+    CHECK(load_text(dir, labels_with("    points: 7\n", "    points: 13\n"), &m, msg, sizeof msg) == DCT_OK);
+    fx.t.labels = &m;
+    CHECK(dct_tables_write_all(&fx.t, out, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "axis life (DCT_K2_Life_Ax) has 13 points, the tables 7 life points, expected equal");
+    CHECK(!exists(out)); // nothing written, no directory
+
+    // A value outside the physical limits (checked as written, at the resolution).
+    CHECK(load_text(dir, labels_with("limits: [0.0, 20.0], resolution: 0.01}\n  rise",
+                                     "limits: [0.0, 8.5], resolution: 0.01}\n  rise"), &m, msg, sizeof msg) == DCT_OK);
+    CHECK(dct_tables_write_all(&fx.t, out, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "error: level 0 (83.7 N m) life row 6 (300000.0 km): max_pressure_bar = 8.889 (written "
+                               "8.89) is outside the physical limits [0.0, 8.5] bar of DCT_K2_MaxPressure_Map");
+    CHECK(!exists(out));
+    char path[256];
+    join(path, sizeof path, dir, "x.cdfx");
+    CHECK(dct_tables_write_cdfx(&fx.t, path, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK(!exists(path));
+    // On the limit after rounding: 8.889 -> 8.89 is above 8.889, so a limit of 8.889 refuses it too.
+    CHECK(load_text(dir, labels_with("limits: [0.0, 20.0], resolution: 0.01}\n  rise",
+                                     "limits: [0.0, 10.0], resolution: 0.01}\n  rise"), &m, msg, sizeof msg) == DCT_OK);
+    fx.life[2 * LIFE + 6].max_pressure_bar = 9.996; // written 10.0: inside
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    fx.life[2 * LIFE + 6].max_pressure_bar = 10.004; // above the limit as computed
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+    remove_tree(dir);
+}
+
+/* ---- SHA-256 ----------------------------------------------------------- */
+
+static void sha256_should_match_the_fips_180_2_vectors(void)
+{
+    char dir[64], path[256], hex[65];
+    make_temp_dir(dir, sizeof dir);
+    join(path, sizeof path, dir, "abc.txt");
+    write_text(path, "abc"); // FIPS 180-2, appendix B.1
+    CHECK(dct_file_sha256(path, hex) == DCT_OK);
+    CHECK(strcmp(hex, "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad") == 0);
+    write_text(path, "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"); // appendix B.2
+    CHECK(dct_file_sha256(path, hex) == DCT_OK);
+    CHECK(strcmp(hex, "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1") == 0);
+    join(path, sizeof path, dir, "missing");
+    CHECK(dct_file_sha256(path, hex) == DCT_ERR_IO && hex[0] == '\0');
+    remove_tree(dir);
+}
+
+/* ---- hygiene: errors --------------------------------------------------- */
 
 static void check_should_reject_nan_and_write_nothing(void)
 {
@@ -778,33 +1042,28 @@ static void check_should_reject_nan_and_write_nothing(void)
     join(out, sizeof out, dir, "calibration");
 
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK_STR_CONTAINS(report, "error: life row 3 (150000.0 km): friction_loss_J = nan, expected a finite number");
-
+    CHECK_STR_CONTAINS(report,
+                       "error: level 0 (83.7 N m) life row 3 (150000.0 km): friction_loss_J = nan, expected a finite number");
     CHECK(dct_tables_write_all(&fx.t, out, report, sizeof report) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(report, "nothing written");
     CHECK(!exists(out)); // not even the directory
-
-    // Each emitter refuses on its own too.
-    join(path, sizeof path, dir, "x.csv");
-    CHECK(dct_tables_write_csv(&fx.t, path, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK(!exists(path));
-    join(path, sizeof path, dir, "x.json");
-    CHECK(dct_tables_write_json(&fx.t, path, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK(!exists(path));
-    join(path, sizeof path, dir, "x.dcm");
-    CHECK(dct_tables_write_dcm(&fx.t, path, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK(!exists(path));
-    join(path, sizeof path, dir, "x.cdfx");
-    CHECK(dct_tables_write_cdfx(&fx.t, path, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK(!exists(path));
-    CHECK_STR_CONTAINS(report, "not written: the hygiene check failed");
+    static const char *names[] = {"x.csv", "x.json", "x.dcm", "x.cdfx"};
+    dct_status (*const writers[])(const dct_tables *, const char *, char *, size_t) = {
+        dct_tables_write_csv, dct_tables_write_json, dct_tables_write_dcm, dct_tables_write_cdfx};
+    for (int i = 0; i < 4; ++i) { // each emitter refuses on its own too
+        join(path, sizeof path, dir, names[i]);
+        CHECK(writers[i](&fx.t, path, report, sizeof report) == DCT_ERR_VALUE);
+        CHECK(!exists(path));
+        CHECK_STR_CONTAINS(report, "not written: the hygiene check failed");
+    }
     CHECK(count_temporaries(dir) == 0);
 
-    // Inf in a stage row's cost term is caught as well.
     fixture_init(&fx);
     fx.stages[2].terms.shift_time = INFINITY;
+    fx.life[2 * LIFE + 4].best_cost = NAN;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK_STR_CONTAINS(report, "stage row 2 'final': cost_shift_time = inf");
+    CHECK_STR_CONTAINS(report, "level 0 (83.7 N m) stage row 2 'final': cost_shift_time = inf");
+    CHECK_STR_CONTAINS(report, "level 2 (238.9 N m) life row 4 (200000.0 km): best_cost = nan");
     remove_tree(dir);
 }
 
@@ -815,13 +1074,13 @@ static void check_should_reject_values_outside_their_bounds(void)
     fx.stages[1].max_pressure_bar = 11.93;
     char report[REPORT];
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK_STR_CONTAINS(
-        report, "error: stage row 1 'metaphase': max_pressure_bar = 11.93 is outside its bounds [5.5, 11.5] bar");
+    CHECK_STR_CONTAINS(report, "error: level 0 (83.7 N m) stage row 1 'metaphase': max_pressure_bar = 11.93 is outside "
+                               "its bounds [5.5, 11.5] bar");
 
     fixture_init(&fx);
-    fx.life[5].rise_rate_bar_per_s = 4.87;
+    fx.life[LIFE + 5].rise_rate_bar_per_s = 4.87;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK_STR_CONTAINS(report, "life row 5 (250000.0 km): rise_rate_bar_per_s = 4.87 is outside its bounds");
+    CHECK_STR_CONTAINS(report, "level 1 (161.3 N m) life row 5 (250000.0 km): rise_rate_bar_per_s = 4.87 is outside");
 
     fixture_init(&fx);
     fx.life[2].bounds.rise_rate_min_bar_per_s = 41.5; // min > max
@@ -832,71 +1091,77 @@ static void check_should_reject_values_outside_their_bounds(void)
     fx.life[1].shift_time_s = -0.013;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(report, "shift_time_s = -0.013, expected >= 0");
+
+    // The best cost any search found cannot exceed the table's cost at the same entry.
+    fixture_init(&fx);
+    fx.life[4].best_cost = fx.life[4].cost * 1.0001;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "life row 4 (200000.0 km): best_cost = ");
+    CHECK_STR_CONTAINS(report, "expected the lowest cost found (<= cost)");
 }
 
-static void check_should_warn_on_non_monotonic_curve_and_still_write(void)
-{
-    fixture fx;
-    fixture_init(&fx);
-    fx.life[4].rise_rate_bar_per_s = 15.71; // up from 15.38 on a falling curve
-    char dir[64], path[256], report[REPORT];
-    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
-    CHECK_STR_CONTAINS(report, "warning: curve rise_rate_bar_per_s vs life_km is non-monotonic at life 200000.0 km: "
-                               "15.38 -> 15.71 bar/s from life 150000.0 km, against the overall decreasing trend");
-    CHECK_STR_CONTAINS(report, "check: 0 error(s), 1 warning(s)");
-
-    make_temp_dir(dir, sizeof dir);
-    CHECK(dct_tables_write_all(&fx.t, dir, report, sizeof report) == DCT_OK);
-    join(path, sizeof path, dir, DCT_TABLES_JSON_NAME);
-    char *json = read_text(path);
-    CHECK(json && strstr(json, "\"warnings\": [\n    \"curve rise_rate_bar_per_s vs life_km is non-monotonic at life "
-                               "200000.0 km") != NULL);
-    join(path, sizeof path, dir, DCT_TABLES_DCM_NAME);
-    char *dcm = read_text(path);
-    CHECK(dcm && strstr(dcm, "* warning: curve rise_rate_bar_per_s vs life_km is non-monotonic") != NULL);
-    free(json);
-    free(dcm);
-    remove_tree(dir);
-
-    // Ties are not reversals: a flat stretch is monotonic.
-    fixture_init(&fx);
-    fx.life[3].max_pressure_bar = fx.life[2].max_pressure_bar;
-    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
-    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
-}
-
-static void check_should_warn_on_jump_between_neighbours(void)
-{
-    fixture fx;
-    fixture_init(&fx);
-    // Range 11.5 - 5.5 = 6 bar, limit 1.5 bar; 8.317 -> 9.893 is 1.576 bar, still rising.
-    fx.life[5].max_pressure_bar = 9.893;
-    fx.life[6].max_pressure_bar = 9.951;
-    char report[REPORT];
-    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
-    CHECK_STR_CONTAINS(report,
-                       "warning: curve max_pressure_bar vs life_km jumps between life 200000.0 km and "
-                       "250000.0 km: 8.317 -> 9.893 bar, more than 25 % of the variable's range (limit 1.5 bar)");
-    CHECK_STR_CONTAINS(report, "check: 0 error(s), 1 warning(s)");
-
-    // Just under the limit: no warning.
-    fx.life[5].max_pressure_bar = 8.317 + 1.499;
-    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
-    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
-}
-
-static void check_should_reject_bad_life_axis(void)
+static void check_should_enforce_the_torque_capacity_reserve(void)
 {
     fixture fx;
     fixture_init(&fx);
     char report[REPORT];
+    fx.life[LIFE + 3].capacity_ratio = 1.2; // reserve factor 1.25
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "error: level 1 (161.3 N m) life row 3 (150000.0 km): capacity_ratio = 1.2 is below the "
+                               "reserve factor 1.25");
+    // On an infeasible row it is a warning next to the infeasibility.
+    fx.life[LIFE + 3].feasible = false;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "warning: level 1 (161.3 N m) life row 3 (150000.0 km): capacity_ratio = 1.2 is below");
+    CHECK_STR_CONTAINS(report, "the calibration is marked infeasible (feasible = 0)");
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 2 warning(s)");
+    // Exactly on the reserve, up to round-off: accepted.
+    fixture_init(&fx);
+    fx.life[LIFE + 3].capacity_ratio = 1.25 * (1.0 - 1e-12);
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+}
+
+static void check_should_reject_bad_levels_and_axes(void)
+{
+    fixture fx;
+    char report[REPORT];
+    fixture_init(&fx);
+    fx.t.level_count = 0;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "levels: none given, expected at least one input-torque level");
+
+    fixture_init(&fx);
+    fx.levels[2].input_torque_nm = 161.3;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "input torque not strictly increasing at level 2: 161.3 N m after 161.3 N m");
+
+    fixture_init(&fx);
+    fx.levels[1].throttle = 1.25;
+    fx.levels[0].ref_friction_loss_j = 0.0;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "level 1: throttle = 1.25, expected a number in [0, 1]");
+    CHECK_STR_CONTAINS(report, "level 0: ref_friction_loss_J = 0.0, expected a finite number > 0");
+
+    fixture_init(&fx);
+    fx.stages[STAGES + 1].stage = "final";
+    fx.life[LIFE + 2].level = 2;
+    fx.life[2 * LIFE + 3].life_km = 150001.0;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "level 1 stage row 1: stage = 'final', expected 'metaphase'");
+    CHECK_STR_CONTAINS(report, "level 1 (161.3 N m) life row 2 (100000.0 km): level = 2, expected 1");
+    CHECK_STR_CONTAINS(report, "level 2 life row 3: life_km = 150001.0, expected 150000.0 km");
+
+    fixture_init(&fx);
     fx.t.life_count = 6;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(report, "error: life rows: 6 life points, expected at least 7");
     CHECK_STR_CONTAINS(report, "life axis spans 0.0 .. 250000.0 km, expected it to span 0.0 .. 300000.0 km");
 
     fixture_init(&fx);
-    fx.life[4].life_km = 150000.0; // repeats the previous point
+    for (int l = 0; l < LEVELS; ++l) {
+        fx.life[l * LIFE + 4].life_km = 150000.0; // repeats the previous point
+    }
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(report, "life axis not strictly increasing at life row 4: 150000.0 km after 150000.0 km");
 
@@ -904,11 +1169,6 @@ static void check_should_reject_bad_life_axis(void)
     fx.life[0].life_km = 1250.0;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(report, "life axis spans 1250.0 .. 300000.0 km");
-
-    fixture_init(&fx);
-    fx.life[6].life_km = 287500.0;
-    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK_STR_CONTAINS(report, "life axis spans 0.0 .. 287500.0 km");
 }
 
 static void check_should_reject_bad_provenance_and_stage_names(void)
@@ -917,8 +1177,10 @@ static void check_should_reject_bad_provenance_and_stage_names(void)
     fixture_init(&fx);
     char report[REPORT];
     fx.t.fidelity = "medium";
-    fx.stages[1].stage = "meta phase";
-    fx.stages[2].stage = "early";
+    for (int l = 0; l < LEVELS; ++l) {
+        fx.stages[l * STAGES + 1].stage = "meta phase";
+        fx.stages[l * STAGES + 2].stage = "early";
+    }
     fx.t.label_prefix = "9DCT";
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(report, "fidelity = 'medium', expected \"fast\" or \"full\"");
@@ -934,17 +1196,152 @@ static void check_should_reject_bad_provenance_and_stage_names(void)
     CHECK_STR_CONTAINS(report, "stage rows: none given");
     CHECK_STR_CONTAINS(report, "problem name is missing");
 
-    // An infeasible optimum is written, with a warning.
+    fixture_init(&fx);
+    fx.t.provenance.problem_sha256 = "BA7816BF";
+    fx.t.provenance.created_utc = NULL;
+    fx.t.provenance.reserve_factor = 0.9;
+    fx.t.provenance.weight_shuffle = -0.5;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report, "provenance: problem_sha256 = 'BA7816BF', expected 64 lower-case hex digits");
+    CHECK_STR_CONTAINS(report, "provenance: created_utc is missing");
+    CHECK_STR_CONTAINS(report, "provenance: reserve_factor = 0.9, expected a finite number >= 1.0");
+    CHECK_STR_CONTAINS(report, "provenance: weight_shuffle = -0.5, expected a finite number >= 0.0");
+
+    // An infeasible calibration is written, with a warning.
     fixture_init(&fx);
     fx.life[2].feasible = false;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
-    CHECK_STR_CONTAINS(report, "warning: life row 2 (100000.0 km): the optimum is marked infeasible");
+    CHECK_STR_CONTAINS(report, "warning: level 0 (83.7 N m) life row 2 (100000.0 km): the calibration is marked infeasible");
 
     // A tiny report buffer is truncated, never overrun.
     char tiny[16];
     CHECK(dct_tables_check(&fx.t, tiny, sizeof tiny) == DCT_OK);
     CHECK(strlen(tiny) == sizeof tiny - 1);
     CHECK(dct_tables_check(&fx.t, NULL, 0) == DCT_OK);
+}
+
+/* ---- hygiene: warnings ------------------------------------------------- */
+
+static void check_should_name_the_bound_an_optimum_lies_on(void)
+{
+    fixture fx;
+    fixture_init(&fx);
+    char dir[64], path[256], report[REPORT];
+    // Range 11.5 - 7.2 = 4.3 bar: "on the bound" within 0.043 bar; 7.213 is 0.013 above.
+    fx.life[0].bounds.max_pressure_min_bar = 7.2;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "warning: level 0 (83.7 N m) life row 0 (0.0 km): max_pressure_bar = 7.213 at its lower "
+                               "bound 7.2 bar (search bound)");
+    // The same bound, when it is the torque-capacity reserve's pressure, is named as such.
+    fx.life[0].reserve_pressure_bar = 7.2;
+    fx.life[0].capacity_ratio = 1.25 * 7.213 / 7.2;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "max_pressure_bar = 7.213 at its lower bound 7.2 bar (torque-capacity reserve)");
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 1 warning(s)");
+    // Range 4.4 bar, limit 0.044 bar; 7.213 is 0.113 above 7.1: not on the bound.
+    fx.life[0].bounds.max_pressure_min_bar = 7.1;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+
+    // An upper bound of a stage row: 15.11 against 15.2, range 9.95 bar/s, limit 0.0995.
+    fixture_init(&fx);
+    fx.stages[2 * STAGES + 2].bounds.rise_rate_max_bar_per_s = 15.2;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "warning: level 2 (238.9 N m) stage row 2 'final': rise_rate_bar_per_s = 15.11 at its "
+                               "upper bound 15.2 bar/s (search bound)");
+    // The warnings travel into the JSON and the DCM/CDFX comments.
+    make_temp_dir(dir, sizeof dir);
+    CHECK(dct_tables_write_all(&fx.t, dir, report, sizeof report) == DCT_OK);
+    join(path, sizeof path, dir, DCT_TABLES_JSON_NAME);
+    char *json = read_text(path);
+    CHECK(json && strstr(json, "\"warnings\": [\n    \"level 2 (238.9 N m) stage row 2 'final': rise_rate_bar_per_s") != NULL);
+    join(path, sizeof path, dir, DCT_TABLES_DCM_NAME);
+    char *dcm = read_text(path);
+    CHECK(dcm && strstr(dcm, "* warning: level 2 (238.9 N m) stage row 2 'final': rise_rate_bar_per_s = 15.11") != NULL);
+    join(path, sizeof path, dir, DCT_TABLES_CDFX_NAME);
+    char *cdfx = read_text(path);
+    CHECK(cdfx && strstr(cdfx, "  warning: level 2 (238.9 N m) stage row 2 'final'") != NULL);
+    free(json);
+    free(dcm);
+    free(cdfx);
+    remove_tree(dir);
+}
+
+static void check_should_warn_on_more_than_one_reversal(void)
+{
+    fixture fx;
+    fixture_init(&fx);
+    char report[REPORT];
+    // Level 1: 20.28, 18.80, 17.44, ... falling; 19.1 at 100 000 km turns up, 16.75 down again.
+    fx.life[LIFE + 2].rise_rate_bar_per_s = 19.1;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "warning: level 1 (161.3 N m): curve rise_rate_bar_per_s vs life_km reverses direction 2 "
+                               "times, expected at most 1: at 50000.0 km (falling -> rising), 100000.0 km (rising -> "
+                               "falling)");
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 1 warning(s)");
+    // One reversal is allowed: only the last point turns up.
+    fixture_init(&fx);
+    fx.life[LIFE + 6].rise_rate_bar_per_s = 15.0;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+    // Ties are not reversals: a flat stretch is monotonic.
+    fixture_init(&fx);
+    fx.life[3].max_pressure_bar = fx.life[2].max_pressure_bar;
+    fx.life[5].max_pressure_bar = fx.life[4].max_pressure_bar;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+}
+
+static void check_should_warn_on_jump_between_neighbours(void)
+{
+    fixture fx;
+    fixture_init(&fx);
+    // Range 11.5 - 5.5 = 6 bar, limit 1.5 bar; 8.317 -> 9.893 is 1.576 bar, still rising.
+    fx.life[5].max_pressure_bar = 9.893;
+    fx.life[6].max_pressure_bar = 9.951;
+    char report[REPORT];
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "warning: level 0 (83.7 N m): curve max_pressure_bar vs life_km jumps between life "
+                               "200000.0 km and 250000.0 km: 8.317 -> 9.893 bar, more than 25 % of the variable's range "
+                               "(limit 1.5 bar)");
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 1 warning(s)");
+    fx.life[5].max_pressure_bar = 8.317 + 1.499; // just under the limit
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+}
+
+static void check_should_warn_when_the_table_costs_more_than_the_best(void)
+{
+    fixture fx;
+    fixture_init(&fx);
+    char report[REPORT];
+    // One entry 10.1 % above its best cost (limit 10 %).
+    fx.life[2].cost = fx.life[2].best_cost * 1.101;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "warning: level 0 (83.7 N m) life row 2 (100000.0 km): cost = ");
+    CHECK_STR_CONTAINS(report, "expected at most 1.1 x");
+    fx.life[2].cost = fx.life[2].best_cost * 1.099;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK(strstr(report, "x best_cost") == NULL);
+    // Stage rows too.
+    fx.stages[STAGES].cost = fx.stages[STAGES].best_cost * 1.2;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "level 1 (161.3 N m) stage row 0 'early': cost = ");
+
+    // Summed over a level's life rows: every entry 5 % above its best (< 10 %), the sum too (> 3 %).
+    fixture_init(&fx);
+    for (int i = 0; i < LIFE; ++i) {
+        fx.life[2 * LIFE + i].cost = fx.life[2 * LIFE + i].best_cost * 1.05;
+    }
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "warning: level 2 (238.9 N m): the life rows' summed cost ");
+    CHECK_STR_CONTAINS(report, "expected at most 1.03 x");
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 1 warning(s)");
+    for (int i = 0; i < LIFE; ++i) {
+        fx.life[2 * LIFE + i].cost = fx.life[2 * LIFE + i].best_cost * 1.029;
+    }
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
 }
 
 /* ---- atomicity --------------------------------------------------------- */
@@ -978,7 +1375,7 @@ static void write_should_fail_cleanly_when_target_is_a_directory(void)
     join(path, sizeof path, dir, DCT_TABLES_CSV_NAME);
     char *csv_text = read_text(path);
     static csv_table csv;
-    CHECK(csv_text && csv_read(csv_text, &csv) && csv.rows == STAGES + LIFE);
+    CHECK(csv_text && csv_read(csv_text, &csv) && csv.rows == LEVELS * (STAGES + LIFE));
     join(path, sizeof path, dir, DCT_TABLES_JSON_NAME);
     char *json = read_text(path);
     CHECK(json && strstr(json, "\n}\n") != NULL);
@@ -1001,13 +1398,21 @@ static void write_should_fail_cleanly_when_target_is_a_directory(void)
 
 int main(void)
 {
-    tables_should_round_trip_every_value_through_all_four_formats();
+    tables_should_write_maps_that_read_back_in_all_four_formats();
+    labelmap_should_load_the_default_problems_map();
+    labelmap_should_reject_bad_files_with_file_line_key();
+    write_should_refuse_a_table_the_label_map_does_not_fit();
+    sha256_should_match_the_fips_180_2_vectors();
     check_should_reject_nan_and_write_nothing();
     check_should_reject_values_outside_their_bounds();
-    check_should_warn_on_non_monotonic_curve_and_still_write();
-    check_should_warn_on_jump_between_neighbours();
-    check_should_reject_bad_life_axis();
+    check_should_enforce_the_torque_capacity_reserve();
+    check_should_reject_bad_levels_and_axes();
     check_should_reject_bad_provenance_and_stage_names();
+    check_should_name_the_bound_an_optimum_lies_on();
+    check_should_warn_on_more_than_one_reversal();
+    check_should_warn_on_jump_between_neighbours();
+    check_should_warn_when_the_table_costs_more_than_the_best();
     write_should_fail_cleanly_when_target_is_a_directory();
+    xmlCleanupParser();
     return check_report("test_tables");
 }

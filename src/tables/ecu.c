@@ -107,10 +107,11 @@ static void comment_limits(const comment_sink *w, const dct_tables *t, const dct
         fprintf(w->f, "%slimits          %s: search bounds %s .. %s %s", w->lead, o->name, dct_tables_fmt_num(a, lo),
                 dct_tables_fmt_num(b, hi), out->unit);
         if (out->has_limits) {
-            fprintf(w->f, "; physical limits %s .. %s", dct_tables_fmt_num(a, out->min), dct_tables_fmt_num(b, out->max));
+            fprintf(w->f, "; physical limits %s .. %s %s", dct_tables_fmt_num(a, out->min),
+                    dct_tables_fmt_num(b, out->max), out->unit);
         }
         if (out->resolution > 0.0) {
-            fprintf(w->f, "; resolution %s", dct_tables_fmt_num(r, out->resolution));
+            fprintf(w->f, "; resolution %s %s", dct_tables_fmt_num(r, out->resolution), out->unit);
         } else {
             fputs("; full precision", w->f);
         }
@@ -153,12 +154,14 @@ static void comment_lines(FILE *f, const dct_tables *t, const char *lead, bool x
         const dct_tables_level *lv = &t->levels[l];
         char key[32];
         snprintf(key, sizeof key, "level %zu", l);
-        snprintf(line, sizeof line, "input torque %s N m, throttle %s; limits friction loss <= %s J, shift time <= %s s; "
+        int k = snprintf(line, sizeof line, "input torque %s N m, throttle %s; limits friction loss <= %s J, shift "
+                         "time <= %s s; ", dct_tables_fmt_num(a, lv->input_torque_nm), dct_tables_fmt_num(b, lv->throttle),
+                         dct_tables_fmt_num(c, lv->max_friction_loss_j), dct_tables_fmt_num(d, lv->max_shift_time_s));
+        size_t used = k > 0 && (size_t)k < sizeof line ? (size_t)k : 0;
+        snprintf(line + used, sizeof line - used,
                  "references hub speed std %s rpm, stick-slip %s, friction loss %s J, shift time %s s",
-                 dct_tables_fmt_num(a, lv->input_torque_nm), dct_tables_fmt_num(b, lv->throttle),
-                 dct_tables_fmt_num(c, lv->max_friction_loss_j), dct_tables_fmt_num(d, lv->max_shift_time_s),
-                 dct_tables_fmt_num(e, lv->ref_hub_speed_std_rpm), dct_tables_fmt_num(g, lv->ref_stick_slip_count),
-                 dct_tables_fmt_num(a, lv->ref_friction_loss_j), dct_tables_fmt_num(b, lv->ref_shift_time_s));
+                 dct_tables_fmt_num(a, lv->ref_hub_speed_std_rpm), dct_tables_fmt_num(b, lv->ref_stick_slip_count),
+                 dct_tables_fmt_num(c, lv->ref_friction_loss_j), dct_tables_fmt_num(d, lv->ref_shift_time_s));
         comment_text(&w, key, line);
     }
     for (int ax = 0; ax < DCT_LABELMAP_AXIS_COUNT; ++ax) {
@@ -311,8 +314,7 @@ static void cdfx_history(FILE *f, const dct_tables *t)
     fputs("            <SW-CS-HISTORY>\n              <CS-ENTRY>\n", f);
     cdfx_element(f, 16, "STATE", "prelimcalibrated");
     cdfx_element(f, 16, "DATE", p->created_utc);
-    snprintf(line, sizeof line, "dctcal %s", p->version);
-    cdfx_element(f, 16, "CSUS", line);
+    cdfx_element(f, 16, "CSUS", p->version); // who: the program and its version
     fputs("                <REMARK>\n", f);
     const struct {
         const char *key, *value;

@@ -423,19 +423,22 @@ static void cyaml_message(const lm_log *log, cyaml_err_t cerr, const char *file,
             lines[n++] = line;
         }
     }
+    const char *missing = strncmp(what, "Missing required mapping field: ", 32) == 0 ? what + 32 : NULL;
+    const char *unknown = strncmp(what, "Unexpected key: ", 16) == 0 ? what + 16 : NULL;
+    // For a missing field the innermost frame is the last field that was present.
+    const unsigned skip = missing && n > 0 ? 1 : 0;
     char path[LM_PATH_CAP] = "";
     size_t o = 0;
-    for (unsigned i = n; i > 0 && o < sizeof path; --i) {
+    for (unsigned i = n; i > skip && o < sizeof path; --i) {
         int r = snprintf(path + o, sizeof path - o, "%s%s", o ? "." : "", frames[i - 1]);
         o += r > 0 ? (size_t)r : 0;
     }
-    const char *missing = strncmp(what, "Missing required mapping field: ", 32) == 0 ? what + 32 : NULL;
-    const char *unknown = strncmp(what, "Unexpected key: ", 16) == 0 ? what + 16 : NULL;
+    const lm_key *parent = keys_find(k, path);
     if ((missing || unknown) && o < sizeof path) {
         snprintf(path + o, sizeof path - o, "%s%s", o ? "." : "", missing ? missing : unknown);
     }
     const lm_key *e = keys_find(k, path);
-    unsigned line = e ? e->line : (n > 0 ? lines[0] : 0);
+    unsigned line = e ? e->line : parent ? parent->line : (n > skip ? lines[skip] : 0);
     const char *shown = path[0] ? path : "(top level)";
     if (missing) {
         set_msg(msg, size, file, line, "key '%s': missing, expected it (docs/tables.md, \"Label map\")", shown);
