@@ -115,8 +115,8 @@ typedef struct dct_tables_level {
     double max_shift_time_s;
 } dct_tables_level;
 
-/// Provenance written into every file (DCM comments, CDFX SW-CS-HISTORY and
-/// SW-ADMIN-DATA, CSV comment lines, JSON "provenance").
+/// Provenance written into every file (DCM comments, CDFX comment and SW-CS-HISTORY,
+/// CSV "#" lines, JSON "provenance"); docs/tables.md.
 typedef struct dct_tables_provenance {
     const char *created_utc;     ///< ISO 8601, e.g. "2026-12-17T08:30:00Z", required
     const char *version;         ///< `dctcal --version` text (version and revision), required
