@@ -27,6 +27,7 @@ foreach(src ${DCTCAL_TEST_SOURCES})
 endforeach()
 target_compile_definitions(test_version PRIVATE DCTCAL_PROJECT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(test_tables PRIVATE PkgConfig::LIBXML2)
+target_link_libraries(test_calibration_tables PRIVATE PkgConfig::LIBXML2 PkgConfig::JANSSON)
 
 # The installed tree: cmake --install into a temporary prefix, then a C program built against
 # it through pkg-config and through find_package (tests/install/run.sh).

@@ -251,9 +251,17 @@ const char cli_calibrate_help[] =
     "Ctrl-C (SIGINT) or SIGTERM stops after the evaluations in flight (a second one at once); no\n"
     "result file is written, the store keeps what was done: run again with --resume.\n";
 
+/// The creation time written into the tables: SOURCE_DATE_EPOCH when set (the
+/// reproducible-builds convention: two runs then write identical files), else now.
 static void utc_now(char out[32])
 {
     time_t now = time(NULL);
+    const char *epoch = getenv("SOURCE_DATE_EPOCH");
+    if (epoch && *epoch) {
+        char *end;
+        long long v = strtoll(epoch, &end, 10);
+        if (*end == '\0' && v >= 0) now = (time_t)v;
+    }
     struct tm tm;
     gmtime_r(&now, &tm);
     strftime(out, 32, "%Y-%m-%dT%H:%M:%SZ", &tm);
