@@ -51,8 +51,9 @@ static int find_root(const int *parent, int i)
 /// The unknowns of the preload solve: one angle per group of bodies locked together (except
 /// the reference's group), bearing x/y per bearing body, and the common acceleration.
 typedef struct preload_layout {
-    int nb;  ///< bodies
-    int ref; ///< the reference (vehicle) body, angle 0
+    int nb;               ///< bodies
+    int ref;              ///< the reference body: its group's angle is held at ref_angle_rad
+    double ref_angle_rad; ///< the reference's angle (0 for the vehicle; the pinned phase at full fidelity)
     int n;   ///< unknowns
     int n_groups;
     int bearing_unknown0;
@@ -63,7 +64,7 @@ typedef struct preload_layout {
 } preload_layout;
 
 /// Groups the bodies by locked clutches and numbers the unknowns; 0 or a status with msg.
-static dct_status preload_layout_make(const dct_sim *s, const double *ratio, preload_layout *L, char *msg,
+static dct_status preload_layout_make(const dct_sim *s, const double *ratio, int ref, preload_layout *L, char *msg,
                                       size_t msg_size)
 {
     const dct_model *m = s->model;
@@ -80,7 +81,7 @@ static dct_status preload_layout_make(const dct_sim *s, const double *ratio, pre
             }
         }
     }
-    L->ref = m->vehicle_body;
+    L->ref = ref;
     int ref_root = find_root(L->parent, L->ref);
     int n = 0;
     L->n_groups = 0;
@@ -119,9 +120,10 @@ static dct_status preload_layout_make(const dct_sim *s, const double *ratio, pre
 /// Maps the unknowns z into the state y.
 static void preload_apply(const dct_sim *s, const preload_layout *L, const double *z, double *y)
 {
+    int ref_root = find_root(L->parent, L->ref);
     for (int i = 0; i < L->nb; ++i) {
         int r = find_root(L->parent, i);
-        y[2 * i] = L->unknown_of_group[r] >= 0 ? z[L->unknown_of_group[r]] : 0.0;
+        y[2 * i] = r == ref_root ? L->ref_angle_rad : L->unknown_of_group[r] >= 0 ? z[L->unknown_of_group[r]] : 0.0;
     }
     int b = L->bearing_unknown0;
     for (int i = 0; i < L->nb; ++i) {
@@ -154,9 +156,69 @@ static int preload_residual(dct_sim *s, const preload_layout *L, const double *r
     return 0;
 }
 
-/// Solves angles, bearing displacements and the common acceleration so that every
-/// body accelerates at ratio_i * alpha (a rigid-body motion). Newton with a
-/// finite-difference Jacobian; the system is linear at fast fidelity.
+/// Solves jac dz = rhs (rhs is overwritten with dz) after scaling every row, then every column,
+/// to a largest entry of 1. The unknowns mix radians, metres and rad/s^2 and the rows
+/// accelerations of bodies from 5e-5 to 150 kg m^2: unscaled, the entries span 1e-1..1e11 and the
+/// pivot test of dct_solve_dense (relative to the largest entry) calls a regular system singular.
+static int preload_solve_scaled(int n, double *jac, double *rhs)
+{
+    double col_scale[PRELOAD_NMAX];
+    for (int k = 0; k < n; ++k) {
+        double r = 0.0;
+        for (int j = 0; j < n; ++j) {
+            r = fmax(r, fabs(jac[k * n + j]));
+        }
+        if (!(r > 0.0)) {
+            return -1; // an equation no unknown enters
+        }
+        for (int j = 0; j < n; ++j) {
+            jac[k * n + j] /= r;
+        }
+        rhs[k] /= r;
+    }
+    for (int j = 0; j < n; ++j) {
+        double c = 0.0;
+        for (int k = 0; k < n; ++k) {
+            c = fmax(c, fabs(jac[k * n + j]));
+        }
+        if (!(c > 0.0)) {
+            return -1; // an unknown no equation sees
+        }
+        col_scale[j] = c;
+        for (int k = 0; k < n; ++k) {
+            jac[k * n + j] /= c;
+        }
+    }
+    if (dct_solve_dense(n, jac, rhs) != 0) {
+        return -1;
+    }
+    for (int j = 0; j < n; ++j) {
+        rhs[j] /= col_scale[j];
+    }
+    return 0;
+}
+
+/// The body whose angle the full-fidelity preload holds: the slowest geared body (smallest
+/// |kinematic ratio| among the meshes' gears), or the vehicle when no mesh turns with it.
+/// Its angle fixes the mesh phases; the elements between it and the vehicle (half shafts)
+/// carry no mesh, so their twist moves the vehicle's angle instead of every mesh phase.
+static int preload_phase_body(const dct_model *m, const double *ratio)
+{
+    int best = m->vehicle_body;
+    double best_ratio = INFINITY;
+    for (int k = 0; k < m->mesh_count; ++k) {
+        int gears[2] = {m->meshes[k].a, m->meshes[k].b};
+        for (int g = 0; g < 2; ++g) {
+            double r = fabs(ratio[gears[g]]);
+            if (r > 0.0 && r < best_ratio) { // NaN (not turning with the vehicle) fails both
+                best_ratio = r;
+                best = gears[g];
+            }
+        }
+    }
+    return best;
+}
+
 /// Largest residual at z (the convergence measure of the preload), or INFINITY when the model
 /// evaluation fails there.
 static double preload_norm(dct_sim *s, const preload_layout *L, const double *ratio, const double *z, double *y,
@@ -172,16 +234,21 @@ static double preload_norm(dct_sim *s, const preload_layout *L, const double *ra
     return norm;
 }
 
-/// The static preload by a damped Newton method: each step is halved until the largest
-/// residual falls (the dead zone of a lashed mesh makes the full step overshoot), at most
-/// PRELOAD_ITER steps. The state is the best iterate found.
-static dct_status preload(dct_sim *s, double *y, const double *ratio, double alpha0, char *msg, size_t msg_size)
+/// The static preload: angles, bearing displacements and the common acceleration so that every
+/// body accelerates at ratio_i * alpha (a rigid-body motion), the body `ref` holding the angle it
+/// has in y. A damped Newton method with a finite-difference Jacobian (the system is linear at
+/// fast fidelity): each step is halved until the largest residual falls (the dead zone of a
+/// lashed mesh makes the full step overshoot), at most PRELOAD_ITER steps. The state is the
+/// best iterate found.
+static dct_status preload(dct_sim *s, double *y, const double *ratio, int ref, double alpha0, char *msg,
+                          size_t msg_size)
 {
     preload_layout L;
-    dct_status st = preload_layout_make(s, ratio, &L, msg, msg_size);
+    dct_status st = preload_layout_make(s, ratio, ref, &L, msg, msg_size);
     if (st != DCT_OK) {
         return st;
     }
+    L.ref_angle_rad = y[2 * ref];
     int n = L.n;
     static _Thread_local double jac[PRELOAD_NMAX * PRELOAD_NMAX];
     double z[PRELOAD_NMAX], trial[PRELOAD_NMAX], res0[PRELOAD_NMAX], res1[PRELOAD_NMAX];
@@ -189,7 +256,7 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
     // Start from the angles already in y (a previous, simpler solve) and its acceleration.
     for (int g = 0; g < L.nb; ++g) {
         if (L.unknown_of_group[g] >= 0) {
-            z[L.unknown_of_group[g]] = y[2 * g] - y[2 * L.ref];
+            z[L.unknown_of_group[g]] = y[2 * g];
         }
     }
     z[L.alpha_unknown] = alpha0;
@@ -227,7 +294,7 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
         for (int k = 0; k < n; ++k) {
             res0[k] = -res0[k];
         }
-        if (dct_solve_dense(n, jac, res0) != 0) {
+        if (preload_solve_scaled(n, jac, res0) != 0) {
             snprintf(msg, msg_size,
                      "initial state: the static preload system is singular "
                      "(a body is not held by any spring?)");
@@ -260,6 +327,73 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, double alp
         return DCT_ERR_SOLVER;
     }
     return DCT_OK;
+}
+
+/// Turns every body that turns with the vehicle by ratio_i * dtheta_rad (a rigid rotation,
+/// dtheta_rad at the vehicle): no spring changes its deflection, every mesh its phase.
+static void rotate_rigidly(const dct_model *m, const double *ratio, double dtheta_rad, double *y)
+{
+    for (int i = 0; i < m->body_count; ++i) {
+        if (!isnan(ratio[i])) {
+            y[2 * i] += ratio[i] * dtheta_rad;
+        }
+    }
+}
+
+/// Outer solves of the rigid offset (each one preload at the full lash).
+#define PRELOAD_OFFSET_ITER 30
+
+/// The full-fidelity preload with the vehicle at angle 0, as the mean solve has it. preload()
+/// holds the phase body `ref` instead (a well-conditioned system); this finds, as a 1-D root,
+/// the rigid rotation of that solution that leaves the vehicle at 0 again: g(a) = the vehicle's
+/// angle after the preload held at the offset a. g(a) - a is bounded (the stiffness ripple), so
+/// steps a -= g(a) / slope with a positive slope move towards a root (the secant slope when it
+/// lies in [0.1, 10], else 1: near a fold it is ~0 or negative); a sign change is then closed by
+/// false position (Illinois). Converged when the fastest mesh phase is within 1e-6 rad of it.
+static dct_status preload_vehicle_at_zero(dct_sim *s, double *y, const double *ratio, int ref, char *msg,
+                                          size_t msg_size)
+{
+    const dct_model *m = s->model;
+    int veh = m->vehicle_body;
+    double phase_rate = 1e-300; // mesh phase per radian of rigid rotation at the vehicle
+    for (int k = 0; k < m->mesh_count; ++k) {
+        double r = fabs(ratio[m->meshes[k].a]);
+        phase_rate = fmax(phase_rate, isnan(r) ? 0.0 : r * m->meshes[k].teeth_a);
+    }
+    double tol_rad = 1e-6 / phase_rate;
+    double a = 0.0, g = y[2 * veh], a_prev = NAN, g_prev = NAN;
+    double a_end[2] = {NAN, NAN}, g_end[2] = {NAN, NAN}; // the latest point with g < 0 [0], g > 0 [1]
+    int last = -1;
+    for (int it = 0; it < PRELOAD_OFFSET_ITER && !(fabs(g) < tol_rad); ++it) {
+        int side = g > 0.0;
+        if (side == last && !isnan(a_end[!side])) {
+            g_end[!side] *= 0.5; // Illinois: the same end twice, so pull the line towards the other
+        }
+        a_end[side] = a;
+        g_end[side] = g;
+        last = side;
+        double slope = (g - g_prev) / (a - a_prev); // NaN on the first step
+        double next = a - g / (slope >= 0.1 && slope <= 10.0 ? slope : 1.0);
+        if (!isnan(a_end[0]) && !isnan(a_end[1])) {
+            next = a_end[0] - g_end[0] * (a_end[1] - a_end[0]) / (g_end[1] - g_end[0]);
+        }
+        rotate_rigidly(m, ratio, next - a, y);
+        dct_status st = preload(s, y, ratio, ref, s->preload_alpha, msg, msg_size);
+        if (st != DCT_OK) {
+            return st;
+        }
+        a_prev = a;
+        g_prev = g;
+        a = next;
+        g = y[2 * veh];
+    }
+    if (fabs(g) < tol_rad) {
+        return DCT_OK;
+    }
+    snprintf(msg, msg_size,
+             "initial state: the preload's rigid offset did not converge in %d solves (vehicle angle %.3g rad)",
+             PRELOAD_OFFSET_ITER, g);
+    return DCT_ERR_SOLVER;
 }
 
 /// Effect states start at rest: actuators at the pressure they are commanded at t = 0,
@@ -354,10 +488,17 @@ static dct_status init_state_locked(dct_sim *s, double *y, char *msg, size_t msg
     double firing = s->plant.effects.firing_amplitude_nm, backlash = s->plant.lash_scale;
     s->plant.effects.firing_amplitude_nm = 0.0;
     s->plant.lash_scale = 0.0;
-    dct_status st = preload(s, y, ratio, 0.0, msg, msg_size);
+    dct_status st = preload(s, y, ratio, m->vehicle_body, 0.0, msg, msg_size);
     s->plant.full = full;
+    // The mean model does not see the mesh phases; the full one does (k(phase), TE): from here the
+    // slowest gear keeps the angle the mean solve gave it, and the vehicle's angle is solved.
+    // Held at the vehicle instead, the phases would turn with the half shafts' twist, the
+    // softest spring of the driveline, against which the stiffness ripple k(phase) d^2 / 2 of a
+    // loaded mesh is a periodic potential of larger curvature at high load: folds, several
+    // equilibria a mesh period apart, and a Newton step that is a rigid rotation (docs/model.md).
+    int ref = full ? preload_phase_body(m, ratio) : m->vehicle_body;
     if (st == DCT_OK && full) {
-        st = preload(s, y, ratio, s->preload_alpha, msg, msg_size);
+        st = preload(s, y, ratio, ref, s->preload_alpha, msg, msg_size);
     }
     // Backlash makes the springs flat around zero deflection: grow it in steps (continuation),
     // each Newton solve starting from the last, instead of starting inside the dead zone.
@@ -370,10 +511,13 @@ static dct_status init_state_locked(dct_sim *s, double *y, char *msg, size_t msg
         // The intermediate lashes are stepping stones: their best iterate starts the next; the
         // full lash must converge, or the run would start wound up (and burn the preload off in
         // its settling time as a torsional transient).
-        dct_status lst = preload(s, y, ratio, s->preload_alpha, msg, msg_size);
+        dct_status lst = preload(s, y, ratio, ref, s->preload_alpha, msg, msg_size);
         if (k == 4) {
             st = lst;
         }
+    }
+    if (st == DCT_OK && ref != m->vehicle_body) {
+        st = preload_vehicle_at_zero(s, y, ratio, ref, msg, msg_size);
     }
     s->plant.effects.firing_amplitude_nm = firing;
     s->plant.lash_scale = backlash;
