@@ -54,7 +54,7 @@ typedef struct preload_layout {
     int nb;               ///< bodies
     int ref;              ///< the reference body: its group's angle is held at ref_angle_rad
     double ref_angle_rad; ///< the reference's angle (0 for the vehicle; the pinned phase at full fidelity)
-    int n;   ///< unknowns
+    int n;                ///< unknowns
     int n_groups;
     int bearing_unknown0;
     int alpha_unknown;
