@@ -186,7 +186,8 @@ metrics:
   engagements_per_km: 4.805     # 58 even-clutch engagements per 12.07 km UDDS cycle
 
 # Calibration run (docs/problem-format.md#calibration). Every value here is the default,
-# written out so the file documents the run; problems without the section get the same.
+# written out so the file documents the run, except the label map and the torque levels (without
+# them: default label names, and one level at the shift's own throttle).
 calibration:
   # cost = sum of weight * metric / reference (dimensionless)
   weights:

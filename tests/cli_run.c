@@ -131,6 +131,16 @@ bool cli_temp_dir(char *dir, size_t size, const char *name)
         perror("mkdtemp");
         return false;
     }
+    return cli_copy_label_map(dir);
+}
+
+bool cli_copy_label_map(const char *dir)
+{
+    char out[256];
+    if (cli_runf(out, sizeof out, "cp problems/sedan_dct6.labels.yaml '%s/'", dir) != 0) {
+        fprintf(stderr, "cannot copy the label map into %s\n", dir);
+        return false;
+    }
     return true;
 }
 

@@ -52,6 +52,10 @@ bool cli_exists(const char *path);
 /// Makes a private folder /tmp/dctcal_<name>_XXXXXX into dir (size >= 64); false (with a
 /// message on stderr) when it cannot.
 bool cli_temp_dir(char *dir, size_t size, const char *name);
+/// Copies problems/sedan_dct6.labels.yaml into dir: a copy of the default problem written
+/// there finds its label map (calibration.label_map is relative to the problem file).
+/// cli_temp_dir does it for every test folder.
+bool cli_copy_label_map(const char *dir);
 
 /// rm -rf path; a message on stderr when that fails.
 void cli_remove_tree(const char *path);

@@ -33,6 +33,8 @@ static void write_small_problem(void)
     while (in && out && fgets(line, sizeof line, in)) {
         if (strstr(line, "max_evaluations:")) {
             fputs("  max_evaluations: 12\n", out);
+        } else if (strstr(line, "input_torque_Nm: 230") || strncmp(line, "  label_map:", 12) == 0) {
+            continue; // two torque levels (default label names) test the batch in two thirds of the time
         } else if (strncmp(line, "  fidelity:", 11) == 0) {
             fputs("  fidelity: fast\n", out);
         } else {
@@ -99,19 +101,58 @@ static bool tables_identical(const char *d1, const char *d2)
     return all;
 }
 
-/// True when the calibration.csv rows starting with prefix_a and prefix_b hold the same
-/// values from the rise rate on (the columns after kind, stage, life_km).
-static bool same_values(const char *out, const char *prefix_a, const char *prefix_b)
+/// Splits a CSV line without quotes into at most 64 fields (in place).
+static int split_csv(char *line, char *fields[64])
 {
-    char path[600], line[1024], a[1024] = "", b[1024] = "";
+    int n = 0;
+    for (char *c = line; n < 64;) {
+        fields[n++] = c;
+        char *comma = strchr(c, ',');
+        if (!comma) break;
+        *comma = '\0';
+        c = comma + 1;
+    }
+    return n;
+}
+
+/// True when two calibration.csv rows of torque level 0 hold the same search outcome (the best
+/// cost any search found and where): `a` and `b` are "stage:NAME" or "life:KM" as printed.
+static bool same_values(const char *out, const char *a, const char *b)
+{
+    char path[600], line[2048], header[2048] = "", found[2][512] = {"", ""};
     snprintf(path, sizeof path, "%s/calibration.csv", out);
     FILE *f = fopen(path, "r");
+    char *names[64];
+    int n_names = 0;
     while (f && fgets(line, sizeof line, f)) {
-        if (strncmp(line, prefix_a, strlen(prefix_a)) == 0) snprintf(a, sizeof a, "%s", line + strlen(prefix_a));
-        if (strncmp(line, prefix_b, strlen(prefix_b)) == 0) snprintf(b, sizeof b, "%s", line + strlen(prefix_b));
+        line[strcspn(line, "\n")] = '\0';
+        if (line[0] == '#') continue;
+        char *fields[64];
+        if (!header[0]) {
+            snprintf(header, sizeof header, "%s", line);
+            n_names = split_csv(header, names);
+            continue;
+        }
+        int n = split_csv(line, fields);
+        const char *kind = "", *level = "", *stage = "", *life = "", *best[3] = {"", "", ""};
+        for (int i = 0; i < n && i < n_names; ++i) {
+            if (!strcmp(names[i], "kind")) kind = fields[i];
+            if (!strcmp(names[i], "level")) level = fields[i];
+            if (!strcmp(names[i], "stage")) stage = fields[i];
+            if (!strcmp(names[i], "life_km")) life = fields[i];
+            if (!strcmp(names[i], "best_cost")) best[0] = fields[i];
+            if (!strcmp(names[i], "best_rise_rate_bar_per_s")) best[1] = fields[i];
+            if (!strcmp(names[i], "best_max_pressure_bar")) best[2] = fields[i];
+        }
+        if (strcmp(level, "0") != 0) continue;
+        char id[128];
+        snprintf(id, sizeof id, "%s:%s", kind, !strcmp(kind, "stage") ? stage : life);
+        for (int k = 0; k < 2; ++k) {
+            if (!strcmp(id, k == 0 ? a : b)) snprintf(found[k], sizeof found[k], "%s,%s,%s", best[0], best[1], best[2]);
+        }
     }
     if (f) fclose(f);
-    return a[0] && strcmp(a, b) == 0;
+    return found[0][0] && strcmp(found[0], found[1]) == 0;
 }
 
 static size_t store_records(const char *out)
@@ -140,6 +181,11 @@ int main(void)
 {
     snprintf(dir, sizeof dir, "/tmp/dctcal_calib_XXXXXX");
     if (!mkdtemp(dir)) return 2;
+    // The tables carry their creation time: fixed, so that two runs write identical files.
+    setenv("SOURCE_DATE_EPOCH", "1797500000", 1);
+    char cp[600];
+    snprintf(cp, sizeof cp, "cp problems/sedan_dct6.labels.yaml '%s/'", dir);
+    if (system(cp) != 0) return 2;
     write_small_problem();
     char ref[300], two[300], killed[300], stopped[300];
     snprintf(ref, sizeof ref, "%s/ref", dir);
@@ -153,13 +199,15 @@ int main(void)
     CHECK(tables_identical(ref, two));
     size_t ref_records = store_records(ref);
     printf("uninterrupted batch: %zu evaluations stored\n", ref_records);
-    // 16 points, 9 distinct frictions (0, 25 000 and 50 000 km are the early stage's
-    // plateau, 150 000 km is the metaphase midpoint, 250 000 to 300 000 km the final
-    // plateau): 9 searches of at most 12 evaluations, the other 7 points share them.
-    CHECK(ref_records >= 9 * 10 && ref_records <= 9 * 12);
-    CHECK(same_values(ref, "stage,early,,", "life,,0.0,"));
-    CHECK(same_values(ref, "stage,final,,", "life,,300000.0,"));
-    CHECK(!same_values(ref, "stage,early,,", "life,,100000.0,"));
+    // Per torque level 16 points, 9 distinct frictions (0, 25 000 and 50 000 km are the early
+    // stage's plateau, 150 000 km is the metaphase midpoint, 250 000 to 300 000 km the final
+    // plateau): 9 searches of at most 12 evaluations, the other 7 points share them. Two levels
+    // (the copy keeps 60 and 130 N m): 18 searches. The smoothing re-simulates, per level, both
+    // neighbours' optima at each of the 8 neighbour pairs that ran different searches: 2 x 16.
+    CHECK(ref_records >= 18 * 10 + 32 && ref_records <= 18 * 12 + 32);
+    CHECK(same_values(ref, "stage:early", "life:0.0"));
+    CHECK(same_values(ref, "stage:final", "life:300000.0"));
+    CHECK(!same_values(ref, "stage:early", "life:100000.0"));
 
     // 2. Killed with SIGKILL at random moments (at least 5 kills that landed mid-run),
     //    resumed each time, then finished.

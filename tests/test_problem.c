@@ -367,6 +367,8 @@ static void check_calibration_defaults(const dct_calibration_def *c, double soft
     CHECK(c->seed == 20201ul);
     CHECK_NEAR(c->stick_slip_soft_scale_radps, soft_scale_radps, 0.0);
     CHECK_NEAR(c->failure_penalty, 100.0, 0.0);
+    CHECK_NEAR(c->torque_reserve_factor, 1.2, 0.0);
+    CHECK_NEAR(c->smoothing_weight, 0.02, 0.0);
     // (table_prefix is checked by the callers: the default problem sets "DCT_K2".)
 }
 
@@ -385,6 +387,13 @@ static void problem_should_load_calibration_of_sedan_dct6(void)
     check_calibration_defaults(&p->calibration, 1.0, 0.8);
     CHECK(strcmp(p->calibration.table_prefix, "DCT_K2") == 0); // named after the on-coming clutch
     CHECK(p->calibration.fidelity == DCT_CALIB_FIDELITY_FULL);
+    // Its torque axis: three levels; a reference or limit a level leaves out is the section's.
+    CHECK(p->calibration.torque_level_count == 3);
+    CHECK_NEAR(p->calibration.torque_levels[2].input_torque_Nm, 230.0, 0.0);
+    CHECK_NEAR(p->calibration.torque_levels[2].limits.max_friction_loss_J, 17000.0, 0.0);
+    CHECK_NEAR(p->calibration.torque_levels[2].reference.shift_time_s, p->calibration.reference.shift_time_s, 0.0);
+    CHECK_NEAR(p->calibration.torque_levels[0].limits.max_shift_time_s, p->calibration.limits.max_shift_time_s, 0.0);
+    CHECK(strcmp(p->calibration.label_map, "sedan_dct6.labels.yaml") == 0);
 
     // The 2->3 file has no section: the defaults give the very same calibration.
     dct_problem *q = NULL;
@@ -397,8 +406,11 @@ static void problem_should_load_calibration_of_sedan_dct6(void)
         CHECK(q->calibration.fidelity == DCT_CALIB_FIDELITY_FAST); // the default
         dct_calibration_def a = p->calibration, b = q->calibration;
         a.present = b.present = false;
-        memcpy(a.table_prefix, b.table_prefix, sizeof a.table_prefix); // the two keys set apart
+        memcpy(a.table_prefix, b.table_prefix, sizeof a.table_prefix); // the keys set apart
         a.fidelity = b.fidelity;
+        memcpy(a.label_map, b.label_map, sizeof a.label_map);
+        memcpy(a.torque_levels, b.torque_levels, sizeof a.torque_levels);
+        a.torque_level_count = b.torque_level_count;
         CHECK(memcmp(&a, &b, sizeof a) == 0); // inline arrays and strings: no pointers to compare
         dct_problem_free(q);
     } else {

@@ -150,6 +150,18 @@ static int plan(const char *file, search_setup *s, calib_run *r)
         if (s->points[k].stage[0]) ++r->stage_count;
         else ++r->life_count;
     }
+    // The label map's axis sizes are the ECU's: a mismatch is found now, not after the search.
+    const size_t counts[DCT_LABELMAP_AXIS_COUNT] = {r->level_count, r->life_count};
+    const char *what[DCT_LABELMAP_AXIS_COUNT] = {"calibration.torque_levels", "calibration.life_points_km"};
+    for (int ax = 0; ax < DCT_LABELMAP_AXIS_COUNT; ++ax) {
+        unsigned want = r->labels.axes[ax].point_count;
+        if (want != 0 && want != counts[ax]) {
+            cli_error("%s: key '%s': value '%zu points': expected the %u points of the label map's axis '%s' "
+                      "(%s)\n",
+                      file, what[ax], counts[ax], want, r->labels.axes[ax].name, r->labels.source);
+            return DCT_EXIT_INPUT;
+        }
+    }
     r->task_count = r->level_count * r->points_per_level;
     r->tasks = calloc(r->task_count, sizeof *r->tasks);
     r->life = calloc(r->level_count * r->life_count + 1, sizeof *r->life);
