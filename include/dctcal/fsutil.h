@@ -29,7 +29,14 @@ typedef struct dct_atomic_file {
     char temp_path[4096];
 } dct_atomic_file;
 
-/// Opens a temporary file beside `path` (O_EXCL: never through a symbolic link). DCT_ERR_IO
+/// Creates the file `path` whose last `suffix_len` (<= 16) characters are replaced by a
+/// fresh name (like mkstemp, O_EXCL and O_NOFOLLOW), with mode 0666 minus the umask like
+/// any new file, so every output (data and pictures) gets the same mode: 0644 under the
+/// usual umask 022. Returns the open descriptor (write-only), -1 with errno on failure.
+int dct_create_exclusive(char *path, size_t suffix_len);
+
+/// Opens a temporary file beside `path` (dct_create_exclusive: O_EXCL, never through a
+/// symbolic link; mode 0666 minus the umask, kept by the rename). DCT_ERR_IO
 /// on failure, also for a NULL or "" path or one too long for its temporary name.
 dct_status dct_atomic_open(dct_atomic_file *f, const char *path);
 /// Flushes, syncs and renames over the target; on any error removes the temp file.

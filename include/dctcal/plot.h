@@ -41,9 +41,14 @@ void dct_plot_cmd(dct_plot *p, const char *fmt, ...)
 /// script: use it for titles, labels and column names alike.
 const char *dct_plot_label(dct_plot *p, const char *text);
 
+/// The commands appended so far (without the label datablock and the terminal lines), valid
+/// until the next dct_plot_cmd: what tests inspect. "" for an empty script.
+const char *dct_plot_commands(const dct_plot *p);
+
 /// Runs the script with gnuplot in folder `dir` (its data files are plain names there).
 /// The picture goes to a temporary name in dir, renamed to dir/png_name (a plain name)
-/// when gnuplot succeeds. DCT_ERR_IO when gnuplot is missing or fails (message in err,
+/// when gnuplot succeeds; its mode is that of every other output (0666 minus the umask,
+/// dct_create_exclusive in dctcal/fsutil.h), whatever gnuplot would have made. DCT_ERR_IO when gnuplot is missing or fails (message in err,
 /// with gnuplot's first complaint). The child dies with dctcal (dctcal/interrupt.h).
 dct_status dct_plot_run(dct_plot *p, const char *dir, const char *png_name, char *err, size_t err_size);
 

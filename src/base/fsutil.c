@@ -3,11 +3,15 @@
 #include "dctcal/fsutil.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <ftw.h>
+#include <stdatomic.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 dct_status dct_mkdirs(const char *path)
@@ -44,6 +48,36 @@ dct_status dct_mkdirs_noting(const char *path, char *created, size_t created_siz
     return stat(path, &st) == 0 && S_ISDIR(st.st_mode) ? DCT_OK : DCT_ERR_IO;
 }
 
+int dct_create_exclusive(char *path, size_t suffix_len)
+{
+    static _Atomic uint64_t counter;
+    static const char digits[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+    size_t n = strlen(path);
+    if (suffix_len > n || suffix_len > 16) {
+        errno = EINVAL;
+        return -1;
+    }
+    for (int attempt = 0; attempt < 100; ++attempt) {
+        // Unique within this process (counter), across processes (pid) and runs (clock).
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        uint64_t v = atomic_fetch_add(&counter, 1) * 0x9E3779B97F4A7C15u ^ (uint64_t)getpid() << 32 ^
+                     (uint64_t)ts.tv_nsec ^ (uint64_t)ts.tv_sec * 0xBF58476D1CE4E5B9u;
+        for (size_t i = 0; i < suffix_len; ++i) {
+            path[n - suffix_len + i] = digits[v % 62];
+            v /= 62;
+        }
+        // 0666 and the umask, as any program's new file: no fixed mode that overrides the
+        // user's umask (mkstemp's 0600 would make outputs private, a chmod 0644 public).
+        int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+        if (fd >= 0 || errno != EEXIST) {
+            return fd;
+        }
+    }
+    errno = EEXIST;
+    return -1;
+}
+
 dct_status dct_atomic_open(dct_atomic_file *f, const char *path)
 {
     memset(f, 0, sizeof *f);
@@ -52,7 +86,7 @@ dct_status dct_atomic_open(dct_atomic_file *f, const char *path)
     }
     strcpy(f->path, path);
     snprintf(f->temp_path, sizeof f->temp_path, "%s.tmpXXXXXX", path);
-    int fd = mkstemp(f->temp_path);
+    int fd = dct_create_exclusive(f->temp_path, 6);
     if (fd < 0) {
         f->temp_path[0] = '\0';
         return DCT_ERR_IO;
@@ -76,8 +110,6 @@ dct_status dct_atomic_commit(dct_atomic_file *f)
     bad = (fclose(f->fp) != 0) || bad;
     f->fp = NULL;
     if (!bad) {
-        // mkstemp creates 0600; outputs are ordinary files.
-        chmod(f->temp_path, 0644);
         bad = rename(f->temp_path, f->path) != 0;
     }
     if (bad) {

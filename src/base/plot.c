@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "base/grow.h"
+#include "dctcal/fsutil.h"
 #include "dctcal/interrupt.h"
 #include "dctcal/trace.h"
 
@@ -89,6 +90,11 @@ void dct_plot_cmd(dct_plot *p, const char *fmt, ...)
     va_start(ap, fmt);
     buf_vappend(&p->body, &p->failed, fmt, ap);
     va_end(ap);
+}
+
+const char *dct_plot_commands(const dct_plot *p)
+{
+    return p->body.s ? p->body.s : "";
 }
 
 const char *dct_plot_label(dct_plot *p, const char *text)
@@ -216,20 +222,30 @@ dct_status dct_plot_run(dct_plot *p, const char *dir, const char *png_name, char
         snprintf(err, err_size, "internal error: picture name '%s' is not a plain name", png_name);
         return DCT_ERR_IO;
     }
-    char temp_png[64], temp_path[4200], png_path[4200];
-    snprintf(temp_png, sizeof temp_png, ".dctcal-plot-%ld.png", (long)getpid());
-    int tn = snprintf(temp_path, sizeof temp_path, "%s/%s", dir, temp_png);
+    char temp_path[4200], png_path[4200];
+    int tn = snprintf(temp_path, sizeof temp_path, "%s/.dctcal-plot-XXXXXXXX", dir);
     int pn = snprintf(png_path, sizeof png_path, "%s/%s", dir, png_name);
     if (tn < 0 || pn < 0 || (size_t)tn >= sizeof temp_path || (size_t)pn >= sizeof png_path) {
         snprintf(err, err_size, "cannot draw '%s' in '%.200s...': the path is too long", png_name, dir);
         return DCT_ERR_IO;
     }
+    // The picture's file is made here, not by gnuplot: O_EXCL (no link followed) and the
+    // mode of every other output (dct_create_exclusive); gnuplot truncates it, keeping
+    // the mode, and the rename keeps it too.
+    int png_fd = dct_create_exclusive(temp_path, 8);
+    if (png_fd < 0) {
+        snprintf(err, err_size, "cannot create a picture in '%.3000s' (%s)", dir, strerror(errno));
+        return DCT_ERR_IO;
+    }
+    close(png_fd);
+    const char *temp_png = strrchr(temp_path, '/') + 1;
     FILE *script = script_file(p, temp_png);
     FILE *log = tmpfile();
     if (!script || !log) {
         if (script) fclose(script);
         if (log) fclose(log);
         snprintf(err, err_size, "cannot create the temporary files to run gnuplot for '%s'", png_path);
+        unlink(temp_path);
         return DCT_ERR_IO;
     }
     fflush(stdout);
