@@ -7,7 +7,7 @@
 
 #include "dctcal/fsutil.h"
 #include "dctcal/outputs.h"
-#include "dctcal/plot.h"
+#include "dctcal/sweep_plot.h"
 
 #include "cli/search_cli.h"
 
@@ -19,63 +19,15 @@ const char cli_sweep_help[] =
     "usage: dctcal sweep PROBLEM.yaml [--stage S | --life-km KM] [--grid NxM|levels] [--out DIR]\n"
     "\n"
     "Simulates every point of a grid over rise rate x max pressure and writes\n"
-    "DIR/sweep.csv (x, the four metrics, cost, feasibility per point) and heat maps of\n"
+    "DIR/sweep.csv (x, the four metrics, cost, feasibility per point) and maps of\n"
     "each metric and the cost (DIR/sweep_metrics.png, DIR/sweep_cost.png), like the\n"
-    "paper's Fig. 20-22. --grid levels runs the paper's 3x3 levels.\n"
+    "paper's Fig. 20-22: one flat cell per grid point (no interpolation), the grid\n"
+    "points, the optimum and the infeasible points marked. --grid levels runs the\n"
+    "paper's 3x3 levels.\n"
     "\n"
     "options: --grid NxM (default: problem dense_grid), --fidelity fast|full, --resume,\n"
     "         --store PATH, --quiet, --set NAME=VALUE (a search parameter, repeatable),\n"
     "         --shift-control paper|coordinated (default: problem shift.control)\n";
-
-/// sweep_grid.dat and the two heat maps, in the staging folder `dir`.
-static dct_status write_sweep_plots(const char *dir, const dct_search_result *r, unsigned n, unsigned m,
-                                    const char *title, char *err, size_t err_size)
-{
-    // gnuplot needs the grid as blocks of equal rise rate separated by blank lines.
-    char dat[4096];
-    dct_atomic_file f;
-    if (dct_atomic_open(&f, dct_path_join(dat, sizeof dat, dir, "sweep_grid.dat")) != DCT_OK) {
-        snprintf(err, err_size, "cannot write sweep_grid.dat");
-        return DCT_ERR_IO;
-    }
-    fprintf(f.fp, "# rise_rate max_pressure shift_time_s hub_std_rpm friction_loss_J stick_slip cost\n");
-    for (unsigned i = 0; i < n; ++i) {
-        for (unsigned j = 0; j < m; ++j) {
-            size_t k = (size_t)i * m + j;
-            if (k >= r->n_trials) break;
-            const dct_eval *e = &r->trials[k].eval;
-            fprintf(f.fp, "%.6g %.6g %.6g %.6g %.6g %u %.6g\n", e->x[0], e->x[1], e->shift_time_s, e->hub_speed_std_rpm,
-                    e->friction_loss_j, e->stick_slip_count, e->cost);
-        }
-        fprintf(f.fp, "\n");
-    }
-    if (dct_atomic_commit(&f) != DCT_OK) {
-        snprintf(err, err_size, "cannot write sweep_grid.dat");
-        return DCT_ERR_IO;
-    }
-    static const char *const axes = "set view map\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
-                                    "set pm3d map interpolate 0,0\nunset key\n";
-    dct_plot *p = dct_plot_create(1200, 900);
-    if (!p) return DCT_ERR_NOMEM;
-    dct_plot_cmd(p, "set multiplot layout 2,2 title %s\n%s", dct_plot_label(p, title), axes);
-    dct_plot_cmd(p,
-                 "set title '(a) shift time (s)'\nsplot 'sweep_grid.dat' using 1:2:3 with pm3d\n"
-                 "set title '(b) hub speed std (rpm)'\nsplot 'sweep_grid.dat' using 1:2:4 with pm3d\n"
-                 "set title '(c) friction loss (J)'\nsplot 'sweep_grid.dat' using 1:2:5 with pm3d\n"
-                 "set title '(d) stick-slip count'\nsplot 'sweep_grid.dat' using 1:2:6 with pm3d\nunset multiplot\n");
-    dct_status st = dct_plot_run(p, dir, "sweep_metrics.png", err, err_size);
-    dct_plot_destroy(p);
-    if (st != DCT_OK) return st;
-    char cost_title[600];
-    snprintf(cost_title, sizeof cost_title, "cost, %s", title);
-    p = dct_plot_create(800, 650);
-    if (!p) return DCT_ERR_NOMEM;
-    dct_plot_cmd(p, "set title %s\n%ssplot 'sweep_grid.dat' using 1:2:7 with pm3d\n", dct_plot_label(p, cost_title),
-                 axes);
-    st = dct_plot_run(p, dir, "sweep_cost.png", err, err_size);
-    dct_plot_destroy(p);
-    return st;
-}
 
 /// --grid NxM: two whole numbers in 2..201 (strict integer grammar) around one 'x'.
 static bool parse_grid(const char *grid, unsigned *n, unsigned *m)
@@ -133,7 +85,7 @@ int cmd_sweep(const cli_args *a)
         } else {
             snprintf(title, sizeof title, "%s, %s, %ux%u grid, %s fidelity", s.problem->name, task.point.label, n, m,
                      fidelity_label(s.fidelity));
-            if (write_sweep_plots(outs.stage, &task.search, n, m, title, err, sizeof err) != DCT_OK ||
+            if (dct_sweep_plots(outs.stage, &task.search, n, m, title, err, sizeof err) != DCT_OK ||
                 dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
                 cli_error("dctcal sweep: %s: %s\n", out, err);
                 rc = DCT_EXIT_FAILURE;
