@@ -133,7 +133,7 @@ static void sweep_maps_should_draw_cells_and_marks(void)
     CHECK(count(s, "title 'no value'") == 4);
     // The count on integer steps: 0..3 in four colours, a tic per integer.
     CHECK_STR_CONTAINS(s, "set cbrange [-0.5:3.5]\nset cbtics 0, 1, 3\n");
-    CHECK_STR_CONTAINS(s, "0 '#440154', 1 '#440154'");   // first colour over [-0.5, 0.5)
+    CHECK_STR_CONTAINS(s, "0 '#440154', 1 '#440154'");  // first colour over [-0.5, 0.5)
     CHECK_STR_CONTAINS(s, "3 '#fde725', 4 '#fde725')"); // last over [2.5, 3.5]
     // Tics at the levels themselves (they are not evenly spaced).
     CHECK_STR_CONTAINS(s, "set xtics (10, 20, 35)");
@@ -146,8 +146,8 @@ static void sweep_maps_should_draw_cells_and_marks(void)
     s = dct_plot_commands(p);
     CHECK(strstr(s, "interpolate") == NULL && strstr(s, "pm3d") == NULL);
     CHECK(count(s, "title 'optimum'") == 1 && count(s, "title 'infeasible'") == 1);
-    CHECK(count(s, "title 'no value'") == 1); // the failed run has no cost
-    CHECK_STR_CONTAINS(s, "set autoscale cb");      // a cost is continuous
+    CHECK(count(s, "title 'no value'") == 1);  // the failed run has no cost
+    CHECK_STR_CONTAINS(s, "set autoscale cb"); // a cost is continuous
     dct_plot_destroy(p);
 
     // The data file: cells half-way between levels, the half-step mirrored at the ends.
@@ -164,8 +164,8 @@ static void sweep_maps_should_draw_cells_and_marks(void)
         char c[5][32];
         int feasible;
         if (line[0] == '#' || line[0] == '\n') continue;
-        CHECK(sscanf(line, "%lf %lf %31s %31s %31s %31s %31s %d %lf %lf %lf %lf", &x0, &x1, c[0], c[1], c[2], c[3], c[4],
-                     &feasible, &lo0, &hi0, &lo1, &hi1) == 12);
+        CHECK(sscanf(line, "%lf %lf %31s %31s %31s %31s %31s %d %lf %lf %lf %lf", &x0, &x1, c[0], c[1], c[2], c[3],
+                     c[4], &feasible, &lo0, &hi0, &lo1, &hi1) == 12);
         if (rows == 0) { // 10 bar/s, 4 bar: [5, 15] x [3.25, 4.75]
             CHECK(lo0 == 5 && hi0 == 15 && lo1 == 3.25 && hi1 == 4.75 && feasible == 0);
         }

@@ -66,6 +66,28 @@ static dct_status rename_staged(const char *dir, const char *from, const char *t
     return DCT_OK;
 }
 
+/// Colour-box tics of the log cost scale: five, evenly spaced in log between the least
+/// and the largest cost of the grid (the range rarely spans a decade, whose tics gnuplot
+/// would draw alone).
+static void surface_cb_tics(dct_plot *p, const dct_search_result *g)
+{
+    double lo = INFINITY, hi = -INFINITY;
+    for (size_t i = 0; i < g->n_trials; ++i) {
+        double c = g->trials[i].eval.cost;
+        if (isfinite(c) && c > 0) {
+            lo = fmin(lo, c);
+            hi = fmax(hi, c);
+        }
+    }
+    if (!(hi > lo)) return;
+    dct_plot_cmd(p, "set cbrange [%.9g:%.9g]\nset cbtics (", lo, hi);
+    for (int k = 0; k <= 4; ++k) {
+        double t = lo * pow(hi / lo, k / 4.0);
+        dct_plot_cmd(p, "%s'%.3g' %.9g", k ? ", " : "", t, t);
+    }
+    dct_plot_cmd(p, ")\n");
+}
+
 /// surface_<stage>.dat, surface_<stage>_points.dat and surface_<stage>.png in the staging
 /// folder `dir`. gnuplot sees the data only under fixed names; the stage names the files
 /// afterwards.
@@ -80,8 +102,8 @@ static dct_status write_surface(const char *dir, const char *stage, const dct_ca
         for (unsigned j = 0; j < m; ++j) {
             size_t k = (size_t)i * m + j;
             if (k < g->n_trials)
-                fprintf(f.fp, "%.6g %.6g %.6g\n", g->trials[k].eval.x[0], g->trials[k].eval.x[1],
-                        g->trials[k].eval.cost);
+                fprintf(f.fp, "%.6g %.6g %.6g %d\n", g->trials[k].eval.x[0], g->trials[k].eval.x[1],
+                        g->trials[k].eval.cost, g->trials[k].eval.feasible ? 1 : 0);
         }
         fprintf(f.fp, "\n");
     }
@@ -99,16 +121,29 @@ static dct_status write_surface(const char *dir, const char *stage, const dct_ca
     dct_plot *p = dct_plot_create(1000, 750);
     if (!p) return DCT_ERR_NOMEM;
     dct_plot_cmd(p,
-                 "set title %s\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
-                 "set view map\nset key below horizontal\nset logscale cb\nset cblabel 'cost (log scale)'\nset pm3d "
-                 "map interpolate 0,0\n"
-                 "splot 'surface.dat' using 1:2:3 with pm3d notitle, "
-                 "'surface_points.dat' index 0 using 1:2:3 with points pt 5 ps 1.6 lc rgb 'white' title 'paper 3x3', "
-                 "'' index 1 using 1:2:3 with points pt 7 ps 0.8 lc rgb 'black' title 'nlopt', "
-                 "'' index 2 using 1:2:3 with points pt 1 ps 1.0 lc rgb '#00aa00' title 'nlopt:GN_CRS2_LM', "
-                 "'' index 3 using 1:2:3 with points pt 2 ps 1.0 lc rgb 'red' title 'nlopt:LN_BOBYQA', "
-                 "'' index 4 using 1:2:3 with points pt 6 ps 1.0 lc rgb 'cyan' title 'ipopt'\n",
-                 dct_plot_label(p, title));
+                 "set title %s . \"%s\"\nset xlabel 'rise rate (bar/s)'\nset ylabel 'max pressure (bar)'\n"
+                 "set key below horizontal\nset logscale cb\nset cblabel 'cost (log scale)'\nset autoscale xfix\n"
+                 "set autoscale yfix\nset tics out\nset bmargin 6\n"
+                 "set palette defined (0 '#440154', 1 '#3b528b', 2 '#21918c', 3 '#5ec962', 4 '#fde725')\n",
+                 dct_plot_label(p, title), g->feasible ? "" : "\\nno feasible grid point: every point is over a limit");
+    surface_cb_tics(p, g);
+    dct_plot_cmd(
+        p,
+        // One flat pixel per point of the (evenly spaced) dense grid: no interpolation.
+        "plot 'surface.dat' using 1:2:3 with image notitle, "
+        "'' using ($4 == 0 ? $1 : NaN):2 with points pt 3 ps 0.8 lc rgb '#9e9e9e' title 'infeasible grid point', "
+        "'surface_points.dat' index 0 using 1:2 with points pt 5 ps 1.4 lc rgb '#e7298a' title 'paper 3x3', "
+        "'' index 1 using 1:2 with points pt 7 ps 0.8 lc rgb 'black' title 'nlopt', "
+        "'' index 2 using 1:2 with points pt 1 ps 1.0 lc rgb '#00aa00' title 'nlopt:GN_CRS2_LM', "
+        "'' index 3 using 1:2 with points pt 2 ps 1.0 lc rgb 'red' title 'nlopt:LN_BOBYQA', "
+        "'' index 4 using 1:2 with points pt 6 ps 1.0 lc rgb 'cyan' title 'ipopt'");
+    if (g->feasible && g->found) {
+        dct_plot_cmd(p,
+                     ", '+' using (%.9g):(%.9g) every ::0::0 with points pt 6 ps 3 lw 3 lc rgb '#e41a1c' "
+                     "title 'dense-grid optimum'",
+                     g->best.x[0], g->best.x[1]);
+    }
+    dct_plot_cmd(p, "\n");
     dct_status st = dct_plot_run(p, dir, "surface.png", err, err_size);
     dct_plot_destroy(p);
     const char *suffixes[3][2] = {

@@ -27,7 +27,7 @@ const char cli_simulate_help[] =
     "  DIR/trace.csv     time and every speed, clutch torque, pressure and clutch state\n"
     "  DIR/events.csv    every clutch mode change and shift-phase change\n"
     "  DIR/metrics.json  shift_time_s, hub_speed_std_rpm, stick_slip_count, friction_loss_J, ...\n"
-    "  DIR/shift.png     speeds above, clutch torques below (like the paper's Fig. 13)\n"
+    "  DIR/shift.png     speeds, clutch torques and pressures, shift phases marked (Fig. 13)\n"
     "  DIR/sensor.csv    with --sensor: the trace as a data recorder sees it\n"
     "\n"
     "options:\n"

@@ -12,8 +12,8 @@
 #include "dctcal/fsutil.h"
 
 enum {
-    SWEEP_MAX_AXIS = 256,  ///< more than --grid allows (201)
-    SWEEP_COARSE_AXIS = 9, ///< up to this many values an axis gets a tic at each
+    SWEEP_MAX_AXIS = 256,   ///< more than --grid allows (201)
+    SWEEP_COARSE_AXIS = 9,  ///< up to this many values an axis gets a tic at each
     SWEEP_DENSE_CELLS = 100 ///< above this many cells no white cell borders, smaller dots
 };
 
@@ -36,7 +36,7 @@ typedef struct sweep_view {
     double x0[SWEEP_MAX_AXIS], x1[SWEEP_MAX_AXIS]; ///< the grid values of each axis
     long best;                                     ///< trial of least cost among the feasible, -1 if none
     double best_cost;
-    size_t infeasible;  ///< trials not feasible (over a limit, or failed)
+    size_t infeasible;          ///< trials not feasible (over a limit, or failed)
     bool missing[COL_COST + 1]; ///< per column: some cell has no value
     unsigned max_stick_slip;
 } sweep_view;
@@ -233,8 +233,9 @@ static void draw_map(dct_plot *p, const sweep_view *v, const dct_search_result *
     }
     if (v->best >= 0) {
         const dct_eval *e = &r->trials[v->best].eval;
-        dct_plot_cmd(p, ", '+' using (%.9g):(%.9g) every ::0::0 with points pt 6 ps 3 lw 3 lc rgb '#e41a1c' "
-                        "title 'optimum'",
+        dct_plot_cmd(p,
+                     ", '+' using (%.9g):(%.9g) every ::0::0 with points pt 6 ps 3 lw 3 lc rgb '#e41a1c' "
+                     "title 'optimum'",
                      e->x[0], e->x[1]);
     }
     dct_plot_cmd(p, "\n");
@@ -247,7 +248,8 @@ static void panel_at(dct_plot *p, int c, int r)
 {
     dct_plot_cmd(p, "set lmargin at screen %.3f\nset rmargin at screen %.3f\n", 0.5 * c + 0.065, 0.5 * c + 0.375);
     dct_plot_cmd(p, "set tmargin at screen %.3f\nset bmargin at screen %.3f\n", r ? 0.435 : 0.9, r ? 0.11 : 0.575);
-    dct_plot_cmd(p, "set key at screen %.3f, screen %.3f center top horizontal maxcols 4 maxrows 1\n", 0.5 * c + 0.22, r ? 0.05 : 0.515);
+    dct_plot_cmd(p, "set key at screen %.3f, screen %.3f center top horizontal maxcols 4 maxrows 1\n", 0.5 * c + 0.22,
+                 r ? 0.05 : 0.515);
 }
 
 /// The last lines of a title (a gnuplot "\n" between them): where the optimum is, or that
@@ -256,8 +258,8 @@ static void optimum_line(const sweep_view *v, const dct_search_result *r, char *
 {
     int len;
     if (v->best < 0) {
-        len = snprintf(out, out_size, "no feasible grid point (%zu of %u over a limit, or the run failed)", v->infeasible,
-                       v->n * v->m);
+        len = snprintf(out, out_size, "no feasible grid point (%zu of %u over a limit, or the run failed)",
+                       v->infeasible, v->n * v->m);
     } else {
         const dct_eval *e = &r->trials[v->best].eval;
         len = snprintf(out, out_size,

@@ -116,7 +116,8 @@ static void draw_phase_marks(dct_plot *p, const phase_mark *marks, int n, double
     }
     for (int k = 0; k < n; ++k) {
         double t = marks[k].t_s;
-        dct_plot_cmd(p, "set arrow %d from first %.9g, graph 0 to first %.9g, graph 1 nohead lc rgb '#777777' dt 3 back\n",
+        dct_plot_cmd(p,
+                     "set arrow %d from first %.9g, graph 0 to first %.9g, graph 1 nohead lc rgb '#777777' dt 3 back\n",
                      k + 1, t, t);
         double f = (t - t0) / (t1 - t0);
         double half = 0.5 * ((double)strlen(marks[k].tag) * char_px + 6.0) / plot_px;
