@@ -226,7 +226,7 @@ dct_plot *dct_plot_shift_script(const dct_model *m, const dct_trace *trace, cons
     int n = phase_marks(m, trace, run, t0, t1, marks);
     draw_phase_marks(p, marks, n, t0, t1);
     // Panels top to bottom; the top one leaves room above for the staggered tags.
-    dct_plot_cmd(p, "set tmargin at screen 0.90\nset bmargin at screen 0.645\n");
+    dct_plot_cmd(p, "set tmargin at screen %.3f\nset bmargin at screen 0.645\n", n > 0 ? 0.90 : 0.93);
     plot_speeds(p, m, trace, csv_name, time_col, colors);
     for (int k = 0; k < n; ++k) {
         dct_plot_cmd(p, "unset label %d\n", k + 1);
