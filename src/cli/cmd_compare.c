@@ -129,14 +129,16 @@ static dct_status write_surface(const char *dir, const char *stage, const dct_ca
     surface_cb_tics(p, g);
     dct_plot_cmd(
         p,
-        // One flat pixel per point of the (evenly spaced) dense grid: no interpolation.
-        "plot 'surface.dat' using 1:2:3 with image notitle, "
+        // One flat pixel per point of the (evenly spaced) dense grid: no interpolation. A
+        // grid cut short (max_evals) makes no image: its points are drawn as squares.
+        "plot 'surface.dat' using 1:2:3 with %s notitle, "
         "'' using ($4 == 0 ? $1 : NaN):2 with points pt 3 ps 0.8 lc rgb '#9e9e9e' title 'infeasible grid point', "
         "'surface_points.dat' index 0 using 1:2 with points pt 5 ps 1.4 lc rgb '#e7298a' title 'paper 3x3', "
         "'' index 1 using 1:2 with points pt 7 ps 0.8 lc rgb 'black' title 'nlopt', "
         "'' index 2 using 1:2 with points pt 1 ps 1.0 lc rgb '#00aa00' title 'nlopt:GN_CRS2_LM', "
         "'' index 3 using 1:2 with points pt 2 ps 1.0 lc rgb 'red' title 'nlopt:LN_BOBYQA', "
-        "'' index 4 using 1:2 with points pt 6 ps 1.0 lc rgb 'cyan' title 'ipopt'");
+        "'' index 4 using 1:2 with points pt 6 ps 1.0 lc rgb 'cyan' title 'ipopt'",
+        g->n_trials >= (size_t)n * m ? "image" : "points pt 5 ps 2.5 lc palette");
     if (g->feasible && g->found) {
         dct_plot_cmd(p,
                      ", '+' using (%.9g):(%.9g) every ::0::0 with points pt 6 ps 3 lw 3 lc rgb '#e41a1c' "
