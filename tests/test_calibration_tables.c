@@ -40,7 +40,9 @@ static int reversals(const double *v, size_t n, double range)
 
 static void check_level(const json_t *life, size_t level, double reserve_factor)
 {
-    enum { MAX_LIFE = 64 };
+    enum {
+        MAX_LIFE = 64
+    };
     double rise[MAX_LIFE], pmax[MAX_LIFE], range_r = 0, range_p = 0, cost = 0, best = 0;
     size_t n = 0;
     size_t i;

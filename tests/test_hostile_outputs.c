@@ -537,8 +537,10 @@ static void interrupted_search(const char *command, int sig, const char *const *
     const char *pairs[] = {"dense_grid: [25, 25]", "dense_grid: [3, 3]",
                            "life_points_km: [0, 25000, 50000, 75000, 100000, 125000, 150000, 175000, 200000, 225000, "
                            "250000, 275000, 300000]",
-                           "life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]"};
-    write_variant("small.yaml", pairs, 2);
+                           "life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]",
+                           // 7 life points: the default label map's 13-point axis would refuse them
+                           "label_map: sedan_dct6.labels.yaml", "# label_map: default names"};
+    write_variant("small.yaml", pairs, 3);
     char out[64], dir[512];
     snprintf(out, sizeof out, "search_%s", command);
     path_in(dir, sizeof dir, out);

@@ -64,6 +64,9 @@ static void write_problem(const char *path, const problem_spec *spec)
             fprintf(out, "name: \"%s\"\n", spec->name);
         } else if (strncmp(line, "  life_points_km:", 17) == 0) {
             fprintf(out, "  life_points_km: [%s]\n", spec->life_points);
+        } else if (strncmp(line, "  label_map:", 12) == 0 || strncmp(line, "  torque_levels:", 16) == 0 ||
+                   strncmp(line, "    - {input_torque_Nm:", 23) == 0) {
+            // the store's keys, not the torque axis, are under test: one level, default names
         } else if (strncmp(line, "  dense_grid:", 13) == 0) {
             fputs("  dense_grid: [4, 3]\n", out);
         } else if (strncmp(line, "  method:", 9) == 0) {
@@ -651,6 +654,8 @@ static void failed_set_up_should_leave_nothing_new(void)
 int main(void)
 {
     if (!cli_temp_dir(tmp, sizeof tmp, "hostile_store")) return 2;
+    // The tables carry their creation time: fixed, so that two runs write identical files.
+    setenv("SOURCE_DATE_EPOCH", "1797500000", 1);
     make_reference();
     close_life_points_should_keep_their_own_results_on_resume();
     stage_named_like_a_life_point_should_have_its_own_key();

@@ -7,7 +7,10 @@
 #include "check.h"
 #include "dctcal/smooth.h"
 
-enum { N_ENTRIES = 6, N_CAND = 4 };
+enum {
+    N_ENTRIES = 6,
+    N_CAND = 4
+};
 
 static const dct_smooth_rules RULES = {0.25, 1, 1.10, 0.02, 1e3, 1e-4};
 
@@ -30,8 +33,10 @@ static unsigned path_breaches(const dct_smooth_entry *e, size_t n, const size_t 
             if (fabs(d) <= 1e-6 * range) continue;
             int nd = d > 0 ? 1 : -1;
             if (dir[v] != 0 && nd != dir[v]) {
-                if (rev[v] >= (int)r->max_reversals) ++b;
-                else ++rev[v];
+                if (rev[v] >= (int)r->max_reversals)
+                    ++b;
+                else
+                    ++rev[v];
             }
             dir[v] = nd;
         }
@@ -122,10 +127,10 @@ static void test_jumps_are_avoided(void)
     dct_smooth_entry e[N_ENTRIES];
     for (int i = 0; i < N_ENTRIES; ++i) {
         double end = i % 2 ? 40.0 : 5.0;
-        cand[i][0] = (dct_smooth_candidate){{end, 4.0}, 0.50, true};   // the entry's own optimum
-        cand[i][1] = (dct_smooth_candidate){{22.5, 4.0}, 0.52, true};  // 4 % dearer, mid-range
-        cand[i][2] = (dct_smooth_candidate){{end, 4.0}, 0.50, false};  // infeasible twin
-        cand[i][3] = (dct_smooth_candidate){{22.5, 4.0}, 0.60, true};  // 20 % dearer: beyond 1.10
+        cand[i][0] = (dct_smooth_candidate){{end, 4.0}, 0.50, true};  // the entry's own optimum
+        cand[i][1] = (dct_smooth_candidate){{22.5, 4.0}, 0.52, true}; // 4 % dearer, mid-range
+        cand[i][2] = (dct_smooth_candidate){{end, 4.0}, 0.50, false}; // infeasible twin
+        cand[i][3] = (dct_smooth_candidate){{22.5, 4.0}, 0.60, true}; // 20 % dearer: beyond 1.10
         e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}};
     }
     size_t choice[N_ENTRIES];

@@ -25,9 +25,9 @@
 
 #include "check.h"
 #include "dctcal/fsutil.h"
-#include "tables_read.h"
 #include "dctcal/labelmap.h"
 #include "dctcal/tables.h"
+#include "tables_read.h"
 
 enum {
     LEVELS = 3,
@@ -220,11 +220,15 @@ static void check_csv(const char *text, const fixture *fx)
         const struct {
             const char *col;
             double v;
-        } cols[] = {{"rise_rate_bar_per_s", row->rise_rate_bar_per_s},   {"max_pressure_bar", row->max_pressure_bar},
-                    {"cost", row->cost},                                 {"best_cost", row->best_cost},
+        } cols[] = {{"rise_rate_bar_per_s", row->rise_rate_bar_per_s},
+                    {"max_pressure_bar", row->max_pressure_bar},
+                    {"cost", row->cost},
+                    {"best_cost", row->best_cost},
                     {"best_rise_rate_bar_per_s", row->best_rise_rate_bar_per_s},
-                    {"best_max_pressure_bar", row->best_max_pressure_bar}, {"reserve_pressure_bar", row->reserve_pressure_bar},
-                    {"capacity_ratio", row->capacity_ratio},             {"friction_loss_J", row->friction_loss_j},
+                    {"best_max_pressure_bar", row->best_max_pressure_bar},
+                    {"reserve_pressure_bar", row->reserve_pressure_bar},
+                    {"capacity_ratio", row->capacity_ratio},
+                    {"friction_loss_J", row->friction_loss_j},
                     {"max_pressure_max_bar", row->bounds.max_pressure_max_bar}};
         for (size_t k = 0; k < sizeof cols / sizeof cols[0]; ++k) {
             CHECK_NEAR(csv_num(&c, r, cols[k].col), cols[k].v, printed_tol(cols[k].v));
@@ -533,7 +537,8 @@ static void labelmap_should_load_the_default_problems_map(void)
     CHECK(strcmp(m.outputs[DCT_LABELMAP_RISE_RATE_MAP].name, "DCT_K3_RiseRate_Map") == 0);
     CHECK(strcmp(m.axes[DCT_LABELMAP_AXIS_LIFE].name, "DCT_K3_Life_Ax") == 0);
     CHECK(m.axes[DCT_LABELMAP_AXIS_LIFE].kind == DCT_LABELMAP_AXIS_STANDARD);
-    CHECK(!m.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP].has_limits && m.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP].resolution == 0.0);
+    CHECK(!m.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP].has_limits &&
+          m.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP].resolution == 0.0);
     CHECK_NEAR(dct_labelmap_quantize(&m.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP], 7.2134567891), 7.2134567891, 0.0);
     dct_labelmap_free(&m);
     dct_labelmap_free(NULL);
@@ -553,7 +558,8 @@ static void labelmap_should_reject_bad_files_with_file_line_key(void)
         {"    kind: shared\n", "    kind: shared\n    colour: red\n", ":10: key 'axes.life.colour': unknown"},
         {"    unit: km\n", "", ":5: key 'axes.life.unit': missing"},
         {"    points: 7\n", "    points: 7.5\n", "key 'axes.life.points': value '7.5'"},
-        {"    kind: shared\n", "    kind: sharred\n", ":9: key 'axes.life.kind': value 'sharred': expected standard or shared"},
+        {"    kind: shared\n", "    kind: sharred\n",
+         ":9: key 'axes.life.kind': value 'sharred': expected standard or shared"},
         {"unit: bar/s, limits: [0.0, 100.0]", "unit: bar/min, limits: [0.0, 100.0]",
          ":11: key 'outputs.rise_rate_map.unit': value 'bar/min': expected one of 'bar/s'"},
         {"limits: [0.0, 20.0], resolution: 0.01}\n  rise", "limits: [20.0, 0.0], resolution: 0.01}\n  rise",
@@ -562,7 +568,8 @@ static void labelmap_should_reject_bad_files_with_file_line_key(void)
          ":11: key 'outputs.rise_rate_map.resolution': value '-0.1': expected a number > 0"},
         {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0.0, 1.0e999], resolution: 0.1}\n  max",
          "key 'outputs.rise_rate_map.limits"},
-        {"'DCT_K2_RiseRate_{stage}'", "DCT_K2_RiseRate_early", ":13: key 'outputs.rise_rate_stage_curve.name': value "
+        {"'DCT_K2_RiseRate_{stage}'", "DCT_K2_RiseRate_early",
+         ":13: key 'outputs.rise_rate_stage_curve.name': value "
          "'DCT_K2_RiseRate_early': expected a label name of [A-Za-z_][A-Za-z0-9_.]* holding {stage} once"},
         {"name: DCT_K2_MaxPressure_Map", "name: DCT_K2_RiseRate_Map",
          ":12: key 'outputs.max_pressure_map.name': value 'DCT_K2_RiseRate_Map': expected a name other than that of "
@@ -608,8 +615,10 @@ static void write_should_refuse_a_table_the_label_map_does_not_fit(void)
     CHECK(!exists(out)); // nothing written, no directory
 
     // A value outside the physical limits (checked as written, at the resolution).
-    CHECK(load_text(dir, labels_with("limits: [0.0, 20.0], resolution: 0.01}\n  rise",
-                                     "limits: [0.0, 8.5], resolution: 0.01}\n  rise"), &m, msg, sizeof msg) == DCT_OK);
+    CHECK(load_text(dir,
+                    labels_with("limits: [0.0, 20.0], resolution: 0.01}\n  rise",
+                                "limits: [0.0, 8.5], resolution: 0.01}\n  rise"),
+                    &m, msg, sizeof msg) == DCT_OK);
     CHECK(dct_tables_write_all(&fx.t, out, report, sizeof report) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(report, "error: level 0 (83.7 N m) life row 6 (300000.0 km): max_pressure_bar = 8.889 (written "
                                "8.89) is outside the physical limits [0.0, 8.5] bar of DCT_K2_MaxPressure_Map");
@@ -619,8 +628,10 @@ static void write_should_refuse_a_table_the_label_map_does_not_fit(void)
     CHECK(dct_tables_write_cdfx(&fx.t, path, report, sizeof report) == DCT_ERR_VALUE);
     CHECK(!exists(path));
     // On the limit after rounding: 8.889 -> 8.89 is above 8.889, so a limit of 8.889 refuses it too.
-    CHECK(load_text(dir, labels_with("limits: [0.0, 20.0], resolution: 0.01}\n  rise",
-                                     "limits: [0.0, 10.0], resolution: 0.01}\n  rise"), &m, msg, sizeof msg) == DCT_OK);
+    CHECK(load_text(dir,
+                    labels_with("limits: [0.0, 20.0], resolution: 0.01}\n  rise",
+                                "limits: [0.0, 10.0], resolution: 0.01}\n  rise"),
+                    &m, msg, sizeof msg) == DCT_OK);
     fx.life[2 * LIFE + 6].max_pressure_bar = 9.996; // written 10.0: inside
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
     fx.life[2 * LIFE + 6].max_pressure_bar = 10.004; // above the limit as computed
@@ -658,8 +669,8 @@ static void check_should_reject_nan_and_write_nothing(void)
     join(out, sizeof out, dir, "calibration");
 
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
-    CHECK_STR_CONTAINS(report,
-                       "error: level 0 (83.7 N m) life row 3 (150000.0 km): friction_loss_J = nan, expected a finite number");
+    CHECK_STR_CONTAINS(
+        report, "error: level 0 (83.7 N m) life row 3 (150000.0 km): friction_loss_J = nan, expected a finite number");
     CHECK(dct_tables_write_all(&fx.t, out, report, sizeof report) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(report, "nothing written");
     CHECK(!exists(out)); // not even the directory
@@ -827,7 +838,8 @@ static void check_should_reject_bad_provenance_and_stage_names(void)
     fixture_init(&fx);
     fx.life[2].feasible = false;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
-    CHECK_STR_CONTAINS(report, "warning: level 0 (83.7 N m) life row 2 (100000.0 km): the calibration is marked infeasible");
+    CHECK_STR_CONTAINS(report,
+                       "warning: level 0 (83.7 N m) life row 2 (100000.0 km): the calibration is marked infeasible");
 
     // A tiny report buffer is truncated, never overrun.
     char tiny[16];
@@ -870,10 +882,12 @@ static void check_should_name_the_bound_an_optimum_lies_on(void)
     CHECK(dct_tables_write_all(&fx.t, dir, report, sizeof report) == DCT_OK);
     join(path, sizeof path, dir, DCT_TABLES_JSON_NAME);
     char *json = read_text(path);
-    CHECK(json && strstr(json, "\"warnings\": [\n    \"level 2 (238.9 N m) stage row 2 'final': rise_rate_bar_per_s") != NULL);
+    CHECK(json &&
+          strstr(json, "\"warnings\": [\n    \"level 2 (238.9 N m) stage row 2 'final': rise_rate_bar_per_s") != NULL);
     join(path, sizeof path, dir, DCT_TABLES_DCM_NAME);
     char *dcm = read_text(path);
-    CHECK(dcm && strstr(dcm, "* warning: level 2 (238.9 N m) stage row 2 'final': rise_rate_bar_per_s = 15.11") != NULL);
+    CHECK(dcm &&
+          strstr(dcm, "* warning: level 2 (238.9 N m) stage row 2 'final': rise_rate_bar_per_s = 15.11") != NULL);
     join(path, sizeof path, dir, DCT_TABLES_CDFX_NAME);
     char *cdfx = read_text(path);
     CHECK(cdfx && strstr(cdfx, "  warning: level 2 (238.9 N m) stage row 2 'final'") != NULL);
@@ -891,9 +905,10 @@ static void check_should_warn_on_more_than_one_reversal(void)
     // Level 1: 20.28, 18.80, 17.44, ... falling; 19.1 at 100 000 km turns up, 16.75 down again.
     fx.life[LIFE + 2].rise_rate_bar_per_s = 19.1;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
-    CHECK_STR_CONTAINS(report, "warning: level 1 (161.3 N m): curve rise_rate_bar_per_s vs life_km reverses direction 2 "
-                               "times, expected at most 1: at 50000.0 km (falling -> rising), 100000.0 km (rising -> "
-                               "falling)");
+    CHECK_STR_CONTAINS(report,
+                       "warning: level 1 (161.3 N m): curve rise_rate_bar_per_s vs life_km reverses direction 2 "
+                       "times, expected at most 1: at 50000.0 km (falling -> rising), 100000.0 km (rising -> "
+                       "falling)");
     CHECK_STR_CONTAINS(report, "check: 0 error(s), 1 warning(s)");
     // One reversal is allowed: only the last point turns up.
     fixture_init(&fx);
@@ -917,9 +932,10 @@ static void check_should_warn_on_jump_between_neighbours(void)
     fx.life[6].max_pressure_bar = 9.951;
     char report[REPORT];
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
-    CHECK_STR_CONTAINS(report, "warning: level 0 (83.7 N m): curve max_pressure_bar vs life_km jumps between life "
-                               "200000.0 km and 250000.0 km: 8.317 -> 9.893 bar, more than 25 % of the variable's range "
-                               "(limit 1.5 bar)");
+    CHECK_STR_CONTAINS(report,
+                       "warning: level 0 (83.7 N m): curve max_pressure_bar vs life_km jumps between life "
+                       "200000.0 km and 250000.0 km: 8.317 -> 9.893 bar, more than 25 % of the variable's range "
+                       "(limit 1.5 bar)");
     CHECK_STR_CONTAINS(report, "check: 0 error(s), 1 warning(s)");
     fx.life[5].max_pressure_bar = 8.317 + 1.499; // just under the limit
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);

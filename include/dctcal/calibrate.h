@@ -101,8 +101,8 @@ dct_status dct_calib_points_check(const dct_problem *p, const char *file, const 
 typedef struct dct_calib_task {
     dct_calib_point point;
     const dct_model *model; ///< borrowed: the model at the point's torque level; NULL = the batch's
-    const char *method; ///< NULL = the batch's method (borrowed)
-    dct_status status;  ///< DCT_OK when the search ran
+    const char *method;     ///< NULL = the batch's method (borrowed)
+    dct_status status;      ///< DCT_OK when the search ran
     char message[256];
     dct_search_result search; ///< at the search fidelity (owns its trials)
     dct_eval full;            ///< the search's best point re-simulated at full fidelity
@@ -170,8 +170,8 @@ typedef struct dct_calib_level {
 /// The problem's torque levels (calibration.torque_levels; none = one level at the shift's
 /// own throttle), each with its throttle and model. DCT_ERR_VALUE with a FILE:LINE message
 /// when the engine cannot give a level's torque at the upshift.
-dct_status dct_calib_levels_make(const dct_problem *p, const dct_model *model, dct_calib_level **levels,
-                                 size_t *count, char *msg, size_t msg_size);
+dct_status dct_calib_levels_make(const dct_problem *p, const dct_model *model, dct_calib_level **levels, size_t *count,
+                                 char *msg, size_t msg_size);
 void dct_calib_levels_free(dct_calib_level *levels, size_t count);
 
 /// The point `base` at torque level `index`: the level's references, limits and reserve

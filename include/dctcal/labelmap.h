@@ -41,9 +41,9 @@ typedef enum dct_labelmap_axis_id {
 
 /// The outputs written to DCM and CDFX.
 typedef enum dct_labelmap_output_id {
-    DCT_LABELMAP_RISE_RATE_MAP,          ///< rise rate over input torque x life
-    DCT_LABELMAP_MAX_PRESSURE_MAP,       ///< maximum pressure over input torque x life
-    DCT_LABELMAP_RISE_RATE_STAGE_CURVE,  ///< per life stage: rise rate over input torque
+    DCT_LABELMAP_RISE_RATE_MAP,            ///< rise rate over input torque x life
+    DCT_LABELMAP_MAX_PRESSURE_MAP,         ///< maximum pressure over input torque x life
+    DCT_LABELMAP_RISE_RATE_STAGE_CURVE,    ///< per life stage: rise rate over input torque
     DCT_LABELMAP_MAX_PRESSURE_STAGE_CURVE, ///< per life stage: maximum pressure over input torque
     DCT_LABELMAP_OUTPUT_COUNT
 } dct_labelmap_output_id;

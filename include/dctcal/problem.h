@@ -353,7 +353,7 @@ typedef struct dct_calibration_limits {
 /// (the throttle that gives it is found from the engine map and the upshift schedule), with
 /// its own cost references and limits (each key defaults to the calibration section's).
 typedef struct dct_calibration_level {
-    double input_torque_Nm;             ///< N m, > 0, strictly increasing over the levels
+    double input_torque_Nm; ///< N m, > 0, strictly increasing over the levels
     dct_calibration_reference reference;
     dct_calibration_limits limits;
 } dct_calibration_level;
@@ -380,7 +380,7 @@ typedef struct dct_calibration_def {
     double failure_penalty;                        ///< cost of a failed evaluation, > 0; default 100
     char table_prefix[DCT_CALIBRATION_PREFIX_MAX]; ///< [A-Za-z][A-Za-z0-9_]*, 1..31 chars; default "DCT"
     dct_calibration_level torque_levels[DCT_CALIBRATION_MAX_TORQUE_LEVELS]; ///< the maps' torque axis
-    unsigned torque_level_count; ///< 0..16; 0 (default) = one level, the shift's own throttle
+    unsigned torque_level_count;  ///< 0..16; 0 (default) = one level, the shift's own throttle
     double torque_reserve_factor; ///< clutch capacity at the maximum pressure / input torque, >= 1; default 1.2
     double smoothing_weight;      ///< penalty weight on the change between life neighbours, >= 0; default 0.02
     char label_map[DCT_CALIBRATION_PATH_MAX]; ///< label-map file, relative to the problem file; "" = default names

@@ -36,11 +36,11 @@ typedef struct dct_smooth_entry {
 /// The rules. A path that must break one (no candidate set allows it) still exists: each
 /// breach costs `breach_cost`, so the result breaks as few rules as it can.
 typedef struct dct_smooth_rules {
-    double jump_fraction;     ///< largest change between neighbours / range (e.g. 0.25)
-    unsigned max_reversals;   ///< per variable, 0 or 1
-    double entry_cost_ratio;  ///< largest cost / the entry's best feasible cost (e.g. 1.10)
-    double weight;            ///< penalty weight on sum over variables of (change / range)^2
-    double breach_cost;       ///< added per breached rule (e.g. 1e3)
+    double jump_fraction;    ///< largest change between neighbours / range (e.g. 0.25)
+    unsigned max_reversals;  ///< per variable, 0 or 1
+    double entry_cost_ratio; ///< largest cost / the entry's best feasible cost (e.g. 1.10)
+    double weight;           ///< penalty weight on sum over variables of (change / range)^2
+    double breach_cost;      ///< added per breached rule (e.g. 1e3)
     /// Added per unit of (maximum pressure - the entry's lowest candidate's) / range: among
     /// calibrations whose costs differ by less than the simulation's noise, the lower maximum
     /// pressure (less clamp load, an earlier micro-slip threshold) wins (e.g. 1e-4).

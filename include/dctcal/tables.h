@@ -29,12 +29,15 @@ extern "C" {
 /// neighbouring life points by more than this fraction of the variable's range
 /// (max - min of the two rows' bounds, see docs/tables.md).
 #define DCT_TABLES_JUMP_FRACTION 0.25
+/// Most stages a table set takes: the problem loader's limit (64 per friction law), so a
+/// calibration the loader accepts is never refused after its search.
+#define DCT_TABLES_MAX_STAGES 64
 /// A curve over life may change its direction at most this often (a warning beyond).
 #define DCT_TABLES_MAX_REVERSALS 1
 /// The table's cost against the best cost any search found: summed over a level's
 /// life rows at most DCT_TABLES_SUM_COST_RATIO x, and at no entry more than
 /// DCT_TABLES_ENTRY_COST_RATIO x (a warning beyond; docs/calibration.md).
-#define DCT_TABLES_SUM_COST_RATIO 1.03
+#define DCT_TABLES_SUM_COST_RATIO   1.03
 #define DCT_TABLES_ENTRY_COST_RATIO 1.10
 /// Significant digits of every number written by the emitters (C "%.10g", with a
 /// decimal point always present). A value read back from any of the four files equals
@@ -80,15 +83,15 @@ typedef struct dct_tables_bounds {
 /// rejects NaN and Inf, so a search that failed to synchronise must store a finite
 /// stand-in, e.g. the time limit, and clear `feasible`).
 typedef struct dct_tables_row {
-    const char *stage;           ///< stage rows: stage name, required, [A-Za-z0-9_]+ (it becomes
-                                 ///< part of DCM/CDFX names); life rows: optional label of the
-                                 ///< stage the point falls in (NULL = none), CSV/JSON only
-    double life_km;              ///< life rows: clutch life, km, >= 0; ignored for stage rows
-    unsigned level;              ///< index into dct_tables.levels (the input-torque level)
-    double rise_rate_bar_per_s;  ///< the table's on-coming pressure rise rate, bar/s
-    double max_pressure_bar;     ///< the table's on-coming maximum pressure, bar
-    double cost;                 ///< cost of the table's calibration at this entry (dimensionless)
-    double best_cost;            ///< lowest cost any search found for this entry (<= cost)
+    const char *stage;               ///< stage rows: stage name, required, [A-Za-z0-9_]+ (it becomes
+                                     ///< part of DCM/CDFX names); life rows: optional label of the
+                                     ///< stage the point falls in (NULL = none), CSV/JSON only
+    double life_km;                  ///< life rows: clutch life, km, >= 0; ignored for stage rows
+    unsigned level;                  ///< index into dct_tables.levels (the input-torque level)
+    double rise_rate_bar_per_s;      ///< the table's on-coming pressure rise rate, bar/s
+    double max_pressure_bar;         ///< the table's on-coming maximum pressure, bar
+    double cost;                     ///< cost of the table's calibration at this entry (dimensionless)
+    double best_cost;                ///< lowest cost any search found for this entry (<= cost)
     double best_rise_rate_bar_per_s; ///< where that lowest cost was found
     double best_max_pressure_bar;
     bool feasible;               ///< the table's calibration met the constraints (synchronised, limits)
@@ -105,8 +108,8 @@ typedef struct dct_tables_row {
 
 /// Limits and cost references of one input-torque level (docs/problem-format.md#calibration).
 typedef struct dct_tables_level {
-    double input_torque_nm;  ///< the map's torque axis: engine torque at the shift command, N m
-    double throttle;         ///< the throttle that gives it (0..1)
+    double input_torque_nm; ///< the map's torque axis: engine torque at the shift command, N m
+    double throttle;        ///< the throttle that gives it (0..1)
     double ref_hub_speed_std_rpm;
     double ref_stick_slip_count;
     double ref_friction_loss_j;
@@ -128,9 +131,9 @@ typedef struct dct_tables_provenance {
     double weight_shift_time;
     double weight_self_excitation;
     double weight_shuffle;
-    double reserve_factor;       ///< torque-capacity reserve at the end of the shift (>= 1)
-    double smoothing_weight;     ///< weight of the penalty on the change between neighbours
-    const char *smoothing;       ///< one line: how the maps were made smooth (docs/calibration.md)
+    double reserve_factor;   ///< torque-capacity reserve at the end of the shift (>= 1)
+    double smoothing_weight; ///< weight of the penalty on the change between neighbours
+    const char *smoothing;   ///< one line: how the maps were made smooth (docs/calibration.md)
 } dct_tables_provenance;
 
 struct dct_labelmap; ///< include/dctcal/labelmap.h
@@ -139,18 +142,18 @@ struct dct_labelmap; ///< include/dctcal/labelmap.h
 /// Rows are level-major: stage_rows[l * stage_count + s], life_rows[l * life_count + i];
 /// every level has the same stages (same order) and the same life axis.
 typedef struct dct_tables {
-    const char *problem;              ///< problem name, required (non-empty)
-    const char *method;               ///< search method name, required (non-empty)
-    const char *fidelity;             ///< "fast" or "full", required
-    uint64_t seed;                    ///< random seed of the search
-    const char *git_revision;         ///< source revision; NULL is written as "unknown"
-    const char *note;                 ///< free creation note; NULL = ""
-    const char *label_prefix;         ///< calibration-name prefix, [A-Za-z_][A-Za-z0-9_]*, e.g. "DCT_K2"
-                                      ///< (the on-coming clutch); NULL or "" = DCT_TABLES_DEFAULT_PREFIX;
-                                      ///< used only for names the label map does not give
-    const struct dct_labelmap *labels;///< ECU names, axes, units, limits, resolution; NULL = defaults
+    const char *problem;               ///< problem name, required (non-empty)
+    const char *method;                ///< search method name, required (non-empty)
+    const char *fidelity;              ///< "fast" or "full", required
+    uint64_t seed;                     ///< random seed of the search
+    const char *git_revision;          ///< source revision; NULL is written as "unknown"
+    const char *note;                  ///< free creation note; NULL = ""
+    const char *label_prefix;          ///< calibration-name prefix, [A-Za-z_][A-Za-z0-9_]*, e.g. "DCT_K2"
+                                       ///< (the on-coming clutch); NULL or "" = DCT_TABLES_DEFAULT_PREFIX;
+                                       ///< used only for names the label map does not give
+    const struct dct_labelmap *labels; ///< ECU names, axes, units, limits, resolution; NULL = defaults
     dct_tables_provenance provenance;
-    const dct_tables_level *levels;   ///< input-torque levels, input_torque_nm strictly increasing, >= 1
+    const dct_tables_level *levels; ///< input-torque levels, input_torque_nm strictly increasing, >= 1
     size_t level_count;
     const dct_tables_row *stage_rows; ///< level_count x stage_count
     size_t stage_count;               ///< stages per level, >= 1, unique names

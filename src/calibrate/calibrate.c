@@ -124,8 +124,7 @@ dct_status dct_calib_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eva
         double pk = r->episodes[e].peak_slip_radps;
         soft += pk * pk / (pk * pk + h * h);
     }
-    out->smooth_cost =
-        terms[0] + terms[2] + terms[3] + cal->weights.stick_slip * soft / ref->stick_slip_count + extra;
+    out->smooth_cost = terms[0] + terms[2] + terms[3] + cal->weights.stick_slip * soft / ref->stick_slip_count + extra;
     out->g[0] = m.friction_loss_j - lim->max_friction_loss_J;
     out->g[1] = shift_time - lim->max_shift_time_s;
     dct_sim_result_destroy(r);

@@ -29,7 +29,9 @@ static double shift_torque_at(const dct_problem *p, const dct_model *m, double t
 /// the first crossing is the answer. NAN when full throttle does not reach it.
 static double throttle_for_torque(const dct_problem *p, const dct_model *m, double torque)
 {
-    enum { SCAN = 400 };
+    enum {
+        SCAN = 400
+    };
     double lo = 0.0, t_lo = shift_torque_at(p, m, 0.0);
     if (t_lo >= torque) {
         return 0.0;
@@ -52,8 +54,8 @@ static double throttle_for_torque(const dct_problem *p, const dct_model *m, doub
     return NAN;
 }
 
-dct_status dct_calib_levels_make(const dct_problem *p, const dct_model *model, dct_calib_level **levels,
-                                 size_t *count, char *msg, size_t msg_size)
+dct_status dct_calib_levels_make(const dct_problem *p, const dct_model *model, dct_calib_level **levels, size_t *count,
+                                 char *msg, size_t msg_size)
 {
     *levels = NULL;
     *count = 0;
@@ -96,8 +98,7 @@ dct_status dct_calib_levels_make(const dct_problem *p, const dct_model *model, d
         char err[512];
         l->model = dct_model_create_at_throttle(p, l->throttle, err, sizeof err);
         if (!l->model) {
-            snprintf(msg, msg_size, "torque level %.4g N m (throttle %.4f): %s", l->input_torque_nm, l->throttle,
-                     err);
+            snprintf(msg, msg_size, "torque level %.4g N m (throttle %.4f): %s", l->input_torque_nm, l->throttle, err);
             dct_calib_levels_free(lv, n);
             return DCT_ERR_VALUE;
         }

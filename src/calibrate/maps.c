@@ -126,8 +126,8 @@ static size_t plan_jobs(const dct_calib_task *tasks, const size_t *life, size_t 
 }
 
 /// Candidates of one entry: its search's successful trials (distinct x) and its jobs.
-static size_t gather(const dct_calib_task *t, size_t k, const recheck_job *jobs, size_t job_count,
-                     dct_eval *evals, size_t cap)
+static size_t gather(const dct_calib_task *t, size_t k, const recheck_job *jobs, size_t job_count, dct_eval *evals,
+                     size_t cap)
 {
     size_t n = 0;
     const dct_search_result *r = &t->search;
@@ -197,8 +197,9 @@ static dct_status run_jobs(const dct_calib_batch *b, const dct_calib_task *tasks
         return DCT_ERR_IO;
     }
     if (dct_interrupt_is_set(b->interrupt)) {
-        snprintf(msg, msg_size, "interrupted while re-simulating neighbours' optima; every finished evaluation is "
-                                "stored, run again with --resume");
+        snprintf(msg, msg_size,
+                 "interrupted while re-simulating neighbours' optima; every finished evaluation is "
+                 "stored, run again with --resume");
         return DCT_ERR_TIMEOUT;
     }
     return DCT_OK;
@@ -209,8 +210,9 @@ static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *t
                                dct_smooth_candidate *cd, size_t cap, dct_calib_map_entry *out)
 {
     const dct_calibration_def *cal = &b->problem->calibration;
-    dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO,
-                              cal->smoothing_weight, 1e3, DCT_CALIB_TIE_WEIGHT};
+    dct_smooth_rules rules = {
+        DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO, cal->smoothing_weight, 1e3,
+        DCT_CALIB_TIE_WEIGHT};
     size_t n = gather(&tasks[k], k, NULL, 0, ev, cap);
     for (size_t c = 0; c < n; ++c) {
         cd[c] = (dct_smooth_candidate){{ev[c].x[0], ev[c].x[1]}, ev[c].cost, ev[c].feasible};
@@ -218,8 +220,8 @@ static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *t
     double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM];
     dct_calib_search_bounds(b->problem, lower, upper);
     double reserve = tasks[k].point.reserve_pressure_bar;
-    dct_smooth_entry entry = {cd, n, {upper[0] - lower[0],
-                                      upper[1] - (isfinite(reserve) && reserve > lower[1] ? reserve : lower[1])}};
+    dct_smooth_entry entry = {
+        cd, n, {upper[0] - lower[0], upper[1] - (isfinite(reserve) && reserve > lower[1] ? reserve : lower[1])}};
     size_t choice = 0;
     dct_status st = dct_smooth_path(&entry, 1, &rules, &choice, &out->breaches);
     out->candidates = n;
@@ -251,8 +253,9 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
         st = run_jobs(b, tasks, jobs, job_count, msg, msg_size);
     }
     const dct_calibration_def *cal = &b->problem->calibration;
-    dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO,
-                              cal->smoothing_weight, 1e3, DCT_CALIB_TIE_WEIGHT};
+    dct_smooth_rules rules = {
+        DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO, cal->smoothing_weight, 1e3,
+        DCT_CALIB_TIE_WEIGHT};
     for (size_t l = 0; st == DCT_OK && l < levels; ++l) {
         for (size_t i = 0; i < n_life; ++i) {
             size_t k = life[l * n_life + i];

@@ -7,7 +7,11 @@
 
 /// State of a partial path: its last candidate, and per variable the direction of its last
 /// change (0 none yet, 1 down, 2 up) and whether it has reversed once.
-enum { DIRS = 3, REVS = 2, PER_CANDIDATE = DIRS * REVS * DIRS * REVS };
+enum {
+    DIRS = 3,
+    REVS = 2,
+    PER_CANDIDATE = DIRS * REVS * DIRS * REVS
+};
 
 static size_t state_index(size_t cand, int d0, int r0, int d1, int r1)
 {

@@ -20,10 +20,10 @@ typedef struct calib_run {
     size_t level_count;
     size_t points_per_level; ///< stage points, then life points (search_setup order)
     size_t stage_count, life_count;
-    dct_calib_task *tasks;   ///< level-major: tasks[l * points_per_level + k]
+    dct_calib_task *tasks; ///< level-major: tasks[l * points_per_level + k]
     size_t task_count;
-    size_t *life;            ///< task index of level l's i-th life point
-    size_t *stage;           ///< task index of level l's s-th stage point
+    size_t *life;  ///< task index of level l's i-th life point
+    size_t *stage; ///< task index of level l's s-th stage point
     dct_calib_map_entry *map, *stage_map;
     dct_tables_level *table_levels;
     dct_tables_row *stage_rows, *life_rows;
@@ -101,8 +101,8 @@ static dct_status write_verification(const char *path, const dct_calib_task *tas
             const dct_eval *e = rows[i];
             fprintf(f.fp, "%s,%s,%.10g,%.10g,%.10g,%.10g,%s,%.10g,%d,%.10g,%u,%.10g,%.10g\n", t->point.label,
                     t->point.stage, isnan(t->point.life_km) ? -1.0 : t->point.life_km, t->point.input_torque_nm,
-                    e->x[0], e->x[1], fids[i], e->cost, e->feasible ? 1 : 0, e->hub_speed_std_rpm,
-                    e->stick_slip_count, e->friction_loss_j, e->shift_time_s);
+                    e->x[0], e->x[1], fids[i], e->cost, e->feasible ? 1 : 0, e->hub_speed_std_rpm, e->stick_slip_count,
+                    e->friction_loss_j, e->shift_time_s);
         }
     }
     return dct_atomic_commit(&f);
@@ -147,8 +147,10 @@ static int plan(const char *file, search_setup *s, calib_run *r)
     }
     r->points_per_level = s->point_count;
     for (size_t k = 0; k < s->point_count; ++k) {
-        if (s->points[k].stage[0]) ++r->stage_count;
-        else ++r->life_count;
+        if (s->points[k].stage[0])
+            ++r->stage_count;
+        else
+            ++r->life_count;
     }
     // The label map's axis sizes are the ECU's: a mismatch is found now, not after the search.
     const size_t counts[DCT_LABELMAP_AXIS_COUNT] = {r->level_count, r->life_count};
@@ -179,15 +181,17 @@ static int plan(const char *file, search_setup *s, calib_run *r)
             dct_calib_task *t = &r->tasks[l * r->points_per_level + k];
             dct_calib_point_at_level(s->problem, &s->points[k], (unsigned)l, &r->levels[l], &t->point);
             t->model = r->levels[l].model;
-            if (!s->points[k].stage[0]) r->life[l * r->life_count + li++] = l * r->points_per_level + k;
-            else r->stage[l * r->stage_count + si++] = l * r->points_per_level + k;
+            if (!s->points[k].stage[0])
+                r->life[l * r->life_count + li++] = l * r->points_per_level + k;
+            else
+                r->stage[l * r->stage_count + si++] = l * r->points_per_level + k;
             double reserve = t->point.reserve_pressure_bar;
             if (!(reserve < mp->max)) {
                 cli_error("%s: key 'calibration.torque_reserve_factor': value '%g': expected a reserve the clutch "
                           "can give: at %s and %.4g N m it needs %.3g bar, above shift.max_pressure_bar's "
                           "upper bound %g bar\n",
-                          file, s->problem->calibration.torque_reserve_factor, t->point.label,
-                          t->point.input_torque_nm, reserve, mp->max);
+                          file, s->problem->calibration.torque_reserve_factor, t->point.label, t->point.input_torque_nm,
+                          reserve, mp->max);
                 return DCT_EXIT_INPUT;
             }
         }
@@ -283,7 +287,9 @@ static void utc_now(char out[32])
 static int write_pictures_and_report(const search_setup *s, const calib_run *r, const dct_tables *t,
                                      const dct_outputs *outs, const char *warnings)
 {
-    enum { MAX_PICTURES = 64 };
+    enum {
+        MAX_PICTURES = 64
+    };
     static char paths[MAX_PICTURES][4096];
     static char captions[MAX_PICTURES][256];
     const char *path_ptr[MAX_PICTURES], *caption_ptr[MAX_PICTURES];
@@ -429,8 +435,8 @@ int cmd_calibrate(const cli_args *a)
     dct_outputs outs;
     rc = search_stage_and_run("calibrate", out, &s, &outs, r.tasks, r.task_count, !cli_flag(a, "no-verify"));
     if (rc == DCT_EXIT_OK)
-        rc = search_smooth_maps("calibrate", &s, r.tasks, r.life, r.level_count, r.life_count, r.stage,
-                                r.stage_count, r.map, r.stage_map, &r.rechecks);
+        rc = search_smooth_maps("calibrate", &s, r.tasks, r.life, r.level_count, r.life_count, r.stage, r.stage_count,
+                                r.map, r.stage_map, &r.rechecks);
     if (rc == DCT_EXIT_OK) rc = build_rows(&s, &r);
     if (rc == DCT_EXIT_OK) rc = write_outputs(a, &s, &r, &outs);
     char err[512];

@@ -405,15 +405,15 @@ int search_smooth_maps(const char *command, search_setup *s, const dct_calib_tas
                        size_t levels, size_t n_life, const size_t *stages, size_t n_stage, dct_calib_map_entry *out,
                        dct_calib_map_entry *stage_out, size_t *rechecks)
 {
-    dct_calib_batch b = {s->problem, s->model, s->key, s->method, s->fidelity, s->threads, s->store, s->resume,
-                         false, NULL, NULL, dct_interrupt_flag(), s->settings, s->setting_count};
+    dct_calib_batch b = {s->problem, s->model, s->key, s->method, s->fidelity,          s->threads,  s->store,
+                         s->resume,  false,    NULL,   NULL,      dct_interrupt_flag(), s->settings, s->setting_count};
     char msg[512];
     if (!s->quiet) {
         cli_error("dctcal %s: smoothing the maps: re-simulating the neighbours' optima at each life entry\n", command);
     }
     dct_interrupt_defer(true);
-    dct_status st = dct_calib_smooth_maps(&b, tasks, life, levels, n_life, stages, n_stage, out, stage_out, rechecks, msg,
-                                           sizeof msg);
+    dct_status st = dct_calib_smooth_maps(&b, tasks, life, levels, n_life, stages, n_stage, out, stage_out, rechecks,
+                                          msg, sizeof msg);
     dct_interrupt_defer(false);
     if (st != DCT_OK) {
         cli_error("dctcal %s: %s\n", command, msg);

@@ -110,10 +110,14 @@ static void check_provenance(checker *c, const dct_tables *t)
         const char *name;
         double value, min;
     } numbers[] = {
-        {"weight_hub_speed_std", p->weight_hub_speed_std, 0.0}, {"weight_stick_slip", p->weight_stick_slip, 0.0},
-        {"weight_friction_loss", p->weight_friction_loss, 0.0}, {"weight_shift_time", p->weight_shift_time, 0.0},
-        {"weight_self_excitation", p->weight_self_excitation, 0.0}, {"weight_shuffle", p->weight_shuffle, 0.0},
-        {"reserve_factor", p->reserve_factor, 1.0},             {"smoothing_weight", p->smoothing_weight, 0.0},
+        {"weight_hub_speed_std", p->weight_hub_speed_std, 0.0},
+        {"weight_stick_slip", p->weight_stick_slip, 0.0},
+        {"weight_friction_loss", p->weight_friction_loss, 0.0},
+        {"weight_shift_time", p->weight_shift_time, 0.0},
+        {"weight_self_excitation", p->weight_self_excitation, 0.0},
+        {"weight_shuffle", p->weight_shuffle, 0.0},
+        {"reserve_factor", p->reserve_factor, 1.0},
+        {"smoothing_weight", p->smoothing_weight, 0.0},
     };
     char v[NUM_BUF], m[NUM_BUF];
     for (size_t i = 0; i < sizeof numbers / sizeof numbers[0]; ++i) {
@@ -158,7 +162,8 @@ static bool check_levels(checker *c, const dct_tables *t)
         }
         if (l > 0 && !(lv->input_torque_nm > t->levels[l - 1].input_torque_nm)) {
             finding(c, SEV_ERROR, "levels: input torque not strictly increasing at level %zu: %s N m after %s N m", l,
-                    dct_tables_fmt_num(a, lv->input_torque_nm), dct_tables_fmt_num(b, t->levels[l - 1].input_torque_nm));
+                    dct_tables_fmt_num(a, lv->input_torque_nm),
+                    dct_tables_fmt_num(b, t->levels[l - 1].input_torque_nm));
         }
     }
     bool usable = true;
@@ -193,8 +198,8 @@ static void check_on_bound(checker *c, const dct_tables_row *row, const char *wh
             continue;
         }
         double bound = lower ? lo : hi;
-        bool reserve = lower && v == VAR_MAX_PRESSURE &&
-                       fabs(lo - row->reserve_pressure_bar) <= 1e-12 * fmax(1.0, fabs(lo));
+        bool reserve =
+            lower && v == VAR_MAX_PRESSURE && fabs(lo - row->reserve_pressure_bar) <= 1e-12 * fmax(1.0, fabs(lo));
         finding(c, SEV_WARNING, "%s: %s = %s at its %s bound %s %s (%s)", who, dct_tables_variables[v].column,
                 dct_tables_fmt_num(x, val), lower ? "lower" : "upper", dct_tables_fmt_num(b, bound),
                 dct_tables_variables[v].unit, reserve ? "torque-capacity reserve" : "search bound");
@@ -308,8 +313,10 @@ static void check_stages(checker *c, const dct_tables *t)
         for (size_t l = 1; l < t->level_count; ++l) {
             const char *here = stage_row(t, l, s)->stage;
             if (!here || strcmp(here, name) != 0) {
-                finding(c, SEV_ERROR, "level %zu stage row %zu: stage = '%.64s', expected '%.64s' (every level has the "
-                        "stages of level 0, in the same order)", l, s, dct_tables_str_or(here, "(null)"), name);
+                finding(c, SEV_ERROR,
+                        "level %zu stage row %zu: stage = '%.64s', expected '%.64s' (every level has the "
+                        "stages of level 0, in the same order)",
+                        l, s, dct_tables_str_or(here, "(null)"), name);
             }
         }
     }
@@ -341,14 +348,16 @@ static void check_life_axis(checker *c, const dct_tables *t)
     double first = life_row(t, 0, 0)->life_km, last = life_row(t, 0, n - 1)->life_km;
     if (first > DCT_TABLES_LIFE_START_KM || last < DCT_TABLES_LIFE_END_KM) {
         finding(c, SEV_ERROR, "life rows: life axis spans %s .. %s km, expected it to span %s .. %s km",
-                dct_tables_fmt_num(a, first), dct_tables_fmt_num(b, last), dct_tables_fmt_num(s, DCT_TABLES_LIFE_START_KM),
-                dct_tables_fmt_num(e, DCT_TABLES_LIFE_END_KM));
+                dct_tables_fmt_num(a, first), dct_tables_fmt_num(b, last),
+                dct_tables_fmt_num(s, DCT_TABLES_LIFE_START_KM), dct_tables_fmt_num(e, DCT_TABLES_LIFE_END_KM));
     }
     for (size_t l = 1; l < t->level_count; ++l) {
         for (size_t i = 0; i < n; ++i) {
             if (life_row(t, l, i)->life_km != life_row(t, 0, i)->life_km) {
-                finding(c, SEV_ERROR, "level %zu life row %zu: life_km = %s, expected %s km (every level has the life "
-                        "axis of level 0)", l, i, dct_tables_fmt_num(a, life_row(t, l, i)->life_km),
+                finding(c, SEV_ERROR,
+                        "level %zu life row %zu: life_km = %s, expected %s km (every level has the life "
+                        "axis of level 0)",
+                        l, i, dct_tables_fmt_num(a, life_row(t, l, i)->life_km),
                         dct_tables_fmt_num(b, life_row(t, 0, i)->life_km));
             }
         }
@@ -403,8 +412,9 @@ static void check_curve_shape(checker *c, const dct_tables *t, size_t l, variabl
             int sign = d > 0.0 ? 1 : -1;
             if (last_sign != 0 && sign != last_sign) {
                 ++reversals;
-                int w = snprintf(where + o, sizeof where - o, "%s%s km (%s)", o ? ", " : "",
-                                 dct_tables_fmt_num(x0, r0->life_km), sign > 0 ? "falling -> rising" : "rising -> falling");
+                int w =
+                    snprintf(where + o, sizeof where - o, "%s%s km (%s)", o ? ", " : "",
+                             dct_tables_fmt_num(x0, r0->life_km), sign > 0 ? "falling -> rising" : "rising -> falling");
                 o += w > 0 && (size_t)w < sizeof where - o ? (size_t)w : 0;
             }
             last_sign = sign;
@@ -468,14 +478,16 @@ static void check_limits(checker *c, const dct_tables *t, const dct_labelmap *m,
     const dct_tables_row *row = is_stage ? stage_row(t, l, i) : life_row(t, l, i);
     char who[224], name[LABEL_BUF], v[NUM_BUF], w[NUM_BUF], a[NUM_BUF], b[NUM_BUF];
     for (variable q = VAR_RISE_RATE; q < VAR_COUNT; ++q) {
-        dct_labelmap_output_id id = is_stage ? dct_tables_variables[q].stage_output : dct_tables_variables[q].map_output;
+        dct_labelmap_output_id id =
+            is_stage ? dct_tables_variables[q].stage_output : dct_tables_variables[q].map_output;
         const dct_labelmap_output *out = &m->outputs[id];
         double x = dct_tables_value(row, q), written = dct_labelmap_quantize(out, x);
         if (!out->has_limits || (x >= out->min && x <= out->max && written >= out->min && written <= out->max)) {
             continue;
         }
         dct_labelmap_output_name(m, id, row->stage, name, sizeof name);
-        finding(c, SEV_ERROR, "%s: %s = %s (written %s) is outside the physical limits [%s, %s] %s of %s (label map %s)",
+        finding(c, SEV_ERROR,
+                "%s: %s = %s (written %s) is outside the physical limits [%s, %s] %s of %s (label map %s)",
                 row_name(who, sizeof who, t, is_stage, l, i), dct_tables_variables[q].column, dct_tables_fmt_num(v, x),
                 dct_tables_fmt_num(w, written), dct_tables_fmt_num(a, out->min), dct_tables_fmt_num(b, out->max),
                 out->unit, name, m->source);
@@ -485,7 +497,9 @@ static void check_limits(checker *c, const dct_tables *t, const dct_labelmap *m,
 /// Every name written to DCM/CDFX once: an ECU has one object per name.
 static void check_names(checker *c, const dct_tables *t, const dct_labelmap *m)
 {
-    enum { MAX_NAMES = 64 };
+    enum {
+        MAX_NAMES = 4 + 2 * DCT_TABLES_MAX_STAGES
+    };
     char names[MAX_NAMES][LABEL_BUF];
     size_t n = 0;
     for (int a = 0; a < DCT_LABELMAP_AXIS_COUNT; ++a) {

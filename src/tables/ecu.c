@@ -18,7 +18,7 @@ typedef struct ecu_object {
 } ecu_object;
 
 enum {
-    MAX_OBJECTS = 2 + 2 * 30, ///< check.c caps the stages at 30
+    MAX_OBJECTS = 2 + 2 * DCT_TABLES_MAX_STAGES, ///< check.c caps the stages
     DCM_VALUES_PER_LINE = 6
 };
 
@@ -141,8 +141,10 @@ static void comment_lines(FILE *f, const dct_tables *t, const char *lead, bool x
     comment_text(&w, "git revision", dct_tables_str_or(t->git_revision, "unknown"));
     comment_text(&w, "note", dct_tables_str_or(t->note, ""));
     comment_text(&w, "label map", m.source);
-    snprintf(line, sizeof line, "hub_speed_std %s, stick_slip %s, friction_loss %s, shift_time %s, self_excitation %s, "
-             "shuffle %s", dct_tables_fmt_num(a, p->weight_hub_speed_std), dct_tables_fmt_num(b, p->weight_stick_slip),
+    snprintf(line, sizeof line,
+             "hub_speed_std %s, stick_slip %s, friction_loss %s, shift_time %s, self_excitation %s, "
+             "shuffle %s",
+             dct_tables_fmt_num(a, p->weight_hub_speed_std), dct_tables_fmt_num(b, p->weight_stick_slip),
              dct_tables_fmt_num(c, p->weight_friction_loss), dct_tables_fmt_num(d, p->weight_shift_time),
              dct_tables_fmt_num(e, p->weight_self_excitation), dct_tables_fmt_num(g, p->weight_shuffle));
     comment_text(&w, "cost weights", line);
@@ -154,8 +156,10 @@ static void comment_lines(FILE *f, const dct_tables *t, const char *lead, bool x
         const dct_tables_level *lv = &t->levels[l];
         char key[32];
         snprintf(key, sizeof key, "level %zu", l);
-        int k = snprintf(line, sizeof line, "input torque %s N m, throttle %s; limits friction loss <= %s J, shift "
-                         "time <= %s s; ", dct_tables_fmt_num(a, lv->input_torque_nm), dct_tables_fmt_num(b, lv->throttle),
+        int k = snprintf(line, sizeof line,
+                         "input torque %s N m, throttle %s; limits friction loss <= %s J, shift "
+                         "time <= %s s; ",
+                         dct_tables_fmt_num(a, lv->input_torque_nm), dct_tables_fmt_num(b, lv->throttle),
                          dct_tables_fmt_num(c, lv->max_friction_loss_j), dct_tables_fmt_num(d, lv->max_shift_time_s));
         size_t used = k > 0 && (size_t)k < sizeof line ? (size_t)k : 0;
         snprintf(line + used, sizeof line - used,
@@ -319,8 +323,8 @@ static void cdfx_history(FILE *f, const dct_tables *t)
     const struct {
         const char *key, *value;
     } paras[] = {
-        {"problem", t->problem},          {"problem file", p->problem_path}, {"problem sha256", p->problem_sha256},
-        {"method", t->method},            {"fidelity", t->fidelity},         {"smoothing", p->smoothing},
+        {"problem", t->problem}, {"problem file", p->problem_path}, {"problem sha256", p->problem_sha256},
+        {"method", t->method},   {"fidelity", t->fidelity},         {"smoothing", p->smoothing},
     };
     for (size_t i = 0; i < sizeof paras / sizeof paras[0]; ++i) {
         snprintf(line, sizeof line, "%s: %s", paras[i].key, dct_tables_str_or(paras[i].value, "none"));
@@ -363,8 +367,10 @@ static void cdfx_object(FILE *f, const dct_tables *t, const dct_labelmap *m, con
     fputs("            <SW-VALUE-CONT>\n", f);
     cdfx_element(f, 14, "UNIT-DISPLAY-NAME", m->outputs[o->id].unit);
     if (o->is_map) {
-        fprintf(f, "              <SW-ARRAYSIZE>\n                <V>%zu</V>\n                <V>%zu</V>\n"
-                   "              </SW-ARRAYSIZE>\n", t->level_count, t->life_count);
+        fprintf(f,
+                "              <SW-ARRAYSIZE>\n                <V>%zu</V>\n                <V>%zu</V>\n"
+                "              </SW-ARRAYSIZE>\n",
+                t->level_count, t->life_count);
     }
     fputs("              <SW-VALUES-PHYS>\n", f);
     for (size_t l = 0; l < t->level_count; ++l) {

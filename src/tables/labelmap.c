@@ -27,8 +27,8 @@ enum {
 
 /* ---- names and defaults ------------------------------------------------ */
 
-static const char *const output_keys[DCT_LABELMAP_OUTPUT_COUNT] = {
-    "rise_rate_map", "max_pressure_map", "rise_rate_stage_curve", "max_pressure_stage_curve"};
+static const char *const output_keys[DCT_LABELMAP_OUTPUT_COUNT] = {"rise_rate_map", "max_pressure_map",
+                                                                   "rise_rate_stage_curve", "max_pressure_stage_curve"};
 static const char *const axis_keys[DCT_LABELMAP_AXIS_COUNT] = {"input_torque", "life"};
 
 const char *dct_labelmap_output_key(dct_labelmap_output_id id)
@@ -51,7 +51,7 @@ static const char *const life_units[] = {"km", NULL};
 static const char *const *output_units(dct_labelmap_output_id id)
 {
     return id == DCT_LABELMAP_RISE_RATE_MAP || id == DCT_LABELMAP_RISE_RATE_STAGE_CURVE ? rise_rate_units
-                                                                                          : pressure_units;
+                                                                                        : pressure_units;
 }
 
 static const char *const *axis_units(dct_labelmap_axis_id id)
@@ -266,8 +266,7 @@ static bool walk_event(lm_walk *w, lm_keys *k, const yaml_event_t *ev, const cha
     return true;
 }
 
-static dct_status pass_keys(const unsigned char *buf, size_t len, const char *file, lm_keys *k, char *msg,
-                            size_t size)
+static dct_status pass_keys(const unsigned char *buf, size_t len, const char *file, lm_keys *k, char *msg, size_t size)
 {
     yaml_parser_t parser;
     if (!yaml_parser_initialize(&parser)) {
@@ -328,8 +327,7 @@ static const cyaml_strval_t kind_strings[] = {
     {"shared", DCT_LABELMAP_AXIS_SHARED},
 };
 
-#define LM_STR(key, flags, type, member)                                                                               \
-    CYAML_FIELD_STRING_PTR(key, flags, type, member, 0, CYAML_UNLIMITED)
+#define LM_STR(key, flags, type, member) CYAML_FIELD_STRING_PTR(key, flags, type, member, 0, CYAML_UNLIMITED)
 
 static const cyaml_schema_field_t axis_fields[] = {
     LM_STR("name", CYAML_FLAG_POINTER, lm_axis_doc, name),
@@ -344,20 +342,21 @@ static const cyaml_schema_value_t limit_entry = {CYAML_VALUE_FLOAT(CYAML_FLAG_DE
 static const cyaml_schema_field_t output_fields[] = {
     LM_STR("name", CYAML_FLAG_POINTER, lm_output_doc, name),
     LM_STR("unit", CYAML_FLAG_POINTER, lm_output_doc, unit),
-    CYAML_FIELD_SEQUENCE("limits", CYAML_FLAG_POINTER | CYAML_FLAG_OPTIONAL, lm_output_doc, limits, &limit_entry, 2,
-                         2),
+    CYAML_FIELD_SEQUENCE("limits", CYAML_FLAG_POINTER | CYAML_FLAG_OPTIONAL, lm_output_doc, limits, &limit_entry, 2, 2),
     CYAML_FIELD_FLOAT("resolution", CYAML_FLAG_OPTIONAL, lm_output_doc, resolution),
     CYAML_FIELD_END,
 };
 
-#define AXIS_FIELD(name, index)                                                                                         \
-    {.key = name,                                                                                                      \
-     .value = {CYAML_VALUE_MAPPING(CYAML_FLAG_DEFAULT, lm_axis_doc, axis_fields)},                                     \
-     .data_offset = (index) * sizeof(lm_axis_doc)}
-#define OUTPUT_FIELD(name, index)                                                                                       \
-    {.key = name,                                                                                                      \
-     .value = {CYAML_VALUE_MAPPING(CYAML_FLAG_DEFAULT, lm_output_doc, output_fields)},                                 \
-     .data_offset = (index) * sizeof(lm_output_doc)}
+#define AXIS_FIELD(name, index)                                                                                        \
+    {                                                                                                                  \
+        .key = name, .value = {CYAML_VALUE_MAPPING(CYAML_FLAG_DEFAULT, lm_axis_doc, axis_fields)},                     \
+        .data_offset = (index) * sizeof(lm_axis_doc)                                                                   \
+    }
+#define OUTPUT_FIELD(name, index)                                                                                      \
+    {                                                                                                                  \
+        .key = name, .value = {CYAML_VALUE_MAPPING(CYAML_FLAG_DEFAULT, lm_output_doc, output_fields)},                 \
+        .data_offset = (index) * sizeof(lm_output_doc)                                                                 \
+    }
 
 static const cyaml_schema_field_t axes_fields[] = {
     AXIS_FIELD("input_torque", DCT_LABELMAP_AXIS_TORQUE),
@@ -418,8 +417,8 @@ static void cyaml_message(const lm_log *log, cyaml_err_t cerr, const char *file,
         unsigned line = 0, column = 0;
         if (strncmp(l, "Load: ", 6) == 0 && strcmp(l + 6, "Backtrace:") != 0 && what == cyaml_strerror(cerr)) {
             what = l + 6;
-        } else if (n < LM_DEPTH && sscanf(l, "  in mapping field '%47[^']' (line: %u, column: %u)", frames[n], &line,
-                                          &column) >= 1) {
+        } else if (n < LM_DEPTH &&
+                   sscanf(l, "  in mapping field '%47[^']' (line: %u, column: %u)", frames[n], &line, &column) >= 1) {
             lines[n++] = line;
         }
     }
@@ -449,8 +448,10 @@ static void cyaml_message(const lm_log *log, cyaml_err_t cerr, const char *file,
     } else if (strncmp(what, "Insufficient entries", 20) == 0 || strncmp(what, "Excessive entries", 17) == 0) {
         set_msg(msg, size, file, line, "key '%s': expected exactly 2 entries [min, max]", shown);
     } else {
-        set_msg(msg, size, file, line, "key '%s': %s%s%sexpected input matching docs/tables.md, \"Label map\" "
-                "(libcyaml: %s)", shown, e ? "value '" : "", e ? e->text : "", e ? "': " : "", what);
+        set_msg(msg, size, file, line,
+                "key '%s': %s%s%sexpected input matching docs/tables.md, \"Label map\" "
+                "(libcyaml: %s)",
+                shown, e ? "value '" : "", e ? e->text : "", e ? "': " : "", what);
     }
 }
 
@@ -520,8 +521,8 @@ typedef struct lm_ctx {
 static dct_status bad(const lm_ctx *c, const char *path, const char *expected)
 {
     const lm_key *e = keys_find(c->keys, path);
-    set_msg(c->msg, c->size, c->file, e ? e->line : 0, "key '%s': value '%s%s': expected %s", path,
-            e ? e->text : "", e && e->truncated ? "..." : "", expected);
+    set_msg(c->msg, c->size, c->file, e ? e->line : 0, "key '%s': value '%s%s': expected %s", path, e ? e->text : "",
+            e && e->truncated ? "..." : "", expected);
     return DCT_ERR_VALUE;
 }
 
@@ -549,8 +550,8 @@ static dct_status check_name_unit(const lm_ctx *c, const char *section, const ch
 
 static dct_status check_axis(const lm_ctx *c, const lm_axis_doc *d, dct_labelmap_axis_id id, dct_labelmap_axis *a)
 {
-    dct_status st = check_name_unit(c, "axes", axis_keys[id], d->name, d->unit, false, a->name, a->unit,
-                                    axis_units(id));
+    dct_status st =
+        check_name_unit(c, "axes", axis_keys[id], d->name, d->unit, false, a->name, a->unit, axis_units(id));
     if (st != DCT_OK) {
         return st;
     }

@@ -224,7 +224,7 @@ static dct_status write_atomic(const dct_tables *t, const char *path, body_fn bo
     errno = 0;
     if (dct_atomic_open(&file, path) != DCT_OK) {
         dct_tables_report_printf(r, "error: %s not written: cannot create a temporary file beside it (%s)\n", path,
-                      errno ? strerror(errno) : "path too long");
+                                 errno ? strerror(errno) : "path too long");
         return DCT_ERR_IO;
     }
     if (!body(file.fp, t)) {
@@ -237,9 +237,9 @@ static dct_status write_atomic(const dct_tables *t, const char *path, body_fn bo
         int e = errno;
         dct_atomic_abort(&file);
         dct_tables_report_printf(r,
-                      "error: %s not written: %s; the temporary file was removed and any existing %s is "
-                      "unchanged\n",
-                      path, e ? strerror(e) : "write failed", path);
+                                 "error: %s not written: %s; the temporary file was removed and any existing %s is "
+                                 "unchanged\n",
+                                 path, e ? strerror(e) : "write failed", path);
         return DCT_ERR_IO;
     }
     dct_tables_report_printf(r, "wrote %s\n", path);
@@ -289,8 +289,9 @@ static void csv_provenance(FILE *f, const dct_tables *t)
         fputc('\n', f);
     }
     fprintf(f, "# seed: %llu\n", (unsigned long long)t->seed);
-    fprintf(f, "# weights: hub_speed_std %s, stick_slip %s, friction_loss %s, shift_time %s, self_excitation %s, "
-               "shuffle %s\n",
+    fprintf(f,
+            "# weights: hub_speed_std %s, stick_slip %s, friction_loss %s, shift_time %s, self_excitation %s, "
+            "shuffle %s\n",
             dct_tables_fmt_num(a, p->weight_hub_speed_std), dct_tables_fmt_num(b, p->weight_stick_slip),
             dct_tables_fmt_num(c, p->weight_friction_loss), dct_tables_fmt_num(d, p->weight_shift_time),
             dct_tables_fmt_num(e, p->weight_self_excitation), dct_tables_fmt_num(g, p->weight_shuffle));
@@ -316,8 +317,13 @@ static void csv_row(FILE *f, const dct_tables *t, const dct_tables_row *row, boo
     fprintf(f, ",%s,", dct_tables_fmt_num(n, lv->throttle));
     csv_field(f, row->stage);
     fprintf(f, ",%s", is_stage ? "" : dct_tables_fmt_num(n, row->life_km));
-    const double values[] = {row->rise_rate_bar_per_s, row->max_pressure_bar, row->cost, row->best_cost,
-                             row->best_rise_rate_bar_per_s, row->best_max_pressure_bar, row->reserve_pressure_bar,
+    const double values[] = {row->rise_rate_bar_per_s,
+                             row->max_pressure_bar,
+                             row->cost,
+                             row->best_cost,
+                             row->best_rise_rate_bar_per_s,
+                             row->best_max_pressure_bar,
+                             row->reserve_pressure_bar,
                              row->capacity_ratio};
     for (size_t i = 0; i < sizeof values / sizeof values[0]; ++i) {
         fprintf(f, ",%s", dct_tables_fmt_num(n, values[i]));
