@@ -195,7 +195,7 @@ typedef struct dct_calib_map_entry {
 } dct_calib_map_entry;
 
 /// After dct_calib_run_batch: re-simulates each life entry's neighbours' optima at the
-/// entry (store label "<key>@<fidelity>#neighbour", so --resume recomputes nothing), then
+/// entry, and each search's optimum at its lowest maximum pressure (store label "<key>@<fidelity>#recheck", so --resume recomputes nothing), then
 /// chooses each level's life curve by dct_smooth_path (docs/calibration.md). life[l * n_life
 /// + i] is the task index of level l's i-th life point (life increasing); out has levels x
 /// n_life entries; *rechecks receives the number of re-simulations. DCT_ERR_IO (store),

@@ -14,9 +14,11 @@
 #include "dctcal/smooth.h"
 #include "dctcal/tables.h"
 
-/// One re-simulation: the optimum of task `source` at the entry of task `target`.
+/// One re-simulation at the entry of task `target`: a neighbour's optimum, or the entry's own
+/// optimum at the lowest maximum pressure its bounds allow (the reserve).
 typedef struct recheck_job {
-    size_t target, source;
+    size_t target;
+    double x[2];
     dct_eval result;
     dct_status status;
 } recheck_job;
@@ -42,8 +44,8 @@ static void run_job(recheck_pool *pool, recheck_job *j)
     const dct_calib_batch *b = pool->b;
     const dct_calib_task *t = &pool->tasks[j->target];
     char label[DCT_CALIB_KEY_MAX + 24];
-    snprintf(label, sizeof label, "%s@%s#neighbour", t->point.key, fid_name(b->fidelity));
-    const double *x = pool->tasks[j->source].search.best.x;
+    snprintf(label, sizeof label, "%s@%s#recheck", t->point.key, fid_name(b->fidelity));
+    const double *x = j->x;
     bool found = false;
     if (b->store && b->resume) {
         pthread_mutex_lock(&pool->lock);
@@ -97,56 +99,78 @@ static size_t search_root(const dct_calib_task *tasks, size_t k)
     return tasks[k].same_as >= 0 ? (size_t)tasks[k].same_as : k;
 }
 
+/// The lowest maximum pressure of a task's search: the problem's bound or the reserve.
+static double pressure_floor(const dct_calib_batch *b, const dct_calib_task *t)
+{
+    double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM];
+    dct_calib_search_bounds(b->problem, lower, upper);
+    double reserve = t->point.reserve_pressure_bar;
+    return isfinite(reserve) && reserve > lower[1] ? reserve : lower[1];
+}
+
+static void add_job(recheck_job *jobs, size_t *count, size_t target, double x0, double x1)
+{
+    if (jobs) {
+        jobs[*count].target = target;
+        jobs[*count].x[0] = x0;
+        jobs[*count].x[1] = x1;
+    }
+    ++*count;
+}
+
 /// Jobs: for every life entry, each neighbour's optimum when that neighbour ran another
-/// search (entries that share a search share their optimum already).
-static size_t plan_jobs(const dct_calib_task *tasks, const size_t *life, size_t levels, size_t n_life,
-                        recheck_job *jobs)
+/// search (entries that share a search share their optimum already); and once per search, its
+/// optimum's rise rate at the lowest maximum pressure, so that where the maximum pressure does
+/// not change the shift the tie rule has the lowest one to choose (stage rows included).
+static size_t plan_jobs(const dct_calib_batch *b, const dct_calib_task *tasks, size_t task_count, const size_t *life,
+                        size_t levels, size_t n_life, recheck_job *jobs)
 {
     size_t count = 0;
     for (size_t l = 0; l < levels; ++l) {
         for (size_t i = 0; i < n_life; ++i) {
             size_t k = life[l * n_life + i];
             for (int side = -1; side <= 1; side += 2) {
-                if ((side < 0 && i == 0) || (side > 0 && i + 1 == n_life)) {
-                    continue;
-                }
+                if ((side < 0 && i == 0) || (side > 0 && i + 1 == n_life)) continue;
                 size_t j = life[l * n_life + (size_t)((long)i + side)];
-                if (search_root(tasks, j) == search_root(tasks, k) || !tasks[j].search.found) {
-                    continue;
-                }
-                if (jobs) {
-                    jobs[count].target = k;
-                    jobs[count].source = j;
-                }
-                ++count;
+                if (search_root(tasks, j) == search_root(tasks, k) || !tasks[j].search.found) continue;
+                add_job(jobs, &count, k, tasks[j].search.best.x[0], tasks[j].search.best.x[1]);
             }
+        }
+    }
+    for (size_t k = 0; k < task_count; ++k) {
+        const dct_search_result *r = &tasks[k].search;
+        double floor_bar = pressure_floor(b, &tasks[k]);
+        if (tasks[k].same_as < 0 && r->found && r->best.x[1] > floor_bar) {
+            add_job(jobs, &count, k, r->best.x[0], floor_bar);
         }
     }
     return count;
 }
 
-/// Candidates of one entry: its search's successful trials (distinct x) and its jobs.
-static size_t gather(const dct_calib_task *t, size_t k, const recheck_job *jobs, size_t job_count, dct_eval *evals,
+static bool seen_x(const dct_eval *evals, size_t n, const double *x)
+{
+    for (size_t m = 0; m < n; ++m) {
+        if (evals[m].x[0] == x[0] && evals[m].x[1] == x[1]) return true;
+    }
+    return false;
+}
+
+/// Candidates of entry k: its search's successful trials and the jobs at any entry that shares
+/// its search (the same friction at the same level: the same simulation), distinct x each.
+static size_t gather(const dct_calib_task *tasks, size_t k, const recheck_job *jobs, size_t job_count, dct_eval *evals,
                      size_t cap)
 {
     size_t n = 0;
-    const dct_search_result *r = &t->search;
+    const dct_search_result *r = &tasks[k].search;
     for (size_t i = 0; i < r->n_trials && n < cap; ++i) {
         const dct_eval *e = &r->trials[i].eval;
-        if (e->status != DCT_OK) {
-            continue;
-        }
-        bool seen = false;
-        for (size_t m = 0; m < n && !seen; ++m) {
-            seen = evals[m].x[0] == e->x[0] && evals[m].x[1] == e->x[1];
-        }
-        if (!seen) {
-            evals[n++] = *e;
-        }
+        if (e->status == DCT_OK && !seen_x(evals, n, e->x)) evals[n++] = *e;
     }
     for (size_t i = 0; i < job_count && n < cap; ++i) {
-        if (jobs[i].target == k && jobs[i].status == DCT_OK && jobs[i].result.status == DCT_OK) {
-            evals[n++] = jobs[i].result;
+        const recheck_job *j = &jobs[i];
+        bool here = search_root(tasks, j->target) == search_root(tasks, k);
+        if (here && j->status == DCT_OK && j->result.status == DCT_OK && !seen_x(evals, n, j->result.x)) {
+            evals[n++] = j->result;
         }
     }
     if (n == 0 && cap > 0) {
@@ -155,16 +179,28 @@ static size_t gather(const dct_calib_task *t, size_t k, const recheck_job *jobs,
     return n;
 }
 
-static void pick_best(const dct_eval *evals, size_t n, dct_eval *best)
+/// The entry's best evaluation: feasible first, least cost; its x by the smoothing's tie rule
+/// (within DCT_CALIB_TIE_WEIGHT the lower maximum pressure), its cost the least one found, so
+/// best.cost <= every candidate's cost.
+static void pick_best(const dct_eval *evals, size_t n, double range_p, dct_eval *best)
 {
-    size_t b = 0;
+    size_t b = 0, at = 0;
+    double lowest = INFINITY;
+    for (size_t i = 0; i < n; ++i) lowest = fmin(lowest, evals[i].x[1]);
     for (size_t i = 1; i < n; ++i) {
         bool fi = evals[i].feasible, fb = evals[b].feasible;
-        if ((fi && !fb) || (fi == fb && evals[i].cost < evals[b].cost)) {
-            b = i;
+        if ((fi && !fb) || (fi == fb && evals[i].cost < evals[b].cost)) b = i;
+    }
+    double score_at = INFINITY;
+    for (size_t i = 0; i < n; ++i) {
+        double score = evals[i].cost + DCT_CALIB_TIE_WEIGHT * (evals[i].x[1] - lowest) / range_p;
+        if (evals[i].feasible == evals[b].feasible && score < score_at) {
+            score_at = score;
+            at = i;
         }
     }
-    *best = evals[b];
+    *best = evals[at];
+    best->cost = evals[b].cost;
 }
 
 /// Runs the jobs on the batch's threads.
@@ -206,14 +242,15 @@ static dct_status run_jobs(const dct_calib_batch *b, const dct_calib_task *tasks
 }
 
 /// A stage row: the entry's own choice (a one-entry curve), so that ties break as on the maps.
-static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *tasks, size_t k, dct_eval *ev,
-                               dct_smooth_candidate *cd, size_t cap, dct_calib_map_entry *out)
+static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *tasks, size_t k, const recheck_job *jobs,
+                               size_t job_count, dct_eval *ev, dct_smooth_candidate *cd, size_t cap,
+                               dct_calib_map_entry *out)
 {
     const dct_calibration_def *cal = &b->problem->calibration;
     dct_smooth_rules rules = {
         DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO, cal->smoothing_weight, 1e3,
         DCT_CALIB_TIE_WEIGHT};
-    size_t n = gather(&tasks[k], k, NULL, 0, ev, cap);
+    size_t n = gather(tasks, k, jobs, job_count, ev, cap);
     for (size_t c = 0; c < n; ++c) {
         cd[c] = (dct_smooth_candidate){{ev[c].x[0], ev[c].x[1]}, ev[c].cost, ev[c].feasible};
     }
@@ -225,7 +262,7 @@ static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *t
     size_t choice = 0;
     dct_status st = dct_smooth_path(&entry, 1, &rules, &choice, &out->breaches);
     out->candidates = n;
-    pick_best(ev, n, &out->best);
+    pick_best(ev, n, entry.range[1], &out->best);
     out->chosen = ev[choice];
     return st;
 }
@@ -235,7 +272,8 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
                                  dct_calib_map_entry *out, dct_calib_map_entry *stage_out, size_t *rechecks, char *msg,
                                  size_t msg_size)
 {
-    size_t job_count = plan_jobs(tasks, life, levels, n_life, NULL);
+    size_t task_count = levels * (n_life + n_stage);
+    size_t job_count = plan_jobs(b, tasks, task_count, life, levels, n_life, NULL);
     recheck_job *jobs = calloc(job_count ? job_count : 1, sizeof *jobs);
     size_t cap = 4096;
     dct_eval *evals = malloc(n_life * cap * sizeof *evals);
@@ -248,7 +286,7 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
         st = DCT_ERR_NOMEM;
     }
     if (st == DCT_OK) {
-        plan_jobs(tasks, life, levels, n_life, jobs);
+        plan_jobs(b, tasks, task_count, life, levels, n_life, jobs);
         *rechecks = job_count;
         st = run_jobs(b, tasks, jobs, job_count, msg, msg_size);
     }
@@ -260,7 +298,7 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
         for (size_t i = 0; i < n_life; ++i) {
             size_t k = life[l * n_life + i];
             dct_eval *ev = evals + i * cap;
-            size_t n = gather(&tasks[k], k, jobs, job_count, ev, cap);
+            size_t n = gather(tasks, k, jobs, job_count, ev, cap);
             dct_smooth_candidate *cd = cands + i * cap;
             for (size_t c = 0; c < n; ++c) {
                 cd[c].x[0] = ev[c].x[0];
@@ -277,7 +315,7 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
             double reserve = tasks[k].point.reserve_pressure_bar;
             entries[i].range[1] = upper[1] - (isfinite(reserve) && reserve > lower[1] ? reserve : lower[1]);
             out[l * n_life + i].candidates = n;
-            pick_best(ev, n, &out[l * n_life + i].best);
+            pick_best(ev, n, entries[i].range[1], &out[l * n_life + i].best);
         }
         unsigned breaches = 0;
         st = dct_smooth_path(entries, n_life, &rules, choice, &breaches);
@@ -291,7 +329,7 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
         }
     }
     for (size_t k = 0; st == DCT_OK && k < levels * n_stage; ++k) {
-        st = choose_stage(b, tasks, stages[k], evals, cands, cap, &stage_out[k]);
+        st = choose_stage(b, tasks, stages[k], jobs, job_count, evals, cands, cap, &stage_out[k]);
         if (st != DCT_OK) {
             snprintf(msg, msg_size, "the stage choice failed (%s)", dct_status_name(st));
         }

@@ -199,6 +199,21 @@ static int plan(const char *file, search_setup *s, calib_run *r)
     return DCT_EXIT_OK;
 }
 
+/// The first life entry of level l that shares stage task k's search (a life point on the
+/// stage's plateau), or NULL: the stage row then holds the map's calibration there, so the
+/// stage table and the map never disagree at the same friction.
+static const dct_calib_map_entry *shared_life_entry(const calib_run *r, size_t l, size_t k)
+{
+    const dct_calib_task *stage = &r->tasks[k];
+    size_t root = stage->same_as >= 0 ? (size_t)stage->same_as : k;
+    for (size_t i = 0; i < r->life_count; ++i) {
+        const dct_calib_task *t = &r->tasks[r->life[l * r->life_count + i]];
+        size_t t_root = t->same_as >= 0 ? (size_t)t->same_as : r->life[l * r->life_count + i];
+        if (t_root == root) return &r->map[l * r->life_count + i];
+    }
+    return NULL;
+}
+
 /// The table rows: stage rows from each search's optimum, life rows from the smoothed maps.
 static int build_rows(const search_setup *s, calib_run *r)
 {
@@ -224,7 +239,8 @@ static int build_rows(const search_setup *s, calib_run *r)
         for (size_t k = 0; k < r->points_per_level; ++k) {
             const dct_calib_task *t = &r->tasks[l * r->points_per_level + k];
             if (t->point.stage[0]) {
-                const dct_calib_map_entry *m = &r->stage_map[l * r->stage_count + si];
+                const dct_calib_map_entry *m = shared_life_entry(r, l, l * r->points_per_level + k);
+                if (!m) m = &r->stage_map[l * r->stage_count + si];
                 fill_row(s->problem, t, &m->chosen, &m->best, &r->stage_rows[l * r->stage_count + si]);
                 ++si;
             } else {
@@ -407,7 +423,14 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
         cli_error("dctcal calibrate: the tables were not written:\n%s\n", report);
         return DCT_EXIT_FAILURE;
     }
-    if (strstr(report, "warning:") && !s->quiet) cli_error("%s\n", report);
+    if (strstr(report, "warning:") && !s->quiet) {
+        // The findings only: the "wrote" lines name the staging folder, not where the files land.
+        for (const char *line = report; *line;) {
+            size_t n = strcspn(line, "\n");
+            if (strncmp(line, "warning:", 8) == 0 || strncmp(line, "check:", 6) == 0) cli_error("%.*s\n", (int)n, line);
+            line += n + (line[n] == '\n');
+        }
+    }
     int rc = write_pictures_and_report(s, r, &t, outs, report);
     if (rc != DCT_EXIT_OK) return rc;
     if (write_verification(dct_outputs_path(outs, "full_fidelity_check.csv", path, sizeof path), r->tasks,

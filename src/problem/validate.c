@@ -888,6 +888,19 @@ static dct_status v_sync_metrics(vctx *v, const dct_problem *p)
     return DCT_OK;
 }
 
+/// One contradiction of the sync band and a slip_control key, named on the key the file gives.
+static dct_status sync_band_refused(vctx *v, bool sync_given, const char *sync_op, const char *slip_key,
+                                    double slip_value, const char *slip_op, double sync, const char *why)
+{
+    if (sync_given) {
+        v_base(v, "shift");
+        return v_fail(v, DCT_ERR_VALUE, "sync_band_rpm", NULL, "%s %g, shift.slip_control.%s (%s)", sync_op, slip_value,
+                      slip_key, why);
+    }
+    v_base(v, "shift.slip_control");
+    return v_fail(v, DCT_ERR_VALUE, slip_key, NULL, "%s %g, shift.sync_band_rpm (%s)", slip_op, sync, why);
+}
+
 /// The synchronisation band must hold the band the slip controller keeps the slip in, or a run
 /// the controller holds at its target is judged unsynchronised. The message names
 /// shift.sync_band_rpm when the file gives it (the metric's rule is what contradicts the
@@ -901,22 +914,10 @@ static dct_status v_sync_band_holds_slip_band(vctx *v, const dct_shift_def *s)
                                "slip_control.band_rpm]; a narrower synchronisation band judges every run it holds "
                                "unsynchronised";
     if (!(sync > sc->target_rpm)) {
-        if (sync_given) {
-            v_base(v, "shift");
-            return v_fail(v, DCT_ERR_VALUE, "sync_band_rpm", NULL, "> %g, shift.slip_control.target_rpm (%s)",
-                          sc->target_rpm, HELD);
-        }
-        v_base(v, "shift.slip_control");
-        return v_fail(v, DCT_ERR_VALUE, "target_rpm", NULL, "< %g, shift.sync_band_rpm (%s)", sync, HELD);
+        return sync_band_refused(v, sync_given, ">", "target_rpm", sc->target_rpm, "<", sync, HELD);
     }
     if (!(sync >= sc->band_rpm)) {
-        if (sync_given) {
-            v_base(v, "shift");
-            return v_fail(v, DCT_ERR_VALUE, "sync_band_rpm", NULL, ">= %g, shift.slip_control.band_rpm (%s)",
-                          sc->band_rpm, HELD);
-        }
-        v_base(v, "shift.slip_control");
-        return v_fail(v, DCT_ERR_VALUE, "band_rpm", NULL, "<= %g, shift.sync_band_rpm (%s)", sync, HELD);
+        return sync_band_refused(v, sync_given, ">=", "band_rpm", sc->band_rpm, "<=", sync, HELD);
     }
     return DCT_OK;
 }
@@ -1037,13 +1038,9 @@ static bool ascii_digit(char c)
 /// [A-Za-z][A-Za-z0-9_]*: the prefix starts C-identifier-like names in DCM and CDFX files.
 static bool table_prefix_ok(const char *s)
 {
-    if (!ascii_letter(s[0])) {
-        return false;
-    }
+    if (!ascii_letter(s[0])) return false;
     for (const char *c = s + 1; *c != '\0'; ++c) {
-        if (!ascii_letter(*c) && !ascii_digit(*c) && *c != '_') {
-            return false;
-        }
+        if (!ascii_letter(*c) && !ascii_digit(*c) && *c != '_') return false;
     }
     return true;
 }
