@@ -203,8 +203,9 @@ int main(void)
     // stage's plateau, 150 000 km is the metaphase midpoint, 250 000 to 300 000 km the final
     // plateau): 9 searches of at most 12 evaluations, the other 7 points share them. Two levels
     // (the copy keeps 60 and 130 N m): 18 searches. The smoothing re-simulates, per level, both
-    // neighbours' optima at each of the 8 neighbour pairs that ran different searches: 2 x 16.
-    CHECK(ref_records >= 18 * 10 + 32 && ref_records <= 18 * 12 + 32);
+    // neighbours' optima at each of the 8 neighbour pairs that ran different searches (2 x 16),
+    // and each search's optimum at its lowest maximum pressure unless it is there (<= 18).
+    CHECK(ref_records >= 18 * 10 + 32 && ref_records <= 18 * 12 + 32 + 18);
     CHECK(same_values(ref, "stage:early", "life:0.0"));
     CHECK(same_values(ref, "stage:final", "life:300000.0"));
     CHECK(!same_values(ref, "stage:early", "life:100000.0"));

@@ -78,7 +78,8 @@ static void check_level(const json_t *life, size_t level, double reserve_factor)
 }
 
 /// The DCM's map blocks: sizes, axes and every value as in the JSON, at the label map's
-/// resolution (problems/sedan_dct6.labels.yaml: 0.1 bar/s, 0.01 bar).
+/// resolution (problems/sedan_dct6.labels.yaml: 0.1 bar/s, 0.01 bar), and no written maximum
+/// pressure below its entry's torque-capacity reserve.
 static void check_dcm(const char *text, const json_t *levels, const json_t *life, size_t n_life)
 {
     static dcm_file d;
@@ -104,7 +105,10 @@ static void check_dcm(const char *text, const json_t *levels, const json_t *life
             size_t l = (size_t)num(row, "level"), k = i % n_life;
             if ((int)k >= blk->ny || (int)l >= blk->nx) continue;
             CHECK_NEAR(blk->y[k], num(row, "life_km"), 1e-9);
-            CHECK_NEAR(blk->w[k * nl + l], num(row, keys[m]), 0.5 * resolution[m] + 1e-9);
+            // Rounded to the resolution, one step inward where rounding would cross a bound.
+            double w = blk->w[k * nl + l];
+            CHECK_NEAR(w, num(row, keys[m]), resolution[m] + 1e-9);
+            if (m == 1) CHECK(w >= num(row, "reserve_pressure_bar") - 1e-9); // the flashed value keeps the reserve
         }
     }
 }

@@ -291,6 +291,45 @@ static unsigned line_of(const char *name, const char *needle, int n)
     return line;
 }
 
+/// The calibration maps' settings a search cannot honour are refused by calibrate before any
+/// search: exit 3 naming FILE:LINE: key, no output folder. Found at load (an order, a factor
+/// below 1) or when the levels are resolved (a torque the engine cannot give at the upshift, a
+/// reserve above the pressure range, a torque axis the label map's ECU axis does not have).
+static void map_settings_should_be_refused_before_the_search(void)
+{
+    static const struct {
+        const char *name, *from, *to, *key;
+    } bad[] = {
+        {"m_order.yaml", "input_torque_Nm: 130,", "input_torque_Nm: 50, ",
+         "calibration.torque_levels[1].input_torque_Nm"},
+        {"m_high.yaml", "input_torque_Nm: 230,", "input_torque_Nm: 300,",
+         "calibration.torque_levels[2].input_torque_Nm"},
+        {"m_low.yaml", "torque_reserve_factor: 1.2 ", "torque_reserve_factor: 0.9 ",
+         "calibration.torque_reserve_factor"},
+        {"m_reserve.yaml", "torque_reserve_factor: 1.2 ", "torque_reserve_factor: 5.0 ",
+         "calibration.torque_reserve_factor"},
+        {"m_axis.yaml", "    - {input_torque_Nm: 230,", "#   - {input_torque_Nm: 230,", "calibration.torque_levels"},
+        {"m_smooth.yaml", "smoothing_weight: 0.02 ", "smoothing_weight: -1   ", "calibration.smoothing_weight"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        const char *const edit[][2] = {{bad[i].from, bad[i].to}};
+        write_variant(bad[i].name, edit, 1);
+        char needle[256], cmd[1024], out[8192], dir[512];
+        snprintf(needle, sizeof needle, "%s:", bad[i].name);
+        snprintf(dir, sizeof dir, "%s/map_%zu", tmpdir, i);
+        snprintf(cmd, sizeof cmd, "%s calibrate %s/%s --method grid --fidelity fast --quiet --no-verify --out %s",
+                 DCTCAL_BINARY, tmpdir, bad[i].name, dir);
+        int rc = cli_run(cmd, out, sizeof out);
+        if (rc != 3) fprintf(stderr, "%s: exit %d\n%s\n", cmd, rc, out);
+        CHECK(rc == 3);
+        CHECK_STR_CONTAINS(out, needle);
+        char key[160];
+        snprintf(key, sizeof key, "key '%s'", bad[i].key);
+        CHECK_STR_CONTAINS(out, key);
+        CHECK(!cli_exists(dir));
+    }
+}
+
 /// A problem value that would make every cost, a constraint scale or the time limit
 /// non-finite or absurd is refused at load by every search command: exit 3 naming
 /// FILE:LINE: key, and no output folder.
@@ -390,6 +429,7 @@ int main(void)
     exit_codes_should_follow_one_rule();
     unsynchronised_shift_should_be_a_result();
     calibration_values_should_be_bounded_at_load();
+    map_settings_should_be_refused_before_the_search();
     duplicate_stage_should_name_its_full_key();
     post_shift_window_should_be_simulated_whole();
     cli_remove_tree(tmpdir);

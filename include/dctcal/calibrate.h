@@ -192,7 +192,12 @@ typedef struct dct_calib_map_entry {
     dct_eval best;     ///< the best evaluation any search found there
     size_t candidates; ///< calibrations simulated there that the smoothing chose from
     unsigned breaches; ///< rules the entry's curve still breaks (its level, 0 when smooth)
+    dct_eval *evals;   ///< stage entries: every calibration simulated there (owned), for the Pareto view
+    size_t eval_count;
 } dct_calib_map_entry;
+
+/// Frees what map entries own (their evaluations).
+void dct_calib_map_entries_clear(dct_calib_map_entry *entries, size_t count);
 
 /// After dct_calib_run_batch: re-simulates each life entry's neighbours' optima at the
 /// entry, and each search's optimum at its lowest maximum pressure (store label "<key>@<fidelity>#recheck", so --resume recomputes nothing), then

@@ -97,8 +97,17 @@ dct_status dct_calib_levels_make(const dct_problem *p, const dct_model *model, d
         }
         char err[512];
         l->model = dct_model_create_at_throttle(p, l->throttle, err, sizeof err);
+        if (!l->model && c->torque_level_count > 0) {
+            char key[96];
+            snprintf(key, sizeof key, "calibration.torque_levels[%zu].input_torque_Nm", i);
+            dct_problem_key_message(p, key, NULL, msg, msg_size,
+                                    "a torque at which the vehicle reaches its upshift (at throttle %.4f: %s)",
+                                    l->throttle, err);
+            dct_calib_levels_free(lv, n);
+            return DCT_ERR_VALUE;
+        }
         if (!l->model) {
-            snprintf(msg, msg_size, "torque level %.4g N m (throttle %.4f): %s", l->input_torque_nm, l->throttle, err);
+            snprintf(msg, msg_size, "%s", err);
             dct_calib_levels_free(lv, n);
             return DCT_ERR_VALUE;
         }

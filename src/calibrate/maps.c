@@ -264,7 +264,20 @@ static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *t
     out->candidates = n;
     pick_best(ev, n, entry.range[1], &out->best);
     out->chosen = ev[choice];
+    out->evals = malloc((n ? n : 1) * sizeof *out->evals);
+    if (!out->evals) return DCT_ERR_NOMEM;
+    memcpy(out->evals, ev, n * sizeof *ev);
+    out->eval_count = n;
     return st;
+}
+
+void dct_calib_map_entries_clear(dct_calib_map_entry *entries, size_t count)
+{
+    for (size_t i = 0; entries && i < count; ++i) {
+        free(entries[i].evals);
+        entries[i].evals = NULL;
+        entries[i].eval_count = 0;
+    }
 }
 
 dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task *tasks, const size_t *life,

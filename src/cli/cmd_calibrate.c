@@ -38,6 +38,7 @@ static void run_free(calib_run *r)
     free(r->life);
     free(r->stage);
     free(r->map);
+    dct_calib_map_entries_clear(r->stage_map, r->level_count * r->stage_count);
     free(r->stage_map);
     free(r->table_levels);
     free(r->stage_rows);
@@ -133,6 +134,32 @@ static int load_labels(const char *file, const dct_problem *p, dct_labelmap *map
     return DCT_EXIT_OK;
 }
 
+/// The label map's physical limits must hold the search box: every value the search can return
+/// is then writable, so no limit refuses the tables after the search (exit 3 now instead).
+static int labels_hold_bounds(const dct_problem *p, const dct_labelmap *m)
+{
+    double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM];
+    dct_calib_search_bounds(p, lower, upper);
+    const dct_labelmap_output_id ids[4] = {DCT_LABELMAP_RISE_RATE_MAP, DCT_LABELMAP_RISE_RATE_STAGE_CURVE,
+                                           DCT_LABELMAP_MAX_PRESSURE_MAP, DCT_LABELMAP_MAX_PRESSURE_STAGE_CURVE};
+    const char *keys[2] = {"shift.rise_rate_bar_per_s", "shift.max_pressure_bar"};
+    for (int k = 0; k < 4; ++k) {
+        const dct_labelmap_output *o = &m->outputs[ids[k]];
+        int v = k < 2 ? 0 : 1;
+        if (o->has_limits && (lower[v] < o->min || upper[v] > o->max)) {
+            char shown[64], msg[768];
+            snprintf(shown, sizeof shown, "[%g, %g]", lower[v], upper[v]);
+            dct_problem_key_message(p, keys[v], shown, msg, sizeof msg,
+                                    "a search range inside the physical limits [%g, %g] %s of '%s' in the label "
+                                    "map %s",
+                                    o->min, o->max, o->unit, o->name, m->source);
+            cli_error("dctcal calibrate: %s\n", msg);
+            return DCT_EXIT_INPUT;
+        }
+    }
+    return DCT_EXIT_OK;
+}
+
 /// Levels, their points and tasks; refuses a reserve the pressure range cannot give (exit 3).
 static int plan(const char *file, search_setup *s, calib_run *r)
 {
@@ -158,12 +185,17 @@ static int plan(const char *file, search_setup *s, calib_run *r)
     for (int ax = 0; ax < DCT_LABELMAP_AXIS_COUNT; ++ax) {
         unsigned want = r->labels.axes[ax].point_count;
         if (want != 0 && want != counts[ax]) {
-            cli_error("%s: key '%s': value '%zu points': expected the %u points of the label map's axis '%s' "
-                      "(%s)\n",
-                      file, what[ax], counts[ax], want, r->labels.axes[ax].name, r->labels.source);
+            char shown[32];
+            snprintf(shown, sizeof shown, "%zu points", counts[ax]);
+            dct_problem_key_message(s->problem, what[ax], shown, msg, sizeof msg,
+                                    "the %u points of the label map's axis '%s' (%s)", want, r->labels.axes[ax].name,
+                                    r->labels.source);
+            cli_error("dctcal calibrate: %s\n", msg);
             return DCT_EXIT_INPUT;
         }
     }
+    rc = labels_hold_bounds(s->problem, &r->labels);
+    if (rc != DCT_EXIT_OK) return rc;
     r->task_count = r->level_count * r->points_per_level;
     r->tasks = calloc(r->task_count, sizeof *r->tasks);
     r->life = calloc(r->level_count * r->life_count + 1, sizeof *r->life);
@@ -187,11 +219,11 @@ static int plan(const char *file, search_setup *s, calib_run *r)
                 r->stage[l * r->stage_count + si++] = l * r->points_per_level + k;
             double reserve = t->point.reserve_pressure_bar;
             if (!(reserve < mp->max)) {
-                cli_error("%s: key 'calibration.torque_reserve_factor': value '%g': expected a reserve the clutch "
-                          "can give: at %s and %.4g N m it needs %.3g bar, above shift.max_pressure_bar's "
-                          "upper bound %g bar\n",
-                          file, s->problem->calibration.torque_reserve_factor, t->point.label, t->point.input_torque_nm,
-                          reserve, mp->max);
+                dct_problem_key_message(s->problem, "calibration.torque_reserve_factor", NULL, msg, sizeof msg,
+                                        "a reserve the clutch can give: at %s and %.4g N m it needs %.3g bar, above "
+                                        "shift.max_pressure_bar's upper bound %g bar",
+                                        t->point.label, t->point.input_torque_nm, reserve, mp->max);
+                cli_error("dctcal calibrate: %s\n", msg);
                 return DCT_EXIT_INPUT;
             }
         }
@@ -320,43 +352,31 @@ static int write_pictures_and_report(const search_setup *s, const calib_run *r, 
              "Rise rate and maximum pressure over life at each input-torque level: the table (lines), each "
              "entry's own best (open circles), the search bounds with the torque-capacity reserve (dashed)");
     n_pictures = 1;
-    dct_eval *evals = NULL;
     for (size_t st = 0; st < r->stage_count && n_pictures < MAX_PICTURES; ++st) {
+        // Every calibration simulated at the stage, its searches' and the re-simulations the
+        // table chooses from, so the table's point lies in the cloud it was chosen from.
         const dct_eval *per_level[DCT_CALIBRATION_MAX_TORQUE_LEVELS];
-        size_t counts[DCT_CALIBRATION_MAX_TORQUE_LEVELS], total = 0;
+        size_t counts[DCT_CALIBRATION_MAX_TORQUE_LEVELS];
         for (size_t l = 0; l < r->level_count; ++l) {
-            total += r->tasks[l * r->points_per_level + st].search.n_trials;
-        }
-        dct_eval *grown = realloc(evals, (total ? total : 1) * sizeof *evals);
-        if (!grown) {
-            free(evals);
-            cli_error("dctcal calibrate: out of memory for the Pareto views\n");
-            return DCT_EXIT_FAILURE;
-        }
-        evals = grown;
-        size_t k = 0;
-        for (size_t l = 0; l < r->level_count; ++l) {
-            const dct_search_result *sr = &r->tasks[l * r->points_per_level + st].search; // stage points first
-            per_level[l] = evals + k;
-            for (size_t i = 0; i < sr->n_trials; ++i) evals[k++] = sr->trials[i].eval;
-            counts[l] = sr->n_trials;
+            const dct_calib_map_entry *m = &r->stage_map[l * r->stage_count + st];
+            per_level[l] = m->evals;
+            counts[l] = m->eval_count;
         }
         const char *stage = r->stage_rows[st].stage;
         char name[128];
         snprintf(name, sizeof name, "pareto_%s.png", stage);
         dct_outputs_path(outs, name, paths[n_pictures], sizeof paths[n_pictures]);
         if (dct_tables_plot_pareto(t, st, per_level, counts, paths[n_pictures], msg, sizeof msg) != DCT_OK) {
-            free(evals);
             cli_error("dctcal calibrate: %s\n", msg);
             return DCT_EXIT_FAILURE;
         }
         snprintf(captions[n_pictures], sizeof captions[n_pictures],
-                 "Stage %s: every evaluation of its searches, hub-speed std against friction loss, shift time as "
-                 "colour; the table's point marked",
+                 "Stage %s: every calibration simulated there (its searches and the smoothing's "
+                 "re-simulations), hub-speed std against friction loss, shift time as colour; the table's point "
+                 "marked",
                  stage);
         ++n_pictures;
     }
-    free(evals);
     for (size_t i = 0; i < n_pictures; ++i) {
         path_ptr[i] = paths[i];
         caption_ptr[i] = captions[i];
@@ -423,15 +443,22 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
         cli_error("dctcal calibrate: the tables were not written:\n%s\n", report);
         return DCT_EXIT_FAILURE;
     }
-    if (strstr(report, "warning:") && !s->quiet) {
-        // The findings only: the "wrote" lines name the staging folder, not where the files land.
-        for (const char *line = report; *line;) {
-            size_t n = strcspn(line, "\n");
-            if (strncmp(line, "warning:", 8) == 0 || strncmp(line, "check:", 6) == 0) cli_error("%.*s\n", (int)n, line);
-            line += n + (line[n] == '\n');
+    // The findings only: the report's "wrote" lines name the staging folder, not where the
+    // files land (and would make report.html differ from run to run).
+    static char findings[65536];
+    size_t used = 0;
+    for (const char *line = report; *line;) {
+        size_t n = strcspn(line, "\n");
+        if ((strncmp(line, "warning:", 8) == 0 || strncmp(line, "check:", 6) == 0) && used + n + 2 < sizeof findings) {
+            memcpy(findings + used, line, n);
+            used += n;
+            findings[used++] = '\n';
         }
+        line += n + (line[n] == '\n');
     }
-    int rc = write_pictures_and_report(s, r, &t, outs, report);
+    findings[used] = '\0';
+    if (strstr(findings, "warning:") && !s->quiet) cli_error("%s", findings);
+    int rc = write_pictures_and_report(s, r, &t, outs, findings);
     if (rc != DCT_EXIT_OK) return rc;
     if (write_verification(dct_outputs_path(outs, "full_fidelity_check.csv", path, sizeof path), r->tasks,
                            r->task_count, s->fidelity) != DCT_OK) {

@@ -481,7 +481,7 @@ static void check_limits(checker *c, const dct_tables *t, const dct_labelmap *m,
         dct_labelmap_output_id id =
             is_stage ? dct_tables_variables[q].stage_output : dct_tables_variables[q].map_output;
         const dct_labelmap_output *out = &m->outputs[id];
-        double x = dct_tables_value(row, q), written = dct_labelmap_quantize(out, x);
+        double x = dct_tables_value(row, q), written = dct_tables_written_value(out, row, q);
         if (!out->has_limits || (x >= out->min && x <= out->max && written >= out->min && written <= out->max)) {
             continue;
         }

@@ -45,7 +45,7 @@ static size_t ecu_objects(const dct_tables *t, const dct_labelmap *m, ecu_object
 static double ecu_value(const dct_tables *t, const dct_labelmap *m, const ecu_object *o, size_t l, size_t i)
 {
     const dct_tables_row *row = o->is_map ? life_row(t, l, i) : stage_row(t, l, o->stage);
-    return dct_labelmap_quantize(&m->outputs[o->id], dct_tables_value(row, o->var));
+    return dct_tables_written_value(&m->outputs[o->id], row, o->var);
 }
 
 static double axis_value(const dct_tables *t, dct_labelmap_axis_id a, size_t i)
@@ -131,7 +131,7 @@ static void comment_lines(FILE *f, const dct_tables *t, const char *lead, bool x
     fprintf(f, "%sdctcal calibration tables: on-coming clutch calibration over input torque x clutch life\n", lead);
     fprintf(f, "%sformat and names: docs/tables.md\n", lead);
     comment_text(&w, "created", p->created_utc);
-    comment_text(&w, "dctcal", p->version);
+    comment_text(&w, "version", p->version);
     comment_text(&w, "problem", t->problem);
     comment_text(&w, "problem file", p->problem_path);
     comment_text(&w, "problem sha256", p->problem_sha256);

@@ -481,7 +481,7 @@ static void report_body(FILE *f, const dct_tables *t, const png_blob *pngs, cons
     cost_section(f, t);
     warnings_section(f, warnings);
     figures_section(f, pngs, png_paths, png_captions, png_count);
-    fputs("<p class=\"note\">Written by dctcal ", f);
+    fputs("<p class=\"note\">Written by ", f);
     html_text(f, t->provenance.version);
     fputs(" on ", f);
     html_text(f, t->provenance.created_utc);

@@ -81,6 +81,9 @@ extern const variable_info dct_tables_variables[VAR_COUNT];
 
 double dct_tables_value(const dct_tables_row *row, variable v);
 void dct_tables_bounds_of(const dct_tables_row *row, variable v, double *lo, double *hi);
+/// The value DCM and CDFX hold: rounded to the output's resolution, one step inward where the
+/// rounding would cross the row's bound (the reserve is a hard constraint).
+double dct_tables_written_value(const dct_labelmap_output *out, const dct_tables_row *row, variable v);
 
 /// Writes one file's text; false when it could not be made (memory ran out).
 typedef bool (*body_fn)(FILE *f, const dct_tables *t);

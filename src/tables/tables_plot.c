@@ -49,7 +49,8 @@ static dct_status split_png_path(const char *png_path, char *dir, size_t dir_siz
     return DCT_OK;
 }
 
-/// Runs the script; the PNG gets mode 0644 (gnuplot creates it under the umask).
+/// Runs the script; the PNG's mode follows the umask like every output (0644 under 022,
+/// dct_plot_run, docs/outputs.md).
 static dct_status run_plot(dct_plot *p, const char *dir, const char *name, const char *png_path, char *msg,
                            size_t msg_size)
 {
@@ -58,10 +59,6 @@ static dct_status run_plot(dct_plot *p, const char *dir, const char *name, const
     if (st != DCT_OK) {
         dct_tables_msg(msg, msg_size, "%s", err);
         return st;
-    }
-    if (chmod(png_path, 0644) != 0) {
-        dct_tables_msg(msg, msg_size, "cannot set mode 0644 on '%s'", png_path);
-        return DCT_ERR_IO;
     }
     dct_tables_msg(msg, msg_size, "wrote %s", png_path);
     return DCT_OK;
