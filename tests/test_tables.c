@@ -296,7 +296,7 @@ static void check_dcm(const char *text, const fixture *fx, bool shared)
     CHECK(strstr(text, "Cost") == NULL); // costs go to CSV/JSON only
     CHECK_STR_CONTAINS(d.comments, "* problem sha256  0123456789abcdef0123456789abcdef");
     CHECK_STR_CONTAINS(d.comments, "* created         2026-12-17T08:30:00Z");
-    CHECK_STR_CONTAINS(d.comments, "* dctcal          dctcal 0.1.0 (a1b2c3d)");
+    CHECK_STR_CONTAINS(d.comments, "* version         dctcal 0.1.0 (a1b2c3d)");
     CHECK_STR_CONTAINS(d.comments, "* cost weights    hub_speed_std 1.0, stick_slip 0.5, friction_loss 0.75");
     CHECK_STR_CONTAINS(d.comments, "* level 1         input torque 161.3 N m");
     CHECK_STR_CONTAINS(d.comments, "* reserve factor  1.25");
