@@ -288,7 +288,11 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
     size_t task_count = levels * (n_life + n_stage);
     size_t job_count = plan_jobs(b, tasks, task_count, life, levels, n_life, NULL);
     recheck_job *jobs = calloc(job_count ? job_count : 1, sizeof *jobs);
-    size_t cap = 4096;
+    // Room for every candidate an entry can have (no cap): its search's trials and every job.
+    size_t cap = job_count + 1;
+    for (size_t k = 0; k < task_count; ++k) {
+        cap = tasks[k].search.n_trials + job_count + 1 > cap ? tasks[k].search.n_trials + job_count + 1 : cap;
+    }
     dct_eval *evals = malloc(n_life * cap * sizeof *evals);
     dct_smooth_candidate *cands = malloc(n_life * cap * sizeof *cands);
     dct_smooth_entry *entries = calloc(n_life ? n_life : 1, sizeof *entries);
