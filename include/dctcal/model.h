@@ -173,6 +173,11 @@ int dct_model_clutch_by_name(const dct_model *model, const char *name, int fallb
 /// The body most meshes drive (the DCT's differential ring, the "output shaft" of a
 /// recording); the vehicle body when no body is driven by two meshes.
 int dct_model_output_body(const dct_model *model);
+/// The transmission output shaft, the body a DCT's output-speed sensor reads: the driver of
+/// the first mesh (in problem order) that drives the output body, the final-drive pinion's
+/// shaft (differential speed x the final-drive ratio); the output body itself when no mesh
+/// drives it. The measured format's `output_shaft_speed_rpm` is this body's speed.
+int dct_model_output_shaft_body(const dct_model *model);
 
 /// Writes to `out` the message of a key note with `what` as its explanation (the text
 /// dct_problem_key_message would give for that key).

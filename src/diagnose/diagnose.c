@@ -159,7 +159,7 @@ static dct_status simulate_channels(const dct_model *model, const dct_measured *
     snprintf(names[1], 96, "%s_speed_rpm", model->bodies[model->clutches[odd].a].name);
     snprintf(names[2], 96, "%s_speed_rpm", model->bodies[model->clutches[odd].b].name);
     snprintf(names[3], 96, "%s_speed_rpm", model->bodies[model->clutches[even].b].name);
-    snprintf(names[4], 96, "%s_speed_rpm", model->bodies[dct_model_output_body(model)].name);
+    snprintf(names[4], 96, "%s_speed_rpm", model->bodies[dct_model_output_shaft_body(model)].name);
     snprintf(names[5], 96, "vehicle_speed_kmh");
     int cols[DCT_DIAG_CHANNELS];
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) cols[k] = dct_trace_column(rec, names[k]);

@@ -155,7 +155,7 @@ static void recording_columns(const dct_model *m, const dct_trace *rec, int cols
     snprintf(col_names[4], 96, "%s_speed_rpm", m->bodies[m->clutches[even].b].name);
     snprintf(col_names[5], 96, "%s_pressure_cmd_bar", m->clutches[odd].name);
     snprintf(col_names[6], 96, "%s_pressure_cmd_bar", m->clutches[even].name);
-    snprintf(col_names[7], 96, "%s_speed_rpm", m->bodies[dct_model_output_body(m)].name);
+    snprintf(col_names[7], 96, "%s_speed_rpm", m->bodies[dct_model_output_shaft_body(m)].name);
     snprintf(col_names[8], 96, "vehicle_speed_kmh");
     snprintf(col_names[9], 96, "%s_pressure_bar", m->clutches[odd].name);
     snprintf(col_names[10], 96, "%s_pressure_bar", m->clutches[even].name);

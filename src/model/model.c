@@ -527,6 +527,15 @@ int dct_model_output_body(const dct_model *m)
     return best;
 }
 
+int dct_model_output_shaft_body(const dct_model *m)
+{
+    int out = dct_model_output_body(m);
+    for (int g = 0; g < m->mesh_count; ++g) {
+        if (m->meshes[g].b == out) return m->meshes[g].a;
+    }
+    return out;
+}
+
 dct_model *dct_model_create(const dct_problem *p, char *err, size_t err_size)
 {
     return create_at_throttle(p, NAN, err, err_size);
