@@ -21,6 +21,8 @@ extern "C" {
 #define DCT_DIAG_PHASES         4 ///< before, torque, inertia, after
 #define DCT_DIAG_BANDS          3 ///< shuffle, firing order, high frequency
 #define DCT_DIAG_MAX_CANDIDATES 16
+#define DCT_DIAG_MAX_FOLDS      8 ///< cross-validation folds: one per shift up to this many, then shifts share folds
+#define DCT_DIAG_NUISANCE       12 ///< nuisance parameters (docs/diagnose.md "Nuisance parameters")
 
 /// Static names of channels (measured-format columns), phases and bands.
 const char *dct_diag_channel_name(int c);
@@ -29,17 +31,19 @@ const char *dct_diag_band_name(int b);
 
 /// Settings. Fill with dct_diag_def_default().
 typedef struct dct_diag_def {
-    dct_fidelity fidelity;     ///< of the model the diagnosis simulates (default fast)
-    unsigned fit_evaluations;  ///< NLopt budget per candidate fit (default 24)
-    double complexity_penalty; ///< added to the normalised held-out score per fitted parameter (default 0.02)
-    double none_gap;           ///< a normalised gap below this is explained by noise and plant tolerance: "none"
-    double none_twist_gap;     ///< ... and so is a damper twist-rate gap below this (both must hold for "none")
-    double min_shrink;         ///< the best candidate must shrink the held-out gap by this fraction, else "unknown"
-    double same_class_cosine;  ///< two candidates whose gap signatures align this well are one class
-    unsigned threads;          ///< candidates fitted in parallel (default 2)
+    dct_fidelity fidelity;    ///< of the model the diagnosis simulates (default fast)
+    unsigned fit_evaluations; ///< the nuisance fit's simulations per shift (default 44: 4 Gauss-Newton steps of 11)
+    double min_effect_share;  ///< an effect must remove this share of the nuisance-only held-out gap (default 0.25)
+    double significance;      ///< one-sided level of the held-out test an effect must pass (default 0.05)
+    double same_class_cosine; ///< two candidates whose gap signatures align this well are one class
+    unsigned threads;         ///< simulations run in parallel (default 2)
+    /// The problem the model was compiled from (borrowed; changed and restored under a lock to
+    /// compile the nuisance models). NULL: only the nuisance parameters the replay realises
+    /// (engine torque, damping, vehicle-speed gain) are fitted.
+    dct_problem *problem;
     /// Called (from any thread, one call at a time) as the run advances: `done` of `total`
-    /// steps (the replay check, each candidate fit, the scoring); `what` names the step.
-    /// NULL (the default): no progress.
+    /// steps (the replay check, the nuisance fit, each candidate, the held-out scoring); `what`
+    /// names the step. NULL (the default): no progress.
     void (*progress)(void *user, const char *what, unsigned done, unsigned total);
     void *progress_user;
 } dct_diag_def;
@@ -60,21 +64,33 @@ typedef struct dct_diag_stats {
     bool flagged[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS]; ///< above what noise alone gives
 } dct_diag_stats;
 
-/// One candidate's outcome.
+/// Name of nuisance parameter i (diagnosis.json's keys), NULL out of range.
+const char *dct_diag_nuisance_name(int i);
+/// Factor of nuisance parameter i at normalised value u (exp(u ln h)).
+double dct_diag_nuisance_factor(int i, double u);
+
+/// One hypothesis's outcome: none (the nuisance parameters alone), an effect of the library
+/// with them, or a sensor time offset with them.
 typedef struct dct_diag_candidate {
-    char name[48]; ///< effect name, or "none"
+    char name[48]; ///< effect name, "none" or "sensor_delay"
     unsigned param_count;
-    double params[DCT_EFFECT_MAX_PARAMS];
-    double train_gap, heldout_gap; ///< normalised gaps (lower is better)
-    double heldout_twist_gap;      ///< held-out damper twist-rate gap
-    double score;                  ///< heldout_gap + complexity_penalty * param_count
-    int class_id;                  ///< candidates with the same id cannot be told apart
-    double signature_cosine;       ///< with the best candidate's signature
+    double params[DCT_EFFECT_MAX_PARAMS]; ///< fitted on every shift (sensor_delay: the delay, s)
+    char channel[40];                     ///< sensor_delay: the lagging channel, else ""
+    double nuisance[DCT_DIAG_NUISANCE];   ///< fitted factors, with this hypothesis, on every shift
+    double train_gap;                     ///< normalised gap of that fit
+    double fold_gap[DCT_DIAG_MAX_FOLDS];  ///< held-out gap of each fold
+    double heldout_gap;                   ///< pooled over the folds
+    double effect_share;                  ///< 1 - heldout_gap / none's: what the effect adds to the nuisance
+    double evidence;                      ///< held-out test statistic against none (docs/diagnose.md)
+    double score;                         ///< heldout_gap / none's held-out gap (ranking, lower is better)
+    int class_id;                         ///< candidates with the same id cannot be told apart
+    double signature_cosine;              ///< with the best candidate's signature
 } dct_diag_candidate;
 
 typedef struct dct_diag_report {
-    size_t shift_count, train_count, heldout_count;
-    bool holdout; ///< false with a single shift: scored on the training shift
+    size_t shift_count, train_count, heldout_count; ///< per fold: train_count fitted, heldout_count predicted
+    size_t folds;                                   ///< cross-validation folds (1 with a single shift)
+    bool holdout;                                   ///< false with a single shift: scored on the training shift
     char where_phase[16];
     char where_channel[40];
     char effect[48];      ///< the chosen candidate, "none" or "unknown"
@@ -82,12 +98,22 @@ typedef struct dct_diag_report {
     double confidence;    ///< 0..1
     double params[DCT_EFFECT_MAX_PARAMS];
     unsigned param_count;
-    double gap_before, gap_after, shrink_fraction;              ///< held-out normalised gaps
-    double twist_gap_before, twist_gap_after;                   ///< held-out damper twist-rate gaps
-    double shift_time_error_before_s, shift_time_error_after_s; ///< held-out mean |error|
-    dct_diag_stats before, after;                               ///< of the first held-out shift
+    char channel[40];                    ///< sensor_delay's channel
+    double nuisance[DCT_DIAG_NUISANCE];  ///< the verdict's nuisance factors (none's for none and unknown)
+    double gap_before;                   ///< nominal model, before any fit (every shift)
+    double gap_nuisance;                 ///< held-out gap of the nuisance-only model
+    double gap_after;                    ///< held-out gap of the verdict's hypothesis
+    double shrink_fraction;              ///< 1 - gap_after / gap_before: how far the gap shrinks
+    double effect_share;                 ///< 1 - gap_after / gap_nuisance: the effect's own share
+    double noise_gap;                    ///< the gap the recorder noise alone gives
+    double scatter_gap;                  ///< the nuisance-only model's held-out scatter (docs/diagnose.md)
+    double fold_gap_none[DCT_DIAG_MAX_FOLDS], fold_gap_after[DCT_DIAG_MAX_FOLDS];
+    double twist_gap_before, twist_gap_after;                   ///< damper twist-rate gaps (report)
+    double shift_time_error_before_s, shift_time_error_after_s; ///< mean |error| over the shifts
+    dct_diag_stats before, after;                               ///< of the last shift (held out in its fold)
     dct_diag_candidate candidates[DCT_DIAG_MAX_CANDIDATES];
     size_t candidate_count; ///< sorted by score
+    unsigned simulations;   ///< replays the diagnosis ran
 } dct_diag_report;
 
 /// The part of a recording the diagnosis replays (docs/diagnose.md): from

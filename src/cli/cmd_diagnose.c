@@ -174,6 +174,7 @@ int cmd_diagnose(const cli_args *a)
         cli_error("dctcal diagnose: %s\n", err);
         rc = DCT_EXIT_FAILURE;
     }
+    def.problem = problem; // the nuisance models are compiled from it
     if (rc == DCT_EXIT_OK) {
         dct_status st = dct_diagnose(model, shifts, n, &def, rep, err, sizeof err);
         if (st == DCT_OK) st = dct_diag_write(model, shifts, n, &def, rep, outs.stage, err, sizeof err);

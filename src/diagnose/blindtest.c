@@ -119,18 +119,15 @@ static void judge_case(dct_blind_case *c, const dct_diag_report *rep, const dct_
         c->correct = verdict_matches(rep, c->truth);
         if (strcmp(c->truth, "none") == 0) c->top2 = c->correct;
     }
-    // Separable: the injected effect left a gap the noise and the plant tolerance do not
-    // explain (the diagnosis's none test: overall gap or damper twist-rate gap).
-    c->separable = strcmp(c->truth_class, "none") != 0 &&
-                   (rep->gap_before >= def->diag.none_gap || rep->twist_gap_before >= def->diag.none_twist_gap);
+    // Every effect case counts: the diagnosis must name what a car shows, however small.
+    (void)def;
+    c->separable = strcmp(c->truth_class, "none") != 0;
 }
 
 dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def, const char *out_dir,
                              dct_blind_summary *sum, char *err, size_t err_size)
 {
     memset(sum, 0, sizeof *sum);
-    sum->none_gap = def->diag.none_gap;
-    sum->none_twist_gap = def->diag.none_twist_gap;
     dct_problem *problem = NULL;
     dct_problem_error perr;
     if (dct_problem_load(problem_path, &problem, &perr) != DCT_OK) {
@@ -143,6 +140,8 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
                                                            : DCT_SHIFT_CONTROL_COORDINATED;
     char msg[256];
     dct_model *model = dct_model_create(problem, msg, sizeof msg);
+    dct_diag_def diag = def->diag;
+    diag.problem = problem; // the nuisance models are compiled from it
     if (!model) {
         snprintf(err, err_size, "%s", msg);
         dct_problem_free(problem);
@@ -229,7 +228,7 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
         }
         if (ok) {
             dct_diag_report *rep = calloc(1, sizeof *rep);
-            if (rep && dct_diagnose(model, shifts, ns, &def->diag, rep, msg, sizeof msg) == DCT_OK) {
+            if (rep && dct_diagnose(model, shifts, ns, &diag, rep, msg, sizeof msg) == DCT_OK) {
                 judge_case(c, rep, def);
             } else {
                 snprintf(c->note, sizeof c->note, "diagnosis failed: %.200s", msg);

@@ -68,12 +68,7 @@ static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_
             ratio(sc->two_correct, sc->two_cases));
     fprintf(fp, "| median held-out shrink, separable effect cases | %.2f | >= 0.7 |\n", sc->median_shrink);
     fprintf(fp, "| cases that could not be run | %u | |\n\n", sc->failed);
-    fprintf(fp,
-            "\"Separable\": the injected effect left a held-out gap above the none threshold (%.0f, the level a "
-            "perturbed plant with no effect reaches) or a damper twist-rate gap above its none threshold "
-            "(%.1f); smaller effects are indistinguishable from the plant tolerance with these channels and "
-            "are expected to be called none.\n\n",
-            def->diag.none_gap, def->diag.none_twist_gap);
+    fprintf(fp, "\"Separable\" counts every case with an injected effect.\n\n");
     fprintf(fp, "## Confidence calibration\n\n| confidence bin | cases | mean confidence | fraction correct "
                 "|\n|---|---|---|---|\n");
     static const char *bins[3] = {"[0, 0.5)", "[0.5, 0.8)", "[0.8, 1]"};

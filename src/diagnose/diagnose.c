@@ -17,6 +17,8 @@
 #include "dctcal/sensor.h"
 #include "dctcal/signal.h"
 #include "dctcal/trace.h"
+#include "diagnose/diag_impl.h"
+#include "diagnose/hypotheses.h"
 #include "diagnose/json_file.h"
 
 static const char *const channel_names[DCT_DIAG_CHANNELS] = {"engine_speed_rpm",       "drum_speed_rpm",
@@ -43,137 +45,15 @@ dct_diag_def dct_diag_def_default(void)
     dct_diag_def d;
     memset(&d, 0, sizeof d); // no progress callback
     d.fidelity = DCT_FIDELITY_FAST;
-    d.fit_evaluations = 24;
-    d.complexity_penalty = 0.02;
-    d.none_gap = 13.0; // a ±5 % perturbed plant with no effect gives about 9 (results/blindtest/blindtest.md)
-    // The twist-rate gap of a ±5 % plant with no effect stays below 3.2 (600 calibration shifts,
-    // seeds other than the blind check's); 5 leaves a margin of 1.5 (docs/diagnose.md).
-    d.none_twist_gap = 5.0;
-    d.min_shrink = 0.35;
+    d.fit_evaluations = 44;
+    d.min_effect_share = 0.25;
+    d.significance = 0.05;
     d.same_class_cosine = 0.9;
     d.threads = 2;
     return d;
 }
 
 /* ---- simulated channels at the measured sample times ---- */
-
-/// Channels of one shift, on the measured time stamps.
-typedef struct channels {
-    size_t n;
-    double *t;
-    double *v[DCT_DIAG_CHANNELS];
-    double t_command;
-    bool synchronised;
-} channels;
-
-static void channels_free(channels *c)
-{
-    free(c->t);
-    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) free(c->v[k]);
-    memset(c, 0, sizeof *c);
-}
-
-static bool channels_alloc(channels *c, size_t n)
-{
-    memset(c, 0, sizeof *c);
-    c->n = n;
-    c->t = malloc(n * sizeof(double));
-    bool ok = c->t != NULL;
-    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) {
-        c->v[k] = malloc(n * sizeof(double));
-        ok = ok && c->v[k];
-    }
-    if (!ok) channels_free(c);
-    return ok;
-}
-
-static void measured_channels(const dct_measured *m, channels *c)
-{
-    // Borrowed views: freed by the caller only for simulated channels.
-    c->n = m->sample_count;
-    c->t = m->time_s;
-    c->v[0] = m->engine_speed_rpm;
-    c->v[1] = m->drum_speed_rpm;
-    c->v[2] = m->odd_hub_speed_rpm;
-    c->v[3] = m->even_hub_speed_rpm;
-    c->v[4] = m->output_shaft_speed_rpm;
-    c->v[5] = m->vehicle_speed_kmh;
-    c->t_command = m->shift_command_s;
-    c->synchronised = true;
-}
-
-/// Replays the measured inputs through the model with effects fx; the simulated channels
-/// are filtered like the recorder and sampled at the measured times.
-static dct_status simulate_channels(const dct_model *model, const dct_measured *m, const dct_effects *fx,
-                                    dct_fidelity fid, channels *out, char *err, size_t err_size)
-{
-    int odd = dct_model_clutch_by_name(model, "odd", model->off_going_clutch);
-    int even = dct_model_clutch_by_name(model, "even", model->on_coming_clutch);
-    // The simulation starts at 0: the recording's own clock is shifted to match.
-    double t0 = m->time_s[0];
-    double *t_rel = malloc(m->sample_count * sizeof(double));
-    if (!t_rel) return DCT_ERR_NOMEM;
-    for (size_t i = 0; i < m->sample_count; ++i) t_rel[i] = m->time_s[i] - t0;
-    dct_replay rp;
-    memset(&rp, 0, sizeof rp);
-    rp.sample_count = m->sample_count;
-    rp.time_s = t_rel;
-    if (odd < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[odd] = m->odd_pressure_cmd_bar;
-    if (even < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[even] = m->even_pressure_cmd_bar;
-    rp.engine_torque_nm = m->engine_torque_nm;
-    rp.shift_command_s = m->shift_command_s - t0;
-    rp.initial_vehicle_speed_kmh = m->vehicle_speed_kmh[0];
-    dct_run_options opt = dct_run_options_default();
-    opt.stage = m->stage;
-    opt.rise_rate_bar_per_s = m->rise_rate_bar_per_s;
-    opt.max_pressure_bar = m->max_pressure_bar;
-    opt.fidelity = fid;
-    opt.replay = &rp;
-    opt.wall_time_limit_s = 60.0;
-    if (fx) opt.effects = *fx;
-    dct_sim_result *r = dct_sim_result_create();
-    if (!r) {
-        free(t_rel);
-        return DCT_ERR_NOMEM;
-    }
-    dct_status st = dct_sim_run(model, &opt, r);
-    dct_trace *rec = NULL;
-    if (st == DCT_OK) {
-        double cutoff = fmin(model->metrics.sensor_cutoff_hz, 0.3 * m->sample_rate_hz);
-        st = dct_sensor_view(r->trace, m->sample_rate_hz, cutoff, &rec);
-    }
-    if (st != DCT_OK) {
-        snprintf(err, err_size, "replay of %s failed: %s", m->source_path ? m->source_path : "shift", r->message);
-        dct_sim_result_destroy(r);
-        free(t_rel);
-        return st;
-    }
-    if (!channels_alloc(out, m->sample_count)) {
-        dct_trace_destroy(rec);
-        dct_sim_result_destroy(r);
-        free(t_rel);
-        return DCT_ERR_NOMEM;
-    }
-    char names[DCT_DIAG_CHANNELS][96];
-    snprintf(names[0], 96, "%s_speed_rpm", model->bodies[model->engine_body].name);
-    snprintf(names[1], 96, "%s_speed_rpm", model->bodies[model->clutches[odd].a].name);
-    snprintf(names[2], 96, "%s_speed_rpm", model->bodies[model->clutches[odd].b].name);
-    snprintf(names[3], 96, "%s_speed_rpm", model->bodies[model->clutches[even].b].name);
-    snprintf(names[4], 96, "%s_speed_rpm", model->bodies[dct_model_output_shaft_body(model)].name);
-    snprintf(names[5], 96, "vehicle_speed_kmh");
-    int cols[DCT_DIAG_CHANNELS];
-    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) cols[k] = dct_trace_column(rec, names[k]);
-    for (size_t i = 0; i < m->sample_count; ++i) {
-        out->t[i] = m->time_s[i];
-        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) out->v[k][i] = dct_trace_interp(rec, (size_t)cols[k], t_rel[i]);
-    }
-    out->t_command = r->t_command_s + t0;
-    free(t_rel);
-    out->synchronised = r->synchronised;
-    dct_trace_destroy(rec);
-    dct_sim_result_destroy(r);
-    return DCT_OK;
-}
 
 /* ---- phases, filters, statistics ---- */
 
@@ -196,70 +76,6 @@ static void phase_events(const channels *c, double starts[DCT_DIAG_PHASES + 1])
     }
     if (isnan(starts[2])) starts[2] = fmin(c->t_command + 0.1, t_end);
     if (isnan(starts[3])) starts[3] = t_end;
-}
-
-/// RBJ biquad (transposed direct form II), run causally over x into y.
-static void biquad(const double *x, double *y, size_t n, double b0, double b1, double b2, double a1, double a2)
-{
-    double z1 = 0.0, z2 = 0.0;
-    for (size_t i = 0; i < n; ++i) {
-        double out = b0 * x[i] + z1;
-        z1 = b1 * x[i] - a1 * out + z2;
-        z2 = b2 * x[i] - a2 * out;
-        y[i] = out;
-    }
-}
-
-static void bandpass(const double *x, double *y, size_t n, double fs, double f0, double q)
-{
-    double w = 2.0 * 3.141592653589793 * f0 / fs, alpha = sin(w) / (2.0 * q), a0 = 1.0 + alpha;
-    biquad(x, y, n, alpha / a0, 0.0, -alpha / a0, -2.0 * cos(w) / a0, (1.0 - alpha) / a0);
-}
-
-static void lowpass2(const double *x, double *y, size_t n, double fs, double f0)
-{
-    double w = 2.0 * 3.141592653589793 * f0 / fs, alpha = sin(w) / (2.0 * 0.7071), cw = cos(w), a0 = 1.0 + alpha;
-    biquad(x, y, n, (1.0 - cw) / 2.0 / a0, (1.0 - cw) / a0, (1.0 - cw) / 2.0 / a0, -2.0 * cw / a0, (1.0 - alpha) / a0);
-}
-
-static void highpass(const double *x, double *y, size_t n, double fs, double f0)
-{
-    double w = 2.0 * 3.141592653589793 * f0 / fs, alpha = sin(w) / (2.0 * 0.7071), cw = cos(w), a0 = 1.0 + alpha;
-    biquad(x, y, n, (1.0 + cw) / 2.0 / a0, -(1.0 + cw) / a0, (1.0 + cw) / 2.0 / a0, -2.0 * cw / a0, (1.0 - alpha) / a0);
-}
-
-static void band_filter(int b, const double *x_in, double *y, size_t n, double fs)
-{
-    // Filters start from rest: remove the first value so a 2000 rpm step is not filtered.
-    double *x = malloc((n ? n : 1) * sizeof(double));
-    if (!x) {
-        for (size_t i = 0; i < n; ++i) y[i] = 0.0;
-        return;
-    }
-    for (size_t i = 0; i < n; ++i) x[i] = x_in[i] - x_in[0];
-    if (b == 0)
-        bandpass(x, y, n, fs, 4.0, 0.7); // driveline shuffle
-    else if (b == 1)
-        bandpass(x, y, n, fs, fmin(90.0, 0.35 * fs), 1.0); // firing order at ~2500 rpm
-    else
-        highpass(x, y, n, fs, fmin(150.0, 0.4 * fs)); // mesh and sensor
-    free(x);
-}
-
-/// Noise of a measured channel: the second difference of white noise has variance 6 sigma^2;
-/// taken before the shift, where the signal is smooth, with a floor for quantisation.
-static double noise_estimate(const channels *m, int k, double t_command)
-{
-    double sum = 0.0;
-    long n = 0;
-    for (size_t i = 1; i + 1 < m->n && m->t[i + 1] < t_command; ++i) {
-        double d2 = m->v[k][i + 1] - 2.0 * m->v[k][i] + m->v[k][i - 1];
-        sum += d2 * d2;
-        ++n;
-    }
-    double sigma = n > 5 ? sqrt(sum / (double)n / 6.0) : 1.0;
-    double floor_v = k == 5 ? 0.01 : 0.5;
-    return fmax(sigma, floor_v);
 }
 
 static double map_time(double t, const double ms[], const double ss[])
@@ -307,7 +123,7 @@ static void compute_stats(const channels *meas, const channels *sim, dct_diag_st
     phase_events(sim, ss);
     for (int p = 0; p < DCT_DIAG_PHASES; ++p) st->event_error_s[p] = ss[p] - ms[p];
     st->shift_time_error_s = (ss[3] - ss[1]) - (ms[3] - ms[1]);
-    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) st->noise[k] = noise_estimate(meas, k, meas->t_command);
+    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) st->noise[k] = diag_noise_estimate(meas, k, meas->t_command);
     double sum_a[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS] = {{0}}, sum_u[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS] = {{0}};
     long cnt[DCT_DIAG_PHASES] = {0};
     size_t n = meas->n;
@@ -320,7 +136,7 @@ static void compute_stats(const channels *meas, const channels *sim, dct_diag_st
         low[k] = malloc(n * sizeof(double));
         if (!low[k]) continue;
         for (size_t i = 0; i < n; ++i) res[i] = sim->v[k][i] - meas->v[k][i];
-        lowpass2(res, low[k], n, fs, fmin(30.0, 0.2 * fs));
+        diag_lowpass2(res, low[k], n, fs, fmin(30.0, 0.2 * fs));
     }
     st->twist_gap = twist_gap(meas, low, st->noise);
     for (size_t i = 0; i < n; ++i) {
@@ -343,7 +159,7 @@ static void compute_stats(const channels *meas, const channels *sim, dct_diag_st
         size_t m = n - i0;
         for (size_t i = 0; i < m; ++i) res[i] = sim->v[k][i0 + i] - meas->v[k][i0 + i];
         for (int b = 0; b < DCT_DIAG_BANDS; ++b) {
-            band_filter(b, res, filt, m, fs);
+            diag_band_filter(b, res, filt, m, fs);
             double e = 0.0;
             for (size_t i = 0; i < m; ++i) e += filt[i] * filt[i];
             st->band_energy[b][k] = m ? e / (double)m : 0.0;
@@ -351,10 +167,10 @@ static void compute_stats(const channels *meas, const channels *sim, dct_diag_st
                 // Amplitude of each signal in the band (not of their difference): phase-free.
                 double es = 0.0, em = 0.0;
                 for (size_t i = 0; i < m; ++i) res[i] = sim->v[k][i0 + i];
-                band_filter(b, res, filt, m, fs);
+                diag_band_filter(b, res, filt, m, fs);
                 for (size_t i = 0; i < m; ++i) es += filt[i] * filt[i];
                 for (size_t i = 0; i < m; ++i) res[i] = meas->v[k][i0 + i];
-                band_filter(b, res, filt, m, fs);
+                diag_band_filter(b, res, filt, m, fs);
                 for (size_t i = 0; i < m; ++i) em += filt[i] * filt[i];
                 st->band_amplitude_gap[b][k] = m ? fabs(sqrt(es / (double)m) - sqrt(em / (double)m)) : 0.0;
             }
@@ -391,154 +207,40 @@ dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, c
                                 const dct_diag_def *def, dct_diag_stats *out, char *err, size_t err_size)
 {
     channels meas, sim;
-    measured_channels(m, &meas);
-    dct_status st = simulate_channels(model, m, fx, def->fidelity, &sim, err, err_size);
+    diag_measured_channels(m, &meas);
+    dct_status st = diag_simulate_channels(model, m, fx, def->fidelity, NULL, &sim, err, err_size);
     if (st != DCT_OK) return st;
     compute_stats(&meas, &sim, out);
-    channels_free(&sim);
+    diag_channels_free(&sim);
     return DCT_OK;
 }
 
-/* ---- candidate fitting ---- */
+/* ---- hypotheses ---- */
 
-typedef struct fit_job {
-    const dct_model *model;
-    dct_measured *const *train;
-    size_t train_count;
-    const dct_diag_def *def;
-    const dct_effect_info *effect; ///< NULL = none
-    double params[DCT_EFFECT_MAX_PARAMS];
-    double best_gap;
-    unsigned evals;
-} fit_job;
-
-static void params_to_effects(const dct_effect_info *e, const double *u, dct_effects *fx)
+const char *dct_diag_nuisance_name(int i)
 {
-    memset(fx, 0, sizeof *fx);
-    if (!e) return;
-    char spec[64], err[128];
-    snprintf(spec, sizeof spec, "%s", e->name);
-    dct_effects_apply_spec(spec, fx, NULL, err, sizeof err); // companions (e.g. thermal conductance)
-    for (unsigned p = 0; p < e->param_count; ++p) {
-        double lo = e->params[p].min, hi = e->params[p].max;
-        dct_effect_set(e, p, lo + u[p] * (hi - lo), fx);
-    }
+    const diag_nuisance_info *n = diag_nuisance_at(i);
+    return n ? n->key : NULL;
 }
 
-/// Root-mean-square normalised gap over a set of shifts; *twist (if given) receives the
-/// root-mean-square twist-rate gap.
-static double gap_over(const dct_model *model, dct_measured *const *shifts, size_t n, const dct_effects *fx,
-                       const dct_diag_def *def, double *twist)
+double dct_diag_nuisance_factor(int i, double u)
 {
-    double sum = 0.0, sum_tw = 0.0;
-    if (twist) *twist = 1e6;
-    for (size_t i = 0; i < n; ++i) {
-        dct_diag_stats st;
-        char err[256];
-        if (dct_diag_shift_stats(model, shifts[i], fx, def, &st, err, sizeof err) != DCT_OK) {
-            return 1e6; // a failed replay is as bad as it gets
-        }
-        sum += st.normalised_gap * st.normalised_gap;
-        sum_tw += st.twist_gap * st.twist_gap;
-    }
-    if (twist) *twist = sqrt(sum_tw / (double)n);
-    return sqrt(sum / (double)n);
-}
-
-static double fit_objective(unsigned n, const double *u, double *grad, void *data)
-{
-    (void)n;
-    (void)grad;
-    fit_job *j = data;
-    dct_effects fx;
-    params_to_effects(j->effect, u, &fx);
-    double g = gap_over(j->model, j->train, j->train_count, &fx, j->def, NULL);
-    ++j->evals;
-    if (g < j->best_gap) {
-        j->best_gap = g;
-        for (unsigned p = 0; p < n; ++p) j->params[p] = u[p];
-    }
-    return g;
-}
-
-static void run_fit(fit_job *j)
-{
-    j->best_gap = INFINITY;
-    j->evals = 0;
-    if (!j->effect) {
-        j->best_gap = gap_over(j->model, j->train, j->train_count, NULL, j->def, NULL);
-        return;
-    }
-    unsigned k = j->effect->param_count;
-    double u[DCT_EFFECT_MAX_PARAMS] = {0}, lo[DCT_EFFECT_MAX_PARAMS] = {0}, hi[DCT_EFFECT_MAX_PARAMS] = {0};
-    for (unsigned p = 0; p < k; ++p) {
-        const dct_effect_param *pp = &j->effect->params[p];
-        u[p] = (pp->typical - pp->min) / (pp->max - pp->min);
-        lo[p] = 0.0;
-        hi[p] = 1.0;
-    }
-    // A coarse look along the first parameter first, so the local fit starts in the right basin.
-    double best_u0 = u[0], best = INFINITY;
-    for (int s = 0; s < 4; ++s) {
-        double trial[DCT_EFFECT_MAX_PARAMS];
-        memcpy(trial, u, sizeof trial);
-        trial[0] = (s + 0.5) / 4.0;
-        double g = fit_objective(k, trial, NULL, j);
-        if (g < best) {
-            best = g;
-            best_u0 = trial[0];
-        }
-    }
-    u[0] = best_u0;
-    nlopt_opt o = nlopt_create(k == 1 ? NLOPT_LN_COBYLA : NLOPT_LN_BOBYQA, k);
-    if (!o) return;
-    nlopt_set_lower_bounds(o, lo);
-    nlopt_set_upper_bounds(o, hi);
-    nlopt_set_min_objective(o, fit_objective, j);
-    nlopt_set_maxeval(o, (int)(j->def->fit_evaluations > 4 ? j->def->fit_evaluations - 4 : 1));
-    nlopt_set_xtol_abs1(o, 1e-3);
-    double step[DCT_EFFECT_MAX_PARAMS];
-    for (unsigned p = 0; p < k; ++p) step[p] = 0.12;
-    nlopt_set_initial_step(o, step);
-    double f;
-    nlopt_optimize(o, u, &f); // the best point is tracked by fit_objective
-    nlopt_destroy(o);
+    return diag_nuisance_at(i) ? diag_nuisance_factor(i, u) : NAN;
 }
 
 typedef struct progress_ctx progress_ctx;
 static void report_progress(progress_ctx *pc, const char *what);
 
-typedef struct fit_pool {
-    fit_job *jobs;
-    size_t count, next;
-    pthread_mutex_t lock;
-    progress_ctx *progress;
-} fit_pool;
-
-static void *fit_worker(void *arg)
-{
-    fit_pool *pool = arg;
-    for (;;) {
-        pthread_mutex_lock(&pool->lock);
-        size_t k = pool->next < pool->count ? pool->next++ : pool->count;
-        pthread_mutex_unlock(&pool->lock);
-        if (k >= pool->count) return NULL;
-        run_fit(&pool->jobs[k]);
-        char what[96];
-        snprintf(what, sizeof what, "candidate %s fitted", pool->jobs[k].effect ? pool->jobs[k].effect->name : "none");
-        report_progress(pool->progress, what);
-    }
-}
-
-/// Residual signature of an effect: simulated channels with it minus without it, on one shift.
-static double *signature(const dct_model *model, const dct_measured *m, const dct_effects *fx, const dct_diag_def *def,
-                         size_t *len)
+/// Residual signature of a hypothesis: its simulated channels minus the nuisance-only model's,
+/// on one shift (NULL when a replay fails).
+static double *signature(const dct_model *model, const dct_measured *m, const dct_diag_def *def,
+                         const diag_hypothesis *none, const diag_hypothesis *h, size_t *len)
 {
     channels a, b;
     char err[256];
-    if (simulate_channels(model, m, NULL, def->fidelity, &a, err, sizeof err) != DCT_OK) return NULL;
-    if (simulate_channels(model, m, fx, def->fidelity, &b, err, sizeof err) != DCT_OK) {
-        channels_free(&a);
+    if (diag_hypothesis_channels(model, def->problem, m, none, def, &a, err, sizeof err) != DCT_OK) return NULL;
+    if (diag_hypothesis_channels(model, def->problem, m, h, def, &b, err, sizeof err) != DCT_OK) {
+        diag_channels_free(&a);
         return NULL;
     }
     size_t n = a.n * 5;
@@ -546,8 +248,8 @@ static double *signature(const dct_model *model, const dct_measured *m, const dc
     for (size_t i = 0; sig && i < a.n; ++i) {
         for (int k = 0; k < 5; ++k) sig[i * 5 + (size_t)k] = b.v[k][i] - a.v[k][i];
     }
-    channels_free(&a);
-    channels_free(&b);
+    diag_channels_free(&a);
+    diag_channels_free(&b);
     *len = n;
     return sig;
 }
@@ -634,24 +336,6 @@ static void report_progress(progress_ctx *pc, const char *what)
     pthread_mutex_unlock(&pc->lock);
 }
 
-/// The shifts split for the diagnosis: with 2 or more, the last third (at least one) is held out.
-typedef struct shift_sets {
-    dct_measured *const *train;
-    dct_measured *const *held;
-    size_t train_count, held_count;
-} shift_sets;
-
-static shift_sets split_shifts(dct_measured *const *shifts, size_t shift_count, dct_diag_report *out)
-{
-    out->shift_count = shift_count;
-    out->holdout = shift_count >= 2;
-    size_t held = out->holdout ? (shift_count + 2) / 3 : 1;
-    size_t train = out->holdout ? shift_count - held : 1;
-    out->train_count = train;
-    out->heldout_count = held;
-    return (shift_sets){shifts, out->holdout ? shifts + train : shifts, train, held};
-}
-
 /// Every shift passes dct_diag_check_shift and replays, before anything is fitted.
 static dct_status check_every_shift(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                                     const dct_diag_def *def, char *err, size_t err_size)
@@ -668,101 +352,75 @@ static dct_status check_every_shift(const dct_model *model, dct_measured *const 
     return DCT_OK;
 }
 
-/// One fit job per candidate: none, then every candidate effect of the library that the
-/// replay can miss. Returns the number of jobs.
-static size_t candidate_jobs(const dct_model *model, const shift_sets *s, const dct_diag_def *def,
-                             fit_job jobs[DCT_DIAG_MAX_CANDIDATES])
+static const dct_diag_candidate *find_candidate(const dct_diag_report *r, const char *name)
 {
-    size_t nj = 0;
-    jobs[nj++] = (fit_job){model, s->train, s->train_count, def, NULL, {0}, 0, 0};
-    for (size_t e = 0; e < dct_effect_count() && nj < DCT_DIAG_MAX_CANDIDATES; ++e) {
-        const dct_effect_info *ei = dct_effect_at(e);
-        // An effect that acts only through the engine torque is in the recording when the
-        // reported torque is replayed: it cannot be what the replay misses.
-        bool explained = ei->acts_through_engine_torque && s->train[0]->engine_torque_nm;
-        if (ei->candidate && !explained) jobs[nj++] = (fit_job){model, s->train, s->train_count, def, ei, {0}, 0, 0};
-    }
-    return nj;
+    for (size_t k = 0; k < r->candidate_count; ++k)
+        if (strcmp(r->candidates[k].name, name) == 0) return &r->candidates[k];
+    return NULL;
 }
 
-/// Fits every job, def->threads at a time (at most 8).
-static void run_fits(fit_job *jobs, size_t nj, const dct_diag_def *def, progress_ctx *pc)
+/// Upper quantile of the chi-square distribution with k degrees of freedom at level alpha
+/// (Wilson-Hilferty), the normal quantile found by bisection on erfc.
+static double chi2_upper(unsigned k, double alpha)
 {
-    fit_pool pool = {jobs, nj, 0, PTHREAD_MUTEX_INITIALIZER, pc};
-    unsigned nt = def->threads ? def->threads : 1;
-    pthread_t th[8];
-    unsigned started = 0;
-    for (unsigned i = 0; i < nt && i < 8; ++i) {
-        if (pthread_create(&th[i], NULL, fit_worker, &pool) == 0) ++started;
+    double lo = 0.0, hi = 10.0;
+    for (int i = 0; i < 80; ++i) {
+        double mid = 0.5 * (lo + hi);
+        if (0.5 * erfc(mid / sqrt(2.0)) > alpha)
+            lo = mid;
+        else
+            hi = mid;
     }
-    if (started == 0) fit_worker(&pool);
-    for (unsigned i = 0; i < started; ++i) pthread_join(th[i], NULL);
+    double z = 0.5 * (lo + hi), v = 2.0 / (9.0 * (double)k);
+    double c = 1.0 - v + z * sqrt(v);
+    return (double)k * c * c * c;
 }
 
-/// Scores the fitted candidates on the held-out shifts into out->candidates, best first;
-/// *gap_none and *twist_none receive the held-out gaps of the nominal model.
-static void score_candidates(const dct_model *model, const shift_sets *s, const dct_diag_def *def, const fit_job *jobs,
-                             size_t nj, dct_diag_report *out, double *gap_none, double *twist_none)
+/// The held-out likelihood-ratio statistic of h against none (docs/diagnose.md "The test"):
+/// 2 log Lambda = sum over folds of N_eff,f ln(SS_none,f / SS_h,f), with N_eff,f the held-out
+/// residual's effective number of independent values (its length over its correlation length).
+static double evidence(const diag_hypotheses *hy, const diag_hypothesis *none, const diag_hypothesis *h)
 {
-    *gap_none = gap_over(model, s->held, s->held_count, NULL, def, twist_none);
-    for (size_t k = 0; k < nj; ++k) {
-        dct_diag_candidate *c = &out->candidates[k];
-        const dct_effect_info *ei = jobs[k].effect;
-        snprintf(c->name, sizeof c->name, "%s", ei ? ei->name : "none");
-        c->param_count = ei ? ei->param_count : 0;
-        dct_effects fx;
-        params_to_effects(ei, jobs[k].params, &fx);
-        for (unsigned p = 0; p < c->param_count; ++p) c->params[p] = dct_effect_get(ei, p, &fx);
-        c->train_gap = jobs[k].best_gap;
-        c->heldout_twist_gap = *twist_none;
-        c->heldout_gap = ei ? gap_over(model, s->held, s->held_count, &fx, def, &c->heldout_twist_gap) : *gap_none;
-        c->score = c->heldout_gap / fmax(*gap_none, 1e-9) + def->complexity_penalty * c->param_count;
-        c->class_id = (int)k;
+    double e = 0.0;
+    for (size_t f = 0; f < hy->folds; ++f) {
+        double a = none->fold_gap[f], b = h->fold_gap[f];
+        if (!(a > 0.0) || !(b > 0.0) || !isfinite(a) || !isfinite(b)) return -INFINITY;
+        e += hy->fold_neff[f] * log((a * a) / (b * b));
     }
-    out->candidate_count = nj;
-    qsort(out->candidates, nj, sizeof out->candidates[0], cmp_score);
+    return e;
 }
 
-/// The effects of candidate `name` (effect ei) with the given parameter values; none when
-/// ei is NULL.
-static void candidate_effects(const dct_effect_info *ei, const char *name, const double *params, unsigned n,
-                              dct_effects *fx)
+/// Degrees of freedom a hypothesis adds to the nuisance-only model.
+static unsigned added_parameters(const dct_diag_candidate *c)
 {
-    memset(fx, 0, sizeof *fx);
-    if (!ei) return;
-    char spec[64], e2[128];
-    snprintf(spec, sizeof spec, "%.47s", name);
-    dct_effects_apply_spec(spec, fx, NULL, e2, sizeof e2); // companions (e.g. thermal conductance)
-    for (unsigned p = 0; p < n; ++p) dct_effect_set(ei, p, params[p], fx);
+    return strcmp(c->name, "sensor_delay") == 0 ? 2u : c->param_count;
 }
 
 /// Candidates whose effect on the signals points the same way as the best one's cannot be
-/// told apart: they join its class and out->same_class. *fx_best receives the best
-/// candidate's effects; returns its library entry (NULL for none).
-static const dct_effect_info *group_same_class(const dct_model *model, const dct_measured *first_train,
-                                               const dct_diag_def *def, double gap_none, dct_diag_report *out,
-                                               dct_effects *fx_best)
+/// told apart: they join its class and out->same_class.
+static void group_same_class(const dct_model *model, const dct_measured *first, const dct_diag_def *def,
+                             const diag_hypotheses *hy, dct_diag_report *out)
 {
     const dct_diag_candidate *best = &out->candidates[0];
-    const dct_effect_info *best_info = dct_effect_find(best->name);
-    candidate_effects(best_info, best->name, best->params, best->param_count, fx_best);
+    const diag_hypothesis *none = &hy->list[0], *hb = NULL;
+    for (size_t k = 0; k < hy->count; ++k)
+        if (strcmp(hy->list[k].name, best->name) == 0) hb = &hy->list[k];
+    if (!hb || hb == none) return;
     size_t sig_len = 0;
-    double *sig_best = best_info ? signature(model, first_train, fx_best, def, &sig_len) : NULL;
-    int class_of_best = best->class_id;
+    double *sig_best = signature(model, first, def, none, hb, &sig_len);
     size_t pos = 0;
     for (size_t k = 1; k < out->candidate_count && sig_best; ++k) {
         dct_diag_candidate *c = &out->candidates[k];
-        const dct_effect_info *ci = dct_effect_find(c->name);
-        if (!ci) continue;
-        dct_effects fx;
-        candidate_effects(ci, c->name, c->params, c->param_count, &fx);
+        const diag_hypothesis *hc = NULL;
+        for (size_t j = 0; j < hy->count; ++j)
+            if (strcmp(hy->list[j].name, c->name) == 0) hc = &hy->list[j];
+        if (!hc || hc == none || c->effect_share < def->min_effect_share) continue;
         size_t len = 0;
-        double *sig = signature(model, first_train, &fx, def, &len);
+        double *sig = signature(model, first, def, none, hc, &len);
         if (sig && len == sig_len) {
             c->signature_cosine = cosine(sig_best, sig, len);
-            double shrink_c = 1.0 - c->heldout_gap / fmax(gap_none, 1e-9);
-            if (c->signature_cosine >= def->same_class_cosine && shrink_c >= 0.8 * def->min_shrink) {
-                c->class_id = class_of_best;
+            if (c->signature_cosine >= def->same_class_cosine) {
+                c->class_id = best->class_id;
                 int w = snprintf(out->same_class + pos, sizeof out->same_class - pos, "%s%s", pos ? ", " : "", c->name);
                 if (w > 0) pos += (size_t)w;
             }
@@ -771,55 +429,134 @@ static const dct_effect_info *group_same_class(const dct_model *model, const dct
     }
     out->candidates[0].signature_cosine = sig_best ? 1.0 : 0.0;
     free(sig_best);
-    return best_info;
 }
 
-/// The verdict: none, unknown or the best candidate, with its confidence.
-static void decide(const dct_diag_def *def, double gap_none, double twist_none, dct_diag_report *out)
+/// The verdict (docs/diagnose.md "Decision"): the best candidate that passes the held-out test
+/// and removes min_effect_share of the nuisance-only gap; else none when the nuisance-only
+/// model's held-out residual is within the data's noise and held-out scatter; else unknown.
+static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_report *out)
 {
-    const dct_diag_candidate *best = &out->candidates[0];
-    out->gap_before = gap_none;
-    out->gap_after = best->heldout_gap;
-    out->shrink_fraction = gap_none > 0 ? 1.0 - best->heldout_gap / gap_none : 0.0;
-    out->twist_gap_before = twist_none;
-    out->twist_gap_after = best->heldout_twist_gap;
-    double margin = 1.0;
-    for (size_t k = 1; k < out->candidate_count; ++k) {
-        if (out->candidates[k].class_id != best->class_id) {
-            margin = (out->candidates[k].score - best->score) / fmax(best->score, 1e-9);
-            break;
+    const diag_hypothesis *none = &hy->list[0];
+    out->gap_nuisance = none->heldout_gap;
+    memcpy(out->fold_gap_none, none->fold_gap, sizeof out->fold_gap_none);
+    out->scatter_gap = hy->scatter_gap;
+    const dct_diag_candidate *named = NULL;
+    for (size_t k = 0; k < out->candidate_count && !named; ++k) {
+        const dct_diag_candidate *c = &out->candidates[k];
+        if (strcmp(c->name, "none") == 0) continue;
+        bool significant = c->evidence > chi2_upper(added_parameters(c), def->significance);
+        if (significant && c->effect_share >= def->min_effect_share) named = c;
+    }
+    const dct_diag_candidate *chosen = named ? named : find_candidate(out, "none");
+    if (!chosen) return; // none is always a candidate
+    memcpy(out->nuisance, chosen->nuisance, sizeof out->nuisance);
+    memcpy(out->fold_gap_after, chosen->fold_gap, sizeof out->fold_gap_after);
+    out->gap_after = chosen->heldout_gap;
+    out->shrink_fraction = out->gap_before > 0 ? 1.0 - out->gap_after / out->gap_before : 0.0;
+    out->effect_share = named ? named->effect_share : 0.0;
+    double floor_gap = hy->noise_gap + hy->scatter_gap;
+    if (named) {
+        snprintf(out->effect, sizeof out->effect, "%.47s", named->name);
+        out->param_count = named->param_count;
+        memcpy(out->params, named->params, sizeof out->params);
+        snprintf(out->channel, sizeof out->channel, "%s", named->channel);
+        double margin = 1.0;
+        for (size_t k = 0; k < out->candidate_count; ++k) {
+            const dct_diag_candidate *c = &out->candidates[k];
+            if (c != named && c->class_id != named->class_id && strcmp(c->name, "none") != 0) {
+                margin = (c->heldout_gap - named->heldout_gap) / fmax(named->heldout_gap, 1e-9);
+                break;
+            }
+        }
+        out->confidence = fmin(1.0, named->effect_share) * (1.0 - exp(-fmax(margin, 0.0) / 0.1));
+    } else if (none->heldout_gap <= floor_gap) {
+        snprintf(out->effect, sizeof out->effect, "none");
+        out->confidence = fmin(1.0, 0.5 + 0.5 * (1.0 - none->heldout_gap / fmax(floor_gap, 1e-9)));
+    } else {
+        snprintf(out->effect, sizeof out->effect, "unknown");
+        out->confidence = fmin(1.0, 1.0 - floor_gap / none->heldout_gap);
+    }
+    if (!named) out->same_class[0] = '\0'; // a class is only named with an effect
+}
+
+/// The hypotheses' outcomes as the report's candidates, ranked by held-out gap.
+static void fill_candidates(const diag_hypotheses *hy, dct_diag_report *out)
+{
+    const diag_hypothesis *none = &hy->list[0];
+    out->candidate_count = hy->count;
+    for (size_t k = 0; k < hy->count; ++k) {
+        const diag_hypothesis *h = &hy->list[k];
+        dct_diag_candidate *c = &out->candidates[k];
+        memset(c, 0, sizeof *c);
+        snprintf(c->name, sizeof c->name, "%s", h->name);
+        c->param_count = strcmp(h->name, "none") == 0 ? 0 : h->param_count;
+        memcpy(c->params, h->params, sizeof c->params);
+        if (strcmp(h->name, "sensor_delay") == 0 && h->delay_channel >= 0)
+            snprintf(c->channel, sizeof c->channel, "%s", channel_names[h->delay_channel]);
+        for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) c->nuisance[n] = diag_nuisance_factor(n, h->u[n]);
+        c->train_gap = h->train_gap;
+        memcpy(c->fold_gap, h->fold_gap, sizeof c->fold_gap);
+        c->heldout_gap = h->heldout_gap;
+        c->score = h->heldout_gap / fmax(none->heldout_gap, 1e-12);
+        c->effect_share = 1.0 - c->score;
+        c->evidence = evidence(hy, none, h);
+        c->class_id = (int)k;
+    }
+    qsort(out->candidates, hy->count, sizeof out->candidates[0], cmp_score);
+}
+
+/// Simulated channels of shift m under the named candidate of the report (NULL: nominal).
+static dct_status candidate_channels(const dct_model *model, const dct_diag_def *def, const diag_hypotheses *hy,
+                                     const char *name, const dct_measured *m, channels *out, char *err,
+                                     size_t err_size)
+{
+    for (size_t k = 0; name && k < hy->count; ++k) {
+        if (strcmp(hy->list[k].name, name) == 0)
+            return diag_hypothesis_channels(model, def->problem, m, &hy->list[k], def, out, err, err_size);
+    }
+    return diag_simulate_channels(model, m, NULL, def->fidelity, NULL, out, err, err_size);
+}
+
+/// The statistics of shift m: nominal into *before, under the named hypothesis into *after.
+static void shift_before_after(const dct_model *model, const dct_diag_def *def, const diag_hypotheses *hy,
+                               const char *name, const dct_measured *m, dct_diag_stats *before,
+                               dct_diag_stats *after, char *err, size_t err_size)
+{
+    channels meas, a, b;
+    diag_measured_channels(m, &meas);
+    memset(before, 0, sizeof *before);
+    memset(after, 0, sizeof *after);
+    if (candidate_channels(model, def, hy, NULL, m, &a, err, err_size) == DCT_OK) {
+        compute_stats(&meas, &a, before);
+        diag_channels_free(&a);
+    }
+    if (candidate_channels(model, def, hy, name, m, &b, err, err_size) == DCT_OK) {
+        compute_stats(&meas, &b, after);
+        diag_channels_free(&b);
+    }
+}
+
+/// Where the nominal model departs most (on the last shift), its before/after statistics, and
+/// the mean shift-time errors over every shift, nominal and under the verdict's hypothesis.
+static void where_and_shift_times(const dct_model *model, dct_measured *const *shifts, size_t n,
+                                  const dct_diag_def *def, const diag_hypotheses *hy, const char *name,
+                                  dct_diag_report *out, char *err, size_t err_size)
+{
+    double e_before = 0.0, e_after = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+        dct_diag_stats a, b;
+        shift_before_after(model, def, hy, name, shifts[i], &a, &b, err, err_size);
+        e_before += fabs(a.shift_time_error_s) / (double)n;
+        e_after += fabs(b.shift_time_error_s) / (double)n;
+        if (i + 1 == n) {
+            out->before = a;
+            out->after = b;
         }
     }
-    // None: both the overall gap and the damper twist-rate gap are what noise and the plant
-    // tolerance give (the twist catches a gap the overall RMS hides under the tolerance).
-    double none_ratio = fmax(gap_none / def->none_gap, twist_none / def->none_twist_gap);
-    if (none_ratio < 1.0) {
-        snprintf(out->effect, sizeof out->effect, "none");
-        out->confidence = fmin(1.0, fmax(0.0, 1.0 - none_ratio) + 0.5);
-        out->gap_after = gap_none;
-        out->twist_gap_after = twist_none;
-        out->shrink_fraction = 0.0;
-    } else if (strcmp(best->name, "none") == 0 || out->shrink_fraction < def->min_shrink) {
-        snprintf(out->effect, sizeof out->effect, "unknown");
-        out->confidence = fmin(1.0, fmax(0.0, 1.0 - out->shrink_fraction / def->min_shrink));
-    } else {
-        snprintf(out->effect, sizeof out->effect, "%.47s", best->name);
-        out->param_count = best->param_count;
-        memcpy(out->params, best->params, sizeof out->params);
-        out->confidence = fmin(1.0, fmax(0.0, out->shrink_fraction)) * (1.0 - exp(-margin / 0.1));
-    }
-    if (strcmp(out->effect, "none") == 0 || strcmp(out->effect, "unknown") == 0) {
-        out->same_class[0] = '\0'; // a class is only named with an effect
-    }
-}
-
-/// Where the nominal model departs most, the before/after statistics of the first held-out
-/// shift, and the held-out shift-time errors, without and with fx_after (the verdict's effects).
-static void held_out_statistics(const dct_model *model, const shift_sets *s, const dct_diag_def *def,
-                                const dct_effects *fx_after, dct_diag_report *out, char *err, size_t err_size)
-{
-    dct_diag_shift_stats(model, s->held[0], NULL, def, &out->before, err, err_size);
-    dct_diag_shift_stats(model, s->held[0], fx_after, def, &out->after, err, err_size);
+    out->shift_time_error_before_s = e_before;
+    out->shift_time_error_after_s = e_after;
+    out->twist_gap_before = out->before.twist_gap;
+    out->twist_gap_after = out->after.twist_gap;
     double worst = -1.0;
     for (int p = 1; p < DCT_DIAG_PHASES; ++p) {
         for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) {
@@ -831,18 +568,11 @@ static void held_out_statistics(const dct_model *model, const shift_sets *s, con
             }
         }
     }
-    double e_before = 0.0, e_after = 0.0;
-    const size_t held = s->held_count;
-    for (size_t i = 0; i < held; ++i) {
-        dct_diag_stats a, b;
-        if (dct_diag_shift_stats(model, s->held[i], NULL, def, &a, err, err_size) == DCT_OK &&
-            dct_diag_shift_stats(model, s->held[i], fx_after, def, &b, err, err_size) == DCT_OK) {
-            e_before += fabs(a.shift_time_error_s) / (double)held;
-            e_after += fabs(b.shift_time_error_s) / (double)held;
-        }
-    }
-    out->shift_time_error_before_s = e_before;
-    out->shift_time_error_after_s = e_after;
+}
+
+static void diag_step(void *user, const char *what)
+{
+    report_progress(user, what);
 }
 
 dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
@@ -853,29 +583,69 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
         snprintf(err, err_size, "no measured shift, or the problem has no shift");
         return DCT_ERR_VALUE;
     }
-    const shift_sets sets = split_shifts(shifts, shift_count, out);
     dct_status st = check_every_shift(model, shifts, shift_count, def, err, err_size);
     if (st != DCT_OK) return st;
-    fit_job jobs[DCT_DIAG_MAX_CANDIDATES];
-    size_t nj = candidate_jobs(model, &sets, def, jobs);
-    progress_ctx pc = {def, PTHREAD_MUTEX_INITIALIZER, 0, (unsigned)nj + 2};
+    progress_ctx pc = {def, PTHREAD_MUTEX_INITIALIZER, 0, diag_hypotheses_steps(model, shifts) + 1};
     report_progress(&pc, "every shift replays");
-    run_fits(jobs, nj, def, &pc);
-
-    double gap_none, twist_none;
-    score_candidates(model, &sets, def, jobs, nj, out, &gap_none, &twist_none);
-    dct_effects fx_best;
-    const dct_effect_info *best_info = group_same_class(model, sets.train[0], def, gap_none, out, &fx_best);
-    decide(def, gap_none, twist_none, out);
-    dct_effects fx_after;
-    memset(&fx_after, 0, sizeof fx_after);
-    if (best_info && strcmp(out->effect, out->candidates[0].name) == 0) fx_after = fx_best;
-    held_out_statistics(model, &sets, def, &fx_after, out, err, err_size);
-    report_progress(&pc, "held-out shifts scored");
+    diag_hypotheses *hy = calloc(1, sizeof *hy);
+    if (!hy) return DCT_ERR_NOMEM;
+    st = diag_hypotheses_run(model, def->problem, shifts, shift_count, def, diag_step, &pc, hy, err, err_size);
+    if (st != DCT_OK) {
+        free(hy);
+        return st;
+    }
+    out->shift_count = shift_count;
+    out->folds = hy->folds;
+    out->holdout = shift_count >= 2;
+    out->heldout_count = out->holdout ? (shift_count + hy->folds - 1) / hy->folds : 1;
+    out->train_count = out->holdout ? shift_count - out->heldout_count : 1;
+    out->simulations = hy->simulations;
+    out->noise_gap = hy->noise_gap;
+    out->gap_before = hy->nominal_gap;
+    fill_candidates(hy, out);
+    group_same_class(model, shifts[0], def, hy, out);
+    decide(def, hy, out);
+    where_and_shift_times(model, shifts, shift_count, def, hy,
+                          strcmp(out->effect, "none") == 0 || strcmp(out->effect, "unknown") == 0 ? "none"
+                                                                                                   : out->effect,
+                          out, err, err_size);
+    out->simulations = hy->simulations;
+    free(hy);
     return DCT_OK;
 }
 
 /* ---- report ---- */
+
+/// The hypothesis a report's candidate stands for (to re-simulate it for the pictures).
+static diag_hypothesis hypothesis_of(const dct_diag_candidate *c)
+{
+    diag_hypothesis h;
+    memset(&h, 0, sizeof h);
+    snprintf(h.name, sizeof h.name, "%s", c->name);
+    h.effect = dct_effect_find(c->name);
+    h.param_count = c->param_count;
+    memcpy(h.params, c->params, sizeof h.params);
+    h.delay_channel = -1;
+    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k)
+        if (c->channel[0] && strcmp(c->channel, channel_names[k]) == 0) h.delay_channel = k;
+    for (int n = 0; n < DIAG_NUISANCE_COUNT; ++n)
+        h.u[n] = c->nuisance[n] > 0.0 ? log(c->nuisance[n]) / log(diag_nuisance_at(n)->max_factor) : 0.0;
+    return h;
+}
+
+static json_t *nuisance_json(const double *factors, int *ok)
+{
+    json_t *o = json_object();
+    for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) *ok &= dct_json_set(o, dct_diag_nuisance_name(n), dct_json_real(factors[n], 6));
+    return o;
+}
+
+static json_t *folds_json(const double *gaps, size_t folds, int *ok)
+{
+    json_t *a = json_array();
+    for (size_t f = 0; f < folds; ++f) *ok &= json_array_append_new(a, dct_json_real(gaps[f], 6)) == 0;
+    return a;
+}
 
 /// diagnosis.json (docs/diagnose.md): the verdict, the gaps and the ranking; NULL when
 /// memory runs out.
@@ -888,6 +658,10 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     for (unsigned p = 0; ei && p < r->param_count; ++p) {
         ok &= dct_json_set(params, ei->params[p].key, dct_json_real(r->params[p], 6));
     }
+    if (strcmp(r->effect, "sensor_delay") == 0) {
+        ok &= dct_json_set(params, "channel", dct_json_text(r->channel));
+        ok &= dct_json_set(params, "delay_s", dct_json_real(r->params[0], 6));
+    }
     for (size_t k = 0; k < r->candidate_count; ++k) {
         const dct_diag_candidate *c = &r->candidates[k];
         json_t *row = json_object(), *values = json_array();
@@ -895,11 +669,16 @@ static json_t *diagnosis_json(const dct_diag_report *r)
         ok &= dct_json_set(row, "score", dct_json_real(c->score, 6));
         ok &= dct_json_set(row, "train_gap", dct_json_real(c->train_gap, 6));
         ok &= dct_json_set(row, "heldout_gap", dct_json_real(c->heldout_gap, 6));
+        ok &= dct_json_set(row, "fold_gaps", folds_json(c->fold_gap, r->folds, &ok));
+        ok &= dct_json_set(row, "effect_share", dct_json_real(c->effect_share, 6));
+        ok &= dct_json_set(row, "evidence", dct_json_real(c->evidence, 6));
         ok &= dct_json_set(row, "class", json_integer(c->class_id));
         ok &= dct_json_set(row, "signature_cosine", dct_json_real(c->signature_cosine, 4));
         for (unsigned p = 0; p < c->param_count; ++p)
             ok &= json_array_append_new(values, dct_json_real(c->params[p], 6)) == 0;
         ok &= dct_json_set(row, "parameters", values);
+        if (c->channel[0]) ok &= dct_json_set(row, "channel", dct_json_text(c->channel));
+        ok &= dct_json_set(row, "nuisance", nuisance_json(c->nuisance, &ok));
         ok &= json_array_append_new(ranking, row) == 0;
     }
     ok &= dct_json_set(root, "where", where);
@@ -907,17 +686,26 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     ok &= dct_json_set(root, "same_class", dct_json_text(r->same_class));
     ok &= dct_json_set(root, "confidence", dct_json_real(r->confidence, 4));
     ok &= dct_json_set(root, "parameters", params);
+    ok &= dct_json_set(root, "nuisance", nuisance_json(r->nuisance, &ok));
     ok &= dct_json_set(root, "gap_before", dct_json_real(r->gap_before, 6));
+    ok &= dct_json_set(root, "gap_nuisance", dct_json_real(r->gap_nuisance, 6));
     ok &= dct_json_set(root, "gap_after", dct_json_real(r->gap_after, 6));
     ok &= dct_json_set(root, "shrink_fraction", dct_json_real(r->shrink_fraction, 6));
+    ok &= dct_json_set(root, "effect_share", dct_json_real(r->effect_share, 6));
+    ok &= dct_json_set(root, "noise_gap", dct_json_real(r->noise_gap, 6));
+    ok &= dct_json_set(root, "scatter_gap", dct_json_real(r->scatter_gap, 6));
+    ok &= dct_json_set(root, "fold_gaps_nuisance", folds_json(r->fold_gap_none, r->folds, &ok));
+    ok &= dct_json_set(root, "fold_gaps_after", folds_json(r->fold_gap_after, r->folds, &ok));
     ok &= dct_json_set(root, "twist_gap_before", dct_json_real(r->twist_gap_before, 6));
     ok &= dct_json_set(root, "twist_gap_after", dct_json_real(r->twist_gap_after, 6));
     ok &= dct_json_set(root, "shift_time_error_before_s", dct_json_real(r->shift_time_error_before_s, 6));
     ok &= dct_json_set(root, "shift_time_error_after_s", dct_json_real(r->shift_time_error_after_s, 6));
     ok &= dct_json_set(root, "shifts", json_integer((json_int_t)r->shift_count));
+    ok &= dct_json_set(root, "folds", json_integer((json_int_t)r->folds));
     ok &= dct_json_set(root, "training_shifts", json_integer((json_int_t)r->train_count));
     ok &= dct_json_set(root, "heldout_shifts", json_integer((json_int_t)r->heldout_count));
     ok &= dct_json_set(root, "holdout", json_boolean(r->holdout));
+    ok &= dct_json_set(root, "simulations", json_integer((json_int_t)r->simulations));
     ok &= dct_json_set(root, "ranking", ranking);
     if (!ok) {
         json_decref(root);
@@ -926,54 +714,60 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     return root;
 }
 
-/// overlay.dat and overlay.png: measured, nominal and with the verdict's effect, on the first
-/// held-out shift. The picture is optional: without gnuplot the report is still written.
+/// overlay.dat and overlay.png: measured, nominal and under the verdict's hypothesis (none's
+/// nuisance fit for none and unknown), on the last shift. The picture is optional: without
+/// gnuplot the report is still written.
 static void write_overlay(const dct_model *model, const dct_measured *m, const dct_diag_def *def,
                           const dct_diag_report *r, const char *dir, char *err, size_t err_size)
 {
-    const dct_effect_info *ei = dct_effect_find(r->effect);
+    const dct_diag_candidate *c = find_candidate(r, strcmp(r->effect, "unknown") == 0 ? "none" : r->effect);
+    if (!c) return;
+    diag_hypothesis h = hypothesis_of(c);
     channels sim0, sim1;
-    dct_effects fx;
-    candidate_effects(ei, r->effect, r->params, r->param_count, &fx);
-    bool have = simulate_channels(model, m, NULL, def->fidelity, &sim0, err, err_size) == DCT_OK;
-    bool have1 = have && simulate_channels(model, m, &fx, def->fidelity, &sim1, err, err_size) == DCT_OK;
+    bool have = diag_simulate_channels(model, m, NULL, def->fidelity, NULL, &sim0, err, err_size) == DCT_OK;
+    bool have1 = have && diag_hypothesis_channels(model, def->problem, m, &h, def, &sim1, err, err_size) == DCT_OK;
     if (have1) {
         char dat[4096];
         dct_atomic_file f;
         if (dct_atomic_open(&f, dct_path_join(dat, sizeof dat, dir, "overlay.dat")) == DCT_OK) {
             for (size_t i = 0; i < m->sample_count; ++i) {
-                fprintf(f.fp, "%.6f %.3f %.3f %.3f %.3f %.3f %.3f\n", m->time_s[i], m->drum_speed_rpm[i],
-                        m->even_hub_speed_rpm[i], sim0.v[1][i], sim0.v[3][i], sim1.v[1][i], sim1.v[3][i]);
+                fprintf(f.fp, "%.6f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f\n", m->time_s[i],
+                        m->drum_speed_rpm[i], m->even_hub_speed_rpm[i], sim0.v[1][i], sim0.v[3][i], sim1.v[1][i],
+                        sim1.v[3][i], m->engine_speed_rpm[i], sim0.v[0][i], sim1.v[0][i]);
             }
             dct_atomic_commit(&f);
         }
-        dct_plot *p = dct_plot_create(1100, 700);
+        dct_plot *p = dct_plot_create(1100, 760);
         if (p) {
             char title[256];
-            snprintf(title, sizeof title, "measured vs simulated (first held-out shift): nominal and with %s",
-                     r->effect);
+            snprintf(title, sizeof title, "last shift: measured, nominal model, and %s%s (fitted nuisance)",
+                     strcmp(r->effect, "unknown") == 0 ? "the nuisance-only model" : r->effect,
+                     strcmp(r->effect, "none") == 0 ? "" : "");
             dct_plot_cmd(p,
                          "set title %s\nset xlabel 'time (s)'\nset ylabel 'speed (rpm)'\nset key below\nset grid\n"
-                         "plot 'overlay.dat' u 1:2 w l lw 2 lc rgb '#1f77b4' t 'drum measured', '' u 1:4 w l dt 2 lc "
+                         "plot 'overlay.dat' u 1:8 w l lw 2 lc rgb '#2ca02c' t 'engine measured',"
+                         " '' u 1:9 w l dt 2 lc rgb '#2ca02c' t 'engine nominal',"
+                         " '' u 1:10 w l lc rgb '#98df8a' t 'engine fitted',"
+                         " '' u 1:2 w l lw 2 lc rgb '#1f77b4' t 'drum measured', '' u 1:4 w l dt 2 lc "
                          "rgb '#1f77b4' t 'drum nominal',"
-                         " '' u 1:6 w l lc rgb '#17becf' t 'drum with effect', '' u 1:3 w l lw 2 lc rgb '#d62728' t "
+                         " '' u 1:6 w l lc rgb '#17becf' t 'drum fitted', '' u 1:3 w l lw 2 lc rgb '#d62728' t "
                          "'even hub measured',"
                          " '' u 1:5 w l dt 2 lc rgb '#d62728' t 'even hub nominal', '' u 1:7 w l lc rgb '#ff7f0e' t "
-                         "'even hub with effect'\n",
+                         "'even hub fitted'\n",
                          dct_plot_label(p, title));
             dct_plot_run(p, dir, "overlay.png", err, err_size);
             dct_plot_destroy(p);
         }
-        channels_free(&sim1);
+        diag_channels_free(&sim1);
     }
-    if (have) channels_free(&sim0);
+    if (have) diag_channels_free(&sim0);
 }
 
-/// report.md's tables: the residual by phase and by band of the first held-out shift
-/// (nominal model) and the candidates.
-static void write_report_tables(FILE *fp, const dct_diag_def *def, const dct_diag_report *r)
+/// report.md's tables: the residual by phase and by band of the last shift (nominal model),
+/// the nuisance parameters and the candidates.
+static void write_report_tables(FILE *fp, const dct_diag_report *r)
 {
-    fprintf(fp, "## Residual by phase (first held-out shift, nominal model, aligned at the phase events)\n\n| phase | "
+    fprintf(fp, "## Where: residual by phase (last shift, nominal model, aligned at the phase events)\n\n| phase | "
                 "start error (ms) |");
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) fprintf(fp, " %s |", channel_names[k]);
     fprintf(fp, "\n|---|---|");
@@ -982,73 +776,89 @@ static void write_report_tables(FILE *fp, const dct_diag_def *def, const dct_dia
     for (int p = 0; p < DCT_DIAG_PHASES; ++p) {
         fprintf(fp, "| %s | %.1f |", phase_names[p], 1e3 * r->before.event_error_s[p]);
         for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) {
-            fprintf(fp, " %.2f%s |", r->before.rms[p][k], r->before.flagged[p][k] ? " **!**" : "");
+            fprintf(fp, " %.2f -> %.2f%s |", r->before.rms[p][k], r->after.rms[p][k],
+                    r->before.flagged[p][k] ? " **!**" : "");
         }
         fprintf(fp, "\n");
     }
-    fprintf(fp, "\n**!** = unaligned RMS above 4x the channel's noise (noise alone gives about 1x). Noise estimates:");
+    fprintf(fp, "\nbefore -> after (the verdict's hypothesis). **!** = unaligned RMS above 4x the channel's noise "
+                "(noise alone gives about 1x). Noise estimates:");
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) fprintf(fp, " %s %.2f;", channel_names[k], r->before.noise[k]);
-    fprintf(fp, "\n\n## Residual energy by band (nominal model, from the command on)\n\n| band |");
+    fprintf(fp, "\n\n## Residual energy by band (from the command on), before -> after\n\n| band |");
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) fprintf(fp, " %s |", channel_names[k]);
     fprintf(fp, "\n|---|");
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) fprintf(fp, "---|");
     fprintf(fp, "\n");
     for (int b = 0; b < DCT_DIAG_BANDS; ++b) {
         fprintf(fp, "| %s |", band_names[b]);
-        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) fprintf(fp, " %.3g |", r->before.band_energy[b][k]);
+        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k)
+            fprintf(fp, " %.3g -> %.3g |", r->before.band_energy[b][k], r->after.band_energy[b][k]);
         fprintf(fp, "\n");
     }
-    fprintf(fp,
-            "\n## Candidates (score = held-out gap / nominal gap + %.2f per parameter)\n\n"
-            "| rank | effect | score | training gap | held-out gap | class | signature cosine | parameters |\n"
-            "|---|---|---|---|---|---|---|---|\n",
-            def->complexity_penalty);
+    fprintf(fp, "\n## Nuisance parameters of the verdict's fit (factor on the nominal value)\n\n| parameter | factor | "
+                "range |\n|---|---|---|\n");
+    for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) {
+        const diag_nuisance_info *ni = diag_nuisance_at(n);
+        fprintf(fp, "| %s | %.4f | %.3f .. %.3f |\n", ni->key, r->nuisance[n], 1.0 / ni->max_factor,
+                ni->max_factor);
+    }
+    fprintf(fp, "\n## Candidates (held-out gap by cross-validation over %zu folds)\n\n"
+                "| rank | hypothesis | held-out gap | per fold | effect share | evidence | training gap | class | "
+                "parameters |\n|---|---|---|---|---|---|---|---|---|\n",
+            r->folds);
     for (size_t k = 0; k < r->candidate_count; ++k) {
         const dct_diag_candidate *c = &r->candidates[k];
-        fprintf(fp, "| %zu | %s | %.4f | %.3f | %.3f | %d | %.3f |", k + 1, c->name, c->score, c->train_gap,
-                c->heldout_gap, c->class_id, c->signature_cosine);
+        fprintf(fp, "| %zu | %s | %.3f |", k + 1, c->name, c->heldout_gap);
+        for (size_t f = 0; f < r->folds; ++f) fprintf(fp, " %.2f", c->fold_gap[f]);
+        fprintf(fp, " | %.3f | %.1f | %.3f | %d |", c->effect_share, c->evidence, c->train_gap, c->class_id);
         for (unsigned p = 0; p < c->param_count; ++p) fprintf(fp, " %.4g", c->params[p]);
+        if (c->channel[0]) fprintf(fp, " (%s)", c->channel);
         fprintf(fp, " |\n");
     }
 }
 
 /// report.md: the verdict and its numbers, then the tables.
-static void write_report_md(FILE *fp, const dct_diag_def *def, const dct_diag_report *r)
+static void write_report_md(FILE *fp, const dct_diag_report *r)
 {
     const dct_effect_info *ei = dct_effect_find(r->effect);
     fprintf(fp, "# Sim-to-real gap diagnosis\n\n");
     fprintf(fp, "**Verdict: %s** (confidence %.2f)%s%s\n\n", r->effect, r->confidence,
             r->same_class[0] ? "; cannot be told apart from: " : "", r->same_class);
     if (!r->holdout) {
-        fprintf(fp, "Only one measured shift was given: no hold-out was possible, so the candidates were fitted and "
-                    "scored on the same shift. A candidate with more parameters can then look better than it is; "
+        fprintf(fp, "Only one measured shift was given: no hold-out was possible, so the hypotheses were fitted and "
+                    "scored on the same shift. A hypothesis with more parameters can then look better than it is; "
                     "give two or more shifts for a held-out answer.\n\n");
     }
-    fprintf(fp, "- where: phase **%s**, channel **%s**\n", r->where_phase, r->where_channel);
-    fprintf(fp, "- normalised gap (held-out, RMS residual / sensor noise): before %.2f, after %.2f, shrink %.0f %%\n",
-            r->gap_before, r->gap_after, 100.0 * r->shrink_fraction);
+    fprintf(fp, "- where: phase **%s**, channel **%s** (the nominal model's largest residual over noise)\n",
+            r->where_phase, r->where_channel);
     fprintf(fp,
-            "- damper twist-rate gap (held-out, engine - drum speed residual / its noise): before %.2f, after %.2f "
-            "(none below %.1f)\n",
-            r->twist_gap_before, r->twist_gap_after, def->none_twist_gap);
-    fprintf(fp, "- shift-time error (held-out mean |error|): before %.1f ms, after %.1f ms\n",
+            "- normalised gap (RMS residual / sensor noise): nominal model %.2f; nuisance only, held out %.2f; "
+            "the verdict's hypothesis, held out %.2f\n",
+            r->gap_before, r->gap_nuisance, r->gap_after);
+    fprintf(fp, "- how far: the gap shrinks by %.0f %% from the nominal model; the effect's own share (nuisance only "
+                "-> nuisance + effect) is %.0f %%\n",
+            100.0 * r->shrink_fraction, 100.0 * r->effect_share);
+    fprintf(fp, "- the data's floor: recorder noise alone %.2f, held-out scatter over the folds %.2f\n", r->noise_gap,
+            r->scatter_gap);
+    fprintf(fp, "- shift-time error (mean |error| over the shifts): nominal %.1f ms, fitted %.1f ms\n",
             1e3 * r->shift_time_error_before_s, 1e3 * r->shift_time_error_after_s);
     if (ei) {
         fprintf(fp, "- fitted parameters:");
         for (unsigned p = 0; p < r->param_count; ++p)
             fprintf(fp, " %s = %.4g %s;", ei->params[p].key, r->params[p], ei->params[p].unit);
         fprintf(fp, "\n");
+    } else if (strcmp(r->effect, "sensor_delay") == 0) {
+        fprintf(fp, "- fitted: channel %s lags by %.1f ms\n", r->channel, 1e3 * r->params[0]);
     }
-    fprintf(fp, "- shifts: %zu (%zu training, %zu held out)\n\n![overlay](overlay.png)\n\n", r->shift_count,
-            r->train_count, r->heldout_count);
-    write_report_tables(fp, def, r);
+    fprintf(fp, "- shifts: %zu, %zu cross-validation folds, %u replays\n\n![overlay](overlay.png)\n\n", r->shift_count,
+            r->folds, r->simulations);
+    write_report_tables(fp, r);
 }
 
 dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                           const dct_diag_def *def, const dct_diag_report *r, const char *dir, char *err,
                           size_t err_size)
 {
-    (void)shift_count;
     if (dct_mkdirs(dir) != DCT_OK) {
         snprintf(err, err_size, "cannot create %s", dir);
         return DCT_ERR_IO;
@@ -1059,13 +869,13 @@ dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, s
         snprintf(err, err_size, st == DCT_ERR_NOMEM ? "out of memory writing %s" : "cannot write %s", path);
         return st;
     }
-    write_overlay(model, r->holdout ? shifts[r->train_count] : shifts[0], def, r, dir, err, err_size);
+    write_overlay(model, shifts[shift_count - 1], def, r, dir, err, err_size);
     dct_atomic_file f;
     if (dct_atomic_open(&f, dct_path_join(path, sizeof path, dir, "report.md")) != DCT_OK) {
         snprintf(err, err_size, "cannot write %s", path);
         return DCT_ERR_IO;
     }
-    write_report_md(f.fp, def, r);
+    write_report_md(f.fp, r);
     if (dct_atomic_commit(&f) != DCT_OK) {
         snprintf(err, err_size, "cannot write %s", path);
         return DCT_ERR_IO;

@@ -1,0 +1,845 @@
+// SPDX-License-Identifier: MIT
+/// Hypotheses of the diagnosis (docs/diagnose.md "Which"): the nuisance parameters are fitted
+/// first (Gauss-Newton on the residual vector, finite-difference Jacobian, box bounds); every
+/// candidate effect is then simulated on a grid of its parameters at that nuisance point, and
+/// the nuisance is re-fitted with it through the Jacobian (a linearised joint fit). Each
+/// hypothesis is cross-validated over the shifts: per fold the effect's grid point and the
+/// nuisance are chosen on the training shifts only, and the held-out shift is re-simulated
+/// with them, so the held-out gap is the model's true prediction error.
+#include "diagnose/hypotheses.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dctcal/interp.h"
+
+#define LOW_RATE_HZ     200.0 ///< the low-passed residual is kept at this rate (its band ends at 30 Hz)
+#define ENVELOPE_S      0.04  ///< window of the phase-free band envelopes (firing order, high band)
+#define WARM_UP_S       0.02  ///< the residual starts this long after the first sample (the filters' start)
+#define FD_STEP         0.15  ///< finite-difference step in normalised nuisance units
+#define GN_ITERATIONS   4
+#define DELAY_STEP_S    0.002 ///< sensor_delay grid: 2 ms ...
+#define DELAY_POINTS    20    ///< ... to 40 ms
+#define MAX_GRID        (DCT_DIAG_CHANNELS * DELAY_POINTS)
+
+/// A measured shift prepared once: its noise, the residual layout, the measured envelopes.
+typedef struct shift_data {
+    const dct_measured *m;
+    channels meas;
+    double noise[DCT_DIAG_CHANNELS];
+    double fs;
+    size_t i0, dec, n_low, win, n_win, len;
+    double *env_meas[2][5];
+} shift_data;
+
+typedef struct ctx {
+    const dct_model *model;
+    dct_problem *problem;
+    pthread_mutex_t problem_lock;
+    const dct_diag_def *def;
+    shift_data *sd;
+    size_t ns;
+    double nominal_damping;
+    unsigned simulations;
+    pthread_mutex_t count_lock;
+} ctx;
+
+/// One simulation: a shift at a nuisance point with effects; its residual (and channels).
+typedef struct job {
+    size_t shift;
+    double u[DIAG_NUISANCE_COUNT];
+    dct_effects fx;
+    bool keep; ///< keep the simulated channels in ch
+    channels ch;
+    double *r; ///< sd[shift].len values, owned
+    bool ok;
+} job;
+
+/* ---- residual ---- */
+
+static double window_rms(const double *x, size_t from, size_t n)
+{
+    double s = 0.0;
+    for (size_t i = 0; i < n; ++i) s += x[from + i] * x[from + i];
+    return n ? sqrt(s / (double)n) : 0.0;
+}
+
+static bool shift_prepare(const dct_measured *m, shift_data *sd)
+{
+    memset(sd, 0, sizeof *sd);
+    sd->m = m;
+    diag_measured_channels(m, &sd->meas);
+    size_t n = m->sample_count;
+    sd->fs = (double)(n - 1) / (m->time_s[n - 1] - m->time_s[0]);
+    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) sd->noise[k] = diag_noise_estimate(&sd->meas, k, m->shift_command_s);
+    // From the start: the approach to the shift pins the engine torque, the road load and the mass.
+    while (sd->i0 + 1 < n && m->time_s[sd->i0] < m->time_s[0] + WARM_UP_S) ++sd->i0;
+    sd->dec = (size_t)fmax(1.0, round(sd->fs / LOW_RATE_HZ));
+    sd->n_low = (n - sd->i0 + sd->dec - 1) / sd->dec;
+    sd->win = (size_t)fmax(4.0, round(ENVELOPE_S * sd->fs));
+    sd->n_win = (n - sd->i0) / sd->win;
+    sd->len = DCT_DIAG_CHANNELS * sd->n_low + 10 * sd->n_win;
+    double *band = malloc(n * sizeof(double));
+    if (!band) return false;
+    for (int b = 0; b < 2; ++b) {
+        for (int k = 0; k < 5; ++k) {
+            sd->env_meas[b][k] = malloc((sd->n_win + 1) * sizeof(double));
+            if (!sd->env_meas[b][k]) {
+                free(band);
+                return false;
+            }
+            diag_band_filter(b + 1, sd->meas.v[k], band, n, sd->fs);
+            for (size_t w = 0; w < sd->n_win; ++w) sd->env_meas[b][k][w] = window_rms(band, sd->i0 + w * sd->win, sd->win);
+        }
+    }
+    free(band);
+    return true;
+}
+
+static void shift_release(shift_data *sd)
+{
+    for (int b = 0; b < 2; ++b)
+        for (int k = 0; k < 5; ++k) free(sd->env_meas[b][k]);
+}
+
+/// The residual vector of a simulation against the measurement, in units of each channel's
+/// noise: the low-passed (30 Hz) difference of the six channels at LOW_RATE_HZ, then the
+/// phase-free envelope differences in the firing and high bands of the five speed channels.
+/// The vehicle-speed reading is scaled by `gain`; channel `delay_ch` (-1: none) lags by delay_s.
+static bool residual(const shift_data *sd, const channels *sim, double gain, int delay_ch, double delay_s, double *out)
+{
+    size_t n = sd->meas.n;
+    double *s = malloc(n * sizeof(double)), *d = malloc(n * sizeof(double)), *f = malloc(n * sizeof(double));
+    bool ok = s && d && f;
+    for (int k = 0; ok && k < DCT_DIAG_CHANNELS; ++k) {
+        for (size_t i = 0; i < n; ++i) {
+            double v = k == delay_ch ? dct_interp1(sim->t, sim->v[k], n, sim->t[i] - delay_s) : sim->v[k][i];
+            s[i] = k == 5 ? gain * v : v;
+            d[i] = s[i] - sd->meas.v[k][i];
+        }
+        diag_lowpass2(d, f, n, sd->fs, fmin(30.0, 0.2 * sd->fs));
+        for (size_t j = 0; j < sd->n_low; ++j) out[(size_t)k * sd->n_low + j] = f[sd->i0 + j * sd->dec] / sd->noise[k];
+        if (k == 5) break;
+        for (int b = 0; b < 2; ++b) {
+            diag_band_filter(b + 1, s, f, n, sd->fs);
+            double *o = out + DCT_DIAG_CHANNELS * sd->n_low + ((size_t)b * 5 + (size_t)k) * sd->n_win;
+            for (size_t w = 0; w < sd->n_win; ++w)
+                o[w] = (window_rms(f, sd->i0 + w * sd->win, sd->win) - sd->env_meas[b][k][w]) / sd->noise[k];
+        }
+    }
+    free(s);
+    free(d);
+    free(f);
+    return ok;
+}
+
+static double sumsq(const double *r, size_t n)
+{
+    double s = 0.0;
+    for (size_t i = 0; i < n; ++i) s += r[i] * r[i];
+    return s;
+}
+
+/* ---- simulations, in parallel ---- */
+
+static void run_job(ctx *c, job *j)
+{
+    char err[512];
+    const shift_data *sd = &c->sd[j->shift];
+    dct_model *own = NULL;
+    if (c->problem && diag_nuisance_needs_model(j->u)) {
+        own = diag_nuisance_model(c->problem, &c->problem_lock, c->model, j->u, err, sizeof err);
+    }
+    const dct_model *model = own ? own : c->model;
+    diag_run_adjust adj;
+    diag_nuisance_adjust(j->u, c->nominal_damping, &adj);
+    adj.vehicle_speed_gain = 1.0; // applied in the residual, so a kept simulation serves any gain
+    j->r = malloc(sd->len * sizeof(double));
+    j->ok = j->r && (!c->problem || !diag_nuisance_needs_model(j->u) || own) &&
+            diag_simulate_channels(model, sd->m, &j->fx, c->def->fidelity, &adj, &j->ch, err, sizeof err) == DCT_OK;
+    dct_model_destroy(own);
+    if (j->ok) {
+        double gain = diag_nuisance_factor(DIAG_NU_VEHICLE_SPEED_GAIN, j->u[DIAG_NU_VEHICLE_SPEED_GAIN]);
+        j->ok = residual(sd, &j->ch, gain, -1, 0.0, j->r);
+        if (!j->keep) diag_channels_free(&j->ch);
+    }
+    pthread_mutex_lock(&c->count_lock);
+    ++c->simulations;
+    pthread_mutex_unlock(&c->count_lock);
+}
+
+typedef struct pool {
+    ctx *c;
+    job *jobs;
+    size_t count, next;
+    pthread_mutex_t lock;
+} pool;
+
+static void *worker(void *arg)
+{
+    pool *p = arg;
+    for (;;) {
+        pthread_mutex_lock(&p->lock);
+        size_t k = p->next < p->count ? p->next++ : p->count;
+        pthread_mutex_unlock(&p->lock);
+        if (k >= p->count) return NULL;
+        run_job(p->c, &p->jobs[k]);
+    }
+}
+
+static void run_jobs(ctx *c, job *jobs, size_t n)
+{
+    pool p = {c, jobs, n, 0, PTHREAD_MUTEX_INITIALIZER};
+    unsigned nt = c->def->threads ? c->def->threads : 1, started = 0;
+    pthread_t th[8];
+    for (unsigned i = 0; i < nt && i < 8 && i < n; ++i) {
+        if (pthread_create(&th[i], NULL, worker, &p) == 0) ++started;
+    }
+    if (started == 0) worker(&p);
+    for (unsigned i = 0; i < started; ++i) pthread_join(th[i], NULL);
+}
+
+static void job_free(job *j)
+{
+    free(j->r);
+    j->r = NULL;
+    if (j->keep && j->ok) diag_channels_free(&j->ch);
+}
+
+/* ---- box-bounded linear least squares on the nuisance ---- */
+
+/// Solves min sum over the used shifts |r_s + J_s du|^2 (+ lambda diag) for du, with u0 + du
+/// inside [-1, 1]: parameters that would leave the box are held at their bound and the rest
+/// re-solved. Returns the objective of the linear model at du.
+static double solve_step(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
+                         double lambda, double *du)
+{
+    enum { P = DIAG_NUISANCE_COUNT };
+    double A[P][P] = {{0}}, g[P] = {0};
+    for (size_t s = 0; s < c->ns; ++s) {
+        if (!use[s]) continue;
+        size_t len = c->sd[s].len;
+        for (int a = 0; a < P; ++a) {
+            const double *ja = J[s] + (size_t)a * len;
+            for (size_t i = 0; i < len; ++i) g[a] += ja[i] * r[s][i];
+            for (int b = a; b < P; ++b) {
+                const double *jb = J[s] + (size_t)b * len;
+                double v = 0.0;
+                for (size_t i = 0; i < len; ++i) v += ja[i] * jb[i];
+                A[a][b] += v;
+            }
+        }
+    }
+    for (int a = 0; a < P; ++a)
+        for (int b = 0; b < a; ++b) A[a][b] = A[b][a];
+    bool fixed[P] = {false};
+    for (int p = 0; p < P; ++p) du[p] = 0.0;
+    for (int round = 0; round <= P; ++round) {
+        // Gaussian elimination on the free parameters, fixed ones moved to the right side.
+        double M[P][P + 1];
+        int idx[P], nf = 0;
+        for (int a = 0; a < P; ++a)
+            if (!fixed[a]) idx[nf++] = a;
+        for (int i = 0; i < nf; ++i) {
+            int a = idx[i];
+            double rhs = -g[a];
+            for (int b = 0; b < P; ++b)
+                if (fixed[b]) rhs -= A[a][b] * du[b];
+            for (int j = 0; j < nf; ++j) M[i][j] = A[a][idx[j]];
+            M[i][i] += lambda * A[a][a] + 1e-9 * (A[a][a] + 1.0);
+            M[i][nf] = rhs;
+        }
+        for (int i = 0; i < nf; ++i) {
+            int piv = i;
+            for (int k = i + 1; k < nf; ++k)
+                if (fabs(M[k][i]) > fabs(M[piv][i])) piv = k;
+            for (int j = 0; j <= nf; ++j) {
+                double t = M[i][j];
+                M[i][j] = M[piv][j];
+                M[piv][j] = t;
+            }
+            if (M[i][i] == 0.0) continue;
+            for (int k = i + 1; k < nf; ++k) {
+                double q = M[k][i] / M[i][i];
+                for (int j = i; j <= nf; ++j) M[k][j] -= q * M[i][j];
+            }
+        }
+        for (int i = nf - 1; i >= 0; --i) {
+            double v = M[i][nf];
+            for (int j = i + 1; j < nf; ++j) v -= M[i][j] * du[idx[j]];
+            du[idx[i]] = M[i][i] != 0.0 ? v / M[i][i] : 0.0;
+        }
+        bool clipped = false;
+        for (int i = 0; i < nf; ++i) {
+            int a = idx[i];
+            if (u0[a] + du[a] > 1.0 || u0[a] + du[a] < -1.0) {
+                du[a] = (u0[a] + du[a] > 1.0 ? 1.0 : -1.0) - u0[a];
+                fixed[a] = true;
+                clipped = true;
+            }
+        }
+        if (!clipped) break;
+    }
+    double obj = 0.0;
+    for (size_t s = 0; s < c->ns; ++s) {
+        if (!use[s]) continue;
+        size_t len = c->sd[s].len;
+        for (size_t i = 0; i < len; ++i) {
+            double v = r[s][i];
+            for (int p = 0; p < P; ++p) v += J[s][(size_t)p * len + i] * du[p];
+            obj += v * v;
+        }
+    }
+    return obj;
+}
+
+/* ---- the nuisance-only fit ---- */
+
+/// Runs the shifts at u (channels kept) into base[]; false when one fails.
+static bool run_base(ctx *c, const double *u, job *base)
+{
+    for (size_t s = 0; s < c->ns; ++s) {
+        memset(&base[s], 0, sizeof base[s]);
+        base[s].shift = s;
+        memcpy(base[s].u, u, sizeof base[s].u);
+        base[s].keep = true;
+    }
+    run_jobs(c, base, c->ns);
+    for (size_t s = 0; s < c->ns; ++s)
+        if (!base[s].ok) return false;
+    return true;
+}
+
+static double base_objective(const ctx *c, const job *base)
+{
+    double o = 0.0;
+    for (size_t s = 0; s < c->ns; ++s) o += sumsq(base[s].r, c->sd[s].len);
+    return o;
+}
+
+/// The Jacobian of every shift's residual at base[] (point u) by forward differences; the
+/// vehicle-speed gain's column from the kept channels, without a simulation.
+static bool jacobian(ctx *c, const double *u, const job *base, double **J)
+{
+    enum { P = DIAG_NUISANCE_COUNT };
+    job *jobs = calloc(c->ns * P, sizeof *jobs);
+    if (!jobs) return false;
+    size_t nj = 0;
+    double h[P];
+    for (int p = 0; p < P; ++p) h[p] = u[p] + FD_STEP > 1.0 ? -FD_STEP : FD_STEP;
+    for (size_t s = 0; s < c->ns; ++s) {
+        for (int p = 0; p < P; ++p) {
+            if (p == DIAG_NU_VEHICLE_SPEED_GAIN) continue;
+            job *j = &jobs[nj++];
+            j->shift = s;
+            memcpy(j->u, u, sizeof j->u);
+            j->u[p] += h[p];
+        }
+    }
+    run_jobs(c, jobs, nj);
+    bool ok = true;
+    size_t k = 0;
+    for (size_t s = 0; s < c->ns; ++s) {
+        size_t len = c->sd[s].len;
+        for (int p = 0; p < P; ++p) {
+            double *col = J[s] + (size_t)p * len;
+            if (p == DIAG_NU_VEHICLE_SPEED_GAIN) {
+                double gain = diag_nuisance_factor(p, u[p] + h[p]);
+                ok = ok && residual(&c->sd[s], &base[s].ch, gain, -1, 0.0, col);
+            } else {
+                const job *j = &jobs[k++];
+                if (!j->ok) {
+                    memset(col, 0, len * sizeof(double)); // a failed run: this direction is not used
+                    continue;
+                }
+                memcpy(col, j->r, len * sizeof(double));
+            }
+            for (size_t i = 0; i < len; ++i) col[i] = (col[i] - base[s].r[i]) / h[p];
+        }
+    }
+    for (size_t i = 0; i < nj; ++i) job_free(&jobs[i]);
+    free(jobs);
+    return ok;
+}
+
+/// Gauss-Newton with Levenberg-Marquardt damping on every shift. On return u is the fitted
+/// point, base[] its runs (channels kept) and J the Jacobian of the last linearisation.
+static dct_status fit_nuisance(ctx *c, double *u, job *base, double **J, double *nominal_gap, char *err,
+                               size_t err_size)
+{
+    for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) u[p] = 0.0;
+    if (!run_base(c, u, base)) {
+        snprintf(err, err_size, "a measured shift does not replay through the nominal model");
+        return DCT_ERR_VALUE;
+    }
+    double total_len = 0.0;
+    for (size_t s = 0; s < c->ns; ++s) total_len += (double)c->sd[s].len;
+    double obj = base_objective(c, base);
+    *nominal_gap = sqrt(obj / total_len);
+    bool *all = malloc(c->ns * sizeof(bool));
+    double **r = malloc(c->ns * sizeof(double *));
+    job *trial = calloc(c->ns, sizeof *trial);
+    if (!all || !r || !trial) {
+        free(all);
+        free(r);
+        free(trial);
+        return DCT_ERR_NOMEM;
+    }
+    for (size_t s = 0; s < c->ns; ++s) all[s] = true;
+    // The friction law's shape is where a model departs most and least linearly (a steeper,
+    // slower-fading fall can turn a smooth lock-up into a growing oscillation): a coarse look
+    // over gradient x decay first, so Gauss-Newton starts in the right basin.
+    for (int g = 1; g < 9; ++g) {
+        double un[DIAG_NUISANCE_COUNT];
+        memcpy(un, u, sizeof un);
+        un[DIAG_NU_FRICTION_DROP] = 0.5 * (double)(g % 3);
+        un[DIAG_NU_FRICTION_DECAY] = 0.5 * (double)(g / 3);
+        bool ran = run_base(c, un, trial);
+        double o = ran ? base_objective(c, trial) : INFINITY;
+        if (o < obj) {
+            for (size_t s = 0; s < c->ns; ++s) {
+                job_free(&base[s]);
+                base[s] = trial[s];
+            }
+            memcpy(u, un, sizeof un);
+            obj = o;
+        } else {
+            for (size_t s = 0; s < c->ns; ++s) job_free(&trial[s]);
+        }
+    }
+    double lambda = 1e-3;
+    for (int it = 0; it < GN_ITERATIONS; ++it) {
+        if (!jacobian(c, u, base, J)) break;
+        bool improved = false;
+        for (int attempt = 0; attempt < 2 && !improved; ++attempt) {
+            for (size_t s = 0; s < c->ns; ++s) r[s] = base[s].r;
+            double du[DIAG_NUISANCE_COUNT], un[DIAG_NUISANCE_COUNT];
+            solve_step(c, r, J, all, u, lambda, du);
+            for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) un[p] = u[p] + du[p];
+            bool ran = run_base(c, un, trial);
+            double o = ran ? base_objective(c, trial) : INFINITY;
+            if (o < obj) {
+                improved = true;
+                for (size_t s = 0; s < c->ns; ++s) {
+                    job_free(&base[s]);
+                    base[s] = trial[s];
+                }
+                memcpy(u, un, sizeof un);
+                double gain = (obj - o) / obj;
+                obj = o;
+                lambda = fmax(lambda / 3.0, 1e-6);
+                if (gain < 1e-3) it = GN_ITERATIONS; // converged
+            } else {
+                for (size_t s = 0; s < c->ns; ++s) job_free(&trial[s]);
+                lambda *= 10.0;
+            }
+        }
+        if (!improved) break;
+    }
+    free(all);
+    free(r);
+    free(trial);
+    return DCT_OK;
+}
+
+/* ---- hypotheses on a grid, cross-validated ---- */
+
+void diag_hypothesis_effects(const diag_hypothesis *h, dct_effects *fx)
+{
+    memset(fx, 0, sizeof *fx);
+    if (!h->effect) return;
+    char spec[64], e2[128];
+    snprintf(spec, sizeof spec, "%s", h->effect->name);
+    dct_effects_apply_spec(spec, fx, NULL, e2, sizeof e2); // companions (e.g. thermal conductance)
+    for (unsigned p = 0; p < h->param_count; ++p) dct_effect_set(h->effect, p, h->params[p], fx);
+}
+
+/// Grid point g of an effect with k parameters, normalised in [0, 1]: 5 levels for one
+/// parameter, 3 per parameter for more. Returns the number of points.
+static size_t effect_grid(unsigned k, size_t g, double *unorm)
+{
+    static const double five[5] = {0.1, 0.3, 0.5, 0.7, 0.9}, three[3] = {0.15, 0.5, 0.85};
+    if (k == 1) {
+        unorm[0] = five[g % 5];
+        return 5;
+    }
+    size_t count = 1;
+    for (unsigned p = 0; p < k; ++p) {
+        unorm[p] = three[(g / count) % 3];
+        count *= 3;
+    }
+    return count;
+}
+
+static void effect_values(const dct_effect_info *e, const double *unorm, double *values)
+{
+    for (unsigned p = 0; p < e->param_count; ++p)
+        values[p] = e->params[p].min + unorm[p] * (e->params[p].max - e->params[p].min);
+}
+
+/// One hypothesis being scored: its grid of residuals at the nuisance point.
+typedef struct grid {
+    diag_hypothesis *h;
+    size_t points;
+    double **r; ///< [point * ns + shift]
+    double values[MAX_GRID][DCT_EFFECT_MAX_PARAMS];
+    int delay_ch[MAX_GRID];
+} grid;
+
+static void grid_free(grid *g, size_t ns)
+{
+    for (size_t i = 0; g->r && i < g->points * ns; ++i) free(g->r[i]);
+    free(g->r);
+    g->r = NULL;
+}
+
+/// The residuals of every grid point of hypothesis h at nuisance u (base[]: u's own runs).
+static bool grid_build(ctx *c, grid *g, const double *u, const job *base)
+{
+    diag_hypothesis *h = g->h;
+    size_t ns = c->ns;
+    if (strcmp(h->name, "none") == 0) {
+        g->points = 1;
+    } else if (!h->effect) { // sensor_delay
+        g->points = MAX_GRID;
+    } else {
+        double un[DCT_EFFECT_MAX_PARAMS];
+        g->points = effect_grid(h->param_count, 0, un);
+    }
+    g->r = calloc(g->points * ns, sizeof(double *));
+    if (!g->r) return false;
+    if (h->effect) {
+        job *jobs = calloc(g->points * ns, sizeof *jobs);
+        if (!jobs) return false;
+        for (size_t p = 0; p < g->points; ++p) {
+            double un[DCT_EFFECT_MAX_PARAMS];
+            effect_grid(h->param_count, p, un);
+            effect_values(h->effect, un, g->values[p]);
+            g->delay_ch[p] = -1;
+            diag_hypothesis tmp = *h;
+            memcpy(tmp.params, g->values[p], sizeof tmp.params);
+            for (size_t s = 0; s < ns; ++s) {
+                job *j = &jobs[p * ns + s];
+                j->shift = s;
+                memcpy(j->u, u, sizeof j->u);
+                diag_hypothesis_effects(&tmp, &j->fx);
+            }
+        }
+        run_jobs(c, jobs, g->points * ns);
+        for (size_t i = 0; i < g->points * ns; ++i) {
+            // A grid point whose run fails is kept out of the fits.
+            g->r[i] = jobs[i].ok ? jobs[i].r : NULL;
+            if (!jobs[i].ok) free(jobs[i].r);
+        }
+        free(jobs);
+        return true;
+    }
+    double gain = diag_nuisance_factor(DIAG_NU_VEHICLE_SPEED_GAIN, u[DIAG_NU_VEHICLE_SPEED_GAIN]);
+    for (size_t p = 0; p < g->points; ++p) {
+        g->delay_ch[p] = strcmp(h->name, "none") == 0 ? -1 : (int)(p / DELAY_POINTS);
+        g->values[p][0] = strcmp(h->name, "none") == 0 ? 0.0 : DELAY_STEP_S * (double)(p % DELAY_POINTS + 1);
+        for (size_t s = 0; s < ns; ++s) {
+            g->r[p * ns + s] = malloc(c->sd[s].len * sizeof(double));
+            if (!g->r[p * ns + s] ||
+                !residual(&c->sd[s], &base[s].ch, gain, g->delay_ch[p], g->values[p][0], g->r[p * ns + s]))
+                return false;
+        }
+    }
+    return true;
+}
+
+/// The grid point and nuisance step that fit the used shifts best (linearised nuisance).
+static size_t grid_choose(ctx *c, const grid *g, double **J, const bool *use, const double *u, double *du_out,
+                          double *obj_out)
+{
+    size_t best = SIZE_MAX;
+    double best_obj = INFINITY;
+    double **r = malloc(c->ns * sizeof(double *));
+    for (size_t p = 0; r && p < g->points; ++p) {
+        bool have = true;
+        for (size_t s = 0; s < c->ns; ++s) {
+            r[s] = g->r[p * c->ns + s];
+            have = have && (!use[s] || r[s]);
+        }
+        if (!have) continue;
+        double du[DIAG_NUISANCE_COUNT];
+        double o = solve_step(c, r, J, use, u, 0.0, du);
+        if (o < best_obj) {
+            best_obj = o;
+            best = p;
+            memcpy(du_out, du, sizeof du);
+        }
+    }
+    free(r);
+    *obj_out = best_obj;
+    return best;
+}
+
+/// The hypotheses offered: none, every candidate effect of the library the replay can miss
+/// (an effect acting through the engine torque is in a recording that reports the torque),
+/// and a per-channel sensor time offset.
+static size_t hypothesis_list(dct_measured *const *shifts, diag_hypothesis *list)
+{
+    size_t n = 0;
+    memset(&list[n], 0, sizeof list[n]);
+    snprintf(list[n++].name, sizeof list[0].name, "none");
+    for (size_t e = 0; e < dct_effect_count() && n + 1 < DCT_DIAG_MAX_CANDIDATES; ++e) {
+        const dct_effect_info *ei = dct_effect_at(e);
+        bool in_recording = ei->acts_through_engine_torque && shifts[0]->engine_torque_nm;
+        if (!ei->candidate || in_recording) continue;
+        memset(&list[n], 0, sizeof list[n]);
+        snprintf(list[n].name, sizeof list[n].name, "%s", ei->name);
+        list[n].effect = ei;
+        list[n++].param_count = ei->param_count;
+    }
+    memset(&list[n], 0, sizeof list[n]);
+    snprintf(list[n].name, sizeof list[n].name, "sensor_delay");
+    list[n++].param_count = 1;
+    return n;
+}
+
+unsigned diag_hypotheses_steps(const dct_model *model, dct_measured *const *shifts)
+{
+    (void)model;
+    diag_hypothesis list[DCT_DIAG_MAX_CANDIDATES];
+    return (unsigned)hypothesis_list(shifts, list) + 2;
+}
+
+/// Per hypothesis: the all-shift fit, and per fold the training fit and the held-out run.
+typedef struct fold_plan {
+    size_t point[DCT_DIAG_MAX_FOLDS];
+    double u[DCT_DIAG_MAX_FOLDS][DIAG_NUISANCE_COUNT];
+} fold_plan;
+
+static void plan_hypothesis(ctx *c, grid *g, double **J, const double *u, size_t folds, fold_plan *plan,
+                            double total_len)
+{
+    diag_hypothesis *h = g->h;
+    bool *use = malloc(c->ns * sizeof(bool));
+    if (!use) return;
+    double du[DIAG_NUISANCE_COUNT], obj;
+    for (size_t s = 0; s < c->ns; ++s) use[s] = true;
+    size_t p = grid_choose(c, g, J, use, u, du, &obj);
+    h->train_gap = p == SIZE_MAX ? INFINITY : sqrt(obj / total_len);
+    if (p != SIZE_MAX) {
+        for (int k = 0; k < DIAG_NUISANCE_COUNT; ++k) h->u[k] = u[k] + du[k];
+        memcpy(h->params, g->values[p], sizeof h->params);
+        h->delay_channel = g->delay_ch[p];
+    }
+    for (size_t f = 0; f < folds; ++f) {
+        for (size_t s = 0; s < c->ns; ++s) use[s] = c->ns == 1 || s % folds != f;
+        plan->point[f] = grid_choose(c, g, J, use, u, du, &obj);
+        for (int k = 0; k < DIAG_NUISANCE_COUNT; ++k) plan->u[f][k] = u[k] + du[k];
+    }
+    free(use);
+}
+
+
+/// Correlation length (in values) of a residual block: 1 + 2 sum of its autocorrelation up to
+/// its first non-positive lag, so that block length / it counts the independent values.
+static double correlation_length(const double *x, size_t n)
+{
+    double mean = 0.0, var = 0.0;
+    for (size_t i = 0; i < n; ++i) mean += x[i] / (double)n;
+    for (size_t i = 0; i < n; ++i) var += (x[i] - mean) * (x[i] - mean);
+    if (!(var > 0.0) || n < 8) return 1.0;
+    double tau = 1.0;
+    for (size_t lag = 1; lag < n / 4; ++lag) {
+        double c = 0.0;
+        for (size_t i = 0; i + lag < n; ++i) c += (x[i] - mean) * (x[i + lag] - mean);
+        double rho = c / var;
+        if (rho <= 0.0) break;
+        tau += 2.0 * rho;
+    }
+    return tau;
+}
+
+/// Effective independent values of a shift's residual: each block (a channel's low-passed
+/// residual, an envelope) counts its length over its correlation length.
+static double effective_count(const shift_data *sd, const double *r)
+{
+    double neff = 0.0;
+    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) {
+        const double *b = r + (size_t)k * sd->n_low;
+        neff += (double)sd->n_low / correlation_length(b, sd->n_low);
+    }
+    for (int e = 0; e < 10; ++e) {
+        const double *b = r + DCT_DIAG_CHANNELS * sd->n_low + (size_t)e * sd->n_win;
+        neff += (double)sd->n_win / correlation_length(b, sd->n_win);
+    }
+    return neff;
+}
+
+/// Runs every hypothesis's held-out shifts with what its folds chose and pools the gaps.
+static bool cross_validate(ctx *c, grid *grids, size_t nh, const fold_plan *plans, size_t folds,
+                           diag_hypotheses *out)
+{
+    size_t per = c->ns == 1 ? 1 : c->ns, nj = nh * per;
+    job *jobs = calloc(nj, sizeof *jobs);
+    size_t *fold_of = calloc(nj, sizeof *fold_of);
+    if (!jobs || !fold_of) {
+        free(jobs);
+        free(fold_of);
+        return false;
+    }
+    for (size_t h = 0; h < nh; ++h) {
+        for (size_t s = 0; s < per; ++s) {
+            size_t f = c->ns == 1 ? 0 : s % folds, p = plans[h].point[f];
+            job *j = &jobs[h * per + s];
+            fold_of[h * per + s] = f;
+            j->shift = s;
+            memcpy(j->u, plans[h].u[f], sizeof j->u);
+            j->keep = grids[h].delay_ch[p == SIZE_MAX ? 0 : p] >= 0;
+            if (p == SIZE_MAX) continue;
+            diag_hypothesis tmp = *grids[h].h;
+            memcpy(tmp.params, grids[h].values[p], sizeof tmp.params);
+            diag_hypothesis_effects(&tmp, &j->fx);
+        }
+    }
+    run_jobs(c, jobs, nj);
+    for (size_t h = 0; h < nh; ++h) {
+        double sq[DCT_DIAG_MAX_FOLDS] = {0}, len[DCT_DIAG_MAX_FOLDS] = {0}, all_sq = 0.0, all_len = 0.0;
+        bool failed = false;
+        for (size_t s = 0; s < per; ++s) {
+            job *j = &jobs[h * per + s];
+            size_t f = fold_of[h * per + s], p = plans[h].point[f];
+            const shift_data *sd = &c->sd[s];
+            if (p == SIZE_MAX || !j->ok) {
+                failed = true;
+                continue;
+            }
+            if (grids[h].delay_ch[p] >= 0) {
+                double gain = diag_nuisance_factor(DIAG_NU_VEHICLE_SPEED_GAIN, j->u[DIAG_NU_VEHICLE_SPEED_GAIN]);
+                residual(sd, &j->ch, gain, grids[h].delay_ch[p], grids[h].values[p][0], j->r);
+            }
+            double q = sumsq(j->r, sd->len);
+            if (h == 0) out->fold_neff[f] += effective_count(sd, j->r);
+            sq[f] += q;
+            len[f] += (double)sd->len;
+            all_sq += q;
+            all_len += (double)sd->len;
+        }
+        diag_hypothesis *hy = grids[h].h;
+        for (size_t f = 0; f < folds; ++f) hy->fold_gap[f] = len[f] > 0 ? sqrt(sq[f] / len[f]) : INFINITY;
+        hy->heldout_gap = failed || all_len == 0 ? INFINITY : sqrt(all_sq / all_len);
+    }
+    for (size_t i = 0; i < nj; ++i) job_free(&jobs[i]);
+    free(jobs);
+    free(fold_of);
+    return true;
+}
+
+/// The gap white recorder noise alone leaves: each low-passed channel keeps the share of the
+/// noise power the filter passes (the sum of its impulse response squared); the envelopes,
+/// windowed RMS values, are taken as noise-free.
+static double noise_gap(const ctx *c)
+{
+    double num = 0.0, den = 0.0;
+    for (size_t s = 0; s < c->ns; ++s) {
+        const shift_data *sd = &c->sd[s];
+        size_t n = 4096;
+        double *x = calloc(n, sizeof(double)), *y = malloc(n * sizeof(double));
+        if (!x || !y) {
+            free(x);
+            free(y);
+            return 0.0;
+        }
+        x[0] = 1.0;
+        diag_lowpass2(x, y, n, sd->fs, fmin(30.0, 0.2 * sd->fs));
+        double pass = sumsq(y, n);
+        free(x);
+        free(y);
+        num += pass * (double)(DCT_DIAG_CHANNELS * sd->n_low);
+        den += (double)sd->len;
+    }
+    return den > 0 ? sqrt(num / den) : 0.0;
+}
+
+dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct_measured *const *shifts,
+                               size_t shift_count, const dct_diag_def *def, diag_step_fn step, void *step_user,
+                               diag_hypotheses *out, char *err, size_t err_size)
+{
+    memset(out, 0, sizeof *out);
+    ctx c = {model, problem, PTHREAD_MUTEX_INITIALIZER, def, NULL, shift_count, 1.0, 0, PTHREAD_MUTEX_INITIALIZER};
+    c.nominal_damping = model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0;
+    c.sd = calloc(shift_count, sizeof *c.sd);
+    job *base = calloc(shift_count, sizeof *base);
+    double **J = calloc(shift_count, sizeof *J);
+    grid *grids = calloc(DCT_DIAG_MAX_CANDIDATES, sizeof *grids);
+    fold_plan *plans = calloc(DCT_DIAG_MAX_CANDIDATES, sizeof *plans);
+    dct_status st = c.sd && base && J && grids && plans ? DCT_OK : DCT_ERR_NOMEM;
+    for (size_t s = 0; st == DCT_OK && s < shift_count; ++s) {
+        if (!shift_prepare(shifts[s], &c.sd[s])) st = DCT_ERR_NOMEM;
+        J[s] = st == DCT_OK ? malloc(c.sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double)) : NULL;
+        if (!J[s]) st = DCT_ERR_NOMEM;
+    }
+    double u[DIAG_NUISANCE_COUNT] = {0};
+    if (st == DCT_OK) st = fit_nuisance(&c, u, base, J, &out->nominal_gap, err, err_size);
+    if (st == DCT_OK && step) step(step_user, "nuisance parameters fitted");
+    out->count = st == DCT_OK ? hypothesis_list(shifts, out->list) : 0;
+    double total_len = 0.0;
+    for (size_t s = 0; s < shift_count && c.sd; ++s) total_len += (double)c.sd[s].len;
+    out->folds = shift_count == 1 ? 1 : (shift_count < DCT_DIAG_MAX_FOLDS ? shift_count : DCT_DIAG_MAX_FOLDS);
+    for (size_t h = 0; st == DCT_OK && h < out->count; ++h) {
+        grids[h].h = &out->list[h];
+        if (!grid_build(&c, &grids[h], u, base)) st = DCT_ERR_NOMEM;
+        if (st == DCT_OK) plan_hypothesis(&c, &grids[h], J, u, out->folds, &plans[h], total_len);
+        char what[96];
+        snprintf(what, sizeof what, "candidate %s fitted", out->list[h].name);
+        if (st == DCT_OK && step) step(step_user, what);
+    }
+    if (st == DCT_OK && !cross_validate(&c, grids, out->count, plans, out->folds, out)) st = DCT_ERR_NOMEM;
+    if (st == DCT_OK && step) step(step_user, "held-out shifts scored");
+    if (st == DCT_OK) out->noise_gap = noise_gap(&c);
+    if (st == DCT_OK && out->folds > 1) {
+        // The spread of the nuisance-only model's held-out gap over the folds.
+        double m = 0.0, v = 0.0;
+        for (size_t f = 0; f < out->folds; ++f) m += out->list[0].fold_gap[f] / (double)out->folds;
+        for (size_t f = 0; f < out->folds; ++f) v += pow(out->list[0].fold_gap[f] - m, 2) / (double)(out->folds - 1);
+        out->scatter_gap = sqrt(v);
+    }
+    out->simulations = c.simulations;
+    if (st == DCT_ERR_NOMEM) snprintf(err, err_size, "out of memory");
+    for (size_t h = 0; grids && h < DCT_DIAG_MAX_CANDIDATES; ++h) grid_free(&grids[h], shift_count);
+    for (size_t s = 0; s < shift_count; ++s) {
+        if (base) job_free(&base[s]);
+        if (J) free(J[s]);
+        if (c.sd) shift_release(&c.sd[s]);
+    }
+    free(grids);
+    free(plans);
+    free(J);
+    free(base);
+    free(c.sd);
+    return st;
+}
+
+dct_status diag_hypothesis_channels(const dct_model *model, dct_problem *problem, const dct_measured *m,
+                                    const diag_hypothesis *h, const dct_diag_def *def, channels *out, char *err,
+                                    size_t err_size)
+{
+    static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
+    dct_model *own = problem && diag_nuisance_needs_model(h->u)
+                         ? diag_nuisance_model(problem, &lock, model, h->u, err, err_size)
+                         : NULL;
+    if (problem && diag_nuisance_needs_model(h->u) && !own) return DCT_ERR_VALUE;
+    diag_run_adjust adj;
+    diag_nuisance_adjust(h->u, model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0, &adj);
+    dct_effects fx;
+    diag_hypothesis_effects(h, &fx);
+    dct_status st = diag_simulate_channels(own ? own : model, m, &fx, def->fidelity, &adj, out, err, err_size);
+    dct_model_destroy(own);
+    if (st == DCT_OK && h->delay_channel >= 0 && !h->effect && strcmp(h->name, "sensor_delay") == 0) {
+        int k = h->delay_channel;
+        double *v = malloc(out->n * sizeof(double));
+        if (!v) return DCT_ERR_NOMEM;
+        for (size_t i = 0; i < out->n; ++i) v[i] = dct_interp1(out->t, out->v[k], out->n, out->t[i] - h->params[0]);
+        memcpy(out->v[k], v, out->n * sizeof(double));
+        free(v);
+    }
+    return st;
+}

@@ -1,0 +1,57 @@
+// SPDX-License-Identifier: MIT
+/// The diagnosis's hypotheses (docs/diagnose.md "Which"): the nuisance-only model and every
+/// candidate effect with the nuisance parameters, each fitted on training shifts and scored
+/// on held-out ones by cross-validation over the shifts.
+#ifndef DCTCAL_DIAG_HYPOTHESES_H
+#define DCTCAL_DIAG_HYPOTHESES_H
+
+#include <stddef.h>
+
+#include "dctcal/diagnose.h"
+#include "diagnose/nuisance.h"
+
+/// One hypothesis's fit and its cross-validated score.
+typedef struct diag_hypothesis {
+    char name[48];                          ///< "none", an effect of the library, or "sensor_delay"
+    const dct_effect_info *effect;          ///< NULL for none and sensor_delay
+    unsigned param_count;                   ///< the effect's (sensor_delay: 1, the delay)
+    double params[DCT_EFFECT_MAX_PARAMS];   ///< physical values, fitted on every shift
+    int delay_channel;                      ///< sensor_delay: the lagging channel (diag channel index)
+    double u[DIAG_NUISANCE_COUNT];          ///< nuisance, normalised, fitted on every shift with it
+    double train_gap;                       ///< normalised gap of that fit (every shift)
+    double fold_gap[DCT_DIAG_MAX_FOLDS];    ///< held-out normalised gap of each fold
+    double heldout_gap;                     ///< pooled over the folds
+} diag_hypothesis;
+
+/// The outcome: hypotheses[0] is none; nominal_gap is the gap before any fit (every shift).
+typedef struct diag_hypotheses {
+    diag_hypothesis list[DCT_DIAG_MAX_CANDIDATES];
+    size_t count;
+    size_t folds;       ///< cross-validation folds (1: a single shift, scored on itself)
+    double nominal_gap; ///< nominal model, no fit, every shift
+    double noise_gap;   ///< the gap the recorder noise alone gives (from each channel's noise)
+    double scatter_gap; ///< the nuisance-only model's held-out scatter over the folds
+    double fold_neff[DCT_DIAG_MAX_FOLDS]; ///< effective independent values of each fold's held-out residual
+    unsigned simulations;
+} diag_hypotheses;
+
+/// Progress: called once per step (the total is diag_hypotheses_steps()).
+typedef void (*diag_step_fn)(void *user, const char *what);
+unsigned diag_hypotheses_steps(const dct_model *model, dct_measured *const *shifts);
+
+/// Fits and scores every hypothesis. The problem is the model's own (borrowed, changed and
+/// restored under a lock while nuisance models are compiled).
+dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct_measured *const *shifts,
+                               size_t shift_count, const dct_diag_def *def, diag_step_fn step, void *step_user,
+                               diag_hypotheses *out, char *err, size_t err_size);
+
+/// Shift m simulated under hypothesis h (its nuisance, effects and sensor delay), on the
+/// measured time stamps, for the report's statistics and pictures.
+dct_status diag_hypothesis_channels(const dct_model *model, dct_problem *problem, const dct_measured *m,
+                                    const diag_hypothesis *h, const dct_diag_def *def, channels *out, char *err,
+                                    size_t err_size);
+
+/// The effects of hypothesis h (zero for none and sensor_delay).
+void diag_hypothesis_effects(const diag_hypothesis *h, dct_effects *fx);
+
+#endif
