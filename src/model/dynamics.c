@@ -152,11 +152,13 @@ static void mesh_loads(const dct_model *m, const dct_plant *d, const double *y, 
             // Backlash: V = k(phase) W(d) and R = c (D'(d) d')^2 / 2 with D the smoothed dead
             // zone (teeth out of contact inside it): force k D + c D'^2 d', dissipation
             // c D'^2 d'^2 >= 0, and the ledger closes with the potential k W (docs/model.md).
-            double slope, w_pot;
-            double dz = backlash_dead_zone(defl, half, &slope, &w_pot);
+            // W only enters through k'(phase): at constant stiffness (fast fidelity) its three
+            // asinh are skipped (W >= 0, so the term was +0 there too).
+            double slope, w_pot = 0.0;
+            double dz = backlash_dead_zone(defl, half, &slope, dstiff != 0.0 ? &w_pot : NULL);
             damping *= slope * slope;
             force = stiff * dz + damping * dd;
-            parametric = dstiff * me->teeth_a * w_pot;
+            parametric = dstiff != 0.0 ? dstiff * me->teeth_a * w_pot : 0.0;
         } else {
             force = stiff * defl + damping * dd; // eq. (21)
             parametric = 0.5 * dstiff * me->teeth_a * defl * defl;
