@@ -79,6 +79,7 @@ typedef struct dct_diag_candidate {
     double nuisance[DCT_DIAG_NUISANCE];   ///< fitted factors, with this hypothesis, on every shift
     double train_gap;                     ///< normalised gap of that fit
     double fold_gap[DCT_DIAG_MAX_FOLDS];  ///< held-out gap of each fold
+    double fold_train_gap[DCT_DIAG_MAX_FOLDS]; ///< each fold's gap on its own training shifts
     double heldout_gap;                   ///< pooled over the folds
     double effect_share;                  ///< 1 - heldout_gap / none's: what the effect adds to the nuisance
     double evidence;                      ///< held-out test statistic against none (docs/diagnose.md)
@@ -106,7 +107,8 @@ typedef struct dct_diag_report {
     double shrink_fraction;              ///< 1 - gap_after / gap_before: how far the gap shrinks
     double effect_share;                 ///< 1 - gap_after / gap_nuisance: the effect's own share
     double noise_gap;                    ///< the gap the recorder noise alone gives
-    double scatter_gap;                  ///< the nuisance-only model's held-out scatter (docs/diagnose.md)
+    double generalisation_excess;        ///< nuisance only: mean over folds of held-out gap - training gap
+    double scatter_gap;                  ///< ... its standard error over the folds (the held-out scatter)
     double fold_gap_none[DCT_DIAG_MAX_FOLDS], fold_gap_after[DCT_DIAG_MAX_FOLDS];
     double twist_gap_before, twist_gap_after;                   ///< damper twist-rate gaps (report)
     double shift_time_error_before_s, shift_time_error_after_s; ///< mean |error| over the shifts

@@ -27,6 +27,7 @@ typedef struct dct_effects {
     double hydraulic_dead_time_s;       ///< dead time between the commanded and the applied pressure
     double pressure_overshoot;          ///< fractional overshoot of a pressure step (0..0.5; needs a lag > 0)
     double kiss_offset_bar;             ///< actual kiss point minus the nominal one (every pressure clutch)
+    double oncoming_kiss_offset_bar;    ///< ... of the on-coming clutch only (added to kiss_offset_bar)
     double thermal_dmu_per_k;           ///< friction change per kelvin of lining temperature (lumped thermal model)
     double thermal_capacity_j_per_k;    ///< heat capacity of each clutch pack (used with thermal_dmu_per_k)
     double thermal_conductance_w_per_k; ///< heat loss of each pack to the oil at the reference temperature

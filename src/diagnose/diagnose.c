@@ -359,9 +359,8 @@ static const dct_diag_candidate *find_candidate(const dct_diag_report *r, const 
     return NULL;
 }
 
-/// Upper quantile of the chi-square distribution with k degrees of freedom at level alpha
-/// (Wilson-Hilferty), the normal quantile found by bisection on erfc.
-static double chi2_upper(unsigned k, double alpha)
+/// The standard normal's upper quantile at level alpha (bisection on erfc).
+static double normal_upper(double alpha)
 {
     double lo = 0.0, hi = 10.0;
     for (int i = 0; i < 80; ++i) {
@@ -371,7 +370,14 @@ static double chi2_upper(unsigned k, double alpha)
         else
             hi = mid;
     }
-    double z = 0.5 * (lo + hi), v = 2.0 / (9.0 * (double)k);
+    return 0.5 * (lo + hi);
+}
+
+/// Upper quantile of the chi-square distribution with k degrees of freedom at level alpha
+/// (Wilson-Hilferty).
+static double chi2_upper(unsigned k, double alpha)
+{
+    double z = normal_upper(alpha), v = 2.0 / (9.0 * (double)k);
     double c = 1.0 - v + z * sqrt(v);
     return (double)k * c * c * c;
 }
@@ -439,7 +445,15 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
     const diag_hypothesis *none = &hy->list[0];
     out->gap_nuisance = none->heldout_gap;
     memcpy(out->fold_gap_none, none->fold_gap, sizeof out->fold_gap_none);
-    out->scatter_gap = hy->scatter_gap;
+    // The nuisance-only model's generalisation excess per fold: how much worse it predicts a
+    // shift it was not fitted on than it fits the ones it was; its mean and standard error.
+    size_t folds = hy->folds;
+    double e_mean = 0.0, e_var = 0.0;
+    for (size_t f = 0; f < folds; ++f) e_mean += (none->fold_gap[f] - none->fold_train_gap[f]) / (double)folds;
+    for (size_t f = 0; folds > 1 && f < folds; ++f)
+        e_var += pow(none->fold_gap[f] - none->fold_train_gap[f] - e_mean, 2) / (double)(folds - 1);
+    out->generalisation_excess = e_mean;
+    out->scatter_gap = folds > 1 ? sqrt(e_var / (double)folds) : 0.0;
     const dct_diag_candidate *named = NULL;
     for (size_t k = 0; k < out->candidate_count && !named; ++k) {
         const dct_diag_candidate *c = &out->candidates[k];
@@ -454,7 +468,9 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
     out->gap_after = chosen->heldout_gap;
     out->shrink_fraction = out->gap_before > 0 ? 1.0 - out->gap_after / out->gap_before : 0.0;
     out->effect_share = named ? named->effect_share : 0.0;
-    double floor_gap = hy->noise_gap + hy->scatter_gap;
+    // Within the held-out scatter: the excess is not significantly above zero at the test's level.
+    double allowed = normal_upper(def->significance) * out->scatter_gap;
+    bool structured = none->heldout_gap > hy->noise_gap && e_mean > allowed;
     if (named) {
         snprintf(out->effect, sizeof out->effect, "%.47s", named->name);
         out->param_count = named->param_count;
@@ -469,12 +485,14 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
             }
         }
         out->confidence = fmin(1.0, named->effect_share) * (1.0 - exp(-fmax(margin, 0.0) / 0.1));
-    } else if (none->heldout_gap <= floor_gap) {
+    } else if (!structured) {
         snprintf(out->effect, sizeof out->effect, "none");
-        out->confidence = fmin(1.0, 0.5 + 0.5 * (1.0 - none->heldout_gap / fmax(floor_gap, 1e-9)));
+        double margin = (allowed - e_mean) / fmax(out->scatter_gap, 1e-9); // in standard errors
+        out->confidence = 0.5 * erfc(-margin / sqrt(2.0));
     } else {
         snprintf(out->effect, sizeof out->effect, "unknown");
-        out->confidence = fmin(1.0, 1.0 - floor_gap / none->heldout_gap);
+        double margin = (e_mean - allowed) / fmax(out->scatter_gap, 1e-9);
+        out->confidence = 0.5 * erfc(-margin / sqrt(2.0));
     }
     if (!named) out->same_class[0] = '\0'; // a class is only named with an effect
 }
@@ -496,6 +514,7 @@ static void fill_candidates(const diag_hypotheses *hy, dct_diag_report *out)
         for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) c->nuisance[n] = diag_nuisance_factor(n, h->u[n]);
         c->train_gap = h->train_gap;
         memcpy(c->fold_gap, h->fold_gap, sizeof c->fold_gap);
+        memcpy(c->fold_train_gap, h->fold_train_gap, sizeof c->fold_train_gap);
         c->heldout_gap = h->heldout_gap;
         c->score = h->heldout_gap / fmax(none->heldout_gap, 1e-12);
         c->effect_share = 1.0 - c->score;
@@ -670,6 +689,7 @@ static json_t *diagnosis_json(const dct_diag_report *r)
         ok &= dct_json_set(row, "train_gap", dct_json_real(c->train_gap, 6));
         ok &= dct_json_set(row, "heldout_gap", dct_json_real(c->heldout_gap, 6));
         ok &= dct_json_set(row, "fold_gaps", folds_json(c->fold_gap, r->folds, &ok));
+        ok &= dct_json_set(row, "fold_train_gaps", folds_json(c->fold_train_gap, r->folds, &ok));
         ok &= dct_json_set(row, "effect_share", dct_json_real(c->effect_share, 6));
         ok &= dct_json_set(row, "evidence", dct_json_real(c->evidence, 6));
         ok &= dct_json_set(row, "class", json_integer(c->class_id));
@@ -693,6 +713,7 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     ok &= dct_json_set(root, "shrink_fraction", dct_json_real(r->shrink_fraction, 6));
     ok &= dct_json_set(root, "effect_share", dct_json_real(r->effect_share, 6));
     ok &= dct_json_set(root, "noise_gap", dct_json_real(r->noise_gap, 6));
+    ok &= dct_json_set(root, "generalisation_excess", dct_json_real(r->generalisation_excess, 6));
     ok &= dct_json_set(root, "scatter_gap", dct_json_real(r->scatter_gap, 6));
     ok &= dct_json_set(root, "fold_gaps_nuisance", folds_json(r->fold_gap_none, r->folds, &ok));
     ok &= dct_json_set(root, "fold_gaps_after", folds_json(r->fold_gap_after, r->folds, &ok));
@@ -838,8 +859,10 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
     fprintf(fp, "- how far: the gap shrinks by %.0f %% from the nominal model; the effect's own share (nuisance only "
                 "-> nuisance + effect) is %.0f %%\n",
             100.0 * r->shrink_fraction, 100.0 * r->effect_share);
-    fprintf(fp, "- the data's floor: recorder noise alone %.2f, held-out scatter over the folds %.2f\n", r->noise_gap,
-            r->scatter_gap);
+    fprintf(fp,
+            "- the data's floor: recorder noise alone %.2f; the nuisance-only model predicts a held-out shift %.2f "
+            "worse than it fits its training shifts (standard error over the folds %.2f)\n",
+            r->noise_gap, r->generalisation_excess, r->scatter_gap);
     fprintf(fp, "- shift-time error (mean |error| over the shifts): nominal %.1f ms, fitted %.1f ms\n",
             1e3 * r->shift_time_error_before_s, 1e3 * r->shift_time_error_after_s);
     if (ei) {

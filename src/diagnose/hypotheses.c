@@ -39,7 +39,6 @@ typedef struct shift_data {
 typedef struct ctx {
     const dct_model *model;
     dct_problem *problem;
-    pthread_mutex_t problem_lock;
     const dct_diag_def *def;
     shift_data *sd;
     size_t ns;
@@ -152,7 +151,7 @@ static void run_job(ctx *c, job *j)
     const shift_data *sd = &c->sd[j->shift];
     dct_model *own = NULL;
     if (c->problem && diag_nuisance_needs_model(j->u)) {
-        own = diag_nuisance_model(c->problem, &c->problem_lock, c->model, j->u, err, sizeof err);
+        own = diag_nuisance_model(c->problem, c->model, j->u, err, sizeof err);
     }
     const dct_model *model = own ? own : c->model;
     diag_run_adjust adj;
@@ -207,7 +206,7 @@ static void job_free(job *j)
 {
     free(j->r);
     j->r = NULL;
-    if (j->keep && j->ok) diag_channels_free(&j->ch);
+    if (j->ch.t) diag_channels_free(&j->ch);
 }
 
 /* ---- box-bounded linear least squares on the nuisance ---- */
@@ -631,8 +630,13 @@ static void plan_hypothesis(ctx *c, grid *g, double **J, const double *u, size_t
         h->delay_channel = g->delay_ch[p];
     }
     for (size_t f = 0; f < folds; ++f) {
-        for (size_t s = 0; s < c->ns; ++s) use[s] = c->ns == 1 || s % folds != f;
+        double len = 0.0;
+        for (size_t s = 0; s < c->ns; ++s) {
+            use[s] = c->ns == 1 || s % folds != f;
+            len += use[s] ? (double)c->sd[s].len : 0.0;
+        }
         plan->point[f] = grid_choose(c, g, J, use, u, du, &obj);
+        h->fold_train_gap[f] = plan->point[f] == SIZE_MAX || len == 0.0 ? INFINITY : sqrt(obj / len);
         for (int k = 0; k < DIAG_NUISANCE_COUNT; ++k) plan->u[f][k] = u[k] + du[k];
     }
     free(use);
@@ -764,7 +768,7 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
                                diag_hypotheses *out, char *err, size_t err_size)
 {
     memset(out, 0, sizeof *out);
-    ctx c = {model, problem, PTHREAD_MUTEX_INITIALIZER, def, NULL, shift_count, 1.0, 0, PTHREAD_MUTEX_INITIALIZER};
+    ctx c = {model, problem, def, NULL, shift_count, 1.0, 0, PTHREAD_MUTEX_INITIALIZER};
     c.nominal_damping = model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0;
     c.sd = calloc(shift_count, sizeof *c.sd);
     job *base = calloc(shift_count, sizeof *base);
@@ -795,13 +799,6 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
     if (st == DCT_OK && !cross_validate(&c, grids, out->count, plans, out->folds, out)) st = DCT_ERR_NOMEM;
     if (st == DCT_OK && step) step(step_user, "held-out shifts scored");
     if (st == DCT_OK) out->noise_gap = noise_gap(&c);
-    if (st == DCT_OK && out->folds > 1) {
-        // The spread of the nuisance-only model's held-out gap over the folds.
-        double m = 0.0, v = 0.0;
-        for (size_t f = 0; f < out->folds; ++f) m += out->list[0].fold_gap[f] / (double)out->folds;
-        for (size_t f = 0; f < out->folds; ++f) v += pow(out->list[0].fold_gap[f] - m, 2) / (double)(out->folds - 1);
-        out->scatter_gap = sqrt(v);
-    }
     out->simulations = c.simulations;
     if (st == DCT_ERR_NOMEM) snprintf(err, err_size, "out of memory");
     for (size_t h = 0; grids && h < DCT_DIAG_MAX_CANDIDATES; ++h) grid_free(&grids[h], shift_count);
@@ -822,10 +819,8 @@ dct_status diag_hypothesis_channels(const dct_model *model, dct_problem *problem
                                     const diag_hypothesis *h, const dct_diag_def *def, channels *out, char *err,
                                     size_t err_size)
 {
-    static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
-    dct_model *own = problem && diag_nuisance_needs_model(h->u)
-                         ? diag_nuisance_model(problem, &lock, model, h->u, err, err_size)
-                         : NULL;
+    dct_model *own =
+        problem && diag_nuisance_needs_model(h->u) ? diag_nuisance_model(problem, model, h->u, err, err_size) : NULL;
     if (problem && diag_nuisance_needs_model(h->u) && !own) return DCT_ERR_VALUE;
     diag_run_adjust adj;
     diag_nuisance_adjust(h->u, model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0, &adj);

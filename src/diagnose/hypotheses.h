@@ -20,6 +20,7 @@ typedef struct diag_hypothesis {
     double u[DIAG_NUISANCE_COUNT];          ///< nuisance, normalised, fitted on every shift with it
     double train_gap;                       ///< normalised gap of that fit (every shift)
     double fold_gap[DCT_DIAG_MAX_FOLDS];    ///< held-out normalised gap of each fold
+    double fold_train_gap[DCT_DIAG_MAX_FOLDS]; ///< the gap of each fold's fit on its training shifts
     double heldout_gap;                     ///< pooled over the folds
 } diag_hypothesis;
 
@@ -30,7 +31,6 @@ typedef struct diag_hypotheses {
     size_t folds;       ///< cross-validation folds (1: a single shift, scored on itself)
     double nominal_gap; ///< nominal model, no fit, every shift
     double noise_gap;   ///< the gap the recorder noise alone gives (from each channel's noise)
-    double scatter_gap; ///< the nuisance-only model's held-out scatter over the folds
     double fold_neff[DCT_DIAG_MAX_FOLDS]; ///< effective independent values of each fold's held-out residual
     unsigned simulations;
 } diag_hypotheses;

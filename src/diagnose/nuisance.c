@@ -21,7 +21,7 @@ static const diag_nuisance_info table[DIAG_NUISANCE_COUNT] = {
     {"driveline_stiffness", "every other shaft's stiffness (input, transfer and half shafts)", 1.25, true},
     {"damping", "every damping coefficient (shafts, meshes, bearings)", 2.0, false},
     {"friction_level", "both clutches' friction coefficient, static and sliding", 1.15, true},
-    {"friction_drop", "the fall from static to sliding friction and with it the gradient at lock-up", 3.0, true},
+    {"friction_drop", "the fall from static to sliding friction and with it the gradient at lock-up", 4.0, true},
     {"friction_decay", "how slowly the fall fades with slip: 10 turns the exponential law into the linear one", 10.0,
      true},
     {"engine_torque", "the engine torque the recording reports (the controller's estimate)", 1.08, false},
@@ -168,16 +168,17 @@ static void apply(dct_problem *p, const snapshot *s, const char *engine_body, co
     }
 }
 
-dct_model *diag_nuisance_model(dct_problem *problem, pthread_mutex_t *lock, const dct_model *nominal,
-                               const double u[DIAG_NUISANCE_COUNT], char *err, size_t err_size)
+dct_model *diag_nuisance_model(dct_problem *problem, const dct_model *nominal, const double u[DIAG_NUISANCE_COUNT],
+                               char *err, size_t err_size)
 {
+    static pthread_mutex_t lock = PTHREAD_MUTEX_INITIALIZER;
     double f[DIAG_NUISANCE_COUNT];
     for (int i = 0; i < DIAG_NUISANCE_COUNT; ++i) f[i] = diag_nuisance_factor(i, u[i]);
     char engine[DCT_NAME_MAX];
     snprintf(engine, sizeof engine, "%s", nominal->engine_body >= 0 ? nominal->bodies[nominal->engine_body].name : "");
     // The problem is shared by the fitting threads: it is changed and restored under the lock,
     // and the model copies what it needs, so no thread sees a half-scaled problem.
-    pthread_mutex_lock(lock);
+    pthread_mutex_lock(&lock);
     snapshot snap;
     dct_model *m = NULL;
     if (snapshot_take(problem, &snap)) {
@@ -188,6 +189,6 @@ dct_model *diag_nuisance_model(dct_problem *problem, pthread_mutex_t *lock, cons
     } else {
         snprintf(err, err_size, "out of memory");
     }
-    pthread_mutex_unlock(lock);
+    pthread_mutex_unlock(&lock);
     return m;
 }

@@ -44,8 +44,9 @@ bool diag_nuisance_needs_model(const double u[DIAG_NUISANCE_COUNT]);
 /// The replay's share of u (engine torque, damping on top of nominal_damping_scale, speed gain).
 void diag_nuisance_adjust(const double u[DIAG_NUISANCE_COUNT], double nominal_damping_scale, diag_run_adjust *out);
 /// The model of `problem` with the plant factors of u applied (the problem is changed and
-/// restored under `lock`); NULL with a message in err when it does not compile.
-dct_model *diag_nuisance_model(dct_problem *problem, pthread_mutex_t *lock, const dct_model *nominal,
-                               const double u[DIAG_NUISANCE_COUNT], char *err, size_t err_size);
+/// restored under one process-wide lock, so threads may share it as long as nothing else
+/// writes it); NULL with a message in err when it does not compile.
+dct_model *diag_nuisance_model(dct_problem *problem, const dct_model *nominal, const double u[DIAG_NUISANCE_COUNT],
+                               char *err, size_t err_size);
 
 #endif

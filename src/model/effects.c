@@ -39,6 +39,13 @@ static const dct_effect_info effects[] = {
      1,
      {P("bar", "bar", -0.6, 0.6, 0.3, kiss_offset_bar, MAGNITUDE)},
      false},
+    // Kiss points are adapted per clutch: the on-coming clutch's alone moves the handover.
+    {"oncoming_kiss_offset",
+     "the on-coming clutch's actual kiss point differs from the nominal one",
+     true,
+     1,
+     {P("bar", "bar", -0.6, 0.6, 0.3, oncoming_kiss_offset_bar, MAGNITUDE)},
+     false},
     // A more negative dmu/dT, and a smaller heat capacity (the pack heats faster), are the strong ends.
     {"thermal_friction",
      "friction falls as the pack heats (lumped thermal model)",
