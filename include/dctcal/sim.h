@@ -36,6 +36,13 @@ typedef struct dct_run_options {
     const dct_replay *replay;      ///< borrowed, NULL = the problem's own controller and schedule
     const dct_model *tcu_model;    ///< borrowed: the nominal car the controller is tuned on (same
                                    ///< layout); NULL = the simulated model (synth perturbs the plant)
+    /// The piston path from the valve's (applied) pressure to the piston, a first-order stage whose
+    /// time constant depends on the direction (fill while the pressure rises, drain while it falls;
+    /// docs/blindtest.md). A healthy-car difference the replay does not see, not an effect: the TCU
+    /// still reads the valve's pressure. 0 or NAN = off (the piston has the valve's pressure); with
+    /// only one of the two set, it acts both ways. Each in [0, 0.1] s.
+    double piston_fill_s;
+    double piston_release_s; ///< see piston_fill_s
 } dct_run_options;
 
 dct_run_options dct_run_options_default(void);

@@ -11,6 +11,7 @@
 #include "dctcal/effects.h"
 #include "dctcal/problem.h"
 #include "dctcal/sim.h"
+#include "dctcal/variant.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -29,6 +30,9 @@ typedef struct dct_synth_def {
     dct_fidelity fidelity;     ///< of the plant that makes the data (default full)
     dct_shift_control control; ///< the TCU's shift control (DCT_SHIFT_CONTROL_COUNT = the problem's shift.control)
     const char *effect_names;  ///< for the truth file: the specs as given (may be NULL)
+    /// Borrowed: the foreign plant variant that makes the data (docs/blindtest.md); NULL = the own
+    /// plant. Made for this problem (dct_plant_variant_draw); excludes perturb_fraction > 0.
+    const dct_plant_variant *variant;
 } dct_synth_def;
 
 /// Defaults: nominal controls, no effects, 2 rpm noise, 500 Hz, no perturbation, seed 1, full
@@ -37,6 +41,9 @@ dct_synth_def dct_synth_def_default(void);
 
 /// Writes PREFIX.csv, PREFIX.json (sidecar) and PREFIX.truth.json. The problem is copied
 /// internally when perturbed; `problem_path` is reloaded for that. All-or-nothing per file.
+/// With a variant the truth file also holds "plant" (its seed and every drawn value) and
+/// "shift" (the run's command, inertia-phase start and synchronisation times). DCT_ERR_VALUE
+/// for a variant together with perturb_fraction > 0, or one made for another layout.
 dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, const char *prefix, char *err,
                            size_t err_size);
 

@@ -5,12 +5,14 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
 #include "base/printf_check.h"
 #include "dctcal/effects.h"
 #include "dctcal/model.h"
 #include "dctcal/problem.h"
 #include "dctcal/sim.h"
+#include "dctcal/variant.h"
 
 /// Exit codes of every command (docs/cli.md).
 enum {
@@ -115,6 +117,10 @@ int cli_load_problem(const char *path, dct_problem **problem, dct_model **model)
 /// --shift-control paper|coordinated into *out (DCT_SHIFT_CONTROL_COUNT, the problem's own
 /// shift.control, when absent); false, with a message naming the value, else (exit 2).
 bool cli_shift_control(const cli_args *a, dct_shift_control *out);
+/// --plant own|foreign into *mode (DCT_PLANT_OWN when absent), refusing --perturb with foreign
+/// (src/cli/plant_args.c). With variant_seed non-NULL, also --variant-seed K (0..2^63-1, default
+/// 1; only with --plant foreign). False, with a message naming the option, else (exit 2).
+bool cli_plant(const cli_args *a, dct_plant_mode *mode, uint64_t *variant_seed);
 /// cli_load_problem with --shift-control paper|coordinated applied to the problem's shift
 /// section before it is compiled (exit code DCT_EXIT_USAGE for another value).
 int cli_load_problem_control(const cli_args *a, const char *path, dct_problem **problem, dct_model **model);

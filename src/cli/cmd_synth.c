@@ -17,12 +17,14 @@
 const cli_option cli_synth_options[] = {
     {"stage", true},     {"rise-rate", true},     {"max-pressure", true}, {"effect", true},   {"noise-rpm", true},
     {"sample-hz", true}, {"seed", true},          {"perturb", true},      {"fidelity", true}, {"out", true},
-    {"quiet", false},    {"shift-control", true}, {NULL, false}};
+    {"quiet", false},    {"shift-control", true}, {"plant", true},        {"variant-seed", true},
+    {NULL, false}};
 
 const char cli_synth_help[] =
     "usage: dctcal synth PROBLEM.yaml --out PREFIX [--stage S] [--rise-rate R] [--max-pressure P]\n"
     "                    [--effect NAME[:key=val,...]]... [--noise-rpm N] [--sample-hz F] [--seed K]\n"
     "                    [--perturb FRACTION] [--fidelity full|fast] [--shift-control paper|coordinated]\n"
+    "                    [--plant own|foreign] [--variant-seed K]\n"
     "\n"
     "Simulates the problem's shift with the given effects switched on and records it like a\n"
     "vehicle data recorder (anti-alias filter, sampling at F Hz, Gaussian speed noise of N rpm,\n"
@@ -30,13 +32,18 @@ const char cli_synth_help[] =
     "measured-shift format (docs/measured-format.md) and the injected truth in\n"
     "PREFIX.truth.json, which dctcal diagnose never reads. --shift-control sets the TCU's shift\n"
     "control mode (default: the problem's shift.control); the truth file records the one used.\n"
+    "--plant foreign makes the data with foreign plant variant K (--variant-seed, default 1): a\n"
+    "structurally different healthy car of the same vehicle, up to 20 %% off in its parameters, with\n"
+    "another damping, lumping and shaft compliance, piston path and recorder (docs/blindtest.md);\n"
+    "the truth file records every drawn value. --plant own (default): the problem's own plant.\n"
     "\n"
     "effects (docs/effects.md): hydraulic_lag, pressure_overshoot, kiss_offset, thermal_friction,\n"
     "clutch_drag, gear_backlash, firing_pulsation, intervention_delay, damper_two_stage,\n"
     "sensor_offset:channel=COLUMN,s=SECONDS\n"
     "defaults: --noise-rpm 2, --sample-hz 500, --seed 1, no perturbation, full fidelity\n"
     "ranges: --noise-rpm 0..200, --sample-hz 50..20000, --seed 0..9223372036854775807,\n"
-    "        --perturb 0..0.3; --effect repeats, every other option at most once\n";
+    "        --perturb 0..0.3 (not with --plant foreign), --variant-seed 0..9223372036854775807\n"
+    "        (only with --plant foreign); --effect repeats, every other option at most once\n";
 
 /// "a + b + c": every --effect, for the truth file (any number, any length).
 static char *join_effects(const char **specs, size_t n)
@@ -73,7 +80,12 @@ int cmd_synth(const cli_args *a)
         return DCT_EXIT_USAGE;
     }
     def.seed = (uint64_t)seed;
-    if (!cli_fidelity(a, &def.fidelity) || !cli_shift_control(a, &def.control)) return DCT_EXIT_USAGE;
+    dct_plant_mode plant = DCT_PLANT_OWN;
+    uint64_t variant_seed = 1;
+    if (!cli_fidelity(a, &def.fidelity) || !cli_shift_control(a, &def.control) ||
+        !cli_plant(a, &plant, &variant_seed)) {
+        return DCT_EXIT_USAGE;
+    }
     const char **specs = NULL;
     size_t n = 0;
     char *names = NULL;
@@ -94,6 +106,18 @@ int cmd_synth(const cli_args *a)
     }
     bool fits = cli_options_fit_problem("synth", a->positional[0], problem, def.stage, def.rise_rate_bar_per_s,
                                         def.max_pressure_bar);
+    dct_plant_variant variant;
+    if (fits && plant == DCT_PLANT_FOREIGN) {
+        if (dct_plant_variant_draw(problem, variant_seed, &variant) != DCT_OK) {
+            cli_error("dctcal synth: %s: --plant foreign: the problem has more elements than a variant holds\n",
+                      a->positional[0]);
+            dct_model_destroy(model);
+            dct_problem_free(problem);
+            free(names);
+            return DCT_EXIT_INPUT;
+        }
+        def.variant = &variant;
+    }
     dct_model_destroy(model);
     dct_problem_free(problem);
     if (!fits) {
@@ -140,7 +164,8 @@ int cmd_synth(const cli_args *a)
         return file_at_fault ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
     }
     if (!cli_flag(a, "quiet")) {
-        cli_say("wrote %s.csv, %s.json and %s.truth.json (effects: %s)\n", prefix, prefix, prefix, def.effect_names);
+        cli_say("wrote %s.csv, %s.json and %s.truth.json (effects: %s%s)\n", prefix, prefix, prefix, def.effect_names,
+                def.variant ? "; foreign plant" : "");
     }
     free(names);
     return DCT_EXIT_OK;

@@ -13,6 +13,7 @@
 #include "dctcal/sensor.h"
 #include "dctcal/trace.h"
 #include "diagnose/json_file.h"
+#include "diagnose/variant_json.h"
 
 dct_synth_def dct_synth_def_default(void)
 {
@@ -89,17 +90,27 @@ static dct_status load_plant(const char *problem_path, const dct_synth_def *def,
         p->shift->control = def->control;
     }
     char msg[256];
-    if (def->perturb_fraction > 0.0) {
+    const dct_plant_variant *v = def->variant;
+    if (v && (def->perturb_fraction > 0.0 || v->body_count != p->body_count || v->shaft_count != p->shaft_count ||
+              v->mesh_count != p->mesh_count || v->friction_count != p->friction_count)) {
+        snprintf(err, err_size, "%s: %s", problem_path,
+                 def->perturb_fraction > 0.0 ? "a foreign plant variant and --perturb exclude each other"
+                                             : "the plant variant was made for a problem of another layout");
+        dct_problem_free(p);
+        return DCT_ERR_VALUE;
+    }
+    if (def->perturb_fraction > 0.0 || v) {
         *nominal_out = dct_model_create(p, msg, sizeof msg);
         if (!*nominal_out) {
             snprintf(err, err_size, "%s: %s", problem_path, msg);
             dct_problem_free(p);
             return DCT_ERR_VALUE;
         }
-        for (unsigned i = 0; i < p->body_count; ++i) {
+        if (v) dct_plant_variant_apply(v, p); // its own stream: the noise seed's draws stay as they are
+        for (unsigned i = 0; i < p->body_count && !v; ++i) {
             p->bodies[i].inertia_kgm2 *= 1.0 + def->perturb_fraction * (2.0 * uniform01(rng) - 1.0);
         }
-        for (unsigned i = 0; i < p->shaft_count; ++i) {
+        for (unsigned i = 0; i < p->shaft_count && !v; ++i) {
             p->shafts[i].stiffness_nm_per_rad *= 1.0 + def->perturb_fraction * (2.0 * uniform01(rng) - 1.0);
         }
     }
@@ -128,6 +139,7 @@ static dct_status simulate_recording(const dct_model *m, const dct_model *nomina
     opt.max_pressure_bar = def->max_pressure_bar;
     opt.fidelity = def->fidelity;
     opt.effects = def->effects;
+    if (def->variant) dct_plant_variant_run_options(def->variant, &opt);
     dct_status st = dct_sim_run(m, &opt, r);
     if (st != DCT_OK) {
         snprintf(err, err_size, "simulation failed: %s", r->message);
@@ -135,7 +147,8 @@ static dct_status simulate_recording(const dct_model *m, const dct_model *nomina
         snprintf(err, err_size, "the shift command never came");
         st = DCT_ERR_NOT_SYNCED;
     } else {
-        double cutoff = fmin(p->metrics.sensor_cutoff_hz, 0.3 * def->sample_hz);
+        double cutoff_hz = def->variant ? def->variant->recorder_cutoff_hz : p->metrics.sensor_cutoff_hz;
+        double cutoff = fmin(cutoff_hz, 0.3 * def->sample_hz);
         st = dct_sensor_view(r->trace, def->sample_hz, cutoff, rec);
         if (st != DCT_OK)
             snprintf(err, err_size, "sensor view failed (sample %g Hz, cutoff %g Hz)", def->sample_hz, cutoff);
@@ -164,12 +177,49 @@ static void recording_columns(const dct_model *m, const dct_trace *rec, int cols
     for (int k = 1; k < CH_COUNT; ++k) cols[k] = dct_trace_column(rec, col_names[k]);
 }
 
+/// The variant's sensors on the recording (docs/blindtest.md): a further first-order digital
+/// low-pass on the speed channels (bilinear, K = tan(pi fc / fs), starting in steady state), the
+/// speed-sensor gains and the engine's torque-report gain. Changes rec in place.
+static void variant_sensors(dct_trace *rec, const int cols[CH_COUNT], const dct_plant_variant *v, double sample_hz)
+{
+    static const int speed_channel[DCT_VARIANT_SPEED_COUNT] = {1, 2, 3, 4, 7, 8};
+    const size_t nc = rec->column_count;
+    for (int g = 0; g < DCT_VARIANT_SPEED_COUNT; ++g) {
+        int c = cols[speed_channel[g]];
+        bool seen = false; // a column two channels share is processed once
+        for (int h = 0; h < g; ++h) seen = seen || cols[speed_channel[h]] == c;
+        if (c < 0 || seen) continue;
+        double *x = rec->values + c;
+        if (v->extra_filter_hz > 0.0 && v->extra_filter_hz < 0.4 * sample_hz && rec->row_count > 0) {
+            double k = tan(3.141592653589793 * v->extra_filter_hz / sample_hz), prev_in = x[0], prev_out = x[0];
+            for (size_t i = 0; i < rec->row_count; ++i) {
+                double in = x[i * nc];
+                prev_out = (k * (in + prev_in) - (k - 1.0) * prev_out) / (k + 1.0);
+                prev_in = in;
+                x[i * nc] = prev_out;
+            }
+        }
+        for (size_t i = 0; i < rec->row_count; ++i) x[i * nc] *= v->speed_gain[g];
+    }
+    if (cols[11] >= 0) {
+        for (size_t i = 0; i < rec->row_count; ++i) rec->values[i * nc + (size_t)cols[11]] *= v->torque_report_gain;
+    }
+}
+
+/// A value at a sensor's resolution q (0 = exact).
+static double quantise(double value, double q)
+{
+    return q > 0.0 ? q * round(value / q) : value;
+}
+
 /// The data rows of PREFIX.csv: sensor offset, noise and the torque held on its bus; false
 /// when a value is not finite (a recording has no inf or nan).
 static bool write_rows(FILE *fp, const dct_trace *rec, const int cols[CH_COUNT], const dct_synth_def *def,
                        uint64_t *rng)
 {
     double bus_s = 0.01, held_torque = 0.0, next_bus = -1.0;
+    const double speed_q = def->variant ? def->variant->speed_quantum_rpm : 0.0,
+                 torque_q = def->variant ? def->variant->torque_quantum_nm : 0.0;
     bool non_finite = false;
     for (size_t i = 0; i < rec->row_count; ++i) {
         double t = dct_trace_at(rec, i, 0);
@@ -184,12 +234,12 @@ static bool write_rows(FILE *fp, const dct_trace *rec, const int cols[CH_COUNT],
             if (k == 11) {
                 // The engine controller reports its torque on a 10 ms bus: held between messages.
                 if (t >= next_bus) {
-                    held_torque = v;
+                    held_torque = quantise(v, torque_q);
                     next_bus = (next_bus < 0 ? t : next_bus) + bus_s;
                 }
                 v = held_torque;
             } else if (k <= 4 || k == 7) {
-                v += def->noise_rpm * gaussian(rng);
+                v = quantise(v + def->noise_rpm * gaussian(rng), speed_q);
             } else if (k == 8) {
                 v += 0.01 * def->noise_rpm * gaussian(rng);
             } else if (k >= 9) {
@@ -204,11 +254,12 @@ static bool write_rows(FILE *fp, const dct_trace *rec, const int cols[CH_COUNT],
 }
 
 /// PREFIX.csv: the recording in the measured-shift format.
-static dct_status write_csv(const dct_model *m, const dct_trace *rec, const dct_synth_def *def, uint64_t *rng,
+static dct_status write_csv(const dct_model *m, dct_trace *rec, const dct_synth_def *def, uint64_t *rng,
                             const char *prefix, char *err, size_t err_size)
 {
     int cols[CH_COUNT];
     recording_columns(m, rec, cols);
+    if (def->variant) variant_sensors(rec, cols, def->variant, def->sample_hz);
     char path[4096];
     snprintf(path, sizeof path, "%s.csv", prefix);
     dct_atomic_file f;
@@ -267,8 +318,25 @@ static dct_status write_sidecar(const dct_problem *p, const dct_synth_def *def, 
     return st;
 }
 
-/// PREFIX.truth.json: what was injected, which the diagnosis never reads.
-static json_t *truth_json(const dct_synth_def *def, dct_shift_control control)
+/// The run's shift instants, for a foreign plant's truth file (the variant must still shift).
+static json_t *shift_json(const dct_sim_result *r)
+{
+    json_t *o = json_object();
+    int ok = dct_json_set(o, "synchronised", json_boolean(r->synchronised));
+    ok &= dct_json_set(o, "t_command_s", dct_json_real(r->t_command_s, 10));
+    ok &= dct_json_set(o, "t_inertia_start_s", dct_json_real(r->t_inertia_start_s, 10));
+    ok &= dct_json_set(o, "t_sync_s", dct_json_real(r->t_sync_s, 10));
+    if (!ok) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
+}
+
+/// PREFIX.truth.json: what was injected, which the diagnosis never reads; with a foreign plant
+/// its variant (`nominal`: the problem's element names) and the run's shift instants.
+static json_t *truth_json(const dct_synth_def *def, dct_shift_control control, const dct_problem *nominal,
+                          const dct_sim_result *r)
 {
     json_t *root = json_object(), *params = json_object(), *offset = json_object();
     int ok = dct_json_set(root, "effects", dct_json_text(def->effect_names ? def->effect_names : "none"));
@@ -301,6 +369,10 @@ static json_t *truth_json(const dct_synth_def *def, dct_shift_control control)
     ok &=
         dct_json_set(offset, "s", dct_json_real(def->sensor_offset.channel[0] ? def->sensor_offset.offset_s : 0.0, 6));
     ok &= dct_json_set(root, "sensor_offset", offset);
+    if (def->variant) {
+        ok &= dct_json_set(root, "plant", dct_plant_variant_json(def->variant, nominal));
+        ok &= dct_json_set(root, "shift", shift_json(r));
+    }
     if (!ok) {
         json_decref(root);
         return NULL;
@@ -325,7 +397,7 @@ dct_status dct_synth_write(const char *problem_path, const dct_synth_def *def, c
     if (st == DCT_OK) {
         char path[4096];
         snprintf(path, sizeof path, "%s.truth.json", prefix);
-        st = dct_json_file_write(path, truth_json(def, p->shift->control), 10);
+        st = dct_json_file_write(path, truth_json(def, p->shift->control, p, r), 10);
         if (st != DCT_OK) snprintf(err, err_size, "cannot write %s", path);
     }
     dct_trace_destroy(rec);

@@ -236,6 +236,9 @@ static void clutch_pressures(const dct_model *m, const dct_plant *d, const dct_p
                 int k = d->actuator_index[c];
                 out->pressure_bar[c] = k >= 0 ? y[k] : in->actuator_target_bar[c];
             }
+            // The piston path (a run option): the piston lags the valve's pressure.
+            out->piston_input_bar[c] = out->pressure_bar[c];
+            if (d->piston_fill_s > 0.0 && d->piston_index[c] >= 0) out->pressure_bar[c] = y[d->piston_index[c]];
         } else if (m->clutches[c].actuation == DCT_ACTUATION_PRESSURE) {
             out->pressure_cmd_bar[c] = 0.0;
             out->pressure_bar[c] = 0.0;
@@ -456,6 +459,13 @@ static void body_and_effect_rates(const dct_model *m, const dct_plant *d, const 
             } else {
                 ydot[k] = (target - y[k]) / fx->hydraulic_lag_s;
             }
+        }
+        int q = d->piston_index[c];
+        if (q >= 0 && d->piston_fill_s > 0.0) { // a plant built by hand (memset) has no piston path
+            // Fill and drain through different orifices: the time constant follows the direction.
+            double target = in->controlled ? out->piston_input_bar[c] : y[q];
+            double tau = target > y[q] ? d->piston_fill_s : d->piston_release_s;
+            ydot[q] = (target - y[q]) / tau;
         }
         int h = d->thermal_index[c];
         if (h >= 0) {

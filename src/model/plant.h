@@ -31,6 +31,8 @@ typedef struct dct_plant {
     int intervention_lag_index;           ///< state of the lagged intervention torque, or -1
     double actuator_omega_radps;          ///< second-order actuator natural frequency (overshoot), 0 = first order
     double actuator_zeta;
+    int piston_index[DCT_MAX_CLUTCHES]; ///< state of the piston pressure behind the piston path, or -1
+    double piston_fill_s, piston_release_s; ///< its time constants (run options piston_fill_s/_release_s)
     dct_friction_params friction[DCT_MAX_CLUTCHES];
     int mode[DCT_MAX_CLUTCHES]; ///< dct_clutch_mode
 } dct_plant;
@@ -62,6 +64,7 @@ typedef struct dct_plant_out {
     double clutch_hold_nm[DCT_MAX_CLUTCHES];
     double pressure_cmd_bar[DCT_MAX_CLUTCHES];
     double pressure_bar[DCT_MAX_CLUTCHES];
+    double piston_input_bar[DCT_MAX_CLUTCHES]; ///< the valve's pressure the piston path follows
     double engine_map_nm, engine_intervention_nm, engine_torque_nm;
     double power_source_w, power_damping_w, power_road_w, power_constraint_w;
     double power_friction_w[DCT_MAX_CLUTCHES];

@@ -409,6 +409,9 @@ static void init_effect_states(dct_sim *s, double *y)
         if (s->plant.actuator_index[c] >= 0) {
             y[s->plant.actuator_index[c]] = eff[c];
         }
+        if (s->plant.piston_index[c] >= 0) {
+            y[s->plant.piston_index[c]] = eff[c];
+        }
     }
     dct_sim_init_control(s, y); // dead-time stages at the command, before the preload reads them
 }

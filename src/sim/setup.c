@@ -153,11 +153,20 @@ static void layout_state(dct_sim *s)
         s->plant.actuator_zeta = -l / sqrt(DCT_PI * DCT_PI + l * l);
         s->plant.actuator_omega_radps = 1.0 / fx->hydraulic_lag_s;
     }
+    // The piston path: off at 0 or NAN; one constant alone acts both ways.
+    double fill = s->opt.piston_fill_s > 0.0 ? s->opt.piston_fill_s : 0.0;
+    double release = s->opt.piston_release_s > 0.0 ? s->opt.piston_release_s : 0.0;
+    s->plant.piston_fill_s = fill > 0.0 ? fill : release;
+    s->plant.piston_release_s = release > 0.0 ? release : fill;
     for (int c = 0; c < m->clutch_count; ++c) {
         s->plant.actuator_index[c] = -1;
         s->plant.thermal_index[c] = -1;
+        s->plant.piston_index[c] = -1;
         if (m->clutches[c].actuation != DCT_ACTUATION_PRESSURE) {
             continue;
+        }
+        if (s->plant.piston_fill_s > 0.0 && m->shift.present) {
+            s->plant.piston_index[c] = n++;
         }
         if (fx->hydraulic_lag_s > 0.0) {
             s->plant.actuator_index[c] = n;
@@ -200,6 +209,10 @@ dct_status dct_sim_create(const dct_model *model, const dct_run_options *options
                             DCT_MAX_STATE);
     }
     dct_status st = set_damping_and_lash(s, r);
+    if (st == DCT_OK && !(s->plant.piston_fill_s <= 0.1 && s->plant.piston_release_s <= 0.1)) {
+        st = dct_sim_fail(r, DCT_ERR_VALUE, "piston path %g s fill, %g s release: expected time constants in [0, 0.1] s",
+                          options->piston_fill_s, options->piston_release_s);
+    }
     if (st == DCT_OK) st = setup_friction(s, r);
     if (st == DCT_OK) st = setup_controller(s, r);
     if (st == DCT_OK && options->replay) {
