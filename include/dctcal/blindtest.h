@@ -7,6 +7,7 @@
 #include <stdint.h>
 
 #include "dctcal/diagnose.h"
+#include "dctcal/variant.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -25,6 +26,7 @@ typedef struct dct_blind_case {
     double twist_before, twist_after; ///< held-out damper twist-rate gaps
     bool done, correct, top2;
     bool separable; ///< the diagnosis's none test does not explain the gap (overall or twist)
+    uint64_t variant_seed; ///< foreign plant: the variant every shift of the case was made with (docs/blindtest.md)
 } dct_blind_case;
 
 typedef struct dct_blind_summary {
@@ -33,6 +35,7 @@ typedef struct dct_blind_summary {
     double none_twist_gap;
     dct_shift_control control; ///< the shift control the shifts were synthesised under (never COUNT)
     dct_blind_case cases[DCT_BLIND_MAX_CASES];
+    dct_plant_mode plant; ///< the plant the shifts were synthesised with (never COUNT)
 } dct_blind_summary;
 
 typedef void (*dct_blind_progress_fn)(void *user, unsigned done, unsigned total, const dct_blind_case *c);
@@ -47,7 +50,15 @@ typedef struct dct_blind_def {
     dct_diag_def diag;
     dct_blind_progress_fn progress;
     void *progress_user;
+    /// DCT_PLANT_OWN (default): dctcal's plant perturbed by ±perturb_fraction; DCT_PLANT_FOREIGN: each
+    /// case a foreign variant (dct_plant_variant_draw) of seed dct_blind_variant_seed(seed, case),
+    /// perturb_fraction unused (docs/blindtest.md).
+    dct_plant_mode plant;
 } dct_blind_def;
+
+/// The variant seed of case k of a foreign-plant blind check with seed `seed` (a stream of its
+/// own: the cases' effects and operating points are those of the own-plant check).
+uint64_t dct_blind_variant_seed(uint64_t seed, unsigned k);
 
 dct_blind_def dct_blind_def_default(void);
 

@@ -207,16 +207,21 @@ int cmd_diagnose(const cli_args *a)
 const cli_option cli_blindtest_options[] = {{"cases", true},           {"seed", true},    {"out", true},
                                             {"shifts", true},          {"perturb", true}, {"noise-rpm", true},
                                             {"fit-evaluations", true}, {"threads", true}, {"quiet", false},
-                                            {"shift-control", true},   {NULL, false}};
+                                            {"shift-control", true},   {"plant", true},   {NULL, false}};
 
 const char cli_blindtest_help[] =
     "usage: dctcal blindtest PROBLEM.yaml [--cases N] [--seed K] [--threads N]\n"
-    "                        [--shift-control paper|coordinated] --out DIR\n"
+    "                        [--shift-control paper|coordinated] [--plant own|foreign] --out DIR\n"
     "\n"
     "For each case draws an effect class (every library effect, none, two effects at once, and\n"
     "an effect kept outside the candidate library), synthesises training and held-out shifts at\n"
     "several operating points with a perturbed plant, runs the diagnosis without the truth and\n"
     "scores it. Writes DIR/blindtest.md and DIR/blindtest.csv (the synthetic shifts in DIR/cases/).\n"
+    "--plant foreign makes each case's shifts with its own foreign variant of the vehicle (up to\n"
+    "20 % off in its parameters, another damping, lumping and shaft compliance, piston path and\n"
+    "recorder; docs/blindtest.md), so the check is not run on the model the diagnosis fits; the\n"
+    "report names the plant and each case's variant seed. Default --plant own: dctcal's own plant\n"
+    "perturbed by --perturb (not with --plant foreign).\n"
     "\n"
     "options: --cases N (default 30), --seed K (default 1), --shifts N per case (default 3),\n"
     "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 24),\n"
@@ -249,7 +254,7 @@ int cmd_blindtest(const cli_args *a)
         !cli_unsigned(a, "threads", 1, 8, &def.diag.threads) ||
         !cli_double_in(a, "perturb", 0.0, CLI_MAX_PERTURB, "(fraction)", &def.perturb_fraction) ||
         !cli_double_in(a, "noise-rpm", 0.0, CLI_MAX_NOISE_RPM, "rpm", &def.noise_rpm) ||
-        !cli_shift_control(a, &def.control)) {
+        !cli_shift_control(a, &def.control) || !cli_plant(a, &def.plant, NULL)) {
         return DCT_EXIT_USAGE;
     }
     def.seed = (uint64_t)seed;

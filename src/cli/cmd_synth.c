@@ -33,7 +33,7 @@ const char cli_synth_help[] =
     "PREFIX.truth.json, which dctcal diagnose never reads. --shift-control sets the TCU's shift\n"
     "control mode (default: the problem's shift.control); the truth file records the one used.\n"
     "--plant foreign makes the data with foreign plant variant K (--variant-seed, default 1): a\n"
-    "structurally different healthy car of the same vehicle, up to 20 %% off in its parameters, with\n"
+    "structurally different healthy car of the same vehicle, up to 20 % off in its parameters, with\n"
     "another damping, lumping and shaft compliance, piston path and recorder (docs/blindtest.md);\n"
     "the truth file records every drawn value. --plant own (default): the problem's own plant.\n"
     "\n"

@@ -27,6 +27,12 @@ static double uniform(uint64_t *s, double lo, double hi)
     return lo + (hi - lo) * ((double)(next_u64(s) >> 11) / 9007199254740992.0);
 }
 
+uint64_t dct_blind_variant_seed(uint64_t seed, unsigned k)
+{
+    uint64_t s = seed * 0xA0761D6478BD642FULL + k;
+    return next_u64(&s) & 0x7fffffffffffffffULL; // a seed synth --variant-seed takes too
+}
+
 dct_blind_def dct_blind_def_default(void)
 {
     dct_blind_def d;
@@ -38,6 +44,7 @@ dct_blind_def dct_blind_def_default(void)
     d.noise_rpm = 2.0;
     d.control = DCT_SHIFT_CONTROL_COUNT;
     d.diag = dct_diag_def_default();
+    d.plant = DCT_PLANT_OWN;
     return d;
 }
 
@@ -125,12 +132,48 @@ static void judge_case(dct_blind_case *c, const dct_diag_report *rep, const dct_
                    (rep->gap_before >= def->diag.none_gap || rep->twist_gap_before >= def->diag.none_twist_gap);
 }
 
+/// Synthesises case k's ns shifts into cases_dir and reads them into shifts[] (the caller frees
+/// them); with a variant, every shift is made by that foreign car. False, with c->note, when a
+/// shift cannot be made or read. *rng advances by 3 draws per shift made.
+static bool synth_case_shifts(const char *problem_path, const dct_blind_def *def, const dct_plant_variant *variant,
+                              const dct_effects *fx, const char *spec, const char *cases_dir, unsigned k,
+                              uint64_t *rng, dct_measured **shifts, unsigned ns, dct_blind_case *c)
+{
+    char msg[256];
+    for (unsigned j = 0; j < ns; ++j) {
+        dct_synth_def sd = dct_synth_def_default();
+        sd.rise_rate_bar_per_s = 12.0 + 20.0 * j / (ns > 1 ? ns - 1 : 1) + uniform(rng, -1.0, 1.0);
+        sd.max_pressure_bar = uniform(rng, 4.5, 6.5);
+        sd.effects = *fx;
+        sd.noise_rpm = def->noise_rpm;
+        sd.perturb_fraction = variant ? 0.0 : def->perturb_fraction;
+        sd.variant = variant;
+        sd.seed = next_u64(rng) & 0xffffffffULL;
+        sd.fidelity = DCT_FIDELITY_FAST;
+        sd.control = def->control;
+        sd.effect_names = spec;
+        char prefix[4200], path[4300];
+        snprintf(prefix, sizeof prefix, "%s/case%02u_shift%u", cases_dir, k, j);
+        if (dct_synth_write(problem_path, &sd, prefix, msg, sizeof msg) != DCT_OK) {
+            snprintf(c->note, sizeof c->note, "synth failed: %.200s", msg);
+            return false;
+        }
+        snprintf(path, sizeof path, "%s.csv", prefix);
+        if (dct_measured_load(path, &shifts[j], msg, sizeof msg) != DCT_OK) {
+            snprintf(c->note, sizeof c->note, "reading the synthetic shift failed: %.200s", msg);
+            return false;
+        }
+    }
+    return true;
+}
+
 dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def, const char *out_dir,
                              dct_blind_summary *sum, char *err, size_t err_size)
 {
     memset(sum, 0, sizeof *sum);
     sum->none_gap = def->diag.none_gap;
     sum->none_twist_gap = def->diag.none_twist_gap;
+    sum->plant = def->plant == DCT_PLANT_FOREIGN ? DCT_PLANT_FOREIGN : DCT_PLANT_OWN;
     dct_problem *problem = NULL;
     dct_problem_error perr;
     if (dct_problem_load(problem_path, &problem, &perr) != DCT_OK) {
@@ -199,34 +242,21 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
             if (outside) draw_effect(outside, &rng, &fx, spec, sizeof spec);
         }
         snprintf(c->spec, sizeof c->spec, "%s", spec);
-        // Training and held-out shifts at several operating points (rise rate, max pressure).
-        dct_measured *shifts[8] = {0};
-        unsigned ns = def->shifts_per_case < 8 ? def->shifts_per_case : 8;
+        // Foreign plant: one variant (one car) for every shift of the case.
+        dct_plant_variant variant;
         bool ok = true;
-        for (unsigned j = 0; j < ns && ok; ++j) {
-            dct_synth_def sd = dct_synth_def_default();
-            sd.rise_rate_bar_per_s = 12.0 + 20.0 * j / (ns > 1 ? ns - 1 : 1) + uniform(&rng, -1.0, 1.0);
-            sd.max_pressure_bar = uniform(&rng, 4.5, 6.5);
-            sd.effects = fx;
-            sd.noise_rpm = def->noise_rpm;
-            sd.perturb_fraction = def->perturb_fraction;
-            sd.seed = next_u64(&rng) & 0xffffffffULL;
-            sd.fidelity = DCT_FIDELITY_FAST;
-            sd.control = def->control;
-            sd.effect_names = spec;
-            char prefix[4200], path[4300];
-            snprintf(prefix, sizeof prefix, "%s/case%02u_shift%u", cases_dir, k, j);
-            if (dct_synth_write(problem_path, &sd, prefix, msg, sizeof msg) != DCT_OK) {
-                snprintf(c->note, sizeof c->note, "synth failed: %.200s", msg);
-                ok = false;
-                break;
-            }
-            snprintf(path, sizeof path, "%s.csv", prefix);
-            if (dct_measured_load(path, &shifts[j], msg, sizeof msg) != DCT_OK) {
-                snprintf(c->note, sizeof c->note, "reading the synthetic shift failed: %.200s", msg);
+        if (sum->plant == DCT_PLANT_FOREIGN) {
+            c->variant_seed = dct_blind_variant_seed(def->seed, k);
+            if (dct_plant_variant_draw(problem, c->variant_seed, &variant) != DCT_OK) {
+                snprintf(c->note, sizeof c->note, "the problem has more elements than a plant variant holds");
                 ok = false;
             }
         }
+        // Training and held-out shifts at several operating points (rise rate, max pressure).
+        dct_measured *shifts[8] = {0};
+        unsigned ns = def->shifts_per_case < 8 ? def->shifts_per_case : 8;
+        const dct_plant_variant *v = sum->plant == DCT_PLANT_FOREIGN ? &variant : NULL;
+        ok = ok && synth_case_shifts(problem_path, def, v, &fx, spec, cases_dir, k, &rng, shifts, ns, c);
         if (ok) {
             dct_diag_report *rep = calloc(1, sizeof *rep);
             if (rep && dct_diagnose(model, shifts, ns, &def->diag, rep, msg, sizeof msg) == DCT_OK) {

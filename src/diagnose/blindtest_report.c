@@ -14,10 +14,14 @@ static double ratio(unsigned a, unsigned b)
     return b ? (double)a / (double)b : NAN;
 }
 
+/// One row per case; a foreign plant's rows end with plant,variant_seed (the own plant's
+/// columns are those they always were).
 static void write_csv_rows(FILE *fp, const dct_blind_summary *sum)
 {
+    const bool foreign = sum->plant == DCT_PLANT_FOREIGN;
     fprintf(fp, "case,truth,truth_class,injected,verdict,same_class,correct,top2,separable,confidence,gap_before,gap_"
-                "after,shrink,twist_before,twist_after,note\n");
+                "after,shrink,twist_before,twist_after,note%s\n",
+            foreign ? ",plant,variant_seed" : "");
     for (size_t k = 0; k < sum->case_count; ++k) {
         const dct_blind_case *c = &sum->cases[k];
         char spec[256], sc2[256];
@@ -27,28 +31,40 @@ static void write_csv_rows(FILE *fp, const dct_blind_summary *sum)
             if (*p == ',') *p = ';';
         for (char *p = sc2; *p; ++p)
             if (*p == ',') *p = ';';
-        fprintf(fp, "%zu,%s,%s,%s,%s,%s,%d,%d,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%s\n", k, c->truth, c->truth_class, spec,
+        fprintf(fp, "%zu,%s,%s,%s,%s,%s,%d,%d,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%s", k, c->truth, c->truth_class, spec,
                 c->verdict, sc2, c->correct, c->top2, c->separable, c->confidence, c->gap_before, c->gap_after,
                 c->shrink, c->twist_before, c->twist_after, c->note);
+        if (foreign) fprintf(fp, ",foreign,%llu", (unsigned long long)c->variant_seed);
+        fprintf(fp, "\n");
     }
 }
 
-/// How the check was made (the shift control the shifts were synthesised under: `control`),
-/// and the scores against their targets.
+/// How the check was made (the shift control the shifts were synthesised under: `control`; the
+/// plant that made them: `plant`), and the scores against their targets.
 static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_scores *sc, const char *problem_path,
-                            const char *out_dir, dct_shift_control control)
+                            const char *out_dir, dct_shift_control control, dct_plant_mode plant)
 {
     const char *mode = control == DCT_SHIFT_CONTROL_PAPER ? "paper" : "coordinated";
     const bool given = def->control != DCT_SHIFT_CONTROL_COUNT;
+    const bool foreign = plant == DCT_PLANT_FOREIGN;
     fprintf(fp,
             "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --threads %u "
-            "%s%s%s--out %s` "
-            "(%u shifts per case at rise rates 12-32 bar/s, the last third held out; plant perturbed by ±%.0f %% "
-            "in every inertia and shaft stiffness; %.1f rpm speed noise; synthetic data from the fast-fidelity "
+            "%s%s%s%s--out %s` "
+            "(%u shifts per case at rise rates 12-32 bar/s, the last third held out; ",
+            problem_path, def->cases, (unsigned long long)def->seed, def->diag.threads, given ? "--shift-control " : "",
+            given ? mode : "", given ? " " : "", foreign ? "--plant foreign " : "", out_dir, def->shifts_per_case);
+    if (foreign) {
+        fprintf(fp, "plant: **foreign** - each case's shifts made by its own structurally different variant of the "
+                    "vehicle, drawn from the case's variant seed (docs/blindtest.md: parameters up to ±20 %%, another "
+                    "damping model, lumping and shaft compliance, piston path and recorder); ");
+    } else {
+        fprintf(fp, "plant: **own** - dctcal's plant perturbed by ±%.0f %% in every inertia and shaft stiffness; ",
+                100.0 * def->perturb_fraction);
+    }
+    fprintf(fp,
+            "%.1f rpm speed noise; synthetic data from the fast-fidelity "
             "plant under the %s shift control (%s), diagnosis with the fast model replaying the recorded "
             "commands; %u evaluations per candidate fit).\n\n",
-            problem_path, def->cases, (unsigned long long)def->seed, def->diag.threads, given ? "--shift-control " : "",
-            given ? mode : "", given ? " " : "", out_dir, def->shifts_per_case, 100.0 * def->perturb_fraction,
             def->noise_rpm, mode, given ? "--shift-control" : "the problem's shift.control", def->diag.fit_evaluations);
     fprintf(fp, "| score | value | target |\n|---|---|---|\n");
     fprintf(fp, "| top-1, separable single effects (%u cases) | %.2f | >= 0.85 |\n", sc->separable,
@@ -120,15 +136,21 @@ static void write_md_confusion(FILE *fp, const dct_blind_summary *sum)
     }
 }
 
+/// The cases; a foreign plant's add the variant seed that made each (synth --plant foreign
+/// --variant-seed K makes that car again).
 static void write_md_cases(FILE *fp, const dct_blind_summary *sum)
 {
+    const bool foreign = sum->plant == DCT_PLANT_FOREIGN;
     fprintf(fp, "\n## Cases\n\n| # | injected | verdict | same class | correct | confidence | gap before | gap after | "
-                "shrink | twist gap before | twist gap after |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+                "shrink | twist gap before | twist gap after |%s\n|---|---|---|---|---|---|---|---|---|---|---|%s\n",
+            foreign ? " variant seed |" : "", foreign ? "---|" : "");
     for (size_t k = 0; k < sum->case_count; ++k) {
         const dct_blind_case *c = &sum->cases[k];
-        fprintf(fp, "| %zu | %s | %s | %s | %s | %.2f | %.1f | %.1f | %.2f | %.1f | %.1f |\n", k, c->spec,
+        fprintf(fp, "| %zu | %s | %s | %s | %s | %.2f | %.1f | %.1f | %.2f | %.1f | %.1f |", k, c->spec,
                 c->done ? c->verdict : c->note, c->same_class, c->correct ? "yes" : "no", c->confidence, c->gap_before,
                 c->gap_after, c->shrink, c->twist_before, c->twist_after);
+        if (foreign) fprintf(fp, " %llu |", (unsigned long long)c->variant_seed);
+        fprintf(fp, "\n");
     }
 }
 
@@ -142,7 +164,7 @@ dct_status dct_blind_write_report(const dct_blind_summary *summary, const dct_bl
     write_csv_rows(f.fp, summary);
     if (dct_atomic_commit(&f) != DCT_OK) return DCT_ERR_IO;
     if (dct_atomic_open(&f, dct_path_join(path, sizeof path, dir, "blindtest.md")) != DCT_OK) return DCT_ERR_IO;
-    write_md_scores(f.fp, def, scores, problem_path, out_dir, summary->control);
+    write_md_scores(f.fp, def, scores, problem_path, out_dir, summary->control, summary->plant);
     write_md_confusion(f.fp, summary);
     write_md_cases(f.fp, summary);
     return dct_atomic_commit(&f) != DCT_OK ? DCT_ERR_IO : DCT_OK;
