@@ -25,7 +25,7 @@ typedef struct dct_blind_case {
     double confidence, gap_before, gap_after, shrink;
     double twist_before, twist_after; ///< held-out damper twist-rate gaps
     bool done, correct, top2;
-    bool separable; ///< the diagnosis's none test does not explain the gap (overall or twist)
+    bool separable;        ///< the diagnosis's none test does not explain the gap (overall or twist)
     uint64_t variant_seed; ///< foreign plant: the variant every shift of the case was made with (docs/blindtest.md)
 } dct_blind_case;
 

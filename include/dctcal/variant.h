@@ -45,14 +45,14 @@ typedef struct dct_plant_variant {
     uint64_t seed; ///< the variant seed it was drawn from (0 for a hand-made variant)
     unsigned body_count, shaft_count, mesh_count, friction_count;
     /* parameters */
-    double inertia_factor[DCT_PROBLEM_MAX_BODIES];  ///< 1 + U(-0.2, 0.2), per body
-    double stiffness_factor[DCT_PROBLEM_MAX_BODIES]; ///< per shaft: 1 + U(-0.2, 0.2); a transmission-internal
-                                                     ///< shaft log-uniform in [1/3, 3] (compliance, below)
+    double inertia_factor[DCT_PROBLEM_MAX_BODIES];       ///< 1 + U(-0.2, 0.2), per body
+    double stiffness_factor[DCT_PROBLEM_MAX_BODIES];     ///< per shaft: 1 + U(-0.2, 0.2); a transmission-internal
+                                                         ///< shaft log-uniform in [1/3, 3] (compliance, below)
     double shaft_damping_factor[DCT_PROBLEM_MAX_BODIES]; ///< per shaft, 1 + U(-0.2, 0.2), drawn apart from k
-    double friction_factor[8];                           ///< per friction: mu_s, mu_k and k of every stage, 1 + U(-0.2, 0.2)
-    double rolling_resistance_factor;                    ///< 1 + U(-0.2, 0.2)
-    double aero_drag_factor;                             ///< C_D, 1 + U(-0.2, 0.2)
-    double vehicle_mass_factor;                          ///< 1 + U(-0.1, 0.1) (load)
+    double friction_factor[8];        ///< per friction: mu_s, mu_k and k of every stage, 1 + U(-0.2, 0.2)
+    double rolling_resistance_factor; ///< 1 + U(-0.2, 0.2)
+    double aero_drag_factor;          ///< C_D, 1 + U(-0.2, 0.2)
+    double vehicle_mass_factor;       ///< 1 + U(-0.1, 0.1) (load)
     /* damping model */
     double mesh_damping_ratio[DCT_PROBLEM_MAX_MESHES]; ///< zeta_g per mesh, U(0.04, 0.12) (nominal 0.07)
     double damping_scale;                              ///< run option damping_scale, log-uniform [0.7, 1.4]

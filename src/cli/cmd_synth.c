@@ -15,10 +15,9 @@
 #define SYNTH_NAME_MAX (255 - 21)
 
 const cli_option cli_synth_options[] = {
-    {"stage", true},     {"rise-rate", true},     {"max-pressure", true}, {"effect", true},   {"noise-rpm", true},
-    {"sample-hz", true}, {"seed", true},          {"perturb", true},      {"fidelity", true}, {"out", true},
-    {"quiet", false},    {"shift-control", true}, {"plant", true},        {"variant-seed", true},
-    {NULL, false}};
+    {"stage", true},     {"rise-rate", true},     {"max-pressure", true}, {"effect", true},       {"noise-rpm", true},
+    {"sample-hz", true}, {"seed", true},          {"perturb", true},      {"fidelity", true},     {"out", true},
+    {"quiet", false},    {"shift-control", true}, {"plant", true},        {"variant-seed", true}, {NULL, false}};
 
 const char cli_synth_help[] =
     "usage: dctcal synth PROBLEM.yaml --out PREFIX [--stage S] [--rise-rate R] [--max-pressure P]\n"

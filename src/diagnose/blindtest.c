@@ -136,8 +136,8 @@ static void judge_case(dct_blind_case *c, const dct_diag_report *rep, const dct_
 /// them); with a variant, every shift is made by that foreign car. False, with c->note, when a
 /// shift cannot be made or read. *rng advances by 3 draws per shift made.
 static bool synth_case_shifts(const char *problem_path, const dct_blind_def *def, const dct_plant_variant *variant,
-                              const dct_effects *fx, const char *spec, const char *cases_dir, unsigned k,
-                              uint64_t *rng, dct_measured **shifts, unsigned ns, dct_blind_case *c)
+                              const dct_effects *fx, const char *spec, const char *cases_dir, unsigned k, uint64_t *rng,
+                              dct_measured **shifts, unsigned ns, dct_blind_case *c)
 {
     char msg[256];
     for (unsigned j = 0; j < ns; ++j) {

@@ -19,8 +19,9 @@ static double ratio(unsigned a, unsigned b)
 static void write_csv_rows(FILE *fp, const dct_blind_summary *sum)
 {
     const bool foreign = sum->plant == DCT_PLANT_FOREIGN;
-    fprintf(fp, "case,truth,truth_class,injected,verdict,same_class,correct,top2,separable,confidence,gap_before,gap_"
-                "after,shrink,twist_before,twist_after,note%s\n",
+    fprintf(fp,
+            "case,truth,truth_class,injected,verdict,same_class,correct,top2,separable,confidence,gap_before,gap_"
+            "after,shrink,twist_before,twist_after,note%s\n",
             foreign ? ",plant,variant_seed" : "");
     for (size_t k = 0; k < sum->case_count; ++k) {
         const dct_blind_case *c = &sum->cases[k];
@@ -141,8 +142,9 @@ static void write_md_confusion(FILE *fp, const dct_blind_summary *sum)
 static void write_md_cases(FILE *fp, const dct_blind_summary *sum)
 {
     const bool foreign = sum->plant == DCT_PLANT_FOREIGN;
-    fprintf(fp, "\n## Cases\n\n| # | injected | verdict | same class | correct | confidence | gap before | gap after | "
-                "shrink | twist gap before | twist gap after |%s\n|---|---|---|---|---|---|---|---|---|---|---|%s\n",
+    fprintf(fp,
+            "\n## Cases\n\n| # | injected | verdict | same class | correct | confidence | gap before | gap after | "
+            "shrink | twist gap before | twist gap after |%s\n|---|---|---|---|---|---|---|---|---|---|---|%s\n",
             foreign ? " variant seed |" : "", foreign ? "---|" : "");
     for (size_t k = 0; k < sum->case_count; ++k) {
         const dct_blind_case *c = &sum->cases[k];

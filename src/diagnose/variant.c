@@ -127,7 +127,8 @@ void dct_plant_variant_apply(const dct_plant_variant *v, dct_problem *p)
         p->bodies[a].inertia_kgm2 -= moved;
         p->bodies[b].inertia_kgm2 += moved;
     }
-    for (unsigned i = 0; i < v->mesh_count && i < p->mesh_count; ++i) p->meshes[i].damping_ratio = v->mesh_damping_ratio[i];
+    for (unsigned i = 0; i < v->mesh_count && i < p->mesh_count; ++i)
+        p->meshes[i].damping_ratio = v->mesh_damping_ratio[i];
     for (unsigned i = 0; i < v->friction_count && i < p->friction_count; ++i) {
         // One level factor on the lining: mu_s, mu_k and the gradient scale together, so the two
         // laws keep their shared gradient at zero slip (alpha unchanged).
@@ -153,8 +154,8 @@ void dct_plant_variant_run_options(const dct_plant_variant *v, dct_run_options *
 }
 
 /// obj[name_i] = values[i] for each named element.
-static int named_values(json_t *obj, const char *key, const double *values, unsigned n, const char *(*name)(const dct_problem *, unsigned),
-                        const dct_problem *p)
+static int named_values(json_t *obj, const char *key, const double *values, unsigned n,
+                        const char *(*name)(const dct_problem *, unsigned), const dct_problem *p)
 {
     json_t *o = json_object();
     int ok = o != NULL;
@@ -182,8 +183,8 @@ static const char *speed_name(const dct_problem *p, unsigned i)
 {
     (void)p;
     static const char *const names[DCT_VARIANT_SPEED_COUNT] = {"engine_speed_rpm",       "drum_speed_rpm",
-                                                              "odd_hub_speed_rpm",      "even_hub_speed_rpm",
-                                                              "output_shaft_speed_rpm", "vehicle_speed_kmh"};
+                                                               "odd_hub_speed_rpm",      "even_hub_speed_rpm",
+                                                               "output_shaft_speed_rpm", "vehicle_speed_kmh"};
     return names[i];
 }
 

@@ -31,7 +31,7 @@ typedef struct dct_plant {
     int intervention_lag_index;           ///< state of the lagged intervention torque, or -1
     double actuator_omega_radps;          ///< second-order actuator natural frequency (overshoot), 0 = first order
     double actuator_zeta;
-    int piston_index[DCT_MAX_CLUTCHES]; ///< state of the piston pressure behind the piston path, or -1
+    int piston_index[DCT_MAX_CLUTCHES];     ///< state of the piston pressure behind the piston path, or -1
     double piston_fill_s, piston_release_s; ///< its time constants (run options piston_fill_s/_release_s)
     dct_friction_params friction[DCT_MAX_CLUTCHES];
     int mode[DCT_MAX_CLUTCHES]; ///< dct_clutch_mode

@@ -210,8 +210,9 @@ dct_status dct_sim_create(const dct_model *model, const dct_run_options *options
     }
     dct_status st = set_damping_and_lash(s, r);
     if (st == DCT_OK && !(s->plant.piston_fill_s <= 0.1 && s->plant.piston_release_s <= 0.1)) {
-        st = dct_sim_fail(r, DCT_ERR_VALUE, "piston path %g s fill, %g s release: expected time constants in [0, 0.1] s",
-                          options->piston_fill_s, options->piston_release_s);
+        st =
+            dct_sim_fail(r, DCT_ERR_VALUE, "piston path %g s fill, %g s release: expected time constants in [0, 0.1] s",
+                         options->piston_fill_s, options->piston_release_s);
     }
     if (st == DCT_OK) st = setup_friction(s, r);
     if (st == DCT_OK) st = setup_controller(s, r);
