@@ -83,6 +83,9 @@ typedef struct dct_diag_candidate {
     double heldout_gap;                   ///< pooled over the folds
     double effect_share;                  ///< 1 - heldout_gap / none's: what the effect adds to the nuisance
     double evidence;                      ///< held-out test statistic against none (docs/diagnose.md)
+    double block_share;                   ///< the largest share of none's held-out gap it removes in one block
+    char block[64];                       ///< that block ("engine_speed_rpm firing envelope", ...)
+    bool named;                           ///< passes the test and the share: it may be the verdict
     double score;                         ///< heldout_gap / none's held-out gap (ranking, lower is better)
     int class_id;                         ///< candidates with the same id cannot be told apart
     double signature_cosine;              ///< with the best candidate's signature
@@ -109,12 +112,14 @@ typedef struct dct_diag_report {
     double noise_gap;                    ///< the gap the recorder noise alone gives
     double generalisation_excess;        ///< nuisance only: mean over folds of held-out gap - training gap
     double scatter_gap;                  ///< ... its standard error over the folds (the held-out scatter)
+    unsigned nuisance_at_bound;          ///< nuisance parameters the nuisance-only fit holds at a bound
+    double strain_evidence;              ///< 2 log LR of widening those bounds: the data want another plant
     double fold_gap_none[DCT_DIAG_MAX_FOLDS], fold_gap_after[DCT_DIAG_MAX_FOLDS];
     double twist_gap_before, twist_gap_after;                   ///< damper twist-rate gaps (report)
     double shift_time_error_before_s, shift_time_error_after_s; ///< mean |error| over the shifts
     dct_diag_stats before, after;                               ///< of the last shift (held out in its fold)
     dct_diag_candidate candidates[DCT_DIAG_MAX_CANDIDATES];
-    size_t candidate_count; ///< sorted by score
+    size_t candidate_count; ///< named ones first, then by evidence
     unsigned simulations;   ///< replays the diagnosis ran
 } dct_diag_report;
 

@@ -265,10 +265,13 @@ static double cosine(const double *x, const double *y, size_t n)
     return xx > 0 && yy > 0 ? xy / sqrt(xx * yy) : 0.0;
 }
 
-static int cmp_score(const void *a, const void *b)
+/// The ranking: hypotheses that pass the test and the share first, then the rest, each by
+/// evidence against none (none itself has 0).
+static int cmp_rank(const void *a, const void *b)
 {
     const dct_diag_candidate *x = a, *y = b;
-    return (x->score > y->score) - (x->score < y->score);
+    if (x->named != y->named) return x->named ? -1 : 1;
+    return (x->evidence < y->evidence) - (x->evidence > y->evidence);
 }
 
 void dct_diag_window(const dct_model *model, const dct_measured *m, double *from_s, double *to_s)
@@ -383,17 +386,44 @@ static double chi2_upper(unsigned k, double alpha)
 }
 
 /// The held-out likelihood-ratio statistic of h against none (docs/diagnose.md "The test"):
-/// 2 log Lambda = sum over folds of N_eff,f ln(SS_none,f / SS_h,f), with N_eff,f the held-out
-/// residual's effective number of independent values (its length over its correlation length).
+/// 2 log Lambda = sum over folds f and residual blocks b of N_eff,f,b ln(SS_none,f,b / SS_h,f,b):
+/// each block (a channel's low-passed residual, a band envelope) Gaussian with its own variance,
+/// its values counted by its length over its correlation length.
 static double evidence(const diag_hypotheses *hy, const diag_hypothesis *none, const diag_hypothesis *h)
 {
     double e = 0.0;
     for (size_t f = 0; f < hy->folds; ++f) {
-        double a = none->fold_gap[f], b = h->fold_gap[f];
-        if (!(a > 0.0) || !(b > 0.0) || !isfinite(a) || !isfinite(b)) return -INFINITY;
-        e += hy->fold_neff[f] * log((a * a) / (b * b));
+        for (int b = 0; b < DIAG_BLOCKS; ++b) {
+            double a = none->fold_block_ss[f][b], c = h->fold_block_ss[f][b];
+            if (!isfinite(h->heldout_gap) || !(c >= 0.0)) return -INFINITY;
+            if (a > 0.0 && c > 0.0) e += hy->fold_block_neff[f][b] * log(a / c);
+        }
     }
     return e;
+}
+
+/// The largest share of the nuisance-only held-out gap h removes in one block whose residual is
+/// above the noise (RMS over 1 in units of the channel's noise); *block receives its index.
+static double block_share(const diag_hypotheses *hy, const diag_hypothesis *none, const diag_hypothesis *h,
+                          int *block)
+{
+    double best = 0.0;
+    *block = -1;
+    for (int b = 0; b < DIAG_BLOCKS; ++b) {
+        double a = 0.0, c = 0.0, n = 0.0;
+        for (size_t f = 0; f < hy->folds; ++f) {
+            a += none->fold_block_ss[f][b];
+            c += h->fold_block_ss[f][b];
+            n += none->fold_block_n[f][b];
+        }
+        if (!(n > 0.0) || !(sqrt(a / n) > 1.0) || !isfinite(c)) continue;
+        double share = 1.0 - sqrt(c / a);
+        if (share > best) {
+            best = share;
+            *block = b;
+        }
+    }
+    return best;
 }
 
 /// Degrees of freedom a hypothesis adds to the nuisance-only model.
@@ -420,7 +450,7 @@ static void group_same_class(const dct_model *model, const dct_measured *first, 
         const diag_hypothesis *hc = NULL;
         for (size_t j = 0; j < hy->count; ++j)
             if (strcmp(hy->list[j].name, c->name) == 0) hc = &hy->list[j];
-        if (!hc || hc == none || c->effect_share < def->min_effect_share) continue;
+        if (!hc || hc == none || c->block_share < def->min_effect_share) continue;
         size_t len = 0;
         double *sig = signature(model, first, def, none, hc, &len);
         if (sig && len == sig_len) {
@@ -454,13 +484,9 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
         e_var += pow(none->fold_gap[f] - none->fold_train_gap[f] - e_mean, 2) / (double)(folds - 1);
     out->generalisation_excess = e_mean;
     out->scatter_gap = folds > 1 ? sqrt(e_var / (double)folds) : 0.0;
-    const dct_diag_candidate *named = NULL;
-    for (size_t k = 0; k < out->candidate_count && !named; ++k) {
-        const dct_diag_candidate *c = &out->candidates[k];
-        if (strcmp(c->name, "none") == 0) continue;
-        bool significant = c->evidence > chi2_upper(added_parameters(c), def->significance);
-        if (significant && c->effect_share >= def->min_effect_share) named = c;
-    }
+    // Named: the strongest evidence among the hypotheses that pass the test and remove the
+    // stated share of the nuisance-only gap where they act (in one block).
+    const dct_diag_candidate *named = out->candidate_count && out->candidates[0].named ? &out->candidates[0] : NULL;
     const dct_diag_candidate *chosen = named ? named : find_candidate(out, "none");
     if (!chosen) return; // none is always a candidate
     memcpy(out->nuisance, chosen->nuisance, sizeof out->nuisance);
@@ -468,9 +494,12 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
     out->gap_after = chosen->heldout_gap;
     out->shrink_fraction = out->gap_before > 0 ? 1.0 - out->gap_after / out->gap_before : 0.0;
     out->effect_share = named ? named->effect_share : 0.0;
-    // Within the held-out scatter: the excess is not significantly above zero at the test's level.
-    double allowed = normal_upper(def->significance) * out->scatter_gap;
-    bool structured = none->heldout_gap > hy->noise_gap && e_mean > allowed;
+    // Structured: the nuisance-only model reaches the data only by holding plant parameters at
+    // their documented bounds, and widening them would fit significantly better.
+    out->nuisance_at_bound = hy->at_bound;
+    out->strain_evidence = hy->strain_evidence;
+    double allowed = hy->at_bound ? chi2_upper(hy->at_bound, def->significance) : INFINITY;
+    bool structured = none->heldout_gap > hy->noise_gap && hy->strain_evidence > allowed;
     if (named) {
         snprintf(out->effect, sizeof out->effect, "%.47s", named->name);
         out->param_count = named->param_count;
@@ -487,18 +516,17 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
         out->confidence = fmin(1.0, named->effect_share) * (1.0 - exp(-fmax(margin, 0.0) / 0.1));
     } else if (!structured) {
         snprintf(out->effect, sizeof out->effect, "none");
-        double margin = (allowed - e_mean) / fmax(out->scatter_gap, 1e-9); // in standard errors
-        out->confidence = 0.5 * erfc(-margin / sqrt(2.0));
+        // How far the strain stays below its critical value (1 with no parameter at a bound).
+        out->confidence = isfinite(allowed) ? fmin(1.0, 0.5 + 0.5 * (1.0 - hy->strain_evidence / allowed)) : 1.0;
     } else {
         snprintf(out->effect, sizeof out->effect, "unknown");
-        double margin = (e_mean - allowed) / fmax(out->scatter_gap, 1e-9);
-        out->confidence = 0.5 * erfc(-margin / sqrt(2.0));
+        out->confidence = fmin(1.0, 1.0 - allowed / hy->strain_evidence);
     }
     if (!named) out->same_class[0] = '\0'; // a class is only named with an effect
 }
 
 /// The hypotheses' outcomes as the report's candidates, ranked by held-out gap.
-static void fill_candidates(const diag_hypotheses *hy, dct_diag_report *out)
+static void fill_candidates(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_report *out)
 {
     const diag_hypothesis *none = &hy->list[0];
     out->candidate_count = hy->count;
@@ -519,9 +547,14 @@ static void fill_candidates(const diag_hypotheses *hy, dct_diag_report *out)
         c->score = h->heldout_gap / fmax(none->heldout_gap, 1e-12);
         c->effect_share = 1.0 - c->score;
         c->evidence = evidence(hy, none, h);
+        int block;
+        c->block_share = block_share(hy, none, h, &block);
+        if (block >= 0) diag_block_name(block, c->block, sizeof c->block);
+        c->named = k > 0 && c->evidence > chi2_upper(added_parameters(c), def->significance) &&
+                   c->block_share >= def->min_effect_share;
         c->class_id = (int)k;
     }
-    qsort(out->candidates, hy->count, sizeof out->candidates[0], cmp_score);
+    qsort(out->candidates, hy->count, sizeof out->candidates[0], cmp_rank);
 }
 
 /// Simulated channels of shift m under the named candidate of the report (NULL: nominal).
@@ -621,7 +654,7 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
     out->simulations = hy->simulations;
     out->noise_gap = hy->noise_gap;
     out->gap_before = hy->nominal_gap;
-    fill_candidates(hy, out);
+    fill_candidates(def, hy, out);
     group_same_class(model, shifts[0], def, hy, out);
     decide(def, hy, out);
     where_and_shift_times(model, shifts, shift_count, def, hy,
@@ -692,6 +725,8 @@ static json_t *diagnosis_json(const dct_diag_report *r)
         ok &= dct_json_set(row, "fold_train_gaps", folds_json(c->fold_train_gap, r->folds, &ok));
         ok &= dct_json_set(row, "effect_share", dct_json_real(c->effect_share, 6));
         ok &= dct_json_set(row, "evidence", dct_json_real(c->evidence, 6));
+        ok &= dct_json_set(row, "block_share", dct_json_real(c->block_share, 6));
+        ok &= dct_json_set(row, "block", dct_json_text(c->block));
         ok &= dct_json_set(row, "class", json_integer(c->class_id));
         ok &= dct_json_set(row, "signature_cosine", dct_json_real(c->signature_cosine, 4));
         for (unsigned p = 0; p < c->param_count; ++p)
@@ -715,6 +750,8 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     ok &= dct_json_set(root, "noise_gap", dct_json_real(r->noise_gap, 6));
     ok &= dct_json_set(root, "generalisation_excess", dct_json_real(r->generalisation_excess, 6));
     ok &= dct_json_set(root, "scatter_gap", dct_json_real(r->scatter_gap, 6));
+    ok &= dct_json_set(root, "nuisance_at_bound", json_integer((json_int_t)r->nuisance_at_bound));
+    ok &= dct_json_set(root, "strain_evidence", dct_json_real(r->strain_evidence, 6));
     ok &= dct_json_set(root, "fold_gaps_nuisance", folds_json(r->fold_gap_none, r->folds, &ok));
     ok &= dct_json_set(root, "fold_gaps_after", folds_json(r->fold_gap_after, r->folds, &ok));
     ok &= dct_json_set(root, "twist_gap_before", dct_json_real(r->twist_gap_before, 6));
@@ -824,14 +861,15 @@ static void write_report_tables(FILE *fp, const dct_diag_report *r)
                 ni->max_factor);
     }
     fprintf(fp, "\n## Candidates (held-out gap by cross-validation over %zu folds)\n\n"
-                "| rank | hypothesis | held-out gap | per fold | effect share | evidence | training gap | class | "
-                "parameters |\n|---|---|---|---|---|---|---|---|---|\n",
+                "| rank | hypothesis | held-out gap | per fold | effect share | evidence (2 log LR) | largest block "
+                "share | training gap | class | parameters |\n|---|---|---|---|---|---|---|---|---|---|\n",
             r->folds);
     for (size_t k = 0; k < r->candidate_count; ++k) {
         const dct_diag_candidate *c = &r->candidates[k];
         fprintf(fp, "| %zu | %s | %.3f |", k + 1, c->name, c->heldout_gap);
         for (size_t f = 0; f < r->folds; ++f) fprintf(fp, " %.2f", c->fold_gap[f]);
-        fprintf(fp, " | %.3f | %.1f | %.3f | %d |", c->effect_share, c->evidence, c->train_gap, c->class_id);
+        fprintf(fp, " | %.3f | %.1f | %.2f%s%s%s | %.3f | %d |", c->effect_share, c->evidence, c->block_share,
+                c->block[0] ? " (" : "", c->block, c->block[0] ? ")" : "", c->train_gap, c->class_id);
         for (unsigned p = 0; p < c->param_count; ++p) fprintf(fp, " %.4g", c->params[p]);
         if (c->channel[0]) fprintf(fp, " (%s)", c->channel);
         fprintf(fp, " |\n");
@@ -863,6 +901,8 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
             "- the data's floor: recorder noise alone %.2f; the nuisance-only model predicts a held-out shift %.2f "
             "worse than it fits its training shifts (standard error over the folds %.2f)\n",
             r->noise_gap, r->generalisation_excess, r->scatter_gap);
+    fprintf(fp, "- nuisance strain: %u parameter(s) held at a bound; widening them: 2 log LR = %.1f\n",
+            r->nuisance_at_bound, r->strain_evidence);
     fprintf(fp, "- shift-time error (mean |error| over the shifts): nominal %.1f ms, fitted %.1f ms\n",
             1e3 * r->shift_time_error_before_s, 1e3 * r->shift_time_error_after_s);
     if (ei) {

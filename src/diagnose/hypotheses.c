@@ -214,8 +214,8 @@ static void job_free(job *j)
 /// Solves min sum over the used shifts |r_s + J_s du|^2 (+ lambda diag) for du, with u0 + du
 /// inside [-1, 1]: parameters that would leave the box are held at their bound and the rest
 /// re-solved. Returns the objective of the linear model at du.
-static double solve_step(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
-                         double lambda, double *du)
+static double solve_step_in(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
+                            double lambda, double bound, double *du)
 {
     enum { P = DIAG_NUISANCE_COUNT };
     double A[P][P] = {{0}}, g[P] = {0};
@@ -275,8 +275,8 @@ static double solve_step(ctx *c, double *const *r, double *const *J, const bool 
         bool clipped = false;
         for (int i = 0; i < nf; ++i) {
             int a = idx[i];
-            if (u0[a] + du[a] > 1.0 || u0[a] + du[a] < -1.0) {
-                du[a] = (u0[a] + du[a] > 1.0 ? 1.0 : -1.0) - u0[a];
+            if (u0[a] + du[a] > bound || u0[a] + du[a] < -bound) {
+                du[a] = (u0[a] + du[a] > bound ? bound : -bound) - u0[a];
                 fixed[a] = true;
                 clipped = true;
             }
@@ -294,6 +294,12 @@ static double solve_step(ctx *c, double *const *r, double *const *J, const bool 
         }
     }
     return obj;
+}
+
+static double solve_step(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
+                         double lambda, double *du)
+{
+    return solve_step_in(c, r, J, use, u0, lambda, 1.0, du);
 }
 
 /* ---- the nuisance-only fit ---- */
@@ -662,6 +668,31 @@ static double correlation_length(const double *x, size_t n)
     return tau;
 }
 
+/// Where block b of a shift's residual starts and how long it is.
+static void block_span(const shift_data *sd, int b, size_t *from, size_t *n)
+{
+    if (b < DCT_DIAG_CHANNELS) {
+        *from = (size_t)b * sd->n_low;
+        *n = sd->n_low;
+    } else {
+        *from = DCT_DIAG_CHANNELS * sd->n_low + (size_t)(b - DCT_DIAG_CHANNELS) * sd->n_win;
+        *n = sd->n_win;
+    }
+}
+
+const char *diag_block_name(int b, char *buf, size_t size)
+{
+    static const char *const ch[DCT_DIAG_CHANNELS] = {"engine_speed_rpm",       "drum_speed_rpm",
+                                                      "odd_hub_speed_rpm",      "even_hub_speed_rpm",
+                                                      "output_shaft_speed_rpm", "vehicle_speed_kmh"};
+    if (b < DCT_DIAG_CHANNELS)
+        snprintf(buf, size, "%s low-passed", ch[b]);
+    else
+        snprintf(buf, size, "%s %s envelope", ch[(b - DCT_DIAG_CHANNELS) % 5],
+                 (b - DCT_DIAG_CHANNELS) / 5 == 0 ? "firing" : "high-band");
+    return buf;
+}
+
 /// Effective independent values of a shift's residual: each block (a channel's low-passed
 /// residual, an envelope) counts its length over its correlation length.
 static double effective_count(const shift_data *sd, const double *r)
@@ -722,6 +753,13 @@ static bool cross_validate(ctx *c, grid *grids, size_t nh, const fold_plan *plan
             }
             double q = sumsq(j->r, sd->len);
             if (h == 0) out->fold_neff[f] += effective_count(sd, j->r);
+            for (int b = 0; b < DIAG_BLOCKS; ++b) {
+                size_t from, nb;
+                block_span(sd, b, &from, &nb);
+                grids[h].h->fold_block_ss[f][b] += sumsq(j->r + from, nb);
+                grids[h].h->fold_block_n[f][b] += (double)nb;
+                if (h == 0) out->fold_block_neff[f][b] += (double)nb / correlation_length(j->r + from, nb);
+            }
             sq[f] += q;
             len[f] += (double)sd->len;
             all_sq += q;
@@ -763,6 +801,35 @@ static double noise_gap(const ctx *c)
     return den > 0 ? sqrt(num / den) : 0.0;
 }
 
+/// The strain of the nuisance-only fit: the parameters it holds at a bound, and the likelihood
+/// ratio (with the residual's effective count) of the linearised fit with every bound widened
+/// to the square of its factor against the bounded one: how much the data want a plant outside
+/// its documented ranges.
+static void nuisance_strain(ctx *c, const double *u, const job *base, double **J, diag_hypotheses *out)
+{
+    double **r = malloc(c->ns * sizeof(double *));
+    bool *all = malloc(c->ns * sizeof(bool));
+    if (!r || !all) {
+        free(r);
+        free(all);
+        return;
+    }
+    double neff = 0.0;
+    for (size_t s = 0; s < c->ns; ++s) {
+        r[s] = base[s].r;
+        all[s] = true;
+        neff += effective_count(&c->sd[s], base[s].r);
+    }
+    out->at_bound = 0;
+    for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) out->at_bound += fabs(u[p]) >= 0.999;
+    double du[DIAG_NUISANCE_COUNT];
+    double bounded = solve_step_in(c, r, J, all, u, 0.0, 1.0, du);
+    double relaxed = solve_step_in(c, r, J, all, u, 0.0, 2.0, du);
+    out->strain_evidence = out->at_bound && relaxed > 0.0 ? neff * log(bounded / relaxed) : 0.0;
+    free(r);
+    free(all);
+}
+
 dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct_measured *const *shifts,
                                size_t shift_count, const dct_diag_def *def, diag_step_fn step, void *step_user,
                                diag_hypotheses *out, char *err, size_t err_size)
@@ -783,6 +850,7 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
     }
     double u[DIAG_NUISANCE_COUNT] = {0};
     if (st == DCT_OK) st = fit_nuisance(&c, u, base, J, &out->nominal_gap, err, err_size);
+    if (st == DCT_OK) nuisance_strain(&c, u, base, J, out);
     if (st == DCT_OK && step) step(step_user, "nuisance parameters fitted");
     out->count = st == DCT_OK ? hypothesis_list(shifts, out->list) : 0;
     double total_len = 0.0;

@@ -10,6 +10,8 @@
 #include "dctcal/diagnose.h"
 #include "diagnose/nuisance.h"
 
+#define DIAG_BLOCKS 16 ///< residual blocks: 6 low-passed channels, then 5 channels x {firing, high} envelopes
+
 /// One hypothesis's fit and its cross-validated score.
 typedef struct diag_hypothesis {
     char name[48];                          ///< "none", an effect of the library, or "sensor_delay"
@@ -22,6 +24,8 @@ typedef struct diag_hypothesis {
     double fold_gap[DCT_DIAG_MAX_FOLDS];    ///< held-out normalised gap of each fold
     double fold_train_gap[DCT_DIAG_MAX_FOLDS]; ///< the gap of each fold's fit on its training shifts
     double heldout_gap;                     ///< pooled over the folds
+    double fold_block_ss[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS]; ///< held-out sum of squares per fold and block
+    double fold_block_n[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS];  ///< ... and the values it sums
 } diag_hypothesis;
 
 /// The outcome: hypotheses[0] is none; nominal_gap is the gap before any fit (every shift).
@@ -32,6 +36,9 @@ typedef struct diag_hypotheses {
     double nominal_gap; ///< nominal model, no fit, every shift
     double noise_gap;   ///< the gap the recorder noise alone gives (from each channel's noise)
     double fold_neff[DCT_DIAG_MAX_FOLDS]; ///< effective independent values of each fold's held-out residual
+    double fold_block_neff[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS]; ///< ... per block
+    unsigned at_bound;      ///< nuisance parameters the nuisance-only fit holds at a bound
+    double strain_evidence; ///< 2 log likelihood ratio of widening those bounds (docs/diagnose.md)
     unsigned simulations;
 } diag_hypotheses;
 
@@ -50,6 +57,9 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
 dct_status diag_hypothesis_channels(const dct_model *model, dct_problem *problem, const dct_measured *m,
                                     const diag_hypothesis *h, const dct_diag_def *def, channels *out, char *err,
                                     size_t err_size);
+
+/// Name of residual block b ("engine_speed_rpm low", "drum_speed_rpm firing", ...).
+const char *diag_block_name(int b, char *buf, size_t size);
 
 /// The effects of hypothesis h (zero for none and sensor_delay).
 void diag_hypothesis_effects(const diag_hypothesis *h, dct_effects *fx);
