@@ -32,7 +32,7 @@ const char *dct_diag_band_name(int b);
 /// Settings. Fill with dct_diag_def_default().
 typedef struct dct_diag_def {
     dct_fidelity fidelity;    ///< of the model the diagnosis simulates (default fast)
-    unsigned fit_evaluations; ///< the nuisance fit's simulations per shift (default 44: 4 Gauss-Newton steps of 11)
+    unsigned fit_evaluations; ///< the nuisance fit's simulations per shift (default 48: 4 Gauss-Newton steps of 12)
     double min_effect_share;  ///< an effect must remove this share of the nuisance-only held-out gap (default 0.25)
     double significance;      ///< one-sided level of the held-out test an effect must pass (default 0.05)
     double same_class_cosine; ///< two candidates whose gap signatures align this well are one class

@@ -21,15 +21,20 @@ const char cli_diagnose_help[] =
     "\n"
     "Replays each measured shift through the model (its commanded pressures, reported engine\n"
     "torque and start speed), says where the simulation departs from it (phase and channel),\n"
-    "fits every candidate effect of the library (docs/effects.md) on the training shifts and\n"
-    "scores it on the held-out ones (the last third), and writes DIR/diagnosis.json and\n"
+    "fits the plant's nuisance parameters (inertias, stiffnesses, damping, friction level and\n"
+    "shape, engine torque, road load, speed gain) alone and with every candidate effect of the\n"
+    "library (docs/effects.md) and a sensor time offset, scores each by cross-validation over\n"
+    "the shifts (one held out per fold), names an effect only when it passes a held-out\n"
+    "likelihood-ratio test and removes 25 % of the gap where it acts, else says none or\n"
+    "unknown (docs/diagnose.md), and writes DIR/diagnosis.json and\n"
     "DIR/report.md (with DIR/overlay.png). Each CSV needs its sidecar (same name, .json);\n"
     "the format is docs/measured-format.md. Any other file beside them is not read.\n"
     "No --shift-control: the replay drives the clutches with the recorded commands, bypassing\n"
     "the shift controller, so its mode (shift.control) does not enter the diagnosis.\n"
     "\n"
     "options: --fidelity fast|full (default fast), --threads N (default 2),\n"
-    "         --fit-evaluations N (default 24), --quiet\n";
+    "         --fit-evaluations N (the nuisance fit's simulations per shift, default 48: four\n"
+    "         Gauss-Newton iterations of 12; below 12 only the coarse friction look), --quiet\n";
 
 /// True when the files at a and b hold the same bytes (sizes already equal).
 static bool same_content(const char *a, const char *b)
@@ -225,7 +230,7 @@ const char cli_blindtest_help[] =
     "perturbed by --perturb (not with --plant foreign).\n"
     "\n"
     "options: --cases N (default 30), --seed K (default 1), --shifts N per case (default 3),\n"
-    "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 24),\n"
+    "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 48),\n"
     "         --threads N candidate fits in parallel (default 2),\n"
     "         --shift-control M the shift control of every synthesised shift (paper|coordinated;\n"
     "         default: the problem's shift.control; the diagnosis replays the recorded commands)\n";

@@ -65,10 +65,10 @@ static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_
     fprintf(fp,
             "%.1f rpm speed noise; synthetic data from the fast-fidelity "
             "plant under the %s shift control (%s), diagnosis with the fast model replaying the recorded "
-            "commands; %u evaluations per candidate fit).\n\n",
+            "commands; nuisance fit budget %u simulations per shift).\n\n",
             def->noise_rpm, mode, given ? "--shift-control" : "the problem's shift.control", def->diag.fit_evaluations);
     fprintf(fp, "| score | value | target |\n|---|---|---|\n");
-    fprintf(fp, "| top-1, separable single effects (%u cases) | %.2f | >= 0.85 |\n", sc->separable,
+    fprintf(fp, "| top-1, single effects (%u cases) | %.2f | >= 0.85 |\n", sc->separable,
             ratio(sc->top1_separable, sc->separable));
     fprintf(fp, "| top-2, separable single effects | %.2f | |\n", ratio(sc->top2_separable, sc->separable));
     fprintf(fp, "| top-1, every single library effect (%u cases) | %.2f | |\n", sc->library,

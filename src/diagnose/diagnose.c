@@ -45,7 +45,7 @@ dct_diag_def dct_diag_def_default(void)
     dct_diag_def d;
     memset(&d, 0, sizeof d); // no progress callback
     d.fidelity = DCT_FIDELITY_FAST;
-    d.fit_evaluations = 44;
+    d.fit_evaluations = 4 * DIAG_NUISANCE_COUNT; // four Gauss-Newton iterations
     d.min_effect_share = 0.25;
     d.significance = 0.05;
     d.same_class_cosine = 0.9;
@@ -550,7 +550,10 @@ static void fill_candidates(const dct_diag_def *def, const diag_hypotheses *hy, 
         int block;
         c->block_share = block_share(hy, none, h, &block);
         if (block >= 0) diag_block_name(block, c->block, sizeof c->block);
-        c->named = k > 0 && c->evidence > chi2_upper(added_parameters(c), def->significance) &&
+        // Named only if it predicts the held-out shifts better overall, passes the test and
+        // removes the stated share where it acts.
+        c->named = k > 0 && c->effect_share > 0.0 &&
+                   c->evidence > chi2_upper(added_parameters(c), def->significance) &&
                    c->block_share >= def->min_effect_share;
         c->class_id = (int)k;
     }

@@ -21,7 +21,8 @@
 #define ENVELOPE_S      0.04  ///< window of the phase-free band envelopes (firing order, high band)
 #define WARM_UP_S       0.02  ///< the residual starts this long after the first sample (the filters' start)
 #define FD_STEP         0.15  ///< finite-difference step in normalised nuisance units
-#define GN_ITERATIONS   4
+#define REFITS          3     ///< effect hypotheses re-fitted jointly (non-linearly) with the nuisance
+#define REFIT_ITERATIONS 2
 #define DELAY_STEP_S    0.002 ///< sensor_delay grid: 2 ms ...
 #define DELAY_POINTS    20    ///< ... to 40 ms
 #define MAX_GRID        (DCT_DIAG_CHANNELS * DELAY_POINTS)
@@ -52,6 +53,8 @@ typedef struct job {
     size_t shift;
     double u[DIAG_NUISANCE_COUNT];
     dct_effects fx;
+    int delay_ch;   ///< a sensor delay applied in the residual (-1: none)
+    double delay_s;
     bool keep; ///< keep the simulated channels in ch
     channels ch;
     double *r; ///< sd[shift].len values, owned
@@ -163,7 +166,7 @@ static void run_job(ctx *c, job *j)
     dct_model_destroy(own);
     if (j->ok) {
         double gain = diag_nuisance_factor(DIAG_NU_VEHICLE_SPEED_GAIN, j->u[DIAG_NU_VEHICLE_SPEED_GAIN]);
-        j->ok = residual(sd, &j->ch, gain, -1, 0.0, j->r);
+        j->ok = residual(sd, &j->ch, gain, j->delay_ch, j->delay_s, j->r);
         if (!j->keep) diag_channels_free(&j->ch);
     }
     pthread_mutex_lock(&c->count_lock);
@@ -207,6 +210,23 @@ static void job_free(job *j)
     free(j->r);
     j->r = NULL;
     if (j->ch.t) diag_channels_free(&j->ch);
+}
+
+/// What a nuisance fit holds fixed besides the nuisance: an effect, or a sensor delay.
+typedef struct fit_with {
+    dct_effects fx;
+    int delay_ch; ///< -1: none
+    double delay_s;
+} fit_with;
+
+static void job_set(job *j, size_t shift, const double *u, const fit_with *w)
+{
+    memset(j, 0, sizeof *j);
+    j->shift = shift;
+    memcpy(j->u, u, sizeof j->u);
+    j->fx = w->fx;
+    j->delay_ch = w->delay_ch;
+    j->delay_s = w->delay_s;
 }
 
 /* ---- box-bounded linear least squares on the nuisance ---- */
@@ -305,12 +325,10 @@ static double solve_step(ctx *c, double *const *r, double *const *J, const bool 
 /* ---- the nuisance-only fit ---- */
 
 /// Runs the shifts at u (channels kept) into base[]; false when one fails.
-static bool run_base(ctx *c, const double *u, job *base)
+static bool run_base(ctx *c, const fit_with *w, const double *u, job *base)
 {
     for (size_t s = 0; s < c->ns; ++s) {
-        memset(&base[s], 0, sizeof base[s]);
-        base[s].shift = s;
-        memcpy(base[s].u, u, sizeof base[s].u);
+        job_set(&base[s], s, u, w);
         base[s].keep = true;
     }
     run_jobs(c, base, c->ns);
@@ -328,7 +346,7 @@ static double base_objective(const ctx *c, const job *base)
 
 /// The Jacobian of every shift's residual at base[] (point u) by forward differences; the
 /// vehicle-speed gain's column from the kept channels, without a simulation.
-static bool jacobian(ctx *c, const double *u, const job *base, double **J)
+static bool jacobian(ctx *c, const fit_with *w, const double *u, const job *base, double **J)
 {
     enum { P = DIAG_NUISANCE_COUNT };
     job *jobs = calloc(c->ns * P, sizeof *jobs);
@@ -340,8 +358,7 @@ static bool jacobian(ctx *c, const double *u, const job *base, double **J)
         for (int p = 0; p < P; ++p) {
             if (p == DIAG_NU_VEHICLE_SPEED_GAIN) continue;
             job *j = &jobs[nj++];
-            j->shift = s;
-            memcpy(j->u, u, sizeof j->u);
+            job_set(j, s, u, w);
             j->u[p] += h[p];
         }
     }
@@ -354,7 +371,7 @@ static bool jacobian(ctx *c, const double *u, const job *base, double **J)
             double *col = J[s] + (size_t)p * len;
             if (p == DIAG_NU_VEHICLE_SPEED_GAIN) {
                 double gain = diag_nuisance_factor(p, u[p] + h[p]);
-                ok = ok && residual(&c->sd[s], &base[s].ch, gain, -1, 0.0, col);
+                ok = ok && residual(&c->sd[s], &base[s].ch, gain, w->delay_ch, w->delay_s, col);
             } else {
                 const job *j = &jobs[k++];
                 if (!j->ok) {
@@ -371,20 +388,11 @@ static bool jacobian(ctx *c, const double *u, const job *base, double **J)
     return ok;
 }
 
-/// Gauss-Newton with Levenberg-Marquardt damping on every shift. On return u is the fitted
-/// point, base[] its runs (channels kept) and J the Jacobian of the last linearisation.
-static dct_status fit_nuisance(ctx *c, double *u, job *base, double **J, double *nominal_gap, char *err,
-                               size_t err_size)
+/// Gauss-Newton with Levenberg-Marquardt damping on every shift, from u (base[]: its runs,
+/// channels kept), for at most `iterations`. On return u is the fitted point, base[] its runs
+/// and J the Jacobian of the last linearisation (computed at least once).
+static dct_status gn_fit(ctx *c, const fit_with *w, double *u, job *base, double **J, int iterations)
 {
-    for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) u[p] = 0.0;
-    if (!run_base(c, u, base)) {
-        snprintf(err, err_size, "a measured shift does not replay through the nominal model");
-        return DCT_ERR_VALUE;
-    }
-    double total_len = 0.0;
-    for (size_t s = 0; s < c->ns; ++s) total_len += (double)c->sd[s].len;
-    double obj = base_objective(c, base);
-    *nominal_gap = sqrt(obj / total_len);
     bool *all = malloc(c->ns * sizeof(bool));
     double **r = malloc(c->ns * sizeof(double *));
     job *trial = calloc(c->ns, sizeof *trial);
@@ -395,15 +403,69 @@ static dct_status fit_nuisance(ctx *c, double *u, job *base, double **J, double 
         return DCT_ERR_NOMEM;
     }
     for (size_t s = 0; s < c->ns; ++s) all[s] = true;
-    // The friction law's shape is where a model departs most and least linearly (a steeper,
-    // slower-fading fall can turn a smooth lock-up into a growing oscillation): a coarse look
-    // over gradient x decay first, so Gauss-Newton starts in the right basin.
-    for (int g = 1; g < 9; ++g) {
+    double obj = base_objective(c, base), lambda = 1e-3;
+    bool have_jacobian = false;
+    for (int it = 0; it < iterations || !have_jacobian; ++it) {
+        if (!jacobian(c, w, u, base, J)) break;
+        have_jacobian = true;
+        if (it >= iterations) break;
+        bool improved = false;
+        for (int attempt = 0; attempt < 2 && !improved; ++attempt) {
+            for (size_t s = 0; s < c->ns; ++s) r[s] = base[s].r;
+            double du[DIAG_NUISANCE_COUNT], un[DIAG_NUISANCE_COUNT];
+            solve_step(c, r, J, all, u, lambda, du);
+            for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) un[p] = u[p] + du[p];
+            bool ran = run_base(c, w, un, trial);
+            double o = ran ? base_objective(c, trial) : INFINITY;
+            if (o < obj) {
+                improved = true;
+                for (size_t s = 0; s < c->ns; ++s) {
+                    job_free(&base[s]);
+                    base[s] = trial[s];
+                }
+                memcpy(u, un, sizeof un);
+                double gain = (obj - o) / obj;
+                obj = o;
+                lambda = fmax(lambda / 3.0, 1e-6);
+                if (gain < 1e-3) it = iterations; // converged
+            } else {
+                for (size_t s = 0; s < c->ns; ++s) job_free(&trial[s]);
+                lambda *= 10.0;
+            }
+        }
+        if (!improved) break;
+    }
+    free(all);
+    free(r);
+    free(trial);
+    return DCT_OK;
+}
+
+static const fit_with nothing = {{0}, -1, 0.0};
+
+/// The start of a nuisance fit: the best (least squares) of `extra` (NULL: none), the nominal
+/// point, and a coarse look over the friction law's shape from it. The shape is where a model
+/// departs most and least linearly (a steeper, slower-fading fall can turn a smooth lock-up into
+/// a growing oscillation), so Gauss-Newton starts in the right basin. On return base[] holds
+/// the runs at u; false when even the nominal point does not replay.
+static bool coarse_start(ctx *c, const fit_with *w, const double *extra, double *u, job *base)
+{
+    for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) u[p] = 0.0;
+    if (!run_base(c, w, u, base)) return false;
+    double obj = base_objective(c, base);
+    job *trial = calloc(c->ns, sizeof *trial);
+    if (!trial) return true;
+    for (int g = 1; g < 10; ++g) {
         double un[DIAG_NUISANCE_COUNT];
-        memcpy(un, u, sizeof un);
-        un[DIAG_NU_FRICTION_DROP] = 0.5 * (double)(g % 3);
-        un[DIAG_NU_FRICTION_DECAY] = 0.5 * (double)(g / 3);
-        bool ran = run_base(c, un, trial);
+        if (g == 9 && !extra) break;
+        if (g == 9) {
+            memcpy(un, extra, sizeof un);
+        } else {
+            for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) un[p] = 0.0;
+            un[DIAG_NU_FRICTION_DROP] = 0.5 * (double)(g % 3);
+            un[DIAG_NU_FRICTION_DECAY] = 0.5 * (double)(g / 3);
+        }
+        bool ran = run_base(c, w, un, trial);
         double o = ran ? base_objective(c, trial) : INFINITY;
         if (o < obj) {
             for (size_t s = 0; s < c->ns; ++s) {
@@ -416,39 +478,30 @@ static dct_status fit_nuisance(ctx *c, double *u, job *base, double **J, double 
             for (size_t s = 0; s < c->ns; ++s) job_free(&trial[s]);
         }
     }
-    double lambda = 1e-3;
-    for (int it = 0; it < GN_ITERATIONS; ++it) {
-        if (!jacobian(c, u, base, J)) break;
-        bool improved = false;
-        for (int attempt = 0; attempt < 2 && !improved; ++attempt) {
-            for (size_t s = 0; s < c->ns; ++s) r[s] = base[s].r;
-            double du[DIAG_NUISANCE_COUNT], un[DIAG_NUISANCE_COUNT];
-            solve_step(c, r, J, all, u, lambda, du);
-            for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) un[p] = u[p] + du[p];
-            bool ran = run_base(c, un, trial);
-            double o = ran ? base_objective(c, trial) : INFINITY;
-            if (o < obj) {
-                improved = true;
-                for (size_t s = 0; s < c->ns; ++s) {
-                    job_free(&base[s]);
-                    base[s] = trial[s];
-                }
-                memcpy(u, un, sizeof un);
-                double gain = (obj - o) / obj;
-                obj = o;
-                lambda = fmax(lambda / 3.0, 1e-6);
-                if (gain < 1e-3) it = GN_ITERATIONS; // converged
-            } else {
-                for (size_t s = 0; s < c->ns; ++s) job_free(&trial[s]);
-                lambda *= 10.0;
-            }
-        }
-        if (!improved) break;
-    }
-    free(all);
-    free(r);
     free(trial);
-    return DCT_OK;
+    return true;
+}
+
+/// The nuisance-only fit: the nominal runs (their gap is the nominal gap), the coarse start,
+/// then Gauss-Newton (`fit_evaluations` per shift).
+static dct_status fit_nuisance(ctx *c, double *u, job *base, double **J, double *nominal_gap, char *err,
+                               size_t err_size)
+{
+    for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) u[p] = 0.0;
+    if (!run_base(c, &nothing, u, base)) {
+        snprintf(err, err_size, "a measured shift does not replay through the nominal model");
+        return DCT_ERR_VALUE;
+    }
+    double total_len = 0.0;
+    for (size_t s = 0; s < c->ns; ++s) total_len += (double)c->sd[s].len;
+    *nominal_gap = sqrt(base_objective(c, base) / total_len);
+    for (size_t s = 0; s < c->ns; ++s) job_free(&base[s]);
+    if (!coarse_start(c, &nothing, NULL, u, base)) {
+        snprintf(err, err_size, "a measured shift does not replay through the nominal model");
+        return DCT_ERR_VALUE;
+    }
+    // Each iteration costs one simulation per simulated parameter and one for the step, per shift.
+    return gn_fit(c, &nothing, u, base, J, (int)(c->def->fit_evaluations / DIAG_NUISANCE_COUNT));
 }
 
 /* ---- hypotheses on a grid, cross-validated ---- */
@@ -530,6 +583,7 @@ static bool grid_build(ctx *c, grid *g, const double *u, const job *base)
             for (size_t s = 0; s < ns; ++s) {
                 job *j = &jobs[p * ns + s];
                 j->shift = s;
+                j->delay_ch = -1;
                 memcpy(j->u, u, sizeof j->u);
                 diag_hypothesis_effects(&tmp, &j->fx);
             }
@@ -611,7 +665,7 @@ unsigned diag_hypotheses_steps(const dct_model *model, dct_measured *const *shif
 {
     (void)model;
     diag_hypothesis list[DCT_DIAG_MAX_CANDIDATES];
-    return (unsigned)hypothesis_list(shifts, list) + 2;
+    return (unsigned)hypothesis_list(shifts, list) + 2 + REFITS;
 }
 
 /// Per hypothesis: the all-shift fit, and per fold the training fit and the held-out run.
@@ -727,6 +781,7 @@ static bool cross_validate(ctx *c, grid *grids, size_t nh, const fold_plan *plan
             job *j = &jobs[h * per + s];
             fold_of[h * per + s] = f;
             j->shift = s;
+            j->delay_ch = -1;
             memcpy(j->u, plans[h].u[f], sizeof j->u);
             j->keep = grids[h].delay_ch[p == SIZE_MAX ? 0 : p] >= 0;
             if (p == SIZE_MAX) continue;
@@ -830,6 +885,55 @@ static void nuisance_strain(ctx *c, const double *u, const job *base, double **J
     free(all);
 }
 
+/// The REFITS effect hypotheses whose linearised joint fit is best are fitted again jointly and
+/// non-linearly: Gauss-Newton on the nuisance with the effect held at its best grid point, from
+/// the best of the nominal and the nuisance-only points; their grid and folds are then re-planned around that new point, so an
+/// effect the nuisance parameters had absorbed (bent far from where the effect needs them) is
+/// not judged through a linearisation that cannot reach back.
+static dct_status refit_best(ctx *c, grid *grids, fold_plan *plans, diag_hypotheses *out, const double *u_none,
+                             double total_len, diag_step_fn step, void *step_user)
+{
+    bool taken[DCT_DIAG_MAX_CANDIDATES] = {false};
+    for (int r = 0; r < REFITS; ++r) {
+        size_t best = 0;
+        for (size_t h = 1; h < out->count; ++h) {
+            if (!taken[h] && (best == 0 || out->list[h].train_gap < out->list[best].train_gap)) best = h;
+        }
+        if (best == 0 || !isfinite(out->list[best].train_gap)) break;
+        taken[best] = true;
+        diag_hypothesis *h = &out->list[best];
+        fit_with w = nothing;
+        diag_hypothesis_effects(h, &w.fx);
+        if (!h->effect) {
+            w.delay_ch = h->delay_channel;
+            w.delay_s = h->params[0];
+        }
+        double uh[DIAG_NUISANCE_COUNT];
+        job *base = calloc(c->ns, sizeof *base);
+        double **J = calloc(c->ns, sizeof *J);
+        bool ok = base && J;
+        for (size_t s = 0; ok && s < c->ns; ++s) ok = (J[s] = malloc(c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double)));
+        // From the nominal point (and its coarse friction look) or the nuisance-only one, whichever
+        // fits best with the effect on: an absorbed effect's nuisance lies near nominal.
+        if (ok && coarse_start(c, &w, u_none, uh, base) && gn_fit(c, &w, uh, base, J, REFIT_ITERATIONS) == DCT_OK) {
+            grid_free(&grids[best], c->ns);
+            if (grid_build(c, &grids[best], uh, base))
+                plan_hypothesis(c, &grids[best], J, uh, out->folds, &plans[best], total_len);
+            else
+                ok = false;
+        }
+        for (size_t s = 0; base && s < c->ns; ++s) job_free(&base[s]);
+        for (size_t s = 0; J && s < c->ns; ++s) free(J[s]);
+        free(base);
+        free(J);
+        if (!ok) return DCT_ERR_NOMEM;
+        char what[96];
+        snprintf(what, sizeof what, "%s re-fitted jointly with the nuisance", h->name);
+        if (step) step(step_user, what);
+    }
+    return DCT_OK;
+}
+
 dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct_measured *const *shifts,
                                size_t shift_count, const dct_diag_def *def, diag_step_fn step, void *step_user,
                                diag_hypotheses *out, char *err, size_t err_size)
@@ -864,6 +968,7 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
         snprintf(what, sizeof what, "candidate %s fitted", out->list[h].name);
         if (st == DCT_OK && step) step(step_user, what);
     }
+    if (st == DCT_OK) st = refit_best(&c, grids, plans, out, u, total_len, step, step_user);
     if (st == DCT_OK && !cross_validate(&c, grids, out->count, plans, out->folds, out)) st = DCT_ERR_NOMEM;
     if (st == DCT_OK && step) step(step_user, "held-out shifts scored");
     if (st == DCT_OK) out->noise_gap = noise_gap(&c);
