@@ -640,7 +640,7 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
     }
     dct_status st = check_every_shift(model, shifts, shift_count, def, err, err_size);
     if (st != DCT_OK) return st;
-    progress_ctx pc = {def, PTHREAD_MUTEX_INITIALIZER, 0, diag_hypotheses_steps(model, shifts) + 1};
+    progress_ctx pc = {def, PTHREAD_MUTEX_INITIALIZER, 0, diag_hypotheses_steps(def, shifts) + 1};
     report_progress(&pc, "every shift replays");
     diag_hypotheses *hy = calloc(1, sizeof *hy);
     if (!hy) return DCT_ERR_NOMEM;

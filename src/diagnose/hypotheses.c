@@ -661,11 +661,11 @@ static size_t hypothesis_list(dct_measured *const *shifts, diag_hypothesis *list
     return n;
 }
 
-unsigned diag_hypotheses_steps(const dct_model *model, dct_measured *const *shifts)
+unsigned diag_hypotheses_steps(const dct_diag_def *def, dct_measured *const *shifts)
 {
-    (void)model;
     diag_hypothesis list[DCT_DIAG_MAX_CANDIDATES];
-    return (unsigned)hypothesis_list(shifts, list) + 2 + REFITS;
+    bool refits = def->fit_evaluations >= DIAG_NUISANCE_COUNT;
+    return (unsigned)hypothesis_list(shifts, list) + 2 + (refits ? REFITS : 0);
 }
 
 /// Per hypothesis: the all-shift fit, and per fold the training fit and the held-out run.
@@ -894,7 +894,10 @@ static dct_status refit_best(ctx *c, grid *grids, fold_plan *plans, diag_hypothe
                              double total_len, diag_step_fn step, void *step_user)
 {
     bool taken[DCT_DIAG_MAX_CANDIDATES] = {false};
-    for (int r = 0; r < REFITS; ++r) {
+    // The refits share the nuisance fit's budget: none below one Gauss-Newton iteration.
+    int budget = (int)(c->def->fit_evaluations / DIAG_NUISANCE_COUNT);
+    int iterations = budget < REFIT_ITERATIONS ? budget : REFIT_ITERATIONS;
+    for (int r = 0; r < REFITS && iterations > 0; ++r) {
         size_t best = 0;
         for (size_t h = 1; h < out->count; ++h) {
             if (!taken[h] && (best == 0 || out->list[h].train_gap < out->list[best].train_gap)) best = h;
@@ -915,7 +918,7 @@ static dct_status refit_best(ctx *c, grid *grids, fold_plan *plans, diag_hypothe
         for (size_t s = 0; ok && s < c->ns; ++s) ok = (J[s] = malloc(c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double)));
         // From the nominal point (and its coarse friction look) or the nuisance-only one, whichever
         // fits best with the effect on: an absorbed effect's nuisance lies near nominal.
-        if (ok && coarse_start(c, &w, u_none, uh, base) && gn_fit(c, &w, uh, base, J, REFIT_ITERATIONS) == DCT_OK) {
+        if (ok && coarse_start(c, &w, u_none, uh, base) && gn_fit(c, &w, uh, base, J, iterations) == DCT_OK) {
             grid_free(&grids[best], c->ns);
             if (grid_build(c, &grids[best], uh, base))
                 plan_hypothesis(c, &grids[best], J, uh, out->folds, &plans[best], total_len);

@@ -44,7 +44,7 @@ typedef struct diag_hypotheses {
 
 /// Progress: called once per step (the total is diag_hypotheses_steps()).
 typedef void (*diag_step_fn)(void *user, const char *what);
-unsigned diag_hypotheses_steps(const dct_model *model, dct_measured *const *shifts);
+unsigned diag_hypotheses_steps(const dct_diag_def *def, dct_measured *const *shifts);
 
 /// Fits and scores every hypothesis. The problem is the model's own (borrowed, changed and
 /// restored under a lock while nuisance models are compiled).
