@@ -7,7 +7,8 @@ overlay.png). Pure Python (standard library), like tools/engine_map.py.
 
 usage: python3 tools/dev1_diagnose.py [--dctcal build/dctcal] [--problem problems/sedan_dct6.yaml]
            [--dev ../shared/validation/independent-plant/dev1] [--out results/diagnose_dev1]
-           [--threads 2] [--reuse]
+           [--threads 2] [--cases d01,d03,...] [--reuse]
+  --cases   only these cases (e.g. to time a few on an idle machine)
   --reuse   score the diagnoses already in OUT/cases/ instead of running them again
 """
 import csv
@@ -32,7 +33,7 @@ FAMILIES = ["none", "hydraulic", "kiss", "drag", "backlash", "pulsation", "senso
 def args_of(argv):
     opts = {"--dctcal": "build/dctcal", "--problem": "problems/sedan_dct6.yaml",
             "--dev": "../shared/validation/independent-plant/dev1", "--out": "results/diagnose_dev1",
-            "--threads": "2", "--reuse": False}
+            "--threads": "2", "--cases": "", "--reuse": False}
     i = 1
     while i < len(argv):
         a = argv[i]
@@ -91,7 +92,10 @@ def main():
     cases_dir = os.path.join(o["--out"], "cases")
     os.makedirs(cases_dir, exist_ok=True)
     rows = []
-    for case in sorted(labels):
+    wanted = [c for c in o["--cases"].split(",") if c] or sorted(labels)
+    for case in wanted:
+        if case not in labels:
+            sys.exit(f"dev1_diagnose.py: --cases: no case '{case}' in {o['--dev']}/cases.json")
         out_dir = os.path.join(cases_dir, case)
         if not o["--reuse"]:
             print(f"dev1_diagnose.py: {case} ...", file=sys.stderr, flush=True)
@@ -125,12 +129,14 @@ def write_outputs(o, rows):
     false_alarms = sum(not r["correct"] for r in nones)
     unknown_ok = sum(r["correct"] for r in unknowns)
     median_shrink = statistics.median([r["shrink"] for r in named_ok]) if named_ok else float("nan")
+    load = os.getloadavg()[0]
     walls = [r["wall_s"] for r in rows]
     lines = ["# Diagnosis on the independent plant's development cases (dev1)", "",
              "Made by `python3 tools/dev1_diagnose.py` (every case diagnosed with `build/dctcal diagnose "
              "problems/sedan_dct6.yaml dNN/shift1.csv dNN/shift2.csv dNN/shift3.csv --threads 2`, fast fidelity, "
              "3 cross-validation folds) on this 2-core machine. The diagnoser is not told the labels "
-             "(`cases.json`); they only score the verdicts. Targets are the issue's.", "",
+             "(`cases.json`); they only score the verdicts. Targets are the issue's. "
+             f"Load average when the report was written: {load:.1f} (wall times grow with it).", "",
              "| score | value | target |", "|---|---|---|",
              f"| single-effect top-1 (family named, or in the verdict's class) | {ratio(top1, len(single))} | >= 0.85 |",
              f"| `none` false alarms | {ratio(false_alarms, len(nones))} | <= 0.10 |",

@@ -21,8 +21,6 @@
 #define ENVELOPE_S      0.04  ///< window of the phase-free band envelopes (firing order, high band)
 #define WARM_UP_S       0.02  ///< the residual starts this long after the first sample (the filters' start)
 #define FD_STEP         0.15  ///< finite-difference step in normalised nuisance units
-#define REFITS          3     ///< effect hypotheses re-fitted jointly (non-linearly) with the nuisance
-#define REFIT_ITERATIONS 2
 #define DELAY_STEP_S    0.002 ///< sensor_delay grid: 2 ms ...
 #define DELAY_POINTS    20    ///< ... to 40 ms
 #define MAX_GRID        (DCT_DIAG_CHANNELS * DELAY_POINTS)
@@ -443,28 +441,23 @@ static dct_status gn_fit(ctx *c, const fit_with *w, double *u, job *base, double
 
 static const fit_with nothing = {{0}, -1, 0.0};
 
-/// The start of a nuisance fit: the best (least squares) of `extra` (NULL: none), the nominal
-/// point, and a coarse look over the friction law's shape from it. The shape is where a model
+/// The start of a nuisance fit: the better (least squares) of the nominal point and a coarse
+/// look over the friction law's shape from it. The shape is where a model
 /// departs most and least linearly (a steeper, slower-fading fall can turn a smooth lock-up into
 /// a growing oscillation), so Gauss-Newton starts in the right basin. On return base[] holds
 /// the runs at u; false when even the nominal point does not replay.
-static bool coarse_start(ctx *c, const fit_with *w, const double *extra, double *u, job *base)
+static bool coarse_start(ctx *c, const fit_with *w, double *u, job *base)
 {
     for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) u[p] = 0.0;
     if (!run_base(c, w, u, base)) return false;
     double obj = base_objective(c, base);
     job *trial = calloc(c->ns, sizeof *trial);
     if (!trial) return true;
-    for (int g = 1; g < 10; ++g) {
+    for (int g = 1; g < 9; ++g) {
         double un[DIAG_NUISANCE_COUNT];
-        if (g == 9 && !extra) break;
-        if (g == 9) {
-            memcpy(un, extra, sizeof un);
-        } else {
-            for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) un[p] = 0.0;
-            un[DIAG_NU_FRICTION_DROP] = 0.5 * (double)(g % 3);
-            un[DIAG_NU_FRICTION_DECAY] = 0.5 * (double)(g / 3);
-        }
+        for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) un[p] = 0.0;
+        un[DIAG_NU_FRICTION_DROP] = 0.5 * (double)(g % 3);
+        un[DIAG_NU_FRICTION_DECAY] = 0.5 * (double)(g / 3);
         bool ran = run_base(c, w, un, trial);
         double o = ran ? base_objective(c, trial) : INFINITY;
         if (o < obj) {
@@ -496,7 +489,7 @@ static dct_status fit_nuisance(ctx *c, double *u, job *base, double **J, double 
     for (size_t s = 0; s < c->ns; ++s) total_len += (double)c->sd[s].len;
     *nominal_gap = sqrt(base_objective(c, base) / total_len);
     for (size_t s = 0; s < c->ns; ++s) job_free(&base[s]);
-    if (!coarse_start(c, &nothing, NULL, u, base)) {
+    if (!coarse_start(c, &nothing, u, base)) {
         snprintf(err, err_size, "a measured shift does not replay through the nominal model");
         return DCT_ERR_VALUE;
     }
@@ -663,9 +656,9 @@ static size_t hypothesis_list(dct_measured *const *shifts, diag_hypothesis *list
 
 unsigned diag_hypotheses_steps(const dct_diag_def *def, dct_measured *const *shifts)
 {
+    (void)def;
     diag_hypothesis list[DCT_DIAG_MAX_CANDIDATES];
-    bool refits = def->fit_evaluations >= DIAG_NUISANCE_COUNT;
-    return (unsigned)hypothesis_list(shifts, list) + 2 + (refits ? REFITS : 0);
+    return (unsigned)hypothesis_list(shifts, list) + 2;
 }
 
 /// Per hypothesis: the all-shift fit, and per fold the training fit and the held-out run.
@@ -885,58 +878,6 @@ static void nuisance_strain(ctx *c, const double *u, const job *base, double **J
     free(all);
 }
 
-/// The REFITS effect hypotheses whose linearised joint fit is best are fitted again jointly and
-/// non-linearly: Gauss-Newton on the nuisance with the effect held at its best grid point, from
-/// the best of the nominal and the nuisance-only points; their grid and folds are then re-planned around that new point, so an
-/// effect the nuisance parameters had absorbed (bent far from where the effect needs them) is
-/// not judged through a linearisation that cannot reach back.
-static dct_status refit_best(ctx *c, grid *grids, fold_plan *plans, diag_hypotheses *out, const double *u_none,
-                             double total_len, diag_step_fn step, void *step_user)
-{
-    bool taken[DCT_DIAG_MAX_CANDIDATES] = {false};
-    // The refits share the nuisance fit's budget: none below one Gauss-Newton iteration.
-    int budget = (int)(c->def->fit_evaluations / DIAG_NUISANCE_COUNT);
-    int iterations = budget < REFIT_ITERATIONS ? budget : REFIT_ITERATIONS;
-    for (int r = 0; r < REFITS && iterations > 0; ++r) {
-        size_t best = 0;
-        for (size_t h = 1; h < out->count; ++h) {
-            if (!taken[h] && (best == 0 || out->list[h].train_gap < out->list[best].train_gap)) best = h;
-        }
-        if (best == 0 || !isfinite(out->list[best].train_gap)) break;
-        taken[best] = true;
-        diag_hypothesis *h = &out->list[best];
-        fit_with w = nothing;
-        diag_hypothesis_effects(h, &w.fx);
-        if (!h->effect) {
-            w.delay_ch = h->delay_channel;
-            w.delay_s = h->params[0];
-        }
-        double uh[DIAG_NUISANCE_COUNT];
-        job *base = calloc(c->ns, sizeof *base);
-        double **J = calloc(c->ns, sizeof *J);
-        bool ok = base && J;
-        for (size_t s = 0; ok && s < c->ns; ++s) ok = (J[s] = malloc(c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double)));
-        // From the nominal point (and its coarse friction look) or the nuisance-only one, whichever
-        // fits best with the effect on: an absorbed effect's nuisance lies near nominal.
-        if (ok && coarse_start(c, &w, u_none, uh, base) && gn_fit(c, &w, uh, base, J, iterations) == DCT_OK) {
-            grid_free(&grids[best], c->ns);
-            if (grid_build(c, &grids[best], uh, base))
-                plan_hypothesis(c, &grids[best], J, uh, out->folds, &plans[best], total_len);
-            else
-                ok = false;
-        }
-        for (size_t s = 0; base && s < c->ns; ++s) job_free(&base[s]);
-        for (size_t s = 0; J && s < c->ns; ++s) free(J[s]);
-        free(base);
-        free(J);
-        if (!ok) return DCT_ERR_NOMEM;
-        char what[96];
-        snprintf(what, sizeof what, "%s re-fitted jointly with the nuisance", h->name);
-        if (step) step(step_user, what);
-    }
-    return DCT_OK;
-}
-
 dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct_measured *const *shifts,
                                size_t shift_count, const dct_diag_def *def, diag_step_fn step, void *step_user,
                                diag_hypotheses *out, char *err, size_t err_size)
@@ -971,7 +912,6 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
         snprintf(what, sizeof what, "candidate %s fitted", out->list[h].name);
         if (st == DCT_OK && step) step(step_user, what);
     }
-    if (st == DCT_OK) st = refit_best(&c, grids, plans, out, u, total_len, step, step_user);
     if (st == DCT_OK && !cross_validate(&c, grids, out->count, plans, out->folds, out)) st = DCT_ERR_NOMEM;
     if (st == DCT_OK && step) step(step_user, "held-out shifts scored");
     if (st == DCT_OK) out->noise_gap = noise_gap(&c);
