@@ -114,7 +114,7 @@ int main(void)
            1e3 * rep->shift_time_error_before_s, 1e3 * rep->shift_time_error_after_s);
     CHECK(strcmp(rep->effect, "hydraulic_lag") == 0 || strstr(rep->same_class, "hydraulic_lag") != NULL);
     CHECK(rep->holdout && rep->folds == 3 && rep->heldout_count == 1 && rep->train_count == 2);
-    CHECK(rep->shrink_fraction >= 0.7); // the target for a correctly named case
+    CHECK(rep->shrink_fraction >= 0.7);                       // the target for a correctly named case
     CHECK(rep->params[0] >= 0.015 && rep->params[0] <= 0.05); // tau 30 ms, within the 5-level grid's reach
     CHECK(rep->effect_share >= def.min_effect_share);
     CHECK(rep->shift_time_error_after_s < 0.5 * rep->shift_time_error_before_s);
@@ -129,8 +129,8 @@ int main(void)
     dct_measured *clean[3] = {0};
     make_shifts_of(heavy_path, "heavy", NULL, NULL, clean, 3);
     CHECK(dct_diagnose(f.model, clean, 3, &def, rep, err, sizeof err) == DCT_OK);
-    printf("heavy, no effect: verdict %s, gap %.1f -> %.1f (noise %.2f, scatter %.2f), mass factor %.3f\n",
-           rep->effect, rep->gap_before, rep->gap_nuisance, rep->noise_gap, rep->scatter_gap, rep->nuisance[2]);
+    printf("heavy, no effect: verdict %s, gap %.1f -> %.1f (noise %.2f, scatter %.2f), mass factor %.3f\n", rep->effect,
+           rep->gap_before, rep->gap_nuisance, rep->noise_gap, rep->scatter_gap, rep->nuisance[2]);
     CHECK(strcmp(rep->effect, "none") == 0);
     CHECK(strcmp(dct_diag_nuisance_name(2), "vehicle_mass") == 0);
     CHECK(fabs(rep->nuisance[2] - 1.06) < 0.02);

@@ -41,7 +41,7 @@ typedef void (*dct_blind_progress_fn)(void *user, unsigned done, unsigned total,
 typedef struct dct_blind_def {
     unsigned cases;
     uint64_t seed;
-    unsigned shifts_per_case; ///< synthesised shifts per case; the diagnosis holds out the last third
+    unsigned shifts_per_case; ///< synthesised shifts per case; the diagnosis holds out one per fold
     double perturb_fraction;  ///< plant tolerance of the synthetic car (±)
     double noise_rpm;
     dct_shift_control control; ///< of every synthesised shift (DCT_SHIFT_CONTROL_COUNT = the problem's)

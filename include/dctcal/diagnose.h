@@ -21,7 +21,7 @@ extern "C" {
 #define DCT_DIAG_PHASES         4 ///< before, torque, inertia, after
 #define DCT_DIAG_BANDS          3 ///< shuffle, firing order, high frequency
 #define DCT_DIAG_MAX_CANDIDATES 16
-#define DCT_DIAG_MAX_FOLDS      8 ///< cross-validation folds: one per shift up to this many, then shifts share folds
+#define DCT_DIAG_MAX_FOLDS      8  ///< cross-validation folds: one per shift up to this many, then shifts share folds
 #define DCT_DIAG_NUISANCE       12 ///< nuisance parameters (docs/diagnose.md "Nuisance parameters")
 
 /// Static names of channels (measured-format columns), phases and bands.
@@ -74,21 +74,21 @@ double dct_diag_nuisance_factor(int i, double u);
 typedef struct dct_diag_candidate {
     char name[48]; ///< effect name, "none" or "sensor_delay"
     unsigned param_count;
-    double params[DCT_EFFECT_MAX_PARAMS]; ///< fitted on every shift (sensor_delay: the delay, s)
-    char channel[40];                     ///< sensor_delay: the lagging channel, else ""
-    double nuisance[DCT_DIAG_NUISANCE];   ///< fitted factors, with this hypothesis, on every shift
-    double train_gap;                     ///< normalised gap of that fit
-    double fold_gap[DCT_DIAG_MAX_FOLDS];  ///< held-out gap of each fold
+    double params[DCT_EFFECT_MAX_PARAMS];      ///< fitted on every shift (sensor_delay: the delay, s)
+    char channel[40];                          ///< sensor_delay: the lagging channel, else ""
+    double nuisance[DCT_DIAG_NUISANCE];        ///< fitted factors, with this hypothesis, on every shift
+    double train_gap;                          ///< normalised gap of that fit
+    double fold_gap[DCT_DIAG_MAX_FOLDS];       ///< held-out gap of each fold
     double fold_train_gap[DCT_DIAG_MAX_FOLDS]; ///< each fold's gap on its own training shifts
-    double heldout_gap;                   ///< pooled over the folds
-    double effect_share;                  ///< 1 - heldout_gap / none's: what the effect adds to the nuisance
-    double evidence;                      ///< held-out test statistic against none (docs/diagnose.md)
-    double block_share;                   ///< the largest share of none's held-out gap it removes in one block
-    char block[64];                       ///< that block ("engine_speed_rpm firing envelope", ...)
-    bool named;                           ///< passes the test and the share: it may be the verdict
-    double score;                         ///< heldout_gap / none's held-out gap (ranking, lower is better)
-    int class_id;                         ///< candidates with the same id cannot be told apart
-    double signature_cosine;              ///< with the best candidate's signature
+    double heldout_gap;                        ///< pooled over the folds
+    double effect_share;                       ///< 1 - heldout_gap / none's: what the effect adds to the nuisance
+    double evidence;                           ///< held-out test statistic against none (docs/diagnose.md)
+    double block_share;                        ///< the largest share of none's held-out gap it removes in one block
+    char block[64];                            ///< that block ("engine_speed_rpm firing envelope", ...)
+    bool named;                                ///< passes the test and the share: it may be the verdict
+    double score;                              ///< heldout_gap / none's held-out gap (ranking, lower is better)
+    int class_id;                              ///< candidates with the same id cannot be told apart
+    double signature_cosine;                   ///< with the best candidate's signature
 } dct_diag_candidate;
 
 typedef struct dct_diag_report {
@@ -102,18 +102,18 @@ typedef struct dct_diag_report {
     double confidence;    ///< 0..1
     double params[DCT_EFFECT_MAX_PARAMS];
     unsigned param_count;
-    char channel[40];                    ///< sensor_delay's channel
-    double nuisance[DCT_DIAG_NUISANCE];  ///< the verdict's nuisance factors (none's for none and unknown)
-    double gap_before;                   ///< nominal model, before any fit (every shift)
-    double gap_nuisance;                 ///< held-out gap of the nuisance-only model
-    double gap_after;                    ///< held-out gap of the verdict's hypothesis
-    double shrink_fraction;              ///< 1 - gap_after / gap_before: how far the gap shrinks
-    double effect_share;                 ///< 1 - gap_after / gap_nuisance: the effect's own share
-    double noise_gap;                    ///< the gap the recorder noise alone gives
-    double generalisation_excess;        ///< nuisance only: mean over folds of held-out gap - training gap
-    double scatter_gap;                  ///< ... its standard error over the folds (the held-out scatter)
-    unsigned nuisance_at_bound;          ///< nuisance parameters the nuisance-only fit holds at a bound
-    double strain_evidence;              ///< 2 log LR of widening those bounds: the data want another plant
+    char channel[40];                   ///< sensor_delay's channel
+    double nuisance[DCT_DIAG_NUISANCE]; ///< the verdict's nuisance factors (none's for none and unknown)
+    double gap_before;                  ///< nominal model, before any fit (every shift)
+    double gap_nuisance;                ///< held-out gap of the nuisance-only model
+    double gap_after;                   ///< held-out gap of the verdict's hypothesis
+    double shrink_fraction;             ///< 1 - gap_after / gap_before: how far the gap shrinks
+    double effect_share;                ///< 1 - gap_after / gap_nuisance: the effect's own share
+    double noise_gap;                   ///< the gap the recorder noise alone gives
+    double generalisation_excess;       ///< nuisance only: mean over folds of held-out gap - training gap
+    double scatter_gap;                 ///< ... its standard error over the folds (the held-out scatter)
+    unsigned nuisance_at_bound;         ///< nuisance parameters the nuisance-only fit holds at a bound
+    double strain_evidence;             ///< 2 log LR of widening those bounds: the data want another plant
     double fold_gap_none[DCT_DIAG_MAX_FOLDS], fold_gap_after[DCT_DIAG_MAX_FOLDS];
     double twist_gap_before, twist_gap_after;                   ///< damper twist-rate gaps (report)
     double shift_time_error_before_s, shift_time_error_after_s; ///< mean |error| over the shifts
@@ -139,10 +139,12 @@ void dct_diag_window(const dct_model *model, const dct_measured *m, double *from
 /// ...: expected ..." in err otherwise.
 dct_status dct_diag_check_shift(const dct_model *model, const dct_measured *m, char *err, size_t err_size);
 
-/// Diagnoses measured shifts (at least 1) against the model. The last third (at least one)
-/// of the shifts is held out when there are 2 or more. DCT_ERR_VALUE if a shift does not
-/// pass dct_diag_check_shift or cannot be replayed (message in err). Each shift is replayed
-/// as given: cut it to dct_diag_window first (dctcal diagnose does).
+/// Diagnoses measured shifts (at least 1) against the model (docs/diagnose.md): fits the
+/// nuisance parameters, every hypothesis with them, and scores each by cross-validation over
+/// the shifts (one fold per shift, up to DCT_DIAG_MAX_FOLDS; a single shift is scored on
+/// itself). DCT_ERR_VALUE if a shift does not pass dct_diag_check_shift or cannot be replayed
+/// (message in err). Each shift is replayed as given: cut it to dct_diag_window first (dctcal
+/// diagnose does). Set def->problem to the model's problem for the plant nuisance parameters.
 dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                         const dct_diag_def *def, dct_diag_report *out, char *err, size_t err_size);
 

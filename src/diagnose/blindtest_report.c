@@ -51,7 +51,7 @@ static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_
     fprintf(fp,
             "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --threads %u "
             "%s%s%s%s--out %s` "
-            "(%u shifts per case at rise rates 12-32 bar/s, the last third held out; ",
+            "(%u shifts per case at rise rates 12-32 bar/s, one held out per cross-validation fold; ",
             problem_path, def->cases, (unsigned long long)def->seed, def->diag.threads, given ? "--shift-control " : "",
             given ? mode : "", given ? " " : "", foreign ? "--plant foreign " : "", out_dir, def->shifts_per_case);
     if (foreign) {

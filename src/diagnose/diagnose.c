@@ -404,8 +404,7 @@ static double evidence(const diag_hypotheses *hy, const diag_hypothesis *none, c
 
 /// The largest share of the nuisance-only held-out gap h removes in one block whose residual is
 /// above the noise (RMS over 1 in units of the channel's noise); *block receives its index.
-static double block_share(const diag_hypotheses *hy, const diag_hypothesis *none, const diag_hypothesis *h,
-                          int *block)
+static double block_share(const diag_hypotheses *hy, const diag_hypothesis *none, const diag_hypothesis *h, int *block)
 {
     double best = 0.0;
     *block = -1;
@@ -552,8 +551,7 @@ static void fill_candidates(const dct_diag_def *def, const diag_hypotheses *hy, 
         if (block >= 0) diag_block_name(block, c->block, sizeof c->block);
         // Named only if it predicts the held-out shifts better overall, passes the test and
         // removes the stated share where it acts.
-        c->named = k > 0 && c->effect_share > 0.0 &&
-                   c->evidence > chi2_upper(added_parameters(c), def->significance) &&
+        c->named = k > 0 && c->effect_share > 0.0 && c->evidence > chi2_upper(added_parameters(c), def->significance) &&
                    c->block_share >= def->min_effect_share;
         c->class_id = (int)k;
     }
@@ -562,8 +560,7 @@ static void fill_candidates(const dct_diag_def *def, const diag_hypotheses *hy, 
 
 /// Simulated channels of shift m under the named candidate of the report (NULL: nominal).
 static dct_status candidate_channels(const dct_model *model, const dct_diag_def *def, const diag_hypotheses *hy,
-                                     const char *name, const dct_measured *m, channels *out, char *err,
-                                     size_t err_size)
+                                     const char *name, const dct_measured *m, channels *out, char *err, size_t err_size)
 {
     for (size_t k = 0; name && k < hy->count; ++k) {
         if (strcmp(hy->list[k].name, name) == 0)
@@ -574,8 +571,8 @@ static dct_status candidate_channels(const dct_model *model, const dct_diag_def 
 
 /// The statistics of shift m: nominal into *before, under the named hypothesis into *after.
 static void shift_before_after(const dct_model *model, const dct_diag_def *def, const diag_hypotheses *hy,
-                               const char *name, const dct_measured *m, dct_diag_stats *before,
-                               dct_diag_stats *after, char *err, size_t err_size)
+                               const char *name, const dct_measured *m, dct_diag_stats *before, dct_diag_stats *after,
+                               char *err, size_t err_size)
 {
     channels meas, a, b;
     diag_measured_channels(m, &meas);
@@ -662,7 +659,7 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
     decide(def, hy, out);
     where_and_shift_times(model, shifts, shift_count, def, hy,
                           strcmp(out->effect, "none") == 0 || strcmp(out->effect, "unknown") == 0 ? "none"
-                                                                                                   : out->effect,
+                                                                                                  : out->effect,
                           out, err, err_size);
     out->simulations = hy->simulations;
     free(hy);
@@ -691,7 +688,8 @@ static diag_hypothesis hypothesis_of(const dct_diag_candidate *c)
 static json_t *nuisance_json(const double *factors, int *ok)
 {
     json_t *o = json_object();
-    for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) *ok &= dct_json_set(o, dct_diag_nuisance_name(n), dct_json_real(factors[n], 6));
+    for (int n = 0; n < DCT_DIAG_NUISANCE; ++n)
+        *ok &= dct_json_set(o, dct_diag_nuisance_name(n), dct_json_real(factors[n], 6));
     return o;
 }
 
@@ -792,18 +790,18 @@ static void write_overlay(const dct_model *model, const dct_measured *m, const d
         dct_atomic_file f;
         if (dct_atomic_open(&f, dct_path_join(dat, sizeof dat, dir, "overlay.dat")) == DCT_OK) {
             for (size_t i = 0; i < m->sample_count; ++i) {
-                fprintf(f.fp, "%.6f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f\n", m->time_s[i],
-                        m->drum_speed_rpm[i], m->even_hub_speed_rpm[i], sim0.v[1][i], sim0.v[3][i], sim1.v[1][i],
-                        sim1.v[3][i], m->engine_speed_rpm[i], sim0.v[0][i], sim1.v[0][i]);
+                fprintf(f.fp, "%.6f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f %.3f\n", m->time_s[i], m->drum_speed_rpm[i],
+                        m->even_hub_speed_rpm[i], sim0.v[1][i], sim0.v[3][i], sim1.v[1][i], sim1.v[3][i],
+                        m->engine_speed_rpm[i], sim0.v[0][i], sim1.v[0][i]);
             }
             dct_atomic_commit(&f);
         }
         dct_plot *p = dct_plot_create(1100, 760);
         if (p) {
             char title[256];
-            snprintf(title, sizeof title, "last shift: measured, nominal model, and %s%s (fitted nuisance)",
-                     strcmp(r->effect, "unknown") == 0 ? "the nuisance-only model" : r->effect,
-                     strcmp(r->effect, "none") == 0 ? "" : "");
+            bool plain = strcmp(r->effect, "unknown") == 0 || strcmp(r->effect, "none") == 0;
+            snprintf(title, sizeof title, "last shift: measured, nominal model, and %s%s (fitted on every shift)",
+                     plain ? "the nuisance parameters alone" : r->effect, plain ? "" : " with the nuisance parameters");
             dct_plot_cmd(p,
                          "set title %s\nset xlabel 'time (s)'\nset ylabel 'speed (rpm)'\nset key below\nset grid\n"
                          "plot 'overlay.dat' u 1:8 w l lw 2 lc rgb '#2ca02c' t 'engine measured',"
@@ -860,12 +858,12 @@ static void write_report_tables(FILE *fp, const dct_diag_report *r)
                 "range |\n|---|---|---|\n");
     for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) {
         const diag_nuisance_info *ni = diag_nuisance_at(n);
-        fprintf(fp, "| %s | %.4f | %.3f .. %.3f |\n", ni->key, r->nuisance[n], 1.0 / ni->max_factor,
-                ni->max_factor);
+        fprintf(fp, "| %s | %.4f | %.3f .. %.3f |\n", ni->key, r->nuisance[n], 1.0 / ni->max_factor, ni->max_factor);
     }
-    fprintf(fp, "\n## Candidates (held-out gap by cross-validation over %zu folds)\n\n"
-                "| rank | hypothesis | held-out gap | per fold | effect share | evidence (2 log LR) | largest block "
-                "share | training gap | class | parameters |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    fprintf(fp,
+            "\n## Candidates (held-out gap by cross-validation over %zu folds)\n\n"
+            "| rank | hypothesis | held-out gap | per fold | effect share | evidence (2 log LR) | largest block "
+            "share | training gap | class | parameters |\n|---|---|---|---|---|---|---|---|---|---|\n",
             r->folds);
     for (size_t k = 0; k < r->candidate_count; ++k) {
         const dct_diag_candidate *c = &r->candidates[k];
@@ -897,8 +895,9 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
             "- normalised gap (RMS residual / sensor noise): nominal model %.2f; nuisance only, held out %.2f; "
             "the verdict's hypothesis, held out %.2f\n",
             r->gap_before, r->gap_nuisance, r->gap_after);
-    fprintf(fp, "- how far: the gap shrinks by %.0f %% from the nominal model; the effect's own share (nuisance only "
-                "-> nuisance + effect) is %.0f %%\n",
+    fprintf(fp,
+            "- how far: the gap shrinks by %.0f %% from the nominal model; the effect's own share (nuisance only "
+            "-> nuisance + effect) is %.0f %%\n",
             100.0 * r->shrink_fraction, 100.0 * r->effect_share);
     fprintf(fp,
             "- the data's floor: recorder noise alone %.2f; the nuisance-only model predicts a held-out shift %.2f "

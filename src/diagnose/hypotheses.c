@@ -17,13 +17,13 @@
 
 #include "dctcal/interp.h"
 
-#define LOW_RATE_HZ     200.0 ///< the low-passed residual is kept at this rate (its band ends at 30 Hz)
-#define ENVELOPE_S      0.04  ///< window of the phase-free band envelopes (firing order, high band)
-#define WARM_UP_S       0.02  ///< the residual starts this long after the first sample (the filters' start)
-#define FD_STEP         0.15  ///< finite-difference step in normalised nuisance units
-#define DELAY_STEP_S    0.002 ///< sensor_delay grid: 2 ms ...
-#define DELAY_POINTS    20    ///< ... to 40 ms
-#define MAX_GRID        (DCT_DIAG_CHANNELS * DELAY_POINTS)
+#define LOW_RATE_HZ  200.0 ///< the low-passed residual is kept at this rate (its band ends at 30 Hz)
+#define ENVELOPE_S   0.04  ///< window of the phase-free band envelopes (firing order, high band)
+#define WARM_UP_S    0.02  ///< the residual starts this long after the first sample (the filters' start)
+#define FD_STEP      0.15  ///< finite-difference step in normalised nuisance units
+#define DELAY_STEP_S 0.002 ///< sensor_delay grid: 2 ms ...
+#define DELAY_POINTS 20    ///< ... to 40 ms
+#define MAX_GRID     (DCT_DIAG_CHANNELS * DELAY_POINTS)
 
 /// A measured shift prepared once: its noise, the residual layout, the measured envelopes.
 typedef struct shift_data {
@@ -51,7 +51,7 @@ typedef struct job {
     size_t shift;
     double u[DIAG_NUISANCE_COUNT];
     dct_effects fx;
-    int delay_ch;   ///< a sensor delay applied in the residual (-1: none)
+    int delay_ch; ///< a sensor delay applied in the residual (-1: none)
     double delay_s;
     bool keep; ///< keep the simulated channels in ch
     channels ch;
@@ -93,7 +93,8 @@ static bool shift_prepare(const dct_measured *m, shift_data *sd)
                 return false;
             }
             diag_band_filter(b + 1, sd->meas.v[k], band, n, sd->fs);
-            for (size_t w = 0; w < sd->n_win; ++w) sd->env_meas[b][k][w] = window_rms(band, sd->i0 + w * sd->win, sd->win);
+            for (size_t w = 0; w < sd->n_win; ++w)
+                sd->env_meas[b][k][w] = window_rms(band, sd->i0 + w * sd->win, sd->win);
         }
     }
     free(band);
@@ -235,7 +236,9 @@ static void job_set(job *j, size_t shift, const double *u, const fit_with *w)
 static double solve_step_in(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
                             double lambda, double bound, double *du)
 {
-    enum { P = DIAG_NUISANCE_COUNT };
+    enum {
+        P = DIAG_NUISANCE_COUNT
+    };
     double A[P][P] = {{0}}, g[P] = {0};
     for (size_t s = 0; s < c->ns; ++s) {
         if (!use[s]) continue;
@@ -314,8 +317,8 @@ static double solve_step_in(ctx *c, double *const *r, double *const *J, const bo
     return obj;
 }
 
-static double solve_step(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
-                         double lambda, double *du)
+static double solve_step(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0, double lambda,
+                         double *du)
 {
     return solve_step_in(c, r, J, use, u0, lambda, 1.0, du);
 }
@@ -346,7 +349,9 @@ static double base_objective(const ctx *c, const job *base)
 /// vehicle-speed gain's column from the kept channels, without a simulation.
 static bool jacobian(ctx *c, const fit_with *w, const double *u, const job *base, double **J)
 {
-    enum { P = DIAG_NUISANCE_COUNT };
+    enum {
+        P = DIAG_NUISANCE_COUNT
+    };
     job *jobs = calloc(c->ns * P, sizeof *jobs);
     if (!jobs) return false;
     size_t nj = 0;
@@ -695,7 +700,6 @@ static void plan_hypothesis(ctx *c, grid *g, double **J, const double *u, size_t
     free(use);
 }
 
-
 /// Correlation length (in values) of a residual block: 1 + 2 sum of its autocorrelation up to
 /// its first non-positive lag, so that block length / it counts the independent values.
 static double correlation_length(const double *x, size_t n)
@@ -757,8 +761,7 @@ static double effective_count(const shift_data *sd, const double *r)
 }
 
 /// Runs every hypothesis's held-out shifts with what its folds chose and pools the gaps.
-static bool cross_validate(ctx *c, grid *grids, size_t nh, const fold_plan *plans, size_t folds,
-                           diag_hypotheses *out)
+static bool cross_validate(ctx *c, grid *grids, size_t nh, const fold_plan *plans, size_t folds, diag_hypotheses *out)
 {
     size_t per = c->ns == 1 ? 1 : c->ns, nj = nh * per;
     job *jobs = calloc(nj, sizeof *jobs);

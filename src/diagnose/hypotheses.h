@@ -14,16 +14,16 @@
 
 /// One hypothesis's fit and its cross-validated score.
 typedef struct diag_hypothesis {
-    char name[48];                          ///< "none", an effect of the library, or "sensor_delay"
-    const dct_effect_info *effect;          ///< NULL for none and sensor_delay
-    unsigned param_count;                   ///< the effect's (sensor_delay: 1, the delay)
-    double params[DCT_EFFECT_MAX_PARAMS];   ///< physical values, fitted on every shift
-    int delay_channel;                      ///< sensor_delay: the lagging channel (diag channel index)
-    double u[DIAG_NUISANCE_COUNT];          ///< nuisance, normalised, fitted on every shift with it
-    double train_gap;                       ///< normalised gap of that fit (every shift)
-    double fold_gap[DCT_DIAG_MAX_FOLDS];    ///< held-out normalised gap of each fold
-    double fold_train_gap[DCT_DIAG_MAX_FOLDS]; ///< the gap of each fold's fit on its training shifts
-    double heldout_gap;                     ///< pooled over the folds
+    char name[48];                                         ///< "none", an effect of the library, or "sensor_delay"
+    const dct_effect_info *effect;                         ///< NULL for none and sensor_delay
+    unsigned param_count;                                  ///< the effect's (sensor_delay: 1, the delay)
+    double params[DCT_EFFECT_MAX_PARAMS];                  ///< physical values, fitted on every shift
+    int delay_channel;                                     ///< sensor_delay: the lagging channel (diag channel index)
+    double u[DIAG_NUISANCE_COUNT];                         ///< nuisance, normalised, fitted on every shift with it
+    double train_gap;                                      ///< normalised gap of that fit (every shift)
+    double fold_gap[DCT_DIAG_MAX_FOLDS];                   ///< held-out normalised gap of each fold
+    double fold_train_gap[DCT_DIAG_MAX_FOLDS];             ///< the gap of each fold's fit on its training shifts
+    double heldout_gap;                                    ///< pooled over the folds
     double fold_block_ss[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS]; ///< held-out sum of squares per fold and block
     double fold_block_n[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS];  ///< ... and the values it sums
 } diag_hypothesis;
@@ -32,9 +32,9 @@ typedef struct diag_hypothesis {
 typedef struct diag_hypotheses {
     diag_hypothesis list[DCT_DIAG_MAX_CANDIDATES];
     size_t count;
-    size_t folds;       ///< cross-validation folds (1: a single shift, scored on itself)
-    double nominal_gap; ///< nominal model, no fit, every shift
-    double noise_gap;   ///< the gap the recorder noise alone gives (from each channel's noise)
+    size_t folds;                         ///< cross-validation folds (1: a single shift, scored on itself)
+    double nominal_gap;                   ///< nominal model, no fit, every shift
+    double noise_gap;                     ///< the gap the recorder noise alone gives (from each channel's noise)
     double fold_neff[DCT_DIAG_MAX_FOLDS]; ///< effective independent values of each fold's held-out residual
     double fold_block_neff[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS]; ///< ... per block
     unsigned at_bound;      ///< nuisance parameters the nuisance-only fit holds at a bound

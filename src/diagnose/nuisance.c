@@ -143,8 +143,8 @@ static void apply(dct_problem *p, const snapshot *s, const char *engine_body, co
     for (unsigned i = 0; i < p->shaft_count; ++i) {
         const dct_shaft_def *sh = &p->shafts[i];
         bool damper = strcmp(sh->from, engine_body) == 0 || strcmp(sh->to, engine_body) == 0;
-        p->shafts[i].stiffness_nm_per_rad = s->stiffness[i] * (damper ? f[DIAG_NU_DAMPER_STIFFNESS]
-                                                                       : f[DIAG_NU_DRIVELINE_STIFFNESS]);
+        p->shafts[i].stiffness_nm_per_rad =
+            s->stiffness[i] * (damper ? f[DIAG_NU_DAMPER_STIFFNESS] : f[DIAG_NU_DRIVELINE_STIFFNESS]);
     }
     // Level scales both coefficients (and so the gradient); drop scales their difference and
     // the gradient with it; decay divides the exponential law's alpha and multiplies the

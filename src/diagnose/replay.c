@@ -6,12 +6,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "diagnose/diag_impl.h"
 #include "dctcal/sensor.h"
 #include "dctcal/trace.h"
+#include "diagnose/diag_impl.h"
 
 /// Channels of one shift, on the measured time stamps.
-
 
 void diag_channels_free(channels *c)
 {
@@ -202,4 +201,3 @@ double diag_noise_estimate(const channels *m, int k, double t_command)
     double floor_v = k == 5 ? 0.01 : 0.5;
     return fmax(sigma, floor_v);
 }
-

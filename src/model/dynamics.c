@@ -255,7 +255,8 @@ static void clutch_forces(const dct_model *m, const dct_plant *d, double t, cons
     double engage, force;
     if (cl->actuation == DCT_ACTUATION_PRESSURE) {
         double p = out->pressure_bar[c];
-        double offset = d->effects.kiss_offset_bar + (c == m->on_coming_clutch ? d->effects.oncoming_kiss_offset_bar : 0.0);
+        double offset =
+            d->effects.kiss_offset_bar + (c == m->on_coming_clutch ? d->effects.oncoming_kiss_offset_bar : 0.0);
         engage = p - (cl->kiss_point_bar + offset);
         force = engage > 0.0 ? engage * 1e5 * cl->piston_area_m2 : 0.0;
     } else {
