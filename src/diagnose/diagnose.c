@@ -1,10 +1,9 @@
 // SPDX-License-Identifier: MIT
-/// Sim-to-real gap diagnosis: residuals by phase and channel, candidate effects fitted
-/// with NLopt on training shifts and scored on held-out shifts (docs/diagnose.md).
+/// Sim-to-real gap diagnosis: residuals by phase and channel, the verdict from the hypotheses'
+/// cross-validated scores (diagnose/hypotheses.c), the report (docs/diagnose.md).
 #include "dctcal/diagnose.h"
 
 #include <math.h>
-#include <nlopt.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -392,6 +391,7 @@ static double chi2_upper(unsigned k, double alpha)
 static double evidence(const diag_hypotheses *hy, const diag_hypothesis *none, const diag_hypothesis *h)
 {
     double e = 0.0;
+    if (!isfinite(none->heldout_gap)) return -INFINITY; // nothing to compare with
     for (size_t f = 0; f < hy->folds; ++f) {
         for (int b = 0; b < DIAG_BLOCKS; ++b) {
             double a = none->fold_block_ss[f][b], c = h->fold_block_ss[f][b];
@@ -466,9 +466,10 @@ static void group_same_class(const dct_model *model, const dct_measured *first, 
     free(sig_best);
 }
 
-/// The verdict (docs/diagnose.md "Decision"): the best candidate that passes the held-out test
-/// and removes min_effect_share of the nuisance-only gap; else none when the nuisance-only
-/// model's held-out residual is within the data's noise and held-out scatter; else unknown.
+/// The verdict (docs/diagnose.md "The test and the decision"): the named candidate ranked first
+/// (it lowers the pooled held-out gap, passes the held-out test and removes min_effect_share of
+/// the nuisance-only gap in one block); else unknown when the nuisance-only fit strains against
+/// its documented bounds (or its held-out replay failed); else none.
 static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_report *out)
 {
     const diag_hypothesis *none = &hy->list[0];
@@ -498,25 +499,27 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
     out->nuisance_at_bound = hy->at_bound;
     out->strain_evidence = hy->strain_evidence;
     double allowed = hy->at_bound ? chi2_upper(hy->at_bound, def->significance) : INFINITY;
-    bool structured = none->heldout_gap > hy->noise_gap && hy->strain_evidence > allowed;
+    // A failed held-out replay of none is structure no hypothesis explains.
+    bool structured =
+        !isfinite(none->heldout_gap) || (none->heldout_gap > hy->noise_gap && hy->strain_evidence > allowed);
     if (named) {
         snprintf(out->effect, sizeof out->effect, "%.47s", named->name);
         out->param_count = named->param_count;
         memcpy(out->params, named->params, sizeof out->params);
         snprintf(out->channel, sizeof out->channel, "%s", named->channel);
+        // The margin to the best (lowest held-out gap) hypothesis of another class.
         double margin = 1.0;
         for (size_t k = 0; k < out->candidate_count; ++k) {
             const dct_diag_candidate *c = &out->candidates[k];
-            if (c != named && c->class_id != named->class_id && strcmp(c->name, "none") != 0) {
-                margin = (c->heldout_gap - named->heldout_gap) / fmax(named->heldout_gap, 1e-9);
-                break;
-            }
+            if (c != named && c->class_id != named->class_id && strcmp(c->name, "none") != 0)
+                margin = fmin(margin, (c->heldout_gap - named->heldout_gap) / fmax(named->heldout_gap, 1e-9));
         }
         out->confidence = fmin(1.0, named->effect_share) * (1.0 - exp(-fmax(margin, 0.0) / 0.1));
     } else if (!structured) {
         snprintf(out->effect, sizeof out->effect, "none");
         // How far the strain stays below its critical value (1 with no parameter at a bound).
-        out->confidence = isfinite(allowed) ? fmin(1.0, 0.5 + 0.5 * (1.0 - hy->strain_evidence / allowed)) : 1.0;
+        out->confidence =
+            isfinite(allowed) ? fmax(0.0, fmin(1.0, 0.5 + 0.5 * (1.0 - hy->strain_evidence / allowed))) : 1.0;
     } else {
         snprintf(out->effect, sizeof out->effect, "unknown");
         out->confidence = fmin(1.0, 1.0 - allowed / hy->strain_evidence);
@@ -524,7 +527,7 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
     if (!named) out->same_class[0] = '\0'; // a class is only named with an effect
 }
 
-/// The hypotheses' outcomes as the report's candidates, ranked by held-out gap.
+/// The hypotheses' outcomes as the report's candidates: named ones first, then by evidence.
 static void fill_candidates(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_report *out)
 {
     const diag_hypothesis *none = &hy->list[0];
@@ -543,15 +546,18 @@ static void fill_candidates(const dct_diag_def *def, const diag_hypotheses *hy, 
         memcpy(c->fold_gap, h->fold_gap, sizeof c->fold_gap);
         memcpy(c->fold_train_gap, h->fold_train_gap, sizeof c->fold_train_gap);
         c->heldout_gap = h->heldout_gap;
-        c->score = h->heldout_gap / fmax(none->heldout_gap, 1e-12);
-        c->effect_share = 1.0 - c->score;
+        // Without a held-out replay of none (it failed on some shift) nothing can be compared.
+        bool comparable = isfinite(none->heldout_gap);
+        c->score = comparable ? h->heldout_gap / fmax(none->heldout_gap, 1e-12) : NAN;
+        c->effect_share = comparable ? 1.0 - c->score : NAN;
         c->evidence = evidence(hy, none, h);
         int block;
         c->block_share = block_share(hy, none, h, &block);
         if (block >= 0) diag_block_name(block, c->block, sizeof c->block);
         // Named only if it predicts the held-out shifts better overall, passes the test and
         // removes the stated share where it acts.
-        c->named = k > 0 && c->effect_share > 0.0 && c->evidence > chi2_upper(added_parameters(c), def->significance) &&
+        c->named = k > 0 && comparable && c->effect_share > 0.0 &&
+                   c->evidence > chi2_upper(added_parameters(c), def->significance) &&
                    c->block_share >= def->min_effect_share;
         c->class_id = (int)k;
     }

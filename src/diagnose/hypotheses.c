@@ -3,9 +3,10 @@
 /// first (Gauss-Newton on the residual vector, finite-difference Jacobian, box bounds); every
 /// candidate effect is then simulated on a grid of its parameters at that nuisance point, and
 /// the nuisance is re-fitted with it through the Jacobian (a linearised joint fit). Each
-/// hypothesis is cross-validated over the shifts: per fold the effect's grid point and the
-/// nuisance are chosen on the training shifts only, and the held-out shift is re-simulated
-/// with them, so the held-out gap is the model's true prediction error.
+/// hypothesis is cross-validated over the shifts: per fold the effect's grid point and a linear
+/// nuisance correction are chosen on the training shifts only, and the held-out shift is
+/// re-simulated with them (the nuisance point they start from is fitted on every shift:
+/// docs/diagnose.md says what that shares).
 #include "diagnose/hypotheses.h"
 
 #include <math.h>
@@ -42,6 +43,7 @@ typedef struct ctx {
     shift_data *sd;
     size_t ns;
     double nominal_damping;
+    const struct job *base; ///< the nuisance-only runs at the fitted point (set once fitted)
     unsigned simulations;
     pthread_mutex_t count_lock;
 } ctx;
@@ -54,6 +56,7 @@ typedef struct job {
     int delay_ch; ///< a sensor delay applied in the residual (-1: none)
     double delay_s;
     bool keep; ///< keep the simulated channels in ch
+    bool skip; ///< not run (ok stays false)
     channels ch;
     double *r; ///< sd[shift].len values, owned
     bool ok;
@@ -149,6 +152,7 @@ static double sumsq(const double *r, size_t n)
 
 static void run_job(ctx *c, job *j)
 {
+    if (j->skip) return;
     char err[512];
     const shift_data *sd = &c->sd[j->shift];
     dct_model *own = NULL;
@@ -226,6 +230,14 @@ static void job_set(job *j, size_t shift, const double *u, const fit_with *w)
     j->fx = w->fx;
     j->delay_ch = w->delay_ch;
     j->delay_s = w->delay_s;
+}
+
+/// Summed squares of the nuisance-only runs at the fitted point, every shift.
+static double base_sumsq(const ctx *c)
+{
+    double o = 0.0;
+    for (size_t s = 0; c->base && s < c->ns; ++s) o += sumsq(c->base[s].r, c->sd[s].len);
+    return o;
 }
 
 /* ---- box-bounded linear least squares on the nuisance ---- */
@@ -678,12 +690,15 @@ static void plan_hypothesis(ctx *c, grid *g, double **J, const double *u, size_t
     diag_hypothesis *h = g->h;
     bool *use = malloc(c->ns * sizeof(bool));
     if (!use) return;
-    double du[DIAG_NUISANCE_COUNT], obj;
+    double du[DIAG_NUISANCE_COUNT] = {0}, obj;
     for (size_t s = 0; s < c->ns; ++s) use[s] = true;
     size_t p = grid_choose(c, g, J, use, u, du, &obj);
     h->train_gap = p == SIZE_MAX ? INFINITY : sqrt(obj / total_len);
     if (p != SIZE_MAX) {
-        for (int k = 0; k < DIAG_NUISANCE_COUNT; ++k) h->u[k] = u[k] + du[k];
+        // none on every shift is the Gauss-Newton point itself (simulated, not a linear step).
+        bool none = strcmp(h->name, "none") == 0;
+        if (none) h->train_gap = sqrt(base_sumsq(c) / total_len);
+        for (int k = 0; k < DIAG_NUISANCE_COUNT; ++k) h->u[k] = u[k] + (none ? 0.0 : du[k]);
         memcpy(h->params, g->values[p], sizeof h->params);
         h->delay_channel = g->delay_ch[p];
     }
@@ -693,6 +708,7 @@ static void plan_hypothesis(ctx *c, grid *g, double **J, const double *u, size_t
             use[s] = c->ns == 1 || s % folds != f;
             len += use[s] ? (double)c->sd[s].len : 0.0;
         }
+        memset(du, 0, sizeof du);
         plan->point[f] = grid_choose(c, g, J, use, u, du, &obj);
         h->fold_train_gap[f] = plan->point[f] == SIZE_MAX || len == 0.0 ? INFINITY : sqrt(obj / len);
         for (int k = 0; k < DIAG_NUISANCE_COUNT; ++k) plan->u[f][k] = u[k] + du[k];
@@ -780,7 +796,10 @@ static bool cross_validate(ctx *c, grid *grids, size_t nh, const fold_plan *plan
             j->delay_ch = -1;
             memcpy(j->u, plans[h].u[f], sizeof j->u);
             j->keep = grids[h].delay_ch[p == SIZE_MAX ? 0 : p] >= 0;
-            if (p == SIZE_MAX) continue;
+            if (p == SIZE_MAX) {
+                j->skip = true; // no grid point could be fitted: nothing to predict with
+                continue;
+            }
             diag_hypothesis tmp = *grids[h].h;
             memcpy(tmp.params, grids[h].values[p], sizeof tmp.params);
             diag_hypothesis_effects(&tmp, &j->fx);
@@ -886,7 +905,7 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
                                diag_hypotheses *out, char *err, size_t err_size)
 {
     memset(out, 0, sizeof *out);
-    ctx c = {model, problem, def, NULL, shift_count, 1.0, 0, PTHREAD_MUTEX_INITIALIZER};
+    ctx c = {model, problem, def, NULL, shift_count, 1.0, NULL, 0, PTHREAD_MUTEX_INITIALIZER};
     c.nominal_damping = model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0;
     c.sd = calloc(shift_count, sizeof *c.sd);
     job *base = calloc(shift_count, sizeof *base);
@@ -902,6 +921,7 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
     double u[DIAG_NUISANCE_COUNT] = {0};
     if (st == DCT_OK) st = fit_nuisance(&c, u, base, J, &out->nominal_gap, err, err_size);
     if (st == DCT_OK) nuisance_strain(&c, u, base, J, out);
+    c.base = base;
     if (st == DCT_OK && step) step(step_user, "nuisance parameters fitted");
     out->count = st == DCT_OK ? hypothesis_list(shifts, out->list) : 0;
     double total_len = 0.0;
@@ -943,10 +963,13 @@ dct_status diag_hypothesis_channels(const dct_model *model, dct_problem *problem
     if (problem && diag_nuisance_needs_model(h->u) && !own) return DCT_ERR_VALUE;
     diag_run_adjust adj;
     diag_nuisance_adjust(h->u, model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0, &adj);
+    double gain = adj.vehicle_speed_gain;
+    adj.vehicle_speed_gain = 1.0; // as in the fit: the reading is scaled, the car starts at the measured speed
     dct_effects fx;
     diag_hypothesis_effects(h, &fx);
     dct_status st = diag_simulate_channels(own ? own : model, m, &fx, def->fidelity, &adj, out, err, err_size);
     dct_model_destroy(own);
+    for (size_t i = 0; st == DCT_OK && i < out->n; ++i) out->v[5][i] *= gain;
     if (st == DCT_OK && h->delay_channel >= 0 && !h->effect && strcmp(h->name, "sensor_delay") == 0) {
         int k = h->delay_channel;
         double *v = malloc(out->n * sizeof(double));
