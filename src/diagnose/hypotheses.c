@@ -273,7 +273,7 @@ static double solve_step_in(ctx *c, double *const *r, double *const *J, const bo
     for (int round = 0; round <= P; ++round) {
         // Gaussian elimination on the free parameters, fixed ones moved to the right side.
         double M[P][P + 1];
-        int idx[P], nf = 0;
+        int idx[P] = {0}, nf = 0;
         for (int a = 0; a < P; ++a)
             if (!fixed[a]) idx[nf++] = a;
         for (int i = 0; i < nf; ++i) {
