@@ -3,6 +3,7 @@
 /// its parameters per case, synthesise training and held-out shifts with a perturbed plant,
 /// diagnose them without the truth, and score the answers.
 #include "dctcal/blindtest.h"
+#include "diagnose/rng.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -14,23 +15,10 @@
 #include "dctcal/measured.h"
 #include "dctcal/synth.h"
 
-static uint64_t next_u64(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-}
-
-static double uniform(uint64_t *s, double lo, double hi)
-{
-    return lo + (hi - lo) * ((double)(next_u64(s) >> 11) / 9007199254740992.0);
-}
-
 uint64_t dct_blind_variant_seed(uint64_t seed, unsigned k)
 {
     uint64_t s = seed * 0xA0761D6478BD642FULL + k;
-    return next_u64(&s) & 0x7fffffffffffffffULL; // a seed synth --variant-seed takes too
+    return diag_rng_next(&s) & 0x7fffffffffffffffULL; // a seed synth --variant-seed takes too
 }
 
 dct_blind_def dct_blind_def_default(void)
@@ -55,14 +43,14 @@ static double draw_param(const dct_effect_param *pp, uint64_t *rng)
     double mid = pp->min + 0.5 * (pp->max - pp->min);
     switch (pp->strong) {
     case DCT_STRONG_LOW:
-        return uniform(rng, pp->min, mid);
+        return diag_rng_uniform(rng, pp->min, mid);
     case DCT_STRONG_MAGNITUDE: { // either sign, large magnitude
-        double mag = uniform(rng, 0.5, 1.0);
-        return (next_u64(rng) & 1) ? mag * pp->max : mag * pp->min;
+        double mag = diag_rng_uniform(rng, 0.5, 1.0);
+        return (diag_rng_next(rng) & 1) ? mag * pp->max : mag * pp->min;
     }
     case DCT_STRONG_HIGH:
     default:
-        return uniform(rng, mid, pp->max);
+        return diag_rng_uniform(rng, mid, pp->max);
     }
 }
 
@@ -141,13 +129,13 @@ static bool synth_case_shifts(const char *problem_path, const dct_blind_def *def
     char msg[256];
     for (unsigned j = 0; j < ns; ++j) {
         dct_synth_def sd = dct_synth_def_default();
-        sd.rise_rate_bar_per_s = 12.0 + 20.0 * j / (ns > 1 ? ns - 1 : 1) + uniform(rng, -1.0, 1.0);
-        sd.max_pressure_bar = uniform(rng, 4.5, 6.5);
+        sd.rise_rate_bar_per_s = 12.0 + 20.0 * j / (ns > 1 ? ns - 1 : 1) + diag_rng_uniform(rng, -1.0, 1.0);
+        sd.max_pressure_bar = diag_rng_uniform(rng, 4.5, 6.5);
         sd.effects = *fx;
         sd.noise_rpm = def->noise_rpm;
         sd.perturb_fraction = variant ? 0.0 : def->perturb_fraction;
         sd.variant = variant;
-        sd.seed = next_u64(rng) & 0xffffffffULL;
+        sd.seed = diag_rng_next(rng) & 0xffffffffULL;
         sd.fidelity = DCT_FIDELITY_FAST;
         sd.control = def->control;
         sd.effect_names = spec;
@@ -228,7 +216,7 @@ dct_status dct_blindtest_run(const char *problem_path, const dct_blind_def *def,
             snprintf(c->truth, sizeof c->truth, "none");
             snprintf(c->truth_class, sizeof c->truth_class, "none");
         } else if (cls == nlib + 1) {
-            size_t a = next_u64(&rng) % nlib, b = (a + 1 + next_u64(&rng) % (nlib - 1)) % nlib;
+            size_t a = diag_rng_next(&rng) % nlib, b = (a + 1 + diag_rng_next(&rng) % (nlib - 1)) % nlib;
             char s1[120], s2[120];
             draw_effect(library[a], &rng, &fx, s1, sizeof s1);
             draw_effect(library[b], &rng, &fx, s2, sizeof s2);

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 /// dctcal synth: the plant (with effects) recorded like a vehicle data recorder.
 #include "dctcal/synth.h"
+#include "diagnose/rng.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -29,18 +30,9 @@ dct_synth_def dct_synth_def_default(void)
     return d;
 }
 
-/// splitmix64: small, seedable, the same on every platform.
-static uint64_t next_u64(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-}
-
 static double uniform01(uint64_t *s)
 {
-    return ((double)(next_u64(s) >> 11) + 0.5) / 9007199254740992.0;
+    return ((double)(diag_rng_next(s) >> 11) + 0.5) / 9007199254740992.0;
 }
 
 static double gaussian(uint64_t *s)

@@ -2,6 +2,7 @@
 /// Foreign plant variants (docs/blindtest.md): drawn from a seed, applied to a problem and to
 /// the run options, and written into synth's truth file.
 #include "dctcal/variant.h"
+#include "diagnose/rng.h"
 
 #include <math.h>
 #include <stdbool.h>
@@ -21,23 +22,9 @@ dct_plant_mode dct_plant_mode_parse(const char *name)
     return DCT_PLANT_MODE_COUNT;
 }
 
-/// splitmix64, as synth's noise: the same stream on every platform.
-static uint64_t next_u64(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-}
-
-static double uniform(uint64_t *s, double lo, double hi)
-{
-    return lo + (hi - lo) * ((double)(next_u64(s) >> 11) / 9007199254740992.0);
-}
-
 static double log_uniform(uint64_t *s, double lo, double hi)
 {
-    return exp(uniform(s, log(lo), log(hi)));
+    return exp(diag_rng_uniform(s, log(lo), log(hi)));
 }
 
 void dct_plant_variant_identity(const dct_problem *p, dct_plant_variant *v)
@@ -79,29 +66,29 @@ dct_status dct_plant_variant_draw(const dct_problem *p, uint64_t seed, dct_plant
     v->seed = seed;
     uint64_t rng = seed * 0xD1B54A32D192ED03ULL + 0x5EED;
     // The order of the draws is part of the format: a seed names one variant for good.
-    for (unsigned i = 0; i < v->body_count; ++i) v->inertia_factor[i] = 1.0 + uniform(&rng, -0.2, 0.2);
+    for (unsigned i = 0; i < v->body_count; ++i) v->inertia_factor[i] = 1.0 + diag_rng_uniform(&rng, -0.2, 0.2);
     for (unsigned i = 0; i < v->shaft_count; ++i) {
-        double error = 1.0 + uniform(&rng, -0.2, 0.2), compliance = log_uniform(&rng, 1.0 / 3.0, 3.0);
+        double error = 1.0 + diag_rng_uniform(&rng, -0.2, 0.2), compliance = log_uniform(&rng, 1.0 / 3.0, 3.0);
         v->stiffness_factor[i] = internal_shaft(p, &p->shafts[i]) ? compliance : error;
-        v->shaft_damping_factor[i] = 1.0 + uniform(&rng, -0.2, 0.2);
-        v->lump_fraction[i] = uniform(&rng, -0.3, 0.3);
+        v->shaft_damping_factor[i] = 1.0 + diag_rng_uniform(&rng, -0.2, 0.2);
+        v->lump_fraction[i] = diag_rng_uniform(&rng, -0.3, 0.3);
     }
-    for (unsigned i = 0; i < v->friction_count; ++i) v->friction_factor[i] = 1.0 + uniform(&rng, -0.2, 0.2);
-    v->rolling_resistance_factor = 1.0 + uniform(&rng, -0.2, 0.2);
-    v->aero_drag_factor = 1.0 + uniform(&rng, -0.2, 0.2);
-    v->vehicle_mass_factor = 1.0 + uniform(&rng, -0.1, 0.1);
-    for (unsigned i = 0; i < v->mesh_count; ++i) v->mesh_damping_ratio[i] = uniform(&rng, 0.04, 0.12);
+    for (unsigned i = 0; i < v->friction_count; ++i) v->friction_factor[i] = 1.0 + diag_rng_uniform(&rng, -0.2, 0.2);
+    v->rolling_resistance_factor = 1.0 + diag_rng_uniform(&rng, -0.2, 0.2);
+    v->aero_drag_factor = 1.0 + diag_rng_uniform(&rng, -0.2, 0.2);
+    v->vehicle_mass_factor = 1.0 + diag_rng_uniform(&rng, -0.1, 0.1);
+    for (unsigned i = 0; i < v->mesh_count; ++i) v->mesh_damping_ratio[i] = diag_rng_uniform(&rng, 0.04, 0.12);
     v->damping_scale = log_uniform(&rng, 0.7, 1.4);
-    v->piston_fill_s = uniform(&rng, 0.001, 0.006);
-    v->piston_release_s = uniform(&rng, 0.002, 0.012);
-    v->recorder_cutoff_hz = uniform(&rng, 0.6, 1.0) * p->metrics.sensor_cutoff_hz;
-    double extra_hz = uniform(&rng, 100.0, 200.0);
-    v->extra_filter_hz = (next_u64(&rng) & 1) ? extra_hz : 0.0;
-    for (int k = 0; k < DCT_VARIANT_SPEED_COUNT; ++k) v->speed_gain[k] = 1.0 + uniform(&rng, -0.005, 0.005);
-    v->torque_report_gain = 1.0 + uniform(&rng, -0.05, 0.05);
+    v->piston_fill_s = diag_rng_uniform(&rng, 0.001, 0.006);
+    v->piston_release_s = diag_rng_uniform(&rng, 0.002, 0.012);
+    v->recorder_cutoff_hz = diag_rng_uniform(&rng, 0.6, 1.0) * p->metrics.sensor_cutoff_hz;
+    double extra_hz = diag_rng_uniform(&rng, 100.0, 200.0);
+    v->extra_filter_hz = (diag_rng_next(&rng) & 1) ? extra_hz : 0.0;
+    for (int k = 0; k < DCT_VARIANT_SPEED_COUNT; ++k) v->speed_gain[k] = 1.0 + diag_rng_uniform(&rng, -0.005, 0.005);
+    v->torque_report_gain = 1.0 + diag_rng_uniform(&rng, -0.05, 0.05);
     static const double speed_quanta[4] = {0.0, 0.25, 0.5, 1.0}, torque_quanta[3] = {0.0, 0.5, 1.0};
-    v->speed_quantum_rpm = speed_quanta[next_u64(&rng) % 4];
-    v->torque_quantum_nm = torque_quanta[next_u64(&rng) % 3];
+    v->speed_quantum_rpm = speed_quanta[diag_rng_next(&rng) % 4];
+    v->torque_quantum_nm = torque_quanta[diag_rng_next(&rng) % 3];
     return DCT_OK;
 }
 
