@@ -12,6 +12,7 @@ endif()
 option(DCTCAL_WERROR "Treat warnings as errors (CI turns it on; a user build never fails on a warning)" OFF)
 option(DCTCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DCTCAL_TESTS "Build the test suite" ON)
+option(DCTCAL_MPI "Build dctcal calibrate with MPI (mpirun -np N, docs/mpi.md) when MPI is found" ON)
 
 # Same floating-point results on every build: no fused multiply-add contraction.
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -ffp-contract=off)
@@ -35,11 +36,18 @@ pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson>=2.14)
 pkg_check_modules(NETTLE REQUIRED IMPORTED_TARGET nettle)
 find_package(Threads REQUIRED)
+# Optional: without MPI (or with -DDCTCAL_MPI=OFF) dctcal calibrate runs on threads only.
+if(DCTCAL_MPI)
+  find_package(MPI COMPONENTS C)
+endif()
+set(DCTCAL_HAVE_MPI ${MPI_C_FOUND})
 
 # The library is every part folder under src/ (docs/architecture.md) except src/cli/, which is
 # the executable. Private headers are included by their path under src/ ("model/model_impl.h").
 file(GLOB_RECURSE DCTCAL_LIB_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.c)
 list(FILTER DCTCAL_LIB_SOURCES EXCLUDE REGEX "^${PROJECT_SOURCE_DIR}/src/cli/")
+# The MPI batch goes into the executable only: the library (and whatever links it) stays MPI-free.
+list(FILTER DCTCAL_LIB_SOURCES EXCLUDE REGEX "/src/calibrate/batch_mpi\\.c$")
 add_library(dctcal_lib STATIC ${DCTCAL_LIB_SOURCES})
 set_target_properties(dctcal_lib PROPERTIES OUTPUT_NAME dctcal)
 set_target_properties(dctcal_lib PROPERTIES EXPORT_NAME dctcal)
@@ -65,6 +73,14 @@ add_dependencies(dctcal dctcal_revision)
 target_link_libraries(dctcal PRIVATE dctcal_lib)
 target_include_directories(dctcal PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_BINARY_DIR}/generated)
 target_compile_definitions(dctcal PRIVATE _POSIX_C_SOURCE=200809L)
+if(DCTCAL_HAVE_MPI)
+  target_sources(dctcal PRIVATE ${PROJECT_SOURCE_DIR}/src/calibrate/batch_mpi.c)
+  target_link_libraries(dctcal PRIVATE MPI::MPI_C)
+  target_compile_definitions(dctcal PRIVATE DCTCAL_HAVE_MPI=1)
+  message(STATUS "dctcal: MPI found (${MPI_C_LIBRARIES}): mpirun -np N dctcal calibrate spreads the searches")
+else()
+  message(STATUS "dctcal: built without MPI: dctcal calibrate runs on threads")
+endif()
 
 include(cmake/install.cmake)
 

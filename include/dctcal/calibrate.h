@@ -97,6 +97,9 @@ dct_status dct_calib_points(const dct_problem *p, dct_calib_point **points, size
 dct_status dct_calib_points_check(const dct_problem *p, const char *file, const dct_calib_point *points, size_t count,
                                   char *msg, size_t msg_size);
 
+/// Most warm-start sources of one task (dct_calib_task.warm_from).
+#define DCT_CALIB_WARM_MAX 4
+
 /// One task of a batch and its outcome.
 typedef struct dct_calib_task {
     dct_calib_point point;
@@ -111,6 +114,10 @@ typedef struct dct_calib_task {
     /// -1, or the index of the task whose search this one shares: the same friction at
     /// every clutch and the same method pose the same search, which runs once.
     int same_as;
+    /// Tasks that must finish before this one starts and whose results seed its search
+    /// (warm start). Fixed by the points alone (dct_calib_graph), never by timing or ranks.
+    size_t warm_from[DCT_CALIB_WARM_MAX];
+    unsigned warm_from_count;
 } dct_calib_task;
 
 /// Progress of a running batch (for the progress bar).
@@ -153,6 +160,27 @@ dct_status dct_calib_apply_settings(dct_search_def *def, const char *const *sett
 /// failure status.
 dct_status dct_calib_run_batch(const dct_calib_batch *batch, dct_calib_task *tasks, size_t task_count, char *msg,
                                size_t msg_size);
+
+/// Called after each real evaluation of a task (progress counters); user is the caller's.
+typedef void (*dct_calib_eval_fn)(void *user);
+
+/// The schedule of a batch, the same for threads and MPI ranks: sets every task's same_as
+/// (the first task of equal friction and method runs the search), resets the outcomes, and
+/// writes into order[0 .. *run_count) the tasks that search, most expensive first.
+/// order has task_count entries. DCT_ERR_NOMEM.
+dct_status dct_calib_plan(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, size_t *order,
+                          size_t *run_count);
+
+/// Runs task k (its search through b->store, then the full-fidelity re-check): the one
+/// execution of a task that the thread batch and an MPI worker share. Reads only the results
+/// of tasks[k].warm_from. Sets tasks[k].status and .message; on_eval (may be NULL) is called
+/// after each real evaluation. Returns DCT_ERR_IO when a store write failed (the batch must
+/// start no new task), else DCT_OK whatever the task's own status.
+dct_status dct_calib_run_task(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, size_t k,
+                              dct_calib_eval_fn on_eval, void *user);
+
+/// Hands task k's outcome to every task whose same_as is k (deep copies).
+void dct_calib_share_result(dct_calib_task *tasks, size_t task_count, size_t k);
 
 /// Frees what the tasks own (their search results).
 void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count);

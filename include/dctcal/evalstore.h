@@ -71,6 +71,14 @@ dct_status dct_evalstore_count(dct_evalstore *store, const char *problem, const 
 dct_status dct_evalstore_load(dct_evalstore *store, const char *problem, const char *stage, dct_search_cache *cache,
                               bool skip_failed, size_t *loaded);
 
+/// Called after each record dct_evalstore_put committed, in the putting thread and outside
+/// the store's lock (an MPI worker forwards its records to the master's store this way).
+typedef void (*dct_evalstore_put_hook)(void *user, const char *problem, const char *stage, const dct_eval *e);
+
+/// Sets (or with hook NULL removes) the put hook; user is borrowed. Not thread-safe against
+/// concurrent puts: set it before the store is shared.
+void dct_evalstore_set_put_hook(dct_evalstore *store, dct_evalstore_put_hook hook, void *user);
+
 /// Copies "'PATH': <last error message>" of this store (thread-safe). Returns buf.
 char *dct_evalstore_last_error(dct_evalstore *store, char *buf, size_t size);
 

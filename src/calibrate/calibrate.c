@@ -385,20 +385,30 @@ typedef struct batch_shared {
     size_t reported; ///< tasks already passed to the progress callback (calling thread only)
 } batch_shared;
 
-/// Counts real evaluations for the progress bar, then calls the real objective.
+/// Counts real evaluations for the scheduler's progress, then calls the real objective.
 typedef struct counting_ctx {
     dct_calib_objective obj;
-    batch_shared *shared;
+    dct_calib_eval_fn on_eval;
+    void *user;
 } counting_ctx;
 
 static dct_status counting_evaluate(void *ctx, const double x[DCT_SEARCH_DIM], dct_eval *out)
 {
     counting_ctx *c = ctx;
     dct_status st = dct_calib_evaluate(&c->obj, x, out);
-    pthread_mutex_lock(&c->shared->lock);
-    ++c->shared->evaluations;
-    pthread_mutex_unlock(&c->shared->lock);
+    if (c->on_eval) {
+        c->on_eval(c->user);
+    }
     return st;
+}
+
+/// The thread batch's evaluation counter.
+static void count_evaluation(void *user)
+{
+    batch_shared *sh = user;
+    pthread_mutex_lock(&sh->lock);
+    ++sh->evaluations;
+    pthread_mutex_unlock(&sh->lock);
 }
 
 static const char *fidelity_name(dct_fidelity f)
@@ -408,21 +418,18 @@ static const char *fidelity_name(dct_fidelity f)
 
 /// A store write failed: the task fails with the store's message and no new task starts
 /// (the evaluations could not be kept for --resume, and the disk is likely full).
-static void store_failure(batch_shared *sh, dct_calib_task *t)
+static void store_failure(const dct_calib_batch *b, dct_calib_task *t, bool *store_failed)
 {
     char why[200];
-    dct_evalstore_last_error(sh->b->store, why, sizeof why);
+    dct_evalstore_last_error(b->store, why, sizeof why);
     t->status = DCT_ERR_IO;
     snprintf(t->message, sizeof t->message, "cannot write the evaluation store, the run stops: %s", why);
-    pthread_mutex_lock(&sh->lock);
-    sh->store_failed = true;
-    pthread_mutex_unlock(&sh->lock);
+    *store_failed = true;
 }
 
 /// Re-simulates the optimum at full fidelity, through the store (resume never recomputes it).
-static void verify_full(batch_shared *sh, dct_calib_task *t, const char *problem_key)
+static void verify_full(const dct_calib_batch *b, dct_calib_task *t, const char *problem_key, bool *store_failed)
 {
-    const dct_calib_batch *b = sh->b;
     if (!t->search.found) {
         return;
     }
@@ -448,18 +455,21 @@ static void verify_full(batch_shared *sh, dct_calib_task *t, const char *problem
         }
         t->full = e;
         if (b->store && dct_evalstore_put(b->store, problem_key, label, &e) != DCT_OK) {
-            store_failure(sh, t);
+            store_failure(b, t, store_failed);
             return;
         }
     }
     t->have_full = true;
 }
 
-static void run_task(batch_shared *sh, dct_calib_task *t)
+dct_status dct_calib_run_task(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, size_t k,
+                              dct_calib_eval_fn on_eval, void *user)
 {
-    const dct_calib_batch *b = sh->b;
+    dct_calib_task *t = &tasks[k];
+    (void)task_count; // the warm starts (t->warm_from) index into tasks
+    bool store_failed = false;
     const dct_problem *p = b->problem;
-    counting_ctx cctx = {{b->problem, t->model ? t->model : b->model, t->point, b->fidelity, 120.0}, sh};
+    counting_ctx cctx = {{b->problem, t->model ? t->model : b->model, t->point, b->fidelity, 120.0}, on_eval, user};
     char label[DCT_CALIB_KEY_MAX + 8];
     snprintf(label, sizeof label, "%s@%s", t->point.key, fidelity_name(b->fidelity));
     dct_search_problem sp;
@@ -491,7 +501,7 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
     if (t->status == DCT_OK) {
         t->status = dct_search_run(&sp, &def, cache, b->store, &t->search);
         if (t->search.n_store_errors > 0) {
-            store_failure(sh, t);
+            store_failure(b, t, &store_failed);
         } else if (t->status != DCT_OK) {
             snprintf(t->message, sizeof t->message, "search %s failed on %s (%s)", def.method, label,
                      dct_status_name(t->status));
@@ -502,18 +512,19 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
     }
     if (t->status == DCT_OK && b->verify_full && b->fidelity != DCT_FIDELITY_FULL &&
         !dct_interrupt_is_set(b->interrupt)) {
-        verify_full(sh, t, b->problem_key);
+        verify_full(b, t, b->problem_key, &store_failed);
     }
     dct_search_cache_destroy(cache);
+    return store_failed ? DCT_ERR_IO : DCT_OK;
 }
 
 /// Hands a finished search to the tasks that share it (deep copies: each task owns its
 /// result). Called without the lock: only this worker touches those tasks until done.
-static void share_result(batch_shared *sh, size_t k)
+void dct_calib_share_result(dct_calib_task *tasks, size_t task_count, size_t k)
 {
-    const dct_calib_task *src = &sh->tasks[k];
-    for (size_t j = 0; j < sh->task_count; ++j) {
-        dct_calib_task *t = &sh->tasks[j];
+    const dct_calib_task *src = &tasks[k];
+    for (size_t j = 0; j < task_count; ++j) {
+        dct_calib_task *t = &tasks[j];
         if (t->same_as != (int)k) {
             continue;
         }
@@ -545,9 +556,10 @@ static void *worker(void *arg)
         if (stop) {
             break;
         }
-        run_task(sh, &sh->tasks[k]);
-        share_result(sh, k);
+        bool store_failed = dct_calib_run_task(sh->b, sh->tasks, sh->task_count, k, count_evaluation, sh) == DCT_ERR_IO;
+        dct_calib_share_result(sh->tasks, sh->task_count, k);
         pthread_mutex_lock(&sh->lock);
+        sh->store_failed = sh->store_failed || store_failed;
         ++sh->runs_done;
         for (size_t j = 0; j < sh->task_count; ++j) {
             if (j == k || sh->tasks[j].same_as == (int)k) {
@@ -647,26 +659,15 @@ static const char *task_method(const dct_calib_batch *b, const dct_calib_task *t
     return m ? m : b->problem->calibration.method;
 }
 
-dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, char *msg,
-                               size_t msg_size)
+dct_status dct_calib_plan(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, size_t *order,
+                          size_t *run_count)
 {
-    batch_shared sh;
-    memset(&sh, 0, sizeof sh);
-    sh.b = b;
-    sh.tasks = tasks;
-    sh.task_count = task_count;
-    sh.order = calloc(task_count ? task_count : 1, sizeof *sh.order);
     double *weight = calloc(task_count ? task_count : 1, sizeof *weight);
-    if (!sh.order || !weight) {
-        free(sh.order);
-        free(weight);
-        snprintf(msg, msg_size, "out of memory for a batch of %zu points", task_count);
+    if (!weight) {
         return DCT_ERR_NOMEM;
     }
-    pthread_mutex_init(&sh.lock, NULL);
-    pthread_cond_init(&sh.changed, NULL);
     // A point whose friction equals an earlier one's shares that search (first one wins,
-    // so the sharing is the same whatever the threads).
+    // so the sharing is the same whatever the threads or ranks).
     const dct_problem *p = b->problem;
     for (size_t k = 0; k < task_count; ++k) {
         tasks[k].same_as = -1;
@@ -680,6 +681,7 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     // Late-life points simulate judder and tend to take longest (results/bench_calibrate.md):
     // start them first so the cores finish closer together. The order changes only the
     // schedule, never a result.
+    size_t n_run = 0;
     for (size_t k = 0; k < task_count; ++k) {
         weight[k] = tasks[k].point.life_km;
         if (isnan(weight[k])) {
@@ -688,14 +690,14 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
         // A higher torque slips longer: at equal life it starts first.
         weight[k] += tasks[k].point.has_level ? 1e-3 * tasks[k].point.input_torque_nm : 0.0;
         if (tasks[k].same_as < 0) {
-            sh.order[sh.run_count++] = k;
+            order[n_run++] = k;
         }
     }
-    for (size_t i = 1; i < sh.run_count; ++i) {
-        for (size_t j = i; j > 0 && weight[sh.order[j]] > weight[sh.order[j - 1]]; --j) {
-            size_t tmp = sh.order[j];
-            sh.order[j] = sh.order[j - 1];
-            sh.order[j - 1] = tmp;
+    for (size_t i = 1; i < n_run; ++i) {
+        for (size_t j = i; j > 0 && weight[order[j]] > weight[order[j - 1]]; --j) {
+            size_t tmp = order[j];
+            order[j] = order[j - 1];
+            order[j - 1] = tmp;
         }
     }
     for (size_t k = 0; k < task_count; ++k) {
@@ -704,6 +706,27 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
         tasks[k].message[0] = '\0';
         tasks[k].done = tasks[k].have_full = false;
     }
+    free(weight);
+    *run_count = n_run;
+    return DCT_OK;
+}
+
+dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count, char *msg,
+                               size_t msg_size)
+{
+    batch_shared sh;
+    memset(&sh, 0, sizeof sh);
+    sh.b = b;
+    sh.tasks = tasks;
+    sh.task_count = task_count;
+    sh.order = calloc(task_count ? task_count : 1, sizeof *sh.order);
+    if (!sh.order || dct_calib_plan(b, tasks, task_count, sh.order, &sh.run_count) != DCT_OK) {
+        free(sh.order);
+        snprintf(msg, msg_size, "out of memory for a batch of %zu points", task_count);
+        return DCT_ERR_NOMEM;
+    }
+    pthread_mutex_init(&sh.lock, NULL);
+    pthread_cond_init(&sh.changed, NULL);
     unsigned n_threads = b->threads >= 1 ? b->threads : 1;
     if (n_threads > sh.run_count) {
         n_threads = (unsigned)sh.run_count;
@@ -747,7 +770,6 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     pthread_mutex_destroy(&sh.lock);
     pthread_cond_destroy(&sh.changed);
     free(sh.order);
-    free(weight);
     if (sh.store_failed) {
         for (size_t k = 0; k < task_count; ++k) {
             if (tasks[k].status == DCT_ERR_IO && tasks[k].same_as < 0) {

@@ -1,18 +1,24 @@
 // SPDX-License-Identifier: MIT
 /// dctcal calibrate: the calibration maps over input torque x life and the stage tables.
+#include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "cli/search_cli.h"
 #include "dctcal/fsutil.h"
+#include "dctcal/interrupt.h"
 #include "dctcal/labelmap.h"
 #include "dctcal/outputs.h"
 #include "dctcal/tables.h"
 #include "dctcal/tables_report.h"
 #include "dctcal_revision.h"
+#ifdef DCTCAL_HAVE_MPI
+#include "calibrate/batch_mpi.h"
+#endif
 
 /// What the table rows borrow while the files are written.
 typedef struct calib_run {
@@ -471,38 +477,125 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
     return DCT_EXIT_OK;
 }
 
-int cmd_calibrate(const cli_args *a)
+#ifdef DCTCAL_HAVE_MPI
+static bool mpi_log_ranks; ///< rank 0 prints each rank's share (not with --quiet)
+
+/// Rank 0's batch: the searches spread over the ranks (docs/mpi.md).
+static dct_status mpi_batch(const dct_calib_batch *b, dct_calib_task *tasks, size_t n, char *msg, size_t msg_size)
 {
-    const char *out = cli_get(a, "out") ? cli_get(a, "out") : "calibration";
-    search_setup s;
-    calib_run r;
-    memset(&r, 0, sizeof r);
-    int rc = search_setup_load(a, out, &s);
-    if (rc == DCT_EXIT_OK) rc = plan(a->positional[0], &s, &r);
-    if (rc == DCT_EXIT_OK) rc = search_setup_open_store(a, out, &s);
-    if (rc != DCT_EXIT_OK) {
-        run_free(&r);
-        search_setup_free(&s);
-        return rc;
+    return dct_calib_run_batch_mpi(b, tasks, n, mpi_log_ranks ? stderr : NULL, msg, msg_size);
+}
+
+/// A worker rank: the same plan as rank 0, then the tasks it is sent; no file is written.
+static int mpi_work(const cli_args *a, search_setup *s, calib_run *r)
+{
+    dct_calib_batch b = {s->problem,
+                         s->model,
+                         s->key,
+                         s->method,
+                         s->fidelity,
+                         s->threads,
+                         NULL,
+                         s->resume,
+                         !cli_flag(a, "no-verify"),
+                         NULL,
+                         NULL,
+                         dct_interrupt_flag(),
+                         s->settings,
+                         s->setting_count};
+    char msg[512];
+    dct_interrupt_defer(true);
+    dct_status st = dct_calib_mpi_worker(&b, r->tasks, r->task_count, msg, sizeof msg);
+    dct_interrupt_defer(false);
+    if (st != DCT_OK) {
+        cli_error("dctcal calibrate: MPI worker: %s\n", msg);
+        return DCT_EXIT_FAILURE;
     }
+    return DCT_EXIT_OK;
+}
+#endif
+
+/// Sends stderr to /dev/null; returns the saved descriptor (-1 if none).
+static int quiet_stderr(void)
+{
+    fflush(stderr);
+    int saved = dup(STDERR_FILENO);
+    int null_fd = open("/dev/null", O_WRONLY | O_CLOEXEC);
+    if (saved >= 0 && null_fd >= 0) dup2(null_fd, STDERR_FILENO);
+    if (null_fd >= 0) close(null_fd);
+    return saved;
+}
+
+static void restore_stderr(int saved)
+{
+    if (saved < 0) return;
+    fflush(stderr);
+    dup2(saved, STDERR_FILENO);
+    close(saved);
+}
+
+/// Rank 0 (or the one process): the batch, the smoothing and the tables.
+static int calibrate_main(const cli_args *a, const char *out, search_setup *s, calib_run *r)
+{
     dct_outputs outs;
-    rc = search_stage_and_run("calibrate", out, &s, &outs, r.tasks, r.task_count, !cli_flag(a, "no-verify"));
+    int rc = search_stage_and_run("calibrate", out, s, &outs, r->tasks, r->task_count, !cli_flag(a, "no-verify"));
     if (rc == DCT_EXIT_OK)
-        rc = search_smooth_maps("calibrate", &s, r.tasks, r.life, r.level_count, r.life_count, r.stage, r.stage_count,
-                                r.map, r.stage_map, &r.rechecks);
-    if (rc == DCT_EXIT_OK) rc = build_rows(&s, &r);
-    if (rc == DCT_EXIT_OK) rc = write_outputs(a, &s, &r, &outs);
+        rc = search_smooth_maps("calibrate", s, r->tasks, r->life, r->level_count, r->life_count, r->stage,
+                                r->stage_count, r->map, r->stage_map, &r->rechecks);
+    if (rc == DCT_EXIT_OK) rc = build_rows(s, r);
+    if (rc == DCT_EXIT_OK) rc = write_outputs(a, s, r, &outs);
     char err[512];
     if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
         cli_error("dctcal calibrate: %s\n", err);
         rc = DCT_EXIT_FAILURE;
     }
-    if (rc == DCT_EXIT_OK && !s.quiet) {
+    if (rc == DCT_EXIT_OK && !s->quiet) {
         cli_say("wrote the calibration tables of %s (%zu torque levels x %zu stages and %zu life points) to %s/\n",
-                s.problem->name, r.level_count, r.stage_count, r.life_count, out);
+                s->problem->name, r->level_count, r->stage_count, r->life_count, out);
     }
     dct_outputs_abort(&outs);
+    return rc;
+}
+
+int cmd_calibrate(const cli_args *a)
+{
+    const char *out = cli_get(a, "out") ? cli_get(a, "out") : "calibration";
+    int rank = 0, ranks = 1;
+#ifdef DCTCAL_HAVE_MPI
+    bool mpi = dct_mpi_begin(&rank, &ranks);
+#else
+    bool mpi = false;
+#endif
+    // The workers load the same file: only rank 0 tells the user what is wrong with it.
+    int saved_stderr = rank > 0 ? quiet_stderr() : -1;
+    search_setup s;
+    calib_run r;
+    memset(&r, 0, sizeof r);
+    int rc = search_setup_load(a, out, &s);
+    if (rc == DCT_EXIT_OK) rc = plan(a->positional[0], &s, &r);
+    // Only rank 0 touches the output folder and the store.
+    if (rc == DCT_EXIT_OK && rank == 0) rc = search_setup_open_store(a, out, &s);
+    restore_stderr(saved_stderr);
+#ifdef DCTCAL_HAVE_MPI
+    if (mpi) {
+        // Every rank stops on any rank's set-up failure; rank 0 said why (the others load the
+        // same file, so they fail alike).
+        rc = dct_mpi_agree(rc);
+        mpi_log_ranks = !s.quiet;
+        s.run_batch = mpi_batch;
+        if (rc == DCT_EXIT_OK) rc = rank == 0 ? calibrate_main(a, out, &s, &r) : mpi_work(a, &s, &r);
+    } else if (rc == DCT_EXIT_OK) {
+        rc = calibrate_main(a, out, &s, &r);
+    }
+#else
+    if (rc == DCT_EXIT_OK) rc = calibrate_main(a, out, &s, &r);
+#endif
     run_free(&r);
     search_setup_free(&s);
+#ifdef DCTCAL_HAVE_MPI
+    dct_mpi_end();
+#endif
+    (void)mpi;
+    (void)ranks;
     return rc;
 }

@@ -388,7 +388,7 @@ int search_run_batch(const char *command, search_setup *s, dct_calib_task *tasks
     // SIGINT/SIGTERM stop the batch before the next evaluation; what is done stays stored
     // (dctcal/interrupt.h).
     dct_interrupt_defer(true);
-    dct_status st = dct_calib_run_batch(&b, tasks, n, msg, sizeof msg);
+    dct_status st = (s->run_batch ? s->run_batch : dct_calib_run_batch)(&b, tasks, n, msg, sizeof msg);
     dct_interrupt_defer(false);
     if (st == DCT_ERR_TIMEOUT) {
         cli_error("dctcal %s: %s\n", command, msg);

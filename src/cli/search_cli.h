@@ -13,6 +13,10 @@
 #include "dctcal/fsutil.h"
 #include "dctcal/outputs.h"
 
+/// A batch runner with dct_calib_run_batch's contract (calibrate's MPI batch is another).
+typedef dct_status (*search_batch_fn)(const dct_calib_batch *b, dct_calib_task *tasks, size_t n, char *msg,
+                                      size_t msg_size);
+
 typedef struct search_setup {
     dct_problem *problem;
     dct_model *model;
@@ -33,6 +37,7 @@ typedef struct search_setup {
     bool store_created;            ///< this run created the store file
     bool store_opened;             ///< SQLite was given the store (it may have made -wal, -shm)
     bool keep;                     ///< the batch ran: the store and out_dir stay whatever follows
+    search_batch_fn run_batch;     ///< NULL = dct_calib_run_batch (threads)
 } search_setup;
 
 /// Step 1, touches no file: loads the problem (exit 3 if its points would be ambiguous in

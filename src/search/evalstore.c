@@ -21,7 +21,9 @@ struct dct_evalstore {
     sqlite3_stmt *get;
     pthread_mutex_t lock; ///< one connection, many threads: every use is serialised
     char errmsg[256];
-    char *path; ///< for the messages
+    char *path;                      ///< for the messages
+    dct_evalstore_put_hook put_hook; ///< may be NULL
+    void *put_user;
 };
 
 static const char schema_sql[] = "CREATE TABLE IF NOT EXISTS meta(name TEXT PRIMARY KEY, value TEXT NOT NULL);"
@@ -297,7 +299,16 @@ dct_status dct_evalstore_put(dct_evalstore *store, const char *problem, const ch
     sqlite3_reset(st);
     sqlite3_clear_bindings(st);
     pthread_mutex_unlock(&store->lock);
+    if (out == DCT_OK && store->put_hook) {
+        store->put_hook(store->put_user, problem, stage, e);
+    }
     return out;
+}
+
+void dct_evalstore_set_put_hook(dct_evalstore *store, dct_evalstore_put_hook hook, void *user)
+{
+    store->put_hook = hook;
+    store->put_user = user;
 }
 
 static double col_real(sqlite3_stmt *st, int i)
