@@ -44,3 +44,18 @@ set_tests_properties(test_install PROPERTIES TIMEOUT 300
 # The report test reads the HTML back with libxml2's HTML parser (Debian libxml2-dev).
 pkg_check_modules(DCTCAL_TEST_LIBXML2 REQUIRED IMPORTED_TARGET libxml-2.0)
 target_link_libraries(test_tables_report PRIVATE PkgConfig::DCTCAL_TEST_LIBXML2)
+
+# The MPI batch: 2 ranks (--oversubscribe) against one process, and a killed job resumed
+# (docs/mpi.md). Only when the executable is built with MPI; as root Open MPI needs the
+# two variables below (../shared/deps.md), so the plain ctest command works everywhere.
+if(DCTCAL_HAVE_MPI)
+  add_executable(test_mpi_calibrate mpi/test_mpi_calibrate.c)
+  target_link_libraries(test_mpi_calibrate PRIVATE dctcal_lib)
+  target_include_directories(test_mpi_calibrate PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_mpi_calibrate PRIVATE _POSIX_C_SOURCE=200809L DCTCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             DCTCAL_BINARY="$<TARGET_FILE:dctcal>" DCTCAL_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+  add_dependencies(test_mpi_calibrate dctcal)
+  add_test(NAME test_mpi_calibrate COMMAND test_mpi_calibrate WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(test_mpi_calibrate PROPERTIES TIMEOUT 300
+                       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+endif()
