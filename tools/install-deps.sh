@@ -5,7 +5,7 @@
 set -euo pipefail
 packages=(build-essential cmake pkg-config libsundials-dev libcyaml-dev libyaml-dev gnuplot-nox
           libnlopt-dev coinor-libipopt-dev libsqlite3-dev libjansson-dev nettle-dev libxml2-dev
-          libxml2-utils)
+          libxml2-utils libopenmpi-dev openmpi-bin)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
