@@ -79,8 +79,13 @@ typedef struct dct_sim_result {
     double friction_loss_j[8];      ///< per clutch, integral of tau*w_rel from t_command to the end of the
                                     ///< sync dwell (t_sync_confirmed_s), or to t_end when not synchronised
     dct_energy energy;
-    /* solver statistics */
+    /* solver statistics, summed over every integration segment (CVodeReInit zeroes CVODE's own) */
     long steps, rhs_evals, jac_evals, root_events, reinits;
+    long root_evals;        ///< root-function evaluations (CVODE's nge)
+    long err_test_fails;    ///< local error test failures (netf)
+    long nonlin_conv_fails; ///< nonlinear solver convergence failures (ncfn)
+    long rhs_calls_seen;    ///< right-hand-side calls the callback itself counted (a check on rhs_evals)
+    long root_calls_seen;   ///< root-function calls the callback itself counted (a check on root_evals)
     double wall_time_s;
     double max_mesh_frequency_hz; ///< highest mesh-harmonic frequency reached
     /* effective inputs */

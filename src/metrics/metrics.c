@@ -391,6 +391,9 @@ static int add_run(json_t *o, const dct_sim_result *r)
     ok &= dct_json_set(solver, "rhs_evals", count_or_null(r, r != NULL ? r->rhs_evals : 0));
     ok &= dct_json_set(solver, "jac_evals", count_or_null(r, r != NULL ? r->jac_evals : 0));
     ok &= dct_json_set(solver, "root_events", count_or_null(r, r != NULL ? r->root_events : 0));
+    ok &= dct_json_set(solver, "root_evals", count_or_null(r, r != NULL ? r->root_evals : 0));
+    ok &= dct_json_set(solver, "err_test_fails", count_or_null(r, r != NULL ? r->err_test_fails : 0));
+    ok &= dct_json_set(solver, "nonlin_conv_fails", count_or_null(r, r != NULL ? r->nonlin_conv_fails : 0));
     ok &= dct_json_set(solver, "reinits", count_or_null(r, r != NULL ? r->reinits : 0));
     ok &= dct_json_set(solver, "wall_time_s", num(r != NULL ? r->wall_time_s : nan));
     ok &= dct_json_set(solver, "max_mesh_frequency_hz", num(r != NULL ? r->max_mesh_frequency_hz : nan));

@@ -109,6 +109,7 @@ int dct_resolve_modes(dct_sim *s, double t, const double *y, unsigned forced)
 static int rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user)
 {
     dct_sim *s = user;
+    ++s->rhs_calls;
     int rc = dct_sim_eval_cached(s, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
     return rc == 0 ? 0 : (rc > 0 ? 1 : -1);
 }
@@ -134,6 +135,7 @@ static int quad_rhs(sunrealtype t, N_Vector y, N_Vector qdot, void *user)
 static int roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *user)
 {
     dct_sim *s = user;
+    ++s->root_calls;
     const double *y = N_VGetArrayPointer(yv);
     if (dct_sim_eval_cached(s, t, y, NULL) < 0) {
         return -1;
@@ -928,12 +930,36 @@ static dct_status handle_breakpoint(sim_run *rr)
     return DCT_OK;
 }
 
+/// Adds the segment's CVODE counters to the result: CVodeReInit (and the linear solver's
+/// set-up after it) zeroes them, so they are read before every re-init and at the end.
+static void add_segment_counters(sim_run *rr)
+{
+    dct_sim_result *r = rr->r;
+    long nst = 0, nfe = 0, nfe_ls = 0, nje = 0, nge = 0, netf = 0, ncfn = 0;
+    CVodeGetNumSteps(rr->cv, &nst);
+    CVodeGetNumRhsEvals(rr->cv, &nfe);
+    CVodeGetNumGEvals(rr->cv, &nge);
+    CVodeGetNumErrTestFails(rr->cv, &netf);
+    CVodeGetNumNonlinSolvConvFails(rr->cv, &ncfn);
+    if (rr->integ == DCT_INTEGRATOR_BDF) {
+        CVodeGetNumJacEvals(rr->cv, &nje);
+        CVodeGetNumLinRhsEvals(rr->cv, &nfe_ls); // difference-quotient Jacobian columns
+    }
+    r->steps += nst;
+    r->rhs_evals += nfe + nfe_ls; // every call of the right-hand side
+    r->jac_evals += nje;
+    r->root_evals += nge;
+    r->err_test_fails += netf;
+    r->nonlin_conv_fails += ncfn;
+}
+
 /// Restarts the integrator at the current time with the new modes' root directions.
 static dct_status reinit_solver(sim_run *rr)
 {
     double t_q = rr->t;
     CVodeGetQuad(rr->cv, &t_q, rr->q);
     ++rr->r->reinits;
+    add_segment_counters(rr);
     if (CVodeReInit(rr->cv, rr->t, rr->y) != 0 || CVodeQuadReInit(rr->cv, rr->q) != 0) {
         return dct_sim_fail(rr->r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s", rr->t);
     }
@@ -1039,13 +1065,9 @@ static dct_status finish_result(sim_run *rr, dct_status st)
     dct_sync_finish(s, r, rr->t, rr->options->replay != NULL);
     r->t_end_s = rr->t;
     r->end_slip_radps = rr->end_slip_n > 0 ? rr->end_slip_sum / (double)rr->end_slip_n : NAN;
-    long nst = 0, nfe = 0, nje = 0;
-    CVodeGetNumSteps(rr->cv, &nst);
-    CVodeGetNumRhsEvals(rr->cv, &nfe);
-    if (rr->integ == DCT_INTEGRATOR_BDF) CVodeGetNumJacEvals(rr->cv, &nje);
-    r->steps = nst;
-    r->rhs_evals = nfe;
-    r->jac_evals = nje;
+    add_segment_counters(rr); // the last segment
+    r->rhs_calls_seen = s->rhs_calls;
+    r->root_calls_seen = s->root_calls;
     r->max_mesh_frequency_hz = max_mesh_frequency(s, r->trace);
     if (st == DCT_OK && s->ctl.active && isnan(r->t_command_s) && !rr->options->replay) {
         double v_end = rr->model->vehicle_body >= 0

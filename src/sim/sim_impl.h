@@ -31,11 +31,12 @@ typedef struct dct_sim {
     int n_quad;
     dct_plant plant; ///< the run's plant data (fidelity, effects, layout, friction, modes)
     dct_controller ctl;
-    dct_sync_tracker sync;    ///< honest synchronisation of the on-coming clutch (sim/sync.h)
-    char solver_message[256]; ///< CVODE's last error text
-    double preload_alpha;     ///< common acceleration found by the initial preload solve
-    dct_plant_inputs in;      ///< inputs of the last evaluation (scratch)
-    dct_plant_out out;        ///< outputs of the last evaluation (scratch, overwritten each call)
+    dct_sync_tracker sync;      ///< honest synchronisation of the on-coming clutch (sim/sync.h)
+    char solver_message[256];   ///< CVODE's last error text
+    long rhs_calls, root_calls; ///< callback invocations, to check CVODE's summed counters
+    double preload_alpha;       ///< common acceleration found by the initial preload solve
+    dct_plant_inputs in;        ///< inputs of the last evaluation (scratch)
+    dct_plant_out out;          ///< outputs of the last evaluation (scratch, overwritten each call)
     /* last evaluation, reused when CVODE asks again at the same (t, y): the root and
        quadrature functions are evaluated at the accepted step, often where the RHS was */
     bool cache_valid;
