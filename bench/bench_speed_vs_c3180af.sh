@@ -1,0 +1,117 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Whole-process wall time of `dctcal simulate` at full fidelity, this build against the build
+# at commit c3180af, on the same physics (issue 15 item 1): c3180af runs its own default problem,
+# this build runs bench/c3180af_physics.yaml (today's default problem with c3180af's paper
+# release, no backlash, linear friction law with c3180af's gradients and c3180af's damping; the
+# file says why each key). The two commands are otherwise the same, `simulate FILE --out DIR
+# --quiet`, timed once with the plot (gnuplot writes shift.png inside the timed command) and once
+# with --no-plot, alternating old/new in every round. Prints the median wall times and the
+# ratios, then each build's metrics against a reference run of this build on the same file at
+# rtol 1e-9 (BDF, absolute tolerances scaled by the same 1e-4, as bench/bench_simulate.c does).
+#
+# c3180af is cloned from this repository into $OLD_DIR (default /tmp/dctcal_c3180af) and built
+# there (cmake Release, target dctcal) unless $OLD_DIR/build/dctcal exists already.
+# usage: bench/bench_speed_vs_c3180af.sh [ROUNDS (default 5)] [BUILD_DIR (default build)] [PROBLEM]
+set -euo pipefail
+rounds=${1:-5}
+build=${2:-build}
+problem=${3:-bench/c3180af_physics.yaml}
+root=$(git rev-parse --show-toplevel)
+cd "$root"
+old_dir=${OLD_DIR:-/tmp/dctcal_c3180af}
+old_bin=$old_dir/build/dctcal
+new_bin=$build/dctcal
+[ -x "$new_bin" ] || { echo "no $new_bin: build this checkout first" >&2; exit 2; }
+if [ ! -x "$old_bin" ]; then
+  rm -rf "$old_dir"
+  git clone --quiet --no-checkout "$root" "$old_dir"
+  git -C "$old_dir" checkout --quiet c3180af
+  cmake -S "$old_dir" -B "$old_dir/build" -DCMAKE_BUILD_TYPE=Release > "$old_dir/cmake.log"
+  cmake --build "$old_dir/build" -j2 --target dctcal > "$old_dir/build.log"
+fi
+old_problem=$old_dir/problems/sedan_dct6.yaml
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+ms_now() { date +%s%N; }
+# run NAME BIN PROBLEM [--no-plot]: appends "NAME seconds" to $tmp/times
+run() {
+  local name=$1 bin=$2 file=$3
+  shift 3
+  local t0 t1
+  t0=$(ms_now)
+  "$bin" simulate "$file" --out "$tmp/$name" --quiet "$@"
+  t1=$(ms_now)
+  echo "$name $(((t1 - t0) / 1000))" >> "$tmp/times"
+}
+for round in $(seq 1 "$rounds"); do
+  run old_plot "$old_bin" "$old_problem"
+  run new_plot "$new_bin" "$problem"
+  run old_noplot "$old_bin" "$old_problem" --no-plot
+  run new_noplot "$new_bin" "$problem" --no-plot
+  echo "round $round done" >&2
+done
+
+# The rtol 1e-9 reference: the same file, BDF, every tolerance x 1e-4.
+ref=$tmp/reference.yaml
+sed -e 's/^  integrator_full: .*/  integrator_full: bdf/' \
+    -e 's/^  rtol: 1.0e-5/  rtol: 1.0e-9/' \
+    -e 's/^  atol_angle_rad: 1.0e-8/  atol_angle_rad: 1.0e-12/' \
+    -e 's/^  atol_speed_radps: 1.0e-6/  atol_speed_radps: 1.0e-10/' \
+    -e 's/^  atol_displacement_m: 1.0e-10/  atol_displacement_m: 1.0e-14/' "$problem" > "$ref"
+for key in 'integrator_full: bdf' 'rtol: 1.0e-9' 'atol_angle_rad: 1.0e-12' 'atol_speed_radps: 1.0e-10' \
+           'atol_displacement_m: 1.0e-14'; do
+  grep -q "^  $key" "$ref" || { echo "$problem: no solver line for $key" >&2; exit 2; }
+done
+"$new_bin" simulate "$ref" --out "$tmp/reference" --quiet --no-plot
+
+python3 - "$tmp" "$rounds" "$problem" <<'EOF'
+import csv, json, statistics, sys
+tmp, rounds, problem = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+times = {}
+for line in open(f"{tmp}/times"):
+    name, us = line.split()
+    times.setdefault(name, []).append(int(us) / 1e6)
+med = {k: statistics.median(v) for k, v in times.items()}
+print(f"## dctcal simulate, whole process, {rounds} alternating rounds (median wall s)\n")
+print("| command | c3180af | this build | ratio c3180af / this |")
+print("|---|---|---|---|")
+for mode, label in (("plot", "with shift.png (gnuplot)"), ("noplot", "--no-plot")):
+    o, n = med[f"old_{mode}"], med[f"new_{mode}"]
+    print(f"| {label} | {o:.3f} | {n:.3f} | {o / n:.2f} |")
+print("\nall runs (s): " + "; ".join(f"{k}: " + " ".join(f"{t:.3f}" for t in v) for k, v in sorted(times.items())))
+
+def load(d):
+    m = json.load(open(f"{tmp}/{d}/metrics.json"))
+    with open(f"{tmp}/{d}/trace.csv") as f:
+        rows = list(csv.reader(f))
+    head = rows[0]
+    ti, hi = head.index("time_s"), head.index("even_hub_speed_rpm")
+    dt = 2.0e-4
+    trace = {}
+    for r in rows[1:]:
+        t = float(r[ti])
+        k = round(t / dt)
+        if abs(t / dt - k) < 1e-6 and m["t_command_s"] <= t:
+            trace.setdefault(k, float(r[hi]))  # the first row of a grid time (an event writes two)
+    return m, trace
+
+ref, ref_tr = load("reference")
+print(f"\n## metrics against this build's rtol 1e-9 BDF reference on {problem}\n")
+print("| run | steps | RHS evals | sim wall (s) | d shift time (ms) | d hub std (rpm) | d loss (J) | d stick-slip | hub RMS err (rpm) |")
+print("|---|---|---|---|---|---|---|---|---|")
+for name, label in (("old_noplot", "c3180af"), ("new_noplot", "this build"), ("reference", "reference (rtol 1e-9)")):
+    m, tr = load(name)
+    end = min(m["t_end_s"], ref["t_end_s"])
+    common = [k for k in tr if k in ref_tr and k * 2.0e-4 <= end]
+    rms = (sum((tr[k] - ref_tr[k]) ** 2 for k in common) / len(common)) ** 0.5 if common else float("nan")
+    s = m["solver"]
+    print(f"| {label} | {s['steps']} | {s['rhs_evals']} | {s['wall_time_s']:.3f} | "
+          f"{1e3 * (m['shift_time_s'] - ref['shift_time_s']):.3f} | "
+          f"{m['hub_speed_std_rpm'] - ref['hub_speed_std_rpm']:.4f} | "
+          f"{m['friction_loss_J'] - ref['friction_loss_J']:.4f} | "
+          f"{m['stick_slip_count'] - ref['stick_slip_count']} | {rms:.4f} |")
+print("\nc3180af's counters are those of its last integration segment (its bug); its metrics follow its own"
+      " definitions (shift time, simulated span), so its differences include definition changes.")
+EOF
