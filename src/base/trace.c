@@ -2,6 +2,7 @@
 /// Simulation trace: a growable row-major buffer of named columns, and its CSV writer.
 #include "dctcal/trace.h"
 
+#include "base/fmt_g9.h"
 #include "base/grow.h"
 #include "dctcal/fsutil.h"
 
@@ -148,18 +149,26 @@ static int csv_emit(FILE *f, const dct_trace *trace)
     if (fputc('\n', f) == EOF) {
         return -1;
     }
-    for (size_t r = 0; r < trace->row_count; ++r) {
+    // One line at a time in "%.9g" (dct_format_g9: printf's bytes without printf's cost).
+    char *line = malloc(trace->column_count * DCT_FMT_G9_MAX + 2);
+    if (line == NULL) {
+        return -1;
+    }
+    int rc = 0;
+    for (size_t r = 0; r < trace->row_count && rc == 0; ++r) {
         const double *row = trace->values + r * trace->column_count;
+        size_t n = 0;
         for (size_t c = 0; c < trace->column_count; ++c) {
-            if (fprintf(f, c > 0 ? ",%.9g" : "%.9g", row[c]) < 0) {
-                return -1;
-            }
+            if (c > 0) line[n++] = ',';
+            n += dct_format_g9(row[c], line + n);
         }
-        if (fputc('\n', f) == EOF) {
-            return -1;
+        line[n++] = '\n';
+        if (fwrite(line, 1, n, f) != n) {
+            rc = -1;
         }
     }
-    return 0;
+    free(line);
+    return rc;
 }
 
 dct_status dct_trace_write_csv(const dct_trace *trace, const char *path)
