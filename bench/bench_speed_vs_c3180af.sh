@@ -12,6 +12,7 @@
 #
 # c3180af is cloned from this repository into $OLD_DIR (default /tmp/dctcal_c3180af) and built
 # there (cmake Release, target dctcal) unless $OLD_DIR/build/dctcal exists already.
+# SAME_SPAN=1 in the environment ends today's run where c3180af's ends (see below).
 # usage: bench/bench_speed_vs_c3180af.sh [ROUNDS (default 5)] [BUILD_DIR (default build)] [PROBLEM]
 set -euo pipefail
 rounds=${1:-5}
@@ -33,6 +34,14 @@ fi
 old_problem=$old_dir/problems/sedan_dct6.yaml
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
+# SAME_SPAN=1: also c3180af's simulated span. Today's run lasts max(post_shift_time_s 0.3,
+# metrics.shuffle_window_s 0.5) after t_sync, c3180af's 0.3 s: a 0.3 s shuffle window ends both
+# at t_sync + 0.3 (a metric window, not physics; the shuffle metric then covers 0.3 s).
+if [ "${SAME_SPAN:-0}" = 1 ]; then
+  sed 's/^metrics:$/metrics:\n  shuffle_window_s: 0.3/' "$problem" > "$tmp/same_span.yaml"
+  grep -q '^  shuffle_window_s: 0.3' "$tmp/same_span.yaml" || { echo "$problem: no metrics: line" >&2; exit 2; }
+  problem=$tmp/same_span.yaml
+fi
 
 ms_now() { date +%s%N; }
 # run NAME BIN PROBLEM [--no-plot]: appends "NAME seconds" to $tmp/times
