@@ -205,7 +205,10 @@ int main(void)
     // (the copy keeps 60 and 130 N m): 18 searches. The smoothing re-simulates, per level, both
     // neighbours' optima at each of the 8 neighbour pairs that ran different searches (2 x 16),
     // and each search's optimum at its lowest maximum pressure unless it is there (<= 18).
-    CHECK(ref_records >= 18 * 10 + 32 && ref_records <= 18 * 12 + 32 + 18);
+    // With warm starts (docs/calibration.md) a search may stop before its budget, and a
+    // neighbour optimum its search already simulated is not re-checked: at least one
+    // evaluation per search, at most the budget plus every re-check.
+    CHECK(ref_records >= 18 && ref_records <= 18 * 12 + 32 + 18);
     CHECK(same_values(ref, "stage:early", "life:0.0"));
     CHECK(same_values(ref, "stage:final", "life:300000.0"));
     CHECK(!same_values(ref, "stage:early", "life:100000.0"));

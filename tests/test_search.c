@@ -34,7 +34,12 @@ typedef enum objective_kind {
     KIND_NOISY,        ///< bowl + 1e-4 sin(1e5 x0) in smooth_cost too (gradient-check noise)
     KIND_TWO_WELLS,    ///< a shallow well holding the best start point, a deeper one elsewhere
     KIND_STENCIL_FAIL, ///< bowl, but both x0 neighbours of u = (0.5, 0.5) at the default fd_step fail
+    KIND_WIDE_WELLS,   ///< a narrow shallow well, and a deep one wider than a third of the box
 } objective_kind;
+
+// Wide wells in normalised u: depth 1 at NARROW (width^2 0.01), depth 1.5 at WIDE (width^2
+// 0.05, so it holds DIRECT's first-division point (1/6, 1/2) at 1.5 exp(-0.0011/0.05) = 1.47).
+static const double NARROW[2] = {0.8, 0.8}, WIDE[2] = {0.2, 0.5};
 
 // Two wells in normalised u: depth 1 at WELL_A (width 0.2), depth 1.5 at WELL_B (width
 // 0.12). On the start grid {0.1, 0.5, 0.9}^2 the best point (0.5, 0.5) lies in A's basin
@@ -97,6 +102,13 @@ static dct_status analytic_objective(void *vctx, const double x[2], dct_eval *ou
             snprintf(out->reason, sizeof out->reason, "CVODE convergence failure (synthetic, stencil)");
             return DCT_ERR_SOLVER;
         }
+        break;
+    }
+    case KIND_WIDE_WELLS: {
+        double u0 = (x[0] - LO0) / (HI0 - LO0), u1 = (x[1] - LO1) / (HI1 - LO1);
+        double da = (u0 - NARROW[0]) * (u0 - NARROW[0]) + (u1 - NARROW[1]) * (u1 - NARROW[1]);
+        double db = (u0 - WIDE[0]) * (u0 - WIDE[0]) + (u1 - WIDE[1]) * (u1 - WIDE[1]);
+        out->cost = out->smooth_cost = 1.0 - exp(-da / 0.01) - 1.5 * exp(-db / 0.05);
         break;
     }
     case KIND_TWO_WELLS: {
@@ -503,6 +515,77 @@ static void ipopt_multistart_should_leave_the_basin_of_the_best_start_point(void
     }
 }
 
+static dct_eval seed_at(const double u[2])
+{
+    dct_eval e;
+    memset(&e, 0, sizeof e);
+    e.x[0] = LO0 + u[0] * (HI0 - LO0);
+    e.x[1] = LO1 + u[1] * (HI1 - LO1);
+    return e;
+}
+
+/// A warm start seeded in the wrong well still ends in the global one (its global safeguard
+/// samples DIRECT's first division, which lies in the wide well), within the warm budget; a
+/// seed in the right well ends there too; with warm_start off the seeds are ignored (the
+/// run repeats the cold run's evaluations exactly); a seed beside a bowl's minimum reaches it.
+static void warm_start_should_leave_a_wrong_seed_for_the_global_well(void)
+{
+    printf("wide wells (warm start):\n");
+    analytic a;
+    dct_search_problem p = make_problem(&a, KIND_WIDE_WELLS);
+    const double centre[2][2] = {{NARROW[0], NARROW[1]}, {WIDE[0], WIDE[1]}};
+    for (int s = 0; s < 2; ++s) {
+        dct_eval seed = seed_at(centre[s]);
+        p.seeds = &seed;
+        p.seed_count = 1;
+        dct_search_def d = make_def("nlopt", 60);
+        dct_search_result r;
+        CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_OK);
+        print_result(s == 0 ? "seed in the narrow well" : "seed in the wide well", &r);
+        // The narrow well's pull on the wide one's minimum: 1 exp(-0.45/0.01) ~ 3e-20, none.
+        // COBYLA stops within xtol 1e-4 or when gains fall below 5e-5 x 0.5: |du| ~ 1e-3.
+        CHECK_NEAR((r.best.x[0] - LO0) / (HI0 - LO0), WIDE[0], 1e-2);
+        CHECK_NEAR((r.best.x[1] - LO1) / (HI1 - LO1), WIDE[1], 1e-2);
+        CHECK(r.best.cost < -0.499);
+        // Seed in the right well: the warm budget; in the wrong one the second polish may use
+        // the cold budget.
+        CHECK(r.n_evals <= (s == 1 ? d.warm_max_evals : d.stop.max_evals));
+        check_result_invariants(&p, &r);
+        dct_search_result_clear(&r);
+    }
+    // Off: the same evaluations as a run without seeds.
+    dct_eval seed = seed_at(centre[0]);
+    dct_search_def d = make_def("nlopt", 60);
+    d.warm_start = false;
+    d.noise_stop = false;
+    dct_search_result with, without;
+    p.seeds = &seed;
+    p.seed_count = 1;
+    CHECK(dct_search_run(&p, &d, NULL, NULL, &with) == DCT_OK);
+    p.seeds = NULL;
+    p.seed_count = 0;
+    CHECK(dct_search_run(&p, &d, NULL, NULL, &without) == DCT_OK);
+    CHECK(with.n_trials == without.n_trials);
+    for (size_t i = 0; i < with.n_trials && i < without.n_trials; ++i)
+        CHECK(memcmp(with.trials[i].eval.x, without.trials[i].eval.x, sizeof with.trials[i].eval.x) == 0);
+    dct_search_result_clear(&with);
+    dct_search_result_clear(&without);
+    // Shifted bowl: a seed 0.1 of each range from the minimum.
+    p = make_problem(&a, KIND_BOWL);
+    const double near[2] = {(C0 - LO0) / (HI0 - LO0) + 0.1, (C1 - LO1) / (HI1 - LO1) - 0.1};
+    seed = seed_at(near);
+    p.seeds = &seed;
+    p.seed_count = 1;
+    d = make_def("nlopt", 60);
+    dct_search_result r;
+    CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_OK);
+    print_result("bowl, seed beside the minimum", &r);
+    // Within one cell of the dense grid (what the cold search is held to, methods_should_find...).
+    CHECK(fabs(r.best.x[0] - C0) < CELL0 && fabs(r.best.x[1] - C1) < CELL1);
+    CHECK(r.n_evals <= d.warm_max_evals);
+    dct_search_result_clear(&r);
+}
+
 /// A start whose own gradient stencil cannot be simulated is skipped, not fatal: the next
 /// start runs and finds the optimum, and the run ends normally.
 static void ipopt_should_skip_a_start_whose_stencil_fails(void)
@@ -814,5 +897,6 @@ int main(void)
     budget_and_wall_time_should_stop_every_method();
     gradient_should_match_the_analytic_bowl();
     concurrent_runs_should_match_sequential_runs();
+    warm_start_should_leave_a_wrong_seed_for_the_global_well();
     return check_report("test_search");
 }

@@ -97,6 +97,9 @@ dct_status dct_calib_points(const dct_problem *p, dct_calib_point **points, size
 dct_status dct_calib_points_check(const dct_problem *p, const char *file, const dct_calib_point *points, size_t count,
                                   char *msg, size_t msg_size);
 
+/// Most tasks one task is warm-started from (dct_calib_task.warm_from).
+#define DCT_CALIB_WARM_MAX 4
+
 /// One task of a batch and its outcome.
 typedef struct dct_calib_task {
     dct_calib_point point;
@@ -111,6 +114,10 @@ typedef struct dct_calib_task {
     /// -1, or the index of the task whose search this one shares: the same friction at
     /// every clutch and the same method pose the same search, which runs once.
     int same_as;
+    /// Tasks that must finish before this one starts and whose results seed its search
+    /// (warm start). Fixed by the points alone (dct_calib_graph), never by timing or ranks.
+    size_t warm_from[DCT_CALIB_WARM_MAX];
+    unsigned warm_from_count;
 } dct_calib_task;
 
 /// Progress of a running batch (for the progress bar).
@@ -153,6 +160,18 @@ dct_status dct_calib_apply_settings(dct_search_def *def, const char *const *sett
 /// failure status.
 dct_status dct_calib_run_batch(const dct_calib_batch *batch, dct_calib_task *tasks, size_t task_count, char *msg,
                                size_t msg_size);
+
+/// The batch's dependency graph (docs/calibration.md, "Warm starts"), after the same_as
+/// sharing: fills every task's warm_from from the points alone (torque level, life position,
+/// sharing) and whether warm starts are on (calibration.warm_start, a "warm_start" setting).
+/// Only tasks that run a search get edges, and only to tasks that run one; the graph is
+/// acyclic: an edge goes from the anchor level outwards one level at a time, and within a
+/// level from the coarse wave (every DCT_CALIB_GRAPH_STRIDE-th entry along life, the last
+/// included) to the entries between.
+void dct_calib_graph(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count);
+
+/// Spacing of the graph's coarse wave along a level's life axis, in searches.
+#define DCT_CALIB_GRAPH_STRIDE 4
 
 /// Frees what the tasks own (their search results).
 void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count);

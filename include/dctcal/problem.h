@@ -383,6 +383,9 @@ typedef struct dct_calibration_def {
     unsigned torque_level_count;  ///< 0..16; 0 (default) = one level, the shift's own throttle
     double torque_reserve_factor; ///< clutch capacity at the maximum pressure / input torque, >= 1; default 1.2
     double smoothing_weight;      ///< penalty weight on the change between life neighbours, >= 0; default 0.02
+    bool warm_start;              ///< searches start from their neighbours' optima (dct_calib_graph); default true
+    bool noise_stop;              ///< a polish ends when its gains fall below cost_noise_rel; default true
+    double cost_noise_rel;        ///< relative cost noise of the simulation, [0, 0.1]; default 5e-5
     char label_map[DCT_CALIBRATION_PATH_MAX]; ///< label-map file, relative to the problem file; "" = default names
 } dct_calibration_def;
 

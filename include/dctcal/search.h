@@ -85,6 +85,10 @@ typedef struct dct_search_problem {
     double failure_cost;                    ///< cost of a failed evaluation; must exceed every real cost. Default 1e3
     const volatile sig_atomic_t *interrupt; ///< borrowed, may be NULL: when non-zero the run stops before
                                             ///< its next real evaluation (stop reason "interrupted"). Default NULL
+    /// Warm start (def->warm_start, method "nlopt"): optima of neighbouring searches (their x is
+    /// read, clamped into this box), borrowed, may be NULL. Default NULL, 0
+    const dct_eval *seeds;
+    size_t seed_count;
 } dct_search_problem;
 
 /// Default problem: name "problem", stage "stage", box [0,1]^2, no objective,
@@ -142,6 +146,16 @@ typedef struct dct_search_def {
     double ipopt_mu_init;        ///< initial barrier parameter (monotone strategy). Default 1e-2
     double ipopt_first_step;     ///< longest first quasi-Newton step (normalised). Default 0.1
     double ipopt_start_margin;   ///< start grid at margin, 1/2, 1 - margin (normalised). Default 0.1
+    // warm starts and the noise-tied stop (docs/search.md §4.5)
+    bool warm_start;            ///< "nlopt" with problem->seeds: seeds, polish, a short global safeguard. Default true
+    unsigned warm_max_evals;    ///< real-evaluation budget of a warm-started run (<= stop.max_evals). Default 16
+    unsigned warm_global_evals; ///< DIRECT-L share of its global safeguard (5 = DIRECT's centre and its
+                                ///< four points at +-1/3 of the box). Default 5
+    double warm_distinct;       ///< a safeguard point farther than this from the polished seed (normalised,
+                                ///< inf-norm) is another basin, polished when better. Default 0.1
+    bool noise_stop;            ///< polish ends after stall_evals requests without a gain above the noise. Default true
+    double cost_noise_rel;      ///< relative cost noise: a smaller gain is no gain. Default 5e-5
+    unsigned stall_evals;       ///< requests without a gain that end the polish (2 COBYLA simplices in 2-D). Default 6
 } dct_search_def;
 
 /// The defaults listed in dct_search_def.

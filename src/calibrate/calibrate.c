@@ -174,6 +174,9 @@ dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_se
     out->stop.max_evals = c->max_evaluations;
     out->stop.max_wall_s = c->time_limit_s;
     out->seed = c->seed;
+    out->warm_start = c->warm_start;
+    out->noise_stop = c->noise_stop;
+    out->cost_noise_rel = c->cost_noise_rel;
     out->grid_n = c->dense_grid[0];
     out->grid_m = c->dense_grid[1];
     // The paper's 3x3 levels (slow/medium/fast x low/medium/high) for "grid:levels".
@@ -373,8 +376,9 @@ typedef struct batch_shared {
     dct_calib_task *tasks;
     size_t task_count;
     size_t run_count;   ///< tasks that run a search (the others share one)
-    size_t next_task;   ///< guarded by lock: index into order
+    size_t next_task;   ///< guarded by lock: tasks handed to a worker so far
     size_t *order;      ///< task_count entries: indices of the tasks that run, most expensive first
+    bool *started;      ///< guarded by lock: order[i] has been handed to a worker
     size_t runs_done;   ///< guarded by lock: of the run_count
     size_t tasks_done;  ///< guarded by lock: all tasks, sharing ones included
     size_t evaluations; ///< guarded by lock
@@ -467,6 +471,15 @@ static void run_task(batch_shared *sh, dct_calib_task *t)
     sp.objective = counting_evaluate;
     sp.ctx = &cctx;
     sp.interrupt = b->interrupt;
+    // Warm start: the optima of the tasks the graph names, nothing else (they are done).
+    dct_eval seeds[DCT_CALIB_WARM_MAX];
+    size_t seed_count = 0;
+    for (unsigned i = 0; i < t->warm_from_count && i < DCT_CALIB_WARM_MAX; ++i) {
+        const dct_calib_task *from = &sh->tasks[t->warm_from[i]];
+        if (from->status == DCT_OK && from->search.found) seeds[seed_count++] = from->search.best;
+    }
+    sp.seeds = seed_count ? seeds : NULL;
+    sp.seed_count = seed_count;
     dct_search_def def;
     t->status = dct_calib_search_def(p, t->method ? t->method : b->method, &def, t->message, sizeof t->message);
     if (t->status == DCT_OK) {
@@ -531,16 +544,54 @@ static void share_result(batch_shared *sh, size_t k)
     }
 }
 
+/// Under the lock: the first task in the longest-first order not yet started whose warm_from
+/// tasks are all done; (size_t)-1 if none is ready.
+static size_t next_ready(const batch_shared *sh)
+{
+    for (size_t i = 0; i < sh->run_count; ++i) {
+        if (sh->started[i]) continue;
+        const dct_calib_task *t = &sh->tasks[sh->order[i]];
+        bool ready = true;
+        for (unsigned w = 0; w < t->warm_from_count && ready; ++w) ready = sh->tasks[t->warm_from[w]].done;
+        if (ready) return i;
+    }
+    return (size_t)-1;
+}
+
+/// Under the lock: waits for the next ready task (a finished search may free one); false
+/// when the batch stops (all started, interrupted or the store failed).
+static bool take_task(batch_shared *sh, size_t *k)
+{
+    for (;;) {
+        if (sh->next_task >= sh->run_count || dct_interrupt_is_set(sh->b->interrupt) || sh->store_failed) {
+            return false;
+        }
+        size_t i = next_ready(sh);
+        if (i != (size_t)-1) {
+            sh->started[i] = true;
+            ++sh->next_task;
+            *k = sh->order[i];
+            return true;
+        }
+        // Timed: an interrupt raised by a signal handler broadcasts nothing.
+        struct timespec until;
+        clock_gettime(CLOCK_REALTIME, &until);
+        until.tv_nsec += 250000000L;
+        if (until.tv_nsec >= 1000000000L) {
+            until.tv_nsec -= 1000000000L;
+            until.tv_sec += 1;
+        }
+        pthread_cond_timedwait(&sh->changed, &sh->lock, &until);
+    }
+}
+
 static void *worker(void *arg)
 {
     batch_shared *sh = arg;
     for (;;) {
         pthread_mutex_lock(&sh->lock);
-        bool stop = sh->next_task >= sh->run_count || dct_interrupt_is_set(sh->b->interrupt) || sh->store_failed;
-        size_t k = stop ? 0 : sh->order[sh->next_task];
-        if (!stop) {
-            ++sh->next_task;
-        }
+        size_t k = 0;
+        bool stop = !take_task(sh, &k);
         pthread_mutex_unlock(&sh->lock);
         if (stop) {
             break;
@@ -656,9 +707,11 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     sh.tasks = tasks;
     sh.task_count = task_count;
     sh.order = calloc(task_count ? task_count : 1, sizeof *sh.order);
+    sh.started = calloc(task_count ? task_count : 1, sizeof *sh.started);
     double *weight = calloc(task_count ? task_count : 1, sizeof *weight);
-    if (!sh.order || !weight) {
+    if (!sh.order || !sh.started || !weight) {
         free(sh.order);
+        free(sh.started);
         free(weight);
         snprintf(msg, msg_size, "out of memory for a batch of %zu points", task_count);
         return DCT_ERR_NOMEM;
@@ -677,6 +730,7 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
             }
         }
     }
+    dct_calib_graph(b, tasks, task_count);
     // Late-life points simulate judder and tend to take longest (results/bench_calibrate.md):
     // start them first so the cores finish closer together. The order changes only the
     // schedule, never a result.
@@ -747,6 +801,7 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     pthread_mutex_destroy(&sh.lock);
     pthread_cond_destroy(&sh.changed);
     free(sh.order);
+    free(sh.started);
     free(weight);
     if (sh.store_failed) {
         for (size_t k = 0; k < task_count; ++k) {

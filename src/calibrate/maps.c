@@ -108,6 +108,17 @@ static double pressure_floor(const dct_calib_batch *b, const dct_calib_task *t)
     return isfinite(reserve) && reserve > lower[1] ? reserve : lower[1];
 }
 
+/// True when the entry's own search already simulated x (a warm start simulates its seeds,
+/// the neighbours' optima): the simulation is deterministic, so a re-check would add nothing.
+static bool searched_at(const dct_calib_task *t, double x0, double x1)
+{
+    for (size_t i = 0; i < t->search.n_trials; ++i) {
+        const double *x = t->search.trials[i].eval.x;
+        if (x[0] == x0 && x[1] == x1) return true;
+    }
+    return false;
+}
+
 static void add_job(recheck_job *jobs, size_t *count, size_t target, double x0, double x1)
 {
     if (jobs) {
@@ -133,6 +144,7 @@ static size_t plan_jobs(const dct_calib_batch *b, const dct_calib_task *tasks, s
                 if ((side < 0 && i == 0) || (side > 0 && i + 1 == n_life)) continue;
                 size_t j = life[l * n_life + (size_t)((long)i + side)];
                 if (search_root(tasks, j) == search_root(tasks, k) || !tasks[j].search.found) continue;
+                if (searched_at(&tasks[k], tasks[j].search.best.x[0], tasks[j].search.best.x[1])) continue;
                 add_job(jobs, &count, k, tasks[j].search.best.x[0], tasks[j].search.best.x[1]);
             }
         }
@@ -140,7 +152,8 @@ static size_t plan_jobs(const dct_calib_batch *b, const dct_calib_task *tasks, s
     for (size_t k = 0; k < task_count; ++k) {
         const dct_search_result *r = &tasks[k].search;
         double floor_bar = pressure_floor(b, &tasks[k]);
-        if (tasks[k].same_as < 0 && r->found && r->best.x[1] > floor_bar) {
+        if (tasks[k].same_as < 0 && r->found && r->best.x[1] > floor_bar &&
+            !searched_at(&tasks[k], r->best.x[0], floor_bar)) {
             add_job(jobs, &count, k, r->best.x[0], floor_bar);
         }
     }

@@ -108,6 +108,15 @@ static void default_calibration_levels(dct_calibration_def *c, const key_map *km
     if (!dct_problem_key_map_has(km, "calibration.smoothing_weight")) {
         c->smoothing_weight = 0.02;
     }
+    if (!dct_problem_key_map_has(km, "calibration.warm_start")) {
+        c->warm_start = true;
+    }
+    if (!dct_problem_key_map_has(km, "calibration.noise_stop")) {
+        c->noise_stop = true;
+    }
+    if (!dct_problem_key_map_has(km, "calibration.cost_noise_rel")) {
+        c->cost_noise_rel = 5e-5;
+    }
     for (unsigned i = 0; i < c->torque_level_count; ++i) {
         dct_calibration_level *l = &c->torque_levels[i];
         const dct_calibration_reference *r = &c->reference;

@@ -338,6 +338,9 @@ static const cyaml_schema_field_t calibration_fields[] = {
                                &calibration_level_entry, 1, DCT_CALIBRATION_MAX_TORQUE_LEVELS),
     CYAML_FIELD_FLOAT("torque_reserve_factor", OPT, dct_calibration_def, torque_reserve_factor),
     CYAML_FIELD_FLOAT("smoothing_weight", OPT, dct_calibration_def, smoothing_weight),
+    CYAML_FIELD_BOOL("warm_start", OPT, dct_calibration_def, warm_start),
+    CYAML_FIELD_BOOL("noise_stop", OPT, dct_calibration_def, noise_stop),
+    CYAML_FIELD_FLOAT("cost_noise_rel", OPT, dct_calibration_def, cost_noise_rel),
     CYAML_FIELD_STRING("label_map", OPT, dct_calibration_def, label_map, 1),
     CYAML_FIELD_END,
 };

@@ -63,6 +63,13 @@ dct_search_def dct_search_def_default(void)
     d.ipopt_start_margin = 0.1;
     d.ipopt_first_step = 0.1;
     d.ipopt_mu_init = 1e-2;
+    d.warm_start = true;
+    d.warm_max_evals = 16;
+    d.warm_global_evals = 5;
+    d.warm_distinct = 0.1;
+    d.noise_stop = true;
+    d.cost_noise_rel = 5e-5;
+    d.stall_evals = 6;
     return d;
 }
 

@@ -188,6 +188,36 @@ static void evaluate(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM], dct_ev
     }
 }
 
+/// A gain counts when the best becomes feasible, or its cost falls by more than the relative
+/// noise of the cost (dct_search_def.cost_noise_rel): a smaller change is no information.
+/// Counted in requests, cached or not, so a resumed run stops at the same point.
+static void stall_track(dct_search_ctx *ctx)
+{
+    const dct_search_result *r = ctx->res;
+    if (ctx->stall_window == 0 || !r->found) return;
+    size_t requests = r->n_evals + r->n_cache_hits;
+    const dct_eval *b = &r->best, *ref = &ctx->stall_ref;
+    bool gain = !ctx->stall_have_ref || (b->feasible && !ref->feasible) ||
+                (b->feasible == ref->feasible &&
+                 (b->feasible ? ref->cost - b->cost > ctx->def->cost_noise_rel * fabs(ref->cost)
+                              : dct_search_violation(ctx->problem, b) <
+                                    (1.0 - ctx->def->cost_noise_rel) * dct_search_violation(ctx->problem, ref)));
+    if (gain) {
+        ctx->stall_ref = *b;
+        ctx->stall_have_ref = true;
+        ctx->stall_since = requests;
+    }
+}
+
+void dct_search_stall_start(dct_search_ctx *ctx, unsigned window)
+{
+    const dct_search_result *r = ctx->res;
+    ctx->stall_window = window;
+    ctx->stall_since = r->n_evals + r->n_cache_hits;
+    ctx->stall_have_ref = r->found;
+    if (r->found) ctx->stall_ref = r->best;
+}
+
 void dct_search_ctx_stop(dct_search_ctx *ctx, dct_search_stop_reason why)
 {
     if (!ctx->stopped) {
@@ -209,6 +239,11 @@ bool dct_search_ctx_request(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM],
     // hits) hands over to the next stage at exactly the same point as the first run.
     if (ctx->stage_limit > 0 && r->n_evals + r->n_cache_hits >= ctx->stage_limit) {
         ctx->stage_stopped = true; // this stage's share is used; the run goes on
+        return false;
+    }
+    if (ctx->stall_window > 0 && r->n_evals + r->n_cache_hits >= ctx->stall_since + ctx->stall_window) {
+        ctx->stage_stopped = true; // no gain above the cost's noise for a while: the stage ends
+        ctx->stall_hit = true;
         return false;
     }
     dct_eval e;
@@ -254,6 +289,7 @@ bool dct_search_ctx_request(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM],
         append_trial(ctx, &e, false);
         track_best(ctx, &e);
     }
+    stall_track(ctx);
     ctx->last = e;
     ctx->have_last = true;
     *out = e;

@@ -29,6 +29,13 @@ typedef struct dct_search_ctx {
     bool have_last;         ///< one-entry memo: a repeated request for the same x
     dct_eval last;          ///< (f then g at one point) is not a new request
     bool nomem;             ///< an allocation failed during the run
+    /// Noise-tied stop of a stage (dct_search_def.noise_stop): 0 = off, else the requests
+    /// without a gain above the noise that end the stage.
+    unsigned stall_window;
+    size_t stall_since;  ///< requests (n_evals + n_cache_hits) at the last gain above the noise
+    bool stall_have_ref; ///< stall_ref holds the best at the last gain
+    bool stall_hit;      ///< the noise-tied stop ended a stage
+    dct_eval stall_ref;
 } dct_search_ctx;
 
 /// A method type: registry entry. `run` drives ctx through dct_search_ctx_request and
@@ -69,6 +76,9 @@ void dct_search_normalise(const dct_search_problem *problem, const double x[DCT_
 /// Returns true with *out filled, or false (out untouched) when the point would need
 /// a real evaluation but the run is stopped (budget or wall time).
 bool dct_search_ctx_request(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM], dct_eval *out);
+/// Starts the noise-tied stop for the next stage (window 0 = off): the stage ends after
+/// `window` requests without a gain above the cost's noise, counted from now and the best so far.
+void dct_search_stall_start(dct_search_ctx *ctx, unsigned window);
 /// Marks the run stopped (first reason wins): no more real evaluations.
 void dct_search_ctx_stop(dct_search_ctx *ctx, dct_search_stop_reason why);
 /// Same for a normalised point.

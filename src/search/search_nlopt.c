@@ -32,6 +32,20 @@ static const dct_search_param default_params[] = {
      "local algorithms without constraints run inside AUGLAG (else the fixed penalty)"},
     {"fd_step", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(fd_step), 1e-9, 0.25, "",
      "central-difference step, normalised"},
+    {"warm_start", DCT_SEARCH_PARAM_BOOL, DCT_SEARCH_OFF(warm_start), 0, 1, "",
+     "start from the neighbouring entries' optima (calibration batches)"},
+    {"warm_max_evals", DCT_SEARCH_PARAM_UINT, DCT_SEARCH_OFF(warm_max_evals), 1, 1e9, "",
+     "budget of a warm-started run (at most max_evals)"},
+    {"warm_global_evals", DCT_SEARCH_PARAM_UINT, DCT_SEARCH_OFF(warm_global_evals), 1, 1e9, "",
+     "DIRECT-L share of a warm start's global safeguard"},
+    {"warm_distinct", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(warm_distinct), 0, 1, "",
+     "a safeguard point this far (normalised, inf-norm) from the polished seed is another basin"},
+    {"noise_stop", DCT_SEARCH_PARAM_BOOL, DCT_SEARCH_OFF(noise_stop), 0, 1, "",
+     "end the polish after stall_evals requests without a gain above the cost's noise"},
+    {"cost_noise_rel", DCT_SEARCH_PARAM_DOUBLE, DCT_SEARCH_OFF(cost_noise_rel), 0, 0.1, "",
+     "relative cost noise: smaller gains are none"},
+    {"stall_evals", DCT_SEARCH_PARAM_UINT, DCT_SEARCH_OFF(stall_evals), 1, 1e9, "",
+     "requests without a gain that end the polish"},
 };
 
 static const dct_search_param named_params[] = {
@@ -305,11 +319,101 @@ static dct_status default_validate(const char *suffix, const dct_search_def *def
     return st;
 }
 
+/// Warm start: each seed (a neighbouring entry's optimum) is simulated here first.
+static void warm_seeds(dct_search_ctx *ctx)
+{
+    const dct_search_problem *p = ctx->problem;
+    ctx->phase = DCT_SEARCH_PHASE_START;
+    for (size_t i = 0; i < p->seed_count; ++i) {
+        double u[DCT_SEARCH_DIM], uc[DCT_SEARCH_DIM];
+        dct_search_normalise(p, p->seeds[i].x, u);
+        clamp_u(u, uc); // another torque level's reserve may put a seed outside this box
+        dct_eval e;
+        if (!dct_search_ctx_request_u(ctx, uc, &e)) break;
+    }
+}
+
+/// A polish (the local algorithm from u, noise-tied stop when on) with at most `share` requests
+/// (0 = the rest of the budget).
+static dct_status polish(dct_search_ctx *ctx, unsigned share, double u[DCT_SEARCH_DIM])
+{
+    const dct_search_def *d = ctx->def;
+    nlopt_algorithm l = algorithm_of(d->local_algorithm);
+    double uc[DCT_SEARCH_DIM];
+    clamp_u(u, uc);
+    dct_search_stall_start(ctx, d->noise_stop ? d->stall_evals : 0);
+    dct_status st = run_stage(ctx, l, l, d->polish_step, share, DCT_SEARCH_PHASE_LOCAL, uc);
+    dct_search_stall_start(ctx, 0);
+    if (ctx->stall_hit) dct_search_status_append(ctx->res, "noise stop: no gain above %g relative", d->cost_noise_rel);
+    ctx->stall_hit = false;
+    u[0] = uc[0];
+    u[1] = uc[1];
+    return st;
+}
+
+static unsigned requests_left(const dct_search_ctx *ctx)
+{
+    size_t used = ctx->res->n_evals + ctx->res->n_resumed;
+    return ctx->max_evals > used ? ctx->max_evals - (unsigned)used : 0;
+}
+
+/// Warm start: the seeds, a polish from the best of them, then a short DIRECT-L safeguard
+/// over the whole box; when the safeguard finds a better point elsewhere (a gain beyond the
+/// cost's noise, farther than warm_distinct), a second polish from it, with the cold budget. Another basin is found
+/// when it is wider than DIRECT's first divisions (thirds of the box).
+static dct_status warm_run(dct_search_ctx *ctx)
+{
+    const dct_search_def *d = ctx->def;
+    dct_search_result *r = ctx->res;
+    nlopt_algorithm g = algorithm_of(d->global_algorithm), l = algorithm_of(d->local_algorithm);
+    if (d->warm_max_evals < ctx->max_evals) ctx->max_evals = d->warm_max_evals;
+    dct_search_status_append(r, "warm start from %zu seeds", ctx->problem->seed_count);
+    unsigned safeguard = d->warm_global_evals;
+    warm_seeds(ctx);
+    double u[DCT_SEARCH_DIM] = {0.5, 0.5};
+    if (ctx->stopped || !r->found) {
+        set_final(ctx, u);
+        return DCT_OK;
+    }
+    dct_search_normalise(ctx->problem, r->best.x, u);
+    unsigned left = requests_left(ctx);
+    dct_status st = polish(ctx, left > safeguard + 1 ? left - safeguard : 1, u);
+    if (st != DCT_OK || ctx->stopped) {
+        set_final(ctx, u);
+        return st;
+    }
+    dct_eval local = r->best;
+    double ug[DCT_SEARCH_DIM] = {0.5, 0.5};
+    st = run_stage(ctx, g, l, d->initial_step, safeguard, DCT_SEARCH_PHASE_GLOBAL, ug);
+    if (st != DCT_OK || ctx->stopped) {
+        set_final(ctx, u);
+        return st;
+    }
+    double ub[DCT_SEARCH_DIM], ul[DCT_SEARCH_DIM];
+    dct_search_normalise(ctx->problem, r->best.x, ub);
+    dct_search_normalise(ctx->problem, local.x, ul);
+    bool elsewhere = fabs(ub[0] - ul[0]) > d->warm_distinct || fabs(ub[1] - ul[1]) > d->warm_distinct;
+    bool gain = dct_search_better(ctx->problem, &r->best, &local) &&
+                (!local.feasible || local.cost - r->best.cost > d->cost_noise_rel * fabs(local.cost));
+    if (elsewhere && gain) {
+        // Another basin: the seeds were misleading, so this polish has the cold run's budget.
+        ctx->max_evals = d->stop.max_evals;
+        ub[0] = fmin(fmax(ub[0], 0.0), 1.0);
+        ub[1] = fmin(fmax(ub[1], 0.0), 1.0);
+        st = polish(ctx, 0, ub);
+        set_final(ctx, ub);
+        return st;
+    }
+    set_final(ctx, u);
+    return st;
+}
+
 static dct_status default_run(dct_search_ctx *ctx, const char *suffix)
 {
     (void)suffix;
     const dct_search_def *d = ctx->def;
     dct_search_result *r = ctx->res;
+    if (d->warm_start && ctx->problem->seed_count > 0) return warm_run(ctx);
     nlopt_algorithm g = algorithm_of(d->global_algorithm), l = algorithm_of(d->local_algorithm);
     // Global stage: its share is capped at half of the budget so the polish always runs.
     unsigned half = ctx->max_evals - ctx->max_evals / 2;
@@ -322,10 +426,8 @@ static dct_status default_run(dct_search_ctx *ctx, const char *suffix)
     }
     // Polish from the best point so far (best feasible, else least violation).
     if (r->found) dct_search_normalise(ctx->problem, r->best.x, u);
-    double uc[DCT_SEARCH_DIM];
-    clamp_u(u, uc);
-    st = run_stage(ctx, l, l, d->polish_step, 0, DCT_SEARCH_PHASE_LOCAL, uc);
-    set_final(ctx, uc);
+    st = polish(ctx, 0, u);
+    set_final(ctx, u);
     return st;
 }
 

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
+"""Simulations per table entry and every row's cost of two `dctcal calibrate` runs
+(bench/bench_fewer.sh): reads each run's evaluations.sqlite and calibration.csv.
+usage: count_fewer.py ON_DIR OFF_DIR"""
+import csv
+import sqlite3
+import sys
+
+
+def sims(d):
+    """search simulations per search label, and re-checks per entry, from the store"""
+    con = sqlite3.connect(f"{d}/evaluations.sqlite")
+    search, recheck = {}, {}
+    for stage, n in con.execute("select stage, count(*) from evals group by stage"):
+        key = stage.split("@")[0]
+        if stage.endswith("#recheck"):
+            recheck[key] = recheck.get(key, 0) + n
+        elif "@full" in stage and not stage.endswith("@full"):
+            search[key] = search.get(key, 0) + n
+        elif stage.endswith("@full"):
+            pass  # the full-fidelity check of an optimum (--no-verify leaves none)
+        else:
+            search[key] = search.get(key, 0) + n
+    return search, recheck
+
+
+def rows(d):
+    with open(f"{d}/calibration.csv") as f:
+        lines = [l for l in f if not l.startswith("#")]
+    return list(csv.DictReader(lines))
+
+
+def main():
+    on, off = sys.argv[1], sys.argv[2]
+    s_on, r_on = sims(on)
+    s_off, r_off = sims(off)
+    keys = sorted(set(s_on) | set(s_off))
+    print("| search (store key) | sims on | sims off |")
+    print("|---|---|---|")
+    for k in keys:
+        print(f"| {k} | {s_on.get(k, 0)} | {s_off.get(k, 0)} |")
+    ton, toff = sum(s_on.values()), sum(s_off.values())
+    rton, rtoff = sum(r_on.values()), sum(r_off.values())
+    print()
+    print(f"searches: on {len(s_on)}, off {len(s_off)}")
+    print(f"search simulations: on {ton}, off {toff}, ratio {toff / ton:.2f}x")
+    print(f"smoothing re-checks: on {rton}, off {rtoff}")
+    print(f"total simulations: on {ton + rton}, off {toff + rtoff}, ratio {(toff + rtoff) / (ton + rton):.2f}x")
+    ron, roff = rows(on), rows(off)
+    print()
+    print("| row | cost on | cost off | on - off | on <= off (within noise) |")
+    print("|---|---|---|---|---|")
+    worse = 0
+    col = "cost"
+    for a, b in zip(ron, roff):
+        where = a["stage"] or a["life_km"] + " km"
+        name = f"{a['kind']} {a['input_torque_nm']} N m {where}"
+        ca, cb = float(a[col]), float(b[col])
+        ok = ca <= cb * (1 + NOISE)
+        worse += not ok
+        print(f"| {name} | {ca:.6f} | {cb:.6f} | {ca - cb:+.6f} | {'yes' if ok else 'NO'} |")
+    print()
+    print(f"rows: {len(ron)}; worse than off beyond the noise ({NOISE:g} relative): {worse}")
+    print(f"summed cost: on {sum(float(a[col]) for a in ron):.6f}, off {sum(float(b[col]) for b in roff):.6f}")
+
+
+NOISE = 5e-5  # calibration.cost_noise_rel (results/bench_calibrate.md)
+
+if __name__ == "__main__":
+    main()
