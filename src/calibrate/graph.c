@@ -112,7 +112,8 @@ static void mark_coarse(const graph_work *w, bool *coarse)
         for (size_t j = 0; j < w->n; ++j) {
             if (!w->runs[j] || level_of(&w->tasks[j]) != level) continue;
             ++count;
-            if (w->pos[j] < w->pos[k] || (w->pos[j] == w->pos[k] && j < k)) ++rank;
+            bool before = j < k; // ties: the lower index first
+            if (w->pos[j] < w->pos[k] || (before && w->pos[j] == w->pos[k])) ++rank;
         }
         coarse[k] = rank % DCT_CALIB_GRAPH_STRIDE == 0 || rank + 1 == count;
     }
