@@ -369,6 +369,9 @@ static void check_calibration_defaults(const dct_calibration_def *c, double soft
     CHECK_NEAR(c->failure_penalty, 100.0, 0.0);
     CHECK_NEAR(c->torque_reserve_factor, 1.2, 0.0);
     CHECK_NEAR(c->smoothing_weight, 0.02, 0.0);
+    CHECK(c->warm_start);
+    CHECK(c->noise_stop);
+    CHECK_NEAR(c->cost_noise_rel, 5e-5, 0.0);
     // (table_prefix is checked by the callers: the default problem sets "DCT_K2".)
 }
 
