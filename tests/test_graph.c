@@ -3,7 +3,8 @@
 /// default problem's points at its three torque levels: acyclic, within DCT_CALIB_WARM_MAX,
 /// edges only between searching tasks, the same whatever the thread count, a critical path
 /// of three searches (median level's coarse wave, another level's coarse wave, the entries
-/// between), and no edge at all when warm starts are off.
+/// between), no edge to or from a task with a method of its own, and no edge at all when warm
+/// starts are off.
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -87,6 +88,14 @@ static void graph_should_be_fixed_by_the_points(void)
     for (size_t k = 0; k < n; ++k) {
         for (unsigned i = 0; i < a[k].warm_from_count; ++i) CHECK(a[k].warm_from[i] != 1);
     }
+    // A task with a method of its own (compare: one task per method) searches cold.
+    a[2].method = "nlopt";
+    dct_calib_graph(&batch, a, n);
+    CHECK(a[2].warm_from_count == 0);
+    for (size_t k = 0; k < n; ++k) {
+        for (unsigned i = 0; i < a[k].warm_from_count; ++i) CHECK(a[k].warm_from[i] != 2);
+    }
+    a[2].method = NULL;
     // Warm starts off (a setting like `--set warm_start=false`): no edge.
     const char *off[] = {"warm_start=false"};
     batch.settings = off;

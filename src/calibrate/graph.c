@@ -37,10 +37,15 @@ static unsigned level_of(const dct_calib_task *t)
     return t->point.has_level ? t->point.level : 0u;
 }
 
-/// Whether a task's search takes seeds: the "nlopt" method with warm_start on.
+/// Whether a task's search takes seeds: a calibration's task (the batch's method, not a
+/// method of its own as `compare` gives each, which compares methods from cold), "nlopt",
+/// warm_start on.
 static bool warm_enabled(const dct_calib_batch *b, const dct_calib_task *t)
 {
-    const char *m = t->method ? t->method : b->method;
+    if (t->method) {
+        return false;
+    }
+    const char *m = b->method;
     dct_search_def def;
     char msg[256];
     if (dct_calib_search_def(b->problem, m, &def, msg, sizeof msg) != DCT_OK ||
