@@ -4,23 +4,23 @@
 (bench/bench_fewer.sh): reads each run's evaluations.sqlite and calibration.csv.
 usage: count_fewer.py ON_DIR OFF_DIR"""
 import csv
+import os
 import sqlite3
 import sys
 
 
 def sims(d):
-    """search simulations per search label, and re-checks per entry, from the store"""
+    """search simulations per search label, and re-checks per entry, from the store (none
+    when the folder has no store, e.g. the committed calibration/ tables)"""
+    if not os.path.exists(f"{d}/evaluations.sqlite"):
+        return {}, {}
     con = sqlite3.connect(f"{d}/evaluations.sqlite")
     search, recheck = {}, {}
     for stage, n in con.execute("select stage, count(*) from evals group by stage"):
         key = stage.split("@")[0]
         if stage.endswith("#recheck"):
             recheck[key] = recheck.get(key, 0) + n
-        elif "@full" in stage and not stage.endswith("@full"):
-            search[key] = search.get(key, 0) + n
-        elif stage.endswith("@full"):
-            pass  # the full-fidelity check of an optimum (--no-verify leaves none)
-        else:
+        else:  # "<key>@fast" or "<key>@full": the search (the bench runs --no-verify)
             search[key] = search.get(key, 0) + n
     return search, recheck
 
@@ -44,14 +44,14 @@ def main():
     rton, rtoff = sum(r_on.values()), sum(r_off.values())
     print()
     print(f"searches: on {len(s_on)}, off {len(s_off)}")
-    print(f"search simulations: on {ton}, off {toff}, ratio {toff / ton:.2f}x")
+    print(f"search simulations: on {ton}, off {toff}, ratio {toff / max(ton, 1):.2f}x")
     print(f"smoothing re-checks: on {rton}, off {rtoff}")
-    print(f"total simulations: on {ton + rton}, off {toff + rtoff}, ratio {(toff + rtoff) / (ton + rton):.2f}x")
+    print(f"total simulations: on {ton + rton}, off {toff + rtoff}, ratio {(toff + rtoff) / max(ton + rton, 1):.2f}x")
     ron, roff = rows(on), rows(off)
     print()
     print("| row | cost on | cost off | on - off | on <= off (within noise) |")
     print("|---|---|---|---|---|")
-    worse = 0
+    worse = better = 0
     col = "cost"
     for a, b in zip(ron, roff):
         where = a["stage"] or a["life_km"] + " km"
@@ -59,9 +59,10 @@ def main():
         ca, cb = float(a[col]), float(b[col])
         ok = ca <= cb * (1 + NOISE)
         worse += not ok
+        better += ca < cb * (1 - NOISE)
         print(f"| {name} | {ca:.6f} | {cb:.6f} | {ca - cb:+.6f} | {'yes' if ok else 'NO'} |")
     print()
-    print(f"rows: {len(ron)}; worse than off beyond the noise ({NOISE:g} relative): {worse}")
+    print(f"rows: {len(ron)}; beyond the noise ({NOISE:g} relative): {worse} worse than off, {better} better")
     print(f"summed cost: on {sum(float(a[col]) for a in ron):.6f}, off {sum(float(b[col]) for b in roff):.6f}")
 
 
