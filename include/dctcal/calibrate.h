@@ -97,7 +97,7 @@ dct_status dct_calib_points(const dct_problem *p, dct_calib_point **points, size
 dct_status dct_calib_points_check(const dct_problem *p, const char *file, const dct_calib_point *points, size_t count,
                                   char *msg, size_t msg_size);
 
-/// Most warm-start sources of one task (dct_calib_task.warm_from).
+/// Most tasks one task is warm-started from (dct_calib_task.warm_from).
 #define DCT_CALIB_WARM_MAX 4
 
 /// One task of a batch and its outcome.
@@ -181,6 +181,18 @@ dct_status dct_calib_run_task(const dct_calib_batch *b, dct_calib_task *tasks, s
 
 /// Hands task k's outcome to every task whose same_as is k (deep copies).
 void dct_calib_share_result(dct_calib_task *tasks, size_t task_count, size_t k);
+
+/// The batch's dependency graph (docs/calibration.md, "Warm starts"), after the same_as
+/// sharing: fills every task's warm_from from the points alone (torque level, life position,
+/// sharing) and whether warm starts are on (calibration.warm_start, a "warm_start" setting).
+/// Only tasks that run a search get edges, and only to tasks that run one; the graph is
+/// acyclic: an edge goes from the anchor level outwards one level at a time, and within a
+/// level from the coarse wave (every DCT_CALIB_GRAPH_STRIDE-th entry along life, the last
+/// included) to the entries between.
+void dct_calib_graph(const dct_calib_batch *b, dct_calib_task *tasks, size_t task_count);
+
+/// Spacing of the graph's coarse wave along a level's life axis, in searches.
+#define DCT_CALIB_GRAPH_STRIDE 4
 
 /// Frees what the tasks own (their search results).
 void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count);
