@@ -56,6 +56,11 @@ if(DCTCAL_HAVE_MPI)
                              DCTCAL_BINARY="$<TARGET_FILE:dctcal>" DCTCAL_MPIEXEC="${MPIEXEC_EXECUTABLE}")
   add_dependencies(test_mpi_calibrate dctcal)
   add_test(NAME test_mpi_calibrate COMMAND test_mpi_calibrate WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  # LSAN_OPTIONS: Open MPI's own start-up and shutdown allocations are never freed, so under
+  # DCTCAL_SANITIZE every rank's leak check failed; tests/mpi/lsan.supp suppresses leaks whose
+  # stack passes through Open MPI's libraries only (why there, and why the slow unwinder).
+  # Harmless without sanitizers; the caller's ASAN_OPTIONS still apply (not LSAN_OPTIONS).
+  set(DCTCAL_MPI_LSAN "suppressions=${CMAKE_CURRENT_SOURCE_DIR}/mpi/lsan.supp:fast_unwind_on_malloc=0")
   set_tests_properties(test_mpi_calibrate PROPERTIES TIMEOUT 300
-                       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1")
+                       ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;LSAN_OPTIONS=${DCTCAL_MPI_LSAN}")
 endif()
