@@ -2,9 +2,10 @@
 /// `mpirun -np 2 --oversubscribe dctcal calibrate` against the one-process run on a small
 /// calibration (fast fidelity, one torque level, 12 evaluations a point): the tables are
 /// byte-identical (SOURCE_DATE_EPOCH fixes the one provenance line that would differ), both
-/// ranks search (two ranks split the work, not two copies), and a job killed with SIGKILL
-/// and run again with --resume writes the same tables without computing any stored
-/// evaluation again. Registered only when CMake finds MPI (tests/CMakeLists.txt).
+/// ranks search (two ranks split the work, not two copies), and a job killed with SIGKILL,
+/// run again with --resume and stopped with Ctrl-C (SIGINT to mpirun), then resumed again,
+/// writes the same tables without computing any stored evaluation again. Registered only
+/// when CMake finds MPI (tests/CMakeLists.txt).
 #include <dirent.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -96,6 +97,16 @@ static int kill_session(pid_t sid)
     return left;
 }
 
+/// SIGKILL to what is left of a job whose mpirun was signalled, and its reaping.
+static void end_session(pid_t pid)
+{
+    for (int i = 0; i < 100 && kill_session(pid) > 0; ++i) {
+        struct timespec ts = {0, 20000000L};
+        nanosleep(&ts, NULL);
+        waitpid(pid, NULL, WNOHANG);
+    }
+}
+
 static int wait_exit(pid_t pid)
 {
     int status = 0;
@@ -162,6 +173,34 @@ static bool store_counts(const char *store, long *count, long *max_rowid)
     return ok;
 }
 
+/// Polls a store being written until it holds at least want records (60 s at most).
+static long wait_for_records(const char *store, long want)
+{
+    long count = 0, max_rowid = 0;
+    for (int i = 0; i < 1200 && count < want; ++i) {
+        struct timespec ts = {0, 50000000L};
+        nanosleep(&ts, NULL);
+        if (!store_counts(store, &count, &max_rowid)) count = 0;
+    }
+    return count;
+}
+
+/// True if a log holds an AddressSanitizer, LeakSanitizer or UBSan report (sanitizer builds).
+static bool sanitizer_report(const char *log)
+{
+    FILE *f = fopen(log, "r");
+    char line[1024];
+    bool found = false;
+    while (f && fgets(line, sizeof line, f)) {
+        if (strstr(line, "ERROR: AddressSanitizer") || strstr(line, "ERROR: LeakSanitizer") ||
+            strstr(line, "runtime error:")) {
+            found = true;
+        }
+    }
+    if (f) fclose(f);
+    return found;
+}
+
 /// Searches each rank ran, from rank 0's "mpi: rank R: N searches" lines.
 static void rank_searches(const char *log, long searches[2], long *progress_searches)
 {
@@ -209,20 +248,28 @@ int main(void)
     pid_t pid = spawn(argv, NULL);
     snprintf(store, sizeof store, "%s/evaluations.sqlite", killed);
     long count = 0, max_rowid = 0;
-    for (int i = 0; i < 1200 && count < full_count / 3; ++i) {
-        struct timespec ts = {0, 50000000L};
-        nanosleep(&ts, NULL);
-        if (!store_counts(store, &count, &max_rowid)) count = 0;
-    }
-    for (int i = 0; i < 100 && kill_session(pid) > 0; ++i) {
-        struct timespec ts = {0, 20000000L};
-        nanosleep(&ts, NULL);
-        waitpid(pid, NULL, WNOHANG);
-    }
+    wait_for_records(store, full_count / 3);
+    end_session(pid);
     wait_exit(pid);
     CHECK(store_counts(store, &count, &max_rowid));
     printf("killed after %ld of %ld records\n", count, full_count);
     CHECK(count > 0 && count < full_count);
+
+    // Resumed, then Ctrl-C once half are stored: SIGINT to mpirun alone, as a terminal
+    // sends it (each rank is in a process group of its own). mpirun passes SIGTERM to the
+    // ranks and SIGKILLs them a second later; the job must not report success.
+    const char *resume[] = {DCTCAL_MPIEXEC, "-np",   "2",    "--oversubscribe", DCTCAL_BINARY, "calibrate",
+                            problem,        "--out", killed, "--resume",        "--quiet",     NULL};
+    pid = spawn(resume, log);
+    wait_for_records(store, full_count / 2);
+    kill(pid, SIGINT);
+    int interrupted_rc = wait_exit(pid);
+    end_session(pid);
+    CHECK(interrupted_rc != 0);
+    CHECK(!sanitizer_report(log));
+    CHECK(store_counts(store, &count, &max_rowid));
+    printf("interrupted after %ld of %ld records\n", count, full_count);
+    CHECK(count < full_count);
     CHECK(calibrate(2, killed, true, NULL) == 0);
     CHECK(tables_identical(one, killed));
     CHECK(store_counts(store, &count, &max_rowid));
