@@ -22,8 +22,8 @@
 
 static char dir[256], problem[300];
 
-/// The default problem made small: fast fidelity, 12 evaluations, one torque level, the
-/// loader's minimum of 7 life points, the default label names.
+/// The default problem made small: fast fidelity, 12 evaluations, warm starts, one torque
+/// level, the loader's minimum of 7 life points, the default label names.
 static void write_small_problem(void)
 {
     snprintf(problem, sizeof problem, "%s/small.yaml", dir);
@@ -32,7 +32,9 @@ static void write_small_problem(void)
     char line[1024];
     while (in && out && fgets(line, sizeof line, in)) {
         if (strstr(line, "max_evaluations:")) {
-            fputs("  max_evaluations: 12\n", out);
+            // The warm starts on: the ranks must honour the dependency graph and ship the
+            // seeding tasks' results (docs/mpi.md, Scheduling).
+            fputs("  max_evaluations: 12\n  warm_start: true\n  noise_stop: true\n", out);
         } else if (strncmp(line, "  fidelity:", 11) == 0) {
             fputs("  fidelity: fast\n", out);
         } else if (strncmp(line, "  life_points_km:", 17) == 0) {
