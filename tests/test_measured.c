@@ -787,7 +787,8 @@ static void sidecar_should_be_read_strictly(void)
     dct_measured *m = NULL;
     char err[1024] = "";
     CHECK(dct_measured_load(csv, &m, err, sizeof err) == DCT_ERR_VALUE);
-    CHECK_STR_CONTAINS(err, "key 'stage' is missing: expected a string");
+    // The stage is optional (dctcal identify finds it): the first key missing is the rise rate.
+    CHECK_STR_CONTAINS(err, "key 'rise_rate_bar_per_s' is missing: expected a number");
     write_tmp(json, sizeof json, "sidecar_case.json", " \n\t\r\n ", 6);
     CHECK(dct_measured_load(csv, &m, err, sizeof err) == DCT_ERR_PARSE);
     CHECK_STR_CONTAINS(err, "empty file: expected a JSON object");

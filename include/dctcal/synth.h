@@ -19,6 +19,7 @@ extern "C" {
 
 typedef struct dct_synth_def {
     const char *stage;          ///< life stage (NULL = first)
+    double life_km;             ///< life position in km (NAN = use stage): the life law's friction
     double rise_rate_bar_per_s; ///< NAN = problem nominal
     double max_pressure_bar;    ///< NAN = problem nominal
     dct_effects effects;        ///< injected effects

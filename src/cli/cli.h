@@ -9,6 +9,7 @@
 
 #include "base/printf_check.h"
 #include "dctcal/effects.h"
+#include "dctcal/measured.h"
 #include "dctcal/model.h"
 #include "dctcal/problem.h"
 #include "dctcal/sim.h"
@@ -166,9 +167,22 @@ extern const cli_option cli_synth_options[];
 int cmd_diagnose(const cli_args *a);
 extern const char cli_diagnose_help[];
 extern const cli_option cli_diagnose_options[];
+int cmd_identify(const cli_args *a);
+extern const char cli_identify_help[];
+extern const cli_option cli_identify_options[];
 int cmd_blindtest(const cli_args *a);
 extern const char cli_blindtest_help[];
 extern const cli_option cli_blindtest_options[];
+
+/// Refuses a measured shift given twice (the same file by another path, or a byte-identical
+/// copy), with "dctcal CMD: ..." on stderr; files that cannot be read are left to the loader.
+bool cli_measured_distinct(const char *cmd, const char *const *paths, size_t n);
+/// Loads each measured shift with its sidecar, cuts it to dct_diag_window and refuses one
+/// shift given twice in any spelling; *out receives the array (free it with
+/// cli_measured_free, also on failure). Returns an exit code.
+int cli_measured_load(const char *cmd, const dct_model *model, const char *const *paths, size_t n, bool quiet,
+                      dct_measured ***out);
+void cli_measured_free(dct_measured **shifts, size_t n);
 
 /// Messages to the user, printf-style: to stderr (errors, progress) and to stdout (results).
 /// Every control byte except the message's own line breaks is shown escaped (\xHH, \r, \t),

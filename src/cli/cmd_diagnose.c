@@ -10,6 +10,7 @@
 
 #include "cli/cli.h"
 #include "dctcal/diagnose.h"
+#include "dctcal/identify.h"
 #include "dctcal/measured.h"
 #include "dctcal/outputs.h"
 
@@ -36,93 +37,6 @@ const char cli_diagnose_help[] =
     "         --fit-evaluations N (the nuisance fit's simulations per shift, default 48: four\n"
     "         Gauss-Newton iterations of 12; below 12 only the coarse friction look), --quiet\n";
 
-/// True when the files at a and b hold the same bytes (sizes already equal).
-static bool same_content(const char *a, const char *b)
-{
-    FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
-    bool same = fa && fb;
-    char ba[65536], bb[65536];
-    while (same) {
-        size_t na = fread(ba, 1, sizeof ba, fa), nb = fread(bb, 1, sizeof bb, fb);
-        same = na == nb && memcmp(ba, bb, na) == 0;
-        if (na < sizeof ba) break;
-    }
-    if (fa) fclose(fa);
-    if (fb) fclose(fb);
-    return same;
-}
-
-/// Refuses a measured shift given twice: the same file by another path (./a.csv, a
-/// symlink, a hard link: same device and inode) or a byte-identical copy. A file that
-/// cannot be read is left to the loader, which names it.
-static bool check_duplicates(const char *const *paths, size_t n)
-{
-    for (size_t i = 0; i < n; ++i) {
-        struct stat si;
-        if (stat(paths[i], &si) != 0) continue;
-        for (size_t j = i + 1; j < n; ++j) {
-            struct stat sj;
-            if (stat(paths[j], &sj) != 0) continue;
-            const char *why = NULL;
-            if (si.st_dev == sj.st_dev && si.st_ino == sj.st_ino)
-                why = "are the same file";
-            else if (si.st_size == sj.st_size && same_content(paths[i], paths[j]))
-                why = "are byte-identical copies";
-            if (why) {
-                cli_error("dctcal diagnose: '%s' and '%s' %s: expected each measured shift once (a shift "
-                          "given twice would be scored as its own held-out shift)\n",
-                          paths[i], paths[j], why);
-                return false;
-            }
-        }
-    }
-    return true;
-}
-
-/// Refuses a measured shift given twice in any spelling of its files (after check_duplicates'
-/// cheap file checks): the loaded shift windows, the samples the diagnosis replays, are
-/// compared with dct_measured_same_shift (docs/diagnose.md).
-static bool check_same_shifts(dct_measured *const *shifts, size_t n)
-{
-    char how[2048];
-    for (size_t i = 0; i < n; ++i) {
-        for (size_t j = i + 1; j < n; ++j) {
-            if (dct_measured_same_shift(shifts[i], shifts[j], how, sizeof how)) {
-                cli_error("dctcal diagnose: '%s' and '%s' hold the same shift (%s, every channel within the "
-                          "written precision, the same stage, rise rate and max pressure): expected each measured "
-                          "shift once (a shift given twice would be scored as its own held-out shift)\n",
-                          shifts[i]->source_path, shifts[j]->source_path, how);
-                return false;
-            }
-        }
-    }
-    return true;
-}
-
-/// Replaces *m by its shift window (dct_diag_window) when that is shorter; returns an exit code.
-static int cut_to_window(const dct_model *model, dct_measured **m, bool quiet)
-{
-    double from = 0.0, to = 0.0;
-    dct_diag_window(model, *m, &from, &to);
-    const double t0 = (*m)->time_s[0], t1 = (*m)->time_s[(*m)->sample_count - 1];
-    if (from <= t0 && to >= t1) return DCT_EXIT_OK;
-    dct_measured *w = NULL;
-    dct_status st = dct_measured_window(*m, from, to, &w);
-    if (st != DCT_OK) {
-        cli_error("dctcal diagnose: %s: the shift window [%.6g, %.6g] s %s\n", (*m)->source_path, from, to,
-                  st == DCT_ERR_NOMEM ? "does not fit in memory" : "holds fewer than 20 samples: expected at least 20");
-        return st == DCT_ERR_NOMEM ? DCT_EXIT_FAILURE : DCT_EXIT_INPUT;
-    }
-    if (!quiet) {
-        cli_error("dctcal diagnose: %s: replaying its shift window [%.6g, %.6g] s of the recorded [%.6g, %.6g] s "
-                  "(docs/diagnose.md)\n",
-                  (*m)->source_path, w->time_s[0], w->time_s[w->sample_count - 1], t0, t1);
-    }
-    dct_measured_free(*m);
-    *m = w;
-    return DCT_EXIT_OK;
-}
-
 static double now_s(void)
 {
     struct timespec ts;
@@ -137,6 +51,39 @@ static void diagnose_progress(void *user, const char *what, unsigned done, unsig
     cli_error("diagnose: [%u/%u] %s, %.1f s\n", done, total, what, now_s() - *start);
 }
 
+/// Shifts whose sidecar gives no stage are replayed at the stage dctcal identify finds: one
+/// estimate from every shift given (docs/identify.md). Returns an exit code.
+static int stage_from_identify(const dct_model *model, dct_measured **shifts, size_t n, const dct_diag_def *def,
+                               bool quiet)
+{
+    size_t missing = 0;
+    for (size_t i = 0; i < n; ++i) missing += shifts[i]->stage == NULL;
+    if (missing == 0) return DCT_EXIT_OK;
+    dct_identify_report *r = calloc(1, sizeof *r);
+    if (!r) return DCT_EXIT_FAILURE;
+    dct_diag_def d = *def;
+    d.progress = NULL;
+    char err[1024];
+    dct_status st = dct_identify(model, shifts, n, &d, r, err, sizeof err);
+    int rc = DCT_EXIT_OK;
+    if (st != DCT_OK) {
+        cli_error("dctcal diagnose: identifying the life stage: %s\n", err);
+        rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+    }
+    for (size_t i = 0; rc == DCT_EXIT_OK && i < n; ++i) {
+        if (shifts[i]->stage) continue;
+        shifts[i]->stage = strdup(r->stage);
+        if (!shifts[i]->stage) rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && !quiet) {
+        cli_error("dctcal diagnose: %zu sidecar%s give no stage: replaying at the identified stage %s (life %.0f km, "
+                  "95 %% interval %.0f .. %.0f km; dctcal identify)\n",
+                  missing, missing == 1 ? "" : "s", r->stage, r->life_km, r->life_low_km, r->life_high_km);
+    }
+    free(r);
+    return rc;
+}
+
 int cmd_diagnose(const cli_args *a)
 {
     const char *out = cli_get(a, "out");
@@ -148,7 +95,7 @@ int cmd_diagnose(const cli_args *a)
     }
     size_t n = (size_t)a->positional_count - 1;
     const char *const *paths = a->positional + 1;
-    if (!check_duplicates(paths, n)) return DCT_EXIT_USAGE;
+    if (!cli_measured_distinct("diagnose", paths, n)) return DCT_EXIT_USAGE;
     bool quiet = cli_flag(a, "quiet");
     double start = now_s();
     if (!quiet) {
@@ -159,18 +106,11 @@ int cmd_diagnose(const cli_args *a)
     dct_model *model = NULL;
     int rc = cli_load_problem(a->positional[0], &problem, &model);
     if (rc != DCT_EXIT_OK) return rc;
-    dct_measured **shifts = calloc(n, sizeof *shifts); // as many as given
+    dct_measured **shifts = NULL;
     char err[1024];
-    if (!shifts) rc = DCT_EXIT_FAILURE;
-    for (size_t i = 0; i < n && rc == DCT_EXIT_OK; ++i) {
-        if (dct_measured_load(paths[i], &shifts[i], err, sizeof err) != DCT_OK) {
-            cli_error("dctcal diagnose: %s\n", err);
-            rc = DCT_EXIT_INPUT;
-        } else {
-            rc = cut_to_window(model, &shifts[i], quiet);
-        }
-    }
-    if (rc == DCT_EXIT_OK && !check_same_shifts(shifts, n)) rc = DCT_EXIT_USAGE;
+    rc = cli_measured_load("diagnose", model, paths, n, quiet, &shifts);
+    def.problem = problem; // the nuisance models are compiled from it
+    if (rc == DCT_EXIT_OK) rc = stage_from_identify(model, shifts, n, &def, quiet);
     dct_diag_report *rep = rc == DCT_EXIT_OK ? calloc(1, sizeof *rep) : NULL;
     if (rc == DCT_EXIT_OK && !rep) rc = DCT_EXIT_FAILURE;
     dct_outputs outs;
@@ -179,7 +119,6 @@ int cmd_diagnose(const cli_args *a)
         cli_error("dctcal diagnose: %s\n", err);
         rc = DCT_EXIT_FAILURE;
     }
-    def.problem = problem; // the nuisance models are compiled from it
     if (rc == DCT_EXIT_OK) {
         dct_status st = dct_diagnose(model, shifts, n, &def, rep, err, sizeof err);
         if (st == DCT_OK) st = dct_diag_write(model, shifts, n, &def, rep, outs.stage, err, sizeof err);
@@ -198,8 +137,7 @@ int cmd_diagnose(const cli_args *a)
     }
     dct_outputs_abort(&outs);
     free(rep);
-    for (size_t i = 0; shifts && i < n; ++i) dct_measured_free(shifts[i]);
-    free(shifts);
+    cli_measured_free(shifts, n);
     dct_model_destroy(model);
     dct_problem_free(problem);
     return rc;

@@ -15,12 +15,13 @@
 #define SYNTH_NAME_MAX (255 - 21)
 
 const cli_option cli_synth_options[] = {
-    {"stage", true},     {"rise-rate", true},     {"max-pressure", true}, {"effect", true},       {"noise-rpm", true},
-    {"sample-hz", true}, {"seed", true},          {"perturb", true},      {"fidelity", true},     {"out", true},
-    {"quiet", false},    {"shift-control", true}, {"plant", true},        {"variant-seed", true}, {NULL, false}};
+    {"stage", true},         {"life-km", true},   {"rise-rate", true},    {"max-pressure", true},
+    {"effect", true},        {"noise-rpm", true}, {"sample-hz", true},    {"seed", true},
+    {"perturb", true},       {"fidelity", true},  {"out", true},          {"quiet", false},
+    {"shift-control", true}, {"plant", true},     {"variant-seed", true}, {NULL, false}};
 
 const char cli_synth_help[] =
-    "usage: dctcal synth PROBLEM.yaml --out PREFIX [--stage S] [--rise-rate R] [--max-pressure P]\n"
+    "usage: dctcal synth PROBLEM.yaml --out PREFIX [--stage S | --life-km X] [--rise-rate R] [--max-pressure P]\n"
     "                    [--effect NAME[:key=val,...]]... [--noise-rpm N] [--sample-hz F] [--seed K]\n"
     "                    [--perturb FRACTION] [--fidelity full|fast] [--shift-control paper|coordinated]\n"
     "                    [--plant own|foreign] [--variant-seed K]\n"
@@ -35,6 +36,8 @@ const char cli_synth_help[] =
     "structurally different healthy car of the same vehicle, up to 20 % off in its parameters, with\n"
     "another damping, lumping and shaft compliance, piston path and recorder (docs/blindtest.md);\n"
     "the truth file records every drawn value. --plant own (default): the problem's own plant.\n"
+    "--life-km X makes the clutch's friction that of life X km (the friction's life law; the\n"
+    "sidecar names the stage whose range holds X, the truth file the life), instead of --stage.\n"
     "\n"
     "effects (docs/effects.md): hydraulic_lag, pressure_overshoot, kiss_offset, thermal_friction,\n"
     "clutch_drag, gear_backlash, firing_pulsation, intervention_delay, damper_two_stage,\n"
@@ -75,10 +78,16 @@ int cmd_synth(const cli_args *a)
         !cli_double_in(a, "sample-hz", 50.0, 20000.0, "Hz", &def.sample_hz) ||
         !cli_long(a, "seed", 0, LLONG_MAX, &seed) ||
         !cli_double_in(a, "perturb", 0.0, CLI_MAX_PERTURB, "(fraction)", &def.perturb_fraction) ||
+        !cli_double_in(a, "life-km", 0.0, CLI_MAX_LIFE_KM, "km", &def.life_km) ||
         !cli_effects(a, &def.effects, &def.sensor_offset)) {
         return DCT_EXIT_USAGE;
     }
     def.seed = (uint64_t)seed;
+    if (def.stage && !isnan(def.life_km)) {
+        cli_error("dctcal synth: --stage and --life-km both given: expected one (a stage, or a life position "
+                  "whose friction the life law interpolates)\n");
+        return DCT_EXIT_USAGE;
+    }
     dct_plant_mode plant = DCT_PLANT_OWN;
     uint64_t variant_seed = 1;
     if (!cli_fidelity(a, &def.fidelity) || !cli_shift_control(a, &def.control) ||

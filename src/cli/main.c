@@ -26,6 +26,8 @@ static const cli_command commands[] = {
      cli_synth_help, cli_synth_options, 1, 1, true},
     {"diagnose", "diagnose PROBLEM.yaml MEASURED.csv...", "where and why the model departs from measured shifts",
      cmd_diagnose, cli_diagnose_help, cli_diagnose_options, 2, -1, true},
+    {"identify", "identify PROBLEM.yaml MEASURED.csv...", "the clutch's friction state and life from measured shifts",
+     cmd_identify, cli_identify_help, cli_identify_options, 2, -1, true},
     {"blindtest", "blindtest PROBLEM.yaml", "the diagnosis checked on synthetic shifts whose effect it is not told",
      cmd_blindtest, cli_blindtest_help, cli_blindtest_options, 1, 1, true},
     {"version", "version", "the version and the git revision it was built from (also --version)", cmd_version, NULL,

@@ -25,12 +25,17 @@ typedef struct diag_run_adjust {
     double engine_torque_scale; ///< the replayed torque x this (1 = as recorded)
     double damping_scale;       ///< every damping coefficient x this (NAN = the problem's)
     double vehicle_speed_gain;  ///< the simulated vehicle-speed reading x this (1 = exact)
+    const char *stage;          ///< the friction life stage replayed (NULL = the sidecar's)
 } diag_run_adjust;
 
 void diag_channels_free(channels *c);
 bool diag_channels_alloc(channels *c, size_t n);
 /// Borrowed views of a recording's channels (never freed).
 void diag_measured_channels(const dct_measured *m, channels *c);
+/// Replays m through model with effects fx (NULL = none) and adjustments adj (NULL = none)
+/// into r (its trace on the recording's clock from the first sample); err says why it failed.
+dct_status diag_replay_run(const dct_model *model, const dct_measured *m, const dct_effects *fx, dct_fidelity fid,
+                           const diag_run_adjust *adj, dct_sim_result *r, char *err, size_t err_size);
 /// Replays m through model with effects fx (NULL = none) and adjustments adj (NULL = none);
 /// the simulated channels are filtered like the recorder and sampled at the measured times.
 dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m, const dct_effects *fx,

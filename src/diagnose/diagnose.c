@@ -293,7 +293,7 @@ static void stage_list(const dct_friction_def *fd, char *out, size_t size)
 
 dct_status dct_diag_check_shift(const dct_model *model, const dct_measured *m, char *err, size_t err_size)
 {
-    for (int c = 0; c < model->clutch_count; ++c) {
+    for (int c = 0; m->stage && c < model->clutch_count; ++c) { // no stage given: identify finds it
         const dct_friction_def *fd = &model->frictions[model->clutches[c].friction];
         dct_friction_params fp;
         if (dct_friction_for_stage(fd, m->stage, &fp) != DCT_OK) {
@@ -343,6 +343,13 @@ static dct_status check_every_shift(const dct_model *model, dct_measured *const 
                                     const dct_diag_def *def, char *err, size_t err_size)
 {
     for (size_t i = 0; i < shift_count; ++i) {
+        if (!shifts[i]->stage) {
+            snprintf(err, err_size,
+                     "%s: key 'stage' is missing: the diagnosis replays at a life stage (dctcal diagnose identifies "
+                     "it first: dct_identify)",
+                     shifts[i]->sidecar_path);
+            return DCT_ERR_VALUE;
+        }
         dct_status s = dct_diag_check_shift(model, shifts[i], err, err_size);
         if (s != DCT_OK) return s;
     }

@@ -46,6 +46,7 @@ typedef struct ctx {
     const struct job *base; ///< the nuisance-only runs at the fitted point (set once fitted)
     unsigned simulations;
     pthread_mutex_t count_lock;
+    const char *stage; ///< the life stage every shift is replayed at (NULL = each sidecar's)
 } ctx;
 
 /// One simulation: a shift at a nuisance point with effects; its residual (and channels).
@@ -163,6 +164,7 @@ static void run_job(ctx *c, job *j)
     diag_run_adjust adj;
     diag_nuisance_adjust(j->u, c->nominal_damping, &adj);
     adj.vehicle_speed_gain = 1.0; // applied in the residual, so a kept simulation serves any gain
+    adj.stage = c->stage;
     j->r = malloc(sd->len * sizeof(double));
     j->ok = j->r && (!c->problem || !diag_nuisance_needs_model(j->u) || own) &&
             diag_simulate_channels(model, sd->m, &j->fx, c->def->fidelity, &adj, &j->ch, err, sizeof err) == DCT_OK;
@@ -905,7 +907,7 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
                                diag_hypotheses *out, char *err, size_t err_size)
 {
     memset(out, 0, sizeof *out);
-    ctx c = {model, problem, def, NULL, shift_count, 1.0, NULL, 0, PTHREAD_MUTEX_INITIALIZER};
+    ctx c = {model, problem, def, NULL, shift_count, 1.0, NULL, 0, PTHREAD_MUTEX_INITIALIZER, NULL};
     c.nominal_damping = model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0;
     c.sd = calloc(shift_count, sizeof *c.sd);
     job *base = calloc(shift_count, sizeof *base);
@@ -978,5 +980,270 @@ dct_status diag_hypothesis_channels(const dct_model *model, dct_problem *problem
         memcpy(out->v[k], v, out->n * sizeof(double));
         free(v);
     }
+    return st;
+}
+
+/* ---- the friction state (dctcal identify) ---- */
+
+/// Inverts the symmetric n x n matrix a (row stride P) in place by Gauss-Jordan with partial
+/// pivoting; false when it is singular.
+static bool invert(double a[DIAG_NUISANCE_COUNT][DIAG_NUISANCE_COUNT], int n)
+{
+    enum {
+        P = DIAG_NUISANCE_COUNT
+    };
+    double inv[P][P] = {{0}};
+    for (int i = 0; i < n; ++i) inv[i][i] = 1.0;
+    for (int i = 0; i < n; ++i) {
+        int piv = i;
+        for (int k = i + 1; k < n; ++k)
+            if (fabs(a[k][i]) > fabs(a[piv][i])) piv = k;
+        if (!(fabs(a[piv][i]) > 0.0)) return false;
+        for (int j = 0; j < n; ++j) {
+            double t = a[i][j];
+            a[i][j] = a[piv][j];
+            a[piv][j] = t;
+            t = inv[i][j];
+            inv[i][j] = inv[piv][j];
+            inv[piv][j] = t;
+        }
+        double d = a[i][i];
+        for (int j = 0; j < n; ++j) {
+            a[i][j] /= d;
+            inv[i][j] /= d;
+        }
+        for (int k = 0; k < n; ++k) {
+            if (k == i || a[k][i] == 0.0) continue;
+            double q = a[k][i];
+            for (int j = 0; j < n; ++j) {
+                a[k][j] -= q * a[i][j];
+                inv[k][j] -= q * inv[i][j];
+            }
+        }
+    }
+    memcpy(a, inv, sizeof inv);
+    return true;
+}
+
+/// The covariance of the fitted nuisance point: s^2 (J'J)^-1 over the parameters inside their
+/// bounds, s^2 the residual's variance per value and every value weighted by the number of
+/// values per independent one (the residual is correlated: docs/identify.md).
+static void fit_covariance(ctx *c, const double *u, const job *base, double **J, diag_state_fit *out)
+{
+    enum {
+        P = DIAG_NUISANCE_COUNT
+    };
+    double A[P][P] = {{0}}, n = 0.0, neff = 0.0, ss = 0.0;
+    for (size_t s = 0; s < c->ns; ++s) {
+        size_t len = c->sd[s].len;
+        for (int a = 0; a < P; ++a)
+            for (int b = a; b < P; ++b) {
+                double v = 0.0;
+                for (size_t i = 0; i < len; ++i) v += J[s][(size_t)a * len + i] * J[s][(size_t)b * len + i];
+                A[a][b] += v;
+                A[b][a] = A[a][b];
+            }
+        n += (double)len;
+        neff += effective_count(&c->sd[s], base[s].r);
+        ss += sumsq(base[s].r, len);
+    }
+    int idx[P], nf = 0;
+    for (int p = 0; p < P; ++p) {
+        out->free[p] = fabs(u[p]) < 0.999 && A[p][p] > 0.0;
+        if (out->free[p]) idx[nf++] = p;
+    }
+    double M[P][P] = {{0}};
+    for (int i = 0; i < nf; ++i)
+        for (int j = 0; j < nf; ++j) M[i][j] = A[idx[i]][idx[j]];
+    out->n_values = n;
+    out->n_effective = neff;
+    out->sumsq = ss;
+    memset(out->cov, 0, sizeof out->cov);
+    if (!(neff > (double)nf) || !invert(M, nf)) {
+        out->cov_ok = false;
+        return;
+    }
+    double s2 = ss / (n - (double)nf) * (n / neff);
+    for (int i = 0; i < nf; ++i)
+        for (int j = 0; j < nf; ++j) out->cov[idx[i]][idx[j]] = s2 * M[i][j];
+    out->cov_ok = true;
+}
+
+/// Leave-one-fold-out linear steps from the fitted point (folds as in the cross-validation):
+/// how far the point moves without each fold's shifts, the scatter of the estimate over the
+/// operating points (no simulation).
+static void fold_steps(ctx *c, const double *u, const job *base, double **J, diag_state_fit *out)
+{
+    double **r = malloc(c->ns * sizeof(double *));
+    bool *use = malloc(c->ns * sizeof(bool));
+    out->fold_count = c->ns < 2 ? 0 : c->ns < DCT_DIAG_MAX_FOLDS ? c->ns : DCT_DIAG_MAX_FOLDS;
+    for (size_t f = 0; r && use && f < out->fold_count; ++f) {
+        for (size_t s = 0; s < c->ns; ++s) {
+            r[s] = base[s].r;
+            use[s] = s % out->fold_count != f;
+        }
+        double du[DIAG_NUISANCE_COUNT];
+        solve_step_in(c, r, J, use, u, 0.0, 1.0, du);
+        for (int p = 0; p < DIAG_NUISANCE_COUNT; ++p) out->fold_u[f][p] = u[p] + du[p];
+    }
+    if (!r || !use) out->fold_count = 0;
+    free(r);
+    free(use);
+}
+
+/// The profile of the friction level through the linearised model: for each level on a grid
+/// over its box, the least squares with every other parameter re-fitted inside its box (no
+/// simulation). The interval holds the levels whose 2 log LR against the best stays below
+/// chi2(1, 0.95): it follows the ridges along which other parameters compensate the level
+/// (the engine torque, the inertias) until they meet their bounds.
+static void level_profile(ctx *c, const double *u, const job *base, double **J, diag_state_fit *out)
+{
+    enum {
+        P = DIAG_NUISANCE_COUNT,
+        L = DIAG_NU_FRICTION_LEVEL,
+        GRID = 161
+    };
+    double **r = calloc(c->ns, sizeof(double *)), **col = calloc(c->ns, sizeof(double *));
+    bool *all = malloc(c->ns * sizeof(bool));
+    bool ok = r && col && all;
+    for (size_t s = 0; s < c->ns; ++s) {
+        if (!ok) break;
+        size_t len = c->sd[s].len;
+        all[s] = true;
+        r[s] = malloc(len * sizeof(double));
+        col[s] = malloc(len * sizeof(double));
+        ok = r[s] && col[s];
+        if (ok) memcpy(col[s], J[s] + (size_t)L * len, len * sizeof(double));
+        if (ok) memset(J[s] + (size_t)L * len, 0, len * sizeof(double)); // the level is held
+    }
+    double ss[GRID], best = INFINITY;
+    for (int g = 0; ok && g < GRID; ++g) {
+        double d = -1.0 + 2.0 * g / (GRID - 1) - u[L], du[P];
+        for (size_t s = 0; s < c->ns; ++s) {
+            size_t len = c->sd[s].len;
+            for (size_t i = 0; i < len; ++i) r[s][i] = base[s].r[i] + col[s][i] * d;
+        }
+        ss[g] = solve_step_in(c, r, J, all, u, 0.0, 1.0, du);
+        best = fmin(best, ss[g]);
+    }
+    out->level_low = out->level_high = u[L];
+    for (int g = 0; ok && g < GRID; ++g) {
+        double lr = out->n_effective * log(ss[g] / best), level = -1.0 + 2.0 * g / (GRID - 1);
+        if (lr >= 3.841458821) continue; // chi-square, 1 degree of freedom, 0.95
+        out->level_low = fmin(out->level_low, level);
+        out->level_high = fmax(out->level_high, level);
+    }
+    out->profile_ok = ok;
+    for (size_t s = 0; s < c->ns && r && col; ++s) {
+        size_t len = c->sd[s].len;
+        if (col[s] && r[s]) memcpy(J[s] + (size_t)L * len, col[s], len * sizeof(double));
+        free(r[s]);
+        free(col[s]);
+    }
+    free(r);
+    free(col);
+    free(all);
+}
+
+/// Runs the shifts at u and fits from there at c->stage; *obj its final least squares.
+static dct_status fit_from(ctx *c, double *u, job *base, double **J, double *obj)
+{
+    *obj = INFINITY;
+    if (!run_base(c, &nothing, u, base)) return DCT_OK; // this start does not replay
+    dct_status st = gn_fit(c, &nothing, u, base, J, (int)(c->def->fit_evaluations / DIAG_NUISANCE_COUNT));
+    if (st == DCT_OK) *obj = base_objective(c, base);
+    return st;
+}
+
+dct_status diag_fit_state(const dct_model *model, dct_problem *problem, dct_measured *const *shifts, size_t shift_count,
+                          const dct_diag_def *def, const char *const *stages, size_t stage_count, diag_state_fit *out,
+                          char *err, size_t err_size)
+{
+    enum {
+        P = DIAG_NUISANCE_COUNT
+    };
+    memset(out, 0, sizeof *out);
+    ctx c = {model, problem, def, NULL, shift_count, 1.0, NULL, 0, PTHREAD_MUTEX_INITIALIZER, NULL};
+    c.nominal_damping = model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0;
+    c.sd = calloc(shift_count, sizeof *c.sd);
+    job *base = calloc(shift_count, sizeof *base), *best = calloc(shift_count, sizeof *best);
+    double **J = calloc(shift_count, sizeof *J);
+    double(*look_u)[P] = calloc(stage_count ? stage_count : 1, sizeof *look_u);
+    dct_status st = c.sd && base && best && J && look_u && stage_count <= DIAG_MAX_STAGES ? DCT_OK : DCT_ERR_NOMEM;
+    for (size_t s = 0; st == DCT_OK && s < shift_count; ++s) {
+        if (!shift_prepare(shifts[s], &c.sd[s])) st = DCT_ERR_NOMEM;
+        J[s] = st == DCT_OK ? malloc(c.sd[s].len * P * sizeof(double)) : NULL;
+        if (!J[s]) st = DCT_ERR_NOMEM;
+    }
+    double total_len = 0.0;
+    for (size_t s = 0; st == DCT_OK && s < shift_count; ++s) total_len += (double)c.sd[s].len;
+    // The stage look: each stage's coarse start.
+    size_t order[DIAG_MAX_STAGES];
+    for (size_t k = 0; st == DCT_OK && k < stage_count; ++k) {
+        c.stage = stages[k];
+        order[k] = k;
+        bool ran = coarse_start(&c, &nothing, look_u[k], base);
+        out->stage_gap[k] = ran ? sqrt(base_objective(&c, base) / total_len) : INFINITY;
+        for (size_t s = 0; s < shift_count; ++s) job_free(&base[s]);
+    }
+    for (size_t i = 1; i < stage_count; ++i)
+        for (size_t j = i; j > 0 && out->stage_gap[order[j]] < out->stage_gap[order[j - 1]]; --j) {
+            size_t t = order[j];
+            order[j] = order[j - 1];
+            order[j - 1] = t;
+        }
+    // Gauss-Newton from the two best looks (neighbouring stages can tie: the friction level
+    // trades off against the engine torque, docs/identify.md); the better fit is kept.
+    double u[P] = {0}, best_obj = INFINITY;
+    for (size_t i = 0; st == DCT_OK && i < stage_count && i < 2; ++i) {
+        size_t k = order[i];
+        if (!isfinite(out->stage_gap[k])) break;
+        c.stage = stages[k];
+        double uk[P], o;
+        memcpy(uk, look_u[k], sizeof uk);
+        st = fit_from(&c, uk, base, J, &o);
+        out->start_stage[i] = k;
+        out->start_gap[i] = sqrt(o / total_len);
+        memcpy(out->start_u[i], uk, sizeof uk);
+        out->start_count = i + 1;
+        if (st == DCT_OK && o < best_obj) {
+            best_obj = o;
+            out->stage_index = k;
+            memcpy(u, uk, sizeof u);
+            for (size_t s = 0; s < shift_count; ++s) {
+                job_free(&best[s]);
+                best[s] = base[s];
+                memset(&base[s], 0, sizeof base[s]);
+            }
+        }
+        for (size_t s = 0; s < shift_count; ++s) job_free(&base[s]);
+    }
+    if (st == DCT_OK && !isfinite(best_obj)) {
+        snprintf(err, err_size, "a measured shift does not replay through the model at any life stage");
+        st = DCT_ERR_VALUE;
+    }
+    // The covariance wants the Jacobian at the fitted point (gn_fit's is one step old).
+    if (st == DCT_OK) c.stage = stages[out->stage_index];
+    if (st == DCT_OK && !jacobian(&c, &nothing, u, best, J)) st = DCT_ERR_NOMEM;
+    if (st == DCT_OK) {
+        memcpy(out->u, u, sizeof u);
+        fit_covariance(&c, u, best, J, out);
+        fold_steps(&c, u, best, J, out);
+        level_profile(&c, u, best, J, out);
+        out->gap = sqrt(out->sumsq / total_len);
+    }
+    out->simulations = c.simulations;
+    if (st == DCT_ERR_NOMEM) snprintf(err, err_size, "out of memory");
+    for (size_t s = 0; s < shift_count; ++s) {
+        if (base) job_free(&base[s]);
+        if (best) job_free(&best[s]);
+        if (J) free(J[s]);
+        if (c.sd) shift_release(&c.sd[s]);
+    }
+    free(look_u);
+    free(J);
+    free(base);
+    free(best);
+    free(c.sd);
     return st;
 }

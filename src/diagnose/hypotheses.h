@@ -64,4 +64,35 @@ const char *diag_block_name(int b, char *buf, size_t size);
 /// The effects of hypothesis h (zero for none and sensor_delay).
 void diag_hypothesis_effects(const diag_hypothesis *h, dct_effects *fx);
 
+/// Most life stages a state fit looks at.
+#define DIAG_MAX_STAGES 16
+
+/// The nuisance-only fit with the friction state free (dctcal identify, docs/identify.md).
+typedef struct diag_state_fit {
+    size_t stage_index;                                     ///< the stage look's best: where the fit started
+    double stage_gap[DIAG_MAX_STAGES];                      ///< each stage's coarse-look gap (INFINITY: no replay)
+    double u[DIAG_NUISANCE_COUNT];                          ///< the fitted point, normalised
+    bool free[DIAG_NUISANCE_COUNT];                         ///< inside its bounds (the others are held)
+    double cov[DIAG_NUISANCE_COUNT][DIAG_NUISANCE_COUNT];   ///< covariance of u (0 for held ones)
+    bool cov_ok;                                            ///< false: too few independent values
+    double sumsq, n_values, n_effective;                    ///< the fitted residual
+    double gap;                                             ///< its normalised gap (every shift)
+    double fold_u[DCT_DIAG_MAX_FOLDS][DIAG_NUISANCE_COUNT]; ///< the point without each fold (linear step)
+    size_t fold_count;                                      ///< 0 with one shift
+    double level_low, level_high; ///< the friction level's profile interval (normalised, 95 %)
+    bool profile_ok;
+    size_t start_count;                     ///< Gauss-Newton starts (the best looks)
+    size_t start_stage[2];                  ///< each start's stage
+    double start_gap[2];                    ///< each start's final gap
+    double start_u[2][DIAG_NUISANCE_COUNT]; ///< each start's fitted point
+    unsigned simulations;
+} diag_state_fit;
+
+/// Replays every shift at each of the `stages` (ignoring the sidecars' stage) with the coarse
+/// friction look, fits the nuisance parameters by Gauss-Newton from the two best stages and
+/// keeps the better fit; gives its covariance and its leave-one-fold-out linear steps.
+dct_status diag_fit_state(const dct_model *model, dct_problem *problem, dct_measured *const *shifts, size_t shift_count,
+                          const dct_diag_def *def, const char *const *stages, size_t stage_count, diag_state_fit *out,
+                          char *err, size_t err_size);
+
 #endif

@@ -826,10 +826,10 @@ dct_status dct_measured_window(const dct_measured *measured, double from_s, doub
     }
     *w = *m; // the scalars; every owned pointer is replaced below
     w->sample_count = n;
-    w->stage = measured_dup_string(m->stage);
+    w->stage = m->stage ? measured_dup_string(m->stage) : NULL; // no stage given: none in the window either
     w->source_path = measured_dup_string(m->source_path);
     w->sidecar_path = measured_dup_string(m->sidecar_path);
-    bool ok = w->stage != NULL && w->source_path != NULL && w->sidecar_path != NULL;
+    bool ok = (w->stage != NULL || m->stage == NULL) && w->source_path != NULL && w->sidecar_path != NULL;
     for (size_t c = 0; c < COLUMN_COUNT; ++c) {
         const double *src = column_array(m, c);
         double **slot = column_slot(w, c);
@@ -887,10 +887,16 @@ static bool same_time_after_command(const dct_measured *s, size_t i, const dct_m
                             written_unit(l->shift_command_s);
 }
 
+/// Two sidecars' stages agree: the same name, or neither gives one.
+static bool same_stage(const char *a, const char *b)
+{
+    return a && b ? strcmp(a, b) == 0 : a == b;
+}
+
 bool dct_measured_same_shift(const dct_measured *a, const dct_measured *b, char *how, size_t how_size)
 {
     assert(a != NULL && b != NULL);
-    if (strcmp(a->stage, b->stage) != 0 || !written_agree(a->rise_rate_bar_per_s, b->rise_rate_bar_per_s) ||
+    if (!same_stage(a->stage, b->stage) || !written_agree(a->rise_rate_bar_per_s, b->rise_rate_bar_per_s) ||
         !written_agree(a->max_pressure_bar, b->max_pressure_bar)) {
         return false;
     }

@@ -241,8 +241,8 @@ static dct_status sidecar_stage(const json_t *root, const char *file, dct_measur
     const json_t *stage = json_object_get(root, "stage");
     char shown[SHOWN_CAP];
     if (stage == NULL) {
-        return measured_fail(e, DCT_ERR_VALUE, file, 0,
-                             "key 'stage' is missing: expected a string (the friction life stage, e.g. \"early\")");
+        m->stage = NULL; // optional: dctcal identify finds it (docs/measured-format.md)
+        return DCT_OK;
     }
     if (!json_is_string(stage)) {
         return measured_fail(e, DCT_ERR_VALUE, file, 0,

@@ -52,6 +52,22 @@ void diag_nuisance_adjust(const double u[DIAG_NUISANCE_COUNT], double nominal_da
     out->engine_torque_scale = diag_nuisance_factor(DIAG_NU_ENGINE_TORQUE, u[DIAG_NU_ENGINE_TORQUE]);
     out->damping_scale = nominal_damping_scale * diag_nuisance_factor(DIAG_NU_DAMPING, u[DIAG_NU_DAMPING]);
     out->vehicle_speed_gain = diag_nuisance_factor(DIAG_NU_VEHICLE_SPEED_GAIN, u[DIAG_NU_VEHICLE_SPEED_GAIN]);
+    out->stage = NULL;
+}
+
+void diag_nuisance_stage(const dct_friction_stage_def *nominal, double level, double drop, double decay,
+                         dct_friction_stage_def *out)
+{
+    // Level scales both coefficients (and so the gradient); drop scales their difference and
+    // the gradient with it; decay divides the exponential law's alpha and multiplies the
+    // difference, so the gradient at lock-up k = -alpha (mu_s - mu_k) is kept while the fall
+    // fades over a wider slip range (the linear law eq. 11 in the limit).
+    double mu_s = nominal->mu_s, mu_k = nominal->mu_k, k = nominal->k_per_mps, alpha = nominal->alpha_s_per_m;
+    *out = *nominal;
+    out->mu_s = level * mu_s;
+    out->mu_k = level * (mu_s - drop * decay * (mu_s - mu_k));
+    out->k_per_mps = level * drop * k;
+    out->alpha_s_per_m = alpha / decay;
 }
 
 /// The problem values the plant factors change, kept to restore them exactly.
@@ -146,19 +162,16 @@ static void apply(dct_problem *p, const snapshot *s, const char *engine_body, co
         p->shafts[i].stiffness_nm_per_rad =
             s->stiffness[i] * (damper ? f[DIAG_NU_DAMPER_STIFFNESS] : f[DIAG_NU_DRIVELINE_STIFFNESS]);
     }
-    // Level scales both coefficients (and so the gradient); drop scales their difference and
-    // the gradient with it; decay divides the exponential law's alpha and multiplies the
-    // difference, so the gradient at lock-up k = -alpha (mu_s - mu_k) is kept while the fall
-    // fades over a wider slip range (the linear law eq. 11 in the limit).
     double level = f[DIAG_NU_FRICTION_LEVEL], drop = f[DIAG_NU_FRICTION_DROP], decay = f[DIAG_NU_FRICTION_DECAY];
     size_t n = 0;
     for (unsigned i = 0; i < p->friction_count; ++i) {
         for (unsigned j = 0; j < p->frictions[i].stage_count; ++j, ++n) {
-            dct_friction_stage_def *st = &p->frictions[i].stages[j];
-            st->mu_s = level * s->mu_s[n];
-            st->mu_k = level * (s->mu_s[n] - drop * decay * (s->mu_s[n] - s->mu_k[n]));
-            st->k_per_mps = level * drop * s->k[n];
-            st->alpha_s_per_m = s->alpha[n] / decay;
+            dct_friction_stage_def nominal = p->frictions[i].stages[j];
+            nominal.mu_s = s->mu_s[n];
+            nominal.mu_k = s->mu_k[n];
+            nominal.k_per_mps = s->k[n];
+            nominal.alpha_s_per_m = s->alpha[n];
+            diag_nuisance_stage(&nominal, level, drop, decay, &p->frictions[i].stages[j]);
         }
     }
     if (p->vehicle) {

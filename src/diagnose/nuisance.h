@@ -43,6 +43,9 @@ double diag_nuisance_factor(int i, double u);
 bool diag_nuisance_needs_model(const double u[DIAG_NUISANCE_COUNT]);
 /// The replay's share of u (engine torque, damping on top of nominal_damping_scale, speed gain).
 void diag_nuisance_adjust(const double u[DIAG_NUISANCE_COUNT], double nominal_damping_scale, diag_run_adjust *out);
+/// A life stage's values with the friction factors (level, drop, decay) applied to nominal's.
+void diag_nuisance_stage(const dct_friction_stage_def *nominal, double level, double drop, double decay,
+                         dct_friction_stage_def *out);
 /// The model of `problem` with the plant factors of u applied (the problem is changed and
 /// restored under one process-wide lock, so threads may share it as long as nothing else
 /// writes it); NULL with a message in err when it does not compile.

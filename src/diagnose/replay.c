@@ -48,15 +48,11 @@ void diag_measured_channels(const dct_measured *m, channels *c)
     c->synchronised = true;
 }
 
-/// Replays the measured inputs through the model with effects fx; the simulated channels
-/// are filtered like the recorder and sampled at the measured times.
-dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m, const dct_effects *fx,
-                                  dct_fidelity fid, const diag_run_adjust *adj, channels *out, char *err,
-                                  size_t err_size)
+dct_status diag_replay_run(const dct_model *model, const dct_measured *m, const dct_effects *fx, dct_fidelity fid,
+                           const diag_run_adjust *adj, dct_sim_result *r, char *err, size_t err_size)
 {
     int odd = dct_model_clutch_by_name(model, "odd", model->off_going_clutch);
     int even = dct_model_clutch_by_name(model, "even", model->on_coming_clutch);
-    // The simulation starts at 0: the recording's own clock is shifted to match.
     double t0 = m->time_s[0];
     double *t_rel = malloc(m->sample_count * sizeof(double));
     if (!t_rel) return DCT_ERR_NOMEM;
@@ -65,8 +61,8 @@ dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m,
     memset(&rp, 0, sizeof rp);
     rp.sample_count = m->sample_count;
     rp.time_s = t_rel;
-    if (odd < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[odd] = m->odd_pressure_cmd_bar;
-    if (even < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[even] = m->even_pressure_cmd_bar;
+    if (odd >= 0 && odd < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[odd] = m->odd_pressure_cmd_bar;
+    if (even >= 0 && even < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[even] = m->even_pressure_cmd_bar;
     double torque_scale = adj ? adj->engine_torque_scale : 1.0;
     double gain = adj ? adj->vehicle_speed_gain : 1.0;
     double *torque = NULL;
@@ -83,7 +79,7 @@ dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m,
     // A speed sensor's gain error: the car's own speed is the reading over the gain.
     rp.initial_vehicle_speed_kmh = m->vehicle_speed_kmh[0] / gain;
     dct_run_options opt = dct_run_options_default();
-    opt.stage = m->stage;
+    opt.stage = adj && adj->stage ? adj->stage : m->stage;
     opt.rise_rate_bar_per_s = m->rise_rate_bar_per_s;
     opt.max_pressure_bar = m->max_pressure_bar;
     opt.fidelity = fid;
@@ -91,21 +87,42 @@ dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m,
     opt.wall_time_limit_s = 60.0;
     if (fx) opt.effects = *fx;
     if (adj && isfinite(adj->damping_scale)) opt.damping_scale = adj->damping_scale;
+    dct_status st = dct_sim_run(model, &opt, r); // the replay's inputs are read during the run only
+    free(torque);
+    free(t_rel);
+    if (st != DCT_OK) {
+        snprintf(err, err_size, "replay of %s failed: %s", m->source_path ? m->source_path : "shift", r->message);
+    }
+    return st;
+}
+
+/// Replays the measured inputs through the model with effects fx; the simulated channels
+/// are filtered like the recorder and sampled at the measured times.
+dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m, const dct_effects *fx,
+                                  dct_fidelity fid, const diag_run_adjust *adj, channels *out, char *err,
+                                  size_t err_size)
+{
+    int odd = dct_model_clutch_by_name(model, "odd", model->off_going_clutch);
+    int even = dct_model_clutch_by_name(model, "even", model->on_coming_clutch);
+    double t0 = m->time_s[0];
+    double gain = adj ? adj->vehicle_speed_gain : 1.0;
+    double *t_rel = malloc(m->sample_count * sizeof(double));
     dct_sim_result *r = dct_sim_result_create();
-    if (!r) {
+    if (!t_rel || !r) {
         free(t_rel);
-        free(torque);
+        dct_sim_result_destroy(r);
         return DCT_ERR_NOMEM;
     }
-    dct_status st = dct_sim_run(model, &opt, r);
-    free(torque);
+    for (size_t i = 0; i < m->sample_count; ++i) t_rel[i] = m->time_s[i] - t0;
+    dct_status st = diag_replay_run(model, m, fx, fid, adj, r, err, err_size);
     dct_trace *rec = NULL;
     if (st == DCT_OK) {
         double cutoff = fmin(model->metrics.sensor_cutoff_hz, 0.3 * m->sample_rate_hz);
         st = dct_sensor_view(r->trace, m->sample_rate_hz, cutoff, &rec);
+        if (st != DCT_OK)
+            snprintf(err, err_size, "replay of %s failed: the sensor view", m->source_path ? m->source_path : "shift");
     }
     if (st != DCT_OK) {
-        snprintf(err, err_size, "replay of %s failed: %s", m->source_path ? m->source_path : "shift", r->message);
         dct_sim_result_destroy(r);
         free(t_rel);
         return st;

@@ -22,6 +22,7 @@ dct_synth_def dct_synth_def_default(void)
     memset(&d, 0, sizeof d);
     d.rise_rate_bar_per_s = NAN;
     d.max_pressure_bar = NAN;
+    d.life_km = NAN;
     d.noise_rpm = 2.0;
     d.sample_hz = 500.0;
     d.seed = 1;
@@ -127,6 +128,7 @@ static dct_status simulate_recording(const dct_model *m, const dct_model *nomina
     dct_run_options opt = dct_run_options_default();
     opt.tcu_model = nominal;
     opt.stage = def->stage;
+    opt.life_km = def->life_km;
     opt.rise_rate_bar_per_s = def->rise_rate_bar_per_s;
     opt.max_pressure_bar = def->max_pressure_bar;
     opt.fidelity = def->fidelity;
@@ -284,6 +286,19 @@ static int shortest_digits(double v)
     return 17;
 }
 
+/// The stage the sidecar names: the one given, or the stage whose life range holds life_km.
+static const char *sidecar_stage(const dct_problem *p, const dct_synth_def *def)
+{
+    const dct_friction_def *fd = &p->frictions[0];
+    if (!isnan(def->life_km)) {
+        for (unsigned s = 0; s < fd->stage_count; ++s) {
+            const dct_friction_stage_def *st = &fd->stages[s];
+            if (def->life_km >= st->life_start_km && def->life_km <= st->life_end_km) return st->name;
+        }
+    }
+    return def->stage ? def->stage : fd->stages[0].name;
+}
+
 /// PREFIX.json, the sidecar. A non-finite value becomes null, which the measured-shift reader
 /// refuses.
 static dct_status write_sidecar(const dct_problem *p, const dct_synth_def *def, const dct_sim_result *r,
@@ -291,7 +306,7 @@ static dct_status write_sidecar(const dct_problem *p, const dct_synth_def *def, 
 {
     const double command_s = round(r->t_command_s * 1e6) / 1e6; // to the microsecond, as before
     json_t *root = json_object();
-    int ok = dct_json_set(root, "stage", dct_json_text(def->stage ? def->stage : p->frictions[0].stages[0].name));
+    int ok = dct_json_set(root, "stage", dct_json_text(sidecar_stage(p, def)));
     ok &= dct_json_set(root, "rise_rate_bar_per_s", dct_json_real(r->rise_rate_bar_per_s, 10));
     ok &= dct_json_set(root, "max_pressure_bar", dct_json_real(r->max_pressure_bar, 10));
     ok &= dct_json_set(root, "throttle", dct_json_real(p->shift->throttle, 10));
@@ -336,6 +351,7 @@ static json_t *truth_json(const dct_synth_def *def, dct_shift_control control, c
     ok &= dct_json_set(root, "seed",
                        def->seed <= (uint64_t)INT64_MAX ? json_integer((json_int_t)def->seed)
                                                         : json_real((double)def->seed));
+    ok &= dct_json_set(root, "life_km", isnan(def->life_km) ? json_null() : dct_json_real(def->life_km, 10));
     ok &= dct_json_set(root, "noise_rpm", dct_json_real(def->noise_rpm, 6));
     ok &= dct_json_set(root, "sample_hz", dct_json_real(def->sample_hz, 6));
     ok &= dct_json_set(root, "perturb_fraction", dct_json_real(def->perturb_fraction, 6));
