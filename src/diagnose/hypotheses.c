@@ -1028,6 +1028,60 @@ static bool invert(double a[DIAG_NUISANCE_COUNT][DIAG_NUISANCE_COUNT], int n)
 /// The covariance of the fitted nuisance point: s^2 (J'J)^-1 over the parameters inside their
 /// bounds, s^2 the residual's variance per value and every value weighted by the number of
 /// values per independent one (the residual is correlated: docs/identify.md).
+/// Time (s from the residual's start) of value i of a shift's residual: the low-passed blocks
+/// at LOW_RATE_HZ, the envelopes one per ENVELOPE_S window.
+static double residual_time(const shift_data *sd, size_t i)
+{
+    size_t low = DCT_DIAG_CHANNELS * sd->n_low;
+    return i < low ? (double)(i % sd->n_low) / LOW_RATE_HZ : (double)((i - low) % sd->n_win) * ENVELOPE_S;
+}
+
+/// The cluster-robust (sandwich) covariance A^-1 B A^-1 G/(G-1): the residual is cut into
+/// clusters of every channel over one correlation time of one shift (the longest correlation
+/// length of its low-passed blocks), and B sums the outer products of each cluster's J'r. A
+/// misfit that persists over a phase then counts as one value per cluster, not one per sample
+/// (docs/identify.md). Minv is (J'J)^-1 over the nf free parameters idx.
+static void cluster_covariance(ctx *c, const job *base, double **J, const int *idx, int nf,
+                               double Minv[DIAG_NUISANCE_COUNT][DIAG_NUISANCE_COUNT], diag_state_fit *out)
+{
+    enum {
+        P = DIAG_NUISANCE_COUNT
+    };
+    double B[P][P] = {{0}};
+    size_t clusters = 0;
+    for (size_t s = 0; s < c->ns; ++s) {
+        const shift_data *sd = &c->sd[s];
+        double tc = ENVELOPE_S;
+        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k)
+            tc = fmax(tc, correlation_length(base[s].r + (size_t)k * sd->n_low, sd->n_low) / LOW_RATE_HZ);
+        size_t nc = (size_t)(residual_time(sd, sd->n_low - 1) / tc) + 1;
+        double(*g)[P] = calloc(nc, sizeof *g);
+        if (!g) return;
+        for (size_t i = 0; i < sd->len; ++i) {
+            size_t k = (size_t)(residual_time(sd, i) / tc);
+            if (k >= nc) k = nc - 1;
+            for (int a = 0; a < nf; ++a) g[k][a] += J[s][(size_t)idx[a] * sd->len + i] * base[s].r[i];
+        }
+        for (size_t k = 0; k < nc; ++k)
+            for (int a = 0; a < nf; ++a)
+                for (int b = 0; b < nf; ++b) B[a][b] += g[k][a] * g[k][b];
+        clusters += nc;
+        free(g);
+    }
+    out->clusters = clusters;
+    if (clusters < 2) return;
+    double corr = (double)clusters / (double)(clusters - 1), T[P][P] = {{0}};
+    for (int a = 0; a < nf; ++a)
+        for (int b = 0; b < nf; ++b)
+            for (int k = 0; k < nf; ++k) T[a][b] += Minv[a][k] * B[k][b];
+    for (int a = 0; a < nf; ++a)
+        for (int b = 0; b < nf; ++b) {
+            double v = 0.0;
+            for (int k = 0; k < nf; ++k) v += T[a][k] * Minv[k][b];
+            out->cov_cluster[idx[a]][idx[b]] = corr * v;
+        }
+}
+
 static void fit_covariance(ctx *c, const double *u, const job *base, double **J, diag_state_fit *out)
 {
     enum {
@@ -1067,6 +1121,7 @@ static void fit_covariance(ctx *c, const double *u, const job *base, double **J,
     for (int i = 0; i < nf; ++i)
         for (int j = 0; j < nf; ++j) out->cov[idx[i]][idx[j]] = s2 * M[i][j];
     out->cov_ok = true;
+    cluster_covariance(c, base, J, idx, nf, M, out);
 }
 
 /// Leave-one-fold-out linear steps from the fitted point (folds as in the cross-validation):

@@ -69,16 +69,18 @@ void diag_hypothesis_effects(const diag_hypothesis *h, dct_effects *fx);
 
 /// The nuisance-only fit with the friction state free (dctcal identify, docs/identify.md).
 typedef struct diag_state_fit {
-    size_t stage_index;                                     ///< the stage look's best: where the fit started
-    double stage_gap[DIAG_MAX_STAGES];                      ///< each stage's coarse-look gap (INFINITY: no replay)
-    double u[DIAG_NUISANCE_COUNT];                          ///< the fitted point, normalised
-    bool free[DIAG_NUISANCE_COUNT];                         ///< inside its bounds (the others are held)
-    double cov[DIAG_NUISANCE_COUNT][DIAG_NUISANCE_COUNT];   ///< covariance of u (0 for held ones)
-    bool cov_ok;                                            ///< false: too few independent values
-    double sumsq, n_values, n_effective;                    ///< the fitted residual
-    double gap;                                             ///< its normalised gap (every shift)
-    double fold_u[DCT_DIAG_MAX_FOLDS][DIAG_NUISANCE_COUNT]; ///< the point without each fold (linear step)
-    size_t fold_count;                                      ///< 0 with one shift
+    size_t stage_index;                                   ///< the stage look's best: where the fit started
+    double stage_gap[DIAG_MAX_STAGES];                    ///< each stage's coarse-look gap (INFINITY: no replay)
+    double u[DIAG_NUISANCE_COUNT];                        ///< the fitted point, normalised
+    bool free[DIAG_NUISANCE_COUNT];                       ///< inside its bounds (the others are held)
+    double cov[DIAG_NUISANCE_COUNT][DIAG_NUISANCE_COUNT]; ///< covariance of u (0 for held ones)
+    double cov_cluster[DIAG_NUISANCE_COUNT][DIAG_NUISANCE_COUNT]; ///< cluster-robust covariance of u
+    size_t clusters;                                              ///< its clusters (docs/identify.md)
+    bool cov_ok;                                                  ///< false: too few independent values
+    double sumsq, n_values, n_effective;                          ///< the fitted residual
+    double gap;                                                   ///< its normalised gap (every shift)
+    double fold_u[DCT_DIAG_MAX_FOLDS][DIAG_NUISANCE_COUNT];       ///< the point without each fold (linear step)
+    size_t fold_count;                                            ///< 0 with one shift
     double level_low, level_high; ///< the friction level's profile interval (normalised, 95 %)
     bool profile_ok;
     size_t start_count;                     ///< Gauss-Newton starts (the best looks)

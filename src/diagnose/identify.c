@@ -69,11 +69,14 @@ static void state_moments(const dct_friction_def *fd, const char *stage, const d
         lockup(&p, &vd[0], &vd[1]);
         for (int k = 0; k < 2; ++k) g[k][a] = (vp[k] - vd[k]) / (2.0 * FACTOR_STEP);
     }
-    for (int k = 0; k < 2; ++k) {
-        double var = 0.0;
+    for (int k = 0; k < 2; ++k) { // the wider of the curvature and the cluster-robust covariance
+        double var = 0.0, var_cluster = 0.0;
         for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b) var += g[k][a] * fit->cov[friction_factor[a]][friction_factor[b]] * g[k][b];
-        sd[k] = sqrt(fmax(var, 0.0));
+            for (int b = 0; b < 3; ++b) {
+                var += g[k][a] * fit->cov[friction_factor[a]][friction_factor[b]] * g[k][b];
+                var_cluster += g[k][a] * fit->cov_cluster[friction_factor[a]][friction_factor[b]] * g[k][b];
+            }
+        sd[k] = sqrt(fmax(fmax(var, var_cluster), 0.0));
     }
     // The jackknife over the folds: the scatter of the estimate over the operating points,
     // which the curvature misses when the model's form is off (docs/identify.md).
