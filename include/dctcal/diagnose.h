@@ -119,8 +119,12 @@ typedef struct dct_diag_report {
     double shift_time_error_before_s, shift_time_error_after_s; ///< mean |error| over the shifts
     dct_diag_stats before, after;                               ///< of the last shift (held out in its fold)
     dct_diag_candidate candidates[DCT_DIAG_MAX_CANDIDATES];
-    size_t candidate_count; ///< named ones first, then by evidence
-    unsigned simulations;   ///< replays the diagnosis ran
+    size_t candidate_count;   ///< named ones first, then by evidence
+    unsigned simulations;     ///< replays the diagnosis ran
+    char stage[DCT_NAME_MAX]; ///< the life stage the shifts were replayed at ("mixed": the sidecars differ)
+    /// Where it came from: "sidecars"; the caller sets "identified" (dctcal identify's stage,
+    /// docs/identify.md) or "sidecars and identified" when some sidecars gave none.
+    char stage_source[32];
 } dct_diag_report;
 
 /// The part of a recording the diagnosis replays (docs/diagnose.md): from

@@ -36,6 +36,7 @@ typedef struct dct_identify_report {
     /// Standard deviations of (mu_s, gradient): from the fit's curvature and from the jackknife
     /// over the cross-validation folds; the intervals use the wider.
     double sd_curvature[2], sd_scatter[2];
+    bool have_scatter; ///< false with one shift: no fold to leave out
     /// mu_s's profile interval: every other factor re-fitted inside its bounds (docs/identify.md).
     double mu_s_profile_low, mu_s_profile_high;
     /// The other Gauss-Newton start (the second-best look), where it ended: a second optimum.

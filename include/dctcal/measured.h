@@ -99,7 +99,7 @@ dct_status dct_measured_window(const dct_measured *measured, double from_s, doub
 
 /// True when a and b are the same shift however their files were written (line ends, number
 /// formatting, column order, extra or dropped columns, another clock origin, a cut): the same
-/// stage, and rise rate and max pressure that agree; the samples of the shorter, aligned on the
+/// stage (or one sidecar gives none), and rise rate and max pressure that agree; the samples of the shorter, aligned on the
 /// shift command, are samples of the longer, with every time (after the command) and every
 /// channel present in both agreeing. Two numbers agree when they differ by at most one unit of
 /// the last written digit of each (read from the parsed value; docs/diagnose.md). When true and

@@ -54,8 +54,9 @@ static void diagnose_progress(void *user, const char *what, unsigned done, unsig
 /// Shifts whose sidecar gives no stage are replayed at the stage dctcal identify finds: one
 /// estimate from every shift given (docs/identify.md). Returns an exit code.
 static int stage_from_identify(const dct_model *model, dct_measured **shifts, size_t n, const dct_diag_def *def,
-                               bool quiet)
+                               bool quiet, int *identified)
 {
+    *identified = 0;
     size_t missing = 0;
     for (size_t i = 0; i < n; ++i) missing += shifts[i]->stage == NULL;
     if (missing == 0) return DCT_EXIT_OK;
@@ -70,16 +71,31 @@ static int stage_from_identify(const dct_model *model, dct_measured **shifts, si
         cli_error("dctcal diagnose: identifying the life stage: %s\n", err);
         rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
     }
+    // A sidecar whose stage the data contradict is said (its shift keeps its stage).
+    const dct_friction_def *fd = &model->frictions[model->clutches[model->on_coming_clutch].friction];
+    for (size_t i = 0; rc == DCT_EXIT_OK && i < n; ++i) {
+        for (unsigned s = 0; shifts[i]->stage && s < fd->stage_count; ++s) {
+            const dct_friction_stage_def *st_def = &fd->stages[s];
+            if (strcmp(st_def->name, shifts[i]->stage) == 0 &&
+                (st_def->life_start_km > r->life_high_km || st_def->life_end_km < r->life_low_km)) {
+                cli_error("dctcal diagnose: warning: %s gives stage %s, but the shifts identify %s (%.0f .. %.0f km): "
+                          "it is replayed at its sidecar's stage\n",
+                          shifts[i]->sidecar_path, shifts[i]->stage, r->stage, r->life_low_km, r->life_high_km);
+            }
+        }
+    }
     for (size_t i = 0; rc == DCT_EXIT_OK && i < n; ++i) {
         if (shifts[i]->stage) continue;
         shifts[i]->stage = strdup(r->stage);
         if (!shifts[i]->stage) rc = DCT_EXIT_FAILURE;
     }
     if (rc == DCT_EXIT_OK && !quiet) {
-        cli_error("dctcal diagnose: %zu sidecar%s give no stage: replaying at the identified stage %s (life %.0f km, "
+        cli_error("dctcal diagnose: %zu sidecar%s no stage: replaying %s at the identified stage %s (life %.0f km, "
                   "95 %% interval %.0f .. %.0f km; dctcal identify)\n",
-                  missing, missing == 1 ? "" : "s", r->stage, r->life_km, r->life_low_km, r->life_high_km);
+                  missing, missing == 1 ? " gives" : "s give", missing == 1 ? "its shift" : "their shifts", r->stage,
+                  r->life_km, r->life_low_km, r->life_high_km);
     }
+    *identified = rc == DCT_EXIT_OK ? (missing == n ? 2 : 1) : 0;
     free(r);
     return rc;
 }
@@ -110,7 +126,8 @@ int cmd_diagnose(const cli_args *a)
     char err[1024];
     rc = cli_measured_load("diagnose", model, paths, n, quiet, &shifts);
     def.problem = problem; // the nuisance models are compiled from it
-    if (rc == DCT_EXIT_OK) rc = stage_from_identify(model, shifts, n, &def, quiet);
+    int identified = 0;    // 0: every stage from the sidecars, 1: some identified, 2: all
+    if (rc == DCT_EXIT_OK) rc = stage_from_identify(model, shifts, n, &def, quiet, &identified);
     dct_diag_report *rep = rc == DCT_EXIT_OK ? calloc(1, sizeof *rep) : NULL;
     if (rc == DCT_EXIT_OK && !rep) rc = DCT_EXIT_FAILURE;
     dct_outputs outs;
@@ -121,6 +138,9 @@ int cmd_diagnose(const cli_args *a)
     }
     if (rc == DCT_EXIT_OK) {
         dct_status st = dct_diagnose(model, shifts, n, &def, rep, err, sizeof err);
+        if (st == DCT_OK && identified)
+            snprintf(rep->stage_source, sizeof rep->stage_source, "%s",
+                     identified == 2 ? "identified" : "sidecars and identified");
         if (st == DCT_OK) st = dct_diag_write(model, shifts, n, &def, rep, outs.stage, err, sizeof err);
         if (st == DCT_OK) st = dct_outputs_commit(&outs, err, sizeof err);
         if (st != DCT_OK) {

@@ -68,7 +68,7 @@ int cmd_identify(const cli_args *a)
             rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
         } else if (!quiet) {
             cli_say("stage: %s; life %.0f km (95 %% %.0f .. %.0f); mu_s %.4f (%.4f .. %.4f); gradient %.5f 1/(m/s) "
-                    "(%.5f .. %.5f)%s\nwrote %s/identify.json and %s/identify.md\n",
+                    "(%.5f .. %.5f)%s\nwrote %s/identify.json, %s/identify.md and friction.png\n",
                     rep->stage, rep->life_km, rep->life_low_km, rep->life_high_km, rep->mu_s, rep->mu_s_low,
                     rep->mu_s_high, rep->gradient_per_mps, rep->gradient_low_per_mps, rep->gradient_high_per_mps,
                     rep->given_agrees < 0 ? ""

@@ -58,14 +58,22 @@ bool cli_measured_distinct(const char *cmd, const char *const *paths, size_t n)
 /// compared with dct_measured_same_shift (docs/diagnose.md).
 static bool check_same_shifts(const char *cmd, dct_measured *const *shifts, size_t n)
 {
+    bool ignore_stage = strcmp(cmd, "identify") == 0;
     char how[2048];
     for (size_t i = 0; i < n; ++i) {
         for (size_t j = i + 1; j < n; ++j) {
-            if (dct_measured_same_shift(shifts[i], shifts[j], how, sizeof how)) {
+            // identify never uses the stage: a copy with another (or no) stage is the same shift.
+            char *si = shifts[i]->stage, *sj = shifts[j]->stage;
+            if (ignore_stage) shifts[i]->stage = shifts[j]->stage = NULL;
+            bool same = dct_measured_same_shift(shifts[i], shifts[j], how, sizeof how);
+            shifts[i]->stage = si;
+            shifts[j]->stage = sj;
+            if (same) {
                 cli_error("dctcal %s: '%s' and '%s' hold the same shift (%s, every channel within the "
-                          "written precision, the same stage, rise rate and max pressure): expected each measured "
+                          "written precision, %srise rate and max pressure): expected each measured "
                           "shift once (a shift given twice would be scored as its own held-out shift)\n",
-                          cmd, shifts[i]->source_path, shifts[j]->source_path, how);
+                          cmd, shifts[i]->source_path, shifts[j]->source_path, how,
+                          ignore_stage ? "" : "the same stage or one not given, ");
                 return false;
             }
         }

@@ -660,6 +660,10 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
         return st;
     }
     out->shift_count = shift_count;
+    snprintf(out->stage, sizeof out->stage, "%s", shifts[0]->stage);
+    for (size_t i = 1; i < shift_count; ++i)
+        if (strcmp(shifts[i]->stage, shifts[0]->stage) != 0) snprintf(out->stage, sizeof out->stage, "mixed");
+    snprintf(out->stage_source, sizeof out->stage_source, "sidecars");
     out->folds = hy->folds;
     out->holdout = shift_count >= 2;
     out->heldout_count = out->holdout ? (shift_count + hy->folds - 1) / hy->folds : 1;
@@ -752,6 +756,8 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     }
     ok &= dct_json_set(root, "where", where);
     ok &= dct_json_set(root, "effect", dct_json_text(r->effect));
+    ok &= dct_json_set(root, "stage", dct_json_text(r->stage));
+    ok &= dct_json_set(root, "stage_source", dct_json_text(r->stage_source));
     ok &= dct_json_set(root, "same_class", dct_json_text(r->same_class));
     ok &= dct_json_set(root, "confidence", dct_json_real(r->confidence, 4));
     ok &= dct_json_set(root, "parameters", params);
@@ -787,13 +793,14 @@ static json_t *diagnosis_json(const dct_diag_report *r)
 }
 
 /// overlay.dat and overlay.png: measured, nominal and under the verdict's hypothesis (none's
-/// nuisance fit for none and unknown), on the last shift. The picture is optional: without
-/// gnuplot the report is still written.
-static void write_overlay(const dct_model *model, const dct_measured *m, const dct_diag_def *def,
-                          const dct_diag_report *r, const char *dir, char *err, size_t err_size)
+/// nuisance fit for none and unknown), on the last shift. A picture that cannot be drawn fails
+/// the run (docs/outputs.md): a report must not link a stale one from an earlier run.
+static dct_status write_overlay(const dct_model *model, const dct_measured *m, const dct_diag_def *def,
+                                const dct_diag_report *r, const char *dir, char *err, size_t err_size)
 {
     const dct_diag_candidate *c = find_candidate(r, strcmp(r->effect, "unknown") == 0 ? "none" : r->effect);
-    if (!c) return;
+    if (!c) return DCT_OK;
+    dct_status st = DCT_OK;
     diag_hypothesis h = hypothesis_of(c);
     channels sim0, sim1;
     bool have = diag_simulate_channels(model, m, NULL, def->fidelity, NULL, &sim0, err, err_size) == DCT_OK;
@@ -807,9 +814,13 @@ static void write_overlay(const dct_model *model, const dct_measured *m, const d
                         m->even_hub_speed_rpm[i], sim0.v[1][i], sim0.v[3][i], sim1.v[1][i], sim1.v[3][i],
                         m->engine_speed_rpm[i], sim0.v[0][i], sim1.v[0][i]);
             }
-            dct_atomic_commit(&f);
+            if (dct_atomic_commit(&f) != DCT_OK) st = DCT_ERR_IO;
+        } else {
+            st = DCT_ERR_IO;
         }
-        dct_plot *p = dct_plot_create(1100, 760);
+        if (st != DCT_OK) snprintf(err, err_size, "cannot write %s", dat);
+        dct_plot *p = st == DCT_OK ? dct_plot_create(1100, 760) : NULL;
+        if (st == DCT_OK && !p) st = DCT_ERR_NOMEM;
         if (p) {
             char title[256];
             bool plain = strcmp(r->effect, "unknown") == 0 || strcmp(r->effect, "none") == 0;
@@ -827,12 +838,15 @@ static void write_overlay(const dct_model *model, const dct_measured *m, const d
                          " '' u 1:5 w l dt 2 lc rgb '#d62728' t 'even hub nominal', '' u 1:7 w l lc rgb '#ff7f0e' t "
                          "'even hub fitted'\n",
                          dct_plot_label(p, title));
-            dct_plot_run(p, dir, "overlay.png", err, err_size);
+            st = dct_plot_run(p, dir, "overlay.png", err, err_size);
             dct_plot_destroy(p);
         }
         diag_channels_free(&sim1);
+    } else {
+        st = DCT_ERR_VALUE; // err says which replay failed
     }
     if (have) diag_channels_free(&sim0);
+    return st;
 }
 
 /// report.md's tables: the residual by phase and by band of the last shift (nominal model),
@@ -895,6 +909,7 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
 {
     const dct_effect_info *ei = dct_effect_find(r->effect);
     fprintf(fp, "# Sim-to-real gap diagnosis\n\n");
+    fprintf(fp, "Replayed at the life stage **%s** (from the %s).\n\n", r->stage, r->stage_source);
     fprintf(fp, "**Verdict: %s** (confidence %.2f)%s%s\n\n", r->effect, r->confidence,
             r->same_class[0] ? "; cannot be told apart from: " : "", r->same_class);
     if (!r->holdout) {
@@ -947,7 +962,8 @@ dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, s
         snprintf(err, err_size, st == DCT_ERR_NOMEM ? "out of memory writing %s" : "cannot write %s", path);
         return st;
     }
-    write_overlay(model, shifts[shift_count - 1], def, r, dir, err, err_size);
+    st = write_overlay(model, shifts[shift_count - 1], def, r, dir, err, err_size);
+    if (st != DCT_OK) return st;
     dct_atomic_file f;
     if (dct_atomic_open(&f, dct_path_join(path, sizeof path, dir, "report.md")) != DCT_OK) {
         snprintf(err, err_size, "cannot write %s", path);

@@ -1156,7 +1156,7 @@ static void level_profile(ctx *c, const double *u, const job *base, double **J, 
     enum {
         P = DIAG_NUISANCE_COUNT,
         L = DIAG_NU_FRICTION_LEVEL,
-        GRID = 161
+        GRID = 321
     };
     double **r = calloc(c->ns, sizeof(double *)), **col = calloc(c->ns, sizeof(double *));
     bool *all = malloc(c->ns * sizeof(bool));
@@ -1181,12 +1181,24 @@ static void level_profile(ctx *c, const double *u, const job *base, double **J, 
         ss[g] = solve_step_in(c, r, J, all, u, 0.0, 1.0, du);
         best = fmin(best, ss[g]);
     }
+    // The ends: where 2 log LR crosses chi2(1, 0.95) = 3.84, linear between grid points (the
+    // grid's own step, 2/320 in normalised units, is 0.1 % of mu_s at the default range).
     out->level_low = out->level_high = u[L];
+    const double crit = 3.841458821, step = 2.0 / (GRID - 1);
     for (int g = 0; ok && g < GRID; ++g) {
-        double lr = out->n_effective * log(ss[g] / best), level = -1.0 + 2.0 * g / (GRID - 1);
-        if (lr >= 3.841458821) continue; // chi-square, 1 degree of freedom, 0.95
-        out->level_low = fmin(out->level_low, level);
-        out->level_high = fmax(out->level_high, level);
+        double lr = out->n_effective * log(ss[g] / best), level = -1.0 + step * g;
+        if (lr >= crit) continue;
+        double lo = level, hi = level;
+        if (g > 0) {
+            double prev = out->n_effective * log(ss[g - 1] / best);
+            if (prev >= crit) lo = level - step * (crit - lr) / (prev - lr);
+        }
+        if (g + 1 < GRID) {
+            double next = out->n_effective * log(ss[g + 1] / best);
+            if (next >= crit) hi = level + step * (crit - lr) / (next - lr);
+        }
+        out->level_low = fmin(out->level_low, lo);
+        out->level_high = fmax(out->level_high, hi);
     }
     out->profile_ok = ok;
     for (size_t s = 0; s < c->ns && r && col; ++s) {

@@ -246,6 +246,7 @@ dct_status dct_identify(const dct_model *model, dct_measured *const *shifts, siz
         out->sd_curvature[1] = sd[1];
         out->sd_scatter[0] = scatter[0];
         out->sd_scatter[1] = scatter[1];
+        out->have_scatter = fit->fold_count >= 2;
         for (int k = 0; k < 2; ++k) sd[k] = fmax(sd[k], scatter[k]); // the wider of the two
         out->mu_s = value[0];
         out->mu_s_low = value[0] - Z95 * sd[0];

@@ -49,9 +49,9 @@ static json_t *identify_json(const dct_identify_report *r)
     ok &= dct_json_set(root, "mu_at_1mps", dct_json_real(r->mu_at_1mps, 6));
     json_t *sd = json_object();
     ok &= dct_json_set(sd, "mu_s_curvature", dct_json_real(r->sd_curvature[0], 4));
-    ok &= dct_json_set(sd, "mu_s_scatter", dct_json_real(r->sd_scatter[0], 4));
+    ok &= dct_json_set(sd, "mu_s_scatter", r->have_scatter ? dct_json_real(r->sd_scatter[0], 4) : json_null());
     ok &= dct_json_set(sd, "gradient_curvature", dct_json_real(r->sd_curvature[1], 4));
-    ok &= dct_json_set(sd, "gradient_scatter", dct_json_real(r->sd_scatter[1], 4));
+    ok &= dct_json_set(sd, "gradient_scatter", r->have_scatter ? dct_json_real(r->sd_scatter[1], 4) : json_null());
     ok &= dct_json_set(root, "standard_deviations", sd);
     json_t *prof = json_object();
     ok &= dct_json_set(prof, "low", dct_json_real(r->mu_s_profile_low, 6));
@@ -104,25 +104,30 @@ static void smooth(const double *x, double *y, size_t n, size_t h)
     }
 }
 
-/// Writes one shift's friction points "slip_rpm mu_measured mu_fitted" (docs/identify.md):
+/// Writes one shift's friction points "slip_rpm mu_measured replay_slip_rpm mu_replay"
+/// (docs/identify.md):
 /// the on-coming clutch's torque from the engine side's balance, J_e a_e + J_d a_d = T_e +
-/// tau_on + tau_off (the recorded speeds and torque; the off-going torque from the fitted
-/// replay), over the fitted replay's clamp force. Returns the points written.
+/// tau_on + tau_off (the recorded speeds; the recorded torque as the fit scales it, and the
+/// off-going torque, from the fitted replay), over the fitted replay's clamp force. Returns the
+/// points written.
 static size_t friction_points(const dct_model *fm, const dct_measured *m, const dct_sim_result *sim, FILE *fp)
 {
     int on = fm->on_coming_clutch, off = fm->off_going_clutch;
     const dct_model_clutch *c = &fm->clutches[on];
-    char name[3][DCT_NAME_MAX + 24];
+    char name[5][DCT_NAME_MAX + 24];
     snprintf(name[0], sizeof name[0], "%s_torque_nm", c->name);
     snprintf(name[1], sizeof name[1], "%s_pressure_bar", c->name);
     snprintf(name[2], sizeof name[2], "%s_torque_nm", fm->clutches[off].name);
-    int col[3];
-    for (int k = 0; k < 3; ++k) col[k] = dct_trace_column(sim->trace, name[k]);
+    snprintf(name[3], sizeof name[3], "%s_slip_rpm", c->name);
+    snprintf(name[4], sizeof name[4], "engine_torque_nm"); // the recorded torque as the fit scales it
+    int col[5];
+    for (int k = 0; k < 5; ++k) col[k] = dct_trace_column(sim->trace, name[k]);
     size_t n = m->sample_count, h = (size_t)lround(SMOOTH_HALF_S * m->sample_rate_hz),
            d = (size_t)lround(DIFF_HALF_S * m->sample_rate_hz);
     double *we = malloc(n * sizeof(double)), *wd = malloc(n * sizeof(double));
     double *force = malloc(n * sizeof(double));
-    if (!we || !wd || !force || col[0] < 0 || col[1] < 0 || col[2] < 0 || !m->engine_torque_nm || d == 0) {
+    if (!we || !wd || !force || col[0] < 0 || col[1] < 0 || col[2] < 0 || col[3] < 0 || col[4] < 0 || !m->engine_torque_nm ||
+        d == 0) {
         free(we);
         free(wd);
         free(force);
@@ -147,9 +152,10 @@ static size_t friction_points(const dct_model *fm, const dct_measured *m, const 
         double ae = (we[i + d] - we[i - d]) * RPM_TO_RADPS / dt, ad = (wd[i + d] - wd[i - d]) * RPM_TO_RADPS / dt;
         double t_rel = m->time_s[i] - t0;
         double tau_off = dct_trace_interp(sim->trace, (size_t)col[2], t_rel);
-        double tau_on = je * ae + jd * ad - m->engine_torque_nm[i] - tau_off;
+        double tau_on = je * ae + jd * ad - dct_trace_interp(sim->trace, (size_t)col[4], t_rel) - tau_off;
         double tau_sim = dct_trace_interp(sim->trace, (size_t)col[0], t_rel);
-        fprintf(fp, "%.3f %.6f %.6f\n", slip, fabs(tau_on) / (c->arm_m * force[i]),
+        double slip_sim = fabs(dct_trace_interp(sim->trace, (size_t)col[3], t_rel));
+        fprintf(fp, "%.3f %.6f %.3f %.6f\n", slip, fabs(tau_on) / (c->arm_m * force[i]), slip_sim,
                 fabs(tau_sim) / (c->arm_m * force[i]));
         ++written;
     }
@@ -161,21 +167,27 @@ static size_t friction_points(const dct_model *fm, const dct_measured *m, const 
 
 /// friction.dat (points of every shift, a blank line between shifts) and curves.dat (the
 /// fitted law and every stage's nominal law against slip speed).
-static size_t write_friction_data(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
-                                  const dct_diag_def *def, const dct_identify_report *r, const double *u,
-                                  const char *dir, char *err, size_t err_size)
+static dct_status write_friction_data(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
+                                      const dct_diag_def *def, const dct_identify_report *r, const double *u,
+                                      const char *dir, size_t *points_out, char *err, size_t err_size)
 {
     char path[4096];
     dct_atomic_file f;
-    if (dct_atomic_open(&f, dct_path_join(path, sizeof path, dir, "friction.dat")) != DCT_OK) return 0;
+    *points_out = 0;
+    if (dct_atomic_open(&f, dct_path_join(path, sizeof path, dir, "friction.dat")) != DCT_OK) {
+        snprintf(err, err_size, "cannot write %s", path);
+        return DCT_ERR_IO;
+    }
     dct_model *fm = diag_nuisance_model(def->problem, model, u, err, err_size);
+    dct_status st = fm ? DCT_OK : DCT_ERR_VALUE;
     size_t points = 0;
-    for (size_t s = 0; fm && s < shift_count; ++s) {
+    for (size_t s = 0; fm && st == DCT_OK && s < shift_count; ++s) {
         diag_run_adjust adj;
         diag_nuisance_adjust(u, model->solver.damping_scale > 0.0 ? model->solver.damping_scale : 1.0, &adj);
         adj.stage = r->reference_stage;
         dct_sim_result *sim = dct_sim_result_create();
-        if (sim && diag_replay_run(fm, shifts[s], NULL, def->fidelity, &adj, sim, err, err_size) == DCT_OK) {
+        st = sim ? diag_replay_run(fm, shifts[s], NULL, def->fidelity, &adj, sim, err, err_size) : DCT_ERR_NOMEM;
+        if (st == DCT_OK) {
             points += friction_points(fm, shifts[s], sim, f.fp);
             fprintf(f.fp, "\n\n");
         }
@@ -198,27 +210,36 @@ static size_t write_friction_data(const dct_model *model, dct_measured *const *s
         fprintf(g.fp, "\n");
     }
     dct_model_destroy(fm);
-    if (curves) dct_atomic_commit(&g);
-    dct_atomic_commit(&f);
-    return points;
+    if (!curves || dct_atomic_commit(&g) != DCT_OK) {
+        if (st == DCT_OK) snprintf(err, err_size, "cannot write %s", path);
+        if (st == DCT_OK) st = DCT_ERR_IO;
+    }
+    if (dct_atomic_commit(&f) != DCT_OK && st == DCT_OK) {
+        snprintf(err, err_size, "cannot write %s/friction.dat", dir);
+        st = DCT_ERR_IO;
+    }
+    *points_out = points;
+    return st;
 }
 
-static void write_picture(const dct_model *model, const dct_identify_report *r, size_t points, const char *dir,
-                          char *err, size_t err_size)
+static dct_status write_picture(const dct_model *model, const dct_identify_report *r, size_t points, const char *dir,
+                                char *err, size_t err_size)
 {
     const dct_friction_def *fd = &model->frictions[model->clutches[model->on_coming_clutch].friction];
-    dct_plot *p = dct_plot_create(1000, 700);
-    if (!p) return;
-    char title[256];
-    snprintf(title, sizeof title, "%s clutch: friction against slip (identified %s, %.0f km)", r->clutch, r->stage,
-             r->life_km);
+    dct_plot *p = dct_plot_create(1300, 700);
+    if (!p) return DCT_ERR_NOMEM;
+    char title[320];
+    snprintf(title, sizeof title,
+             "%s clutch: friction against slip. Identified %s, %.0f km (95 %%: %.0f-%.0f), mu_s %.4f (%.4f-%.4f)",
+             r->clutch, r->stage, r->life_km, r->life_low_km, r->life_high_km, r->mu_s, r->mu_s_low, r->mu_s_high);
     dct_plot_cmd(p,
-                 "set title %s\nset xlabel 'slip speed (rpm)'\nset ylabel 'friction coefficient'\n"
-                 "set key below\nset grid\nset xrange [0:600]\nplot ",
+                 "set title %s noenhanced\nset xlabel 'slip speed (rpm)'\nset ylabel 'friction coefficient'\n"
+                 "set key outside right top vertical Left reverse noenhanced\nset grid\nset xrange [0:600]\n"
+                 "plot ",
                  dct_plot_label(p, title));
     if (points > 0) {
-        dct_plot_cmd(p, "'friction.dat' u 1:2 w p pt 7 ps 0.3 lc rgb '#7f7f7f' t 'implied by the recordings',"
-                        " '' u 1:3 w p pt 7 ps 0.3 lc rgb '#ff7f0e' t 'fitted replay',");
+        dct_plot_cmd(p, "'friction.dat' u 1:2 w p pt 7 ps 0.5 lc rgb '#7f7f7f' t 'implied by the recordings',"
+                        " '' u 3:4 w p pt 7 ps 0.5 lc rgb '#ff7f0e' t 'fitted replay',");
     }
     dct_plot_cmd(p, " 'curves.dat' u 1:2 w l lw 3 lc rgb '#d62728' t 'fitted law'");
     static const char *const colour[] = {"#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"};
@@ -228,8 +249,9 @@ static void write_picture(const dct_model *model, const dct_identify_report *r, 
         dct_plot_cmd(p, ", '' u 1:%u w l dt 2 lw 2 lc rgb '%s' t %s", s + 3, colour[s % 6], dct_plot_label(p, label));
     }
     dct_plot_cmd(p, "\n");
-    dct_plot_run(p, dir, "friction.png", err, err_size);
+    dct_status st = dct_plot_run(p, dir, "friction.png", err, err_size);
     dct_plot_destroy(p);
+    return st;
 }
 
 static void write_md(FILE *fp, const dct_identify_report *r, size_t points)
@@ -242,11 +264,25 @@ static void write_md(FILE *fp, const dct_identify_report *r, size_t points)
     fprintf(fp, "| gradient at lock-up, 1/(m/s) | %.5f | %.5f .. %.5f |\n", r->gradient_per_mps,
             r->gradient_low_per_mps, r->gradient_high_per_mps);
     fprintf(fp, "| life, km | %.0f | %.0f .. %.0f |\n\n", r->life_km, r->life_low_km, r->life_high_km);
+    char scatter[64];
+    if (r->have_scatter)
+        snprintf(scatter, sizeof scatter, "%.5f", r->sd_scatter[0]);
+    else
+        snprintf(scatter, sizeof scatter, "not available (one shift)");
     fprintf(fp,
-            "Standard deviation of mu_s: %.5f from the fit's curvature, %.5f from the scatter over the held-out "
+            "Standard deviation of mu_s: %.5f from the fit's curvature, %s from the scatter over the held-out "
             "folds; profile interval %.4f .. %.4f (every other factor re-fitted inside its bounds). The interval "
-            "spans all three.\n\n",
-            r->sd_curvature[0], r->sd_scatter[0], r->mu_s_profile_low, r->mu_s_profile_high);
+            "spans these and, when not rejected, the other start's optimum (docs/identify.md section 2).\n\n",
+            r->sd_curvature[0], scatter, r->mu_s_profile_low, r->mu_s_profile_high);
+    bool held = false;
+    for (int p = DCT_DIAG_NUISANCE - 1; p >= 0; --p) {
+        const char *n = dct_diag_nuisance_name(p);
+        if (r->at_bound[p] && strncmp(n, "friction_", 9) == 0) {
+            fprintf(fp, "%s `%s` is held at its bound", held ? "," : "**Censored:**", n);
+            held = true;
+        }
+    }
+    if (held) fprintf(fp, ": the data want a friction beyond its range, and the intervals are conditional on it.\n\n");
     fprintf(fp, "**Stage: %s**%s.", r->stage,
             r->beyond > 0   ? " (mu_s above the life law's newest value: the interval is the law's plateau)"
             : r->beyond < 0 ? " (mu_s below the life law's oldest value: the interval is the law's plateau)"
@@ -300,9 +336,12 @@ dct_status dct_identify_write(const dct_model *model, dct_measured *const *shift
         const diag_nuisance_info *ni = diag_nuisance_at(p);
         u[p] = log(r->nuisance[p]) / log(ni->max_factor);
     }
-    char perr[512];
-    size_t points = write_friction_data(model, shifts, shift_count, def, r, u, dir, perr, sizeof perr);
-    write_picture(model, r, points, dir, perr, sizeof perr);
+    // The picture and its data are part of the result: a failure fails the run (docs/outputs.md),
+    // so no report links a stale picture.
+    size_t points = 0;
+    st = write_friction_data(model, shifts, shift_count, def, r, u, dir, &points, err, err_size);
+    if (st == DCT_OK) st = write_picture(model, r, points, dir, err, err_size);
+    if (st != DCT_OK) return st;
     dct_atomic_file f;
     if (dct_atomic_open(&f, dct_path_join(path, sizeof path, dir, "identify.md")) != DCT_OK) {
         snprintf(err, err_size, "cannot write %s", path);

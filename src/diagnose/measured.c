@@ -887,10 +887,11 @@ static bool same_time_after_command(const dct_measured *s, size_t i, const dct_m
                             written_unit(l->shift_command_s);
 }
 
-/// Two sidecars' stages agree: the same name, or neither gives one.
+/// Two sidecars' stages agree: the same name, or one gives none (it is then replayed at the
+/// stage identify finds, which may be the other's).
 static bool same_stage(const char *a, const char *b)
 {
-    return a && b ? strcmp(a, b) == 0 : a == b;
+    return a && b ? strcmp(a, b) == 0 : true;
 }
 
 bool dct_measured_same_shift(const dct_measured *a, const dct_measured *b, char *how, size_t how_size)

@@ -51,6 +51,11 @@ void diag_measured_channels(const dct_measured *m, channels *c)
 dct_status diag_replay_run(const dct_model *model, const dct_measured *m, const dct_effects *fx, dct_fidelity fid,
                            const diag_run_adjust *adj, dct_sim_result *r, char *err, size_t err_size)
 {
+    if (!(adj && adj->stage) && !m->stage) { // never the first stage by default
+        snprintf(err, err_size, "%s: no life stage to replay at (the sidecar gives none)",
+                 m->sidecar_path ? m->sidecar_path : "shift");
+        return DCT_ERR_VALUE;
+    }
     int odd = dct_model_clutch_by_name(model, "odd", model->off_going_clutch);
     int even = dct_model_clutch_by_name(model, "even", model->on_coming_clutch);
     double t0 = m->time_s[0];

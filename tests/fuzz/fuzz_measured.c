@@ -132,7 +132,8 @@ static void check_success(const dct_measured *m)
     if (step_max > step_min * (1.0 + tol) / (1.0 - tol) * (1.0 + 1e-12)) {
         fail_check("steps not uniform");
     }
-    if (m->stage == NULL || m->stage[0] == '\0' || !(m->rise_rate_bar_per_s > 0.0) || !(m->max_pressure_bar > 0.0) ||
+    // The stage is optional (NULL when absent) but never empty when given.
+    if ((m->stage != NULL && m->stage[0] == '\0') || !(m->rise_rate_bar_per_s > 0.0) || !(m->max_pressure_bar > 0.0) ||
         !(m->throttle >= 0.0 && m->throttle <= 1.0) ||
         !(m->shift_command_s >= t[0] && m->shift_command_s <= t[n - 1])) {
         fail_check("sidecar fields");
