@@ -126,8 +126,8 @@ static size_t friction_points(const dct_model *fm, const dct_measured *m, const 
            d = (size_t)lround(DIFF_HALF_S * m->sample_rate_hz);
     double *we = malloc(n * sizeof(double)), *wd = malloc(n * sizeof(double));
     double *force = malloc(n * sizeof(double));
-    if (!we || !wd || !force || col[0] < 0 || col[1] < 0 || col[2] < 0 || col[3] < 0 || col[4] < 0 || !m->engine_torque_nm ||
-        d == 0) {
+    if (!we || !wd || !force || col[0] < 0 || col[1] < 0 || col[2] < 0 || col[3] < 0 || col[4] < 0 ||
+        !m->engine_torque_nm || d == 0) {
         free(we);
         free(wd);
         free(force);
