@@ -1101,7 +1101,7 @@ static void fit_covariance(ctx *c, const double *u, const job *base, double **J,
         neff += effective_count(&c->sd[s], base[s].r);
         ss += sumsq(base[s].r, len);
     }
-    int idx[P], nf = 0;
+    int idx[P] = {0}, nf = 0;
     for (int p = 0; p < P; ++p) {
         out->free[p] = fabs(u[p]) < 0.999 && A[p][p] > 0.0;
         if (out->free[p]) idx[nf++] = p;
