@@ -153,9 +153,9 @@ typedef struct dct_search_def {
                                 ///< four points at +-1/3 of the box). Default 5
     double warm_distinct;       ///< a safeguard point farther than this from the polished seed (normalised,
                                 ///< inf-norm) is another basin, polished when better. Default 0.1
-    bool noise_stop;            ///< polish ends after stall_evals requests without a gain above the noise. Default false
-    double cost_noise_rel;      ///< relative cost noise: a smaller gain is no gain. Default 5e-5
-    unsigned stall_evals;       ///< requests without a gain that end the polish (2 COBYLA simplices in 2-D). Default 6
+    bool noise_stop;       ///< polish ends after stall_evals requests without a gain above the noise. Default false
+    double cost_noise_rel; ///< relative cost noise: a smaller gain is no gain. Default 5e-5
+    unsigned stall_evals;  ///< requests without a gain that end the polish (2 COBYLA simplices in 2-D). Default 6
 } dct_search_def;
 
 /// The defaults listed in dct_search_def.
