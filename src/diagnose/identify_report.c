@@ -155,8 +155,11 @@ static size_t friction_points(const dct_model *fm, const dct_measured *m, const 
         double tau_on = je * ae + jd * ad - dct_trace_interp(sim->trace, (size_t)col[4], t_rel) - tau_off;
         double tau_sim = dct_trace_interp(sim->trace, (size_t)col[0], t_rel);
         double slip_sim = fabs(dct_trace_interp(sim->trace, (size_t)col[3], t_rel));
-        fprintf(fp, "%.3f %.6f %.3f %.6f\n", slip, fabs(tau_on) / (c->arm_m * force[i]), slip_sim,
-                fabs(tau_sim) / (c->arm_m * force[i]));
+        fprintf(fp, "%.3f %.6f ", slip, fabs(tau_on) / (c->arm_m * force[i]));
+        if (slip_sim >= MIN_SLIP_RPM) // where the replay's clutch sticks its torque is not its friction
+            fprintf(fp, "%.3f %.6f\n", slip_sim, fabs(tau_sim) / (c->arm_m * force[i]));
+        else
+            fprintf(fp, "NaN NaN\n"); // gnuplot draws no point
         ++written;
     }
     free(we);
