@@ -62,10 +62,10 @@ static double friction_mismatch(void)
     if (!fp) return INFINITY;
     static double rel[200000];
     size_t n = 0;
-    double slip, mu_meas, mu_fit;
+    double slip, mu_meas, slip_fit, mu_fit; // "NaN NaN" where the replay's clutch sticks: skipped
     char line[256];
     while (fgets(line, sizeof line, fp) && n < 200000) {
-        if (sscanf(line, "%lf %lf %lf", &slip, &mu_meas, &mu_fit) == 3 && mu_fit > 0.0)
+        if (sscanf(line, "%lf %lf %lf %lf", &slip, &mu_meas, &slip_fit, &mu_fit) == 4 && mu_fit > 0.0)
             rel[n++] = fabs(mu_meas / mu_fit - 1.0);
     }
     fclose(fp);
