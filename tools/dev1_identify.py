@@ -107,8 +107,9 @@ def main():
         w.writerows(rows)
     os.replace(os.path.join(o["--out"], "cases.csv.tmp"), os.path.join(o["--out"], "cases.csv"))
     right = sum(r["right"] for r in rows)
+    version = subprocess.run([o["--dctcal"], "--version"], capture_output=True, text=True).stdout.strip()
     lines = ["# dctcal identify on the independent plant's dev1 cases (stage removed from every sidecar)", "",
-             f"Made by `python3 tools/dev1_identify.py --out {o['--out']}` (build/dctcal, "
+             f"Made by `python3 tools/dev1_identify.py --out {o['--out']}` ({version}, "
              f"{o['--problem']}, --threads {o['--threads']}, fast fidelity, the default fit budget).", "",
              f"**Stage named right: {right}/{len(rows)} = {right / len(rows):.2f}.** "
              f"Median wall time per case {statistics.median(r['wall_s'] for r in rows):.0f} s "
