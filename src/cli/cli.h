@@ -177,6 +177,10 @@ extern const cli_option cli_blindtest_options[];
 /// Refuses a measured shift given twice (the same file by another path, or a byte-identical
 /// copy), with "dctcal CMD: ..." on stderr; files that cannot be read are left to the loader.
 bool cli_measured_distinct(const char *cmd, const char *const *paths, size_t n);
+/// The fit options diagnose and identify share (--fidelity, --threads 1..8, --fit-evaluations
+/// 5..500) on top of dct_diag_def_default(); false (message printed) on a bad value.
+struct dct_diag_def;
+bool cli_fit_options(const cli_args *a, struct dct_diag_def *def);
 /// Loads each measured shift with its sidecar, cuts it to dct_diag_window and refuses one
 /// shift given twice in any spelling; *out receives the array (free it with
 /// cli_measured_free, also on failure). Returns an exit code.

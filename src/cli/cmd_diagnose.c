@@ -104,11 +104,8 @@ int cmd_diagnose(const cli_args *a)
 {
     const char *out = cli_get(a, "out");
     if (!cli_out_dir_ok("diagnose", out)) return DCT_EXIT_USAGE;
-    dct_diag_def def = dct_diag_def_default();
-    if (!cli_fidelity(a, &def.fidelity) || !cli_unsigned(a, "threads", 1, 8, &def.threads) ||
-        !cli_unsigned(a, "fit-evaluations", 5, 500, &def.fit_evaluations)) {
-        return DCT_EXIT_USAGE;
-    }
+    dct_diag_def def;
+    if (!cli_fit_options(a, &def)) return DCT_EXIT_USAGE;
     size_t n = (size_t)a->positional_count - 1;
     const char *const *paths = a->positional + 1;
     if (!cli_measured_distinct("diagnose", paths, n)) return DCT_EXIT_USAGE;

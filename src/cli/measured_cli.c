@@ -105,6 +105,13 @@ static int cut_to_window(const char *cmd, const dct_model *model, dct_measured *
     return DCT_EXIT_OK;
 }
 
+bool cli_fit_options(const cli_args *a, dct_diag_def *def)
+{
+    *def = dct_diag_def_default();
+    return cli_fidelity(a, &def->fidelity) && cli_unsigned(a, "threads", 1, 8, &def->threads) &&
+           cli_unsigned(a, "fit-evaluations", 5, 500, &def->fit_evaluations);
+}
+
 int cli_measured_load(const char *cmd, const dct_model *model, const char *const *paths, size_t n, bool quiet,
                       dct_measured ***out)
 {
