@@ -7,8 +7,8 @@
 ///
 /// A key path is the loader's (docs/problem-format.md): keys joined by '.', sequence entries by
 /// [i] from 0: "bodies[2].inertia_kgm2", "frictions[0].stages[1].mu_k", "effects.drag.torque_nm".
-/// Setting a path creates the mappings it goes through when a key is missing; an index must
-/// exist.
+/// Setting a path creates the mappings and sequences it goes through when a key is missing, and
+/// appends a new entry for the index one past a sequence's end; any other index must exist.
 #ifndef DCTCAL_PROBLEM_EDIT_H
 #define DCTCAL_PROBLEM_EDIT_H
 
@@ -39,8 +39,8 @@ dct_status dct_problem_doc_set_word(dct_problem_doc *doc, const char *path, cons
 dct_status dct_problem_doc_set_string(dct_problem_doc *doc, const char *path, const char *text, char *err,
                                       size_t err_size);
 /// Sets a flow sequence of numbers ([a, b, c]).
-dct_status dct_problem_doc_set_numbers(dct_problem_doc *doc, const char *path, const double *v, size_t count,
-                                       char *err, size_t err_size);
+dct_status dct_problem_doc_set_numbers(dct_problem_doc *doc, const char *path, const double *v, size_t count, char *err,
+                                       size_t err_size);
 /// Removes the key at path (and its value); DCT_OK when it is absent.
 dct_status dct_problem_doc_remove(dct_problem_doc *doc, const char *path, char *err, size_t err_size);
 /// True when the key at path is present.

@@ -21,7 +21,10 @@ struct dct_problem_doc {
     char path[DCT_PATH_MAX];
 };
 
-enum { PATH_PARTS = 16, KEY_CAP = 128 };
+enum {
+    PATH_PARTS = 16,
+    KEY_CAP = 128
+};
 
 void dct_number_text(double v, char *out, size_t out_size)
 {
@@ -143,9 +146,22 @@ static int walk(dct_problem_doc *d, const char *path, const path_part *parts, si
     int id = 1; // the root
     for (size_t i = 0; i + 1 < count; ++i) {
         yaml_node_t *node = yaml_document_get_node(doc, id);
+        bool next_is_index = parts[i + 1].index >= 0;
         if (parts[i].index >= 0) {
-            if (node->type != YAML_SEQUENCE_NODE ||
-                parts[i].index >= node->data.sequence.items.top - node->data.sequence.items.start) {
+            long have = node->type == YAML_SEQUENCE_NODE
+                            ? (long)(node->data.sequence.items.top - node->data.sequence.items.start)
+                            : -1;
+            if (create && parts[i].index == have) { // one past the end: append a new entry
+                int c = next_is_index ? yaml_document_add_sequence(doc, NULL, YAML_BLOCK_SEQUENCE_STYLE)
+                                      : yaml_document_add_mapping(doc, NULL, YAML_BLOCK_MAPPING_STYLE);
+                if (!c || !yaml_document_append_sequence_item(doc, id, c)) {
+                    snprintf(err, err_size, "out of memory");
+                    return 0;
+                }
+                id = c;
+                continue;
+            }
+            if (parts[i].index >= have) {
                 snprintf(err, err_size, "key path '%s': no entry [%ld]", path, parts[i].index);
                 return 0;
             }
@@ -166,7 +182,8 @@ static int walk(dct_problem_doc *d, const char *path, const path_part *parts, si
             return 0;
         }
         int k = add_scalar(doc, parts[i].key, YAML_PLAIN_SCALAR_STYLE);
-        int m = yaml_document_add_mapping(doc, NULL, YAML_BLOCK_MAPPING_STYLE);
+        int m = next_is_index ? yaml_document_add_sequence(doc, NULL, YAML_BLOCK_SEQUENCE_STYLE)
+                              : yaml_document_add_mapping(doc, NULL, YAML_BLOCK_MAPPING_STYLE);
         if (!k || !m || !yaml_document_append_mapping_pair(doc, id, k, m)) {
             snprintf(err, err_size, "out of memory");
             return 0;
@@ -174,8 +191,14 @@ static int walk(dct_problem_doc *d, const char *path, const path_part *parts, si
         id = m;
     }
     yaml_node_t *parent = yaml_document_get_node(doc, id);
-    if (parts[count - 1].index >= 0 || parent->type != YAML_MAPPING_NODE) {
-        snprintf(err, err_size, "key path '%s': the last part must be a key inside a mapping", path);
+    bool index = parts[count - 1].index >= 0;
+    if (parent->type != (index ? YAML_SEQUENCE_NODE : YAML_MAPPING_NODE)) {
+        snprintf(err, err_size, "key path '%s': the last part is %s", path,
+                 index ? "an index but not inside a sequence" : "a key but not inside a mapping");
+        return 0;
+    }
+    if (index && parts[count - 1].index >= parent->data.sequence.items.top - parent->data.sequence.items.start) {
+        snprintf(err, err_size, "key path '%s': no entry [%ld]", path, parts[count - 1].index);
         return 0;
     }
     return id;
@@ -195,6 +218,10 @@ static dct_status set_node(dct_problem_doc *d, const char *path, int value, char
     int parent = walk(d, path, parts, count, true, err, err_size);
     if (!parent) return DCT_ERR_VALUE;
     yaml_node_t *map = yaml_document_get_node(&d->doc, parent);
+    if (parts[count - 1].index >= 0) { // an entry of a sequence: the item now names the new node
+        map->data.sequence.items.start[parts[count - 1].index] = value;
+        return DCT_OK;
+    }
     yaml_node_pair_t *p = find_pair(&d->doc, map, parts[count - 1].key);
     if (p) {
         p->value = value;
@@ -231,8 +258,8 @@ dct_status dct_problem_doc_set_string(dct_problem_doc *doc, const char *path, co
     return set_node(doc, path, add_scalar(&doc->doc, text, YAML_DOUBLE_QUOTED_SCALAR_STYLE), err, err_size);
 }
 
-dct_status dct_problem_doc_set_numbers(dct_problem_doc *doc, const char *path, const double *v, size_t count,
-                                       char *err, size_t err_size)
+dct_status dct_problem_doc_set_numbers(dct_problem_doc *doc, const char *path, const double *v, size_t count, char *err,
+                                       size_t err_size)
 {
     int seq = yaml_document_add_sequence(&doc->doc, NULL, YAML_FLOW_SEQUENCE_STYLE);
     for (size_t i = 0; seq && i < count; ++i) {
@@ -255,6 +282,10 @@ dct_status dct_problem_doc_remove(dct_problem_doc *doc, const char *path, char *
     dct_status st = split_path(path, parts, &count, err, err_size);
     if (st != DCT_OK) return st;
     char quiet[8];
+    if (parts[count - 1].index >= 0) {
+        snprintf(err, err_size, "key path '%s': only a key can be removed", path);
+        return DCT_ERR_VALUE;
+    }
     int parent = walk(doc, path, parts, count, false, quiet, sizeof quiet);
     if (!parent) return DCT_OK;
     yaml_node_t *map = yaml_document_get_node(&doc->doc, parent);
@@ -274,6 +305,7 @@ bool dct_problem_doc_has(const dct_problem_doc *doc, const char *path)
     if (split_path(path, parts, &count, quiet, sizeof quiet) != DCT_OK) return false;
     dct_problem_doc *d = (dct_problem_doc *)(uintptr_t)doc;
     int parent = walk(d, path, parts, count, false, quiet, sizeof quiet);
+    if (parent && parts[count - 1].index >= 0) return true; // walk checked that the entry exists
     return parent && find_pair(&d->doc, yaml_document_get_node(&d->doc, parent), parts[count - 1].key) != NULL;
 }
 

@@ -1,0 +1,337 @@
+// SPDX-License-Identifier: MIT
+/// dctcal recalibrate: from a vehicle's measured shifts to the table entries that vehicle needs
+/// (docs/recalibrate.md). identify + diagnose, the vehicle's problem file, then the same
+/// calibration as `dctcal calibrate` on it and on the nominal plant at the same axes.
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include <jansson.h>
+
+#include "cli/cli.h"
+#include "dctcal/calibrate.h"
+#include "dctcal/fsutil.h"
+#include "dctcal/outputs.h"
+#include "dctcal/recalibrate.h"
+
+const cli_option cli_recalibrate_options[] = {
+    {"out", true},    {"fidelity", true}, {"threads", true},    {"fit-evaluations", true},
+    {"method", true}, {"set", true},      {"no-verify", false}, {"quiet", false},
+    {NULL, false}};
+
+const char cli_recalibrate_help[] =
+    "usage: dctcal recalibrate PROBLEM.yaml MEASURED.csv [MORE.csv ...] --out DIR\n"
+    "\n"
+    "The calibration one vehicle needs, from its measured shifts: identifies the clutch's friction\n"
+    "state and life (dctcal identify), diagnoses the unmodelled effect with the plant's fitted\n"
+    "factors at that life (dctcal diagnose), writes DIR/problem.yaml (the problem with the fitted\n"
+    "friction, plant factors and effect, its calibration axes at the vehicle's life and input\n"
+    "torque) and DIR/nominal/problem.yaml (the nominal plant at the same axes), and calibrates both\n"
+    "as dctcal calibrate does (DIR/calibration.{csv,json,dcm,cdfx} and DIR/nominal/...). Then\n"
+    "DIR/recalibration.md and .json: the nominal and the recalibrated entry at the vehicle's life\n"
+    "row, the cost of each on the vehicle's model and on the nominal one, and the diagnosis that\n"
+    "drove the change. DIR/identify/ and DIR/diagnosis/ hold the two reports. Written in that\n"
+    "order: recalibration.md appears last, only when everything before it succeeded.\n"
+    "\n"
+    "options: --fidelity fast|full of the identification and diagnosis (default fast),\n"
+    "         --threads N (default 2), --fit-evaluations N (default 48),\n"
+    "         --method M and --set NAME=VALUE (repeatable): the calibrations' search, as for\n"
+    "         dctcal calibrate; --no-verify (no full-fidelity re-check of the optima), --quiet\n";
+
+typedef dct_recal_entry entry;
+
+/// Runs `dctcal calibrate PROBLEM --out DIR` in this process, with the user's search options.
+static int run_calibrate(const cli_args *a, const char *problem, const char *dir)
+{
+    const char *positional[1] = {problem};
+    const char *keys[64], *values[64];
+    int n = 0;
+    keys[n] = "out";
+    values[n++] = dir;
+    for (int i = 0; i < a->option_count && n < 62; ++i) {
+        const char *k = a->keys[i];
+        if (strcmp(k, "method") == 0 || strcmp(k, "set") == 0 || strcmp(k, "no-verify") == 0 ||
+            strcmp(k, "quiet") == 0 || strcmp(k, "threads") == 0) {
+            keys[n] = k;
+            values[n++] = a->values[i];
+        }
+    }
+    cli_args c = {"calibrate", positional, 1, keys, values, n};
+    return cmd_calibrate(&c);
+}
+
+/// Where v lies on an increasing axis of n points: the lower index and the weight of the upper,
+/// held at the ends (a TCU does not extrapolate its maps).
+static void bracket(const double *axis, size_t n, double v, size_t *lo, double *w)
+{
+    *lo = 0;
+    *w = 0.0;
+    if (n < 2 || v <= axis[0]) return;
+    if (v >= axis[n - 1]) {
+        *lo = n - 2;
+        *w = 1.0;
+        return;
+    }
+    while (*lo + 2 < n && v > axis[*lo + 1]) ++*lo;
+    *w = (v - axis[*lo]) / (axis[*lo + 1] - axis[*lo]);
+}
+
+enum {
+    MAX_LEVELS = DCT_CALIBRATION_MAX_TORQUE_LEVELS,
+    MAX_LIFE = DCT_CALIBRATION_MAX_LIFE_POINTS
+};
+
+/// The map's entry at (torque, life) in DIR/calibration.json (the file calibrate wrote), read as
+/// the TCU reads its maps: bilinear between the breakpoints, held at the axes' ends.
+static bool read_entry(const char *dir, double torque_nm, double life_km, entry *e)
+{
+    char path[DCT_PATH_MAX];
+    snprintf(path, sizeof path, "%s/calibration.json", dir);
+    json_error_t je;
+    json_t *root = json_load_file(path, 0, &je);
+    json_t *levels = root ? json_object_get(root, "levels") : NULL, *rows = root ? json_object_get(root, "life") : NULL;
+    size_t nl = json_array_size(levels), nk = 0;
+    double torque[MAX_LEVELS], life[MAX_LIFE], x[MAX_LEVELS][MAX_LIFE][2];
+    bool ok = nl >= 1 && nl <= MAX_LEVELS && rows;
+    for (size_t l = 0; ok && l < nl; ++l)
+        torque[l] = json_number_value(json_object_get(json_array_get(levels, l), "input_torque_nm"));
+    for (size_t i = 0; ok && i < json_array_size(rows); ++i) {
+        json_t *r = json_array_get(rows, i);
+        json_int_t l = json_integer_value(json_object_get(r, "level"));
+        double km = json_number_value(json_object_get(r, "life_km"));
+        size_t k = 0;
+        while (k < nk && life[k] != km) ++k;
+        if (k == nk) {
+            if (nk == MAX_LIFE || l != 0) { // level 0 lists every life point first
+                ok = false;
+                break;
+            }
+            life[nk++] = km;
+        }
+        if (l < 0 || (size_t)l >= nl) {
+            ok = false;
+            break;
+        }
+        x[l][k][0] = json_number_value(json_object_get(r, "rise_rate_bar_per_s"));
+        x[l][k][1] = json_number_value(json_object_get(r, "max_pressure_bar"));
+    }
+    json_decref(root);
+    if (!ok || nk == 0) {
+        cli_error("dctcal recalibrate: %s: not a calibration table this command can read (docs/tables.md)\n", path);
+        return false;
+    }
+    size_t l0, k0;
+    double wl, wk;
+    bracket(torque, nl, isfinite(torque_nm) ? torque_nm : torque[0], &l0, &wl);
+    bracket(life, nk, life_km, &k0, &wk);
+    size_t l1 = nl > 1 ? l0 + 1 : l0, k1 = nk > 1 ? k0 + 1 : k0;
+    for (int d = 0; d < 2; ++d) {
+        double lo = (1.0 - wk) * x[l0][k0][d] + wk * x[l0][k1][d], hi = (1.0 - wk) * x[l1][k0][d] + wk * x[l1][k1][d];
+        e->x[d] = (1.0 - wl) * lo + wl * hi;
+    }
+    return isfinite(e->x[0]) && isfinite(e->x[1]);
+}
+
+/// Simulates the entries on the problem file `path` at the vehicle's operating point: its life
+/// and its input torque (one torque level there, with the references and limits of the file's
+/// nearest level; NAN: the shift's own throttle).
+static int evaluate_on(const char *path, double torque_nm, double life_km, entry *entries, size_t n, bool vehicle)
+{
+    dct_problem *p = NULL;
+    dct_model *m = NULL;
+    int rc = cli_load_problem(path, &p, &m);
+    if (rc != DCT_EXIT_OK) return rc;
+    dct_calibration_def *cal = &p->calibration;
+    if (isfinite(torque_nm)) {
+        dct_calibration_level level = {torque_nm, cal->reference, cal->limits};
+        for (unsigned i = 0; i < cal->torque_level_count; ++i) {
+            if (i == 0 ||
+                fabs(cal->torque_levels[i].input_torque_Nm - torque_nm) < fabs(level.input_torque_Nm - torque_nm)) {
+                level = cal->torque_levels[i];
+            }
+        }
+        level.input_torque_Nm = torque_nm;
+        cal->torque_levels[0] = level;
+        cal->torque_level_count = 1;
+    } else {
+        cal->torque_level_count = 0;
+    }
+    dct_calib_level *levels = NULL;
+    size_t level_count = 0;
+    char msg[512];
+    if (dct_calib_levels_make(p, m, &levels, &level_count, msg, sizeof msg) != DCT_OK) {
+        cli_error("dctcal recalibrate: the vehicle's operating point: %s\n", msg);
+        rc = DCT_EXIT_INPUT;
+    }
+    for (size_t i = 0; rc == DCT_EXIT_OK && i < n; ++i) {
+        dct_calib_point base, pt;
+        dct_calib_life_point(life_km, &base);
+        dct_calib_point_at_level(p, &base, 0, &levels[0], &pt);
+        dct_calib_objective obj = {
+            p, levels[0].model, pt,
+            p->calibration.fidelity == DCT_CALIB_FIDELITY_FULL ? DCT_FIDELITY_FULL : DCT_FIDELITY_FAST, 0.0};
+        dct_eval *e = vehicle ? &entries[i].on_vehicle : &entries[i].on_nominal;
+        memset(e, 0, sizeof *e);
+        e->x[0] = entries[i].x[0];
+        e->x[1] = entries[i].x[1];
+        e->status = dct_calib_evaluate(&obj, entries[i].x, e);
+        if (e->status != DCT_OK) e->cost = p->calibration.failure_penalty;
+        e->feasible = e->status == DCT_OK && e->g[0] <= 0.0 && e->g[1] <= 0.0;
+    }
+    dct_calib_levels_free(levels, level_count);
+    dct_model_destroy(m);
+    dct_problem_free(p);
+    return rc;
+}
+
+/// The identification and the diagnosis at the identified stage (sidecars without a stage get
+/// it; a sidecar's own stage is kept, as in dctcal diagnose).
+static int estimate(const dct_model *model, dct_measured **shifts, size_t n, const dct_diag_def *def, bool quiet,
+                    dct_identify_report *id, dct_diag_report *dg)
+{
+    char err[1024];
+    if (!quiet) cli_error("recalibrate: identifying the friction state of %zu shift%s\n", n, n == 1 ? "" : "s");
+    dct_status st = dct_identify(model, shifts, n, def, id, err, sizeof err);
+    size_t missing = 0;
+    for (size_t i = 0; st == DCT_OK && i < n; ++i) {
+        if (shifts[i]->stage) continue;
+        ++missing;
+        shifts[i]->stage = strdup(id->stage);
+        if (!shifts[i]->stage) st = DCT_ERR_NOMEM;
+    }
+    if (st == DCT_OK) {
+        if (!quiet)
+            cli_error("recalibrate: life %.0f km (stage %s); diagnosing the effect at that stage\n", id->life_km,
+                      id->stage);
+        st = dct_diagnose(model, shifts, n, def, dg, err, sizeof err);
+    }
+    if (st == DCT_OK && missing)
+        snprintf(dg->stage_source, sizeof dg->stage_source, "%s",
+                 missing == n ? "identified" : "sidecars and identified");
+    if (st != DCT_OK) {
+        cli_error("dctcal recalibrate: %s\n", st == DCT_ERR_NOMEM ? "out of memory" : err);
+        return st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+    }
+    return DCT_EXIT_OK;
+}
+
+/// DIR/problem.yaml, DIR/nominal/problem.yaml and the two reports (DIR/identify, DIR/diagnosis).
+static int write_inputs(const char *out, const dct_problem *problem, const char *problem_path, const dct_model *model,
+                        dct_measured *const *shifts, size_t n, const dct_diag_def *def, const dct_recal_vehicle *v)
+{
+    char path[DCT_PATH_MAX], err[1024];
+    const char *sub[3] = {"nominal", "identify", "diagnosis"};
+    for (int i = 0; i < 3; ++i) {
+        if (!dct_path_fits(dct_path_join(path, sizeof path, out, sub[i])) || dct_mkdirs(path) != DCT_OK) {
+            cli_error("dctcal recalibrate: cannot create %s/%s\n", out, sub[i]);
+            return DCT_EXIT_FAILURE;
+        }
+    }
+    dct_status st = DCT_OK;
+    for (int corrected = 1; corrected >= 0 && st == DCT_OK; --corrected) {
+        snprintf(path, sizeof path, "%s/%sproblem.yaml", out, corrected ? "" : "nominal/");
+        st = dct_recal_write_problem(problem, problem_path, v, corrected, path, err, sizeof err);
+    }
+    if (st == DCT_OK) {
+        snprintf(path, sizeof path, "%s/identify", out);
+        st = dct_identify_write(model, shifts, n, def, v->identify, path, err, sizeof err);
+    }
+    if (st == DCT_OK) {
+        snprintf(path, sizeof path, "%s/diagnosis", out);
+        st = dct_diag_write(model, shifts, n, def, v->diagnosis, path, err, sizeof err);
+    }
+    if (st != DCT_OK) {
+        cli_error("dctcal recalibrate: %s\n", err);
+        return DCT_EXIT_FAILURE;
+    }
+    return DCT_EXIT_OK;
+}
+
+/// Both calibrations, then each one's entry at the vehicle's row on both models.
+static int calibrate_both(const cli_args *a, const char *out, const dct_recal_vehicle *v, entry *nominal, entry *recal)
+{
+    char vehicle_path[DCT_PATH_MAX], nominal_path[DCT_PATH_MAX], nominal_dir[DCT_PATH_MAX];
+    snprintf(vehicle_path, sizeof vehicle_path, "%s/problem.yaml", out);
+    snprintf(nominal_dir, sizeof nominal_dir, "%s/nominal", out);
+    snprintf(nominal_path, sizeof nominal_path, "%s/nominal/problem.yaml", out);
+    bool quiet = cli_flag(a, "quiet");
+    if (!quiet) cli_error("recalibrate: calibrating the vehicle's problem (%s)\n", vehicle_path);
+    int rc = run_calibrate(a, vehicle_path, out);
+    if (rc == DCT_EXIT_OK && !quiet)
+        cli_error("recalibrate: calibrating the nominal plant at the same axes (%s)\n", nominal_path);
+    if (rc == DCT_EXIT_OK) rc = run_calibrate(a, nominal_path, nominal_dir);
+    if (rc == DCT_EXIT_OK && (!read_entry(out, v->input_torque_nm, v->life_km, recal) ||
+                              !read_entry(nominal_dir, v->input_torque_nm, v->life_km, nominal)))
+        rc = DCT_EXIT_FAILURE;
+    entry both[2];
+    if (rc == DCT_EXIT_OK) {
+        both[0] = *nominal;
+        both[1] = *recal;
+        rc = evaluate_on(vehicle_path, v->input_torque_nm, v->life_km, both, 2, true);
+    }
+    if (rc == DCT_EXIT_OK) rc = evaluate_on(nominal_path, v->input_torque_nm, v->life_km, both, 2, false);
+    if (rc == DCT_EXIT_OK) {
+        *nominal = both[0];
+        *recal = both[1];
+    }
+    return rc;
+}
+
+int cmd_recalibrate(const cli_args *a)
+{
+    const char *out = cli_get(a, "out");
+    if (!cli_out_dir_ok("recalibrate", out)) return DCT_EXIT_USAGE;
+    dct_diag_def def;
+    if (!cli_fit_options(a, &def)) return DCT_EXIT_USAGE;
+    size_t n = (size_t)a->positional_count - 1;
+    const char *const *paths = a->positional + 1;
+    if (!cli_measured_distinct("recalibrate", paths, n)) return DCT_EXIT_USAGE;
+    bool quiet = cli_flag(a, "quiet");
+    dct_problem *problem = NULL;
+    dct_model *model = NULL;
+    int rc = cli_load_problem(a->positional[0], &problem, &model);
+    if (rc != DCT_EXIT_OK) return rc;
+    dct_measured **shifts = NULL;
+    rc = cli_measured_load("recalibrate", model, paths, n, quiet, &shifts);
+    def.problem = problem;
+    dct_identify_report *id = calloc(1, sizeof *id);
+    dct_diag_report *dg = calloc(1, sizeof *dg);
+    if (rc == DCT_EXIT_OK && (!id || !dg)) rc = DCT_EXIT_FAILURE;
+    if (rc == DCT_EXIT_OK) rc = estimate(model, shifts, n, &def, quiet, id, dg);
+    dct_recal_vehicle v;
+    char err[1024], created[DCT_PATH_MAX] = "";
+    if (rc == DCT_EXIT_OK && dct_recal_vehicle_make(model, shifts, n, id, dg, &v, err, sizeof err) != DCT_OK) {
+        cli_error("dctcal recalibrate: %s\n", err);
+        rc = DCT_EXIT_INPUT;
+    }
+    if (rc == DCT_EXIT_OK && dct_mkdirs_noting(out, created, sizeof created) != DCT_OK) {
+        cli_error("dctcal recalibrate: cannot create %s\n", out);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK) rc = write_inputs(out, problem, a->positional[0], model, shifts, n, &def, &v);
+    entry nominal, recal;
+    memset(&nominal, 0, sizeof nominal);
+    memset(&recal, 0, sizeof recal);
+    if (rc == DCT_EXIT_OK) rc = calibrate_both(a, out, &v, &nominal, &recal);
+    if (rc == DCT_EXIT_OK &&
+        dct_recal_write_report(&v, &nominal, &recal, a->positional[0], out, err, sizeof err) != DCT_OK) {
+        cli_error("dctcal recalibrate: %s\n", err);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (rc == DCT_EXIT_OK && !quiet) {
+        cli_say("vehicle: life %.0f km (stage %s), effect %s; entry at %.0f N m: nominal %.2f bar/s, %.2f bar "
+                "(cost %.4f on the vehicle's model) -> recalibrated %.2f bar/s, %.2f bar (cost %.4f)\n"
+                "wrote %s/problem.yaml, %s/calibration.{csv,json,dcm,cdfx} and %s/recalibration.md\n",
+                v.life_km, id->stage, dg->effect, v.input_torque_nm, nominal.x[0], nominal.x[1],
+                nominal.on_vehicle.cost, recal.x[0], recal.x[1], recal.on_vehicle.cost, out, out, out);
+    }
+    if (rc != DCT_EXIT_OK && created[0]) (void)dct_remove_tree(created); // a new DIR is not left half made
+    free(id);
+    free(dg);
+    cli_measured_free(shifts, n);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    return rc;
+}

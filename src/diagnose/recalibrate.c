@@ -1,0 +1,272 @@
+// SPDX-License-Identifier: MIT
+#define _XOPEN_SOURCE 700 // realpath
+/// One vehicle's problem file from its identification and diagnosis (dctcal/recalibrate.h,
+/// docs/recalibrate.md). The nominal file is edited key by key (dctcal/problem_edit.h), so what
+/// the user wrote stays as written and only the fitted values and the axes change.
+#include "dctcal/recalibrate.h"
+
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "dctcal/friction.h"
+#include "dctcal/fsutil.h"
+#include "dctcal/problem_edit.h"
+#include "diagnose/nuisance.h"
+
+enum {
+    KEY_CAP = 160
+};
+
+/// Mean logged engine torque over the 50 ms before the command (NAN without the column).
+static double torque_before_command(const dct_measured *m)
+{
+    if (!m->engine_torque_nm) return NAN;
+    double sum = 0.0;
+    size_t n = 0;
+    for (size_t i = 0; i < m->sample_count; ++i) {
+        double t = m->time_s[i];
+        if (t >= m->shift_command_s - 0.05 && t < m->shift_command_s) {
+            sum += m->engine_torque_nm[i];
+            ++n;
+        }
+    }
+    return n ? sum / (double)n : NAN;
+}
+
+static const dct_friction_stage_def *stage_named(const dct_friction_def *fd, const char *name)
+{
+    for (unsigned s = 0; s < fd->stage_count; ++s) {
+        if (strcmp(fd->stages[s].name, name) == 0) return &fd->stages[s];
+    }
+    return NULL;
+}
+
+/// The scaled stage: each parameter times its ratio, alpha from the loader's gradient rule.
+static void scaled_stage(const dct_friction_stage_def *s, const dct_recal_vehicle *v, dct_friction_stage_def *out)
+{
+    *out = *s;
+    out->mu_s = s->mu_s * v->mu_s_ratio;
+    out->mu_k = s->mu_k * v->mu_k_ratio;
+    out->k_per_mps = s->k_per_mps * v->k_ratio;
+    out->alpha_s_per_m = out->mu_s > out->mu_k ? -out->k_per_mps / (out->mu_s - out->mu_k) : 0.0;
+}
+
+/// Every scaled stage a valid one (docs/problem-format.md, frictions), else a message.
+static bool scaled_law_valid(const dct_friction_def *fd, const dct_recal_vehicle *v, char *err, size_t err_size)
+{
+    for (unsigned s = 0; s < fd->stage_count; ++s) {
+        dct_friction_stage_def st;
+        scaled_stage(&fd->stages[s], v, &st);
+        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k > 0.0 && st.mu_k <= st.mu_s &&
+                  (st.mu_k == st.mu_s ? fabs(st.k_per_mps) <= 1e-9 : st.k_per_mps <= 0.0) && st.alpha_s_per_m >= 0.0;
+        if (!ok) {
+            snprintf(
+                err, err_size,
+                "the fitted friction (mu_s x %.4f, mu_k x %.4f, gradient x %.4f) makes stage '%s' of friction '%s' "
+                "invalid (mu_s %.4g, mu_k %.4g, k %.4g 1/(m/s)): it is not a law of the problem's form",
+                v->mu_s_ratio, v->mu_k_ratio, v->k_ratio, st.name, fd->name, st.mu_s, st.mu_k, st.k_per_mps);
+            return false;
+        }
+    }
+    return true;
+}
+
+dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
+                                  const dct_identify_report *identify, const dct_diag_report *diagnosis,
+                                  dct_recal_vehicle *v, char *err, size_t err_size)
+{
+    memset(v, 0, sizeof *v);
+    v->identify = identify;
+    v->diagnosis = diagnosis;
+    v->life_km = DCT_RECAL_LIFE_STEP_KM * round(identify->life_km / DCT_RECAL_LIFE_STEP_KM);
+    double torque = 0.0, throttle = shift_count ? shifts[0]->throttle : NAN;
+    size_t with_torque = 0;
+    for (size_t i = 0; i < shift_count; ++i) {
+        double t = torque_before_command(shifts[i]);
+        if (isfinite(t)) {
+            torque += t;
+            ++with_torque;
+        }
+        if (shifts[i]->throttle != throttle) throttle = NAN;
+    }
+    v->input_torque_nm = with_torque == shift_count && with_torque > 0
+                             ? torque / (double)with_torque * diagnosis->nuisance[DIAG_NU_ENGINE_TORQUE]
+                             : NAN;
+    v->throttle = throttle;
+    if (model->on_coming_clutch < 0) {
+        snprintf(err, err_size, "the problem has no shift: nothing to recalibrate");
+        return DCT_ERR_VALUE;
+    }
+    const dct_friction_def *fd = &model->frictions[model->clutches[model->on_coming_clutch].friction];
+    const dct_friction_stage_def *ref = stage_named(fd, diagnosis->stage);
+    if (!ref) {
+        snprintf(err, err_size, "the shifts were diagnosed at stage '%s', not one stage of friction '%s'",
+                 diagnosis->stage, fd->name);
+        return DCT_ERR_VALUE;
+    }
+    // The diagnosis fitted its friction factors at that stage; the file's law is moved so
+    // that at the vehicle's life row it gives the fitted law (linear in each parameter along
+    // life, so one ratio per parameter does it).
+    dct_friction_stage_def fitted;
+    diag_nuisance_stage(ref, diagnosis->nuisance[DIAG_NU_FRICTION_LEVEL], diagnosis->nuisance[DIAG_NU_FRICTION_DROP],
+                        diagnosis->nuisance[DIAG_NU_FRICTION_DECAY], &fitted);
+    dct_friction_params law;
+    if (dct_friction_for_life(fd, v->life_km, &law) != DCT_OK) {
+        snprintf(err, err_size, "life %.0f km: outside the friction's life law", v->life_km);
+        return DCT_ERR_VALUE;
+    }
+    v->mu_s_ratio = fitted.mu_s / law.mu_s;
+    v->mu_k_ratio = law.mu_k > 0.0 ? fitted.mu_k / law.mu_k : 1.0;
+    v->k_ratio = law.k_per_mps != 0.0 ? fitted.k_per_mps / law.k_per_mps : 1.0;
+    return scaled_law_valid(fd, v, err, err_size) ? DCT_OK : DCT_ERR_VALUE;
+}
+
+/* ---- writing the file ---- */
+
+typedef struct edit_ctx {
+    dct_problem_doc *doc;
+    char *err;
+    size_t err_size;
+    dct_status st;
+} edit_ctx;
+
+static void set_number(edit_ctx *c, double v, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static void set_number(edit_ctx *c, double v, const char *fmt, ...)
+{
+    if (c->st != DCT_OK) return;
+    char path[KEY_CAP];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(path, sizeof path, fmt, ap);
+    va_end(ap);
+    c->st = dct_problem_doc_set_number(c->doc, path, v, c->err, c->err_size);
+}
+
+/// The vehicle's operating point: its throttle (the tables keep the problem's axes, the TCU's
+/// breakpoints; the vehicle's entry is read between them).
+static void edit_axes(edit_ctx *c, const dct_recal_vehicle *v)
+{
+    if (isfinite(v->throttle)) set_number(c, v->throttle, "shift.throttle");
+}
+
+/// The fitted plant factors (nuisance.c's mapping onto the problem, made permanent).
+static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicle *v)
+{
+    const double *f = v->diagnosis->nuisance;
+    const char *engine = p->engine ? p->engine->body : "";
+    const char *wheels = p->vehicle ? p->vehicle->body : "";
+    for (unsigned i = 0; i < p->body_count; ++i) {
+        bool is_engine = strcmp(p->bodies[i].name, engine) == 0, is_wheels = strcmp(p->bodies[i].name, wheels) == 0;
+        double k = is_engine ? f[DIAG_NU_ENGINE_INERTIA] : is_wheels ? 1.0 : f[DIAG_NU_TRANSMISSION_INERTIA];
+        if (k != 1.0) set_number(c, p->bodies[i].inertia_kgm2 * k, "bodies[%u].inertia_kgm2", i);
+    }
+    for (unsigned i = 0; i < p->shaft_count; ++i) {
+        const dct_shaft_def *sh = &p->shafts[i];
+        bool damper = strcmp(sh->from, engine) == 0 || strcmp(sh->to, engine) == 0;
+        double k = damper ? f[DIAG_NU_DAMPER_STIFFNESS] : f[DIAG_NU_DRIVELINE_STIFFNESS];
+        if (k != 1.0) set_number(c, sh->stiffness_nm_per_rad * k, "shafts[%u].stiffness_nm_per_rad", i);
+    }
+    if (p->vehicle) {
+        set_number(c, p->vehicle->mass_kg * f[DIAG_NU_VEHICLE_MASS], "vehicle.mass_kg");
+        set_number(c, p->vehicle->rolling_resistance_coefficient * f[DIAG_NU_ROAD_LOAD],
+                   "vehicle.rolling_resistance_coefficient");
+        set_number(c, p->vehicle->drag_coefficient * f[DIAG_NU_ROAD_LOAD], "vehicle.drag_coefficient");
+    }
+    set_number(c, p->solver.damping_scale * f[DIAG_NU_DAMPING], "solver.damping_scale");
+    for (unsigned r = 0; p->engine && r < p->engine->map_count; ++r) {
+        for (unsigned j = 0; j < p->engine->map[r].torque_count; ++j) {
+            set_number(c, p->engine->map[r].torque_nm[j] * f[DIAG_NU_ENGINE_TORQUE], "engine.map[%u].torque_nm[%u]", r,
+                       j);
+        }
+    }
+    const char *fname = NULL;
+    for (unsigned i = 0; p->shift && i < p->clutch_count; ++i) {
+        if (strcmp(p->clutches[i].name, p->shift->on_coming_clutch) == 0) fname = p->clutches[i].friction;
+    }
+    for (unsigned i = 0; fname && i < p->friction_count; ++i) {
+        const dct_friction_def *fd = &p->frictions[i];
+        if (strcmp(fd->name, fname) != 0) continue;
+        for (unsigned s = 0; s < fd->stage_count; ++s) {
+            dct_friction_stage_def st;
+            scaled_stage(&fd->stages[s], v, &st);
+            set_number(c, st.mu_s, "frictions[%u].stages[%u].mu_s", i, s);
+            set_number(c, st.mu_k, "frictions[%u].stages[%u].mu_k", i, s);
+            set_number(c, st.k_per_mps, "frictions[%u].stages[%u].k_per_mps", i, s);
+            // alpha follows from k (the loader derives it); a given alpha would have to agree to 1e-9
+            char key[KEY_CAP];
+            snprintf(key, sizeof key, "frictions[%u].stages[%u].alpha_s_per_m", i, s);
+            if (c->st == DCT_OK) c->st = dct_problem_doc_remove(c->doc, key, c->err, c->err_size);
+        }
+    }
+}
+
+/// The diagnosed effect and its fitted parameters under `effects` (a sensor delay is the
+/// recording's, not the plant's: it is reported, not written).
+static void edit_effect(edit_ctx *c, const dct_diag_report *d)
+{
+    const dct_effect_info *e = dct_effect_find(d->effect);
+    if (!e) return; // none, unknown, sensor_delay
+    for (unsigned k = 0; k < e->param_count && k < d->param_count; ++k) {
+        set_number(c, d->params[k], "effects.%s.%s", e->name, e->params[k].key);
+    }
+}
+
+/// A label map named relative to the nominal file's folder, made absolute (the vehicle's file
+/// lives elsewhere).
+static void edit_label_map(edit_ctx *c, const dct_problem *p, const char *nominal_path)
+{
+    const char *map = p->calibration.label_map;
+    if (!map[0] || map[0] == '/' || c->st != DCT_OK) return;
+    char dir[DCT_PATH_MAX], joined[2 * DCT_PATH_MAX], real[PATH_MAX];
+    snprintf(dir, sizeof dir, "%s", nominal_path);
+    char *slash = strrchr(dir, '/');
+    if (slash) {
+        *slash = '\0';
+    } else {
+        snprintf(dir, sizeof dir, ".");
+    }
+    snprintf(joined, sizeof joined, "%s/%s", dir, map);
+    if (!realpath(joined, real)) {
+        snprintf(c->err, c->err_size, "calibration.label_map '%s': cannot resolve %s", map, joined);
+        c->st = DCT_ERR_IO;
+        return;
+    }
+    c->st = dct_problem_doc_set_string(c->doc, "calibration.label_map", real, c->err, c->err_size);
+}
+
+dct_status dct_recal_write_problem(const dct_problem *nominal, const char *nominal_path, const dct_recal_vehicle *v,
+                                   bool corrected, const char *out_path, char *err, size_t err_size)
+{
+    edit_ctx c = {NULL, err, err_size, DCT_OK};
+    c.st = dct_problem_doc_read(nominal_path, &c.doc, err, err_size);
+    if (c.st != DCT_OK) return c.st;
+    edit_axes(&c, v);
+    if (corrected) {
+        edit_plant(&c, nominal, v);
+        edit_effect(&c, v->diagnosis);
+    }
+    edit_label_map(&c, nominal, nominal_path);
+    char header[1024];
+    snprintf(header, sizeof header, "Written by dctcal recalibrate from %s (docs/recalibrate.md).\n%s", nominal_path,
+             corrected
+                 ? "The vehicle's plant: the identified friction state, the diagnosed effect and the fitted plant "
+                   "factors,\nat the vehicle's throttle; the calibration axes are the nominal problem's."
+                 : "The nominal plant at the vehicle's throttle; the calibration axes are the nominal problem's.");
+    if (c.st == DCT_OK) c.st = dct_problem_doc_write(c.doc, out_path, header, err, err_size);
+    dct_problem_doc_free(c.doc);
+    if (c.st != DCT_OK) return c.st;
+    dct_problem *back = NULL;
+    dct_problem_error pe;
+    if (dct_problem_load(out_path, &back, &pe) != DCT_OK) {
+        snprintf(err, err_size, "the written problem does not load: %s", pe.message);
+        unlink(out_path);
+        return DCT_ERR_VALUE;
+    }
+    dct_problem_free(back);
+    return DCT_OK;
+}

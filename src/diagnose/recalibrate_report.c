@@ -1,0 +1,166 @@
+// SPDX-License-Identifier: MIT
+/// recalibration.md and recalibration.json (dctcal/recalibrate.h, docs/recalibrate.md): what the
+/// calibrator reads to decide whether to flash the vehicle's entry.
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "dctcal/fsutil.h"
+#include "dctcal/recalibrate.h"
+#include "diagnose/json_file.h"
+#include "diagnose/nuisance.h"
+
+static json_t *eval_json(const dct_eval *e, int *ok)
+{
+    json_t *o = json_object();
+    *ok &= dct_json_set(o, "status", dct_json_text(e->status == DCT_OK ? "ok" : dct_status_name(e->status)));
+    *ok &= dct_json_set(o, "cost", dct_json_real(e->cost, 10));
+    *ok &= dct_json_set(o, "feasible", json_boolean(e->feasible));
+    *ok &= dct_json_set(o, "hub_speed_std_rpm", dct_json_real(e->hub_speed_std_rpm, 8));
+    *ok &= dct_json_set(o, "stick_slip_count", json_integer((json_int_t)e->stick_slip_count));
+    *ok &= dct_json_set(o, "friction_loss_J", dct_json_real(e->friction_loss_j, 8));
+    *ok &= dct_json_set(o, "shift_time_s", dct_json_real(e->shift_time_s, 8));
+    return o;
+}
+
+static json_t *entry_json(const dct_recal_entry *e, int *ok)
+{
+    json_t *o = json_object();
+    *ok &= dct_json_set(o, "rise_rate_bar_per_s", dct_json_real(e->x[0], 10));
+    *ok &= dct_json_set(o, "max_pressure_bar", dct_json_real(e->x[1], 10));
+    *ok &= dct_json_set(o, "on_vehicle", eval_json(&e->on_vehicle, ok));
+    *ok &= dct_json_set(o, "on_nominal", eval_json(&e->on_nominal, ok));
+    return o;
+}
+
+static dct_status write_json(const dct_recal_vehicle *v, const dct_recal_entry *nom, const dct_recal_entry *rec,
+                             const char *path)
+{
+    int ok = 1;
+    json_t *root = json_object();
+    const dct_identify_report *id = v->identify;
+    const dct_diag_report *dg = v->diagnosis;
+    ok &= dct_json_set(root, "life_km", dct_json_real(v->life_km, 10));
+    ok &= dct_json_set(root, "life_low_km", dct_json_real(id->life_low_km, 10));
+    ok &= dct_json_set(root, "life_high_km", dct_json_real(id->life_high_km, 10));
+    ok &= dct_json_set(root, "stage", dct_json_text(id->stage));
+    ok &= dct_json_set(root, "input_torque_nm", dct_json_real(v->input_torque_nm, 8));
+    ok &= dct_json_set(root, "throttle", dct_json_real(v->throttle, 8));
+    ok &= dct_json_set(root, "effect", dct_json_text(dg->effect));
+    ok &= dct_json_set(root, "effect_confidence", dct_json_real(dg->confidence, 4));
+    json_t *params = json_object();
+    const dct_effect_info *e = dct_effect_find(dg->effect);
+    for (unsigned k = 0; e && k < e->param_count && k < dg->param_count; ++k)
+        ok &= dct_json_set(params, e->params[k].key, dct_json_real(dg->params[k], 8));
+    ok &= dct_json_set(root, "effect_parameters", params);
+    json_t *nu = json_object();
+    for (int i = 0; i < DCT_DIAG_NUISANCE; ++i)
+        ok &= dct_json_set(nu, dct_diag_nuisance_name(i), dct_json_real(dg->nuisance[i], 6));
+    ok &= dct_json_set(root, "plant_factors", nu);
+    ok &= dct_json_set(root, "friction_ratio_mu_s", dct_json_real(v->mu_s_ratio, 8));
+    ok &= dct_json_set(root, "friction_ratio_mu_k", dct_json_real(v->mu_k_ratio, 8));
+    ok &= dct_json_set(root, "friction_ratio_gradient", dct_json_real(v->k_ratio, 8));
+    ok &= dct_json_set(root, "gap_nominal", dct_json_real(dg->gap_before, 6));
+    ok &= dct_json_set(root, "gap_heldout_after", dct_json_real(dg->gap_after, 6));
+    ok &= dct_json_set(root, "nominal_entry", entry_json(nom, &ok));
+    ok &= dct_json_set(root, "recalibrated_entry", entry_json(rec, &ok));
+    return dct_json_file_write(path, ok ? root : (json_decref(root), NULL), 10);
+}
+
+static void entry_row(FILE *fp, const char *what, const dct_recal_entry *e)
+{
+    fprintf(fp, "| %s | %.2f | %.3f | %.4f%s | %.4f%s | %.1f | %u | %.0f | %.3f |\n", what, e->x[0], e->x[1],
+            e->on_vehicle.cost, e->on_vehicle.feasible ? "" : " (infeasible)", e->on_nominal.cost,
+            e->on_nominal.feasible ? "" : " (infeasible)", e->on_vehicle.hub_speed_std_rpm,
+            e->on_vehicle.stick_slip_count, e->on_vehicle.friction_loss_j, e->on_vehicle.shift_time_s);
+}
+
+static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry *nom, const dct_recal_entry *rec,
+                     const char *nominal_path)
+{
+    const dct_identify_report *id = v->identify;
+    const dct_diag_report *dg = v->diagnosis;
+    fprintf(fp, "# Recalibration of one vehicle\n\n");
+    fprintf(fp,
+            "Nominal problem: `%s`. The vehicle's problem: `problem.yaml`; the nominal plant at the same axes: "
+            "`nominal/problem.yaml` (docs/recalibrate.md).\n\n",
+            nominal_path);
+    fprintf(fp, "## The vehicle\n\n");
+    fprintf(fp, "- **Life**: %.0f km (95 %% interval %.0f .. %.0f km), stage **%s** (identify/identify.md).\n",
+            v->life_km, id->life_low_km, id->life_high_km, id->stage);
+    fprintf(fp,
+            "- **Friction** of the on-coming clutch at that life: the law scaled by mu_s x %.4f, mu_k x %.4f, "
+            "gradient x %.4f (the diagnosis's joint fit with its effect).\n",
+            v->mu_s_ratio, v->mu_k_ratio, v->k_ratio);
+    if (isfinite(v->input_torque_nm)) {
+        fprintf(fp,
+                "- **Input torque** at the command: %.1f N m (the logged engine torque x the fitted factor %.3f); "
+                "the tables' one torque level.\n",
+                v->input_torque_nm, dg->nuisance[DIAG_NU_ENGINE_TORQUE]);
+    } else {
+        fprintf(fp, "- **Input torque**: no engine-torque column; the tables are made at the shift's own throttle.\n");
+    }
+    fprintf(fp, "- **Effect**: %s", dg->effect);
+    const dct_effect_info *e = dct_effect_find(dg->effect);
+    for (unsigned k = 0; e && k < e->param_count && k < dg->param_count; ++k)
+        fprintf(fp, "%s %s = %.4g %s", k ? "," : ":", e->params[k].key, dg->params[k], e->params[k].unit);
+    fprintf(fp, " (confidence %.2f; diagnosis/report.md). ", dg->confidence);
+    if (e) {
+        fprintf(fp, "Written under `effects` in problem.yaml.\n");
+    } else if (strcmp(dg->effect, "sensor_delay") == 0) {
+        fprintf(fp, "A sensor delay is the recording's, not the plant's: not written into problem.yaml.\n");
+    } else {
+        fprintf(fp, "No effect is named: the vehicle is recalibrated on its identified friction state and plant "
+                    "factors alone.\n");
+    }
+    fprintf(fp, "- **Gap** (normalised, docs/diagnose.md): nominal model %.2f, held out after the fit %.2f.\n\n",
+            dg->gap_before, dg->gap_after);
+    fprintf(fp, "| plant factor | fitted |\n|---|---|\n");
+    for (int i = 0; i < DCT_DIAG_NUISANCE; ++i)
+        fprintf(fp, "| %s | %.4f |\n", dct_diag_nuisance_name(i), dg->nuisance[i]);
+    fprintf(fp, "\nThe vehicle-speed gain is the sensor's and the engine-torque factor scales the engine map; "
+                "every other factor is written into the plant of problem.yaml.\n\n");
+    fprintf(fp, "## The entry at %.0f km\n\n", v->life_km);
+    fprintf(fp,
+            "| entry | rise rate bar/s | max pressure bar | cost on the vehicle's model | cost on the nominal model "
+            "| hub std rpm | stick-slips | friction loss J | shift time s |\n|---|---|---|---|---|---|---|---|---|\n");
+    entry_row(fp, "nominal", nom);
+    entry_row(fp, "recalibrated", rec);
+    double gain = nom->on_vehicle.cost - rec->on_vehicle.cost;
+    fprintf(fp,
+            "\nOn the vehicle's model the recalibrated entry costs %.4f %s than the nominal one (%.2f %%). "
+            "The metrics columns are on the vehicle's model. That model is what the recalibration searched, "
+            "so the recalibrated entry wins there by construction up to the search's accuracy; what it is worth "
+            "on the real vehicle is what the vehicle's model is worth (the held-out gap above).\n",
+            fabs(gain), gain >= 0.0 ? "less" : "more",
+            nom->on_vehicle.cost > 0.0 ? 100.0 * gain / nom->on_vehicle.cost : 0.0);
+}
+
+dct_status dct_recal_write_report(const dct_recal_vehicle *v, const dct_recal_entry *nominal,
+                                  const dct_recal_entry *recalibrated, const char *nominal_path, const char *dir,
+                                  char *err, size_t err_size)
+{
+    char path[DCT_PATH_MAX];
+    if (!dct_path_fits(dct_path_join(path, sizeof path, dir, "recalibration.json")) ||
+        write_json(v, nominal, recalibrated, path) != DCT_OK) {
+        snprintf(err, err_size, "cannot write %s/recalibration.json", dir);
+        return DCT_ERR_IO;
+    }
+    dct_atomic_file f;
+    if (!dct_path_fits(dct_path_join(path, sizeof path, dir, "recalibration.md")) ||
+        dct_atomic_open(&f, path) != DCT_OK) {
+        snprintf(err, err_size, "cannot write %s/recalibration.md", dir);
+        return DCT_ERR_IO;
+    }
+    write_md(f.fp, v, nominal, recalibrated, nominal_path);
+    if (ferror(f.fp)) {
+        dct_atomic_abort(&f);
+        snprintf(err, err_size, "cannot write %s/recalibration.md", dir);
+        return DCT_ERR_IO;
+    }
+    if (dct_atomic_commit(&f) != DCT_OK) {
+        snprintf(err, err_size, "cannot write %s/recalibration.md", dir);
+        return DCT_ERR_IO;
+    }
+    return DCT_OK;
+}
