@@ -93,6 +93,36 @@ void dct_effect_set(const dct_effect_info *e, unsigned p, double v, dct_effects 
 /// Reads parameter p of effect e from fx.
 double dct_effect_get(const dct_effect_info *e, unsigned p, const dct_effects *fx);
 
+/// Switches effect e on in fx with its parameters values[0..e->param_count) (no range check)
+/// and the plant settings it needs besides them (thermal_friction: the pack's conductance to
+/// the oil), exactly as dct_effects_apply_spec does: a problem file's `effects` section and
+/// `--effect` build the same bits.
+void dct_effect_switch_on(const dct_effect_info *e, const double *values, dct_effects *fx);
+
+/// Whether a problem file's `effects` section lists effect e for fx (docs/effects.md): some
+/// parameter is non-zero and every parameter lies in its documented range. Two effects that
+/// share a field (hydraulic_lag and pressure_overshoot share the lag) may both be listed; the
+/// loader accepts them with equal values. To print a section: for each dct_effect_at(i) with
+/// dct_effect_active, its name and each params[p].key with dct_effect_get (%.17g).
+bool dct_effect_active(const dct_effect_info *e, const dct_effects *fx);
+
+/// DCT_OK when the active effects of fx (dct_effect_active), switched on in a zero set in
+/// table order, give fx back bit for bit: a problem file written from them loads to fx.
+/// DCT_ERR_VALUE otherwise (a field no listed effect sets, e.g. a lag outside every range
+/// that uses it); the message names the field's effect and value.
+dct_status dct_effects_listable(const dct_effects *fx, char *err, size_t err_size);
+
+/// The plant of a run: every field of `over` that is non-zero replaces the field of `base`
+/// (the model's effects, then the run's on top; docs/effects.md "Effects in a problem file").
+dct_effects dct_effects_overlay(const dct_effects *base, const dct_effects *over);
+
+/// The checks a set of effects passes before it is simulated (--effect, a problem file's
+/// `effects`, or both merged): every field finite; a non-zero parameter within the range of
+/// some effect that uses its field; an effect with a non-zero parameter has every parameter
+/// whose range excludes 0 non-zero (pressure_overshoot needs a lag, thermal_friction a heat
+/// capacity). DCT_ERR_VALUE with a message naming effect, key, value and range.
+dct_status dct_effects_check(const dct_effects *fx, char *err, size_t err_size);
+
 #ifdef __cplusplus
 }
 #endif

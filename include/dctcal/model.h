@@ -11,6 +11,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "dctcal/effects.h"
 #include "dctcal/friction.h"
 #include "dctcal/mesh.h"
 #include "dctcal/problem.h"
@@ -149,6 +150,7 @@ typedef struct dct_model {
     dct_solver_def solver;
     dct_initial_def initial;
     dct_metrics_def metrics;
+    dct_effects plant_effects; ///< the problem's `effects` (docs/effects.md); all zero = the nominal plant
     dct_model_key_note settle_time_note;      ///< shift.settle_time_s (the start speed is not reachable)
     dct_model_key_note holding_pressure_note; ///< shift.holding_pressure_bar (the off-going clutch slips)
 } dct_model;
@@ -166,6 +168,13 @@ dct_model *dct_model_create_at_throttle(const dct_problem *problem, double throt
 double dct_model_shift_input_torque_nm(const dct_model *model, const dct_problem *problem);
 /// Frees a model. Accepts NULL.
 void dct_model_destroy(dct_model *model);
+
+/// The effects a run simulates: the model's plant_effects with every non-zero field of `run`
+/// (a run's --effect, a diagnosis candidate; NULL = none) in place of the model's
+/// (dct_effects_overlay), checked by dct_effects_check. DCT_ERR_VALUE with a message in err
+/// when the merged set fails the checks.
+dct_status dct_model_run_effects(const dct_model *model, const dct_effects *run, dct_effects *out, char *err,
+                                 size_t err_size);
 
 /// Index of the clutch named `name`, or `fallback` when there is none.
 int dct_model_clutch_by_name(const dct_model *model, const char *name, int fallback);

@@ -16,6 +16,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 
+#include "dctcal/effects.h"
 #include "dctcal/status.h"
 
 #ifdef __cplusplus
@@ -389,6 +390,15 @@ typedef struct dct_calibration_def {
     char label_map[DCT_CALIBRATION_PATH_MAX]; ///< label-map file, relative to the problem file; "" = default names
 } dct_calibration_def;
 
+/// Room for the effect library's rows in dct_problem_effect_values (the loader asserts it).
+#define DCT_PROBLEM_MAX_EFFECTS 16
+
+/// The `effects` section as written (the loader's; read dct_problem.effects): row i holds the
+/// parameters of dct_effect_at(i) in its order, 0 for an effect not given.
+typedef struct dct_problem_effect_values {
+    double value[DCT_PROBLEM_MAX_EFFECTS][DCT_EFFECT_MAX_PARAMS];
+} dct_problem_effect_values;
+
 /// The whole problem file.
 typedef struct dct_problem {
     char *name;
@@ -412,6 +422,10 @@ typedef struct dct_problem {
     dct_solver_def solver;
     dct_metrics_def metrics;
     dct_calibration_def calibration; ///< optional section; defaults when absent (calibration.present false)
+    /// The plant's unmodelled effects (docs/effects.md, `effects` section); all zero = none.
+    /// The model carries them into every run (dct_model.plant_effects).
+    dct_effects effects;
+    dct_problem_effect_values effects_given; ///< the section as libcyaml mapped it (compiled into `effects`)
     /* not from the file: */
     char *source_path;             ///< path the problem was loaded from
     struct dct_problem_keys *keys; ///< line and text of every key, for dct_problem_key_message

@@ -30,7 +30,11 @@ typedef struct dct_run_options {
     double wall_time_limit_s;      ///< 0 = none
     bool record_trace;             ///< fill result->trace
     bool quad_error_control;       ///< include the energy ledger in error control (tests)
-    dct_effects effects;           ///< all zero = the nominal plant
+    /// The run's effects on top of the model's (its problem's `effects`): every field set
+    /// non-zero here replaces the model's, so a diagnosis candidate refitting an effect the
+    /// problem already has replaces it; zero fields keep the model's (docs/effects.md). All
+    /// zero = the model's plant as it is. The merged set must pass dct_effects_check.
+    dct_effects effects;
     dct_friction_law friction_law; ///< DCT_FRICTION_LAW_COUNT = each friction's own law; else every clutch's
     double damping_scale;          ///< NAN = the problem's solver.damping_scale; else [0.1, 10] (docs/model.md)
     const dct_replay *replay;      ///< borrowed, NULL = the problem's own controller and schedule

@@ -282,6 +282,7 @@ static int compile_settings(const dct_problem *p, dct_model *m)
     m->solver = p->solver;
     m->initial = p->initial;
     m->metrics = p->metrics;
+    m->plant_effects = p->effects; // the problem's effects section: part of the plant of every run
     if (p->engine && compile_engine(p->engine, &m->engine) != 0) {
         return -1;
     }
@@ -559,4 +560,12 @@ double dct_model_shift_input_torque_nm(const dct_model *m, const dct_problem *p)
     }
     double w_engine = m->shift.upshift_speed_mps / p->vehicle->wheel_radius_m * m->old_gear_ratio;
     return dct_engine_map_torque(p->engine, m->shift.throttle, w_engine * 30.0 / DCT_PI);
+}
+
+dct_status dct_model_run_effects(const dct_model *m, const dct_effects *run, dct_effects *out, char *err,
+                                 size_t err_size)
+{
+    static const dct_effects none = {0};
+    *out = dct_effects_overlay(&m->plant_effects, run ? run : &none);
+    return dct_effects_check(out, err, err_size);
 }

@@ -91,6 +91,7 @@ dct_status dct_problem_load(const char *path, dct_problem **out, dct_problem_err
     }
     key_map km = {0};
     dct_problem *p = NULL;
+    dct_problem_effects_schema_init();
     st = dct_problem_prepass(path, buf, len, &km, err);
     if (st == DCT_OK) {
         st = dct_problem_cyaml_load(path, buf, len, &km, &p, err);
@@ -105,6 +106,9 @@ dct_status dct_problem_load(const char *path, dct_problem **out, dct_problem_err
     if (st == DCT_OK) {
         dct_problem_apply_defaults(p, &km);
         st = dct_problem_validate(path, &km, err, p);
+    }
+    if (st == DCT_OK) {
+        st = dct_problem_validate_effects(path, &km, err, p);
     }
     if (st == DCT_OK) {
         // Kept for the messages of faults that only the model or the simulator can see.

@@ -13,7 +13,8 @@
 ///  2. cyaml_load.c: cyaml_load_data with the schema maps the YAML onto the dct_* structs.
 ///     Its remaining errors (enum strings, string lengths, sequence counts) arrive through
 ///     the log function and are turned into the same one-line format.
-///  3. defaults.c fills absent optional keys, then validate.c checks ranges and references.
+///  3. defaults.c fills absent optional keys, then validate.c checks ranges and references
+///     (problem_effects.c those of the `effects` section).
 #ifndef DCTCAL_PROBLEM_IMPL_H
 #define DCTCAL_PROBLEM_IMPL_H
 
@@ -61,6 +62,13 @@ enum {
 extern const cyaml_schema_value_t dct_problem_schema;
 /// Used only to free what cyaml_load_data allocated (same allocator, no logging).
 extern const cyaml_config_t dct_problem_free_config;
+
+/// The fields of the `effects` section: one optional mapping per effect of the library, each
+/// of all its parameter keys (required numbers), built from the table by
+/// dct_problem_effects_schema_init (problem_effects.c); NULL-terminated.
+extern cyaml_schema_field_t dct_problem_effect_fields[DCT_PROBLEM_MAX_EFFECTS + 1];
+/// Builds dct_problem_effect_fields once (thread-safe); before any use of dct_problem_schema.
+void dct_problem_effects_schema_init(void);
 
 /// "a number", "one of a, b", ...: what a schema value accepts, for messages.
 void dct_problem_describe_schema(const cyaml_schema_value_t *s, char *out, size_t cap);
@@ -134,6 +142,9 @@ dct_status dct_problem_cyaml_load(const char *file, const unsigned char *buf, si
 void dct_problem_apply_defaults(dct_problem *p, const key_map *km);
 /// Pass 3b (validate.c): ranges and references; derives what depends on sound values.
 dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem_error *err, dct_problem *p);
+/// Pass 3c (problem_effects.c): the `effects` section's ranges and shared fields, compiled
+/// into p->effects.
+dct_status dct_problem_validate_effects(const char *file, const key_map *km, dct_problem_error *err, dct_problem *p);
 
 /* ------------------------------------------------------------------------------ */
 /* Names                                                                           */

@@ -365,6 +365,8 @@ static const cyaml_schema_field_t problem_fields[] = {
     CYAML_FIELD_MAPPING("solver", OPT, dct_problem, solver, solver_fields),
     CYAML_FIELD_MAPPING("metrics", OPT, dct_problem, metrics, metrics_fields),
     CYAML_FIELD_MAPPING("calibration", OPT, dct_problem, calibration, calibration_fields),
+    // Built from the effect library's table at the first load (problem_effects.c).
+    CYAML_FIELD_MAPPING("effects", OPT, dct_problem, effects_given, dct_problem_effect_fields),
     CYAML_FIELD_END,
 };
 const cyaml_schema_value_t dct_problem_schema = {CYAML_VALUE_MAPPING(CYAML_FLAG_POINTER, dct_problem, problem_fields)};

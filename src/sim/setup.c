@@ -200,7 +200,12 @@ dct_status dct_sim_create(const dct_model *model, const dct_run_options *options
     s->plant.full = options->fidelity == DCT_FIDELITY_FULL;
     s->plant.friction_mode = options->friction_mode;
     s->plant.regularisation_radps = options->regularisation_radps;
-    s->plant.effects = options->effects;
+    // The model's effects (the problem file's) with the run's on top (dct_model_run_effects).
+    char why[sizeof r->message - 64];
+    if (dct_model_run_effects(model, &options->effects, &s->plant.effects, why, sizeof why) != DCT_OK) {
+        free(s);
+        return dct_sim_fail(r, DCT_ERR_VALUE, "the run's effects: %s", why);
+    }
     layout_state(s);
     if (!state_fits(s)) {
         int n_state = s->plant.n_state;

@@ -620,9 +620,9 @@ static double next_time_event(const sim_run *rr)
     if (options->replay && s->ctl.active && s->ctl.phase == DCT_PHASE_BEFORE) {
         t_bp = fmin(t_bp, fmax(options->replay->shift_command_s, t)); // at t: a command at the start
     }
-    if (s->ctl.active && !s->ctl.coordinated && options->effects.hydraulic_dead_time_s > 0.0) {
-        // The applied pressure kinks a dead time after the command does.
-        double dead = options->effects.hydraulic_dead_time_s;
+    if (s->ctl.active && !s->ctl.coordinated && s->plant.effects.hydraulic_dead_time_s > 0.0) {
+        // The applied pressure kinks a dead time after the command does (the merged effects).
+        double dead = s->plant.effects.hydraulic_dead_time_s;
         double tb = dct_control_next_breakpoint(&s->ctl, t - dead);
         if (tb + dead <= t) { // (t - dead) + dead rounds back onto a kink already passed
             tb = dct_control_next_breakpoint(&s->ctl, tb);

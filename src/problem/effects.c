@@ -338,3 +338,172 @@ dct_status dct_effects_apply_spec(const char *spec, dct_effects *fx, dct_sensor_
     free(buf);
     return st;
 }
+void dct_effect_switch_on(const dct_effect_info *e, const double *values, dct_effects *fx)
+{
+    for (unsigned p = 0; p < e->param_count; ++p) {
+        dct_effect_set(e, p, values[p], fx);
+    }
+    effect_defaults(e, fx);
+}
+
+bool dct_effect_active(const dct_effect_info *e, const dct_effects *fx)
+{
+    bool any = false;
+    for (unsigned p = 0; p < e->param_count; ++p) {
+        double v = dct_effect_get(e, p, fx);
+        if (!(v >= e->params[p].min && v <= e->params[p].max)) {
+            return false;
+        }
+        any = any || v != 0.0;
+    }
+    return any;
+}
+
+// dct_effects is a flat record of doubles: the overlay and the checks walk it field by field.
+enum { EFFECT_FIELDS = sizeof(dct_effects) / sizeof(double) };
+_Static_assert(sizeof(dct_effects) == EFFECT_FIELDS * sizeof(double), "dct_effects holds doubles only");
+
+static double field_at(const dct_effects *fx, size_t k)
+{
+    double v;
+    memcpy(&v, (const char *)fx + k * sizeof v, sizeof v);
+    return v;
+}
+
+/// The first parameter of the library stored in field k (its effect in *effect), or NULL.
+static const dct_effect_param *param_of_field(size_t k, const dct_effect_info **effect)
+{
+    for (size_t i = 0; i < dct_effect_count(); ++i) {
+        for (unsigned p = 0; p < effects[i].param_count; ++p) {
+            if (effects[i].params[p].offset == k * sizeof(double)) {
+                *effect = &effects[i];
+                return &effects[i].params[p];
+            }
+        }
+    }
+    return NULL;
+}
+
+/// Whether v lies in the range of some parameter stored in field k.
+static bool in_some_range(size_t k, double v)
+{
+    for (size_t i = 0; i < dct_effect_count(); ++i) {
+        for (unsigned p = 0; p < effects[i].param_count; ++p) {
+            const dct_effect_param *pp = &effects[i].params[p];
+            if (pp->offset == k * sizeof(double) && v >= pp->min && v <= pp->max) {
+                return true;
+            }
+        }
+    }
+    return false;
+}
+
+/// "effect E: key=V": the field's first parameter, or the companion that no key sets.
+static void name_field(size_t k, double v, char *out, size_t out_size)
+{
+    const dct_effect_info *e = NULL;
+    const dct_effect_param *pp = param_of_field(k, &e);
+    if (pp) {
+        snprintf(out, out_size, "effect %s: %s=%.17g", e->name, pp->key, v);
+    } else {
+        snprintf(out, out_size, "effect field %zu (no key; thermal_friction's conductance to the oil)=%.17g", k, v);
+    }
+}
+
+dct_status dct_effects_listable(const dct_effects *fx, char *err, size_t err_size)
+{
+    dct_effects back = {0};
+    double values[DCT_EFFECT_MAX_PARAMS];
+    for (size_t i = 0; i < dct_effect_count(); ++i) {
+        if (dct_effect_active(&effects[i], fx)) {
+            for (unsigned p = 0; p < effects[i].param_count; ++p) {
+                values[p] = dct_effect_get(&effects[i], p, fx);
+            }
+            dct_effect_switch_on(&effects[i], values, &back);
+        }
+    }
+    for (size_t k = 0; k < EFFECT_FIELDS; ++k) {
+        double a = field_at(fx, k), b = field_at(&back, k);
+        if (memcmp(&a, &b, sizeof a) != 0) {
+            char what[160];
+            name_field(k, a, what, sizeof what);
+            snprintf(err, err_size, "%s: no effect of a problem file's effects section sets it so (read back %.17g)",
+                     what, b);
+            return DCT_ERR_VALUE;
+        }
+    }
+    return DCT_OK;
+}
+
+dct_effects dct_effects_overlay(const dct_effects *base, const dct_effects *over)
+{
+    dct_effects out = *base;
+    for (size_t k = 0; k < EFFECT_FIELDS; ++k) {
+        double v = field_at(over, k);
+        if (v != 0.0) {
+            memcpy((char *)&out + k * sizeof v, &v, sizeof v);
+        }
+    }
+    return out;
+}
+
+/// How many parameters of the library are stored in field k.
+static unsigned field_users(size_t k)
+{
+    unsigned n = 0;
+    for (size_t i = 0; i < dct_effect_count(); ++i) {
+        for (unsigned p = 0; p < effects[i].param_count; ++p) {
+            n += effects[i].params[p].offset == k * sizeof(double);
+        }
+    }
+    return n;
+}
+
+/// An effect switched on by a parameter of its own (not one it shares: hydraulic_lag's lag
+/// alone does not switch pressure_overshoot on) needs every parameter whose range excludes 0
+/// (a lag for the overshoot or the dead time, a heat capacity for the thermal model).
+static dct_status check_companions(const dct_effect_info *e, const dct_effects *fx, char *err, size_t err_size)
+{
+    unsigned on = e->param_count;
+    for (unsigned p = 0; p < e->param_count && on == e->param_count; ++p) {
+        bool own = field_users(e->params[p].offset / sizeof(double)) == 1;
+        on = own && dct_effect_get(e, p, fx) != 0.0 ? p : on;
+    }
+    for (unsigned p = 0; on < e->param_count && p < e->param_count; ++p) {
+        const dct_effect_param *pp = &e->params[p];
+        if ((pp->min > 0.0 || pp->max < 0.0) && dct_effect_get(e, p, fx) == 0.0) {
+            snprintf(err, err_size, "effect %s: %s=%.17g needs %s in [%g, %g] %s (it is 0)", e->name,
+                     e->params[on].key, dct_effect_get(e, on, fx), pp->key, pp->min, pp->max, pp->unit);
+            return DCT_ERR_VALUE;
+        }
+    }
+    return DCT_OK;
+}
+
+dct_status dct_effects_check(const dct_effects *fx, char *err, size_t err_size)
+{
+    for (size_t k = 0; k < EFFECT_FIELDS; ++k) {
+        double v = field_at(fx, k);
+        const dct_effect_info *e = NULL;
+        const dct_effect_param *pp = param_of_field(k, &e);
+        bool ok = isfinite(v) && (v == 0.0 || (pp ? in_some_range(k, v) : v > 0.0));
+        if (!ok) {
+            char what[160];
+            name_field(k, v, what, sizeof what);
+            if (pp) {
+                snprintf(err, err_size, "%s: expected a number in [%g, %g] %s (docs/effects.md)", what, pp->min,
+                         pp->max, pp->unit);
+            } else {
+                snprintf(err, err_size, "%s: expected a finite number >= 0", what);
+            }
+            return DCT_ERR_VALUE;
+        }
+    }
+    for (size_t i = 0; i < dct_effect_count(); ++i) {
+        dct_status st = check_companions(&effects[i], fx, err, err_size);
+        if (st != DCT_OK) {
+            return st;
+        }
+    }
+    return DCT_OK;
+}
