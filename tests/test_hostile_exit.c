@@ -57,6 +57,8 @@ static void write_problems(void)
     VARIANT("ok.yaml", {"dense_grid: [25, 25]", "dense_grid: [2, 2]"}, {"max_evaluations: 60 ", "max_evaluations: 4 "});
     // Content faults found at load, and two found only when the model is compiled.
     VARIANT("heavy.yaml", {"mass_kg: 1500", "mass_kg: 1e6"});
+    // An effect of the problem file out of its documented range (docs/effects.md).
+    VARIANT("drag.yaml", {"description: C-segment", "effects: {clutch_drag: {torque_nm: 99}}\ndescription: C-segment"});
     VARIANT("steep.yaml", {"road_grade_rad: 0.0", "road_grade_rad: 0.4999999"});
     VARIANT("idle.yaml", {"  throttle: 0.4", "  throttle: 0.0"});
     VARIANT("standstill.yaml",
@@ -88,6 +90,9 @@ static const exit_case cases[] = {
      "{T}/sim_cl", NULL},
     {"simulate bad file (load)", "simulate {T}/heavy.yaml --out {T}/sim_f1", 3,
      "heavy.yaml:{L:mass_kg: 1500}: key 'vehicle.mass_kg'", "{T}/sim_f1", NULL},
+    {"simulate effect out of range (load)", "simulate {T}/drag.yaml --out {T}/sim_fx", 3,
+     "drag.yaml:{L:description: C-segment}: key 'effects.clutch_drag.torque_nm': value '99': expected a value in [0.5, 25] N m",
+     "{T}/sim_fx", NULL},
     {"simulate tiny output interval", "simulate {T}/tiny_interval.yaml --out {T}/sim_f2", 3,
      "key 'solver.output_interval_s'", "{T}/sim_f2", NULL},
     {"simulate upshift at standstill", "simulate {T}/standstill.yaml --out {T}/sim_f3", 3,
@@ -142,6 +147,8 @@ static const exit_case cases[] = {
     {"calibrate bad command line", "calibrate {T}/ok.yaml --no-such-option 1 --out {T}/ca_cl", 2, "--no-such-option",
      "{T}/ca_cl", NULL},
     {"calibrate bad file", "calibrate {T}/heavy.yaml --out {T}/ca_f", 3, "key 'vehicle.mass_kg'", "{T}/ca_f", NULL},
+    {"calibrate effect out of range", "calibrate {T}/drag.yaml --out {T}/ca_fx", 3, "key 'effects.clutch_drag.torque_nm'",
+     "{T}/ca_fx", NULL},
     {"calibrate bad file (model)", "calibrate {T}/steep.yaml --out {T}/ca_f2", 3, "key 'vehicle.road_grade_rad'",
      "{T}/ca_f2", NULL},
     {"calibrate no such method", "calibrate {T}/ok.yaml --method nosuch --out {T}/ca_n", 2, "nosuch", NULL, NULL},
