@@ -150,8 +150,8 @@ typedef struct dct_model {
     dct_solver_def solver;
     dct_initial_def initial;
     dct_metrics_def metrics;
-    dct_effects plant_effects; ///< the problem's `effects` (docs/effects.md); all zero = the nominal plant
-    dct_model_key_note settle_time_note;      ///< shift.settle_time_s (the start speed is not reachable)
+    dct_effects plant_effects;           ///< the problem's `effects` (docs/effects.md); all zero = the nominal plant
+    dct_model_key_note settle_time_note; ///< shift.settle_time_s (the start speed is not reachable)
     dct_model_key_note holding_pressure_note; ///< shift.holding_pressure_bar (the off-going clutch slips)
 } dct_model;
 

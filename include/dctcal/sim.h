@@ -26,10 +26,10 @@ typedef struct dct_run_options {
     double max_pressure_bar;    ///< NAN = problem nominal
     dct_fidelity fidelity;
     dct_friction_mode friction_mode;
-    double regularisation_radps;   ///< slip scale of the tanh law
-    double wall_time_limit_s;      ///< 0 = none
-    bool record_trace;             ///< fill result->trace
-    bool quad_error_control;       ///< include the energy ledger in error control (tests)
+    double regularisation_radps; ///< slip scale of the tanh law
+    double wall_time_limit_s;    ///< 0 = none
+    bool record_trace;           ///< fill result->trace
+    bool quad_error_control;     ///< include the energy ledger in error control (tests)
     /// The run's effects on top of the model's (its problem's `effects`): every field set
     /// non-zero here replaces the model's, so a diagnosis candidate refitting an effect the
     /// problem already has replaces it; zero fields keep the model's (docs/effects.md). All

@@ -360,7 +360,9 @@ bool dct_effect_active(const dct_effect_info *e, const dct_effects *fx)
 }
 
 // dct_effects is a flat record of doubles: the overlay and the checks walk it field by field.
-enum { EFFECT_FIELDS = sizeof(dct_effects) / sizeof(double) };
+enum {
+    EFFECT_FIELDS = sizeof(dct_effects) / sizeof(double)
+};
 _Static_assert(sizeof(dct_effects) == EFFECT_FIELDS * sizeof(double), "dct_effects holds doubles only");
 
 static double field_at(const dct_effects *fx, size_t k)
@@ -447,6 +449,12 @@ dct_effects dct_effects_overlay(const dct_effects *base, const dct_effects *over
     return out;
 }
 
+/// Whether a key has a unit to print after its range ("-": dimensionless).
+static bool has_unit(const dct_effect_param *pp)
+{
+    return strcmp(pp->unit, "-") != 0;
+}
+
 /// How many parameters of the library are stored in field k.
 static unsigned field_users(size_t k)
 {
@@ -472,8 +480,9 @@ static dct_status check_companions(const dct_effect_info *e, const dct_effects *
     for (unsigned p = 0; on < e->param_count && p < e->param_count; ++p) {
         const dct_effect_param *pp = &e->params[p];
         if ((pp->min > 0.0 || pp->max < 0.0) && dct_effect_get(e, p, fx) == 0.0) {
-            snprintf(err, err_size, "effect %s: %s=%.17g needs %s in [%g, %g] %s (it is 0)", e->name,
-                     e->params[on].key, dct_effect_get(e, on, fx), pp->key, pp->min, pp->max, pp->unit);
+            snprintf(err, err_size, "effect %s: %s=%.17g needs %s in [%g, %g]%s%s (it is 0)", e->name,
+                     e->params[on].key, dct_effect_get(e, on, fx), pp->key, pp->min, pp->max, has_unit(pp) ? " " : "",
+                     has_unit(pp) ? pp->unit : "");
             return DCT_ERR_VALUE;
         }
     }
@@ -491,8 +500,8 @@ dct_status dct_effects_check(const dct_effects *fx, char *err, size_t err_size)
             char what[160];
             name_field(k, v, what, sizeof what);
             if (pp) {
-                snprintf(err, err_size, "%s: expected a number in [%g, %g] %s (docs/effects.md)", what, pp->min,
-                         pp->max, pp->unit);
+                snprintf(err, err_size, "%s: expected a number in [%g, %g]%s%s (docs/effects.md)", what, pp->min,
+                         pp->max, has_unit(pp) ? " " : "", has_unit(pp) ? pp->unit : "");
             } else {
                 snprintf(err, err_size, "%s: expected a finite number >= 0", what);
             }

@@ -55,7 +55,9 @@ typedef struct field_owner {
     unsigned param;
 } field_owner;
 
-enum { EFFECT_FIELD_COUNT = sizeof(dct_effects) / sizeof(double) };
+enum {
+    EFFECT_FIELD_COUNT = sizeof(dct_effects) / sizeof(double)
+};
 
 /// Effect i's parameters: each in its documented range, and a field another given effect
 /// shares (hydraulic_lag and pressure_overshoot share the lag) at the same value.
