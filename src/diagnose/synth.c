@@ -358,13 +358,20 @@ static json_t *truth_json(const dct_synth_def *def, dct_shift_control control, c
     ok &= dct_json_set(root, "fidelity", dct_json_text(def->fidelity == DCT_FIDELITY_FULL ? "full" : "fast"));
     ok &= dct_json_set(root, "shift_control",
                        dct_json_text(control == DCT_SHIFT_CONTROL_PAPER ? "paper" : "coordinated"));
+    // The plant's effects: the problem file's with the injected ones on top (docs/effects.md).
+    dct_effects fx = dct_effects_overlay(&nominal->effects, &def->effects);
+    char from_problem[512] = "";
     for (size_t e = 0; e < dct_effect_count(); ++e) {
         const dct_effect_info *ei = dct_effect_at(e);
-        if (dct_effect_get(ei, 0, &def->effects) == 0.0) {
+        if (dct_effect_active(ei, &nominal->effects)) {
+            size_t used = strlen(from_problem);
+            snprintf(from_problem + used, sizeof from_problem - used, "%s%s", used ? "," : "", ei->name);
+        }
+        if (dct_effect_get(ei, 0, &fx) == 0.0) {
             continue; // not injected (effects can share a plant field, e.g. the actuator lag)
         }
         for (unsigned k = 0; k < ei->param_count; ++k) {
-            double v = dct_effect_get(ei, k, &def->effects);
+            double v = dct_effect_get(ei, k, &fx);
             if (v != 0.0) {
                 char key[160];
                 snprintf(key, sizeof key, "%s.%s", ei->name, ei->params[k].key);
@@ -373,6 +380,9 @@ static json_t *truth_json(const dct_synth_def *def, dct_shift_control control, c
         }
     }
     ok &= dct_json_set(root, "parameters", params);
+    if (from_problem[0]) { // only then: the truth file of a problem without effects is unchanged
+        ok &= dct_json_set(root, "problem_effects", dct_json_text(from_problem));
+    }
     ok &= dct_json_set(offset, "channel", dct_json_text(def->sensor_offset.channel));
     ok &=
         dct_json_set(offset, "s", dct_json_real(def->sensor_offset.channel[0] ? def->sensor_offset.offset_s : 0.0, 6));
