@@ -106,7 +106,15 @@ typedef struct dct_controller {
     double release_rate_bar_per_s;
     double fill_pressure_bar;
     double fill_time_s;
+    double fill_pulse_time_s; ///< the fill pressure is commanded this long, then the kiss point
+    bool off_going_step;      ///< steps down at the command (else releases from holding)
+    double release_delay_s;   ///< off-going release start after the command
+    bool reduction;           ///< open-loop engine torque reduction (engine.torque_reduction)
+    double restore_time_s;    ///< its ramp back after the synchronisation
     double t_command_s;
+    double t_pulse_end_s;  ///< end of the fill pulse
+    double t_release_s;    ///< off-going release starts
+    double t_reduction_s;  ///< engine torque reduction starts
     double t_fill_end_s;
     double t_inertia_s;  ///< off-going reaches its kiss point
     double t_off_zero_s; ///< off-going reaches 0 bar
@@ -155,6 +163,11 @@ void dct_control_update_phase(dct_controller *c, double t, double engine_speed_r
 
 /// True while the engine torque intervention acts (inertia phase, intervention enabled).
 bool dct_control_intervenes(const dct_controller *c);
+
+/// Share of the engine's map torque taken off by the open-loop torque reduction at t, in
+/// [0, 1): the fraction from its start until the controller's synchronisation (t_sync_s), then
+/// a linear ramp to 0 over its restore time; 0 without a reduction or before its start.
+double dct_control_torque_reduction(const dct_model *m, const dct_controller *c, double t);
 
 /// Engine speed reference of the intervention at t and its rate: a ramp from the engine
 /// speed at the start of the inertia phase to `target_radps` (the on-coming hub) over the

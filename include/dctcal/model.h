@@ -108,6 +108,9 @@ typedef struct dct_model_shift {
     double off_going_release_rate_bar_per_s;
     double fill_pressure_bar;
     double fill_time_s;
+    double fill_pulse_time_s;
+    double off_going_release_delay_s;
+    bool off_going_step;
     dct_control_range rise_rate_bar_per_s;
     dct_control_range max_pressure_bar;
     double settle_time_s;

@@ -162,6 +162,17 @@ typedef struct dct_intervention_def {
     double sync_time_s;      ///< planned inertia-phase duration, > 0
 } dct_intervention_def;
 
+/// Open-loop engine torque reduction of a vehicle's own TCU (docs/problem-format.md): from
+/// delay_s after the shift command the requested torque is the map torque times (1 - fraction),
+/// until the controller's synchronisation; then it returns linearly over restore_time_s. The
+/// request goes through the engine's torque lag. Exclusive with the intervention PID.
+typedef struct dct_torque_reduction_def {
+    bool enabled;
+    double fraction;       ///< [0, 1): share of the map torque taken off
+    double delay_s;        ///< >= 0, after the shift command
+    double restore_time_s; ///< >= 0, ramp back after the synchronisation (0 = a step)
+} dct_torque_reduction_def;
+
 /// Engine: map T_e(throttle, speed) (eq. 1), first-order torque response, and the
 /// torque intervention PID of section 2.7.
 typedef struct dct_engine_def {
@@ -172,6 +183,7 @@ typedef struct dct_engine_def {
     unsigned map_count;
     double torque_time_constant_s; ///< > 0
     dct_intervention_def intervention;
+    dct_torque_reduction_def torque_reduction;
 } dct_engine_def;
 
 /// A torque source driven by a signal, acting on a body against ground.
@@ -237,6 +249,10 @@ typedef struct dct_shift_def {
     double off_going_release_rate_bar_per_s; ///< > 0
     double fill_pressure_bar;                ///< on-coming fill pulse (commanded)
     double fill_time_s;                      ///< > 0; no clamp force until the chamber is filled
+    double fill_pulse_time_s;         ///< (0, fill_time_s]: fill pressure commanded this long, then the kiss point
+    double off_going_release_delay_s; ///< >= 0: the off-going release starts this long after the command
+    bool off_going_step;              ///< true: steps down to the margin pressure at the command; false: releases
+                                      ///< from the holding pressure
     dct_control_range rise_rate_bar_per_s;
     dct_control_range max_pressure_bar;
     double settle_time_s;      ///< pre-shift time simulated before the shift command

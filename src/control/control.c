@@ -8,6 +8,10 @@
 /// On-coming: fill pulse (commanded fill pressure, no clamp force until the chamber is
 /// full), then from the kiss point a ramp at the rise rate up to the maximum pressure,
 /// which it holds. The actuator is ideal, as in the paper (assumption 2 of 2.5).
+/// A vehicle's own TCU (docs/problem-format.md) may release from the holding pressure (no
+/// step), start the release at another delay after the command, end the fill pulse before the
+/// chamber is full (the command sits at the kiss point until then), and take engine torque off
+/// open loop; the defaults give the paper's profile above.
 #include "dctcal/control.h"
 
 #include <math.h>
@@ -59,7 +63,13 @@ dct_status dct_control_init(dct_controller *c, const dct_model *m, double rise_r
     c->release_rate_bar_per_s = sh->off_going_release_rate_bar_per_s;
     c->fill_pressure_bar = sh->fill_pressure_bar;
     c->fill_time_s = sh->fill_time_s;
+    c->fill_pulse_time_s = sh->fill_pulse_time_s;
+    c->off_going_step = sh->off_going_step;
+    c->release_delay_s = sh->off_going_release_delay_s;
+    c->t_pulse_end_s = c->t_release_s = c->t_reduction_s = NAN;
     c->intervention = m->engine_body >= 0 && m->engine.intervention.enabled;
+    c->reduction = m->engine_body >= 0 && m->engine.torque_reduction.enabled;
+    c->restore_time_s = m->engine.torque_reduction.restore_time_s;
     return DCT_OK;
 }
 
@@ -88,15 +98,17 @@ void dct_control_pressures(const dct_model *m, const dct_controller *c, double t
         return;
     }
     double kiss_on = m->clutches[on].kiss_point_bar;
+    double p_off = c->off_step_bar;
+    if (t >= c->t_release_s) {
+        p_off = c->off_step_bar - c->release_rate_bar_per_s * (t - c->t_release_s);
+    }
+    cmd[off] = eff[off] = p_off > 0.0 ? p_off : 0.0;
     if (t < c->t_fill_end_s) {
-        cmd[off] = eff[off] = c->off_step_bar;
-        cmd[on] = c->fill_pressure_bar;
+        cmd[on] = t < c->t_pulse_end_s ? c->fill_pressure_bar : kiss_on;
         eff[on] = 0.0;
         return;
     }
     double dt = t - c->t_fill_end_s;
-    double p_off = c->off_step_bar - c->release_rate_bar_per_s * dt;
-    cmd[off] = eff[off] = p_off > 0.0 ? p_off : 0.0;
     double p_on = kiss_on + c->rise_rate_bar_per_s * dt;
     cmd[on] = eff[on] = p_on < c->max_pressure_bar ? p_on : c->max_pressure_bar;
 }
@@ -108,12 +120,17 @@ void dct_control_command(const dct_model *m, dct_controller *c, const dct_fricti
     const dct_model_clutch *on = &m->clutches[m->on_coming_clutch];
     c->t_command_s = t;
     c->t_fill_end_s = t + c->fill_time_s;
+    c->t_pulse_end_s = t + c->fill_pulse_time_s;
+    c->t_release_s = t + c->release_delay_s;
+    if (c->reduction) {
+        c->t_reduction_s = t + m->engine.torque_reduction.delay_s;
+    }
     // Pressure that just holds the carried torque, times the margin, never above holding.
     double capacity_per_bar = fp->peak * dct_friction_mu(fp, 0.0, NULL) * 1e5 * off->piston_area_m2 * off->arm_m;
     double p = off->kiss_point_bar + m->shift.off_going_step_margin * fabs(off_going_torque_nm) / capacity_per_bar;
-    c->off_step_bar = p < c->holding_pressure_bar ? p : c->holding_pressure_bar;
-    c->t_inertia_s = c->t_fill_end_s + (c->off_step_bar - off->kiss_point_bar) / c->release_rate_bar_per_s;
-    c->t_off_zero_s = c->t_fill_end_s + c->off_step_bar / c->release_rate_bar_per_s;
+    c->off_step_bar = p < c->holding_pressure_bar && c->off_going_step ? p : c->holding_pressure_bar;
+    c->t_inertia_s = c->t_release_s + (c->off_step_bar - off->kiss_point_bar) / c->release_rate_bar_per_s;
+    c->t_off_zero_s = c->t_release_s + c->off_step_bar / c->release_rate_bar_per_s;
     c->t_ramp_end_s = c->t_fill_end_s + (c->max_pressure_bar - on->kiss_point_bar) / c->rise_rate_bar_per_s;
     c->phase = DCT_PHASE_FILL;
 }
@@ -121,8 +138,11 @@ void dct_control_command(const dct_model *m, dct_controller *c, const dct_fricti
 double dct_control_next_breakpoint(const dct_controller *c, double t)
 {
     double next = INFINITY;
-    double times[4] = {c->t_fill_end_s, c->t_inertia_s, c->t_off_zero_s, c->t_ramp_end_s};
-    for (int i = 0; i < 4; ++i) {
+    // The reduction's restore ends restore_time_s after the synchronisation (NAN until then).
+    double t_restored = c->reduction ? c->t_sync_s + c->restore_time_s : NAN;
+    double times[8] = {c->t_fill_end_s,  c->t_inertia_s, c->t_off_zero_s,   c->t_ramp_end_s,
+                       c->t_pulse_end_s, c->t_release_s, c->t_reduction_s, t_restored};
+    for (int i = 0; i < 8; ++i) {
         if (times[i] > t && times[i] < next) { // NAN compares false
             next = times[i];
         }
@@ -148,6 +168,25 @@ void dct_control_update_phase(dct_controller *c, double t, double engine_speed_r
 bool dct_control_intervenes(const dct_controller *c)
 {
     return c->intervention && c->phase == DCT_PHASE_INERTIA;
+}
+
+double dct_control_torque_reduction(const dct_model *m, const dct_controller *c, double t)
+{
+    if (!c->reduction || !(t >= c->t_reduction_s)) {
+        return 0.0;
+    }
+    const dct_torque_reduction_def *r = &m->engine.torque_reduction;
+    if (isnan(c->t_sync_s)) {
+        return r->fraction;
+    }
+    if (c->t_reduction_s >= c->t_sync_s) {
+        return 0.0; // synchronised before the reduction was due
+    }
+    double since_s = t - c->t_sync_s;
+    if (since_s < 0.0) {
+        return r->fraction;
+    }
+    return since_s < r->restore_time_s ? r->fraction * (1.0 - since_s / r->restore_time_s) : 0.0;
 }
 
 void dct_control_speed_reference(const dct_model *m, const dct_controller *c, double t, double w_target, double *w_ref,

@@ -408,7 +408,7 @@ static double intervention_pid(const dct_model *m, const dct_plant *d, const dct
     return u;
 }
 
-/// Engine (section 3, eq. 1): map torque plus intervention, through a first-order lag.
+/// Engine (section 3, eq. 1): map torque plus intervention (PID or open-loop reduction), through a first-order lag.
 static void engine_dynamics(const dct_model *m, const dct_plant *d, const dct_plant_inputs *in, const double *y,
                             double *ydot, dct_plant_out *out)
 {
@@ -424,6 +424,8 @@ static void engine_dynamics(const dct_model *m, const dct_plant *d, const dct_pl
     double u = 0.0, di = 0.0;
     if (d->pid_index >= 0 && in->intervene) {
         u = intervention_pid(m, d, in, y, out, &di);
+    } else if (in->torque_reduction > 0.0) {
+        u = -in->torque_reduction * out->engine_map_nm; // open loop: a share of the request
     }
     double u_applied = u;
     if (d->intervention_lag_index >= 0) {

@@ -234,6 +234,9 @@ static void compile_shift(const dct_problem *p, dct_model_shift *out)
     out->off_going_release_rate_bar_per_s = sh->off_going_release_rate_bar_per_s;
     out->fill_pressure_bar = sh->fill_pressure_bar;
     out->fill_time_s = sh->fill_time_s;
+    out->fill_pulse_time_s = sh->fill_pulse_time_s;
+    out->off_going_release_delay_s = sh->off_going_release_delay_s;
+    out->off_going_step = sh->off_going_step;
     out->rise_rate_bar_per_s = sh->rise_rate_bar_per_s;
     out->max_pressure_bar = sh->max_pressure_bar;
     out->settle_time_s = sh->settle_time_s;

@@ -285,6 +285,10 @@ void dct_problem_apply_defaults(dct_problem *p, const key_map *km)
         if (!dct_problem_key_map_has(km, "engine.intervention.enabled")) {
             p->engine->intervention.enabled = dct_problem_key_map_has(km, "engine.intervention");
         }
+        // The same for the open-loop reduction; it takes off nothing unless told.
+        if (!dct_problem_key_map_has(km, "engine.torque_reduction.enabled")) {
+            p->engine->torque_reduction.enabled = dct_problem_key_map_has(km, "engine.torque_reduction");
+        }
     }
     if (p->vehicle != NULL) {
         if (!dct_problem_key_map_has(km, "vehicle.air_density_kg_m3")) {
@@ -298,6 +302,16 @@ void dct_problem_apply_defaults(dct_problem *p, const key_map *km)
         dct_shift_def *s = p->shift;
         if (!dct_problem_key_map_has(km, "shift.off_going_step_margin")) {
             s->off_going_step_margin = 1.3;
+        }
+        // The paper's profile: the pulse fills the whole fill time, the release starts at its end.
+        if (!dct_problem_key_map_has(km, "shift.fill_pulse_time_s")) {
+            s->fill_pulse_time_s = s->fill_time_s;
+        }
+        if (!dct_problem_key_map_has(km, "shift.off_going_release_delay_s")) {
+            s->off_going_release_delay_s = s->fill_time_s;
+        }
+        if (!dct_problem_key_map_has(km, "shift.off_going_step")) {
+            s->off_going_step = true;
         }
         if (!dct_problem_key_map_has(km, "shift.settle_time_s")) {
             s->settle_time_s = 0.3;

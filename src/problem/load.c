@@ -107,6 +107,9 @@ dct_status dct_problem_load(const char *path, dct_problem **out, dct_problem_err
         st = dct_problem_validate(path, &km, err, p);
     }
     if (st == DCT_OK) {
+        st = dct_problem_validate_vehicle_controller(path, &km, err, p);
+    }
+    if (st == DCT_OK) {
         // Kept for the messages of faults that only the model or the simulator can see.
         p->keys = malloc(sizeof *p->keys);
         if (p->keys == NULL) {

@@ -134,6 +134,9 @@ dct_status dct_problem_cyaml_load(const char *file, const unsigned char *buf, si
 void dct_problem_apply_defaults(dct_problem *p, const key_map *km);
 /// Pass 3b (validate.c): ranges and references; derives what depends on sound values.
 dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem_error *err, dct_problem *p);
+/// Pass 3c (validate_ctl.c): the keys of a vehicle's own open-loop controller.
+dct_status dct_problem_validate_vehicle_controller(const char *file, const key_map *km, dct_problem_error *err,
+                                                   const dct_problem *p);
 
 /* ------------------------------------------------------------------------------ */
 /* Names                                                                           */

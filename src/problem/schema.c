@@ -156,6 +156,14 @@ static const cyaml_schema_field_t map_row_fields[] = {
 static const cyaml_schema_value_t map_row_entry = {
     CYAML_VALUE_MAPPING(CYAML_FLAG_DEFAULT, dct_engine_map_row, map_row_fields)};
 
+static const cyaml_schema_field_t torque_reduction_fields[] = {
+    CYAML_FIELD_BOOL("enabled", OPT, dct_torque_reduction_def, enabled),
+    CYAML_FIELD_FLOAT("fraction", OPT, dct_torque_reduction_def, fraction),
+    CYAML_FIELD_FLOAT("delay_s", OPT, dct_torque_reduction_def, delay_s),
+    CYAML_FIELD_FLOAT("restore_time_s", OPT, dct_torque_reduction_def, restore_time_s),
+    CYAML_FIELD_END,
+};
+
 static const cyaml_schema_field_t intervention_fields[] = {
     CYAML_FIELD_BOOL("enabled", OPT, dct_intervention_def, enabled),
     CYAML_FIELD_FLOAT("kp_nm_per_radps", OPT, dct_intervention_def, kp_nm_per_radps),
@@ -173,6 +181,7 @@ static const cyaml_schema_field_t engine_fields[] = {
     CYAML_FIELD_SEQUENCE_COUNT("map", SEQ_REQ, dct_engine_def, map, map_count, &map_row_entry, 2, PROBLEM_MAX_ELEMENTS),
     CYAML_FIELD_FLOAT("torque_time_constant_s", OPT, dct_engine_def, torque_time_constant_s),
     CYAML_FIELD_MAPPING("intervention", OPT, dct_engine_def, intervention, intervention_fields),
+    CYAML_FIELD_MAPPING("torque_reduction", OPT, dct_engine_def, torque_reduction, torque_reduction_fields),
     CYAML_FIELD_END,
 };
 
@@ -231,6 +240,9 @@ static const cyaml_schema_field_t shift_fields[] = {
     CYAML_FIELD_FLOAT("off_going_release_rate_bar_per_s", REQ, dct_shift_def, off_going_release_rate_bar_per_s),
     CYAML_FIELD_FLOAT("fill_pressure_bar", REQ, dct_shift_def, fill_pressure_bar),
     CYAML_FIELD_FLOAT("fill_time_s", REQ, dct_shift_def, fill_time_s),
+    CYAML_FIELD_FLOAT("fill_pulse_time_s", OPT, dct_shift_def, fill_pulse_time_s),
+    CYAML_FIELD_FLOAT("off_going_release_delay_s", OPT, dct_shift_def, off_going_release_delay_s),
+    CYAML_FIELD_BOOL("off_going_step", OPT, dct_shift_def, off_going_step),
     CYAML_FIELD_MAPPING("rise_rate_bar_per_s", REQ, dct_shift_def, rise_rate_bar_per_s, control_range_fields),
     CYAML_FIELD_MAPPING("max_pressure_bar", REQ, dct_shift_def, max_pressure_bar, control_range_fields),
     CYAML_FIELD_FLOAT("settle_time_s", OPT, dct_shift_def, settle_time_s),

@@ -31,6 +31,10 @@ static void plant_inputs(dct_sim *s, double t, const double *y)
     if (in->engine_torque_replayed) {
         in->engine_torque_replayed_nm = dct_interp1(rp->time_s, rp->engine_torque_nm, rp->sample_count, t);
     }
+    in->torque_reduction = 0.0;
+    if (m->engine_body >= 0 && s->ctl.active && !in->engine_torque_replayed) {
+        in->torque_reduction = dct_control_torque_reduction(m, &s->ctl, t);
+    }
     in->intervene = m->engine_body >= 0 && s->plant.pid_index >= 0 && dct_control_intervenes(&s->ctl) &&
                     !in->engine_torque_replayed;
     if (in->intervene) {

@@ -138,9 +138,11 @@ static void layout_state(dct_sim *s)
         s->plant.engine_torque_index = n++;
         if (m->engine.intervention.enabled && m->shift.present) {
             s->plant.pid_index = n++;
-            if (s->plant.effects.intervention_delay_s > 0.0) {
-                s->plant.intervention_lag_index = n++;
-            }
+        }
+        // A late intervention (effect intervention_delay) lags the PID's or the open-loop reduction's torque.
+        bool intervenes = m->engine.intervention.enabled || m->engine.torque_reduction.enabled;
+        if (intervenes && m->shift.present && s->plant.effects.intervention_delay_s > 0.0) {
+            s->plant.intervention_lag_index = n++;
         }
     }
     const dct_effects *fx = &s->plant.effects;
