@@ -22,6 +22,7 @@
 #include "dctcal/problem.h"
 #include "dctcal/sim.h"
 #include "dctcal/synth.h"
+#include "dctcal/trace.h"
 
 static const char *const problem_path = "problems/sedan_dct6.yaml";
 static const char *const dev1_dir = "../shared/validation/independent-plant/dev1";
@@ -237,6 +238,91 @@ static void test_dev1(FILE *table)
     dct_problem_free(problem);
 }
 
+/// Trace column `name` at time t (linear between the rows around t; rows are time-ordered).
+static double trace_at_time(const dct_trace *tr, int col_t, int col, double t)
+{
+    size_t lo = 0, hi = tr->row_count - 1;
+    if (t <= dct_trace_at(tr, 0, (size_t)col_t)) return dct_trace_at(tr, 0, (size_t)col);
+    if (t >= dct_trace_at(tr, hi, (size_t)col_t)) return dct_trace_at(tr, hi, (size_t)col);
+    while (hi - lo > 1) {
+        size_t mid = (lo + hi) / 2;
+        if (dct_trace_at(tr, mid, (size_t)col_t) <= t) lo = mid; else hi = mid;
+    }
+    double t0 = dct_trace_at(tr, lo, (size_t)col_t), t1 = dct_trace_at(tr, hi, (size_t)col_t);
+    double v0 = dct_trace_at(tr, lo, (size_t)col), v1 = dct_trace_at(tr, hi, (size_t)col);
+    return t1 > t0 ? v0 + (v1 - v0) * (t - t0) / (t1 - t0) : v1;
+}
+
+/// (d) every dev1 case's controller applied to the problem and simulated at one of its shifts'
+/// rise rate and max pressure (the three operating points in turn over the cases): the trace's
+/// commands, aligned at the command, are the logged ones within the open-loop bounds of (c)
+/// (one sample's ramp travel, one mis-timed sample at each of the pulse's edges).
+static void test_simulate_applied(void)
+{
+    for (int c = 1; c <= 18; ++c) {
+        dct_problem *problem = NULL;
+        dct_model *model = load_model(problem_path, &problem);
+        CHECK(model != NULL);
+        if (!model) return;
+        dct_measured *shifts[3];
+        if (!load_case(c, shifts)) {
+            CHECK(false);
+            continue;
+        }
+        dct_controller_id *id = calloc(1, sizeof *id);
+        char err[512] = "";
+        CHECK(dct_controller_identify(model, shifts, 3, id, err, sizeof err) == DCT_OK);
+        CHECK(dct_controller_id_apply(id, problem) == DCT_OK);
+        dct_model_destroy(model);
+        model = dct_model_create(problem, err, sizeof err);
+        CHECK(model != NULL);
+        int j = (c - 1) % 3;
+        const dct_measured *ms = shifts[j];
+        dct_run_options opt = dct_run_options_default();
+        opt.stage = ms->stage;
+        opt.rise_rate_bar_per_s = ms->rise_rate_bar_per_s;
+        opt.max_pressure_bar = ms->max_pressure_bar;
+        opt.fidelity = DCT_FIDELITY_FAST;
+        dct_sim_result *r = dct_sim_result_create();
+        dct_status st = model ? dct_sim_run(model, &opt, r) : DCT_ERR_VALUE;
+        if (st != DCT_OK) fprintf(stderr, "d%02d: %s\n", c, r->message);
+        CHECK(st == DCT_OK);
+        if (st == DCT_OK) {
+            const dct_trace *tr = r->trace;
+            int ct = dct_trace_column(tr, "time_s"), co = dct_trace_column(tr, "odd_pressure_cmd_bar"),
+                ce = dct_trace_column(tr, "even_pressure_cmd_bar");
+            double t_end = dct_trace_at(tr, tr->row_count - 1, (size_t)ct) - r->t_command_s;
+            double e_off = 0, e_on = 0;
+            size_t n = 0;
+            for (size_t i = 0; i < ms->sample_count; ++i) {
+                double tau = ms->time_s[i] - ms->shift_command_s;
+                if (tau < -0.05 || tau > t_end) continue;
+                double off = trace_at_time(tr, ct, co, r->t_command_s + tau);
+                double on = trace_at_time(tr, ct, ce, r->t_command_s + tau);
+                e_off += (off - ms->odd_pressure_cmd_bar[i]) * (off - ms->odd_pressure_cmd_bar[i]);
+                e_on += (on - ms->even_pressure_cmd_bar[i]) * (on - ms->even_pressure_cmd_bar[i]);
+                ++n;
+            }
+            double rms_off = sqrt(e_off / (double)n), rms_on = sqrt(e_on / (double)n);
+            double dt = 1.0 / ms->sample_rate_hz;
+            double b_off = id->release_rate_bar_per_s.value * dt + 1e-4 * id->holding_pressure_bar.value;
+            double b_on = ms->rise_rate_bar_per_s * dt +
+                          2.0 * fabs(id->fill_pressure_bar.value - id->model_kiss_bar) / sqrt((double)n) +
+                          1e-4 * ms->max_pressure_bar;
+            if (rms_off > b_off || rms_on > b_on)
+                fprintf(stderr, "d%02d shift%d: simulated commands RMS %.4g / %.4g bar, bounds %.4g / %.4g\n", c,
+                        j + 1, rms_off, rms_on, b_off, b_on);
+            CHECK(rms_off <= b_off);
+            CHECK(rms_on <= b_on);
+        }
+        dct_sim_result_destroy(r);
+        for (int k = 0; k < 3; ++k) dct_measured_free(shifts[k]);
+        free(id);
+        dct_model_destroy(model);
+        dct_problem_free(problem);
+    }
+}
+
 int main(int argc, char **argv)
 {
     FILE *table = NULL;
@@ -256,6 +342,7 @@ int main(int argc, char **argv)
     test_dev1(NULL);
     test_synthetic_paper();
     test_synthetic_coordinated();
+    test_simulate_applied();
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
