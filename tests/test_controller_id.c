@@ -103,9 +103,12 @@ static void test_synthetic_paper(void)
         "  holding_pressure_bar: 8.0\n",
         "  holding_pressure_bar: 3.1\n  off_going_step: false\n  off_going_release_delay_s: 0.012\n"
         "  fill_pulse_time_s: 0.055\n",
-        "  off_going_release_rate_bar_per_s: 20\n", "  off_going_release_rate_bar_per_s: 17.5\n",
-        "  fill_pressure_bar: 4.0\n", "  fill_pressure_bar: 3.6\n",
-        "  fill_time_s: 0.08\n", "  fill_time_s: 0.085\n",
+        "  off_going_release_rate_bar_per_s: 20\n",
+        "  off_going_release_rate_bar_per_s: 17.5\n",
+        "  fill_pressure_bar: 4.0\n",
+        "  fill_pressure_bar: 3.6\n",
+        "  fill_time_s: 0.08\n",
+        "  fill_time_s: 0.085\n",
     };
     char path[400];
     write_problem("vehicle", edits, sizeof edits / sizeof *edits / 2, path, sizeof path);
@@ -246,7 +249,10 @@ static double trace_at_time(const dct_trace *tr, int col_t, int col, double t)
     if (t >= dct_trace_at(tr, hi, (size_t)col_t)) return dct_trace_at(tr, hi, (size_t)col);
     while (hi - lo > 1) {
         size_t mid = (lo + hi) / 2;
-        if (dct_trace_at(tr, mid, (size_t)col_t) <= t) lo = mid; else hi = mid;
+        if (dct_trace_at(tr, mid, (size_t)col_t) <= t)
+            lo = mid;
+        else
+            hi = mid;
     }
     double t0 = dct_trace_at(tr, lo, (size_t)col_t), t1 = dct_trace_at(tr, hi, (size_t)col_t);
     double v0 = dct_trace_at(tr, lo, (size_t)col), v1 = dct_trace_at(tr, hi, (size_t)col);
@@ -309,9 +315,8 @@ static void test_simulate_applied(void)
             double b_on = ms->rise_rate_bar_per_s * dt +
                           2.0 * fabs(id->fill_pressure_bar.value - id->model_kiss_bar) / sqrt((double)n) +
                           1e-4 * ms->max_pressure_bar;
-            if (rms_off > b_off || rms_on > b_on)
-                fprintf(stderr, "d%02d shift%d: simulated commands RMS %.4g / %.4g bar, bounds %.4g / %.4g\n", c,
-                        j + 1, rms_off, rms_on, b_off, b_on);
+            printf("d%02d shift%d simulated: commands RMS off %.3g bar (bound %.3g), on %.3g bar (bound %.3g)\n", c,
+                   j + 1, rms_off, b_off, rms_on, b_on);
             CHECK(rms_off <= b_off);
             CHECK(rms_on <= b_on);
         }
@@ -329,6 +334,14 @@ int main(int argc, char **argv)
     if (argc == 3 && strcmp(argv[1], "--table") == 0) {
         table = fopen(argv[2], "w");
         if (!table) return 2;
+        fprintf(table, "# The shift controller of the dev1 vehicles, identified from their logs\n\n"
+                       "Made by `build/tests/test_controller_id --table results/controller_id_dev1.md` (from the "
+                       "repo root; docs/controller-id.md): per case, the three shifts' controller (medians; a "
+                       "spread is max - min over the shifts), and the largest RMS over the shifts of the commands "
+                       "and engine torque rebuilt with those values against the logged ones, from the command on, "
+                       "with the bound each must meet (one sample's ramp travel; that plus one mis-timed sample of "
+                       "the fill pulse's edge; the logged torque's RMS change from one bus value to the next). "
+                       "The torque's restore starts at each shift's own synchronisation.\n\n");
         fprintf(table, "| case | open loop | holding bar | step | release delay s | release rate bar/s | fill bar | "
                        "pulse s | fill s | kiss cmd bar | torque fraction (spread) | torque delay s (spread) | "
                        "restore s | RMS off / bound bar | RMS on / bound bar | RMS torque / bound N m |\n");

@@ -112,9 +112,9 @@ typedef struct dct_controller {
     bool reduction;           ///< open-loop engine torque reduction (engine.torque_reduction)
     double restore_time_s;    ///< its ramp back after the synchronisation
     double t_command_s;
-    double t_pulse_end_s;  ///< end of the fill pulse
-    double t_release_s;    ///< off-going release starts
-    double t_reduction_s;  ///< engine torque reduction starts
+    double t_pulse_end_s; ///< end of the fill pulse
+    double t_release_s;   ///< off-going release starts
+    double t_reduction_s; ///< engine torque reduction starts
     double t_fill_end_s;
     double t_inertia_s;  ///< off-going reaches its kiss point
     double t_off_zero_s; ///< off-going reaches 0 bar

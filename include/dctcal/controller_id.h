@@ -50,7 +50,7 @@ typedef struct dct_controller_shift_id {
     double rms_torque_nm;          ///< reconstructed - logged engine torque (bus hold applied), from the command on
     double bound_off_bar;          ///< open-loop bound of rms_off_bar: one sample's ramp travel (rate / sample rate)
     double bound_on_bar;           ///< the same for the on-coming (rise rate / sample rate)
-    double bound_torque_nm;        ///< the logging step: RMS of the logged torque's change from one bus value to the next
+    double bound_torque_nm; ///< the logging step: RMS of the logged torque's change from one bus value to the next
 } dct_controller_shift_id;
 
 /// The identified controller. The quantities are meaningful when open_loop is true (the
@@ -68,8 +68,8 @@ typedef struct dct_controller_id {
     dct_controller_quantity fill_pulse_time_s;
     dct_controller_quantity fill_time_s;
     dct_controller_quantity kiss_command_bar;
-    double model_kiss_bar;  ///< the problem's on-coming kiss_point_bar (the controller's ramp start)
-    bool torque_identified; ///< an engine torque column and a reduction seen in it
+    double model_kiss_bar;   ///< the problem's on-coming kiss_point_bar (the controller's ramp start)
+    bool torque_identified;  ///< an engine torque column and a reduction seen in it
     char torque_reason[160]; ///< why not (empty when identified)
     dct_controller_quantity torque_fraction;
     dct_controller_quantity torque_delay_s;

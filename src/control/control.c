@@ -140,7 +140,7 @@ double dct_control_next_breakpoint(const dct_controller *c, double t)
     double next = INFINITY;
     // The reduction's restore ends restore_time_s after the synchronisation (NAN until then).
     double t_restored = c->reduction ? c->t_sync_s + c->restore_time_s : NAN;
-    double times[8] = {c->t_fill_end_s,  c->t_inertia_s, c->t_off_zero_s,   c->t_ramp_end_s,
+    double times[8] = {c->t_fill_end_s,  c->t_inertia_s, c->t_off_zero_s,  c->t_ramp_end_s,
                        c->t_pulse_end_s, c->t_release_s, c->t_reduction_s, t_restored};
     for (int i = 0; i < 8; ++i) {
         if (times[i] > t && times[i] < next) { // NAN compares false

@@ -239,12 +239,12 @@ static void rebuild_commands(const dct_controller_id *id, double t_cmd, double r
 typedef struct torque_work {
     const series *s;
     double tau_s;
-    double *map;    ///< engine map at the logged speed, each sample
-    size_t *bus;    ///< index of the bus instant each logged sample holds
-    double *lag_a;  ///< lag of the map (from the logged start), held
-    double *lag_b;  ///< lag of map x s(t), held (scratch)
-    double *raw;    ///< scratch: the unheld lag
-    double *decay;  ///< exp(-(t[i] - t[i-1]) / tau), each sample
+    double *map;   ///< engine map at the logged speed, each sample
+    size_t *bus;   ///< index of the bus instant each logged sample holds
+    double *lag_a; ///< lag of the map (from the logged start), held
+    double *lag_b; ///< lag of map x s(t), held (scratch)
+    double *raw;   ///< scratch: the unheld lag
+    double *decay; ///< exp(-(t[i] - t[i-1]) / tau), each sample
 } torque_work;
 
 /// Share taken off at t: 1 from t_on until t_s, then a ramp to 0 over r (t_s NAN: no restore).
@@ -420,14 +420,19 @@ static bool make_series(const dct_model *model, const dct_measured *ms, series *
             return false;
         }
     }
-    *s = (series){.t = ms->time_s, .p_off = col[0], .p_on = col[1], .torque = ms->engine_torque_nm,
-                  .rpm = ms->engine_speed_rpm, .n = ms->sample_count, .t_cmd = ms->shift_command_s,
+    *s = (series){.t = ms->time_s,
+                  .p_off = col[0],
+                  .p_on = col[1],
+                  .torque = ms->engine_torque_nm,
+                  .rpm = ms->engine_speed_rpm,
+                  .n = ms->sample_count,
+                  .t_cmd = ms->shift_command_s,
                   .dt = 1.0 / ms->sample_rate_hz};
     double eps = 1e-6 * s->dt;
     while (s->i_cmd < s->n && s->t[s->i_cmd] < s->t_cmd - eps) ++s->i_cmd;
     if (s->i_cmd == 0 || s->i_cmd + 3 >= s->n) {
-        snprintf(err, err_size, "%s: the shift command at %g s leaves no samples before or after it",
-                 ms->source_path, s->t_cmd);
+        snprintf(err, err_size, "%s: the shift command at %g s leaves no samples before or after it", ms->source_path,
+                 s->t_cmd);
         return false;
     }
     return true;
@@ -439,16 +444,25 @@ static void pool_all(dct_controller_id *id)
     double v[13][DCT_CONTROLLER_ID_MAX_SHIFTS];
     for (size_t i = 0; i < n; ++i) {
         const dct_controller_shift_id *o = &id->shifts[i];
-        const double row[13] = {o->holding_pressure_bar, o->step_pressure_bar, o->release_delay_s,
-                                o->release_rate_bar_per_s, o->fill_pressure_bar, o->fill_pulse_time_s,
-                                o->fill_time_s, o->kiss_command_bar, o->torque_fraction, o->torque_delay_s,
-                                o->torque_restore_time_s, 0, 0};
+        const double row[13] = {o->holding_pressure_bar,
+                                o->step_pressure_bar,
+                                o->release_delay_s,
+                                o->release_rate_bar_per_s,
+                                o->fill_pressure_bar,
+                                o->fill_pulse_time_s,
+                                o->fill_time_s,
+                                o->kiss_command_bar,
+                                o->torque_fraction,
+                                o->torque_delay_s,
+                                o->torque_restore_time_s,
+                                0,
+                                0};
         for (int k = 0; k < 13; ++k) v[k][i] = row[k];
     }
-    dct_controller_quantity *q[11] = {&id->holding_pressure_bar, &id->step_pressure_bar, &id->release_delay_s,
-                                      &id->release_rate_bar_per_s, &id->fill_pressure_bar, &id->fill_pulse_time_s,
-                                      &id->fill_time_s, &id->kiss_command_bar, &id->torque_fraction,
-                                      &id->torque_delay_s, &id->torque_restore_time_s};
+    dct_controller_quantity *q[11] = {
+        &id->holding_pressure_bar, &id->step_pressure_bar, &id->release_delay_s,      &id->release_rate_bar_per_s,
+        &id->fill_pressure_bar,    &id->fill_pulse_time_s, &id->fill_time_s,          &id->kiss_command_bar,
+        &id->torque_fraction,      &id->torque_delay_s,    &id->torque_restore_time_s};
     for (int k = 0; k < 11; ++k) *q[k] = pool(v[k], n);
 }
 
@@ -476,8 +490,8 @@ static void judge_commands(dct_controller_id *id, const series *ss, dct_measured
         // One sample's ramp travel (a kink inside a sample), plus one mis-timed sample of the
         // pulse's edge; the printed digits (1e-4 relative) of the levels.
         o->bound_off_bar = id->release_rate_bar_per_s.value * s->dt + 1e-4 * id->holding_pressure_bar.value;
-        o->bound_on_bar = rise * s->dt + fabs(id->fill_pressure_bar.value - id->model_kiss_bar) / sqrt((double)n) +
-                          1e-4 * pmax;
+        o->bound_on_bar =
+            rise * s->dt + fabs(id->fill_pressure_bar.value - id->model_kiss_bar) / sqrt((double)n) + 1e-4 * pmax;
         id->rms_off_bar = fmax(id->rms_off_bar, o->rms_off_bar);
         id->rms_on_bar = fmax(id->rms_on_bar, o->rms_on_bar);
         if (id->open_loop && o->rms_off_bar > o->bound_off_bar) {
@@ -522,8 +536,13 @@ static void identify_torque(const dct_model *model, dct_measured *const *shifts,
         free(bus);
         return;
     }
-    torque_work w = {.tau_s = model->engine.torque_time_constant_s, .map = buf, .lag_a = buf + n_max,
-                     .lag_b = buf + 2 * n_max, .raw = buf + 3 * n_max, .decay = buf + 4 * n_max, .bus = bus};
+    torque_work w = {.tau_s = model->engine.torque_time_constant_s,
+                     .map = buf,
+                     .lag_a = buf + n_max,
+                     .lag_b = buf + 2 * n_max,
+                     .raw = buf + 3 * n_max,
+                     .decay = buf + 4 * n_max,
+                     .bus = bus};
     for (size_t k = 0; k < id->shift_count; ++k) {
         w.s = &ss[k];
         torque_prepare(&w, shifts[k]->throttle, &model->engine);
@@ -584,9 +603,9 @@ dct_status dct_controller_identify(const dct_model *model, dct_measured *const *
     for (size_t k = 0; k < shift_count; ++k) {
         dct_controller_shift_id *o = &out->shifts[k];
         char why[200] = "";
-        bool ok = read_off_going(&ss[k], idx, scratch, o, why, sizeof why) &&
-                  read_on_coming(&ss[k], shifts[k]->max_pressure_bar, out->model_kiss_bar, idx, scratch, o, why,
-                                 sizeof why);
+        bool ok =
+            read_off_going(&ss[k], idx, scratch, o, why, sizeof why) &&
+            read_on_coming(&ss[k], shifts[k]->max_pressure_bar, out->model_kiss_bar, idx, scratch, o, why, sizeof why);
         if (!ok && out->open_loop) {
             out->open_loop = false;
             snprintf(out->reason, sizeof out->reason, "shift %zu (%s): %s", k + 1, shifts[k]->source_path, why);

@@ -46,7 +46,7 @@ typedef struct dct_plant_inputs {
     double pressure_bar[DCT_MAX_CLUTCHES];        ///< effective pressure of the ideal actuator
     double actuator_target_bar[DCT_MAX_CLUTCHES]; ///< the (delayed) profile the lagged actuators follow
     double throttle;
-    bool intervene; ///< the intervention PID acts
+    bool intervene;          ///< the intervention PID acts
     double torque_reduction; ///< share of the map torque the open-loop reduction takes off, [0, 1)
     double speed_ref_radps, speed_ref_rate_radps2;
     bool engine_torque_replayed; ///< the engine torque is the recorded one
