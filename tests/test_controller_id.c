@@ -179,6 +179,42 @@ static void test_synthetic_coordinated(void)
     dct_problem_free(problem);
 }
 
+/// The paper controller's defaults (a step to the margin pressure, the release at the end of the
+/// fill): the step is seen, its release delay is the fill time (bounds as in (a)).
+static void test_synthetic_step(void)
+{
+    const char *edits[] = {"  intervention:\n    enabled: true", "  intervention:\n    enabled: false"};
+    char path[400];
+    write_problem("stepping", edits, 1, path, sizeof path);
+    dct_problem *problem = NULL;
+    dct_model *model = load_model(path, &problem);
+    CHECK(model != NULL);
+    if (!model) return;
+    dct_measured *shifts[3];
+    make_shifts(path, "step", DCT_SHIFT_CONTROL_PAPER, shifts);
+    dct_controller_id *id = calloc(1, sizeof *id);
+    char err[512] = "";
+    CHECK(dct_controller_identify(model, shifts, 3, id, err, sizeof err) == DCT_OK);
+    if (!id->open_loop) fprintf(stderr, "step synth: not open loop: %s\n", id->reason);
+    CHECK(id->open_loop);
+    CHECK(id->off_going_step);
+    CHECK(id->step_pressure_bar.value < id->holding_pressure_bar.value);
+    double f_c = fmin(problem->metrics.sensor_cutoff_hz, 0.3 * 1000.0);
+    const double ramp_time = 1e-3 + sqrt(2.0) / (2.0 * M_PI * f_c);
+    CHECK_NEAR(id->holding_pressure_bar.value, problem->shift->holding_pressure_bar, 1e-4 * 8.0);
+    CHECK_NEAR(id->release_delay_s.value, problem->shift->fill_time_s, ramp_time);
+    CHECK_NEAR(id->release_rate_bar_per_s.value, problem->shift->off_going_release_rate_bar_per_s, 1e-4 * 20.0);
+    CHECK_NEAR(id->fill_pulse_time_s.value, problem->shift->fill_time_s, 1e-3);
+    // The intervention is off: the engine gives its map torque, nothing to identify.
+    CHECK(!id->torque_identified);
+    printf("step synth: hold %.5g step %.5g delay %.4g rate %.5g | torque: %s\n", id->holding_pressure_bar.value,
+           id->step_pressure_bar.value, id->release_delay_s.value, id->release_rate_bar_per_s.value, id->torque_reason);
+    for (int j = 0; j < 3; ++j) dct_measured_free(shifts[j]);
+    free(id);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+}
+
 static bool load_case(int c, dct_measured **shifts)
 {
     for (int j = 0; j < 3; ++j) {
@@ -234,6 +270,15 @@ static void test_dev1(FILE *table)
             CHECK(o->rms_torque_nm <= o->bound_torque_nm);
         }
         if (table) table_row(table, c, id);
+        if (c == 1 && !table) {
+            // Without the engine torque column the reduction is not identified, and it says so.
+            free(shifts[1]->engine_torque_nm);
+            shifts[1]->engine_torque_nm = NULL;
+            CHECK(dct_controller_identify(model, shifts, 3, id, err, sizeof err) == DCT_OK);
+            CHECK(id->open_loop);
+            CHECK(!id->torque_identified);
+            CHECK_STR_CONTAINS(id->torque_reason, "no engine_torque_Nm column");
+        }
         for (int j = 0; j < 3; ++j) dct_measured_free(shifts[j]);
     }
     free(id);
@@ -355,6 +400,7 @@ int main(int argc, char **argv)
     test_dev1(NULL);
     test_synthetic_paper();
     test_synthetic_coordinated();
+    test_synthetic_step();
     test_simulate_applied();
     char cmd[300];
     snprintf(cmd, sizeof cmd, "rm -rf %s", dir);

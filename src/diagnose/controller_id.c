@@ -94,45 +94,49 @@ static double median_of(const double *v, size_t i0, size_t i1, double *scratch)
     return m % 2 ? scratch[m / 2] : 0.5 * (scratch[m / 2 - 1] + scratch[m / 2]);
 }
 
-/// The off-going command of one shift: holding level, plateau, ramp. Levels are medians and
-/// times come from the ramp's line, so a recorder's anti-alias filter (its ringing at an edge)
-/// does not move them. False with a reason.
+/// The off-going command of one shift: holding level, plateau, ramp. Levels are medians of flat
+/// samples and times come from the ramp's line, so a recorder's anti-alias filter (its ringing at
+/// an edge) does not move them. False with a reason.
 static bool read_off_going(const series *s, size_t *idx, double *scratch, dct_controller_shift_id *o, char *why,
                            size_t why_size)
 {
     size_t i_pre = s->i_cmd;
     while (i_pre > 0 && s->t[i_pre - 1] >= s->t_cmd - 0.05) --i_pre;
     o->holding_pressure_bar = median_of(s->p_off, i_pre, s->i_cmd, scratch); // make_series: i_cmd >= 1
-    double p_hi = 0.0;
-    for (size_t i = s->i_cmd; i < s->n; ++i) p_hi = fmax(p_hi, s->p_off[i]);
-    // The ramp's interior: 10..90 % of the level after the command, before it first ends.
-    size_t m = 0, i_end = s->n;
-    for (size_t i = s->i_cmd; i < s->n; ++i) {
-        double p = s->p_off[i];
-        if (p <= 0.1 * p_hi) {
-            i_end = i;
-            break;
+    double hold = o->holding_pressure_bar;
+    size_t i_end = s->i_cmd;
+    while (i_end < s->n && s->p_off[i_end] > 0.1 * hold) ++i_end;
+    if (i_end >= s->n) {
+        snprintf(why, why_size, "the off-going command does not ramp down to 0 after the command");
+        return false;
+    }
+    // The plateau after the command (a step's level, or holding until a late release): the samples
+    // flat on both sides (the printed digits), past the step's edge and its ringing.
+    size_t k = 0, i_last_flat = s->i_cmd;
+    for (size_t i = s->i_cmd + 1; i + 1 < i_end; ++i) {
+        if (same_level(s->p_off[i], s->p_off[i - 1], 1e-4) && same_level(s->p_off[i], s->p_off[i + 1], 1e-4)) {
+            scratch[k++] = s->p_off[i];
+            i_last_flat = i;
         }
-        if (p < 0.9 * p_hi) idx[m++] = i;
+    }
+    double p0 = hold;
+    if (k >= 3) {
+        qsort(scratch, k, sizeof *scratch, cmp_double);
+        p0 = k % 2 ? scratch[k / 2] : 0.5 * (scratch[k / 2 - 1] + scratch[k / 2]);
+    }
+    // The ramp's interior: 10..90 % of that level, after the plateau, before the ramp ends.
+    size_t m = 0;
+    for (size_t i = i_last_flat; i < i_end; ++i) {
+        if (s->p_off[i] > 0.1 * p0 && s->p_off[i] < 0.9 * p0) idx[m++] = i;
     }
     double b0 = 0, b1 = 0;
-    if (i_end == s->n || !fit_line(s->t, s->p_off, idx, m, &b0, &b1) || !(b1 < 0.0)) {
+    if (!fit_line(s->t, s->p_off, idx, m, &b0, &b1) || !(b1 < 0.0)) {
         snprintf(why, why_size, "the off-going command does not ramp down to 0 after the command");
         return false;
     }
     o->release_rate_bar_per_s = -b1;
-    double hold = o->holding_pressure_bar, t_hold = (hold - b0) / b1;
-    // Released from holding if the ramp's line meets the holding level after the command, within a
-    // sample (a smaller step is not told from none on this grid).
-    if (t_hold >= s->t_cmd - s->dt) {
-        o->step_pressure_bar = hold;
-        o->release_delay_s = fmax(0.0, t_hold - s->t_cmd);
-        return true;
-    }
-    // A step: its level is the median between the command's edge and the ramp's first interior sample.
-    size_t i_ramp = idx[0], i_mid = s->i_cmd + (i_ramp - s->i_cmd) / 4;
-    double p0 = median_of(s->p_off, i_mid, i_ramp, scratch);
-    if (!isfinite(p0)) p0 = b0 + b1 * s->t_cmd;
+    // A step below holding larger than one sample's ramp travel (a smaller one is not told from none).
+    if (hold - p0 <= o->release_rate_bar_per_s * s->dt + 1e-4 * hold) p0 = hold;
     o->step_pressure_bar = p0;
     o->release_delay_s = fmax(0.0, (p0 - b0) / b1 - s->t_cmd);
     return true;
