@@ -145,6 +145,9 @@ dct_status dct_problem_validate(const char *file, const key_map *km, dct_problem
 /// Pass 3c (problem_effects.c): the `effects` section's ranges and shared fields, compiled
 /// into p->effects.
 dct_status dct_problem_validate_effects(const char *file, const key_map *km, dct_problem_error *err, dct_problem *p);
+/// Pass 3d (validate_ctl.c): the keys of a vehicle's own open-loop controller.
+dct_status dct_problem_validate_vehicle_controller(const char *file, const key_map *km, dct_problem_error *err,
+                                                   const dct_problem *p);
 
 /* ------------------------------------------------------------------------------ */
 /* Names                                                                           */
