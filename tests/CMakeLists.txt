@@ -9,7 +9,7 @@ target_link_libraries(dctcal_cli_run PRIVATE dctcal_lib)
 target_include_directories(dctcal_cli_run PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(dctcal_cli_run PRIVATE _POSIX_C_SOURCE=200809L DCTCAL_BINARY="$<TARGET_FILE:dctcal>")
 set(DCTCAL_CLI_TESTS test_cli test_duplicate_shifts test_hostile_cli test_hostile_exit test_hostile_outputs
-                     test_hostile_store test_version test_foreign_plant)
+                     test_hostile_store test_version test_foreign_plant test_recalibrate)
 
 foreach(src ${DCTCAL_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
@@ -28,6 +28,7 @@ endforeach()
 target_compile_definitions(test_version PRIVATE DCTCAL_PROJECT_VERSION="${PROJECT_VERSION}")
 target_link_libraries(test_tables PRIVATE PkgConfig::LIBXML2)
 target_link_libraries(test_calibration_tables PRIVATE PkgConfig::LIBXML2 PkgConfig::JANSSON)
+target_link_libraries(test_recalibrate PRIVATE PkgConfig::JANSSON)
 
 # The installed tree: cmake --install into a temporary prefix, then a C program built against
 # it through pkg-config and through find_package (tests/install/run.sh).

@@ -29,8 +29,8 @@ typedef struct dct_problem_doc dct_problem_doc;
 dct_status dct_problem_doc_read(const char *path, dct_problem_doc **out, char *err, size_t err_size);
 void dct_problem_doc_free(dct_problem_doc *doc);
 
-/// Sets the scalar at path to v, written with %.17g trimmed to the shortest text that reads back
-/// to the same double (v finite; -0 is written 0, which the loader requires).
+/// Sets the scalar at path to v, written by dct_number_text (v finite; -0 is written 0, which
+/// the loader requires).
 dct_status dct_problem_doc_set_number(dct_problem_doc *doc, const char *path, double v, char *err, size_t err_size);
 /// Sets a plain scalar (an enum word, a boolean): the text is written as given, unquoted.
 dct_status dct_problem_doc_set_word(dct_problem_doc *doc, const char *path, const char *word, char *err,
@@ -51,7 +51,8 @@ bool dct_problem_doc_has(const dct_problem_doc *doc, const char *path);
 dct_status dct_problem_doc_write(const dct_problem_doc *doc, const char *path, const char *header, char *err,
                                  size_t err_size);
 
-/// The shortest "%.*g" text of v that reads back to the same double (at most 17 digits).
+/// The shortest text of v that reads back to the same double: plain decimals ("%.*f") for
+/// 1e-4 <= |v| < 1e15 when they take at most 24 characters, else "%.*g" (at most 17 digits).
 void dct_number_text(double v, char *out, size_t out_size);
 
 #ifdef __cplusplus

@@ -7,7 +7,9 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdint.h>
 
+#include "dctcal/controller_id.h"
 #include "dctcal/diagnose.h"
 #include "dctcal/identify.h"
 #include "dctcal/problem.h"
@@ -19,17 +21,26 @@ extern "C" {
 
 /// What the measured shifts say about the vehicle, as recalibrate writes it.
 typedef struct dct_recal_vehicle {
-    const dct_identify_report *identify; ///< the friction state and the life point (borrowed)
-    const dct_diag_report *diagnosis;    ///< the effect and the plant factors fitted with it (borrowed)
-    double life_km;                      ///< the vehicle's life: identify's, rounded to DCT_RECAL_LIFE_STEP_KM
-    double input_torque_nm;              ///< the engine torque at the command (NAN: no torque column)
-    double throttle;                     ///< the sidecars' throttle (NAN when they differ)
-    /// The friction law at life_km equals the fitted one (every stage scaled by the ratio of the
-    /// fitted parameters to the nominal law's at life_km).
-    double mu_s_ratio, mu_k_ratio, k_ratio;
+    /// The joint estimate (borrowed): identify's fit with the diagnosed effect switched on in the
+    /// plant (docs/recalibrate.md): the friction state, the life and the plant factors.
+    const dct_identify_report *identify;
+    const dct_diag_report *diagnosis; ///< the effect and its fitted parameters, the gaps (borrowed)
+    /// The vehicle's own shift controller from its logs (borrowed, may be NULL): written into
+    /// both problem files when it is open loop; otherwise the problem's controller is kept.
+    const dct_controller_id *controller;
+    double life_km;         ///< the vehicle's life: identify's, rounded to DCT_RECAL_LIFE_STEP_KM
+    double input_torque_nm; ///< the engine torque at the command (NAN: no torque column)
+    double throttle;        ///< the sidecars' throttle (NAN when they differ)
+    /// The on-coming clutch's law in the vehicle's file: every stage's mu_s times `level`, its fall
+    /// mu_s - mu_k times `fall`, its gradient k times `gradient`, the three chosen so that the law
+    /// at life_km is the fitted one. A stage the vehicle's life does not reach whose asymptote the
+    /// fall would take to the law's floor mu_min or below is held there (bit s of floored_stages).
+    double level, fall, gradient;
+    uint64_t floored_stages;
 } dct_recal_vehicle;
 
 #define DCT_RECAL_LIFE_STEP_KM 100.0 ///< the life is rounded to this (its interval is far wider)
+#define DCT_RECAL_DIGITS       6     ///< significant digits of every value recalibrate writes
 
 /// Fills v from the identification and the diagnosis of the shifts (both already run on them):
 /// the life row, the input torque (the logged engine torque over the 50 ms before each shift's
@@ -41,11 +52,12 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
                                   dct_recal_vehicle *v, char *err, size_t err_size);
 
 /// Writes the vehicle's problem file to out_path: the nominal problem (its file, nominal_path)
-/// at the sidecars' throttle and, when `corrected`, with the fitted plant: friction stages,
+/// at the sidecars' throttle, with the vehicle's controller when v->controller is open loop
+/// (docs/controller-id.md's keys), and, when `corrected`, with the fitted plant: friction stages,
 /// inertias, stiffnesses, vehicle mass, road load, damping scale, engine map scaled by the
 /// engine-torque factor, the diagnosed effect under `effects`. The calibration axes (the TCU's
-/// breakpoints, and a label map's) stay the nominal problem's. Without `corrected` only the
-/// throttle changes (the nominal plant, for the nominal entry). A relative calibration.label_map
+/// breakpoints, and a label map's) stay the nominal problem's. Without `corrected` the plant
+/// stays nominal (for the nominal entry: the same controller, the nominal car). A relative calibration.label_map
 /// is made absolute. The written file is loaded back (dct_problem_load): a file that does not
 /// load is removed and its message returned (DCT_ERR_VALUE).
 dct_status dct_recal_write_problem(const dct_problem *nominal, const char *nominal_path, const dct_recal_vehicle *v,
@@ -61,7 +73,8 @@ typedef struct dct_recal_entry {
 
 /// Writes DIR/recalibration.md and DIR/recalibration.json: the vehicle (life, torque, friction,
 /// effect, plant factors), the nominal and the recalibrated entry with their costs, and the
-/// diagnosis that drove the change. nominal_path names the nominal problem in the text.
+/// diagnosis that drove the change. nominal_path names the nominal problem in the text. Both
+/// entries NULL: no tables were made (the report says so).
 dct_status dct_recal_write_report(const dct_recal_vehicle *v, const dct_recal_entry *nominal,
                                   const dct_recal_entry *recalibrated, const char *nominal_path, const char *dir,
                                   char *err, size_t err_size);

@@ -11,15 +11,16 @@
 #include <jansson.h>
 
 #include "cli/cli.h"
+#include "cli/search_cli.h"
 #include "dctcal/calibrate.h"
+#include "dctcal/controller_id.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/outputs.h"
 #include "dctcal/recalibrate.h"
 
 const cli_option cli_recalibrate_options[] = {
-    {"out", true},    {"fidelity", true}, {"threads", true},    {"fit-evaluations", true},
-    {"method", true}, {"set", true},      {"no-verify", false}, {"quiet", false},
-    {NULL, false}};
+    {"out", true}, {"fidelity", true},   {"threads", true}, {"fit-evaluations", true}, {"method", true},
+    {"set", true}, {"no-verify", false}, {"quiet", false},  {"problem-only", false},   {NULL, false}};
 
 const char cli_recalibrate_help[] =
     "usage: dctcal recalibrate PROBLEM.yaml MEASURED.csv [MORE.csv ...] --out DIR\n"
@@ -38,19 +39,24 @@ const char cli_recalibrate_help[] =
     "options: --fidelity fast|full of the identification and diagnosis (default fast),\n"
     "         --threads N (default 2), --fit-evaluations N (default 48),\n"
     "         --method M and --set NAME=VALUE (repeatable): the calibrations' search, as for\n"
-    "         dctcal calibrate; --no-verify (no full-fidelity re-check of the optima), --quiet\n";
+    "         dctcal calibrate; --no-verify (no full-fidelity re-check of the optima), --quiet,\n"
+    "         --problem-only (stop after the two problem files and the reports: no tables)\n";
 
 typedef dct_recal_entry entry;
 
-/// Runs `dctcal calibrate PROBLEM --out DIR` in this process, with the user's search options.
-static int run_calibrate(const cli_args *a, const char *problem, const char *dir)
+enum {
+    PASSED_MAX = 64
+};
+
+/// The command line of `dctcal calibrate PROBLEM --out DIR` with the user's search options
+/// (--method, --set, --threads, --no-verify, --quiet); keys and values hold PASSED_MAX entries.
+static cli_args calibrate_args(const cli_args *a, const char *command, const char **problem, const char *dir,
+                               const char **keys, const char **values)
 {
-    const char *positional[1] = {problem};
-    const char *keys[64], *values[64];
     int n = 0;
     keys[n] = "out";
     values[n++] = dir;
-    for (int i = 0; i < a->option_count && n < 62; ++i) {
+    for (int i = 0; i < a->option_count && n < PASSED_MAX; ++i) {
         const char *k = a->keys[i];
         if (strcmp(k, "method") == 0 || strcmp(k, "set") == 0 || strcmp(k, "no-verify") == 0 ||
             strcmp(k, "quiet") == 0 || strcmp(k, "threads") == 0) {
@@ -58,8 +64,32 @@ static int run_calibrate(const cli_args *a, const char *problem, const char *dir
             values[n++] = a->values[i];
         }
     }
-    cli_args c = {"calibrate", positional, 1, keys, values, n};
+    cli_args c = {command, problem, 1, keys, values, n};
+    return c;
+}
+
+/// Runs `dctcal calibrate PROBLEM --out DIR` in this process.
+static int run_calibrate(const cli_args *a, const char *problem, const char *dir)
+{
+    const char *keys[PASSED_MAX], *values[PASSED_MAX];
+    cli_args c = calibrate_args(a, "calibrate", &problem, dir, keys, values);
     return cmd_calibrate(&c);
+}
+
+/// The search options checked against the nominal problem before anything runs (the vehicle's
+/// problem has the same calibration section), so a bad --set fails at once with exit 2.
+static int check_search_options(const cli_args *a, const char *problem, const char *dir)
+{
+    const char *keys[PASSED_MAX], *values[PASSED_MAX];
+    if (a->option_count >= PASSED_MAX) {
+        cli_error("dctcal recalibrate: at most %d options\n", PASSED_MAX - 1);
+        return DCT_EXIT_USAGE;
+    }
+    cli_args c = calibrate_args(a, "recalibrate", &problem, dir, keys, values);
+    search_setup s;
+    int rc = search_setup_load(&c, dir, &s);
+    search_setup_free(&s);
+    return rc;
 }
 
 /// Where v lies on an increasing axis of n points: the lower index and the weight of the upper,
@@ -186,6 +216,30 @@ static int evaluate_on(const char *path, double torque_nm, double life_km, entry
     return rc;
 }
 
+/// The joint estimate: the friction state identified again with the diagnosed effect switched on
+/// in the plant (the problem's `effects`, carried into every replay and nuisance model), since an
+/// effect the fit leaves out is absorbed by the friction it trades off against (docs/identify.md
+/// §3). With no plant effect named, the first identification stands.
+static dct_status identify_jointly(const dct_diag_def *def, dct_measured **shifts, size_t n, const dct_diag_report *dg,
+                                   bool quiet, dct_identify_report *id, char *err, size_t err_size)
+{
+    const dct_effect_info *e = dct_effect_find(dg->effect);
+    if (!e) return DCT_OK;
+    dct_problem *p = def->problem;
+    dct_effects saved = p->effects;
+    memset(&p->effects, 0, sizeof p->effects);
+    dct_effect_switch_on(e, dg->params, &p->effects);
+    dct_model *joint = dct_model_create(p, err, err_size);
+    dct_status st = joint ? DCT_OK : DCT_ERR_VALUE;
+    if (st == DCT_OK) {
+        if (!quiet) cli_error("recalibrate: identifying the friction state again with %s in the plant\n", e->name);
+        st = dct_identify(joint, shifts, n, def, id, err, err_size);
+    }
+    dct_model_destroy(joint);
+    p->effects = saved;
+    return st;
+}
+
 /// The identification and the diagnosis at the identified stage (sidecars without a stage get
 /// it; a sidecar's own stage is kept, as in dctcal diagnose).
 static int estimate(const dct_model *model, dct_measured **shifts, size_t n, const dct_diag_def *def, bool quiet,
@@ -210,6 +264,7 @@ static int estimate(const dct_model *model, dct_measured **shifts, size_t n, con
     if (st == DCT_OK && missing)
         snprintf(dg->stage_source, sizeof dg->stage_source, "%s",
                  missing == n ? "identified" : "sidecars and identified");
+    if (st == DCT_OK) st = identify_jointly(def, shifts, n, dg, quiet, id, err, sizeof err);
     if (st != DCT_OK) {
         cli_error("dctcal recalibrate: %s\n", st == DCT_ERR_NOMEM ? "out of memory" : err);
         return st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
@@ -288,7 +343,11 @@ int cmd_recalibrate(const cli_args *a)
     size_t n = (size_t)a->positional_count - 1;
     const char *const *paths = a->positional + 1;
     if (!cli_measured_distinct("recalibrate", paths, n)) return DCT_EXIT_USAGE;
-    bool quiet = cli_flag(a, "quiet");
+    bool quiet = cli_flag(a, "quiet"), tables = !cli_flag(a, "problem-only");
+    if (tables) {
+        int checked = check_search_options(a, a->positional[0], out);
+        if (checked != DCT_EXIT_OK) return checked;
+    }
     dct_problem *problem = NULL;
     dct_model *model = NULL;
     int rc = cli_load_problem(a->positional[0], &problem, &model);
@@ -306,6 +365,19 @@ int cmd_recalibrate(const cli_args *a)
         cli_error("dctcal recalibrate: %s\n", err);
         rc = DCT_EXIT_INPUT;
     }
+    dct_controller_id *ctl = rc == DCT_EXIT_OK ? calloc(1, sizeof *ctl) : NULL;
+    if (rc == DCT_EXIT_OK && !ctl) rc = DCT_EXIT_FAILURE;
+    if (rc == DCT_EXIT_OK && dct_controller_identify(model, shifts, n, ctl, err, sizeof err) != DCT_OK) {
+        cli_error("dctcal recalibrate: the vehicle's controller: %s\n", err);
+        rc = DCT_EXIT_INPUT;
+    }
+    if (rc == DCT_EXIT_OK) {
+        v.controller = ctl;
+        if (!quiet && !ctl->open_loop)
+            cli_error("recalibrate: the logged commands are not an open-loop controller (%s): the problem's own "
+                      "controller is kept\n",
+                      ctl->reason);
+    }
     if (rc == DCT_EXIT_OK && dct_mkdirs_noting(out, created, sizeof created) != DCT_OK) {
         cli_error("dctcal recalibrate: cannot create %s\n", out);
         rc = DCT_EXIT_FAILURE;
@@ -314,13 +386,17 @@ int cmd_recalibrate(const cli_args *a)
     entry nominal, recal;
     memset(&nominal, 0, sizeof nominal);
     memset(&recal, 0, sizeof recal);
-    if (rc == DCT_EXIT_OK) rc = calibrate_both(a, out, &v, &nominal, &recal);
-    if (rc == DCT_EXIT_OK &&
-        dct_recal_write_report(&v, &nominal, &recal, a->positional[0], out, err, sizeof err) != DCT_OK) {
+    if (rc == DCT_EXIT_OK && tables) rc = calibrate_both(a, out, &v, &nominal, &recal);
+    if (rc == DCT_EXIT_OK && dct_recal_write_report(&v, tables ? &nominal : NULL, tables ? &recal : NULL,
+                                                    a->positional[0], out, err, sizeof err) != DCT_OK) {
         cli_error("dctcal recalibrate: %s\n", err);
         rc = DCT_EXIT_FAILURE;
     }
-    if (rc == DCT_EXIT_OK && !quiet) {
+    if (rc == DCT_EXIT_OK && !quiet && !tables) {
+        cli_say("vehicle: life %.0f km (stage %s), effect %s\nwrote %s/problem.yaml, %s/nominal/problem.yaml and "
+                "%s/recalibration.md (no tables: --problem-only)\n",
+                v.life_km, id->stage, dg->effect, out, out, out);
+    } else if (rc == DCT_EXIT_OK && !quiet) {
         cli_say("vehicle: life %.0f km (stage %s), effect %s; entry at %.0f N m: nominal %.2f bar/s, %.2f bar "
                 "(cost %.4f on the vehicle's model) -> recalibrated %.2f bar/s, %.2f bar (cost %.4f)\n"
                 "wrote %s/problem.yaml, %s/calibration.{csv,json,dcm,cdfx} and %s/recalibration.md\n",
@@ -328,6 +404,7 @@ int cmd_recalibrate(const cli_args *a)
                 nominal.on_vehicle.cost, recal.x[0], recal.x[1], recal.on_vehicle.cost, out, out, out);
     }
     if (rc != DCT_EXIT_OK && created[0]) (void)dct_remove_tree(created); // a new DIR is not left half made
+    free(ctl);
     free(id);
     free(dg);
     cli_measured_free(shifts, n);

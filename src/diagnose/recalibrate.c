@@ -8,6 +8,7 @@
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -46,30 +47,52 @@ static const dct_friction_stage_def *stage_named(const dct_friction_def *fd, con
     return NULL;
 }
 
-/// The scaled stage: each parameter times its ratio, alpha from the loader's gradient rule.
-static void scaled_stage(const dct_friction_stage_def *s, const dct_recal_vehicle *v, dct_friction_stage_def *out)
+/// The vehicle's stage: the nominal one with the fitted level, fall and gradient (dct_recal_vehicle),
+/// its asymptote held at the law's floor mu_min when the fall would take it below; alpha from
+/// the loader's gradient rule.
+static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal_vehicle *v,
+                         dct_friction_stage_def *out)
 {
-    *out = *s;
-    out->mu_s = s->mu_s * v->mu_s_ratio;
-    out->mu_k = s->mu_k * v->mu_k_ratio;
-    out->k_per_mps = s->k_per_mps * v->k_ratio;
+    const dct_friction_stage_def *st = &fd->stages[s];
+    *out = *st;
+    out->mu_s = v->level * st->mu_s;
+    out->mu_k = out->mu_s - v->fall * (st->mu_s - st->mu_k);
+    if ((v->floored_stages >> s) & 1u) out->mu_k = fd->mu_min;
+    out->k_per_mps = v->gradient * st->k_per_mps;
     out->alpha_s_per_m = out->mu_s > out->mu_k ? -out->k_per_mps / (out->mu_s - out->mu_k) : 0.0;
 }
 
-/// Every scaled stage a valid one (docs/problem-format.md, frictions), else a message.
-static bool scaled_law_valid(const dct_friction_def *fd, const dct_recal_vehicle *v, char *err, size_t err_size)
+/// True when stage s's values enter the law at life_km (docs/model.md §6: each stage sits at its
+/// range's midpoint, linear between midpoints, constant beyond the outer ones).
+static bool stage_enters(const dct_friction_def *fd, unsigned s, double life_km)
 {
-    for (unsigned s = 0; s < fd->stage_count; ++s) {
+    double mid = 0.5 * (fd->stages[s].life_start_km + fd->stages[s].life_end_km);
+    double prev = s > 0 ? 0.5 * (fd->stages[s - 1].life_start_km + fd->stages[s - 1].life_end_km) : -INFINITY;
+    double next =
+        s + 1 < fd->stage_count ? 0.5 * (fd->stages[s + 1].life_start_km + fd->stages[s + 1].life_end_km) : INFINITY;
+    (void)mid;
+    return life_km > prev && life_km < next;
+}
+
+/// Checks every scaled stage (docs/problem-format.md, frictions); a stage whose asymptote the fall
+/// takes to mu_min or below is held at mu_min unless it enters the law at the vehicle's life.
+static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, char *err, size_t err_size)
+{
+    for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         dct_friction_stage_def st;
-        scaled_stage(&fd->stages[s], v, &st);
+        scaled_stage(fd, s, v, &st);
+        if (st.mu_k <= fd->mu_min && !stage_enters(fd, s, v->life_km)) {
+            v->floored_stages |= (uint64_t)1 << s;
+            scaled_stage(fd, s, v, &st);
+        }
         bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k > 0.0 && st.mu_k <= st.mu_s &&
                   (st.mu_k == st.mu_s ? fabs(st.k_per_mps) <= 1e-9 : st.k_per_mps <= 0.0) && st.alpha_s_per_m >= 0.0;
         if (!ok) {
-            snprintf(
-                err, err_size,
-                "the fitted friction (mu_s x %.4f, mu_k x %.4f, gradient x %.4f) makes stage '%s' of friction '%s' "
-                "invalid (mu_s %.4g, mu_k %.4g, k %.4g 1/(m/s)): it is not a law of the problem's form",
-                v->mu_s_ratio, v->mu_k_ratio, v->k_ratio, st.name, fd->name, st.mu_s, st.mu_k, st.k_per_mps);
+            snprintf(err, err_size,
+                     "the fitted friction (level x %.4f, fall x %.4f, gradient x %.4f of the law at %.0f km) makes "
+                     "stage '%s' of friction '%s' invalid (mu_s %.4g, mu_k %.4g, k %.4g 1/(m/s)): it is not a law "
+                     "of the problem's form",
+                     v->level, v->fall, v->gradient, v->life_km, st.name, fd->name, st.mu_s, st.mu_k, st.k_per_mps);
             return false;
         }
     }
@@ -95,7 +118,7 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
         if (shifts[i]->throttle != throttle) throttle = NAN;
     }
     v->input_torque_nm = with_torque == shift_count && with_torque > 0
-                             ? torque / (double)with_torque * diagnosis->nuisance[DIAG_NU_ENGINE_TORQUE]
+                             ? torque / (double)with_torque * identify->nuisance[DIAG_NU_ENGINE_TORQUE]
                              : NAN;
     v->throttle = throttle;
     if (model->on_coming_clutch < 0) {
@@ -103,26 +126,35 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
         return DCT_ERR_VALUE;
     }
     const dct_friction_def *fd = &model->frictions[model->clutches[model->on_coming_clutch].friction];
-    const dct_friction_stage_def *ref = stage_named(fd, diagnosis->stage);
+    const dct_friction_stage_def *ref = stage_named(fd, identify->reference_stage);
     if (!ref) {
-        snprintf(err, err_size, "the shifts were diagnosed at stage '%s', not one stage of friction '%s'",
-                 diagnosis->stage, fd->name);
+        snprintf(err, err_size, "the friction state was fitted at stage '%s', not one stage of friction '%s'",
+                 identify->reference_stage, fd->name);
         return DCT_ERR_VALUE;
     }
-    // The diagnosis fitted its friction factors at that stage; the file's law is moved so
-    // that at the vehicle's life row it gives the fitted law (linear in each parameter along
-    // life, so one ratio per parameter does it).
+    // The joint estimate fitted its friction factors at that stage; the file's law is moved so that
+    // at the vehicle's life it gives the fitted law. The law is linear in mu_s, mu_k and k along
+    // life, so a level on mu_s, a factor on the fall mu_s - mu_k and one on k, the same for
+    // every stage, do it exactly.
     dct_friction_stage_def fitted;
-    diag_nuisance_stage(ref, diagnosis->nuisance[DIAG_NU_FRICTION_LEVEL], diagnosis->nuisance[DIAG_NU_FRICTION_DROP],
-                        diagnosis->nuisance[DIAG_NU_FRICTION_DECAY], &fitted);
+    diag_nuisance_stage(ref, identify->nuisance[DIAG_NU_FRICTION_LEVEL], identify->nuisance[DIAG_NU_FRICTION_DROP],
+                        identify->nuisance[DIAG_NU_FRICTION_DECAY], &fitted);
     dct_friction_params law;
     if (dct_friction_for_life(fd, v->life_km, &law) != DCT_OK) {
         snprintf(err, err_size, "life %.0f km: outside the friction's life law", v->life_km);
         return DCT_ERR_VALUE;
     }
-    v->mu_s_ratio = fitted.mu_s / law.mu_s;
-    v->mu_k_ratio = law.mu_k > 0.0 ? fitted.mu_k / law.mu_k : 1.0;
-    v->k_ratio = law.k_per_mps != 0.0 ? fitted.k_per_mps / law.k_per_mps : 1.0;
+    double gap = law.mu_s - law.mu_k, fitted_gap = fitted.mu_s - fitted.mu_k;
+    if (gap <= 0.0 && fitted_gap > 0.0) {
+        snprintf(err, err_size,
+                 "the friction's law has no fall at %.0f km, the fitted one has: not a law of the "
+                 "problem's form",
+                 v->life_km);
+        return DCT_ERR_VALUE;
+    }
+    v->level = fitted.mu_s / law.mu_s;
+    v->fall = gap > 0.0 ? fitted_gap / gap : 1.0;
+    v->gradient = law.k_per_mps != 0.0 ? fitted.k_per_mps / law.k_per_mps : 1.0;
     return scaled_law_valid(fd, v, err, err_size) ? DCT_OK : DCT_ERR_VALUE;
 }
 
@@ -135,10 +167,20 @@ typedef struct edit_ctx {
     dct_status st;
 } edit_ctx;
 
+/// A fitted value to DCT_RECAL_DIGITS significant digits: the fits are not better than that, and
+/// the file is for people to read.
+static double rounded(double v)
+{
+    if (v == 0.0 || !isfinite(v)) return v;
+    double scale = pow(10.0, DCT_RECAL_DIGITS - 1 - (int)floor(log10(fabs(v))));
+    return round(v * scale) / scale;
+}
+
 static void set_number(edit_ctx *c, double v, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 static void set_number(edit_ctx *c, double v, const char *fmt, ...)
 {
     if (c->st != DCT_OK) return;
+    v = rounded(v);
     char path[KEY_CAP];
     va_list ap;
     va_start(ap, fmt);
@@ -154,10 +196,37 @@ static void edit_axes(edit_ctx *c, const dct_recal_vehicle *v)
     if (isfinite(v->throttle)) set_number(c, v->throttle, "shift.throttle");
 }
 
+static void set_word(edit_ctx *c, const char *path, const char *word)
+{
+    if (c->st == DCT_OK) c->st = dct_problem_doc_set_word(c->doc, path, word, c->err, c->err_size);
+}
+
+/// The vehicle's own controller as its logs show it (docs/controller-id.md: the key paths and
+/// the fields they come from).
+static void edit_controller(edit_ctx *c, const dct_problem *p, const dct_controller_id *id)
+{
+    if (!id || !id->open_loop || !p->shift) return;
+    set_word(c, "shift.control", "paper");
+    set_number(c, id->holding_pressure_bar.value, "shift.holding_pressure_bar");
+    set_word(c, "shift.off_going_step", id->off_going_step ? "true" : "false");
+    set_number(c, id->release_delay_s.value, "shift.off_going_release_delay_s");
+    set_number(c, id->release_rate_bar_per_s.value, "shift.off_going_release_rate_bar_per_s");
+    set_number(c, id->fill_pressure_bar.value, "shift.fill_pressure_bar");
+    set_number(c, id->fill_time_s.value, "shift.fill_time_s");
+    set_number(c, fmin(id->fill_pulse_time_s.value, id->fill_time_s.value), "shift.fill_pulse_time_s");
+    if (!id->torque_identified || !p->engine) return;
+    set_word(c, "engine.torque_reduction.enabled", "true");
+    set_number(c, id->torque_fraction.value, "engine.torque_reduction.fraction");
+    set_number(c, id->torque_delay_s.value, "engine.torque_reduction.delay_s");
+    set_number(c, isfinite(id->torque_restore_time_s.value) ? id->torque_restore_time_s.value : 0.0,
+               "engine.torque_reduction.restore_time_s");
+    if (dct_problem_doc_has(c->doc, "engine.intervention")) set_word(c, "engine.intervention.enabled", "false");
+}
+
 /// The fitted plant factors (nuisance.c's mapping onto the problem, made permanent).
 static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicle *v)
 {
-    const double *f = v->diagnosis->nuisance;
+    const double *f = v->identify->nuisance;
     const char *engine = p->engine ? p->engine->body : "";
     const char *wheels = p->vehicle ? p->vehicle->body : "";
     for (unsigned i = 0; i < p->body_count; ++i) {
@@ -193,7 +262,7 @@ static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicl
         if (strcmp(fd->name, fname) != 0) continue;
         for (unsigned s = 0; s < fd->stage_count; ++s) {
             dct_friction_stage_def st;
-            scaled_stage(&fd->stages[s], v, &st);
+            scaled_stage(fd, s, v, &st);
             set_number(c, st.mu_s, "frictions[%u].stages[%u].mu_s", i, s);
             set_number(c, st.mu_k, "frictions[%u].stages[%u].mu_k", i, s);
             set_number(c, st.k_per_mps, "frictions[%u].stages[%u].k_per_mps", i, s);
@@ -246,6 +315,7 @@ dct_status dct_recal_write_problem(const dct_problem *nominal, const char *nomin
     c.st = dct_problem_doc_read(nominal_path, &c.doc, err, err_size);
     if (c.st != DCT_OK) return c.st;
     edit_axes(&c, v);
+    edit_controller(&c, nominal, v->controller);
     if (corrected) {
         edit_plant(&c, nominal, v);
         edit_effect(&c, v->diagnosis);

@@ -55,15 +55,19 @@ static dct_status write_json(const dct_recal_vehicle *v, const dct_recal_entry *
     ok &= dct_json_set(root, "effect_parameters", params);
     json_t *nu = json_object();
     for (int i = 0; i < DCT_DIAG_NUISANCE; ++i)
-        ok &= dct_json_set(nu, dct_diag_nuisance_name(i), dct_json_real(dg->nuisance[i], 6));
+        ok &= dct_json_set(nu, dct_diag_nuisance_name(i), dct_json_real(id->nuisance[i], 6));
     ok &= dct_json_set(root, "plant_factors", nu);
-    ok &= dct_json_set(root, "friction_ratio_mu_s", dct_json_real(v->mu_s_ratio, 8));
-    ok &= dct_json_set(root, "friction_ratio_mu_k", dct_json_real(v->mu_k_ratio, 8));
-    ok &= dct_json_set(root, "friction_ratio_gradient", dct_json_real(v->k_ratio, 8));
+    ok &= dct_json_set(root, "friction_level", dct_json_real(v->level, 8));
+    ok &= dct_json_set(root, "friction_fall", dct_json_real(v->fall, 8));
+    ok &= dct_json_set(root, "friction_gradient", dct_json_real(v->gradient, 8));
+    ok &= dct_json_set(root, "friction_floored_stages", json_integer((json_int_t)v->floored_stages));
+    const dct_controller_id *ctl = v->controller;
+    ok &= dct_json_set(root, "controller_open_loop", json_boolean(ctl && ctl->open_loop));
+    ok &= dct_json_set(root, "controller_reason", dct_json_text(ctl ? ctl->reason : "not identified"));
     ok &= dct_json_set(root, "gap_nominal", dct_json_real(dg->gap_before, 6));
     ok &= dct_json_set(root, "gap_heldout_after", dct_json_real(dg->gap_after, 6));
-    ok &= dct_json_set(root, "nominal_entry", entry_json(nom, &ok));
-    ok &= dct_json_set(root, "recalibrated_entry", entry_json(rec, &ok));
+    ok &= dct_json_set(root, "nominal_entry", nom ? entry_json(nom, &ok) : json_null());
+    ok &= dct_json_set(root, "recalibrated_entry", rec ? entry_json(rec, &ok) : json_null());
     return dct_json_file_write(path, ok ? root : (json_decref(root), NULL), 10);
 }
 
@@ -89,14 +93,15 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
     fprintf(fp, "- **Life**: %.0f km (95 %% interval %.0f .. %.0f km), stage **%s** (identify/identify.md).\n",
             v->life_km, id->life_low_km, id->life_high_km, id->stage);
     fprintf(fp,
-            "- **Friction** of the on-coming clutch at that life: the law scaled by mu_s x %.4f, mu_k x %.4f, "
-            "gradient x %.4f (the diagnosis's joint fit with its effect).\n",
-            v->mu_s_ratio, v->mu_k_ratio, v->k_ratio);
+            "- **Friction** of the on-coming clutch: every stage's mu_s x %.4f, its fall mu_s - mu_k x %.4f, "
+            "its gradient x %.4f, so that the law at that life is the diagnosis's joint fit with its effect%s.\n",
+            v->level, v->fall, v->gradient,
+            v->floored_stages ? " (a stage the life does not reach has its mu_k held at the law's floor mu_min)" : "");
     if (isfinite(v->input_torque_nm)) {
         fprintf(fp,
                 "- **Input torque** at the command: %.1f N m (the logged engine torque x the fitted factor %.3f); "
-                "the tables' one torque level.\n",
-                v->input_torque_nm, dg->nuisance[DIAG_NU_ENGINE_TORQUE]);
+                "the vehicle's operating point between the tables' torque breakpoints.\n",
+                v->input_torque_nm, id->nuisance[DIAG_NU_ENGINE_TORQUE]);
     } else {
         fprintf(fp, "- **Input torque**: no engine-torque column; the tables are made at the shift's own throttle.\n");
     }
@@ -113,14 +118,44 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
         fprintf(fp, "No effect is named: the vehicle is recalibrated on its identified friction state and plant "
                     "factors alone.\n");
     }
+    const dct_controller_id *ctl = v->controller;
+    if (ctl && ctl->open_loop) {
+        fprintf(fp,
+                "- **Controller** as logged (docs/controller-id.md), written into both problem files: off-going "
+                "from %.3f bar%s, release after %.3f s at %.2f bar/s; on-coming fill %.2f bar for %.3f s, ramp "
+                "from %.3f s",
+                ctl->holding_pressure_bar.value, ctl->off_going_step ? " with a step" : " without a step",
+                ctl->release_delay_s.value, ctl->release_rate_bar_per_s.value, ctl->fill_pressure_bar.value,
+                ctl->fill_pulse_time_s.value, ctl->fill_time_s.value);
+        if (ctl->torque_identified) {
+            fprintf(fp, "; engine torque cut by %.1f %% after %.3f s until synchronisation, restored over %.3f s",
+                    100.0 * ctl->torque_fraction.value, ctl->torque_delay_s.value,
+                    isfinite(ctl->torque_restore_time_s.value) ? ctl->torque_restore_time_s.value : 0.0);
+        } else {
+            fprintf(fp, "; engine torque reduction not identified (%s)", ctl->torque_reason);
+        }
+        fprintf(fp, ".\n");
+    } else {
+        fprintf(fp,
+                "- **Controller**: the logged commands are not an open-loop controller (%s); the problem's own "
+                "controller is kept.\n",
+                ctl ? ctl->reason : "not identified");
+    }
     fprintf(fp, "- **Gap** (normalised, docs/diagnose.md): nominal model %.2f, held out after the fit %.2f.\n\n",
             dg->gap_before, dg->gap_after);
     fprintf(fp, "| plant factor | fitted |\n|---|---|\n");
     for (int i = 0; i < DCT_DIAG_NUISANCE; ++i)
-        fprintf(fp, "| %s | %.4f |\n", dct_diag_nuisance_name(i), dg->nuisance[i]);
+        fprintf(fp, "| %s | %.4f |\n", dct_diag_nuisance_name(i), id->nuisance[i]);
     fprintf(fp, "\nThe vehicle-speed gain is the sensor's and the engine-torque factor scales the engine map; "
                 "every other factor is written into the plant of problem.yaml.\n\n");
-    fprintf(fp, "## The entry at %.0f km\n\n", v->life_km);
+    if (!nom || !rec) {
+        fprintf(fp, "## The entries\n\nNot made (--problem-only): calibrate problem.yaml and nominal/problem.yaml "
+                    "to get them.\n");
+        return;
+    }
+    fprintf(fp, "## The entry at %.0f km and %.1f N m\n\n", v->life_km, v->input_torque_nm);
+    fprintf(fp, "Each table's entry at the vehicle's life and input torque, read between the breakpoints as the TCU "
+                "reads its maps (bilinear, held at the axes' ends), simulated at that operating point.\n\n");
     fprintf(fp,
             "| entry | rise rate bar/s | max pressure bar | cost on the vehicle's model | cost on the nominal model "
             "| hub std rpm | stick-slips | friction loss J | shift time s |\n|---|---|---|---|---|---|---|---|---|\n");

@@ -29,6 +29,13 @@ enum {
 void dct_number_text(double v, char *out, size_t out_size)
 {
     if (v == 0.0) v = 0.0; // -0 reads as a signed zero, which the loader refuses
+    double a = fabs(v);
+    if (a >= 1e-4 && a < 1e15) { // plain decimals where they are short: 750, not 7.5e+02
+        for (int d = 0; d <= 20; ++d) {
+            snprintf(out, out_size, "%.*f", d, v);
+            if (strtod(out, NULL) == v && strlen(out) <= 24) return;
+        }
+    }
     for (int p = 1; p <= 17; ++p) {
         snprintf(out, out_size, "%.*g", p, v);
         if (strtod(out, NULL) == v) return;
