@@ -640,8 +640,8 @@ static void echoed_values_should_escape_control_characters(void)
 /// an option value, an unknown option, --version's extra word) never reaches the output raw.
 static void no_argument_should_reach_the_terminal_raw(void)
 {
-    static const char *const commands[] = {"simulate", "sweep",    "optimize",  "calibrate", "compare",
-                                           "synth",    "diagnose", "blindtest", "version"};
+    static const char *const commands[] = {"simulate", "sweep",    "optimize",    "calibrate", "compare", "synth",
+                                           "diagnose", "identify", "recalibrate", "blindtest", "version"};
     const char *esc = "e\033[31mx";
     char log[600];
     snprintf(log, sizeof log, "%s/esc_all.log", tmpdir);
@@ -678,8 +678,8 @@ static void no_argument_should_reach_the_terminal_raw(void)
 /// any command is shown as \xHH (never raw), while a valid character is shown as itself.
 static void no_argument_should_reach_the_terminal_as_invalid_utf8(void)
 {
-    static const char *const commands[] = {"simulate", "sweep",    "optimize",  "calibrate", "compare",
-                                           "synth",    "diagnose", "blindtest", "version"};
+    static const char *const commands[] = {"simulate", "sweep",    "optimize",    "calibrate", "compare", "synth",
+                                           "diagnose", "identify", "recalibrate", "blindtest", "version"};
     const char *bad = "e\xff\xfe\xc3x"; // two bytes no UTF-8 starts with, then a cut 2-byte lead
     char log[600];
     snprintf(log, sizeof log, "%s/utf8_all.log", tmpdir);

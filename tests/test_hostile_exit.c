@@ -175,6 +175,17 @@ static const exit_case cases[] = {
      "key 'vehicle.road_grade_rad'", "{T}/dg_f2", NULL},
     {"diagnose no such measured file", "diagnose {T}/ok.yaml {T}/nosuch.csv --out {T}/dg_n", 3, "nosuch.csv",
      "{T}/dg_n", NULL},
+    /* recalibrate (needs the synth row's shift; --problem-only: no calibration) */
+    {"recalibrate good", "recalibrate {T}/ok.yaml {T}/syn.csv --fit-evaluations 5 --problem-only --quiet --out {T}/rc",
+     0, NULL, NULL, "{T}/rc/problem.yaml"},
+    {"recalibrate bad command line", "recalibrate {T}/ok.yaml {T}/syn.csv --no-such-option 1 --out {T}/rc_cl", 2,
+     "--no-such-option", "{T}/rc_cl", NULL},
+    {"recalibrate bad search setting", "recalibrate {T}/ok.yaml {T}/syn.csv --set max_evals=0 --out {T}/rc_s", 2,
+     "max_evals", "{T}/rc_s", NULL},
+    {"recalibrate bad file", "recalibrate {T}/heavy.yaml {T}/syn.csv --out {T}/rc_f", 3, "key 'vehicle.mass_kg'",
+     "{T}/rc_f", NULL},
+    {"recalibrate no such measured file", "recalibrate {T}/ok.yaml {T}/nosuch.csv --out {T}/rc_n", 3, "nosuch.csv",
+     "{T}/rc_n", NULL},
     /* blindtest */
     {"blindtest good", "blindtest {T}/ok.yaml --cases 1 --shifts 1 --fit-evaluations 5 --quiet --out {T}/bt", 0, NULL,
      NULL, "{T}/bt/blindtest.csv"},

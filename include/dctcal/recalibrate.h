@@ -37,6 +37,10 @@ typedef struct dct_recal_vehicle {
     /// fall would take to the law's floor mu_min or below is held there (bit s of floored_stages).
     double level, fall, gradient;
     uint64_t floored_stages;
+    /// NAN, or the fitted fall when the file cannot hold it: a stage the vehicle's life reaches
+    /// would get an asymptote below mu_min (a nearly linear fitted law). The fall is then reduced
+    /// until that asymptote is mu_min; mu_s and the gradient at lock-up stay the fitted ones.
+    double fall_reduced_from;
 } dct_recal_vehicle;
 
 #define DCT_RECAL_LIFE_STEP_KM 100.0 ///< the life is rounded to this (its interval is far wider)

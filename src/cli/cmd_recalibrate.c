@@ -336,6 +336,12 @@ static int calibrate_both(const cli_args *a, const char *out, const dct_recal_ve
 
 int cmd_recalibrate(const cli_args *a)
 {
+    if (getenv("OMPI_COMM_WORLD_SIZE") || getenv("PMI_SIZE") || getenv("PMIX_RANK")) {
+        // Each rank would run the whole command and both calibrations would start MPI again.
+        cli_error("dctcal recalibrate: runs in one process (its calibrations on threads): start it without "
+                  "mpirun (docs/recalibrate.md)\n");
+        return DCT_EXIT_USAGE;
+    }
     const char *out = cli_get(a, "out");
     if (!cli_out_dir_ok("recalibrate", out)) return DCT_EXIT_USAGE;
     dct_diag_def def;

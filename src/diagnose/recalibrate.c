@@ -75,9 +75,25 @@ static bool stage_enters(const dct_friction_def *fd, unsigned s, double life_km)
 }
 
 /// Checks every scaled stage (docs/problem-format.md, frictions); a stage whose asymptote the fall
-/// takes to mu_min or below is held at mu_min unless it enters the law at the vehicle's life.
+/// takes to mu_min or below is held at mu_min unless it enters the law at the vehicle's life. A
+/// fall the file cannot hold at a stage that enters (the fitted exponential law with a large
+/// decay factor is nearly linear: its asymptote lies below zero) is reduced until that stage's
+/// asymptote is mu_min: mu_s and the gradient at lock-up stay the fitted ones, only the shape far
+/// from lock-up changes (fall_reduced_from says from what).
 static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, char *err, size_t err_size)
 {
+    v->fall_reduced_from = NAN;
+    for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
+        const dct_friction_stage_def *st = &fd->stages[s];
+        double gap = st->mu_s - st->mu_k, floor_mu = fd->mu_min * (1.0 + 1e-5);
+        if (stage_enters(fd, s, v->life_km) && gap > 0.0 && v->level * st->mu_s - v->fall * gap < floor_mu) {
+            double most = (v->level * st->mu_s - floor_mu) / gap;
+            if (most > 0.0) {
+                if (!isfinite(v->fall_reduced_from)) v->fall_reduced_from = v->fall;
+                v->fall = most;
+            }
+        }
+    }
     for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         dct_friction_stage_def st;
         scaled_stage(fd, s, v, &st);

@@ -61,6 +61,7 @@ static dct_status write_json(const dct_recal_vehicle *v, const dct_recal_entry *
     ok &= dct_json_set(root, "friction_fall", dct_json_real(v->fall, 8));
     ok &= dct_json_set(root, "friction_gradient", dct_json_real(v->gradient, 8));
     ok &= dct_json_set(root, "friction_floored_stages", json_integer((json_int_t)v->floored_stages));
+    ok &= dct_json_set(root, "friction_fall_fitted", dct_json_real(v->fall_reduced_from, 8));
     const dct_controller_id *ctl = v->controller;
     ok &= dct_json_set(root, "controller_open_loop", json_boolean(ctl && ctl->open_loop));
     ok &= dct_json_set(root, "controller_reason", dct_json_text(ctl ? ctl->reason : "not identified"));
@@ -97,6 +98,13 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
             "its gradient x %.4f, so that the law at that life is the diagnosis's joint fit with its effect%s.\n",
             v->level, v->fall, v->gradient,
             v->floored_stages ? " (a stage the life does not reach has its mu_k held at the law's floor mu_min)" : "");
+    if (isfinite(v->fall_reduced_from)) {
+        fprintf(fp,
+                "  The fitted fall (x %.4f) would put the asymptote mu_k of a stage that enters the law at this "
+                "life below the floor mu_min (the fitted law is nearly linear): the file holds the fall x %.4f, "
+                "which keeps mu_s and the gradient at lock-up and changes the law only far from lock-up.\n",
+                v->fall_reduced_from, v->fall);
+    }
     if (isfinite(v->input_torque_nm)) {
         fprintf(fp,
                 "- **Input torque** at the command: %.1f N m (the logged engine torque x the fitted factor %.3f); "
