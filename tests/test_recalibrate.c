@@ -279,7 +279,7 @@ int main(int argc, char **argv)
     write_problems();
     test_synthetic_vehicle();
     test_bad_option();
-    if (check_failures == 0) {
+    if (check_failures == 0 && !getenv("DCTCAL_TEST_KEEP")) { // DCTCAL_TEST_KEEP=1: look at what it made
         char cmd[400];
         snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
         if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);

@@ -75,13 +75,25 @@ typedef struct dct_recal_entry {
     dct_eval on_vehicle, on_nominal;
 } dct_recal_entry;
 
-/// Writes DIR/recalibration.md and DIR/recalibration.json: the vehicle (life, torque, friction,
+/// Both tables over life at the vehicle's input torque (each read between its torque breakpoints
+/// as the TCU reads it), at the life breakpoints: what the picture shows.
+typedef struct dct_recal_curves {
+    size_t count;
+    double life_km[DCT_CALIBRATION_MAX_LIFE_POINTS];
+    double nominal[DCT_CALIBRATION_MAX_LIFE_POINTS][DCT_SEARCH_DIM];
+    double recalibrated[DCT_CALIBRATION_MAX_LIFE_POINTS][DCT_SEARCH_DIM];
+    double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM]; ///< the search box (drawn: an entry on it is censored)
+} dct_recal_curves;
+
+/// Writes DIR/recalibration.md and DIR/recalibration.json and, with curves, DIR/recalibration.png
+/// (both tables' rise rate and maximum pressure over life at the vehicle's torque, the vehicle's
+/// life and its two entries marked) with its data DIR/recalibration.dat: the vehicle (life, torque, friction,
 /// effect, plant factors), the nominal and the recalibrated entry with their costs, and the
 /// diagnosis that drove the change. nominal_path names the nominal problem in the text. Both
 /// entries NULL: no tables were made (the report says so).
 dct_status dct_recal_write_report(const dct_recal_vehicle *v, const dct_recal_entry *nominal,
-                                  const dct_recal_entry *recalibrated, const char *nominal_path, const char *dir,
-                                  char *err, size_t err_size);
+                                  const dct_recal_entry *recalibrated, const dct_recal_curves *curves,
+                                  const char *nominal_path, const char *dir, char *err, size_t err_size);
 
 #ifdef __cplusplus
 }

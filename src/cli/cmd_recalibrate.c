@@ -113,55 +113,81 @@ enum {
     MAX_LIFE = DCT_CALIBRATION_MAX_LIFE_POINTS
 };
 
-/// The map's entry at (torque, life) in DIR/calibration.json (the file calibrate wrote), read as
-/// the TCU reads its maps: bilinear between the breakpoints, held at the axes' ends.
-static bool read_entry(const char *dir, double torque_nm, double life_km, entry *e)
+/// A map as calibration.json holds it: the torque and life breakpoints and each entry's
+/// (rise rate, max pressure).
+typedef struct table {
+    size_t levels, lives;
+    double torque[MAX_LEVELS], life[MAX_LIFE], x[MAX_LEVELS][MAX_LIFE][2];
+} table;
+
+/// Reads DIR/calibration.json (the file calibrate wrote, docs/tables.md).
+static bool read_table(const char *dir, table *t)
 {
     char path[DCT_PATH_MAX];
     snprintf(path, sizeof path, "%s/calibration.json", dir);
     json_error_t je;
     json_t *root = json_load_file(path, 0, &je);
     json_t *levels = root ? json_object_get(root, "levels") : NULL, *rows = root ? json_object_get(root, "life") : NULL;
-    size_t nl = json_array_size(levels), nk = 0;
-    double torque[MAX_LEVELS], life[MAX_LIFE], x[MAX_LEVELS][MAX_LIFE][2];
-    bool ok = nl >= 1 && nl <= MAX_LEVELS && rows;
-    for (size_t l = 0; ok && l < nl; ++l)
-        torque[l] = json_number_value(json_object_get(json_array_get(levels, l), "input_torque_nm"));
+    memset(t, 0, sizeof *t);
+    t->levels = json_array_size(levels);
+    bool ok = t->levels >= 1 && t->levels <= MAX_LEVELS && rows;
+    for (size_t l = 0; ok && l < t->levels; ++l)
+        t->torque[l] = json_number_value(json_object_get(json_array_get(levels, l), "input_torque_nm"));
     for (size_t i = 0; ok && i < json_array_size(rows); ++i) {
         json_t *r = json_array_get(rows, i);
         json_int_t l = json_integer_value(json_object_get(r, "level"));
         double km = json_number_value(json_object_get(r, "life_km"));
         size_t k = 0;
-        while (k < nk && life[k] != km) ++k;
-        if (k == nk) {
-            if (nk == MAX_LIFE || l != 0) { // level 0 lists every life point first
-                ok = false;
-                break;
-            }
-            life[nk++] = km;
+        while (k < t->lives && t->life[k] != km) ++k;
+        if (k == t->lives) {
+            ok = t->lives < MAX_LIFE && l == 0; // level 0 lists every life point first
+            if (!ok) break;
+            t->life[t->lives++] = km;
         }
-        if (l < 0 || (size_t)l >= nl) {
-            ok = false;
-            break;
-        }
-        x[l][k][0] = json_number_value(json_object_get(r, "rise_rate_bar_per_s"));
-        x[l][k][1] = json_number_value(json_object_get(r, "max_pressure_bar"));
+        ok = l >= 0 && (size_t)l < t->levels;
+        if (!ok) break;
+        t->x[l][k][0] = json_number_value(json_object_get(r, "rise_rate_bar_per_s"));
+        t->x[l][k][1] = json_number_value(json_object_get(r, "max_pressure_bar"));
     }
     json_decref(root);
-    if (!ok || nk == 0) {
+    if (!ok || t->lives == 0)
         cli_error("dctcal recalibrate: %s: not a calibration table this command can read (docs/tables.md)\n", path);
-        return false;
-    }
+    return ok && t->lives > 0;
+}
+
+/// The map at (torque, life) as the TCU reads it: bilinear between the breakpoints, held at the
+/// axes' ends. Without a torque (no torque column), the first level.
+static bool table_at(const table *t, double torque_nm, double life_km, double x[2])
+{
     size_t l0, k0;
     double wl, wk;
-    bracket(torque, nl, isfinite(torque_nm) ? torque_nm : torque[0], &l0, &wl);
-    bracket(life, nk, life_km, &k0, &wk);
-    size_t l1 = nl > 1 ? l0 + 1 : l0, k1 = nk > 1 ? k0 + 1 : k0;
+    bracket(t->torque, t->levels, isfinite(torque_nm) ? torque_nm : t->torque[0], &l0, &wl);
+    bracket(t->life, t->lives, life_km, &k0, &wk);
+    size_t l1 = t->levels > 1 ? l0 + 1 : l0, k1 = t->lives > 1 ? k0 + 1 : k0;
     for (int d = 0; d < 2; ++d) {
-        double lo = (1.0 - wk) * x[l0][k0][d] + wk * x[l0][k1][d], hi = (1.0 - wk) * x[l1][k0][d] + wk * x[l1][k1][d];
-        e->x[d] = (1.0 - wl) * lo + wl * hi;
+        double lo = (1.0 - wk) * t->x[l0][k0][d] + wk * t->x[l0][k1][d];
+        double hi = (1.0 - wk) * t->x[l1][k0][d] + wk * t->x[l1][k1][d];
+        x[d] = (1.0 - wl) * lo + wl * hi;
     }
-    return isfinite(e->x[0]) && isfinite(e->x[1]);
+    return isfinite(x[0]) && isfinite(x[1]);
+}
+
+/// Both tables' entries at the vehicle's point, and their curves over life at its torque.
+static bool read_entries(const char *out, const char *nominal_dir, const dct_recal_vehicle *v, entry *nominal,
+                         entry *recal, dct_recal_curves *curves)
+{
+    static table tn, tr; // 100 kB each
+    if (!read_table(out, &tr) || !read_table(nominal_dir, &tn)) return false;
+    bool ok = table_at(&tr, v->input_torque_nm, v->life_km, recal->x) &&
+              table_at(&tn, v->input_torque_nm, v->life_km, nominal->x);
+    curves->count = tr.lives;
+    for (size_t k = 0; ok && k < tr.lives; ++k) {
+        curves->life_km[k] = tr.life[k];
+        ok = table_at(&tr, v->input_torque_nm, tr.life[k], curves->recalibrated[k]) &&
+             table_at(&tn, v->input_torque_nm, tr.life[k], curves->nominal[k]);
+    }
+    if (!ok) cli_error("dctcal recalibrate: the tables in %s and %s do not hold finite entries\n", out, nominal_dir);
+    return ok;
 }
 
 /// Simulates the entries on the problem file `path` at the vehicle's operating point: its life
@@ -305,7 +331,8 @@ static int write_inputs(const char *out, const dct_problem *problem, const char 
 }
 
 /// Both calibrations, then each one's entry at the vehicle's row on both models.
-static int calibrate_both(const cli_args *a, const char *out, const dct_recal_vehicle *v, entry *nominal, entry *recal)
+static int calibrate_both(const cli_args *a, const char *out, const dct_recal_vehicle *v, entry *nominal, entry *recal,
+                          dct_recal_curves *curves)
 {
     char vehicle_path[DCT_PATH_MAX], nominal_path[DCT_PATH_MAX], nominal_dir[DCT_PATH_MAX];
     snprintf(vehicle_path, sizeof vehicle_path, "%s/problem.yaml", out);
@@ -317,9 +344,7 @@ static int calibrate_both(const cli_args *a, const char *out, const dct_recal_ve
     if (rc == DCT_EXIT_OK && !quiet)
         cli_error("recalibrate: calibrating the nominal plant at the same axes (%s)\n", nominal_path);
     if (rc == DCT_EXIT_OK) rc = run_calibrate(a, nominal_path, nominal_dir);
-    if (rc == DCT_EXIT_OK && (!read_entry(out, v->input_torque_nm, v->life_km, recal) ||
-                              !read_entry(nominal_dir, v->input_torque_nm, v->life_km, nominal)))
-        rc = DCT_EXIT_FAILURE;
+    if (rc == DCT_EXIT_OK && !read_entries(out, nominal_dir, v, nominal, recal, curves)) rc = DCT_EXIT_FAILURE;
     entry both[2];
     if (rc == DCT_EXIT_OK) {
         both[0] = *nominal;
@@ -392,9 +417,12 @@ int cmd_recalibrate(const cli_args *a)
     entry nominal, recal;
     memset(&nominal, 0, sizeof nominal);
     memset(&recal, 0, sizeof recal);
-    if (rc == DCT_EXIT_OK && tables) rc = calibrate_both(a, out, &v, &nominal, &recal);
-    if (rc == DCT_EXIT_OK && dct_recal_write_report(&v, tables ? &nominal : NULL, tables ? &recal : NULL,
-                                                    a->positional[0], out, err, sizeof err) != DCT_OK) {
+    static dct_recal_curves curves;
+    dct_calib_search_bounds(problem, curves.lower, curves.upper);
+    if (rc == DCT_EXIT_OK && tables) rc = calibrate_both(a, out, &v, &nominal, &recal, &curves);
+    if (rc == DCT_EXIT_OK &&
+        dct_recal_write_report(&v, tables ? &nominal : NULL, tables ? &recal : NULL, tables ? &curves : NULL,
+                               a->positional[0], out, err, sizeof err) != DCT_OK) {
         cli_error("dctcal recalibrate: %s\n", err);
         rc = DCT_EXIT_FAILURE;
     }

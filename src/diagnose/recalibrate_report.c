@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "dctcal/fsutil.h"
+#include "dctcal/plot.h"
 #include "dctcal/recalibrate.h"
 #include "diagnose/json_file.h"
 #include "diagnose/nuisance.h"
@@ -162,6 +163,7 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
         return;
     }
     fprintf(fp, "## The entry at %.0f km and %.1f N m\n\n", v->life_km, v->input_torque_nm);
+    fprintf(fp, "![both tables over life at the vehicle's torque](recalibration.png)\n\n");
     fprintf(fp, "Each table's entry at the vehicle's life and input torque, read between the breakpoints as the TCU "
                 "reads its maps (bilinear, held at the axes' ends), simulated at that operating point.\n\n");
     fprintf(fp,
@@ -179,11 +181,86 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
             nom->on_vehicle.cost > 0.0 ? 100.0 * gain / nom->on_vehicle.cost : 0.0);
 }
 
-dct_status dct_recal_write_report(const dct_recal_vehicle *v, const dct_recal_entry *nominal,
-                                  const dct_recal_entry *recalibrated, const char *nominal_path, const char *dir,
-                                  char *err, size_t err_size)
+/// recalibration.dat: life km, then rise rate and max pressure of the nominal and the
+/// recalibrated table at the vehicle's torque; a blank line; the vehicle's two entries.
+static dct_status write_curves(const dct_recal_vehicle *v, const dct_recal_entry *nom, const dct_recal_entry *rec,
+                               const dct_recal_curves *c, const char *dir)
 {
     char path[DCT_PATH_MAX];
+    dct_atomic_file f;
+    if (!dct_path_fits(dct_path_join(path, sizeof path, dir, "recalibration.dat")) ||
+        dct_atomic_open(&f, path) != DCT_OK)
+        return DCT_ERR_IO;
+    fprintf(f.fp, "# life_km nominal_rise nominal_max recalibrated_rise recalibrated_max\n");
+    for (size_t k = 0; k < c->count; ++k) {
+        fprintf(f.fp, "%.9g %.9g %.9g %.9g %.9g\n", c->life_km[k], c->nominal[k][0], c->nominal[k][1],
+                c->recalibrated[k][0], c->recalibrated[k][1]);
+    }
+    fprintf(f.fp, "\n\n%.9g %.9g %.9g %.9g %.9g\n", v->life_km, nom->x[0], nom->x[1], rec->x[0], rec->x[1]);
+    if (ferror(f.fp)) {
+        dct_atomic_abort(&f);
+        return DCT_ERR_IO;
+    }
+    return dct_atomic_commit(&f);
+}
+
+static dct_status write_picture(const dct_recal_vehicle *v, const dct_recal_curves *c, const char *dir, char *err,
+                                size_t err_size)
+{
+    dct_plot *p = dct_plot_create(1200, 900);
+    if (!p) return DCT_ERR_NOMEM;
+    char title[256], torque[64];
+    if (isfinite(v->input_torque_nm))
+        snprintf(torque, sizeof torque, "%.0f N m", v->input_torque_nm);
+    else
+        snprintf(torque, sizeof torque, "the first torque level");
+    snprintf(title, sizeof title, "The vehicle's tables against the nominal car's, at %s (life %.0f km, effect %s)",
+             torque, v->life_km, v->diagnosis->effect);
+    dct_plot_cmd(p,
+                 "set multiplot layout 2,1 title %s noenhanced\nset grid\nset key outside right top vertical Left "
+                 "reverse noenhanced\nset xlabel 'clutch life (1000 km)'\nset arrow 1 from %.9g, graph 0 to %.9g, "
+                 "graph 1 nohead dt 3 lc rgb '#555555'\n",
+                 dct_plot_label(p, title), v->life_km / 1000.0, v->life_km / 1000.0);
+    static const char *const what[2] = {"rise rate (bar/s)", "maximum pressure (bar)"};
+    for (int d = 0; d < 2; ++d) {
+        dct_plot_cmd(p,
+                     "unset arrow 2\nunset arrow 3\nset arrow 2 from graph 0, first %.9g to graph 1, first %.9g "
+                     "nohead dt 2 lc rgb '#555555'\nset arrow 3 from graph 0, first %.9g to graph 1, first %.9g "
+                     "nohead dt 2 lc rgb '#555555'\nset yrange [%.9g:%.9g]\n",
+                     c->lower[d], c->lower[d], c->upper[d], c->upper[d],
+                     c->lower[d] - 0.05 * (c->upper[d] - c->lower[d]),
+                     c->upper[d] + 0.05 * (c->upper[d] - c->lower[d]));
+        dct_plot_cmd(p,
+                     "set ylabel '%s (dashed: search bounds)'\nplot 'recalibration.dat' index 0 u ($1/1000):%d w lp pt "
+                     "7 ps 0.8 lw 2 "
+                     "lc rgb '#1f77b4' t 'nominal table', '' index 0 u ($1/1000):%d w lp pt 5 ps 0.8 lw 2 "
+                     "lc rgb '#d62728' t 'recalibrated table', '' index 1 u ($1/1000):%d w p pt 6 ps 2.5 lw 2 "
+                     "lc rgb '#1f77b4' t 'nominal entry at the vehicle', '' index 1 u ($1/1000):%d w p pt 4 ps 2.5 "
+                     "lw 2 lc rgb '#d62728' t 'recalibrated entry at the vehicle'\n",
+                     what[d], 2 + d, 4 + d, 2 + d, 4 + d);
+    }
+    dct_plot_cmd(p, "unset multiplot\n");
+    dct_status st = dct_plot_run(p, dir, "recalibration.png", err, err_size);
+    dct_plot_destroy(p);
+    return st;
+}
+
+dct_status dct_recal_write_report(const dct_recal_vehicle *v, const dct_recal_entry *nominal,
+                                  const dct_recal_entry *recalibrated, const dct_recal_curves *curves,
+                                  const char *nominal_path, const char *dir, char *err, size_t err_size)
+{
+    char path[DCT_PATH_MAX];
+    if (curves && nominal && recalibrated) {
+        if (write_curves(v, nominal, recalibrated, curves, dir) != DCT_OK) {
+            snprintf(err, err_size, "cannot write %s/recalibration.dat", dir);
+            return DCT_ERR_IO;
+        }
+        char why[512];
+        if (write_picture(v, curves, dir, why, sizeof why) != DCT_OK) {
+            snprintf(err, err_size, "cannot draw %s/recalibration.png: %s", dir, why);
+            return DCT_ERR_IO;
+        }
+    }
     if (!dct_path_fits(dct_path_join(path, sizeof path, dir, "recalibration.json")) ||
         write_json(v, nominal, recalibrated, path) != DCT_OK) {
         snprintf(err, err_size, "cannot write %s/recalibration.json", dir);
