@@ -160,6 +160,10 @@ static void check_vehicle_problem(const char *out, json_t *rep)
     CHECK(p->engine->torque_reduction.enabled && !p->engine->intervention.enabled);
     CHECK_NEAR(p->engine->torque_reduction.fraction, 0.25, 0.01); // the identification's bound (test_controller_id)
     CHECK_NEAR(p->shift->holding_pressure_bar, 3.0, 1e-3);
+    // Every plant factor is in the file, the recording gains too (6 significant digits written).
+    json_t *factors = json_object_get(rep, "plant_factors");
+    CHECK_NEAR(p->engine->reported_torque_factor, num(factors, "engine_torque"), 1e-5);
+    CHECK_NEAR(p->vehicle->speed_reading_gain, num(factors, "vehicle_speed_gain"), 1e-5);
     // At the identified life the written law is the fitted one: mu_s = the ratio x the nominal law there.
     double life = num(rep, "life_km"), ratio = num(rep, "friction_level");
     dct_problem *nominal = NULL;
@@ -211,6 +215,71 @@ static void test_synthetic_vehicle(void)
     // (calibration.cost_noise_rel, 5e-5: results/bench_calibrate.md).
     CHECK(isfinite(cn) && isfinite(cr) && cr <= cn * (1.0 + 5e-5));
     json_decref(rep);
+}
+
+/// The normalised gap of the shift at csv replayed through the problem at path, at `stage`, before
+/// any fit (the --gap tool's measure).
+static double gap_of(const char *path, const char *csv, const char *stage)
+{
+    fixture f = {0};
+    dct_problem_error pe;
+    char err[1024];
+    if (dct_problem_load(path, &f.problem, &pe) != DCT_OK) return NAN;
+    f.model = dct_model_create(f.problem, err, sizeof err);
+    dct_diag_def def = dct_diag_def_default();
+    def.problem = f.problem;
+    dct_measured *m = NULL, *w = NULL;
+    double t0, t1, gap = NAN;
+    dct_diag_stats st;
+    if (f.model && dct_measured_load(csv, &m, err, sizeof err) == DCT_OK) {
+        free(m->stage);
+        m->stage = strdup(stage);
+        dct_diag_window(f.model, m, &t0, &t1);
+        if (dct_measured_window(m, t0, t1, &w) == DCT_OK &&
+            dct_diag_shift_stats(f.model, w, NULL, &def, &st, err, sizeof err) == DCT_OK)
+            gap = st.normalised_gap;
+    }
+    dct_measured_free(w);
+    dct_measured_free(m);
+    dct_model_destroy(f.model);
+    dct_problem_free(f.problem);
+    return gap;
+}
+
+/// The two recording gains a vehicle's problem carries (engine.reported_torque_factor,
+/// vehicle.speed_reading_gain): synth records through them and a replay undoes them, so a
+/// recording made with them replays through its own problem as well as a plain recording through
+/// the plain problem (the same noise seed: the same gap up to the replay's sampling), while the
+/// plain problem misses a 6 % torque report and a 2 % speed reading: its gap is larger by more
+/// than that sampling tolerance (10 %).
+static void test_recording_gains(void)
+{
+    char err[512], gains[600], plain_csv[600], gains_csv[600];
+    dct_problem_doc *d = NULL;
+    edit_or_die(dct_problem_doc_read(small_path, &d, err, sizeof err), err);
+    edit_or_die(dct_problem_doc_set_number(d, "engine.reported_torque_factor", 1.06, err, sizeof err), err);
+    edit_or_die(dct_problem_doc_set_number(d, "vehicle.speed_reading_gain", 1.02, err, sizeof err), err);
+    snprintf(gains, sizeof gains, "%s/gains.yaml", dir);
+    edit_or_die(dct_problem_doc_write(d, gains, NULL, err, sizeof err), err);
+    dct_problem_doc_free(d);
+    const char *paths[2] = {small_path, gains};
+    char *csv[2] = {plain_csv, gains_csv};
+    for (int k = 0; k < 2; ++k) {
+        dct_synth_def sd = dct_synth_def_default();
+        sd.stage = "metaphase";
+        sd.seed = 77;
+        sd.fidelity = DCT_FIDELITY_FAST;
+        char prefix[560];
+        snprintf(prefix, sizeof prefix, "%s/gains%d", dir, k);
+        CHECK(dct_synth_write(paths[k], &sd, prefix, err, sizeof err) == DCT_OK);
+        snprintf(csv[k], 600, "%s.csv", prefix);
+    }
+    double g_plain = gap_of(small_path, plain_csv, "metaphase"), g_own = gap_of(gains, gains_csv, "metaphase"),
+           g_missed = gap_of(small_path, gains_csv, "metaphase");
+    fprintf(stderr, "recording gains: plain %.3f, own problem %.3f, missed %.3f\n", g_plain, g_own, g_missed);
+    CHECK(isfinite(g_plain) && isfinite(g_own) && isfinite(g_missed));
+    CHECK(fabs(g_own - g_plain) <= 0.1 * g_plain);
+    CHECK(g_missed > 1.1 * g_plain);
 }
 
 static void test_bad_option(void)
@@ -277,6 +346,7 @@ int main(int argc, char **argv)
     snprintf(dir, sizeof dir, "/tmp/dctcal_recal_XXXXXX");
     if (!mkdtemp(dir)) return 2;
     write_problems();
+    test_recording_gains();
     test_synthetic_vehicle();
     test_bad_option();
     if (check_failures == 0 && !getenv("DCTCAL_TEST_KEEP")) { // DCTCAL_TEST_KEEP=1: look at what it made

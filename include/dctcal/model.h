@@ -97,6 +97,7 @@ typedef struct dct_model_vehicle {
     double rolling_resistance_coefficient;
     double road_grade_rad;
     double gravity_m_s2;
+    double speed_reading_gain; ///< the vehicle-speed reading over the true speed (recordings only)
 } dct_model_vehicle;
 
 /// The shift controller's parameters (section 2.6-2.7), from the problem's shift section.

@@ -183,6 +183,9 @@ typedef struct dct_engine_def {
     dct_engine_map_row *map; ///< >= 2 rows
     unsigned map_count;
     double torque_time_constant_s; ///< > 0
+    /// The engine's torque over what its controller reports (a replay drives the plant with a
+    /// recording's engine_torque_Nm times this; synth records the plant's torque over it). Default 1.
+    double reported_torque_factor;
     dct_intervention_def intervention;
     dct_torque_reduction_def torque_reduction;
 } dct_engine_def;
@@ -206,6 +209,9 @@ typedef struct dct_vehicle_def {
     double rolling_resistance_coefficient; ///< >= 0
     double road_grade_rad;                 ///< |grade| < 0.5
     double gravity_m_s2;                   ///< default 9.81
+    /// The vehicle-speed reading over the true speed (a rolling-radius error; a replay starts at
+    /// the recorded speed over it, synth records the speed times it). Default 1.
+    double speed_reading_gain;
 } dct_vehicle_def;
 
 /// Controllable range and the paper's three levels of one calibration variable.

@@ -21,10 +21,12 @@ extern "C" {
 
 /// What the measured shifts say about the vehicle, as recalibrate writes it.
 typedef struct dct_recal_vehicle {
-    /// The joint estimate (borrowed): identify's fit with the diagnosed effect switched on in the
-    /// plant (docs/recalibrate.md): the friction state, the life and the plant factors.
+    /// identify's fit with the diagnosed effect switched on in the plant (borrowed,
+    /// docs/recalibrate.md): the life, its interval and the stage.
     const dct_identify_report *identify;
-    const dct_diag_report *diagnosis; ///< the effect and its fitted parameters, the gaps (borrowed)
+    /// The diagnosis at that stage (borrowed): the effect with its parameters, and the friction
+    /// factors and plant factors fitted jointly with it; the gaps.
+    const dct_diag_report *diagnosis;
     /// The vehicle's own shift controller from its logs (borrowed, may be NULL): written into
     /// both problem files when it is open loop; otherwise the problem's controller is kept.
     const dct_controller_id *controller;

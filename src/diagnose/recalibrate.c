@@ -134,7 +134,7 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
         if (shifts[i]->throttle != throttle) throttle = NAN;
     }
     v->input_torque_nm = with_torque == shift_count && with_torque > 0
-                             ? torque / (double)with_torque * identify->nuisance[DIAG_NU_ENGINE_TORQUE]
+                             ? torque / (double)with_torque * diagnosis->nuisance[DIAG_NU_ENGINE_TORQUE]
                              : NAN;
     v->throttle = throttle;
     if (model->on_coming_clutch < 0) {
@@ -142,19 +142,19 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
         return DCT_ERR_VALUE;
     }
     const dct_friction_def *fd = &model->frictions[model->clutches[model->on_coming_clutch].friction];
-    const dct_friction_stage_def *ref = stage_named(fd, identify->reference_stage);
+    const dct_friction_stage_def *ref = stage_named(fd, diagnosis->stage);
     if (!ref) {
         snprintf(err, err_size, "the friction state was fitted at stage '%s', not one stage of friction '%s'",
                  identify->reference_stage, fd->name);
         return DCT_ERR_VALUE;
     }
-    // The joint estimate fitted its friction factors at that stage; the file's law is moved so that
+    // The diagnosis fitted its friction factors at its stage; the file's law is moved so that
     // at the vehicle's life it gives the fitted law. The law is linear in mu_s, mu_k and k along
     // life, so a level on mu_s, a factor on the fall mu_s - mu_k and one on k, the same for
     // every stage, do it exactly.
     dct_friction_stage_def fitted;
-    diag_nuisance_stage(ref, identify->nuisance[DIAG_NU_FRICTION_LEVEL], identify->nuisance[DIAG_NU_FRICTION_DROP],
-                        identify->nuisance[DIAG_NU_FRICTION_DECAY], &fitted);
+    diag_nuisance_stage(ref, diagnosis->nuisance[DIAG_NU_FRICTION_LEVEL], diagnosis->nuisance[DIAG_NU_FRICTION_DROP],
+                        diagnosis->nuisance[DIAG_NU_FRICTION_DECAY], &fitted);
     dct_friction_params law;
     if (dct_friction_for_life(fd, v->life_km, &law) != DCT_OK) {
         snprintf(err, err_size, "life %.0f km: outside the friction's life law", v->life_km);
@@ -242,7 +242,7 @@ static void edit_controller(edit_ctx *c, const dct_problem *p, const dct_control
 /// The fitted plant factors (nuisance.c's mapping onto the problem, made permanent).
 static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicle *v)
 {
-    const double *f = v->identify->nuisance;
+    const double *f = v->diagnosis->nuisance;
     const char *engine = p->engine ? p->engine->body : "";
     const char *wheels = p->vehicle ? p->vehicle->body : "";
     for (unsigned i = 0; i < p->body_count; ++i) {
@@ -263,6 +263,11 @@ static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicl
         set_number(c, p->vehicle->drag_coefficient * f[DIAG_NU_ROAD_LOAD], "vehicle.drag_coefficient");
     }
     set_number(c, p->solver.damping_scale * f[DIAG_NU_DAMPING], "solver.damping_scale");
+    // The two recording gains: what this vehicle's torque report and speed reading are off by.
+    if (p->engine)
+        set_number(c, p->engine->reported_torque_factor * f[DIAG_NU_ENGINE_TORQUE], "engine.reported_torque_factor");
+    if (p->vehicle)
+        set_number(c, p->vehicle->speed_reading_gain * f[DIAG_NU_VEHICLE_SPEED_GAIN], "vehicle.speed_reading_gain");
     for (unsigned r = 0; p->engine && r < p->engine->map_count; ++r) {
         for (unsigned j = 0; j < p->engine->map[r].torque_count; ++j) {
             set_number(c, p->engine->map[r].torque_nm[j] * f[DIAG_NU_ENGINE_TORQUE], "engine.map[%u].torque_nm[%u]", r,

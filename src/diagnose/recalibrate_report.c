@@ -56,7 +56,7 @@ static dct_status write_json(const dct_recal_vehicle *v, const dct_recal_entry *
     ok &= dct_json_set(root, "effect_parameters", params);
     json_t *nu = json_object();
     for (int i = 0; i < DCT_DIAG_NUISANCE; ++i)
-        ok &= dct_json_set(nu, dct_diag_nuisance_name(i), dct_json_real(id->nuisance[i], 6));
+        ok &= dct_json_set(nu, dct_diag_nuisance_name(i), dct_json_real(dg->nuisance[i], 6));
     ok &= dct_json_set(root, "plant_factors", nu);
     ok &= dct_json_set(root, "friction_level", dct_json_real(v->level, 8));
     ok &= dct_json_set(root, "friction_fall", dct_json_real(v->fall, 8));
@@ -110,7 +110,7 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
         fprintf(fp,
                 "- **Input torque** at the command: %.1f N m (the logged engine torque x the fitted factor %.3f); "
                 "the vehicle's operating point between the tables' torque breakpoints.\n",
-                v->input_torque_nm, id->nuisance[DIAG_NU_ENGINE_TORQUE]);
+                v->input_torque_nm, dg->nuisance[DIAG_NU_ENGINE_TORQUE]);
     } else {
         fprintf(fp, "- **Input torque**: no engine-torque column; the tables are made at the shift's own throttle.\n");
     }
@@ -154,9 +154,10 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
             dg->gap_before, dg->gap_after);
     fprintf(fp, "| plant factor | fitted |\n|---|---|\n");
     for (int i = 0; i < DCT_DIAG_NUISANCE; ++i)
-        fprintf(fp, "| %s | %.4f |\n", dct_diag_nuisance_name(i), id->nuisance[i]);
-    fprintf(fp, "\nThe vehicle-speed gain is the sensor's and the engine-torque factor scales the engine map; "
-                "every other factor is written into the plant of problem.yaml.\n\n");
+        fprintf(fp, "| %s | %.4f |\n", dct_diag_nuisance_name(i), dg->nuisance[i]);
+    fprintf(fp, "\nEvery factor is written into problem.yaml: the engine-torque factor scales the engine map and is "
+                "engine.reported_torque_factor (what the engine's torque report is off by), the vehicle-speed gain "
+                "is vehicle.speed_reading_gain; the others scale the plant.\n\n");
     if (!nom || !rec) {
         fprintf(fp, "## The entries\n\nNot made (--problem-only): calibrate problem.yaml and nominal/problem.yaml "
                     "to get them.\n");

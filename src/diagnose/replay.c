@@ -48,6 +48,20 @@ void diag_measured_channels(const dct_measured *m, channels *c)
     c->synchronised = true;
 }
 
+/// The vehicle's recording gains its problem file gives (docs/problem-format.md: the engine's
+/// torque over its report, the speed reading over the true speed); 1 without an engine or a vehicle.
+static double reported_torque_factor(const dct_model *model)
+{
+    double f = model->engine_body >= 0 ? model->engine.reported_torque_factor : 1.0;
+    return f > 0.0 ? f : 1.0;
+}
+
+static double speed_reading_gain(const dct_model *model)
+{
+    double g = model->vehicle.speed_reading_gain;
+    return g > 0.0 ? g : 1.0;
+}
+
 dct_status diag_replay_run(const dct_model *model, const dct_measured *m, const dct_effects *fx, dct_fidelity fid,
                            const diag_run_adjust *adj, dct_sim_result *r, char *err, size_t err_size)
 {
@@ -68,8 +82,8 @@ dct_status diag_replay_run(const dct_model *model, const dct_measured *m, const 
     rp.time_s = t_rel;
     if (odd >= 0 && odd < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[odd] = m->odd_pressure_cmd_bar;
     if (even >= 0 && even < DCT_MAX_REPLAY_CLUTCHES) rp.pressure_cmd_bar[even] = m->even_pressure_cmd_bar;
-    double torque_scale = adj ? adj->engine_torque_scale : 1.0;
-    double gain = adj ? adj->vehicle_speed_gain : 1.0;
+    double torque_scale = (adj ? adj->engine_torque_scale : 1.0) * reported_torque_factor(model);
+    double gain = (adj ? adj->vehicle_speed_gain : 1.0) * speed_reading_gain(model);
     double *torque = NULL;
     if (m->engine_torque_nm && torque_scale != 1.0) {
         torque = malloc(m->sample_count * sizeof(double));
@@ -110,7 +124,7 @@ dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m,
     int odd = dct_model_clutch_by_name(model, "odd", model->off_going_clutch);
     int even = dct_model_clutch_by_name(model, "even", model->on_coming_clutch);
     double t0 = m->time_s[0];
-    double gain = adj ? adj->vehicle_speed_gain : 1.0;
+    double gain = (adj ? adj->vehicle_speed_gain : 1.0) * speed_reading_gain(model);
     double *t_rel = malloc(m->sample_count * sizeof(double));
     dct_sim_result *r = dct_sim_result_create();
     if (!t_rel || !r) {

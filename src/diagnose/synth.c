@@ -247,12 +247,27 @@ static bool write_rows(FILE *fp, const dct_trace *rec, const int cols[CH_COUNT],
     return !non_finite;
 }
 
+/// The vehicle's own recording gains from its problem file (docs/problem-format.md): the speed
+/// reading times vehicle.speed_reading_gain, the reported torque over engine.reported_torque_factor.
+static void problem_sensors(const dct_model *m, dct_trace *rec, const int cols[CH_COUNT])
+{
+    const size_t nc = rec->column_count;
+    double gain = m->vehicle.speed_reading_gain > 0.0 ? m->vehicle.speed_reading_gain : 1.0;
+    double report =
+        m->engine_body >= 0 && m->engine.reported_torque_factor > 0.0 ? m->engine.reported_torque_factor : 1.0;
+    for (size_t i = 0; cols[8] >= 0 && gain != 1.0 && i < rec->row_count; ++i)
+        rec->values[i * nc + (size_t)cols[8]] *= gain;
+    for (size_t i = 0; cols[11] >= 0 && report != 1.0 && i < rec->row_count; ++i)
+        rec->values[i * nc + (size_t)cols[11]] /= report;
+}
+
 /// PREFIX.csv: the recording in the measured-shift format.
 static dct_status write_csv(const dct_model *m, dct_trace *rec, const dct_synth_def *def, uint64_t *rng,
                             const char *prefix, char *err, size_t err_size)
 {
     int cols[CH_COUNT];
     recording_columns(m, rec, cols);
+    problem_sensors(m, rec, cols);
     if (def->variant) variant_sensors(rec, cols, def->variant, def->sample_hz);
     char path[4096];
     snprintf(path, sizeof path, "%s.csv", prefix);

@@ -220,6 +220,7 @@ static void compile_vehicle(const dct_vehicle_def *v, dct_model_vehicle *out)
     out->rolling_resistance_coefficient = v->rolling_resistance_coefficient;
     out->road_grade_rad = v->road_grade_rad;
     out->gravity_m_s2 = v->gravity_m_s2;
+    out->speed_reading_gain = v->speed_reading_gain;
 }
 
 static void compile_shift(const dct_problem *p, dct_model_shift *out)

@@ -281,6 +281,9 @@ void dct_problem_apply_defaults(dct_problem *p, const key_map *km)
         if (!dct_problem_key_map_has(km, "engine.torque_time_constant_s")) {
             p->engine->torque_time_constant_s = 0.05;
         }
+        if (!dct_problem_key_map_has(km, "engine.reported_torque_factor")) {
+            p->engine->reported_torque_factor = 1.0;
+        }
         // Giving an intervention block switches the intervention on unless it says enabled: false.
         if (!dct_problem_key_map_has(km, "engine.intervention.enabled")) {
             p->engine->intervention.enabled = dct_problem_key_map_has(km, "engine.intervention");
@@ -296,6 +299,9 @@ void dct_problem_apply_defaults(dct_problem *p, const key_map *km)
         }
         if (!dct_problem_key_map_has(km, "vehicle.gravity_m_s2")) {
             p->vehicle->gravity_m_s2 = 9.81;
+        }
+        if (!dct_problem_key_map_has(km, "vehicle.speed_reading_gain")) {
+            p->vehicle->speed_reading_gain = 1.0;
         }
     }
     if (p->shift != NULL) {

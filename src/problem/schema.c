@@ -180,6 +180,7 @@ static const cyaml_schema_field_t engine_fields[] = {
                                &double_entry, 2, PROBLEM_MAX_ELEMENTS),
     CYAML_FIELD_SEQUENCE_COUNT("map", SEQ_REQ, dct_engine_def, map, map_count, &map_row_entry, 2, PROBLEM_MAX_ELEMENTS),
     CYAML_FIELD_FLOAT("torque_time_constant_s", OPT, dct_engine_def, torque_time_constant_s),
+    CYAML_FIELD_FLOAT("reported_torque_factor", OPT, dct_engine_def, reported_torque_factor),
     CYAML_FIELD_MAPPING("intervention", OPT, dct_engine_def, intervention, intervention_fields),
     CYAML_FIELD_MAPPING("torque_reduction", OPT, dct_engine_def, torque_reduction, torque_reduction_fields),
     CYAML_FIELD_END,
@@ -204,6 +205,7 @@ static const cyaml_schema_field_t vehicle_fields[] = {
     CYAML_FIELD_FLOAT("rolling_resistance_coefficient", REQ, dct_vehicle_def, rolling_resistance_coefficient),
     CYAML_FIELD_FLOAT("road_grade_rad", OPT, dct_vehicle_def, road_grade_rad),
     CYAML_FIELD_FLOAT("gravity_m_s2", OPT, dct_vehicle_def, gravity_m_s2),
+    CYAML_FIELD_FLOAT("speed_reading_gain", OPT, dct_vehicle_def, speed_reading_gain),
     CYAML_FIELD_END,
 };
 

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // Pass 3c of the problem loader (problem_impl.h): the keys of a vehicle's own open-loop shift
 // controller (docs/problem-format.md): the fill pulse, the off-going release's start and step,
-// the engine's open-loop torque reduction. Kept apart from validate.c so that each stays small.
+// the engine's open-loop torque reduction; and its two recording gains (the engine's torque
+// report, the speed reading). Kept apart from validate.c so that each stays small.
 #include <math.h>
 #include <stdio.h>
 
@@ -32,6 +33,14 @@ dct_status dct_problem_validate_vehicle_controller(const char *file, const key_m
                                                    const dct_problem *p)
 {
     char what[160];
+    if (p->vehicle != NULL && !within(p->vehicle->speed_reading_gain, 0.8, 1.25, false)) {
+        return fail(file, km, err, "vehicle.speed_reading_gain", p->vehicle->speed_reading_gain,
+                    "a value in [0.8, 1.25] (plausibility bound: a rolling radius 20 % off)");
+    }
+    if (p->engine != NULL && !within(p->engine->reported_torque_factor, 0.5, 2.0, false)) {
+        return fail(file, km, err, "engine.reported_torque_factor", p->engine->reported_torque_factor,
+                    "a value in [0.5, 2] (plausibility bound)");
+    }
     const dct_shift_def *s = p->shift;
     if (s != NULL) {
         snprintf(what, sizeof what, "a value in (0, %g], at most shift.fill_time_s", s->fill_time_s);
