@@ -101,8 +101,13 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
             v->floored_stages |= (uint64_t)1 << s;
             scaled_stage(fd, s, v, &st);
         }
-        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k > 0.0 && st.mu_k <= st.mu_s &&
-                  (st.mu_k == st.mu_s ? fabs(st.k_per_mps) <= 1e-9 : st.k_per_mps <= 0.0) && st.alpha_s_per_m >= 0.0;
+        // The loader's rules (src/problem/validate.c): without a fall only eq. (10) cannot carry k
+        // (a linear stage without mu_k is eq. 11 alone, any finite k)
+        bool k_ok = st.mu_k < st.mu_s                     ? st.k_per_mps <= 0.0
+                    : fd->law == DCT_FRICTION_EXPONENTIAL ? fabs(st.k_per_mps) <= DCT_FRICTION_GRADIENT_TOLERANCE
+                                                          : isfinite(st.k_per_mps);
+        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k > 0.0 && st.mu_k <= st.mu_s && k_ok &&
+                  st.alpha_s_per_m >= 0.0;
         if (!ok) {
             snprintf(err, err_size,
                      "the fitted friction (level x %.4f, fall x %.4f, gradient x %.4f of the law at %.0f km) makes "

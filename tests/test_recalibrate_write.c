@@ -1,0 +1,160 @@
+// SPDX-License-Identifier: MIT
+#define _XOPEN_SOURCE 700 // realpath
+/// The vehicle's problem file that recalibrate writes (dct_recal_vehicle_make,
+/// dct_recal_write_problem), from a made-up identification and diagnosis, on problem layouts the
+/// default car does not have: a linear friction law without mu_k, a label map in a folder with a
+/// space. No simulation runs: seconds, where tests/test_recalibrate.c runs the whole command.
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "dctcal/effects.h"
+#include "dctcal/friction.h"
+#include "dctcal/problem_edit.h"
+#include "dctcal/recalibrate.h"
+#include "diagnose/nuisance.h"
+
+static void edit_or_die(dct_status st, const char *err)
+{
+    if (st != DCT_OK) {
+        fprintf(stderr, "editing the test problem: %s\n", err);
+        exit(2);
+    }
+}
+
+/// An identification at stage `ref` and life_km with every plant factor 1 but the friction's.
+static void fake_identify(dct_identify_report *id, const char *ref, double life_km, double level, double drop)
+{
+    memset(id, 0, sizeof *id);
+    for (int i = 0; i < DCT_DIAG_NUISANCE; ++i) id->nuisance[i] = 1.0;
+    id->nuisance[DIAG_NU_FRICTION_LEVEL] = level;
+    id->nuisance[DIAG_NU_FRICTION_DROP] = drop;
+    id->life_km = life_km;
+    snprintf(id->reference_stage, sizeof id->reference_stage, "%s", ref);
+    snprintf(id->stage, sizeof id->stage, "%s", ref);
+}
+
+static void fake_diagnosis(dct_diag_report *d, const char *effect, const double *params, unsigned n)
+{
+    memset(d, 0, sizeof *d);
+    snprintf(d->effect, sizeof d->effect, "%s", effect);
+    for (unsigned k = 0; k < n; ++k) d->params[k] = params[k];
+    d->param_count = n;
+}
+
+/// make + write the vehicle's file from nominal_path; the written file loaded into *out.
+static dct_status recalibrate_file(const char *nominal_path, const dct_identify_report *id, const dct_diag_report *d,
+                                   const char *out_path, dct_problem **out, char *err, size_t err_size)
+{
+    *out = NULL;
+    dct_problem *p = NULL;
+    dct_problem_error pe;
+    if (dct_problem_load(nominal_path, &p, &pe) != DCT_OK) {
+        snprintf(err, err_size, "nominal: %.400s", pe.message);
+        return DCT_ERR_VALUE;
+    }
+    dct_model *m = dct_model_create(p, err, err_size);
+    dct_recal_vehicle v;
+    dct_status st = m ? dct_recal_vehicle_make(m, NULL, 0, id, d, &v, err, err_size) : DCT_ERR_VALUE;
+    if (st == DCT_OK) st = dct_recal_write_problem(p, nominal_path, &v, true, out_path, err, err_size);
+    if (st == DCT_OK && dct_problem_load(out_path, out, &pe) != DCT_OK) {
+        snprintf(err, err_size, "written: %.400s", pe.message);
+        st = DCT_ERR_VALUE;
+    }
+    dct_model_destroy(m);
+    dct_problem_free(p);
+    return st;
+}
+
+/// The default car without its label map (it names a file beside problems/).
+static dct_problem_doc *default_car(void)
+{
+    char err[512];
+    dct_problem_doc *d = NULL;
+    edit_or_die(dct_problem_doc_read("problems/sedan_dct6.yaml", &d, err, sizeof err), err);
+    edit_or_die(dct_problem_doc_remove(d, "calibration.label_map", err, sizeof err), err);
+    return d;
+}
+
+/// A linear law (eq. 11) needs no mu_k: the loader takes mu_k = mu_s with a negative k there
+/// (only the exponential law cannot carry k without a fall), so recalibrate must too. The fitted
+/// law at the reference stage's midpoint then has mu_s x level and k x level x drop.
+static void linear_law_without_mu_k_should_recalibrate(const char *dir)
+{
+    char err[512], nominal[600], written[600];
+    dct_problem_doc *d = default_car();
+    edit_or_die(dct_problem_doc_set_word(d, "frictions[0].law", "linear", err, sizeof err), err);
+    for (int s = 0; s < 3; ++s) {
+        char key[64];
+        snprintf(key, sizeof key, "frictions[0].stages[%d].mu_k", s);
+        edit_or_die(dct_problem_doc_remove(d, key, err, sizeof err), err);
+    }
+    snprintf(nominal, sizeof nominal, "%s/linear.yaml", dir);
+    edit_or_die(dct_problem_doc_write(d, nominal, NULL, err, sizeof err), err);
+    dct_problem_doc_free(d);
+    dct_identify_report id;
+    dct_diag_report dg;
+    const double level = 1.05, drop = 1.25;
+    fake_identify(&id, "metaphase", 150000.0, level, drop); // metaphase: 100 000 .. 200 000 km
+    fake_diagnosis(&dg, "none", NULL, 0);
+    snprintf(written, sizeof written, "%s/linear_vehicle.yaml", dir);
+    dct_problem *out = NULL;
+    dct_status st = recalibrate_file(nominal, &id, &dg, written, &out, err, sizeof err);
+    if (st != DCT_OK) fprintf(stderr, "linear law: %s\n", err);
+    CHECK(st == DCT_OK);
+    if (out) {
+        CHECK(out->frictions[0].law == DCT_FRICTION_LINEAR);
+        const dct_friction_stage_def *meta = &out->frictions[0].stages[1];
+        // the nominal metaphase: mu_s 0.125, k -0.001731 (problems/sedan_dct6.yaml); 6 digits written
+        CHECK_NEAR(meta->mu_s, 0.125 * level, 1e-6);
+        CHECK_NEAR(meta->k_per_mps, -0.001731 * level * drop, 1e-8);
+        CHECK(meta->mu_k == meta->mu_s);
+    }
+    dct_problem_free(out);
+}
+
+/// A relative label map beside a nominal file in a folder whose name has a space: written
+/// absolute, and the file loads from another folder.
+static void label_map_in_a_spaced_folder_should_resolve(const char *dir)
+{
+    char err[512], sub[600], nominal[700], labels[700], written[600], cmd[1600];
+    snprintf(sub, sizeof sub, "%s/a folder", dir);
+    snprintf(labels, sizeof labels, "%s/car labels.yaml", sub);
+    snprintf(cmd, sizeof cmd, "mkdir -p '%s' && cp problems/sedan_dct6.labels.yaml '%s'", sub, labels);
+    CHECK(system(cmd) == 0);
+    dct_problem_doc *d = default_car();
+    edit_or_die(dct_problem_doc_set_string(d, "calibration.label_map", "car labels.yaml", err, sizeof err), err);
+    snprintf(nominal, sizeof nominal, "%s/car.yaml", sub);
+    edit_or_die(dct_problem_doc_write(d, nominal, NULL, err, sizeof err), err);
+    dct_problem_doc_free(d);
+    dct_identify_report id;
+    dct_diag_report dg;
+    fake_identify(&id, "early", 50000.0, 1.0, 1.0);
+    fake_diagnosis(&dg, "unknown", NULL, 0);
+    snprintf(written, sizeof written, "%s/spaced_vehicle.yaml", dir);
+    dct_problem *out = NULL;
+    dct_status st = recalibrate_file(nominal, &id, &dg, written, &out, err, sizeof err);
+    if (st != DCT_OK) fprintf(stderr, "label map: %s\n", err);
+    CHECK(st == DCT_OK);
+    if (out) {
+        char real[4096];
+        CHECK(realpath(labels, real) != NULL);
+        CHECK(strcmp(out->calibration.label_map, real) == 0);
+    }
+    dct_problem_free(out);
+}
+
+int main(void)
+{
+    char dir[] = "/tmp/dctcal_recal_write_XXXXXX";
+    if (!mkdtemp(dir)) return 2;
+    linear_law_without_mu_k_should_recalibrate(dir);
+    label_map_in_a_spaced_folder_should_resolve(dir);
+    char cmd[600];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);
+    return check_report("test_recalibrate_write");
+}
