@@ -2,8 +2,9 @@
 #define _XOPEN_SOURCE 700 // realpath
 /// The vehicle's problem file that recalibrate writes (dct_recal_vehicle_make,
 /// dct_recal_write_problem), from a made-up identification and diagnosis, on problem layouts the
-/// default car does not have: a linear friction law without mu_k, a label map in a folder with a
-/// space. No simulation runs: seconds, where tests/test_recalibrate.c runs the whole command.
+/// default car does not have: a linear friction law without mu_k, a problem that already carries
+/// an effect the diagnosed one shares a field with, a label map in a folder with a space. No
+/// simulation runs: seconds, where tests/test_recalibrate.c runs the whole command.
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -116,6 +117,46 @@ static void linear_law_without_mu_k_should_recalibrate(const char *dir)
     dct_problem_free(out);
 }
 
+/// A problem that already has pressure_overshoot (lag 30 ms) and a diagnosis of hydraulic_lag
+/// (lag 20 ms): every run simulates the problem's effects with the diagnosed one on top
+/// (docs/effects.md, the override rule), which replaces the shared lag and keeps the overshoot
+/// fraction. The written file must be that plant (the loader refuses two different lags).
+static void diagnosed_effect_should_overlay_the_problems(const char *dir)
+{
+    char err[512], nominal[600], written[600];
+    dct_problem_doc *d = default_car();
+    edit_or_die(dct_problem_doc_set_number(d, "effects.pressure_overshoot.fraction", 0.1, err, sizeof err), err);
+    edit_or_die(dct_problem_doc_set_number(d, "effects.pressure_overshoot.tau_s", 0.03, err, sizeof err), err);
+    snprintf(nominal, sizeof nominal, "%s/overshoot.yaml", dir);
+    edit_or_die(dct_problem_doc_write(d, nominal, NULL, err, sizeof err), err);
+    dct_problem_doc_free(d);
+    dct_identify_report id;
+    dct_diag_report dg;
+    fake_identify(&id, "metaphase", 150000.0, 1.0, 1.0);
+    const double lag[2] = {0.02, 0.005};
+    fake_diagnosis(&dg, "hydraulic_lag", lag, 2);
+    snprintf(written, sizeof written, "%s/overshoot_vehicle.yaml", dir);
+    dct_problem *out = NULL;
+    dct_status st = recalibrate_file(nominal, &id, &dg, written, &out, err, sizeof err);
+    if (st != DCT_OK) fprintf(stderr, "effects: %s\n", err);
+    CHECK(st == DCT_OK);
+    dct_problem *p = NULL;
+    dct_problem_error pe;
+    CHECK(dct_problem_load(nominal, &p, &pe) == DCT_OK);
+    if (out && p) {
+        dct_effects diagnosed, expected;
+        memset(&diagnosed, 0, sizeof diagnosed);
+        dct_effect_switch_on(dct_effect_find("hydraulic_lag"), lag, &diagnosed);
+        expected = dct_effects_overlay(&p->effects, &diagnosed);
+        const dct_effect_info *h = dct_effect_find("hydraulic_lag"), *o = dct_effect_find("pressure_overshoot");
+        CHECK(dct_effect_get(h, 0, &expected) == 0.02 && dct_effect_get(h, 1, &expected) == 0.005);
+        CHECK(dct_effect_get(o, 0, &expected) == 0.1);
+        CHECK(memcmp(&out->effects, &expected, sizeof expected) == 0);
+    }
+    dct_problem_free(p);
+    dct_problem_free(out);
+}
+
 /// A relative label map beside a nominal file in a folder whose name has a space: written
 /// absolute, and the file loads from another folder.
 static void label_map_in_a_spaced_folder_should_resolve(const char *dir)
@@ -152,6 +193,7 @@ int main(void)
     char dir[] = "/tmp/dctcal_recal_write_XXXXXX";
     if (!mkdtemp(dir)) return 2;
     linear_law_without_mu_k_should_recalibrate(dir);
+    diagnosed_effect_should_overlay_the_problems(dir);
     label_map_in_a_spaced_folder_should_resolve(dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);

@@ -55,11 +55,18 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
                                   const dct_identify_report *identify, const dct_diag_report *diagnosis,
                                   dct_recal_vehicle *v, char *err, size_t err_size);
 
+/// The vehicle's plant effects: the nominal problem's (problem_fx, its `effects` section) with the
+/// diagnosed library effect and its fitted parameters on top, by the override rule of every run
+/// (dct_effects_overlay, docs/effects.md): the diagnosis fitted it on top of the problem's, and
+/// the joint estimate and DIR/problem.yaml hold the same set. problem_fx itself when the verdict
+/// names no plant effect (none, unknown, a sensor delay).
+void dct_recal_effects(const dct_effects *problem_fx, const dct_diag_report *diagnosis, dct_effects *out);
+
 /// Writes the vehicle's problem file to out_path: the nominal problem (its file, nominal_path)
 /// at the sidecars' throttle, with the vehicle's controller when v->controller is open loop
 /// (docs/controller-id.md's keys), and, when `corrected`, with the fitted plant: friction stages,
 /// inertias, stiffnesses, vehicle mass, road load, damping scale, engine map scaled by the
-/// engine-torque factor, the diagnosed effect under `effects`. The calibration axes (the TCU's
+/// engine-torque factor, `effects` rewritten as dct_recal_effects (when a plant effect is named). The calibration axes (the TCU's
 /// breakpoints, and a label map's) stay the nominal problem's. Without `corrected` the plant
 /// stays nominal (for the nominal entry: the same controller, the nominal car). A relative calibration.label_map
 /// is made absolute. The written file is loaded back (dct_problem_load): a file that does not

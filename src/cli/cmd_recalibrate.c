@@ -227,8 +227,7 @@ static dct_status identify_jointly(const dct_diag_def *def, dct_measured **shift
     if (!e) return DCT_OK;
     dct_problem *p = def->problem;
     dct_effects saved = p->effects;
-    memset(&p->effects, 0, sizeof p->effects);
-    dct_effect_switch_on(e, dg->params, &p->effects);
+    dct_recal_effects(&saved, dg, &p->effects); // the problem's effects stay, as in the diagnosis
     dct_model *joint = dct_model_create(p, err, err_size);
     dct_status st = joint ? DCT_OK : DCT_ERR_VALUE;
     if (st == DCT_OK) {

@@ -295,14 +295,39 @@ static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicl
     }
 }
 
-/// The diagnosed effect and its fitted parameters under `effects` (a sensor delay is the
-/// recording's, not the plant's: it is reported, not written).
-static void edit_effect(edit_ctx *c, const dct_diag_report *d)
+void dct_recal_effects(const dct_effects *problem_fx, const dct_diag_report *diagnosis, dct_effects *out)
 {
-    const dct_effect_info *e = dct_effect_find(d->effect);
+    *out = *problem_fx;
+    const dct_effect_info *e = dct_effect_find(diagnosis->effect);
     if (!e) return; // none, unknown, sensor_delay
-    for (unsigned k = 0; k < e->param_count && k < d->param_count; ++k) {
-        set_number(c, d->params[k], "effects.%s.%s", e->name, e->params[k].key);
+    dct_effects fitted;
+    memset(&fitted, 0, sizeof fitted);
+    double values[DCT_EFFECT_MAX_PARAMS] = {0};
+    for (unsigned k = 0; k < e->param_count && k < diagnosis->param_count; ++k) values[k] = diagnosis->params[k];
+    dct_effect_switch_on(e, values, &fitted);
+    *out = dct_effects_overlay(problem_fx, &fitted);
+}
+
+/// The `effects` section of the vehicle's plant (dct_recal_effects) when a plant effect is named:
+/// written whole, since the diagnosed effect may replace a field the problem's effects share
+/// (hydraulic_lag and pressure_overshoot share the lag; the loader refuses two values of it). A
+/// sensor delay is the recording's, not the plant's: reported, not written.
+static void edit_effect(edit_ctx *c, const dct_problem *p, const dct_diag_report *d)
+{
+    if (c->st != DCT_OK || !dct_effect_find(d->effect)) return;
+    dct_effects fx;
+    dct_recal_effects(&p->effects, d, &fx);
+    if (dct_effects_listable(&fx, c->err, c->err_size) != DCT_OK) {
+        c->st = DCT_ERR_VALUE;
+        return;
+    }
+    c->st = dct_problem_doc_remove(c->doc, "effects", c->err, c->err_size);
+    for (size_t i = 0; i < dct_effect_count(); ++i) {
+        const dct_effect_info *e = dct_effect_at(i);
+        if (!dct_effect_active(e, &fx)) continue;
+        for (unsigned k = 0; k < e->param_count; ++k) {
+            set_number(c, dct_effect_get(e, k, &fx), "effects.%s.%s", e->name, e->params[k].key);
+        }
     }
 }
 
@@ -339,7 +364,7 @@ dct_status dct_recal_write_problem(const dct_problem *nominal, const char *nomin
     edit_controller(&c, nominal, v->controller);
     if (corrected) {
         edit_plant(&c, nominal, v);
-        edit_effect(&c, v->diagnosis);
+        edit_effect(&c, nominal, v->diagnosis);
     }
     edit_label_map(&c, nominal, nominal_path);
     char header[1024];
