@@ -157,6 +157,54 @@ static void diagnosed_effect_should_overlay_the_problems(const char *dir)
     dct_problem_free(out);
 }
 
+/// Each clutch with a friction of its own, both the default car's lining: the fitted friction
+/// factors scale both clutches' friction (the nuisance models, docs/diagnose.md), so the off-going
+/// clutch's friction must come out as the on-coming one's, as it does when they share one friction.
+static void own_frictions_should_scale_like_a_shared_one(const char *dir)
+{
+    char err[512], nominal[600], written[600];
+    dct_problem_doc *d = default_car();
+    static const char *names[3] = {"early", "metaphase", "final"};
+    static const double life[4] = {0, 100000, 200000, 300000}, mu_s[3] = {0.14, 0.125, 0.11},
+                        mu_k[3] = {0.125, 0.100, 0.075}, k[3] = {-0.001384, -0.001731, -0.002077};
+    edit_or_die(dct_problem_doc_set_word(d, "frictions[1].name", "k1_lining", err, sizeof err), err);
+    edit_or_die(dct_problem_doc_set_word(d, "frictions[1].law", "exponential", err, sizeof err), err);
+    for (unsigned s = 0; s < 3; ++s) {
+        char key[80];
+        snprintf(key, sizeof key, "frictions[1].stages[%u].name", s);
+        edit_or_die(dct_problem_doc_set_word(d, key, names[s], err, sizeof err), err);
+        const char *keys[5] = {"life_start_km", "life_end_km", "mu_s", "mu_k", "k_per_mps"};
+        const double values[5] = {life[s], life[s + 1], mu_s[s], mu_k[s], k[s]};
+        for (unsigned j = 0; j < 5; ++j) {
+            snprintf(key, sizeof key, "frictions[1].stages[%u].%s", s, keys[j]);
+            edit_or_die(dct_problem_doc_set_number(d, key, values[j], err, sizeof err), err);
+        }
+    }
+    edit_or_die(dct_problem_doc_set_word(d, "clutches[0].friction", "k1_lining", err, sizeof err), err);
+    snprintf(nominal, sizeof nominal, "%s/own.yaml", dir);
+    edit_or_die(dct_problem_doc_write(d, nominal, NULL, err, sizeof err), err);
+    dct_problem_doc_free(d);
+    dct_identify_report id;
+    dct_diag_report dg;
+    fake_identify(&id, "metaphase", 120000.0, 1.05, 1.25);
+    fake_diagnosis(&dg, "none", NULL, 0);
+    snprintf(written, sizeof written, "%s/own_vehicle.yaml", dir);
+    dct_problem *out = NULL;
+    dct_status st = recalibrate_file(nominal, &id, &dg, written, &out, err, sizeof err);
+    if (st != DCT_OK) fprintf(stderr, "own frictions: %s\n", err);
+    CHECK(st == DCT_OK);
+    if (out) {
+        CHECK(strcmp(out->clutches[0].friction, "k1_lining") == 0 &&
+              strcmp(out->clutches[1].friction, "wet_lining") == 0);
+        for (unsigned s = 0; s < 3; ++s) {
+            const dct_friction_stage_def *off = &out->frictions[1].stages[s], *on = &out->frictions[0].stages[s];
+            CHECK(off->mu_s == on->mu_s && off->mu_k == on->mu_k && off->k_per_mps == on->k_per_mps);
+            CHECK(on->mu_s != mu_s[s]); // the factors were applied
+        }
+    }
+    dct_problem_free(out);
+}
+
 /// A relative label map beside a nominal file in a folder whose name has a space: written
 /// absolute, and the file loads from another folder.
 static void label_map_in_a_spaced_folder_should_resolve(const char *dir)
@@ -194,6 +242,7 @@ int main(void)
     if (!mkdtemp(dir)) return 2;
     linear_law_without_mu_k_should_recalibrate(dir);
     diagnosed_effect_should_overlay_the_problems(dir);
+    own_frictions_should_scale_like_a_shared_one(dir);
     label_map_in_a_spaced_folder_should_resolve(dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);

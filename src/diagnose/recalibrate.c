@@ -50,14 +50,14 @@ static const dct_friction_stage_def *stage_named(const dct_friction_def *fd, con
 /// The vehicle's stage: the nominal one with the fitted level, fall and gradient (dct_recal_vehicle),
 /// its asymptote held at the law's floor mu_min when the fall would take it below; alpha from
 /// the loader's gradient rule.
-static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal_vehicle *v,
+static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal_vehicle *v, bool floored,
                          dct_friction_stage_def *out)
 {
     const dct_friction_stage_def *st = &fd->stages[s];
     *out = *st;
     out->mu_s = v->level * st->mu_s;
     out->mu_k = out->mu_s - v->fall * (st->mu_s - st->mu_k);
-    if ((v->floored_stages >> s) & 1u) out->mu_k = fd->mu_min;
+    if (floored) out->mu_k = fd->mu_min;
     out->k_per_mps = v->gradient * st->k_per_mps;
     out->alpha_s_per_m = out->mu_s > out->mu_k ? -out->k_per_mps / (out->mu_s - out->mu_k) : 0.0;
 }
@@ -96,10 +96,10 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
     }
     for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         dct_friction_stage_def st;
-        scaled_stage(fd, s, v, &st);
+        scaled_stage(fd, s, v, false, &st);
         if (st.mu_k <= fd->mu_min && !stage_enters(fd, s, v->life_km)) {
             v->floored_stages |= (uint64_t)1 << s;
-            scaled_stage(fd, s, v, &st);
+            scaled_stage(fd, s, v, true, &st);
         }
         // The loader's rules (src/problem/validate.c): without a fall only eq. (10) cannot carry k
         // (a linear stage without mu_k is eq. 11 alone, any finite k)
@@ -244,6 +244,37 @@ static void edit_controller(edit_ctx *c, const dct_problem *p, const dct_control
     if (dct_problem_doc_has(c->doc, "engine.intervention")) set_word(c, "engine.intervention.enabled", "false");
 }
 
+/// The friction of every clutch (nuisance.c scales both clutches' friction with the fitted
+/// factors): the on-coming clutch's law as dct_recal_vehicle_make checked it, another friction
+/// (the off-going clutch's own) with the same three factors, a stage's asymptote held at its
+/// mu_min where the fall takes it there (the written file is loaded back: any other invalid
+/// stage fails the run with the loader's message).
+static void edit_frictions(edit_ctx *c, const dct_problem *p, const dct_recal_vehicle *v)
+{
+    const char *on_coming = NULL;
+    for (unsigned i = 0; p->shift && i < p->clutch_count; ++i) {
+        if (strcmp(p->clutches[i].name, p->shift->on_coming_clutch) == 0) on_coming = p->clutches[i].friction;
+    }
+    for (unsigned i = 0; on_coming && i < p->friction_count; ++i) {
+        const dct_friction_def *fd = &p->frictions[i];
+        bool own = strcmp(fd->name, on_coming) == 0, used = own;
+        for (unsigned j = 0; j < p->clutch_count; ++j) used = used || strcmp(p->clutches[j].friction, fd->name) == 0;
+        if (!used) continue;
+        for (unsigned s = 0; s < fd->stage_count; ++s) {
+            dct_friction_stage_def st;
+            scaled_stage(fd, s, v, own && s < 64 && ((v->floored_stages >> s) & 1u), &st);
+            if (!own && st.mu_k <= fd->mu_min) scaled_stage(fd, s, v, true, &st);
+            set_number(c, st.mu_s, "frictions[%u].stages[%u].mu_s", i, s);
+            set_number(c, st.mu_k, "frictions[%u].stages[%u].mu_k", i, s);
+            set_number(c, st.k_per_mps, "frictions[%u].stages[%u].k_per_mps", i, s);
+            // alpha follows from k (the loader derives it); a given alpha would have to agree to 1e-9
+            char key[KEY_CAP];
+            snprintf(key, sizeof key, "frictions[%u].stages[%u].alpha_s_per_m", i, s);
+            if (c->st == DCT_OK) c->st = dct_problem_doc_remove(c->doc, key, c->err, c->err_size);
+        }
+    }
+}
+
 /// The fitted plant factors (nuisance.c's mapping onto the problem, made permanent).
 static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicle *v)
 {
@@ -274,25 +305,7 @@ static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicl
                        j);
         }
     }
-    const char *fname = NULL;
-    for (unsigned i = 0; p->shift && i < p->clutch_count; ++i) {
-        if (strcmp(p->clutches[i].name, p->shift->on_coming_clutch) == 0) fname = p->clutches[i].friction;
-    }
-    for (unsigned i = 0; fname && i < p->friction_count; ++i) {
-        const dct_friction_def *fd = &p->frictions[i];
-        if (strcmp(fd->name, fname) != 0) continue;
-        for (unsigned s = 0; s < fd->stage_count; ++s) {
-            dct_friction_stage_def st;
-            scaled_stage(fd, s, v, &st);
-            set_number(c, st.mu_s, "frictions[%u].stages[%u].mu_s", i, s);
-            set_number(c, st.mu_k, "frictions[%u].stages[%u].mu_k", i, s);
-            set_number(c, st.k_per_mps, "frictions[%u].stages[%u].k_per_mps", i, s);
-            // alpha follows from k (the loader derives it); a given alpha would have to agree to 1e-9
-            char key[KEY_CAP];
-            snprintf(key, sizeof key, "frictions[%u].stages[%u].alpha_s_per_m", i, s);
-            if (c->st == DCT_OK) c->st = dct_problem_doc_remove(c->doc, key, c->err, c->err_size);
-        }
-    }
+    edit_frictions(c, p, v);
 }
 
 void dct_recal_effects(const dct_effects *problem_fx, const dct_diag_report *diagnosis, dct_effects *out)
