@@ -205,6 +205,56 @@ static void own_frictions_should_scale_like_a_shared_one(const char *dir)
     dct_problem_free(out);
 }
 
+/// Layouts the loader takes that a YAML writer can trip on: a BOM and CRLF line ends, a literal
+/// block description with unicode and an indented line, quoted numbers, an empty flow `effects`
+/// section the diagnosed effect goes into. The written file loads, with the description as it was.
+static void unusual_yaml_should_round_trip(const char *dir)
+{
+    char err[512], nominal[600], written[600];
+    snprintf(nominal, sizeof nominal, "%s/unusual.yaml", dir);
+    FILE *in = fopen("problems/sedan_dct6.yaml", "rb"), *out = fopen(nominal, "wb");
+    CHECK(in && out);
+    if (!in || !out) return;
+    fputs("\xef\xbb\xbf", out);
+    char line[4096];
+    while (fgets(line, sizeof line, in)) {
+        if (strncmp(line, "description:", 12) == 0) {
+            fputs("description: |\r\n  Zürich \xe2\x86\x92 Graz: a \"vehicle\" # not a comment\r\n    indented: "
+                  "{not, a, map}\r\n\r\n  last line\r\n",
+                  out);
+            continue;
+        }
+        if (strstr(line, "label_map:")) continue;
+        line[strcspn(line, "\n")] = '\0';
+        char *mu = strstr(line, "mu_s: 0.125,");
+        if (mu) *mu = '\0';
+        fprintf(out, "%s%s%s\r\n", line, mu ? "mu_s: \"0.125\"," : "", mu ? mu + 12 : "");
+    }
+    fputs("effects: {}\r\n", out);
+    fclose(in);
+    fclose(out);
+    dct_identify_report id;
+    dct_diag_report dg;
+    fake_identify(&id, "metaphase", 150000.0, 1.02, 1.1);
+    const double drag[1] = {2.5};
+    fake_diagnosis(&dg, "clutch_drag", drag, 1);
+    snprintf(written, sizeof written, "%s/unusual_vehicle.yaml", dir);
+    dct_problem *p = NULL, *w = NULL;
+    dct_problem_error pe;
+    CHECK(dct_problem_load(nominal, &p, &pe) == DCT_OK);
+    if (!p) fprintf(stderr, "unusual: %s\n", pe.message);
+    dct_status st = recalibrate_file(nominal, &id, &dg, written, &w, err, sizeof err);
+    if (st != DCT_OK) fprintf(stderr, "unusual: %s\n", err);
+    CHECK(st == DCT_OK);
+    if (p && w) {
+        CHECK(p->description && w->description && strcmp(p->description, w->description) == 0);
+        CHECK_NEAR(w->frictions[0].stages[1].mu_s, 0.125 * 1.02, 1e-6);
+        CHECK(dct_effect_get(dct_effect_find("clutch_drag"), 0, &w->effects) == 2.5);
+    }
+    dct_problem_free(p);
+    dct_problem_free(w);
+}
+
 /// A relative label map beside a nominal file in a folder whose name has a space: written
 /// absolute, and the file loads from another folder.
 static void label_map_in_a_spaced_folder_should_resolve(const char *dir)
@@ -244,6 +294,7 @@ int main(void)
     diagnosed_effect_should_overlay_the_problems(dir);
     own_frictions_should_scale_like_a_shared_one(dir);
     label_map_in_a_spaced_folder_should_resolve(dir);
+    unusual_yaml_should_round_trip(dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);
