@@ -286,6 +286,41 @@ static void label_map_in_a_spaced_folder_should_resolve(const char *dir)
     dct_problem_free(out);
 }
 
+/// A recording without an engine-torque column: the report names no torque it does not have (no
+/// "nan N m" in recalibration.md; recalibration.json's input_torque_nm is null).
+static void report_without_torque_should_say_so(const char *dir)
+{
+    char err[512];
+    dct_identify_report id;
+    dct_diag_report dg;
+    fake_identify(&id, "metaphase", 150000.0, 1.0, 1.0);
+    fake_diagnosis(&dg, "none", NULL, 0);
+    dct_recal_vehicle v;
+    memset(&v, 0, sizeof v);
+    v.identify = &id;
+    v.diagnosis = &dg;
+    v.life_km = 150000.0;
+    v.input_torque_nm = NAN;
+    v.throttle = 0.4;
+    v.level = v.fall = v.gradient = 1.0;
+    v.fall_reduced_from = NAN;
+    dct_recal_entry nominal, recal;
+    memset(&nominal, 0, sizeof nominal);
+    memset(&recal, 0, sizeof recal);
+    nominal.x[0] = recal.x[0] = 20.0;
+    nominal.x[1] = recal.x[1] = 5.5;
+    CHECK(dct_recal_write_report(&v, &nominal, &recal, "car.yaml", dir, err, sizeof err) == DCT_OK);
+    char path[600], text[16384];
+    snprintf(path, sizeof path, "%s/recalibration.md", dir);
+    FILE *fp = fopen(path, "rb");
+    size_t n = fp ? fread(text, 1, sizeof text - 1, fp) : 0;
+    if (fp) fclose(fp);
+    text[n] = '\0';
+    CHECK(n > 0);
+    CHECK(strstr(text, "nan N m") == NULL && strstr(text, "nan\n") == NULL);
+    CHECK_STR_CONTAINS(text, "## The entry at 150000 km");
+}
+
 int main(void)
 {
     char dir[] = "/tmp/dctcal_recal_write_XXXXXX";
@@ -295,6 +330,7 @@ int main(void)
     own_frictions_should_scale_like_a_shared_one(dir);
     label_map_in_a_spaced_folder_should_resolve(dir);
     unusual_yaml_should_round_trip(dir);
+    report_without_torque_should_say_so(dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);

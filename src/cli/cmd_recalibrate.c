@@ -402,11 +402,13 @@ int cmd_recalibrate(const cli_args *a)
                 "%s/recalibration.md (no tables: --problem-only)\n",
                 v.life_km, id->stage, dg->effect, out, out, out);
     } else if (rc == DCT_EXIT_OK && !quiet) {
-        cli_say("vehicle: life %.0f km (stage %s), effect %s; entry at %.0f N m: nominal %.2f bar/s, %.2f bar "
+        char at[48] = "the shift's throttle"; // no torque column
+        if (isfinite(v.input_torque_nm)) snprintf(at, sizeof at, "%.0f N m", v.input_torque_nm);
+        cli_say("vehicle: life %.0f km (stage %s), effect %s; entry at %s: nominal %.2f bar/s, %.2f bar "
                 "(cost %.4f on the vehicle's model) -> recalibrated %.2f bar/s, %.2f bar (cost %.4f)\n"
                 "wrote %s/problem.yaml, %s/calibration.{csv,json,dcm,cdfx} and %s/recalibration.md\n",
-                v.life_km, id->stage, dg->effect, v.input_torque_nm, nominal.x[0], nominal.x[1],
-                nominal.on_vehicle.cost, recal.x[0], recal.x[1], recal.on_vehicle.cost, out, out, out);
+                v.life_km, id->stage, dg->effect, at, nominal.x[0], nominal.x[1], nominal.on_vehicle.cost, recal.x[0],
+                recal.x[1], recal.on_vehicle.cost, out, out, out);
     }
     if (rc != DCT_EXIT_OK && created[0]) (void)dct_remove_tree(created); // a new DIR is not left half made
     free(ctl);

@@ -111,7 +111,8 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
                 "the vehicle's operating point between the tables' torque breakpoints.\n",
                 v->input_torque_nm, id->nuisance[DIAG_NU_ENGINE_TORQUE]);
     } else {
-        fprintf(fp, "- **Input torque**: no engine-torque column; the tables are made at the shift's own throttle.\n");
+        fprintf(fp, "- **Input torque**: no engine-torque column; the entry is read at the tables' first torque "
+                    "breakpoint and simulated at the shift's own throttle.\n");
     }
     fprintf(fp, "- **Effect**: %s", dg->effect);
     const dct_effect_info *e = dct_effect_find(dg->effect);
@@ -161,7 +162,11 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
                     "to get them.\n");
         return;
     }
-    fprintf(fp, "## The entry at %.0f km and %.1f N m\n\n", v->life_km, v->input_torque_nm);
+    if (isfinite(v->input_torque_nm)) {
+        fprintf(fp, "## The entry at %.0f km and %.1f N m\n\n", v->life_km, v->input_torque_nm);
+    } else { // no torque column: read at the first torque breakpoint, simulated at the shift's throttle
+        fprintf(fp, "## The entry at %.0f km (no logged engine torque: the first torque breakpoint)\n\n", v->life_km);
+    }
     fprintf(fp, "Each table's entry at the vehicle's life and input torque, read between the breakpoints as the TCU "
                 "reads its maps (bilinear, held at the axes' ends), simulated at that operating point.\n\n");
     fprintf(fp,
