@@ -135,6 +135,16 @@ static void test_number_text(void)
     CHECK(strcmp(t, "0.1") == 0);
     dct_number_text(-0.0, t, sizeof t);
     CHECK(strcmp(t, "0") == 0);
+    // integers below 1e15 as "%.0f" (the calibration's life-point labels and keys: 125000, not 1.25e+05)
+    const double whole[] = {125000.0, 1e14, 300000.0, 7.0};
+    for (size_t i = 0; i < sizeof whole / sizeof whole[0]; ++i) {
+        char f[40];
+        snprintf(f, sizeof f, "%.0f", whole[i]);
+        dct_number_text(whole[i], t, sizeof t);
+        CHECK(strcmp(t, f) == 0);
+    }
+    dct_number_text(12345.5, t, sizeof t);
+    CHECK(strcmp(t, "12345.5") == 0);
 }
 
 int main(void)

@@ -12,6 +12,7 @@
 #include "dctcal/friction.h"
 #include "dctcal/interrupt.h"
 #include "dctcal/metrics.h"
+#include "dctcal/problem_edit.h"
 #include "dctcal/tables.h"
 
 static double now_s(void)
@@ -222,23 +223,6 @@ dct_status dct_calib_apply_settings(dct_search_def *def, const char *const *sett
     return DCT_OK;
 }
 
-/// The shortest decimal that reads back as exactly v (integers < 1e15 without exponent), so
-/// that two different life positions never share a label or a key.
-static void exact_decimal(double v, char *buf, size_t size)
-{
-    if (v == floor(v) && fabs(v) < 1e15) {
-        snprintf(buf, size, "%.0f", v);
-        return;
-    }
-    for (int prec = 1; prec <= 17; ++prec) {
-        snprintf(buf, size, "%.*g", prec, v);
-        double back = strtod(buf, NULL);
-        if (memcmp(&back, &v, sizeof v) == 0) {
-            return;
-        }
-    }
-}
-
 void dct_calib_stage_point(const char *stage, dct_calib_point *out)
 {
     memset(out, 0, sizeof *out);
@@ -251,7 +235,7 @@ void dct_calib_stage_point(const char *stage, dct_calib_point *out)
 void dct_calib_life_point(double life_km, dct_calib_point *out)
 {
     char km[40];
-    exact_decimal(life_km, km, sizeof km);
+    dct_number_text(life_km, km, sizeof km); // exact: two life positions never share a label or a key
     memset(out, 0, sizeof *out);
     snprintf(out->label, sizeof out->label, "life_%skm", km);
     snprintf(out->key, sizeof out->key, "life:%s", km);
@@ -334,7 +318,7 @@ dct_status dct_calib_points_check(const dct_problem *p, const char *file, const 
         for (size_t j = 0; j < count; ++j) {
             if (!points[j].stage[0] && strcmp(points[j].label, pt->stage) == 0) {
                 char km[40];
-                exact_decimal(points[j].life_km, km, sizeof km);
+                dct_number_text(points[j].life_km, km, sizeof km);
                 snprintf(why, sizeof why,
                          "another name: the life point at %s km is labelled '%s' too (in the "
                          "progress output and full_fidelity_check.csv)",
@@ -360,7 +344,7 @@ dct_status dct_calib_points_check(const dct_problem *p, const char *file, const 
                          "this one as %s km, like an earlier point)",
                          DCT_TABLES_SIGNIFICANT_DIGITS, a);
                 char value[40];
-                exact_decimal(points[i].life_km, value, sizeof value);
+                dct_number_text(points[i].life_km, value, sizeof value);
                 return point_refused(msg, msg_size, file, key, value, why);
             }
         }
