@@ -441,6 +441,20 @@ static void post_shift_window_should_be_simulated_whole(void)
     CHECK(!cli_exists(path));
 }
 
+/// recalibrate fits for minutes before it writes: an --out it cannot create must fail (exit 1,
+/// naming the folder) before the fit starts, not after it.
+static void recalibrate_should_refuse_an_uncreatable_out_at_once(void)
+{
+    char cmd[1024], out[8192];
+    snprintf(cmd, sizeof cmd,
+             "%s recalibrate %s/ok.yaml %s/syn.csv --problem-only --fit-evaluations 5 --out /proc/dctcal_no/rc",
+             DCTCAL_BINARY, tmpdir, tmpdir);
+    int rc = cli_run(cmd, out, sizeof out);
+    CHECK(rc == 1);
+    CHECK_STR_CONTAINS(out, "/proc/dctcal_no/rc");
+    CHECK(strstr(out, "identifying the friction state") == NULL);
+}
+
 int main(void)
 {
     if (!cli_temp_dir(tmpdir, sizeof tmpdir, "hostile_exit")) return 2;
@@ -451,6 +465,7 @@ int main(void)
     map_settings_should_be_refused_before_the_search();
     duplicate_stage_should_name_its_full_key();
     post_shift_window_should_be_simulated_whole();
+    recalibrate_should_refuse_an_uncreatable_out_at_once();
     cli_remove_tree(tmpdir);
     return check_report("test_hostile_exit");
 }
