@@ -155,6 +155,23 @@ static void diagnosed_effect_should_overlay_the_problems(const char *dir)
     }
     dct_problem_free(p);
     dct_problem_free(out);
+    // The file names the effects the reader expects: pressure_overshoot diagnosed on a problem
+    // without effects is written as itself, not also as the hydraulic_lag its lag would allow.
+    const double overshoot[2] = {0.1, 0.02};
+    fake_diagnosis(&dg, "pressure_overshoot", overshoot, 2);
+    char plain[600];
+    snprintf(plain, sizeof plain, "%s/plain.yaml", dir);
+    d = default_car();
+    edit_or_die(dct_problem_doc_write(d, plain, NULL, err, sizeof err), err);
+    dct_problem_doc_free(d);
+    CHECK(recalibrate_file(plain, &id, &dg, written, &out, err, sizeof err) == DCT_OK);
+    dct_problem_free(out);
+    CHECK(dct_problem_doc_read(written, &d, err, sizeof err) == DCT_OK);
+    if (d) {
+        CHECK(dct_problem_doc_has(d, "effects.pressure_overshoot.tau_s"));
+        CHECK(!dct_problem_doc_has(d, "effects.hydraulic_lag"));
+    }
+    dct_problem_doc_free(d);
 }
 
 /// Each clutch with a friction of its own, both the default car's lining: the fitted friction

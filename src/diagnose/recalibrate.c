@@ -321,10 +321,28 @@ void dct_recal_effects(const dct_effects *problem_fx, const dct_diag_report *dia
     *out = dct_effects_overlay(problem_fx, &fitted);
 }
 
+/// Whether the effects marked in `listed` (and active in fx), switched on in a zero set in table
+/// order as the loader does, give fx back bit for bit.
+static bool listing_gives(const bool *listed, const dct_effects *fx)
+{
+    dct_effects back;
+    memset(&back, 0, sizeof back);
+    for (size_t i = 0; i < dct_effect_count(); ++i) {
+        const dct_effect_info *e = dct_effect_at(i);
+        if (!listed[i] || !dct_effect_active(e, fx)) continue;
+        double values[DCT_EFFECT_MAX_PARAMS] = {0};
+        for (unsigned k = 0; k < e->param_count; ++k) values[k] = dct_effect_get(e, k, fx);
+        dct_effect_switch_on(e, values, &back);
+    }
+    return memcmp(&back, fx, sizeof back) == 0;
+}
+
 /// The `effects` section of the vehicle's plant (dct_recal_effects) when a plant effect is named:
 /// written whole, since the diagnosed effect may replace a field the problem's effects share
-/// (hydraulic_lag and pressure_overshoot share the lag; the loader refuses two values of it). A
-/// sensor delay is the recording's, not the plant's: reported, not written.
+/// (hydraulic_lag and pressure_overshoot share the lag; the loader refuses two values of it).
+/// It lists the problem's effects and the diagnosed one when they give that plant, else every
+/// effect active in it (a lag of pressure_overshoot is also a hydraulic_lag's). A sensor delay is
+/// the recording's, not the plant's: reported, not written.
 static void edit_effect(edit_ctx *c, const dct_problem *p, const dct_diag_report *d)
 {
     if (c->st != DCT_OK || !dct_effect_find(d->effect)) return;
@@ -334,10 +352,19 @@ static void edit_effect(edit_ctx *c, const dct_problem *p, const dct_diag_report
         c->st = DCT_ERR_VALUE;
         return;
     }
+    bool listed[64], every[64];
+    size_t n = dct_effect_count() < 64 ? dct_effect_count() : 64;
+    for (size_t i = 0; i < n; ++i) {
+        char key[KEY_CAP];
+        snprintf(key, sizeof key, "effects.%s", dct_effect_at(i)->name);
+        listed[i] = strcmp(dct_effect_at(i)->name, d->effect) == 0 || dct_problem_doc_has(c->doc, key);
+        every[i] = true;
+    }
+    const bool *names = listing_gives(listed, &fx) ? listed : every;
     c->st = dct_problem_doc_remove(c->doc, "effects", c->err, c->err_size);
-    for (size_t i = 0; i < dct_effect_count(); ++i) {
+    for (size_t i = 0; i < n; ++i) {
         const dct_effect_info *e = dct_effect_at(i);
-        if (!dct_effect_active(e, &fx)) continue;
+        if (!names[i] || !dct_effect_active(e, &fx)) continue;
         for (unsigned k = 0; k < e->param_count; ++k) {
             set_number(c, dct_effect_get(e, k, &fx), "effects.%s.%s", e->name, e->params[k].key);
         }
