@@ -359,12 +359,15 @@ int cmd_recalibrate(const cli_args *a)
     if (rc != DCT_EXIT_OK) return rc;
     dct_measured **shifts = NULL;
     rc = cli_measured_load("recalibrate", model, paths, n, quiet, &shifts);
-    // DIR now, not after the minutes of fitting: an --out that cannot be made fails at once
+    // An --out that cannot be made fails now, not after minutes of fitting; what the probe made is
+    // removed again, so an interrupted fit leaves no empty DIR (the files come after it)
     char err[1024], created[DCT_PATH_MAX] = "";
     if (rc == DCT_EXIT_OK && dct_mkdirs_noting(out, created, sizeof created) != DCT_OK) {
         cli_error("dctcal recalibrate: --out '%s': cannot create the folder\n", out);
         rc = DCT_EXIT_FAILURE;
     }
+    if (created[0]) (void)dct_remove_tree(created);
+    created[0] = '\0';
     def.problem = problem;
     dct_identify_report *id = calloc(1, sizeof *id);
     dct_diag_report *dg = calloc(1, sizeof *dg);
@@ -387,6 +390,10 @@ int cmd_recalibrate(const cli_args *a)
             cli_error("recalibrate: the logged commands are not an open-loop controller (%s): the problem's own "
                       "controller is kept\n",
                       ctl->reason);
+    }
+    if (rc == DCT_EXIT_OK && dct_mkdirs_noting(out, created, sizeof created) != DCT_OK) {
+        cli_error("dctcal recalibrate: --out '%s': cannot create the folder\n", out);
+        rc = DCT_EXIT_FAILURE;
     }
     if (rc == DCT_EXIT_OK) rc = write_inputs(out, problem, a->positional[0], model, shifts, n, &def, &v);
     entry nominal, recal;
