@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 /// From a vehicle's measured shifts to that vehicle's problem file (docs/recalibrate.md): the
 /// identified friction state, the diagnosed effect and the fitted plant factors written into a
-/// copy of the nominal problem, with the calibration axes moved to the vehicle's operating point.
+/// copy of the nominal problem with the vehicle's logged controller; the calibration axes stay the
+/// nominal problem's (the TCU's breakpoints), the vehicle's entry is read between them.
 #ifndef DCTCAL_RECALIBRATE_H
 #define DCTCAL_RECALIBRATE_H
 
