@@ -147,6 +147,30 @@ static void test_number_text(void)
     CHECK(strcmp(t, "12345.5") == 0);
 }
 
+/// A header naming a file with a carriage return or a Unicode line separator in its name cannot
+/// end its comment line: the text after the break is not read as a key (here a second `name`);
+/// a Latin-1 byte does not make the file invalid UTF-8.
+static void header_should_stay_a_comment(const char *dir)
+{
+    char err[512], path[600];
+    dct_problem_doc *d = NULL;
+    CHECK(dct_problem_doc_read("problems/sedan_dct6.yaml", &d, err, sizeof err) == DCT_OK);
+    if (!d) return;
+    CHECK(dct_problem_doc_remove(d, "calibration.label_map", err, sizeof err) == DCT_OK);
+    snprintf(path, sizeof path, "%s/header.yaml", dir);
+    CHECK(dct_problem_doc_write(d, path,
+                                "from a\rname: injected\nline two \xe2\x80\xa8name: again\x01 \xe9t\xc3\xa9\r\n", err,
+                                sizeof err) == DCT_OK);
+    dct_problem_doc_free(d);
+    dct_problem *p = NULL;
+    dct_problem_error pe;
+    dct_status st = dct_problem_load(path, &p, &pe);
+    if (st != DCT_OK) fprintf(stderr, "header: %s\n", pe.message);
+    CHECK(st == DCT_OK);
+    if (p) CHECK(strcmp(p->name, "sedan_dct6") == 0);
+    dct_problem_free(p);
+}
+
 int main(void)
 {
     char dir[] = "/tmp/dctcal_edit_XXXXXX";
@@ -155,6 +179,7 @@ int main(void)
     test_unedited_copy(dir);
     test_edits(dir);
     test_refusals(dir);
+    header_should_stay_a_comment(dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);

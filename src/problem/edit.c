@@ -14,6 +14,7 @@
 #include <yaml.h>
 
 #include "base/grow.h"
+#include "base/utf8.h"
 #include "dctcal/fsutil.h"
 
 struct dct_problem_doc {
@@ -391,6 +392,30 @@ static dct_status emit(const dct_problem_doc *doc, out_buffer *b)
     return ok && !b->failed ? DCT_OK : DCT_ERR_NOMEM;
 }
 
+/// The header as YAML comment lines: every line break YAML knows (\n, \r, NEL, LS, PS) starts a
+/// new "# " line, other control bytes and invalid UTF-8 are written '?', so no text in it (a file name with a
+/// carriage return) can end the comment and be read as a key.
+static bool write_header(FILE *fp, const char *header)
+{
+    if (!header || !*header) return true;
+    bool ok = fputs("# ", fp) >= 0;
+    for (const unsigned char *c = (const unsigned char *)header; ok && *c; ++c) {
+        bool unicode_break =
+            (c[0] == 0xC2 && c[1] == 0x85) || (c[0] == 0xE2 && c[1] == 0x80 && (c[2] == 0xA8 || c[2] == 0xA9));
+        if (*c == '\n' || *c == '\r' || unicode_break) {
+            c += unicode_break ? (c[0] == 0xC2 ? 1 : 2) : (*c == '\r' && c[1] == '\n');
+            ok = fputs(c[1] ? "\n# " : "", fp) >= 0;
+        } else if (*c >= 0x80) { // valid UTF-8 as it is, else '?' (the loader reads UTF-8 only)
+            size_t n = dct_utf8_sequence(c);
+            ok = n ? fwrite(c, 1, n, fp) == n : fputc('?', fp) != EOF;
+            c += n ? n - 1 : 0;
+        } else {
+            ok = fputc(*c < 0x20 || *c == 0x7F ? '?' : *c, fp) != EOF;
+        }
+    }
+    return ok && fputc('\n', fp) != EOF;
+}
+
 dct_status dct_problem_doc_write(const dct_problem_doc *doc, const char *path, const char *header, char *err,
                                  size_t err_size)
 {
@@ -406,12 +431,7 @@ dct_status dct_problem_doc_write(const dct_problem_doc *doc, const char *path, c
         snprintf(err, err_size, "%s: cannot create: %s", path, strerror(errno));
         return DCT_ERR_IO;
     }
-    bool ok = true;
-    for (const char *line = header; ok && line && *line;) {
-        size_t len = strcspn(line, "\n");
-        ok = fprintf(f.fp, "# %.*s\n", (int)len, line) >= 0;
-        line += len + (line[len] == '\n');
-    }
+    bool ok = write_header(f.fp, header);
     ok = ok && fwrite(b.data, 1, b.len, f.fp) == b.len;
     free(b.data);
     if (!ok) {
