@@ -94,8 +94,9 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
     fprintf(fp, "- **Life**: %.0f km (95 %% interval %.0f .. %.0f km), stage **%s** (identify/identify.md).\n",
             v->life_km, id->life_low_km, id->life_high_km, id->stage);
     fprintf(fp,
-            "- **Friction** of the on-coming clutch: every stage's mu_s x %.4f, its fall mu_s - mu_k x %.4f, "
-            "its gradient x %.4f, so that the law at that life is the diagnosis's joint fit with its effect%s.\n",
+            "- **Friction** of the on-coming clutch (and of an off-going clutch's own friction): every stage's "
+            "mu_s x %.4f, its fall mu_s - mu_k x %.4f, its gradient x %.4f, so that the law at that life is the "
+            "joint fit with the diagnosed effect%s.\n",
             v->level, v->fall, v->gradient,
             v->floored_stages ? " (a stage the life does not reach has its mu_k held at the law's floor mu_min)" : "");
     if (isfinite(v->fall_reduced_from)) {
