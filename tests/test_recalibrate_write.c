@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "dctcal/calibrate.h"
 #include "dctcal/effects.h"
 #include "dctcal/friction.h"
 #include "dctcal/problem_edit.h"
@@ -318,6 +319,7 @@ static void report_without_torque_should_say_so(const char *dir)
     v.diagnosis = &dg;
     v.life_km = 150000.0;
     v.input_torque_nm = NAN;
+    v.entry_torque_nm = 130.5;
     v.throttle = 0.4;
     v.level = v.fall = v.gradient = 1.0;
     v.fall_reduced_from = NAN;
@@ -335,7 +337,47 @@ static void report_without_torque_should_say_so(const char *dir)
     text[n] = '\0';
     CHECK(n > 0);
     CHECK(strstr(text, "nan N m") == NULL && strstr(text, "nan\n") == NULL);
-    CHECK_STR_CONTAINS(text, "## The entry at 150000 km");
+    CHECK_STR_CONTAINS(text, "## The entry at 150000 km and 130.5 N m");
+}
+
+/// Without a torque column the entry is read at the torque it is simulated at: the vehicle's
+/// engine at the shift's throttle, the one level calibrate makes for a problem without torque
+/// levels, not the tables' first breakpoint (60 N m in the default car, a part load at throttle
+/// 0.2 against the shift's 0.4).
+static void entry_without_torque_should_be_the_shifts_own(const char *dir)
+{
+    char err[512], path[600];
+    dct_problem_doc *d = default_car();
+    edit_or_die(dct_problem_doc_remove(d, "calibration.torque_levels", err, sizeof err), err);
+    snprintf(path, sizeof path, "%s/no_levels.yaml", dir);
+    edit_or_die(dct_problem_doc_write(d, path, NULL, err, sizeof err), err);
+    dct_problem_doc_free(d);
+    dct_problem *with = NULL, *without = NULL;
+    dct_problem_error pe;
+    CHECK(dct_problem_load("problems/sedan_dct6.yaml", &with, &pe) == DCT_OK);
+    CHECK(dct_problem_load(path, &without, &pe) == DCT_OK);
+    dct_model *mw = with ? dct_model_create(with, err, sizeof err) : NULL;
+    dct_model *mo = without ? dct_model_create(without, err, sizeof err) : NULL;
+    CHECK(mw && mo);
+    if (mw && mo) {
+        dct_calib_level *levels = NULL;
+        size_t n = 0;
+        CHECK(dct_calib_levels_make(without, mo, &levels, &n, err, sizeof err) == DCT_OK && n == 1);
+        dct_recal_vehicle v;
+        memset(&v, 0, sizeof v);
+        v.input_torque_nm = NAN;
+        double torque = NAN;
+        CHECK(dct_recal_entry_torque(with, mw, &v, &torque, err, sizeof err) == DCT_OK);
+        if (levels) CHECK(torque == levels[0].input_torque_nm);
+        CHECK(torque != with->calibration.torque_levels[0].input_torque_Nm);
+        v.input_torque_nm = 97.25; // a logged torque is taken as it is
+        CHECK(dct_recal_entry_torque(with, mw, &v, &torque, err, sizeof err) == DCT_OK && torque == 97.25);
+        dct_calib_levels_free(levels, n);
+    }
+    dct_model_destroy(mw);
+    dct_model_destroy(mo);
+    dct_problem_free(with);
+    dct_problem_free(without);
 }
 
 int main(void)
@@ -348,6 +390,7 @@ int main(void)
     label_map_in_a_spaced_folder_should_resolve(dir);
     unusual_yaml_should_round_trip(dir);
     report_without_torque_should_say_so(dir);
+    entry_without_torque_should_be_the_shifts_own(dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);

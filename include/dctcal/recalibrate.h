@@ -31,6 +31,7 @@ typedef struct dct_recal_vehicle {
     const dct_controller_id *controller;
     double life_km;         ///< the vehicle's life: identify's, rounded to DCT_RECAL_LIFE_STEP_KM
     double input_torque_nm; ///< the engine torque at the command (NAN: no torque column)
+    double entry_torque_nm; ///< the entries' operating torque (dct_recal_entry_torque; NAN: not made)
     double throttle;        ///< the sidecars' throttle (NAN when they differ)
     /// The on-coming clutch's law in the vehicle's file: every stage's mu_s times `level`, its fall
     /// mu_s - mu_k times `fall`, its gradient k times `gradient`, the three chosen so that the law
@@ -55,6 +56,14 @@ typedef struct dct_recal_vehicle {
 dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                                   const dct_identify_report *identify, const dct_diag_report *diagnosis,
                                   dct_recal_vehicle *v, char *err, size_t err_size);
+
+/// The input torque the vehicle's entry is read from the tables and simulated at: v->input_torque_nm,
+/// or without a torque column the torque the vehicle's engine gives at the shift command at the
+/// shift's throttle (calibrate's torque for a problem without torque levels), so that the entry
+/// read and the operating point it is judged at are the same. vehicle/model: the vehicle's problem
+/// file loaded. DCT_ERR_VALUE with a message (a problem calibrate cannot make a level of).
+dct_status dct_recal_entry_torque(const dct_problem *vehicle, const dct_model *model, const dct_recal_vehicle *v,
+                                  double *torque_nm, char *err, size_t err_size);
 
 /// The vehicle's plant effects: the nominal problem's (problem_fx, its `effects` section) with the
 /// diagnosed library effect and its fitted parameters on top, by the override rule of every run

@@ -305,7 +305,23 @@ static int write_inputs(const char *out, const dct_problem *problem, const char 
 }
 
 /// Both calibrations, then each one's entry at the vehicle's row on both models.
-static int calibrate_both(const cli_args *a, const char *out, const dct_recal_vehicle *v, entry *nominal, entry *recal)
+/// The entries' operating torque on the vehicle's problem file (dct_recal_entry_torque).
+static int entry_torque(const char *vehicle_path, dct_recal_vehicle *v)
+{
+    dct_problem *p = NULL;
+    dct_model *m = NULL;
+    int rc = cli_load_problem(vehicle_path, &p, &m);
+    char msg[512];
+    if (rc == DCT_EXIT_OK && dct_recal_entry_torque(p, m, v, &v->entry_torque_nm, msg, sizeof msg) != DCT_OK) {
+        cli_error("dctcal recalibrate: the vehicle's operating point: %s\n", msg);
+        rc = DCT_EXIT_INPUT;
+    }
+    dct_model_destroy(m);
+    dct_problem_free(p);
+    return rc;
+}
+
+static int calibrate_both(const cli_args *a, const char *out, dct_recal_vehicle *v, entry *nominal, entry *recal)
 {
     char vehicle_path[DCT_PATH_MAX], nominal_path[DCT_PATH_MAX], nominal_dir[DCT_PATH_MAX];
     snprintf(vehicle_path, sizeof vehicle_path, "%s/problem.yaml", out);
@@ -317,16 +333,18 @@ static int calibrate_both(const cli_args *a, const char *out, const dct_recal_ve
     if (rc == DCT_EXIT_OK && !quiet)
         cli_error("recalibrate: calibrating the nominal plant at the same axes (%s)\n", nominal_path);
     if (rc == DCT_EXIT_OK) rc = run_calibrate(a, nominal_path, nominal_dir);
-    if (rc == DCT_EXIT_OK && (!read_entry(out, v->input_torque_nm, v->life_km, recal) ||
-                              !read_entry(nominal_dir, v->input_torque_nm, v->life_km, nominal)))
+    if (rc == DCT_EXIT_OK) rc = entry_torque(vehicle_path, v);
+    const double torque_nm = v->entry_torque_nm;
+    if (rc == DCT_EXIT_OK &&
+        (!read_entry(out, torque_nm, v->life_km, recal) || !read_entry(nominal_dir, torque_nm, v->life_km, nominal)))
         rc = DCT_EXIT_FAILURE;
     entry both[2];
     if (rc == DCT_EXIT_OK) {
         both[0] = *nominal;
         both[1] = *recal;
-        rc = evaluate_on(vehicle_path, v->input_torque_nm, v->life_km, both, 2, true);
+        rc = evaluate_on(vehicle_path, torque_nm, v->life_km, both, 2, true);
     }
-    if (rc == DCT_EXIT_OK) rc = evaluate_on(nominal_path, v->input_torque_nm, v->life_km, both, 2, false);
+    if (rc == DCT_EXIT_OK) rc = evaluate_on(nominal_path, torque_nm, v->life_km, both, 2, false);
     if (rc == DCT_EXIT_OK) {
         *nominal = both[0];
         *recal = both[1];
@@ -411,8 +429,9 @@ int cmd_recalibrate(const cli_args *a)
                 "%s/recalibration.md (no tables: --problem-only)\n",
                 v.life_km, id->stage, dg->effect, out, out, out);
     } else if (rc == DCT_EXIT_OK && !quiet) {
-        char at[48] = "the shift's throttle"; // no torque column
-        if (isfinite(v.input_torque_nm)) snprintf(at, sizeof at, "%.0f N m", v.input_torque_nm);
+        char at[64];
+        snprintf(at, sizeof at, "%.0f N m%s", v.entry_torque_nm,
+                 isfinite(v.input_torque_nm) ? "" : " (no torque column: the model's at the shift's throttle)");
         cli_say("vehicle: life %.0f km (stage %s), effect %s; entry at %s: nominal %.2f bar/s, %.2f bar "
                 "(cost %.4f on the vehicle's model) -> recalibrated %.2f bar/s, %.2f bar (cost %.4f)\n"
                 "wrote %s/problem.yaml, %s/calibration.{csv,json,dcm,cdfx} and %s/recalibration.md\n",

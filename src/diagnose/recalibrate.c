@@ -14,6 +14,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "dctcal/calibrate.h"
 #include "dctcal/friction.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/problem_edit.h"
@@ -142,6 +143,7 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
                              ? torque / (double)with_torque * identify->nuisance[DIAG_NU_ENGINE_TORQUE]
                              : NAN;
     v->throttle = throttle;
+    v->entry_torque_nm = NAN;
     if (model->on_coming_clutch < 0) {
         snprintf(err, err_size, "the problem has no shift: nothing to recalibrate");
         return DCT_ERR_VALUE;
@@ -306,6 +308,21 @@ static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicl
         }
     }
     edit_frictions(c, p, v);
+}
+
+dct_status dct_recal_entry_torque(const dct_problem *vehicle, const dct_model *model, const dct_recal_vehicle *v,
+                                  double *torque_nm, char *err, size_t err_size)
+{
+    *torque_nm = v->input_torque_nm;
+    if (isfinite(*torque_nm)) return DCT_OK;
+    dct_problem own = *vehicle; // shallow: levels_make only reads it
+    own.calibration.torque_level_count = 0;
+    dct_calib_level *levels = NULL;
+    size_t n = 0;
+    dct_status st = dct_calib_levels_make(&own, model, &levels, &n, err, err_size);
+    if (st == DCT_OK) *torque_nm = levels[0].input_torque_nm;
+    dct_calib_levels_free(levels, n);
+    return st;
 }
 
 void dct_recal_effects(const dct_effects *problem_fx, const dct_diag_report *diagnosis, dct_effects *out)

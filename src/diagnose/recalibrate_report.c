@@ -45,6 +45,7 @@ static dct_status write_json(const dct_recal_vehicle *v, const dct_recal_entry *
     ok &= dct_json_set(root, "life_high_km", dct_json_real(id->life_high_km, 10));
     ok &= dct_json_set(root, "stage", dct_json_text(id->stage));
     ok &= dct_json_set(root, "input_torque_nm", dct_json_real(v->input_torque_nm, 8));
+    ok &= dct_json_set(root, "entry_torque_nm", dct_json_real(v->entry_torque_nm, 8));
     ok &= dct_json_set(root, "throttle", dct_json_real(v->throttle, 8));
     ok &= dct_json_set(root, "effect", dct_json_text(dg->effect));
     ok &= dct_json_set(root, "effect_confidence", dct_json_real(dg->confidence, 4));
@@ -112,8 +113,9 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
                 "the vehicle's operating point between the tables' torque breakpoints.\n",
                 v->input_torque_nm, id->nuisance[DIAG_NU_ENGINE_TORQUE]);
     } else {
-        fprintf(fp, "- **Input torque**: no engine-torque column; the entry is read at the tables' first torque "
-                    "breakpoint and simulated at the shift's own throttle.\n");
+        fprintf(fp, "- **Input torque**: no engine-torque column; the entry is read and simulated at the torque "
+                    "the vehicle's engine gives at the shift's own throttle (as calibrate takes it without torque "
+                    "levels).\n");
     }
     fprintf(fp, "- **Effect**: %s", dg->effect);
     const dct_effect_info *e = dct_effect_find(dg->effect);
@@ -163,11 +165,8 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
                     "to get them.\n");
         return;
     }
-    if (isfinite(v->input_torque_nm)) {
-        fprintf(fp, "## The entry at %.0f km and %.1f N m\n\n", v->life_km, v->input_torque_nm);
-    } else { // no torque column: read at the first torque breakpoint, simulated at the shift's throttle
-        fprintf(fp, "## The entry at %.0f km (no logged engine torque: the first torque breakpoint)\n\n", v->life_km);
-    }
+    fprintf(fp, "## The entry at %.0f km and %.1f N m%s\n\n", v->life_km, v->entry_torque_nm,
+            isfinite(v->input_torque_nm) ? "" : " (no logged torque: the vehicle's model's at the shift's throttle)");
     fprintf(fp, "Each table's entry at the vehicle's life and input torque, read between the breakpoints as the TCU "
                 "reads its maps (bilinear, held at the axes' ends), simulated at that operating point.\n\n");
     fprintf(fp,
