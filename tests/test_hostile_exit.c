@@ -313,7 +313,8 @@ static unsigned line_of(const char *name, const char *needle, int n)
 /// The calibration maps' settings a search cannot honour are refused by calibrate before any
 /// search: exit 3 naming FILE:LINE: key, no output folder. Found at load (an order, a factor
 /// below 1) or when the levels are resolved (a torque the engine cannot give at the upshift, a
-/// reserve above the pressure range, a torque axis the label map's ECU axis does not have).
+/// reserve above the pressure range, a torque axis the label map's ECU axis does not have). So
+/// does recalibrate, before it fits anything.
 static void map_settings_should_be_refused_before_the_search(void)
 {
     static const struct {
@@ -333,7 +334,7 @@ static void map_settings_should_be_refused_before_the_search(void)
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         const char *const edit[][2] = {{bad[i].from, bad[i].to}};
         write_variant(bad[i].name, edit, 1);
-        char needle[256], cmd[1024], out[8192], dir[512];
+        char needle[256], cmd[2048], out[8192], dir[512];
         snprintf(needle, sizeof needle, "%s:", bad[i].name);
         snprintf(dir, sizeof dir, "%s/map_%zu", tmpdir, i);
         snprintf(cmd, sizeof cmd, "%s calibrate %s/%s --method grid --fidelity fast --quiet --no-verify --out %s",
@@ -345,6 +346,15 @@ static void map_settings_should_be_refused_before_the_search(void)
         char key[160];
         snprintf(key, sizeof key, "key '%s'", bad[i].key);
         CHECK_STR_CONTAINS(out, key);
+        CHECK(!cli_exists(dir));
+        // recalibrate refuses them too, before its minutes of fitting
+        snprintf(cmd, sizeof cmd, "%s recalibrate %s/%s %s/syn.csv --fit-evaluations 5 --out %s", DCTCAL_BINARY, tmpdir,
+                 bad[i].name, tmpdir, dir);
+        rc = cli_run(cmd, out, sizeof out);
+        if (rc != 3) fprintf(stderr, "%s: exit %d\n%s\n", cmd, rc, out);
+        CHECK(rc == 3);
+        CHECK_STR_CONTAINS(out, key);
+        CHECK(strstr(out, "identifying the friction state") == NULL);
         CHECK(!cli_exists(dir));
     }
 }

@@ -156,6 +156,10 @@ int cmd_optimize(const cli_args *a);
 extern const char cli_optimize_help[];
 extern const cli_option cli_optimize_options[];
 int cmd_calibrate(const cli_args *a);
+/// What `calibrate` checks before its search (the options, the problem, its label map and torque
+/// levels against each other, the reserve pressure) without searching or writing: an exit code,
+/// the fault printed. recalibrate runs it on the nominal problem before its minutes of fitting.
+int cli_calibrate_check(const cli_args *a);
 extern const char cli_calibrate_help[];
 extern const cli_option cli_calibrate_options[];
 int cmd_compare(const cli_args *a);

@@ -559,6 +559,19 @@ static int calibrate_main(const cli_args *a, const char *out, search_setup *s, c
     return rc;
 }
 
+int cli_calibrate_check(const cli_args *a)
+{
+    const char *out = cli_get(a, "out") ? cli_get(a, "out") : "calibration";
+    search_setup s;
+    calib_run r;
+    memset(&r, 0, sizeof r);
+    int rc = search_setup_load(a, out, &s);
+    if (rc == DCT_EXIT_OK) rc = plan(a->positional[0], &s, &r);
+    run_free(&r);
+    search_setup_free(&s);
+    return rc;
+}
+
 int cmd_calibrate(const cli_args *a)
 {
     const char *out = cli_get(a, "out") ? cli_get(a, "out") : "calibration";

@@ -77,8 +77,10 @@ static int run_calibrate(const cli_args *a, const char *problem, const char *dir
     return cmd_calibrate(&c);
 }
 
-/// The search options checked against the nominal problem before anything runs (the vehicle's
-/// problem has the same calibration section), so a bad --set fails at once with exit 2.
+/// The search options and the calibration set-up (label map, torque levels, reserve) checked on
+/// the nominal problem before anything runs (the vehicle's problem has the same calibration
+/// section), so a bad --set (exit 2) or a label map that does not fit the axes (exit 3) fails at
+/// once, not after the fit.
 static int check_search_options(const cli_args *a, const char *problem, const char *dir)
 {
     const char *keys[PASSED_MAX], *values[PASSED_MAX];
@@ -87,10 +89,7 @@ static int check_search_options(const cli_args *a, const char *problem, const ch
         return DCT_EXIT_USAGE;
     }
     cli_args c = calibrate_args(a, "recalibrate", &problem, dir, keys, values);
-    search_setup s;
-    int rc = search_setup_load(&c, dir, &s);
-    search_setup_free(&s);
-    return rc;
+    return cli_calibrate_check(&c);
 }
 
 /// Where v lies on an increasing axis of n points: the lower index and the weight of the upper,
