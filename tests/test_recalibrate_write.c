@@ -89,6 +89,7 @@ static void linear_law_without_mu_k_should_recalibrate(const char *dir)
     char err[512], nominal[600], written[600];
     dct_problem_doc *d = default_car();
     edit_or_die(dct_problem_doc_set_word(d, "frictions[0].law", "linear", err, sizeof err), err);
+    edit_or_die(dct_problem_doc_set_number(d, "vehicle.mass_kg", 1500.1234567, err, sizeof err), err);
     for (int s = 0; s < 3; ++s) {
         char key[64];
         snprintf(key, sizeof key, "frictions[0].stages[%d].mu_k", s);
@@ -108,6 +109,8 @@ static void linear_law_without_mu_k_should_recalibrate(const char *dir)
     if (st != DCT_OK) fprintf(stderr, "linear law: %s\n", err);
     CHECK(st == DCT_OK);
     if (out) {
+        // a plant factor of 1 keeps the user's value as written, more digits than 6 included
+        CHECK(out->vehicle->mass_kg == 1500.1234567);
         CHECK(out->frictions[0].law == DCT_FRICTION_LINEAR);
         const dct_friction_stage_def *meta = &out->frictions[0].stages[1];
         // the nominal metaphase: mu_s 0.125, k -0.001731 (problems/sedan_dct6.yaml); 6 digits written

@@ -294,14 +294,16 @@ static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicl
         double k = damper ? f[DIAG_NU_DAMPER_STIFFNESS] : f[DIAG_NU_DRIVELINE_STIFFNESS];
         if (k != 1.0) set_number(c, sh->stiffness_nm_per_rad * k, "shafts[%u].stiffness_nm_per_rad", i);
     }
-    if (p->vehicle) {
+    // a factor of 1 leaves the user's value as written (not rounded to DCT_RECAL_DIGITS)
+    if (p->vehicle && f[DIAG_NU_VEHICLE_MASS] != 1.0)
         set_number(c, p->vehicle->mass_kg * f[DIAG_NU_VEHICLE_MASS], "vehicle.mass_kg");
+    if (p->vehicle && f[DIAG_NU_ROAD_LOAD] != 1.0) {
         set_number(c, p->vehicle->rolling_resistance_coefficient * f[DIAG_NU_ROAD_LOAD],
                    "vehicle.rolling_resistance_coefficient");
         set_number(c, p->vehicle->drag_coefficient * f[DIAG_NU_ROAD_LOAD], "vehicle.drag_coefficient");
     }
-    set_number(c, p->solver.damping_scale * f[DIAG_NU_DAMPING], "solver.damping_scale");
-    for (unsigned r = 0; p->engine && r < p->engine->map_count; ++r) {
+    if (f[DIAG_NU_DAMPING] != 1.0) set_number(c, p->solver.damping_scale * f[DIAG_NU_DAMPING], "solver.damping_scale");
+    for (unsigned r = 0; p->engine && f[DIAG_NU_ENGINE_TORQUE] != 1.0 && r < p->engine->map_count; ++r) {
         for (unsigned j = 0; j < p->engine->map[r].torque_count; ++j) {
             set_number(c, p->engine->map[r].torque_nm[j] * f[DIAG_NU_ENGINE_TORQUE], "engine.map[%u].torque_nm[%u]", r,
                        j);
@@ -340,11 +342,11 @@ void dct_recal_effects(const dct_effects *problem_fx, const dct_diag_report *dia
 
 /// Whether the effects marked in `listed` (and active in fx), switched on in a zero set in table
 /// order as the loader does, give fx back bit for bit.
-static bool listing_gives(const bool *listed, const dct_effects *fx)
+static bool listing_gives(const bool *listed, size_t n, const dct_effects *fx)
 {
     dct_effects back;
     memset(&back, 0, sizeof back);
-    for (size_t i = 0; i < dct_effect_count(); ++i) {
+    for (size_t i = 0; i < n; ++i) {
         const dct_effect_info *e = dct_effect_at(i);
         if (!listed[i] || !dct_effect_active(e, fx)) continue;
         double values[DCT_EFFECT_MAX_PARAMS] = {0};
@@ -369,7 +371,7 @@ static void edit_effect(edit_ctx *c, const dct_problem *p, const dct_diag_report
         c->st = DCT_ERR_VALUE;
         return;
     }
-    bool listed[64], every[64];
+    bool listed[64] = {false}, every[64] = {false};
     size_t n = dct_effect_count() < 64 ? dct_effect_count() : 64;
     for (size_t i = 0; i < n; ++i) {
         char key[KEY_CAP];
@@ -377,7 +379,7 @@ static void edit_effect(edit_ctx *c, const dct_problem *p, const dct_diag_report
         listed[i] = strcmp(dct_effect_at(i)->name, d->effect) == 0 || dct_problem_doc_has(c->doc, key);
         every[i] = true;
     }
-    const bool *names = listing_gives(listed, &fx) ? listed : every;
+    const bool *names = listing_gives(listed, n, &fx) ? listed : every;
     c->st = dct_problem_doc_remove(c->doc, "effects", c->err, c->err_size);
     for (size_t i = 0; i < n; ++i) {
         const dct_effect_info *e = dct_effect_at(i);
