@@ -465,6 +465,22 @@ static void recalibrate_should_refuse_an_uncreatable_out_at_once(void)
     CHECK(strstr(out, "identifying the friction state") == NULL);
 }
 
+/// A search whose every simulation fails (an integrator allowed 3 steps) says so on its progress
+/// line, instead of "failed: " and nothing; the run fails (exit 1).
+static void failed_search_should_say_why(void)
+{
+    VARIANT("nosteps.yaml", {"dense_grid: [25, 25]", "dense_grid: [2, 2]"},
+            {"max_evaluations: 60 ", "max_evaluations: 4 "}, {"max_steps: 500000", "max_steps: 3"});
+    char cmd[1024], out[1 << 15], dir[512];
+    snprintf(dir, sizeof dir, "%s/nosteps_out", tmpdir);
+    snprintf(cmd, sizeof cmd, "%s calibrate %s/nosteps.yaml --method grid --fidelity fast --no-verify --out %s",
+             DCTCAL_BINARY, tmpdir, dir);
+    int rc = cli_run(cmd, out, sizeof out);
+    CHECK(rc == 1);
+    CHECK_STR_CONTAINS(out, "failed: no simulation of its search succeeded");
+    CHECK(strstr(out, "failed: \n") == NULL);
+}
+
 int main(void)
 {
     if (!cli_temp_dir(tmpdir, sizeof tmpdir, "hostile_exit")) return 2;
@@ -476,6 +492,7 @@ int main(void)
     duplicate_stage_should_name_its_full_key();
     post_shift_window_should_be_simulated_whole();
     recalibrate_should_refuse_an_uncreatable_out_at_once();
+    failed_search_should_say_why();
     cli_remove_tree(tmpdir);
     return check_report("test_hostile_exit");
 }

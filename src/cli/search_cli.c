@@ -65,7 +65,12 @@ static void on_progress(void *user, const dct_calib_progress *p, const dct_calib
                           r->feasible ? "" : " INFEASIBLE", r->n_evals, r->n_cache_hits);
             }
         } else {
-            cli_error("%s %-16s failed: %s\n", ps->what, finished->point.label, finished->message);
+            // a search whose every simulation failed has no message of its own
+            const char *why = finished->message[0]         ? finished->message
+                              : finished->status != DCT_OK ? dct_status_name(finished->status)
+                                                           : "no simulation of its search succeeded (status of each: "
+                                                             "dctcal simulate at that point)";
+            cli_error("%s %-16s failed: %s\n", ps->what, finished->point.label, why);
         }
         return;
     }
