@@ -34,7 +34,7 @@ static void source_revision(char *rev, size_t size)
 
 int main(void)
 {
-    char expected[256], rev[128], out[1024], again[1024];
+    char expected[256], rev[128], out[4096], again[4096];
     source_revision(rev, sizeof rev);
     snprintf(expected, sizeof expected, "dctcal %s (git %s)\n", DCTCAL_PROJECT_VERSION, rev);
 
