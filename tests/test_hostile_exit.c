@@ -313,7 +313,8 @@ static unsigned line_of(const char *name, const char *needle, int n)
 /// The calibration maps' settings a search cannot honour are refused by calibrate before any
 /// search: exit 3 naming FILE:LINE: key, no output folder. Found at load (an order, a factor
 /// below 1) or when the levels are resolved (a torque the engine cannot give at the upshift, a
-/// reserve above the pressure range, a torque axis the label map's ECU axis does not have).
+/// reserve above the pressure range, a torque axis the label map's ECU axis does not have). So
+/// does recalibrate, before it fits anything.
 static void map_settings_should_be_refused_before_the_search(void)
 {
     static const struct {
@@ -333,7 +334,7 @@ static void map_settings_should_be_refused_before_the_search(void)
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
         const char *const edit[][2] = {{bad[i].from, bad[i].to}};
         write_variant(bad[i].name, edit, 1);
-        char needle[256], cmd[1024], out[8192], dir[512];
+        char needle[256], cmd[2048], out[8192], dir[512];
         snprintf(needle, sizeof needle, "%s:", bad[i].name);
         snprintf(dir, sizeof dir, "%s/map_%zu", tmpdir, i);
         snprintf(cmd, sizeof cmd, "%s calibrate %s/%s --method grid --fidelity fast --quiet --no-verify --out %s",
@@ -345,6 +346,15 @@ static void map_settings_should_be_refused_before_the_search(void)
         char key[160];
         snprintf(key, sizeof key, "key '%s'", bad[i].key);
         CHECK_STR_CONTAINS(out, key);
+        CHECK(!cli_exists(dir));
+        // recalibrate refuses them too, before its minutes of fitting
+        snprintf(cmd, sizeof cmd, "%s recalibrate %s/%s %s/syn.csv --fit-evaluations 5 --out %s", DCTCAL_BINARY, tmpdir,
+                 bad[i].name, tmpdir, dir);
+        rc = cli_run(cmd, out, sizeof out);
+        if (rc != 3) fprintf(stderr, "%s: exit %d\n%s\n", cmd, rc, out);
+        CHECK(rc == 3);
+        CHECK_STR_CONTAINS(out, key);
+        CHECK(strstr(out, "identifying the friction state") == NULL);
         CHECK(!cli_exists(dir));
     }
 }
@@ -441,6 +451,36 @@ static void post_shift_window_should_be_simulated_whole(void)
     CHECK(!cli_exists(path));
 }
 
+/// recalibrate fits for minutes before it writes: an --out it cannot create must fail (exit 1,
+/// naming the folder) before the fit starts, not after it.
+static void recalibrate_should_refuse_an_uncreatable_out_at_once(void)
+{
+    char cmd[1024], out[8192];
+    snprintf(cmd, sizeof cmd,
+             "%s recalibrate %s/ok.yaml %s/syn.csv --problem-only --fit-evaluations 5 --out /proc/dctcal_no/rc",
+             DCTCAL_BINARY, tmpdir, tmpdir);
+    int rc = cli_run(cmd, out, sizeof out);
+    CHECK(rc == 1);
+    CHECK_STR_CONTAINS(out, "/proc/dctcal_no/rc");
+    CHECK(strstr(out, "identifying the friction state") == NULL);
+}
+
+/// A search whose every simulation fails (an integrator allowed 3 steps) says so on its progress
+/// line, instead of "failed: " and nothing; the run fails (exit 1).
+static void failed_search_should_say_why(void)
+{
+    VARIANT("nosteps.yaml", {"dense_grid: [25, 25]", "dense_grid: [2, 2]"},
+            {"max_evaluations: 60 ", "max_evaluations: 4 "}, {"max_steps: 500000", "max_steps: 3"});
+    char cmd[1024], out[1 << 15], dir[512];
+    snprintf(dir, sizeof dir, "%s/nosteps_out", tmpdir);
+    snprintf(cmd, sizeof cmd, "%s calibrate %s/nosteps.yaml --method grid --fidelity fast --no-verify --out %s",
+             DCTCAL_BINARY, tmpdir, dir);
+    int rc = cli_run(cmd, out, sizeof out);
+    CHECK(rc == 1);
+    CHECK_STR_CONTAINS(out, "failed: no simulation of its search succeeded");
+    CHECK(strstr(out, "failed: \n") == NULL);
+}
+
 int main(void)
 {
     if (!cli_temp_dir(tmpdir, sizeof tmpdir, "hostile_exit")) return 2;
@@ -451,6 +491,8 @@ int main(void)
     map_settings_should_be_refused_before_the_search();
     duplicate_stage_should_name_its_full_key();
     post_shift_window_should_be_simulated_whole();
+    recalibrate_should_refuse_an_uncreatable_out_at_once();
+    failed_search_should_say_why();
     cli_remove_tree(tmpdir);
     return check_report("test_hostile_exit");
 }

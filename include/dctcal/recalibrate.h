@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 /// From a vehicle's measured shifts to that vehicle's problem file (docs/recalibrate.md): the
 /// identified friction state, the diagnosed effect and the fitted plant factors written into a
-/// copy of the nominal problem, with the calibration axes moved to the vehicle's operating point.
+/// copy of the nominal problem with the vehicle's logged controller; the calibration axes stay the
+/// nominal problem's (the TCU's breakpoints), the vehicle's entry is read between them.
 #ifndef DCTCAL_RECALIBRATE_H
 #define DCTCAL_RECALIBRATE_H
 
@@ -32,6 +33,7 @@ typedef struct dct_recal_vehicle {
     const dct_controller_id *controller;
     double life_km;         ///< the vehicle's life: identify's, rounded to DCT_RECAL_LIFE_STEP_KM
     double input_torque_nm; ///< the engine torque at the command (NAN: no torque column)
+    double entry_torque_nm; ///< the entries' operating torque (dct_recal_entry_torque; NAN: not made)
     double throttle;        ///< the sidecars' throttle (NAN when they differ)
     /// The on-coming clutch's law in the vehicle's file: every stage's mu_s times `level`, its fall
     /// mu_s - mu_k times `fall`, its gradient k times `gradient`, the three chosen so that the law
@@ -57,11 +59,26 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
                                   const dct_identify_report *identify, const dct_diag_report *diagnosis,
                                   dct_recal_vehicle *v, char *err, size_t err_size);
 
+/// The input torque the vehicle's entry is read from the tables and simulated at: v->input_torque_nm,
+/// or without a torque column the torque the vehicle's engine gives at the shift command at the
+/// shift's throttle (calibrate's torque for a problem without torque levels), so that the entry
+/// read and the operating point it is judged at are the same. vehicle/model: the vehicle's problem
+/// file loaded. DCT_ERR_VALUE with a message (a problem calibrate cannot make a level of).
+dct_status dct_recal_entry_torque(const dct_problem *vehicle, const dct_model *model, const dct_recal_vehicle *v,
+                                  double *torque_nm, char *err, size_t err_size);
+
+/// The vehicle's plant effects: the nominal problem's (problem_fx, its `effects` section) with the
+/// diagnosed library effect and its fitted parameters on top, by the override rule of every run
+/// (dct_effects_overlay, docs/effects.md): the diagnosis fitted it on top of the problem's, and
+/// the joint estimate and DIR/problem.yaml hold the same set. problem_fx itself when the verdict
+/// names no plant effect (none, unknown, a sensor delay).
+void dct_recal_effects(const dct_effects *problem_fx, const dct_diag_report *diagnosis, dct_effects *out);
+
 /// Writes the vehicle's problem file to out_path: the nominal problem (its file, nominal_path)
 /// at the sidecars' throttle, with the vehicle's controller when v->controller is open loop
 /// (docs/controller-id.md's keys), and, when `corrected`, with the fitted plant: friction stages,
 /// inertias, stiffnesses, vehicle mass, road load, damping scale, engine map scaled by the
-/// engine-torque factor, the diagnosed effect under `effects`. The calibration axes (the TCU's
+/// engine-torque factor, `effects` rewritten as dct_recal_effects (when a plant effect is named). The calibration axes (the TCU's
 /// breakpoints, and a label map's) stay the nominal problem's. Without `corrected` the plant
 /// stays nominal (for the nominal entry: the same controller, the nominal car). A relative calibration.label_map
 /// is made absolute. The written file is loaded back (dct_problem_load): a file that does not

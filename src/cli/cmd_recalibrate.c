@@ -28,11 +28,12 @@ const char cli_recalibrate_help[] =
     "The calibration one vehicle needs, from its measured shifts: identifies the clutch's friction\n"
     "state and life (dctcal identify), diagnoses the unmodelled effect with the plant's fitted\n"
     "factors at that life (dctcal diagnose), writes DIR/problem.yaml (the problem with the fitted\n"
-    "friction, plant factors and effect, its calibration axes at the vehicle's life and input\n"
-    "torque) and DIR/nominal/problem.yaml (the nominal plant at the same axes), and calibrates both\n"
-    "as dctcal calibrate does (DIR/calibration.{csv,json,dcm,cdfx} and DIR/nominal/...). Then\n"
-    "DIR/recalibration.md and .json: the nominal and the recalibrated entry at the vehicle's life\n"
-    "row, the cost of each on the vehicle's model and on the nominal one, and the diagnosis that\n"
+    "friction, plant factors and effect, and the logged controller; the calibration axes stay the\n"
+    "TCU's breakpoints) and DIR/nominal/problem.yaml (the nominal plant, the same controller and\n"
+    "axes), and calibrates both as dctcal calibrate does (DIR/calibration.{csv,json,dcm,cdfx} and\n"
+    "DIR/nominal/...). Then DIR/recalibration.md and .json: the nominal and the recalibrated entry\n"
+    "read between the breakpoints at the vehicle's life and input torque, the cost of each on the\n"
+    "vehicle's model and on the nominal one, and the diagnosis that\n"
     "drove the change. DIR/identify/ and DIR/diagnosis/ hold the two reports. Written in that\n"
     "order: recalibration.md appears last, only when everything before it succeeded.\n"
     "\n"
@@ -76,8 +77,10 @@ static int run_calibrate(const cli_args *a, const char *problem, const char *dir
     return cmd_calibrate(&c);
 }
 
-/// The search options checked against the nominal problem before anything runs (the vehicle's
-/// problem has the same calibration section), so a bad --set fails at once with exit 2.
+/// The search options and the calibration set-up (label map, torque levels, reserve) checked on
+/// the nominal problem before anything runs (the vehicle's problem has the same calibration
+/// section), so a bad --set (exit 2) or a label map that does not fit the axes (exit 3) fails at
+/// once, not after the fit.
 static int check_search_options(const cli_args *a, const char *problem, const char *dir)
 {
     const char *keys[PASSED_MAX], *values[PASSED_MAX];
@@ -86,10 +89,7 @@ static int check_search_options(const cli_args *a, const char *problem, const ch
         return DCT_EXIT_USAGE;
     }
     cli_args c = calibrate_args(a, "recalibrate", &problem, dir, keys, values);
-    search_setup s;
-    int rc = search_setup_load(&c, dir, &s);
-    search_setup_free(&s);
-    return rc;
+    return cli_calibrate_check(&c);
 }
 
 /// Where v lies on an increasing axis of n points: the lower index and the weight of the upper,
@@ -178,13 +178,13 @@ static bool read_entries(const char *out, const char *nominal_dir, const dct_rec
 {
     static table tn, tr; // 100 kB each
     if (!read_table(out, &tr) || !read_table(nominal_dir, &tn)) return false;
-    bool ok = table_at(&tr, v->input_torque_nm, v->life_km, recal->x) &&
-              table_at(&tn, v->input_torque_nm, v->life_km, nominal->x);
+    bool ok = table_at(&tr, v->entry_torque_nm, v->life_km, recal->x) &&
+              table_at(&tn, v->entry_torque_nm, v->life_km, nominal->x);
     curves->count = tr.lives;
     for (size_t k = 0; ok && k < tr.lives; ++k) {
         curves->life_km[k] = tr.life[k];
-        ok = table_at(&tr, v->input_torque_nm, tr.life[k], curves->recalibrated[k]) &&
-             table_at(&tn, v->input_torque_nm, tr.life[k], curves->nominal[k]);
+        ok = table_at(&tr, v->entry_torque_nm, tr.life[k], curves->recalibrated[k]) &&
+             table_at(&tn, v->entry_torque_nm, tr.life[k], curves->nominal[k]);
     }
     if (!ok) cli_error("dctcal recalibrate: the tables in %s and %s do not hold finite entries\n", out, nominal_dir);
     return ok;
@@ -253,8 +253,7 @@ static dct_status identify_jointly(const dct_diag_def *def, dct_measured **shift
     if (!e) return DCT_OK;
     dct_problem *p = def->problem;
     dct_effects saved = p->effects;
-    memset(&p->effects, 0, sizeof p->effects);
-    dct_effect_switch_on(e, dg->params, &p->effects);
+    dct_recal_effects(&saved, dg, &p->effects); // the problem's effects stay, as in the diagnosis
     dct_model *joint = dct_model_create(p, err, err_size);
     dct_status st = joint ? DCT_OK : DCT_ERR_VALUE;
     if (st == DCT_OK) {
@@ -331,7 +330,23 @@ static int write_inputs(const char *out, const dct_problem *problem, const char 
 }
 
 /// Both calibrations, then each one's entry at the vehicle's row on both models.
-static int calibrate_both(const cli_args *a, const char *out, const dct_recal_vehicle *v, entry *nominal, entry *recal,
+/// The entries' operating torque on the vehicle's problem file (dct_recal_entry_torque).
+static int entry_torque(const char *vehicle_path, dct_recal_vehicle *v)
+{
+    dct_problem *p = NULL;
+    dct_model *m = NULL;
+    int rc = cli_load_problem(vehicle_path, &p, &m);
+    char msg[512];
+    if (rc == DCT_EXIT_OK && dct_recal_entry_torque(p, m, v, &v->entry_torque_nm, msg, sizeof msg) != DCT_OK) {
+        cli_error("dctcal recalibrate: the vehicle's operating point: %s\n", msg);
+        rc = DCT_EXIT_INPUT;
+    }
+    dct_model_destroy(m);
+    dct_problem_free(p);
+    return rc;
+}
+
+static int calibrate_both(const cli_args *a, const char *out, dct_recal_vehicle *v, entry *nominal, entry *recal,
                           dct_recal_curves *curves)
 {
     char vehicle_path[DCT_PATH_MAX], nominal_path[DCT_PATH_MAX], nominal_dir[DCT_PATH_MAX];
@@ -344,14 +359,15 @@ static int calibrate_both(const cli_args *a, const char *out, const dct_recal_ve
     if (rc == DCT_EXIT_OK && !quiet)
         cli_error("recalibrate: calibrating the nominal plant at the same axes (%s)\n", nominal_path);
     if (rc == DCT_EXIT_OK) rc = run_calibrate(a, nominal_path, nominal_dir);
+    if (rc == DCT_EXIT_OK) rc = entry_torque(vehicle_path, v);
     if (rc == DCT_EXIT_OK && !read_entries(out, nominal_dir, v, nominal, recal, curves)) rc = DCT_EXIT_FAILURE;
     entry both[2];
     if (rc == DCT_EXIT_OK) {
         both[0] = *nominal;
         both[1] = *recal;
-        rc = evaluate_on(vehicle_path, v->input_torque_nm, v->life_km, both, 2, true);
+        rc = evaluate_on(vehicle_path, v->entry_torque_nm, v->life_km, both, 2, true);
     }
-    if (rc == DCT_EXIT_OK) rc = evaluate_on(nominal_path, v->input_torque_nm, v->life_km, both, 2, false);
+    if (rc == DCT_EXIT_OK) rc = evaluate_on(nominal_path, v->entry_torque_nm, v->life_km, both, 2, false);
     if (rc == DCT_EXIT_OK) {
         *nominal = both[0];
         *recal = both[1];
@@ -385,13 +401,21 @@ int cmd_recalibrate(const cli_args *a)
     if (rc != DCT_EXIT_OK) return rc;
     dct_measured **shifts = NULL;
     rc = cli_measured_load("recalibrate", model, paths, n, quiet, &shifts);
+    // An --out that cannot be made fails now, not after minutes of fitting; what the probe made is
+    // removed again, so an interrupted fit leaves no empty DIR (the files come after it)
+    char err[1024], created[DCT_PATH_MAX] = "";
+    if (rc == DCT_EXIT_OK && dct_mkdirs_noting(out, created, sizeof created) != DCT_OK) {
+        cli_error("dctcal recalibrate: --out '%s': cannot create the folder\n", out);
+        rc = DCT_EXIT_FAILURE;
+    }
+    if (created[0]) (void)dct_remove_tree(created);
+    created[0] = '\0';
     def.problem = problem;
     dct_identify_report *id = calloc(1, sizeof *id);
     dct_diag_report *dg = calloc(1, sizeof *dg);
     if (rc == DCT_EXIT_OK && (!id || !dg)) rc = DCT_EXIT_FAILURE;
     if (rc == DCT_EXIT_OK) rc = estimate(model, shifts, n, &def, quiet, id, dg);
     dct_recal_vehicle v;
-    char err[1024], created[DCT_PATH_MAX] = "";
     if (rc == DCT_EXIT_OK && dct_recal_vehicle_make(model, shifts, n, id, dg, &v, err, sizeof err) != DCT_OK) {
         cli_error("dctcal recalibrate: %s\n", err);
         rc = DCT_EXIT_INPUT;
@@ -410,7 +434,7 @@ int cmd_recalibrate(const cli_args *a)
                       ctl->reason);
     }
     if (rc == DCT_EXIT_OK && dct_mkdirs_noting(out, created, sizeof created) != DCT_OK) {
-        cli_error("dctcal recalibrate: cannot create %s\n", out);
+        cli_error("dctcal recalibrate: --out '%s': cannot create the folder\n", out);
         rc = DCT_EXIT_FAILURE;
     }
     if (rc == DCT_EXIT_OK) rc = write_inputs(out, problem, a->positional[0], model, shifts, n, &def, &v);
@@ -431,11 +455,14 @@ int cmd_recalibrate(const cli_args *a)
                 "%s/recalibration.md (no tables: --problem-only)\n",
                 v.life_km, id->stage, dg->effect, out, out, out);
     } else if (rc == DCT_EXIT_OK && !quiet) {
-        cli_say("vehicle: life %.0f km (stage %s), effect %s; entry at %.0f N m: nominal %.2f bar/s, %.2f bar "
+        char at[64];
+        snprintf(at, sizeof at, "%.0f N m%s", v.entry_torque_nm,
+                 isfinite(v.input_torque_nm) ? "" : " (no torque column: the model's at the shift's throttle)");
+        cli_say("vehicle: life %.0f km (stage %s), effect %s; entry at %s: nominal %.2f bar/s, %.2f bar "
                 "(cost %.4f on the vehicle's model) -> recalibrated %.2f bar/s, %.2f bar (cost %.4f)\n"
                 "wrote %s/problem.yaml, %s/calibration.{csv,json,dcm,cdfx} and %s/recalibration.md\n",
-                v.life_km, id->stage, dg->effect, v.input_torque_nm, nominal.x[0], nominal.x[1],
-                nominal.on_vehicle.cost, recal.x[0], recal.x[1], recal.on_vehicle.cost, out, out, out);
+                v.life_km, id->stage, dg->effect, at, nominal.x[0], nominal.x[1], nominal.on_vehicle.cost, recal.x[0],
+                recal.x[1], recal.on_vehicle.cost, out, out, out);
     }
     if (rc != DCT_EXIT_OK && created[0]) (void)dct_remove_tree(created); // a new DIR is not left half made
     free(ctl);

@@ -14,6 +14,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "dctcal/calibrate.h"
 #include "dctcal/friction.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/problem_edit.h"
@@ -50,14 +51,14 @@ static const dct_friction_stage_def *stage_named(const dct_friction_def *fd, con
 /// The vehicle's stage: the nominal one with the fitted level, fall and gradient (dct_recal_vehicle),
 /// its asymptote held at the law's floor mu_min when the fall would take it below; alpha from
 /// the loader's gradient rule.
-static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal_vehicle *v,
+static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal_vehicle *v, bool floored,
                          dct_friction_stage_def *out)
 {
     const dct_friction_stage_def *st = &fd->stages[s];
     *out = *st;
     out->mu_s = v->level * st->mu_s;
     out->mu_k = out->mu_s - v->fall * (st->mu_s - st->mu_k);
-    if ((v->floored_stages >> s) & 1u) out->mu_k = fd->mu_min;
+    if (floored) out->mu_k = fd->mu_min;
     out->k_per_mps = v->gradient * st->k_per_mps;
     out->alpha_s_per_m = out->mu_s > out->mu_k ? -out->k_per_mps / (out->mu_s - out->mu_k) : 0.0;
 }
@@ -96,13 +97,18 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
     }
     for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         dct_friction_stage_def st;
-        scaled_stage(fd, s, v, &st);
+        scaled_stage(fd, s, v, false, &st);
         if (st.mu_k <= fd->mu_min && !stage_enters(fd, s, v->life_km)) {
             v->floored_stages |= (uint64_t)1 << s;
-            scaled_stage(fd, s, v, &st);
+            scaled_stage(fd, s, v, true, &st);
         }
-        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k > 0.0 && st.mu_k <= st.mu_s &&
-                  (st.mu_k == st.mu_s ? fabs(st.k_per_mps) <= 1e-9 : st.k_per_mps <= 0.0) && st.alpha_s_per_m >= 0.0;
+        // The loader's rules (src/problem/validate.c): without a fall only eq. (10) cannot carry k
+        // (a linear stage without mu_k is eq. 11 alone, any finite k)
+        bool k_ok = st.mu_k < st.mu_s                     ? st.k_per_mps <= 0.0
+                    : fd->law == DCT_FRICTION_EXPONENTIAL ? fabs(st.k_per_mps) <= DCT_FRICTION_GRADIENT_TOLERANCE
+                                                          : isfinite(st.k_per_mps);
+        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k > 0.0 && st.mu_k <= st.mu_s && k_ok &&
+                  st.alpha_s_per_m >= 0.0;
         if (!ok) {
             snprintf(err, err_size,
                      "the fitted friction (level x %.4f, fall x %.4f, gradient x %.4f of the law at %.0f km) makes "
@@ -137,6 +143,7 @@ dct_status dct_recal_vehicle_make(const dct_model *model, dct_measured *const *s
                              ? torque / (double)with_torque * diagnosis->nuisance[DIAG_NU_ENGINE_TORQUE]
                              : NAN;
     v->throttle = throttle;
+    v->entry_torque_nm = NAN;
     if (model->on_coming_clutch < 0) {
         snprintf(err, err_size, "the problem has no shift: nothing to recalibrate");
         return DCT_ERR_VALUE;
@@ -239,6 +246,37 @@ static void edit_controller(edit_ctx *c, const dct_problem *p, const dct_control
     if (dct_problem_doc_has(c->doc, "engine.intervention")) set_word(c, "engine.intervention.enabled", "false");
 }
 
+/// The friction of every clutch (nuisance.c scales both clutches' friction with the fitted
+/// factors): the on-coming clutch's law as dct_recal_vehicle_make checked it, another friction
+/// (the off-going clutch's own) with the same three factors, a stage's asymptote held at its
+/// mu_min where the fall takes it there (the written file is loaded back: any other invalid
+/// stage fails the run with the loader's message).
+static void edit_frictions(edit_ctx *c, const dct_problem *p, const dct_recal_vehicle *v)
+{
+    const char *on_coming = NULL;
+    for (unsigned i = 0; p->shift && i < p->clutch_count; ++i) {
+        if (strcmp(p->clutches[i].name, p->shift->on_coming_clutch) == 0) on_coming = p->clutches[i].friction;
+    }
+    for (unsigned i = 0; on_coming && i < p->friction_count; ++i) {
+        const dct_friction_def *fd = &p->frictions[i];
+        bool own = strcmp(fd->name, on_coming) == 0, used = own;
+        for (unsigned j = 0; j < p->clutch_count; ++j) used = used || strcmp(p->clutches[j].friction, fd->name) == 0;
+        if (!used) continue;
+        for (unsigned s = 0; s < fd->stage_count; ++s) {
+            dct_friction_stage_def st;
+            scaled_stage(fd, s, v, own && s < 64 && ((v->floored_stages >> s) & 1u), &st);
+            if (!own && st.mu_k <= fd->mu_min) scaled_stage(fd, s, v, true, &st);
+            set_number(c, st.mu_s, "frictions[%u].stages[%u].mu_s", i, s);
+            set_number(c, st.mu_k, "frictions[%u].stages[%u].mu_k", i, s);
+            set_number(c, st.k_per_mps, "frictions[%u].stages[%u].k_per_mps", i, s);
+            // alpha follows from k (the loader derives it); a given alpha would have to agree to 1e-9
+            char key[KEY_CAP];
+            snprintf(key, sizeof key, "frictions[%u].stages[%u].alpha_s_per_m", i, s);
+            if (c->st == DCT_OK) c->st = dct_problem_doc_remove(c->doc, key, c->err, c->err_size);
+        }
+    }
+}
+
 /// The fitted plant factors (nuisance.c's mapping onto the problem, made permanent).
 static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicle *v)
 {
@@ -256,53 +294,104 @@ static void edit_plant(edit_ctx *c, const dct_problem *p, const dct_recal_vehicl
         double k = damper ? f[DIAG_NU_DAMPER_STIFFNESS] : f[DIAG_NU_DRIVELINE_STIFFNESS];
         if (k != 1.0) set_number(c, sh->stiffness_nm_per_rad * k, "shafts[%u].stiffness_nm_per_rad", i);
     }
-    if (p->vehicle) {
+    // a factor of 1 leaves the user's value as written (not rounded to DCT_RECAL_DIGITS)
+    if (p->vehicle && f[DIAG_NU_VEHICLE_MASS] != 1.0)
         set_number(c, p->vehicle->mass_kg * f[DIAG_NU_VEHICLE_MASS], "vehicle.mass_kg");
+    if (p->vehicle && f[DIAG_NU_ROAD_LOAD] != 1.0) {
         set_number(c, p->vehicle->rolling_resistance_coefficient * f[DIAG_NU_ROAD_LOAD],
                    "vehicle.rolling_resistance_coefficient");
         set_number(c, p->vehicle->drag_coefficient * f[DIAG_NU_ROAD_LOAD], "vehicle.drag_coefficient");
     }
-    set_number(c, p->solver.damping_scale * f[DIAG_NU_DAMPING], "solver.damping_scale");
+    if (f[DIAG_NU_DAMPING] != 1.0) set_number(c, p->solver.damping_scale * f[DIAG_NU_DAMPING], "solver.damping_scale");
     // The two recording gains: what this vehicle's torque report and speed reading are off by.
-    if (p->engine)
+    if (p->engine && f[DIAG_NU_ENGINE_TORQUE] != 1.0)
         set_number(c, p->engine->reported_torque_factor * f[DIAG_NU_ENGINE_TORQUE], "engine.reported_torque_factor");
-    if (p->vehicle)
+    if (p->vehicle && f[DIAG_NU_VEHICLE_SPEED_GAIN] != 1.0)
         set_number(c, p->vehicle->speed_reading_gain * f[DIAG_NU_VEHICLE_SPEED_GAIN], "vehicle.speed_reading_gain");
-    for (unsigned r = 0; p->engine && r < p->engine->map_count; ++r) {
+    for (unsigned r = 0; p->engine && f[DIAG_NU_ENGINE_TORQUE] != 1.0 && r < p->engine->map_count; ++r) {
         for (unsigned j = 0; j < p->engine->map[r].torque_count; ++j) {
             set_number(c, p->engine->map[r].torque_nm[j] * f[DIAG_NU_ENGINE_TORQUE], "engine.map[%u].torque_nm[%u]", r,
                        j);
         }
     }
-    const char *fname = NULL;
-    for (unsigned i = 0; p->shift && i < p->clutch_count; ++i) {
-        if (strcmp(p->clutches[i].name, p->shift->on_coming_clutch) == 0) fname = p->clutches[i].friction;
-    }
-    for (unsigned i = 0; fname && i < p->friction_count; ++i) {
-        const dct_friction_def *fd = &p->frictions[i];
-        if (strcmp(fd->name, fname) != 0) continue;
-        for (unsigned s = 0; s < fd->stage_count; ++s) {
-            dct_friction_stage_def st;
-            scaled_stage(fd, s, v, &st);
-            set_number(c, st.mu_s, "frictions[%u].stages[%u].mu_s", i, s);
-            set_number(c, st.mu_k, "frictions[%u].stages[%u].mu_k", i, s);
-            set_number(c, st.k_per_mps, "frictions[%u].stages[%u].k_per_mps", i, s);
-            // alpha follows from k (the loader derives it); a given alpha would have to agree to 1e-9
-            char key[KEY_CAP];
-            snprintf(key, sizeof key, "frictions[%u].stages[%u].alpha_s_per_m", i, s);
-            if (c->st == DCT_OK) c->st = dct_problem_doc_remove(c->doc, key, c->err, c->err_size);
-        }
-    }
+    edit_frictions(c, p, v);
 }
 
-/// The diagnosed effect and its fitted parameters under `effects` (a sensor delay is the
-/// recording's, not the plant's: it is reported, not written).
-static void edit_effect(edit_ctx *c, const dct_diag_report *d)
+dct_status dct_recal_entry_torque(const dct_problem *vehicle, const dct_model *model, const dct_recal_vehicle *v,
+                                  double *torque_nm, char *err, size_t err_size)
 {
-    const dct_effect_info *e = dct_effect_find(d->effect);
+    *torque_nm = v->input_torque_nm;
+    if (isfinite(*torque_nm)) return DCT_OK;
+    dct_problem own = *vehicle; // shallow: levels_make only reads it
+    own.calibration.torque_level_count = 0;
+    dct_calib_level *levels = NULL;
+    size_t n = 0;
+    dct_status st = dct_calib_levels_make(&own, model, &levels, &n, err, err_size);
+    if (st == DCT_OK) *torque_nm = levels[0].input_torque_nm;
+    dct_calib_levels_free(levels, n);
+    return st;
+}
+
+void dct_recal_effects(const dct_effects *problem_fx, const dct_diag_report *diagnosis, dct_effects *out)
+{
+    *out = *problem_fx;
+    const dct_effect_info *e = dct_effect_find(diagnosis->effect);
     if (!e) return; // none, unknown, sensor_delay
-    for (unsigned k = 0; k < e->param_count && k < d->param_count; ++k) {
-        set_number(c, d->params[k], "effects.%s.%s", e->name, e->params[k].key);
+    dct_effects fitted;
+    memset(&fitted, 0, sizeof fitted);
+    double values[DCT_EFFECT_MAX_PARAMS] = {0};
+    for (unsigned k = 0; k < e->param_count && k < diagnosis->param_count; ++k) values[k] = diagnosis->params[k];
+    dct_effect_switch_on(e, values, &fitted);
+    *out = dct_effects_overlay(problem_fx, &fitted);
+}
+
+/// Whether the effects marked in `listed` (and active in fx), switched on in a zero set in table
+/// order as the loader does, give fx back bit for bit.
+static bool listing_gives(const bool *listed, size_t n, const dct_effects *fx)
+{
+    dct_effects back;
+    memset(&back, 0, sizeof back);
+    for (size_t i = 0; i < n; ++i) {
+        const dct_effect_info *e = dct_effect_at(i);
+        if (!listed[i] || !dct_effect_active(e, fx)) continue;
+        double values[DCT_EFFECT_MAX_PARAMS] = {0};
+        for (unsigned k = 0; k < e->param_count; ++k) values[k] = dct_effect_get(e, k, fx);
+        dct_effect_switch_on(e, values, &back);
+    }
+    return memcmp(&back, fx, sizeof back) == 0;
+}
+
+/// The `effects` section of the vehicle's plant (dct_recal_effects) when a plant effect is named:
+/// written whole, since the diagnosed effect may replace a field the problem's effects share
+/// (hydraulic_lag and pressure_overshoot share the lag; the loader refuses two values of it).
+/// It lists the problem's effects and the diagnosed one when they give that plant, else every
+/// effect active in it (a lag of pressure_overshoot is also a hydraulic_lag's). A sensor delay is
+/// the recording's, not the plant's: reported, not written.
+static void edit_effect(edit_ctx *c, const dct_problem *p, const dct_diag_report *d)
+{
+    if (c->st != DCT_OK || !dct_effect_find(d->effect)) return;
+    dct_effects fx;
+    dct_recal_effects(&p->effects, d, &fx);
+    if (dct_effects_listable(&fx, c->err, c->err_size) != DCT_OK) {
+        c->st = DCT_ERR_VALUE;
+        return;
+    }
+    bool listed[64] = {false}, every[64] = {false};
+    size_t n = dct_effect_count() < 64 ? dct_effect_count() : 64;
+    for (size_t i = 0; i < n; ++i) {
+        char key[KEY_CAP];
+        snprintf(key, sizeof key, "effects.%s", dct_effect_at(i)->name);
+        listed[i] = strcmp(dct_effect_at(i)->name, d->effect) == 0 || dct_problem_doc_has(c->doc, key);
+        every[i] = true;
+    }
+    const bool *names = listing_gives(listed, n, &fx) ? listed : every;
+    c->st = dct_problem_doc_remove(c->doc, "effects", c->err, c->err_size);
+    for (size_t i = 0; i < n; ++i) {
+        const dct_effect_info *e = dct_effect_at(i);
+        if (!names[i] || !dct_effect_active(e, &fx)) continue;
+        for (unsigned k = 0; k < e->param_count; ++k) {
+            set_number(c, dct_effect_get(e, k, &fx), "effects.%s.%s", e->name, e->params[k].key);
+        }
     }
 }
 
@@ -339,7 +428,7 @@ dct_status dct_recal_write_problem(const dct_problem *nominal, const char *nomin
     edit_controller(&c, nominal, v->controller);
     if (corrected) {
         edit_plant(&c, nominal, v);
-        edit_effect(&c, v->diagnosis);
+        edit_effect(&c, nominal, v->diagnosis);
     }
     edit_label_map(&c, nominal, nominal_path);
     char header[1024];

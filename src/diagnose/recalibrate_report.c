@@ -46,6 +46,7 @@ static dct_status write_json(const dct_recal_vehicle *v, const dct_recal_entry *
     ok &= dct_json_set(root, "life_high_km", dct_json_real(id->life_high_km, 10));
     ok &= dct_json_set(root, "stage", dct_json_text(id->stage));
     ok &= dct_json_set(root, "input_torque_nm", dct_json_real(v->input_torque_nm, 8));
+    ok &= dct_json_set(root, "entry_torque_nm", dct_json_real(v->entry_torque_nm, 8));
     ok &= dct_json_set(root, "throttle", dct_json_real(v->throttle, 8));
     ok &= dct_json_set(root, "effect", dct_json_text(dg->effect));
     ok &= dct_json_set(root, "effect_confidence", dct_json_real(dg->confidence, 4));
@@ -95,8 +96,9 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
     fprintf(fp, "- **Life**: %.0f km (95 %% interval %.0f .. %.0f km), stage **%s** (identify/identify.md).\n",
             v->life_km, id->life_low_km, id->life_high_km, id->stage);
     fprintf(fp,
-            "- **Friction** of the on-coming clutch: every stage's mu_s x %.4f, its fall mu_s - mu_k x %.4f, "
-            "its gradient x %.4f, so that the law at that life is the diagnosis's joint fit with its effect%s.\n",
+            "- **Friction** of the on-coming clutch (and of an off-going clutch's own friction): every stage's "
+            "mu_s x %.4f, its fall mu_s - mu_k x %.4f, its gradient x %.4f, so that the law at that life is the "
+            "joint fit with the diagnosed effect%s.\n",
             v->level, v->fall, v->gradient,
             v->floored_stages ? " (a stage the life does not reach has its mu_k held at the law's floor mu_min)" : "");
     if (isfinite(v->fall_reduced_from)) {
@@ -112,7 +114,9 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
                 "the vehicle's operating point between the tables' torque breakpoints.\n",
                 v->input_torque_nm, dg->nuisance[DIAG_NU_ENGINE_TORQUE]);
     } else {
-        fprintf(fp, "- **Input torque**: no engine-torque column; the tables are made at the shift's own throttle.\n");
+        fprintf(fp, "- **Input torque**: no engine-torque column; the entry is read and simulated at the torque "
+                    "the vehicle's engine gives at the shift's own throttle (as calibrate takes it without torque "
+                    "levels).\n");
     }
     fprintf(fp, "- **Effect**: %s", dg->effect);
     const dct_effect_info *e = dct_effect_find(dg->effect);
@@ -163,7 +167,8 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
                     "to get them.\n");
         return;
     }
-    fprintf(fp, "## The entry at %.0f km and %.1f N m\n\n", v->life_km, v->input_torque_nm);
+    fprintf(fp, "## The entry at %.0f km and %.1f N m%s\n\n", v->life_km, v->entry_torque_nm,
+            isfinite(v->input_torque_nm) ? "" : " (no logged torque: the vehicle's model's at the shift's throttle)");
     fprintf(fp, "![both tables over life at the vehicle's torque](recalibration.png)\n\n");
     fprintf(fp, "Each table's entry at the vehicle's life and input torque, read between the breakpoints as the TCU "
                 "reads its maps (bilinear, held at the axes' ends), simulated at that operating point.\n\n");
@@ -211,10 +216,8 @@ static dct_status write_picture(const dct_recal_vehicle *v, const dct_recal_curv
     dct_plot *p = dct_plot_create(1200, 900);
     if (!p) return DCT_ERR_NOMEM;
     char title[256], torque[64];
-    if (isfinite(v->input_torque_nm))
-        snprintf(torque, sizeof torque, "%.0f N m", v->input_torque_nm);
-    else
-        snprintf(torque, sizeof torque, "the first torque level");
+    snprintf(torque, sizeof torque, "%.0f N m%s", v->entry_torque_nm,
+             isfinite(v->input_torque_nm) ? "" : " (the model's at the shift's throttle)");
     snprintf(title, sizeof title, "The vehicle's tables against the nominal car's, at %s (life %.0f km, effect %s)",
              torque, v->life_km, v->diagnosis->effect);
     dct_plot_cmd(p,
