@@ -60,7 +60,12 @@ static dct_status recalibrate_file(const char *nominal_path, const dct_identify_
     }
     dct_model *m = dct_model_create(p, err, err_size);
     dct_recal_vehicle v;
-    dct_status st = m ? dct_recal_vehicle_make(m, NULL, 0, id, d, &v, err, err_size) : DCT_ERR_VALUE;
+    // The plant and friction factors come from the diagnosis's fit at its stage (docs/recalibrate.md):
+    // the fakes give them once, in the identification.
+    dct_diag_report joint = *d;
+    memcpy(joint.nuisance, id->nuisance, sizeof joint.nuisance);
+    snprintf(joint.stage, sizeof joint.stage, "%s", id->reference_stage);
+    dct_status st = m ? dct_recal_vehicle_make(m, NULL, 0, id, &joint, &v, err, err_size) : DCT_ERR_VALUE;
     if (st == DCT_OK) st = dct_recal_write_problem(p, nominal_path, &v, true, out_path, err, err_size);
     if (st == DCT_OK && dct_problem_load(out_path, out, &pe) != DCT_OK) {
         snprintf(err, err_size, "written: %.400s", pe.message);
