@@ -438,6 +438,7 @@ int cmd_recalibrate(const cli_args *a)
         rc = DCT_EXIT_FAILURE;
     }
     if (rc == DCT_EXIT_OK) rc = write_inputs(out, problem, a->positional[0], model, shifts, n, &def, &v);
+    bool fitted = rc == DCT_EXIT_OK; // from here on a failure keeps the fit's files: minutes of work
     entry nominal, recal;
     memset(&nominal, 0, sizeof nominal);
     memset(&recal, 0, sizeof recal);
@@ -464,7 +465,13 @@ int cmd_recalibrate(const cli_args *a)
                 v.life_km, id->stage, dg->effect, at, nominal.x[0], nominal.x[1], nominal.on_vehicle.cost, recal.x[0],
                 recal.x[1], recal.on_vehicle.cost, out, out, out);
     }
-    if (rc != DCT_EXIT_OK && created[0]) (void)dct_remove_tree(created); // a new DIR is not left half made
+    if (rc != DCT_EXIT_OK && fitted) {
+        cli_error("dctcal recalibrate: the vehicle's fit is kept in %s (problem.yaml, nominal/problem.yaml, identify/, "
+                  "diagnosis/); recalibration.md was not written\n",
+                  out);
+    } else if (rc != DCT_EXIT_OK && created[0]) {
+        (void)dct_remove_tree(created); // a new DIR is not left half made
+    }
     free(ctl);
     free(id);
     free(dg);

@@ -48,6 +48,13 @@ static const dct_friction_stage_def *stage_named(const dct_friction_def *fd, con
     return NULL;
 }
 
+/// The lowest asymptote the file is given: the law's floor mu_min, or 1e-3 when that is 0 (the
+/// loader takes mu_k in (0, mu_s]).
+static double mu_k_floor(const dct_friction_def *fd)
+{
+    return fmax(fd->mu_min, 1e-3);
+}
+
 /// The vehicle's stage: the nominal one with the fitted level, fall and gradient (dct_recal_vehicle),
 /// its asymptote held at the law's floor mu_min when the fall would take it below; alpha from
 /// the loader's gradient rule.
@@ -58,7 +65,7 @@ static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal
     *out = *st;
     out->mu_s = v->level * st->mu_s;
     out->mu_k = out->mu_s - v->fall * (st->mu_s - st->mu_k);
-    if (floored) out->mu_k = fd->mu_min;
+    if (floored) out->mu_k = mu_k_floor(fd);
     out->k_per_mps = v->gradient * st->k_per_mps;
     out->alpha_s_per_m = out->mu_s > out->mu_k ? -out->k_per_mps / (out->mu_s - out->mu_k) : 0.0;
 }
@@ -86,7 +93,7 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
     v->fall_reduced_from = NAN;
     for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         const dct_friction_stage_def *st = &fd->stages[s];
-        double gap = st->mu_s - st->mu_k, floor_mu = fd->mu_min * (1.0 + 1e-5);
+        double gap = st->mu_s - st->mu_k, floor_mu = mu_k_floor(fd) * (1.0 + 1e-5);
         if (stage_enters(fd, s, v->life_km) && gap > 0.0 && v->level * st->mu_s - v->fall * gap < floor_mu) {
             double most = (v->level * st->mu_s - floor_mu) / gap;
             if (most > 0.0) {
@@ -98,7 +105,7 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
     for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         dct_friction_stage_def st;
         scaled_stage(fd, s, v, false, &st);
-        if (st.mu_k <= fd->mu_min && !stage_enters(fd, s, v->life_km)) {
+        if (st.mu_k <= mu_k_floor(fd) && !stage_enters(fd, s, v->life_km)) {
             v->floored_stages |= (uint64_t)1 << s;
             scaled_stage(fd, s, v, true, &st);
         }
@@ -265,7 +272,7 @@ static void edit_frictions(edit_ctx *c, const dct_problem *p, const dct_recal_ve
         for (unsigned s = 0; s < fd->stage_count; ++s) {
             dct_friction_stage_def st;
             scaled_stage(fd, s, v, own && s < 64 && ((v->floored_stages >> s) & 1u), &st);
-            if (!own && st.mu_k <= fd->mu_min) scaled_stage(fd, s, v, true, &st);
+            if (!own && st.mu_k <= mu_k_floor(fd)) scaled_stage(fd, s, v, true, &st);
             set_number(c, st.mu_s, "frictions[%u].stages[%u].mu_s", i, s);
             set_number(c, st.mu_k, "frictions[%u].stages[%u].mu_k", i, s);
             set_number(c, st.k_per_mps, "frictions[%u].stages[%u].k_per_mps", i, s);
