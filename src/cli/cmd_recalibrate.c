@@ -414,16 +414,17 @@ int cmd_recalibrate(const cli_args *a)
     dct_identify_report *id = calloc(1, sizeof *id);
     dct_diag_report *dg = calloc(1, sizeof *dg);
     if (rc == DCT_EXIT_OK && (!id || !dg)) rc = DCT_EXIT_FAILURE;
-    if (rc == DCT_EXIT_OK) rc = estimate(model, shifts, n, &def, quiet, id, dg);
-    dct_recal_vehicle v;
-    if (rc == DCT_EXIT_OK && dct_recal_vehicle_make(model, shifts, n, id, dg, &v, err, sizeof err) != DCT_OK) {
-        cli_error("dctcal recalibrate: %s\n", err);
-        rc = DCT_EXIT_INPUT;
-    }
+    // The controller first: it reads the logs only (seconds), so its faults come before the fit.
     dct_controller_id *ctl = rc == DCT_EXIT_OK ? calloc(1, sizeof *ctl) : NULL;
     if (rc == DCT_EXIT_OK && !ctl) rc = DCT_EXIT_FAILURE;
     if (rc == DCT_EXIT_OK && dct_controller_identify(model, shifts, n, ctl, err, sizeof err) != DCT_OK) {
         cli_error("dctcal recalibrate: the vehicle's controller: %s\n", err);
+        rc = DCT_EXIT_INPUT;
+    }
+    if (rc == DCT_EXIT_OK) rc = estimate(model, shifts, n, &def, quiet, id, dg);
+    dct_recal_vehicle v;
+    if (rc == DCT_EXIT_OK && dct_recal_vehicle_make(model, shifts, n, id, dg, &v, err, sizeof err) != DCT_OK) {
+        cli_error("dctcal recalibrate: %s\n", err);
         rc = DCT_EXIT_INPUT;
     }
     if (rc == DCT_EXIT_OK) {
