@@ -346,6 +346,17 @@ static void report_without_torque_should_say_so(const char *dir)
     CHECK(n > 0);
     CHECK(strstr(text, "nan N m") == NULL && strstr(text, "nan\n") == NULL);
     CHECK_STR_CONTAINS(text, "## The entry at 150000 km and 130.5 N m");
+    // The fake diagnosis held no shift out (one shift): the report says so, and only then.
+    CHECK_STR_CONTAINS(text, "Warning: one shift only");
+    dct_diag_report held = *v.diagnosis;
+    held.holdout = true;
+    v.diagnosis = &held;
+    CHECK(dct_recal_write_report(&v, &nominal, &recal, NULL, "car.yaml", dir, err, sizeof err) == DCT_OK);
+    fp = fopen(path, "rb");
+    n = fp ? fread(text, 1, sizeof text - 1, fp) : 0;
+    if (fp) fclose(fp);
+    text[n] = '\0';
+    CHECK(n > 0 && strstr(text, "one shift only") == NULL);
 }
 
 /// Without a torque column the entry is read at the torque it is simulated at: the vehicle's

@@ -452,6 +452,8 @@ int cmd_recalibrate(const cli_args *a)
         cli_error("dctcal recalibrate: %s\n", err);
         rc = DCT_EXIT_FAILURE;
     }
+    if (rc == DCT_EXIT_OK && !dg->holdout)
+        cli_say("warning: one shift only: the diagnosis could hold no shift out (see %s/recalibration.md)\n", out);
     if (rc == DCT_EXIT_OK && !quiet && !tables) {
         cli_say("vehicle: life %.0f km (stage %s), effect %s\nwrote %s/problem.yaml, %s/nominal/problem.yaml and "
                 "%s/recalibration.md (no tables: --problem-only)\n",

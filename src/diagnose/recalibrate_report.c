@@ -154,6 +154,11 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
                 "controller is kept.\n",
                 ctl ? ctl->reason : "not identified");
     }
+    if (!dg->holdout) {
+        fprintf(fp, "- **Warning: one shift only.** The diagnosis could hold no shift out, so its verdict was scored "
+                    "on the shift it was fitted to (docs/diagnose.md); give recalibrate two or more shifts at "
+                    "different calibrations before flashing what it writes.\n");
+    }
     fprintf(fp, "- **Gap** (normalised, docs/diagnose.md): nominal model %.2f, held out after the fit %.2f.\n\n",
             dg->gap_before, dg->gap_after);
     fprintf(fp, "| plant factor | fitted |\n|---|---|\n");
