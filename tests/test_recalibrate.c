@@ -246,11 +246,12 @@ static double gap_of(const char *path, const char *csv, const char *stage)
     return gap;
 }
 
-/// The two recording gains a vehicle's problem carries (engine.reported_torque_factor,
-/// vehicle.speed_reading_gain): synth records through them and a replay undoes them, so a
+/// The recording properties a vehicle's problem carries (engine.reported_torque_factor,
+/// vehicle.speed_reading_gain, a lagging channel under `recording`): synth records through them
+/// and a replay undoes them, so a
 /// recording made with them replays through its own problem as well as a plain recording through
 /// the plain problem (the same noise seed: the same gap up to the replay's sampling), while the
-/// plain problem misses a 6 % torque report and a 2 % speed reading: its gap is larger by more
+/// plain problem misses a 6 % torque report, a 2 % speed reading and a 12 ms lag: its gap is larger by more
 /// than that sampling tolerance (10 %).
 static void test_recording_gains(void)
 {
@@ -259,6 +260,8 @@ static void test_recording_gains(void)
     edit_or_die(dct_problem_doc_read(small_path, &d, err, sizeof err), err);
     edit_or_die(dct_problem_doc_set_number(d, "engine.reported_torque_factor", 1.06, err, sizeof err), err);
     edit_or_die(dct_problem_doc_set_number(d, "vehicle.speed_reading_gain", 1.02, err, sizeof err), err);
+    edit_or_die(dct_problem_doc_set_word(d, "recording.delay_channel", "odd_hub_speed_rpm", err, sizeof err), err);
+    edit_or_die(dct_problem_doc_set_number(d, "recording.delay_s", 0.012, err, sizeof err), err);
     snprintf(gains, sizeof gains, "%s/gains.yaml", dir);
     edit_or_die(dct_problem_doc_write(d, gains, NULL, err, sizeof err), err);
     dct_problem_doc_free(d);

@@ -155,6 +155,7 @@ typedef struct dct_model {
     dct_initial_def initial;
     dct_metrics_def metrics;
     dct_effects plant_effects;           ///< the problem's `effects` (docs/effects.md); all zero = the nominal plant
+    dct_recording_def recording;         ///< the problem's `recording`: a lagging speed channel (recordings only)
     dct_model_key_note settle_time_note; ///< shift.settle_time_s (the start speed is not reachable)
     dct_model_key_note holding_pressure_note; ///< shift.holding_pressure_bar (the off-going clutch slips)
 } dct_model;

@@ -421,6 +421,27 @@ typedef struct dct_problem_effect_values {
     double value[DCT_PROBLEM_MAX_EFFECTS][DCT_EFFECT_MAX_PARAMS];
 } dct_problem_effect_values;
 
+/// A recorded speed channel of the measured-shift format (docs/measured-format.md), in the
+/// diagnosis's channel order after DCT_RECORDING_NONE.
+typedef enum dct_recording_channel {
+    DCT_RECORDING_NONE,
+    DCT_RECORDING_ENGINE_SPEED,
+    DCT_RECORDING_DRUM_SPEED,
+    DCT_RECORDING_ODD_HUB_SPEED,
+    DCT_RECORDING_EVEN_HUB_SPEED,
+    DCT_RECORDING_OUTPUT_SHAFT_SPEED,
+    DCT_RECORDING_VEHICLE_SPEED,
+    DCT_RECORDING_CHANNEL_COUNT
+} dct_recording_channel;
+
+/// The vehicle's recorder (docs/problem-format.md, `recording`): one channel that lags the others.
+/// Acts on recordings only (a replay compares that channel of the simulation delayed by it;
+/// synth records it delayed).
+typedef struct dct_recording_def {
+    dct_recording_channel delay_channel; ///< default none
+    double delay_s;                      ///< [0, 0.1] s, default 0
+} dct_recording_def;
+
 /// The whole problem file.
 typedef struct dct_problem {
     char *name;
@@ -444,6 +465,7 @@ typedef struct dct_problem {
     dct_solver_def solver;
     dct_metrics_def metrics;
     dct_calibration_def calibration; ///< optional section; defaults when absent (calibration.present false)
+    dct_recording_def recording;     ///< optional section; none when absent
     /// The plant's unmodelled effects (docs/effects.md, `effects` section); all zero = none.
     /// The model carries them into every run (dct_model.plant_effects).
     dct_effects effects;

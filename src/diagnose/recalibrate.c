@@ -374,8 +374,18 @@ static bool listing_gives(const bool *listed, size_t n, const dct_effects *fx)
 /// It lists the problem's effects and the diagnosed one when they give that plant, else every
 /// effect active in it (a lag of pressure_overshoot is also a hydraulic_lag's). A sensor delay is
 /// the recording's, not the plant's: reported, not written.
+/// A sensor-delay verdict: the lagging channel and its delay under `recording` (a property of
+/// the vehicle's recorder, which replays of its shifts undo; docs/problem-format.md).
+static void edit_recording(edit_ctx *c, const dct_diag_report *d)
+{
+    if (c->st != DCT_OK || strcmp(d->effect, "sensor_delay") != 0 || !d->channel[0] || d->param_count < 1) return;
+    c->st = dct_problem_doc_set_word(c->doc, "recording.delay_channel", d->channel, c->err, c->err_size);
+    set_number(c, d->params[0], "recording.delay_s");
+}
+
 static void edit_effect(edit_ctx *c, const dct_problem *p, const dct_diag_report *d)
 {
+    edit_recording(c, d);
     if (c->st != DCT_OK || !dct_effect_find(d->effect)) return;
     dct_effects fx;
     dct_recal_effects(&p->effects, d, &fx);

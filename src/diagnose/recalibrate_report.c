@@ -126,7 +126,10 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
     if (e) {
         fprintf(fp, "Written under `effects` in problem.yaml.\n");
     } else if (strcmp(dg->effect, "sensor_delay") == 0) {
-        fprintf(fp, "A sensor delay is the recording's, not the plant's: not written into problem.yaml.\n");
+        fprintf(fp,
+                "A sensor delay is the recorder's, not the plant's: %s lags by %.4g s, written under `recording` "
+                "in problem.yaml (replays of this vehicle's shifts undo it; the calibration does not see it).\n",
+                dg->channel, dg->param_count ? dg->params[0] : 0.0);
     } else {
         fprintf(fp, "No effect is named: the vehicle is recalibrated on its identified friction state and plant "
                     "factors alone.\n");

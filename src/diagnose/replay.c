@@ -161,9 +161,15 @@ dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m,
     snprintf(names[5], 96, "vehicle_speed_kmh");
     int cols[DCT_DIAG_CHANNELS];
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) cols[k] = dct_trace_column(rec, names[k]);
+    // The vehicle's lagging channel (the problem's `recording`): its sensor shows the value of
+    // delay_s ago, so the simulation is read that much earlier there.
+    int lagging = (int)model->recording.delay_channel - 1;
     for (size_t i = 0; i < m->sample_count; ++i) {
         out->t[i] = m->time_s[i];
-        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) out->v[k][i] = dct_trace_interp(rec, (size_t)cols[k], t_rel[i]);
+        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) {
+            double lag = k == lagging ? model->recording.delay_s : 0.0;
+            out->v[k][i] = dct_trace_interp(rec, (size_t)cols[k], t_rel[i] - lag);
+        }
         out->v[5][i] *= gain;
     }
     out->t_command = r->t_command_s + t0;

@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "dctcal/fsutil.h"
+#include "dctcal/interp.h"
 #include "dctcal/model.h"
 #include "dctcal/sensor.h"
 #include "dctcal/trace.h"
@@ -259,6 +260,20 @@ static void problem_sensors(const dct_model *m, dct_trace *rec, const int cols[C
         rec->values[i * nc + (size_t)cols[8]] *= gain;
     for (size_t i = 0; cols[11] >= 0 && report != 1.0 && i < rec->row_count; ++i)
         rec->values[i * nc + (size_t)cols[11]] /= report;
+    // The lagging channel (`recording`): each sample shows the value of delay_s before it.
+    static const int speed_channel[DCT_RECORDING_CHANNEL_COUNT] = {-1, 1, 2, 3, 4, 7, 8};
+    int lagging = speed_channel[m->recording.delay_channel];
+    if (lagging < 0 || cols[lagging] < 0 || m->recording.delay_s <= 0.0 || rec->row_count < 2) return;
+    size_t c = (size_t)cols[lagging];
+    double *t = malloc(rec->row_count * sizeof *t), *x = malloc(rec->row_count * sizeof *x);
+    for (size_t i = 0; t && x && i < rec->row_count; ++i) {
+        t[i] = rec->values[i * nc];
+        x[i] = rec->values[i * nc + c];
+    }
+    for (size_t i = 0; t && x && i < rec->row_count; ++i)
+        rec->values[i * nc + c] = dct_interp1(t, x, rec->row_count, t[i] - m->recording.delay_s);
+    free(t);
+    free(x);
 }
 
 /// PREFIX.csv: the recording in the measured-shift format.

@@ -287,6 +287,7 @@ static int compile_settings(const dct_problem *p, dct_model *m)
     m->initial = p->initial;
     m->metrics = p->metrics;
     m->plant_effects = p->effects; // the problem's effects section: part of the plant of every run
+    m->recording = p->recording;
     if (p->engine && compile_engine(p->engine, &m->engine) != 0) {
         return -1;
     }

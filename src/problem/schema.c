@@ -258,6 +258,22 @@ static const cyaml_schema_field_t shift_fields[] = {
     CYAML_FIELD_END,
 };
 
+static const cyaml_strval_t recording_channel_strings[] = {
+    {"none", DCT_RECORDING_NONE},
+    {"engine_speed_rpm", DCT_RECORDING_ENGINE_SPEED},
+    {"drum_speed_rpm", DCT_RECORDING_DRUM_SPEED},
+    {"odd_hub_speed_rpm", DCT_RECORDING_ODD_HUB_SPEED},
+    {"even_hub_speed_rpm", DCT_RECORDING_EVEN_HUB_SPEED},
+    {"output_shaft_speed_rpm", DCT_RECORDING_OUTPUT_SHAFT_SPEED},
+    {"vehicle_speed_kmh", DCT_RECORDING_VEHICLE_SPEED},
+};
+
+static const cyaml_schema_field_t recording_fields[] = {
+    ENUM_FIELD("delay_channel", OPT, dct_recording_def, delay_channel, recording_channel_strings),
+    CYAML_FIELD_FLOAT("delay_s", OPT, dct_recording_def, delay_s),
+    CYAML_FIELD_END,
+};
+
 static const cyaml_schema_field_t initial_fields[] = {
     ENUM_FIELD("mode", OPT, dct_initial_def, mode, initial_mode_strings),
     CYAML_FIELD_FLOAT("vehicle_speed_kmh", OPT, dct_initial_def, vehicle_speed_kmh),
@@ -379,6 +395,7 @@ static const cyaml_schema_field_t problem_fields[] = {
     CYAML_FIELD_MAPPING("solver", OPT, dct_problem, solver, solver_fields),
     CYAML_FIELD_MAPPING("metrics", OPT, dct_problem, metrics, metrics_fields),
     CYAML_FIELD_MAPPING("calibration", OPT, dct_problem, calibration, calibration_fields),
+    CYAML_FIELD_MAPPING("recording", OPT, dct_problem, recording, recording_fields),
     // Built from the effect library's table at the first load (problem_effects.c).
     CYAML_FIELD_MAPPING("effects", OPT, dct_problem, effects_given, dct_problem_effect_fields),
     CYAML_FIELD_END,

@@ -41,6 +41,15 @@ dct_status dct_problem_validate_vehicle_controller(const char *file, const key_m
         return fail(file, km, err, "engine.reported_torque_factor", p->engine->reported_torque_factor,
                     "a value in [0.5, 2] (plausibility bound)");
     }
+    const dct_recording_def *rec = &p->recording;
+    if (!within(rec->delay_s, 0.0, 0.1, false)) {
+        return fail(file, km, err, "recording.delay_s", rec->delay_s,
+                    "a value in [0, 0.1] s (a speed channel's lag behind the others; docs/problem-format.md)");
+    }
+    if (rec->delay_s > 0.0 && rec->delay_channel == DCT_RECORDING_NONE) {
+        return fail(file, km, err, "recording.delay_s", rec->delay_s,
+                    "0 without a recording.delay_channel (the channel that lags)");
+    }
     const dct_shift_def *s = p->shift;
     if (s != NULL) {
         snprintf(what, sizeof what, "a value in (0, %g], at most shift.fill_time_s", s->fill_time_s);
