@@ -206,6 +206,3 @@ calibration:
   - {input_torque_Nm: 230, reference: {friction_loss_J: 8500}, limits: {max_friction_loss_J: 17000}}
   torque_reserve_factor: 1.2
   smoothing_weight: 0.02
-effects:
-  kiss_offset:
-    bar: 0

@@ -206,3 +206,6 @@ calibration:
   - {input_torque_Nm: 230, reference: {friction_loss_J: 8500}, limits: {max_friction_loss_J: 17000}}
   torque_reserve_factor: 1.2
   smoothing_weight: 0.02
+recording:
+  delay_channel: odd_hub_speed_rpm
+  delay_s: 0.012
