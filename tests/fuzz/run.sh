@@ -5,7 +5,7 @@
 #   tests/fuzz/run.sh [SECONDS]      # SECONDS per target, default 60
 #
 # Targets:
-#   fuzz_problem   problem YAML  -> dct_problem_load   (src/problem/*.c base/decimal.c base/utf8.c base/grow.c base/interp.c base/status.c, libcyaml, yaml-0.1)
+#   fuzz_problem   problem YAML  -> dct_problem_load   (src/problem/*.c base/decimal.c base/utf8.c base/grow.c base/interp.c base/status.c base/fsutil.c (edit.c writes files), libcyaml, yaml-0.1)
 #   fuzz_measured  CSV bytes     -> dct_measured_load  (src/diagnose/measured.c measured_sidecar.c base/grow.c base/decimal.c base/utf8.c base/status.c, jansson), fixed valid sidecar
 #   fuzz_sidecar   sidecar JSON  -> dct_measured_load  (fuzz_measured.c with -DDCT_FUZZ_SIDECAR), fixed valid CSV
 #
@@ -40,7 +40,7 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 echo "== building in $work/bin with $cc"
 # shellcheck disable=SC2046  # pkg-config output is meant to be split into words
 "$cc" "${cflags[@]}" -o "$work/bin/fuzz_problem" "$root/tests/fuzz/fuzz_problem.c" "$root"/src/problem/*.c \
-    "$root/src/base/decimal.c" "$root/src/base/utf8.c" "$root/src/base/grow.c" "$root/src/base/interp.c" "$root/src/base/status.c" \
+    "$root/src/base/decimal.c" "$root/src/base/utf8.c" "$root/src/base/grow.c" "$root/src/base/interp.c" "$root/src/base/status.c" "$root/src/base/fsutil.c" \
     -I"$root/src" $(pkg-config --cflags --libs libcyaml yaml-0.1) -lm
 "$cc" "${cflags[@]}" -o "$work/bin/fuzz_measured" "$root/tests/fuzz/fuzz_measured.c" \
     "$root/src/diagnose/measured.c" "$root/src/diagnose/measured_sidecar.c" "$root/src/base/grow.c" "$root/src/base/decimal.c" "$root/src/base/utf8.c" "$root/src/base/status.c" -I"$root/src" $(pkg-config --cflags --libs jansson) -lm
