@@ -19,6 +19,8 @@ import subprocess
 import sys
 import time
 
+from dev1_common import parse_options, write_atomic
+
 # The library's hypotheses grouped into the issue's effect families (cases.json's classes).
 FAMILY = {
     "hydraulic_lag": "hydraulic", "pressure_overshoot": "hydraulic",
@@ -31,31 +33,11 @@ FAMILIES = ["none", "hydraulic", "kiss", "drag", "backlash", "pulsation", "senso
 
 
 def args_of(argv):
-    opts = {"--dctcal": "build/dctcal", "--problem": "problems/sedan_dct6.yaml",
+    opts = parse_options(argv, {"--dctcal": "build/dctcal", "--problem": "problems/sedan_dct6.yaml",
             "--dev": "../shared/validation/independent-plant/dev1", "--out": "results/diagnose_dev1",
-            "--threads": "2", "--cases": "", "--reuse": False}
-    i = 1
-    while i < len(argv):
-        a = argv[i]
-        if a in ("-h", "--help"):
-            print(__doc__)
-            sys.exit(0)
-        if a == "--reuse":
-            opts[a] = True
-        elif a in opts and i + 1 < len(argv):
-            opts[a] = argv[i + 1]
-            i += 1
-        else:
-            sys.exit(f"dev1_diagnose.py: unknown or incomplete option '{a}' (see --help)")
-        i += 1
+            "--threads": "2", "--cases": "", "--reuse": False}, __doc__, "dev1_diagnose.py")
     return opts
 
-
-def write_atomic(path, text):
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-    os.replace(tmp, path)
 
 
 def run_case(o, case, out_dir):

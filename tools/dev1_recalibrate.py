@@ -28,36 +28,18 @@ import sys
 import tempfile
 import time
 
+from dev1_common import parse_options, write_atomic
+
 
 def args_of(argv):
-    opts = {"--dctcal": "build/dctcal", "--gap-tool": "build/tests/test_recalibrate",
+    opts = parse_options(argv, {"--dctcal": "build/dctcal", "--gap-tool": "build/tests/test_recalibrate",
             "--problem": "problems/sedan_dct6.yaml", "--dev": "../shared/validation/independent-plant/dev1",
             "--out": "results/recalibrate_dev1", "--threads": "2", "--cases": "", "--rotations": "1",
-            "--reuse": False}
-    i = 1
-    while i < len(argv):
-        a = argv[i]
-        if a in ("-h", "--help"):
-            print(__doc__)
-            sys.exit(0)
-        if a == "--reuse":
-            opts[a] = True
-        elif a in opts and i + 1 < len(argv):
-            opts[a] = argv[i + 1]
-            i += 1
-        else:
-            sys.exit(f"dev1_recalibrate.py: unknown or incomplete option '{a}' (see --help)")
-        i += 1
+            "--reuse": False}, __doc__, "dev1_recalibrate.py")
     if opts["--rotations"] not in ("1", "3"):
         sys.exit("dev1_recalibrate.py: --rotations takes 1 or 3")
     return opts
 
-
-def write_atomic(path, text):
-    tmp = path + ".tmp"
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-    os.replace(tmp, path)
 
 
 def stageless(case_dir, names, into):
