@@ -20,6 +20,7 @@
 #include "dctcal/measured.h"
 #include "dctcal/model.h"
 #include "dctcal/problem.h"
+#include "dctcal/problem_edit.h"
 #include "dctcal/sim.h"
 #include "dctcal/synth.h"
 #include "dctcal/trace.h"
@@ -86,6 +87,42 @@ static dct_model *load_model(const char *path, dct_problem **problem)
         return NULL;
     }
     return dct_model_create(*problem, NULL, 0);
+}
+
+typedef struct key_sink {
+    dct_problem_doc *doc;
+    unsigned calls;
+    bool ok;
+} key_sink;
+
+static void key_to_doc(void *ctx, const char *path, double number, const char *word)
+{
+    key_sink *k = ctx;
+    char err[512] = "";
+    ++k->calls;
+    if (!k->doc) return;
+    dct_status st = word ? dct_problem_doc_set_word(k->doc, path, word, err, sizeof err)
+                         : dct_problem_doc_set_number(k->doc, path, number, err, sizeof err);
+    if (st != DCT_OK) fprintf(stderr, "%s: %s\n", path, err);
+    k->ok = k->ok && st == DCT_OK;
+}
+
+/// The sedan with the identified controller's keys (dct_controller_id_keys, the list recalibrate
+/// writes) in a file of its own, loaded: the keys must be ones the loader takes.
+static dct_model *model_with_controller(const dct_controller_id *id, const char *name, dct_problem **problem)
+{
+    char err[512] = "", path[400];
+    key_sink k = {NULL, 0, true};
+    CHECK(dct_problem_doc_read(problem_path, &k.doc, err, sizeof err) == DCT_OK);
+    if (!k.doc) return NULL;
+    // the label map is named beside problems/; this file is elsewhere and writes no table
+    CHECK(dct_problem_doc_remove(k.doc, "calibration.label_map", err, sizeof err) == DCT_OK);
+    CHECK(dct_controller_id_keys(id, true, dct_problem_doc_has(k.doc, "engine.intervention"), key_to_doc, &k) ==
+          DCT_OK);
+    snprintf(path, sizeof path, "%s/%s.yaml", dir, name);
+    CHECK(k.ok && dct_problem_doc_write(k.doc, path, NULL, err, sizeof err) == DCT_OK);
+    dct_problem_doc_free(k.doc);
+    return load_model(path, problem);
 }
 
 /// (a) known keys, recovered. Bounds: a time read from a ramp's line is delayed by the recorder's
@@ -171,8 +208,8 @@ static void test_synthetic_coordinated(void)
     CHECK(!id->open_loop);
     CHECK(id->reason[0] != '\0');
     printf("coordinated synth: open_loop %d: %s\n", id->open_loop, id->reason);
-    dct_problem *copy = problem;
-    CHECK(dct_controller_id_apply(id, copy) == DCT_ERR_VALUE);
+    key_sink none = {NULL, 0, true};
+    CHECK(dct_controller_id_keys(id, true, true, key_to_doc, &none) == DCT_ERR_VALUE && none.calls == 0);
     for (int j = 0; j < 3; ++j) dct_measured_free(shifts[j]);
     free(id);
     dct_model_destroy(model);
@@ -323,10 +360,16 @@ static void test_simulate_applied(void)
         dct_controller_id *id = calloc(1, sizeof *id);
         char err[512] = "";
         CHECK(dct_controller_identify(model, shifts, 3, id, err, sizeof err) == DCT_OK);
-        CHECK(dct_controller_id_apply(id, problem) == DCT_OK);
         dct_model_destroy(model);
-        model = dct_model_create(problem, err, sizeof err);
+        dct_problem_free(problem);
+        char name[16];
+        snprintf(name, sizeof name, "applied_d%02d", c);
+        model = model_with_controller(id, name, &problem);
         CHECK(model != NULL);
+        if (model) {
+            CHECK(problem->shift->control == DCT_SHIFT_CONTROL_PAPER &&
+                  problem->engine->torque_reduction.enabled == id->torque_identified);
+        }
         int j = (c - 1) % 3;
         const dct_measured *ms = shifts[j];
         dct_run_options opt = dct_run_options_default();

@@ -231,6 +231,55 @@ static void own_frictions_should_scale_like_a_shared_one(const char *dir)
     dct_problem_free(out);
 }
 
+/// A worn lining whose fitted fall takes the exponential law's asymptote below the floor mu_min
+/// (an independent plant's final stage fits drop x 4 with a slow decay): the file must hold the
+/// law the fit's replays ran, max(mu_min, eq. 10 with the scaled values), at every slip. A fall
+/// past the lowest asymptote a problem may give is reduced, keeping mu_s and k at lock-up.
+static void steep_fall_should_be_written_as_fitted(const char *dir)
+{
+    char err[512], written[600];
+    const double level = 1.05, drop = 4.0;
+    const double decays[2] = {3.0, 10.0}; // asymptote -0.33 (kept), -1.35 (past the lowest: reduced)
+    for (int c = 0; c < 2; ++c) {
+        dct_identify_report id;
+        dct_diag_report dg;
+        fake_identify(&id, "final", 250000.0, level, drop); // the final stage's midpoint
+        id.nuisance[DIAG_NU_FRICTION_DECAY] = decays[c];
+        fake_diagnosis(&dg, "none", NULL, 0);
+        snprintf(written, sizeof written, "%s/steep_%d.yaml", dir, c);
+        dct_problem *nominal = NULL, *out = NULL;
+        dct_problem_error pe;
+        CHECK(dct_problem_load("problems/sedan_dct6.yaml", &nominal, &pe) == DCT_OK);
+        dct_status st = recalibrate_file("problems/sedan_dct6.yaml", &id, &dg, written, &out, err, sizeof err);
+        if (st != DCT_OK) fprintf(stderr, "steep fall %d: %s\n", c, err);
+        CHECK(st == DCT_OK);
+        if (out && nominal) {
+            const dct_friction_def *fd = &nominal->frictions[0];
+            dct_friction_stage_def fit;
+            diag_nuisance_stage(&fd->stages[2], level, drop, decays[c], &fit);
+            CHECK(fit.mu_k < fd->mu_min); // the case this test is about
+            dct_friction_params file_law, fit_law;
+            CHECK(dct_friction_for_life(&out->frictions[0], 250000.0, &file_law) == DCT_OK);
+            fit_law = file_law;
+            fit_law.mu_s = fit.mu_s;
+            fit_law.mu_k = fit.mu_k;
+            fit_law.k_per_mps = fit.k_per_mps;
+            fit_law.alpha_s_per_m = fit.alpha_s_per_m;
+            CHECK_NEAR(file_law.mu_s, fit.mu_s, 1e-6);
+            CHECK_NEAR(file_law.k_per_mps, fit.k_per_mps, 1e-8);
+            if (c == 0) { // every slip, through the floor crossing (about 3 m/s here)
+                for (double vs = 0.0; vs <= 20.0; vs += 0.25) {
+                    CHECK_NEAR(dct_friction_mu(&file_law, vs, NULL), dct_friction_mu(&fit_law, vs, NULL), 2e-6);
+                }
+            } else {
+                CHECK(file_law.mu_k >= DCT_FRICTION_MU_K_LOWEST && file_law.mu_k > fit.mu_k);
+            }
+        }
+        dct_problem_free(out);
+        dct_problem_free(nominal);
+    }
+}
+
 /// Layouts the loader takes that a YAML writer can trip on: a BOM and CRLF line ends, a literal
 /// block description with unicode and an indented line, quoted numbers, an empty flow `effects`
 /// section the diagnosed effect goes into. The written file loads, with the description as it was.
@@ -410,6 +459,7 @@ int main(void)
     unusual_yaml_should_round_trip(dir);
     report_without_torque_should_say_so(dir);
     entry_without_torque_should_be_the_shifts_own(dir);
+    steep_fall_should_be_written_as_fitted(dir);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "cannot remove %s\n", dir);

@@ -4,7 +4,7 @@
 /// delay and rate), the on-coming fill (pulse pressure and time, the time the ramp starts) and
 /// the engine's open-loop torque reduction (fraction, delay, restore time), and whether the
 /// recording is such an open-loop controller at all. The values map onto the problem keys of
-/// the `paper` controller (docs/problem-format.md), written by dct_controller_id_apply.
+/// the `paper` controller (docs/problem-format.md), listed by dct_controller_id_keys.
 #ifndef DCTCAL_CONTROLLER_ID_H
 #define DCTCAL_CONTROLLER_ID_H
 
@@ -87,12 +87,17 @@ typedef struct dct_controller_id {
 dct_status dct_controller_identify(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                                    dct_controller_id *out, char *err, size_t err_size);
 
-/// Writes the identified controller into `problem` (docs/controller-id.md lists the keys):
-/// shift.control = paper, holding pressure, step, release delay and rate, fill pressure, pulse
-/// and fill time; with the torque identified, engine.torque_reduction (enabled, fraction, delay,
-/// restore time) and engine.intervention.enabled = false. DCT_ERR_VALUE (problem untouched) when
-/// id is not open loop or the problem has no shift.
-dct_status dct_controller_id_apply(const dct_controller_id *id, dct_problem *problem);
+/// One problem key of the identified controller: a number (word NULL) or a word.
+typedef void (*dct_controller_key_fn)(void *ctx, const char *path, double number, const char *word);
+
+/// Calls `key` once for every problem key that holds the identified controller
+/// (docs/controller-id.md lists them): shift.control = paper, holding pressure, step, release
+/// delay and rate, fill pressure, pulse and fill time; with the torque identified and
+/// `has_engine`, engine.torque_reduction (enabled, fraction, delay, restore time) and, with
+/// `has_intervention`, engine.intervention.enabled = false. DCT_ERR_VALUE (no call) when id is
+/// not open loop. The one list of those keys: recalibrate writes a problem file from it.
+dct_status dct_controller_id_keys(const dct_controller_id *id, bool has_engine, bool has_intervention,
+                                  dct_controller_key_fn key, void *ctx);
 
 #ifdef __cplusplus
 }

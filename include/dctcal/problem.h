@@ -72,6 +72,9 @@ typedef enum dct_friction_law {
 /// Largest |dmu/dv(0) of eq. (10) - k of eq. (11)| the loader accepts, 1/(m/s): both laws of
 /// a stage share the gradient at zero slip, -alpha (mu_s - mu_k) = k (docs/mesh-and-friction.md).
 #define DCT_FRICTION_GRADIENT_TOLERANCE 1e-9
+/// The lowest asymptote mu_k of eq. (10) a problem may give. Below mu_min the law meets the floor
+/// at a finite slip; the bound only keeps a typing error from passing as a law.
+#define DCT_FRICTION_MU_K_LOWEST (-1.0)
 
 typedef struct dct_friction_stage_def {
     char *name;           ///< e.g. "early", "metaphase", "final"

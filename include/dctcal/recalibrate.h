@@ -38,12 +38,14 @@ typedef struct dct_recal_vehicle {
     /// The on-coming clutch's law in the vehicle's file: every stage's mu_s times `level`, its fall
     /// mu_s - mu_k times `fall`, its gradient k times `gradient`, the three chosen so that the law
     /// at life_km is the fitted one. A stage the vehicle's life does not reach whose asymptote the
-    /// fall would take to the law's floor mu_min or below is held there (bit s of floored_stages).
+    /// fall would take below the lowest asymptote a problem may give (DCT_FRICTION_MU_K_LOWEST) is
+    /// held there (bit s of floored_stages). An asymptote below the floor mu_min is kept: the law
+    /// then meets the floor at a finite slip, as it did in the fit's replays.
     double level, fall, gradient;
     uint64_t floored_stages;
     /// NAN, or the fitted fall when the file cannot hold it: a stage the vehicle's life reaches
-    /// would get an asymptote below mu_min (a nearly linear fitted law). The fall is then reduced
-    /// until that asymptote is mu_min; mu_s and the gradient at lock-up stay the fitted ones.
+    /// would get an asymptote below DCT_FRICTION_MU_K_LOWEST. The fall is then reduced until that
+    /// asymptote is the lowest; mu_s and the gradient at lock-up stay the fitted ones.
     double fall_reduced_from;
 } dct_recal_vehicle;
 

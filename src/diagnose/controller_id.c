@@ -627,27 +627,30 @@ dct_status dct_controller_identify(const dct_model *model, dct_measured *const *
     return DCT_OK;
 }
 
-dct_status dct_controller_id_apply(const dct_controller_id *id, dct_problem *problem)
+dct_status dct_controller_id_keys(const dct_controller_id *id, bool has_engine, bool has_intervention,
+                                  dct_controller_key_fn key, void *ctx)
 {
-    if (!id->open_loop || problem->shift == NULL) {
+    if (!id->open_loop) {
         return DCT_ERR_VALUE;
     }
-    dct_shift_def *s = problem->shift;
-    s->control = DCT_SHIFT_CONTROL_PAPER;
-    s->holding_pressure_bar = id->holding_pressure_bar.value;
-    s->off_going_step = id->off_going_step;
-    s->off_going_release_delay_s = id->release_delay_s.value;
-    s->off_going_release_rate_bar_per_s = id->release_rate_bar_per_s.value;
-    s->fill_pressure_bar = id->fill_pressure_bar.value;
-    s->fill_time_s = id->fill_time_s.value;
-    s->fill_pulse_time_s = fmin(id->fill_pulse_time_s.value, id->fill_time_s.value);
-    if (id->torque_identified && problem->engine != NULL) {
-        dct_torque_reduction_def *r = &problem->engine->torque_reduction;
-        r->enabled = true;
-        r->fraction = id->torque_fraction.value;
-        r->delay_s = id->torque_delay_s.value;
-        r->restore_time_s = isnan(id->torque_restore_time_s.value) ? 0.0 : id->torque_restore_time_s.value;
-        problem->engine->intervention.enabled = false;
+    key(ctx, "shift.control", NAN, "paper");
+    key(ctx, "shift.holding_pressure_bar", id->holding_pressure_bar.value, NULL);
+    key(ctx, "shift.off_going_step", NAN, id->off_going_step ? "true" : "false");
+    key(ctx, "shift.off_going_release_delay_s", id->release_delay_s.value, NULL);
+    key(ctx, "shift.off_going_release_rate_bar_per_s", id->release_rate_bar_per_s.value, NULL);
+    key(ctx, "shift.fill_pressure_bar", id->fill_pressure_bar.value, NULL);
+    key(ctx, "shift.fill_time_s", id->fill_time_s.value, NULL);
+    key(ctx, "shift.fill_pulse_time_s", fmin(id->fill_pulse_time_s.value, id->fill_time_s.value), NULL);
+    if (!id->torque_identified || !has_engine) {
+        return DCT_OK;
+    }
+    key(ctx, "engine.torque_reduction.enabled", NAN, "true");
+    key(ctx, "engine.torque_reduction.fraction", id->torque_fraction.value, NULL);
+    key(ctx, "engine.torque_reduction.delay_s", id->torque_delay_s.value, NULL);
+    key(ctx, "engine.torque_reduction.restore_time_s",
+        isfinite(id->torque_restore_time_s.value) ? id->torque_restore_time_s.value : 0.0, NULL);
+    if (has_intervention) {
+        key(ctx, "engine.intervention.enabled", NAN, "false"); // the logs' cut replaces dctcal's
     }
     return DCT_OK;
 }

@@ -48,15 +48,17 @@ static const dct_friction_stage_def *stage_named(const dct_friction_def *fd, con
     return NULL;
 }
 
-/// The lowest asymptote the file is given: the law's floor mu_min, or 1e-3 when that is 0 (the
-/// loader takes mu_k in (0, mu_s]).
+/// The lowest asymptote the file is given: the loader's (mu_k >= DCT_FRICTION_MU_K_LOWEST). An
+/// asymptote below the floor mu_min is written as fitted: the replays that made the fit ran the
+/// same law, which meets the floor at a finite slip, so the file reproduces it exactly.
 static double mu_k_floor(const dct_friction_def *fd)
 {
-    return fmax(fd->mu_min, 1e-3);
+    (void)fd;
+    return DCT_FRICTION_MU_K_LOWEST;
 }
 
 /// The vehicle's stage: the nominal one with the fitted level, fall and gradient (dct_recal_vehicle),
-/// its asymptote held at the law's floor mu_min when the fall would take it below; alpha from
+/// its asymptote held at the loader's lowest when the fall would take it below; alpha from
 /// the loader's gradient rule.
 static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal_vehicle *v, bool floored,
                          dct_friction_stage_def *out)
@@ -83,17 +85,16 @@ static bool stage_enters(const dct_friction_def *fd, unsigned s, double life_km)
 }
 
 /// Checks every scaled stage (docs/problem-format.md, frictions); a stage whose asymptote the fall
-/// takes to mu_min or below is held at mu_min unless it enters the law at the vehicle's life. A
-/// fall the file cannot hold at a stage that enters (the fitted exponential law with a large
-/// decay factor is nearly linear: its asymptote lies below zero) is reduced until that stage's
-/// asymptote is mu_min: mu_s and the gradient at lock-up stay the fitted ones, only the shape far
-/// from lock-up changes (fall_reduced_from says from what).
+/// takes below the loader's lowest is held there unless it enters the law at the vehicle's life. A
+/// fall the file cannot hold at a stage that enters is reduced until that stage's asymptote is the
+/// lowest: mu_s and the gradient at lock-up stay the fitted ones, only the shape far from lock-up
+/// changes (fall_reduced_from says from what).
 static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, char *err, size_t err_size)
 {
     v->fall_reduced_from = NAN;
     for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         const dct_friction_stage_def *st = &fd->stages[s];
-        double gap = st->mu_s - st->mu_k, floor_mu = mu_k_floor(fd) * (1.0 + 1e-5);
+        double gap = st->mu_s - st->mu_k, floor_mu = mu_k_floor(fd) + 1e-5;
         if (stage_enters(fd, s, v->life_km) && gap > 0.0 && v->level * st->mu_s - v->fall * gap < floor_mu) {
             double most = (v->level * st->mu_s - floor_mu) / gap;
             if (most > 0.0) {
@@ -114,7 +115,7 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
         bool k_ok = st.mu_k < st.mu_s                     ? st.k_per_mps <= 0.0
                     : fd->law == DCT_FRICTION_EXPONENTIAL ? fabs(st.k_per_mps) <= DCT_FRICTION_GRADIENT_TOLERANCE
                                                           : isfinite(st.k_per_mps);
-        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k > 0.0 && st.mu_k <= st.mu_s && k_ok &&
+        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k >= DCT_FRICTION_MU_K_LOWEST && st.mu_k <= st.mu_s && k_ok &&
                   st.alpha_s_per_m >= 0.0;
         if (!ok) {
             snprintf(err, err_size,
@@ -231,26 +232,23 @@ static void set_word(edit_ctx *c, const char *path, const char *word)
     if (c->st == DCT_OK) c->st = dct_problem_doc_set_word(c->doc, path, word, c->err, c->err_size);
 }
 
+static void controller_key(void *ctx, const char *path, double number, const char *word)
+{
+    edit_ctx *c = ctx;
+    if (word) {
+        set_word(c, path, word);
+    } else {
+        set_number(c, number, "%s", path);
+    }
+}
+
 /// The vehicle's own controller as its logs show it (docs/controller-id.md: the key paths and
 /// the fields they come from).
 static void edit_controller(edit_ctx *c, const dct_problem *p, const dct_controller_id *id)
 {
     if (!id || !id->open_loop || !p->shift) return;
-    set_word(c, "shift.control", "paper");
-    set_number(c, id->holding_pressure_bar.value, "shift.holding_pressure_bar");
-    set_word(c, "shift.off_going_step", id->off_going_step ? "true" : "false");
-    set_number(c, id->release_delay_s.value, "shift.off_going_release_delay_s");
-    set_number(c, id->release_rate_bar_per_s.value, "shift.off_going_release_rate_bar_per_s");
-    set_number(c, id->fill_pressure_bar.value, "shift.fill_pressure_bar");
-    set_number(c, id->fill_time_s.value, "shift.fill_time_s");
-    set_number(c, fmin(id->fill_pulse_time_s.value, id->fill_time_s.value), "shift.fill_pulse_time_s");
-    if (!id->torque_identified || !p->engine) return;
-    set_word(c, "engine.torque_reduction.enabled", "true");
-    set_number(c, id->torque_fraction.value, "engine.torque_reduction.fraction");
-    set_number(c, id->torque_delay_s.value, "engine.torque_reduction.delay_s");
-    set_number(c, isfinite(id->torque_restore_time_s.value) ? id->torque_restore_time_s.value : 0.0,
-               "engine.torque_reduction.restore_time_s");
-    if (dct_problem_doc_has(c->doc, "engine.intervention")) set_word(c, "engine.intervention.enabled", "false");
+    (void)dct_controller_id_keys(id, p->engine != NULL, dct_problem_doc_has(c->doc, "engine.intervention"),
+                                 controller_key, c);
 }
 
 /// The friction of every clutch (nuisance.c scales both clutches' friction with the fitted

@@ -100,13 +100,13 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
             "mu_s x %.4f, its fall mu_s - mu_k x %.4f, its gradient x %.4f, so that the law at that life is the "
             "joint fit with the diagnosed effect%s.\n",
             v->level, v->fall, v->gradient,
-            v->floored_stages ? " (a stage the life does not reach has its mu_k held at the law's floor mu_min)" : "");
+            v->floored_stages ? " (a stage the life does not reach has its mu_k held at the lowest asymptote a problem may give)" : "");
     if (isfinite(v->fall_reduced_from)) {
         fprintf(fp,
                 "  The fitted fall (x %.4f) would put the asymptote mu_k of a stage that enters the law at this "
-                "life below the floor mu_min (the fitted law is nearly linear): the file holds the fall x %.4f, "
+                "life below the lowest a problem may give (%g): the file holds the fall x %.4f, "
                 "which keeps mu_s and the gradient at lock-up and changes the law only far from lock-up.\n",
-                v->fall_reduced_from, v->fall);
+                v->fall_reduced_from, DCT_FRICTION_MU_K_LOWEST, v->fall);
     }
     if (isfinite(v->input_torque_nm)) {
         fprintf(fp,

@@ -326,7 +326,10 @@ static dct_status v_frictions(vctx *v, const dct_problem *p)
                               f->stages[s - 1].life_end_km, s - 1);
             }
             TRY(v_range(v, "mu_s", st->mu_s, B_OPEN, 0.0, B_CLOSED, 1.0));
-            TRY(v_range_note(v, "mu_k", st->mu_k, B_OPEN, 0.0, B_CLOSED, st->mu_s, "at most mu_s"));
+            // The asymptote may lie below the floor mu_min (even below 0): eq. (10) then meets the
+            // floor at a finite slip, as a fitted fall that is nearly linear does (docs/problem-format.md).
+            TRY(v_range_note(v, "mu_k", st->mu_k, B_CLOSED, DCT_FRICTION_MU_K_LOWEST, B_CLOSED, st->mu_s,
+                             "at most mu_s"));
             TRY(v_finite(v, "k_per_mps", st->k_per_mps));
             TRY(v_nonneg(v, "alpha_s_per_m", st->alpha_s_per_m));
             if (f->mu_min >= st->mu_s) {
