@@ -115,8 +115,8 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
         bool k_ok = st.mu_k < st.mu_s                     ? st.k_per_mps <= 0.0
                     : fd->law == DCT_FRICTION_EXPONENTIAL ? fabs(st.k_per_mps) <= DCT_FRICTION_GRADIENT_TOLERANCE
                                                           : isfinite(st.k_per_mps);
-        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k >= DCT_FRICTION_MU_K_LOWEST && st.mu_k <= st.mu_s && k_ok &&
-                  st.alpha_s_per_m >= 0.0;
+        bool ok = st.mu_s > fd->mu_min && st.mu_s <= 1.0 && st.mu_k >= DCT_FRICTION_MU_K_LOWEST && st.mu_k <= st.mu_s &&
+                  k_ok && st.alpha_s_per_m >= 0.0;
         if (!ok) {
             snprintf(err, err_size,
                      "the fitted friction (level x %.4f, fall x %.4f, gradient x %.4f of the law at %.0f km) makes "
