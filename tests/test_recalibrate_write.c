@@ -238,12 +238,12 @@ static void own_frictions_should_scale_like_a_shared_one(const char *dir)
 static void steep_fall_should_be_written_as_fitted(const char *dir)
 {
     char err[512], written[600];
-    const double level = 1.05, drop = 4.0;
-    const double decays[2] = {3.0, 10.0}; // asymptote -0.33 (kept), -1.35 (past the lowest: reduced)
+    const double level = 1.05, drops[2] = {4.0, 6.0}, decays[2] = {3.0, 10.0};
+    // asymptotes -0.33 (kept) and -2.09 (past the lowest, -2: reduced; beyond the diagnosis's bounds)
     for (int c = 0; c < 2; ++c) {
         dct_identify_report id;
         dct_diag_report dg;
-        fake_identify(&id, "final", 250000.0, level, drop); // the final stage's midpoint
+        fake_identify(&id, "final", 250000.0, level, drops[c]); // the final stage's midpoint
         id.nuisance[DIAG_NU_FRICTION_DECAY] = decays[c];
         fake_diagnosis(&dg, "none", NULL, 0);
         snprintf(written, sizeof written, "%s/steep_%d.yaml", dir, c);
@@ -256,7 +256,7 @@ static void steep_fall_should_be_written_as_fitted(const char *dir)
         if (out && nominal) {
             const dct_friction_def *fd = &nominal->frictions[0];
             dct_friction_stage_def fit;
-            diag_nuisance_stage(&fd->stages[2], level, drop, decays[c], &fit);
+            diag_nuisance_stage(&fd->stages[2], level, drops[c], decays[c], &fit);
             CHECK(fit.mu_k < fd->mu_min); // the case this test is about
             dct_friction_params file_law, fit_law;
             CHECK(dct_friction_for_life(&out->frictions[0], 250000.0, &file_law) == DCT_OK);

@@ -73,8 +73,9 @@ typedef enum dct_friction_law {
 /// a stage share the gradient at zero slip, -alpha (mu_s - mu_k) = k (docs/mesh-and-friction.md).
 #define DCT_FRICTION_GRADIENT_TOLERANCE 1e-9
 /// The lowest asymptote mu_k of eq. (10) a problem may give. Below mu_min the law meets the floor
-/// at a finite slip; the bound only keeps a typing error from passing as a law.
-#define DCT_FRICTION_MU_K_LOWEST (-1.0)
+/// at a finite slip. -2 holds every law the diagnosis's friction factors reach on the default
+/// problem (the steepest, final stage x 1.15 level x 40 fall, is -1.48; docs/problem-format.md).
+#define DCT_FRICTION_MU_K_LOWEST (-2.0)
 
 typedef struct dct_friction_stage_def {
     char *name;           ///< e.g. "early", "metaphase", "final"

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-# Bad problem file for tests/test_problem.c: an asymptote below the lowest a problem may give (-1)
+# Bad problem file for tests/test_problem.c: an asymptote below the lowest a problem may give (-2)
 name: bad_example
 bodies:
   - {name: engine,   inertia_kgm2: 0.16}
@@ -14,7 +14,7 @@ frictions:
   - name: wet
     law: linear
     stages:
-      - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.14, mu_k: -1.5, k_per_mps: -0.002}
+      - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.14, mu_k: -2.5, k_per_mps: -0.002}
 clutches:
   - name: odd
     from: drum
