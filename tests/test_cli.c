@@ -172,6 +172,26 @@ static void diagnose_inputs_should_be_checked(void)
     CHECK(exists(dir, "report.md"));
 }
 
+/// A fit takes seconds to minutes: identify reports each step of it on stderr (the stage looks,
+/// the fits from the best two, the intervals), counted to the last, and nothing with --quiet.
+static void identify_should_report_progress(void)
+{
+    char out[8192], dir[600];
+    snprintf(dir, sizeof dir, "%s/progress", tmpdir);
+    CHECK(cli_runf(out, sizeof out,
+                   "%s synth problems/sedan_dct6.yaml --fidelity fast --out %s/p1 --quiet && %s identify "
+                   "problems/sedan_dct6.yaml %s/p1.csv --out %s --fit-evaluations 6",
+                   DCTCAL_BINARY, tmpdir, DCTCAL_BINARY, tmpdir, dir) == 0);
+    // three stages in the default problem: 3 looks + 2 fits + the intervals
+    CHECK_STR_CONTAINS(out, "identify: [1/6] stage look at early");
+    CHECK_STR_CONTAINS(out, "identify: [4/6] fit from");
+    CHECK_STR_CONTAINS(out, "identify: [6/6] intervals");
+    CHECK(cli_runf(out, sizeof out,
+                   "%s identify problems/sedan_dct6.yaml %s/p1.csv --out %s --fit-evaluations 6 --quiet", DCTCAL_BINARY,
+                   tmpdir, dir) == 0);
+    CHECK(strstr(out, "identify: [") == NULL);
+}
+
 /// The value of column `col` in the last row of DIR/NAME (a CSV with a header row); NAN when
 /// the file or the column is missing.
 static double last_row_value(const char *dir, const char *name, const char *col)
@@ -296,6 +316,7 @@ int main(void)
     diagnose_inputs_should_be_checked();
     synth_shift_control_should_reach_the_recording();
     search_settings_should_apply_or_fail_by_name();
+    identify_should_report_progress();
     cli_remove_tree(tmpdir);
     return check_report("test_cli");
 }

@@ -188,6 +188,13 @@ bool cli_measured_distinct(const char *cmd, const char *const *paths, size_t n);
 /// 5..500) on top of dct_diag_def_default(); false (message printed) on a bad value.
 struct dct_diag_def;
 bool cli_fit_options(const cli_args *a, struct dct_diag_def *def);
+/// A fit's progress on stderr, one line per step ("COMMAND: [done/total] step, seconds"): a fit
+/// takes seconds to minutes. `p` holds the command and the start time; it must outlive the fit.
+typedef struct cli_fit_progress {
+    const char *command;
+    double start_s;
+} cli_fit_progress;
+void cli_fit_progress_on(struct dct_diag_def *def, cli_fit_progress *p, const char *command);
 /// Loads each measured shift with its sidecar, cuts it to dct_diag_window and refuses one
 /// shift given twice in any spelling; *out receives the array (free it with
 /// cli_measured_free, also on failure). Returns an exit code.

@@ -6,7 +6,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 
 #include "cli/cli.h"
 #include "dctcal/diagnose.h"
@@ -37,20 +36,6 @@ const char cli_diagnose_help[] =
     "         --fit-evaluations N (the nuisance fit's simulations per shift, default 48: four\n"
     "         Gauss-Newton iterations of 12; below 12 only the coarse friction look), --quiet\n";
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-/// Progress on stderr: one line per step (a diagnosis takes seconds to minutes).
-static void diagnose_progress(void *user, const char *what, unsigned done, unsigned total)
-{
-    const double *start = user;
-    cli_error("diagnose: [%u/%u] %s, %.1f s\n", done, total, what, now_s() - *start);
-}
-
 /// Shifts whose sidecar gives no stage are replayed at the stage dctcal identify finds: one
 /// estimate from every shift given (docs/identify.md). Returns an exit code.
 static int stage_from_identify(const dct_model *model, dct_measured **shifts, size_t n, const dct_diag_def *def,
@@ -62,10 +47,8 @@ static int stage_from_identify(const dct_model *model, dct_measured **shifts, si
     if (missing == 0) return DCT_EXIT_OK;
     dct_identify_report *r = calloc(1, sizeof *r);
     if (!r) return DCT_EXIT_FAILURE;
-    dct_diag_def d = *def;
-    d.progress = NULL;
     char err[1024];
-    dct_status st = dct_identify(model, shifts, n, &d, r, err, sizeof err);
+    dct_status st = dct_identify(model, shifts, n, def, r, err, sizeof err);
     int rc = DCT_EXIT_OK;
     if (st != DCT_OK) {
         cli_error("dctcal diagnose: identifying the life stage: %s\n", err);
@@ -110,11 +93,8 @@ int cmd_diagnose(const cli_args *a)
     const char *const *paths = a->positional + 1;
     if (!cli_measured_distinct("diagnose", paths, n)) return DCT_EXIT_USAGE;
     bool quiet = cli_flag(a, "quiet");
-    double start = now_s();
-    if (!quiet) {
-        def.progress = diagnose_progress;
-        def.progress_user = &start;
-    }
+    cli_fit_progress progress;
+    if (!quiet) cli_fit_progress_on(&def, &progress, "diagnose");
     dct_problem *problem = NULL;
     dct_model *model = NULL;
     int rc = cli_load_problem(a->positional[0], &problem, &model);

@@ -38,6 +38,8 @@ int cmd_identify(const cli_args *a)
     const char *const *paths = a->positional + 1;
     if (!cli_measured_distinct("identify", paths, n)) return DCT_EXIT_USAGE;
     bool quiet = cli_flag(a, "quiet");
+    cli_fit_progress progress;
+    if (!quiet) cli_fit_progress_on(&def, &progress, "identify");
     dct_problem *problem = NULL;
     dct_model *model = NULL;
     int rc = cli_load_problem(a->positional[0], &problem, &model);

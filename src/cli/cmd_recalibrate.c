@@ -391,6 +391,8 @@ int cmd_recalibrate(const cli_args *a)
     const char *const *paths = a->positional + 1;
     if (!cli_measured_distinct("recalibrate", paths, n)) return DCT_EXIT_USAGE;
     bool quiet = cli_flag(a, "quiet"), tables = !cli_flag(a, "problem-only");
+    cli_fit_progress progress;
+    if (!quiet) cli_fit_progress_on(&def, &progress, "recalibrate");
     if (tables) {
         int checked = check_search_options(a, a->positional[0], out);
         if (checked != DCT_EXIT_OK) return checked;

@@ -1244,6 +1244,9 @@ dct_status diag_fit_state(const dct_model *model, dct_problem *problem, dct_meas
     }
     double total_len = 0.0;
     for (size_t s = 0; st == DCT_OK && s < shift_count; ++s) total_len += (double)c.sd[s].len;
+    // Progress: one step per stage look, per Gauss-Newton start (at most 2) and the intervals.
+    unsigned step = 0, steps = (unsigned)stage_count + (stage_count < 2 ? (unsigned)stage_count : 2u) + 1u;
+    char what[96];
     // The stage look: each stage's coarse start.
     size_t order[DIAG_MAX_STAGES];
     for (size_t k = 0; st == DCT_OK && k < stage_count; ++k) {
@@ -1252,6 +1255,8 @@ dct_status diag_fit_state(const dct_model *model, dct_problem *problem, dct_meas
         bool ran = coarse_start(&c, &nothing, look_u[k], base);
         out->stage_gap[k] = ran ? sqrt(base_objective(&c, base) / total_len) : INFINITY;
         for (size_t s = 0; s < shift_count; ++s) job_free(&base[s]);
+        snprintf(what, sizeof what, "stage look at %.40s (gap %.3g)", stages[k], out->stage_gap[k]);
+        if (def->progress) def->progress(def->progress_user, what, ++step, steps);
     }
     for (size_t i = 1; i < stage_count; ++i)
         for (size_t j = i; j > 0 && out->stage_gap[order[j]] < out->stage_gap[order[j - 1]]; --j) {
@@ -1273,6 +1278,8 @@ dct_status diag_fit_state(const dct_model *model, dct_problem *problem, dct_meas
         out->start_gap[i] = sqrt(o / total_len);
         memcpy(out->start_u[i], uk, sizeof uk);
         out->start_count = i + 1;
+        snprintf(what, sizeof what, "fit from %.40s (gap %.3g)", stages[k], out->start_gap[i]);
+        if (def->progress) def->progress(def->progress_user, what, ++step, steps);
         if (st == DCT_OK && o < best_obj) {
             best_obj = o;
             out->stage_index = k;
@@ -1298,6 +1305,7 @@ dct_status diag_fit_state(const dct_model *model, dct_problem *problem, dct_meas
         fold_steps(&c, u, best, J, out);
         level_profile(&c, u, best, J, out);
         out->gap = sqrt(out->sumsq / total_len);
+        if (def->progress) def->progress(def->progress_user, "intervals (covariance, folds, profile)", steps, steps);
     }
     out->simulations = c.simulations;
     if (st == DCT_ERR_NOMEM) snprintf(err, err_size, "out of memory");
