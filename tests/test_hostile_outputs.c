@@ -246,11 +246,11 @@ static int processes_under_root(void)
     return n;
 }
 
-/// Waits (up to 20 s) until `ready` holds for the running pid; false if it exited first
+/// Waits (up to limit_s) until `ready` holds for the running pid; false if it exited first
 /// (then it is a zombie: kill() cannot reach another process).
-static bool wait_until(pid_t pid, bool (*ready)(pid_t pid, const void *arg), const void *arg)
+static bool wait_until_for(pid_t pid, bool (*ready)(pid_t pid, const void *arg), const void *arg, int limit_s)
 {
-    for (int i = 0; i < 10000; ++i) {
+    for (int i = 0; i < 500 * limit_s; ++i) {
         if (ready(pid, arg)) return true;
         // Exited before the moment? Not reaped here, so that kill() and cli_wait() stay safe.
         siginfo_t info;
@@ -261,6 +261,11 @@ static bool wait_until(pid_t pid, bool (*ready)(pid_t pid, const void *arg), con
         sleep_ms(2);
     }
     return false;
+}
+
+static bool wait_until(pid_t pid, bool (*ready)(pid_t pid, const void *arg), const void *arg)
+{
+    return wait_until_for(pid, ready, arg, 20);
 }
 
 static bool has_gnuplot(pid_t pid, const void *arg)
@@ -598,6 +603,68 @@ static void interrupted_searches_should_leave_no_result_files(void)
     interrupted_search("calibrate", SIGINT, calibration, 5);
     killed_table_writes_should_leave_no_temporaries(calibration, 5);
     interrupted_search("sweep", SIGTERM, sweep, 4);
+}
+
+/// recalibrate stopped by SIGINT while it calibrates: exit 1, the vehicle's fit kept (its problem
+/// files, identify/, diagnosis/), no table and no recalibration.md, and a message naming the
+/// commands that finish the tables; those commands, run as printed, then write both tables.
+static void interrupted_recalibrate_should_keep_the_fit(void)
+{
+    fprintf(stderr, "interrupt recalibrate while it calibrates\n");
+    const char *pairs[] = {"dense_grid: [25, 25]", "dense_grid: [3, 3]",
+                           "life_points_km: [0, 25000, 50000, 75000, 100000, 125000, 150000, 175000, 200000, 225000, "
+                           "250000, 275000, 300000]",
+                           "life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]",
+                           "label_map: sedan_dct6.labels.yaml", "# label_map: default names",
+                           "fidelity: full                # full:", "fidelity: fast                # full:"};
+    write_variant("recal.yaml", pairs, 4);
+    const char *syn[] = {"synth", "recal.yaml", "--fidelity", "fast", "--quiet", "--out", "recal_meas", NULL};
+    CHECK(run(syn) == 0);
+    char dir[512];
+    path_in(dir, sizeof dir, "recal_out");
+    const char *args[] = {"recalibrate", "recal.yaml", "recal_meas.csv", "--fit-evaluations", "5", "--method", "grid",
+                          "--threads",   "1",          "--no-verify",    "--quiet",           "--out", "recal_out", NULL};
+    pid_t pid = start(args);
+    // the vehicle's calibration has begun, after a fit of a minute (several under the sanitizers)
+    CHECK(wait_until_for(pid, has_store, dir, 900));
+    sleep_ms(150);
+    kill(pid, SIGINT);
+    CHECK(cli_wait(pid) == 1);
+    static const char *const kept[] = {"problem.yaml", "nominal/problem.yaml", "identify/identify.json",
+                                       "diagnosis/diagnosis.json"};
+    for (int i = 0; i < 4; ++i) CHECK(present(dir, kept[i]));
+    CHECK(!present(dir, "recalibration.md") && !present(dir, "calibration.csv"));
+    char *log = cli_read_text(logpath, NULL);
+    const char *hint = log ? strstr(log, "the tables alone, without the fit again: ") : NULL;
+    CHECK(hint != NULL);
+    if (hint) { // run exactly the two commands the message prints (after "dctcal ")
+        char line[2048], *cmd[2] = {NULL, NULL};
+        snprintf(line, sizeof line, "%s", hint + strlen("the tables alone, without the fit again: "));
+        line[strcspn(line, "\n(")] = '\0';
+        char *and = strstr(line, ", and ");
+        if (and) {
+            *and = '\0';
+            cmd[0] = line;
+            cmd[1] = and + strlen(", and ");
+        }
+        for (int c = 0; c < 2 && cmd[0]; ++c) {
+            const char *argv[24];
+            size_t n = 0;
+            for (char *tok = strtok(cmd[c], " "); tok && n < 16; tok = strtok(NULL, " ")) {
+                if (n == 0 && strcmp(tok, "dctcal") == 0) continue; // start() runs the binary
+                argv[n++] = tok;
+            }
+            const char *same[] = {"--method", "grid", "--threads", "1", "--no-verify", "--quiet"};
+            for (int k = 0; k < 6; ++k) argv[n++] = same[k];
+            argv[n] = NULL;
+            CHECK(n > 4 && strcmp(argv[0], "calibrate") == 0);
+            CHECK(run(argv) == 0);
+        }
+        CHECK(cmd[0] != NULL);
+    }
+    free(log);
+    CHECK(present(dir, "calibration.csv") && present(dir, "nominal/calibration.csv"));
+    CHECK(no_leftovers());
 }
 
 /// SIGKILL at moments spread over a run, the commit included: right after, the folder holds
@@ -943,6 +1010,7 @@ int main(void)
     interrupted_simulate_should_leave_nothing();
     interrupted_simulate_should_keep_the_previous_set();
     interrupted_searches_should_leave_no_result_files();
+    interrupted_recalibrate_should_keep_the_fit();
     next_run_should_roll_forward_or_delete_staging_folders();
     killed_runs_should_be_repaired_by_the_next_run();
     links_in_the_out_folder_should_never_be_followed();

@@ -8,8 +8,9 @@
 /// construction), costs no more than the nominal entry. A bad search option is refused before any
 /// work, leaving no output folder.
 ///
-/// Also a tool: `test_recalibrate --gap PROBLEM STAGE CSV...` prints, per shift, the normalised
-/// gap (docs/diagnose.md) of PROBLEM's model replaying the shift at STAGE, before any fit
+/// Also a tool: `test_recalibrate --gap PROBLEM STAGE|LIFE_KM CSV...` prints, per shift, the
+/// normalised gap (docs/diagnose.md) of PROBLEM's model replaying the shift at STAGE (or at the
+/// friction law of LIFE_KM), before any fit
 /// (tools/dev1_recalibrate.py measures the prediction of a held-out shift with it).
 #include <math.h>
 #include <stdio.h>
@@ -299,7 +300,34 @@ static void test_bad_option(void)
     CHECK(stat(out, &st) != 0); // nothing made
 }
 
-/// The tool mode: each shift's gap before any fit, replayed at `stage`.
+/// A life in km as the tool's STAGE argument: the whole text a number, else NAN (a stage name).
+static double life_argument(const char *text)
+{
+    char *end = NULL;
+    double v = strtod(text, &end);
+    return end != text && *end == '\0' && isfinite(v) && v >= 0.0 ? v : NAN;
+}
+
+/// Every stage of every friction holds the law at life_km (dct_friction_for_life), so a replay
+/// at any stage runs the problem at that life: a vehicle's problem describes its friction there.
+static bool hold_law_at_life(dct_problem *p, double life_km)
+{
+    for (unsigned i = 0; i < p->friction_count; ++i) {
+        dct_friction_def *fd = &p->frictions[i];
+        dct_friction_params law;
+        if (dct_friction_for_life(fd, life_km, &law) != DCT_OK) return false;
+        for (unsigned s = 0; s < fd->stage_count; ++s) {
+            fd->stages[s].mu_s = law.mu_s;
+            fd->stages[s].mu_k = law.mu_k;
+            fd->stages[s].k_per_mps = law.k_per_mps;
+            fd->stages[s].alpha_s_per_m = law.alpha_s_per_m;
+        }
+    }
+    return true;
+}
+
+/// The tool mode: each shift's gap before any fit, replayed at STAGE, or at the life LIFE_KM
+/// when the argument is a number.
 static int gap_tool(int argc, char **argv)
 {
     fixture f = {0};
@@ -309,6 +337,17 @@ static int gap_tool(int argc, char **argv)
         return 3;
     }
     char err[1024];
+    double life_km = life_argument(argv[3]);
+    const char *stage = argv[3];
+    if (isfinite(life_km)) {
+        if (f.problem->friction_count == 0 || f.problem->frictions[0].stage_count == 0 ||
+            !hold_law_at_life(f.problem, life_km)) {
+            fprintf(stderr, "%s: no friction law at %g km\n", argv[2], life_km);
+            dct_problem_free(f.problem);
+            return 3;
+        }
+        stage = f.problem->frictions[0].stages[0].name; // every stage holds that life's law
+    }
     f.model = dct_model_create(f.problem, err, sizeof err);
     if (!f.model) {
         fprintf(stderr, "%s\n", err);
@@ -326,7 +365,7 @@ static int gap_tool(int argc, char **argv)
             return 3;
         }
         free(m->stage);
-        m->stage = strdup(argv[3]);
+        m->stage = strdup(stage);
         dct_diag_window(f.model, m, &t0, &t1);
         if (dct_measured_window(m, t0, t1, &w) == DCT_OK &&
             dct_diag_shift_stats(f.model, w, NULL, &def, &st, err, sizeof err) == DCT_OK) {

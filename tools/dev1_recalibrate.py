@@ -4,7 +4,8 @@
 for every case of the independent plant's development set that has an effect, `dctcal recalibrate
 --problem-only` builds the vehicle's problem from two of its shifts (sidecar `stage` removed), and
 the third shift (another rise rate and maximum pressure) is replayed through the vehicle's problem
-and through the nominal problem, both at the stage recalibrate identified, before any fit. The
+and through the nominal problem, both with the friction law at the life recalibrate identified
+(the vehicle's file holds the fitted law there, not at its stage's midpoint), before any fit. The
 held-out gap shrink is 1 - gap(vehicle problem) / gap(nominal problem). Writes OUT/report.md,
 OUT/cases.csv and each run's folder under OUT/cases/. Pure Python (standard library).
 
@@ -54,8 +55,9 @@ def stageless(case_dir, names, into):
     return paths
 
 
-def gap(tool, problem, stage, csv_path):
-    out = subprocess.run([tool, "--gap", problem, stage, csv_path], capture_output=True, text=True)
+def gap(tool, problem, life_km, csv_path):
+    """The held-out shift's gap with problem's friction law at life_km (the vehicle's identified life)."""
+    out = subprocess.run([tool, "--gap", problem, repr(float(life_km)), csv_path], capture_output=True, text=True)
     if out.returncode != 0:
         raise RuntimeError(f"gap of {csv_path} on {problem}: {out.stderr.strip()}")
     return float(out.stdout.split()[-1])
@@ -79,8 +81,10 @@ def run_one(o, case, train, held, run_dir):
             wall = float("nan")
         rep = json.load(open(os.path.join(run_dir, "recalibration.json"), encoding="utf-8"))
         stage = rep["stage"]
-        g_nom = gap(o["--gap-tool"], o["--problem"], stage, held_csv)
-        g_veh = gap(o["--gap-tool"], os.path.join(run_dir, "problem.yaml"), stage, held_csv)
+        # Both problems at the life recalibrate identified: the vehicle's file holds the fitted law
+        # there (docs/recalibrate.md), not at its stage's midpoint.
+        g_nom = gap(o["--gap-tool"], o["--problem"], rep["life_km"], held_csv)
+        g_veh = gap(o["--gap-tool"], os.path.join(run_dir, "problem.yaml"), rep["life_km"], held_csv)
         return {"stage": stage, "life_km": rep["life_km"], "effect": rep["effect"], "gap_nominal": g_nom,
                 "gap_vehicle": g_veh, "shrink": 1.0 - g_veh / g_nom if g_nom > 0 else float("nan"), "wall_s": wall}
     finally:

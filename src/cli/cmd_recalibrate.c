@@ -474,6 +474,11 @@ int cmd_recalibrate(const cli_args *a)
         cli_error("dctcal recalibrate: the vehicle's fit is kept in %s (problem.yaml, nominal/problem.yaml, identify/, "
                   "diagnosis/); recalibration.md was not written\n",
                   out);
+        if (tables) // each calibration's store keeps its finished evaluations (docs/recalibrate.md)
+            cli_error("dctcal recalibrate: the tables alone, without the fit again: dctcal calibrate %s/problem.yaml "
+                      "--out %s --resume, and dctcal calibrate %s/nominal/problem.yaml --out %s/nominal --resume "
+                      "(with the same --method and --set)\n",
+                      out, out, out, out);
     } else if (rc != DCT_EXIT_OK && created[0]) {
         (void)dct_remove_tree(created); // a new DIR is not left half made
     }

@@ -90,8 +90,9 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
     fprintf(fp, "# Recalibration of one vehicle\n\n");
     fprintf(fp,
             "Nominal problem: `%s`. The vehicle's problem: `problem.yaml`; the nominal plant at the same axes: "
-            "`nominal/problem.yaml` (docs/recalibrate.md).\n\n",
-            nominal_path);
+            "`nominal/problem.yaml` (docs/recalibrate.md). The file holds the fitted friction at the vehicle's "
+            "life, not at its stage: simulate it there, `dctcal simulate problem.yaml --life-km %.0f`.\n\n",
+            nominal_path, v->life_km);
     fprintf(fp, "## The vehicle\n\n");
     fprintf(fp, "- **Life**: %.0f km (95 %% interval %.0f .. %.0f km), stage **%s** (identify/identify.md).\n",
             v->life_km, id->life_low_km, id->life_high_km, id->stage);

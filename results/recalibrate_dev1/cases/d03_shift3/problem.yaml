@@ -33,7 +33,7 @@ frictions:
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.123508, k_per_mps: -0.00695784,
     mu_k: 0.0433292}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.108687, k_per_mps: -0.00834861,
-    mu_k: 0.02}
+    mu_k: -0.00356333}
 clutches:
 - name: odd
   from: drum

@@ -29,11 +29,11 @@ frictions:
   peak: 1.0
   mu_min: 0.02
   stages:
-  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.126951, k_per_mps: -0.00581726, mu_k: 0.0927738}
+  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.126951, k_per_mps: -0.00581726, mu_k: 0.0499266}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.113349, k_per_mps: -0.00727578,
-    mu_k: 0.056387}
+    mu_k: -0.0150249}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.0997473, k_per_mps: -0.00873009,
-    mu_k: 0.0200002}
+    mu_k: -0.0799765}
 clutches:
 - name: odd
   from: drum

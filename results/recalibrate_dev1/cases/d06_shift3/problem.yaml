@@ -33,7 +33,7 @@ frictions:
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.128037, k_per_mps: -0.00341292,
     mu_k: 0.0612803}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.112672, k_per_mps: -0.00409511,
-    mu_k: 0.02}
+    mu_k: 0.0192134}
 clutches:
 - name: odd
   from: drum

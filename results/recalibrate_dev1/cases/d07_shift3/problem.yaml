@@ -29,11 +29,11 @@ frictions:
   peak: 1.0
   mu_min: 0.02
   stages:
-  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140002, k_per_mps: -0.0060268, mu_k: 0.10143}
+  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140002, k_per_mps: -0.0060268, mu_k: 0.0718084}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125001, k_per_mps: -0.00753785,
-    mu_k: 0.060715}
+    mu_k: 0.0113461}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.110001, k_per_mps: -0.00904455,
-    mu_k: 0.0200002}
+    mu_k: -0.0491162}
 clutches:
 - name: odd
   from: drum

@@ -29,11 +29,11 @@ frictions:
   peak: 1.0
   mu_min: 0.02
   stages:
-  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140007, k_per_mps: -0.0036549, mu_k: 0.0770033}
+  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140007, k_per_mps: -0.0036549, mu_k: -0.1976}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125006, k_per_mps: -0.00457126,
-    mu_k: 0.0200002}
+    mu_k: -0.437672}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.110005, k_per_mps: -0.00548499,
-    mu_k: 0.02}
+    mu_k: -0.677743}
 clutches:
 - name: odd
   from: drum

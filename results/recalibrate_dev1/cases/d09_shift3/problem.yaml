@@ -31,9 +31,9 @@ frictions:
   stages:
   - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.138756, k_per_mps: -0.00226494, mu_k: 0.044958}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.123889, k_per_mps: -0.00283281,
-    mu_k: 0.02}
+    mu_k: -0.0324408}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.109023, k_per_mps: -0.00339905,
-    mu_k: 0.02}
+    mu_k: -0.10984}
 clutches:
 - name: odd
   from: drum

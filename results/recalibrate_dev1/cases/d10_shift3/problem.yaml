@@ -29,10 +29,10 @@ frictions:
   peak: 1.0
   mu_min: 0.02
   stages:
-  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.139998, k_per_mps: -0.0028407, mu_k: 0.101428}
+  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.139998, k_per_mps: -0.0028407, mu_k: -0.189226}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.124999, k_per_mps: -0.00355292,
-    mu_k: 0.0607139}
-  - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.109999, k_per_mps: -0.0042631, mu_k: 0.0200002}
+    mu_k: -0.423708}
+  - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.109999, k_per_mps: -0.0042631, mu_k: -0.658191}
 clutches:
 - name: odd
   from: drum

@@ -29,11 +29,11 @@ frictions:
   peak: 1.0
   mu_min: 0.02
   stages:
-  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140185, k_per_mps: -0.00593588, mu_k: 0.101551}
+  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140185, k_per_mps: -0.00593588, mu_k: 0.0602614}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125165, k_per_mps: -0.00742414,
-    mu_k: 0.0607757}
+    mu_k: -0.0080408}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.110145, k_per_mps: -0.00890811,
-    mu_k: 0.0200002}
+    mu_k: -0.076343}
 clutches:
 - name: odd
   from: drum

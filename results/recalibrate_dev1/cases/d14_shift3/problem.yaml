@@ -29,11 +29,11 @@ frictions:
   peak: 1.0
   mu_min: 0.02
   stages:
-  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140007, k_per_mps: -0.00607337, mu_k: 0.101434}
+  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140007, k_per_mps: -0.00607337, mu_k: 0.0714025}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125007, k_per_mps: -0.0075961,
-    mu_k: 0.0607169}
+    mu_k: 0.0106651}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.110006, k_per_mps: -0.00911444,
-    mu_k: 0.0200002}
+    mu_k: -0.0500723}
 clutches:
 - name: odd
   from: drum

@@ -29,11 +29,11 @@ frictions:
   peak: 1.0
   mu_min: 0.02
   stages:
-  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140004, k_per_mps: -0.00625876, mu_k: 0.101431}
+  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.140004, k_per_mps: -0.00625876, mu_k: 0.0666676}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.125003, k_per_mps: -0.00782797,
-    mu_k: 0.0607156}
+    mu_k: 0.00277658}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.110003, k_per_mps: -0.00939266,
-    mu_k: 0.0200002}
+    mu_k: -0.0611144}
 clutches:
 - name: odd
   from: drum

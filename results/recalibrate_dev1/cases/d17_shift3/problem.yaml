@@ -29,11 +29,11 @@ frictions:
   peak: 1.0
   mu_min: 0.02
   stages:
-  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.14236, k_per_mps: -0.00361886, mu_k: 0.0780957}
+  - {name: early, life_start_km: 0, life_end_km: 100000, mu_s: 0.14236, k_per_mps: -0.00361886, mu_k: -0.201774}
   - {name: metaphase, life_start_km: 100000, life_end_km: 200000, mu_s: 0.127107, k_per_mps: -0.00452619,
-    mu_k: 0.0200002}
+    mu_k: -0.44645}
   - {name: final, life_start_km: 200000, life_end_km: 300000, mu_s: 0.111854, k_per_mps: -0.00543091,
-    mu_k: 0.02}
+    mu_k: -0.691125}
 clutches:
 - name: odd
   from: drum
