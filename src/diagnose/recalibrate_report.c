@@ -101,7 +101,9 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
             "mu_s x %.4f, its fall mu_s - mu_k x %.4f, its gradient x %.4f, so that the law at that life is the "
             "joint fit with the diagnosed effect%s.\n",
             v->level, v->fall, v->gradient,
-            v->floored_stages ? " (a stage the life does not reach has its mu_k held at the lowest asymptote a problem may give)" : "");
+            v->floored_stages
+                ? " (a stage the life does not reach has its mu_k held at the lowest asymptote a problem may give)"
+                : "");
     if (isfinite(v->fall_reduced_from)) {
         fprintf(fp,
                 "  The fitted fall (x %.4f) would put the asymptote mu_k of a stage that enters the law at this "
