@@ -611,19 +611,23 @@ static void interrupted_searches_should_leave_no_result_files(void)
 static void interrupted_recalibrate_should_keep_the_fit(void)
 {
     fprintf(stderr, "interrupt recalibrate while it calibrates\n");
-    const char *pairs[] = {"dense_grid: [25, 25]", "dense_grid: [3, 3]",
+    const char *pairs[] = {"dense_grid: [25, 25]",
+                           "dense_grid: [3, 3]",
                            "life_points_km: [0, 25000, 50000, 75000, 100000, 125000, 150000, 175000, 200000, 225000, "
                            "250000, 275000, 300000]",
                            "life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]",
-                           "label_map: sedan_dct6.labels.yaml", "# label_map: default names",
-                           "fidelity: full                # full:", "fidelity: fast                # full:"};
+                           "label_map: sedan_dct6.labels.yaml",
+                           "# label_map: default names",
+                           "fidelity: full                # full:",
+                           "fidelity: fast                # full:"};
     write_variant("recal.yaml", pairs, 4);
     const char *syn[] = {"synth", "recal.yaml", "--fidelity", "fast", "--quiet", "--out", "recal_meas", NULL};
     CHECK(run(syn) == 0);
     char dir[512];
     path_in(dir, sizeof dir, "recal_out");
-    const char *args[] = {"recalibrate", "recal.yaml", "recal_meas.csv", "--fit-evaluations", "5", "--method", "grid",
-                          "--threads",   "1",          "--no-verify",    "--quiet",           "--out", "recal_out", NULL};
+    const char *args[] = {
+        "recalibrate", "recal.yaml", "recal_meas.csv", "--fit-evaluations", "5",     "--method",  "grid",
+        "--threads",   "1",          "--no-verify",    "--quiet",           "--out", "recal_out", NULL};
     pid_t pid = start(args);
     // the vehicle's calibration has begun, after a fit of a minute (several under the sanitizers)
     CHECK(wait_until_for(pid, has_store, dir, 900));
@@ -645,7 +649,7 @@ static void interrupted_recalibrate_should_keep_the_fit(void)
         if (and) {
             *and = '\0';
             cmd[0] = line;
-            cmd[1] = and + strlen(", and ");
+            cmd[1] = and+strlen(", and ");
         }
         for (int c = 0; c < 2 && cmd[0]; ++c) {
             const char *argv[24];
