@@ -611,16 +611,20 @@ static void interrupted_searches_should_leave_no_result_files(void)
 static void interrupted_recalibrate_should_keep_the_fit(void)
 {
     fprintf(stderr, "interrupt recalibrate while it calibrates\n");
-    const char *pairs[] = {"dense_grid: [25, 25]",
-                           "dense_grid: [3, 3]",
+    const char *pairs[] = {"dense_grid: [25, 25]", "dense_grid: [3, 3]",
                            "life_points_km: [0, 25000, 50000, 75000, 100000, 125000, 150000, 175000, 200000, 225000, "
                            "250000, 275000, 300000]",
                            "life_points_km: [0, 50000, 100000, 150000, 200000, 250000, 300000]",
-                           "label_map: sedan_dct6.labels.yaml",
-                           "# label_map: default names",
-                           "fidelity: full                # full:",
-                           "fidelity: fast                # full:"};
-    write_variant("recal.yaml", pairs, 4);
+                           "label_map: sedan_dct6.labels.yaml", "# label_map: default names",
+                           "fidelity: full                # full:", "fidelity: fast                # full:",
+                           // one torque level (130 N m): a third of the calibrations' simulations
+                           "    - {input_torque_Nm: 60,  reference: {friction_loss_J: 1000}, limits: "
+                           "{max_friction_loss_J: 2000}}\n",
+                           "",
+                           "    - {input_torque_Nm: 230, reference: {friction_loss_J: 8500}, limits: "
+                           "{max_friction_loss_J: 17000}}\n",
+                           ""};
+    write_variant("recal.yaml", pairs, 6);
     const char *syn[] = {"synth", "recal.yaml", "--fidelity", "fast", "--quiet", "--out", "recal_meas", NULL};
     CHECK(run(syn) == 0);
     char dir[512];
