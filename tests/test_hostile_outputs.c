@@ -623,11 +623,13 @@ static void interrupted_recalibrate_should_keep_the_fit(void)
     write_variant("recal.yaml", pairs, 4);
     const char *syn[] = {"synth", "recal.yaml", "--fidelity", "fast", "--quiet", "--out", "recal_meas", NULL};
     CHECK(run(syn) == 0);
+    // a space and a quote in --out: the printed commands must still paste into a shell
+    const char *out = "recal out's";
     char dir[512];
-    path_in(dir, sizeof dir, "recal_out");
+    path_in(dir, sizeof dir, out);
     const char *args[] = {
-        "recalibrate", "recal.yaml", "recal_meas.csv", "--fit-evaluations", "5",     "--method",  "grid",
-        "--threads",   "1",          "--no-verify",    "--quiet",           "--out", "recal_out", NULL};
+        "recalibrate", "recal.yaml", "recal_meas.csv", "--fit-evaluations", "5",     "--method", "grid",
+        "--threads",   "1",          "--no-verify",    "--quiet",           "--out", out,        NULL};
     pid_t pid = start(args);
     // the vehicle's calibration has begun, after a fit of a minute (several under the sanitizers)
     CHECK(wait_until_for(pid, has_store, dir, 900));
@@ -639,33 +641,27 @@ static void interrupted_recalibrate_should_keep_the_fit(void)
     for (int i = 0; i < 4; ++i) CHECK(present(dir, kept[i]));
     CHECK(!present(dir, "recalibration.md") && !present(dir, "calibration.csv"));
     char *log = cli_read_text(logpath, NULL);
-    const char *hint = log ? strstr(log, "the tables alone, without the fit again: ") : NULL;
+    const char *hint = log ? strstr(log, "the tables alone, without the fit again:\n") : NULL;
     CHECK(hint != NULL);
-    if (hint) { // run exactly the two commands the message prints (after "dctcal ")
-        char line[2048], *cmd[2] = {NULL, NULL};
-        snprintf(line, sizeof line, "%s", hint + strlen("the tables alone, without the fit again: "));
-        line[strcspn(line, "\n(")] = '\0';
-        char *and = strstr(line, ", and ");
-        if (and) {
-            *and = '\0';
-            cmd[0] = line;
-            cmd[1] = and+strlen(", and ");
-        }
-        for (int c = 0; c < 2 && cmd[0]; ++c) {
-            const char *argv[24];
-            size_t n = 0;
-            for (char *tok = strtok(cmd[c], " "); tok && n < 16; tok = strtok(NULL, " ")) {
-                if (n == 0 && strcmp(tok, "dctcal") == 0) continue; // start() runs the binary
-                argv[n++] = tok;
-            }
-            const char *same[] = {"--method", "grid", "--threads", "1", "--no-verify", "--quiet"};
-            for (int k = 0; k < 6; ++k) argv[n++] = same[k];
-            argv[n] = NULL;
-            CHECK(n > 4 && strcmp(argv[0], "calibrate") == 0);
-            CHECK(run(argv) == 0);
-        }
-        CHECK(cmd[0] != NULL);
+    // run exactly the lines the message prints, through /bin/sh, in the run's folder: both
+    // calibrations (the vehicle's did not finish), with the run's search options
+    int commands = 0;
+    for (const char *line = hint ? strchr(hint, '\n') + 1 : NULL; line && strncmp(line, "  dctcal ", 9) == 0;) {
+        const char *end = strchr(line, '\n');
+        char one[2048], cmd[4096], script[512], output[2048];
+        snprintf(one, sizeof one, "%.*s", (int)(end ? (size_t)(end - line) : strlen(line)), line);
+        snprintf(cmd, sizeof cmd, "cd %s && %s%s\n", root, DCTCAL_BINARY, one + strlen("  dctcal"));
+        snprintf(script, sizeof script, "%s.resume.sh", logpath); // outside root: no leftover there
+        write_text(script, cmd);
+        snprintf(cmd, sizeof cmd, "sh %s", script);
+        int rc = cli_run_timed(cmd, output, sizeof output);
+        unlink(script);
+        if (rc != 0) fprintf(stderr, "(%s: exit %d: %s)\n", cmd, rc, output);
+        CHECK(rc == 0 && strstr(one, " --resume ") && strstr(one, " --method grid"));
+        ++commands;
+        line = end ? end + 1 : NULL;
     }
+    CHECK(commands == 2);
     free(log);
     CHECK(present(dir, "calibration.csv") && present(dir, "nominal/calibration.csv"));
     CHECK(no_leftovers());

@@ -2,6 +2,7 @@
 /// dctcal recalibrate: from a vehicle's measured shifts to the table entries that vehicle needs
 /// (docs/recalibrate.md). identify + diagnose, the vehicle's problem file, then the same
 /// calibration as `dctcal calibrate` on it and on the nominal plant at the same axes.
+#include <ctype.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -67,6 +68,45 @@ static cli_args calibrate_args(const cli_args *a, const char *command, const cha
     }
     cli_args c = {command, problem, 1, keys, values, n};
     return c;
+}
+
+/// Prints " s" as one word of a POSIX shell: as is when no character of it is special to a shell,
+/// else in single quotes (a quote inside as '\''), so that a printed command can be pasted.
+static void say_shell_word(const char *s)
+{
+    bool plain = *s != '\0';
+    for (const char *c = s; *c; ++c) plain = plain && (isalnum((unsigned char)*c) || strchr("@%+=:,./-_", *c) != NULL);
+    if (plain) {
+        cli_error(" %s", s);
+        return;
+    }
+    cli_error(" '");
+    for (const char *c = s; *c;) {
+        size_t run = strcspn(c, "'");
+        if (run > 0) cli_error("%.*s", (int)run, c);
+        c += run;
+        if (*c == '\'') {
+            cli_error("'\\''"); // close, an escaped quote, open again
+            ++c;
+        }
+    }
+    cli_error("'");
+}
+
+/// Prints the line "  dctcal calibrate PROBLEM --out DIR --resume OPTIONS" that finishes an
+/// interrupted calibration: the options this run gave it (calibrate_args), each word quoted.
+static void say_resume_command(const cli_args *a, const char *problem, const char *dir)
+{
+    const char *keys[PASSED_MAX], *values[PASSED_MAX];
+    cli_args c = calibrate_args(a, "calibrate", &problem, dir, keys, values);
+    cli_error("  dctcal calibrate");
+    say_shell_word(problem);
+    for (int i = 0; i < c.option_count; ++i) {
+        cli_error(" --%s", c.keys[i]);
+        if (c.values[i]) say_shell_word(c.values[i]);
+        if (i == 0) cli_error(" --resume"); // c.keys[0] is "out"
+    }
+    cli_error("\n");
 }
 
 /// Runs `dctcal calibrate PROBLEM --out DIR` in this process.
@@ -346,8 +386,9 @@ static int entry_torque(const char *vehicle_path, dct_recal_vehicle *v)
     return rc;
 }
 
+/// *finished: how many of the two calibrations (the vehicle's first) ran to the end.
 static int calibrate_both(const cli_args *a, const char *out, dct_recal_vehicle *v, entry *nominal, entry *recal,
-                          dct_recal_curves *curves)
+                          dct_recal_curves *curves, int *finished)
 {
     char vehicle_path[DCT_PATH_MAX], nominal_path[DCT_PATH_MAX], nominal_dir[DCT_PATH_MAX];
     snprintf(vehicle_path, sizeof vehicle_path, "%s/problem.yaml", out);
@@ -356,9 +397,11 @@ static int calibrate_both(const cli_args *a, const char *out, dct_recal_vehicle 
     bool quiet = cli_flag(a, "quiet");
     if (!quiet) cli_error("recalibrate: calibrating the vehicle's problem (%s)\n", vehicle_path);
     int rc = run_calibrate(a, vehicle_path, out);
+    *finished = rc == DCT_EXIT_OK;
     if (rc == DCT_EXIT_OK && !quiet)
         cli_error("recalibrate: calibrating the nominal plant at the same axes (%s)\n", nominal_path);
     if (rc == DCT_EXIT_OK) rc = run_calibrate(a, nominal_path, nominal_dir);
+    if (rc == DCT_EXIT_OK) *finished = 2;
     if (rc == DCT_EXIT_OK) rc = entry_torque(vehicle_path, v);
     if (rc == DCT_EXIT_OK && !read_entries(out, nominal_dir, v, nominal, recal, curves)) rc = DCT_EXIT_FAILURE;
     entry both[2];
@@ -447,7 +490,8 @@ int cmd_recalibrate(const cli_args *a)
     memset(&recal, 0, sizeof recal);
     static dct_recal_curves curves;
     dct_calib_search_bounds(problem, curves.lower, curves.upper);
-    if (rc == DCT_EXIT_OK && tables) rc = calibrate_both(a, out, &v, &nominal, &recal, &curves);
+    int finished = 0;
+    if (rc == DCT_EXIT_OK && tables) rc = calibrate_both(a, out, &v, &nominal, &recal, &curves, &finished);
     if (rc == DCT_EXIT_OK &&
         dct_recal_write_report(&v, tables ? &nominal : NULL, tables ? &recal : NULL, tables ? &curves : NULL,
                                a->positional[0], out, err, sizeof err) != DCT_OK) {
@@ -474,11 +518,17 @@ int cmd_recalibrate(const cli_args *a)
         cli_error("dctcal recalibrate: the vehicle's fit is kept in %s (problem.yaml, nominal/problem.yaml, identify/, "
                   "diagnosis/); recalibration.md was not written\n",
                   out);
-        if (tables) // each calibration's store keeps its finished evaluations (docs/recalibrate.md)
-            cli_error("dctcal recalibrate: the tables alone, without the fit again: dctcal calibrate %s/problem.yaml "
-                      "--out %s --resume, and dctcal calibrate %s/nominal/problem.yaml --out %s/nominal --resume "
-                      "(with the same --method and --set)\n",
-                      out, out, out, out);
+        // each calibration's store keeps its finished evaluations (docs/recalibrate.md): the
+        // commands, with this run's search options, finish the ones that did not end
+        if (tables && finished < 2) {
+            char problem_path[DCT_PATH_MAX + 16], dir[DCT_PATH_MAX];
+            cli_error("dctcal recalibrate: the tables alone, without the fit again:\n");
+            for (int k = finished; k < 2; ++k) {
+                snprintf(dir, sizeof dir, "%s%s", out, k == 0 ? "" : "/nominal");
+                snprintf(problem_path, sizeof problem_path, "%s/problem.yaml", dir);
+                say_resume_command(a, problem_path, dir);
+            }
+        }
     } else if (rc != DCT_EXIT_OK && created[0]) {
         (void)dct_remove_tree(created); // a new DIR is not left half made
     }
