@@ -83,7 +83,7 @@ typedef struct dct_friction_stage_def {
     double life_end_km;   ///< km, > life_start_km
     double mu_s;          ///< static coefficient, (0, 1]
     double k_per_mps;     ///< linear law gradient, 1/(m/s) (derived from alpha when absent)
-    double mu_k;          ///< exponential law asymptote, (0, mu_s]
+    double mu_k;          ///< exponential law asymptote, [DCT_FRICTION_MU_K_LOWEST, mu_s]
     double alpha_s_per_m; ///< exponential law decay, s/m, >= 0 (derived from k when absent)
 } dct_friction_stage_def;
 

@@ -253,9 +253,9 @@ static void edit_controller(edit_ctx *c, const dct_problem *p, const dct_control
 
 /// The friction of every clutch (nuisance.c scales both clutches' friction with the fitted
 /// factors): the on-coming clutch's law as dct_recal_vehicle_make checked it, another friction
-/// (the off-going clutch's own) with the same three factors, a stage's asymptote held at its
-/// mu_min where the fall takes it there (the written file is loaded back: any other invalid
-/// stage fails the run with the loader's message).
+/// (the off-going clutch's own) with the same three factors, a stage's asymptote held at the
+/// loader's lowest (DCT_FRICTION_MU_K_LOWEST) where the fall takes it below (the written file is
+/// loaded back: any other invalid stage fails the run with the loader's message).
 static void edit_frictions(edit_ctx *c, const dct_problem *p, const dct_recal_vehicle *v)
 {
     const char *on_coming = NULL;
