@@ -190,6 +190,15 @@ static void identify_should_report_progress(void)
                    "%s identify problems/sedan_dct6.yaml %s/p1.csv --out %s --fit-evaluations 6 --quiet", DCTCAL_BINARY,
                    tmpdir, dir) == 0);
     CHECK(strstr(out, "identify: [") == NULL);
+    // diagnose of a shift whose sidecar gives no stage identifies it first: its steps, said as such
+    CHECK(cli_runf(out, sizeof out,
+                   "cp %s/p1.csv %s/nostage.csv && grep -v '\"stage\"' %s/p1.json > %s/nostage.json && %s diagnose "
+                   "problems/sedan_dct6.yaml %s/nostage.csv --out %s/dg --fit-evaluations 5",
+                   tmpdir, tmpdir, tmpdir, tmpdir, DCTCAL_BINARY, tmpdir, tmpdir) == 0);
+    const char *said = strstr(out, "no stage: identifying the life stage"),
+               *look = strstr(out, "diagnose: [1/6] stage look");
+    CHECK(said != NULL && look != NULL && said < look);
+    CHECK_STR_CONTAINS(out, "diagnose: [6/6] intervals");
 }
 
 /// The value of column `col` in the last row of DIR/NAME (a CSV with a header row); NAN when

@@ -48,6 +48,9 @@ static int stage_from_identify(const dct_model *model, dct_measured **shifts, si
     dct_identify_report *r = calloc(1, sizeof *r);
     if (!r) return DCT_EXIT_FAILURE;
     char err[1024];
+    if (!quiet) // said first: the identification's progress lines follow
+        cli_error("diagnose: %zu sidecar%s no stage: identifying the life stage from every shift (dctcal identify)\n",
+                  missing, missing == 1 ? " gives" : "s give");
     dct_status st = dct_identify(model, shifts, n, def, r, err, sizeof err);
     int rc = DCT_EXIT_OK;
     if (st != DCT_OK) {
