@@ -4,8 +4,11 @@
 /// stabilisation work, which must be negligible). The issue asks for 0.5 %; the model
 /// is derived from a Lagrangian, so the ledger closes to the integrator's accuracy.
 #include <math.h>
+#include <stdlib.h>
+#include <unistd.h>
 
 #include "check.h"
+#include "dctcal/problem_edit.h"
 #include "sim_fixture.h"
 
 static void check_balance(const char *stage, dct_fidelity fidelity, dct_shift_control control)
@@ -80,8 +83,55 @@ static void initial_preload_should_not_depend_on_damping_or_friction_law(void)
     CHECK(fabs(start_energy(1.0, DCT_FRICTION_REGULARISED) - nominal) < 1e-3 * nominal);
 }
 
+/// The lowest asymptote a problem may give (mu_k = DCT_FRICTION_MU_K_LOWEST, a recalibrated worn
+/// lining's nearly linear fall) on the early stage, with a gradient at lock-up k steep enough that
+/// eq. (10) meets the floor mu_min within the shift's slip: at v = ln((mu_s - mu_k)/(mu_min - mu_k))
+/// / alpha, alpha = -k/(mu_s - mu_k), 6.2 m/s here (860 rpm at the on-coming clutch's radius). The
+/// file loads, the run spends time at the floor, and the ledger closes as it does for the problem's
+/// own law: the floor (mu constant, its slope 0) is dissipation like any other friction.
+static void lowest_asymptote_should_keep_the_balance(void)
+{
+    char dir[] = "/tmp/dctcal_energy_XXXXXX", path[64], err[512] = "";
+    dct_problem_doc *doc = NULL;
+    CHECK(mkdtemp(dir) != NULL);
+    snprintf(path, sizeof path, "%s/lowest.yaml", dir);
+    CHECK(dct_problem_doc_read("problems/sedan_dct6.yaml", &doc, err, sizeof err) == DCT_OK);
+    CHECK(doc && dct_problem_doc_set_number(doc, "frictions[0].stages[0].mu_k", DCT_FRICTION_MU_K_LOWEST, err,
+                                            sizeof err) == DCT_OK);
+    CHECK(doc && dct_problem_doc_set_number(doc, "frictions[0].stages[0].k_per_mps", -0.02, err, sizeof err) == DCT_OK);
+    CHECK(doc && dct_problem_doc_remove(doc, "calibration.label_map", err, sizeof err) == DCT_OK); // no table
+    CHECK(doc && dct_problem_doc_write(doc, path, NULL, err, sizeof err) == DCT_OK);
+    dct_problem_doc_free(doc);
+    fixture f = {0};
+    dct_run_options opt = dct_run_options_default();
+    opt.stage = "early";
+    opt.fidelity = DCT_FIDELITY_FAST;
+    dct_problem_error pe;
+    dct_status st = dct_problem_load(path, &f.problem, &pe);
+    if (st != DCT_OK) fprintf(stderr, "%s\n", pe.message);
+    CHECK(st == DCT_OK); // the lowest asymptote is a value the loader takes
+    if (st == DCT_OK) {
+        f.model = dct_model_create(f.problem, NULL, 0);
+        f.result = dct_sim_result_create();
+        CHECK(f.model && dct_sim_run(f.model, &opt, f.result) == DCT_OK);
+        const dct_energy *e = &f.result->energy;
+        double out = (e->kinetic_end_j - e->kinetic_start_j) + (e->potential_end_j - e->potential_start_j) +
+                     e->damping_j + e->friction_j + e->road_j + e->constraint_j;
+        double rel = fabs(e->source_work_j - out) / e->source_work_j;
+        printf("mu_k %g, k -0.02: engine work %.3f J, relative residual %.2e, %.3f s at the floor\n",
+               DCT_FRICTION_MU_K_LOWEST, e->source_work_j, rel, f.result->mu_floor_time_s);
+        CHECK(f.result->mu_floor_time_s > 0.0); // the floor crossing is exercised
+        CHECK(rel < 1e-6);                      // as for the problem's own law
+        CHECK(e->friction_j > 0.05 * e->source_work_j && fabs(e->constraint_j) < 1e-6 * e->source_work_j);
+    }
+    fixture_free(&f);
+    unlink(path);
+    rmdir(dir);
+}
+
 int main(void)
 {
+    lowest_asymptote_should_keep_the_balance();
     for (int c = 0; c < 2; ++c) {
         dct_shift_control control = c == 0 ? DCT_SHIFT_CONTROL_COORDINATED : DCT_SHIFT_CONTROL_PAPER;
         check_balance("early", DCT_FIDELITY_FULL, control);
