@@ -172,6 +172,38 @@ static void diagnose_inputs_should_be_checked(void)
     CHECK(exists(dir, "report.md"));
 }
 
+/// diagnose --life-km: a shift made at 175 000 km (its sidecar names the stage whose range holds
+/// it, metaphase, midpoint 150 000) replays through the same model with the friction law of
+/// 175 000 km, so its nominal gap is smaller than at the stage's own law; the report records the
+/// life, not the stage. A life outside 0..1e7 km is a usage error.
+static void diagnose_should_replay_at_a_life(void)
+{
+    char out[8192], dir[600], path[700];
+    CHECK(cli_runf(out, sizeof out,
+                   "%s synth problems/sedan_dct6.yaml --life-km 175000 --fidelity fast --quiet --out %s/l1",
+                   DCTCAL_BINARY, tmpdir) == 0);
+    double gap[2] = {NAN, NAN};
+    for (int k = 0; k < 2; ++k) {
+        snprintf(dir, sizeof dir, "%s/dlife%d", tmpdir, k);
+        CHECK(cli_runf(out, sizeof out,
+                       "%s diagnose problems/sedan_dct6.yaml %s/l1.csv --fit-evaluations 6 --quiet %s --out %s",
+                       DCTCAL_BINARY, tmpdir, k == 0 ? "--life-km 175000" : "", dir) == 0);
+        snprintf(path, sizeof path, "%s/diagnosis.json", dir);
+        json_t *d = cli_read_json(path);
+        gap[k] = cli_json_number(d, "gap_before");
+        const json_t *life = cli_json_find(d, "life_km"), *stage = cli_json_find(d, "stage");
+        CHECK(k == 0 ? json_number_value(life) == 175000.0 && json_is_null(stage)
+                     : json_is_null(life) &&
+                           strcmp(json_string_value(stage) ? json_string_value(stage) : "", "metaphase") == 0);
+        json_decref(d);
+    }
+    CHECK(gap[0] < gap[1]);
+    printf("diagnose of a 175 000 km shift: nominal gap %.3f at that life, %.3f at its stage\n", gap[0], gap[1]);
+    CHECK(cli_runf(out, sizeof out, "%s diagnose problems/sedan_dct6.yaml %s/l1.csv --life-km -1 --out %s/dbad",
+                   DCTCAL_BINARY, tmpdir, tmpdir) == 2);
+    CHECK_STR_CONTAINS(out, "--life-km");
+}
+
 /// A fit takes seconds to minutes: identify reports each step of it on stderr (the stage looks,
 /// the fits from the best two, the intervals), counted to the last, and nothing with --quiet.
 static void identify_should_report_progress(void)
@@ -326,6 +358,7 @@ int main(void)
     synth_shift_control_should_reach_the_recording();
     search_settings_should_apply_or_fail_by_name();
     identify_should_report_progress();
+    diagnose_should_replay_at_a_life();
     cli_remove_tree(tmpdir);
     return check_report("test_cli");
 }

@@ -122,6 +122,8 @@ typedef struct dct_diag_report {
     size_t candidate_count;   ///< named ones first, then by evidence
     unsigned simulations;     ///< replays the diagnosis ran
     char stage[DCT_NAME_MAX]; ///< the life stage the shifts were replayed at ("mixed": the sidecars differ)
+    bool at_life;             ///< replayed at the friction law of life_km instead (dctcal diagnose --life-km)
+    double life_km;           ///< km, with at_life (NAN otherwise)
     /// Where it came from: "sidecars"; the caller sets "identified" (dctcal identify's stage,
     /// docs/identify.md) or "sidecars and identified" when some sidecars gave none.
     char stage_source[32];

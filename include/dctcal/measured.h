@@ -66,7 +66,11 @@ typedef struct dct_measured {
                                ///< reported torque as logged (held at its bus rate, not resampled)
 
     // Sidecar: the commanded calibration.
-    char *stage;                ///< friction life stage name, non-empty, owned
+    char *stage; ///< friction life stage name, non-empty, owned
+    /// Replay at the friction law of the clutch life life_km instead of at `stage` (dctcal
+    /// diagnose --life-km: a vehicle's problem from recalibrate holds its fitted law at its life).
+    bool at_life;
+    double life_km;             ///< km, with at_life
     double rise_rate_bar_per_s; ///< bar/s, > 0
     double max_pressure_bar;    ///< bar, > 0
     double throttle;            ///< 0..1

@@ -14,7 +14,8 @@
 #include "dctcal/outputs.h"
 
 const cli_option cli_diagnose_options[] = {
-    {"out", true}, {"fidelity", true}, {"threads", true}, {"fit-evaluations", true}, {"quiet", false}, {NULL, false}};
+    {"out", true},     {"fidelity", true}, {"threads", true}, {"fit-evaluations", true},
+    {"life-km", true}, {"quiet", false},   {NULL, false}};
 
 const char cli_diagnose_help[] =
     "usage: dctcal diagnose PROBLEM.yaml MEASURED.csv [MORE.csv ...] --out DIR\n"
@@ -34,7 +35,10 @@ const char cli_diagnose_help[] =
     "\n"
     "options: --fidelity fast|full (default fast), --threads N (default 2),\n"
     "         --fit-evaluations N (the nuisance fit's simulations per shift, default 48: four\n"
-    "         Gauss-Newton iterations of 12; below 12 only the coarse friction look), --quiet\n";
+    "         Gauss-Newton iterations of 12; below 12 only the coarse friction look), --quiet,\n"
+    "         --life-km KM (replay every shift with the friction law of that clutch life,\n"
+    "         0..1e7, instead of its sidecar's stage: the life `dctcal recalibrate` writes a\n"
+    "         vehicle's problem for, in its recalibration.json)\n";
 
 /// Shifts whose sidecar gives no stage are replayed at the stage dctcal identify finds: one
 /// estimate from every shift given (docs/identify.md). Returns an exit code.
@@ -92,6 +96,8 @@ int cmd_diagnose(const cli_args *a)
     if (!cli_out_dir_ok("diagnose", out)) return DCT_EXIT_USAGE;
     dct_diag_def def;
     if (!cli_fit_options(a, &def)) return DCT_EXIT_USAGE;
+    double life_km = NAN;
+    if (!cli_double_in(a, "life-km", 0.0, CLI_MAX_LIFE_KM, "km", &life_km)) return DCT_EXIT_USAGE;
     size_t n = (size_t)a->positional_count - 1;
     const char *const *paths = a->positional + 1;
     if (!cli_measured_distinct("diagnose", paths, n)) return DCT_EXIT_USAGE;
@@ -107,7 +113,11 @@ int cmd_diagnose(const cli_args *a)
     rc = cli_measured_load("diagnose", model, paths, n, quiet, &shifts);
     def.problem = problem; // the nuisance models are compiled from it
     int identified = 0;    // 0: every stage from the sidecars, 1: some identified, 2: all
-    if (rc == DCT_EXIT_OK) rc = stage_from_identify(model, shifts, n, &def, quiet, &identified);
+    for (size_t i = 0; rc == DCT_EXIT_OK && isfinite(life_km) && i < n; ++i) {
+        shifts[i]->at_life = true; // the life replaces every sidecar's stage: nothing to identify
+        shifts[i]->life_km = life_km;
+    }
+    if (rc == DCT_EXIT_OK && !isfinite(life_km)) rc = stage_from_identify(model, shifts, n, &def, quiet, &identified);
     dct_diag_report *rep = rc == DCT_EXIT_OK ? calloc(1, sizeof *rep) : NULL;
     if (rc == DCT_EXIT_OK && !rep) rc = DCT_EXIT_FAILURE;
     dct_outputs outs;

@@ -343,7 +343,12 @@ static dct_status check_every_shift(const dct_model *model, dct_measured *const 
                                     const dct_diag_def *def, char *err, size_t err_size)
 {
     for (size_t i = 0; i < shift_count; ++i) {
-        if (!shifts[i]->stage) {
+        if (shifts[i]->at_life != shifts[0]->at_life ||
+            (shifts[0]->at_life && shifts[i]->life_km != shifts[0]->life_km)) {
+            snprintf(err, err_size, "the shifts are replayed at different clutch lives: one life for every shift");
+            return DCT_ERR_VALUE;
+        }
+        if (!shifts[i]->stage && !shifts[i]->at_life) {
             snprintf(err, err_size,
                      "%s: key 'stage' is missing: the diagnosis replays at a life stage (dctcal diagnose identifies "
                      "it first: dct_identify)",
@@ -660,10 +665,17 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
         return st;
     }
     out->shift_count = shift_count;
-    snprintf(out->stage, sizeof out->stage, "%s", shifts[0]->stage);
-    for (size_t i = 1; i < shift_count; ++i)
-        if (strcmp(shifts[i]->stage, shifts[0]->stage) != 0) snprintf(out->stage, sizeof out->stage, "mixed");
-    snprintf(out->stage_source, sizeof out->stage_source, "sidecars");
+    out->at_life = shifts[0]->at_life;
+    out->life_km = out->at_life ? shifts[0]->life_km : NAN;
+    if (out->at_life) {
+        snprintf(out->stage, sizeof out->stage, "%s", "");
+        snprintf(out->stage_source, sizeof out->stage_source, "--life-km");
+    } else {
+        snprintf(out->stage, sizeof out->stage, "%s", shifts[0]->stage);
+        for (size_t i = 1; i < shift_count; ++i)
+            if (strcmp(shifts[i]->stage, shifts[0]->stage) != 0) snprintf(out->stage, sizeof out->stage, "mixed");
+        snprintf(out->stage_source, sizeof out->stage_source, "sidecars");
+    }
     out->folds = hy->folds;
     out->holdout = shift_count >= 2;
     out->heldout_count = out->holdout ? (shift_count + hy->folds - 1) / hy->folds : 1;
@@ -756,7 +768,8 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     }
     ok &= dct_json_set(root, "where", where);
     ok &= dct_json_set(root, "effect", dct_json_text(r->effect));
-    ok &= dct_json_set(root, "stage", dct_json_text(r->stage));
+    ok &= dct_json_set(root, "stage", r->at_life ? json_null() : dct_json_text(r->stage));
+    ok &= dct_json_set(root, "life_km", r->at_life ? dct_json_real(r->life_km, 10) : json_null());
     ok &= dct_json_set(root, "stage_source", dct_json_text(r->stage_source));
     ok &= dct_json_set(root, "same_class", dct_json_text(r->same_class));
     ok &= dct_json_set(root, "confidence", dct_json_real(r->confidence, 4));
@@ -909,7 +922,10 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
 {
     const dct_effect_info *ei = dct_effect_find(r->effect);
     fprintf(fp, "# Sim-to-real gap diagnosis\n\n");
-    fprintf(fp, "Replayed at the life stage **%s** (from the %s).\n\n", r->stage, r->stage_source);
+    if (r->at_life)
+        fprintf(fp, "Replayed with the friction law of the clutch life **%.0f km** (--life-km).\n\n", r->life_km);
+    else
+        fprintf(fp, "Replayed at the life stage **%s** (from the %s).\n\n", r->stage, r->stage_source);
     fprintf(fp, "**Verdict: %s** (confidence %.2f)%s%s\n\n", r->effect, r->confidence,
             r->same_class[0] ? "; cannot be told apart from: " : "", r->same_class);
     if (!r->holdout) {

@@ -65,7 +65,7 @@ static double speed_reading_gain(const dct_model *model)
 dct_status diag_replay_run(const dct_model *model, const dct_measured *m, const dct_effects *fx, dct_fidelity fid,
                            const diag_run_adjust *adj, dct_sim_result *r, char *err, size_t err_size)
 {
-    if (!(adj && adj->stage) && !m->stage) { // never the first stage by default
+    if (!(adj && adj->stage) && !m->stage && !m->at_life) { // never the first stage by default
         snprintf(err, err_size, "%s: no life stage to replay at (the sidecar gives none)",
                  m->sidecar_path ? m->sidecar_path : "shift");
         return DCT_ERR_VALUE;
@@ -99,6 +99,10 @@ dct_status diag_replay_run(const dct_model *model, const dct_measured *m, const 
     rp.initial_vehicle_speed_kmh = m->vehicle_speed_kmh[0] / gain;
     dct_run_options opt = dct_run_options_default();
     opt.stage = adj && adj->stage ? adj->stage : m->stage;
+    if (!(adj && adj->stage) && m->at_life) { // the law of that life, between the stages
+        opt.stage = NULL;
+        opt.life_km = m->life_km;
+    }
     opt.rise_rate_bar_per_s = m->rise_rate_bar_per_s;
     opt.max_pressure_bar = m->max_pressure_bar;
     opt.fidelity = fid;
