@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "base/clock.h"
 #include "calibrate/task_wire.h"
 #include "dctcal/interrupt.h"
 
@@ -62,13 +63,6 @@ void dct_mpi_end(void)
         MPI_Finalize();
         mpi_started = false;
     }
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 static void pause_briefly(void)
@@ -398,7 +392,7 @@ static bool dispatch(master *m, char *msg, size_t msg_size)
         }
         m->dispatched[k] = true;
         m->busy[r] = k;
-        m->t0[r] = now_s();
+        m->t0[r] = dct_monotonic_s();
         ++m->in_flight;
     }
     return true;
@@ -421,7 +415,7 @@ static void finish(master *m, int r, size_t k, bool store_failed)
     ++m->runs_done;
     --m->in_flight;
     ++m->searches[r];
-    m->busy_s[r] += now_s() - m->t0[r];
+    m->busy_s[r] += dct_monotonic_s() - m->t0[r];
     m->busy[r] = -1;
 }
 
@@ -504,7 +498,7 @@ static void report(master *m, double t0)
     pr.tasks_done = m->tasks_done;
     pr.task_count = m->task_count;
     pr.expected_evaluations = m->run_count * (b->problem->calibration.max_evaluations + 1u);
-    pr.elapsed_s = now_s() - t0;
+    pr.elapsed_s = dct_monotonic_s() - t0;
     while (m->reported < m->task_count && m->tasks[m->reported].done) {
         b->progress(b->progress_user, &pr, &m->tasks[m->reported]);
         ++m->reported;
@@ -526,7 +520,7 @@ static void halt_workers(master *m)
 static dct_status schedule(master *m, char *msg, size_t msg_size)
 {
     const dct_calib_batch *b = m->b;
-    double t0 = now_s(), last_report = 0.0;
+    double t0 = dct_monotonic_s(), last_report = 0.0;
     for (;;) {
         bool stopping = dct_interrupt_is_set(b->interrupt) || m->store_failed;
         if (stopping) {
@@ -547,9 +541,9 @@ static dct_status schedule(master *m, char *msg, size_t msg_size)
                      "another build)");
             return DCT_ERR_VALUE;
         }
-        if (now_s() - last_report >= 0.25) {
+        if (dct_monotonic_s() - last_report >= 0.25) {
             report(m, t0);
-            last_report = now_s();
+            last_report = dct_monotonic_s();
         }
     }
     report(m, t0);
@@ -622,7 +616,7 @@ dct_status dct_calib_run_batch_mpi(const dct_calib_batch *b, dct_calib_task *tas
     pthread_cond_init(&m.local.wake, NULL);
     if (m.local_ok && pthread_create(&m.local.thread, NULL, local_main, &m) != 0) m.local_ok = false;
     if (b->store && m.local_ok) dct_evalstore_set_put_hook(b->store, count_local, &m);
-    double wall0 = now_s();
+    double wall0 = dct_monotonic_s();
     dct_status st = schedule(&m, msg, msg_size);
     if (st != DCT_OK) {
         // A broken schedule cannot be wound down message by message: stop every rank now.
@@ -639,7 +633,7 @@ dct_status dct_calib_run_batch_mpi(const dct_calib_batch *b, dct_calib_task *tas
         m.evals[0] = m.local.evaluations;
     }
     if (b->store) dct_evalstore_set_put_hook(b->store, NULL, NULL);
-    double wall = now_s() - wall0;
+    double wall = dct_monotonic_s() - wall0;
     for (int r = 0; log && r < m.ranks; ++r) {
         fprintf(log, "mpi: rank %d: %zu searches, %zu evaluations, %.2f s busy of %.2f s (%.0f%%)\n", r, m.searches[r],
                 m.evals[r], m.busy_s[r], wall, wall > 0 ? 100.0 * m.busy_s[r] / wall : 0.0);

@@ -9,18 +9,12 @@
 #include <string.h>
 #include <time.h>
 
+#include "base/clock.h"
 #include "dctcal/friction.h"
 #include "dctcal/interrupt.h"
 #include "dctcal/metrics.h"
 #include "dctcal/problem_edit.h"
 #include "dctcal/tables.h"
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static void cost_terms(const dct_calibration_weights *w, const dct_calibration_reference *r, const dct_eval *e,
                        double terms[4])
@@ -434,9 +428,9 @@ static void verify_full(const dct_calib_batch *b, dct_calib_task *t, const char 
         e.x[0] = t->search.best.x[0];
         e.x[1] = t->search.best.x[1];
         e.hub_speed_std_rpm = e.friction_loss_j = e.shift_time_s = e.cost = e.smooth_cost = NAN;
-        double t0 = now_s();
+        double t0 = dct_monotonic_s();
         e.status = dct_calib_evaluate(&obj, e.x, &e);
-        e.wall_s = now_s() - t0;
+        e.wall_s = dct_monotonic_s() - t0;
         e.feasible = e.status == DCT_OK && e.g[0] <= 0.0 && e.g[1] <= 0.0;
         if (e.status != DCT_OK) {
             e.cost = e.smooth_cost = b->problem->calibration.failure_penalty;
@@ -623,7 +617,7 @@ static void report_progress(batch_shared *sh, double t0)
     pthread_mutex_unlock(&sh->lock);
     pr.expected_evaluations =
         sh->run_count * (b->problem->calibration.max_evaluations + 1u); // shared ones cost nothing
-    pr.elapsed_s = now_s() - t0;
+    pr.elapsed_s = dct_monotonic_s() - t0;
     // Finished tasks are reported in index order, so logs read the same whatever the threads.
     for (;;) {
         pthread_mutex_lock(&sh->lock);
@@ -773,7 +767,7 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
     if (n_threads > 64) {
         n_threads = 64;
     }
-    double t0 = now_s();
+    double t0 = dct_monotonic_s();
     unsigned started = 0;
     for (unsigned i = 0; i < n_threads; ++i) {
         if (pthread_create(&threads[i], NULL, worker, &sh) == 0) {

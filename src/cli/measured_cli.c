@@ -5,8 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 
+#include "base/clock.h"
 #include "cli/cli.h"
 #include "dctcal/diagnose.h"
 #include "dctcal/measured.h"
@@ -113,23 +113,16 @@ bool cli_fit_options(const cli_args *a, dct_diag_def *def)
            cli_unsigned(a, "fit-evaluations", 5, 500, &def->fit_evaluations);
 }
 
-static double monotonic_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static void fit_progress(void *user, const char *what, unsigned done, unsigned total)
 {
     const cli_fit_progress *p = user;
-    cli_error("%s: [%u/%u] %s, %.1f s\n", p->command, done, total, what, monotonic_s() - p->start_s);
+    cli_error("%s: [%u/%u] %s, %.1f s\n", p->command, done, total, what, dct_monotonic_s() - p->start_s);
 }
 
 void cli_fit_progress_on(struct dct_diag_def *def, cli_fit_progress *p, const char *command)
 {
     p->command = command;
-    p->start_s = monotonic_s();
+    p->start_s = dct_monotonic_s();
     def->progress = fit_progress;
     def->progress_user = p;
 }

@@ -48,14 +48,9 @@ static const dct_friction_stage_def *stage_named(const dct_friction_def *fd, con
     return NULL;
 }
 
-/// The lowest asymptote the file is given: the loader's (mu_k >= DCT_FRICTION_MU_K_LOWEST). An
-/// asymptote below the floor mu_min is written as fitted: the replays that made the fit ran the
-/// same law, which meets the floor at a finite slip, so the file reproduces it exactly.
-static double mu_k_floor(const dct_friction_def *fd)
-{
-    (void)fd;
-    return DCT_FRICTION_MU_K_LOWEST;
-}
+/// The lowest asymptote the file is given is the loader's (DCT_FRICTION_MU_K_LOWEST). One below
+/// the floor mu_min is written as fitted: the replays that made the fit ran the same law, which
+/// meets the floor at a finite slip, so the file reproduces it exactly.
 
 /// The vehicle's stage: the nominal one with the fitted level, fall and gradient (dct_recal_vehicle),
 /// its asymptote held at the loader's lowest when the fall would take it below; alpha from
@@ -67,7 +62,7 @@ static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal
     *out = *st;
     out->mu_s = v->level * st->mu_s;
     out->mu_k = out->mu_s - v->fall * (st->mu_s - st->mu_k);
-    if (floored) out->mu_k = mu_k_floor(fd);
+    if (floored) out->mu_k = DCT_FRICTION_MU_K_LOWEST;
     out->k_per_mps = v->gradient * st->k_per_mps;
     out->alpha_s_per_m = out->mu_s > out->mu_k ? -out->k_per_mps / (out->mu_s - out->mu_k) : 0.0;
 }
@@ -76,11 +71,9 @@ static void scaled_stage(const dct_friction_def *fd, unsigned s, const dct_recal
 /// range's midpoint, linear between midpoints, constant beyond the outer ones).
 static bool stage_enters(const dct_friction_def *fd, unsigned s, double life_km)
 {
-    double mid = 0.5 * (fd->stages[s].life_start_km + fd->stages[s].life_end_km);
     double prev = s > 0 ? 0.5 * (fd->stages[s - 1].life_start_km + fd->stages[s - 1].life_end_km) : -INFINITY;
     double next =
         s + 1 < fd->stage_count ? 0.5 * (fd->stages[s + 1].life_start_km + fd->stages[s + 1].life_end_km) : INFINITY;
-    (void)mid;
     return life_km > prev && life_km < next;
 }
 
@@ -94,7 +87,7 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
     v->fall_reduced_from = NAN;
     for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         const dct_friction_stage_def *st = &fd->stages[s];
-        double gap = st->mu_s - st->mu_k, floor_mu = mu_k_floor(fd) + 1e-5;
+        double gap = st->mu_s - st->mu_k, floor_mu = DCT_FRICTION_MU_K_LOWEST + 1e-5;
         if (stage_enters(fd, s, v->life_km) && gap > 0.0 && v->level * st->mu_s - v->fall * gap < floor_mu) {
             double most = (v->level * st->mu_s - floor_mu) / gap;
             if (most > 0.0) {
@@ -106,7 +99,7 @@ static bool scaled_law_valid(const dct_friction_def *fd, dct_recal_vehicle *v, c
     for (unsigned s = 0; s < fd->stage_count && s < 64; ++s) {
         dct_friction_stage_def st;
         scaled_stage(fd, s, v, false, &st);
-        if (st.mu_k <= mu_k_floor(fd) && !stage_enters(fd, s, v->life_km)) {
+        if (st.mu_k <= DCT_FRICTION_MU_K_LOWEST && !stage_enters(fd, s, v->life_km)) {
             v->floored_stages |= (uint64_t)1 << s;
             scaled_stage(fd, s, v, true, &st);
         }
@@ -270,7 +263,7 @@ static void edit_frictions(edit_ctx *c, const dct_problem *p, const dct_recal_ve
         for (unsigned s = 0; s < fd->stage_count; ++s) {
             dct_friction_stage_def st;
             scaled_stage(fd, s, v, own && s < 64 && ((v->floored_stages >> s) & 1u), &st);
-            if (!own && st.mu_k <= mu_k_floor(fd)) scaled_stage(fd, s, v, true, &st);
+            if (!own && st.mu_k <= DCT_FRICTION_MU_K_LOWEST) scaled_stage(fd, s, v, true, &st);
             set_number(c, st.mu_s, "frictions[%u].stages[%u].mu_s", i, s);
             set_number(c, st.mu_k, "frictions[%u].stages[%u].mu_k", i, s);
             set_number(c, st.k_per_mps, "frictions[%u].stages[%u].k_per_mps", i, s);

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/clock.h"
 #include "base/decimal.h"
 #include "search/search_impl.h"
 
@@ -442,7 +443,7 @@ dct_status dct_search_run(const dct_search_problem *problem, const dct_search_de
     if (st == DCT_OK && ctx.nomem) st = DCT_ERR_NOMEM;
     if (st == DCT_OK && out->n_store_errors > 0) st = DCT_ERR_IO;
     if (st != DCT_OK) out->stop_reason = DCT_SEARCH_STOP_ERROR;
-    out->wall_s = dct_search_now_s() - ctx.t0_s;
+    out->wall_s = dct_monotonic_s() - ctx.t0_s;
     dct_search_ctx_free(&ctx);
     return st;
 }

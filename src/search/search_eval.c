@@ -8,19 +8,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
+#include "base/clock.h"
 #include "base/grow.h"
 #include "dctcal/evalstore.h"
 #include "dctcal/interrupt.h"
 #include "search/search_impl.h"
-
-double dct_search_now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 void dct_search_denormalise(const dct_search_problem *p, const double u[DCT_SEARCH_DIM], double x[DCT_SEARCH_DIM])
 {
@@ -54,7 +47,7 @@ dct_status dct_search_ctx_init(dct_search_ctx *ctx, const dct_search_problem *pr
     ctx->record_trials = true;
     ctx->max_evals = def->stop.max_evals;
     ctx->phase = DCT_SEARCH_PHASE_GRID;
-    ctx->t0_s = dct_search_now_s();
+    ctx->t0_s = dct_monotonic_s();
     if (cache) {
         ctx->cache = cache;
     } else {
@@ -168,9 +161,9 @@ static void evaluate(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM], dct_ev
 {
     const dct_search_problem *p = ctx->problem;
     eval_prefill(e, x);
-    double t = dct_search_now_s();
+    double t = dct_monotonic_s();
     dct_status st = p->objective(p->ctx, x, e);
-    e->wall_s = dct_search_now_s() - t;
+    e->wall_s = dct_monotonic_s() - t;
     e->x[0] = x[0]; // the record's key is the requested point, whatever the evaluator did
     e->x[1] = x[1];
     e->reason[DCT_EVAL_REASON_MAX - 1] = '\0';
@@ -271,7 +264,7 @@ bool dct_search_ctx_request(dct_search_ctx *ctx, const double x[DCT_SEARCH_DIM],
             dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_BUDGET);
             return false;
         }
-        if (dct_search_now_s() - ctx->t0_s >= ctx->def->stop.max_wall_s) {
+        if (dct_monotonic_s() - ctx->t0_s >= ctx->def->stop.max_wall_s) {
             dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_WALL_TIME);
             return false;
         }

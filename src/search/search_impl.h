@@ -57,8 +57,6 @@ extern const dct_search_method dct_search_method_nlopt_default;
 extern const dct_search_method dct_search_method_nlopt_named;
 extern const dct_search_method dct_search_method_ipopt;
 
-/// Seconds on the monotonic clock.
-double dct_search_now_s(void);
 /// Sets up a context (no allocation except a private cache when cache == NULL).
 dct_status dct_search_ctx_init(dct_search_ctx *ctx, const dct_search_problem *problem, const dct_search_def *def,
                                dct_search_cache *cache, dct_evalstore *store, dct_search_result *res);

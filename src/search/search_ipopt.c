@@ -26,6 +26,7 @@
 #pragma GCC diagnostic pop
 #endif
 
+#include "base/clock.h"
 #include "search/search_impl.h"
 
 static const dct_search_param ipopt_params[] = {
@@ -156,7 +157,7 @@ static Bool intermediate(Index alg_mod, Index iter, Number obj, Number inf_pr, N
     job->iterations = iter;
     dct_search_ctx *ctx = job->ctx;
     if (ctx->stopped) return FALSE;
-    if (dct_search_now_s() - ctx->t0_s >= ctx->def->stop.max_wall_s) {
+    if (dct_monotonic_s() - ctx->t0_s >= ctx->def->stop.max_wall_s) {
         dct_search_ctx_stop(ctx, DCT_SEARCH_STOP_WALL_TIME); // and no further start
         return FALSE;
     }
@@ -311,7 +312,7 @@ static start_outcome solve_from(ipopt_job *job, double u0[DCT_SEARCH_DIM], enum 
         pthread_mutex_unlock(&ipopt_lock);
         return START_NOMEM;
     }
-    double left_s = d->stop.max_wall_s - (dct_search_now_s() - ctx->t0_s);
+    double left_s = d->stop.max_wall_s - (dct_monotonic_s() - ctx->t0_s);
     bool ok = opt_int(p, "print_level", 0) && opt_str(p, "sb", "yes") &&
               opt_str(p, "hessian_approximation", "limited-memory") && opt_num(p, "limited_memory_init_val", b0) &&
               opt_num(p, "tol", d->ipopt_tol) &&

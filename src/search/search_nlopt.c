@@ -15,6 +15,7 @@
 
 #include <nlopt.h>
 
+#include "base/clock.h"
 #include "search/search_impl.h"
 
 static const dct_search_param default_params[] = {
@@ -236,7 +237,7 @@ static dct_status run_stage(dct_search_ctx *ctx, nlopt_algorithm alg, nlopt_algo
     unsigned remaining = ctx->max_evals > r->n_evals ? ctx->max_evals - (unsigned)r->n_evals : 0;
     unsigned share = eval_share > 0 && eval_share < remaining ? eval_share : remaining;
     if (ret > 0) ret = nlopt_set_maxeval(opt, (int)(share < 100000000u ? 20u * share + 200u : 2000000000u));
-    double left_s = d->stop.max_wall_s - (dct_search_now_s() - ctx->t0_s);
+    double left_s = d->stop.max_wall_s - (dct_monotonic_s() - ctx->t0_s);
     if (ret > 0) ret = nlopt_set_maxtime(opt, left_s > 1e-3 ? left_s : 1e-3);
     char label[2 * DCT_SEARCH_NAME_MAX + 16];
     if (top == NLOPT_AUGLAG && sub == alg)

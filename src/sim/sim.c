@@ -15,8 +15,8 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
-#include <time.h>
 
+#include "base/clock.h"
 #include "base/grow.h"
 #include "dctcal/signal.h"
 #include "sim/nvector_fast.h"
@@ -52,13 +52,6 @@ dct_run_options dct_run_options_default(void)
     o.friction_law = DCT_FRICTION_LAW_COUNT;
     o.damping_scale = NAN;
     return o;
-}
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
 static double slip_of(const dct_sim *s, const double *y, int c)
@@ -658,7 +651,7 @@ static dct_status advance(sim_run *rr, double *t_out, double *t_bp, double *t_sy
         return st;
     }
     rr->t = t_ret;
-    if (rr->options->wall_time_limit_s > 0.0 && now_s() - rr->wall0 > rr->options->wall_time_limit_s) {
+    if (rr->options->wall_time_limit_s > 0.0 && dct_monotonic_s() - rr->wall0 > rr->options->wall_time_limit_s) {
         return dct_sim_fail(r, DCT_ERR_TIMEOUT, "wall-time limit reached at simulated t = %.6f s", rr->t);
     }
     return DCT_OK;
@@ -1091,7 +1084,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
 {
     sim_run rr;
     memset(&rr, 0, sizeof rr);
-    rr.wall0 = now_s();
+    rr.wall0 = dct_monotonic_s();
     rr.model = model;
     rr.options = options;
     rr.r = r;
@@ -1107,6 +1100,6 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     st = integrate(&rr);
     st = finish_result(&rr, st);
     free_run(&rr);
-    r->wall_time_s = now_s() - rr.wall0;
+    r->wall_time_s = dct_monotonic_s() - rr.wall0;
     return st;
 }
