@@ -45,6 +45,14 @@ dct_status diag_simulate_channels(const dct_model *model, const dct_measured *m,
 void diag_lowpass2(const double *x, double *y, size_t n, double fs, double f0);
 /// Band b of x (0 shuffle, 1 firing order, 2 high frequency), from its first value.
 void diag_band_filter(int b, const double *x_in, double *y, size_t n, double fs);
+/// Phase starts of a 1st -> 2nd upshift from its slip speeds (docs/diagnose.md "Where"):
+/// [first sample, command, off-going slips (|drum - odd hub| > 40 rpm), on-coming
+/// synchronised, last sample]. Synchronised follows the simulator's rule (docs/metrics.md) on
+/// recorded speeds: the start of the first stay of |drum - even hub| within band_rpm that lasts
+/// dwell_s without a break, or that lasts until the record ends (the record cannot show its
+/// break); |slip|, since a locked clutch's recorded slip is noise around zero. Both slips are
+/// low-passed at 30 Hz first. A judder peak touching the drum speed is no synchronisation.
+void diag_phase_events(const channels *c, double band_rpm, double dwell_s, double starts[DCT_DIAG_PHASES + 1]);
 /// Noise sigma of channel k, from the second difference before t_command.
 double diag_noise_estimate(const channels *m, int k, double t_command);
 

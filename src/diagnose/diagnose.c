@@ -56,8 +56,28 @@ dct_diag_def dct_diag_def_default(void)
 
 /* ---- phases, filters, statistics ---- */
 
-/// Phase starts from slip-speed events: [t0, command, off-going slips, on-coming synchronises].
-static void phase_events(const channels *c, double starts[DCT_DIAG_PHASES + 1])
+/// The slip between channels a and b, low-passed like the residual (30 Hz) so that recorder
+/// noise does not move its threshold crossings; the filter starts from the first value. The
+/// same filter runs on measured and simulated channels, so its delay cancels in the errors.
+static double *smoothed_slip(const channels *c, int a, int b)
+{
+    size_t n = c->n;
+    if (n < 2) return NULL;
+    double *x = malloc(n * sizeof(double)), *y = malloc(n * sizeof(double));
+    if (!x || !y) {
+        free(x);
+        free(y);
+        return NULL;
+    }
+    double fs = (double)(n - 1) / (c->t[n - 1] - c->t[0]), x0 = c->v[a][0] - c->v[b][0];
+    for (size_t i = 0; i < n; ++i) x[i] = c->v[a][i] - c->v[b][i] - x0;
+    diag_lowpass2(x, y, n, fs, fmin(30.0, 0.2 * fs));
+    for (size_t i = 0; i < n; ++i) y[i] += x0;
+    free(x);
+    return y;
+}
+
+void diag_phase_events(const channels *c, double band_rpm, double dwell_s, double starts[DCT_DIAG_PHASES + 1])
 {
     double t_end = c->t[c->n - 1];
     starts[0] = c->t[0];
@@ -65,14 +85,24 @@ static void phase_events(const channels *c, double starts[DCT_DIAG_PHASES + 1])
     starts[2] = NAN;
     starts[3] = NAN;
     starts[4] = t_end;
-    for (size_t i = 0; i < c->n; ++i) {
+    double *off = smoothed_slip(c, 1, 2), *on = smoothed_slip(c, 1, 3);
+    double t_enter = NAN;
+    for (size_t i = 0; off && on && i < c->n; ++i) {
         if (c->t[i] <= c->t_command) continue;
-        if (isnan(starts[2]) && fabs(c->v[1][i] - c->v[2][i]) > 40.0) starts[2] = c->t[i];
-        if (!isnan(starts[2]) && c->t[i] > starts[2] + 0.02 && fabs(c->v[1][i] - c->v[3][i]) < 25.0) {
-            starts[3] = c->t[i];
+        if (isnan(starts[2]) && fabs(off[i]) > 40.0) starts[2] = c->t[i];
+        if (isnan(starts[2]) || c->t[i] <= starts[2] + 0.02) continue;
+        if (!(fabs(on[i]) <= band_rpm)) {
+            t_enter = NAN;
+            continue;
+        }
+        if (isnan(t_enter)) t_enter = c->t[i];
+        if (c->t[i] - t_enter >= dwell_s || i + 1 == c->n) {
+            starts[3] = t_enter;
             break;
         }
     }
+    free(off);
+    free(on);
     if (isnan(starts[2])) starts[2] = fmin(c->t_command + 0.1, t_end);
     if (isnan(starts[3])) starts[3] = t_end;
 }
@@ -114,12 +144,14 @@ static double twist_gap(const channels *meas, double *const low[DCT_DIAG_CHANNEL
     return cnt ? sqrt(sum / (double)cnt) / sigma : 0.0;
 }
 
-static void compute_stats(const channels *meas, const channels *sim, dct_diag_stats *st)
+static void compute_stats(const dct_model *model, const channels *meas, const channels *sim, dct_diag_stats *st)
 {
     memset(st, 0, sizeof *st);
     double ms[DCT_DIAG_PHASES + 1], ss[DCT_DIAG_PHASES + 1];
-    phase_events(meas, ms);
-    phase_events(sim, ss);
+    const double rpm_per_radps = 9.549296585513721; // 30 / pi
+    double band_rpm = model->shift.sync_band_radps * rpm_per_radps, dwell_s = model->shift.sync_dwell_s;
+    diag_phase_events(meas, band_rpm, dwell_s, ms);
+    diag_phase_events(sim, band_rpm, dwell_s, ss);
     for (int p = 0; p < DCT_DIAG_PHASES; ++p) st->event_error_s[p] = ss[p] - ms[p];
     st->shift_time_error_s = (ss[3] - ss[1]) - (ms[3] - ms[1]);
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) st->noise[k] = diag_noise_estimate(meas, k, meas->t_command);
@@ -209,7 +241,7 @@ dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, c
     diag_measured_channels(m, &meas);
     dct_status st = diag_simulate_channels(model, m, fx, def->fidelity, NULL, &sim, err, err_size);
     if (st != DCT_OK) return st;
-    compute_stats(&meas, &sim, out);
+    compute_stats(model, &meas, &sim, out);
     diag_channels_free(&sim);
     return DCT_OK;
 }
@@ -597,11 +629,11 @@ static void shift_before_after(const dct_model *model, const dct_diag_def *def, 
     memset(before, 0, sizeof *before);
     memset(after, 0, sizeof *after);
     if (candidate_channels(model, def, hy, NULL, m, &a, err, err_size) == DCT_OK) {
-        compute_stats(&meas, &a, before);
+        compute_stats(model, &meas, &a, before);
         diag_channels_free(&a);
     }
     if (candidate_channels(model, def, hy, name, m, &b, err, err_size) == DCT_OK) {
-        compute_stats(&meas, &b, after);
+        compute_stats(model, &meas, &b, after);
         diag_channels_free(&b);
     }
 }
