@@ -18,7 +18,10 @@
 #include "dctcal/synth.h"
 #include "diagnose/diag_impl.h"
 
-enum { FS = 1000, N = 1500 };
+enum {
+    FS = 1000,
+    N = 1500
+};
 
 static double t_buf[N], v_buf[DCT_DIAG_CHANNELS][N];
 
