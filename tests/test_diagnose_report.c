@@ -1,0 +1,145 @@
+// SPDX-License-Identifier: MIT
+// A diagnosis whose held-out replays failed (infinite gaps, no evidence) is written with "—"
+// where there is no number: report.md never shows inf or nan, and diagnosis.json has null
+// there (docs/diagnose.md "Outputs"). The report is written from a crafted result on a real
+// model and a recorded shift, so the overlay is drawn as in a run.
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "dctcal/diagnose.h"
+#include "dctcal/measured.h"
+#include "dctcal/model.h"
+#include "dctcal/problem.h"
+#include "dctcal/synth.h"
+
+static char *slurp(const char *path)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *s = malloc((size_t)n + 1);
+    if (s && fread(s, 1, (size_t)n, f) != (size_t)n) {
+        free(s);
+        s = NULL;
+    }
+    if (s) s[n] = '\0';
+    fclose(f);
+    return s;
+}
+
+/// Whether the text holds a printed non-finite number ("inf", "nan" as a word, any case).
+static bool has_non_finite(const char *s)
+{
+    for (const char *p = s; *p; ++p) {
+        bool start = p == s || !((p[-1] >= 'a' && p[-1] <= 'z') || (p[-1] >= 'A' && p[-1] <= 'Z') || p[-1] == '_');
+        if (!start) continue;
+        if (strncasecmp(p, "inf", 3) == 0 || strncasecmp(p, "nan", 3) == 0) {
+            char e = p[3];
+            if (!((e >= 'a' && e <= 'z') || (e >= 'A' && e <= 'Z') || e == '_')) return true;
+        }
+    }
+    return false;
+}
+
+int main(void)
+{
+    char dir[] = "/tmp/dctcal_test_diag_report_XXXXXX";
+    if (!mkdtemp(dir)) return 1;
+    const char *problem_path = "problems/sedan_dct6.yaml";
+    dct_problem *problem = NULL;
+    dct_problem_error pe;
+    char err[1024], prefix[256], csv[300], out[300], path[400];
+    CHECK(dct_problem_load(problem_path, &problem, &pe) == DCT_OK);
+    dct_model *model = problem ? dct_model_create(problem, err, sizeof err) : NULL;
+    CHECK(model != NULL);
+    dct_synth_def sd = dct_synth_def_default();
+    sd.fidelity = DCT_FIDELITY_FAST;
+    snprintf(prefix, sizeof prefix, "%s/shift", dir);
+    snprintf(csv, sizeof csv, "%s.csv", prefix);
+    snprintf(out, sizeof out, "%s/diagnosis", dir);
+    CHECK(dct_synth_write(problem_path, &sd, prefix, err, sizeof err) == DCT_OK);
+    dct_measured *m = NULL;
+    CHECK(dct_measured_load(csv, &m, err, sizeof err) == DCT_OK);
+    if (model && m) {
+        // Two folds, both hypotheses' held-out replays failed: what diagnose records then.
+        dct_diag_report *r = calloc(1, sizeof *r);
+        r->shift_count = 2;
+        r->folds = 2;
+        r->holdout = true;
+        snprintf(r->where_phase, sizeof r->where_phase, "inertia");
+        snprintf(r->where_channel, sizeof r->where_channel, "even_hub_speed_rpm");
+        snprintf(r->effect, sizeof r->effect, "unknown");
+        snprintf(r->stage, sizeof r->stage, "early");
+        snprintf(r->stage_source, sizeof r->stage_source, "sidecars");
+        r->life_km = NAN;
+        for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) r->nuisance[n] = 1.0;
+        r->gap_before = 12.5;
+        r->gap_nuisance = r->gap_after = INFINITY;
+        r->shrink_fraction = r->effect_share = -INFINITY;
+        r->generalisation_excess = r->scatter_gap = NAN;
+        r->strain_evidence = NAN;
+        const char *names[] = {"none", "hydraulic_lag"};
+        for (int k = 0; k < 2; ++k) {
+            dct_diag_candidate *c = &r->candidates[k];
+            snprintf(c->name, sizeof c->name, "%s", names[k]);
+            c->param_count = (unsigned)k * 2;
+            for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) c->nuisance[n] = 1.0;
+            c->heldout_gap = c->train_gap = INFINITY;
+            c->fold_gap[0] = c->fold_gap[1] = INFINITY;
+            c->effect_share = NAN;
+            c->evidence = -INFINITY;
+            c->block_share = NAN;
+            c->params[0] = 0.02;
+            c->params[1] = 0.005;
+        }
+        r->candidate_count = 2;
+        dct_diag_def def = dct_diag_def_default();
+        def.problem = problem;
+        dct_measured *shifts[1] = {m};
+        dct_status st = dct_diag_write(model, shifts, 1, &def, r, out, err, sizeof err);
+        if (st != DCT_OK) fprintf(stderr, "dct_diag_write: %s\n", err);
+        CHECK(st == DCT_OK);
+        snprintf(path, sizeof path, "%s/report.md", out);
+        char *md = slurp(path);
+        CHECK(md != NULL);
+        if (md) {
+            CHECK(!has_non_finite(md));
+            CHECK(strstr(md, "nuisance only, held out \u2014") != NULL);
+            CHECK(strstr(md, "| 1 | none | \u2014 | \u2014 \u2014 |") != NULL);
+            CHECK(strstr(md, "nominal model 12.50") != NULL);
+        }
+        free(md);
+        snprintf(path, sizeof path, "%s/diagnosis.json", out);
+        char *js = slurp(path);
+        CHECK(js != NULL);
+        if (js) {
+            CHECK(!has_non_finite(js));
+            CHECK(strstr(js, "\"gap_nuisance\": null") != NULL);
+        }
+        free(js);
+        free(r);
+        const char *files[] = {"report.md", "diagnosis.json", "overlay.png", "overlay.dat"};
+        for (int k = 0; k < 4; ++k) {
+            snprintf(path, sizeof path, "%s/%s", out, files[k]);
+            unlink(path);
+        }
+        rmdir(out);
+    }
+    dct_measured_free(m);
+    dct_model_destroy(model);
+    dct_problem_free(problem);
+    const char *ext[] = {".csv", ".json", ".truth.json"};
+    for (int e = 0; e < 3; ++e) {
+        snprintf(path, sizeof path, "%s%s", prefix, ext[e]);
+        unlink(path);
+    }
+    rmdir(dir);
+    return check_report("test_diagnose_report");
+}
