@@ -6,12 +6,14 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "base/num_text.h"
 #include "dctcal/blindtest.h"
 #include "dctcal/fsutil.h"
 
-static double ratio(unsigned a, unsigned b)
+/// a / b as the report shows it: "—" over no cases.
+static dct_num_text ratio(unsigned a, unsigned b)
 {
-    return b ? (double)a / (double)b : NAN;
+    return dct_num(b ? (double)a / (double)b : NAN, 2);
 }
 
 /// One row per case; a foreign plant's rows end with plant,variant_seed (the own plant's
@@ -32,9 +34,11 @@ static void write_csv_rows(FILE *fp, const dct_blind_summary *sum)
             if (*p == ',') *p = ';';
         for (char *p = sc2; *p; ++p)
             if (*p == ',') *p = ';';
-        fprintf(fp, "%zu,%s,%s,%s,%s,%s,%d,%d,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%s", k, c->truth, c->truth_class, spec,
-                c->verdict, sc2, c->correct, c->top2, c->separable, c->confidence, c->gap_before, c->gap_after,
-                c->shrink, c->twist_before, c->twist_after, c->note);
+        // A number that does not exist (a failed replay's infinite gap) is an empty field.
+        fprintf(fp, "%zu,%s,%s,%s,%s,%s,%d,%d,%d,%s,%s,%s,%s,%s,%s,%s", k, c->truth, c->truth_class, spec, c->verdict,
+                sc2, c->correct, c->top2, c->separable, dct_num_or(c->confidence, 4, "").s,
+                dct_num_or(c->gap_before, 4, "").s, dct_num_or(c->gap_after, 4, "").s, dct_num_or(c->shrink, 4, "").s,
+                dct_num_or(c->twist_before, 4, "").s, dct_num_or(c->twist_after, 4, "").s, c->note);
         if (foreign) fprintf(fp, ",foreign,%llu", (unsigned long long)c->variant_seed);
         fprintf(fp, "\n");
     }
@@ -68,30 +72,30 @@ static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_
             "commands; nuisance fit budget %u simulations per shift).\n\n",
             def->noise_rpm, mode, given ? "--shift-control" : "the problem's shift.control", def->diag.fit_evaluations);
     fprintf(fp, "| score | value | target |\n|---|---|---|\n");
-    fprintf(fp, "| top-1, single effects (%u cases) | %.2f | >= 0.85 |\n", sc->separable,
-            ratio(sc->top1_separable, sc->separable));
-    fprintf(fp, "| top-2, separable single effects | %.2f | |\n", ratio(sc->top2_separable, sc->separable));
-    fprintf(fp, "| top-1, every single library effect (%u cases) | %.2f | |\n", sc->library,
-            ratio(sc->top1_library, sc->library));
-    fprintf(fp, "| false alarms on none (%u cases) | %.2f | <= 0.10 |\n", sc->none_cases,
-            ratio(sc->false_alarms, sc->none_cases));
-    fprintf(fp, "| outside-library effect called unknown (%u cases) | %.2f | >= 0.70 |\n", sc->outside_cases,
-            ratio(sc->outside_unknown, sc->outside_cases));
+    fprintf(fp, "| top-1, single effects (%u cases) | %s | >= 0.85 |\n", sc->separable,
+            ratio(sc->top1_separable, sc->separable).s);
+    fprintf(fp, "| top-2, separable single effects | %s | |\n", ratio(sc->top2_separable, sc->separable).s);
+    fprintf(fp, "| top-1, every single library effect (%u cases) | %s | |\n", sc->library,
+            ratio(sc->top1_library, sc->library).s);
+    fprintf(fp, "| false alarms on none (%u cases) | %s | <= 0.10 |\n", sc->none_cases,
+            ratio(sc->false_alarms, sc->none_cases).s);
+    fprintf(fp, "| outside-library effect called unknown (%u cases) | %s | >= 0.70 |\n", sc->outside_cases,
+            ratio(sc->outside_unknown, sc->outside_cases).s);
     fprintf(
         fp,
-        "| outside-library effect called unknown, where the none test did not explain its gap (%u cases) | %.2f | |\n",
-        sc->outside_detectable, ratio(sc->outside_detectable_unknown, sc->outside_detectable));
-    fprintf(fp, "| two-effect cases, one of the two named (%u cases) | %.2f | |\n", sc->two_cases,
-            ratio(sc->two_correct, sc->two_cases));
-    fprintf(fp, "| median held-out shrink, separable effect cases | %.2f | >= 0.7 |\n", sc->median_shrink);
+        "| outside-library effect called unknown, where the none test did not explain its gap (%u cases) | %s | |\n",
+        sc->outside_detectable, ratio(sc->outside_detectable_unknown, sc->outside_detectable).s);
+    fprintf(fp, "| two-effect cases, one of the two named (%u cases) | %s | |\n", sc->two_cases,
+            ratio(sc->two_correct, sc->two_cases).s);
+    fprintf(fp, "| median held-out shrink, separable effect cases | %s | >= 0.7 |\n", dct_num(sc->median_shrink, 2).s);
     fprintf(fp, "| cases that could not be run | %u | |\n\n", sc->failed);
     fprintf(fp, "\"Separable\" counts every case with an injected effect.\n\n");
     fprintf(fp, "## Confidence calibration\n\n| confidence bin | cases | mean confidence | fraction correct "
                 "|\n|---|---|---|---|\n");
     static const char *bins[3] = {"[0, 0.5)", "[0.5, 0.8)", "[0.8, 1]"};
     for (int b = 0; b < 3; ++b) {
-        fprintf(fp, "| %s | %u | %.2f | %.2f |\n", bins[b], sc->conf_count[b], sc->conf_mean[b],
-                ratio(sc->conf_correct[b], sc->conf_count[b]));
+        fprintf(fp, "| %s | %u | %s | %s |\n", bins[b], sc->conf_count[b], dct_num(sc->conf_mean[b], 2).s,
+                ratio(sc->conf_correct[b], sc->conf_count[b]).s);
     }
 }
 
@@ -143,9 +147,10 @@ static void write_md_cases(FILE *fp, const dct_blind_summary *sum)
             foreign ? " variant seed |" : "", foreign ? "---|" : "");
     for (size_t k = 0; k < sum->case_count; ++k) {
         const dct_blind_case *c = &sum->cases[k];
-        fprintf(fp, "| %zu | %s | %s | %s | %s | %.2f | %.1f | %.1f | %.2f | %.1f | %.1f |", k, c->spec,
-                c->done ? c->verdict : c->note, c->same_class, c->correct ? "yes" : "no", c->confidence, c->gap_before,
-                c->gap_after, c->shrink, c->twist_before, c->twist_after);
+        fprintf(fp, "| %zu | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |", k, c->spec,
+                c->done ? c->verdict : c->note, c->same_class, c->correct ? "yes" : "no", dct_num(c->confidence, 2).s,
+                dct_num(c->gap_before, 1).s, dct_num(c->gap_after, 1).s, dct_num(c->shrink, 2).s,
+                dct_num(c->twist_before, 1).s, dct_num(c->twist_after, 1).s);
         if (foreign) fprintf(fp, " %llu |", (unsigned long long)c->variant_seed);
         fprintf(fp, "\n");
     }

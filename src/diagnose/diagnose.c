@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "base/decimal.h"
+#include "base/num_text.h"
 #include "dctcal/friction.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/plot.h"
@@ -895,23 +896,8 @@ static dct_status write_overlay(const dct_model *model, const dct_measured *m, c
 }
 
 /// report.md's tables: the residual by phase and by band of the last shift (nominal model),
-/// the nuisance parameters and the candidates.
-/// A report number as text, or "—" where there is none (a replay that failed leaves an
-/// infinite gap, a comparison with it no evidence): the report never prints inf or nan.
-typedef struct num_text {
-    char s[40];
-} num_text;
-
-static num_text num(double v, int decimals)
-{
-    num_text t;
-    if (isfinite(v))
-        snprintf(t.s, sizeof t.s, "%.*f", decimals, v);
-    else
-        snprintf(t.s, sizeof t.s, "\u2014");
-    return t;
-}
-
+/// the nuisance parameters and the candidates. A number that does not exist (a replay that
+/// failed leaves an infinite gap, a comparison with it no evidence) is "—" (dct_num).
 static void write_report_tables(FILE *fp, const dct_diag_report *r)
 {
     fprintf(fp, "## Where: residual by phase (last shift, nominal model, aligned at the phase events)\n\n| phase | "
@@ -955,11 +941,11 @@ static void write_report_tables(FILE *fp, const dct_diag_report *r)
             r->folds);
     for (size_t k = 0; k < r->candidate_count; ++k) {
         const dct_diag_candidate *c = &r->candidates[k];
-        fprintf(fp, "| %zu | %s | %s |", k + 1, c->name, num(c->heldout_gap, 3).s);
-        for (size_t f = 0; f < r->folds; ++f) fprintf(fp, " %s", num(c->fold_gap[f], 2).s);
-        fprintf(fp, " | %s | %s | %s%s%s%s | %s | %d |", num(c->effect_share, 3).s, num(c->evidence, 1).s,
-                num(c->block_share, 2).s, c->block[0] ? " (" : "", c->block, c->block[0] ? ")" : "",
-                num(c->train_gap, 3).s, c->class_id);
+        fprintf(fp, "| %zu | %s | %s |", k + 1, c->name, dct_num(c->heldout_gap, 3).s);
+        for (size_t f = 0; f < r->folds; ++f) fprintf(fp, " %s", dct_num(c->fold_gap[f], 2).s);
+        fprintf(fp, " | %s | %s | %s%s%s%s | %s | %d |", dct_num(c->effect_share, 3).s, dct_num(c->evidence, 1).s,
+                dct_num(c->block_share, 2).s, c->block[0] ? " (" : "", c->block, c->block[0] ? ")" : "",
+                dct_num(c->train_gap, 3).s, c->class_id);
         for (unsigned p = 0; p < c->param_count; ++p) fprintf(fp, " %.4g", c->params[p]);
         if (c->channel[0]) fprintf(fp, " (%s)", c->channel);
         fprintf(fp, " |\n");
@@ -988,17 +974,17 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
     fprintf(fp,
             "- normalised gap (RMS residual / sensor noise): nominal model %s; nuisance only, held out %s; "
             "the verdict's hypothesis, held out %s\n",
-            num(r->gap_before, 2).s, num(r->gap_nuisance, 2).s, num(r->gap_after, 2).s);
+            dct_num(r->gap_before, 2).s, dct_num(r->gap_nuisance, 2).s, dct_num(r->gap_after, 2).s);
     fprintf(fp,
             "- how far: the gap shrinks by %s %% from the nominal model; the effect's own share (nuisance only "
             "-> nuisance + effect) is %s %%\n",
-            num(100.0 * r->shrink_fraction, 0).s, num(100.0 * r->effect_share, 0).s);
+            dct_num(100.0 * r->shrink_fraction, 0).s, dct_num(100.0 * r->effect_share, 0).s);
     fprintf(fp,
             "- the data's floor: recorder noise alone %s; the nuisance-only model predicts a held-out shift %s "
             "worse than it fits its training shifts (standard error over the folds %s)\n",
-            num(r->noise_gap, 2).s, num(r->generalisation_excess, 2).s, num(r->scatter_gap, 2).s);
+            dct_num(r->noise_gap, 2).s, dct_num(r->generalisation_excess, 2).s, dct_num(r->scatter_gap, 2).s);
     fprintf(fp, "- nuisance strain: %u parameter(s) held at a bound; widening them: 2 log LR = %s\n",
-            r->nuisance_at_bound, num(r->strain_evidence, 1).s);
+            r->nuisance_at_bound, dct_num(r->strain_evidence, 1).s);
     fprintf(fp, "- shift-time error (mean |error| over the shifts): nominal %.1f ms, fitted %.1f ms\n",
             1e3 * r->shift_time_error_before_s, 1e3 * r->shift_time_error_after_s);
     if (ei) {

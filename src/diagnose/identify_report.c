@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/num_text.h"
 #include "dctcal/friction.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/identify.h"
@@ -300,17 +301,18 @@ static void write_md(FILE *fp, const dct_identify_report *r, size_t points)
             r->gradient_agrees ? "" : " (the friction's shape departs from the law: the life is placed by mu_s)");
     if (r->alt_stage[0])
         fprintf(fp,
-                "The fit started from the second-best stage look (%s) ends at mu_s %.4f, gradient %.5f, gap %.3f: "
-                "2 log LR %.1f against it, so it is %s (docs/identify.md).\n\n",
-                r->alt_stage, r->alt_mu_s, r->alt_gradient_per_mps, r->alt_gap, r->alt_evidence,
-                r->alt_within ? "not rejected and the intervals reach it" : "rejected");
+                "The fit started from the second-best stage look (%s) ends at mu_s %.4f, gradient %.5f, gap %s: "
+                "2 log LR %s against it, so it is %s (docs/identify.md).\n\n",
+                r->alt_stage, r->alt_mu_s, r->alt_gradient_per_mps, dct_num(r->alt_gap, 3).s,
+                dct_num(r->alt_evidence, 1).s, r->alt_within ? "not rejected and the intervals reach it" : "rejected");
     if (!r->intervals) fprintf(fp, "Too few independent values for a covariance: the intervals are points.\n\n");
     fprintf(fp, "## Stage look\n\n| stage | gap after the coarse friction look |\n|---|---|\n");
     for (size_t k = 0; k < r->look_count; ++k)
-        fprintf(fp, "| %s%s | %.3f |\n", r->looks[k].stage,
-                strcmp(r->looks[k].stage, r->reference_stage) == 0 ? " (reference)" : "", r->looks[k].gap);
-    fprintf(fp, "\nGap after the fit: %.3f (noise units); %.0f effective independent values; %u simulations.\n\n",
-            r->gap, r->n_effective, r->simulations);
+        fprintf(fp, "| %s%s | %s |\n", r->looks[k].stage,
+                strcmp(r->looks[k].stage, r->reference_stage) == 0 ? " (reference)" : "",
+                dct_num(r->looks[k].gap, 3).s); // "—": that stage's look replay failed
+    fprintf(fp, "\nGap after the fit: %s (noise units); %.0f effective independent values; %u simulations.\n\n",
+            dct_num(r->gap, 3).s, r->n_effective, r->simulations);
     fprintf(fp, "## Fitted factors and what trades off against the friction level\n\n"
                 "| factor | value | correlation with friction_level |\n|---|---|---|\n");
     for (int p = 0; p < DCT_DIAG_NUISANCE; ++p)

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "base/num_text.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/plot.h"
 #include "dctcal/recalibrate.h"
@@ -76,10 +77,12 @@ static dct_status write_json(const dct_recal_vehicle *v, const dct_recal_entry *
 
 static void entry_row(FILE *fp, const char *what, const dct_recal_entry *e)
 {
-    fprintf(fp, "| %s | %.2f | %.3f | %.4f%s | %.4f%s | %.1f | %u | %.0f | %.3f |\n", what, e->x[0], e->x[1],
-            e->on_vehicle.cost, e->on_vehicle.feasible ? "" : " (infeasible)", e->on_nominal.cost,
-            e->on_nominal.feasible ? "" : " (infeasible)", e->on_vehicle.hub_speed_std_rpm,
-            e->on_vehicle.stick_slip_count, e->on_vehicle.friction_loss_j, e->on_vehicle.shift_time_s);
+    // A failed simulation leaves its metrics NAN: "—", not nan.
+    fprintf(fp, "| %s | %.2f | %.3f | %s%s | %s%s | %s | %u | %s | %s |\n", what, e->x[0], e->x[1],
+            dct_num(e->on_vehicle.cost, 4).s, e->on_vehicle.feasible ? "" : " (infeasible)",
+            dct_num(e->on_nominal.cost, 4).s, e->on_nominal.feasible ? "" : " (infeasible)",
+            dct_num(e->on_vehicle.hub_speed_std_rpm, 1).s, e->on_vehicle.stick_slip_count,
+            dct_num(e->on_vehicle.friction_loss_j, 0).s, dct_num(e->on_vehicle.shift_time_s, 3).s);
 }
 
 static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry *nom, const dct_recal_entry *rec,
@@ -165,8 +168,8 @@ static void write_md(FILE *fp, const dct_recal_vehicle *v, const dct_recal_entry
                     "on the shift it was fitted to (docs/diagnose.md); give recalibrate two or more shifts at "
                     "different calibrations before flashing what it writes.\n");
     }
-    fprintf(fp, "- **Gap** (normalised, docs/diagnose.md): nominal model %.2f, held out after the fit %.2f.\n\n",
-            dg->gap_before, dg->gap_after);
+    fprintf(fp, "- **Gap** (normalised, docs/diagnose.md): nominal model %s, held out after the fit %s.\n\n",
+            dct_num(dg->gap_before, 2).s, dct_num(dg->gap_after, 2).s);
     fprintf(fp, "| plant factor | fitted |\n|---|---|\n");
     for (int i = 0; i < DCT_DIAG_NUISANCE; ++i)
         fprintf(fp, "| %s | %.4f |\n", dct_diag_nuisance_name(i), dg->nuisance[i]);
