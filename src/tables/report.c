@@ -74,11 +74,12 @@ static void html_text(FILE *f, const char *s)
     }
 }
 
-/// 4 significant digits in fixed notation (docs/report.md): what a reader compares.
+/// 4 significant digits in fixed notation (docs/report.md): what a reader compares; "—" for a
+/// number that does not exist (a cost ratio over a best cost of 0), never inf or nan.
 static const char *num4(char buf[48], double v)
 {
     if (!isfinite(v)) {
-        snprintf(buf, 48, "%g", v);
+        snprintf(buf, 48, "\u2014");
     } else if (v == 0.0) {
         snprintf(buf, 48, "0");
     } else if (fabs(v) < 1e-4 || fabs(v) >= 1e15) {
