@@ -129,6 +129,37 @@ static void constructed_slips(void)
     CHECK_NEAR(s[4], c.t[c.n - 1], 1e-12);
 }
 
+/// A record that starts half a sample before the command, at 50 Hz (the 30 Hz low-pass is then
+/// at 10 Hz), with a 100 rpm spike in the odd hub's first sample: the off-going clutch slips when
+/// its hub leaves the drum (0.07 s into the record, 40 rpm 20 ms later, plus the filter's delay),
+/// not at the first sample after the command, where the filtered spike alone still reads 49 rpm.
+static void first_sample_spike(void)
+{
+    enum {
+        M = 60
+    };
+    static double t[M], v[DCT_DIAG_CHANNELS][M];
+    channels c = {0};
+    c.n = M;
+    c.t = t;
+    c.t_command = 0.01;
+    for (size_t i = 0; i < M; ++i) {
+        t[i] = 0.02 * (double)i;
+        double tt = t[i] + 0.28; // on ramp()'s clock: the odd hub departs at 0.35 s
+        v[0][i] = v[1][i] = 3000.0;
+        v[2][i] = tt < 0.35 ? 3000.0 : 3000.0 + 2000.0 * (tt - 0.35);
+        v[3][i] = 3000.0 - ramp(tt);
+        v[4][i] = 700.0;
+        v[5][i] = 20.0;
+    }
+    v[2][0] += 100.0;
+    for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) c.v[k] = v[k];
+    double s[DCT_DIAG_PHASES + 1];
+    diag_phase_events(&c, 50.0, 0.2, s);
+    printf("spike: the off-going slips at %.3f s of the record\n", s[2]);
+    CHECK(s[2] >= 0.09 && s[2] <= 0.15);
+}
+
 /// An exact-model recording (the default problem's own plant at fast fidelity, recorded at
 /// 1 kHz with 3 rpm noise, as the independent plant's data are) replayed through that model:
 /// the shift ends in micro-slip (about 25 rpm), so the slip crosses the 50 rpm band edge slowly,
@@ -196,6 +227,7 @@ static void exact_model_shift_time(void)
 int main(void)
 {
     constructed_slips();
+    first_sample_spike();
     exact_model_shift_time();
     return check_report("test_phase_events");
 }

@@ -51,7 +51,8 @@ void diag_band_filter(int b, const double *x_in, double *y, size_t n, double fs)
 /// recorded speeds: the start of the first stay of |drum - even hub| within band_rpm that lasts
 /// dwell_s without a break, or that lasts until the record ends (the record cannot show its
 /// break); |slip|, since a locked clutch's recorded slip is noise around zero. Both slips are
-/// low-passed at 30 Hz first. A judder peak touching the drum speed is no synchronisation.
+/// despiked (a running median of three) and low-passed at 30 Hz first. A judder peak touching
+/// the drum speed is no synchronisation.
 void diag_phase_events(const channels *c, double band_rpm, double dwell_s, double starts[DCT_DIAG_PHASES + 1]);
 /// Noise sigma of channel k, from the second difference before t_command.
 double diag_noise_estimate(const channels *m, int k, double t_command);

@@ -57,8 +57,9 @@ dct_diag_def dct_diag_def_default(void)
 
 /* ---- phases, filters, statistics ---- */
 
-/// The slip between channels a and b, low-passed like the residual (30 Hz) so that recorder
-/// noise does not move its threshold crossings; the filter starts from the first value. The
+/// The slip between channels a and b, despiked (a running median of three) and low-passed like
+/// the residual (30 Hz) so that recorder noise does not move its threshold crossings; the filter
+/// starts from the first value. The
 /// same filter runs on measured and simulated channels, so its delay cancels in the errors.
 static double *smoothed_slip(const channels *c, int a, int b)
 {
@@ -70,8 +71,16 @@ static double *smoothed_slip(const channels *c, int a, int b)
         free(y);
         return NULL;
     }
-    double fs = (double)(n - 1) / (c->t[n - 1] - c->t[0]), x0 = c->v[a][0] - c->v[b][0];
-    for (size_t i = 0; i < n; ++i) x[i] = c->v[a][i] - c->v[b][i] - x0;
+    // A running median of three first: one glitching sample (a sensor spike, at a low sample rate
+    // a large part of the filter's window) is dropped instead of smeared over the next samples.
+    for (size_t i = 0; i < n; ++i) y[i] = c->v[a][i] - c->v[b][i];
+    for (size_t i = 0; i < n; ++i) {
+        size_t k = i == 0 ? 1 : (i + 1 == n ? n - 2 : i);
+        double p = y[k - 1], q = y[k], r = k + 1 < n ? y[k + 1] : y[k];
+        x[i] = fmax(fmin(p, q), fmin(fmax(p, q), r));
+    }
+    double fs = (double)(n - 1) / (c->t[n - 1] - c->t[0]), x0 = x[0];
+    for (size_t i = 0; i < n; ++i) x[i] -= x0;
     diag_lowpass2(x, y, n, fs, fmin(30.0, 0.2 * fs));
     for (size_t i = 0; i < n; ++i) y[i] += x0;
     free(x);
