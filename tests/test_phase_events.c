@@ -160,6 +160,27 @@ static void first_sample_spike(void)
     CHECK(s[2] >= 0.09 && s[2] <= 0.15);
 }
 
+/// Records of 2 and 3 samples: events inside the record, nothing read outside it (run under
+/// AddressSanitizer in CI).
+static void tiny_records(void)
+{
+    for (size_t m = 2; m <= 3; ++m) {
+        double t[3] = {0.0, 0.01, 0.02}, v[DCT_DIAG_CHANNELS][3];
+        channels c = {0};
+        c.n = m;
+        c.t = t;
+        c.t_command = 0.005;
+        for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) {
+            for (size_t i = 0; i < 3; ++i) v[k][i] = k == 3 ? 2000.0 : 3000.0;
+            c.v[k] = v[k];
+        }
+        double s[DCT_DIAG_PHASES + 1];
+        diag_phase_events(&c, 50.0, 0.2, s);
+        for (int p = 0; p <= DCT_DIAG_PHASES; ++p) CHECK(s[p] >= t[0] && s[p] <= t[m - 1]);
+        CHECK_NEAR(s[3], t[m - 1], 1e-12); // never within 50 rpm: the inertia phase lasts to the end
+    }
+}
+
 /// An exact-model recording (the default problem's own plant at fast fidelity, recorded at
 /// 1 kHz with 3 rpm noise, as the independent plant's data are) replayed through that model:
 /// the shift ends in micro-slip (about 25 rpm), so the slip crosses the 50 rpm band edge slowly,
@@ -228,6 +249,7 @@ int main(void)
 {
     constructed_slips();
     first_sample_spike();
+    tiny_records();
     exact_model_shift_time();
     return check_report("test_phase_events");
 }

@@ -75,8 +75,12 @@ static double *smoothed_slip(const channels *c, int a, int b)
     // a large part of the filter's window) is dropped instead of smeared over the next samples.
     for (size_t i = 0; i < n; ++i) y[i] = c->v[a][i] - c->v[b][i];
     for (size_t i = 0; i < n; ++i) {
-        size_t k = i == 0 ? 1 : (i + 1 == n ? n - 2 : i);
-        double p = y[k - 1], q = y[k], r = k + 1 < n ? y[k + 1] : y[k];
+        if (n < 3) {
+            x[i] = y[i];
+            continue;
+        }
+        size_t k = i == 0 ? 1 : (i + 1 == n ? n - 2 : i); // the ends take their neighbour's window
+        double p = y[k - 1], q = y[k], r = y[k + 1];
         x[i] = fmax(fmin(p, q), fmin(fmax(p, q), r));
     }
     double fs = (double)(n - 1) / (c->t[n - 1] - c->t[0]), x0 = x[0];
