@@ -59,8 +59,8 @@ dct_diag_def dct_diag_def_default(void)
 
 /// The slip between channels a and b, despiked (a running median of three) and low-passed like
 /// the residual (30 Hz) so that recorder noise does not move its threshold crossings; the filter
-/// starts from the first value. The
-/// same filter runs on measured and simulated channels, so its delay cancels in the errors.
+/// starts from the first value. The same filters run on measured and simulated channels, so
+/// their delay cancels in the errors.
 static double *smoothed_slip(const channels *c, int a, int b)
 {
     size_t n = c->n;
