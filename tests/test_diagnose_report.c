@@ -16,37 +16,7 @@
 #include "dctcal/model.h"
 #include "dctcal/problem.h"
 #include "dctcal/synth.h"
-
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *s = malloc((size_t)n + 1);
-    if (s && fread(s, 1, (size_t)n, f) != (size_t)n) {
-        free(s);
-        s = NULL;
-    }
-    if (s) s[n] = '\0';
-    fclose(f);
-    return s;
-}
-
-/// Whether the text holds a printed non-finite number ("inf", "nan" as a word, any case).
-static bool has_non_finite(const char *s)
-{
-    for (const char *p = s; *p; ++p) {
-        bool start = p == s || !((p[-1] >= 'a' && p[-1] <= 'z') || (p[-1] >= 'A' && p[-1] <= 'Z') || p[-1] == '_');
-        if (!start) continue;
-        if (strncasecmp(p, "inf", 3) == 0 || strncasecmp(p, "nan", 3) == 0) {
-            char e = p[3];
-            if (!((e >= 'a' && e <= 'z') || (e >= 'A' && e <= 'Z') || e == '_')) return true;
-        }
-    }
-    return false;
-}
+#include "report_text.h"
 
 int main(void)
 {
@@ -107,20 +77,20 @@ int main(void)
         if (st != DCT_OK) fprintf(stderr, "dct_diag_write: %s\n", err);
         CHECK(st == DCT_OK);
         snprintf(path, sizeof path, "%s/report.md", out);
-        char *md = slurp(path);
+        char *md = report_slurp(path);
         CHECK(md != NULL);
         if (md) {
-            CHECK(!has_non_finite(md));
+            CHECK(!report_has_non_finite(md));
             CHECK(strstr(md, "nuisance only, held out \u2014") != NULL);
             CHECK(strstr(md, "| 1 | none | \u2014 | \u2014 \u2014 |") != NULL);
             CHECK(strstr(md, "nominal model 12.50") != NULL);
         }
         free(md);
         snprintf(path, sizeof path, "%s/diagnosis.json", out);
-        char *js = slurp(path);
+        char *js = report_slurp(path);
         CHECK(js != NULL);
         if (js) {
-            CHECK(!has_non_finite(js));
+            CHECK(!report_has_non_finite(js));
             CHECK(strstr(js, "\"gap_nuisance\": null") != NULL);
         }
         free(js);
@@ -135,11 +105,7 @@ int main(void)
     dct_measured_free(m);
     dct_model_destroy(model);
     dct_problem_free(problem);
-    const char *ext[] = {".csv", ".json", ".truth.json"};
-    for (int e = 0; e < 3; ++e) {
-        snprintf(path, sizeof path, "%s%s", prefix, ext[e]);
-        unlink(path);
-    }
+    report_unlink_synth(prefix);
     rmdir(dir);
     return check_report("test_diagnose_report");
 }

@@ -17,6 +17,7 @@
 #include "dctcal/problem.h"
 #include "dctcal/synth.h"
 #include "diagnose/diag_impl.h"
+#include "report_text.h"
 
 enum {
     FS = 1000,
@@ -233,12 +234,7 @@ static void exact_model_shift_time(void)
         }
         dct_measured_free(w);
         dct_measured_free(m);
-        const char *ext[] = {".csv", ".json", ".truth.json"};
-        for (int e = 0; e < 3; ++e) {
-            char path[200];
-            snprintf(path, sizeof path, "%s%s", prefix, ext[e]);
-            unlink(path);
-        }
+        report_unlink_synth(prefix);
     }
     dct_model_destroy(model);
     dct_problem_free(problem);

@@ -20,49 +20,18 @@
 #include "dctcal/problem.h"
 #include "dctcal/recalibrate.h"
 #include "dctcal/synth.h"
-
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    fseek(f, 0, SEEK_END);
-    long n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *s = malloc((size_t)n + 1);
-    if (s && fread(s, 1, (size_t)n, f) != (size_t)n) {
-        free(s);
-        s = NULL;
-    }
-    if (s) s[n] = '\0';
-    fclose(f);
-    return s;
-}
-
-static bool is_word(char c)
-{
-    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
-}
-
-/// Whether the text holds a printed non-finite number ("inf", "nan" as a word, any case).
-static bool has_non_finite(const char *s)
-{
-    for (const char *p = s; *p; ++p) {
-        if (p != s && is_word(p[-1])) continue;
-        if ((strncasecmp(p, "inf", 3) == 0 || strncasecmp(p, "nan", 3) == 0) && !is_word(p[3])) return true;
-    }
-    return false;
-}
+#include "report_text.h"
 
 /// Reads dir/name, checks it for inf/nan and for `want`, removes it.
 static void check_file(const char *dir, const char *name, const char *want)
 {
     char path[512];
     snprintf(path, sizeof path, "%s/%s", dir, name);
-    char *s = slurp(path);
+    char *s = report_slurp(path);
     CHECK(s != NULL);
     if (s) {
-        if (has_non_finite(s)) fprintf(stderr, "%s holds inf or nan:\n%s\n", name, s);
-        CHECK(!has_non_finite(s));
+        if (report_has_non_finite(s)) fprintf(stderr, "%s holds inf or nan:\n%s\n", name, s);
+        CHECK(!report_has_non_finite(s));
         if (want && !strstr(s, want)) fprintf(stderr, "%s lacks \"%s\"\n", name, want);
         CHECK(!want || strstr(s, want) != NULL);
     }
@@ -213,12 +182,7 @@ static void identify_report(const char *dir)
     dct_measured_free(m);
     dct_model_destroy(model);
     dct_problem_free(problem);
-    const char *ext[] = {".csv", ".json", ".truth.json"};
-    for (int e = 0; e < 3; ++e) {
-        char path[400];
-        snprintf(path, sizeof path, "%s%s", prefix, ext[e]);
-        unlink(path);
-    }
+    report_unlink_synth(prefix);
 }
 
 int main(void)
