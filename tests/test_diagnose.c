@@ -3,8 +3,9 @@
 /// is the final-drive pinion's shaft; the paper's own situation (a hydraulic lag the nominal
 /// model lacks) is found and its gap and shift-time error shrink; a heavier car with no effect
 /// is called "none" and its mass is found by the nuisance fit; a late drum-speed sensor is
-/// named with its channel and delay; a two-stage damper (outside the library) is "unknown";
-/// bad measured files fail with a clear message. The independent-plant scores are in
+/// named with its channel and delay; a two-stage damper (outside the library) is "unknown"; an
+/// on-coming kiss-point offset is named in the kiss family; bad measured files fail with a
+/// clear message. The independent-plant scores are in
 /// results/diagnose_dev1/ (tools/dev1_diagnose.sh), not here: they take minutes.
 #include <math.h>
 #include <stdlib.h>
@@ -158,9 +159,40 @@ int main(void)
     printf("damper: verdict %s, gap %.1f -> %.1f -> %.1f\n", rep->effect, rep->gap_before, rep->gap_nuisance,
            rep->gap_after);
     CHECK(strcmp(rep->effect, "unknown") == 0);
+    // With the re-fitted joint fit (--refit 3): an effect's re-fit may reach a nuisance basin the
+    // nuisance-only fit missed; none is offered it too, so no effect is named for the basin alone.
+    dct_diag_def refit = def;
+    refit.refit_effects = 3;
+    CHECK(dct_diagnose(f.model, damper, 3, &refit, rep, err, sizeof err) == DCT_OK);
+    printf("damper, --refit 3: verdict %s, gap %.1f -> %.1f -> %.1f\n", rep->effect, rep->gap_before, rep->gap_nuisance,
+           rep->gap_after);
+    CHECK(strcmp(rep->effect, "unknown") == 0);
     free_shifts(damper, 3);
 
-    // 4. Bad measured files: a clear message naming the problem.
+    // 5. The on-coming clutch's kiss point 0.3 bar below the controller's: a higher friction level
+    // and a flatter fall absorb much of it, so the nuisance-only point bends (without --refit the
+    // verdict is unknown); with the re-fitted joint fit the effect is named in the kiss family,
+    // its offset within the 5-level grid's reach of -0.3 (levels -0.48, -0.24: docs/effects.md).
+    dct_measured *kiss[3] = {0};
+    make_shifts("kiss", "oncoming_kiss_offset:bar=-0.3", kiss, 3);
+    CHECK(dct_diagnose(f.model, kiss, 3, &refit, rep, err, sizeof err) == DCT_OK);
+    printf("kiss: verdict %s %.3g bar, share %.2f, gap %.1f -> %.1f -> %.1f\n", rep->effect, rep->params[0],
+           rep->effect_share, rep->gap_before, rep->gap_nuisance, rep->gap_after);
+    bool kiss_named = strcmp(rep->effect, "oncoming_kiss_offset") == 0 || strcmp(rep->effect, "kiss_offset") == 0;
+    CHECK(kiss_named);
+    CHECK(kiss_named && rep->params[0] >= -0.48 && rep->params[0] <= -0.24);
+    // Named means it removed min_effect_share of the gap where it acts; over every block it
+    // must still predict the held-out shifts better than the nuisance alone.
+    CHECK(rep->effect_share > 0.0);
+    // It is found by the re-fitted joint fit (the nuisance-only point bends to absorb the offset),
+    // and none, offered the re-fit's basin, still predicts the held-out shifts worse.
+    const dct_diag_candidate *kc = NULL;
+    for (size_t k = 0; k < rep->candidate_count; ++k)
+        if (strcmp(rep->candidates[k].name, rep->effect) == 0) kc = &rep->candidates[k];
+    CHECK(kc && kc->refitted);
+    free_shifts(kiss, 3);
+
+    // 6. Bad measured files: a clear message naming the problem.
     char path[400];
     snprintf(path, sizeof path, "%s/missing_sidecar.csv", dir);
     FILE *fp = fopen(path, "w");

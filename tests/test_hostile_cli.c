@@ -89,6 +89,7 @@ static void numbers_should_follow_the_file_grammar_on_every_command(void)
         {"synth %s --fidelity fast", "rise-rate", false},
         {"diagnose %s nowhere.csv", "threads", true},
         {"diagnose %s nowhere.csv", "fit-evaluations", true},
+        {"diagnose %s nowhere.csv", "refit", true},
         {"blindtest %s --cases 1 --shifts 1 --fit-evaluations 5", "seed", true},
         {"blindtest %s --shifts 1 --fit-evaluations 5", "cases", true},
         {"blindtest %s --cases 1 --fit-evaluations 5", "shifts", true},
@@ -124,6 +125,10 @@ static void numbers_should_follow_the_file_grammar_on_every_command(void)
              tmpdir, tmpdir, tmpdir);
     CHECK(cli_run_timed(cmd, out, sizeof out) == 2);
     CHECK_STR_CONTAINS(out, "--threads '+2': expected a whole number in 1..8 (decimal digits only)");
+    // A well-formed number outside the documented range is refused the same way.
+    snprintf(cmd, sizeof cmd, "%s diagnose %s %s/a.csv --refit 13 --out %s/n", DCTCAL_BINARY, PROBLEM, tmpdir, tmpdir);
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 2);
+    CHECK_STR_CONTAINS(out, "--refit '13': expected a whole number in 0..12");
 }
 
 static void grid_should_be_two_strict_integers(void)

@@ -7,7 +7,8 @@ overlay.png). Pure Python (standard library), like tools/engine_map.py.
 
 usage: python3 tools/dev1_diagnose.py [--dctcal build/dctcal] [--problem problems/sedan_dct6.yaml]
            [--dev ../shared/validation/independent-plant/dev1] [--out results/diagnose_dev1]
-           [--threads 2] [--cases d01,d03,...] [--reuse]
+           [--threads 2] [--refit N] [--cases d01,d03,...] [--reuse]
+  --refit   passed to dctcal diagnose (default 0: off; docs/diagnose.md "Re-fitted joint fit")
   --cases   only these cases (e.g. to time a few on an idle machine)
   --reuse   score the diagnoses already in OUT/cases/ instead of running them again
 """
@@ -35,7 +36,7 @@ FAMILIES = ["none", "hydraulic", "kiss", "drag", "backlash", "pulsation", "senso
 def args_of(argv):
     opts = parse_options(argv, {"--dctcal": "build/dctcal", "--problem": "problems/sedan_dct6.yaml",
             "--dev": "../shared/validation/independent-plant/dev1", "--out": "results/diagnose_dev1",
-            "--threads": "2", "--cases": "", "--reuse": False}, __doc__, "dev1_diagnose.py")
+            "--threads": "2", "--refit": "0", "--cases": "", "--reuse": False}, __doc__, "dev1_diagnose.py")
     return opts
 
 
@@ -43,7 +44,7 @@ def args_of(argv):
 def run_case(o, case, out_dir):
     shifts = [os.path.join(o["--dev"], case, f"shift{k}.csv") for k in (1, 2, 3)]
     cmd = [o["--dctcal"], "diagnose", o["--problem"], *shifts, "--out", out_dir, "--quiet",
-           "--threads", o["--threads"]]
+           "--threads", o["--threads"], "--refit", o["--refit"]]
     start = time.monotonic()
     done = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.monotonic() - start
@@ -115,7 +116,8 @@ def write_outputs(o, rows):
     walls = [r["wall_s"] for r in rows]
     lines = ["# Diagnosis on the independent plant's development cases (dev1)", "",
              "Made by `python3 tools/dev1_diagnose.py` (every case diagnosed with `build/dctcal diagnose "
-             "problems/sedan_dct6.yaml dNN/shift1.csv dNN/shift2.csv dNN/shift3.csv --threads 2`, fast fidelity, "
+             f"problems/sedan_dct6.yaml dNN/shift1.csv dNN/shift2.csv dNN/shift3.csv --threads 2 --refit {o['--refit']}`, "
+             "fast fidelity, "
              "3 cross-validation folds) on this 2-core machine. The diagnoser is not told the labels "
              "(`cases.json`); they only score the verdicts. Targets are the issue's. "
              f"Load average when the report was written: {load:.1f} (wall times grow with it).", "",

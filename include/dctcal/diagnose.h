@@ -37,6 +37,10 @@ typedef struct dct_diag_def {
     double significance;      ///< one-sided level of the held-out test an effect must pass (default 0.05)
     double same_class_cosine; ///< two candidates whose gap signatures align this well are one class
     unsigned threads;         ///< simulations run in parallel (default 2)
+    /// When the nuisance-only point is bent, the nuisance of this many effects (those that fit
+    /// best at the nominal plant) is fitted again with the effect on (docs/diagnose.md "Re-fitted
+    /// joint fit"). Default 0: off.
+    unsigned refit_effects;
     /// The problem the model was compiled from (borrowed; changed and restored under a lock to
     /// compile the nuisance models). NULL: only the nuisance parameters the replay realises
     /// (engine torque, damping, vehicle-speed gain) are fitted.
@@ -89,6 +93,7 @@ typedef struct dct_diag_candidate {
     double score;                              ///< heldout_gap / none's held-out gap (ranking, lower is better)
     int class_id;                              ///< candidates with the same id cannot be told apart
     double signature_cosine;                   ///< with the best candidate's signature
+    bool refitted; ///< its nuisance was fitted again with the effect on (docs/diagnose.md "Re-fitted joint fit")
 } dct_diag_candidate;
 
 typedef struct dct_diag_report {
@@ -114,6 +119,7 @@ typedef struct dct_diag_report {
     double scatter_gap;                 ///< ... its standard error over the folds (the held-out scatter)
     unsigned nuisance_at_bound;         ///< nuisance parameters the nuisance-only fit holds at a bound
     double strain_evidence;             ///< 2 log LR of widening those bounds: the data want another plant
+    bool none_moved;                    ///< none took the nuisance basin an effect's re-fit found
     double fold_gap_none[DCT_DIAG_MAX_FOLDS], fold_gap_after[DCT_DIAG_MAX_FOLDS];
     double twist_gap_before, twist_gap_after;                   ///< damper twist-rate gaps (report)
     double shift_time_error_before_s, shift_time_error_after_s; ///< mean |error| over the shifts

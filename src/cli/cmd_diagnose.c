@@ -15,7 +15,7 @@
 
 const cli_option cli_diagnose_options[] = {
     {"out", true},     {"fidelity", true}, {"threads", true}, {"fit-evaluations", true},
-    {"life-km", true}, {"quiet", false},   {NULL, false}};
+    {"life-km", true}, {"refit", true},    {"quiet", false},  {NULL, false}};
 
 const char cli_diagnose_help[] =
     "usage: dctcal diagnose PROBLEM.yaml MEASURED.csv [MORE.csv ...] --out DIR\n"
@@ -38,7 +38,11 @@ const char cli_diagnose_help[] =
     "         Gauss-Newton iterations of 12; below 12 only the coarse friction look), --quiet,\n"
     "         --life-km KM (replay every shift with the friction law of that clutch life,\n"
     "         0..1e7, instead of its sidecar's stage: the life `dctcal recalibrate` writes a\n"
-    "         vehicle's problem for, in its recalibration.json)\n";
+    "         vehicle's problem for, in its recalibration.json),\n"
+    "         --refit N (0..12, default 0 = off: when the nuisance-only fit holds parameters at\n"
+    "         their bounds and wants them wider, fit the nuisance again with each of the N\n"
+    "         effects that fit best at the nominal plant; about 65 more replays per shift each;\n"
+    "         docs/diagnose.md \"Re-fitted joint fit\")\n";
 
 /// Shifts whose sidecar gives no stage are replayed at the stage dctcal identify finds: one
 /// estimate from every shift given (docs/identify.md). Returns an exit code.
@@ -95,7 +99,7 @@ int cmd_diagnose(const cli_args *a)
     const char *out = cli_get(a, "out");
     if (!cli_out_dir_ok("diagnose", out)) return DCT_EXIT_USAGE;
     dct_diag_def def;
-    if (!cli_fit_options(a, &def)) return DCT_EXIT_USAGE;
+    if (!cli_fit_options(a, &def) || !cli_unsigned(a, "refit", 0, 12, &def.refit_effects)) return DCT_EXIT_USAGE;
     double life_km = NAN;
     if (!cli_double_in(a, "life-km", 0.0, CLI_MAX_LIFE_KM, "km", &life_km)) return DCT_EXIT_USAGE;
     size_t n = (size_t)a->positional_count - 1;

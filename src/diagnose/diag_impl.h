@@ -54,6 +54,9 @@ void diag_band_filter(int b, const double *x_in, double *y, size_t n, double fs)
 /// despiked (a running median of three) and low-passed at 30 Hz first. A judder peak touching
 /// the drum speed is no synchronisation.
 void diag_phase_events(const channels *c, double band_rpm, double dwell_s, double starts[DCT_DIAG_PHASES + 1]);
+/// Upper quantile of the chi-square distribution with k degrees of freedom at level alpha
+/// (Wilson-Hilferty).
+double diag_chi2_upper(unsigned k, double alpha);
 /// Noise sigma of channel k, from the second difference before t_command.
 double diag_noise_estimate(const channels *m, int k, double t_command);
 

@@ -433,9 +433,7 @@ static double normal_upper(double alpha)
     return 0.5 * (lo + hi);
 }
 
-/// Upper quantile of the chi-square distribution with k degrees of freedom at level alpha
-/// (Wilson-Hilferty).
-static double chi2_upper(unsigned k, double alpha)
+double diag_chi2_upper(unsigned k, double alpha)
 {
     double z = normal_upper(alpha), v = 2.0 / (9.0 * (double)k);
     double c = 1.0 - v + z * sqrt(v);
@@ -556,7 +554,8 @@ static void decide(const dct_diag_def *def, const diag_hypotheses *hy, dct_diag_
     // their documented bounds, and widening them would fit significantly better.
     out->nuisance_at_bound = hy->at_bound;
     out->strain_evidence = hy->strain_evidence;
-    double allowed = hy->at_bound ? chi2_upper(hy->at_bound, def->significance) : INFINITY;
+    out->none_moved = hy->none_moved;
+    double allowed = hy->at_bound ? diag_chi2_upper(hy->at_bound, def->significance) : INFINITY;
     // A failed held-out replay of none is structure no hypothesis explains.
     bool structured =
         !isfinite(none->heldout_gap) || (none->heldout_gap > hy->noise_gap && hy->strain_evidence > allowed);
@@ -601,6 +600,7 @@ static void fill_candidates(const dct_diag_def *def, const diag_hypotheses *hy, 
             snprintf(c->channel, sizeof c->channel, "%s", channel_names[h->delay_channel]);
         for (int n = 0; n < DCT_DIAG_NUISANCE; ++n) c->nuisance[n] = diag_nuisance_factor(n, h->u[n]);
         c->train_gap = h->train_gap;
+        c->refitted = h->refitted;
         memcpy(c->fold_gap, h->fold_gap, sizeof c->fold_gap);
         memcpy(c->fold_train_gap, h->fold_train_gap, sizeof c->fold_train_gap);
         c->heldout_gap = h->heldout_gap;
@@ -615,7 +615,7 @@ static void fill_candidates(const dct_diag_def *def, const diag_hypotheses *hy, 
         // Named only if it predicts the held-out shifts better overall, passes the test and
         // removes the stated share where it acts.
         c->named = k > 0 && comparable && c->effect_share > 0.0 &&
-                   c->evidence > chi2_upper(added_parameters(c), def->significance) &&
+                   c->evidence > diag_chi2_upper(added_parameters(c), def->significance) &&
                    c->block_share >= def->min_effect_share;
         c->class_id = (int)k;
     }
@@ -805,6 +805,7 @@ static json_t *diagnosis_json(const dct_diag_report *r)
         ok &= dct_json_set(row, "block", dct_json_text(c->block));
         ok &= dct_json_set(row, "class", json_integer(c->class_id));
         ok &= dct_json_set(row, "signature_cosine", dct_json_real(c->signature_cosine, 4));
+        ok &= dct_json_set(row, "refitted", json_boolean(c->refitted));
         for (unsigned p = 0; p < c->param_count; ++p)
             ok &= json_array_append_new(values, dct_json_real(c->params[p], 6)) == 0;
         ok &= dct_json_set(row, "parameters", values);
@@ -831,6 +832,7 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     ok &= dct_json_set(root, "scatter_gap", dct_json_real(r->scatter_gap, 6));
     ok &= dct_json_set(root, "nuisance_at_bound", json_integer((json_int_t)r->nuisance_at_bound));
     ok &= dct_json_set(root, "strain_evidence", dct_json_real(r->strain_evidence, 6));
+    ok &= dct_json_set(root, "none_moved", json_boolean(r->none_moved));
     ok &= dct_json_set(root, "fold_gaps_nuisance", folds_json(r->fold_gap_none, r->folds, &ok));
     ok &= dct_json_set(root, "fold_gaps_after", folds_json(r->fold_gap_after, r->folds, &ok));
     ok &= dct_json_set(root, "twist_gap_before", dct_json_real(r->twist_gap_before, 6));
@@ -998,6 +1000,9 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
             dct_num(r->noise_gap, 2).s, dct_num(r->generalisation_excess, 2).s, dct_num(r->scatter_gap, 2).s);
     fprintf(fp, "- nuisance strain: %u parameter(s) held at a bound; widening them: 2 log LR = %s\n",
             r->nuisance_at_bound, dct_num(r->strain_evidence, 1).s);
+    if (r->none_moved)
+        fprintf(fp, "- the nuisance-only fit moved to a better basin that an effect's re-fit found "
+                    "(docs/diagnose.md \"Re-fitted joint fit\")\n");
     fprintf(fp, "- shift-time error (mean |error| over the shifts): nominal %.1f ms, fitted %.1f ms\n",
             1e3 * r->shift_time_error_before_s, 1e3 * r->shift_time_error_after_s);
     if (ei) {

@@ -18,10 +18,14 @@
 
 #include "dctcal/interp.h"
 
-#define LOW_RATE_HZ  200.0 ///< the low-passed residual is kept at this rate (its band ends at 30 Hz)
-#define ENVELOPE_S   0.04  ///< window of the phase-free band envelopes (firing order, high band)
-#define WARM_UP_S    0.02  ///< the residual starts this long after the first sample (the filters' start)
-#define FD_STEP      0.15  ///< finite-difference step in normalised nuisance units
+#define LOW_RATE_HZ 200.0 ///< the low-passed residual is kept at this rate (its band ends at 30 Hz)
+#define ENVELOPE_S  0.04  ///< window of the phase-free band envelopes (firing order, high band)
+#define WARM_UP_S   0.02  ///< the residual starts this long after the first sample (the filters' start)
+#define FD_STEP     0.15  ///< finite-difference step in normalised nuisance units
+/// A linearised step (an effect's nuisance correction, a fold's) moves no parameter further than
+/// this: the Jacobian is a secant over FD_STEP, and two training shifts leave directions so flat
+/// that an unbounded step runs far outside where the linear model was measured.
+#define TRUST_STEP   (2.0 * FD_STEP)
 #define DELAY_STEP_S 0.002 ///< sensor_delay grid: 2 ms ...
 #define DELAY_POINTS 20    ///< ... to 40 ms
 #define MAX_GRID     (DCT_DIAG_CHANNELS * DELAY_POINTS)
@@ -245,10 +249,10 @@ static double base_sumsq(const ctx *c)
 /* ---- box-bounded linear least squares on the nuisance ---- */
 
 /// Solves min sum over the used shifts |r_s + J_s du|^2 (+ lambda diag) for du, with u0 + du
-/// inside [-1, 1]: parameters that would leave the box are held at their bound and the rest
-/// re-solved. Returns the objective of the linear model at du.
-static double solve_step_in(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
-                            double lambda, double bound, double *du)
+/// inside [-bound, bound] and every |du| <= radius: parameters that would leave that box are held
+/// at its edge and the rest re-solved. Returns the objective of the linear model at du.
+static double solve_step_within(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
+                                double lambda, double bound, double radius, double *du)
 {
     enum {
         P = DIAG_NUISANCE_COUNT
@@ -310,8 +314,9 @@ static double solve_step_in(ctx *c, double *const *r, double *const *J, const bo
         bool clipped = false;
         for (int i = 0; i < nf; ++i) {
             int a = idx[i];
-            if (u0[a] + du[a] > bound || u0[a] + du[a] < -bound) {
-                du[a] = (u0[a] + du[a] > bound ? bound : -bound) - u0[a];
+            double hi = fmin(bound, u0[a] + radius), lo = fmax(-bound, u0[a] - radius);
+            if (u0[a] + du[a] > hi || u0[a] + du[a] < lo) {
+                du[a] = (u0[a] + du[a] > hi ? hi : lo) - u0[a];
                 fixed[a] = true;
                 clipped = true;
             }
@@ -329,6 +334,12 @@ static double solve_step_in(ctx *c, double *const *r, double *const *J, const bo
         }
     }
     return obj;
+}
+
+static double solve_step_in(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0,
+                            double lambda, double bound, double *du)
+{
+    return solve_step_within(c, r, J, use, u0, lambda, bound, INFINITY, du);
 }
 
 static double solve_step(ctx *c, double *const *r, double *const *J, const bool *use, const double *u0, double lambda,
@@ -558,6 +569,7 @@ typedef struct grid {
     double **r; ///< [point * ns + shift]
     double values[MAX_GRID][DCT_EFFECT_MAX_PARAMS];
     int delay_ch[MAX_GRID];
+    double trust; ///< largest |du| of a linearised nuisance step (0: unbounded)
 } grid;
 
 static void grid_free(grid *g, size_t ns)
@@ -638,7 +650,7 @@ static size_t grid_choose(ctx *c, const grid *g, double **J, const bool *use, co
         }
         if (!have) continue;
         double du[DIAG_NUISANCE_COUNT];
-        double o = solve_step(c, r, J, use, u, 0.0, du);
+        double o = solve_step_within(c, r, J, use, u, 0.0, 1.0, g->trust > 0.0 ? g->trust : INFINITY, du);
         if (o < best_obj) {
             best_obj = o;
             best = p;
@@ -716,6 +728,94 @@ static void plan_hypothesis(ctx *c, grid *g, double **J, const double *u, size_t
         for (int k = 0; k < DIAG_NUISANCE_COUNT; ++k) plan->u[f][k] = u[k] + du[k];
     }
     free(use);
+}
+
+/// The effect's grid point that fits every shift best at the nominal plant (u = 0), without a
+/// nuisance correction, and its objective in *obj; SIZE_MAX (obj infinite) when none replays.
+/// Runs the grid at u = 0.
+static size_t nominal_choice(ctx *c, const grid *g, double *obj)
+{
+    grid at0 = {g->h, 0, NULL, {{0}}, {0}, 0.0};
+    double u0[DIAG_NUISANCE_COUNT] = {0};
+    size_t best = SIZE_MAX;
+    *obj = INFINITY;
+    if (grid_build(c, &at0, u0, c->base)) {
+        for (size_t p = 0; p < at0.points; ++p) {
+            double o = 0.0;
+            for (size_t s = 0; s < c->ns && isfinite(o); ++s)
+                o = at0.r[p * c->ns + s] ? o + sumsq(at0.r[p * c->ns + s], c->sd[s].len) : INFINITY;
+            if (o < *obj) {
+                *obj = o;
+                best = p;
+            }
+        }
+    }
+    grid_free(&at0, c->ns);
+    return best;
+}
+
+/// The joint fit of an effect where the effect, not the nuisance, explains what it can. The
+/// linearised joint fit starts from the nuisance-only point, which may have bent to absorb what
+/// it could of an effect (a kiss-point offset read as a higher friction level and a flatter
+/// fall); from there the effect's best grid point may be "no effect", and the linear nuisance
+/// correction cannot undo the bend. So the nuisance is fitted again with grid point p0 (the best
+/// at the nominal plant, where nothing has absorbed the effect) switched on: Gauss-Newton with
+/// the nuisance-only fit's budget from the better of the nominal plant and the nuisance-only
+/// point; then the grid is simulated again at the re-fitted point (u_refit) and the hypothesis
+/// re-planned with its own Jacobian and a bounded step. The held-out test judges it as before.
+/// Returns false only when out of memory; a re-fit that cannot replay keeps the linearised plan.
+static bool refit_hypothesis(ctx *c, grid *g, size_t p0, const double *u, size_t folds, fold_plan *plan,
+                             double total_len, double *u_refit)
+{
+    diag_hypothesis *h = g->h;
+    diag_hypothesis at_p0 = *h;
+    memcpy(at_p0.params, g->values[p0], sizeof at_p0.params);
+    fit_with w = {{0}, -1, 0.0};
+    diag_hypothesis_effects(&at_p0, &w.fx);
+    double uh[DIAG_NUISANCE_COUNT] = {0};
+    job *base = calloc(c->ns, sizeof *base), *at_none = calloc(c->ns, sizeof *at_none);
+    double **J = calloc(c->ns, sizeof *J);
+    bool ok = base && at_none && J;
+    for (size_t s = 0; ok && s < c->ns; ++s) {
+        J[s] = malloc(c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double));
+        ok = J[s] != NULL;
+    }
+    // Two starts, the better kept: the nominal plant, where nothing has absorbed the effect, and
+    // the nuisance-only point, where everything else is already fitted.
+    bool started = ok && run_base(c, &w, uh, base);
+    if (ok && run_base(c, &w, u, at_none) && (!started || base_objective(c, at_none) < base_objective(c, base))) {
+        for (size_t s = 0; s < c->ns; ++s) {
+            job_free(&base[s]);
+            base[s] = at_none[s];
+            memset(&at_none[s], 0, sizeof at_none[s]);
+        }
+        memcpy(uh, u, sizeof uh);
+        started = true;
+    }
+    // The nuisance-only fit's Gauss-Newton budget (fit_nuisance).
+    int iterations = (int)(c->def->fit_evaluations / DIAG_NUISANCE_COUNT);
+    if (started && gn_fit(c, &w, uh, base, J, iterations) == DCT_OK) {
+        grid fresh = {h, 0, NULL, {{0}}, {0}, TRUST_STEP};
+        if (grid_build(c, &fresh, uh, base)) {
+            grid_free(g, c->ns);
+            *g = fresh;
+            plan_hypothesis(c, g, J, uh, folds, plan, total_len);
+            memcpy(u_refit, uh, sizeof uh);
+            h->refitted = true;
+        } else {
+            grid_free(&fresh, c->ns);
+            ok = false;
+        }
+    }
+    for (size_t s = 0; s < c->ns; ++s) {
+        if (base) job_free(&base[s]);
+        if (at_none) job_free(&at_none[s]);
+        if (J) free(J[s]);
+    }
+    free(base);
+    free(at_none);
+    free(J);
+    return ok;
 }
 
 /// Correlation length (in values) of a residual block: 1 + 2 sum of its autocorrelation up to
@@ -902,6 +1002,101 @@ static void nuisance_strain(ctx *c, const double *u, const job *base, double **J
     free(all);
 }
 
+/// The effects re-fitted when the nuisance-only point is bent: the def->refit_effects whose best
+/// grid point fits every shift best at the nominal plant (a re-fit costs about 65 replays per shift;
+/// docs/diagnose.md "Re-fitted joint fit"). Those compete on equal terms: each is re-fitted whether or not
+/// its linearised choice already was that point.
+static bool refit_best(ctx *c, grid *grids, fold_plan *plans, double (*refit_u)[DIAG_NUISANCE_COUNT], const double *u,
+                       double total_len, diag_hypotheses *out)
+{
+    size_t p0[DCT_DIAG_MAX_CANDIDATES];
+    double obj[DCT_DIAG_MAX_CANDIDATES];
+    for (size_t h = 0; h < out->count; ++h) {
+        const diag_hypothesis *hy = &out->list[h];
+        p0[h] = SIZE_MAX;
+        obj[h] = INFINITY;
+        if (!hy->effect) continue;
+        p0[h] = nominal_choice(c, &grids[h], &obj[h]);
+    }
+    for (unsigned n = 0; n < c->def->refit_effects; ++n) {
+        size_t pick = SIZE_MAX;
+        for (size_t h = 0; h < out->count; ++h)
+            if (isfinite(obj[h]) && (pick == SIZE_MAX || obj[h] < obj[pick])) pick = h;
+        if (pick == SIZE_MAX) break;
+        obj[pick] = INFINITY;
+        if (!refit_hypothesis(c, &grids[pick], p0[pick], u, out->folds, &plans[pick], total_len, refit_u[pick]))
+            return false;
+    }
+    return true;
+}
+
+/// A re-fit can find a nuisance basin that the nuisance-only fit missed, and an effect must not
+/// be named for the basin alone: `none` is offered every re-fitted point with the effect off.
+/// When the best of them fits every shift better than none's own point, none is fitted again
+/// from there (Gauss-Newton, the nuisance-only fit's budget); when that ends better, none,
+/// sensor_delay and the strain test move to the new point (u, base[], J). The effects keep their
+/// own fits. Returns false only when out of memory.
+static bool offer_basins(ctx *c, grid *grids, fold_plan *plans, double (*refit_u)[DIAG_NUISANCE_COUNT], double *u,
+                         job *base, double **J, double total_len, diag_hypotheses *out)
+{
+    size_t ns = c->ns;
+    job *trial = calloc(ns, sizeof *trial), *start = calloc(ns, sizeof *start);
+    double **Jn = calloc(ns, sizeof *Jn);
+    bool ok = trial && start && Jn;
+    for (size_t s = 0; ok && s < ns; ++s) {
+        Jn[s] = malloc(c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double));
+        ok = Jn[s] != NULL;
+    }
+    double own = base_objective(c, base), best = own, un[DIAG_NUISANCE_COUNT];
+    bool found = false;
+    for (size_t h = 0; ok && h < out->count; ++h) {
+        if (!out->list[h].refitted) continue;
+        double o = run_base(c, &nothing, refit_u[h], trial) ? base_objective(c, trial) : INFINITY;
+        for (size_t s = 0; s < ns; ++s) {
+            if (o < best) {
+                job_free(&start[s]);
+                start[s] = trial[s];
+                memset(&trial[s], 0, sizeof trial[s]);
+            } else {
+                job_free(&trial[s]);
+            }
+        }
+        if (o < best) {
+            best = o;
+            memcpy(un, refit_u[h], sizeof un);
+            found = true;
+        }
+    }
+    if (ok && found &&
+        gn_fit(c, &nothing, un, start, Jn, (int)(c->def->fit_evaluations / DIAG_NUISANCE_COUNT)) == DCT_OK &&
+        base_objective(c, start) < own) {
+        for (size_t s = 0; s < ns; ++s) {
+            job_free(&base[s]);
+            base[s] = start[s];
+            memset(&start[s], 0, sizeof start[s]);
+            memcpy(J[s], Jn[s], c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double));
+        }
+        memcpy(u, un, sizeof un);
+        nuisance_strain(c, u, base, J, out);
+        out->none_moved = true;
+        for (size_t h = 0; ok && h < out->count; ++h) {
+            if (out->list[h].effect) continue; // none and sensor_delay are built on base[]
+            grid_free(&grids[h], ns);
+            ok = grid_build(c, &grids[h], u, base);
+            if (ok) plan_hypothesis(c, &grids[h], J, u, out->folds, &plans[h], total_len);
+        }
+    }
+    for (size_t s = 0; s < ns; ++s) {
+        if (trial) job_free(&trial[s]);
+        if (start) job_free(&start[s]);
+        if (Jn) free(Jn[s]);
+    }
+    free(trial);
+    free(start);
+    free(Jn);
+    return ok;
+}
+
 dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct_measured *const *shifts,
                                size_t shift_count, const dct_diag_def *def, diag_step_fn step, void *step_user,
                                diag_hypotheses *out, char *err, size_t err_size)
@@ -921,6 +1116,7 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
         if (!J[s]) st = DCT_ERR_NOMEM;
     }
     double u[DIAG_NUISANCE_COUNT] = {0};
+    double refit_u[DCT_DIAG_MAX_CANDIDATES][DIAG_NUISANCE_COUNT];
     if (st == DCT_OK) st = fit_nuisance(&c, u, base, J, &out->nominal_gap, err, err_size);
     if (st == DCT_OK) nuisance_strain(&c, u, base, J, out);
     c.base = base;
@@ -929,6 +1125,11 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
     double total_len = 0.0;
     for (size_t s = 0; s < shift_count && c.sd; ++s) total_len += (double)c.sd[s].len;
     out->folds = shift_count == 1 ? 1 : (shift_count < DCT_DIAG_MAX_FOLDS ? shift_count : DCT_DIAG_MAX_FOLDS);
+    // The nuisance-only point is bent when it holds parameters at their bounds and widening them
+    // would fit significantly better (the strain test of docs/diagnose.md): then what it absorbed
+    // may be an effect, and the effects' joint fits are re-fitted (refit_hypothesis).
+    bool bent = st == DCT_OK && def->refit_effects > 0 && out->at_bound &&
+                out->strain_evidence > diag_chi2_upper(out->at_bound, def->significance);
     for (size_t h = 0; st == DCT_OK && h < out->count; ++h) {
         grids[h].h = &out->list[h];
         if (!grid_build(&c, &grids[h], u, base)) st = DCT_ERR_NOMEM;
@@ -937,6 +1138,9 @@ dct_status diag_hypotheses_run(const dct_model *model, dct_problem *problem, dct
         snprintf(what, sizeof what, "candidate %s fitted", out->list[h].name);
         if (st == DCT_OK && step) step(step_user, what);
     }
+    if (st == DCT_OK && bent && !refit_best(&c, grids, plans, refit_u, u, total_len, out)) st = DCT_ERR_NOMEM;
+    if (st == DCT_OK && bent && !offer_basins(&c, grids, plans, refit_u, u, base, J, total_len, out))
+        st = DCT_ERR_NOMEM;
     if (st == DCT_OK && !cross_validate(&c, grids, out->count, plans, out->folds, out)) st = DCT_ERR_NOMEM;
     if (st == DCT_OK && step) step(step_user, "held-out shifts scored");
     if (st == DCT_OK) out->noise_gap = noise_gap(&c);

@@ -26,6 +26,7 @@ typedef struct diag_hypothesis {
     double heldout_gap;                                    ///< pooled over the folds
     double fold_block_ss[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS]; ///< held-out sum of squares per fold and block
     double fold_block_n[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS];  ///< ... and the values it sums
+    bool refitted; ///< its joint fit was re-linearised at its own nuisance point (docs/diagnose.md)
 } diag_hypothesis;
 
 /// The outcome: hypotheses[0] is none; nominal_gap is the gap before any fit (every shift).
@@ -39,6 +40,7 @@ typedef struct diag_hypotheses {
     double fold_block_neff[DCT_DIAG_MAX_FOLDS][DIAG_BLOCKS]; ///< ... per block
     unsigned at_bound;      ///< nuisance parameters the nuisance-only fit holds at a bound
     double strain_evidence; ///< 2 log likelihood ratio of widening those bounds (docs/diagnose.md)
+    bool none_moved;        ///< none took a basin an effect's re-fit found (docs/diagnose.md)
     unsigned simulations;
 } diag_hypotheses;
 
