@@ -95,6 +95,7 @@ static void numbers_should_follow_the_file_grammar_on_every_command(void)
         {"blindtest %s --cases 1 --fit-evaluations 5", "shifts", true},
         {"blindtest %s --cases 1 --shifts 1", "fit-evaluations", true},
         {"blindtest %s --cases 1 --shifts 1 --fit-evaluations 5", "perturb", false},
+        {"blindtest %s --cases 1 --shifts 1 --fit-evaluations 5", "refit", true},
     };
     // Trailing junk, hex, inf/nan, overflow, spaces, an empty value, a lone exponent.
     static const char *const bad_any[] = {"3junk", "0x10", "inf", "-inf", "nan", "1e999", " 5", "5 ", "", "1e", "1,5"};

@@ -162,10 +162,19 @@ int cmd_diagnose(const cli_args *a)
 #include "dctcal/blindtest.h"
 #include "dctcal/fsutil.h"
 
-const cli_option cli_blindtest_options[] = {{"cases", true},           {"seed", true},    {"out", true},
-                                            {"shifts", true},          {"perturb", true}, {"noise-rpm", true},
-                                            {"fit-evaluations", true}, {"threads", true}, {"quiet", false},
-                                            {"shift-control", true},   {"plant", true},   {NULL, false}};
+const cli_option cli_blindtest_options[] = {{"cases", true},
+                                            {"seed", true},
+                                            {"out", true},
+                                            {"shifts", true},
+                                            {"perturb", true},
+                                            {"noise-rpm", true},
+                                            {"fit-evaluations", true},
+                                            {"threads", true},
+                                            {"quiet", false},
+                                            {"refit", true},
+                                            {"shift-control", true},
+                                            {"plant", true},
+                                            {NULL, false}};
 
 const char cli_blindtest_help[] =
     "usage: dctcal blindtest PROBLEM.yaml [--cases N] [--seed K] [--threads N]\n"
@@ -183,7 +192,8 @@ const char cli_blindtest_help[] =
     "\n"
     "options: --cases N (default 30), --seed K (default 1), --shifts N per case (default 3),\n"
     "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 48),\n"
-    "         --threads N candidate fits in parallel (default 2),\n"
+    "         --threads N candidate fits in parallel (default 2), --refit N (0..12, default 0:\n"
+    "         the diagnosis's re-fitted joint fit, as in dctcal diagnose --refit),\n"
     "         --shift-control M the shift control of every synthesised shift (paper|coordinated;\n"
     "         default: the problem's shift.control; the diagnosis replays the recorded commands)\n";
 
@@ -209,6 +219,7 @@ int cmd_blindtest(const cli_args *a)
     if (!cli_unsigned(a, "cases", 1, DCT_BLIND_MAX_CASES, &def.cases) || !cli_long(a, "seed", 0, LLONG_MAX, &seed) ||
         !cli_unsigned(a, "shifts", 1, 8, &def.shifts_per_case) ||
         !cli_unsigned(a, "fit-evaluations", 5, 500, &def.diag.fit_evaluations) ||
+        !cli_unsigned(a, "refit", 0, 12, &def.diag.refit_effects) ||
         !cli_unsigned(a, "threads", 1, 8, &def.diag.threads) ||
         !cli_double_in(a, "perturb", 0.0, CLI_MAX_PERTURB, "(fraction)", &def.perturb_fraction) ||
         !cli_double_in(a, "noise-rpm", 0.0, CLI_MAX_NOISE_RPM, "rpm", &def.noise_rpm) ||

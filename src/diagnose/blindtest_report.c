@@ -52,12 +52,15 @@ static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_
     const char *mode = control == DCT_SHIFT_CONTROL_PAPER ? "paper" : "coordinated";
     const bool given = def->control != DCT_SHIFT_CONTROL_COUNT;
     const bool foreign = plant == DCT_PLANT_FOREIGN;
+    char refit[32] = "";
+    if (def->diag.refit_effects) snprintf(refit, sizeof refit, "--refit %u ", def->diag.refit_effects);
     fprintf(fp,
             "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --threads %u "
-            "%s%s%s%s--out %s` "
+            "%s%s%s%s%s--out %s` "
             "(%u shifts per case at rise rates 12-32 bar/s, one held out per cross-validation fold; ",
             problem_path, def->cases, (unsigned long long)def->seed, def->diag.threads, given ? "--shift-control " : "",
-            given ? mode : "", given ? " " : "", foreign ? "--plant foreign " : "", out_dir, def->shifts_per_case);
+            given ? mode : "", given ? " " : "", foreign ? "--plant foreign " : "", refit, out_dir,
+            def->shifts_per_case);
     if (foreign) {
         fprintf(fp, "plant: **foreign** - each case's shifts made by its own structurally different variant of the "
                     "vehicle, drawn from the case's variant seed (docs/blindtest.md: parameters up to ±20 %%, another "
