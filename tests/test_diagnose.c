@@ -192,7 +192,27 @@ int main(void)
     CHECK(kc && kc->refitted);
     free_shifts(kiss, 3);
 
-    // 6. Bad measured files: a clear message naming the problem.
+    // 6. A re-fit must not name an effect its own re-fit fits worse: the independent plant's
+    // healthy final-stage car (dev1 d02, two shifts) is bent, and thermal_friction's re-fit ends
+    // with a worse all-shift fit than its linearised plan (and than none) yet a 1.5 % better
+    // held-out gap; kept, it was named. A re-fit that fits worse keeps the linearised plan, and
+    // the verdict stays what it is without --refit (unknown).
+    dct_measured *healthy[2] = {0};
+    for (unsigned j = 0; j < 2; ++j) {
+        char csv[600];
+        snprintf(csv, sizeof csv, "%s/../shared/validation/independent-plant/dev1/d02/shift%u.csv", DCTCAL_SOURCE_DIR,
+                 j + 1);
+        CHECK(dct_measured_load(csv, &healthy[j], err, sizeof err) == DCT_OK);
+    }
+    if (healthy[0] && healthy[1]) {
+        CHECK(dct_diagnose(f.model, healthy, 2, &refit, rep, err, sizeof err) == DCT_OK);
+        printf("dev1 d02 (healthy), 2 shifts, --refit 3: verdict %s\n", rep->effect);
+        CHECK(strcmp(rep->effect, "thermal_friction") != 0);
+        CHECK(strcmp(rep->effect, "unknown") == 0);
+    }
+    for (unsigned j = 0; j < 2; ++j) dct_measured_free(healthy[j]);
+
+    // 7. Bad measured files: a clear message naming the problem.
     char path[400];
     snprintf(path, sizeof path, "%s/missing_sidecar.csv", dir);
     FILE *fp = fopen(path, "w");

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: MIT
 // A diagnosis whose held-out replays failed (infinite gaps, no evidence) is written with "—"
 // where there is no number: report.md never shows inf or nan, and diagnosis.json has null
-// there (docs/diagnose.md "Outputs"). The report is written from a crafted result on a real
-// model and a recorded shift, so the overlay is drawn as in a run.
+// there (docs/diagnose.md "Outputs"); a none that moved to a re-fit's basin is said in both, and
+// every candidate says whether it was re-fitted. The report is written from a crafted result on
+// a real model and a recorded shift, so the overlay is drawn as in a run.
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -55,6 +56,7 @@ int main(void)
         r->shrink_fraction = r->effect_share = -INFINITY;
         r->generalisation_excess = r->scatter_gap = NAN;
         r->strain_evidence = NAN;
+        r->none_moved = true; // none took a re-fit's basin (--refit): report.md says so
         const char *names[] = {"none", "hydraulic_lag"};
         for (int k = 0; k < 2; ++k) {
             dct_diag_candidate *c = &r->candidates[k];
@@ -68,6 +70,7 @@ int main(void)
             c->block_share = NAN;
             c->params[0] = 0.02;
             c->params[1] = 0.005;
+            c->refitted = k == 1;
         }
         r->candidate_count = 2;
         dct_diag_def def = dct_diag_def_default();
@@ -84,6 +87,7 @@ int main(void)
             CHECK(strstr(md, "nuisance only, held out \u2014") != NULL);
             CHECK(strstr(md, "| 1 | none | \u2014 | \u2014 \u2014 |") != NULL);
             CHECK(strstr(md, "nominal model 12.50") != NULL);
+            CHECK(strstr(md, "the nuisance-only fit moved to a better basin") != NULL);
         }
         free(md);
         snprintf(path, sizeof path, "%s/diagnosis.json", out);
@@ -92,6 +96,8 @@ int main(void)
         if (js) {
             CHECK(!report_has_non_finite(js));
             CHECK(strstr(js, "\"gap_nuisance\": null") != NULL);
+            CHECK(strstr(js, "\"none_moved\": true") != NULL);
+            CHECK(strstr(js, "\"refitted\": false") != NULL && strstr(js, "\"refitted\": true") != NULL);
         }
         free(js);
         free(r);

@@ -763,7 +763,8 @@ static size_t nominal_choice(ctx *c, const grid *g, double *obj)
 /// the nuisance-only fit's budget from the better of the nominal plant and the nuisance-only
 /// point; then the grid is simulated again at the re-fitted point (u_refit) and the hypothesis
 /// re-planned with its own Jacobian and a bounded step. The held-out test judges it as before.
-/// Returns false only when out of memory; a re-fit that cannot replay keeps the linearised plan.
+/// Returns false only when out of memory; a re-fit that cannot replay, or whose all-shift fit
+/// (train_gap) ends worse than the linearised plan's, keeps the linearised plan (not refitted).
 static bool refit_hypothesis(ctx *c, grid *g, size_t p0, const double *u, size_t folds, fold_plan *plan,
                              double total_len, double *u_refit)
 {
@@ -797,11 +798,21 @@ static bool refit_hypothesis(ctx *c, grid *g, size_t p0, const double *u, size_t
     if (started && gn_fit(c, &w, uh, base, J, iterations) == DCT_OK) {
         grid fresh = {h, 0, NULL, {{0}}, {0}, TRUST_STEP};
         if (grid_build(c, &fresh, uh, base)) {
-            grid_free(g, c->ns);
+            diag_hypothesis before = *h;
+            fold_plan plan_before = *plan;
+            grid old = *g;
             *g = fresh;
             plan_hypothesis(c, g, J, uh, folds, plan, total_len);
-            memcpy(u_refit, uh, sizeof uh);
-            h->refitted = true;
+            if (h->train_gap <= before.train_gap) {
+                grid_free(&old, c->ns);
+                memcpy(u_refit, uh, sizeof uh);
+                h->refitted = true;
+            } else {
+                grid_free(g, c->ns);
+                *g = old;
+                *h = before;
+                *plan = plan_before;
+            }
         } else {
             grid_free(&fresh, c->ns);
             ok = false;
