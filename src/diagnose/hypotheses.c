@@ -754,6 +754,38 @@ static size_t nominal_choice(ctx *c, const grid *g, double *obj)
     return best;
 }
 
+/// Scratch for a second nuisance fit: two sets of every shift's runs and a Jacobian.
+typedef struct refit_scratch {
+    job *a, *b;
+    double **J;
+} refit_scratch;
+
+static void scratch_free(const ctx *c, refit_scratch *w)
+{
+    for (size_t s = 0; s < c->ns; ++s) {
+        if (w->a) job_free(&w->a[s]);
+        if (w->b) job_free(&w->b[s]);
+        if (w->J) free(w->J[s]);
+    }
+    free(w->a);
+    free(w->b);
+    free(w->J);
+}
+
+/// False when out of memory (what was allocated is freed by scratch_free).
+static bool scratch_alloc(const ctx *c, refit_scratch *w)
+{
+    w->a = calloc(c->ns, sizeof *w->a);
+    w->b = calloc(c->ns, sizeof *w->b);
+    w->J = calloc(c->ns, sizeof *w->J);
+    bool ok = w->a && w->b && w->J;
+    for (size_t s = 0; ok && s < c->ns; ++s) {
+        w->J[s] = malloc(c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double));
+        ok = w->J[s] != NULL;
+    }
+    return ok;
+}
+
 /// The joint fit of an effect where the effect, not the nuisance, explains what it can. The
 /// linearised joint fit starts from the nuisance-only point, which may have bent to absorb what
 /// it could of an effect (a kiss-point offset read as a higher friction level and a flatter
@@ -774,13 +806,10 @@ static bool refit_hypothesis(ctx *c, grid *g, size_t p0, const double *u, size_t
     fit_with w = {{0}, -1, 0.0};
     diag_hypothesis_effects(&at_p0, &w.fx);
     double uh[DIAG_NUISANCE_COUNT] = {0};
-    job *base = calloc(c->ns, sizeof *base), *at_none = calloc(c->ns, sizeof *at_none);
-    double **J = calloc(c->ns, sizeof *J);
-    bool ok = base && at_none && J;
-    for (size_t s = 0; ok && s < c->ns; ++s) {
-        J[s] = malloc(c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double));
-        ok = J[s] != NULL;
-    }
+    refit_scratch sc = {0};
+    bool ok = scratch_alloc(c, &sc);
+    job *base = sc.a, *at_none = sc.b;
+    double **J = sc.J;
     // Two starts, the better kept: the nominal plant, where nothing has absorbed the effect, and
     // the nuisance-only point, where everything else is already fitted.
     bool started = ok && run_base(c, &w, uh, base);
@@ -818,14 +847,7 @@ static bool refit_hypothesis(ctx *c, grid *g, size_t p0, const double *u, size_t
             ok = false;
         }
     }
-    for (size_t s = 0; s < c->ns; ++s) {
-        if (base) job_free(&base[s]);
-        if (at_none) job_free(&at_none[s]);
-        if (J) free(J[s]);
-    }
-    free(base);
-    free(at_none);
-    free(J);
+    scratch_free(c, &sc);
     return ok;
 }
 
@@ -1051,13 +1073,10 @@ static bool offer_basins(ctx *c, grid *grids, fold_plan *plans, double (*refit_u
                          job *base, double **J, double total_len, diag_hypotheses *out)
 {
     size_t ns = c->ns;
-    job *trial = calloc(ns, sizeof *trial), *start = calloc(ns, sizeof *start);
-    double **Jn = calloc(ns, sizeof *Jn);
-    bool ok = trial && start && Jn;
-    for (size_t s = 0; ok && s < ns; ++s) {
-        Jn[s] = malloc(c->sd[s].len * DIAG_NUISANCE_COUNT * sizeof(double));
-        ok = Jn[s] != NULL;
-    }
+    refit_scratch sc = {0};
+    bool ok = scratch_alloc(c, &sc);
+    job *trial = sc.a, *start = sc.b;
+    double **Jn = sc.J;
     double own = base_objective(c, base), best = own, un[DIAG_NUISANCE_COUNT];
     bool found = false;
     for (size_t h = 0; ok && h < out->count; ++h) {
@@ -1097,14 +1116,7 @@ static bool offer_basins(ctx *c, grid *grids, fold_plan *plans, double (*refit_u
             if (ok) plan_hypothesis(c, &grids[h], J, u, out->folds, &plans[h], total_len);
         }
     }
-    for (size_t s = 0; s < ns; ++s) {
-        if (trial) job_free(&trial[s]);
-        if (start) job_free(&start[s]);
-        if (Jn) free(Jn[s]);
-    }
-    free(trial);
-    free(start);
-    free(Jn);
+    scratch_free(c, &sc);
     return ok;
 }
 
