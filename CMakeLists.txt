@@ -26,7 +26,7 @@ endif()
 
 include(GNUInstallDirs)
 
-find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvodes nvecserial sunlinsoldense sunmatrixdense)
+find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvodes arkode nvecserial sunlinsoldense sunmatrixdense)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CYAML REQUIRED IMPORTED_TARGET libcyaml)
 pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
@@ -53,7 +53,7 @@ set_target_properties(dctcal_lib PROPERTIES OUTPUT_NAME dctcal)
 set_target_properties(dctcal_lib PROPERTIES EXPORT_NAME dctcal)
 target_include_directories(dctcal_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(dctcal_lib PUBLIC SUNDIALS::cvodes SUNDIALS::nvecserial
+target_link_libraries(dctcal_lib PUBLIC SUNDIALS::cvodes SUNDIALS::arkode SUNDIALS::nvecserial
                       SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense PkgConfig::CYAML PkgConfig::YAML
                       PkgConfig::NLOPT PkgConfig::IPOPT PkgConfig::SQLITE PkgConfig::JANSSON PkgConfig::NETTLE
                       Threads::Threads m)

@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: MIT
-/// The solver counters of a run are summed over every integration segment: CVodeReInit
-/// zeroes CVODE's own counters at each clutch event, so reading them once at the end gave
-/// only the last segment. Invariant: CVODE's summed RHS and root-function counts equal the
-/// number of calls the callbacks themselves saw (every RHS call is CVODE's, every root call
-/// too), for each integrator and fidelity, whatever the number of re-inits.
+/// The solver counters of a run are summed over every integration segment: CVodeReInit and
+/// ERKStepReInit zero the package's own counters at each clutch event, so reading them once
+/// at the end gave only the last segment. Invariant: the summed RHS and root-function counts
+/// equal the number of calls the callbacks themselves saw (every RHS call is the
+/// integrator's, every root call too), for each integrator and fidelity, whatever the
+/// number of re-inits.
 #include "check.h"
 #include "sim_fixture.h"
 
@@ -44,6 +45,7 @@ static void check_counters(const char *label, dct_fidelity fidelity, dct_integra
 int main(void)
 {
     check_counters("full Adams", DCT_FIDELITY_FULL, DCT_INTEGRATOR_ADAMS, DCT_FRICTION_EVENTS);
+    check_counters("full ERK", DCT_FIDELITY_FULL, DCT_INTEGRATOR_ERK, DCT_FRICTION_EVENTS);
     check_counters("fast BDF", DCT_FIDELITY_FAST, DCT_INTEGRATOR_BDF, DCT_FRICTION_EVENTS);
     check_counters("fast Adams", DCT_FIDELITY_FAST, DCT_INTEGRATOR_ADAMS, DCT_FRICTION_EVENTS);
     return check_report("test_solver_counters");

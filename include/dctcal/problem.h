@@ -288,8 +288,9 @@ typedef struct dct_initial_def {
 } dct_initial_def;
 
 typedef enum dct_integrator {
-    DCT_INTEGRATOR_ADAMS,
-    DCT_INTEGRATOR_BDF,
+    DCT_INTEGRATOR_ADAMS, ///< CVODES Adams-Moulton, fixed-point iteration
+    DCT_INTEGRATOR_BDF,   ///< CVODES BDF, Newton with the dense LU
+    DCT_INTEGRATOR_ERK,   ///< ARKODE ERKStep, Cash-Karp 6-stage 4(5) pair
     DCT_INTEGRATOR_COUNT
 } dct_integrator;
 
@@ -303,7 +304,8 @@ typedef struct dct_solver_def {
     double output_interval_s;       ///< trace sample interval, > 0
     double end_time_s;              ///< used when the problem has no shift
     long max_steps;                 ///< per call, > 0
-    unsigned max_order;             ///< highest method order; 0 = CVODE's default (12 Adams, 5 BDF)
+    unsigned max_order;             ///< highest method order; 0 = CVODE's default (12 Adams, 5 BDF); not ERK
+    double full_tolerance_factor;   ///< full fidelity: rtol and every atol times this, [0.01, 100] (default 1)
     double lock_stabilisation_s;    ///< time constant pulling a locked clutch's residual slip to 0
     double damping_scale; ///< multiplies every shaft, mesh and bearing damping coefficient, [0.1, 10] (default 1)
 } dct_solver_def;

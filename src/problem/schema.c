@@ -26,6 +26,7 @@ static const cyaml_strval_t initial_mode_strings[] = {
 static const cyaml_strval_t integrator_strings[] = {
     {"adams", DCT_INTEGRATOR_ADAMS},
     {"bdf", DCT_INTEGRATOR_BDF},
+    {"erk", DCT_INTEGRATOR_ERK},
 };
 static const cyaml_strval_t shift_control_strings[] = {
     {"coordinated", DCT_SHIFT_CONTROL_COORDINATED},
@@ -291,6 +292,7 @@ static const cyaml_schema_field_t solver_fields[] = {
     CYAML_FIELD_FLOAT("end_time_s", OPT, dct_solver_def, end_time_s),
     CYAML_FIELD_INT("max_steps", OPT, dct_solver_def, max_steps),
     CYAML_FIELD_UINT("max_order", OPT, dct_solver_def, max_order),
+    CYAML_FIELD_FLOAT("full_tolerance_factor", OPT, dct_solver_def, full_tolerance_factor),
     CYAML_FIELD_FLOAT("lock_stabilisation_s", OPT, dct_solver_def, lock_stabilisation_s),
     CYAML_FIELD_FLOAT("damping_scale", OPT, dct_solver_def, damping_scale),
     CYAML_FIELD_END,

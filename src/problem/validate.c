@@ -819,6 +819,12 @@ static dct_status v_solver(vctx *v, const dct_problem *p)
     if (s->max_steps > SOLVER_MAX_STEPS) {
         return v_fail(v, DCT_ERR_VALUE, "max_steps", NULL, "<= %ld (%s)", SOLVER_MAX_STEPS, RESOLVABLE);
     }
+    TRY(v_range(v, "full_tolerance_factor", s->full_tolerance_factor, B_CLOSED, 0.01, B_CLOSED, 100.0));
+    if (s->rtol * s->full_tolerance_factor > 1e-2) {
+        return v_fail(v, DCT_ERR_VALUE, "full_tolerance_factor", NULL,
+                      "<= %g: rtol x full_tolerance_factor is full fidelity's relative tolerance, at most 1e-2",
+                      1e-2 / s->rtol);
+    }
     TRY(v_positive(v, "lock_stabilisation_s", s->lock_stabilisation_s));
     TRY(v_within(v, "lock_stabilisation_s", s->lock_stabilisation_s, 1e-6, 1.0, RESOLVABLE));
     if (s->max_order > 12 ||

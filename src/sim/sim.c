@@ -1,25 +1,21 @@
 // SPDX-License-Identifier: MIT
-/// The simulation driver: CVODES integration between events, root finding for
-/// every clutch mode switch (eq. 14) and the shift command, re-initialisation at
-/// each event and pressure-profile breakpoint, and the trace on a fixed output grid.
+/// The simulation driver: integration between events (sim/integrator.h: CVODES or
+/// ARKODE), root finding for every clutch mode switch (eq. 14) and the shift command,
+/// re-initialisation at each event and pressure-profile breakpoint, and the trace on a
+/// fixed output grid.
 #include "dctcal/sim.h"
 
-#include <cvodes/cvodes.h>
 #include <math.h>
 #include <nvector/nvector_serial.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sundials/sundials_context.h>
-#include <sunlinsol/sunlinsol_dense.h>
-#include <sunmatrix/sunmatrix_dense.h>
-#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
 #include "base/clock.h"
 #include "base/grow.h"
 #include "dctcal/signal.h"
-#include "sim/nvector_fast.h"
+#include "sim/integrator.h"
 #include "sim/sim_impl.h"
 
 enum {
@@ -97,7 +93,7 @@ int dct_resolve_modes(dct_sim *s, double t, const double *y, unsigned forced)
     return 0;
 }
 
-/* ---- CVODE callbacks ---- */
+/* ---- integrator callbacks ---- */
 
 static int rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user)
 {
@@ -107,13 +103,9 @@ static int rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user)
     return rc == 0 ? 0 : (rc > 0 ? 1 : -1);
 }
 
-static int quad_rhs(sunrealtype t, N_Vector y, N_Vector qdot, void *user)
+/// The quadratures' integrands from the last evaluation: the energy ledger's powers.
+static void ledger_powers(const dct_sim *s, double *q)
 {
-    dct_sim *s = user;
-    if (dct_sim_eval_cached(s, t, N_VGetArrayPointer(y), NULL) < 0) {
-        return -1;
-    }
-    double *q = N_VGetArrayPointer(qdot);
     q[DCT_Q_SOURCE] = s->out.power_source_w;
     q[DCT_Q_DAMPING] = s->out.power_damping_w;
     q[DCT_Q_ROAD] = s->out.power_road_w;
@@ -121,6 +113,29 @@ static int quad_rhs(sunrealtype t, N_Vector y, N_Vector qdot, void *user)
     for (int c = 0; c < s->model->clutch_count; ++c) {
         q[DCT_Q_FRICTION0 + c] = s->out.power_friction_w[c];
     }
+}
+
+static int quad_rhs(sunrealtype t, N_Vector y, N_Vector qdot, void *user)
+{
+    dct_sim *s = user;
+    if (dct_sim_eval_cached(s, t, N_VGetArrayPointer(y), NULL) < 0) {
+        return -1;
+    }
+    ledger_powers(s, N_VGetArrayPointer(qdot));
+    return 0;
+}
+
+/// ERKStep: the state's derivative, then the ledger's powers in the n_quad entries after it.
+static int rhs_with_quad(sunrealtype t, N_Vector y, N_Vector ydot, void *user)
+{
+    dct_sim *s = user;
+    ++s->rhs_calls;
+    double *f = N_VGetArrayPointer(ydot);
+    int rc = dct_sim_eval_cached(s, t, N_VGetArrayPointer(y), f);
+    if (rc != 0) {
+        return rc > 0 ? 1 : -1;
+    }
+    ledger_powers(s, f + s->plant.n_state);
     return 0;
 }
 
@@ -217,13 +232,19 @@ static void root_directions(const dct_sim *s, int *dir)
 }
 
 /// Error weights: angles and bearing displacements get absolute weights only, since
-/// the elastic deflections are tiny differences of large absolute angles.
+/// the elastic deflections are tiny differences of large absolute angles. At full fidelity
+/// every tolerance is times solver.full_tolerance_factor. Entries after the state are the
+/// energy ledger (ERKStep), weighted as CVODES weighs its quadratures.
 static int error_weights(N_Vector yv, N_Vector wv, void *user)
 {
     dct_sim *s = user;
     const dct_solver_def *sv = &s->model->solver;
     const double *y = N_VGetArrayPointer(yv);
     double *w = N_VGetArrayPointer(wv);
+    const double factor = s->plant.full ? sv->full_tolerance_factor : 1.0;
+    for (sunindextype i = s->plant.n_state; i < N_VGetLength(yv); ++i) {
+        w[i] = 1.0 / (factor * (sv->rtol * fabs(y[i]) + DCT_LEDGER_ATOL_J));
+    }
     for (int i = 0; i < s->plant.n_state; ++i) {
         w[i] = 1.0 / (sv->rtol * fabs(y[i]) + sv->atol_speed_radps);
     }
@@ -241,11 +262,16 @@ static int error_weights(N_Vector yv, N_Vector wv, void *user)
     if (s->plant.engine_torque_index >= 0) {
         w[s->plant.engine_torque_index] = 1.0 / (sv->rtol * fabs(y[s->plant.engine_torque_index]) + 1e-4);
     }
+    if (factor != 1.0) {
+        for (int i = 0; i < s->plant.n_state; ++i) {
+            w[i] /= factor;
+        }
+    }
     return 0;
 }
 
-/// Keeps CVODE's last error text for the failure message instead of printing it.
-static void cvode_error_handler(int error_code, const char *module, const char *function, char *msg, void *user)
+/// Keeps the integrator's last error text for the failure message instead of printing it.
+static void integrator_error_handler(int error_code, const char *module, const char *function, char *msg, void *user)
 {
     dct_sim *s = user;
     (void)module;
@@ -357,18 +383,6 @@ static int record_row(dct_sim *s, dct_sim_result *r, double t, const double *y)
     return dct_trace_append(r->trace, row) == DCT_OK ? 0 : -1;
 }
 
-static void free_cvode(void **cvode, N_Vector *y, N_Vector *q, SUNMatrix *a, SUNLinearSolver *ls,
-                       SUNNonlinearSolver *nls, SUNContext *ctx)
-{
-    if (*cvode) CVodeFree(cvode);
-    if (*ls) SUNLinSolFree(*ls);
-    if (*a) SUNMatDestroy(*a);
-    if (*nls) SUNNonlinSolFree(*nls);
-    if (*y) N_VDestroy(*y);
-    if (*q) N_VDestroy(*q);
-    if (*ctx) SUNContext_Free(ctx);
-}
-
 /// Time any pressed, slipping clutch spends at the friction floor, on the output grid.
 static void track_mu_floor(dct_sim *s, dct_sim_result *r, double t, const double *y)
 {
@@ -424,22 +438,16 @@ static void track_peak(const dct_sim *s, dct_sim_result *r, const oncoming_track
     }
 }
 
-/// State of one dct_sim_run shared by its steps: the CVODE objects, the root
-/// bookkeeping and the running sums that become the result at the end.
+/// State of one dct_sim_run shared by its steps: the integrator, the root bookkeeping
+/// and the running sums that become the result at the end.
 typedef struct sim_run {
     dct_sim *s;
     const dct_model *model;
     const dct_run_options *options;
     dct_sim_result *r;
     double wall0;
-    SUNContext ctx;
-    N_Vector y, q;
-    SUNMatrix a_mat;
-    SUNLinearSolver ls;
-    SUNNonlinearSolver nls;
-    void *cv;
-    double *yd, *qd; ///< data of y and q
-    dct_integrator integ;
+    dct_integ integ;
+    double *yd, *qd; ///< the state and the quadratures (integ.yd, integ.qd)
     int dirs[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1 + DCT_CONTROL_ROOTS + SYNC_ROOTS];
     int found[ROOTS_PER_CLUTCH * DCT_MAX_CLUTCHES + 1 + DCT_CONTROL_ROOTS + SYNC_ROOTS];
     double t;
@@ -457,7 +465,7 @@ typedef struct sim_run {
 /// Frees everything the run owns except the result.
 static void free_run(sim_run *rr)
 {
-    free_cvode(&rr->cv, &rr->y, &rr->q, &rr->a_mat, &rr->ls, &rr->nls, &rr->ctx);
+    dct_integ_close(&rr->integ);
     free(rr->s);
     rr->s = NULL;
 }
@@ -474,31 +482,31 @@ static void reset_result(dct_sim_result *r, const dct_run_options *options)
     r->fidelity = options->fidelity;
 }
 
+/// The integrator kind of this run.
+static dct_integrator run_integrator(const sim_run *rr)
+{
+    const dct_solver_def *sv = &rr->s->model->solver;
+    if (rr->options->friction_mode == DCT_FRICTION_REGULARISED) {
+        return DCT_INTEGRATOR_BDF; // the regularised law is stiff where slip is small
+    }
+    return rr->s->plant.full ? sv->integrator_full : sv->integrator_fast;
+}
+
 /// SUNDIALS context, state and quadrature vectors, and the initial state.
 /// On failure the run is freed.
 static dct_status create_vectors(sim_run *rr)
 {
     dct_sim *s = rr->s;
     dct_sim_result *r = rr->r;
-    if (SUNContext_Create(NULL, &rr->ctx) != 0) {
-        free(s);
-        rr->s = NULL;
-        return dct_sim_fail(r, DCT_ERR_SOLVER, "SUNContext_Create failed");
-    }
-    rr->y = N_VNew_Serial(s->plant.n_state, rr->ctx);
-    rr->q = N_VNew_Serial(s->n_quad, rr->ctx);
-    if (rr->y && rr->q) {
-        dct_nvector_use_fast_kernels(rr->y);
-        dct_nvector_use_fast_kernels(rr->q);
-    }
-    if (!rr->y || !rr->q) {
+    dct_status st = dct_integ_open(&rr->integ, run_integrator(rr), s->plant.n_state, s->n_quad);
+    if (st != DCT_OK) {
         free_run(rr);
-        return dct_sim_fail(r, DCT_ERR_NOMEM, "out of memory");
+        return dct_sim_fail(r, st, st == DCT_ERR_NOMEM ? "out of memory" : "SUNContext_Create failed");
     }
-    rr->yd = N_VGetArrayPointer(rr->y);
-    rr->qd = N_VGetArrayPointer(rr->q);
+    rr->yd = rr->integ.yd;
+    rr->qd = rr->integ.qd;
     char msg[400] = "initial state failed";
-    dct_status st = dct_init_state(s, rr->yd, msg, sizeof msg);
+    st = dct_init_state(s, rr->yd, msg, sizeof msg);
     if (st != DCT_OK) {
         r->status = st;
         snprintf(r->message, sizeof r->message, "%s", msg);
@@ -506,53 +514,25 @@ static dct_status create_vectors(sim_run *rr)
         return st;
     }
     dct_sim_init_control(s, rr->yd); // the filters start at the preloaded speeds
-    N_VConst(0.0, rr->q);
     return DCT_OK;
 }
 
 /// Integrator, solvers, roots and quadratures. On failure the run is freed.
-static dct_status setup_cvode(sim_run *rr)
+static dct_status setup_integrator(sim_run *rr)
 {
     dct_sim *s = rr->s;
     const dct_solver_def *sv = &s->model->solver;
-    rr->integ = s->plant.full ? sv->integrator_full : sv->integrator_fast;
-    if (rr->options->friction_mode == DCT_FRICTION_REGULARISED) {
-        rr->integ = DCT_INTEGRATOR_BDF; // the regularised law is stiff where slip is small
-    }
-    rr->cv = CVodeCreate(rr->integ == DCT_INTEGRATOR_ADAMS ? CV_ADAMS : CV_BDF, rr->ctx);
-    void *cv = rr->cv;
-    int flag = cv ? CVodeInit(cv, rhs, 0.0, rr->y) : -1;
-    if (flag == 0) flag = CVodeSetUserData(cv, s);
-    if (flag == 0) flag = CVodeWFtolerances(cv, error_weights);
-    if (flag == 0) flag = CVodeSetMaxNumSteps(cv, sv->max_steps);
-    if (flag == 0 && sv->max_order > 0) flag = CVodeSetMaxOrd(cv, (int)sv->max_order);
-    if (flag == 0) {
-        if (rr->integ == DCT_INTEGRATOR_ADAMS) {
-            rr->nls = SUNNonlinSol_FixedPoint(rr->y, 0, rr->ctx);
-            flag = rr->nls ? CVodeSetNonlinearSolver(cv, rr->nls) : -1;
-        } else {
-            rr->a_mat = SUNDenseMatrix(s->plant.n_state, s->plant.n_state, rr->ctx);
-            rr->ls = rr->a_mat ? SUNLinSol_Dense(rr->y, rr->a_mat, rr->ctx) : NULL;
-            flag = rr->ls ? CVodeSetLinearSolver(cv, rr->ls, rr->a_mat) : -1;
-        }
-    }
-    int n_roots = sync_root_base(s) + SYNC_ROOTS;
-    if (flag == 0) flag = CVodeRootInit(cv, n_roots, roots);
-    if (flag == 0) {
-        root_directions(s, rr->dirs);
-        flag = CVodeSetRootDirection(cv, rr->dirs);
-    }
-    if (flag == 0) flag = CVodeSetNoInactiveRootWarn(cv);
-    if (flag == 0) flag = CVodeQuadInit(cv, quad_rhs, rr->q);
-    if (flag == 0 && rr->options->quad_error_control) {
-        flag = CVodeSetQuadErrCon(cv, SUNTRUE);
-        if (flag == 0) flag = CVodeQuadSStolerances(cv, sv->rtol, 1e-6);
-    }
-    if (flag != 0) {
+    const dct_integ_callbacks cb = {rhs, quad_rhs, rhs_with_quad, roots, error_weights, integrator_error_handler, s};
+    root_directions(s, rr->dirs);
+    double factor = s->plant.full ? sv->full_tolerance_factor : 1.0;
+    char err[160];
+    dct_status st = dct_integ_start(&rr->integ, &cb, sv->max_steps, sv->max_order, sync_root_base(s) + SYNC_ROOTS,
+                                    rr->dirs, rr->options->quad_error_control, factor * sv->rtol,
+                                    factor * DCT_LEDGER_ATOL_J, err, sizeof err);
+    if (st != DCT_OK) {
         free_run(rr);
-        return dct_sim_fail(rr->r, DCT_ERR_SOLVER, "CVODE set-up failed (flag %d)", flag);
+        return dct_sim_fail(rr->r, st, "%s", err);
     }
-    CVodeSetErrHandlerFn(cv, cvode_error_handler, s);
     return DCT_OK;
 }
 
@@ -626,7 +606,7 @@ static double next_time_event(const sim_run *rr)
 }
 
 /// Integrates to the next output time, time event or end, whichever comes first
-/// (a root may stop it earlier). Sets the output target, the time event and CVode's flag.
+/// (a root may stop it earlier). Sets the output target, the time event and the integrator's flag.
 static dct_status advance(sim_run *rr, double *t_out, double *t_bp, double *t_sync_ev, int *flag)
 {
     dct_sim_result *r = rr->r;
@@ -640,12 +620,12 @@ static dct_status advance(sim_run *rr, double *t_out, double *t_bp, double *t_sy
     *t_bp = next_time_event(rr);
     *t_sync_ev = dct_sync_next_event(&rr->s->sync);
     double t_stop = fmin(fmin(*t_bp, *t_sync_ev), rr->t_final);
-    CVodeSetStopTime(rr->cv, t_stop);
     double t_target = fmin(*t_out, t_stop);
     double t_ret = t;
-    *flag = CVode(rr->cv, t_target, rr->y, &t_ret, CV_NORMAL);
+    *flag = dct_integ_advance(&rr->integ, t_target, t_stop, &t_ret);
     if (*flag < 0) {
-        dct_status st = dct_sim_fail(r, DCT_ERR_SOLVER, "CVODE failed at t = %.6f s (flag %d)", t_ret, *flag);
+        dct_status st = dct_sim_fail(r, DCT_ERR_SOLVER, "%s failed at t = %.6f s (flag %d)",
+                                     rr->integ.kind == DCT_INTEGRATOR_ERK ? "ARKODE" : "CVODE", t_ret, *flag);
         size_t used = strlen(r->message);
         snprintf(r->message + used, sizeof r->message - used, ": %s", rr->s->solver_message);
         return st;
@@ -670,8 +650,7 @@ static void command_shift(sim_run *rr)
     dct_control_command_coordinated(rr->model, &s->ctl, s->est.input_torque_nm[DCT_CONTROL_OFF]);
     r->t_command_s = t;
     r->t_fill_end_s = s->ctl.t_fill_end_s;
-    double t_q = t;
-    CVodeGetQuad(rr->cv, &t_q, rr->q);
+    dct_integ_sync_quadratures(&rr->integ);
     memcpy(rr->q_at_command, rr->qd, (size_t)s->n_quad * sizeof(double));
     push_event(r, t, -1, DCT_PHASE_BEFORE, DCT_PHASE_FILL, 0.0, 0.0);
     dct_sync_arm(&s->sync, t);
@@ -800,8 +779,7 @@ static void confirm_sync(sim_run *rr)
     if (!dct_sync_confirm_run(s, r, rr->t)) {
         return;
     }
-    double t_q = rr->t;
-    CVodeGetQuad(rr->cv, &t_q, rr->q);
+    dct_integ_sync_quadratures(&rr->integ);
     memcpy(rr->q_at_sync, rr->qd, (size_t)s->n_quad * sizeof(double));
     rr->tk.closed = true;
     if (!rr->options->replay) {
@@ -818,7 +796,7 @@ static dct_status handle_root(sim_run *rr, bool *reinit)
     dct_sim_result *r = rr->r;
     const dct_model *model = rr->model;
     double t = rr->t;
-    CVodeGetRootInfo(rr->cv, rr->found);
+    dct_integ_root_info(&rr->integ, rr->found);
     record_row(s, r, t, rr->yd);
     dct_sim_eval(s, t, rr->yd, NULL);
     int before[DCT_MAX_CLUTCHES];
@@ -841,7 +819,8 @@ static dct_status handle_root(sim_run *rr, bool *reinit)
     }
     // A stick or break-away root whose transition was refused leaves its root function at 0
     // (a clutch exactly at its capacity): without a restart CVODE stops with "root found at and
-    // very near t". CVodeReInit deactivates a root that is zero at the new start.
+    // very near t". A restart (CVodeReInit, ERKStepReInit) deactivates a root that is zero at
+    // the new start.
     for (int c = 0; c < model->clutch_count; ++c) {
         const int *f = rr->found + ROOTS_PER_CLUTCH * c;
         if ((f[0] || f[1]) && s->plant.mode[c] == before[c]) {
@@ -923,41 +902,16 @@ static dct_status handle_breakpoint(sim_run *rr)
     return DCT_OK;
 }
 
-/// Adds the segment's CVODE counters to the result: CVodeReInit (and the linear solver's
-/// set-up after it) zeroes them, so they are read before every re-init and at the end.
-static void add_segment_counters(sim_run *rr)
-{
-    dct_sim_result *r = rr->r;
-    long nst = 0, nfe = 0, nfe_ls = 0, nje = 0, nge = 0, netf = 0, ncfn = 0;
-    CVodeGetNumSteps(rr->cv, &nst);
-    CVodeGetNumRhsEvals(rr->cv, &nfe);
-    CVodeGetNumGEvals(rr->cv, &nge);
-    CVodeGetNumErrTestFails(rr->cv, &netf);
-    CVodeGetNumNonlinSolvConvFails(rr->cv, &ncfn);
-    if (rr->integ == DCT_INTEGRATOR_BDF) {
-        CVodeGetNumJacEvals(rr->cv, &nje);
-        CVodeGetNumLinRhsEvals(rr->cv, &nfe_ls); // difference-quotient Jacobian columns
-    }
-    r->steps += nst;
-    r->rhs_evals += nfe + nfe_ls; // every call of the right-hand side
-    r->jac_evals += nje;
-    r->root_evals += nge;
-    r->err_test_fails += netf;
-    r->nonlin_conv_fails += ncfn;
-}
-
 /// Restarts the integrator at the current time with the new modes' root directions.
 static dct_status reinit_solver(sim_run *rr)
 {
-    double t_q = rr->t;
-    CVodeGetQuad(rr->cv, &t_q, rr->q);
+    dct_integ_sync_quadratures(&rr->integ);
     ++rr->r->reinits;
-    add_segment_counters(rr);
-    if (CVodeReInit(rr->cv, rr->t, rr->y) != 0 || CVodeQuadReInit(rr->cv, rr->q) != 0) {
-        return dct_sim_fail(rr->r, DCT_ERR_SOLVER, "CVODE re-initialisation failed at t = %.6f s", rr->t);
-    }
+    dct_integ_add_counters(&rr->integ, rr->r); // a restart zeroes the package's counters
     root_directions(rr->s, rr->dirs);
-    CVodeSetRootDirection(rr->cv, rr->dirs);
+    if (dct_integ_restart(&rr->integ, rr->t, rr->dirs) != 0) {
+        return dct_sim_fail(rr->r, DCT_ERR_SOLVER, "integrator re-initialisation failed at t = %.6f s", rr->t);
+    }
     return DCT_OK;
 }
 
@@ -973,7 +927,7 @@ static dct_status integrate(sim_run *rr)
             return st;
         }
         bool reinit = false;
-        if (flag == CV_ROOT_RETURN) {
+        if (flag == DCT_INTEG_ROOT) {
             st = handle_root(rr, &reinit);
             if (st != DCT_OK) {
                 return st;
@@ -991,7 +945,7 @@ static dct_status integrate(sim_run *rr)
             reinit = true;
         }
         // A root return has written its rows already.
-        if (rr->t >= t_out - 1e-12 * fmax(1.0, t_out) && flag != CV_ROOT_RETURN) {
+        if (rr->t >= t_out - 1e-12 * fmax(1.0, t_out) && flag != DCT_INTEG_ROOT) {
             record_row(s, rr->r, rr->t, rr->yd);
             track_mu_floor(s, rr->r, rr->t, rr->yd);
             ++rr->k_out;
@@ -1042,7 +996,7 @@ static dct_status finish_result(sim_run *rr, dct_status st)
     dct_sim *s = rr->s;
     dct_sim_result *r = rr->r;
     const double *qd = rr->qd;
-    CVodeGetQuad(rr->cv, &rr->t, rr->q);
+    dct_integ_sync_quadratures(&rr->integ);
     dct_plant_energy(s->model, &s->plant, rr->yd, &r->energy.kinetic_end_j, &r->energy.potential_end_j);
     r->energy.source_work_j = qd[DCT_Q_SOURCE];
     r->energy.damping_j = qd[DCT_Q_DAMPING];
@@ -1058,7 +1012,7 @@ static dct_status finish_result(sim_run *rr, dct_status st)
     dct_sync_finish(s, r, rr->t, rr->options->replay != NULL);
     r->t_end_s = rr->t;
     r->end_slip_radps = rr->end_slip_n > 0 ? rr->end_slip_sum / (double)rr->end_slip_n : NAN;
-    add_segment_counters(rr); // the last segment
+    dct_integ_add_counters(&rr->integ, rr->r); // the last segment
     r->rhs_calls_seen = s->rhs_calls;
     r->root_calls_seen = s->root_calls;
     r->max_mesh_frequency_hz = max_mesh_frequency(s, r->trace);
@@ -1092,7 +1046,7 @@ dct_status dct_sim_run(const dct_model *model, const dct_run_options *options, d
     // Each set-up step frees the run itself when it fails.
     dct_status st = dct_sim_create(model, options, r, &rr.s);
     if (st == DCT_OK) st = create_vectors(&rr);
-    if (st == DCT_OK) st = setup_cvode(&rr);
+    if (st == DCT_OK) st = setup_integrator(&rr);
     if (st == DCT_OK) st = setup_output(&rr);
     if (st != DCT_OK) {
         return st;

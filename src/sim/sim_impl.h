@@ -16,7 +16,8 @@
 #include "model/plant.h"
 #include "sim/sync.h"
 
-/// Quadrature slots (CVODES quadratures, integrated alongside the state).
+/// Quadrature slots (CVODES quadratures, or ERKStep states after the plant's, integrated
+/// alongside the state).
 enum {
     DCT_Q_SOURCE = 0,     ///< engine and torque-source work
     DCT_Q_DAMPING = 1,    ///< shafts, meshes, bearings
@@ -25,6 +26,9 @@ enum {
     DCT_Q_FRICTION0 = 4,  ///< + clutch index: friction loss of that clutch
 };
 
+/// Absolute tolerance of the energy ledger's integrals (J) where they are error-controlled.
+#define DCT_LEDGER_ATOL_J 1e-6
+
 typedef struct dct_sim {
     const dct_model *model;
     dct_run_options opt;
@@ -32,7 +36,7 @@ typedef struct dct_sim {
     dct_plant plant; ///< the run's plant data (fidelity, effects, layout, friction, modes)
     dct_controller ctl;
     dct_sync_tracker sync;      ///< honest synchronisation of the on-coming clutch (sim/sync.h)
-    char solver_message[256];   ///< CVODE's last error text
+    char solver_message[256];   ///< the integrator's last error text
     long rhs_calls, root_calls; ///< callback invocations, to check CVODE's summed counters
     double preload_alpha;       ///< common acceleration found by the initial preload solve
     dct_plant_inputs in;        ///< inputs of the last evaluation (scratch)
