@@ -66,6 +66,32 @@ int main(void)
         N_VCompare(fabs(coef[i]) * 100.0, x, fast);
         CHECK(same(fast, ref));
     }
+    // The fused linear combination against SUNDIALS's unfused definition (N_VScale, then
+    // N_VLinearSum(c_j, X_j, 1, z, z)): 1 to 5 vectors, every special coefficient, and z
+    // itself at each position after the first or not among the terms at all.
+    for (int nvec = 1; nvec <= 5; ++nvec) {
+        for (int zpos = 0; zpos < nvec; ++zpos) { // 0: z is not a term
+            for (int i = 0; i < nc; ++i) {
+                double cv[5];
+                N_Vector pool[4] = {x, y, w, x};
+                N_Vector xr[5], xf[5];
+                for (int k = 0; k < nvec; ++k) {
+                    cv[k] = coef[(i + 3 * k) % nc];
+                    xr[k] = k == zpos && zpos > 0 ? ref : pool[k % 4];
+                    xf[k] = k == zpos && zpos > 0 ? fast : pool[k % 4];
+                }
+                N_VScale_Serial(1.0, w, ref); // z's value before, when it is a term
+                N_VScale_Serial(1.0, w, fast);
+                N_VScale_Serial(cv[0], xr[0], ref);
+                for (int k = 1; k < nvec; ++k) {
+                    N_VLinearSum_Serial(cv[k], xr[k], 1.0, ref, ref);
+                }
+                CHECK(N_VLinearCombination(nvec, cv, xf, fast) == 0);
+                CHECK(same(fast, ref));
+            }
+        }
+    }
+    CHECK(fast->ops->nvlinearcombination != NULL);
     // Reductions called through the cloned vector's table must match bit for bit.
     N_VScale_Serial(1.0, x, fast);
     CHECK(N_VWrmsNorm(fast, w) == N_VWrmsNorm_Serial(x, w));

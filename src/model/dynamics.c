@@ -518,10 +518,14 @@ int dct_plant_eval(const dct_model *m, const dct_plant *d, const dct_plant_input
     out->power_road_w = p_road;
     out->power_constraint_w = p_constraint;
     if (ydot) {
+        // x * 0 is 0 for every finite x and NaN for an infinity or a NaN: one branch-free
+        // pass instead of a test per state.
+        double poison = 0.0;
         for (int i = 0; i < d->n_state; ++i) {
-            if (!isfinite(ydot[i])) {
-                return 1;
-            }
+            poison += ydot[i] * 0.0;
+        }
+        if (poison != 0.0) {
+            return 1;
         }
     }
     return 0;

@@ -56,20 +56,22 @@ int dct_sim_eval(dct_sim *s, double t, const double *y, double *ydot)
 int dct_sim_eval_cached(dct_sim *s, double t, const double *y, double *ydot)
 {
     size_t bytes = (size_t)s->plant.n_state * sizeof(double);
-    if (s->cache_valid && t == s->cache_t && (!ydot || s->cache_has_ydot) && memcmp(y, s->cache_y, bytes) == 0) {
+    if (s->cache_valid && t == s->cache_t && memcmp(y, s->cache_y, bytes) == 0) {
         if (ydot) {
             memcpy(ydot, s->cache_ydot, bytes);
         }
         return 0;
     }
-    int rc = dct_sim_eval(s, t, y, ydot);
+    // The derivative is computed even when only the outputs are asked for (root and
+    // quadrature functions): an explicit Runge-Kutta step's first stage comes right after
+    // the root functions at the same state, and the derivative is a small part of the cost.
+    int rc = dct_sim_eval(s, t, y, s->cache_ydot);
     if (rc == 0) {
         s->cache_valid = true;
-        s->cache_has_ydot = ydot != NULL;
         s->cache_t = t;
         memcpy(s->cache_y, y, bytes);
         if (ydot) {
-            memcpy(s->cache_ydot, ydot, bytes);
+            memcpy(ydot, s->cache_ydot, bytes);
         }
     }
     return rc;

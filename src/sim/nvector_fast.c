@@ -61,6 +61,32 @@ static void linear_sum(sunrealtype a, N_Vector x, sunrealtype b, N_Vector y, N_V
     for (sunindextype i = 0; i < n; ++i) zd[i] = (a * xd[i]) + (b * yd[i]);
 }
 
+/// z = c[0] X[0] + ... + c[nvec-1] X[nvec-1]: ERKStep's stages and solutions. SUNDIALS
+/// without a fused kernel computes N_VScale(c[0], X[0], z), then N_VLinearSum(c[j], X[j],
+/// 1, z, z) for each j: a dispatched pass over z per vector. This does the same operations
+/// in the same order per element (bit-identical: 1 x and -1 x are exact, so c x + z equals
+/// x + z and z - x there), two vectors per pass over z. X[j] may be z itself.
+static int linear_combination(int nvec, sunrealtype *c, N_Vector *X, N_Vector z)
+{
+    sunindextype n = LEN(z);
+    sunrealtype *zd = DATA(z);
+    const sunrealtype c0 = c[0], *x0 = DATA(X[0]);
+    for (sunindextype i = 0; i < n; ++i) zd[i] = c0 * x0[i];
+    int j = 1;
+    for (; j + 1 < nvec; j += 2) {
+        const sunrealtype a = c[j], b = c[j + 1], *xa = DATA(X[j]), *xb = DATA(X[j + 1]);
+        if (xa == zd || xb == zd) { // z among the terms: one vector per pass, in order
+            break;
+        }
+        for (sunindextype i = 0; i < n; ++i) zd[i] = (b * xb[i]) + ((a * xa[i]) + zd[i]);
+    }
+    for (; j < nvec; ++j) {
+        const sunrealtype a = c[j], *xa = DATA(X[j]);
+        for (sunindextype i = 0; i < n; ++i) zd[i] = (a * xa[i]) + zd[i];
+    }
+    return 0;
+}
+
 static void vconst(sunrealtype c, N_Vector z)
 {
     sunindextype n = LEN(z);
@@ -217,6 +243,7 @@ void dct_nvector_use_fast_kernels(N_Vector v)
 {
     N_Vector_Ops ops = v->ops;
     ops->nvlinearsum = linear_sum;
+    ops->nvlinearcombination = linear_combination;
     ops->nvconst = vconst;
     ops->nvprod = prod;
     ops->nvdiv = vdiv;

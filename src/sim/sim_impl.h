@@ -41,10 +41,9 @@ typedef struct dct_sim {
     double preload_alpha;       ///< common acceleration found by the initial preload solve
     dct_plant_inputs in;        ///< inputs of the last evaluation (scratch)
     dct_plant_out out;          ///< outputs of the last evaluation (scratch, overwritten each call)
-    /* last evaluation, reused when CVODE asks again at the same (t, y): the root and
-       quadrature functions are evaluated at the accepted step, often where the RHS was */
+    /* last evaluation, reused when the integrator asks again at the same (t, y): the root
+       and quadrature functions are evaluated at the accepted step, often where the RHS was */
     bool cache_valid;
-    bool cache_has_ydot;
     double cache_t;
     double cache_y[DCT_MAX_STATE];
     double cache_ydot[DCT_MAX_STATE];
