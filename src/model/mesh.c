@@ -6,6 +6,8 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "base/sincos.h"
+
 static const double pi = 3.14159265358979323846;
 
 dct_status dct_mesh_stiffness_init(double k_single_n_per_m, double k_double_n_per_m, double contact_ratio,
@@ -100,7 +102,9 @@ void dct_mesh_eval(const dct_mesh_stiffness *k, const dct_mesh_te *te, double ph
                    double *e_m, double *de_dphi)
 {
     // One sin/cos, then the Chebyshev recurrence serves both series.
-    const double s1 = sin(phi), c1 = cos(phi), two_c1 = 2.0 * c1;
+    double s1, c1;
+    dct_sincos(phi, &s1, &c1);
+    const double two_c1 = 2.0 * c1;
     double s_prev = 0.0, c_prev = 1.0, s = s1, c = c1, n = 1.0;
     double kv = k->mean_n_per_m, dk = 0.0, ev = 0.0, de = 0.0;
     unsigned terms = k->harmonics > te->count ? k->harmonics : te->count;
