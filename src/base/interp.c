@@ -31,13 +31,23 @@ static size_t bracket(const double *x, size_t n, double xq)
 
 double dct_interp1(const double *x, const double *y, size_t n, double xq)
 {
+    return dct_interp1_on(y, dct_interp1_locate(x, n, xq));
+}
+
+dct_interp1_point dct_interp1_locate(const double *x, size_t n, double xq)
+{
     if (n == 1 || xq <= x[0]) {
-        return y[0];
+        return (dct_interp1_point){0, 0.0};
     }
     if (xq >= x[n - 1]) {
-        return y[n - 1];
+        return (dct_interp1_point){n - 1, 0.0};
     }
     size_t i = bracket(x, n, xq);
-    double w = (xq - x[i]) / (x[i + 1] - x[i]);
-    return y[i] + w * (y[i + 1] - y[i]);
+    return (dct_interp1_point){i, (xq - x[i]) / (x[i + 1] - x[i])};
+}
+
+double dct_interp1_on(const double *y, dct_interp1_point p)
+{
+    // A clamped end has w = 0 and no node after it: its value exactly.
+    return p.w == 0.0 ? y[p.i] : y[p.i] + p.w * (y[p.i + 1] - y[p.i]);
 }

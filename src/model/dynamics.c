@@ -8,6 +8,7 @@
 /// Locked clutches are holonomic constraints w_a = w_b; their torques (T_lock, eq. 13)
 /// are the Lagrange multipliers, found from a small dense solve each evaluation.
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #include "dctcal/signal.h"
@@ -518,13 +519,17 @@ int dct_plant_eval(const dct_model *m, const dct_plant *d, const dct_plant_input
     out->power_road_w = p_road;
     out->power_constraint_w = p_constraint;
     if (ydot) {
-        // x * 0 is 0 for every finite x and NaN for an infinity or a NaN: one branch-free
-        // pass instead of a test per state.
-        double poison = 0.0;
+        // A double is an infinity or a NaN when its 11 exponent bits are all set; adding 1 to
+        // that field then carries into the sign bit. One branch-free integer pass that the
+        // compiler vectorises, instead of a test per state.
+        const uint64_t exponent = 0x7ff0000000000000u, exponent_one = 0x0010000000000000u;
+        uint64_t carry = 0;
         for (int i = 0; i < d->n_state; ++i) {
-            poison += ydot[i] * 0.0;
+            uint64_t bits;
+            memcpy(&bits, &ydot[i], sizeof bits);
+            carry |= (bits & exponent) + exponent_one;
         }
-        if (poison != 0.0) {
+        if (carry >> 63) {
             return 1;
         }
     }

@@ -26,18 +26,19 @@ double dct_engine_map_torque(const dct_engine_def *e, double throttle, double sp
 {
     size_t rows = e->map_count;
     double thr = throttle;
+    dct_interp1_point at = dct_interp1_locate(e->speed_axis_rpm, e->speed_axis_count, speed_rpm);
     if (thr <= e->map[0].throttle) {
-        return dct_interp1(e->speed_axis_rpm, e->map[0].torque_nm, e->speed_axis_count, speed_rpm);
+        return dct_interp1_on(e->map[0].torque_nm, at);
     }
     if (thr >= e->map[rows - 1].throttle) {
-        return dct_interp1(e->speed_axis_rpm, e->map[rows - 1].torque_nm, e->speed_axis_count, speed_rpm);
+        return dct_interp1_on(e->map[rows - 1].torque_nm, at);
     }
     size_t i = 0;
     while (i + 2 < rows && e->map[i + 1].throttle <= thr) {
         ++i;
     }
-    double t0 = dct_interp1(e->speed_axis_rpm, e->map[i].torque_nm, e->speed_axis_count, speed_rpm);
-    double t1 = dct_interp1(e->speed_axis_rpm, e->map[i + 1].torque_nm, e->speed_axis_count, speed_rpm);
+    double t0 = dct_interp1_on(e->map[i].torque_nm, at);
+    double t1 = dct_interp1_on(e->map[i + 1].torque_nm, at);
     double w = (thr - e->map[i].throttle) / (e->map[i + 1].throttle - e->map[i].throttle);
     return t0 + w * (t1 - t0);
 }
