@@ -168,7 +168,7 @@ initial:
   mode: from_schedule
 
 solver:
-  integrator_full: adams
+  integrator_full: erk           # ARKODE ERKStep, Cash-Karp 4(5): fewest RHS evaluations at full fidelity
   integrator_fast: bdf
   rtol: 1.0e-5
   atol_angle_rad: 1.0e-8
@@ -176,7 +176,8 @@ solver:
   atol_displacement_m: 1.0e-10
   output_interval_s: 2.0e-4
   max_steps: 500000
-  max_order: 4                  # Adams: fewest steps here (results/bench_simulate.md)
+  max_order: 4                  # BDF (fast fidelity) and Adams; not used by erk
+  full_tolerance_factor: 20     # full fidelity: rtol 2e-4 and atols x 20, within the bench's accuracy (results/bench_simulate.md)
   lock_stabilisation_s: 1.0e-3
 
 metrics:
