@@ -153,8 +153,9 @@ static void problem_should_load_sedan_dct6(void)
     CHECK_NEAR(s->max_shift_time_s, 2.0, 0.0);
 
     CHECK(p->initial.mode == DCT_INITIAL_FROM_SCHEDULE);
-    CHECK(p->solver.integrator_full == DCT_INTEGRATOR_ADAMS);
+    CHECK(p->solver.integrator_full == DCT_INTEGRATOR_ERK);
     CHECK(p->solver.integrator_fast == DCT_INTEGRATOR_BDF);
+    CHECK_NEAR(p->solver.full_tolerance_factor, 20.0, 0.0);
     CHECK_NEAR(p->solver.end_time_s, 1.0, 0.0); // default
     CHECK(p->solver.max_steps == 500000);
     CHECK_NEAR(p->metrics.engagements_per_km, 4.805, 0.0);
@@ -324,6 +325,7 @@ static void problem_should_apply_documented_defaults(void)
     const dct_solver_def *sv = &p->solver;
     CHECK(sv->integrator_full == DCT_INTEGRATOR_ADAMS);
     CHECK(sv->integrator_fast == DCT_INTEGRATOR_BDF);
+    CHECK_NEAR(sv->full_tolerance_factor, 1.0, 0.0);
     CHECK_NEAR(sv->rtol, 1e-6, 0.0);
     CHECK_NEAR(sv->atol_angle_rad, 1e-8, 0.0);
     CHECK_NEAR(sv->atol_speed_radps, 1e-6, 0.0);
