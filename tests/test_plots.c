@@ -2,7 +2,9 @@
 /// The pictures: their file mode, the sweep maps' script (flat cells, marks, discrete
 /// count palette) and the shift picture's pressure panel and phase marks.
 #define _DEFAULT_SOURCE // mkdtemp
+#include <dirent.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -197,6 +199,67 @@ static void sweep_maps_should_draw_cells_and_marks(void)
 
 /* ---- shift picture ---- */
 
+/// Entries of a folder besides . and ..
+static int entries_of(const char *dir)
+{
+    DIR *d = opendir(dir);
+    int n = 0;
+    for (struct dirent *e; d && (e = readdir(d));) {
+        n += strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0;
+    }
+    if (d) closedir(d);
+    return n;
+}
+
+/// M4 thinning (dct_shift_plot_data): every kept pair is a row of the trace, in row order;
+/// each series starts and ends with the trace's first and last rows; in every pixel column
+/// of the panels it keeps the column's lowest and highest value; at most 4 pairs per pixel
+/// column; and the script reads each series where it lies in the file.
+static void shift_plot_samples_should_keep_every_pixel_extreme(const dct_trace *trace, const dct_shift_plot_data *d,
+                                                               const char *script)
+{
+    const size_t tcol = (size_t)dct_trace_column(trace, "time_s"), rows = trace->row_count;
+    const long width = (long)((0.76 - 0.075) * 1200); // the panels' plot width in pixels
+    for (int k = 0; k < d->series_count; ++k) {
+        const double *xy = d->xy + 2 * d->first[k];
+        size_t n = d->count[k], col = (size_t)d->column[k];
+        CHECK(n >= 2 && n <= 4 * (size_t)width && n < rows);
+        CHECK(xy[0] == dct_trace_at(trace, 0, tcol) && xy[1] == dct_trace_at(trace, 0, col));
+        CHECK(xy[2 * n - 2] == dct_trace_at(trace, rows - 1, tcol) && xy[2 * n - 1] == dct_trace_at(trace, rows - 1, col));
+        size_t row = 0;
+        bool rows_match = true;
+        for (size_t i = 0; i < n && rows_match; ++i, ++row) { // each pair is the next matching row
+            while (row < rows && !(dct_trace_at(trace, row, tcol) == xy[2 * i] &&
+                                   dct_trace_at(trace, row, col) == xy[2 * i + 1])) {
+                ++row;
+            }
+            rows_match = row < rows;
+        }
+        CHECK(rows_match);
+        bool extremes = true;
+        double t0 = d->t0, span = d->t1 - d->t0;
+        for (size_t i = 0; i < rows; ++i) { // every row's value is within its pixel column's kept range
+            double t = dct_trace_at(trace, i, tcol), v = dct_trace_at(trace, i, col);
+            long px = (long)((t - t0) / span * (double)width);
+            px = px < 0 ? 0 : px >= width ? width - 1 : px;
+            double lo = INFINITY, hi = -INFINITY;
+            for (size_t j = 0; j < n; ++j) {
+                long pj = (long)((xy[2 * j] - t0) / span * (double)width);
+                pj = pj < 0 ? 0 : pj >= width ? width - 1 : pj;
+                if (pj == px) {
+                    lo = fmin(lo, xy[2 * j + 1]);
+                    hi = fmax(hi, xy[2 * j + 1]);
+                }
+            }
+            extremes = extremes && v >= lo && v <= hi;
+        }
+        CHECK(extremes);
+        char where[96];
+        snprintf(where, sizeof where, "'samples.bin' binary skip=%zu record=%zu ", d->first[k] * 2 * sizeof(double), n);
+        CHECK_STR_CONTAINS(script, where);
+    }
+}
+
 static void shift_plot_should_have_pressures_and_phases(void)
 {
     dct_problem_error perr;
@@ -210,15 +273,21 @@ static void shift_plot_should_have_pressures_and_phases(void)
     opt.fidelity = DCT_FIDELITY_FAST;
     opt.record_trace = true;
     CHECK(dct_sim_run(model, &opt, r) == DCT_OK);
-    dct_plot *p = dct_plot_shift_script(model, r->trace, r, "trace.csv", "short run");
+    dct_shift_plot_data d;
+    dct_plot *p = dct_plot_shift_script(model, r->trace, r, "samples.bin", "short run", &d);
     const char *s = dct_plot_commands(p);
-    // The pressure panel: command and effective pressure of both clutches, by column number.
+    // The pressure panel: command and effective pressure of both clutches.
     const char *cols[] = {"odd_pressure_cmd_bar", "odd_pressure_bar", "even_pressure_cmd_bar", "even_pressure_bar"};
     for (int k = 0; k < 4; ++k) {
-        char using[64];
-        snprintf(using, sizeof using, "using 1:%d with lines", dct_trace_column(r->trace, cols[k]) + 1);
-        CHECK_STR_CONTAINS(s, using);
+        bool drawn = false;
+        for (int j = 0; j < d.series_count; ++j) {
+            drawn = drawn || d.column[j] == dct_trace_column(r->trace, cols[k]);
+        }
+        CHECK(drawn);
     }
+    CHECK(d.series_count == 10); // 3 speeds, 2 clutch torques and the engine's, 4 pressures
+    shift_plot_samples_should_keep_every_pixel_extreme(r->trace, &d, s);
+    dct_shift_plot_data_free(&d);
     CHECK_STR_CONTAINS(s, "set ylabel 'clutch pressure (bar)'");
     CHECK_STR_CONTAINS(s, "set ylabel 'speed (rpm)'");
     CHECK_STR_CONTAINS(s, "set ylabel 'clutch torque (N m)'");
@@ -239,10 +308,18 @@ static void shift_plot_should_have_pressures_and_phases(void)
     CHECK_STR_CONTAINS(s, "end of sync dwell");
     dct_plot_destroy(p);
     // Without a run record: the panels, no marks.
-    p = dct_plot_shift_script(model, r->trace, NULL, "trace.csv", "no record");
+    p = dct_plot_shift_script(model, r->trace, NULL, "samples.bin", "no record", &d);
     CHECK(strstr(dct_plot_commands(p), "set arrow") == NULL);
     CHECK(count(dct_plot_commands(p), "\nplot ") == 3);
     dct_plot_destroy(p);
+    dct_shift_plot_data_free(&d);
+    // The whole picture: shift.png appears and the samples' temporary file is gone.
+    char dir[300], err[512] = "";
+    snprintf(dir, sizeof dir, "%s/shift", tmp);
+    CHECK(mkdir(dir, 0755) == 0);
+    CHECK(dct_plot_shift(model, r->trace, r, dir, "shift.png", "short run", err, sizeof err) == DCT_OK);
+    CHECK(mode_of(dir, "shift.png") == 0644u);
+    CHECK(entries_of(dir) == 1);
     dct_sim_result_destroy(r);
     dct_model_destroy(model);
     dct_problem_free(problem);

@@ -185,7 +185,7 @@ static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_p
         if (isnan(r->rise_rate_bar_per_s)) {
             snprintf(title, sizeof title, "%s", problem->name);
         }
-        if (dct_plot_shift(model, r->trace, r, outs->stage, "trace.csv", "shift.png", title, err, err_size) != DCT_OK) {
+        if (dct_plot_shift(model, r->trace, r, outs->stage, "shift.png", title, err, err_size) != DCT_OK) {
             cli_error("dctcal simulate: %s/shift.png: %s\n", out, err);
             return DCT_EXIT_FAILURE;
         }

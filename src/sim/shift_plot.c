@@ -3,10 +3,14 @@
 /// the run's key instants through the safe gnuplot driver of dctcal/plot.h.
 #include "dctcal/shift_plot.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
+#include "dctcal/fsutil.h"
 #include "dctcal/plot.h"
 
 enum {
@@ -29,15 +33,80 @@ static int column_number(const dct_trace *trace, const char *name)
     return k >= 0 ? k + 1 : 0;
 }
 
-/// One line of a plot command: column `y` against column `x` of the CSV, titled `title`.
-static void add_series(dct_plot *p, int *series, const char *csv_name, int x, int y, const char *color,
-                       const char *style, const char *title)
+/// Appends one (time, value) pair; false when out of memory.
+static bool push_pair(dct_shift_plot_data *d, double t, double y)
 {
-    if (x == 0 || y == 0) {
+    if (d->pairs == d->capacity) {
+        size_t cap = d->capacity ? 2 * d->capacity : 4096;
+        double *xy = realloc(d->xy, cap * 2 * sizeof *xy);
+        if (!xy) {
+            return false;
+        }
+        d->xy = xy;
+        d->capacity = cap;
+    }
+    d->xy[2 * d->pairs] = t;
+    d->xy[2 * d->pairs + 1] = y;
+    ++d->pairs;
+    return true;
+}
+
+/// The pixel column of the panels that time t falls in (the panels span [t0, t1]).
+static long pixel_column(double t, double t0, double t1)
+{
+    const long width = (long)((panel_right - panel_left) * SHIFT_PLOT_WIDTH_PX);
+    double f = (t - t0) / (t1 - t0) * (double)width;
+    return f < 0.0 ? 0 : f >= (double)width ? width - 1 : (long)f;
+}
+
+/// Trace column y (0-based) against column x as a new series of d: of the rows in each pixel
+/// column, the first, the lowest, the highest and the last, in row order (M4 aggregation).
+/// False when out of memory.
+static bool add_series_data(dct_shift_plot_data *d, const dct_trace *trace, int x, int y, double t0, double t1)
+{
+    d->column[d->series_count] = y;
+    d->first[d->series_count] = d->pairs;
+    size_t n = trace->row_count;
+    for (size_t i = 0; i < n;) {
+        long px = pixel_column(dct_trace_at(trace, i, (size_t)x), t0, t1);
+        size_t lo = i, hi = i, j = i;
+        for (; j < n && pixel_column(dct_trace_at(trace, j, (size_t)x), t0, t1) == px; ++j) {
+            double v = dct_trace_at(trace, j, (size_t)y);
+            lo = v < dct_trace_at(trace, lo, (size_t)y) ? j : lo;
+            hi = v > dct_trace_at(trace, hi, (size_t)y) ? j : hi;
+        }
+        size_t keep[4] = {i, lo < hi ? lo : hi, lo < hi ? hi : lo, j - 1};
+        for (int k = 0; k < 4; ++k) {
+            if ((k == 0 || keep[k] != keep[k - 1]) &&
+                !push_pair(d, dct_trace_at(trace, keep[k], (size_t)x), dct_trace_at(trace, keep[k], (size_t)y))) {
+                return false;
+            }
+        }
+        i = j;
+    }
+    d->count[d->series_count] = d->pairs - d->first[d->series_count];
+    ++d->series_count;
+    return true;
+}
+
+/// One line of a plot command: trace column `y` against column `x` (1-based, 0 = not in the
+/// trace), its thinned samples in the data file, titled `title`.
+static void add_series(dct_plot *p, int *series, dct_shift_plot_data *d, const dct_trace *trace, int x, int y,
+                       const char *color, const char *style, const char *title)
+{
+    if (x == 0 || y == 0 || d->failed) {
         return; // not in the trace
     }
-    dct_plot_cmd(p, "%s'%s' skip 1 using %d:%d with lines %s lc rgb '%s' title %s", *series ? ", " : "", csv_name, x, y,
-                 style, color, dct_plot_label(p, title));
+    if (!add_series_data(d, trace, x - 1, y - 1, d->t0, d->t1)) {
+        d->failed = true;
+        return;
+    }
+    int k = d->series_count - 1;
+    dct_plot_cmd(p,
+                 "%s'%s' binary skip=%zu record=%zu format='%%float64%%float64' using 1:2 with lines %s lc rgb '%s' "
+                 "title %s",
+                 *series ? ", " : "", d->name, d->first[k] * 2 * sizeof(double), d->count[k], style, color,
+                 dct_plot_label(p, title));
     ++*series;
 }
 
@@ -139,7 +208,7 @@ static void draw_phase_marks(dct_plot *p, const phase_mark *marks, int n, double
 }
 
 /// The speeds of every body a clutch touches (drum and hubs in the DCT), without repeats.
-static void plot_speeds(dct_plot *p, const dct_model *m, const dct_trace *trace, const char *csv_name, int time_col,
+static void plot_speeds(dct_plot *p, const dct_model *m, const dct_trace *trace, dct_shift_plot_data *d, int time_col,
                         const char *const *colors)
 {
     int seen[64] = {0};
@@ -155,7 +224,7 @@ static void plot_speeds(dct_plot *p, const dct_model *m, const dct_trace *trace,
             }
             if (b < 64) seen[b] = 1;
             snprintf(col, sizeof col, "%s_speed_rpm", m->bodies[b].name);
-            add_series(p, &series, csv_name, time_col, column_number(trace, col), colors[series % 8], "lw 1.5",
+            add_series(p, &series, d, trace, time_col, column_number(trace, col), colors[series % 8], "lw 1.5",
                        m->bodies[b].name);
         }
     }
@@ -164,8 +233,8 @@ static void plot_speeds(dct_plot *p, const dct_model *m, const dct_trace *trace,
 
 /// Clutch torques (and the engine's) and the clutch pressures: the command dashed, the
 /// effective (actual, 0 while the chamber fills) solid, one colour per clutch.
-static void plot_torques_and_pressures(dct_plot *p, const dct_model *m, const dct_trace *trace, const char *csv_name,
-                                       int time_col, const char *const *colors)
+static void plot_torques_and_pressures(dct_plot *p, const dct_model *m, const dct_trace *trace,
+                                       dct_shift_plot_data *d, int time_col, const char *const *colors)
 {
     char col[160], name[160];
     int series = 0;
@@ -173,10 +242,10 @@ static void plot_torques_and_pressures(dct_plot *p, const dct_model *m, const dc
     for (int c = 0; c < m->clutch_count; ++c) {
         snprintf(col, sizeof col, "%s_torque_nm", m->clutches[c].name);
         snprintf(name, sizeof name, "%s clutch", m->clutches[c].name);
-        add_series(p, &series, csv_name, time_col, column_number(trace, col), colors[c % 8], "lw 1.5", name);
+        add_series(p, &series, d, trace, time_col, column_number(trace, col), colors[c % 8], "lw 1.5", name);
     }
     if (m->engine_body >= 0) {
-        add_series(p, &series, csv_name, time_col, column_number(trace, "engine_torque_nm"), "#555555", "lw 1 dt 2",
+        add_series(p, &series, d, trace, time_col, column_number(trace, "engine_torque_nm"), "#555555", "lw 1 dt 2",
                    "engine");
     }
     dct_plot_cmd(p, "\n");
@@ -190,17 +259,19 @@ static void plot_torques_and_pressures(dct_plot *p, const dct_model *m, const dc
     for (int c = 0; c < m->clutch_count; ++c) {
         snprintf(col, sizeof col, "%s_pressure_bar", m->clutches[c].name);
         snprintf(name, sizeof name, "%s actual", m->clutches[c].name);
-        add_series(p, &series, csv_name, time_col, column_number(trace, col), pale[c % 8], "lw 4", name);
+        add_series(p, &series, d, trace, time_col, column_number(trace, col), pale[c % 8], "lw 4", name);
         snprintf(col, sizeof col, "%s_pressure_cmd_bar", m->clutches[c].name);
         snprintf(name, sizeof name, "%s command", m->clutches[c].name);
-        add_series(p, &series, csv_name, time_col, column_number(trace, col), colors[c % 8], "lw 1.5 dt 2", name);
+        add_series(p, &series, d, trace, time_col, column_number(trace, col), colors[c % 8], "lw 1.5 dt 2", name);
     }
     dct_plot_cmd(p, "\n");
 }
 
 dct_plot *dct_plot_shift_script(const dct_model *m, const dct_trace *trace, const dct_sim_result *run,
-                                const char *csv_name, const char *title)
+                                const char *data_name, const char *title, dct_shift_plot_data *d)
 {
+    memset(d, 0, sizeof *d);
+    snprintf(d->name, sizeof d->name, "%s", data_name);
     static const char *const colors[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
                                          "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"};
     dct_plot *p = dct_plot_create(SHIFT_PLOT_WIDTH_PX, SHIFT_PLOT_HEIGHT_PX);
@@ -216,6 +287,8 @@ dct_plot *dct_plot_shift_script(const dct_model *m, const dct_trace *trace, cons
     if (!(t1 > t0)) {
         t1 = t0 + 1.0;
     }
+    d->t0 = t0;
+    d->t1 = t1;
     // The time axis is the trace's own span (not autoscaled): the tags are placed for it.
     dct_plot_cmd(p,
                  "set datafile separator ','\nset key at screen %.3f, graph 1 left top Left reverse\nset grid\n"
@@ -227,29 +300,62 @@ dct_plot *dct_plot_shift_script(const dct_model *m, const dct_trace *trace, cons
     draw_phase_marks(p, marks, n, t0, t1);
     // Panels top to bottom; the top one leaves room above for the staggered tags.
     dct_plot_cmd(p, "set tmargin at screen %.3f\nset bmargin at screen 0.645\n", n > 0 ? 0.90 : 0.93);
-    plot_speeds(p, m, trace, csv_name, time_col, colors);
+    plot_speeds(p, m, trace, d, time_col, colors);
     for (int k = 0; k < n; ++k) {
         dct_plot_cmd(p, "unset label %d\n", k + 1);
     }
     dct_plot_cmd(p, "unset label 99\nset tmargin at screen 0.60\nset bmargin at screen 0.365\n");
-    plot_torques_and_pressures(p, m, trace, csv_name, time_col, colors);
+    plot_torques_and_pressures(p, m, trace, d, time_col, colors);
     dct_plot_cmd(p, "unset multiplot\n");
+    if (d->failed) {
+        dct_plot_destroy(p);
+        dct_shift_plot_data_free(d);
+        return NULL;
+    }
     return p;
 }
 
-dct_status dct_plot_shift(const dct_model *m, const dct_trace *trace, const dct_sim_result *run, const char *dir,
-                          const char *csv_name, const char *png_name, const char *title, char *err, size_t err_size)
+void dct_shift_plot_data_free(dct_shift_plot_data *d)
 {
-    if (!dct_plot_plain_name(csv_name)) {
-        snprintf(err, err_size, "internal error: data file name '%s' is not a plain name", csv_name);
+    free(d->xy);
+    d->xy = NULL;
+    d->pairs = d->capacity = 0;
+}
+
+dct_status dct_plot_shift(const dct_model *m, const dct_trace *trace, const dct_sim_result *run, const char *dir,
+                          const char *png_name, const char *title, char *err, size_t err_size)
+{
+    // The samples go to a file of their own, made here (O_EXCL, a fresh plain name) and
+    // removed after gnuplot: binary pairs that gnuplot reads without parsing text, thinned to
+    // the picture's pixels, instead of the whole trace.csv once per line.
+    char path[DCT_PATH_MAX];
+    dct_path_join(path, sizeof path, dir, "shift_plot_data.XXXXXXXX");
+    int fd = dct_path_fits(path) ? dct_create_exclusive(path, 8) : -1;
+    if (fd < 0) {
+        snprintf(err, err_size, "cannot create the picture's data file in '%.3000s' (%s)", dir, strerror(errno));
         return DCT_ERR_IO;
     }
-    dct_plot *p = dct_plot_shift_script(m, trace, run, csv_name, title);
-    if (!p) {
+    dct_shift_plot_data d;
+    dct_plot *p = dct_plot_shift_script(m, trace, run, strrchr(path, '/') + 1, title, &d);
+    FILE *f = p ? fdopen(fd, "wb") : NULL;
+    if (!f) {
+        if (p) dct_plot_destroy(p);
+        dct_shift_plot_data_free(&d);
+        close(fd);
+        unlink(path);
         snprintf(err, err_size, "out of memory");
         return DCT_ERR_NOMEM;
     }
-    dct_status st = dct_plot_run(p, dir, png_name, err, err_size);
+    bool written = fwrite(d.xy, 2 * sizeof(double), d.pairs, f) == d.pairs;
+    written = fclose(f) == 0 && written;
+    dct_shift_plot_data_free(&d);
+    dct_status st = DCT_ERR_IO;
+    if (!written) {
+        snprintf(err, err_size, "cannot write the picture's data file '%.3000s'", path);
+    } else {
+        st = dct_plot_run(p, dir, png_name, err, err_size);
+    }
     dct_plot_destroy(p);
+    unlink(path);
     return st;
 }
