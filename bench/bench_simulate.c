@@ -45,9 +45,12 @@ static dct_sim_result *run(const char *path, dct_fidelity fid, candidate c, int 
     dct_problem *p = load(path);
     p->solver.integrator_full = c.integrator;
     p->solver.integrator_fast = c.integrator;
-    p->solver.rtol = c.rtol;
-    // Absolute tolerances scale with rtol around the problem file's own setting.
+    // Absolute tolerances scale with rtol around the problem file's own setting (the ratio
+    // atol/rtol stays the file's), and the candidate's rtol is the one both fidelities use:
+    // no full-fidelity factor.
     double scale = c.rtol / p->solver.rtol;
+    p->solver.rtol = c.rtol;
+    p->solver.full_tolerance_factor = 1.0;
     p->solver.atol_angle_rad *= scale;
     p->solver.atol_speed_radps *= scale;
     p->solver.atol_displacement_m *= scale;
@@ -133,7 +136,9 @@ int main(int argc, char **argv)
     static const candidate cands[] = {
         {DCT_INTEGRATOR_ADAMS, 1e-5}, {DCT_INTEGRATOR_ADAMS, 1e-6}, {DCT_INTEGRATOR_ADAMS, 1e-7},
         {DCT_INTEGRATOR_BDF, 1e-5},   {DCT_INTEGRATOR_BDF, 1e-6},   {DCT_INTEGRATOR_BDF, 1e-7},
+        {DCT_INTEGRATOR_ERK, 2e-4},   {DCT_INTEGRATOR_ERK, 1e-4},   {DCT_INTEGRATOR_ERK, 1e-5},
     };
+    static const char *const names[DCT_INTEGRATOR_COUNT] = {"Adams", "BDF", "ERK (Cash-Karp)"};
     fprintf(
         out,
         "| fidelity | integrator | rtol | wall/shift (s) | steps | RHS evals | clutch events | sim time (s) | f_max "
@@ -160,7 +165,7 @@ int main(int argc, char **argv)
                     "| %s | %s | %.0e | %.4f | %.0f | %.0f | %.0f | %.3f | %.0f | %.2f | %.3f | %.2f | %.2f | %d | "
                     "%.3f |\n",
                     fid == DCT_FIDELITY_FULL ? "full" : "fast",
-                    cands[k].integrator == DCT_INTEGRATOR_ADAMS ? "Adams" : "BDF", cands[k].rtol, o.wall_s, o.steps,
+                    names[cands[k].integrator], cands[k].rtol, o.wall_s, o.steps,
                     o.rhs, o.events, o.sim_time_s, f_max, o.rhs / nyq,
                     1e3 * (o.metrics.shift_time_s - ref_o.metrics.shift_time_s),
                     o.metrics.hub_speed_std_rpm - ref_o.metrics.hub_speed_std_rpm,

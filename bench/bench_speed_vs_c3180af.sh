@@ -62,14 +62,15 @@ for round in $(seq 1 "$rounds"); do
   echo "round $round done" >&2
 done
 
-# The rtol 1e-9 reference: the same file, BDF, every tolerance x 1e-4.
+# The rtol 1e-9 reference: the same file, BDF, every tolerance x 1e-4, no full-fidelity factor.
 ref=$tmp/reference.yaml
 sed -e 's/^  integrator_full: .*/  integrator_full: bdf/' \
+    -e 's/^  full_tolerance_factor: .*/  full_tolerance_factor: 1/' \
     -e 's/^  rtol: 1.0e-5/  rtol: 1.0e-9/' \
     -e 's/^  atol_angle_rad: 1.0e-8/  atol_angle_rad: 1.0e-12/' \
     -e 's/^  atol_speed_radps: 1.0e-6/  atol_speed_radps: 1.0e-10/' \
     -e 's/^  atol_displacement_m: 1.0e-10/  atol_displacement_m: 1.0e-14/' "$problem" > "$ref"
-for key in 'integrator_full: bdf' 'rtol: 1.0e-9' 'atol_angle_rad: 1.0e-12' 'atol_speed_radps: 1.0e-10' \
+for key in 'integrator_full: bdf' 'full_tolerance_factor: 1' 'rtol: 1.0e-9' 'atol_angle_rad: 1.0e-12' 'atol_speed_radps: 1.0e-10' \
            'atol_displacement_m: 1.0e-14'; do
   grep -q "^  $key" "$ref" || { echo "$problem: no solver line for $key" >&2; exit 2; }
 done

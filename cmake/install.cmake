@@ -1,10 +1,13 @@
 # SPDX-License-Identifier: MIT
-# cmake --install build --prefix X: X/bin/dctcal, X/include/dctcal/*.h, X/LIBDIR/libdctcal.a,
+# cmake --install build --prefix X: X/bin/dctcal (and X/bin/dctcal-mpi), X/include/dctcal/*.h, X/LIBDIR/libdctcal.a,
 # X/LIBDIR/pkgconfig/dctcal.pc and X/LIBDIR/cmake/dctcal/ (find_package(dctcal): dctcal::dctcal).
 # Both package files are relocatable: they locate the tree from their own folder.
 include(CMakePackageConfigHelpers)
 
 install(TARGETS dctcal RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(TARGET dctcal-mpi) # beside dctcal, which runs it when an MPI launcher starts it
+  install(TARGETS dctcal-mpi RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()
 install(TARGETS dctcal_lib EXPORT dctcalTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/dctcal DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
         FILES_MATCHING PATTERN "*.h")

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "base/clock.h"
+#include "base/mpi_launch.h"
 #include "calibrate/task_wire.h"
 #include "dctcal/interrupt.h"
 
@@ -39,7 +40,7 @@ bool dct_mpi_begin(int *rank, int *size)
     *rank = 0;
     *size = 1;
     // Only under a launcher: a plain dctcal run never pays MPI's start-up (results/scaling.md).
-    if (!getenv("OMPI_COMM_WORLD_SIZE") && !getenv("PMI_SIZE") && !getenv("PMIX_RANK")) {
+    if (!dct_launched_by_mpi()) {
         return false;
     }
     int provided = 0;

@@ -11,6 +11,7 @@
 
 #include <jansson.h>
 
+#include "base/mpi_launch.h"
 #include "cli/cli.h"
 #include "cli/search_cli.h"
 #include "dctcal/calibrate.h"
@@ -420,7 +421,7 @@ static int calibrate_both(const cli_args *a, const char *out, dct_recal_vehicle 
 
 int cmd_recalibrate(const cli_args *a)
 {
-    if (getenv("OMPI_COMM_WORLD_SIZE") || getenv("PMI_SIZE") || getenv("PMIX_RANK")) {
+    if (dct_launched_by_mpi()) {
         // Each rank would run the whole command and both calibrations would start MPI again.
         cli_error("dctcal recalibrate: runs in one process (its calibrations on threads): start it without "
                   "mpirun (docs/recalibrate.md)\n");

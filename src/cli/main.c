@@ -1,8 +1,12 @@
 // SPDX-License-Identifier: MIT
 /// dctcal: calibrate DCT shifts over the clutch's life. One executable, one sub-command per job.
+#include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
+#include "base/mpi_launch.h"
 #include "cli/cli.h"
 #include "dctcal/interrupt.h"
 #include "dctcal_revision.h"
@@ -58,8 +62,34 @@ static int cmd_version(const cli_args *a)
     return fflush(stdout) == 0 && !ferror(stdout) ? DCT_EXIT_OK : DCT_EXIT_FAILURE;
 }
 
+#ifdef DCTCAL_MPI_BUILD
+/// Started by an MPI launcher: becomes the MPI build beside this executable (same program
+/// with the MPI batch; this one does not link MPI, which slows every plain run). Returns
+/// only when that fails.
+static void become_mpi_build(char **argv)
+{
+    char path[4096];
+    ssize_t n = readlink("/proc/self/exe", path, sizeof path - sizeof DCTCAL_MPI_BUILD);
+    char *slash = n > 0 ? memchr(path, '/', (size_t)n) : NULL;
+    if (slash) {
+        path[n] = '\0';
+        slash = strrchr(path, '/');
+        memcpy(slash + 1, DCTCAL_MPI_BUILD, sizeof DCTCAL_MPI_BUILD);
+        execv(path, argv);
+    }
+    cli_error("dctcal: started by an MPI launcher, but its MPI build '%s' cannot run: %s\n",
+              slash ? path : DCTCAL_MPI_BUILD, strerror(errno));
+}
+#endif
+
 int main(int argc, char **argv)
 {
+#ifdef DCTCAL_MPI_BUILD
+    if (dct_launched_by_mpi()) {
+        become_mpi_build(argv);
+        return DCT_EXIT_FAILURE;
+    }
+#endif
     // Before any thread: every command stops cleanly on SIGINT/SIGTERM/SIGHUP.
     if (dct_interrupt_install() != DCT_OK) {
         cli_error("dctcal: cannot set up the signal handling\n");
