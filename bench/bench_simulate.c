@@ -164,9 +164,8 @@ int main(int argc, char **argv)
             fprintf(out,
                     "| %s | %s | %.0e | %.4f | %.0f | %.0f | %.0f | %.3f | %.0f | %.2f | %.3f | %.2f | %.2f | %d | "
                     "%.3f |\n",
-                    fid == DCT_FIDELITY_FULL ? "full" : "fast",
-                    names[cands[k].integrator], cands[k].rtol, o.wall_s, o.steps,
-                    o.rhs, o.events, o.sim_time_s, f_max, o.rhs / nyq,
+                    fid == DCT_FIDELITY_FULL ? "full" : "fast", names[cands[k].integrator], cands[k].rtol, o.wall_s,
+                    o.steps, o.rhs, o.events, o.sim_time_s, f_max, o.rhs / nyq,
                     1e3 * (o.metrics.shift_time_s - ref_o.metrics.shift_time_s),
                     o.metrics.hub_speed_std_rpm - ref_o.metrics.hub_speed_std_rpm,
                     o.metrics.friction_loss_j - ref_o.metrics.friction_loss_j,

@@ -225,12 +225,13 @@ static void shift_plot_samples_should_keep_every_pixel_extreme(const dct_trace *
         size_t n = d->count[k], col = (size_t)d->column[k];
         CHECK(n >= 2 && n <= 4 * (size_t)width && n < rows);
         CHECK(xy[0] == dct_trace_at(trace, 0, tcol) && xy[1] == dct_trace_at(trace, 0, col));
-        CHECK(xy[2 * n - 2] == dct_trace_at(trace, rows - 1, tcol) && xy[2 * n - 1] == dct_trace_at(trace, rows - 1, col));
+        CHECK(xy[2 * n - 2] == dct_trace_at(trace, rows - 1, tcol) &&
+              xy[2 * n - 1] == dct_trace_at(trace, rows - 1, col));
         size_t row = 0;
         bool rows_match = true;
         for (size_t i = 0; i < n && rows_match; ++i, ++row) { // each pair is the next matching row
-            while (row < rows && !(dct_trace_at(trace, row, tcol) == xy[2 * i] &&
-                                   dct_trace_at(trace, row, col) == xy[2 * i + 1])) {
+            while (row < rows &&
+                   !(dct_trace_at(trace, row, tcol) == xy[2 * i] && dct_trace_at(trace, row, col) == xy[2 * i + 1])) {
                 ++row;
             }
             rows_match = row < rows;

@@ -326,6 +326,7 @@ static void problem_should_apply_documented_defaults(void)
     CHECK(sv->integrator_full == DCT_INTEGRATOR_ADAMS);
     CHECK(sv->integrator_fast == DCT_INTEGRATOR_BDF);
     CHECK_NEAR(sv->full_tolerance_factor, 1.0, 0.0);
+    CHECK(sv->erk_method == DCT_ERK_CASH_KARP_6_4_5);
     CHECK_NEAR(sv->rtol, 1e-6, 0.0);
     CHECK_NEAR(sv->atol_angle_rad, 1e-8, 0.0);
     CHECK_NEAR(sv->atol_speed_radps, 1e-6, 0.0);

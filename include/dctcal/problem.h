@@ -290,9 +290,22 @@ typedef struct dct_initial_def {
 typedef enum dct_integrator {
     DCT_INTEGRATOR_ADAMS, ///< CVODES Adams-Moulton, fixed-point iteration
     DCT_INTEGRATOR_BDF,   ///< CVODES BDF, Newton with the dense LU
-    DCT_INTEGRATOR_ERK,   ///< ARKODE ERKStep, Cash-Karp 6-stage 4(5) pair
+    DCT_INTEGRATOR_ERK,   ///< ARKODE ERKStep, the pair of dct_solver_def.erk_method
     DCT_INTEGRATOR_COUNT
 } dct_integrator;
+
+/// ARKODE's embedded explicit Runge-Kutta pairs offered for `erk` (stages, embedding, order).
+typedef enum dct_erk_method {
+    DCT_ERK_CASH_KARP_6_4_5,
+    DCT_ERK_DORMAND_PRINCE_7_4_5,
+    DCT_ERK_FEHLBERG_6_4_5,
+    DCT_ERK_BOGACKI_SHAMPINE_4_2_3,
+    DCT_ERK_ZONNEVELD_5_3_4,
+    DCT_ERK_ARK436L2SA_6_3_4,
+    DCT_ERK_VERNER_8_5_6,
+    DCT_ERK_FEHLBERG_13_7_8,
+    DCT_ERK_METHOD_COUNT
+} dct_erk_method;
 
 typedef struct dct_solver_def {
     dct_integrator integrator_full; ///< integrator at full fidelity
@@ -306,6 +319,7 @@ typedef struct dct_solver_def {
     long max_steps;                 ///< per call, > 0
     unsigned max_order;             ///< highest method order; 0 = CVODE's default (12 Adams, 5 BDF); not ERK
     double full_tolerance_factor;   ///< full fidelity: rtol and every atol times this, [0.01, 100] (default 1)
+    dct_erk_method erk_method;      ///< the pair `erk` integrates with (default Cash-Karp)
     double lock_stabilisation_s;    ///< time constant pulling a locked clutch's residual slip to 0
     double damping_scale; ///< multiplies every shaft, mesh and bearing damping coefficient, [0.1, 10] (default 1)
 } dct_solver_def;

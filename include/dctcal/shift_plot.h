@@ -30,7 +30,9 @@ dct_status dct_plot_shift(const dct_model *model, const dct_trace *trace, const 
 
 /// Every line the panels can have: the speeds of the bodies the clutches join (2 per clutch),
 /// the clutch torques and the engine's, the two pressures of each clutch.
-enum { DCT_SHIFT_PLOT_MAX_SERIES = 5 * DCT_PROBLEM_MAX_CLUTCHES + 1 };
+enum {
+    DCT_SHIFT_PLOT_MAX_SERIES = 5 * DCT_PROBLEM_MAX_CLUTCHES + 1
+};
 
 /// The samples the picture draws: each series' (time, value) pairs, the series one after
 /// the other in `xy`. A series keeps, of the trace rows in each pixel column of the panels,
@@ -42,9 +44,9 @@ typedef struct dct_shift_plot_data {
     double *xy;
     size_t pairs, capacity;
     int series_count;
-    int column[DCT_SHIFT_PLOT_MAX_SERIES]; ///< each series' trace column (0-based)
+    int column[DCT_SHIFT_PLOT_MAX_SERIES];                                     ///< each series' trace column (0-based)
     size_t first[DCT_SHIFT_PLOT_MAX_SERIES], count[DCT_SHIFT_PLOT_MAX_SERIES]; ///< its pairs in xy
-    bool failed; ///< out of memory while thinning
+    bool failed;                                                               ///< out of memory while thinning
 } dct_shift_plot_data;
 
 /// The script dct_plot_shift runs, reading the samples it puts in `data` from the file

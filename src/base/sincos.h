@@ -15,10 +15,10 @@
 static inline void dct_sincos(double x, double *sin_x, double *cos_x)
 {
     const double two_over_pi = 0.6366197723675814;
-    const double pio2_1 = 0x1.921fb54400000p+0;   // pi/2, the first 33 bits
-    const double pio2_2 = 0x1.0b4611a600000p-34;  // the next 33
-    const double pio2_3 = 0x1.3198a2e037073p-69;  // the rest, rounded
-    if (!(fabs(x) < 1647099.0)) { // 2^20 pi/2 (rounded down); also NaN and infinities
+    const double pio2_1 = 0x1.921fb54400000p+0;  // pi/2, the first 33 bits
+    const double pio2_2 = 0x1.0b4611a600000p-34; // the next 33
+    const double pio2_3 = 0x1.3198a2e037073p-69; // the rest, rounded
+    if (!(fabs(x) < 1647099.0)) {                // 2^20 pi/2 (rounded down); also NaN and infinities
         *sin_x = sin(x);
         *cos_x = cos(x);
         return;
@@ -36,13 +36,12 @@ static inline void dct_sincos(double x, double *sin_x, double *cos_x)
                                          r2 * (1.6059043836821613e-10 +
                                                r2 * (-7.647163731819816e-13 + r2 * 2.8114572543455206e-15)))))));
     const double c =
-        1.0 + r2 * (-0.5 +
-                    r2 * (4.1666666666666664e-02 +
-                          r2 * (-1.388888888888889e-03 +
-                                r2 * (2.48015873015873e-05 +
-                                      r2 * (-2.755731922398589e-07 +
-                                            r2 * (2.08767569878681e-09 +
-                                                  r2 * (-1.1470745597729725e-11 + r2 * 4.779477332387385e-14)))))));
+        1.0 + r2 * (-0.5 + r2 * (4.1666666666666664e-02 +
+                                 r2 * (-1.388888888888889e-03 +
+                                       r2 * (2.48015873015873e-05 +
+                                             r2 * (-2.755731922398589e-07 +
+                                                   r2 * (2.08767569878681e-09 + r2 * (-1.1470745597729725e-11 +
+                                                                                      r2 * 4.779477332387385e-14)))))));
     switch ((long long)k & 3) { // the quadrant; & 3 is k mod 4 for negative k too
     case 0:
         *sin_x = s;

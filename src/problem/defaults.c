@@ -360,6 +360,9 @@ void dct_problem_apply_defaults(dct_problem *p, const key_map *km)
     if (!dct_problem_key_map_has(km, "solver.end_time_s")) {
         sv->end_time_s = 1.0;
     }
+    if (!dct_problem_key_map_has(km, "solver.erk_method")) {
+        sv->erk_method = DCT_ERK_CASH_KARP_6_4_5;
+    }
     if (!dct_problem_key_map_has(km, "solver.full_tolerance_factor")) {
         sv->full_tolerance_factor = 1.0;
     }

@@ -28,6 +28,12 @@ static const cyaml_strval_t integrator_strings[] = {
     {"bdf", DCT_INTEGRATOR_BDF},
     {"erk", DCT_INTEGRATOR_ERK},
 };
+static const cyaml_strval_t erk_method_strings[] = {
+    {"cash_karp_6_4_5", DCT_ERK_CASH_KARP_6_4_5}, {"dormand_prince_7_4_5", DCT_ERK_DORMAND_PRINCE_7_4_5},
+    {"fehlberg_6_4_5", DCT_ERK_FEHLBERG_6_4_5},   {"bogacki_shampine_4_2_3", DCT_ERK_BOGACKI_SHAMPINE_4_2_3},
+    {"zonneveld_5_3_4", DCT_ERK_ZONNEVELD_5_3_4}, {"ark436l2sa_6_3_4", DCT_ERK_ARK436L2SA_6_3_4},
+    {"verner_8_5_6", DCT_ERK_VERNER_8_5_6},       {"fehlberg_13_7_8", DCT_ERK_FEHLBERG_13_7_8},
+};
 static const cyaml_strval_t shift_control_strings[] = {
     {"coordinated", DCT_SHIFT_CONTROL_COORDINATED},
     {"paper", DCT_SHIFT_CONTROL_PAPER},
@@ -293,6 +299,7 @@ static const cyaml_schema_field_t solver_fields[] = {
     CYAML_FIELD_INT("max_steps", OPT, dct_solver_def, max_steps),
     CYAML_FIELD_UINT("max_order", OPT, dct_solver_def, max_order),
     CYAML_FIELD_FLOAT("full_tolerance_factor", OPT, dct_solver_def, full_tolerance_factor),
+    ENUM_FIELD("erk_method", OPT, dct_solver_def, erk_method, erk_method_strings),
     CYAML_FIELD_FLOAT("lock_stabilisation_s", OPT, dct_solver_def, lock_stabilisation_s),
     CYAML_FIELD_FLOAT("damping_scale", OPT, dct_solver_def, damping_scale),
     CYAML_FIELD_END,

@@ -50,13 +50,26 @@ dct_status dct_integ_open(dct_integ *it, dct_integrator kind, int n_state, int n
     return DCT_OK;
 }
 
-static dct_status start_erk(dct_integ *it, long max_steps, int n_roots, const int *dirs, char *err, size_t err_size)
+/// ARKODE's table of each dct_erk_method.
+static const ARKODE_ERKTableID erk_tables[DCT_ERK_METHOD_COUNT] = {
+    [DCT_ERK_CASH_KARP_6_4_5] = ARKODE_CASH_KARP_6_4_5,
+    [DCT_ERK_DORMAND_PRINCE_7_4_5] = ARKODE_DORMAND_PRINCE_7_4_5,
+    [DCT_ERK_FEHLBERG_6_4_5] = ARKODE_FEHLBERG_6_4_5,
+    [DCT_ERK_BOGACKI_SHAMPINE_4_2_3] = ARKODE_BOGACKI_SHAMPINE_4_2_3,
+    [DCT_ERK_ZONNEVELD_5_3_4] = ARKODE_ZONNEVELD_5_3_4,
+    [DCT_ERK_ARK436L2SA_6_3_4] = ARKODE_ARK436L2SA_ERK_6_3_4,
+    [DCT_ERK_VERNER_8_5_6] = ARKODE_VERNER_8_5_6,
+    [DCT_ERK_FEHLBERG_13_7_8] = ARKODE_FEHLBERG_13_7_8,
+};
+
+static dct_status start_erk(dct_integ *it, dct_erk_method method, long max_steps, int n_roots, const int *dirs,
+                            char *err, size_t err_size)
 {
     it->mem = ERKStepCreate(it->cb.rhs_with_quad, 0.0, it->y, it->ctx);
     void *ek = it->mem;
     int flag = ek ? 0 : -1;
     if (flag == 0) flag = ERKStepSetUserData(ek, it->cb.user);
-    if (flag == 0) flag = ERKStepSetTableNum(ek, ARKODE_CASH_KARP_6_4_5);
+    if (flag == 0) flag = ERKStepSetTableNum(ek, erk_tables[method]);
     if (flag == 0) flag = ERKStepWFtolerances(ek, it->cb.weights);
     if (flag == 0) flag = ERKStepSetMaxNumSteps(ek, max_steps);
     if (flag == 0) flag = ERKStepRootInit(ek, n_roots, it->cb.roots);
@@ -106,12 +119,14 @@ static dct_status start_cvode(dct_integ *it, long max_steps, unsigned max_order,
     return DCT_OK;
 }
 
-dct_status dct_integ_start(dct_integ *it, const dct_integ_callbacks *cb, long max_steps, unsigned max_order,
-                           int n_roots, const int *dirs, bool quad_error_control, double quad_rtol, double quad_atol,
-                           char *err, size_t err_size)
+dct_status dct_integ_start(dct_integ *it, const dct_integ_callbacks *cb, const dct_solver_def *sv, int n_roots,
+                           const int *dirs, bool quad_error_control, double quad_rtol, double quad_atol, char *err,
+                           size_t err_size)
 {
     it->cb = *cb;
-    return is_erk(it) ? start_erk(it, max_steps, n_roots, dirs, err, err_size)
+    long max_steps = sv->max_steps;
+    unsigned max_order = sv->max_order;
+    return is_erk(it) ? start_erk(it, sv->erk_method, max_steps, n_roots, dirs, err, err_size)
                       : start_cvode(it, max_steps, max_order, n_roots, dirs, quad_error_control, quad_rtol, quad_atol,
                                     err, err_size);
 }

@@ -3,8 +3,8 @@
 /// SUNDIALS packages so that sim.c's event loop does not depend on which one runs:
 ///   - CVODES, Adams (fixed-point iteration) or BDF (dense Newton), the energy ledger as
 ///     CVODES quadratures;
-///   - ARKODE's explicit Runge-Kutta stepper (ERKStep, Cash-Karp 6-stage 4(5) pair), the
-///     ledger appended to the state vector: ERKStep has no quadratures, and an explicit
+///   - ARKODE's explicit Runge-Kutta stepper (ERKStep, an embedded pair, Cash-Karp 6-stage
+///     4(5) by default), the ledger appended to the state vector: ERKStep has no quadratures, and an explicit
 ///     method gains nothing from keeping them apart (docs/problem-format.md, solver).
 #ifndef DCTCAL_SIM_INTEGRATOR_H
 #define DCTCAL_SIM_INTEGRATOR_H
@@ -51,20 +51,22 @@ typedef struct dct_integ {
 } dct_integ;
 
 /// Return of dct_integ_advance besides a negative failure flag.
-enum { DCT_INTEG_ROOT = 2 };
+enum {
+    DCT_INTEG_ROOT = 2
+};
 
 /// Context and vectors for n_state states and n_quad quadratures of the given kind, zeroed.
 /// DCT_ERR_NOMEM or DCT_ERR_SOLVER on failure (then everything is freed).
 dct_status dct_integ_open(dct_integ *it, dct_integrator kind, int n_state, int n_quad);
 
 /// The integrator itself, started at t = 0 from the current yd/qd: tolerances through
-/// cb.weights, `max_steps` per advance, `max_order` (Adams/BDF; 0 = the package's default),
-/// `n_roots` root functions with directions `dirs`, quadrature error control (CVODES;
-/// ERKStep always controls them, as states) with relative tolerance `quad_rtol` and absolute
-/// `quad_atol` (J). The message of a failure goes to err.
-dct_status dct_integ_start(dct_integ *it, const dct_integ_callbacks *cb, long max_steps, unsigned max_order,
-                           int n_roots, const int *dirs, bool quad_error_control, double quad_rtol, double quad_atol,
-                           char *err, size_t err_size);
+/// cb.weights, the solver section's max_steps per advance, max_order (Adams/BDF; 0 = the
+/// package's default) and erk_method, `n_roots` root functions with directions `dirs`,
+/// quadrature error control (CVODES; ERKStep always controls them, as states) with relative
+/// tolerance `quad_rtol` and absolute `quad_atol` (J). The message of a failure goes to err.
+dct_status dct_integ_start(dct_integ *it, const dct_integ_callbacks *cb, const dct_solver_def *sv, int n_roots,
+                           const int *dirs, bool quad_error_control, double quad_rtol, double quad_atol, char *err,
+                           size_t err_size);
 
 /// Integrates towards t_target, stopping exactly at t_stop if it comes first (or earlier at
 /// a root). Writes the time reached; returns 0, 1 (stop time), DCT_INTEG_ROOT or a negative

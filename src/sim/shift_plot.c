@@ -233,8 +233,8 @@ static void plot_speeds(dct_plot *p, const dct_model *m, const dct_trace *trace,
 
 /// Clutch torques (and the engine's) and the clutch pressures: the command dashed, the
 /// effective (actual, 0 while the chamber fills) solid, one colour per clutch.
-static void plot_torques_and_pressures(dct_plot *p, const dct_model *m, const dct_trace *trace,
-                                       dct_shift_plot_data *d, int time_col, const char *const *colors)
+static void plot_torques_and_pressures(dct_plot *p, const dct_model *m, const dct_trace *trace, dct_shift_plot_data *d,
+                                       int time_col, const char *const *colors)
 {
     char col[160], name[160];
     int series = 0;

@@ -526,9 +526,9 @@ static dct_status setup_integrator(sim_run *rr)
     root_directions(s, rr->dirs);
     double factor = s->plant.full ? sv->full_tolerance_factor : 1.0;
     char err[160];
-    dct_status st = dct_integ_start(&rr->integ, &cb, sv->max_steps, sv->max_order, sync_root_base(s) + SYNC_ROOTS,
-                                    rr->dirs, rr->options->quad_error_control, factor * sv->rtol,
-                                    factor * DCT_LEDGER_ATOL_J, err, sizeof err);
+    dct_status st =
+        dct_integ_start(&rr->integ, &cb, sv, sync_root_base(s) + SYNC_ROOTS, rr->dirs, rr->options->quad_error_control,
+                        factor * sv->rtol, factor * DCT_LEDGER_ATOL_J, err, sizeof err);
     if (st != DCT_OK) {
         free_run(rr);
         return dct_sim_fail(rr->r, st, "%s", err);
