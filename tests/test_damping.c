@@ -95,6 +95,17 @@ static modal model_modes(const dct_model *m, double damping_scale)
     for (int i = 0; i < nb; ++i) y0[2 * i + 1] = 18.0; // 20 km/h at the wheels: rolling resistance saturated
     y0[2 * nb] = 100.0;
     static dct_plant_out out;
+    // A non-finite derivative is reported (1: the integrator retries with a smaller step),
+    // a finite one is not: the one-pass exponent test of dct_plant_eval.
+    const double non_finite[] = {NAN, INFINITY, -INFINITY};
+    for (int k = 0; k < 3; ++k) {
+        double y[2 * N_MAX + 1], ydot[2 * N_MAX + 1];
+        memcpy(y, y0, sizeof y);
+        y[2 * (nb - 1) + 1] = non_finite[k]; // the last body's speed: its angle's rate
+        CHECK(dct_plant_eval(m, &d, &in, 0.0, y, ydot, &out) == 1);
+        y[2 * (nb - 1) + 1] = -1e6; // large but finite everywhere
+        CHECK(dct_plant_eval(m, &d, &in, 0.0, y, ydot, &out) == 0);
+    }
     double kmat[N_MAX][N_MAX], cmat[N_MAX][N_MAX];
     for (int j = 0; j < nb; ++j) {
         for (int which = 0; which < 2; ++which) { // 0: angle j, 1: speed j
