@@ -308,6 +308,31 @@ static void shift_plot_should_have_pressures_and_phases(void)
     CHECK_STR_CONTAINS(s, "shift command");
     CHECK_STR_CONTAINS(s, "end of sync dwell");
     dct_plot_destroy(p);
+    dct_shift_plot_data_free(&d);
+    // A NaN at the start of a pixel column (gnuplot skips it) must not hide the column's
+    // extremes: the drum speed NaN in row 0 and a spike in row 2, the same pixel column.
+    dct_trace *odd = dct_trace_create(r->trace->column_count, (const char *const *)r->trace->names, 16);
+    const int drum = dct_trace_column(r->trace, "drum_speed_rpm");
+    CHECK(odd != NULL && drum >= 0);
+    bool copied = true;
+    for (size_t i = 0; odd && drum >= 0 && i < r->trace->row_count; ++i) {
+        double row[512];
+        for (size_t c = 0; c < r->trace->column_count && c < 512; ++c) row[c] = dct_trace_at(r->trace, i, c);
+        row[drum] = i == 0 ? NAN : i == 2 ? 1.0e5 : row[drum];
+        copied = copied && dct_trace_append(odd, row) == DCT_OK;
+    }
+    CHECK(copied);
+    p = dct_plot_shift_script(model, odd, r, "samples.bin", "NaN first", &d);
+    double drum_max = -INFINITY;
+    for (int k = 0; k < d.series_count; ++k) {
+        for (size_t j = 0; d.column[k] == drum && j < d.count[k]; ++j) {
+            drum_max = fmax(drum_max, d.xy[2 * (d.first[k] + j) + 1]);
+        }
+    }
+    CHECK(drum_max == 1.0e5);
+    dct_plot_destroy(p);
+    dct_shift_plot_data_free(&d);
+    dct_trace_destroy(odd);
     // Without a run record: the panels, no marks.
     p = dct_plot_shift_script(model, r->trace, NULL, "samples.bin", "no record", &d);
     CHECK(strstr(dct_plot_commands(p), "set arrow") == NULL);

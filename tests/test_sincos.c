@@ -48,7 +48,9 @@ int main(void)
     dct_sincos(1e-300, &s, &c);
     CHECK(s == 1e-300 && c == 1.0);
     dct_sincos(0.0, &s, &c);
-    CHECK(s == 0.0 && c == 1.0);
+    CHECK(s == 0.0 && !signbit(s) && c == 1.0);
+    dct_sincos(-0.0, &s, &c); // sin(-0) = -0, as libm
+    CHECK(s == 0.0 && signbit(s) && c == 1.0);
     // The quadrants, exactly at their centres.
     dct_sincos(M_PI, &s, &c);
     CHECK(fabs(s - sin(M_PI)) < 1e-30 && c == -1.0);

@@ -42,8 +42,34 @@ static void check_counters(const char *label, dct_fidelity fidelity, dct_integra
     fixture_free(&f);
 }
 
+/// The regularised friction law forces BDF whatever the file's integrators; BDF's highest
+/// order is 5, so a file for Adams or ERK with max_order 12 must still run (it aborted in
+/// CVODE's set-up, with SUNDIALS' own text on stderr).
+static void forced_bdf_should_run_a_file_for_higher_orders(void)
+{
+    fixture f = {0};
+    dct_problem_error err;
+    if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) != DCT_OK) {
+        fprintf(stderr, "%s\n", err.message);
+        exit(2);
+    }
+    f.problem->solver.integrator_full = DCT_INTEGRATOR_ERK;
+    f.problem->solver.integrator_fast = DCT_INTEGRATOR_ERK;
+    f.problem->solver.max_order = 12;
+    f.model = dct_model_create(f.problem, NULL, 0);
+    f.result = dct_sim_result_create();
+    dct_run_options opt = dct_run_options_default();
+    opt.fidelity = DCT_FIDELITY_FAST;
+    opt.friction_mode = DCT_FRICTION_REGULARISED;
+    opt.record_trace = false;
+    CHECK(dct_sim_run(f.model, &opt, f.result) == DCT_OK);
+    CHECK(f.result->jac_evals > 0); // BDF ran
+    fixture_free(&f);
+}
+
 int main(void)
 {
+    forced_bdf_should_run_a_file_for_higher_orders();
     check_counters("full Adams", DCT_FIDELITY_FULL, DCT_INTEGRATOR_ADAMS, DCT_FRICTION_EVENTS);
     check_counters("full ERK", DCT_FIDELITY_FULL, DCT_INTEGRATOR_ERK, DCT_FRICTION_EVENTS);
     check_counters("fast BDF", DCT_FIDELITY_FAST, DCT_INTEGRATOR_BDF, DCT_FRICTION_EVENTS);

@@ -18,7 +18,7 @@ static inline void dct_sincos(double x, double *sin_x, double *cos_x)
     const double pio2_1 = 0x1.921fb54400000p+0;  // pi/2, the first 33 bits
     const double pio2_2 = 0x1.0b4611a600000p-34; // the next 33
     const double pio2_3 = 0x1.3198a2e037073p-69; // the rest, rounded
-    if (!(fabs(x) < 1647099.0)) {                // 2^20 pi/2 (rounded down); also NaN and infinities
+    if (!(fabs(x) < 1647099.0) || x == 0.0) {    // 2^20 pi/2 (rounded down), NaN, infinity; 0 keeps its sign
         *sin_x = sin(x);
         *cos_x = cos(x);
         return;

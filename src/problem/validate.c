@@ -825,6 +825,11 @@ static dct_status v_solver(vctx *v, const dct_problem *p)
                       "<= %g: rtol x full_tolerance_factor is full fidelity's relative tolerance, at most 1e-2",
                       1e-2 / s->rtol);
     }
+    if (s->rtol * s->full_tolerance_factor < 1e-12) {
+        return v_fail(v, DCT_ERR_VALUE, "full_tolerance_factor", NULL,
+                      ">= %g: rtol x full_tolerance_factor is full fidelity's relative tolerance, at least 1e-12 (%s)",
+                      1e-12 / s->rtol, RESOLVABLE);
+    }
     TRY(v_positive(v, "lock_stabilisation_s", s->lock_stabilisation_s));
     TRY(v_within(v, "lock_stabilisation_s", s->lock_stabilisation_s, 1e-6, 1.0, RESOLVABLE));
     if (s->max_order > 12 ||

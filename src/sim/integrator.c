@@ -68,14 +68,19 @@ static dct_status start_erk(dct_integ *it, dct_erk_method method, long max_steps
     it->mem = ERKStepCreate(it->cb.rhs_with_quad, 0.0, it->y, it->ctx);
     void *ek = it->mem;
     int flag = ek ? 0 : -1;
+    // The handler first, so that a refused setting's text reaches the message, not stderr.
+    if (flag == 0) flag = ERKStepSetErrHandlerFn(ek, it->cb.on_error, it->cb.user);
     if (flag == 0) flag = ERKStepSetUserData(ek, it->cb.user);
     if (flag == 0) flag = ERKStepSetTableNum(ek, erk_tables[method]);
+    // Cubic Hermite output: it needs only the step's end-point derivatives, which the step
+    // has. ARKODE's default (degree 4-5 here) evaluates the right-hand side again at every
+    // output time and root-finding trial: 2 more evaluations per trace row.
+    if (flag == 0) flag = ERKStepSetInterpolantDegree(ek, 3);
     if (flag == 0) flag = ERKStepWFtolerances(ek, it->cb.weights);
     if (flag == 0) flag = ERKStepSetMaxNumSteps(ek, max_steps);
     if (flag == 0) flag = ERKStepRootInit(ek, n_roots, it->cb.roots);
     if (flag == 0) flag = ERKStepSetRootDirection(ek, (int *)dirs);
     if (flag == 0) flag = ERKStepSetNoInactiveRootWarn(ek);
-    if (flag == 0) flag = ERKStepSetErrHandlerFn(ek, it->cb.on_error, it->cb.user);
     if (flag != 0) {
         snprintf(err, err_size, "ARKODE ERKStep set-up failed (flag %d)", flag);
         return DCT_ERR_SOLVER;
@@ -88,10 +93,14 @@ static dct_status start_cvode(dct_integ *it, long max_steps, unsigned max_order,
 {
     it->mem = CVodeCreate(it->kind == DCT_INTEGRATOR_ADAMS ? CV_ADAMS : CV_BDF, it->ctx);
     void *cv = it->mem;
-    int flag = cv ? CVodeInit(cv, it->cb.rhs, 0.0, it->y) : -1;
+    int flag = cv ? CVodeSetErrHandlerFn(cv, it->cb.on_error, it->cb.user) : -1; // first: see start_erk
+    if (flag == 0) flag = CVodeInit(cv, it->cb.rhs, 0.0, it->y);
     if (flag == 0) flag = CVodeSetUserData(cv, it->cb.user);
     if (flag == 0) flag = CVodeWFtolerances(cv, it->cb.weights);
     if (flag == 0) flag = CVodeSetMaxNumSteps(cv, max_steps);
+    if (it->kind == DCT_INTEGRATOR_BDF && max_order > 5) {
+        max_order = 5; // BDF's highest order: a run that forces BDF (the regularised law) on a file for Adams
+    }
     if (flag == 0 && max_order > 0) flag = CVodeSetMaxOrd(cv, (int)max_order);
     if (flag == 0) {
         if (it->kind == DCT_INTEGRATOR_ADAMS) {
@@ -111,7 +120,6 @@ static dct_status start_cvode(dct_integ *it, long max_steps, unsigned max_order,
         flag = CVodeSetQuadErrCon(cv, SUNTRUE);
         if (flag == 0) flag = CVodeQuadSStolerances(cv, quad_rtol, quad_atol);
     }
-    if (flag == 0) flag = CVodeSetErrHandlerFn(cv, it->cb.on_error, it->cb.user);
     if (flag != 0) {
         snprintf(err, err_size, "CVODE set-up failed (flag %d)", flag);
         return DCT_ERR_SOLVER;

@@ -50,9 +50,11 @@ typedef struct dct_integ {
     dct_integ_callbacks cb;
 } dct_integ;
 
-/// Return of dct_integ_advance besides a negative failure flag.
+/// Returns of dct_integ_advance besides a negative failure flag, and sim.c's own for a time
+/// event taken where the run is, without calling the integrator.
 enum {
-    DCT_INTEG_ROOT = 2
+    DCT_INTEG_ROOT = 2,
+    DCT_INTEG_IN_PLACE = 3
 };
 
 /// Context and vectors for n_state states and n_quad quadratures of the given kind, zeroed.

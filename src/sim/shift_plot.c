@@ -56,7 +56,7 @@ static long pixel_column(double t, double t0, double t1)
 {
     const long width = (long)((panel_right - panel_left) * SHIFT_PLOT_WIDTH_PX);
     double f = (t - t0) / (t1 - t0) * (double)width;
-    return f < 0.0 ? 0 : f >= (double)width ? width - 1 : (long)f;
+    return !(f >= 0.0) ? 0 : f >= (double)width ? width - 1 : (long)f; // a NaN time: the first column
 }
 
 /// Trace column y (0-based) against column x as a new series of d: of the rows in each pixel
@@ -71,9 +71,11 @@ static bool add_series_data(dct_shift_plot_data *d, const dct_trace *trace, int 
         long px = pixel_column(dct_trace_at(trace, i, (size_t)x), t0, t1);
         size_t lo = i, hi = i, j = i;
         for (; j < n && pixel_column(dct_trace_at(trace, j, (size_t)x), t0, t1) == px; ++j) {
-            double v = dct_trace_at(trace, j, (size_t)y);
-            lo = v < dct_trace_at(trace, lo, (size_t)y) ? j : lo;
-            hi = v > dct_trace_at(trace, hi, (size_t)y) ? j : hi;
+            // NaN values are skipped, as gnuplot skips them: an extreme is a number.
+            double v = dct_trace_at(trace, j, (size_t)y), v_lo = dct_trace_at(trace, lo, (size_t)y),
+                   v_hi = dct_trace_at(trace, hi, (size_t)y);
+            lo = v < v_lo || (isnan(v_lo) && !isnan(v)) ? j : lo;
+            hi = v > v_hi || (isnan(v_hi) && !isnan(v)) ? j : hi;
         }
         size_t keep[4] = {i, lo < hi ? lo : hi, lo < hi ? hi : lo, j - 1};
         for (int k = 0; k < 4; ++k) {

@@ -459,7 +459,8 @@ typedef struct sim_run {
     oncoming_tracker tk;
     double end_slip_sum;
     long end_slip_n;
-    int on; ///< on-coming clutch, or -1
+    int on;              ///< on-coming clutch, or -1
+    int events_in_place; ///< time events handled in a row without a step (a guard)
 } sim_run;
 
 /// Frees everything the run owns except the result.
@@ -530,8 +531,9 @@ static dct_status setup_integrator(sim_run *rr)
         dct_integ_start(&rr->integ, &cb, sv, sync_root_base(s) + SYNC_ROOTS, rr->dirs, rr->options->quad_error_control,
                         factor * sv->rtol, factor * DCT_LEDGER_ATOL_J, err, sizeof err);
     if (st != DCT_OK) {
+        dct_sim_fail(rr->r, st, "%s%s%s", err, s->solver_message[0] ? ": " : "", s->solver_message);
         free_run(rr);
-        return dct_sim_fail(rr->r, st, "%s", err);
+        return st;
     }
     return DCT_OK;
 }
@@ -622,6 +624,18 @@ static dct_status advance(sim_run *rr, double *t_out, double *t_bp, double *t_sy
     double t_stop = fmin(fmin(*t_bp, *t_sync_ev), rr->t_final);
     double t_target = fmin(*t_out, t_stop);
     double t_ret = t;
+    if (!(t_stop - t > 1e-12 * fmax(1.0, fabs(t)))) {
+        // A time event at the current time, to rounding (a replay's shift command at its first
+        // sample): taken there without a step, and the integrator restarts after it. Both
+        // packages refuse a stop time that is not clearly ahead of theirs.
+        if (++rr->events_in_place > 8) {
+            return dct_sim_fail(r, DCT_ERR_SOLVER, "the time events at t = %.9g s do not move on", t);
+        }
+        rr->t = fmax(t, t_stop);
+        *flag = DCT_INTEG_IN_PLACE;
+        return DCT_OK;
+    }
+    rr->events_in_place = 0;
     *flag = dct_integ_advance(&rr->integ, t_target, t_stop, &t_ret);
     if (*flag < 0) {
         dct_status st = dct_sim_fail(r, DCT_ERR_SOLVER, "%s failed at t = %.6f s (flag %d)",
@@ -926,7 +940,7 @@ static dct_status integrate(sim_run *rr)
         if (st != DCT_OK) {
             return st;
         }
-        bool reinit = false;
+        bool reinit = flag == DCT_INTEG_IN_PLACE; // the integrator has not reached rr->t
         if (flag == DCT_INTEG_ROOT) {
             st = handle_root(rr, &reinit);
             if (st != DCT_OK) {
