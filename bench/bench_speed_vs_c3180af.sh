@@ -84,12 +84,16 @@ for line in open(f"{tmp}/times"):
     name, us = line.split()
     times.setdefault(name, []).append(int(us) / 1e6)
 med = {k: statistics.median(v) for k, v in times.items()}
-print(f"## dctcal simulate, whole process, {rounds} alternating rounds (median wall s)\n")
-print("| command | c3180af | this build | ratio c3180af / this |")
-print("|---|---|---|---|")
+low = {k: min(v) for k, v in times.items()}
+# The median, and the fastest run of each: another tenant of the machine slows some runs of
+# either build by half at times, and the fastest run is the one it did not touch.
+print(f"## dctcal simulate, whole process, {rounds} alternating rounds (wall s)\n")
+print("| command | c3180af median | this build median | ratio | c3180af fastest | this build fastest | ratio |")
+print("|---|---|---|---|---|---|---|")
 for mode, label in (("plot", "with shift.png (gnuplot)"), ("noplot", "--no-plot")):
     o, n = med[f"old_{mode}"], med[f"new_{mode}"]
-    print(f"| {label} | {o:.3f} | {n:.3f} | {o / n:.2f} |")
+    lo, ln = low[f"old_{mode}"], low[f"new_{mode}"]
+    print(f"| {label} | {o:.3f} | {n:.3f} | {o / n:.2f} | {lo:.3f} | {ln:.3f} | {lo / ln:.2f} |")
 print("\nall runs (s): " + "; ".join(f"{k}: " + " ".join(f"{t:.3f}" for t in v) for k, v in sorted(times.items())))
 
 def load(d):

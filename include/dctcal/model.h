@@ -96,6 +96,7 @@ typedef struct dct_model_vehicle {
     double air_density_kg_m3;
     double rolling_resistance_coefficient;
     double road_grade_rad;
+    double cos_grade, sin_grade; ///< of road_grade_rad, computed once (the road load is in every evaluation)
     double gravity_m_s2;
     double speed_reading_gain; ///< the vehicle-speed reading over the true speed (recordings only)
 } dct_model_vehicle;

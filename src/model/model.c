@@ -219,6 +219,8 @@ static void compile_vehicle(const dct_vehicle_def *v, dct_model_vehicle *out)
     out->air_density_kg_m3 = v->air_density_kg_m3;
     out->rolling_resistance_coefficient = v->rolling_resistance_coefficient;
     out->road_grade_rad = v->road_grade_rad;
+    out->cos_grade = cos(v->road_grade_rad);
+    out->sin_grade = sin(v->road_grade_rad);
     out->gravity_m_s2 = v->gravity_m_s2;
     out->speed_reading_gain = v->speed_reading_gain;
 }

@@ -30,9 +30,9 @@ static inline double dct_model_road_torque(const dct_model_vehicle *v, double w_
 {
     double speed = w_radps * v->wheel_radius_m;
     double normal = v->mass_kg * v->gravity_m_s2;
-    double rolling = normal * v->rolling_resistance_coefficient * cos(v->road_grade_rad) * tanh(speed / 0.05);
+    double rolling = normal * v->rolling_resistance_coefficient * v->cos_grade * tanh(speed / 0.05);
     double aero = 0.5 * v->air_density_kg_m3 * v->drag_coefficient * v->frontal_area_m2 * speed * fabs(speed);
-    double grade = normal * sin(v->road_grade_rad);
+    double grade = normal * v->sin_grade;
     return (rolling + aero + grade) * v->wheel_radius_m;
 }
 
