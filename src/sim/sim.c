@@ -231,41 +231,50 @@ static void root_directions(const dct_sim *s, int *dir)
     dir[sync_root_base(s)] = dir[sync_root_base(s) + 1] = 0; // band entries and exits (SYNC_ROOTS)
 }
 
-/// Error weights: angles and bearing displacements get absolute weights only, since
-/// the elastic deflections are tiny differences of large absolute angles. At full fidelity
-/// every tolerance is times solver.full_tolerance_factor. Entries after the state are the
-/// energy ledger (ERKStep), weighted as CVODES weighs its quadratures.
-static int error_weights(N_Vector yv, N_Vector wv, void *user)
+/// Each integrated value's tolerance, rel x |y| + abs: angles and bearing displacements get
+/// absolute tolerances only, since the elastic deflections are tiny differences of large
+/// absolute angles; entries after the state are the energy ledger (ERKStep), with the
+/// tolerances CVODES gives its quadratures. At full fidelity every tolerance is times
+/// solver.full_tolerance_factor. Fixed for the run, so the weights below are one pass.
+static void set_tolerances(dct_sim *s, int n_total)
 {
-    dct_sim *s = user;
     const dct_solver_def *sv = &s->model->solver;
-    const double *y = N_VGetArrayPointer(yv);
-    double *w = N_VGetArrayPointer(wv);
     const double factor = s->plant.full ? sv->full_tolerance_factor : 1.0;
-    for (sunindextype i = s->plant.n_state; i < N_VGetLength(yv); ++i) {
-        w[i] = 1.0 / (factor * (sv->rtol * fabs(y[i]) + DCT_LEDGER_ATOL_J));
-    }
-    for (int i = 0; i < s->plant.n_state; ++i) {
-        w[i] = 1.0 / (sv->rtol * fabs(y[i]) + sv->atol_speed_radps);
-    }
-    for (int i = 0; i < s->model->body_count; ++i) {
-        w[2 * i] = 1.0 / sv->atol_angle_rad;
+    double *rel = s->tol_rel, *abs_tol = s->tol_abs;
+    for (int i = 0; i < n_total; ++i) {
+        rel[i] = sv->rtol;
+        abs_tol[i] = i < s->plant.n_state ? sv->atol_speed_radps : DCT_LEDGER_ATOL_J;
     }
     for (int i = 0; i < s->model->body_count; ++i) {
+        rel[2 * i] = 0.0;
+        abs_tol[2 * i] = sv->atol_angle_rad;
         int k = s->plant.bearing_index[i];
         if (s->plant.full && k >= 0) {
-            w[k] = w[k + 1] = 1.0 / sv->atol_displacement_m;
-            w[k + 2] = 1.0 / (sv->rtol * fabs(y[k + 2]) + sv->atol_displacement_m * 1e3);
-            w[k + 3] = 1.0 / (sv->rtol * fabs(y[k + 3]) + sv->atol_displacement_m * 1e3);
+            rel[k] = rel[k + 1] = 0.0;
+            abs_tol[k] = abs_tol[k + 1] = sv->atol_displacement_m;
+            abs_tol[k + 2] = abs_tol[k + 3] = sv->atol_displacement_m * 1e3;
         }
     }
     if (s->plant.engine_torque_index >= 0) {
-        w[s->plant.engine_torque_index] = 1.0 / (sv->rtol * fabs(y[s->plant.engine_torque_index]) + 1e-4);
+        abs_tol[s->plant.engine_torque_index] = 1e-4;
     }
     if (factor != 1.0) {
-        for (int i = 0; i < s->plant.n_state; ++i) {
-            w[i] /= factor;
+        for (int i = 0; i < n_total; ++i) {
+            rel[i] *= factor;
+            abs_tol[i] *= factor;
         }
+    }
+}
+
+/// Error weights 1 / (rel |y| + abs) from set_tolerances.
+static int error_weights(N_Vector yv, N_Vector wv, void *user)
+{
+    const dct_sim *s = user;
+    const double *y = N_VGetArrayPointer(yv), *rel = s->tol_rel, *abs_tol = s->tol_abs;
+    double *w = N_VGetArrayPointer(wv);
+    const sunindextype n = N_VGetLength(yv);
+    for (sunindextype i = 0; i < n; ++i) {
+        w[i] = 1.0 / (rel[i] * fabs(y[i]) + abs_tol[i]);
     }
     return 0;
 }
@@ -525,6 +534,7 @@ static dct_status setup_integrator(sim_run *rr)
     const dct_solver_def *sv = &s->model->solver;
     const dct_integ_callbacks cb = {rhs, quad_rhs, rhs_with_quad, roots, error_weights, integrator_error_handler, s};
     root_directions(s, rr->dirs);
+    set_tolerances(s, (int)N_VGetLength(rr->integ.y));
     double factor = s->plant.full ? sv->full_tolerance_factor : 1.0;
     char err[160];
     dct_status st =

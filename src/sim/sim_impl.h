@@ -38,9 +38,12 @@ typedef struct dct_sim {
     dct_sync_tracker sync;      ///< honest synchronisation of the on-coming clutch (sim/sync.h)
     char solver_message[256];   ///< the integrator's last error text
     long rhs_calls, root_calls; ///< callback invocations, to check CVODE's summed counters
-    double preload_alpha;       ///< common acceleration found by the initial preload solve
-    dct_plant_inputs in;        ///< inputs of the last evaluation (scratch)
-    dct_plant_out out;          ///< outputs of the last evaluation (scratch, overwritten each call)
+    /* each integrated value's tolerance rel x |y| + abs (the state, then the ledger for ERKStep) */
+    double tol_rel[DCT_MAX_STATE + DCT_Q_FRICTION0 + DCT_MAX_CLUTCHES];
+    double tol_abs[DCT_MAX_STATE + DCT_Q_FRICTION0 + DCT_MAX_CLUTCHES];
+    double preload_alpha; ///< common acceleration found by the initial preload solve
+    dct_plant_inputs in;  ///< inputs of the last evaluation (scratch)
+    dct_plant_out out;    ///< outputs of the last evaluation (scratch, overwritten each call)
     /* last evaluation, reused when the integrator asks again at the same (t, y): the root
        and quadrature functions are evaluated at the accepted step, often where the RHS was */
     bool cache_valid;
