@@ -29,28 +29,7 @@ for m in $methods; do
   "$bin" simulate "$tmp/$m.yaml" --out "$tmp/$m" --quiet --no-plot
   echo "method $m done" >&2
 done
-python3 - "$tmp" $methods <<'PY'
-import csv, json, sys
-tmp, methods = sys.argv[1], sys.argv[2:]
-def load(d):
-    m = json.load(open(f"{tmp}/{d}/metrics.json"))
-    rows = list(csv.reader(open(f"{tmp}/{d}/trace.csv")))
-    ti, hi = rows[0].index("time_s"), rows[0].index("even_hub_speed_rpm")
-    tr = {}
-    for r in rows[1:]:
-        t = float(r[ti]); k = round(t / 2.0e-4)
-        if abs(t / 2.0e-4 - k) < 1e-6 and m["t_command_s"] <= t:
-            tr.setdefault(k, float(r[hi]))
-    return m, tr
-ref, rtr = load("reference")
-print("| erk_method | steps | RHS evals | RHS / step | run wall (s) | d shift time (ms) | d hub std (rpm) | d loss (J) | hub RMS err (rpm) |")
-print("|---|---|---|---|---|---|---|---|---|")
-for name in methods:
-    m, tr = load(name)
-    common = [k for k in tr if k in rtr and k * 2.0e-4 <= min(m["t_end_s"], ref["t_end_s"])]
-    rms = (sum((tr[k] - rtr[k]) ** 2 for k in common) / len(common)) ** 0.5
-    s = m["solver"]
-    print(f"| {name} | {s['steps']} | {s['rhs_evals']} | {s['rhs_evals'] / s['steps']:.2f} | {s['wall_time_s']:.3f} | "
-          f"{1e3 * (m['shift_time_s'] - ref['shift_time_s']):.4f} | {m['hub_speed_std_rpm'] - ref['hub_speed_std_rpm']:.5f} | "
-          f"{m['friction_loss_J'] - ref['friction_loss_J']:.5f} | {rms:.5f} |")
-PY
+labels=()
+runs=()
+for m in $methods; do labels+=(--label "$m"); runs+=("$tmp/$m"); done
+tools/compare_runs.py "$tmp/reference" "${runs[@]}" "${labels[@]}"

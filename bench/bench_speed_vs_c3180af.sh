@@ -77,7 +77,7 @@ done
 "$new_bin" simulate "$ref" --out "$tmp/reference" --quiet --no-plot
 
 python3 - "$tmp" "$rounds" "$problem" <<'EOF'
-import csv, json, statistics, sys
+import statistics, sys
 tmp, rounds, problem = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 times = {}
 for line in open(f"{tmp}/times"):
@@ -96,36 +96,14 @@ for mode, label in (("plot", "with shift.png (gnuplot)"), ("noplot", "--no-plot"
     print(f"| {label} | {o:.3f} | {n:.3f} | {o / n:.2f} | {lo:.3f} | {ln:.3f} | {lo / ln:.2f} |")
 print("\nall runs (s): " + "; ".join(f"{k}: " + " ".join(f"{t:.3f}" for t in v) for k, v in sorted(times.items())))
 
-def load(d):
-    m = json.load(open(f"{tmp}/{d}/metrics.json"))
-    with open(f"{tmp}/{d}/trace.csv") as f:
-        rows = list(csv.reader(f))
-    head = rows[0]
-    ti, hi = head.index("time_s"), head.index("even_hub_speed_rpm")
-    dt = 2.0e-4
-    trace = {}
-    for r in rows[1:]:
-        t = float(r[ti])
-        k = round(t / dt)
-        if abs(t / dt - k) < 1e-6 and m["t_command_s"] <= t:
-            trace.setdefault(k, float(r[hi]))  # the first row of a grid time (an event writes two)
-    return m, trace
-
-ref, ref_tr = load("reference")
-print(f"\n## metrics against this build's rtol 1e-9 BDF reference on {problem}\n")
-print("| run | steps | RHS evals | sim wall (s) | d shift time (ms) | d hub std (rpm) | d loss (J) | d stick-slip | hub RMS err (rpm) |")
-print("|---|---|---|---|---|---|---|---|---|")
-for name, label in (("old_noplot", "c3180af"), ("new_noplot", "this build"), ("reference", "reference (rtol 1e-9)")):
-    m, tr = load(name)
-    end = min(m["t_end_s"], ref["t_end_s"])
-    common = [k for k in tr if k in ref_tr and k * 2.0e-4 <= end]
-    rms = (sum((tr[k] - ref_tr[k]) ** 2 for k in common) / len(common)) ** 0.5 if common else float("nan")
-    s = m["solver"]
-    print(f"| {label} | {s['steps']} | {s['rhs_evals']} | {s['wall_time_s']:.3f} | "
-          f"{1e3 * (m['shift_time_s'] - ref['shift_time_s']):.3f} | "
-          f"{m['hub_speed_std_rpm'] - ref['hub_speed_std_rpm']:.4f} | "
-          f"{m['friction_loss_J'] - ref['friction_loss_J']:.4f} | "
-          f"{m['stick_slip_count'] - ref['stick_slip_count']} | {rms:.4f} |")
-print("\nc3180af's counters are those of its last integration segment (its bug); its metrics follow its own"
-      " definitions (shift time, simulated span), so its differences include definition changes.")
 EOF
+
+echo
+echo "## metrics against this build's rtol 1e-9 BDF reference on $problem"
+echo
+# The last round's runs without the plot (tools/compare_runs.py: the metrics' differences and
+# the on-coming hub trace's RMS from the command on). c3180af's counters are those of its last
+# integration segment (its bug), and its metrics follow its own definitions, so its differences
+# include definition changes.
+tools/compare_runs.py "$tmp/reference" "$tmp/old_noplot" "$tmp/new_noplot" "$tmp/reference" \
+  --label c3180af --label "this build" --label "reference (rtol 1e-9)"

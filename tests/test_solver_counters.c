@@ -8,24 +8,34 @@
 #include "check.h"
 #include "sim_fixture.h"
 
-static void check_counters(const char *label, dct_fidelity fidelity, dct_integrator integrator,
-                           dct_friction_mode friction)
+/// Runs the default problem with both fidelities' integrator (and max_order when > 0) replaced.
+static dct_status run_default(fixture *f, dct_fidelity fidelity, dct_integrator integrator, unsigned max_order,
+                              dct_friction_mode friction)
 {
-    fixture f = {0};
     dct_problem_error err;
-    if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) != DCT_OK) {
+    if (dct_problem_load("problems/sedan_dct6.yaml", &f->problem, &err) != DCT_OK) {
         fprintf(stderr, "%s\n", err.message);
         exit(2);
     }
-    f.problem->solver.integrator_full = integrator;
-    f.problem->solver.integrator_fast = integrator;
-    f.model = dct_model_create(f.problem, NULL, 0);
-    f.result = dct_sim_result_create();
+    f->problem->solver.integrator_full = integrator;
+    f->problem->solver.integrator_fast = integrator;
+    if (max_order > 0) {
+        f->problem->solver.max_order = max_order;
+    }
+    f->model = dct_model_create(f->problem, NULL, 0);
+    f->result = dct_sim_result_create();
     dct_run_options opt = dct_run_options_default();
     opt.fidelity = fidelity;
     opt.friction_mode = friction;
     opt.record_trace = false;
-    CHECK(dct_sim_run(f.model, &opt, f.result) == DCT_OK);
+    return dct_sim_run(f->model, &opt, f->result);
+}
+
+static void check_counters(const char *label, dct_fidelity fidelity, dct_integrator integrator,
+                           dct_friction_mode friction)
+{
+    fixture f = {0};
+    CHECK(run_default(&f, fidelity, integrator, 0, friction) == DCT_OK);
     const dct_sim_result *r = f.result;
     printf("%s: %ld re-inits, %ld steps, %ld RHS (callback %ld), %ld roots (callback %ld), %ld Jacobians, "
            "%ld error-test and %ld convergence failures\n",
@@ -48,21 +58,7 @@ static void check_counters(const char *label, dct_fidelity fidelity, dct_integra
 static void forced_bdf_should_run_a_file_for_higher_orders(void)
 {
     fixture f = {0};
-    dct_problem_error err;
-    if (dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) != DCT_OK) {
-        fprintf(stderr, "%s\n", err.message);
-        exit(2);
-    }
-    f.problem->solver.integrator_full = DCT_INTEGRATOR_ERK;
-    f.problem->solver.integrator_fast = DCT_INTEGRATOR_ERK;
-    f.problem->solver.max_order = 12;
-    f.model = dct_model_create(f.problem, NULL, 0);
-    f.result = dct_sim_result_create();
-    dct_run_options opt = dct_run_options_default();
-    opt.fidelity = DCT_FIDELITY_FAST;
-    opt.friction_mode = DCT_FRICTION_REGULARISED;
-    opt.record_trace = false;
-    CHECK(dct_sim_run(f.model, &opt, f.result) == DCT_OK);
+    CHECK(run_default(&f, DCT_FIDELITY_FAST, DCT_INTEGRATOR_ERK, 12, DCT_FRICTION_REGULARISED) == DCT_OK);
     CHECK(f.result->jac_evals > 0); // BDF ran
     fixture_free(&f);
 }

@@ -62,8 +62,8 @@ static const ARKODE_ERKTableID erk_tables[DCT_ERK_METHOD_COUNT] = {
     [DCT_ERK_FEHLBERG_13_7_8] = ARKODE_FEHLBERG_13_7_8,
 };
 
-static dct_status start_erk(dct_integ *it, dct_erk_method method, long max_steps, int n_roots, const int *dirs,
-                            char *err, size_t err_size)
+static dct_status start_erk(dct_integ *it, const dct_solver_def *sv, int n_roots, const int *dirs, char *err,
+                            size_t err_size)
 {
     it->mem = ERKStepCreate(it->cb.rhs_with_quad, 0.0, it->y, it->ctx);
     void *ek = it->mem;
@@ -71,13 +71,13 @@ static dct_status start_erk(dct_integ *it, dct_erk_method method, long max_steps
     // The handler first, so that a refused setting's text reaches the message, not stderr.
     if (flag == 0) flag = ERKStepSetErrHandlerFn(ek, it->cb.on_error, it->cb.user);
     if (flag == 0) flag = ERKStepSetUserData(ek, it->cb.user);
-    if (flag == 0) flag = ERKStepSetTableNum(ek, erk_tables[method]);
+    if (flag == 0) flag = ERKStepSetTableNum(ek, erk_tables[sv->erk_method]);
     // Cubic Hermite output: it needs only the step's end-point derivatives, which the step
     // has. ARKODE's default (degree 4-5 here) evaluates the right-hand side again at every
     // output time and root-finding trial: 2 more evaluations per trace row.
     if (flag == 0) flag = ERKStepSetInterpolantDegree(ek, 3);
     if (flag == 0) flag = ERKStepWFtolerances(ek, it->cb.weights);
-    if (flag == 0) flag = ERKStepSetMaxNumSteps(ek, max_steps);
+    if (flag == 0) flag = ERKStepSetMaxNumSteps(ek, sv->max_steps);
     if (flag == 0) flag = ERKStepRootInit(ek, n_roots, it->cb.roots);
     if (flag == 0) flag = ERKStepSetRootDirection(ek, (int *)dirs);
     if (flag == 0) flag = ERKStepSetNoInactiveRootWarn(ek);
@@ -88,7 +88,7 @@ static dct_status start_erk(dct_integ *it, dct_erk_method method, long max_steps
     return DCT_OK;
 }
 
-static dct_status start_cvode(dct_integ *it, long max_steps, unsigned max_order, int n_roots, const int *dirs,
+static dct_status start_cvode(dct_integ *it, const dct_solver_def *sv, int n_roots, const int *dirs,
                               bool quad_error_control, double quad_rtol, double quad_atol, char *err, size_t err_size)
 {
     it->mem = CVodeCreate(it->kind == DCT_INTEGRATOR_ADAMS ? CV_ADAMS : CV_BDF, it->ctx);
@@ -97,7 +97,8 @@ static dct_status start_cvode(dct_integ *it, long max_steps, unsigned max_order,
     if (flag == 0) flag = CVodeInit(cv, it->cb.rhs, 0.0, it->y);
     if (flag == 0) flag = CVodeSetUserData(cv, it->cb.user);
     if (flag == 0) flag = CVodeWFtolerances(cv, it->cb.weights);
-    if (flag == 0) flag = CVodeSetMaxNumSteps(cv, max_steps);
+    if (flag == 0) flag = CVodeSetMaxNumSteps(cv, sv->max_steps);
+    unsigned max_order = sv->max_order;
     if (it->kind == DCT_INTEGRATOR_BDF && max_order > 5) {
         max_order = 5; // BDF's highest order: a run that forces BDF (the regularised law) on a file for Adams
     }
@@ -132,11 +133,8 @@ dct_status dct_integ_start(dct_integ *it, const dct_integ_callbacks *cb, const d
                            size_t err_size)
 {
     it->cb = *cb;
-    long max_steps = sv->max_steps;
-    unsigned max_order = sv->max_order;
-    return is_erk(it) ? start_erk(it, sv->erk_method, max_steps, n_roots, dirs, err, err_size)
-                      : start_cvode(it, max_steps, max_order, n_roots, dirs, quad_error_control, quad_rtol, quad_atol,
-                                    err, err_size);
+    return is_erk(it) ? start_erk(it, sv, n_roots, dirs, err, err_size)
+                      : start_cvode(it, sv, n_roots, dirs, quad_error_control, quad_rtol, quad_atol, err, err_size);
 }
 
 int dct_integ_advance(dct_integ *it, double t_target, double t_stop, double *t_ret)

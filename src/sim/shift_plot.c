@@ -62,8 +62,9 @@ static long pixel_column(double t, double t0, double t1)
 /// Trace column y (0-based) against column x as a new series of d: of the rows in each pixel
 /// column, the first, the lowest, the highest and the last, in row order (M4 aggregation).
 /// False when out of memory.
-static bool add_series_data(dct_shift_plot_data *d, const dct_trace *trace, int x, int y, double t0, double t1)
+static bool add_series_data(dct_shift_plot_data *d, const dct_trace *trace, int x, int y)
 {
+    const double t0 = d->t0, t1 = d->t1;
     d->column[d->series_count] = y;
     d->first[d->series_count] = d->pairs;
     size_t n = trace->row_count;
@@ -99,7 +100,7 @@ static void add_series(dct_plot *p, int *series, dct_shift_plot_data *d, const d
     if (x == 0 || y == 0 || d->failed) {
         return; // not in the trace
     }
-    if (!add_series_data(d, trace, x - 1, y - 1, d->t0, d->t1)) {
+    if (!add_series_data(d, trace, x - 1, y - 1)) {
         d->failed = true;
         return;
     }

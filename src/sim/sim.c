@@ -534,12 +534,11 @@ static dct_status setup_integrator(sim_run *rr)
     const dct_solver_def *sv = &s->model->solver;
     const dct_integ_callbacks cb = {rhs, quad_rhs, rhs_with_quad, roots, error_weights, integrator_error_handler, s};
     root_directions(s, rr->dirs);
-    set_tolerances(s, (int)N_VGetLength(rr->integ.y));
-    double factor = s->plant.full ? sv->full_tolerance_factor : 1.0;
+    set_tolerances(s, s->plant.n_state + s->n_quad); // CVODES takes the ledger's from the first of them
     char err[160];
     dct_status st =
         dct_integ_start(&rr->integ, &cb, sv, sync_root_base(s) + SYNC_ROOTS, rr->dirs, rr->options->quad_error_control,
-                        factor * sv->rtol, factor * DCT_LEDGER_ATOL_J, err, sizeof err);
+                        s->tol_rel[s->plant.n_state], s->tol_abs[s->plant.n_state], err, sizeof err);
     if (st != DCT_OK) {
         dct_sim_fail(rr->r, st, "%s%s%s", err, s->solver_message[0] ? ": " : "", s->solver_message);
         free_run(rr);
