@@ -30,4 +30,4 @@ run() { # name, extra arguments
 echo "dctcal $(git describe --always --dirty 2>/dev/null || echo unknown), fidelity $FIDELITY, 2 threads"
 run on --set warm_start=true --set noise_stop=true
 run off --set warm_start=false --set noise_stop=false
-python3 bench/count_fewer.py "$OUT/on" "$OUT/off"
+python3 bench/count_fewer.py "$OUT/on" "$OUT/off" "$FIDELITY"

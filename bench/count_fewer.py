@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: MIT
 """Simulations per table entry and every row's cost of two `dctcal calibrate` runs
 (bench/bench_fewer.sh): reads each run's evaluations.sqlite and calibration.csv.
-usage: count_fewer.py ON_DIR OFF_DIR"""
+usage: count_fewer.py ON_DIR OFF_DIR [fast|full]   (the fidelity whose cost noise counts as equal; default fast)"""
 import csv
 import os
 import sqlite3
@@ -33,6 +33,7 @@ def rows(d):
 
 def main():
     on, off = sys.argv[1], sys.argv[2]
+    noise = NOISE_BY_FIDELITY[sys.argv[3] if len(sys.argv) > 3 else "fast"]
     s_on, r_on = sims(on)
     s_off, r_off = sims(off)
     keys = sorted(set(s_on) | set(s_off))
@@ -57,16 +58,18 @@ def main():
         where = a["stage"] or a["life_km"] + " km"
         name = f"{a['kind']} {a['input_torque_nm']} N m {where}"
         ca, cb = float(a[col]), float(b[col])
-        ok = ca <= cb * (1 + NOISE)
+        ok = ca <= cb * (1 + noise)
         worse += not ok
-        better += ca < cb * (1 - NOISE)
+        better += ca < cb * (1 - noise)
         print(f"| {name} | {ca:.6f} | {cb:.6f} | {ca - cb:+.6f} | {'yes' if ok else 'NO'} |")
     print()
-    print(f"rows: {len(ron)}; beyond the noise ({NOISE:g} relative): {worse} worse than off, {better} better")
+    print(f"rows: {len(ron)}; beyond the noise ({noise:g} relative): {worse} worse than off, {better} better")
     print(f"summed cost: on {sum(float(a[col]) for a in ron):.6f}, off {sum(float(b[col]) for b in roff):.6f}")
 
 
-NOISE = 5e-5  # calibration.cost_noise_rel (results/bench_calibrate.md)
+# the default calibration.cost_noise_rel per fidelity (dct_calib_cost_noise_rel,
+# results/bench_calibrate.md "Cost noise")
+NOISE_BY_FIDELITY = {"fast": 2.3e-5, "full": 1.6e-4}
 
 if __name__ == "__main__":
     main()

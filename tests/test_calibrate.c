@@ -269,7 +269,7 @@ int main(void)
     dct_calib_search_problem(&obj, "test", "early@fast", &sp);
     dct_search_def def;
     char msg[256];
-    CHECK(dct_calib_search_def(f.problem, "grid:levels", &def, msg, sizeof msg) == DCT_OK);
+    CHECK(dct_calib_search_def(f.problem, "grid:levels", DCT_FIDELITY_FAST, &def, msg, sizeof msg) == DCT_OK);
     dct_search_result res;
     CHECK(dct_search_run(&sp, &def, NULL, NULL, &res) == DCT_OK);
     CHECK(res.n_evals == 9);
@@ -294,6 +294,20 @@ int main(void)
     if (res.n_trials) CHECK(res.trials[0].eval.status == DCT_ERR_SOLVER);
     dct_search_result_clear(&res);
     dct_model_destroy(f.model);
+    dct_problem_free(f.problem);
+
+    // 4c. The cost's noise the noise-tied stop uses: the search fidelity's own (full fidelity's
+    //     ERK run is noisier than fast's BDF, results/bench_calibrate.md "Cost noise"), unless
+    //     the problem gives calibration.cost_noise_rel.
+    CHECK(dct_problem_load("problems/sedan_dct6.yaml", &f.problem, &err) == DCT_OK);
+    dct_search_def noise_def;
+    CHECK(dct_calib_search_def(f.problem, NULL, DCT_FIDELITY_FAST, &noise_def, msg, sizeof msg) == DCT_OK);
+    CHECK_NEAR(noise_def.cost_noise_rel, 2.3e-5, 0.0);
+    CHECK(dct_calib_search_def(f.problem, NULL, DCT_FIDELITY_FULL, &noise_def, msg, sizeof msg) == DCT_OK);
+    CHECK_NEAR(noise_def.cost_noise_rel, 1.6e-4, 0.0);
+    f.problem->calibration.cost_noise_rel = 1e-3;
+    CHECK(dct_calib_search_def(f.problem, NULL, DCT_FIDELITY_FULL, &noise_def, msg, sizeof msg) == DCT_OK);
+    CHECK_NEAR(noise_def.cost_noise_rel, 1e-3, 0.0);
     dct_problem_free(f.problem);
 
     // 5. Where the shift dynamics are smooth, the surrogate's central-difference gradient at a

@@ -5,6 +5,7 @@
 #include "dctcal/problem.h"
 
 #include <dirent.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -374,7 +375,7 @@ static void check_calibration_defaults(const dct_calibration_def *c, double soft
     CHECK_NEAR(c->smoothing_weight, 0.02, 0.0);
     CHECK(!c->warm_start); // opt-in (results/bench_calibrate.md)
     CHECK(!c->noise_stop);
-    CHECK_NEAR(c->cost_noise_rel, 5e-5, 0.0);
+    CHECK(isnan(c->cost_noise_rel)); // not given: the search fidelity's own (dct_calib_cost_noise_rel)
     // (table_prefix is checked by the callers: the default problem sets "DCT_K2".)
 }
 

@@ -212,9 +212,9 @@ static void test_synthetic_vehicle(void)
     double cn = cost_on(truth_path, torque, truth_life_km, xn), cr = cost_on(truth_path, torque, truth_life_km, xr);
     fprintf(stderr, "on the truth plant: nominal entry (%.2f, %.3f) cost %.5f, recalibrated (%.2f, %.3f) cost %.5f\n",
             xn[0], xn[1], cn, xr[0], xr[1], cr);
-    // No more than the nominal entry, up to the cost's noise between repeated simulations
-    // (calibration.cost_noise_rel, 5e-5: results/bench_calibrate.md).
-    CHECK(isfinite(cn) && isfinite(cr) && cr <= cn * (1.0 + 5e-5));
+    // No more than the nominal entry, up to the cost's noise between repeated fast simulations
+    // (dct_calib_cost_noise_rel: results/bench_calibrate.md, "Cost noise").
+    CHECK(isfinite(cn) && isfinite(cr) && cr <= cn * (1.0 + dct_calib_cost_noise_rel(DCT_FIDELITY_FAST)));
     json_decref(rep);
 }
 

@@ -74,9 +74,15 @@ void dct_calib_search_problem(dct_calib_objective *obj, const char *problem_key,
                               dct_search_problem *out);
 
 /// Search settings from the calibration section for `method` (NULL = the section's
-/// method): budget, time limit, seed, dense grid, the paper's 3x3 levels for "grid:levels".
-dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_search_def *out, char *msg,
-                                size_t msg_size);
+/// method) at the search `fidelity`: budget, time limit, seed, dense grid, the paper's 3x3
+/// levels for "grid:levels", the cost's noise (the section's, else the fidelity's own).
+dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_fidelity fidelity, dct_search_def *out,
+                                char *msg, size_t msg_size);
+
+/// Relative cost noise of repeated simulations at a fidelity, three times the measured
+/// standard deviation of a gain (results/bench_calibrate.md, "Cost noise"): 2.3e-5 fast,
+/// 1.6e-4 full.
+double dct_calib_cost_noise_rel(dct_fidelity fidelity);
 
 /// A named stage point (stage: a name of at most 63 bytes).
 void dct_calib_stage_point(const char *stage, dct_calib_point *out);

@@ -155,8 +155,15 @@ void dct_calib_search_problem(dct_calib_objective *obj, const char *problem_key,
     out->failure_cost = p->calibration.failure_penalty;
 }
 
-dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_search_def *out, char *msg,
-                                size_t msg_size)
+double dct_calib_cost_noise_rel(dct_fidelity fidelity)
+{
+    // 3 x sqrt(2) x the largest relative standard deviation of bench/bench_cost_noise.sh's
+    // clusters at that fidelity (5.25e-6 fast, 3.59e-5 full: the final stage), rounded up.
+    return fidelity == DCT_FIDELITY_FULL ? 1.6e-4 : 2.3e-5;
+}
+
+dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_fidelity fidelity, dct_search_def *out,
+                                char *msg, size_t msg_size)
 {
     const dct_calibration_def *c = &p->calibration;
     *out = dct_search_def_default();
@@ -171,7 +178,7 @@ dct_status dct_calib_search_def(const dct_problem *p, const char *method, dct_se
     out->seed = c->seed;
     out->warm_start = c->warm_start;
     out->noise_stop = c->noise_stop;
-    out->cost_noise_rel = c->cost_noise_rel;
+    out->cost_noise_rel = isnan(c->cost_noise_rel) ? dct_calib_cost_noise_rel(fidelity) : c->cost_noise_rel;
     out->grid_n = c->dense_grid[0];
     out->grid_m = c->dense_grid[1];
     // The paper's 3x3 levels (slow/medium/fast x low/medium/high) for "grid:levels".
@@ -469,7 +476,8 @@ dct_status dct_calib_run_task(const dct_calib_batch *b, dct_calib_task *tasks, s
     sp.seeds = seed_count ? seeds : NULL;
     sp.seed_count = seed_count;
     dct_search_def def;
-    t->status = dct_calib_search_def(p, t->method ? t->method : b->method, &def, t->message, sizeof t->message);
+    t->status = dct_calib_search_def(p, t->method ? t->method : b->method, b->fidelity, &def, t->message,
+                                     sizeof t->message);
     if (t->status == DCT_OK) {
         t->status = dct_calib_apply_settings(&def, b->settings, b->setting_count, t->message, sizeof t->message);
     }

@@ -48,7 +48,7 @@ static bool warm_enabled(const dct_calib_batch *b, const dct_calib_task *t)
     const char *m = b->method;
     dct_search_def def;
     char msg[256];
-    if (dct_calib_search_def(b->problem, m, &def, msg, sizeof msg) != DCT_OK ||
+    if (dct_calib_search_def(b->problem, m, b->fidelity, &def, msg, sizeof msg) != DCT_OK ||
         dct_calib_apply_settings(&def, b->settings, b->setting_count, msg, sizeof msg) != DCT_OK) {
         return false; // the search itself reports the bad setting
     }

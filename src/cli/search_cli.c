@@ -147,7 +147,7 @@ static int read_search_options(const cli_args *a, search_setup *s)
     dct_search_problem sp = dct_search_problem_default();
     dct_calib_search_bounds(s->problem, sp.lower, sp.upper);
     sp.objective = dct_calib_evaluate;
-    if (dct_calib_search_def(s->problem, s->method, &def, msg, sizeof msg) != DCT_OK ||
+    if (dct_calib_search_def(s->problem, s->method, s->fidelity, &def, msg, sizeof msg) != DCT_OK ||
         dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) != DCT_OK ||
         dct_search_def_validate(&def, &sp, msg, sizeof msg) != DCT_OK) {
         cli_error("dctcal %s: %s%s: %s\n", a->command, s->method ? "--method " : "search set-up",

@@ -2,6 +2,7 @@
 // Pass 3a of the problem loader (problem_impl.h): the defaults of the optional keys the
 // file did not give (docs/problem-format.md lists them).
 #include <assert.h>
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -115,7 +116,7 @@ static void default_calibration_levels(dct_calibration_def *c, const key_map *km
         c->noise_stop = false;
     }
     if (!dct_problem_key_map_has(km, "calibration.cost_noise_rel")) {
-        c->cost_noise_rel = 5e-5;
+        c->cost_noise_rel = NAN; // the search fidelity's own (dct_calib_cost_noise_rel)
     }
     for (unsigned i = 0; i < c->torque_level_count; ++i) {
         dct_calibration_level *l = &c->torque_levels[i];

@@ -1012,8 +1012,10 @@ static dct_status v_calibration_extra(vctx *v, const dct_problem *p)
                      "from 1 (the capacity just holds the input torque) to 10"));
     TRY(v_range_note(v, "smoothing_weight", c->smoothing_weight, B_CLOSED, 0.0, B_CLOSED, 100.0,
                      "from 0 (no penalty on changes between life points) to 100"));
-    TRY(v_range_note(v, "cost_noise_rel", c->cost_noise_rel, B_CLOSED, 0.0, B_CLOSED, 0.1,
-                     "from 0 (every gain counts) to 0.1"));
+    if (!isnan(c->cost_noise_rel)) { // NAN: not given, the fidelity's own
+        TRY(v_range_note(v, "cost_noise_rel", c->cost_noise_rel, B_CLOSED, 0.0, B_CLOSED, 0.1,
+                         "from 0 (every gain counts) to 0.1"));
+    }
     return DCT_OK;
 }
 
