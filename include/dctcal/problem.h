@@ -428,7 +428,7 @@ typedef struct dct_calibration_def {
     double smoothing_weight;      ///< penalty weight on the change between life neighbours, >= 0; default 0.02
     bool warm_start;              ///< searches start from their neighbours' optima (dct_calib_graph); default false
     bool noise_stop;              ///< a polish ends when its gains fall below cost_noise_rel; default false
-    double cost_noise_rel;        ///< relative cost noise of the simulation, [0, 0.1]; default NAN: the search fidelity's own (dct_calib_cost_noise_rel)
+    double cost_noise_rel;        ///< relative cost noise, [0, 0.1]; NAN (default): the fidelity's own
     char label_map[DCT_CALIBRATION_PATH_MAX]; ///< label-map file, relative to the problem file; "" = default names
 } dct_calibration_def;
 

@@ -154,7 +154,7 @@ typedef struct dct_search_def {
     double warm_distinct;       ///< a safeguard point farther than this from the polished seed (normalised,
                                 ///< inf-norm) is another basin, polished when better. Default 0.1
     bool noise_stop;       ///< polish ends after stall_evals requests without a gain above the noise. Default false
-    double cost_noise_rel; ///< relative cost noise: a smaller gain is no gain. dct_search_def_default: 5e-5; a calibration's: dct_calib_cost_noise_rel
+    double cost_noise_rel; ///< relative: a smaller gain is none. 5e-5 here; dct_calib_cost_noise_rel in a calibration
     unsigned stall_evals;  ///< requests without a gain that end the polish (2 COBYLA simplices in 2-D). Default 6
 } dct_search_def;
 

@@ -476,8 +476,8 @@ dct_status dct_calib_run_task(const dct_calib_batch *b, dct_calib_task *tasks, s
     sp.seeds = seed_count ? seeds : NULL;
     sp.seed_count = seed_count;
     dct_search_def def;
-    t->status = dct_calib_search_def(p, t->method ? t->method : b->method, b->fidelity, &def, t->message,
-                                     sizeof t->message);
+    t->status =
+        dct_calib_search_def(p, t->method ? t->method : b->method, b->fidelity, &def, t->message, sizeof t->message);
     if (t->status == DCT_OK) {
         t->status = dct_calib_apply_settings(&def, b->settings, b->setting_count, t->message, sizeof t->message);
     }
