@@ -223,7 +223,7 @@ calibration:
   # points share the stage's search, so 13 points cost 9 searches)
   life_points_km: [0, 25000, 50000, 75000, 100000, 125000, 150000, 175000, 200000, 225000, 250000, 275000, 300000]
   method: nlopt                 # grid, ipopt, nlopt or nlopt:<NLopt algorithm>
-  fidelity: full                # full: all mesh harmonics, TE, bearing DOFs (results/fidelity.md: fast misranks the final stage)
+  fidelity: full                # full: all mesh harmonics, TE, bearing DOFs (fast: within 2.3 % on the paper's grid at 1/8 of the cost, results/fidelity.md)
   max_evaluations: 60           # simulations per life point
   time_limit_s: 900             # wall time per life point
   seed: 20201
