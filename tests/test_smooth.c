@@ -12,7 +12,7 @@ enum {
     N_CAND = 4
 };
 
-static const dct_smooth_rules RULES = {0.25, 1, 1.10, 0.02, 1e3, 1e-4};
+static const dct_smooth_rules RULES = {0.25, 1, 1.10, 0.02, 1e3, 1e-4, {0.0, 0.0}};
 
 /// The rules counted on a path, written out independently of the library.
 static unsigned path_breaches(const dct_smooth_entry *e, size_t n, const size_t *c, const dct_smooth_rules *r)
@@ -28,10 +28,13 @@ static unsigned path_breaches(const dct_smooth_entry *e, size_t n, const size_t 
         if (i == 0) continue;
         for (int v = 0; v < 2; ++v) {
             double range = fmax(e[i].range[v], e[i - 1].range[v]);
-            double d = e[i].candidates[c[i]].x[v] - e[i - 1].candidates[c[i - 1]].x[v];
+            double a = e[i - 1].candidates[c[i - 1]].x[v], z = e[i].candidates[c[i]].x[v], d = z - a;
             if (fabs(d) > r->jump_fraction * range * (1 + 1e-9)) ++b;
-            if (fabs(d) <= 1e-6 * range) continue;
-            int nd = d > 0 ? 1 : -1;
+            // the direction as stored: both values rounded to the step first
+            double s = r->stored_step[v];
+            double stored = s > 0.0 ? s * round(z / s) - s * round(a / s) : d;
+            if (fabs(stored) <= 1e-6 * range) continue;
+            int nd = stored > 0 ? 1 : -1;
             if (dir[v] != 0 && nd != dir[v]) {
                 if (rev[v] >= (int)r->max_reversals)
                     ++b;
@@ -116,7 +119,48 @@ static void test_matches_exhaustive_search(void)
         double got = path_objective(e, N_ENTRIES, choice, &RULES), best = brute_force(e, &RULES);
         CHECK_NEAR(got, best, 1e-9 * fabs(best));
         CHECK(breaches == path_breaches(e, N_ENTRIES, choice, &RULES));
+        // The same with directions read at a stored step coarse enough to merge some values.
+        dct_smooth_rules stepped = RULES;
+        stepped.stored_step[0] = 2.0;
+        stepped.stored_step[1] = 0.5;
+        CHECK(dct_smooth_path(e, N_ENTRIES, &stepped, choice, &breaches) == DCT_OK);
+        got = path_objective(e, N_ENTRIES, choice, &stepped);
+        best = brute_force(e, &stepped);
+        CHECK_NEAR(got, best, 1e-9 * fabs(best));
+        CHECK(breaches == path_breaches(e, N_ENTRIES, choice, &stepped));
     }
+}
+
+/// Each entry's best calibration, whose rise rate wiggles by less than the table's 0.1 bar/s
+/// step (40 -> 39.9996 -> 40) before one real dip (39.5 -> 39.6 -> 40): stored, that is one
+/// reversal, so the path keeps every entry's best. Read from the unrounded values it is three,
+/// and the path leaves the best calibrations for a worse, monotone detour (the default problem's
+/// 60 N m maps did so: 6.7 bar where 3.0 bar was cheaper at every entry).
+static void test_wiggles_below_the_stored_step_are_no_reversal(void)
+{
+    const double rise[N_ENTRIES] = {40.0, 39.9996, 40.0, 39.53, 39.57, 40.0};
+    dct_smooth_candidate cand[N_ENTRIES][N_CAND];
+    dct_smooth_entry e[N_ENTRIES];
+    for (int i = 0; i < N_ENTRIES; ++i) {
+        cand[i][0] = (dct_smooth_candidate){{rise[i], 3.0}, 0.545, true};
+        cand[i][1] = (dct_smooth_candidate){{40.0 - i, 3.0}, 0.560, true}; // monotone, 2.7 % worse
+        cand[i][2] = (dct_smooth_candidate){{rise[i], 6.7}, 0.546, true};
+        cand[i][3] = (dct_smooth_candidate){{20.0, 8.0}, 0.700, true};
+        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}};
+    }
+    dct_smooth_rules stored = RULES;
+    stored.stored_step[0] = 0.1;
+    stored.stored_step[1] = 0.01;
+    size_t choice[N_ENTRIES];
+    unsigned breaches = 99;
+    CHECK(dct_smooth_path(e, N_ENTRIES, &stored, choice, &breaches) == DCT_OK);
+    CHECK(breaches == 0);
+    for (int i = 0; i < N_ENTRIES; ++i) CHECK(choice[i] == 0);
+    // Unrounded, keeping every best would break the reversal rule twice: the path does not.
+    CHECK(dct_smooth_path(e, N_ENTRIES, &RULES, choice, &breaches) == DCT_OK);
+    bool all_best = true;
+    for (int i = 0; i < N_ENTRIES; ++i) all_best = all_best && choice[i] == 0;
+    CHECK(!all_best);
 }
 
 /// Per-entry optima that jump between the ends of the range, with a near-best candidate in the
@@ -214,6 +258,7 @@ int main(void)
     test_matches_exhaustive_search();
     test_jumps_are_avoided();
     test_reversals_are_limited();
+    test_wiggles_below_the_stored_step_are_no_reversal();
     test_tie_rule();
     test_edges();
     return check_report("test_smooth");

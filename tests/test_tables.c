@@ -921,6 +921,20 @@ static void check_should_warn_on_more_than_one_reversal(void)
     fx.life[5].max_pressure_bar = fx.life[4].max_pressure_bar;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
     CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+    // A turn smaller than the map's stored step (0.1 bar/s) is no reversal: 18.80 -> 18.83
+    // both store as 18.8. Without a label map (full precision) it is one, then a second.
+    fixture_init(&fx);
+    fx.life[LIFE + 2].rise_rate_bar_per_s = fx.life[LIFE + 1].rise_rate_bar_per_s + 0.03;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "reverses direction 2 times");
+    char dir[256], msg[512];
+    make_temp_dir(dir, sizeof dir);
+    dct_labelmap m;
+    CHECK(load_text(dir, LABELS_YAML, &m, msg, sizeof msg) == DCT_OK);
+    fx.t.labels = &m;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+    remove_tree(dir);
 }
 
 static void check_should_warn_on_jump_between_neighbours(void)

@@ -152,6 +152,9 @@ typedef struct dct_calib_batch {
     volatile sig_atomic_t *interrupt; ///< may be NULL; non-zero stops every task before its next evaluation
     const char *const *settings;      ///< "NAME=VALUE" search parameters (docs/search.md §5) for every task, borrowed
     size_t setting_count;
+    /// The step the tables store per variable (rise rate, maximum pressure: the label map's
+    /// resolution), which the map smoothing reads directions at; 0 = none.
+    double stored_step[2];
 } dct_calib_batch;
 
 /// Applies "NAME=VALUE" search parameters to def, in order (dct_search_def_set). On error

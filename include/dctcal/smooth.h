@@ -45,6 +45,10 @@ typedef struct dct_smooth_rules {
     /// calibrations whose costs differ by less than the simulation's noise, the lower maximum
     /// pressure (less clamp load, an earlier micro-slip threshold) wins (e.g. 1e-4).
     double tie_weight;
+    /// Per variable, the step the tables store (the label map's resolution; 0 = none): a
+    /// direction is read from the stored values, so a change that rounds away is no change
+    /// and cannot count as a reversal.
+    double stored_step[2];
 } dct_smooth_rules;
 
 /// Chooses choice[i] (an index into entries[i].candidates) for every entry. Infeasible

@@ -260,9 +260,13 @@ static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *t
                                dct_calib_map_entry *out)
 {
     const dct_calibration_def *cal = &b->problem->calibration;
-    dct_smooth_rules rules = {
-        DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO, cal->smoothing_weight, 1e3,
-        DCT_CALIB_TIE_WEIGHT};
+    dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION,
+                              DCT_TABLES_MAX_REVERSALS,
+                              DCT_TABLES_ENTRY_COST_RATIO,
+                              cal->smoothing_weight,
+                              1e3,
+                              DCT_CALIB_TIE_WEIGHT,
+                              {b->stored_step[0], b->stored_step[1]}};
     size_t n = gather(tasks, k, jobs, job_count, ev, cap);
     for (size_t c = 0; c < n; ++c) {
         cd[c] = (dct_smooth_candidate){{ev[c].x[0], ev[c].x[1]}, ev[c].cost, ev[c].feasible};
@@ -321,9 +325,13 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
         st = run_jobs(b, tasks, jobs, job_count, msg, msg_size);
     }
     const dct_calibration_def *cal = &b->problem->calibration;
-    dct_smooth_rules rules = {
-        DCT_TABLES_JUMP_FRACTION, DCT_TABLES_MAX_REVERSALS, DCT_TABLES_ENTRY_COST_RATIO, cal->smoothing_weight, 1e3,
-        DCT_CALIB_TIE_WEIGHT};
+    dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION,
+                              DCT_TABLES_MAX_REVERSALS,
+                              DCT_TABLES_ENTRY_COST_RATIO,
+                              cal->smoothing_weight,
+                              1e3,
+                              DCT_CALIB_TIE_WEIGHT,
+                              {b->stored_step[0], b->stored_step[1]}};
     for (size_t l = 0; st == DCT_OK && l < levels; ++l) {
         for (size_t i = 0; i < n_life; ++i) {
             size_t k = life[l * n_life + i];

@@ -55,6 +55,13 @@ static double own_cost(const dct_smooth_entry *e, size_t c, const dct_smooth_rul
     return v;
 }
 
+/// The change of one variable between neighbours as the tables store it: at `step` (the
+/// label map's resolution) when there is one, so that round-off below it is no change.
+static double stored_delta(double x0, double x1, double step)
+{
+    return step > 0.0 ? (round(x1 / step) - round(x0 / step)) * step : x1 - x0;
+}
+
 /// Direction update of one variable: the new direction, reversal flag and breach count.
 static void step_direction(double delta, double tol, int d, int rev, unsigned max_rev, int *d_out, int *rev_out,
                            unsigned *breach)
@@ -95,7 +102,9 @@ static unsigned count_breaches(const dct_smooth_entry *entries, size_t n, const 
                 ++total;
             }
             int nd, nr;
-            step_direction(delta, 1e-6 * range, d[v], rev[v], rules->max_reversals, &nd, &nr, &total);
+            double stored = stored_delta(entries[i - 1].candidates[choice[i - 1]].x[v],
+                                         entries[i].candidates[choice[i]].x[v], rules->stored_step[v]);
+            step_direction(stored, 1e-6 * range, d[v], rev[v], rules->max_reversals, &nd, &nr, &total);
             d[v] = nd;
             rev[v] = nr;
         }
@@ -166,8 +175,8 @@ dct_status dct_smooth_path(const dct_smooth_entry *entries, size_t n, const dct_
                     if (fabs(delta) > rules->jump_fraction * range * (1.0 + 1e-9)) {
                         ++breach;
                     }
-                    step_direction(delta, 1e-6 * range, v == 0 ? d0 : d1, v == 0 ? r0 : r1, rules->max_reversals,
-                                   &nd[v], &nr[v], &breach);
+                    step_direction(stored_delta(x0[v], x1[v], rules->stored_step[v]), 1e-6 * range, v == 0 ? d0 : d1,
+                                   v == 0 ? r0 : r1, rules->max_reversals, &nd[v], &nr[v], &breach);
                 }
                 double total_v = v0 + own + rules->weight * step + rules->breach_cost * breach;
                 size_t k = offset[i] + state_index(c1, nd[0], nr[0], nd[1], nr[1]);

@@ -202,6 +202,9 @@ static int plan(const char *file, search_setup *s, calib_run *r)
     }
     rc = labels_hold_bounds(s->problem, &r->labels);
     if (rc != DCT_EXIT_OK) return rc;
+    // The smoothing reads directions at the step the maps are stored at.
+    s->stored_step[0] = r->labels.outputs[DCT_LABELMAP_RISE_RATE_MAP].resolution;
+    s->stored_step[1] = r->labels.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP].resolution;
     r->task_count = r->level_count * r->points_per_level;
     r->tasks = calloc(r->task_count, sizeof *r->tasks);
     r->life = calloc(r->level_count * r->life_count + 1, sizeof *r->life);
@@ -504,7 +507,8 @@ static int mpi_work(const cli_args *a, search_setup *s, calib_run *r)
                          NULL,
                          dct_interrupt_flag(),
                          s->settings,
-                         s->setting_count};
+                         s->setting_count,
+                         {s->stored_step[0], s->stored_step[1]}};
     char msg[512];
     dct_interrupt_defer(true);
     dct_status st = dct_calib_mpi_worker(&b, r->tasks, r->task_count, msg, sizeof msg);

@@ -38,6 +38,7 @@ typedef struct search_setup {
     bool store_opened;             ///< SQLite was given the store (it may have made -wal, -shm)
     bool keep;                     ///< the batch ran: the store and out_dir stay whatever follows
     search_batch_fn run_batch;     ///< NULL = dct_calib_run_batch (threads)
+    double stored_step[2];         ///< the label map's resolution of rise rate and maximum pressure (0 = none)
 } search_setup;
 
 /// Step 1, touches no file: loads the problem (exit 3 if its points would be ambiguous in
