@@ -26,7 +26,8 @@ variant() {
         -e "s/^  atol_speed_radps: 1.0e-6/  atol_speed_radps: $6/" \
         -e "s/^  atol_displacement_m: 1.0e-10/  atol_displacement_m: $7/" \
         -e "s#^  label_map: \([^ ]*\)#  label_map: $here/problems/\1#" "$PROBLEM" >"$OUT/$1.yaml"
-    for key in "integrator_full: $2" "full_tolerance_factor: $3" "rtol: $4" "atol_displacement_m: $7"; do
+    for key in "integrator_full: $2" "full_tolerance_factor: $3" "rtol: $4" "atol_angle_rad: $5" "atol_speed_radps: $6" \
+        "atol_displacement_m: $7"; do
         grep -q "^  $key" "$OUT/$1.yaml" || { echo "$PROBLEM: no solver line for $key" >&2; exit 2; }
     done
 }

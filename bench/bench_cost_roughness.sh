@@ -5,8 +5,9 @@
 #  1. a 21 x 11 sweep of 36-40 bar/s x 3.0-3.5 bar at the metaphase (130 N m: the problem's own
 #     throttle), on a copy of the default problem with the box narrowed to that window;
 #  2. given two bench_fewer.sh runs (ON and OFF folders), the 130 N m rows' optima at 75 000 and
-#     125 000 km simulated at rtol 1e-5 (the default), 1e-7 and 1e-9 (every absolute tolerance
-#     x 1e-2 / 1e-4): whether the rows differ in the model or in the integration.
+#     125 000 km simulated at the level's throttle at rtol 1e-5 (the default, which must give
+#     the row's cost), 1e-7 and 1e-9 (every absolute tolerance x 1e-2 / 1e-4): whether the rows
+#     differ in the model or in the integration.
 # usage: bench/bench_cost_roughness.sh [BUILD [OUT [ON_DIR OFF_DIR]]]
 set -eu
 BUILD=${1:-build}
@@ -50,19 +51,23 @@ for t in 5 7 9; do
     grep -q "^  rtol: 1.0e-$t" "$OUT/rtol_1e-$t.yaml" || { echo "$PROBLEM: no rtol line" >&2; exit 2; }
 done
 echo
-echo "| run | life (km) | rise rate | max pressure | cost at rtol 1e-5 | 1e-7 | 1e-9 |"
-echo "|---|---|---|---|---|---|---|"
+echo "| run | life (km) | rise rate | max pressure | the row's cost | cost at rtol 1e-5 | 1e-7 | 1e-9 |"
+echo "|---|---|---|---|---|---|---|---|"
 for run in "$ON" "$OFF"; do
     for life in 75000 125000; do
-        point=$(grep -v '^#' "$run/calibration.csv" | awk -F, -v life="$life" '$1 == "life" && $3 == 130 && $6 == life { print $7, $8 }')
+        point=$(grep -v '^#' "$run/calibration.csv" |
+            awk -F, -v life="$life" '$1 == "life" && $3 == 130 && $6 == life { print $7, $8, $4, $9 }')
         [ -n "$point" ] || { echo "$run/calibration.csv: no 130 N m row at $life km" >&2; exit 2; }
         set -- $point
         costs=""
         for t in 5 7 9; do
-            "$BUILD/dctcal" optimize "$OUT/rtol_1e-$t.yaml" --life-km "$life" --method grid:levels --set "levels_x0=$1" \
+            # the level's throttle (its engine torque is 130 N m), not the shift's own 0.4
+            sed "s/^  throttle: 0.4$/  throttle: $3/" "$OUT/rtol_1e-$t.yaml" >"$OUT/point.yaml"
+            grep -q "^  throttle: $3$" "$OUT/point.yaml" || { echo "$PROBLEM: no shift throttle line" >&2; exit 2; }
+            "$BUILD/dctcal" optimize "$OUT/point.yaml" --life-km "$life" --method grid:levels --set "levels_x0=$1" \
                 --set "levels_x1=$2" --fidelity fast --no-verify --quiet --out "$OUT/point_$t"
             costs="$costs | $(python3 -c 'import csv, sys; print(next(csv.DictReader(open(sys.argv[1])))["cost"])' "$OUT/point_$t/evaluations.csv")"
         done
-        echo "| $run | $life | $1 | $2$costs |"
+        echo "| $run | $life | $1 | $2 | $4$costs |"
     done
 done

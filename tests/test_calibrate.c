@@ -193,6 +193,30 @@ int main(void)
     snprintf(killed, sizeof killed, "%s/killed", dir);
     snprintf(stopped, sizeof stopped, "%s/stopped", dir);
 
+    // 0. A label map whose rise-rate step is wider than the search range (5-40 bar/s) would
+    //    store every calibration as the same value: refused before any search (exit 3), no
+    //    output folder.
+    char sh[2048], coarse_out[300], log[300];
+    snprintf(coarse_out, sizeof coarse_out, "%s/coarse_out", dir);
+    snprintf(log, sizeof log, "%s/coarse.log", dir);
+    snprintf(sh, sizeof sh,
+             "sed 's/^    resolution: 0.1$/    resolution: 50/' problems/sedan_dct6.labels.yaml > "
+             "'%s/coarse.labels.yaml' && "
+             "sed 's#^  label_map: .*#  label_map: coarse.labels.yaml#' problems/sedan_dct6.yaml > '%s/coarse.yaml' && "
+             "grep -q 'resolution: 50' '%s/coarse.labels.yaml'",
+             dir, dir, dir);
+    CHECK(system(sh) == 0);
+    snprintf(sh, sizeof sh, "'%s' calibrate '%s/coarse.yaml' --fidelity fast --out '%s' > '%s' 2>&1", DCTCAL_BINARY,
+             dir, coarse_out, log);
+    int coarse_rc = system(sh);
+    CHECK(WIFEXITED(coarse_rc) && WEXITSTATUS(coarse_rc) == 3);
+    snprintf(sh, sizeof sh,
+             "grep -qF 'outputs.rise_rate_map.resolution = 50 bar/s: expected a step no wider than the search range "
+             "shift.rise_rate_bar_per_s [5, 40]' '%s'",
+             log);
+    CHECK(system(sh) == 0);
+    CHECK(!exists(coarse_out));
+
     // 1. Same seed, 1 and 2 threads: identical tables.
     CHECK(wait_exit(spawn_calibrate(ref, "1", false)) == 0);
     CHECK(wait_exit(spawn_calibrate(two, "2", false)) == 0);

@@ -12,7 +12,18 @@ enum {
     N_CAND = 4
 };
 
-static const dct_smooth_rules RULES = {0.25, 1, 1.10, 0.02, 1e3, 1e-4, {0.0, 0.0}};
+static const dct_smooth_rules RULES = {0.25, 1, 1.10, 0.02, 1e3, 1e-4, {0.0, 0.0}, 1e-9};
+
+/// A value as the ECU stores it, written out apart from the library: the nearest multiple of
+/// the step (values here are positive), moved one step back inside the bounds if it left them.
+static double as_stored(double x, double step, double lo, double hi)
+{
+    if (step <= 0.0) return x;
+    double k = floor(x / step + 0.5) * step;
+    if (k < lo && x >= lo) return k + step;
+    if (k > hi && x <= hi) return k - step;
+    return k;
+}
 
 /// The rules counted on a path, written out independently of the library.
 static unsigned path_breaches(const dct_smooth_entry *e, size_t n, const size_t *c, const dct_smooth_rules *r)
@@ -30,10 +41,10 @@ static unsigned path_breaches(const dct_smooth_entry *e, size_t n, const size_t 
             double range = fmax(e[i].range[v], e[i - 1].range[v]);
             double a = e[i - 1].candidates[c[i - 1]].x[v], z = e[i].candidates[c[i]].x[v], d = z - a;
             if (fabs(d) > r->jump_fraction * range * (1 + 1e-9)) ++b;
-            // the direction as stored: both values rounded to the step first
-            double s = r->stored_step[v];
-            double stored = s > 0.0 ? s * round(z / s) - s * round(a / s) : d;
-            if (fabs(stored) <= 1e-6 * range) continue;
+            // the direction as stored: each value at the step, kept inside its row's bounds
+            double stored = as_stored(z, r->stored_step[v], e[i].lower[v], e[i].lower[v] + e[i].range[v]) -
+                            as_stored(a, r->stored_step[v], e[i - 1].lower[v], e[i - 1].lower[v] + e[i - 1].range[v]);
+            if (fabs(stored) <= 1e-9 * range) continue;
             int nd = stored > 0 ? 1 : -1;
             if (dir[v] != 0 && nd != dir[v]) {
                 if (rev[v] >= (int)r->max_reversals)
@@ -102,7 +113,7 @@ static void random_curve(unsigned seed, dct_smooth_candidate cand[N_ENTRIES][N_C
             cand[i][k].cost = 0.5 + 0.1 * rand() / (double)RAND_MAX;
             cand[i][k].feasible = k == 0 || rand() % 4 != 0;
         }
-        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}};
+        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}, {5.0, 3.0}};
     }
 }
 
@@ -123,6 +134,13 @@ static void test_matches_exhaustive_search(void)
         dct_smooth_rules stepped = RULES;
         stepped.stored_step[0] = 2.0;
         stepped.stored_step[1] = 0.5;
+        // every other curve on the half-step grid, where rounding is decided at the tie
+        for (int i = 0; seed % 2 == 0 && i < N_ENTRIES; ++i) {
+            for (int k = 0; k < N_CAND; ++k) {
+                cand[i][k].x[0] = 1.0 * round(cand[i][k].x[0]);
+                cand[i][k].x[1] = 0.25 * round(cand[i][k].x[1] / 0.25);
+            }
+        }
         CHECK(dct_smooth_path(e, N_ENTRIES, &stepped, choice, &breaches) == DCT_OK);
         got = path_objective(e, N_ENTRIES, choice, &stepped);
         best = brute_force(e, &stepped);
@@ -146,7 +164,7 @@ static void test_wiggles_below_the_stored_step_are_no_reversal(void)
         cand[i][1] = (dct_smooth_candidate){{40.0 - i, 3.0}, 0.560, true}; // monotone, 2.7 % worse
         cand[i][2] = (dct_smooth_candidate){{rise[i], 6.7}, 0.546, true};
         cand[i][3] = (dct_smooth_candidate){{20.0, 8.0}, 0.700, true};
-        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}};
+        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}, {5.0, 3.0}};
     }
     dct_smooth_rules stored = RULES;
     stored.stored_step[0] = 0.1;
@@ -175,7 +193,7 @@ static void test_jumps_are_avoided(void)
         cand[i][1] = (dct_smooth_candidate){{22.5, 4.0}, 0.52, true}; // 4 % dearer, mid-range
         cand[i][2] = (dct_smooth_candidate){{end, 4.0}, 0.50, false}; // infeasible twin
         cand[i][3] = (dct_smooth_candidate){{22.5, 4.0}, 0.60, true}; // 20 % dearer: beyond 1.10
-        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}};
+        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}, {5.0, 3.0}};
     }
     size_t choice[N_ENTRIES];
     unsigned breaches = 99;
@@ -204,7 +222,7 @@ static void test_reversals_are_limited(void)
         cand[i][1] = (dct_smooth_candidate){{20.0, 4.25}, 0.505, true};
         cand[i][2] = (dct_smooth_candidate){{20.0 + i, 4.25}, 0.506, true};
         cand[i][3] = (dct_smooth_candidate){{20.0, 8.0}, 0.700, true};
-        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}};
+        e[i] = (dct_smooth_entry){cand[i], N_CAND, {35.0, 5.0}, {5.0, 3.0}};
     }
     size_t choice[N_ENTRIES];
     unsigned breaches = 99;
@@ -222,11 +240,37 @@ static void test_reversals_are_limited(void)
     CHECK(reversals <= 1);
 }
 
+/// The reserve floor 3.112403569 bar is off the 0.01 bar grid: the ECU stores a maximum
+/// pressure on it as 3.12 (rounding to 3.11 would cross the floor), so 3.118, 3.1124, 3.13,
+/// 3.12 is stored 3.12, 3.12, 3.13, 3.12: one reversal. A plain rounding reads 3.12, 3.11,
+/// 3.13, 3.12, two reversals, and would break the rule.
+static void test_directions_are_read_inside_the_row_bounds(void)
+{
+    const double p[4] = {3.118, 3.112403569, 3.13, 3.12};
+    dct_smooth_candidate cand[4];
+    dct_smooth_entry e[4];
+    for (int i = 0; i < 4; ++i) {
+        cand[i] = (dct_smooth_candidate){{30.0, p[i]}, 0.5, true};
+        double floor_p = i == 1 ? 3.112403569 : 3.0;
+        e[i] = (dct_smooth_entry){&cand[i], 1, {35.0, 8.0 - floor_p}, {5.0, floor_p}};
+    }
+    dct_smooth_rules stored = RULES;
+    stored.stored_step[1] = 0.01;
+    size_t choice[4];
+    unsigned breaches = 99;
+    CHECK(dct_smooth_path(e, 4, &stored, choice, &breaches) == DCT_OK);
+    CHECK(breaches == 0);
+    CHECK(path_breaches(e, 4, choice, &stored) == 0);
+    // The same values at full precision: down, up, down.
+    CHECK(dct_smooth_path(e, 4, &RULES, choice, &breaches) == DCT_OK);
+    CHECK(breaches == 1);
+}
+
 /// Equal costs: the lower maximum pressure wins; a cost gap above the tie weight wins over it.
 static void test_tie_rule(void)
 {
     dct_smooth_candidate c[3] = {{{30.0, 7.0}, 0.5, true}, {{30.0, 4.0}, 0.5, true}, {{30.0, 5.0}, 0.5, true}};
-    dct_smooth_entry e = {c, 3, {35.0, 5.0}};
+    dct_smooth_entry e = {c, 3, {35.0, 5.0}, {5.0, 3.0}};
     size_t choice = 9;
     CHECK(dct_smooth_path(&e, 1, &RULES, &choice, NULL) == DCT_OK);
     CHECK(choice == 1);
@@ -239,14 +283,14 @@ static void test_tie_rule(void)
 static void test_edges(void)
 {
     dct_smooth_candidate c[2] = {{{30.0, 7.0}, 100.0, false}, {{30.0, 4.0}, 50.0, false}};
-    dct_smooth_entry e = {c, 2, {35.0, 5.0}};
+    dct_smooth_entry e = {c, 2, {35.0, 5.0}, {5.0, 3.0}};
     size_t choice = 9;
     CHECK(dct_smooth_path(&e, 1, &RULES, &choice, NULL) == DCT_OK);
     CHECK(choice == 1);
     CHECK(dct_smooth_path(&e, 0, &RULES, &choice, NULL) == DCT_ERR_VALUE);
-    dct_smooth_entry empty = {c, 0, {35.0, 5.0}};
+    dct_smooth_entry empty = {c, 0, {35.0, 5.0}, {5.0, 3.0}};
     CHECK(dct_smooth_path(&empty, 1, &RULES, &choice, NULL) == DCT_ERR_VALUE);
-    dct_smooth_entry flat = {c, 2, {35.0, 0.0}};
+    dct_smooth_entry flat = {c, 2, {35.0, 0.0}, {5.0, 3.0}};
     CHECK(dct_smooth_path(&flat, 1, &RULES, &choice, NULL) == DCT_ERR_VALUE);
     dct_smooth_rules two = RULES;
     two.max_reversals = 2;
@@ -259,6 +303,7 @@ int main(void)
     test_jumps_are_avoided();
     test_reversals_are_limited();
     test_wiggles_below_the_stored_step_are_no_reversal();
+    test_directions_are_read_inside_the_row_bounds();
     test_tie_rule();
     test_edges();
     return check_report("test_smooth");

@@ -565,7 +565,12 @@ static void labelmap_should_reject_bad_files_with_file_line_key(void)
         {"limits: [0.0, 20.0], resolution: 0.01}\n  rise", "limits: [20.0, 0.0], resolution: 0.01}\n  rise",
          ":12: key 'outputs.max_pressure_map.limits[1]': value '0.0': expected a maximum above the minimum"},
         {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0.0, 100.0], resolution: -0.1}\n  max",
-         ":11: key 'outputs.rise_rate_map.resolution': value '-0.1': expected a number > 0"},
+         ":11: key 'outputs.rise_rate_map.resolution': value '-0.1': expected a number from 1e-9 to 1e6"},
+        // a step so fine that value / step overflows, or so coarse that every value stores as 0
+        {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "resolution: 1e-307}\n  max",
+         ":11: key 'outputs.rise_rate_map.resolution': value '1e-307': expected a number from 1e-9 to 1e6"},
+        {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "resolution: 1e300}\n  max",
+         ":11: key 'outputs.rise_rate_map.resolution': value '1e300': expected a number from 1e-9 to 1e6"},
         {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0.0, 1.0e999], resolution: 0.1}\n  max",
          "key 'outputs.rise_rate_map.limits"},
         {"'DCT_K2_RiseRate_{stage}'", "DCT_K2_RiseRate_early",
@@ -934,6 +939,18 @@ static void check_should_warn_on_more_than_one_reversal(void)
     fx.t.labels = &m;
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
     CHECK_STR_CONTAINS(report, "check: 0 error(s), 0 warning(s)");
+    // Stored values stay inside the row's bounds: a floor of 7.4924 bar (off the 0.01 grid) is
+    // written 7.50, not 7.49. Level 0 then reads 7.50, 7.50, 7.60, 7.55, 7.50, 7.45, 7.40 as
+    // stored (one reversal); at full precision 7.503, 7.4924, 7.60 ... turns twice.
+    fixture_init(&fx);
+    const double pmax[LIFE] = {7.503, 7.4924, 7.60, 7.55, 7.50, 7.45, 7.40};
+    for (int i = 0; i < LIFE; ++i) fx.life[i].max_pressure_bar = pmax[i];
+    fx.life[1].bounds.max_pressure_min_bar = 7.4924;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK_STR_CONTAINS(report, "curve max_pressure_bar vs life_km reverses direction 2 times");
+    fx.t.labels = &m;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
+    CHECK(strstr(report, "max_pressure_bar vs life_km reverses") == NULL);
     remove_tree(dir);
 }
 

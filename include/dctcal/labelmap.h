@@ -19,6 +19,10 @@ extern "C" {
 
 /// Longest label name (bytes, without the NUL), after "{stage}" is replaced.
 #define DCT_LABELMAP_NAME_MAX 127
+/// An output's resolution (the step the ECU stores): finer than any ECU stores a rise rate or a
+/// pressure, coarser than any range; outside, value / step would lose its meaning.
+#define DCT_LABELMAP_RESOLUTION_MIN 1e-9
+#define DCT_LABELMAP_RESOLUTION_MAX 1e6
 /// Longest unit text (bytes, without the NUL).
 #define DCT_LABELMAP_UNIT_MAX 15
 /// The placeholder a stage curve's name must hold once; it becomes the stage name.
@@ -95,6 +99,11 @@ bool dct_labelmap_output_name(const dct_labelmap *map, dct_labelmap_output_id id
 /// The value an ECU holds: `v` rounded to the nearest multiple of the output's resolution
 /// (half away from zero); `v` unchanged when the resolution is 0.
 double dct_labelmap_quantize(const dct_labelmap_output *out, double v);
+
+/// x as the ECU stores it at `step` (0 = full precision) inside [lo, hi]: rounded to the step,
+/// and one step inward where rounding would cross a bound x is within (the tables' writer
+/// and the map smoothing, which reads directions from these values).
+double dct_labelmap_stored(double step, double x, double lo, double hi);
 
 /// Short key of an output or axis as in the file ("rise_rate_map", "input_torque", ...).
 const char *dct_labelmap_output_key(dct_labelmap_output_id id);

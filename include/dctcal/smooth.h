@@ -31,6 +31,7 @@ typedef struct dct_smooth_entry {
     const dct_smooth_candidate *candidates;
     size_t count; ///< >= 1
     double range[2];
+    double lower[2]; ///< the row's lower bounds (upper = lower + range): stored values stay inside
 } dct_smooth_entry;
 
 /// The rules. A path that must break one (no candidate set allows it) still exists: each
@@ -46,9 +47,11 @@ typedef struct dct_smooth_rules {
     /// pressure (less clamp load, an earlier micro-slip threshold) wins (e.g. 1e-4).
     double tie_weight;
     /// Per variable, the step the tables store (the label map's resolution; 0 = none): a
-    /// direction is read from the stored values, so a change that rounds away is no change
-    /// and cannot count as a reversal.
+    /// direction is read from the stored values (dct_labelmap_stored), so a change that rounds
+    /// away is no change and cannot count as a reversal.
     double stored_step[2];
+    /// A stored change below this fraction of the range is no direction (round-off).
+    double direction_tie;
 } dct_smooth_rules;
 
 /// Chooses choice[i] (an index into entries[i].candidates) for every entry. Infeasible

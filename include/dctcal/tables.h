@@ -34,6 +34,9 @@ extern "C" {
 #define DCT_TABLES_MAX_STAGES 64
 /// A curve over life may change its direction at most this often (a warning beyond).
 #define DCT_TABLES_MAX_REVERSALS 1
+/// A change between neighbours (as stored) smaller than this fraction of the variable's range
+/// is round-off, not a direction: the tables check and the map smoothing use the same.
+#define DCT_TABLES_DIRECTION_TIE 1e-9
 /// The table's cost against the best cost any search found: summed over a level's
 /// life rows at most DCT_TABLES_SUM_COST_RATIO x, and at no entry more than
 /// DCT_TABLES_ENTRY_COST_RATIO x (a warning beyond; docs/calibration.md).

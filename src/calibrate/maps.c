@@ -266,7 +266,8 @@ static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *t
                               cal->smoothing_weight,
                               1e3,
                               DCT_CALIB_TIE_WEIGHT,
-                              {b->stored_step[0], b->stored_step[1]}};
+                              {b->stored_step[0], b->stored_step[1]},
+                              DCT_TABLES_DIRECTION_TIE};
     size_t n = gather(tasks, k, jobs, job_count, ev, cap);
     for (size_t c = 0; c < n; ++c) {
         cd[c] = (dct_smooth_candidate){{ev[c].x[0], ev[c].x[1]}, ev[c].cost, ev[c].feasible};
@@ -274,8 +275,8 @@ static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *t
     double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM];
     dct_calib_search_bounds(b->problem, lower, upper);
     double reserve = tasks[k].point.reserve_pressure_bar;
-    dct_smooth_entry entry = {
-        cd, n, {upper[0] - lower[0], upper[1] - (isfinite(reserve) && reserve > lower[1] ? reserve : lower[1])}};
+    double floor_p = isfinite(reserve) && reserve > lower[1] ? reserve : lower[1];
+    dct_smooth_entry entry = {cd, n, {upper[0] - lower[0], upper[1] - floor_p}, {lower[0], floor_p}};
     size_t choice = 0;
     dct_status st = dct_smooth_path(&entry, 1, &rules, &choice, &out->breaches);
     out->candidates = n;
@@ -331,7 +332,8 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
                               cal->smoothing_weight,
                               1e3,
                               DCT_CALIB_TIE_WEIGHT,
-                              {b->stored_step[0], b->stored_step[1]}};
+                              {b->stored_step[0], b->stored_step[1]},
+                              DCT_TABLES_DIRECTION_TIE};
     for (size_t l = 0; st == DCT_OK && l < levels; ++l) {
         for (size_t i = 0; i < n_life; ++i) {
             size_t k = life[l * n_life + i];
@@ -351,7 +353,10 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
             entries[i].range[0] = upper[0] - lower[0];
             // The tables' jump rule measures against the row's bounds, the reserve included.
             double reserve = tasks[k].point.reserve_pressure_bar;
-            entries[i].range[1] = upper[1] - (isfinite(reserve) && reserve > lower[1] ? reserve : lower[1]);
+            double floor_p = isfinite(reserve) && reserve > lower[1] ? reserve : lower[1];
+            entries[i].range[1] = upper[1] - floor_p;
+            entries[i].lower[0] = lower[0];
+            entries[i].lower[1] = floor_p;
             out[l * n_life + i].candidates = n;
             pick_best(ev, n, entries[i].range[1], &out[l * n_life + i].best);
         }

@@ -2,6 +2,8 @@
 /// Dynamic programming over a curve's candidates (include/dctcal/smooth.h).
 #include "dctcal/smooth.h"
 
+#include "dctcal/labelmap.h"
+
 #include <math.h>
 #include <stdlib.h>
 
@@ -55,11 +57,15 @@ static double own_cost(const dct_smooth_entry *e, size_t c, const dct_smooth_rul
     return v;
 }
 
-/// The change of one variable between neighbours as the tables store it: at `step` (the
-/// label map's resolution) when there is one, so that round-off below it is no change.
-static double stored_delta(double x0, double x1, double step)
+/// The change of variable v from candidate c0 of entry e0 to c1 of e1 as the tables store
+/// them (dct_labelmap_stored: at the step, inside each row's bounds), so that round-off below
+/// the step is no change.
+static double stored_delta(const dct_smooth_entry *e0, size_t c0, const dct_smooth_entry *e1, size_t c1, int v,
+                           double step)
 {
-    return step > 0.0 ? (round(x1 / step) - round(x0 / step)) * step : x1 - x0;
+    double a = dct_labelmap_stored(step, e0->candidates[c0].x[v], e0->lower[v], e0->lower[v] + e0->range[v]);
+    double b = dct_labelmap_stored(step, e1->candidates[c1].x[v], e1->lower[v], e1->lower[v] + e1->range[v]);
+    return b - a;
 }
 
 /// Direction update of one variable: the new direction, reversal flag and breach count.
@@ -102,9 +108,9 @@ static unsigned count_breaches(const dct_smooth_entry *entries, size_t n, const 
                 ++total;
             }
             int nd, nr;
-            double stored = stored_delta(entries[i - 1].candidates[choice[i - 1]].x[v],
-                                         entries[i].candidates[choice[i]].x[v], rules->stored_step[v]);
-            step_direction(stored, 1e-6 * range, d[v], rev[v], rules->max_reversals, &nd, &nr, &total);
+            double stored =
+                stored_delta(&entries[i - 1], choice[i - 1], &entries[i], choice[i], v, rules->stored_step[v]);
+            step_direction(stored, rules->direction_tie * range, d[v], rev[v], rules->max_reversals, &nd, &nr, &total);
             d[v] = nd;
             rev[v] = nr;
         }
@@ -175,8 +181,9 @@ dct_status dct_smooth_path(const dct_smooth_entry *entries, size_t n, const dct_
                     if (fabs(delta) > rules->jump_fraction * range * (1.0 + 1e-9)) {
                         ++breach;
                     }
-                    step_direction(stored_delta(x0[v], x1[v], rules->stored_step[v]), 1e-6 * range, v == 0 ? d0 : d1,
-                                   v == 0 ? r0 : r1, rules->max_reversals, &nd[v], &nr[v], &breach);
+                    step_direction(stored_delta(prev, c0, cur, c1, v, rules->stored_step[v]),
+                                   rules->direction_tie * range, v == 0 ? d0 : d1, v == 0 ? r0 : r1,
+                                   rules->max_reversals, &nd[v], &nr[v], &breach);
                 }
                 double total_v = v0 + own + rules->weight * step + rules->breach_cost * breach;
                 size_t k = offset[i] + state_index(c1, nd[0], nr[0], nd[1], nr[1]);

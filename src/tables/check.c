@@ -399,14 +399,14 @@ static void check_curve_shape(checker *c, const dct_tables *t, size_t l, variabl
         env_lo = fmin(env_lo, lo);
         env_hi = fmax(env_hi, hi);
     }
-    // Differences smaller than this are ties: optimiser round-off is not a reversal. Directions
-    // are read from the values the ECU stores (the label map's resolution), as the smoothing
-    // reads them: a change that rounds away is none.
-    const double tie = 1e-9 * (env_hi - env_lo);
+    // Directions are read from the values the ECU stores (written at the label map's
+    // resolution, inside each row's bounds), as the smoothing reads them: a change that rounds
+    // away is none. Differences smaller than the tie are optimiser round-off, not a direction.
+    const double tie = DCT_TABLES_DIRECTION_TIE * (env_hi - env_lo);
     dct_labelmap m;
     dct_tables_labels(t, &m);
-    const double step =
-        m.outputs[q == VAR_RISE_RATE ? DCT_LABELMAP_RISE_RATE_MAP : DCT_LABELMAP_MAX_PRESSURE_MAP].resolution;
+    const dct_labelmap_output *out =
+        &m.outputs[q == VAR_RISE_RATE ? DCT_LABELMAP_RISE_RATE_MAP : DCT_LABELMAP_MAX_PRESSURE_MAP];
     int last_sign = 0;
     unsigned reversals = 0;
     char where[512] = "";
@@ -414,7 +414,7 @@ static void check_curve_shape(checker *c, const dct_tables *t, size_t l, variabl
     for (size_t i = 1; i < n; ++i) {
         const dct_tables_row *r0 = life_row(t, l, i - 1), *r1 = life_row(t, l, i);
         double a = dct_tables_value(r0, q), b = dct_tables_value(r1, q), d = b - a;
-        double stored = step > 0.0 ? (round(b / step) - round(a / step)) * step : d;
+        double stored = dct_tables_written_value(out, r1, q) - dct_tables_written_value(out, r0, q);
         if (fabs(stored) > tie) {
             int sign = stored > 0.0 ? 1 : -1;
             if (last_sign != 0 && sign != last_sign) {

@@ -108,6 +108,19 @@ bool dct_labelmap_output_name(const dct_labelmap *map, dct_labelmap_output_id id
     return true;
 }
 
+double dct_labelmap_stored(double step, double x, double lo, double hi)
+{
+    if (!(step > 0.0)) {
+        return x;
+    }
+    double q = round(x / step) * step;
+    // The bounds are constraints (the lower maximum pressure is the torque-capacity reserve):
+    // rounding to the step must not cross them, so it steps inward instead.
+    if (x >= lo && q < lo) q += step;
+    if (x <= hi && q > hi) q -= step;
+    return q;
+}
+
 double dct_labelmap_quantize(const dct_labelmap_output *out, double v)
 {
     if (!(out->resolution > 0.0)) {
@@ -597,8 +610,8 @@ static dct_status check_output(const lm_ctx *c, const lm_output_doc *d, dct_labe
     const lm_key *e = keys_find(c->keys, path);
     if (e) {
         double r = 0.0;
-        if (!strict_number(e, &r) || !(r > 0.0)) {
-            return bad(c, path, "a number > 0 (the step the ECU stores the value in)");
+        if (!strict_number(e, &r) || !(r >= DCT_LABELMAP_RESOLUTION_MIN && r <= DCT_LABELMAP_RESOLUTION_MAX)) {
+            return bad(c, path, "a number from 1e-9 to 1e6 (the step the ECU stores the value in)");
         }
         if (o->has_limits && r > o->max - o->min) {
             return bad(c, path, "a step no larger than the limits' range");

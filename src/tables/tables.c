@@ -107,13 +107,9 @@ void dct_tables_bounds_of(const dct_tables_row *row, variable v, double *lo, dou
 
 double dct_tables_written_value(const dct_labelmap_output *out, const dct_tables_row *row, variable v)
 {
-    double x = dct_tables_value(row, v), q = dct_labelmap_quantize(out, x), lo, hi;
+    double lo, hi;
     dct_tables_bounds_of(row, v, &lo, &hi);
-    // The bounds are constraints (the lower maximum pressure is the torque-capacity reserve):
-    // rounding to the resolution must not cross them, so it steps inward instead.
-    if (out->resolution > 0.0 && x >= lo && q < lo) q += out->resolution;
-    if (out->resolution > 0.0 && x <= hi && q > hi) q -= out->resolution;
-    return q;
+    return dct_labelmap_stored(out->resolution, dct_tables_value(row, v), lo, hi);
 }
 
 /* ---- the check's public face ------------------------------------------- */
