@@ -24,7 +24,17 @@ static double num(const json_t *o, const char *key)
     return json_is_number(v) ? json_number_value(v) : NAN;
 }
 
-/// Reversals of direction of a curve (changes below 1e-9 of the range are no change).
+/// A value as the ECU stores it (problems/sedan_dct6.labels.yaml: 0.1 bar/s, 0.01 bar): the
+/// nearest multiple of the step, one step back inside the row's bounds if rounding left them.
+static double as_stored(double x, double step, double lo, double hi)
+{
+    double k = floor(x / step + 0.5) * step;
+    if (k < lo && x >= lo) return k + step;
+    if (k > hi && x <= hi) return k - step;
+    return k;
+}
+
+/// Reversals of direction of a curve as stored (changes below 1e-9 of the range are no change).
 static int reversals(const double *v, size_t n, double range)
 {
     int count = 0, dir = 0;
@@ -44,6 +54,7 @@ static void check_level(const json_t *life, size_t level, double reserve_factor)
         MAX_LIFE = 64
     };
     double rise[MAX_LIFE], pmax[MAX_LIFE], range_r = 0, range_p = 0, cost = 0, best = 0;
+    double rise_stored[MAX_LIFE], pmax_stored[MAX_LIFE]; // the directions the tables rule reads
     size_t n = 0;
     size_t i;
     json_t *row;
@@ -52,6 +63,9 @@ static void check_level(const json_t *life, size_t level, double reserve_factor)
         if ((size_t)num(row, "level") != level || n >= MAX_LIFE) continue;
         rise[n] = num(row, "rise_rate_bar_per_s");
         pmax[n] = num(row, "max_pressure_bar");
+        rise_stored[n] =
+            as_stored(rise[n], 0.1, num(row, "rise_rate_min_bar_per_s"), num(row, "rise_rate_max_bar_per_s"));
+        pmax_stored[n] = as_stored(pmax[n], 0.01, num(row, "max_pressure_min_bar"), num(row, "max_pressure_max_bar"));
         double rr = num(row, "rise_rate_max_bar_per_s") - num(row, "rise_rate_min_bar_per_s");
         double pr = num(row, "max_pressure_max_bar") - num(row, "max_pressure_min_bar");
         if (n > 0) {
@@ -73,8 +87,8 @@ static void check_level(const json_t *life, size_t level, double reserve_factor)
     }
     CHECK(n >= DCT_TABLES_MIN_LIFE_POINTS);
     CHECK(cost <= DCT_TABLES_SUM_COST_RATIO * best);
-    CHECK(reversals(rise, n, range_r) <= DCT_TABLES_MAX_REVERSALS);
-    CHECK(reversals(pmax, n, range_p) <= DCT_TABLES_MAX_REVERSALS);
+    CHECK(reversals(rise_stored, n, range_r) <= DCT_TABLES_MAX_REVERSALS);
+    CHECK(reversals(pmax_stored, n, range_p) <= DCT_TABLES_MAX_REVERSALS);
 }
 
 /// The DCM's map blocks: sizes, axes and every value as in the JSON, at the label map's

@@ -412,6 +412,29 @@ static int write_pictures_and_report(const search_setup *s, const calib_run *r, 
     return DCT_EXIT_OK;
 }
 
+/// The tables' note: the run, the search settings in effect (warm starts, the noise-tied stop
+/// and its cost noise) and every --set as given.
+static void search_note(const search_setup *s, char *out, size_t size)
+{
+    dct_search_def def;
+    char msg[256];
+    bool ok = dct_calib_search_def(s->problem, s->method, s->fidelity, &def, msg, sizeof msg) == DCT_OK &&
+              dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) == DCT_OK;
+    int n = snprintf(out, size, "dctcal calibrate; search: ");
+    if (ok) {
+        n += snprintf(out + n, size - (size_t)n, "warm starts %s, noise-tied stop %s (cost noise %g)",
+                      def.warm_start ? "on" : "off", def.noise_stop ? "on" : "off", def.cost_noise_rel);
+    }
+    for (size_t i = 0; i < s->setting_count && (size_t)n < size; ++i) {
+        n += snprintf(out + n, size - (size_t)n, "%s--set %s", i ? " " : ", given ", s->settings[i]);
+    }
+    if ((size_t)n < size) {
+        snprintf(out + n, size - (size_t)n,
+                 "; the search fidelity made these tables, full_fidelity_check.csv re-simulates each search's optimum "
+                 "at full fidelity");
+    }
+}
+
 /// Writes the tables and the check file into the staging folder; returns an exit code.
 static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_outputs *outs)
 {
@@ -429,8 +452,11 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
     t.fidelity = fidelity_label(s->fidelity);
     t.seed = p->calibration.seed;
     t.git_revision = DCTCAL_GIT_REVISION;
-    t.note = "dctcal calibrate; the search fidelity made these tables, full_fidelity_check.csv re-simulates each "
-             "search's optimum at full fidelity";
+    // The strategies and every --set change the tables without changing the problem file, so
+    // the note says which were in effect.
+    char note[1024];
+    search_note(s, note, sizeof note);
+    t.note = note;
     t.label_prefix = p->calibration.table_prefix;
     t.labels = &r->labels;
     t.provenance.created_utc = created;
