@@ -13,27 +13,13 @@ OUT=${2:-/tmp/bench_integrator_agreement}
 PROBLEM=problems/sedan_dct6.yaml
 mkdir -p "$OUT"
 : >"$OUT/wall.txt"
-here=$(pwd)
 
-# setting name, integrator, factor, rtol, angle, speed and displacement atols
-variant() {
-    sed -e "s/^  integrator_full: .*/  integrator_full: $2/" \
-        -e "s/^  full_tolerance_factor: .*/  full_tolerance_factor: $3/" \
-        -e "s/^  rtol: 1.0e-5/  rtol: $4/" \
-        -e "s/^  atol_angle_rad: 1.0e-8/  atol_angle_rad: $5/" \
-        -e "s/^  atol_speed_radps: 1.0e-6/  atol_speed_radps: $6/" \
-        -e "s/^  atol_displacement_m: 1.0e-10/  atol_displacement_m: $7/" \
-        -e "s#^  label_map: \([^ ]*\)#  label_map: $here/problems/\1#" "$PROBLEM" >"$OUT/$1.yaml"
-    for key in "integrator_full: $2" "full_tolerance_factor: $3" "rtol: $4" "atol_angle_rad: $5" "atol_speed_radps: $6" \
-        "atol_displacement_m: $7"; do
-        grep -q "^  $key" "$OUT/$1.yaml" || { echo "$PROBLEM: no solver line for $key" >&2; exit 2; }
-    done
-}
-variant bdf_1e-7 bdf 1 1.0e-7 1.0e-10 1.0e-8 1.0e-12
-variant erk_20 erk 20 1.0e-5 1.0e-8 1.0e-6 1.0e-10
-variant erk_10 erk 10 1.0e-5 1.0e-8 1.0e-6 1.0e-10
-variant erk_5 erk 5 1.0e-5 1.0e-8 1.0e-6 1.0e-10
-variant adams adams 1 1.0e-5 1.0e-8 1.0e-6 1.0e-10
+. bench/solver_variant.sh
+solver_variant "$OUT" bdf_1e-7 bdf 1 1.0e-7 1.0e-10 1.0e-8 1.0e-12
+solver_variant "$OUT" erk_20 erk 20 1.0e-5 1.0e-8 1.0e-6 1.0e-10
+solver_variant "$OUT" erk_10 erk 10 1.0e-5 1.0e-8 1.0e-6 1.0e-10
+solver_variant "$OUT" erk_5 erk 5 1.0e-5 1.0e-8 1.0e-6 1.0e-10
+solver_variant "$OUT" adams adams 1 1.0e-5 1.0e-8 1.0e-6 1.0e-10
 
 for setting in bdf_1e-7 erk_20 erk_10 erk_5 adams; do
     for stage in early metaphase final; do

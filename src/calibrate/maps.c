@@ -254,20 +254,25 @@ static dct_status run_jobs(const dct_calib_batch *b, const dct_calib_task *tasks
     return DCT_OK;
 }
 
+/// The tables' rules, the problem's smoothing weight and the batch's stored steps.
+static dct_smooth_rules smooth_rules(const dct_calib_batch *b)
+{
+    return (dct_smooth_rules){DCT_TABLES_JUMP_FRACTION,
+                              DCT_TABLES_MAX_REVERSALS,
+                              DCT_TABLES_ENTRY_COST_RATIO,
+                              b->problem->calibration.smoothing_weight,
+                              1e3,
+                              DCT_CALIB_TIE_WEIGHT,
+                              {b->stored_step[0], b->stored_step[1]},
+                              DCT_TABLES_DIRECTION_TIE};
+}
+
 /// A stage row: the entry's own choice (a one-entry curve), so that ties break as on the maps.
 static dct_status choose_stage(const dct_calib_batch *b, const dct_calib_task *tasks, size_t k, const recheck_job *jobs,
                                size_t job_count, dct_eval *ev, dct_smooth_candidate *cd, size_t cap,
                                dct_calib_map_entry *out)
 {
-    const dct_calibration_def *cal = &b->problem->calibration;
-    dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION,
-                              DCT_TABLES_MAX_REVERSALS,
-                              DCT_TABLES_ENTRY_COST_RATIO,
-                              cal->smoothing_weight,
-                              1e3,
-                              DCT_CALIB_TIE_WEIGHT,
-                              {b->stored_step[0], b->stored_step[1]},
-                              DCT_TABLES_DIRECTION_TIE};
+    dct_smooth_rules rules = smooth_rules(b);
     size_t n = gather(tasks, k, jobs, job_count, ev, cap);
     for (size_t c = 0; c < n; ++c) {
         cd[c] = (dct_smooth_candidate){{ev[c].x[0], ev[c].x[1]}, ev[c].cost, ev[c].feasible};
@@ -325,15 +330,7 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
         *rechecks = job_count;
         st = run_jobs(b, tasks, jobs, job_count, msg, msg_size);
     }
-    const dct_calibration_def *cal = &b->problem->calibration;
-    dct_smooth_rules rules = {DCT_TABLES_JUMP_FRACTION,
-                              DCT_TABLES_MAX_REVERSALS,
-                              DCT_TABLES_ENTRY_COST_RATIO,
-                              cal->smoothing_weight,
-                              1e3,
-                              DCT_CALIB_TIE_WEIGHT,
-                              {b->stored_step[0], b->stored_step[1]},
-                              DCT_TABLES_DIRECTION_TIE};
+    dct_smooth_rules rules = smooth_rules(b);
     for (size_t l = 0; st == DCT_OK && l < levels; ++l) {
         for (size_t i = 0; i < n_life; ++i) {
             size_t k = life[l * n_life + i];

@@ -527,21 +527,9 @@ static dct_status mpi_batch(const dct_calib_batch *b, dct_calib_task *tasks, siz
 /// A worker rank: the same plan as rank 0, then the tasks it is sent; no file is written.
 static int mpi_work(const cli_args *a, search_setup *s, calib_run *r)
 {
-    dct_calib_batch b = {s->problem,
-                         s->model,
-                         s->key,
-                         s->method,
-                         s->fidelity,
-                         s->threads,
-                         NULL,
-                         s->resume,
-                         !cli_flag(a, "no-verify"),
-                         NULL,
-                         NULL,
-                         dct_interrupt_flag(),
-                         s->settings,
-                         s->setting_count,
-                         {s->stored_step[0], s->stored_step[1]}};
+    dct_calib_batch b = search_batch(s);
+    b.store = NULL; // rank 0 keeps the one store
+    b.verify_full = !cli_flag(a, "no-verify");
     char msg[512];
     dct_interrupt_defer(true);
     dct_status st = dct_calib_mpi_worker(&b, r->tasks, r->task_count, msg, sizeof msg);

@@ -381,25 +381,30 @@ int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup
     return DCT_EXIT_OK;
 }
 
+dct_calib_batch search_batch(const search_setup *s)
+{
+    return (dct_calib_batch){.problem = s->problem,
+                             .model = s->model,
+                             .problem_key = s->key,
+                             .method = s->method,
+                             .fidelity = s->fidelity,
+                             .threads = s->threads,
+                             .store = s->store,
+                             .resume = s->resume,
+                             .interrupt = dct_interrupt_flag(),
+                             .settings = s->settings,
+                             .setting_count = s->setting_count,
+                             .stored_step = {s->stored_step[0], s->stored_step[1]}};
+}
+
 /// Runs the batch with progress; returns an exit code.
 int search_run_batch(const char *command, search_setup *s, dct_calib_task *tasks, size_t n, bool verify)
 {
     progress_state ps = {s->quiet, isatty(STDERR_FILENO) != 0, command};
-    dct_calib_batch b = {s->problem,
-                         s->model,
-                         s->key,
-                         s->method,
-                         s->fidelity,
-                         s->threads,
-                         s->store,
-                         s->resume,
-                         verify,
-                         on_progress,
-                         &ps,
-                         dct_interrupt_flag(),
-                         s->settings,
-                         s->setting_count,
-                         {s->stored_step[0], s->stored_step[1]}};
+    dct_calib_batch b = search_batch(s);
+    b.verify_full = verify;
+    b.progress = on_progress;
+    b.progress_user = &ps;
     char msg[512];
     s->keep = true; // from now on the store holds evaluations worth a --resume
     // SIGINT/SIGTERM stop the batch before the next evaluation; what is done stays stored
@@ -422,21 +427,7 @@ int search_smooth_maps(const char *command, search_setup *s, const dct_calib_tas
                        size_t levels, size_t n_life, const size_t *stages, size_t n_stage, dct_calib_map_entry *out,
                        dct_calib_map_entry *stage_out, size_t *rechecks)
 {
-    dct_calib_batch b = {s->problem,
-                         s->model,
-                         s->key,
-                         s->method,
-                         s->fidelity,
-                         s->threads,
-                         s->store,
-                         s->resume,
-                         false,
-                         NULL,
-                         NULL,
-                         dct_interrupt_flag(),
-                         s->settings,
-                         s->setting_count,
-                         {s->stored_step[0], s->stored_step[1]}};
+    dct_calib_batch b = search_batch(s);
     char msg[512];
     if (!s->quiet) {
         cli_error("dctcal %s: smoothing the maps: re-simulating the neighbours' optima at each life entry\n", command);

@@ -55,6 +55,10 @@ int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s);
 int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup *s);
 void search_setup_free(search_setup *s);
 
+/// The batch of a set-up: its problem, model, store, method, fidelity, threads, settings and
+/// stored steps, the interrupt flag; no verification, no progress (callers set those).
+dct_calib_batch search_batch(const search_setup *s);
+
 /// Runs the batch with progress and SIGINT/SIGTERM handling; returns an exit code.
 int search_run_batch(const char *command, search_setup *s, dct_calib_task *tasks, size_t n, bool verify);
 /// Step 3: begins the staging folder of out in *outs (dctcal/outputs.h), then runs the batch.
