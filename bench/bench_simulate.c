@@ -16,6 +16,7 @@
 #include "dctcal/model.h"
 #include "dctcal/problem.h"
 #include "dctcal/sim.h"
+#include "trace_compare.h"
 
 typedef struct candidate {
     dct_integrator integrator;
@@ -83,29 +84,8 @@ static dct_sim_result *run(const char *path, dct_fidelity fid, candidate c, int 
 /// RMS difference of the on-coming hub speed between two traces over the shared grid rows.
 static double hub_rms(const dct_sim_result *a, const dct_sim_result *b, double dt)
 {
-    int ca = dct_trace_column(a->trace, "even_hub_speed_rpm");
-    int cb = dct_trace_column(b->trace, "even_hub_speed_rpm");
-    size_t j = 0;
-    double sum = 0.0;
-    long n = 0;
-    for (size_t i = 0; i < a->trace->row_count; ++i) {
-        double t = dct_trace_at(a->trace, i, 0);
-        double k = t / dt;
-        if (fabs(k - round(k)) > 1e-6) {
-            continue; // event row
-        }
-        while (j < b->trace->row_count && dct_trace_at(b->trace, j, 0) < t - 1e-12) ++j;
-        if (j >= b->trace->row_count || fabs(dct_trace_at(b->trace, j, 0) - t) > 1e-12) {
-            continue;
-        }
-        if (t < a->t_command_s || t > fmin(a->t_end_s, b->t_end_s)) {
-            continue;
-        }
-        double d = dct_trace_at(a->trace, i, (size_t)ca) - dct_trace_at(b->trace, j, (size_t)cb);
-        sum += d * d;
-        ++n;
-    }
-    return n ? sqrt(sum / (double)n) : NAN;
+    long rows = 0;
+    return hub_rms_difference(a, b, dt, &rows);
 }
 
 int main(int argc, char **argv)

@@ -7,29 +7,16 @@
 /// Over factors 16-24 the loss error scatters between 0.0005 and 0.0063 J with rounding.
 #include <math.h>
 
+#include "../bench/trace_compare.h"
 #include "check.h"
 #include "dctcal/metrics.h"
 #include "sim_fixture.h"
 
 static double hub_rms(const dct_sim_result *a, const dct_sim_result *b, double dt)
 {
-    int ca = dct_trace_column(a->trace, "even_hub_speed_rpm"), cb = dct_trace_column(b->trace, "even_hub_speed_rpm");
-    size_t j = 0;
-    double sum = 0.0;
-    long n = 0;
-    for (size_t i = 0; i < a->trace->row_count; ++i) { // the grid rows both traces have
-        double t = dct_trace_at(a->trace, i, 0);
-        if (fabs(t / dt - round(t / dt)) > 1e-6 || t < a->t_command_s || t > fmin(a->t_end_s, b->t_end_s)) {
-            continue; // an event row, or outside the shift
-        }
-        while (j < b->trace->row_count && dct_trace_at(b->trace, j, 0) < t - 1e-12) ++j;
-        if (j < b->trace->row_count && fabs(dct_trace_at(b->trace, j, 0) - t) <= 1e-12) {
-            double d = dct_trace_at(a->trace, i, (size_t)ca) - dct_trace_at(b->trace, j, (size_t)cb);
-            sum += d * d;
-            ++n;
-        }
-    }
-    return n > 1000 ? sqrt(sum / (double)n) : NAN; // the shift has ~4 000 grid rows
+    long rows = 0;
+    double rms = hub_rms_difference(a, b, dt, &rows);
+    return rows > 1000 ? rms : NAN; // the shift has ~4 000 grid rows
 }
 
 static void run(fixture *f, bool reference, dct_metrics *m)
