@@ -7,6 +7,7 @@
 /// DCM map holds the JSON's values on the JSON's axes.
 #include <jansson.h>
 #include <math.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -139,6 +140,25 @@ int main(void)
     double factor = num(prov, "reserve_factor");
     CHECK(factor >= 1.0);
     for (size_t l = 0; l < json_array_size(levels); ++l) check_level(life, l, factor);
+    // Stage rows (docs/calibration.md, step 3): in the default problem every stage shares its
+    // search with a life point (0, 150 000 and 250 000 km hold the stages' own frictions), so
+    // each stage row is the map's calibration at one of them, and within the entry rule of
+    // its own best.
+    const json_t *stages = json_object_get(root, "stages");
+    CHECK(json_array_size(stages) == 3 * json_array_size(levels));
+    for (size_t k = 0; k < json_array_size(stages); ++k) {
+        const json_t *row = json_array_get(stages, k);
+        CHECK(num(row, "best_cost") <= num(row, "cost"));
+        CHECK(num(row, "cost") <= DCT_TABLES_ENTRY_COST_RATIO * num(row, "best_cost"));
+        bool in_map = false;
+        for (size_t i = 0; i < json_array_size(life); ++i) {
+            const json_t *m = json_array_get(life, i);
+            in_map |= num(m, "level") == num(row, "level") &&
+                      num(m, "rise_rate_bar_per_s") == num(row, "rise_rate_bar_per_s") &&
+                      num(m, "max_pressure_bar") == num(row, "max_pressure_bar") && num(m, "cost") == num(row, "cost");
+        }
+        CHECK(in_map);
+    }
     // Full load is on the axis: the top level is within 10 % of the engine's 237 N m at the upshift.
     CHECK(num(json_array_get(levels, json_array_size(levels) - 1), "input_torque_nm") >= 0.9 * 237.0);
     FILE *f = fopen("calibration/calibration.dcm", "rb");
