@@ -11,6 +11,7 @@
 
 #include "check.h"
 #include "cli_run.h"
+#include "dctcal/diagnose.h"
 
 static char tmpdir[256];
 
@@ -187,10 +188,16 @@ static void diagnose_should_replay_at_a_life(void)
         snprintf(dir, sizeof dir, "%s/dlife%d", tmpdir, k);
         CHECK(cli_runf(out, sizeof out,
                        "%s diagnose problems/sedan_dct6.yaml %s/l1.csv --fit-evaluations 6 --quiet %s --out %s",
-                       DCTCAL_BINARY, tmpdir, k == 0 ? "--life-km 175000" : "", dir) == 0);
+                       DCTCAL_BINARY, tmpdir, k == 0 ? "--life-km 175000 --refit 0" : "", dir) == 0);
         snprintf(path, sizeof path, "%s/diagnosis.json", dir);
         json_t *d = cli_read_json(path);
         gap[k] = cli_json_number(d, "gap_before");
+        // The settings the verdict depends on are recorded; the re-fit is on unless --refit 0.
+        const json_t *settings = cli_json_find(d, "settings");
+        CHECK(json_integer_value(json_object_get(settings, "refit_effects")) == (k == 0 ? 0 : DCT_DIAG_CLI_REFIT));
+        CHECK(json_integer_value(json_object_get(settings, "fit_evaluations")) == 6);
+        const char *fidelity = json_string_value(json_object_get(settings, "fidelity"));
+        CHECK(fidelity && strcmp(fidelity, "fast") == 0);
         const json_t *life = cli_json_find(d, "life_km"), *stage = cli_json_find(d, "stage");
         CHECK(k == 0 ? json_number_value(life) == 175000.0 && json_is_null(stage)
                      : json_is_null(life) &&

@@ -8,7 +8,8 @@ overlay.png). Pure Python (standard library), like tools/engine_map.py.
 usage: python3 tools/dev1_diagnose.py [--dctcal build/dctcal] [--problem problems/sedan_dct6.yaml]
            [--dev ../shared/validation/independent-plant/dev1] [--out results/diagnose_dev1]
            [--threads 2] [--refit N] [--cases d01,d03,...] [--reuse]
-  --refit   passed to dctcal diagnose (default 0: off; docs/diagnose.md "Re-fitted joint fit")
+  --refit   passed to dctcal diagnose (default 3, its own default; 0: off; docs/diagnose.md
+            "Re-fitted joint fit")
   --cases   only these cases (e.g. to time a few on an idle machine)
   --reuse   score the diagnoses already in OUT/cases/ instead of running them again
 """
@@ -36,7 +37,7 @@ FAMILIES = ["none", "hydraulic", "kiss", "drag", "backlash", "pulsation", "senso
 def args_of(argv):
     opts = parse_options(argv, {"--dctcal": "build/dctcal", "--problem": "problems/sedan_dct6.yaml",
             "--dev": "../shared/validation/independent-plant/dev1", "--out": "results/diagnose_dev1",
-            "--threads": "2", "--refit": "0", "--cases": "", "--reuse": False}, __doc__, "dev1_diagnose.py")
+            "--threads": "2", "--refit": "3", "--cases": "", "--reuse": False}, __doc__, "dev1_diagnose.py")
     return opts
 
 

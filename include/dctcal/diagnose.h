@@ -29,6 +29,11 @@ const char *dct_diag_channel_name(int c);
 const char *dct_diag_phase_name(int p);
 const char *dct_diag_band_name(int b);
 
+/// The re-fits `dctcal diagnose` and `dctcal blindtest` make unless `--refit` says otherwise:
+/// on dev1 and on the foreign-plant blind check they name more effects right and none wrong
+/// that the linearised joint fit named right (docs/diagnose.md "Re-fitted joint fit").
+#define DCT_DIAG_CLI_REFIT 3u
+
 /// Settings. Fill with dct_diag_def_default().
 typedef struct dct_diag_def {
     dct_fidelity fidelity;    ///< of the model the diagnosis simulates (default fast)
@@ -39,7 +44,8 @@ typedef struct dct_diag_def {
     unsigned threads;         ///< simulations run in parallel (default 2)
     /// When the nuisance-only point is bent, the nuisance of this many effects (those that fit
     /// best at the nominal plant) is fitted again with the effect on (docs/diagnose.md "Re-fitted
-    /// joint fit"). Default 0: off.
+    /// joint fit"). Default 0: off, as `dctcal recalibrate` runs it; `diagnose` and `blindtest`
+    /// default to DCT_DIAG_CLI_REFIT.
     unsigned refit_effects;
     /// The problem the model was compiled from (borrowed; changed and restored under a lock to
     /// compile the nuisance models). NULL: only the nuisance parameters the replay realises

@@ -39,8 +39,8 @@ const char cli_diagnose_help[] =
     "         --life-km KM (replay every shift with the friction law of that clutch life,\n"
     "         0..1e7, instead of its sidecar's stage: the life `dctcal recalibrate` writes a\n"
     "         vehicle's problem for, in its recalibration.json),\n"
-    "         --refit N (0..12, default 0 = off: when the nuisance-only fit holds parameters at\n"
-    "         their bounds and wants them wider, fit the nuisance again with each of the N\n"
+    "         --refit N (0..12, default 3; 0 = off: when the nuisance-only fit holds parameters\n"
+    "         at their bounds and wants them wider, fit the nuisance again with each of the N\n"
     "         effects that fit best at the nominal plant; about 65 more replays per shift each;\n"
     "         docs/diagnose.md \"Re-fitted joint fit\")\n";
 
@@ -99,7 +99,9 @@ int cmd_diagnose(const cli_args *a)
     const char *out = cli_get(a, "out");
     if (!cli_out_dir_ok("diagnose", out)) return DCT_EXIT_USAGE;
     dct_diag_def def;
-    if (!cli_fit_options(a, &def) || !cli_unsigned(a, "refit", 0, 12, &def.refit_effects)) return DCT_EXIT_USAGE;
+    if (!cli_fit_options(a, &def)) return DCT_EXIT_USAGE;
+    def.refit_effects = DCT_DIAG_CLI_REFIT;
+    if (!cli_unsigned(a, "refit", 0, 12, &def.refit_effects)) return DCT_EXIT_USAGE;
     double life_km = NAN;
     if (!cli_double_in(a, "life-km", 0.0, CLI_MAX_LIFE_KM, "km", &life_km)) return DCT_EXIT_USAGE;
     size_t n = (size_t)a->positional_count - 1;
@@ -192,7 +194,7 @@ const char cli_blindtest_help[] =
     "\n"
     "options: --cases N (default 30), --seed K (default 1), --shifts N per case (default 3),\n"
     "         --perturb F (default 0.05), --noise-rpm N (default 2), --fit-evaluations N (default 48),\n"
-    "         --threads N candidate fits in parallel (default 2), --refit N (0..12, default 0:\n"
+    "         --threads N candidate fits in parallel (default 2), --refit N (0..12, default 3:\n"
     "         the diagnosis's re-fitted joint fit, as in dctcal diagnose --refit),\n"
     "         --shift-control M the shift control of every synthesised shift (paper|coordinated;\n"
     "         default: the problem's shift.control; the diagnosis replays the recorded commands)\n";
@@ -215,6 +217,7 @@ int cmd_blindtest(const cli_args *a)
     const char *out = cli_get(a, "out");
     if (!cli_out_dir_ok("blindtest", out)) return DCT_EXIT_USAGE;
     dct_blind_def def = dct_blind_def_default();
+    def.diag.refit_effects = DCT_DIAG_CLI_REFIT;
     long long seed = 1;
     if (!cli_unsigned(a, "cases", 1, DCT_BLIND_MAX_CASES, &def.cases) || !cli_long(a, "seed", 0, LLONG_MAX, &seed) ||
         !cli_unsigned(a, "shifts", 1, 8, &def.shifts_per_case) ||

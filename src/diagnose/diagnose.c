@@ -777,7 +777,7 @@ static json_t *folds_json(const double *gaps, size_t folds, int *ok)
 
 /// diagnosis.json (docs/diagnose.md): the verdict, the gaps and the ranking; NULL when
 /// memory runs out.
-static json_t *diagnosis_json(const dct_diag_report *r)
+static json_t *diagnosis_json(const dct_diag_def *def, const dct_diag_report *r)
 {
     json_t *root = json_object(), *where = json_object(), *params = json_object(), *ranking = json_array();
     int ok = dct_json_set(where, "phase", dct_json_text(r->where_phase));
@@ -845,6 +845,12 @@ static json_t *diagnosis_json(const dct_diag_report *r)
     ok &= dct_json_set(root, "heldout_shifts", json_integer((json_int_t)r->heldout_count));
     ok &= dct_json_set(root, "holdout", json_boolean(r->holdout));
     ok &= dct_json_set(root, "simulations", json_integer((json_int_t)r->simulations));
+    // The settings the verdict depends on, so that a diagnosis.json says how it was made.
+    json_t *settings = json_object();
+    ok &= dct_json_set(settings, "fidelity", dct_json_text(def->fidelity == DCT_FIDELITY_FULL ? "full" : "fast"));
+    ok &= dct_json_set(settings, "fit_evaluations", json_integer((json_int_t)def->fit_evaluations));
+    ok &= dct_json_set(settings, "refit_effects", json_integer((json_int_t)def->refit_effects));
+    ok &= dct_json_set(root, "settings", settings);
     ok &= dct_json_set(root, "ranking", ranking);
     if (!ok) {
         json_decref(root);
@@ -1027,7 +1033,8 @@ dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, s
         return DCT_ERR_IO;
     }
     char path[4096];
-    dct_status st = dct_json_file_write(dct_path_join(path, sizeof path, dir, "diagnosis.json"), diagnosis_json(r), 6);
+    dct_status st =
+        dct_json_file_write(dct_path_join(path, sizeof path, dir, "diagnosis.json"), diagnosis_json(def, r), 6);
     if (st != DCT_OK) {
         snprintf(err, err_size, st == DCT_ERR_NOMEM ? "out of memory writing %s" : "cannot write %s", path);
         return st;
