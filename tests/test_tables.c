@@ -641,6 +641,24 @@ static void write_should_refuse_a_table_the_label_map_does_not_fit(void)
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK);
     fx.life[2 * LIFE + 6].max_pressure_bar = 10.004; // above the limit as computed
     CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_ERR_VALUE);
+
+    // A step with no multiple inside a row's bounds (the maximum pressure's lower bound is the
+    // torque-capacity reserve, a hard constraint): rounding one step inward would cross the
+    // other bound, 7.213 bar in [7.1, 7.45] would be written 5.0. Refused, nothing written.
+    fixture_init(&fx);
+    CHECK(load_text(dir,
+                    labels_with("limits: [0.0, 20.0], resolution: 0.01}\n  rise",
+                                "limits: [0.0, 20.0], resolution: 2.5}\n  rise"),
+                    &m, msg, sizeof msg) == DCT_OK);
+    fx.t.labels = &m;
+    CHECK(dct_tables_check(&fx.t, report, sizeof report) == DCT_OK); // every row holds 7.5 or 10
+    fx.life[0].bounds.max_pressure_min_bar = 7.1;
+    fx.life[0].bounds.max_pressure_max_bar = 7.45;
+    CHECK(dct_tables_write_all(&fx.t, out, report, sizeof report) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(report,
+                       "error: level 0 (83.7 N m) life row 0 (0.0 km): max_pressure_bar = 7.213 is written 5.0 "
+                       "at the resolution 2.5 bar of DCT_K2_MaxPressure_Map, outside its bounds [7.1, 7.45] bar");
+    CHECK(!exists(out));
     remove_tree(dir);
 }
 

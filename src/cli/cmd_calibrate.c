@@ -173,6 +173,30 @@ static int labels_hold_bounds(const dct_problem *p, const dct_labelmap *m)
     return DCT_EXIT_OK;
 }
 
+/// The maximum pressure an entry may hold is [max(lower bound, reserve), upper bound] (its
+/// row's bounds, fill_row): the reserve can make that range narrower than the problem's, so a
+/// resolution the whole search range admits (labels_hold_bounds) may have no multiple inside
+/// it, and rounding would then store a value below the reserve. Refused now (exit 3), not
+/// found after the search.
+static int resolution_fits_entry(const dct_problem *p, const dct_labelmap *m, const dct_calib_point *pt, bool is_stage)
+{
+    dct_labelmap_output_id id = is_stage ? DCT_LABELMAP_MAX_PRESSURE_STAGE_CURVE : DCT_LABELMAP_MAX_PRESSURE_MAP;
+    const dct_labelmap_output *o = &m->outputs[id];
+    double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM];
+    dct_calib_search_bounds(p, lower, upper);
+    double lo = fmax(lower[1], pt->reserve_pressure_bar), hi = upper[1];
+    if (!(o->resolution > 0.0)) return DCT_EXIT_OK;
+    double at_lo = dct_labelmap_stored(o->resolution, lo, lo, hi);
+    double at_hi = dct_labelmap_stored(o->resolution, hi, lo, hi);
+    if (at_lo >= lo && at_lo <= hi && at_hi >= lo && at_hi <= hi) return DCT_EXIT_OK;
+    cli_error("dctcal calibrate: label map %s: outputs.%s.resolution = %g %s: expected a step with a multiple inside "
+              "every entry's range of the maximum pressure; at %s and %.4g N m it is [%.6g, %g] %s (its lower bound "
+              "is %s) and holds none, so the stored value would cross a bound\n",
+              m->source, dct_labelmap_output_key(id), o->resolution, o->unit, pt->label, pt->input_torque_nm, lo, hi,
+              o->unit, lo > lower[1] ? "the torque-capacity reserve" : "shift.max_pressure_bar's minimum");
+    return DCT_EXIT_INPUT;
+}
+
 /// Levels, their points and tasks; refuses a reserve the pressure range cannot give (exit 3).
 static int plan(const char *file, search_setup *s, calib_run *r)
 {
@@ -242,6 +266,8 @@ static int plan(const char *file, search_setup *s, calib_run *r)
                 cli_error("dctcal calibrate: %s\n", msg);
                 return DCT_EXIT_INPUT;
             }
+            rc = resolution_fits_entry(s->problem, &r->labels, &t->point, s->points[k].stage[0] != '\0');
+            if (rc != DCT_EXIT_OK) return rc;
         }
     }
     return DCT_EXIT_OK;

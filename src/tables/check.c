@@ -483,12 +483,26 @@ static void check_costs(checker *c, const dct_tables *t)
 static void check_limits(checker *c, const dct_tables *t, const dct_labelmap *m, bool is_stage, size_t l, size_t i)
 {
     const dct_tables_row *row = is_stage ? stage_row(t, l, i) : life_row(t, l, i);
-    char who[224], name[LABEL_BUF], v[NUM_BUF], w[NUM_BUF], a[NUM_BUF], b[NUM_BUF];
+    char who[224], name[LABEL_BUF], v[NUM_BUF], w[NUM_BUF], a[NUM_BUF], b[NUM_BUF], r[NUM_BUF];
     for (variable q = VAR_RISE_RATE; q < VAR_COUNT; ++q) {
         dct_labelmap_output_id id =
             is_stage ? dct_tables_variables[q].stage_output : dct_tables_variables[q].map_output;
         const dct_labelmap_output *out = &m->outputs[id];
         double x = dct_tables_value(row, q), written = dct_tables_written_value(out, row, q);
+        // The row's bounds are constraints (the maximum pressure's lower bound is the torque-
+        // capacity reserve): a value within them must not be written outside them, which a
+        // resolution with no multiple inside the bounds would do.
+        double lo, hi;
+        dct_tables_bounds_of(row, q, &lo, &hi);
+        if (x >= lo && x <= hi && !(written >= lo && written <= hi)) {
+            dct_labelmap_output_name(m, id, row->stage, name, sizeof name);
+            finding(c, SEV_ERROR,
+                    "%s: %s = %s is written %s at the resolution %s %s of %s, outside its bounds [%s, %s] %s "
+                    "(label map %s)",
+                    row_name(who, sizeof who, t, is_stage, l, i), dct_tables_variables[q].column,
+                    dct_tables_fmt_num(v, x), dct_tables_fmt_num(w, written), dct_tables_fmt_num(r, out->resolution),
+                    out->unit, name, dct_tables_fmt_num(a, lo), dct_tables_fmt_num(b, hi), out->unit, m->source);
+        }
         if (!out->has_limits || (x >= out->min && x <= out->max && written >= out->min && written <= out->max)) {
             continue;
         }

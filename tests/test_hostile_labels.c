@@ -1,0 +1,85 @@
+// SPDX-License-Identifier: MIT
+/// Hostile review of the label map's resolution and of calibrate's --set (branch
+/// hostile-review): a maximum-pressure resolution that the whole search range admits but an
+/// entry's range does not (the torque-capacity reserve raises its lower bound) is refused
+/// before any search with exit 3, instead of storing a value below the reserve. Each command
+/// stops before its search, so the test takes a second; every run is under `timeout`.
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "check.h"
+#include "cli_run.h"
+
+#define PROBLEM "problems/sedan_dct6.yaml"
+#define LABELS  "problems/sedan_dct6.labels.yaml"
+
+static char tmpdir[256];
+
+/// Writes `from` with the first `old` replaced by `new` (every occurrence when `all`) to `to`.
+static bool copy_replacing(const char *from, const char *to, const char *old, const char *new, bool all)
+{
+    char *text = cli_read_text(from, NULL);
+    if (!text || !strstr(text, old)) {
+        free(text);
+        return false;
+    }
+    FILE *f = fopen(to, "wb");
+    bool ok = f != NULL;
+    const char *at = text;
+    for (const char *hit; f && (hit = strstr(at, old)) != NULL;) {
+        fwrite(at, 1, (size_t)(hit - at), f);
+        fputs(new, f);
+        at = hit + strlen(old);
+        if (!all) break;
+    }
+    if (f) {
+        fputs(at, f);
+        ok = fclose(f) == 0;
+    }
+    free(text);
+    return ok;
+}
+
+/// The default problem in tmpdir with a label map whose maximum-pressure resolution is
+/// `step`; runs calibrate into tmpdir/NAME and returns its exit code (out: what it printed).
+static int calibrate_with_step(const char *name, const char *step, char *out, size_t size)
+{
+    char labels[512], problem[512], cmd[2048], res[64];
+    snprintf(labels, sizeof labels, "%s/sedan_dct6.labels.yaml", tmpdir);
+    snprintf(problem, sizeof problem, "%s/p.yaml", tmpdir);
+    snprintf(res, sizeof res, "resolution: %s\n", step);
+    CHECK(copy_replacing(LABELS, labels, "resolution: 0.01\n", res, true));
+    CHECK(copy_replacing(PROBLEM, problem, "max_evaluations: 60", "max_evaluations: 6", false));
+    snprintf(cmd, sizeof cmd, "%s calibrate %s --fidelity fast --no-verify --quiet --out %s/%s", DCTCAL_BINARY, problem,
+             tmpdir, name);
+    return cli_run_timed(cmd, out, size);
+}
+
+/// At 230 N m the reserve raises the lowest maximum pressure to 4.1 .. 5.0 bar: [4.5, 8] bar
+/// holds no multiple of 4.5 bar although the search range [3, 8] bar does (4.5). The old code
+/// searched, then wrote 4.5 bar where the reserve needs 4.99 bar (6.78 rounds to 9, one step
+/// inward is 4.5), exit 0.
+static void a_step_no_entry_range_holds_should_be_refused(void)
+{
+    char out[8192], path[512];
+    CHECK(calibrate_with_step("coarse", "4.5", out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, ".resolution = 4.5 bar: expected a step with a multiple inside every entry's range of "
+                            "the maximum pressure; at ");
+    CHECK_STR_CONTAINS(out, "(its lower bound is the torque-capacity reserve) and holds none");
+    snprintf(path, sizeof path, "%s/coarse", tmpdir);
+    CHECK(!cli_exists(path)); // refused before the search: no output folder
+    // A step every entry's range holds (5 bar: 5 is in [4.99, 8]) still runs.
+    CHECK(calibrate_with_step("five", "5", out, sizeof out) == 0);
+    snprintf(path, sizeof path, "%s/five/calibration.dcm", tmpdir);
+    CHECK(cli_exists(path));
+}
+
+int main(void)
+{
+    if (!cli_temp_dir(tmpdir, sizeof tmpdir, "hostile_labels")) return 1;
+    a_step_no_entry_range_holds_should_be_refused();
+    cli_remove_tree(tmpdir);
+    return check_report("test_hostile_labels");
+}
