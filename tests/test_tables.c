@@ -582,6 +582,18 @@ static void labelmap_should_reject_bad_files_with_file_line_key(void)
         {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0.0], resolution: 0.1}\n  max",
          "key 'outputs.rise_rate_map.limits': expected exactly 2 entries [min, max]"},
         {"format_version: 1\n", "format_version: 2\n", ":2: key 'format_version': value '2': expected 1"},
+        // The problem file's number grammar: no hex (strtod read 0x10 as 16), no signed zero (the
+        // tables printed "physical limits -0.0"), no leading zero in a count (libcyaml read 07 as
+        // octal 7, 010 as 8).
+        {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0.0, 100.0], resolution: 0x10}\n  max",
+         ":11: key 'outputs.rise_rate_map.resolution': value '0x10': expected a number from 1e-9 to 1e6"},
+        {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [-0, 100.0], resolution: 0.1}\n  max",
+         ":11: key 'outputs.rise_rate_map.limits[0]': value '-0': expected a finite decimal number"},
+        {"limits: [0.0, 100.0], resolution: 0.1}\n  max", "limits: [0x0, 100.0], resolution: 0.1}\n  max",
+         ":11: key 'outputs.rise_rate_map.limits[0]': value '0x0': expected a finite decimal number"},
+        {"    points: 7\n", "    points: 010\n", ":8: key 'axes.life.points': value '010': expected a whole number"},
+        {"    points: 7\n", "    points: 0x7\n", ":8: key 'axes.life.points': value '0x7': expected a whole number"},
+        {"format_version: 1\n", "format_version: 0x1\n", ":2: key 'format_version': value '0x1': expected 1"},
         {"format_version: 1\n", "format_version: 1\nformat: dctcal-label-map\n", ":3: key 'format': repeated"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {

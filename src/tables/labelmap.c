@@ -15,6 +15,8 @@
 #include <cyaml/cyaml.h>
 #include <yaml.h>
 
+#include "base/decimal.h"
+
 enum {
     LM_MAX_FILE_BYTES = 1024 * 1024, ///< a label map is a few hundred bytes
     LM_MAX_KEYS = 256,
@@ -470,10 +472,16 @@ static void cyaml_message(const lm_log *log, cyaml_err_t cerr, const char *file,
 
 /* ---- pass 3: values ---------------------------------------------------- */
 
-/// Strict number: the whole text, finite (libcyaml takes "1.0abc" as 1 and "nan" as a number).
+/// Strict number, the problem file's grammar (base/decimal.h): the whole text, decimal (strtod
+/// alone takes hex "0x10" and leading spaces, libcyaml "1.0abc" as 1 and "nan" as a number),
+/// finite, no underflow to 0 and no signed zero ("-0" would print as -0.0 in the tables).
 static bool strict_number(const lm_key *e, double *out)
 {
     if (!e || e->truncated || !e->text[0]) {
+        return false;
+    }
+    size_t len = strlen(e->text);
+    if (!dct_decimal_syntax_ok(e->text, len) || dct_decimal_is_negative_zero(e->text, len)) {
         return false;
     }
     char *end = NULL;
@@ -483,6 +491,26 @@ static bool strict_number(const lm_key *e, double *out)
         return false;
     }
     *out = v;
+    return true;
+}
+
+/// Strict whole number, as in the problem file: decimal digits only, no sign, no leading zero
+/// (libcyaml reads "013" as octal 11), at most `max`.
+static bool strict_count(const lm_key *e, unsigned max, unsigned *out)
+{
+    if (!e || e->truncated || !e->text[0]) {
+        return false;
+    }
+    const char *s = e->text;
+    size_t len = strlen(s);
+    if (strspn(s, "0123456789") != len || (s[0] == '0' && len > 1) || len > 9) {
+        return false;
+    }
+    unsigned long v = strtoul(s, NULL, 10);
+    if (v > max) {
+        return false;
+    }
+    *out = (unsigned)v;
     return true;
 }
 
@@ -570,12 +598,12 @@ static dct_status check_axis(const lm_ctx *c, const lm_axis_doc *d, dct_labelmap
     }
     char path[LM_PATH_CAP];
     snprintf(path, sizeof path, "axes.%s.points", axis_keys[id]);
-    const lm_key *e = keys_find(c->keys, path);
-    double v = 0.0;
-    if (!strict_number(e, &v) || strspn(e->text, "0123456789") != strlen(e->text) || v < 1.0 || v > 1000.0) {
-        return bad(c, path, "a whole number of points, 1 .. 1000");
+    unsigned points = 0;
+    if (!strict_count(keys_find(c->keys, path), 1000, &points) || points < 1) {
+        return bad(c, path, "a whole number of points, 1 .. 1000 (decimal digits, no leading zero)");
     }
-    a->point_count = d->points;
+    (void)d->points; // libcyaml's reading: octal for a leading zero
+    a->point_count = points;
     a->kind = d->kind;
     return DCT_OK;
 }
@@ -595,7 +623,7 @@ static dct_status check_output(const lm_ctx *c, const lm_output_doc *d, dct_labe
         for (int i = 0; i < 2; ++i) {
             snprintf(path, sizeof path, "outputs.%s.limits[%d]", output_keys[id], i);
             if (!strict_number(keys_find(c->keys, path), &lim[i])) {
-                return bad(c, path, "a finite number");
+                return bad(c, path, "a finite decimal number (like 0, -0.5 or 2.5e-3; no hex, no -0)");
             }
         }
         if (!(lim[0] < lim[1])) {
@@ -654,8 +682,8 @@ static dct_status check_doc(const lm_ctx *c, const lm_doc *d, dct_labelmap *m)
     if (strcmp(d->format, "dctcal-label-map") != 0) {
         return bad(c, "format", "dctcal-label-map");
     }
-    double v = 0.0;
-    if (!strict_number(keys_find(c->keys, "format_version"), &v) || v != 1.0) {
+    unsigned v = 0;
+    if (!strict_count(keys_find(c->keys, "format_version"), 1000, &v) || v != 1) {
         return bad(c, "format_version", "1");
     }
     dct_status st = DCT_OK;
