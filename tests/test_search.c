@@ -264,6 +264,19 @@ static void def_set_should_parse_check_and_format(void)
     CHECK(dct_search_def_set(&d, "grid_n", "1", msg, sizeof msg) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(msg, "grid_n");
     CHECK(dct_search_def_set(&d, "grid_n", "2.5", msg, sizeof msg) == DCT_ERR_VALUE);
+    // Whole numbers as on the rest of the command line (docs/cli.md "Numbers"): digits only.
+    static const char *const not_whole[] = {"31.0", "3.1e1", "+31", "031", "-0", " 31", "31 ", "0x1f", ""};
+    for (size_t i = 0; i < sizeof not_whole / sizeof not_whole[0]; ++i) {
+        CHECK(dct_search_def_set(&d, "grid_n", not_whole[i], msg, sizeof msg) == DCT_ERR_VALUE);
+        CHECK_STR_CONTAINS(msg, "expected an integer in 2..10000");
+        CHECK(d.grid_n == 31);
+    }
+    // A signed zero is read as 0 (the tables' note printed "cost noise -0").
+    CHECK(dct_search_def_set(&d, "cost_noise_rel", "-0", msg, sizeof msg) == DCT_OK && d.cost_noise_rel == 0.0 &&
+          !signbit(d.cost_noise_rel));
+    CHECK(dct_search_def_set(&d, "cost_noise_rel", "0.2", msg, sizeof msg) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(msg, "expected a number in 0..0.1");                              // not 0.10000000000000001
+    CHECK(dct_search_def_set(&d, "levels_x0", "10,", msg, sizeof msg) == DCT_ERR_VALUE); // an empty last item
     CHECK(dct_search_def_set(&d, "fd_step", "2.385e-3", msg, sizeof msg) == DCT_OK && d.fd_step == 2.385e-3);
     CHECK(dct_search_def_set(&d, "fd_step", "0.5", msg, sizeof msg) == DCT_ERR_VALUE);
     CHECK(dct_search_def_set(&d, "max_evals", "60", msg, sizeof msg) == DCT_OK && d.stop.max_evals == 60);

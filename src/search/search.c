@@ -150,7 +150,17 @@ static bool parse_double(const char *s, double *out)
     errno = 0;
     double v = strtod(s, &end);
     if (end == s || !end || *end != '\0' || errno == ERANGE || !isfinite(v)) return false;
-    *out = v;
+    *out = v == 0.0 ? 0.0 : v; // -0 is read as 0 (docs/cli.md): the tables' note would print "-0"
+    return true;
+}
+
+/// A whole number as on the rest of the command line (docs/cli.md "Numbers"): decimal digits
+/// only, no sign, no leading zero, no fraction or exponent ("6.0", "1e1" and "+3" are refused).
+static bool parse_whole(const char *s, double *out)
+{
+    size_t len = strlen(s);
+    if (len == 0 || len > 19 || strspn(s, "0123456789") != len || (s[0] == '0' && len > 1)) return false;
+    *out = (double)strtoull(s, NULL, 10);
     return true;
 }
 
@@ -163,13 +173,13 @@ dct_status dct_search_def_set(dct_search_def *def, const char *name, const char 
         return DCT_ERR_REFERENCE;
     }
     char range[96];
-    snprintf(range, sizeof range, "%.17g..%.17g", p->min, p->max);
+    snprintf(range, sizeof range, "%.15g..%.15g", p->min, p->max); // 0.1, not 0.10000000000000001
     char *field = (char *)def + p->offset;
     double v = 0.0;
     switch (p->type) {
     case DCT_SEARCH_PARAM_UINT:
     case DCT_SEARCH_PARAM_ULONG:
-        if (!parse_double(value, &v) || v != floor(v) || v < p->min || v > p->max) {
+        if (!parse_whole(value, &v) || v < p->min || v > p->max) {
             msgf(msg, msg_size, "search parameter \"%s\" = \"%s\": expected an integer in %s", name, value, range);
             return DCT_ERR_VALUE;
         }
@@ -223,7 +233,10 @@ dct_status dct_search_def_set(dct_search_def *def, const char *name, const char 
             }
             ++lv.count;
             s += n;
-            if (*s == ',') ++s;
+            if (*s == ',' && *++s == '\0') { // "1,": an empty last item, as "1,,2" is
+                msgf(msg, msg_size, "search parameter \"%s\" = \"%s\": \"%s\" is not a number", name, value, "");
+                return DCT_ERR_VALUE;
+            }
         }
         *(dct_search_levels *)(void *)field = lv;
         return DCT_OK;
