@@ -2,7 +2,8 @@
 /// Hostile review of the label map's resolution and of calibrate's --set (branch
 /// hostile-review): a maximum-pressure resolution that the whole search range admits but an
 /// entry's range does not (the torque-capacity reserve raises its lower bound) is refused
-/// before any search with exit 3, instead of storing a value below the reserve. Each command
+/// before any search with exit 3, instead of storing a value below the reserve; a
+/// SOURCE_DATE_EPOCH the tables cannot state is refused before anything runs. Each command
 /// stops before its search, so the test takes a second; every run is under `timeout`.
 #include <stdbool.h>
 #include <stdio.h>
@@ -76,10 +77,29 @@ static void a_step_no_entry_range_holds_should_be_refused(void)
     CHECK(cli_exists(path));
 }
 
+/// SOURCE_DATE_EPOCH sets the tables' creation time. One gmtime cannot state (the old code
+/// wrote "created -1126091476-01-00T09:46:39Z" after the whole search) or that is not decimal
+/// digits (" 5", "0x10" were read) is refused before anything runs: exit 2, no folder.
+static void a_bad_source_date_epoch_should_be_refused_first(void)
+{
+    static const char *const bad[] = {"99999999999999999", "253402300800", "' 5'", "0x10", "-1", "1e9"};
+    char cmd[2048], out[8192], path[512];
+    snprintf(path, sizeof path, "%s/epoch", tmpdir);
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) {
+        snprintf(cmd, sizeof cmd, "env SOURCE_DATE_EPOCH=%s %s calibrate %s --fidelity fast --quiet --out %s", bad[i],
+                 DCTCAL_BINARY, PROBLEM, path);
+        CHECK(cli_run_timed(cmd, out, sizeof out) == 2);
+        CHECK_STR_CONTAINS(out, "dctcal calibrate: SOURCE_DATE_EPOCH '");
+        CHECK_STR_CONTAINS(out, "': expected whole seconds since 1970, decimal digits from 0 to 253402300799");
+        CHECK(!cli_exists(path));
+    }
+}
+
 int main(void)
 {
     if (!cli_temp_dir(tmpdir, sizeof tmpdir, "hostile_labels")) return 1;
     a_step_no_entry_range_holds_should_be_refused();
+    a_bad_source_date_epoch_should_be_refused_first();
     cli_remove_tree(tmpdir);
     return check_report("test_hostile_labels");
 }

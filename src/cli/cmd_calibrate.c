@@ -115,6 +115,47 @@ static dct_status write_verification(const char *path, const dct_calib_task *tas
     return dct_atomic_commit(&f);
 }
 
+/// The last second an ISO 8601 date of four year digits names: 9999-12-31T23:59:59Z.
+#define EPOCH_MAX 253402300799LL
+
+/// SOURCE_DATE_EPOCH (the reproducible-builds convention: two runs then write identical
+/// files) as seconds since 1970, or -1 when it is unset or empty; -2 when it is not decimal
+/// digits (no sign, space or hex) within 0 .. EPOCH_MAX. The old reading took "99999999999999999"
+/// (gmtime fails: the tables said "created -1126091476-01-00T09:46:39Z") and " 5" silently.
+static long long source_date_epoch(void)
+{
+    const char *epoch = getenv("SOURCE_DATE_EPOCH");
+    if (!epoch || !*epoch) return -1;
+    size_t len = strlen(epoch);
+    if (strspn(epoch, "0123456789") != len || len > 12) return -2;
+    long long v = strtoll(epoch, NULL, 10);
+    return v <= EPOCH_MAX ? v : -2;
+}
+
+/// Refuses a SOURCE_DATE_EPOCH the tables cannot state before anything runs (exit 2, as a
+/// malformed option: the convention asks a tool to fail rather than ignore it).
+static int check_source_date_epoch(void)
+{
+    if (source_date_epoch() != -2) return DCT_EXIT_OK;
+    cli_error("dctcal calibrate: SOURCE_DATE_EPOCH '%s': expected whole seconds since 1970, decimal digits from 0 to "
+              "%lld (9999-12-31T23:59:59Z)\n",
+              cli_shown(getenv("SOURCE_DATE_EPOCH")), EPOCH_MAX);
+    return DCT_EXIT_USAGE;
+}
+
+/// The creation time written into the tables: SOURCE_DATE_EPOCH when set, else now.
+static void utc_now(char out[32])
+{
+    long long epoch = source_date_epoch();
+    time_t now = epoch >= 0 ? (time_t)epoch : time(NULL);
+    struct tm tm;
+    if (!gmtime_r(&now, &tm)) {
+        now = 0;
+        gmtime_r(&now, &tm);
+    }
+    strftime(out, 32, "%Y-%m-%dT%H:%M:%SZ", &tm);
+}
+
 /// The problem's label map (calibration.label_map, relative to the problem file's folder),
 /// or the default names; returns an exit code.
 static int load_labels(const char *file, const dct_problem *p, dct_labelmap *map)
@@ -201,7 +242,9 @@ static int resolution_fits_entry(const dct_problem *p, const dct_labelmap *m, co
 static int plan(const char *file, search_setup *s, calib_run *r)
 {
     char msg[768];
-    int rc = load_labels(file, s->problem, &r->labels);
+    int rc = check_source_date_epoch();
+    if (rc != DCT_EXIT_OK) return rc;
+    rc = load_labels(file, s->problem, &r->labels);
     if (rc != DCT_EXIT_OK) {
         return rc;
     }
@@ -361,22 +404,6 @@ const char cli_calibrate_help[] =
     "  --quiet            no progress output\n"
     "Ctrl-C (SIGINT) or SIGTERM stops after the evaluations in flight (a second one at once); no\n"
     "result file is written, the store keeps what was done: run again with --resume.\n";
-
-/// The creation time written into the tables: SOURCE_DATE_EPOCH when set (the
-/// reproducible-builds convention: two runs then write identical files), else now.
-static void utc_now(char out[32])
-{
-    time_t now = time(NULL);
-    const char *epoch = getenv("SOURCE_DATE_EPOCH");
-    if (epoch && *epoch) {
-        char *end;
-        long long v = strtoll(epoch, &end, 10);
-        if (*end == '\0' && v >= 0) now = (time_t)v;
-    }
-    struct tm tm;
-    gmtime_r(&now, &tm);
-    strftime(out, 32, "%Y-%m-%dT%H:%M:%SZ", &tm);
-}
 
 /// The pictures (life curves, a Pareto view per stage) and report.html; returns an exit code.
 static int write_pictures_and_report(const search_setup *s, const calib_run *r, const dct_tables *t,
