@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: MIT
-/// Hostile review of the label map's resolution and of calibrate's --set (branch
-/// hostile-review): a maximum-pressure resolution that the whole search range admits but an
-/// entry's range does not (the torque-capacity reserve raises its lower bound) is refused
-/// before any search with exit 3, instead of storing a value below the reserve; a
-/// SOURCE_DATE_EPOCH the tables cannot state is refused before anything runs. Each command
-/// stops before its search, so the test takes a second; every run is under `timeout`.
+/// Inputs calibrate must refuse before it searches (found by a hostile review): a
+/// maximum-pressure resolution that the whole search range admits but an entry's range does
+/// not (the torque-capacity reserve raises its lower bound) is refused with exit 3, instead of
+/// storing a value below the reserve; a SOURCE_DATE_EPOCH the tables cannot state is refused
+/// before anything runs. Every refused command stops before its search; the one accepted step
+/// runs a 6-evaluation fast calibration (seconds). Every run is under `timeout`.
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
