@@ -158,7 +158,7 @@ shift:
 initial:
   mode: from_schedule
 solver:
-  integrator_full: adams
+  integrator_full: erk
   integrator_fast: bdf
   rtol: 1.0e-5
   atol_angle_rad: 1.0e-8
@@ -167,6 +167,7 @@ solver:
   output_interval_s: 2.0e-4
   max_steps: 500000
   max_order: 4
+  full_tolerance_factor: 20
   lock_stabilisation_s: 1.0e-3
   damping_scale: 1.06687
 metrics:
