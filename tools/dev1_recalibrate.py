@@ -125,7 +125,7 @@ def main():
     shrinks = [r["shrink"] for r in ok]
     med = statistics.median(shrinks) if shrinks else float("nan")
     lines = ["# Prediction of a held-out shift by the vehicle's problem (dev1)", "",
-             "Made by `python3 tools/dev1_recalibrate.py " + " ".join(sys.argv[1:]) + "` (docs/recalibrate.md).",
+             "Made by `" + " ".join(["python3", "tools/dev1_recalibrate.py"] + sys.argv[1:]) + "` (docs/recalibrate.md).",
              "", f"Cases with an effect: {len(chosen)}; runs: {len(rows)} ({len(rows) - len(ok)} failed). "
              f"**Median held-out gap shrink {med:.2f}** (issue 14's target: >= 0.5); "
              f"{sum(1 for s in shrinks if s > 0)} of {len(shrinks)} runs predict the held-out shift better than "
