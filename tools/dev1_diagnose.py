@@ -116,8 +116,9 @@ def write_outputs(o, rows):
     load = os.getloadavg()[0]
     walls = [r["wall_s"] for r in rows]
     lines = ["# Diagnosis on the independent plant's development cases (dev1)", "",
-             "Made by `python3 tools/dev1_diagnose.py` (every case diagnosed with `build/dctcal diagnose "
-             f"problems/sedan_dct6.yaml dNN/shift1.csv dNN/shift2.csv dNN/shift3.csv --threads {o['--threads']} --refit {o['--refit']}`, "
+             f"Made by `{' '.join(['python3', 'tools/dev1_diagnose.py'] + sys.argv[1:])}` (every case diagnosed "
+             f"with `{o['--dctcal']} diagnose {o['--problem']} dNN/shift1.csv dNN/shift2.csv dNN/shift3.csv "
+             f"--threads {o['--threads']} --refit {o['--refit']}`, "
              "fast fidelity, "
              "3 cross-validation folds) on this 2-core machine. The diagnoser is not told the labels "
              "(`cases.json`); they only score the verdicts. Targets are the issue's. "
