@@ -283,6 +283,16 @@ static void def_set_should_parse_check_and_format(void)
     CHECK(dct_search_def_set(&d, "seed", "4242", msg, sizeof msg) == DCT_OK && d.seed == 4242UL);
     CHECK(dct_search_def_set(&d, "ipopt_grid_start", "false", msg, sizeof msg) == DCT_OK && !d.ipopt_grid_start);
     CHECK(dct_search_def_set(&d, "ipopt_grid_start", "maybe", msg, sizeof msg) == DCT_ERR_VALUE);
+    // Booleans as in the problem file: true/false, yes/no, on/off in any case; not 1/0 or "".
+    CHECK(dct_search_def_set(&d, "warm_start", "Yes", msg, sizeof msg) == DCT_OK && d.warm_start);
+    CHECK(dct_search_def_set(&d, "warm_start", "OFF", msg, sizeof msg) == DCT_OK && !d.warm_start);
+    CHECK(dct_search_def_set(&d, "warm_start", "on", msg, sizeof msg) == DCT_OK && d.warm_start);
+    CHECK(dct_search_def_set(&d, "warm_start", "no", msg, sizeof msg) == DCT_OK && !d.warm_start);
+    CHECK(dct_search_def_set(&d, "warm_start", "1", msg, sizeof msg) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(msg, "expected true or false (or yes/no, on/off)");
+    CHECK(dct_search_def_set(&d, "warm_start", "0", msg, sizeof msg) == DCT_ERR_VALUE);
+    CHECK(dct_search_def_set(&d, "warm_start", "", msg, sizeof msg) == DCT_ERR_VALUE);
+    CHECK(dct_search_def_set(&d, "warm_start", "truex", msg, sizeof msg) == DCT_ERR_VALUE);
     CHECK(dct_search_def_set(&d, "method", "nlopt:GN_CRS2_LM", msg, sizeof msg) == DCT_OK);
     CHECK(strcmp(d.method, "nlopt:GN_CRS2_LM") == 0);
     CHECK(dct_search_def_set(&d, "levels_x0", "10,20,35", msg, sizeof msg) == DCT_OK);

@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include "base/clock.h"
 #include "base/decimal.h"
@@ -195,16 +196,20 @@ dct_status dct_search_def_set(dct_search_def *def, const char *name, const char 
         }
         *(double *)(void *)field = v;
         return DCT_OK;
-    case DCT_SEARCH_PARAM_BOOL:
-        if (strcmp(value, "true") == 0 || strcmp(value, "1") == 0)
-            *(bool *)(void *)field = true;
-        else if (strcmp(value, "false") == 0 || strcmp(value, "0") == 0)
-            *(bool *)(void *)field = false;
-        else {
-            msgf(msg, msg_size, "search parameter \"%s\" = \"%s\": expected true or false%s", name, value, "");
-            return DCT_ERR_VALUE;
+    case DCT_SEARCH_PARAM_BOOL: {
+        // The problem file's booleans (docs/problem-format.md): true/false, yes/no, on/off in any
+        // letter case, so that `--set warm_start=...` takes what `calibration.warm_start:` takes.
+        static const char *const words[] = {"true", "false", "yes", "no", "on", "off"};
+        for (size_t w = 0; w < sizeof words / sizeof words[0]; ++w) {
+            if (strcasecmp(value, words[w]) == 0) {
+                *(bool *)(void *)field = w % 2 == 0;
+                return DCT_OK;
+            }
         }
-        return DCT_OK;
+        msgf(msg, msg_size, "search parameter \"%s\" = \"%s\": expected true or false (or yes/no, on/off)%s", name,
+             value, "");
+        return DCT_ERR_VALUE;
+    }
     case DCT_SEARCH_PARAM_STRING:
         if (strlen(value) >= DCT_SEARCH_NAME_MAX || value[0] == '\0') {
             msgf(msg, msg_size, "search parameter \"%s\" = \"%s\": expected a non-empty name shorter than %s", name,
