@@ -63,17 +63,9 @@ for round in $(seq 1 "$rounds"); do
 done
 
 # The rtol 1e-9 reference: the same file, BDF, every tolerance x 1e-4, no full-fidelity factor.
+. bench/solver_variant.sh
+PROBLEM=$problem solver_variant "$tmp" reference bdf 1 1.0e-9 1.0e-12 1.0e-10 1.0e-14
 ref=$tmp/reference.yaml
-sed -e 's/^  integrator_full: .*/  integrator_full: bdf/' \
-    -e 's/^  full_tolerance_factor: .*/  full_tolerance_factor: 1/' \
-    -e 's/^  rtol: 1.0e-5/  rtol: 1.0e-9/' \
-    -e 's/^  atol_angle_rad: 1.0e-8/  atol_angle_rad: 1.0e-12/' \
-    -e 's/^  atol_speed_radps: 1.0e-6/  atol_speed_radps: 1.0e-10/' \
-    -e 's/^  atol_displacement_m: 1.0e-10/  atol_displacement_m: 1.0e-14/' "$problem" > "$ref"
-for key in 'integrator_full: bdf' 'full_tolerance_factor: 1' 'rtol: 1.0e-9' 'atol_angle_rad: 1.0e-12' 'atol_speed_radps: 1.0e-10' \
-           'atol_displacement_m: 1.0e-14'; do
-  grep -q "^  $key" "$ref" || { echo "$problem: no solver line for $key" >&2; exit 2; }
-done
 "$new_bin" simulate "$ref" --out "$tmp/reference" --quiet --no-plot
 
 python3 - "$tmp" "$rounds" "$problem" <<'EOF'

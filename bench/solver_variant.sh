@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: MIT
-# Sourced by the benches that compare solver settings (bench_cost_resolution.sh,
+# Sourced by the benches that compare solver settings (bench_cost_resolution.sh, bench_speed_vs_c3180af.sh,
 # bench_integrator_agreement.sh): solver_variant DIR NAME INTEGRATOR FACTOR RTOL ANGLE SPEED
 # DISPLACEMENT writes DIR/NAME.yaml, a copy of $PROBLEM with the full-fidelity integrator, the
 # full-fidelity factor, rtol and the three absolute tolerances replaced, the label map made
