@@ -36,6 +36,11 @@ typedef struct dct_blind_summary {
     dct_plant_mode plant; ///< the plant the shifts were synthesised with (never COUNT)
 } dct_blind_summary;
 
+/// Whether case c's verdict is right: its family (dct_effect_family) is the truth's, or the
+/// truth's family is in the verdict's indistinguishable class; for two effects, one of them;
+/// outside the library, "unknown"; for none, "none". Reads truth, truth_class, verdict, same_class.
+bool dct_blind_verdict_correct(const dct_blind_case *c);
+
 typedef void (*dct_blind_progress_fn)(void *user, unsigned done, unsigned total, const dct_blind_case *c);
 
 typedef struct dct_blind_def {

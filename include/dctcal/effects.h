@@ -67,6 +67,9 @@ typedef struct dct_effect_info {
     /// Acts only through the engine torque, so a recording's engine-torque column, which the
     /// diagnosis replays, already holds it: not a candidate then, and never a blind-test case.
     bool acts_through_engine_torque;
+    /// The family a verdict is scored by (docs/effects.md): effects that act alike and that a
+    /// calibrator fixes alike share one (hydraulic_lag and pressure_overshoot: "hydraulic").
+    const char *family;
 } dct_effect_info;
 
 /// Number of effects in the library (candidates and hidden ones).
@@ -75,6 +78,9 @@ size_t dct_effect_count(void);
 const dct_effect_info *dct_effect_at(size_t i);
 /// Effect by name, or NULL.
 const dct_effect_info *dct_effect_find(const char *name);
+/// The family of an effect, of the diagnosis's `sensor_delay` or the recording's `sensor_offset`
+/// ("sensor delay"); any other name (none, unknown) is its own family.
+const char *dct_effect_family(const char *name);
 
 /// A sensor time offset of one recorded channel (applied by synth to the recording only).
 typedef struct dct_sensor_offset {

@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "dctcal/diagnose.h"
+#include "dctcal/effects.h"
 #include "dctcal/fsutil.h"
 #include "dctcal/measured.h"
 #include "dctcal/synth.h"
@@ -72,18 +73,49 @@ static void draw_effect(const dct_effect_info *e, uint64_t *rng, dct_effects *fx
     }
 }
 
-static bool verdict_matches(const dct_diag_report *r, const char *truth)
+/// Whether two effect names are of one family (dct_effect_family: the families, e.g. the
+/// kiss point's "kiss_offset" and "oncoming_kiss_offset").
+static bool same_family(const char *a, const char *b)
 {
-    if (strcmp(r->effect, truth) == 0) return true;
-    // A verdict that names its indistinguishable class counts when the truth is in it.
-    const char *hit = strstr(r->same_class, truth);
-    size_t n = strlen(truth);
-    return hit && (hit == r->same_class || hit[-1] == ' ') && (hit[n] == '\0' || hit[n] == ',');
+    return strcmp(dct_effect_family(a), dct_effect_family(b)) == 0;
+}
+
+static bool verdict_matches(const dct_blind_case *c, const char *truth)
+{
+    if (same_family(c->verdict, truth)) return true;
+    // A verdict that names its indistinguishable class counts when the truth's family is in it.
+    char list[sizeof c->same_class];
+    snprintf(list, sizeof list, "%s", c->same_class);
+    char *save = NULL;
+    for (char *name = strtok_r(list, ", ", &save); name; name = strtok_r(NULL, ", ", &save))
+        if (same_family(name, truth)) return true;
+    return false;
+}
+
+bool dct_blind_verdict_correct(const dct_blind_case *c)
+{
+    const char *plus = strchr(c->truth, '+');
+    if (plus) {
+        char a[sizeof c->truth];
+        snprintf(a, sizeof a, "%.*s", (int)(plus - c->truth), c->truth);
+        return verdict_matches(c, a) || verdict_matches(c, plus + 1);
+    }
+    if (strcmp(c->truth_class, "outside library") == 0) return strcmp(c->verdict, "unknown") == 0;
+    return verdict_matches(c, c->truth);
+}
+
+/// Whether a candidate is (of the family of) the truth or of one of a two-effect truth's parts.
+static bool in_truth(const char *truth, const char *name)
+{
+    char a[96];
+    const char *plus = strchr(truth, '+');
+    snprintf(a, sizeof a, "%.*s", plus ? (int)(plus - truth) : (int)strlen(truth), truth);
+    return same_family(a, name) || (plus && same_family(plus + 1, name));
 }
 
 /// Case c's answer from the diagnosis report: the verdict and its numbers, whether it is
-/// correct (a named class that holds the truth counts; for two effects, one of them; outside
-/// the library, "unknown"), in the top two, and whether the injected effect was separable.
+/// correct (dct_blind_verdict_correct), in the top two (by family), and whether the injected
+/// effect was separable.
 static void judge_case(dct_blind_case *c, const dct_diag_report *rep, const dct_blind_def *def)
 {
     snprintf(c->verdict, sizeof c->verdict, "%s", rep->effect);
@@ -99,21 +131,11 @@ static void judge_case(dct_blind_case *c, const dct_diag_report *rep, const dct_
     size_t seen = 0;
     for (size_t r = 0; r < rep->candidate_count && seen < 2; ++r) {
         if (strcmp(rep->candidates[r].name, "none") == 0) continue;
-        if (strstr(c->truth, rep->candidates[r].name)) c->top2 = true;
+        if (in_truth(c->truth, rep->candidates[r].name)) c->top2 = true;
         ++seen;
     }
-    if (strchr(c->truth, '+')) {
-        char a[64], b[64];
-        const char *plus = strchr(c->truth, '+');
-        snprintf(a, sizeof a, "%.*s", (int)(plus - c->truth), c->truth);
-        snprintf(b, sizeof b, "%s", plus + 1);
-        c->correct = verdict_matches(rep, a) || verdict_matches(rep, b);
-    } else if (strcmp(c->truth_class, "outside library") == 0) {
-        c->correct = strcmp(rep->effect, "unknown") == 0;
-    } else {
-        c->correct = verdict_matches(rep, c->truth);
-        if (strcmp(c->truth, "none") == 0) c->top2 = c->correct;
-    }
+    c->correct = dct_blind_verdict_correct(c);
+    if (strcmp(c->truth, "none") == 0) c->top2 = c->correct;
     // Every effect case counts: the diagnosis must name what a car shows, however small.
     (void)def;
     c->separable = strcmp(c->truth_class, "none") != 0;

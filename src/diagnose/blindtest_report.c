@@ -92,7 +92,9 @@ static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_
             ratio(sc->two_correct, sc->two_cases).s);
     fprintf(fp, "| median held-out shrink, separable effect cases | %s | >= 0.7 |\n", dct_num(sc->median_shrink, 2).s);
     fprintf(fp, "| cases that could not be run | %u | |\n\n", sc->failed);
-    fprintf(fp, "\"Separable\" counts every case with an injected effect.\n\n");
+    fprintf(fp, "\"Separable\" counts every case with an injected effect. A verdict is right when it names the "
+                "truth's family (docs/effects.md: hydraulic_lag and pressure_overshoot are one, the two kiss "
+                "offsets another) or the truth's family is in its indistinguishable class.\n\n");
     fprintf(fp, "## Confidence calibration\n\n| confidence bin | cases | mean confidence | fraction correct "
                 "|\n|---|---|---|---|\n");
     static const char *bins[3] = {"[0, 0.5)", "[0.5, 0.8)", "[0.8, 1]"};

@@ -12,7 +12,7 @@
 #include "base/decimal.h"
 
 // The last argument is the end of the range where the effect is strong: HIGH, LOW or MAGNITUDE.
-// A row ends with acts_through_engine_torque (effects.h).
+// A row ends with acts_through_engine_torque and the family (effects.h).
 #define P(key, unit, lo, hi, typ, field, strong)                                                                       \
     {                                                                                                                  \
         key, unit, lo, hi, typ, offsetof(dct_effects, field), DCT_STRONG_##strong                                      \
@@ -25,27 +25,31 @@ static const dct_effect_info effects[] = {
      2,
      {P("tau_s", "s", 0.005, 0.06, 0.025, hydraulic_lag_s, HIGH),
       P("dead_time_s", "s", 0.0, 0.03, 0.01, hydraulic_dead_time_s, HIGH)},
-     false},
+     false,
+     "hydraulic"},
     {"pressure_overshoot",
      "underdamped actuator: fractional overshoot of a pressure step",
      true,
      2,
      {P("fraction", "-", 0.02, 0.3, 0.1, pressure_overshoot, HIGH),
       P("tau_s", "s", 0.003, 0.04, 0.01, hydraulic_lag_s, HIGH)},
-     false},
+     false,
+     "hydraulic"},
     {"kiss_offset",
      "actual kiss point differs from the nominal one",
      true,
      1,
      {P("bar", "bar", -0.6, 0.6, 0.3, kiss_offset_bar, MAGNITUDE)},
-     false},
+     false,
+     "kiss point"},
     // Kiss points are adapted per clutch: the on-coming clutch's alone moves the handover.
     {"oncoming_kiss_offset",
      "the on-coming clutch's actual kiss point differs from the nominal one",
      true,
      1,
      {P("bar", "bar", -0.6, 0.6, 0.3, oncoming_kiss_offset_bar, MAGNITUDE)},
-     false},
+     false,
+     "kiss point"},
     // A more negative dmu/dT, and a smaller heat capacity (the pack heats faster), are the strong ends.
     {"thermal_friction",
      "friction falls as the pack heats (lumped thermal model)",
@@ -53,13 +57,15 @@ static const dct_effect_info effects[] = {
      2,
      {P("dmu_per_k", "1/K", -0.003, 0.0, -0.0003, thermal_dmu_per_k, LOW),
       P("capacity_j_per_k", "J/K", 100.0, 2000.0, 400.0, thermal_capacity_j_per_k, LOW)},
-     false},
+     false,
+     "thermal friction"},
     {"clutch_drag",
      "viscous drag torque of the open clutch",
      true,
      1,
      {P("torque_nm", "N m", 0.5, 25.0, 5.0, drag_torque_nm, HIGH)},
-     false},
+     false,
+     "drag"},
     // A factor on the problem's nominal lash (meshes[].backlash_um): the hypothesis reads "lash
     // differs from nominal". 0.1 is the low end: a gear pair needs lash to run (oil film, heat).
     {"gear_backlash",
@@ -67,19 +73,22 @@ static const dct_effect_info effects[] = {
      true,
      1,
      {P("factor", "-", 0.1, 3.0, 2.0, backlash_factor, HIGH)},
-     false},
+     false,
+     "backlash"},
     {"firing_pulsation",
      "engine torque pulsation at the firing order (2 per revolution)",
      true,
      1,
      {P("amplitude_nm", "N m", 2.0, 80.0, 25.0, firing_amplitude_nm, HIGH)},
-     false},
+     false,
+     "firing pulsation"},
     {"intervention_delay",
      "the engine torque intervention acts late (first-order lag)",
      true,
      1,
      {P("s", "s", 0.005, 0.15, 0.05, intervention_delay_s, HIGH)},
-     true},
+     true,
+     "engine intervention"},
     // Kept outside the diagnosis's candidate library: the blind test's "unknown" effect. An
     // earlier knee is the strong end: the stiff stage then acts over more of the twist.
     {"damper_two_stage",
@@ -88,7 +97,8 @@ static const dct_effect_info effects[] = {
      2,
      {P("knee_rad", "rad", 0.02, 0.12, 0.08, damper_knee_rad, LOW),
       P("stiffness_ratio", "-", 1.5, 6.0, 3.0, damper_stiffness_ratio, HIGH)},
-     false},
+     false,
+     "torsional damper"},
 };
 
 size_t dct_effect_count(void)
@@ -99,6 +109,15 @@ size_t dct_effect_count(void)
 const dct_effect_info *dct_effect_at(size_t i)
 {
     return i < dct_effect_count() ? &effects[i] : NULL;
+}
+
+const char *dct_effect_family(const char *name)
+{
+    const dct_effect_info *e = dct_effect_find(name);
+    if (e) return e->family;
+    // The diagnosis's sensor hypothesis and the recording's sensor effect (not in the table).
+    if (strcmp(name, "sensor_delay") == 0 || strcmp(name, "sensor_offset") == 0) return "sensor delay";
+    return name;
 }
 
 const dct_effect_info *dct_effect_find(const char *name)
