@@ -1089,8 +1089,32 @@ static void write_should_fail_cleanly_when_target_is_a_directory(void)
     remove_tree(dir);
 }
 
+/// A value on a decimal bound that is a multiple of the resolution is written as that bound, not
+/// one step inside: k * step carries the step's binary rounding (9.6 = 96 x 0.1 computes as
+/// 9.600000000000001, above the bound 9.6). Every bound d / 10 and d / 100 up to 100 is tried at
+/// both ends; a value between two multiples still rounds to the nearer, and a bound that is no
+/// multiple still steps inward.
+static void stored_value_should_keep_a_bound_that_is_a_multiple(void)
+{
+    static const double steps[] = {0.1, 0.01, 0.05, 0.5};
+    unsigned wrong = 0;
+    for (size_t s = 0; s < sizeof steps / sizeof steps[0]; ++s) {
+        for (int k = 1; k <= 1000; ++k) {
+            double step = steps[s], b = (double)k / (step == 0.01 ? 100.0 : step == 0.05 ? 20.0 : 1.0 / step);
+            if (dct_labelmap_stored(step, b, b, b + 10.0) != b) ++wrong;        // on the lower bound
+            if (dct_labelmap_stored(step, b, b - 10.0 * step, b) != b) ++wrong; // on the upper bound
+        }
+    }
+    CHECK(wrong == 0);
+    CHECK(dct_labelmap_stored(0.1, 9.6, 5.0, 9.6) == 9.6);
+    CHECK_NEAR(dct_labelmap_stored(0.1, 7.26, 5.0, 9.6), 7.3, 1e-12);
+    CHECK_NEAR(dct_labelmap_stored(0.1, 9.64, 5.0, 9.64), 9.6, 1e-12); // 9.7 would cross 9.64
+    CHECK_NEAR(dct_labelmap_stored(0.1, 3.16, 3.16, 8.0), 3.2, 1e-12); // 3.1 would cross 3.16
+}
+
 int main(void)
 {
+    stored_value_should_keep_a_bound_that_is_a_multiple();
     tables_should_write_maps_that_read_back_in_all_four_formats();
     labelmap_should_load_the_default_problems_map();
     labelmap_should_reject_bad_files_with_file_line_key();

@@ -70,7 +70,8 @@ typedef struct dct_diag_stats {
     double shift_time_error_s;                                    ///< sim - measured shift time
     double noise[DCT_DIAG_CHANNELS];                              ///< noise estimate of each measured channel
     double normalised_gap;                                        ///< sqrt(mean over channels/phases of (rms/noise)^2)
-    double twist_gap; ///< RMS residual of engine - drum speed from the command on / its noise
+    double twist_gap;   ///< RMS residual of engine - drum speed from the command on / its noise
+    bool measured_sync; ///< the measured shift synchronises before its record ends (else no shift-time error)
     bool flagged[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS]; ///< above what noise alone gives
 } dct_diag_stats;
 
@@ -128,8 +129,9 @@ typedef struct dct_diag_report {
     bool none_moved;                    ///< none took the nuisance basin an effect's re-fit found
     double fold_gap_none[DCT_DIAG_MAX_FOLDS], fold_gap_after[DCT_DIAG_MAX_FOLDS];
     double twist_gap_before, twist_gap_after;                   ///< damper twist-rate gaps (report)
-    double shift_time_error_before_s, shift_time_error_after_s; ///< mean |error| over the shifts
-    dct_diag_stats before, after;                               ///< of the last shift (held out in its fold)
+    double shift_time_error_before_s, shift_time_error_after_s; ///< mean |error| over the synchronised shifts
+    size_t unsynchronised_shifts; ///< measured shifts that do not synchronise before their records end
+    dct_diag_stats before, after; ///< of the last shift (held out in its fold)
     dct_diag_candidate candidates[DCT_DIAG_MAX_CANDIDATES];
     size_t candidate_count;   ///< named ones first, then by evidence
     unsigned simulations;     ///< replays the diagnosis ran
@@ -148,6 +150,8 @@ typedef struct dct_diag_report {
 /// grows with the recording's length.
 #define DCT_DIAG_WINDOW_BEFORE_S 0.5
 #define DCT_DIAG_WINDOW_AFTER_S  0.5
+/// Samples a record needs before its shift command: the noise is estimated there.
+#define DCT_DIAG_NOISE_SAMPLES 20
 /// [*from_s, *to_s]: the window of shift m under the model's problem.
 void dct_diag_window(const dct_model *model, const dct_measured *m, double *from_s, double *to_s);
 

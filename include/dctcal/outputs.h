@@ -79,8 +79,21 @@ dct_status dct_outputs_begin(dct_outputs *o, const char *dir, char *err, size_t 
 /// fails, so nothing is written under a truncated name).
 char *dct_outputs_path(const dct_outputs *o, const char *name, char *out, size_t out_size);
 
+/// Registers a file this run reads (a problem, a label map, a measured shift and its sidecar):
+/// no result may replace it. Files are told apart by device and inode, of the path and of what
+/// a link there points to, so another spelling of the same file (./a, a symlink) is the same.
+/// A path that cannot be examined is not an existing file and is not registered.
+void dct_outputs_protect_input(const char *path);
+
+/// Whether writing a result at `dest` would replace a registered input: `dest` is that file,
+/// or a folder that holds one (a result folder is replaced whole). True with a message (naming
+/// both, for exit status 2: choose another --out) in err.
+bool dct_outputs_replaces_input(const char *dest, char *err, size_t err_size);
+
 /// Moves every staged file into DIR (see above). Safe against SIGINT/SIGTERM: an
-/// interrupt waits until the commit is done. DCT_ERR_IO with a message on failure.
+/// interrupt waits until the commit is done. DCT_ERR_IO with a message on failure;
+/// DCT_ERR_USAGE, with nothing moved, when a result would replace an input of the run
+/// (dct_outputs_protect_input).
 dct_status dct_outputs_commit(dct_outputs *o, char *err, size_t err_size);
 
 /// Removes the staging folder and the parent folders the run created. Safe to call twice

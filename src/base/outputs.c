@@ -328,6 +328,89 @@ static bool make_stage(dct_outputs *o, char *err, size_t err_size)
     return false;
 }
 
+/// The run's inputs (dct_outputs_protect_input): each file's identity and its folder's.
+typedef struct input_file {
+    dev_t dev, parent_dev;
+    ino_t ino, parent_ino;
+    char *path;
+} input_file;
+static input_file *inputs = NULL;
+static size_t input_count = 0, input_cap = 0;
+static pthread_mutex_t inputs_mutex = PTHREAD_MUTEX_INITIALIZER;
+
+static void protect_one(const char *path, const struct stat *st)
+{
+    char parent[DCT_PATH_MAX];
+    snprintf(parent, sizeof parent, "%s", path);
+    char *slash = strrchr(parent, '/');
+    if (slash == parent)
+        slash[1] = '\0';
+    else if (slash)
+        *slash = '\0';
+    else
+        snprintf(parent, sizeof parent, ".");
+    struct stat pst;
+    if (stat(parent, &pst) != 0) return;
+    if (input_count == input_cap) {
+        size_t cap = input_cap ? 2 * input_cap : 16;
+        input_file *grown = realloc(inputs, cap * sizeof *grown);
+        if (!grown) return;
+        inputs = grown;
+        input_cap = cap;
+    }
+    char *copy = strdup(path);
+    if (!copy) return;
+    inputs[input_count++] = (input_file){st->st_dev, pst.st_dev, st->st_ino, pst.st_ino, copy};
+}
+
+void dct_outputs_protect_input(const char *path)
+{
+    pthread_mutex_lock(&inputs_mutex);
+    struct stat st;
+    if (path && lstat(path, &st) == 0) protect_one(path, &st);
+    // A link's target too: the file the run actually reads.
+    if (path && stat(path, &st) == 0 && S_ISREG(st.st_mode)) {
+        char real[PATH_MAX];
+        if (realpath(path, real)) protect_one(real, &st);
+    }
+    pthread_mutex_unlock(&inputs_mutex);
+}
+
+bool dct_outputs_replaces_input(const char *dest, char *err, size_t err_size)
+{
+    struct stat st;
+    if (lstat(dest, &st) != 0) return false;
+    bool hit = false;
+    pthread_mutex_lock(&inputs_mutex);
+    for (size_t i = 0; i < input_count && !hit; ++i) {
+        const input_file *f = &inputs[i];
+        bool same = st.st_dev == f->dev && st.st_ino == f->ino;
+        bool holds = S_ISDIR(st.st_mode) && st.st_dev == f->parent_dev && st.st_ino == f->parent_ino;
+        if (same || holds) {
+            hit = true;
+            snprintf(err, err_size, "the result '%s' would replace %s '%s': choose another --out", dest,
+                     same ? "this run's input" : "the folder of this run's input", f->path);
+        }
+    }
+    pthread_mutex_unlock(&inputs_mutex);
+    return hit;
+}
+
+/// Whether a staged entry would replace an input of the run when moved into DIR.
+static bool staged_replaces_input(const char *stage, const char *dir, char *err, size_t err_size)
+{
+    DIR *d = opendir(stage);
+    if (!d) return false;
+    bool hit = false;
+    for (struct dirent *e = readdir(d); e && !hit; e = readdir(d)) {
+        char to[8192];
+        if (e->d_name[0] != '.' && path_printf(to, sizeof to, "%s/%s", dir, e->d_name))
+            hit = dct_outputs_replaces_input(to, err, err_size);
+    }
+    closedir(d);
+    return hit;
+}
+
 dct_status dct_outputs_begin(dct_outputs *o, const char *dir, char *err, size_t err_size)
 {
     memset(o, 0, sizeof *o);
@@ -451,6 +534,12 @@ dct_status dct_outputs_commit(dct_outputs *o, char *err, size_t err_size)
     // Under the parent lock: no other run's commit or recovery moves files into DIR
     // meanwhile, so the set lands whole (the last complete set wins).
     int parent_fd = dct_outputs_lock_parent(o->dir, NULL, 0, err, err_size);
+    if (parent_fd >= 0 && staged_replaces_input(o->stage, o->dir, err, err_size)) {
+        close(parent_fd);
+        abort_locked(o);
+        pthread_mutex_unlock(&outputs_mutex);
+        return DCT_ERR_USAGE;
+    }
     bool ok = parent_fd >= 0 && write_marker(o->stage, o->dir, err, err_size);
     if (ok && !finish_commit(o->stage, o->dir)) {
         // The set is complete and journalled: the next run into this folder finishes it.

@@ -8,6 +8,7 @@
 
 #include "base/decimal.h"
 #include "cli/cli.h"
+#include "dctcal/outputs.h"
 
 /// The parser's block: every cli_args array of the one command line of this process.
 /// Kept until exit (reachable, so no leak report) or the next cli_parse.
@@ -317,6 +318,7 @@ bool cli_unsigned(const cli_args *a, const char *key, unsigned min, unsigned max
 static int load_problem(const char *path, dct_shift_control control, dct_problem **problem, dct_model **model)
 {
     dct_problem_error err;
+    dct_outputs_protect_input(path); // no result may replace the problem file
     dct_status st = dct_problem_load(path, problem, &err);
     if (st != DCT_OK) {
         cli_error("dctcal: %s\n", err.message);

@@ -206,6 +206,14 @@ void cli_measured_free(dct_measured **shifts, size_t n);
 /// Every control byte except the message's own line breaks is shown escaped (\xHH, \r, \t),
 /// so an echoed value cannot move the cursor or recolour the terminal (docs/cli.md).
 DCT_PRINTF(1, 2) void cli_error(const char *fmt, ...);
+
+/// The exit status of a failed dct_outputs_commit: 2 when a result would replace an input of
+/// the run (a bad --out), else 1.
+int cli_commit_exit(dct_status st);
+
+/// Before a long run: none of the results OUT/NAME a command writes would replace an input of the
+/// run (dct_outputs_protect_input). DCT_EXIT_OK, or DCT_EXIT_USAGE with a message.
+int cli_results_clear_of_inputs(const char *cmd, const char *out, const char *const *names, size_t n);
 DCT_PRINTF(1, 2) void cli_say(const char *fmt, ...);
 
 #endif

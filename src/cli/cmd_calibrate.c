@@ -173,6 +173,7 @@ static int load_labels(const char *file, const dct_problem *p, dct_labelmap *map
         snprintf(path, sizeof path, "%.*s/%s", (int)(slash - file), file, name);
     }
     char msg[768];
+    dct_outputs_protect_input(path);
     dct_status st = dct_labelmap_load(path, map, msg, sizeof msg);
     if (st != DCT_OK) {
         cli_error("dctcal calibrate: label map of %s (calibration.label_map): %s\n", file, msg);
@@ -617,6 +618,7 @@ static void restore_stderr(int saved)
 /// Rank 0 (or the one process): the batch, the smoothing and the tables.
 static int calibrate_main(const cli_args *a, const char *out, search_setup *s, calib_run *r)
 {
+    dct_status commit_st = DCT_OK;
     dct_outputs outs;
     int rc = search_stage_and_run("calibrate", out, s, &outs, r->tasks, r->task_count, !cli_flag(a, "no-verify"));
     if (rc == DCT_EXIT_OK)
@@ -625,9 +627,9 @@ static int calibrate_main(const cli_args *a, const char *out, search_setup *s, c
     if (rc == DCT_EXIT_OK) rc = build_rows(s, r);
     if (rc == DCT_EXIT_OK) rc = write_outputs(a, s, r, &outs);
     char err[512];
-    if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+    if (rc == DCT_EXIT_OK && (commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
         cli_error("dctcal calibrate: %s\n", err);
-        rc = DCT_EXIT_FAILURE;
+        rc = cli_commit_exit(commit_st);
     }
     if (rc == DCT_EXIT_OK && !s->quiet) {
         cli_say("wrote the calibration tables of %s (%zu torque levels x %zu stages and %zu life points) to %s/\n",

@@ -211,6 +211,7 @@ static int select_stages(const cli_args *a, const search_setup *s, dct_calib_poi
 
 int cmd_compare(const cli_args *a)
 {
+    dct_status commit_st = DCT_OK;
     const char *out = cli_get(a, "out") ? cli_get(a, "out") : "results/compare";
     search_setup s;
     int rc = search_setup_load(a, out, &s);
@@ -313,9 +314,9 @@ int cmd_compare(const cli_args *a)
         if (!ok) {
             cli_error("dctcal compare: cannot write the comparison in %s\n", out);
             rc = DCT_EXIT_FAILURE;
-        } else if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+        } else if (rc == DCT_EXIT_OK && (commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
             cli_error("dctcal compare: %s\n", err);
-            rc = DCT_EXIT_FAILURE;
+            rc = cli_commit_exit(commit_st);
         } else if (rc == DCT_EXIT_OK && !s.quiet) {
             cli_say("wrote %s/compare.md and %s/compare.csv\n", out, out);
         }

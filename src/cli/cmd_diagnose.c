@@ -117,6 +117,8 @@ int cmd_diagnose(const cli_args *a)
     dct_measured **shifts = NULL;
     char err[1024];
     rc = cli_measured_load("diagnose", model, paths, n, quiet, &shifts);
+    static const char *const results[] = {"diagnosis.json", "report.md", "overlay.png", "overlay.dat"};
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("diagnose", out, results, 4);
     def.problem = problem; // the nuisance models are compiled from it
     int identified = 0;    // 0: every stage from the sidecars, 1: some identified, 2: all
     for (size_t i = 0; rc == DCT_EXIT_OK && isfinite(life_km) && i < n; ++i) {
@@ -141,13 +143,21 @@ int cmd_diagnose(const cli_args *a)
         if (st == DCT_OK) st = dct_outputs_commit(&outs, err, sizeof err);
         if (st != DCT_OK) {
             cli_error("dctcal diagnose: %s\n", err);
-            rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+            rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : cli_commit_exit(st);
         } else if (!quiet) {
+            char times[64] = "no shift synchronises in its record";
+            if (isfinite(rep->shift_time_error_before_s))
+                snprintf(times, sizeof times, "%.1f -> %.1f ms", 1e3 * rep->shift_time_error_before_s,
+                         1e3 * rep->shift_time_error_after_s);
             cli_say("effect: %s (confidence %.2f)%s%s; where: %s / %s; held-out gap %.2f -> %.2f (shrink %.0f %%); "
-                    "shift-time error %.1f -> %.1f ms\nwrote %s/diagnosis.json and %s/report.md\n",
+                    "shift-time error %s\nwrote %s/diagnosis.json and %s/report.md\n",
                     rep->effect, rep->confidence, rep->same_class[0] ? ", same class as " : "", rep->same_class,
                     rep->where_phase, rep->where_channel, rep->gap_before, rep->gap_after, 100.0 * rep->shrink_fraction,
-                    1e3 * rep->shift_time_error_before_s, 1e3 * rep->shift_time_error_after_s, out, out);
+                    times, out, out);
+            if (rep->unsynchronised_shifts)
+                cli_say("warning: %zu of %zu measured shifts do not synchronise before their records end (see the "
+                        "report)\n",
+                        rep->unsynchronised_shifts, rep->shift_count);
             if (!rep->holdout) cli_say("warning: one shift only: no hold-out was possible (see the report)\n");
         }
     }
@@ -214,6 +224,7 @@ static double ratio(unsigned a, unsigned b)
 
 int cmd_blindtest(const cli_args *a)
 {
+    dct_status commit_st = DCT_OK;
     const char *out = cli_get(a, "out");
     if (!cli_out_dir_ok("blindtest", out)) return DCT_EXIT_USAGE;
     dct_blind_def def = dct_blind_def_default();
@@ -259,9 +270,9 @@ int cmd_blindtest(const cli_args *a)
     dct_blind_score(sum, &sc);
     int rc = dct_blind_write_report(sum, &sc, &def, a->positional[0], out, outs.stage) == DCT_OK ? DCT_EXIT_OK
                                                                                                  : DCT_EXIT_FAILURE;
-    if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+    if (rc == DCT_EXIT_OK && (commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
         cli_error("dctcal blindtest: %s\n", err);
-        rc = DCT_EXIT_FAILURE;
+        rc = cli_commit_exit(commit_st);
     } else if (rc != DCT_EXIT_OK) {
         cli_error("dctcal blindtest: cannot write the results in %s\n", out);
     }

@@ -46,6 +46,8 @@ int cmd_identify(const cli_args *a)
     if (rc != DCT_EXIT_OK) return rc;
     dct_measured **shifts = NULL;
     rc = cli_measured_load("identify", model, paths, n, quiet, &shifts);
+    static const char *const results[] = {"identify.json", "report.md", "friction.png", "friction.dat"};
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("identify", out, results, 4);
     def.problem = problem;
     dct_identify_report *rep = rc == DCT_EXIT_OK ? calloc(1, sizeof *rep) : NULL;
     if (rc == DCT_EXIT_OK && !rep) rc = DCT_EXIT_FAILURE;
@@ -64,7 +66,7 @@ int cmd_identify(const cli_args *a)
         if (st == DCT_OK) st = dct_outputs_commit(&outs, err, sizeof err);
         if (st != DCT_OK) {
             cli_error("dctcal identify: %s\n", err);
-            rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+            rc = st == DCT_ERR_VALUE ? DCT_EXIT_INPUT : cli_commit_exit(st);
         } else if (!quiet) {
             cli_say("stage: %s; life %.0f km (95 %% %.0f .. %.0f); mu_s %.4f (%.4f .. %.4f); gradient %.5f 1/(m/s) "
                     "(%.5f .. %.5f)%s\nwrote %s/identify.json, %s/identify.md and friction.png\n",

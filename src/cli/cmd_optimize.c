@@ -107,6 +107,7 @@ const char cli_optimize_help[] =
 
 int cmd_optimize(const cli_args *a)
 {
+    dct_status commit_st = DCT_OK;
     const char *out = cli_get(a, "out") ? cli_get(a, "out") : "out/optimize";
     search_setup s;
     int rc = search_setup_load(a, out, &s);
@@ -130,9 +131,9 @@ int cmd_optimize(const cli_args *a)
                 write_trials_csv(dct_outputs_path(&outs, "evaluations.csv", path, sizeof path), r) != DCT_OK) {
                 cli_error("dctcal optimize: cannot write the results in %s\n", out);
                 rc = DCT_EXIT_FAILURE;
-            } else if (dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+            } else if ((commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
                 cli_error("dctcal optimize: %s\n", err);
-                rc = DCT_EXIT_FAILURE;
+                rc = cli_commit_exit(commit_st);
             } else if (!s.quiet) {
                 cli_say("%s %s: rise rate %.3f bar/s, max pressure %.3f bar, cost %.4f (%s), %zu evaluations, %.2f s\n",
                         r->method, task.point.label, r->best.x[0], r->best.x[1], r->best.cost,

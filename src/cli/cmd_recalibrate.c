@@ -437,16 +437,18 @@ int cmd_recalibrate(const cli_args *a)
     bool quiet = cli_flag(a, "quiet"), tables = !cli_flag(a, "problem-only");
     cli_fit_progress progress;
     if (!quiet) cli_fit_progress_on(&def, &progress, "recalibrate");
-    if (tables) {
-        int checked = check_search_options(a, a->positional[0], out);
-        if (checked != DCT_EXIT_OK) return checked;
-    }
+    // Checked with --problem-only too: a bad --set or --method is a usage error whatever runs.
+    int checked = check_search_options(a, a->positional[0], out);
+    if (checked != DCT_EXIT_OK) return checked;
     dct_problem *problem = NULL;
     dct_model *model = NULL;
     int rc = cli_load_problem(a->positional[0], &problem, &model);
     if (rc != DCT_EXIT_OK) return rc;
     dct_measured **shifts = NULL;
     rc = cli_measured_load("recalibrate", model, paths, n, quiet, &shifts);
+    // What it writes into DIR itself (the calibrations' files are checked when they commit).
+    static const char *const results[] = {"problem.yaml", "nominal", "identify", "diagnosis"};
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, results, 4);
     // An --out that cannot be made fails now, not after minutes of fitting; what the probe made is
     // removed again, so an interrupted fit leaves no empty DIR (the files come after it)
     char err[1024], created[DCT_PATH_MAX] = "";

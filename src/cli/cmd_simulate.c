@@ -195,6 +195,7 @@ static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_p
 
 int cmd_simulate(const cli_args *a)
 {
+    dct_status commit_st = DCT_OK;
     dct_problem *problem = NULL;
     dct_model *model = NULL;
     int rc = cli_load_problem_control(a, a->positional[0], &problem, &model);
@@ -245,9 +246,9 @@ int cmd_simulate(const cli_args *a)
         return rc;
     }
     rc = write_outputs(a, &outs, problem, model, &opt, r, have_metrics ? &met : NULL, err, sizeof err);
-    if (rc == DCT_EXIT_OK && dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+    if (rc == DCT_EXIT_OK && (commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
         cli_error("dctcal simulate: %s\n", err);
-        rc = DCT_EXIT_FAILURE;
+        rc = cli_commit_exit(commit_st);
     }
     dct_outputs_abort(&outs);
     const char *fid = opt.fidelity == DCT_FIDELITY_FULL ? "full" : "fast";

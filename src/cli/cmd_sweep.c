@@ -45,6 +45,7 @@ static bool parse_grid(const char *grid, unsigned *n, unsigned *m)
 
 int cmd_sweep(const cli_args *a)
 {
+    dct_status commit_st = DCT_OK;
     const char *out = cli_get(a, "out") ? cli_get(a, "out") : "out/sweep";
     search_setup s;
     int rc = search_setup_load(a, out, &s);
@@ -86,9 +87,9 @@ int cmd_sweep(const cli_args *a)
             snprintf(title, sizeof title, "%s, %s, %ux%u grid, %s fidelity", s.problem->name, task.point.label, n, m,
                      fidelity_label(s.fidelity));
             if (dct_sweep_plots(outs.stage, &task.search, n, m, title, err, sizeof err) != DCT_OK ||
-                dct_outputs_commit(&outs, err, sizeof err) != DCT_OK) {
+                (commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
                 cli_error("dctcal sweep: %s: %s\n", out, err);
-                rc = DCT_EXIT_FAILURE;
+                rc = cli_commit_exit(commit_st);
             } else if (!s.quiet) {
                 const dct_search_result *r = &task.search;
                 cli_say("%ux%u sweep of %s: best rise rate %.3f bar/s, max pressure %.3f bar, cost %.4f (%s), %zu "

@@ -169,7 +169,7 @@ int cmd_synth(const cli_args *a)
         cli_error("dctcal synth: %s\n", err);
         free(names);
         bool file_at_fault = st == DCT_ERR_PARSE || st == DCT_ERR_VALUE || st == DCT_ERR_REFERENCE;
-        return file_at_fault ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
+        return file_at_fault ? DCT_EXIT_INPUT : cli_commit_exit(st);
     }
     if (!cli_flag(a, "quiet")) {
         cli_say("wrote %s.csv, %s.json and %s.truth.json (effects: %s%s)\n", prefix, prefix, prefix, def.effect_names,

@@ -10,6 +10,7 @@
 #include "cli/cli.h"
 #include "dctcal/diagnose.h"
 #include "dctcal/measured.h"
+#include "dctcal/outputs.h"
 
 /// True when the files at a and b hold the same bytes (sizes already equal).
 static bool same_content(const char *a, const char *b)
@@ -136,10 +137,12 @@ int cli_measured_load(const char *cmd, const dct_model *model, const char *const
     char err[1024];
     int rc = DCT_EXIT_OK;
     for (size_t i = 0; i < n && rc == DCT_EXIT_OK; ++i) {
+        dct_outputs_protect_input(paths[i]); // and its sidecar, below: no result may replace them
         if (dct_measured_load(paths[i], &shifts[i], err, sizeof err) != DCT_OK) {
             cli_error("dctcal %s: %s\n", cmd, err);
             rc = DCT_EXIT_INPUT;
         } else {
+            dct_outputs_protect_input(shifts[i]->sidecar_path);
             rc = cut_to_window(cmd, model, &shifts[i], quiet);
         }
     }

@@ -8,6 +8,8 @@
 
 #include "base/utf8.h"
 #include "cli/cli.h"
+#include "dctcal/fsutil.h"
+#include "dctcal/outputs.h"
 
 /// Writes text with every control byte but the message's own line breaks, and every byte of
 /// no valid UTF-8 sequence, shown as an escape (a backstop: echoed values pass cli_shown).
@@ -68,4 +70,22 @@ void cli_say(const char *fmt, ...)
     va_start(ap, fmt);
     say(stdout, fmt, ap);
     va_end(ap);
+}
+
+int cli_commit_exit(dct_status st)
+{
+    return st == DCT_ERR_USAGE ? DCT_EXIT_USAGE : DCT_EXIT_FAILURE;
+}
+
+int cli_results_clear_of_inputs(const char *cmd, const char *out, const char *const *names, size_t n)
+{
+    for (size_t i = 0; i < n; ++i) {
+        char path[DCT_PATH_MAX], err[2 * DCT_PATH_MAX + 128];
+        if (!dct_path_fits(dct_path_join(path, sizeof path, out, names[i]))) continue; // --out was checked
+        if (dct_outputs_replaces_input(path, err, sizeof err)) {
+            cli_error("dctcal %s: %s\n", cmd, err);
+            return DCT_EXIT_USAGE;
+        }
+    }
+    return DCT_EXIT_OK;
 }

@@ -53,7 +53,13 @@ void diag_band_filter(int b, const double *x_in, double *y, size_t n, double fs)
 /// break); |slip|, since a locked clutch's recorded slip is noise around zero. Both slips are
 /// despiked (a running median of three) and low-passed at 30 Hz first. A judder peak touching
 /// the drum speed is no synchronisation.
-void diag_phase_events(const channels *c, double band_rpm, double dwell_s, double starts[DCT_DIAG_PHASES + 1]);
+/// diag_phase_events' findings: the off-going clutch slipped (the handover), the on-coming one
+/// stayed in the sync band for the dwell (or until the record ends).
+#define DIAG_FOUND_HANDOVER 1u
+#define DIAG_FOUND_SYNC     2u
+/// The off-going clutch's smoothed slip that marks the handover.
+#define DIAG_HANDOVER_SLIP_RPM 40.0
+unsigned diag_phase_events(const channels *c, double band_rpm, double dwell_s, double starts[DCT_DIAG_PHASES + 1]);
 /// Upper quantile of the chi-square distribution with k degrees of freedom at level alpha
 /// (Wilson-Hilferty).
 double diag_chi2_upper(unsigned k, double alpha);

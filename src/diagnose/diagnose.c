@@ -91,7 +91,7 @@ static double *smoothed_slip(const channels *c, int a, int b)
     return y;
 }
 
-void diag_phase_events(const channels *c, double band_rpm, double dwell_s, double starts[DCT_DIAG_PHASES + 1])
+unsigned diag_phase_events(const channels *c, double band_rpm, double dwell_s, double starts[DCT_DIAG_PHASES + 1])
 {
     double t_end = c->t[c->n - 1];
     starts[0] = c->t[0];
@@ -103,7 +103,7 @@ void diag_phase_events(const channels *c, double band_rpm, double dwell_s, doubl
     double t_enter = NAN;
     for (size_t i = 0; off && on && i < c->n; ++i) {
         if (c->t[i] <= c->t_command) continue;
-        if (isnan(starts[2]) && fabs(off[i]) > 40.0) starts[2] = c->t[i];
+        if (isnan(starts[2]) && fabs(off[i]) > DIAG_HANDOVER_SLIP_RPM) starts[2] = c->t[i];
         if (isnan(starts[2]) || c->t[i] <= starts[2] + 0.02) continue;
         if (!(fabs(on[i]) <= band_rpm)) {
             t_enter = NAN;
@@ -117,8 +117,10 @@ void diag_phase_events(const channels *c, double band_rpm, double dwell_s, doubl
     }
     free(off);
     free(on);
+    unsigned found = (isnan(starts[2]) ? 0u : DIAG_FOUND_HANDOVER) | (isnan(starts[3]) ? 0u : DIAG_FOUND_SYNC);
     if (isnan(starts[2])) starts[2] = fmin(c->t_command + 0.1, t_end);
     if (isnan(starts[3])) starts[3] = t_end;
+    return found;
 }
 
 static double map_time(double t, const double ms[], const double ss[])
@@ -164,10 +166,11 @@ static void compute_stats(const dct_model *model, const channels *meas, const ch
     double ms[DCT_DIAG_PHASES + 1], ss[DCT_DIAG_PHASES + 1];
     const double rpm_per_radps = 9.549296585513721; // 30 / pi
     double band_rpm = model->shift.sync_band_radps * rpm_per_radps, dwell_s = model->shift.sync_dwell_s;
-    diag_phase_events(meas, band_rpm, dwell_s, ms);
+    st->measured_sync = diag_phase_events(meas, band_rpm, dwell_s, ms) & DIAG_FOUND_SYNC;
     diag_phase_events(sim, band_rpm, dwell_s, ss);
     for (int p = 0; p < DCT_DIAG_PHASES; ++p) st->event_error_s[p] = ss[p] - ms[p];
-    st->shift_time_error_s = (ss[3] - ss[1]) - (ms[3] - ms[1]);
+    // A measured shift that does not synchronise before its record ends has no shift time.
+    st->shift_time_error_s = st->measured_sync ? (ss[3] - ss[1]) - (ms[3] - ms[1]) : NAN;
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) st->noise[k] = diag_noise_estimate(meas, k, meas->t_command);
     double sum_a[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS] = {{0}}, sum_u[DCT_DIAG_PHASES][DCT_DIAG_CHANNELS] = {{0}};
     long cnt[DCT_DIAG_PHASES] = {0};
@@ -256,7 +259,22 @@ dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, c
     dct_status st = diag_simulate_channels(model, m, fx, def->fidelity, NULL, &sim, err, err_size);
     if (st != DCT_OK) return st;
     compute_stats(model, &meas, &sim, out);
+    // A record that shows no sync must last as long as the simulated shift does: one cut before
+    // that would be compared on a part of the shift only.
+    const double rpm_per_radps = 9.549296585513721; // 30 / pi
+    double ms[DCT_DIAG_PHASES + 1], ss[DCT_DIAG_PHASES + 1];
+    double band_rpm = model->shift.sync_band_radps * rpm_per_radps, dwell_s = model->shift.sync_dwell_s;
+    bool meas_sync = diag_phase_events(&meas, band_rpm, dwell_s, ms) & DIAG_FOUND_SYNC;
+    bool sim_sync = diag_phase_events(&sim, band_rpm, dwell_s, ss) & DIAG_FOUND_SYNC;
+    double record_end = meas.t[meas.n - 1];
     diag_channels_free(&sim);
+    if (!meas_sync && (!sim_sync || ss[3] + dwell_s > record_end)) {
+        snprintf(err, err_size,
+                 "%s: the record ends %.3g s after the shift command, before the shift synchronises in it or in its "
+                 "nominal replay: expected a record that covers the shift",
+                 m->source_path, record_end - meas.t_command);
+        return DCT_ERR_VALUE;
+    }
     return DCT_OK;
 }
 
@@ -337,6 +355,37 @@ static void stage_list(const dct_friction_def *fd, char *out, size_t size)
     }
 }
 
+/// What the diagnosis reads from a record, there before anything is replayed: enough samples
+/// before the shift command for the noise estimate of every channel (diag_noise_estimate), and
+/// the handover (the off-going clutch slipping) after it. A record cut before the handover would
+/// be replayed and scored on the time before the shift alone.
+static dct_status check_record_covers_shift(const dct_model *model, const dct_measured *m, char *err, size_t err_size)
+{
+    channels c;
+    diag_measured_channels(m, &c);
+    size_t before = 0;
+    while (before < c.n && c.t[before] < c.t_command) ++before;
+    if (before < DCT_DIAG_NOISE_SAMPLES) {
+        snprintf(err, err_size,
+                 "%s: %zu samples before the shift command at %g s: expected at least %d (the noise of every channel "
+                 "is estimated there, docs/diagnose.md)",
+                 m->source_path, before, c.t_command, DCT_DIAG_NOISE_SAMPLES);
+        return DCT_ERR_VALUE;
+    }
+    const double rpm_per_radps = 9.549296585513721; // 30 / pi
+    double starts[DCT_DIAG_PHASES + 1];
+    unsigned found =
+        diag_phase_events(&c, model->shift.sync_band_radps * rpm_per_radps, model->shift.sync_dwell_s, starts);
+    if (!(found & DIAG_FOUND_HANDOVER)) {
+        snprintf(err, err_size,
+                 "%s: no handover between the shift command at %g s and the end of the record at %g s (the "
+                 "off-going clutch never slips by %g rpm): expected a record of the shift (docs/diagnose.md)",
+                 m->source_path, c.t_command, c.t[c.n - 1], DIAG_HANDOVER_SLIP_RPM);
+        return DCT_ERR_VALUE;
+    }
+    return DCT_OK;
+}
+
 dct_status dct_diag_check_shift(const dct_model *model, const dct_measured *m, char *err, size_t err_size)
 {
     for (int c = 0; m->stage && c < model->clutch_count; ++c) { // no stage given: identify finds it
@@ -351,6 +400,8 @@ dct_status dct_diag_check_shift(const dct_model *model, const dct_measured *m, c
             return DCT_ERR_VALUE;
         }
     }
+    dct_status st = check_record_covers_shift(model, m, err, err_size);
+    if (st != DCT_OK) return st;
     const dct_model_shift *sh = &model->shift;
     if (!sh->present) return DCT_OK;
     if (!(m->rise_rate_bar_per_s >= sh->rise_rate_bar_per_s.min &&
@@ -659,18 +710,26 @@ static void where_and_shift_times(const dct_model *model, dct_measured *const *s
                                   dct_diag_report *out, char *err, size_t err_size)
 {
     double e_before = 0.0, e_after = 0.0;
+    size_t timed = 0;
+    out->unsynchronised_shifts = 0;
     for (size_t i = 0; i < n; ++i) {
         dct_diag_stats a, b;
         shift_before_after(model, def, hy, name, shifts[i], &a, &b, err, err_size);
-        e_before += fabs(a.shift_time_error_s) / (double)n;
-        e_after += fabs(b.shift_time_error_s) / (double)n;
+        if (isfinite(a.shift_time_error_s) && isfinite(b.shift_time_error_s)) {
+            e_before += fabs(a.shift_time_error_s);
+            e_after += fabs(b.shift_time_error_s);
+            ++timed;
+        } else {
+            ++out->unsynchronised_shifts;
+        }
         if (i + 1 == n) {
             out->before = a;
             out->after = b;
         }
     }
-    out->shift_time_error_before_s = e_before;
-    out->shift_time_error_after_s = e_after;
+    // Over the shifts that synchronise in their records (none: no shift-time error).
+    out->shift_time_error_before_s = timed ? e_before / (double)timed : NAN;
+    out->shift_time_error_after_s = timed ? e_after / (double)timed : NAN;
     out->twist_gap_before = out->before.twist_gap;
     out->twist_gap_after = out->after.twist_gap;
     double worst = -1.0;
@@ -839,6 +898,7 @@ static json_t *diagnosis_json(const dct_diag_def *def, const dct_diag_report *r)
     ok &= dct_json_set(root, "twist_gap_after", dct_json_real(r->twist_gap_after, 6));
     ok &= dct_json_set(root, "shift_time_error_before_s", dct_json_real(r->shift_time_error_before_s, 6));
     ok &= dct_json_set(root, "shift_time_error_after_s", dct_json_real(r->shift_time_error_after_s, 6));
+    ok &= dct_json_set(root, "unsynchronised_shifts", json_integer((json_int_t)r->unsynchronised_shifts));
     ok &= dct_json_set(root, "shifts", json_integer((json_int_t)r->shift_count));
     ok &= dct_json_set(root, "folds", json_integer((json_int_t)r->folds));
     ok &= dct_json_set(root, "training_shifts", json_integer((json_int_t)r->train_count));
@@ -1009,8 +1069,14 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
     if (r->none_moved)
         fprintf(fp, "- the nuisance-only fit moved to a better basin that an effect's re-fit found "
                     "(docs/diagnose.md \"Re-fitted joint fit\")\n");
-    fprintf(fp, "- shift-time error (mean |error| over the shifts): nominal %.1f ms, fitted %.1f ms\n",
-            1e3 * r->shift_time_error_before_s, 1e3 * r->shift_time_error_after_s);
+    if (isfinite(r->shift_time_error_before_s))
+        fprintf(fp, "- shift-time error (mean |error| over the synchronised shifts): nominal %.1f ms, fitted %.1f ms\n",
+                1e3 * r->shift_time_error_before_s, 1e3 * r->shift_time_error_after_s);
+    if (r->unsynchronised_shifts)
+        fprintf(fp,
+                "- %zu of the %zu measured shifts do not synchronise before their records end: they have no "
+                "shift-time error\n",
+                r->unsynchronised_shifts, r->shift_count);
     if (ei) {
         fprintf(fp, "- fitted parameters:");
         for (unsigned p = 0; p < r->param_count; ++p)

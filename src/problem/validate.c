@@ -711,7 +711,9 @@ static dct_status v_shift(vctx *v, const dct_problem *p)
     TRY(v_range_note(v, "holding_pressure_bar", s->holding_pressure_bar, B_OPEN, off_going->kiss_point_bar, B_CLOSED,
                      off_going->max_line_pressure_bar,
                      "above the off-going kiss_point_bar, at most its max_line_pressure_bar"));
-    TRY(v_range(v, "off_going_step_margin", s->off_going_step_margin, B_CLOSED, 1.0, B_NONE, 0.0));
+    // Above 10 it is no step: a margin that large holds many times the torque, and the capacity
+    // it asks of the coordinated law makes the run stiff without end (1e8 never finished).
+    TRY(v_range(v, "off_going_step_margin", s->off_going_step_margin, B_CLOSED, 1.0, B_CLOSED, 10.0));
     TRY(v_positive(v, "off_going_release_rate_bar_per_s", s->off_going_release_rate_bar_per_s));
     TRY(v_range_note(v, "fill_pressure_bar", s->fill_pressure_bar, B_OPEN, 0.0, B_CLOSED,
                      on_coming->max_line_pressure_bar, "at most the on-coming max_line_pressure_bar"));

@@ -116,6 +116,11 @@ double dct_labelmap_stored(double step, double x, double lo, double hi)
         return x;
     }
     double q = round(x / step) * step;
+    // k * step carries the step's binary rounding (round(9.6 / 0.1) * 0.1 = 9.600000000000001):
+    // a multiple within a billionth of a step of a bound is that bound, written as given.
+    double tol = 1e-9 * step;
+    if (fabs(q - lo) <= tol) q = lo;
+    if (fabs(q - hi) <= tol) q = hi;
     // The bounds are constraints (the lower maximum pressure is the torque-capacity reserve):
     // rounding to the step must not cross them, so it steps inward instead.
     if (x >= lo && q < lo) q += step;
