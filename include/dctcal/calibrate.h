@@ -266,7 +266,9 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
 /// results/fidelity.md) at a typical cost of 0.5.
 #define DCT_CALIB_TIE_WEIGHT 1e-4
 
-/// FNV-1a 64-bit hash of a file's bytes, as 16 hex digits in out[17]; DCT_ERR_IO if unreadable.
+/// FNV-1a 64-bit hash of len bytes (a loaded problem's source_bytes), as 16 hex digits in out[17].
+void dct_calib_bytes_hash(const unsigned char *bytes, size_t len, char out[17]);
+/// The same hash of a file's bytes; DCT_ERR_IO if unreadable.
 dct_status dct_calib_file_hash(const char *path, char out[17]);
 
 #ifdef __cplusplus

@@ -58,6 +58,8 @@ bool dct_path_fits(const char *joined);
 /// (src/base/sha256.c, with nettle). DCT_ERR_IO when the file cannot be opened or read
 /// (`out` is then ""). The calibration tables name the problem file by it.
 dct_status dct_file_sha256(const char *path, char out[65]);
+/// SHA-256 of len bytes as 64 lower-case hex digits.
+void dct_bytes_sha256(const unsigned char *bytes, size_t len, char out[65]);
 
 #ifdef __cplusplus
 }

@@ -491,7 +491,11 @@ typedef struct dct_problem {
     dct_effects effects;
     dct_problem_effect_values effects_given; ///< the section as libcyaml mapped it (compiled into `effects`)
     /* not from the file: */
-    char *source_path;             ///< path the problem was loaded from
+    char *source_path; ///< path the problem was loaded from
+    /// The bytes the loader read (owned): what the provenance and the store key are made from,
+    /// never a second read of source_path (a pipe reads empty twice, a file may change meanwhile).
+    unsigned char *source_bytes;
+    size_t source_length;
     struct dct_problem_keys *keys; ///< line and text of every key, for dct_problem_key_message
 } dct_problem;
 

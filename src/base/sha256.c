@@ -9,6 +9,26 @@
 
 #include <nettle/sha2.h>
 
+static void hex_digest(struct sha256_ctx *ctx, char out[65])
+{
+    uint8_t digest[SHA256_DIGEST_SIZE];
+    sha256_digest(ctx, sizeof digest, digest);
+    static const char hex[] = "0123456789abcdef";
+    for (size_t i = 0; i < sizeof digest; ++i) {
+        out[2 * i] = hex[digest[i] >> 4];
+        out[2 * i + 1] = hex[digest[i] & 0x0f];
+    }
+    out[2 * SHA256_DIGEST_SIZE] = '\0';
+}
+
+void dct_bytes_sha256(const unsigned char *bytes, size_t len, char out[65])
+{
+    struct sha256_ctx ctx;
+    sha256_init(&ctx);
+    sha256_update(&ctx, len, len ? bytes : (const uint8_t *)"");
+    hex_digest(&ctx, out);
+}
+
 dct_status dct_file_sha256(const char *path, char out[65])
 {
     out[0] = '\0';
@@ -28,13 +48,6 @@ dct_status dct_file_sha256(const char *path, char out[65])
     if (failed) {
         return DCT_ERR_IO;
     }
-    uint8_t digest[SHA256_DIGEST_SIZE];
-    sha256_digest(&ctx, sizeof digest, digest);
-    static const char hex[] = "0123456789abcdef";
-    for (size_t i = 0; i < sizeof digest; ++i) {
-        out[2 * i] = hex[digest[i] >> 4];
-        out[2 * i + 1] = hex[digest[i] & 0x0f];
-    }
-    out[2 * SHA256_DIGEST_SIZE] = '\0';
+    hex_digest(&ctx, out);
     return DCT_OK;
 }

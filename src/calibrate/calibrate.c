@@ -843,19 +843,39 @@ void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count)
     }
 }
 
+void dct_calib_bytes_hash(const unsigned char *bytes, size_t len, char out[17])
+{
+    // FNV-1a with this offset basis (not the published 14695981039346656037): the stores made
+    // so far are keyed by it, so it stays.
+    unsigned long long h = 1469598103934665603ULL;
+    for (size_t i = 0; i < len; ++i) {
+        h ^= (unsigned long long)bytes[i];
+        h *= 1099511628211ULL;
+    }
+    snprintf(out, 17, "%016llx", h);
+}
+
 dct_status dct_calib_file_hash(const char *path, char out[17])
 {
     FILE *f = fopen(path, "rb");
     if (!f) {
         return DCT_ERR_IO;
     }
-    unsigned long long h = 1469598103934665603ULL;
+    unsigned char *buf = NULL;
+    size_t len = 0, cap = 0;
     int c;
-    while ((c = fgetc(f)) != EOF) {
-        h ^= (unsigned long long)(unsigned char)c;
-        h *= 1099511628211ULL;
+    bool ok = true;
+    while (ok && (c = fgetc(f)) != EOF) {
+        if (len == cap) {
+            cap = cap ? 2 * cap : 4096;
+            unsigned char *grown = realloc(buf, cap);
+            ok = grown != NULL;
+            if (grown) buf = grown;
+        }
+        if (ok) buf[len++] = (unsigned char)c;
     }
     fclose(f);
-    snprintf(out, 17, "%016llx", h);
-    return DCT_OK;
+    if (ok) dct_calib_bytes_hash(buf, len, out);
+    free(buf);
+    return ok ? DCT_OK : DCT_ERR_NOMEM;
 }

@@ -496,15 +496,20 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
     char created[32], version[160], sha[65], path[4096];
     utc_now(created);
     snprintf(version, sizeof version, "dctcal %s (git %s)", DCTCAL_VERSION, DCTCAL_GIT_REVISION);
-    if (dct_file_sha256(a->positional[0], sha) != DCT_OK) {
-        cli_error("dctcal calibrate: cannot read %s\n", a->positional[0]);
-        return DCT_EXIT_FAILURE;
-    }
+    dct_bytes_sha256(p->source_bytes, p->source_length, sha); // the bytes the run was made from
     dct_tables t = dct_tables_default();
     t.problem = p->name;
     t.method = s->method ? s->method : p->calibration.method;
     t.fidelity = fidelity_label(s->fidelity);
     t.seed = p->calibration.seed;
+    {
+        // The seed the searches ran with: a --set seed=N replaces the problem's.
+        dct_search_def def;
+        char msg[256];
+        if (dct_calib_search_def(p, s->method, s->fidelity, &def, msg, sizeof msg) == DCT_OK &&
+            dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) == DCT_OK)
+            t.seed = def.seed;
+    }
     t.git_revision = DCTCAL_GIT_REVISION;
     // The strategies and every --set change the tables without changing the problem file, so
     // the note says which were in effect.

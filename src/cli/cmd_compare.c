@@ -297,12 +297,19 @@ int cmd_compare(const cli_args *a)
                             compare_methods[k], r->best.x[0], r->best.x[1], r->best.cost, r->feasible ? 1 : 0,
                             r->n_evals, r->n_cache_hits, r->n_failed, r->wall_s, gap, to1, status);
                 }
+                // The grid the dense-grid method ran: the problem's, or --set grid_n / grid_m.
+                unsigned gn = s.problem->calibration.dense_grid[0], gm = s.problem->calibration.dense_grid[1];
+                dct_search_def gd;
+                char gmsg[256];
+                if (dct_calib_search_def(s.problem, "grid", s.fidelity, &gd, gmsg, sizeof gmsg) == DCT_OK &&
+                    dct_calib_apply_settings(&gd, s.settings, s.setting_count, gmsg, sizeof gmsg) == DCT_OK) {
+                    gn = gd.grid_n;
+                    gm = gd.grid_m;
+                }
                 snprintf(title, sizeof title, "%s, stage %s: cost surface (%ux%u grid) and evaluated points",
-                         s.problem->name, stages[i].stage, s.problem->calibration.dense_grid[0],
-                         s.problem->calibration.dense_grid[1]);
+                         s.problem->name, stages[i].stage, gn, gm);
                 if (rc == DCT_EXIT_OK &&
-                    write_surface(outs.stage, stages[i].stage, ts, s.problem->calibration.dense_grid[0],
-                                  s.problem->calibration.dense_grid[1], title, err, sizeof err) != DCT_OK) {
+                    write_surface(outs.stage, stages[i].stage, ts, gn, gm, title, err, sizeof err) != DCT_OK) {
                     cli_error("dctcal compare: %s\n", err);
                     rc = DCT_EXIT_FAILURE;
                 }

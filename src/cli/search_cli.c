@@ -204,11 +204,8 @@ int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s)
         cli_error("dctcal %s: %s has no shift section: nothing to calibrate\n", a->command, a->positional[0]);
         return DCT_EXIT_INPUT;
     }
-    char hash[17];
-    if (dct_calib_file_hash(a->positional[0], hash) != DCT_OK) {
-        cli_error("dctcal %s: cannot read %s\n", a->command, a->positional[0]);
-        return DCT_EXIT_INPUT;
-    }
+    char hash[17]; // of the bytes the problem was loaded from, not a second read
+    dct_calib_bytes_hash(s->problem->source_bytes, s->problem->source_length, hash);
     if (strchr(s->problem->name, '|')) {
         cli_error("dctcal %s: %s: key 'name': value '%s': expected a name without '|' (it separates the "
                   "fields of the evaluation store's keys)\n",

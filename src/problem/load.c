@@ -96,6 +96,11 @@ dct_status dct_problem_load(const char *path, dct_problem **out, dct_problem_err
     if (st == DCT_OK) {
         st = dct_problem_cyaml_load(path, buf, len, &km, &p, err);
     }
+    if (st == DCT_OK) {
+        p->source_bytes = buf;
+        p->source_length = len;
+        buf = NULL;
+    }
     free(buf);
     if (st == DCT_OK) {
         p->source_path = dup_string(path);
@@ -139,6 +144,8 @@ void dct_problem_free(dct_problem *problem)
     }
     free(problem->source_path); // not part of the schema, so libcyaml does not know it
     problem->source_path = NULL;
+    free(problem->source_bytes);
+    problem->source_bytes = NULL;
     if (problem->keys != NULL) {
         dct_problem_key_map_free(&problem->keys->km);
         free(problem->keys);
