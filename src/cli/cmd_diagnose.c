@@ -207,7 +207,8 @@ const char cli_blindtest_help[] =
     "         --threads N candidate fits in parallel (default 2), --refit N (0..12, default 3:\n"
     "         the diagnosis's re-fitted joint fit, as in dctcal diagnose --refit),\n"
     "         --shift-control M the shift control of every synthesised shift (paper|coordinated;\n"
-    "         default: the problem's shift.control; the diagnosis replays the recorded commands)\n";
+    "         default: the problem's shift.control; the diagnosis replays the recorded commands),\n"
+    "         --quiet (no progress lines and no summary)\n";
 
 static void blind_progress(void *user, unsigned done, unsigned total, const dct_blind_case *c)
 {
@@ -278,10 +279,16 @@ int cmd_blindtest(const cli_args *a)
     }
     dct_outputs_abort(&outs);
     if (rc == DCT_EXIT_OK && !quiet) {
-        cli_say("top-1 (separable) %.2f over %u, false alarms %.2f over %u, outside-library unknown %.2f over %u, "
-                "median shrink %.2f\nwrote %s/blindtest.md\n",
-                ratio(sc.top1_separable, sc.separable), sc.separable, ratio(sc.false_alarms, sc.none_cases),
-                sc.none_cases, ratio(sc.outside_unknown, sc.outside_cases), sc.outside_cases, sc.median_shrink, out);
+        // A score over no case is "n/a", not nan.
+        char top1[16], alarms[16], outside[16], shrink[16];
+        snprintf(top1, sizeof top1, sc.separable ? "%.2f" : "n/a", ratio(sc.top1_separable, sc.separable));
+        snprintf(alarms, sizeof alarms, sc.none_cases ? "%.2f" : "n/a", ratio(sc.false_alarms, sc.none_cases));
+        snprintf(outside, sizeof outside, sc.outside_cases ? "%.2f" : "n/a",
+                 ratio(sc.outside_unknown, sc.outside_cases));
+        snprintf(shrink, sizeof shrink, isfinite(sc.median_shrink) ? "%.2f" : "n/a", sc.median_shrink);
+        cli_say("top-1 (separable) %s over %u, false alarms %s over %u, outside-library unknown %s over %u, "
+                "median shrink %s\nwrote %s/blindtest.md\n",
+                top1, sc.separable, alarms, sc.none_cases, outside, sc.outside_cases, shrink, out);
     }
     free(sum);
     return rc;

@@ -45,7 +45,8 @@ const char cli_synth_help[] =
     "defaults: --noise-rpm 2, --sample-hz 500, --seed 1, no perturbation, full fidelity\n"
     "ranges: --noise-rpm 0..200, --sample-hz 50..20000, --seed 0..9223372036854775807,\n"
     "        --perturb 0..0.3 (not with --plant foreign), --variant-seed 0..9223372036854775807\n"
-    "        (only with --plant foreign); --effect repeats, every other option at most once\n";
+    "        (only with --plant foreign); --effect repeats, every other option at most once;\n"
+    "        --quiet: no summary line\n";
 
 /// "a + b + c": every --effect, for the truth file (any number, any length).
 static char *join_effects(const char **specs, size_t n)

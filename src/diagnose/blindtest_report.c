@@ -52,8 +52,13 @@ static void write_md_scores(FILE *fp, const dct_blind_def *def, const dct_blind_
     const char *mode = control == DCT_SHIFT_CONTROL_PAPER ? "paper" : "coordinated";
     const bool given = def->control != DCT_SHIFT_CONTROL_COUNT;
     const bool foreign = plant == DCT_PLANT_FOREIGN;
-    char refit[32] = "";
-    if (def->diag.refit_effects) snprintf(refit, sizeof refit, "--refit %u ", def->diag.refit_effects);
+    // Every option that changes the run, so that the line makes the same run again (the
+    // defaults of the command line are not the library's: --refit is 3 there).
+    char refit[160];
+    int used = snprintf(refit, sizeof refit, "--refit %u --shifts %u --fit-evaluations %u --noise-rpm %g ",
+                        def->diag.refit_effects, def->shifts_per_case, def->diag.fit_evaluations, def->noise_rpm);
+    if (!foreign && used > 0 && (size_t)used < sizeof refit)
+        snprintf(refit + used, sizeof refit - (size_t)used, "--perturb %g ", def->perturb_fraction);
     fprintf(fp,
             "# Blind check of the gap diagnosis\n\nMade by `dctcal blindtest %s --cases %u --seed %llu --threads %u "
             "%s%s%s%s%s--out %s` "

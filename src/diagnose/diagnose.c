@@ -372,6 +372,14 @@ static dct_status check_record_covers_shift(const dct_model *model, const dct_me
                  m->source_path, before, c.t_command, DCT_DIAG_NOISE_SAMPLES);
         return DCT_ERR_VALUE;
     }
+    // The replay starts from the recorded vehicle speed: an upshift under way moves forward.
+    if (!(m->vehicle_speed_kmh[0] > 0.0)) {
+        snprintf(err, err_size,
+                 "%s: vehicle_speed_kmh at the first sample is %g: expected a forward speed (> 0 km/h) for the "
+                 "replay's start (docs/diagnose.md)",
+                 m->source_path, m->vehicle_speed_kmh[0]);
+        return DCT_ERR_VALUE;
+    }
     const double rpm_per_radps = 9.549296585513721; // 30 / pi
     double starts[DCT_DIAG_PHASES + 1];
     unsigned found =

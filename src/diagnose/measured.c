@@ -681,7 +681,11 @@ static dct_status check_time_axis(csv_state *cs)
     }
     const double span = t[n - 1] - t[0];
     m->sample_rate_hz = (double)(n - 1) / span;
-    if (!(m->sample_rate_hz >= DCT_MEASURED_MIN_RATE_HZ && m->sample_rate_hz <= DCT_MEASURED_MAX_RATE_HZ)) {
+    // The limits are inclusive: a rate that is one by its printed times (0.02 s steps, 50 Hz)
+    // passes whatever the binary rounding of their sum (1e-9 relative).
+    const double slack = 1.0 + 1e-9;
+    if (!(m->sample_rate_hz * slack >= DCT_MEASURED_MIN_RATE_HZ &&
+          m->sample_rate_hz <= DCT_MEASURED_MAX_RATE_HZ * slack)) {
         return measured_fail(cs->e, DCT_ERR_VALUE, cs->path, 0,
                              "sample rate %.6g Hz (mean step %.6g s): expected %g Hz to %g Hz", m->sample_rate_hz,
                              span / (double)(n - 1), DCT_MEASURED_MIN_RATE_HZ, DCT_MEASURED_MAX_RATE_HZ);

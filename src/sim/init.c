@@ -295,6 +295,12 @@ static dct_status preload(dct_sim *s, double *y, const double *ratio, int ref, d
             res0[k] = -res0[k];
         }
         if (preload_solve_scaled(n, jac, res0) != 0) {
+            if (s->opt.replay) { // the record's own start: its commands engage no clutch
+                snprintf(msg, msg_size,
+                         "initial state: the recorded clutch commands at the record's start engage no clutch that "
+                         "holds the driveline: expected the off-going clutch engaged before the shift command");
+                return DCT_ERR_VALUE;
+            }
             snprintf(msg, msg_size,
                      "initial state: the static preload system is singular "
                      "(a body is not held by any spring?)");
@@ -532,6 +538,14 @@ static dct_status init_state_locked(dct_sim *s, double *y, char *msg, size_t msg
         return DCT_ERR_SINGULAR;
     }
     // Checked with the springs preloaded: only now does the clutch carry the engine torque.
+    if (s->plant.mode[m->off_going_clutch] != DCT_CLUTCH_LOCKED && s->opt.replay) {
+        // A replay drives the clutch with the record's command, not holding_pressure_bar.
+        snprintf(msg, msg_size,
+                 "initial state: the recorded command of the off-going clutch '%s' at the record's start does not "
+                 "hold the recorded engine torque: expected the off-going clutch engaged before the shift command",
+                 m->clutches[m->off_going_clutch].name);
+        return DCT_ERR_VALUE;
+    }
     if (s->plant.mode[m->off_going_clutch] != DCT_CLUTCH_LOCKED) {
         char what[700];
         snprintf(what, sizeof what,
