@@ -487,16 +487,18 @@ static void measured_should_take_steps_within_one_percent_of_the_median(void)
 
 static void measured_should_accept_the_rate_limits(void)
 {
-    // 50 Hz and 100 kHz exactly, 20 samples each.
-    const double rates[] = {50.0, 100000.0};
-    for (size_t k = 0; k < 2; ++k) {
-        const gen_opts o = {.n = 20, .rate_hz = rates[k], .t0_s = 0.0, .fmt = "%.12g"};
-        double expect[GEN_COLUMNS * 20];
+    // 50 Hz and 100 kHz exactly, 20 samples each; then 29 samples with times printed to 9 digits
+    // (their binary sum puts the mean rate a rounding below 50 Hz and above 100 kHz: still in).
+    const double rates[] = {50.0, 100000.0, 50.0, 100000.0};
+    for (size_t k = 0; k < 4; ++k) {
+        const gen_opts o = {.n = k < 2 ? 20 : 29, .rate_hz = rates[k], .t0_s = 0.0, .fmt = k < 2 ? "%.12g" : "%.9g"};
+        double expect[GEN_COLUMNS * 29];
         dct_measured *m = NULL;
         char err[1024];
         const char *sidecar = "{\"stage\":\"early\",\"rise_rate_bar_per_s\":20,\"max_pressure_bar\":6,"
                               "\"throttle\":0.4,\"shift_command_s\":1e-5}";
-        dct_status st = gen_load(k == 0 ? "rate_50" : "rate_100k", &o, sidecar, expect, &m, err, sizeof err);
+        static const char *const names[] = {"rate_50", "rate_100k", "rate_50_9digits", "rate_100k_9digits"};
+        dct_status st = gen_load(names[k], &o, sidecar, expect, &m, err, sizeof err);
         CHECK(st == DCT_OK);
         if (st != DCT_OK) {
             fprintf(stderr, "%s\n", err);
