@@ -95,11 +95,37 @@ static void a_bad_source_date_epoch_should_be_refused_first(void)
     }
 }
 
+/// Two outputs named alike, or a stage curve whose name grows past 127 bytes once {stage} is
+/// replaced: the tables could never be written, so the run is refused before any search (it
+/// searched the whole batch, then failed with exit 1 naming a removed staging folder).
+static void label_names_should_be_checked_before_the_search(void)
+{
+    char labels[512], problem[512], cmd[2048], out[8192], path[512];
+    snprintf(labels, sizeof labels, "%s/sedan_dct6.labels.yaml", tmpdir);
+    snprintf(problem, sizeof problem, "%s/p.yaml", tmpdir);
+    snprintf(path, sizeof path, "%s/names", tmpdir);
+    CHECK(copy_replacing(PROBLEM, problem, "max_evaluations: 60", "max_evaluations: 6", false));
+    snprintf(cmd, sizeof cmd, "%s calibrate %s --fidelity fast --no-verify --quiet --out %s", DCTCAL_BINARY, problem,
+             path);
+    CHECK(copy_replacing(LABELS, labels, "name: DCT_K2_MaxPressure_Map", "name: DCT_K2_RiseRate_early", false));
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "the name DCT_K2_RiseRate_early is given to two outputs");
+    CHECK(!cli_exists(path));
+    char long_name[200];
+    snprintf(long_name, sizeof long_name, "name: %0120d{stage}", 0);
+    long_name[6] = 'A'; // a label starts with a letter
+    CHECK(copy_replacing(LABELS, labels, "name: DCT_K2_RiseRate_{stage}", long_name, false));
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "is longer than 127 bytes");
+    CHECK(!cli_exists(path));
+}
+
 int main(void)
 {
     if (!cli_temp_dir(tmpdir, sizeof tmpdir, "hostile_labels")) return 1;
     a_step_no_entry_range_holds_should_be_refused();
     a_bad_source_date_epoch_should_be_refused_first();
+    label_names_should_be_checked_before_the_search();
     cli_remove_tree(tmpdir);
     return check_report("test_hostile_labels");
 }

@@ -175,6 +175,13 @@ dct_tables dct_tables_default(void);
 /// DCT_OK (warnings only inform). `t` is borrowed.
 dct_status dct_tables_check(const dct_tables *t, char *report, size_t report_size);
 
+/// The label map's names for these stages (the tables' stage rows), before anything is searched:
+/// every name at most DCT_LABELMAP_NAME_MAX bytes, none given to two outputs, at most
+/// DCT_TABLES_MAX_STAGES stages; the check dct_tables_check makes of them. False with the first
+/// fault in err.
+bool dct_tables_label_names_ok(const struct dct_labelmap *m, const char *const *stages, size_t stage_count, char *err,
+                               size_t err_size);
+
 /// Emitters. Each runs dct_tables_check first and writes nothing when it fails
 /// (DCT_ERR_VALUE); otherwise it writes `path` atomically (temporary file beside it,
 /// fsync, rename; on failure the temporary is removed, an existing `path` is left

@@ -277,6 +277,15 @@ static int plan(const char *file, search_setup *s, calib_run *r)
     }
     rc = labels_hold_bounds(s->problem, &r->labels);
     if (rc != DCT_EXIT_OK) return rc;
+    // The tables' label names for these stages, now rather than after the searches.
+    const char *stages[DCT_TABLES_MAX_STAGES];
+    size_t sc = 0;
+    for (size_t k = 0; k < s->point_count && sc < DCT_TABLES_MAX_STAGES; ++k)
+        if (s->points[k].stage[0]) stages[sc++] = s->points[k].stage;
+    if (!dct_tables_label_names_ok(&r->labels, stages, r->stage_count, msg, sizeof msg)) {
+        cli_error("dctcal calibrate: %s\n", msg);
+        return DCT_EXIT_INPUT;
+    }
     // The smoothing reads directions at the step the maps are stored at.
     s->stored_step[0] = r->labels.outputs[DCT_LABELMAP_RISE_RATE_MAP].resolution;
     s->stored_step[1] = r->labels.outputs[DCT_LABELMAP_MAX_PRESSURE_MAP].resolution;

@@ -516,12 +516,15 @@ static void check_limits(checker *c, const dct_tables *t, const dct_labelmap *m,
 }
 
 /// Every name written to DCM/CDFX once: an ECU has one object per name.
-static void check_names(checker *c, const dct_tables *t, const dct_labelmap *m)
+/// The label names of every output (the shared axes, the maps, each stage's curves): each at most
+/// DCT_LABELMAP_NAME_MAX bytes and none given twice. Each fault through `fault` (one line each).
+static void check_label_names(const dct_labelmap *m, const char *const *stages, size_t stage_count,
+                              void (*fault)(void *user, const char *text), void *user)
 {
     enum {
         MAX_NAMES = 4 + 2 * DCT_TABLES_MAX_STAGES
     };
-    char names[MAX_NAMES][LABEL_BUF];
+    char names[MAX_NAMES][LABEL_BUF], text[512];
     size_t n = 0;
     for (int a = 0; a < DCT_LABELMAP_AXIS_COUNT; ++a) {
         if (m->axes[a].kind == DCT_LABELMAP_AXIS_SHARED) {
@@ -531,27 +534,65 @@ static void check_names(checker *c, const dct_tables *t, const dct_labelmap *m)
     for (int id = DCT_LABELMAP_RISE_RATE_MAP; id <= DCT_LABELMAP_MAX_PRESSURE_MAP; ++id) {
         dct_labelmap_output_name(m, (dct_labelmap_output_id)id, NULL, names[n++], LABEL_BUF);
     }
-    for (size_t s = 0; s < t->stage_count && n + 2 <= MAX_NAMES; ++s) {
+    for (size_t s = 0; s < stage_count && n + 2 <= MAX_NAMES; ++s) {
         for (int id = DCT_LABELMAP_RISE_RATE_STAGE_CURVE; id <= DCT_LABELMAP_MAX_PRESSURE_STAGE_CURVE; ++id) {
-            const char *stage = stage_row(t, 0, s)->stage;
-            if (!dct_labelmap_output_name(m, (dct_labelmap_output_id)id, stage, names[n], LABEL_BUF)) {
-                finding(c, SEV_ERROR, "label map %s: the name of %s for stage '%.64s' is longer than %d bytes",
-                        m->source, dct_labelmap_output_key((dct_labelmap_output_id)id), stage, DCT_LABELMAP_NAME_MAX);
+            if (!dct_labelmap_output_name(m, (dct_labelmap_output_id)id, stages[s], names[n], LABEL_BUF)) {
+                snprintf(text, sizeof text, "label map %s: the name of %s for stage '%.64s' is longer than %d bytes",
+                         m->source, dct_labelmap_output_key((dct_labelmap_output_id)id), stages[s],
+                         DCT_LABELMAP_NAME_MAX);
+                fault(user, text);
             }
             ++n;
         }
     }
-    if (t->stage_count * 2 + 4 > MAX_NAMES) {
-        finding(c, SEV_ERROR, "stage rows: %zu stages, expected at most %d", t->stage_count, (MAX_NAMES - 4) / 2);
+    if (stage_count * 2 + 4 > MAX_NAMES) {
+        snprintf(text, sizeof text, "stage rows: %zu stages, expected at most %d", stage_count, (MAX_NAMES - 4) / 2);
+        fault(user, text);
     }
     for (size_t i = 1; i < n; ++i) {
         for (size_t j = 0; j < i; ++j) {
             if (names[i][0] && strcmp(names[i], names[j]) == 0) {
-                finding(c, SEV_ERROR, "label map %s: the name %s is given to two outputs, expected unique names",
-                        m->source, names[i]);
+                snprintf(text, sizeof text, "label map %s: the name %s is given to two outputs, expected unique names",
+                         m->source, names[i]);
+                fault(user, text);
+                break;
             }
         }
     }
+}
+
+static void checker_fault(void *user, const char *text)
+{
+    finding(user, SEV_ERROR, "%s", text);
+}
+
+static void check_names(checker *c, const dct_tables *t, const dct_labelmap *m)
+{
+    const char *stages[DCT_TABLES_MAX_STAGES];
+    size_t n = t->stage_count < DCT_TABLES_MAX_STAGES ? t->stage_count : DCT_TABLES_MAX_STAGES;
+    for (size_t s = 0; s < n; ++s) stages[s] = stage_row(t, 0, s)->stage;
+    check_label_names(m, stages, t->stage_count, checker_fault, c);
+}
+
+typedef struct first_fault {
+    char *text;
+    size_t size;
+    bool found;
+} first_fault;
+
+static void keep_first(void *user, const char *text)
+{
+    first_fault *f = user;
+    if (!f->found) snprintf(f->text, f->size, "%s", text);
+    f->found = true;
+}
+
+bool dct_tables_label_names_ok(const dct_labelmap *m, const char *const *stages, size_t stage_count, char *err,
+                               size_t err_size)
+{
+    first_fault f = {err, err_size, false};
+    check_label_names(m, stages, stage_count, keep_first, &f);
+    return !f.found;
 }
 
 static void check_labels(checker *c, const dct_tables *t)
