@@ -10,7 +10,7 @@ target_include_directories(dctcal_cli_run PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_definitions(dctcal_cli_run PRIVATE _POSIX_C_SOURCE=200809L DCTCAL_BINARY="$<TARGET_FILE:dctcal>")
 set(DCTCAL_CLI_TESTS test_cli test_duplicate_shifts test_hostile_cli test_hostile_exit test_hostile_outputs
                      test_hostile_store test_hostile_labels test_version test_foreign_plant test_recalibrate
-                     test_input_guards)
+                     test_input_guards test_compare_report)
 
 foreach(src ${DCTCAL_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)

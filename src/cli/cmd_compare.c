@@ -37,13 +37,19 @@ const char cli_compare_help[] =
     "         --shift-control paper|coordinated (default: problem shift.control)\n";
 
 /// Real evaluations until the best feasible cost so far is within 1 % of `target`; 0 if never.
+/// Evaluations until the best feasible cost is within 1 % of target (0: never). A point counts
+/// the first time the search asks for it, evaluated now or read from the store on --resume (as
+/// the budget counts it), so a resumed comparison reports what the first run did.
 static size_t evals_to_target(const dct_search_result *r, double target)
 {
     size_t evals = 0;
     double best = INFINITY;
     for (size_t i = 0; i < r->n_trials; ++i) {
         const dct_search_trial *t = &r->trials[i];
-        if (!t->cache_hit) ++evals;
+        bool first = true; // an x asked before is the run's own cache hit
+        for (size_t j = 0; first && j < i; ++j)
+            if (memcmp(r->trials[j].eval.x, t->eval.x, sizeof t->eval.x) == 0) first = false;
+        if (first) ++evals;
         if (t->eval.feasible && t->eval.cost < best) best = t->eval.cost;
         if (best <= target + 0.01 * fabs(target)) return evals;
     }
@@ -257,15 +263,22 @@ int cmd_compare(const cli_args *a)
             }
             // The command as run: every option that shapes the result (threads are below).
             const char *only = cli_get(a, "stages");
+            unsigned budget = s.problem->calibration.max_evaluations; // or --set max_evals
+            dct_search_def bd;
+            char bmsg[256];
+            if (dct_calib_search_def(s.problem, "nlopt", s.fidelity, &bd, bmsg, sizeof bmsg) == DCT_OK &&
+                dct_calib_apply_settings(&bd, s.settings, s.setting_count, bmsg, sizeof bmsg) == DCT_OK)
+                budget = bd.stop.max_evals;
             fprintf(md.fp,
                     "# Method comparison: %s\n\nMade by `dctcal compare %s --fidelity %s%s%s%s --out %s` (budget %u "
                     "evaluations "
                     "per search, seed %lu, %u threads). Gap = (best cost - dense-grid best) / dense-grid best. "
-                    "\"To 1 %%\" = real evaluations until the best feasible cost was within 1 %% of the dense-grid "
-                    "optimum (- = never).\n",
+                    "\"To 1 %%\" = evaluations until the best feasible cost was within 1 %% of the dense-grid "
+                    "optimum (- = never); a point read from the store on --resume counts as evaluated, the wall "
+                    "time is this run's.\n",
                     s.problem->name, a->positional[0], fidelity_label(s.fidelity), only ? " --stages " : "",
-                    only ? only : "", sets ? sets : " (--set options: out of memory)", out,
-                    s.problem->calibration.max_evaluations, s.problem->calibration.seed, s.threads);
+                    only ? only : "", sets ? sets : " (--set options: out of memory)", out, budget,
+                    s.problem->calibration.seed, s.threads);
             free(sets);
             fprintf(csv.fp, "stage,method,rise_rate_bar_per_s,max_pressure_bar,cost,feasible,evaluations,cache_hits,"
                             "failed,wall_time_s,gap_to_dense_grid,evaluations_to_1pct,method_status\n");
@@ -288,14 +301,15 @@ int cmd_compare(const cli_args *a)
                         snprintf(to1s, sizeof to1s, "-");
                     fprintf(md.fp, "| %s | %.3f | %.3f | %.5f | %s | %zu | %.2f | %+.2f %% | %s |\n",
                             compare_methods[k], r->best.x[0], r->best.x[1], r->best.cost, r->feasible ? "yes" : "no",
-                            r->n_evals, r->wall_s, 100.0 * gap, to1s);
+                            r->n_evals + r->n_resumed, r->wall_s, 100.0 * gap, to1s);
                     char status[DCT_SEARCH_TEXT_MAX];
                     snprintf(status, sizeof status, "%s", r->method_status);
                     for (char *c = status; *c; ++c)
                         if (*c == ',' || *c == '"') *c = ';';
                     fprintf(csv.fp, "%s,%s,%.10g,%.10g,%.10g,%d,%zu,%zu,%zu,%.6g,%.6g,%zu,%s\n", stages[i].stage,
                             compare_methods[k], r->best.x[0], r->best.x[1], r->best.cost, r->feasible ? 1 : 0,
-                            r->n_evals, r->n_cache_hits, r->n_failed, r->wall_s, gap, to1, status);
+                            r->n_evals + r->n_resumed, r->n_cache_hits - r->n_resumed, r->n_failed, r->wall_s, gap, to1,
+                            status);
                 }
                 // The grid the dense-grid method ran: the problem's, or --set grid_n / grid_m.
                 unsigned gn = s.problem->calibration.dense_grid[0], gm = s.problem->calibration.dense_grid[1];
