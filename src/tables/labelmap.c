@@ -747,7 +747,23 @@ dct_status dct_labelmap_load(const char *path, dct_labelmap *map, char *msg, siz
         st = pass_keys(buf, len, path, keys, msg, msg_size);
     }
     if (st == DCT_OK && keys->count == 0) {
-        set_msg(msg, msg_size, path, 0, "empty: expected a YAML mapping (docs/tables.md, \"Label map\")");
+        // A file of plain text parses as one YAML scalar, with no key: say what it is. Blank and
+        // comment-only lines are nothing.
+        bool blank = true, comment = false, line_start = true;
+        for (size_t i = 0; i < len && blank; ++i) {
+            unsigned char ch = buf[i];
+            if (ch == '\n') {
+                comment = false;
+                line_start = true;
+            } else if (!comment && ch == '#' && line_start) {
+                comment = true;
+            } else if (!comment && ch != ' ' && ch != '\t' && ch != '\r') {
+                blank = false;
+            }
+        }
+        set_msg(msg, msg_size, path, 0,
+                blank ? "empty: expected a YAML mapping (docs/tables.md, \"Label map\")"
+                      : "no key: expected a YAML mapping of the label map's keys (docs/tables.md, \"Label map\")");
         st = DCT_ERR_VALUE;
     }
     lm_doc *doc = NULL;
