@@ -358,9 +358,14 @@ static void protect_one(const char *path, const struct stat *st)
         inputs = grown;
         input_cap = cap;
     }
-    char *copy = strdup(path);
-    if (!copy) return;
-    inputs[input_count++] = (input_file){st->st_dev, pst.st_dev, st->st_ino, pst.st_ino, copy};
+    input_file *f = &inputs[input_count];
+    f->path = strdup(path); // kept for the process's life: the registry is never emptied
+    if (!f->path) return;
+    f->dev = st->st_dev;
+    f->ino = st->st_ino;
+    f->parent_dev = pst.st_dev;
+    f->parent_ino = pst.st_ino;
+    ++input_count;
 }
 
 void dct_outputs_protect_input(const char *path)
