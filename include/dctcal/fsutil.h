@@ -39,7 +39,8 @@ int dct_create_exclusive(char *path, size_t suffix_len);
 /// symbolic link; mode 0666 minus the umask, kept by the rename). DCT_ERR_IO
 /// on failure, also for a NULL or "" path or one too long for its temporary name.
 dct_status dct_atomic_open(dct_atomic_file *f, const char *path);
-/// Flushes, syncs and renames over the target; on any error removes the temp file.
+/// Flushes, syncs and renames over the target; on any error removes the temp file and leaves
+/// errno at the first failure's (ENOSPC on a full disk).
 dct_status dct_atomic_commit(dct_atomic_file *f);
 /// Abandons the write: closes and removes the temp file. Safe to call twice.
 void dct_atomic_abort(dct_atomic_file *f);

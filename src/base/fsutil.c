@@ -106,15 +106,24 @@ dct_status dct_atomic_commit(dct_atomic_file *f)
     if (!f->fp) {
         return DCT_ERR_IO;
     }
+    // errno of the first failure is kept for the caller's message (ENOSPC on a full disk; a
+    // write that failed earlier left it, ferror only says that one did).
+    int saved = 0;
     int bad = ferror(f->fp) || fflush(f->fp) != 0 || fsync(fileno(f->fp)) != 0;
-    bad = (fclose(f->fp) != 0) || bad;
+    if (bad) saved = errno ? errno : EIO;
+    if (fclose(f->fp) != 0 && !bad) {
+        bad = 1;
+        saved = errno;
+    }
     f->fp = NULL;
-    if (!bad) {
-        bad = rename(f->temp_path, f->path) != 0;
+    if (!bad && rename(f->temp_path, f->path) != 0) {
+        bad = 1;
+        saved = errno;
     }
     if (bad) {
         unlink(f->temp_path);
         f->temp_path[0] = '\0';
+        errno = saved;
         return DCT_ERR_IO;
     }
     f->temp_path[0] = '\0';

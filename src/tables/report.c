@@ -2,6 +2,7 @@
 /// The calibration report (dctcal/tables_report.h): one self-contained HTML5 file that a
 /// reader opens in any browser, without dctcal and without a network: inline CSS, the
 /// pictures as base64 data URIs, no script, no external reference.
+#include <errno.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdbool.h>
@@ -513,7 +514,8 @@ dct_status dct_tables_write_report(const dct_tables *t, const char *html_path, c
     } else if (st == DCT_OK) {
         report_body(out.fp, t, pngs, png_paths, png_captions, png_count, warnings);
         if (dct_atomic_commit(&out) != DCT_OK) {
-            dct_tables_msg(msg, msg_size, "cannot write '%s' (it is left as it was)", html_path);
+            // errno of the failed write, flush or rename (ENOSPC on a full disk)
+            dct_tables_msg(msg, msg_size, "cannot write '%s' (%s): nothing of it is kept", html_path, strerror(errno));
             st = DCT_ERR_IO;
         } else {
             dct_tables_msg(msg, msg_size, "wrote %s", html_path);
