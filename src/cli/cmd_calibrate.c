@@ -207,7 +207,7 @@ static int labels_hold_bounds(const dct_problem *p, const dct_labelmap *m)
         // A step wider than the search range would store every calibration as the same value.
         if (o->resolution > upper[v] - lower[v]) {
             cli_error("dctcal calibrate: label map %s: outputs.%s.resolution = %g %s: expected a step no wider than "
-                      "the search range %s [%g, %g]\n",
+                      "the search range %s [%.12g, %.12g]\n",
                       m->source, dct_labelmap_output_key(ids[k]), o->resolution, o->unit, keys[v], lower[v], upper[v]);
             return DCT_EXIT_INPUT;
         }
