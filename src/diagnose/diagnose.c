@@ -259,8 +259,10 @@ dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, c
     dct_status st = diag_simulate_channels(model, m, fx, def->fidelity, NULL, &sim, err, err_size);
     if (st != DCT_OK) return st;
     compute_stats(model, &meas, &sim, out);
-    // A record that shows no sync must last as long as the simulated shift does: one cut before
-    // that would be compared on a part of the shift only.
+    // A record that shows no sync must last as long as the simulated shift does, or, when the
+    // replay does not synchronise either, as long as the calibration's longest acceptable shift
+    // (limits.max_shift_time_s): one cut before that is compared on a part of the shift only,
+    // one that lasts shows a shift that failed.
     const double rpm_per_radps = 9.549296585513721; // 30 / pi
     double ms[DCT_DIAG_PHASES + 1], ss[DCT_DIAG_PHASES + 1];
     double band_rpm = model->shift.sync_band_radps * rpm_per_radps, dwell_s = model->shift.sync_dwell_s;
@@ -268,11 +270,13 @@ dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, c
     bool sim_sync = diag_phase_events(&sim, band_rpm, dwell_s, ss) & DIAG_FOUND_SYNC;
     double record_end = meas.t[meas.n - 1];
     diag_channels_free(&sim);
-    if (!meas_sync && (!sim_sync || ss[3] + dwell_s > record_end)) {
+    double longest = def->problem ? def->problem->calibration.limits.max_shift_time_s : model->shift.max_shift_time_s;
+    double needed = sim_sync ? ss[3] + dwell_s : meas.t_command + longest;
+    if (!meas_sync && record_end < needed) {
         snprintf(err, err_size,
                  "%s: the record ends %.3g s after the shift command, before the shift synchronises in it or in its "
-                 "nominal replay: expected a record that covers the shift",
-                 m->source_path, record_end - meas.t_command);
+                 "nominal replay: expected a record that covers the shift (at least %.3g s after the command)",
+                 m->source_path, record_end - meas.t_command, needed - meas.t_command);
         return DCT_ERR_VALUE;
     }
     return DCT_OK;
