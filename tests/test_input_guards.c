@@ -17,6 +17,7 @@
 #include "cli_run.h"
 #include "dctcal/calibrate.h"
 #include "dctcal/fsutil.h"
+#include "dctcal/outputs.h"
 #include "dctcal/problem.h"
 
 #define PROBLEM "problems/sedan_dct6.yaml"
@@ -78,6 +79,12 @@ static void records_should_cover_the_shift(void)
     variant("reverse", "$2 = -$2; $3 = -$3; $4 = -$4; $5 = -$5; $8 = -$8; $9 = -$9; print");
     CHECK(diagnose("reverse") == 3);
     CHECK(strstr(out, "reverse.csv: vehicle_speed_kmh at the first sample is -") != NULL);
+    // The slowest record synth makes (50 Hz: 15 samples before its command) passes every check.
+    CHECK(cli_runf(out, sizeof out, "%s synth %s --stage early --fidelity fast --sample-hz 50 --quiet --out %s/hz50",
+                   DCTCAL_BINARY, PROBLEM, tmp) == 0);
+    CHECK(cli_runf(out, sizeof out,
+                   "%s diagnose %s %s/hz50.csv --fit-evaluations 12 --refit 0 --threads 2 --quiet --out %s/out_hz50",
+                   DCTCAL_BINARY, PROBLEM, tmp, tmp) == 0);
 }
 
 static void results_should_never_replace_inputs(void)
@@ -114,10 +121,49 @@ static void results_should_never_replace_inputs(void)
                    DCTCAL_BINARY) == 2);
     CHECK(strstr(out, "would replace this run's input") != NULL);
     CHECK(same_bytes(named, PROBLEM));
+    // A fresh search empties DIR/evaluations.sqlite: a problem of that name is refused, unchanged.
+    CHECK(cli_runf(out, sizeof out, "cp %s %s/evaluations.sqlite && cp problems/sedan_dct6.labels.yaml %s/", PROBLEM, d,
+                   d) == 0);
+    char store[320];
+    snprintf(store, sizeof store, "%s/evaluations.sqlite", d);
+    CHECK(cli_runf(out, sizeof out, "%s optimize %s --fidelity fast --set max_evals=4 --no-verify --quiet --out %s",
+                   DCTCAL_BINARY, store, d) == 2);
+    CHECK(same_bytes(store, PROBLEM));
+    // recalibrate's own report: a shift named recalibration.csv has the sidecar recalibration.json.
+    CHECK(cli_runf(out, sizeof out, "cp %s/s.csv %s/recalibration.csv && cp %s/s.json %s/recalibration.json", tmp, d,
+                   tmp, d) == 0);
+    char rsidecar[320];
+    snprintf(rsidecar, sizeof rsidecar, "%s/recalibration.json", d);
+    CHECK(cli_runf(out, sizeof out, "%s recalibrate %s %s/recalibration.csv --problem-only --quiet --out %s",
+                   DCTCAL_BINARY, PROBLEM, d, d) == 2);
+    CHECK(same_bytes(rsidecar, keep));
+    // recalibrate reads its problem more than once: a pipe is refused, not read empty.
+    CHECK(cli_runf(out, sizeof out, "cat %s | %s recalibrate /dev/stdin %s/s.csv --problem-only --quiet --out %s/rp",
+                   PROBLEM, DCTCAL_BINARY, tmp, tmp) == 2);
+    CHECK(strstr(out, "not a regular file") != NULL);
     // recalibrate --problem-only still checks its search options.
     CHECK(cli_runf(out, sizeof out, "%s recalibrate %s %s/s.csv --problem-only --set bogus=1 --quiet --out %s/rc",
                    DCTCAL_BINARY, PROBLEM, tmp, tmp) == 2);
     CHECK(strstr(out, "bogus") != NULL);
+}
+
+/// A result folder is replaced whole (blindtest's cases/): an input anywhere below it, not only
+/// directly in it, stops the commit, and nothing is moved.
+static void a_result_folder_should_not_replace_a_nested_input(void)
+{
+    char dir[300], input[360], staged[DCT_PATH_MAX], err[1024];
+    snprintf(dir, sizeof dir, "%s/nested", tmp);
+    snprintf(input, sizeof input, "%s/cases/sub/problem.yaml", dir);
+    CHECK(cli_runf(out, sizeof out, "mkdir -p %s/cases/sub && cp %s %s", dir, PROBLEM, input) == 0);
+    dct_outputs_protect_input(input);
+    dct_outputs o;
+    CHECK(dct_outputs_begin(&o, dir, err, sizeof err) == DCT_OK);
+    CHECK(cli_runf(out, sizeof out, "mkdir -p %s/cases && echo x > %s/cases/case00.csv",
+                   dct_outputs_path(&o, ".", staged, sizeof staged), staged) == 0);
+    CHECK(dct_outputs_commit(&o, err, sizeof err) == DCT_ERR_USAGE);
+    CHECK(strstr(err, "would replace the folder of this run's input") != NULL);
+    dct_outputs_abort(&o);
+    CHECK(same_bytes(input, PROBLEM));
 }
 
 static void a_piped_problem_should_be_hashed_from_what_was_read(void)
@@ -150,6 +196,7 @@ int main(void)
     }
     records_should_cover_the_shift();
     results_should_never_replace_inputs();
+    a_result_folder_should_not_replace_a_nested_input();
     a_piped_problem_should_be_hashed_from_what_was_read();
     cli_remove_tree(tmp);
     return check_report("test_input_guards");

@@ -150,8 +150,9 @@ typedef struct dct_diag_report {
 /// grows with the recording's length.
 #define DCT_DIAG_WINDOW_BEFORE_S 0.5
 #define DCT_DIAG_WINDOW_AFTER_S  0.5
-/// Samples a record needs before its shift command: the noise is estimated there.
-#define DCT_DIAG_NOISE_SAMPLES 20
+/// Samples a record needs before its shift command: the noise is estimated there from their
+/// second differences (10 samples give 8; a 50 Hz record of dctcal synth has 15).
+#define DCT_DIAG_NOISE_SAMPLES 10
 /// [*from_s, *to_s]: the window of shift m under the model's problem.
 void dct_diag_window(const dct_model *model, const dct_measured *m, double *from_s, double *to_s);
 

@@ -86,7 +86,7 @@ char *dct_outputs_path(const dct_outputs *o, const char *name, char *out, size_t
 void dct_outputs_protect_input(const char *path);
 
 /// Whether writing a result at `dest` would replace a registered input: `dest` is that file,
-/// or a folder that holds one (a result folder is replaced whole). True with a message (naming
+/// or a folder that holds one at any depth (a result folder is replaced whole). True with a message (naming
 /// both, for exit status 2: choose another --out) in err.
 bool dct_outputs_replaces_input(const char *dest, char *err, size_t err_size);
 

@@ -330,9 +330,10 @@ static bool make_stage(dct_outputs *o, char *err, size_t err_size)
 
 /// The run's inputs (dct_outputs_protect_input): each file's identity and its folder's.
 typedef struct input_file {
-    dev_t dev, parent_dev;
-    ino_t ino, parent_ino;
+    dev_t dev;
+    ino_t ino;
     char *path;
+    char *folder; ///< the absolute real path of the folder that holds it
 } input_file;
 static input_file *inputs = NULL;
 static size_t input_count = 0, input_cap = 0;
@@ -340,7 +341,7 @@ static pthread_mutex_t inputs_mutex = PTHREAD_MUTEX_INITIALIZER;
 
 static void protect_one(const char *path, const struct stat *st)
 {
-    char parent[DCT_PATH_MAX];
+    char parent[DCT_PATH_MAX], folder[PATH_MAX];
     snprintf(parent, sizeof parent, "%s", path);
     char *slash = strrchr(parent, '/');
     if (slash == parent)
@@ -349,8 +350,7 @@ static void protect_one(const char *path, const struct stat *st)
         *slash = '\0';
     else
         snprintf(parent, sizeof parent, ".");
-    struct stat pst;
-    if (stat(parent, &pst) != 0) return;
+    if (!realpath(parent, folder)) return;
     if (input_count == input_cap) {
         size_t cap = input_cap ? 2 * input_cap : 16;
         input_file *grown = realloc(inputs, cap * sizeof *grown);
@@ -360,11 +360,14 @@ static void protect_one(const char *path, const struct stat *st)
     }
     input_file *f = &inputs[input_count];
     f->path = strdup(path); // kept for the process's life: the registry is never emptied
-    if (!f->path) return;
+    f->folder = strdup(folder);
+    if (!f->path || !f->folder) {
+        free(f->path);
+        free(f->folder);
+        return;
+    }
     f->dev = st->st_dev;
     f->ino = st->st_ino;
-    f->parent_dev = pst.st_dev;
-    f->parent_ino = pst.st_ino;
     ++input_count;
 }
 
@@ -381,6 +384,21 @@ void dct_outputs_protect_input(const char *path)
     pthread_mutex_unlock(&inputs_mutex);
 }
 
+/// Whether folder `dir` (its stat) is `folder` or one of its ancestors: a result folder replaced
+/// whole takes everything below it.
+static bool folder_within(const struct stat *dir, const char *folder)
+{
+    char path[PATH_MAX];
+    snprintf(path, sizeof path, "%s", folder);
+    for (;;) {
+        struct stat st;
+        if (stat(path, &st) == 0 && st.st_dev == dir->st_dev && st.st_ino == dir->st_ino) return true;
+        char *slash = strrchr(path, '/');
+        if (!slash || slash == path) return false; // "/" is never a result folder
+        *slash = '\0';
+    }
+}
+
 bool dct_outputs_replaces_input(const char *dest, char *err, size_t err_size)
 {
     struct stat st;
@@ -390,7 +408,7 @@ bool dct_outputs_replaces_input(const char *dest, char *err, size_t err_size)
     for (size_t i = 0; i < input_count && !hit; ++i) {
         const input_file *f = &inputs[i];
         bool same = st.st_dev == f->dev && st.st_ino == f->ino;
-        bool holds = S_ISDIR(st.st_mode) && st.st_dev == f->parent_dev && st.st_ino == f->parent_ino;
+        bool holds = !same && S_ISDIR(st.st_mode) && folder_within(&st, f->folder);
         if (same || holds) {
             hit = true;
             snprintf(err, err_size, "the result '%s' would replace %s '%s': choose another --out", dest,

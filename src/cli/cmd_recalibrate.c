@@ -437,6 +437,16 @@ int cmd_recalibrate(const cli_args *a)
     bool quiet = cli_flag(a, "quiet"), tables = !cli_flag(a, "problem-only");
     cli_fit_progress progress;
     if (!quiet) cli_fit_progress_on(&def, &progress, "recalibrate");
+    // The problem is read more than once (its text is edited into DIR/problem.yaml): a pipe or a
+    // FIFO would read empty the second time.
+    struct stat pst;
+    if (stat(a->positional[0], &pst) == 0 && !S_ISREG(pst.st_mode)) {
+        cli_error("dctcal recalibrate: %s: not a regular file: expected the problem file itself (recalibrate copies "
+                  "its text into DIR/problem.yaml, so it reads it more than once; a pipe reads empty the second "
+                  "time)\n",
+                  a->positional[0]);
+        return DCT_EXIT_USAGE;
+    }
     // Checked with --problem-only too: a bad --set or --method is a usage error whatever runs.
     int checked = check_search_options(a, a->positional[0], out);
     if (checked != DCT_EXIT_OK) return checked;
@@ -446,9 +456,14 @@ int cmd_recalibrate(const cli_args *a)
     if (rc != DCT_EXIT_OK) return rc;
     dct_measured **shifts = NULL;
     rc = cli_measured_load("recalibrate", model, paths, n, quiet, &shifts);
-    // What it writes into DIR itself (the calibrations' files are checked when they commit).
-    static const char *const results[] = {"problem.yaml", "nominal", "identify", "diagnosis"};
-    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, results, 4);
+    // What it writes file by file (the calibrations' sets are checked when they commit).
+    static const char *const results[] = {"problem.yaml",         "nominal/problem.yaml",   "identify/identify.json",
+                                          "identify/report.md",   "identify/friction.png",  "identify/friction.dat",
+                                          "diagnosis/diagnosis.json", "diagnosis/report.md", "diagnosis/overlay.png",
+                                          "diagnosis/overlay.dat", "recalibration.json",     "recalibration.md",
+                                          "recalibration.dat",    "recalibration.png"};
+    if (rc == DCT_EXIT_OK)
+        rc = cli_results_clear_of_inputs("recalibrate", out, results, sizeof results / sizeof results[0]);
     // An --out that cannot be made fails now, not after minutes of fitting; what the probe made is
     // removed again, so an interrupted fit leaves no empty DIR (the files come after it)
     char err[1024], created[DCT_PATH_MAX] = "";

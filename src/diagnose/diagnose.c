@@ -169,6 +169,7 @@ static void compute_stats(const dct_model *model, const channels *meas, const ch
     st->measured_sync = diag_phase_events(meas, band_rpm, dwell_s, ms) & DIAG_FOUND_SYNC;
     diag_phase_events(sim, band_rpm, dwell_s, ss);
     for (int p = 0; p < DCT_DIAG_PHASES; ++p) st->event_error_s[p] = ss[p] - ms[p];
+    if (!st->measured_sync) st->event_error_s[3] = NAN; // the record's end is no sync
     // A measured shift that does not synchronise before its record ends has no shift time.
     st->shift_time_error_s = st->measured_sync ? (ss[3] - ss[1]) - (ms[3] - ms[1]) : NAN;
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) st->noise[k] = diag_noise_estimate(meas, k, meas->t_command);
@@ -1000,7 +1001,10 @@ static void write_report_tables(FILE *fp, const dct_diag_report *r)
     for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) fprintf(fp, "---|");
     fprintf(fp, "\n");
     for (int p = 0; p < DCT_DIAG_PHASES; ++p) {
-        fprintf(fp, "| %s | %.1f |", phase_names[p], 1e3 * r->before.event_error_s[p]);
+        if (isfinite(r->before.event_error_s[p]))
+            fprintf(fp, "| %s | %.1f |", phase_names[p], 1e3 * r->before.event_error_s[p]);
+        else
+            fprintf(fp, "| %s | — (no sync in the record) |", phase_names[p]);
         for (int k = 0; k < DCT_DIAG_CHANNELS; ++k) {
             fprintf(fp, " %.2f -> %.2f%s |", r->before.rms[p][k], r->after.rms[p][k],
                     r->before.flagged[p][k] ? " **!**" : "");
