@@ -457,11 +457,11 @@ int cmd_recalibrate(const cli_args *a)
     dct_measured **shifts = NULL;
     rc = cli_measured_load("recalibrate", model, paths, n, quiet, &shifts);
     // What it writes file by file (the calibrations' sets are checked when they commit).
-    static const char *const results[] = {"problem.yaml",         "nominal/problem.yaml",   "identify/identify.json",
-                                          "identify/report.md",   "identify/friction.png",  "identify/friction.dat",
-                                          "diagnosis/diagnosis.json", "diagnosis/report.md", "diagnosis/overlay.png",
-                                          "diagnosis/overlay.dat", "recalibration.json",     "recalibration.md",
-                                          "recalibration.dat",    "recalibration.png"};
+    static const char *const results[] = {
+        "problem.yaml",          "nominal/problem.yaml",  "identify/identify.json",   "identify/report.md",
+        "identify/friction.png", "identify/friction.dat", "diagnosis/diagnosis.json", "diagnosis/report.md",
+        "diagnosis/overlay.png", "diagnosis/overlay.dat", "recalibration.json",       "recalibration.md",
+        "recalibration.dat",     "recalibration.png"};
     if (rc == DCT_EXIT_OK)
         rc = cli_results_clear_of_inputs("recalibrate", out, results, sizeof results / sizeof results[0]);
     // An --out that cannot be made fails now, not after minutes of fitting; what the probe made is
