@@ -480,9 +480,7 @@ static int write_pictures_and_report(const search_setup *s, const calib_run *r, 
 static void search_note(const search_setup *s, char *out, size_t size)
 {
     dct_search_def def;
-    char msg[256];
-    bool ok = dct_calib_search_def(s->problem, s->method, s->fidelity, &def, msg, sizeof msg) == DCT_OK &&
-              dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) == DCT_OK;
+    bool ok = search_setup_def(s, s->method, &def);
     int n = snprintf(out, size, "dctcal calibrate; search: ");
     if (ok) {
         n += snprintf(out + n, size - (size_t)n, "warm starts %s, noise-tied stop %s (cost noise %g)",
@@ -511,14 +509,8 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
     t.method = s->method ? s->method : p->calibration.method;
     t.fidelity = fidelity_label(s->fidelity);
     t.seed = p->calibration.seed;
-    {
-        // The seed the searches ran with: a --set seed=N replaces the problem's.
-        dct_search_def def;
-        char msg[256];
-        if (dct_calib_search_def(p, s->method, s->fidelity, &def, msg, sizeof msg) == DCT_OK &&
-            dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) == DCT_OK)
-            t.seed = def.seed;
-    }
+    dct_search_def run_def; // the seed the searches ran with: a --set seed=N replaces the problem's
+    if (search_setup_def(s, s->method, &run_def)) t.seed = run_def.seed;
     t.git_revision = DCTCAL_GIT_REVISION;
     // The strategies and every --set change the tables without changing the problem file, so
     // the note says which were in effect.

@@ -265,10 +265,7 @@ int cmd_compare(const cli_args *a)
             const char *only = cli_get(a, "stages");
             unsigned budget = s.problem->calibration.max_evaluations; // or --set max_evals
             dct_search_def bd;
-            char bmsg[256];
-            if (dct_calib_search_def(s.problem, "nlopt", s.fidelity, &bd, bmsg, sizeof bmsg) == DCT_OK &&
-                dct_calib_apply_settings(&bd, s.settings, s.setting_count, bmsg, sizeof bmsg) == DCT_OK)
-                budget = bd.stop.max_evals;
+            if (search_setup_def(&s, "nlopt", &bd)) budget = bd.stop.max_evals;
             fprintf(md.fp,
                     "# Method comparison: %s\n\nMade by `dctcal compare %s --fidelity %s%s%s%s --out %s` (budget %u "
                     "evaluations "
@@ -314,9 +311,7 @@ int cmd_compare(const cli_args *a)
                 // The grid the dense-grid method ran: the problem's, or --set grid_n / grid_m.
                 unsigned gn = s.problem->calibration.dense_grid[0], gm = s.problem->calibration.dense_grid[1];
                 dct_search_def gd;
-                char gmsg[256];
-                if (dct_calib_search_def(s.problem, "grid", s.fidelity, &gd, gmsg, sizeof gmsg) == DCT_OK &&
-                    dct_calib_apply_settings(&gd, s.settings, s.setting_count, gmsg, sizeof gmsg) == DCT_OK) {
+                if (search_setup_def(&s, "grid", &gd)) {
                     gn = gd.grid_n;
                     gm = gd.grid_m;
                 }

@@ -505,3 +505,10 @@ dct_status write_trials_csv(const char *path, const dct_search_result *r)
     }
     return dct_atomic_commit(&f);
 }
+
+bool search_setup_def(const search_setup *s, const char *method, dct_search_def *def)
+{
+    char msg[256];
+    return dct_calib_search_def(s->problem, method, s->fidelity, def, msg, sizeof msg) == DCT_OK &&
+           dct_calib_apply_settings(def, s->settings, s->setting_count, msg, sizeof msg) == DCT_OK;
+}

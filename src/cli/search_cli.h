@@ -46,6 +46,10 @@ typedef struct search_setup {
 /// options between step 1 and step 2, so that a usage error never creates or empties a store.
 /// Call search_setup_free whatever it returns.
 int search_setup_load(const cli_args *a, const char *out_dir, search_setup *s);
+
+/// The search definition `method` runs with in this set-up: the problem's, then every --set.
+/// False when it cannot be made (the set-up's own checks report why).
+bool search_setup_def(const search_setup *s, const char *method, dct_search_def *def);
 /// Step 2: creates out_dir, locks the store (a second run on it is refused with exit 1),
 /// checks that out_dir takes a file, empties the default store of a fresh run and opens
 /// the store. No path is followed through a symbolic link (the store, its -wal and -shm,
