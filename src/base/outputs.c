@@ -375,9 +375,10 @@ void dct_outputs_protect_input(const char *path)
 {
     pthread_mutex_lock(&inputs_mutex);
     struct stat st;
+    bool link = path && lstat(path, &st) == 0 && S_ISLNK(st.st_mode);
     if (path && lstat(path, &st) == 0) protect_one(path, &st);
     // A link's target too: the file the run actually reads.
-    if (path && stat(path, &st) == 0 && S_ISREG(st.st_mode)) {
+    if (link && stat(path, &st) == 0 && S_ISREG(st.st_mode)) {
         char real[PATH_MAX];
         if (realpath(path, real)) protect_one(real, &st);
     }

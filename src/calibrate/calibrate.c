@@ -843,15 +843,15 @@ void dct_calib_tasks_clear(dct_calib_task *tasks, size_t task_count)
     }
 }
 
+// FNV-1a with this offset basis (not the published 14695981039346656037): the stores made so
+// far are keyed by it, so it stays.
+#define CALIB_FNV_BASIS 1469598103934665603ULL
+#define CALIB_FNV_PRIME 1099511628211ULL
+
 void dct_calib_bytes_hash(const unsigned char *bytes, size_t len, char out[17])
 {
-    // FNV-1a with this offset basis (not the published 14695981039346656037): the stores made
-    // so far are keyed by it, so it stays.
-    unsigned long long h = 1469598103934665603ULL;
-    for (size_t i = 0; i < len; ++i) {
-        h ^= (unsigned long long)bytes[i];
-        h *= 1099511628211ULL;
-    }
+    unsigned long long h = CALIB_FNV_BASIS;
+    for (size_t i = 0; i < len; ++i) h = (h ^ bytes[i]) * CALIB_FNV_PRIME;
     snprintf(out, 17, "%016llx", h);
 }
 
@@ -861,21 +861,9 @@ dct_status dct_calib_file_hash(const char *path, char out[17])
     if (!f) {
         return DCT_ERR_IO;
     }
-    unsigned char *buf = NULL;
-    size_t len = 0, cap = 0;
-    int c;
-    bool ok = true;
-    while (ok && (c = fgetc(f)) != EOF) {
-        if (len == cap) {
-            cap = cap ? 2 * cap : 4096;
-            unsigned char *grown = realloc(buf, cap);
-            ok = grown != NULL;
-            if (grown) buf = grown;
-        }
-        if (ok) buf[len++] = (unsigned char)c;
-    }
+    unsigned long long h = CALIB_FNV_BASIS;
+    for (int c; (c = fgetc(f)) != EOF;) h = (h ^ (unsigned char)c) * CALIB_FNV_PRIME;
     fclose(f);
-    if (ok) dct_calib_bytes_hash(buf, len, out);
-    free(buf);
-    return ok ? DCT_OK : DCT_ERR_NOMEM;
+    snprintf(out, 17, "%016llx", h);
+    return DCT_OK;
 }

@@ -25,6 +25,8 @@ static const char *const channel_names[DCT_DIAG_CHANNELS] = {"engine_speed_rpm",
                                                              "odd_hub_speed_rpm",      "even_hub_speed_rpm",
                                                              "output_shaft_speed_rpm", "vehicle_speed_kmh"};
 static const char *const phase_names[DCT_DIAG_PHASES] = {"before", "torque", "inertia", "after"};
+
+#define RPM_PER_RADPS 9.549296585513721 ///< 30 / pi
 static const char *const band_names[DCT_DIAG_BANDS] = {"shuffle", "firing", "high"};
 
 const char *dct_diag_channel_name(int c)
@@ -160,14 +162,17 @@ static double twist_gap(const channels *meas, double *const low[DCT_DIAG_CHANNEL
     return cnt ? sqrt(sum / (double)cnt) / sigma : 0.0;
 }
 
-static void compute_stats(const dct_model *model, const channels *meas, const channels *sim, dct_diag_stats *st)
+/// The statistics of a replay against its record; *sim_sync_s (when not NULL): the replay's sync
+/// time, NAN when it does not synchronise within the record.
+static void compute_stats(const dct_model *model, const channels *meas, const channels *sim, dct_diag_stats *st,
+                          double *sim_sync_s)
 {
     memset(st, 0, sizeof *st);
     double ms[DCT_DIAG_PHASES + 1], ss[DCT_DIAG_PHASES + 1];
-    const double rpm_per_radps = 9.549296585513721; // 30 / pi
-    double band_rpm = model->shift.sync_band_radps * rpm_per_radps, dwell_s = model->shift.sync_dwell_s;
+    double band_rpm = model->shift.sync_band_radps * RPM_PER_RADPS, dwell_s = model->shift.sync_dwell_s;
     st->measured_sync = diag_phase_events(meas, band_rpm, dwell_s, ms) & DIAG_FOUND_SYNC;
-    diag_phase_events(sim, band_rpm, dwell_s, ss);
+    bool sim_sync = diag_phase_events(sim, band_rpm, dwell_s, ss) & DIAG_FOUND_SYNC;
+    if (sim_sync_s) *sim_sync_s = sim_sync ? ss[3] : NAN;
     for (int p = 0; p < DCT_DIAG_PHASES; ++p) st->event_error_s[p] = ss[p] - ms[p];
     if (!st->measured_sync) st->event_error_s[3] = NAN; // the record's end is no sync
     // A measured shift that does not synchronise before its record ends has no shift time.
@@ -259,21 +264,17 @@ dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, c
     diag_measured_channels(m, &meas);
     dct_status st = diag_simulate_channels(model, m, fx, def->fidelity, NULL, &sim, err, err_size);
     if (st != DCT_OK) return st;
-    compute_stats(model, &meas, &sim, out);
+    double sim_sync_s;
+    compute_stats(model, &meas, &sim, out, &sim_sync_s);
+    diag_channels_free(&sim);
     // A record that shows no sync must last as long as the simulated shift does, or, when the
     // replay does not synchronise either, as long as the calibration's longest acceptable shift
     // (limits.max_shift_time_s): one cut before that is compared on a part of the shift only,
     // one that lasts shows a shift that failed.
-    const double rpm_per_radps = 9.549296585513721; // 30 / pi
-    double ms[DCT_DIAG_PHASES + 1], ss[DCT_DIAG_PHASES + 1];
-    double band_rpm = model->shift.sync_band_radps * rpm_per_radps, dwell_s = model->shift.sync_dwell_s;
-    bool meas_sync = diag_phase_events(&meas, band_rpm, dwell_s, ms) & DIAG_FOUND_SYNC;
-    bool sim_sync = diag_phase_events(&sim, band_rpm, dwell_s, ss) & DIAG_FOUND_SYNC;
     double record_end = meas.t[meas.n - 1];
-    diag_channels_free(&sim);
     double longest = def->problem ? def->problem->calibration.limits.max_shift_time_s : model->shift.max_shift_time_s;
-    double needed = sim_sync ? ss[3] + dwell_s : meas.t_command + longest;
-    if (!meas_sync && record_end < needed) {
+    double needed = isfinite(sim_sync_s) ? sim_sync_s + model->shift.sync_dwell_s : meas.t_command + longest;
+    if (!out->measured_sync && record_end < needed) {
         snprintf(err, err_size,
                  "%s: the record ends %.3g s after the shift command, before the shift synchronises in it or in its "
                  "nominal replay: expected a record that covers the shift (at least %.3g s after the command)",
@@ -385,10 +386,9 @@ static dct_status check_record_covers_shift(const dct_model *model, const dct_me
                  m->source_path, m->vehicle_speed_kmh[0]);
         return DCT_ERR_VALUE;
     }
-    const double rpm_per_radps = 9.549296585513721; // 30 / pi
     double starts[DCT_DIAG_PHASES + 1];
     unsigned found =
-        diag_phase_events(&c, model->shift.sync_band_radps * rpm_per_radps, model->shift.sync_dwell_s, starts);
+        diag_phase_events(&c, model->shift.sync_band_radps * RPM_PER_RADPS, model->shift.sync_dwell_s, starts);
     if (!(found & DIAG_FOUND_HANDOVER)) {
         snprintf(err, err_size,
                  "%s: no handover between the shift command at %g s and the end of the record at %g s (the "
@@ -707,11 +707,11 @@ static void shift_before_after(const dct_model *model, const dct_diag_def *def, 
     memset(before, 0, sizeof *before);
     memset(after, 0, sizeof *after);
     if (candidate_channels(model, def, hy, NULL, m, &a, err, err_size) == DCT_OK) {
-        compute_stats(model, &meas, &a, before);
+        compute_stats(model, &meas, &a, before, NULL);
         diag_channels_free(&a);
     }
     if (candidate_channels(model, def, hy, name, m, &b, err, err_size) == DCT_OK) {
-        compute_stats(model, &meas, &b, after);
+        compute_stats(model, &meas, &b, after, NULL);
         diag_channels_free(&b);
     }
 }
