@@ -106,6 +106,13 @@ int main(void)
     CHECK(strcmp(rep->stage, "metaphase") == 0); // 175 000 km lies in its 100 000 .. 200 000 km
     CHECK(rep->life_low_km <= life_km && life_km <= rep->life_high_km);
     CHECK(rep->mu_s_low <= truth.mu_s && truth.mu_s <= rep->mu_s_high);
+    // What the friction factors' ranges allow at the reference stage: friction_level alone
+    // spans 1/1.15 .. 1.15 of its mu_s (+-14 %), and the three shifts narrow that.
+    CHECK(rep->mu_s_span_low < rep->mu_s && rep->mu_s < rep->mu_s_span_high);
+    CHECK(rep->mu_s_span_high - rep->mu_s_span_low > 0.2 * rep->mu_s);
+    CHECK(rep->mu_s_constrained == (rep->mu_s_high - rep->mu_s_low < rep->mu_s_span_high - rep->mu_s_span_low));
+    CHECK(rep->mu_s_constrained);
+    CHECK(rep->gradient_span_low < rep->gradient_span_high);
     CHECK(rep->given_agrees == -1 && rep->given_stage[0] == '\0');
     CHECK(rep->beyond == 0);
     free_shifts(worn);
@@ -121,6 +128,8 @@ int main(void)
            rep->life_km, rep->life_low_km, rep->life_high_km, rep->mu_s, rep->mu_s_low, rep->mu_s_high,
            rep->given_stage, rep->given_agrees);
     CHECK(strcmp(rep->stage, "final") == 0);
+    // Unperturbed plant: mu_s to about 0.0002 (docs/identify.md), a hundredth of the span.
+    CHECK(rep->mu_s_constrained && rep->mu_s_high - rep->mu_s_low < 0.1 * (rep->mu_s_span_high - rep->mu_s_span_low));
     CHECK(strcmp(rep->given_stage, "early") == 0 && rep->given_agrees == 0);
     // The friction the recordings imply (the engine side's torque balance over the fitted
     // replay's clamp force) is, on the plant that made the data, the replay's own friction up

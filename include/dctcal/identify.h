@@ -56,6 +56,10 @@ typedef struct dct_identify_report {
     bool at_bound[DCT_DIAG_NUISANCE];   ///< held at its bound (no interval from it)
     double level_correlation[DCT_DIAG_NUISANCE]; ///< correlation of the friction level with each factor
     bool intervals;                              ///< false: too few independent values for a covariance
+    /// What the friction factors' documented ranges alone allow at the reference stage
+    /// (docs/identify.md section 2); an interval at least this wide is not constrained by the data.
+    double mu_s_span_low, mu_s_span_high, gradient_span_low, gradient_span_high;
+    bool mu_s_constrained, gradient_constrained; ///< the 95 % interval is narrower than that span
     double gap_look;                             ///< after the stage look (the reference stage, coarse friction look)
     double gap;                                  ///< after the fit
     double n_effective;                          ///< independent values in the residual

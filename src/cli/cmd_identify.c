@@ -76,6 +76,12 @@ int cmd_identify(const cli_args *a)
                     : rep->given_agrees   ? "; agrees with the sidecars' stage"
                                           : "; does NOT agree with the sidecars' stage",
                     out, out);
+            if (!rep->mu_s_constrained || !rep->gradient_constrained)
+                cli_say("warning: the data do not constrain %s: its interval is at least as wide as the friction "
+                        "ranges' own (identify.md)\n",
+                        !rep->mu_s_constrained && !rep->gradient_constrained ? "mu_s nor the gradient"
+                        : !rep->mu_s_constrained                            ? "mu_s"
+                                                                            : "the gradient");
         }
     }
     dct_outputs_abort(&outs);

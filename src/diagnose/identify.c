@@ -46,6 +46,29 @@ static void lockup(const dct_friction_params *p, double *mu_s, double *gradient)
     dct_friction_mu(p, 0.0, gradient);
 }
 
+/// The span of (mu_s, gradient) the friction factors' documented ranges allow at `stage`
+/// (every factor at -1, 0 or 1): an interval wider than it says the data do not constrain
+/// that quantity beyond what the ranges already do.
+static void documented_span(const dct_friction_def *fd, const char *stage, double lo[2], double hi[2])
+{
+    lo[0] = lo[1] = HUGE_VAL;
+    hi[0] = hi[1] = -HUGE_VAL;
+    double u[DIAG_NUISANCE_COUNT] = {0};
+    for (int c = 0; c < 27; ++c) {
+        u[friction_factor[0]] = (double)(c % 3 - 1);
+        u[friction_factor[1]] = (double)(c / 3 % 3 - 1);
+        u[friction_factor[2]] = (double)(c / 9 - 1);
+        dct_friction_params p;
+        if (state_at(fd, stage, u, &p) != DCT_OK) continue;
+        double v[2];
+        lockup(&p, &v[0], &v[1]);
+        for (int k = 0; k < 2; ++k) {
+            lo[k] = fmin(lo[k], v[k]);
+            hi[k] = fmax(hi[k], v[k]);
+        }
+    }
+}
+
 /// The state's value, its standard deviation by the delta method over the three friction
 /// factors (held ones contribute nothing: they have no interval), and its jackknife standard
 /// deviation over the cross-validation folds (0 with one shift).
@@ -268,6 +291,15 @@ dct_status dct_identify(const dct_model *model, dct_measured *const *shifts, siz
         out->mu_at_1mps = dct_friction_mu(&p, 1.0, NULL);
         other_start(fd, stages, fit, out);
         place_on_life(fd, out->mu_s, out->mu_s_low, out->mu_s_high, out);
+        double span_lo[2], span_hi[2];
+        documented_span(fd, ref, span_lo, span_hi);
+        out->mu_s_span_low = span_lo[0];
+        out->mu_s_span_high = span_hi[0];
+        out->gradient_span_low = span_lo[1];
+        out->gradient_span_high = span_hi[1];
+        out->mu_s_constrained = out->mu_s_high - out->mu_s_low < span_hi[0] - span_lo[0];
+        out->gradient_constrained =
+            out->gradient_high_per_mps - out->gradient_low_per_mps < span_hi[1] - span_lo[1];
         out->gradient_agrees = out->law_gradient_per_mps >= out->gradient_low_per_mps &&
                                out->law_gradient_per_mps <= out->gradient_high_per_mps;
         given_stage(fd, shifts, shift_count, out);

@@ -31,6 +31,18 @@ static json_t *interval_json(double value, double low, double high, int *ok)
     return o;
 }
 
+/// An interval's `constrained` flag and the span the documented factor ranges alone allow.
+static json_t *constrained_json(json_t *o, bool constrained, double span_low, double span_high, int *ok)
+{
+    json_t *span = json_object();
+    *ok &= span != NULL;
+    *ok &= dct_json_set(span, "low", dct_json_real(span_low, 6));
+    *ok &= dct_json_set(span, "high", dct_json_real(span_high, 6));
+    *ok &= dct_json_set(o, "documented_span", span);
+    *ok &= dct_json_set(o, "constrained", json_boolean(constrained));
+    return o;
+}
+
 static json_t *identify_json(const dct_identify_report *r)
 {
     json_t *root = json_object(), *looks = json_object(), *nu = json_object(), *corr = json_object(),
@@ -44,9 +56,13 @@ static json_t *identify_json(const dct_identify_report *r)
                            isfinite(r->looks[k].gap) ? dct_json_real(r->looks[k].gap, 6) : json_null());
     ok &= dct_json_set(root, "stage_look_gap", looks);
     ok &= dct_json_set(root, "reference_stage", dct_json_text(r->reference_stage));
-    ok &= dct_json_set(root, "mu_s", interval_json(r->mu_s, r->mu_s_low, r->mu_s_high, &ok));
+    ok &= dct_json_set(root, "mu_s",
+                       constrained_json(interval_json(r->mu_s, r->mu_s_low, r->mu_s_high, &ok), r->mu_s_constrained,
+                                        r->mu_s_span_low, r->mu_s_span_high, &ok));
     ok &= dct_json_set(root, "gradient_per_mps",
-                       interval_json(r->gradient_per_mps, r->gradient_low_per_mps, r->gradient_high_per_mps, &ok));
+                       constrained_json(interval_json(r->gradient_per_mps, r->gradient_low_per_mps,
+                                                      r->gradient_high_per_mps, &ok),
+                                        r->gradient_constrained, r->gradient_span_low, r->gradient_span_high, &ok));
     ok &= dct_json_set(root, "mu_at_1mps", dct_json_real(r->mu_at_1mps, 6));
     json_t *sd = json_object();
     ok &= dct_json_set(sd, "mu_s_curvature", dct_json_real(r->sd_curvature[0], 4));
@@ -306,6 +322,16 @@ static void write_md(FILE *fp, const dct_identify_report *r, size_t points)
                 r->alt_stage, r->alt_mu_s, r->alt_gradient_per_mps, dct_num(r->alt_gap, 3).s,
                 dct_num(r->alt_evidence, 1).s, r->alt_within ? "not rejected and the intervals reach it" : "rejected");
     if (!r->intervals) fprintf(fp, "Too few independent values for a covariance: the intervals are points.\n\n");
+    if (!r->mu_s_constrained || !r->gradient_constrained)
+        fprintf(fp,
+                "**Not constrained by the data:** the 95 %% interval of %s is at least as wide as what the "
+                "friction factors' documented ranges alone allow at %s (mu_s %.4f .. %.4f, gradient %.5f .. %.5f): "
+                "these shifts do not tell %s, whatever the interval's numbers say.\n\n",
+                !r->mu_s_constrained && !r->gradient_constrained ? "mu_s and of the gradient"
+                : !r->mu_s_constrained                          ? "mu_s"
+                                                                : "the gradient",
+                r->reference_stage, r->mu_s_span_low, r->mu_s_span_high, r->gradient_span_low, r->gradient_span_high,
+                !r->mu_s_constrained ? "the friction's state (nor the life)" : "the friction's shape");
     fprintf(fp, "## Stage look\n\n| stage | gap after the coarse friction look |\n|---|---|\n");
     for (size_t k = 0; k < r->look_count; ++k)
         fprintf(fp, "| %s%s | %s |\n", r->looks[k].stage,
