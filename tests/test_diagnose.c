@@ -10,8 +10,10 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "check.h"
+#include "folder_check.h"
 #include "dctcal/diagnose.h"
 #include "dctcal/measured.h"
 #include "dctcal/synth.h"
@@ -120,6 +122,11 @@ int main(void)
     CHECK(rep->effect_share >= def.min_effect_share);
     CHECK(rep->shift_time_error_after_s < 0.5 * rep->shift_time_error_before_s);
     CHECK(dct_diag_write(f.model, lag, 3, &def, rep, dir, err, sizeof err) == DCT_OK);
+    char own[300]; // the same report alone in a folder: only the names diagnose checks before it runs
+    snprintf(own, sizeof own, "%s/report", dir);
+    CHECK(mkdir(own, 0700) == 0);
+    CHECK(dct_diag_write(f.model, lag, 3, &def, rep, own, err, sizeof err) == DCT_OK);
+    CHECK(folder_unlisted(own, dct_diag_result_names) == 0);
     free_shifts(lag, 3);
 
     // 2. A car with no effect but 6 % heavier than nominal (passengers): the nuisance fit finds

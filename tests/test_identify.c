@@ -10,8 +10,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "check.h"
+#include "folder_check.h"
 #include "dctcal/friction.h"
 #include "dctcal/identify.h"
 #include "dctcal/measured.h"
@@ -138,6 +140,11 @@ int main(void)
     // 1.6 N m, about 1 % of the ~130 N m the clutch carries in the inertia phase: the median
     // stays below 3 %.
     CHECK(dct_identify_write(f.model, old, 3, &def, rep, dir, err, sizeof err) == DCT_OK);
+    char own[300]; // the same report alone in a folder: only the names identify checks before it runs
+    snprintf(own, sizeof own, "%s/report", dir);
+    CHECK(mkdir(own, 0700) == 0);
+    CHECK(dct_identify_write(f.model, old, 3, &def, rep, own, err, sizeof err) == DCT_OK);
+    CHECK(folder_unlisted(own, dct_identify_result_names) == 0);
     double mismatch = friction_mismatch();
     printf("old: median |mu implied / mu fitted - 1| = %.3f\n", mismatch);
     CHECK(mismatch < 0.03);

@@ -175,6 +175,10 @@ dct_status dct_diagnose(const dct_model *model, dct_measured *const *shifts, siz
 dct_status dct_diag_shift_stats(const dct_model *model, const dct_measured *m, const dct_effects *fx,
                                 const dct_diag_def *def, dct_diag_stats *out, char *err, size_t err_size);
 
+/// The files dct_diag_write makes in its folder (NULL-terminated): what a caller checks against
+/// its inputs before minutes of fitting (tests check it against what is written).
+extern const char *const dct_diag_result_names[];
+
 /// Writes diagnosis.json and report.md (with the overlay picture of the first held-out shift) to dir.
 dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                           const dct_diag_def *def, const dct_diag_report *report, const char *dir, char *err,

@@ -74,6 +74,10 @@ typedef struct dct_identify_report {
 dct_status dct_identify(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                         const dct_diag_def *def, dct_identify_report *out, char *err, size_t err_size);
 
+/// The files dct_identify_write makes in its folder (NULL-terminated): what a caller checks
+/// against its inputs before minutes of fitting (tests check it against what is written).
+extern const char *const dct_identify_result_names[];
+
 /// Writes identify.json, identify.md and friction.png (measured and fitted friction against
 /// slip speed) to dir.
 dct_status dct_identify_write(const dct_model *model, dct_measured *const *shifts, size_t shift_count,

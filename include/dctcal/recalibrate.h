@@ -106,6 +106,9 @@ typedef struct dct_recal_curves {
     double lower[DCT_SEARCH_DIM], upper[DCT_SEARCH_DIM]; ///< the search box (drawn: an entry on it is censored)
 } dct_recal_curves;
 
+/// The files dct_recal_write_report can make in its folder (NULL-terminated).
+extern const char *const dct_recal_result_names[];
+
 /// Writes DIR/recalibration.md and DIR/recalibration.json and, with curves, DIR/recalibration.png
 /// (both tables' rise rate and maximum pressure over life at the vehicle's torque, the vehicle's
 /// life and its two entries marked) with its data DIR/recalibration.dat: the vehicle (life, torque, friction,

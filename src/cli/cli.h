@@ -213,7 +213,7 @@ int cli_commit_exit(dct_status st);
 
 /// Before a long run: none of the results OUT/NAME a command writes would replace an input of the
 /// run (dct_outputs_protect_input). DCT_EXIT_OK, or DCT_EXIT_USAGE with a message.
-int cli_results_clear_of_inputs(const char *cmd, const char *out, const char *const *names, size_t n);
+int cli_results_clear_of_inputs(const char *cmd, const char *out, const char *sub, const char *const *names);
 DCT_PRINTF(1, 2) void cli_say(const char *fmt, ...);
 
 #endif

@@ -117,8 +117,7 @@ int cmd_diagnose(const cli_args *a)
     dct_measured **shifts = NULL;
     char err[1024];
     rc = cli_measured_load("diagnose", model, paths, n, quiet, &shifts);
-    static const char *const results[] = {"diagnosis.json", "report.md", "overlay.png", "overlay.dat"};
-    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("diagnose", out, results, 4);
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("diagnose", out, NULL, dct_diag_result_names);
     def.problem = problem; // the nuisance models are compiled from it
     int identified = 0;    // 0: every stage from the sidecars, 1: some identified, 2: all
     for (size_t i = 0; rc == DCT_EXIT_OK && isfinite(life_km) && i < n; ++i) {

@@ -46,8 +46,7 @@ int cmd_identify(const cli_args *a)
     if (rc != DCT_EXIT_OK) return rc;
     dct_measured **shifts = NULL;
     rc = cli_measured_load("identify", model, paths, n, quiet, &shifts);
-    static const char *const results[] = {"identify.json", "report.md", "friction.png", "friction.dat"};
-    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("identify", out, results, 4);
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("identify", out, NULL, dct_identify_result_names);
     def.problem = problem;
     dct_identify_report *rep = rc == DCT_EXIT_OK ? calloc(1, sizeof *rep) : NULL;
     if (rc == DCT_EXIT_OK && !rep) rc = DCT_EXIT_FAILURE;

@@ -456,14 +456,13 @@ int cmd_recalibrate(const cli_args *a)
     if (rc != DCT_EXIT_OK) return rc;
     dct_measured **shifts = NULL;
     rc = cli_measured_load("recalibrate", model, paths, n, quiet, &shifts);
-    // What it writes file by file (the calibrations' sets are checked when they commit).
-    static const char *const results[] = {
-        "problem.yaml",          "nominal/problem.yaml",  "identify/identify.json",   "identify/report.md",
-        "identify/friction.png", "identify/friction.dat", "diagnosis/diagnosis.json", "diagnosis/report.md",
-        "diagnosis/overlay.png", "diagnosis/overlay.dat", "recalibration.json",       "recalibration.md",
-        "recalibration.dat",     "recalibration.png"};
-    if (rc == DCT_EXIT_OK)
-        rc = cli_results_clear_of_inputs("recalibrate", out, results, sizeof results / sizeof results[0]);
+    // What it writes file by file, with the writers' own lists (the calibrations' sets are
+    // checked when they commit).
+    static const char *const problems[] = {"problem.yaml", "nominal/problem.yaml", NULL};
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, NULL, problems);
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, "identify", dct_identify_result_names);
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, "diagnosis", dct_diag_result_names);
+    if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, NULL, dct_recal_result_names);
     // An --out that cannot be made fails now, not after minutes of fitting; what the probe made is
     // removed again, so an interrupted fit leaves no empty DIR (the files come after it)
     char err[1024], created[DCT_PATH_MAX] = "";

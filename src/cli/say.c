@@ -77,11 +77,13 @@ int cli_commit_exit(dct_status st)
     return st == DCT_ERR_USAGE ? DCT_EXIT_USAGE : DCT_EXIT_FAILURE;
 }
 
-int cli_results_clear_of_inputs(const char *cmd, const char *out, const char *const *names, size_t n)
+int cli_results_clear_of_inputs(const char *cmd, const char *out, const char *sub, const char *const *names)
 {
-    for (size_t i = 0; i < n; ++i) {
+    char folder[DCT_PATH_MAX];
+    if (sub && !dct_path_fits(dct_path_join(folder, sizeof folder, out, sub))) return DCT_EXIT_OK; // --out was checked
+    for (size_t i = 0; names[i]; ++i) {
         char path[DCT_PATH_MAX], err[2 * DCT_PATH_MAX + 128];
-        if (!dct_path_fits(dct_path_join(path, sizeof path, out, names[i]))) continue; // --out was checked
+        if (!dct_path_fits(dct_path_join(path, sizeof path, sub ? folder : out, names[i]))) continue;
         if (dct_outputs_replaces_input(path, err, sizeof err)) {
             cli_error("dctcal %s: %s\n", cmd, err);
             return DCT_EXIT_USAGE;

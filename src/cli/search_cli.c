@@ -343,8 +343,9 @@ static int create_out_dir(const cli_args *a, search_setup *s)
     }
     if (!own_store) snprintf(s->store_path, sizeof s->store_path, "%s", sp); // fits: checked at load
     // A fresh run empties DIR/evaluations.sqlite in place: never an input of the run.
-    static const char *const store_files[] = {"evaluations.sqlite", "evaluations.sqlite-wal", "evaluations.sqlite-shm"};
-    if (rc == DCT_EXIT_OK && own_store) rc = cli_results_clear_of_inputs(a->command, s->out_dir, store_files, 3);
+    static const char *const store_files[] = {"evaluations.sqlite", "evaluations.sqlite-wal", "evaluations.sqlite-shm",
+                                              NULL};
+    if (rc == DCT_EXIT_OK && own_store) rc = cli_results_clear_of_inputs(a->command, s->out_dir, NULL, store_files);
     // Taken before the store is emptied or opened: a second run never touches a live store.
     if (rc == DCT_EXIT_OK) {
         s->store_lock_fd = take_store_lock(a->command, s->store_path, &s->store_created);

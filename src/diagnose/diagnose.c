@@ -1106,6 +1106,8 @@ static void write_report_md(FILE *fp, const dct_diag_report *r)
     write_report_tables(fp, r);
 }
 
+const char *const dct_diag_result_names[] = {"diagnosis.json", "report.md", "overlay.png", "overlay.dat", NULL};
+
 dct_status dct_diag_write(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                           const dct_diag_def *def, const dct_diag_report *r, const char *dir, char *err,
                           size_t err_size)

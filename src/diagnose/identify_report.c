@@ -348,6 +348,9 @@ static void write_md(FILE *fp, const dct_identify_report *r, size_t points)
             points ? "" : " (none: the recordings carry no engine torque, or no slipping sample passed)");
 }
 
+const char *const dct_identify_result_names[] = {"identify.json", "identify.md", "friction.png", "friction.dat",
+                                                  "curves.dat", NULL};
+
 dct_status dct_identify_write(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                               const dct_diag_def *def, const dct_identify_report *r, const char *dir, char *err,
                               size_t err_size)

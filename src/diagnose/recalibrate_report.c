@@ -263,6 +263,9 @@ static dct_status write_picture(const dct_recal_vehicle *v, const dct_recal_curv
     return st;
 }
 
+const char *const dct_recal_result_names[] = {"recalibration.json", "recalibration.md", "recalibration.dat",
+                                              "recalibration.png", NULL};
+
 dct_status dct_recal_write_report(const dct_recal_vehicle *v, const dct_recal_entry *nominal,
                                   const dct_recal_entry *recalibrated, const dct_recal_curves *curves,
                                   const char *nominal_path, const char *dir, char *err, size_t err_size)
