@@ -13,10 +13,10 @@
 #include <sys/stat.h>
 
 #include "check.h"
-#include "folder_check.h"
 #include "dctcal/diagnose.h"
 #include "dctcal/measured.h"
 #include "dctcal/synth.h"
+#include "folder_check.h"
 #include "sim_fixture.h"
 
 static char dir[256];

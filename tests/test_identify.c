@@ -13,11 +13,11 @@
 #include <sys/stat.h>
 
 #include "check.h"
-#include "folder_check.h"
 #include "dctcal/friction.h"
 #include "dctcal/identify.h"
 #include "dctcal/measured.h"
 #include "dctcal/synth.h"
+#include "folder_check.h"
 #include "sim_fixture.h"
 
 static char dir[256];

@@ -79,8 +79,8 @@ int cmd_identify(const cli_args *a)
                 cli_say("warning: the data do not constrain %s: its interval is at least as wide as the friction "
                         "ranges' own (identify.md)\n",
                         !rep->mu_s_constrained && !rep->gradient_constrained ? "mu_s nor the gradient"
-                        : !rep->mu_s_constrained                            ? "mu_s"
-                                                                            : "the gradient");
+                        : !rep->mu_s_constrained                             ? "mu_s"
+                                                                             : "the gradient");
         }
     }
     dct_outputs_abort(&outs);

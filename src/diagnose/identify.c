@@ -298,8 +298,7 @@ dct_status dct_identify(const dct_model *model, dct_measured *const *shifts, siz
         out->gradient_span_low = span_lo[1];
         out->gradient_span_high = span_hi[1];
         out->mu_s_constrained = out->mu_s_high - out->mu_s_low < span_hi[0] - span_lo[0];
-        out->gradient_constrained =
-            out->gradient_high_per_mps - out->gradient_low_per_mps < span_hi[1] - span_lo[1];
+        out->gradient_constrained = out->gradient_high_per_mps - out->gradient_low_per_mps < span_hi[1] - span_lo[1];
         out->gradient_agrees = out->law_gradient_per_mps >= out->gradient_low_per_mps &&
                                out->law_gradient_per_mps <= out->gradient_high_per_mps;
         given_stage(fd, shifts, shift_count, out);

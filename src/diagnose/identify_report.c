@@ -59,10 +59,10 @@ static json_t *identify_json(const dct_identify_report *r)
     ok &= dct_json_set(root, "mu_s",
                        constrained_json(interval_json(r->mu_s, r->mu_s_low, r->mu_s_high, &ok), r->mu_s_constrained,
                                         r->mu_s_span_low, r->mu_s_span_high, &ok));
-    ok &= dct_json_set(root, "gradient_per_mps",
-                       constrained_json(interval_json(r->gradient_per_mps, r->gradient_low_per_mps,
-                                                      r->gradient_high_per_mps, &ok),
-                                        r->gradient_constrained, r->gradient_span_low, r->gradient_span_high, &ok));
+    ok &= dct_json_set(
+        root, "gradient_per_mps",
+        constrained_json(interval_json(r->gradient_per_mps, r->gradient_low_per_mps, r->gradient_high_per_mps, &ok),
+                         r->gradient_constrained, r->gradient_span_low, r->gradient_span_high, &ok));
     ok &= dct_json_set(root, "mu_at_1mps", dct_json_real(r->mu_at_1mps, 6));
     json_t *sd = json_object();
     ok &= dct_json_set(sd, "mu_s_curvature", dct_json_real(r->sd_curvature[0], 4));
@@ -328,8 +328,8 @@ static void write_md(FILE *fp, const dct_identify_report *r, size_t points)
                 "friction factors' documented ranges alone allow at %s (mu_s %.4f .. %.4f, gradient %.5f .. %.5f): "
                 "these shifts do not tell %s, whatever the interval's numbers say.\n\n",
                 !r->mu_s_constrained && !r->gradient_constrained ? "mu_s and of the gradient"
-                : !r->mu_s_constrained                          ? "mu_s"
-                                                                : "the gradient",
+                : !r->mu_s_constrained                           ? "mu_s"
+                                                                 : "the gradient",
                 r->reference_stage, r->mu_s_span_low, r->mu_s_span_high, r->gradient_span_low, r->gradient_span_high,
                 !r->mu_s_constrained ? "the friction's state (nor the life)" : "the friction's shape");
     fprintf(fp, "## Stage look\n\n| stage | gap after the coarse friction look |\n|---|---|\n");
@@ -348,8 +348,8 @@ static void write_md(FILE *fp, const dct_identify_report *r, size_t points)
             points ? "" : " (none: the recordings carry no engine torque, or no slipping sample passed)");
 }
 
-const char *const dct_identify_result_names[] = {"identify.json", "identify.md", "friction.png", "friction.dat",
-                                                  "curves.dat", NULL};
+const char *const dct_identify_result_names[] = {"identify.json", "identify.md", "friction.png",
+                                                 "friction.dat",  "curves.dat",  NULL};
 
 dct_status dct_identify_write(const dct_model *model, dct_measured *const *shifts, size_t shift_count,
                               const dct_diag_def *def, const dct_identify_report *r, const char *dir, char *err,
