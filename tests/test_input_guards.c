@@ -129,6 +129,18 @@ static void results_should_never_replace_inputs(void)
     CHECK(cli_runf(out, sizeof out, "%s optimize %s --fidelity fast --set max_evals=4 --no-verify --quiet --out %s",
                    DCTCAL_BINARY, store, d) == 2);
     CHECK(same_bytes(store, PROBLEM));
+    // A --store named like a result (result.json) was renamed over while open: refused at the
+    // commit, and the store keeps every evaluation for --resume.
+    char named_store[320];
+    snprintf(named_store, sizeof named_store, "%s/result.json", d);
+    CHECK(cli_runf(out, sizeof out,
+                   "%s optimize %s --fidelity fast --set max_evals=4 --no-verify --quiet --out %s --store %s",
+                   DCTCAL_BINARY, PROBLEM, d, named_store) == 2);
+    CHECK(strstr(out, "would replace this run's evaluation store") != NULL);
+    CHECK(cli_runf(out, sizeof out,
+                   "%s optimize %s --fidelity fast --set max_evals=4 --no-verify --out %s/resumed --store %s --resume",
+                   DCTCAL_BINARY, PROBLEM, d, named_store) == 0);
+    CHECK(strstr(out, " 0 evaluations") != NULL); // every request answered by the kept store
     // recalibrate's own report: a shift named recalibration.csv has the sidecar recalibration.json.
     CHECK(cli_runf(out, sizeof out, "cp %s/s.csv %s/recalibration.csv && cp %s/s.json %s/recalibration.json", tmp, d,
                    tmp, d) == 0);

@@ -85,6 +85,9 @@ char *dct_outputs_path(const dct_outputs *o, const char *name, char *out, size_t
 /// A path that cannot be examined is not an existing file and is not registered.
 void dct_outputs_protect_input(const char *path);
 
+/// The same for an evaluation store and its -wal and -shm journals, which --resume reads.
+void dct_outputs_protect_store(const char *path);
+
 /// Whether writing a result at `dest` would replace a registered input: `dest` is that file,
 /// or a folder that holds one at any depth (a result folder is replaced whole). True with a message (naming
 /// both, for exit status 2: choose another --out) in err.

@@ -333,13 +333,14 @@ typedef struct input_file {
     dev_t dev;
     ino_t ino;
     char *path;
-    char *folder; ///< the absolute real path of the folder that holds it
+    char *folder;     ///< the absolute real path of the folder that holds it
+    const char *what; ///< "input" or "evaluation store", for the refusal's message
 } input_file;
 static input_file *inputs = NULL;
 static size_t input_count = 0, input_cap = 0;
 static pthread_mutex_t inputs_mutex = PTHREAD_MUTEX_INITIALIZER;
 
-static void protect_one(const char *path, const struct stat *st)
+static void protect_one(const char *path, const struct stat *st, const char *what)
 {
     char parent[DCT_PATH_MAX], folder[PATH_MAX];
     snprintf(parent, sizeof parent, "%s", path);
@@ -368,21 +369,37 @@ static void protect_one(const char *path, const struct stat *st)
     }
     f->dev = st->st_dev;
     f->ino = st->st_ino;
+    f->what = what;
     ++input_count;
 }
 
-void dct_outputs_protect_input(const char *path)
+static void protect(const char *path, const char *what)
 {
     pthread_mutex_lock(&inputs_mutex);
     struct stat st;
     bool link = path && lstat(path, &st) == 0 && S_ISLNK(st.st_mode);
-    if (path && lstat(path, &st) == 0) protect_one(path, &st);
+    if (path && lstat(path, &st) == 0) protect_one(path, &st, what);
     // A link's target too: the file the run actually reads.
     if (link && stat(path, &st) == 0 && S_ISREG(st.st_mode)) {
         char real[PATH_MAX];
-        if (realpath(path, real)) protect_one(real, &st);
+        if (realpath(path, real)) protect_one(real, &st, what);
     }
     pthread_mutex_unlock(&inputs_mutex);
+}
+
+void dct_outputs_protect_input(const char *path)
+{
+    protect(path, "input");
+}
+
+void dct_outputs_protect_store(const char *path)
+{
+    char aux[PATH_MAX + 8];
+    protect(path, "evaluation store");
+    snprintf(aux, sizeof aux, "%s-wal", path);
+    protect(aux, "evaluation store");
+    snprintf(aux, sizeof aux, "%s-shm", path);
+    protect(aux, "evaluation store");
 }
 
 /// Whether folder `dir` (its stat) is `folder` or one of its ancestors: a result folder replaced
@@ -412,8 +429,9 @@ bool dct_outputs_replaces_input(const char *dest, char *err, size_t err_size)
         bool holds = !same && S_ISDIR(st.st_mode) && folder_within(&st, f->folder);
         if (same || holds) {
             hit = true;
-            snprintf(err, err_size, "the result '%s' would replace %s '%s': choose another --out", dest,
-                     same ? "this run's input" : "the folder of this run's input", f->path);
+            snprintf(err, err_size, "the result '%s' would replace %s %s '%s': choose another --out%s", dest,
+                     same ? "this run's" : "the folder of this run's", f->what, f->path,
+                     strcmp(f->what, "input") == 0 ? "" : " or --store");
         }
     }
     pthread_mutex_unlock(&inputs_mutex);

@@ -379,6 +379,9 @@ int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup
         cli_error("dctcal %s: evaluation store '%s': %s\n", a->command, sp, msg);
         return DCT_EXIT_FAILURE;
     }
+    // The store and its journal are what --resume reads: no result may replace them (a --store
+    // named like a result file, e.g. DIR/result.json, was renamed over while open).
+    dct_outputs_protect_store(sp);
     return DCT_EXIT_OK;
 }
 
