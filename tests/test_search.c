@@ -218,6 +218,19 @@ static void run_should_reject_bad_definitions_without_evaluating(void)
     CHECK_STR_CONTAINS(r.method_status, "GN_NOT_AN_ALGORITHM");
     dct_search_result_clear(&r);
 
+    // Known by name but not run by every NLopt build (Debian's C-only build has neither StoGO nor
+    // the Nocedal L-BFGS): refused before any evaluation, or, where built, a real optimisation.
+    const char *optional[] = {"nlopt:GD_STOGO", "nlopt:GN_AGS", "nlopt:LD_LBFGS_NOCEDAL"};
+    for (size_t i = 0; i < sizeof optional / sizeof optional[0]; ++i) {
+        d = make_def(optional[i], 50);
+        a.calls = 0;
+        dct_status st = dct_search_run(&p, &d, NULL, NULL, &r);
+        CHECK(st == DCT_OK || st == DCT_ERR_REFERENCE);
+        if (st == DCT_ERR_REFERENCE) CHECK(r.n_evals == 0 && a.calls == 0 && strstr(r.method_status, "does not run"));
+        if (st == DCT_OK) CHECK(r.stop_reason != DCT_SEARCH_STOP_ERROR && r.n_evals > 1);
+        dct_search_result_clear(&r);
+    }
+
     d = make_def("nlopt", 50);
     snprintf(d.local_algorithm, sizeof d.local_algorithm, "LN_NOPE");
     CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_ERR_REFERENCE);

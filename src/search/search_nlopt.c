@@ -276,7 +276,7 @@ static dct_status run_stage(dct_search_ctx *ctx, nlopt_algorithm alg, nlopt_algo
     if (ret == NLOPT_INVALID_ARGS) {
         const char *em = nlopt_get_errmsg(opt);
         if (em) dct_search_status_append(r, "%s", em);
-        st = r->n_evals == evals_before ? DCT_ERR_VALUE : DCT_OK;
+        st = DCT_ERR_VALUE; // whatever it evaluated first, the method did not run: no optimum
         r->stop_reason = DCT_SEARCH_STOP_ERROR;
     } else if (ret == NLOPT_OUT_OF_MEMORY) {
         st = DCT_ERR_NOMEM;
@@ -297,14 +297,74 @@ static void set_final(dct_search_ctx *ctx, const double u[DCT_SEARCH_DIM])
     if (dct_search_ctx_request_u(ctx, uc, &e)) ctx->res->final = e;
 }
 
+static double probe_objective(unsigned n, const double *u, double *grad, void *data)
+{
+    (void)n;
+    (void)data;
+    if (grad) {
+        grad[0] = 2.0 * (u[0] - 0.3);
+        grad[1] = 2.0 * (u[1] - 0.6);
+    }
+    return (u[0] - 0.3) * (u[0] - 0.3) + (u[1] - 0.6) * (u[1] - 0.6);
+}
+
+/// Whether the linked NLopt runs algorithm a (with local l when it needs one) at all: Debian's
+/// libnlopt0 is the C-only build, which knows StoGO, AGS and the Nocedal L-BFGS by name but
+/// answers NLOPT_INVALID_ARGS when asked to run them. A few steps on a 2-D quadratic tell.
+static bool algorithm_runs(nlopt_algorithm a, nlopt_algorithm l)
+{
+    nlopt_opt o = nlopt_create(a, DCT_SEARCH_DIM), lo = NULL;
+    if (!o) return false;
+    const double lb[DCT_SEARCH_DIM] = {0.0, 0.0}, ub[DCT_SEARCH_DIM] = {1.0, 1.0};
+    nlopt_set_lower_bounds(o, lb);
+    nlopt_set_upper_bounds(o, ub);
+    nlopt_set_min_objective(o, probe_objective, NULL);
+    nlopt_set_maxeval(o, 20);
+    nlopt_set_xtol_abs1(o, 1e-6); // NLopt 2.7 copies it to a subsidiary: it must exist
+    if (needs_local(a)) {
+        lo = nlopt_create(valid_algorithm(l) ? l : NLOPT_LN_COBYLA, DCT_SEARCH_DIM);
+        if (lo) {
+            nlopt_set_maxeval(lo, 10);
+            nlopt_set_xtol_abs1(lo, 1e-6);
+            nlopt_set_local_optimizer(o, lo);
+        }
+    }
+    double u[DCT_SEARCH_DIM] = {0.5, 0.5}, f = 0.0;
+    nlopt_srand(1);
+    nlopt_result r = nlopt_optimize(o, u, &f);
+    nlopt_destroy(lo);
+    nlopt_destroy(o);
+    return r != NLOPT_INVALID_ARGS;
+}
+
+/// "2.7.1": the linked library's version, for messages.
+static const char *nlopt_version_text(void)
+{
+    static char text[32];
+    int major = 0, minor = 0, bugfix = 0;
+    nlopt_version(&major, &minor, &bugfix);
+    snprintf(text, sizeof text, "%d.%d.%d", major, minor, bugfix);
+    return text;
+}
+
 static dct_status validate_name(const char *what, const char *name, char *msg, size_t msg_size)
 {
-    if (!valid_algorithm(algorithm_of(name))) {
+    nlopt_algorithm a = algorithm_of(name);
+    if (!valid_algorithm(a)) {
         if (msg && msg_size)
             snprintf(msg, msg_size,
                      "search parameter \"%s\" = \"%s\": not an NLopt algorithm name (expected e.g. GN_DIRECT_L, "
                      "GN_CRS2_LM, LN_BOBYQA, LN_COBYLA, as nlopt_algorithm_from_string spells them)",
                      what, name);
+        return DCT_ERR_REFERENCE;
+    }
+    if (!algorithm_runs(a, NLOPT_LN_COBYLA)) {
+        if (msg && msg_size)
+            snprintf(msg, msg_size,
+                     "search parameter \"%s\" = \"%s\": the linked NLopt %s does not run it (a build without "
+                     "that algorithm: Debian's is the C-only build, without StoGO, AGS and LD_LBFGS_NOCEDAL; "
+                     "docs/search.md)",
+                     what, name, nlopt_version_text());
         return DCT_ERR_REFERENCE;
     }
     return DCT_OK;
@@ -443,6 +503,14 @@ static dct_status named_validate(const char *suffix, const dct_search_def *def, 
                      "search method \"%s\": \"%s\" is not an NLopt algorithm name (expected nlopt:<NAME> with NAME as "
                      "nlopt_algorithm_from_string spells it, e.g. nlopt:GN_DIRECT_L)",
                      def->method, suffix);
+        return DCT_ERR_REFERENCE;
+    }
+    if (!algorithm_runs(a, algorithm_of(def->local_algorithm))) {
+        if (msg && msg_size)
+            snprintf(msg, msg_size,
+                     "search method \"%s\": the linked NLopt %s does not run %s (a build without that algorithm: "
+                     "Debian's is the C-only build, without StoGO, AGS and LD_LBFGS_NOCEDAL; docs/search.md)",
+                     def->method, nlopt_version_text(), suffix);
         return DCT_ERR_REFERENCE;
     }
     if (needs_local(a)) return validate_name("local_algorithm", def->local_algorithm, msg, msg_size);
