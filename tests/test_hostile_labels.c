@@ -120,12 +120,47 @@ static void label_names_should_be_checked_before_the_search(void)
     CHECK(!cli_exists(path));
 }
 
+/// A simulated shift of 0.62 s (shift.max_shift_time_s) that some entries cannot end within:
+/// every evaluation of those entries fails. The tables are still written, with those rows
+/// marked infeasible at the failure penalty and finite stand-ins (the old code made no table
+/// at all: "the map smoothing failed", exit 1).
+static void entries_without_a_success_should_be_infeasible_rows(void)
+{
+    char problem[512], tight[512], cmd[2048], out[16384], path[512];
+    snprintf(problem, sizeof problem, "%s/p.yaml", tmpdir);
+    snprintf(tight, sizeof tight, "%s/tight.yaml", tmpdir);
+    CHECK(copy_replacing(PROBLEM, problem, "max_evaluations: 60", "max_evaluations: 6", false));
+    CHECK(copy_replacing(problem, tight, "max_shift_time_s: 2.0", "max_shift_time_s: 0.62", false));
+    CHECK(copy_replacing(tight, problem, "max_shift_time_s: 0.8 ", "max_shift_time_s: 0.62 ", false));
+    snprintf(path, sizeof path, "%s/tight", tmpdir);
+    snprintf(cmd, sizeof cmd, "cp %s %s/ && %s calibrate %s --fidelity fast --no-verify --out %s", LABELS, tmpdir,
+             DCTCAL_BINARY, problem, path);
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 0);
+    CHECK_STR_CONTAINS(out, "the calibration is marked infeasible (feasible = 0)");
+    snprintf(path, sizeof path, "%s/tight/calibration.csv", tmpdir);
+    char *csv = cli_read_text(path, NULL);
+    CHECK(csv != NULL);
+    size_t infeasible = 0, rows = 0;
+    for (char *line = csv ? strtok(csv, "\n") : NULL; line; line = strtok(NULL, "\n")) {
+        if (line[0] == '#' || strncmp(line, "kind,", 5) == 0) continue;
+        ++rows;
+        CHECK(strstr(line, "nan") == NULL && strstr(line, "inf") == NULL);
+        char *f = line;
+        for (int c = 0; c < 8 && f; ++c) f = strchr(f + 1, ','); // the 9th column: cost
+        if (f && strncmp(f, ",100.0,", 7) == 0) ++infeasible;
+    }
+    printf("tight shift time: %zu of %zu rows at the failure penalty\n", infeasible, rows);
+    CHECK(rows == 3 * (3 + 13) && infeasible > 0 && infeasible < rows);
+    free(csv);
+}
+
 int main(void)
 {
     if (!cli_temp_dir(tmpdir, sizeof tmpdir, "hostile_labels")) return 1;
     a_step_no_entry_range_holds_should_be_refused();
     a_bad_source_date_epoch_should_be_refused_first();
     label_names_should_be_checked_before_the_search();
+    entries_without_a_success_should_be_infeasible_rows();
     cli_remove_tree(tmpdir);
     return check_report("test_hostile_labels");
 }

@@ -186,8 +186,16 @@ static size_t gather(const dct_calib_task *tasks, size_t k, const recheck_job *j
             evals[n++] = j->result;
         }
     }
+    // Nothing succeeded (e.g. no shift synchronised): the failed trials, whose cost is the
+    // documented failure penalty, are the candidates, so the entry gets a row marked
+    // infeasible instead of the smoothing finding no finite path for the whole table.
+    bool succeeded = n > 0;
+    for (size_t i = 0; !succeeded && i < r->n_trials && n < cap; ++i) {
+        const dct_eval *e = &r->trials[i].eval;
+        if (isfinite(e->cost) && !seen_x(evals, n, e->x)) evals[n++] = *e;
+    }
     if (n == 0 && cap > 0) {
-        evals[n++] = r->best; // nothing succeeded: the search's record of the failure
+        evals[n++] = r->best; // no trial at all: the search's record of the failure
     }
     return n;
 }
