@@ -118,6 +118,16 @@ static void label_names_should_be_checked_before_the_search(void)
     CHECK(cli_run_timed(cmd, out, sizeof out) == 3);
     CHECK_STR_CONTAINS(out, "is longer than 127 bytes");
     CHECK(!cli_exists(path));
+    // A stage named "1st" in a template that starts with {stage}: "1st_RR" is no label.
+    char first[512];
+    snprintf(first, sizeof first, "%s/first.yaml", tmpdir);
+    CHECK(copy_replacing(problem, first, "name: early, ", "name: 1st,   ", false));
+    CHECK(copy_replacing(LABELS, labels, "name: DCT_K2_RiseRate_{stage}", "name: \"{stage}_RR\"", false));
+    snprintf(cmd, sizeof cmd, "%s calibrate %s --fidelity fast --no-verify --quiet --out %s", DCTCAL_BINARY, first,
+             path);
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 3);
+    CHECK_STR_CONTAINS(out, "for stage '1st' is 1st_RR: expected a label of the form [A-Za-z_][A-Za-z0-9_.]*");
+    CHECK(!cli_exists(path));
 }
 
 /// A simulated shift of 0.62 s (shift.max_shift_time_s) that some entries cannot end within:

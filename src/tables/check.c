@@ -2,6 +2,7 @@
 // The hygiene check of a table set (docs/tables.md, "Hygiene"): errors stop every write,
 // warnings travel with the files.
 #include <assert.h>
+#include <ctype.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -518,13 +519,22 @@ static void check_limits(checker *c, const dct_tables *t, const dct_labelmap *m,
 /// Every name written to DCM/CDFX once: an ECU has one object per name.
 /// The label names of every output (the shared axes, the maps, each stage's curves): each at most
 /// DCT_LABELMAP_NAME_MAX bytes and none given twice. Each fault through `fault` (one line each).
+/// A label as DCM, CDFX and A2L take it: [A-Za-z_][A-Za-z0-9_.]* (docs/tables.md).
+static bool label_identifier(const char *s)
+{
+    if (!(isalpha((unsigned char)s[0]) || s[0] == '_')) return false;
+    for (const char *p = s + 1; *p; ++p)
+        if (!(isalnum((unsigned char)*p) || *p == '_' || *p == '.')) return false;
+    return true;
+}
+
 static void check_label_names(const dct_labelmap *m, const char *const *stages, size_t stage_count,
                               void (*fault)(void *user, const char *text), void *user)
 {
     enum {
         MAX_NAMES = 4 + 2 * DCT_TABLES_MAX_STAGES
     };
-    char names[MAX_NAMES][LABEL_BUF], text[512];
+    char names[MAX_NAMES][LABEL_BUF], text[1024];
     size_t n = 0;
     for (int a = 0; a < DCT_LABELMAP_AXIS_COUNT; ++a) {
         if (m->axes[a].kind == DCT_LABELMAP_AXIS_SHARED) {
@@ -540,6 +550,13 @@ static void check_label_names(const dct_labelmap *m, const char *const *stages, 
                 snprintf(text, sizeof text, "label map %s: the name of %s for stage '%.64s' is longer than %d bytes",
                          m->source, dct_labelmap_output_key((dct_labelmap_output_id)id), stages[s],
                          DCT_LABELMAP_NAME_MAX);
+                fault(user, text);
+            } else if (!label_identifier(names[n])) {
+                // A stage name may start with a digit ("1st"): "{stage}_RR" then does not.
+                snprintf(text, sizeof text,
+                         "label map %s: the name of %s for stage '%.64s' is %.160s: expected a label of the form "
+                         "[A-Za-z_][A-Za-z0-9_.]* once the stage is put in (docs/tables.md)",
+                         m->source, dct_labelmap_output_key((dct_labelmap_output_id)id), stages[s], names[n]);
                 fault(user, text);
             }
             ++n;
