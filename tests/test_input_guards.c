@@ -157,6 +157,13 @@ static void results_should_never_replace_inputs(void)
     CHECK(cli_runf(out, sizeof out, "%s recalibrate %s %s/s.csv --problem-only --set bogus=1 --quiet --out %s/rc",
                    DCTCAL_BINARY, PROBLEM, tmp, tmp) == 2);
     CHECK(strstr(out, "bogus") != NULL);
+    // --set repeats at most 15 times (docs/calibration.md): the 16th is a usage error, before
+    // anything runs.
+    char sets[400] = "";
+    for (int i = 0; i < 16; ++i) strcat(sets, " --set seed=1");
+    CHECK(cli_runf(out, sizeof out, "%s calibrate %s --fidelity fast --quiet%s --out %s/sixteen", DCTCAL_BINARY,
+                   PROBLEM, sets, tmp) == 2);
+    CHECK(strstr(out, "--set given 16 times: expected at most 15") != NULL);
 }
 
 /// A result folder is replaced whole (blindtest's cases/): an input anywhere below it, not only

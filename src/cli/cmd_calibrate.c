@@ -35,6 +35,7 @@ typedef struct calib_run {
     dct_tables_row *stage_rows, *life_rows;
     size_t rechecks;
     dct_labelmap labels;
+    char *note; ///< the tables' note (search_note), owned
 } calib_run;
 
 static void run_free(calib_run *r)
@@ -49,6 +50,7 @@ static void run_free(calib_run *r)
     free(r->table_levels);
     free(r->stage_rows);
     free(r->life_rows);
+    free(r->note);
     dct_calib_levels_free(r->levels, r->level_count);
     memset(r, 0, sizeof *r);
 }
@@ -477,23 +479,27 @@ static int write_pictures_and_report(const search_setup *s, const calib_run *r, 
 
 /// The tables' note: the run, the search settings in effect (warm starts, the noise-tied stop
 /// and its cost noise) and every --set as given.
-static void search_note(const search_setup *s, char *out, size_t size)
+/// The note, whole (every --set as given, however long), or NULL when out of memory.
+static char *search_note(const search_setup *s)
 {
     dct_search_def def;
     bool ok = search_setup_def(s, s->method, &def);
+    size_t size = 512;
+    for (size_t i = 0; i < s->setting_count; ++i) size += strlen(s->settings[i]) + 8;
+    char *out = malloc(size);
+    if (!out) return NULL;
     int n = snprintf(out, size, "dctcal calibrate; search: ");
     if (ok) {
         n += snprintf(out + n, size - (size_t)n, "warm starts %s, noise-tied stop %s (cost noise %g)",
                       def.warm_start ? "on" : "off", def.noise_stop ? "on" : "off", def.cost_noise_rel);
     }
-    for (size_t i = 0; i < s->setting_count && (size_t)n < size; ++i) {
+    for (size_t i = 0; i < s->setting_count; ++i) {
         n += snprintf(out + n, size - (size_t)n, "%s--set %s", i ? " " : ", given ", s->settings[i]);
     }
-    if ((size_t)n < size) {
-        snprintf(out + n, size - (size_t)n,
-                 "; the search fidelity made these tables, full_fidelity_check.csv re-simulates each search's optimum "
-                 "at full fidelity");
-    }
+    snprintf(out + n, size - (size_t)n,
+             "; the search fidelity made these tables, full_fidelity_check.csv re-simulates each search's optimum "
+             "at full fidelity");
+    return out;
 }
 
 /// Writes the tables and the check file into the staging folder; returns an exit code.
@@ -514,9 +520,13 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
     t.git_revision = DCTCAL_GIT_REVISION;
     // The strategies and every --set change the tables without changing the problem file, so
     // the note says which were in effect.
-    char note[1024];
-    search_note(s, note, sizeof note);
-    t.note = note;
+    free(r->note);
+    r->note = search_note(s);
+    if (!r->note) {
+        cli_error("dctcal calibrate: out of memory writing the tables' note\n");
+        return DCT_EXIT_FAILURE;
+    }
+    t.note = r->note;
     t.label_prefix = p->calibration.table_prefix;
     t.labels = &r->labels;
     t.provenance.created_utc = created;
@@ -553,16 +563,23 @@ static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_o
     // The findings only: the report's "wrote" lines name the staging folder, not where the
     // files land (and would make report.html differ from run to run).
     static char findings[65536];
-    size_t used = 0;
+    size_t used = 0, dropped = 0;
     for (const char *line = report; *line;) {
         size_t n = strcspn(line, "\n");
-        if ((strncmp(line, "warning:", 8) == 0 || strncmp(line, "check:", 6) == 0) && used + n + 2 < sizeof findings) {
-            memcpy(findings + used, line, n);
-            used += n;
-            findings[used++] = '\n';
+        if (strncmp(line, "warning:", 8) == 0 || strncmp(line, "check:", 6) == 0) {
+            if (used + n + 256 < sizeof findings) { // room kept for the line that counts the rest
+                memcpy(findings + used, line, n);
+                used += n;
+                findings[used++] = '\n';
+            } else {
+                ++dropped;
+            }
         }
         line += n + (line[n] == '\n');
     }
+    if (dropped)
+        used += (size_t)snprintf(findings + used, sizeof findings - used,
+                                 "warning: %zu more findings are not shown (the summary holds 64 KiB)\n", dropped);
     findings[used] = '\0';
     if (strstr(findings, "warning:") && !s->quiet) cli_error("%s", findings);
     int rc = write_pictures_and_report(s, r, &t, outs, findings);
