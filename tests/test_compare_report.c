@@ -5,7 +5,8 @@
 //    grid that ran (the whole run was lost to a gnuplot error);
 //  - the "Made by" budget is the one in force (--set max_evals), not the problem's;
 //  - a --resume of a finished comparison reports the same evaluations and "to 1 %" figures as
-//    the run it resumes (it reported 0 evaluations and "never").
+//    the run it resumes (it reported 0 evaluations and "never");
+//  - sweep's maps and summary show the grid that ran, and a grid cut short writes nothing.
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -71,6 +72,26 @@ int main(void)
     if (first && again && strcmp(first, again) != 0) fprintf(stderr, "first:\n%s\nresumed:\n%s\n", first, again);
     free(first);
     free(again);
+
+    // sweep, likewise: the maps and the summary show the grid that ran (--set grid_n=3 over
+    // --grid 2x2: 3 x 2), and a grid a budget cuts short writes nothing and says so.
+    snprintf(cmd, sizeof cmd, "%s sweep %s --fidelity fast --threads 2 --grid 2x2 --set grid_n=3 --out %s/s",
+             DCTCAL_BINARY, PROBLEM, tmp);
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 0);
+    CHECK(strstr(out, "3x2 sweep of early") != NULL);
+    char dat[320];
+    snprintf(dat, sizeof dat, "%s/s/sweep_grid.dat", tmp);
+    char *grid = cli_read_text(dat, NULL);
+    size_t cells = 0;
+    for (char *line = grid ? strtok(grid, "\n") : NULL; line; line = strtok(NULL, "\n")) cells += line[0] != '#';
+    CHECK(cells == 6);
+    free(grid);
+    snprintf(cmd, sizeof cmd, "%s sweep %s --fidelity fast --threads 1 --grid 2x2 --set max_evals=1 --out %s/cut",
+             DCTCAL_BINARY, PROBLEM, tmp);
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 1);
+    CHECK(strstr(out, "the sweep stopped after 1 of the 2x2 grid's 4 points (budget): nothing written") != NULL);
+    snprintf(dat, sizeof dat, "%s/cut/sweep.csv", tmp);
+    CHECK(!cli_exists(dat));
     cli_remove_tree(tmp);
     return check_report("test_compare_report");
 }

@@ -29,6 +29,24 @@ const char cli_sweep_help[] =
     "         --store PATH, --quiet, --set NAME=VALUE (a search parameter, repeatable),\n"
     "         --shift-control paper|coordinated (default: problem shift.control)\n";
 
+/// The grid the search will run (the problem's or --grid's, then --set grid_n, grid_m,
+/// levels_x0, levels_x1): what the maps and the summary show. At most 201 x 201, as --grid.
+static int grid_in_force(const search_setup *s, unsigned *n, unsigned *m)
+{
+    dct_search_def def;
+    if (!search_setup_def(s, s->method, &def)) return DCT_EXIT_OK; // the run reports the bad setting
+    bool levels = strcmp(s->method, "grid:levels") == 0;
+    *n = levels ? (def.levels_x0.count ? def.levels_x0.count : 3) : def.grid_n;
+    *m = levels ? (def.levels_x1.count ? def.levels_x1.count : 3) : def.grid_m;
+    if (*n < 2 || *m < 2 || *n > 201 || *m > 201) {
+        cli_error("dctcal sweep: the grid in force is %ux%u: expected 2 <= N, M <= 201 (a sweep draws each point; "
+                  "see --set grid_n, grid_m, levels_x0, levels_x1)\n",
+                  *n, *m);
+        return DCT_EXIT_USAGE;
+    }
+    return DCT_EXIT_OK;
+}
+
 /// --grid NxM: two whole numbers in 2..201 (strict integer grammar) around one 'x'.
 static bool parse_grid(const char *grid, unsigned *n, unsigned *m)
 {
@@ -72,12 +90,25 @@ int cmd_sweep(const cli_args *a)
             }
         }
     }
+    if (rc == DCT_EXIT_OK) rc = grid_in_force(&s, &n, &m);
     if (rc == DCT_EXIT_OK) rc = search_single_point(a, &s, &task.point);
     if (rc == DCT_EXIT_OK) rc = search_setup_open_store(a, out, &s); // after every check: see search_setup_load
     char err[512];
     dct_outputs outs;
     memset(&outs, 0, sizeof outs);
     if (rc == DCT_EXIT_OK) rc = search_stage_and_run("sweep", out, &s, &outs, &task, 1, false);
+    if (rc == DCT_EXIT_OK && task.search.n_trials < (size_t)n * m) {
+        // A wall-time limit or a --set budget ended the grid early: no map of half a grid.
+        const dct_search_result *r = &task.search;
+        bool wall = r->stop_reason == DCT_SEARCH_STOP_WALL_TIME, budget = r->stop_reason == DCT_SEARCH_STOP_BUDGET;
+        cli_error("dctcal sweep: the sweep stopped after %zu of the %ux%u grid's %u points (%s): nothing written; "
+                  "the finished points are in the store: %s and run again with --resume\n",
+                  r->n_trials, n, m, n * m, dct_search_stop_reason_name(r->stop_reason),
+                  wall     ? "raise the wall-time limit (calibration.time_limit_s, or --set time_limit_s=S)"
+                  : budget ? "raise --set max_evals (or drop it: the budget fits the grid by default)"
+                           : "remove the cause");
+        rc = DCT_EXIT_FAILURE;
+    }
     if (rc == DCT_EXIT_OK) {
         char path[4096], title[256];
         if (write_trials_csv(dct_outputs_path(&outs, "sweep.csv", path, sizeof path), &task.search) != DCT_OK) {
