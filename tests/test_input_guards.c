@@ -207,6 +207,22 @@ static void a_piped_problem_should_be_hashed_from_what_was_read(void)
     }
 }
 
+/// A problem whose first friction no clutch uses: simulate labels its run with the stage it ran
+/// (the on-coming clutch's friction's first), not the unused friction's.
+static void simulate_should_label_the_stage_it_ran(void)
+{
+    CHECK(cli_runf(out, sizeof out,
+                   "awk '{print} /^frictions:/{print \"  - name: unused\\n    law: linear\\n    stages:\\n"
+                   "      - {name: brandnew, life_start_km: 0, life_end_km: 50, mu_s: 0.5}\"}' %s > %s/two.yaml && "
+                   "%s simulate %s/two.yaml --fidelity fast --no-plot --quiet --out %s/two",
+                   PROBLEM, tmp, DCTCAL_BINARY, tmp, tmp) == 0);
+    char path[320];
+    snprintf(path, sizeof path, "%s/two/metrics.json", tmp);
+    char *json = cli_read_text(path, NULL);
+    CHECK(json && strstr(json, "\"stage\": \"early\"") && !strstr(json, "brandnew"));
+    free(json);
+}
+
 int main(void)
 {
     if (!cli_temp_dir(tmp, sizeof tmp, "input_guards") || !make_shift()) {
@@ -217,6 +233,7 @@ int main(void)
     results_should_never_replace_inputs();
     a_result_folder_should_not_replace_a_nested_input();
     a_piped_problem_should_be_hashed_from_what_was_read();
+    simulate_should_label_the_stage_it_ran();
     cli_remove_tree(tmp);
     return check_report("test_input_guards");
 }

@@ -142,6 +142,9 @@ bool cli_out_dir_ok(const char *command, const char *dir);
 /// --rise-rate / --max-pressure (NAN when absent) within the shift's ranges. Prints the
 /// fault and returns false (exit 2) before anything runs, so that a run failing later on
 /// a value is the problem file's fault (exit 3).
+/// "early, metaphase, final": the stages --stage may name (the on-coming clutch's friction's).
+void cli_stage_names(const dct_problem *p, char *out, size_t size);
+
 bool cli_options_fit_problem(const char *command, const char *path, const dct_problem *p, const char *stage,
                              double rise_rate_bar_per_s, double max_pressure_bar);
 

@@ -75,11 +75,19 @@ static dct_status write_events(const dct_model *m, const dct_sim_result *r, cons
     return dct_atomic_commit(&f);
 }
 
-/// "early, metaphase, final": the stages of the first clutch's friction, for messages.
-static void stage_names(const dct_problem *p, char *out, size_t size)
+/// The friction whose stages --stage names: the on-coming clutch's (the first clutch's without
+/// a shift); -1 without one.
+static int stage_friction(const dct_problem *p)
+{
+    int c = p->shift ? dct_problem_clutch_index(p, p->shift->on_coming_clutch) : -1;
+    if (c < 0 && p->clutch_count > 0) c = 0;
+    return c >= 0 ? dct_problem_friction_index(p, p->clutches[c].friction) : -1;
+}
+
+void cli_stage_names(const dct_problem *p, char *out, size_t size)
 {
     out[0] = '\0';
-    int f = p->clutch_count > 0 ? dct_problem_friction_index(p, p->clutches[0].friction) : 0;
+    int f = stage_friction(p);
     if (f < 0 || p->friction_count == 0) {
         snprintf(out, size, "(none)");
         return;
@@ -103,7 +111,7 @@ bool cli_options_fit_problem(const char *command, const char *path, const dct_pr
 {
     if (stage && !dct_problem_has_stage(p, stage)) {
         char names[512];
-        stage_names(p, names, sizeof names);
+        cli_stage_names(p, names, sizeof names);
         cli_error("dctcal %s: --stage '%s': no such life stage in %s: expected one of %s\n", command, cli_shown(stage),
                   cli_shown(path), names);
         return false;
@@ -152,7 +160,9 @@ static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_p
     char path[4096];
     const char *out = outs->dir;
     const char *fid = opt->fidelity == DCT_FIDELITY_FULL ? "full" : "fast";
-    const char *first_stage = problem->friction_count > 0 ? problem->frictions[0].stages[0].name : "none";
+    int f = stage_friction(problem); // the stage the run used: that friction's first
+    const char *first_stage =
+        f >= 0 && problem->frictions[f].stage_count > 0 ? problem->frictions[f].stages[0].name : "none";
     const char *stage = opt->stage ? opt->stage : (isnan(opt->life_km) ? first_stage : "life");
     if (dct_trace_write_csv(r->trace, dct_outputs_path(outs, "trace.csv", path, sizeof path)) != DCT_OK) {
         cli_error("dctcal simulate: cannot write '%s/trace.csv'\n", out);

@@ -489,7 +489,10 @@ int search_single_point(const cli_args *a, search_setup *s, dct_calib_point *pt)
             return DCT_EXIT_OK;
         }
     }
-    cli_error("dctcal %s: --stage '%s': no such life stage in %s\n", a->command, cli_shown(stage), a->positional[0]);
+    char names[512];
+    cli_stage_names(s->problem, names, sizeof names);
+    cli_error("dctcal %s: --stage '%s': no such life stage in %s: expected one of %s\n", a->command, cli_shown(stage),
+              cli_shown(a->positional[0]), names);
     return DCT_EXIT_USAGE;
 }
 
