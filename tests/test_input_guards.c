@@ -157,13 +157,6 @@ static void results_should_never_replace_inputs(void)
     CHECK(cli_runf(out, sizeof out, "%s recalibrate %s %s/s.csv --problem-only --set bogus=1 --quiet --out %s/rc",
                    DCTCAL_BINARY, PROBLEM, tmp, tmp) == 2);
     CHECK(strstr(out, "bogus") != NULL);
-    // --set repeats at most 15 times (docs/calibration.md): the 16th is a usage error, before
-    // anything runs.
-    char sets[400] = "";
-    for (int i = 0; i < 16; ++i) strcat(sets, " --set seed=1");
-    CHECK(cli_runf(out, sizeof out, "%s calibrate %s --fidelity fast --quiet%s --out %s/sixteen", DCTCAL_BINARY,
-                   PROBLEM, sets, tmp) == 2);
-    CHECK(strstr(out, "--set given 16 times: expected at most 15") != NULL);
 }
 
 /// A result folder is replaced whole (blindtest's cases/): an input anywhere below it, not only
@@ -221,6 +214,10 @@ static void simulate_should_label_the_stage_it_ran(void)
     char *json = cli_read_text(path, NULL);
     CHECK(json && strstr(json, "\"stage\": \"early\"") && !strstr(json, "brandnew"));
     free(json);
+    // An --out with a newline is echoed escaped (docs/cli.md "Echoed values"), on one line.
+    CHECK(cli_runf(out, sizeof out, "%s simulate %s --fidelity fast --no-plot --out '%s/a\nb'", DCTCAL_BINARY, PROBLEM,
+                   tmp) == 0);
+    CHECK(strstr(out, "/a\\nb/\n") != NULL);
 }
 
 int main(void)

@@ -32,6 +32,18 @@ const char *cli_shown(const char *s)
     return dct_text_shown(out, sizeof ring[0], s ? s : "", s ? strlen(s) : 0, SHOWN_BYTES);
 }
 
+const char *cli_path_shown(const char *s)
+{
+    enum {
+        RING = 8
+    };
+    static char ring[RING][4 * DCT_PATH_MAX + 8]; // every byte may become \xHH
+    static unsigned next = 0;
+    char *out = ring[next++ % RING];
+    size_t len = s ? strlen(s) : 0;
+    return dct_text_shown(out, sizeof ring[0], s ? s : "", len, len < DCT_PATH_MAX ? len : DCT_PATH_MAX);
+}
+
 /// Only --effect and --set may be given more than once (docs/cli.md): any other option
 /// given twice is a mistake that last-wins would hide.
 static bool option_repeats(const char *key)

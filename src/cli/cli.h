@@ -106,6 +106,10 @@ bool cli_text_is_long(const char *s, size_t len, long long min, long long max, l
 /// lives in one of a few static buffers, so use it at most four times per message.
 const char *cli_shown(const char *s);
 
+/// The same for a path the run writes (--out, synth's prefix): escaped, never cut, in one of
+/// eight static buffers.
+const char *cli_path_shown(const char *s);
+
 /// Every value of a repeatable option, in order, in a new array *values (free() it; NULL
 /// when there is none) of *count entries. False, with a message, when memory runs out.
 bool cli_get_all(const cli_args *a, const char *key, const char ***values, size_t *count);

@@ -656,7 +656,7 @@ static int calibrate_main(const cli_args *a, const char *out, search_setup *s, c
     }
     if (rc == DCT_EXIT_OK && !s->quiet) {
         cli_say("wrote the calibration tables of %s (%zu torque levels x %zu stages and %zu life points) to %s/\n",
-                s->problem->name, r->level_count, r->stage_count, r->life_count, out);
+                s->problem->name, r->level_count, r->stage_count, r->life_count, cli_path_shown(out));
     }
     dct_outputs_abort(&outs);
     return rc;

@@ -328,13 +328,13 @@ int cmd_compare(const cli_args *a)
         dct_atomic_abort(&md);
         dct_atomic_abort(&csv);
         if (!ok) {
-            cli_error("dctcal compare: cannot write the comparison in %s\n", out);
+            cli_error("dctcal compare: cannot write the comparison in %s\n", cli_path_shown(out));
             rc = DCT_EXIT_FAILURE;
         } else if (rc == DCT_EXIT_OK && (commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
             cli_error("dctcal compare: %s\n", err);
             rc = cli_commit_exit(commit_st);
         } else if (rc == DCT_EXIT_OK && !s.quiet) {
-            cli_say("wrote %s/compare.md and %s/compare.csv\n", out, out);
+            cli_say("wrote %s/compare.md and %s/compare.csv\n", cli_path_shown(out), cli_path_shown(out));
         }
     }
     dct_outputs_abort(&outs);

@@ -152,7 +152,7 @@ int cmd_diagnose(const cli_args *a)
                     "shift-time error %s\nwrote %s/diagnosis.json and %s/report.md\n",
                     rep->effect, rep->confidence, rep->same_class[0] ? ", same class as " : "", rep->same_class,
                     rep->where_phase, rep->where_channel, rep->gap_before, rep->gap_after, 100.0 * rep->shrink_fraction,
-                    times, out, out);
+                    times, cli_path_shown(out), cli_path_shown(out));
             if (rep->unsynchronised_shifts)
                 cli_say("warning: %zu of %zu measured shifts do not synchronise before their records end (see the "
                         "report)\n",
@@ -274,7 +274,7 @@ int cmd_blindtest(const cli_args *a)
         cli_error("dctcal blindtest: %s\n", err);
         rc = cli_commit_exit(commit_st);
     } else if (rc != DCT_EXIT_OK) {
-        cli_error("dctcal blindtest: cannot write the results in %s\n", out);
+        cli_error("dctcal blindtest: cannot write the results in %s\n", cli_path_shown(out));
     }
     dct_outputs_abort(&outs);
     if (rc == DCT_EXIT_OK && !quiet) {
@@ -287,7 +287,7 @@ int cmd_blindtest(const cli_args *a)
         snprintf(shrink, sizeof shrink, isfinite(sc.median_shrink) ? "%.2f" : "n/a", sc.median_shrink);
         cli_say("top-1 (separable) %s over %u, false alarms %s over %u, outside-library unknown %s over %u, "
                 "median shrink %s\nwrote %s/blindtest.md\n",
-                top1, sc.separable, alarms, sc.none_cases, outside, sc.outside_cases, shrink, out);
+                top1, sc.separable, alarms, sc.none_cases, outside, sc.outside_cases, shrink, cli_path_shown(out));
     }
     free(sum);
     return rc;

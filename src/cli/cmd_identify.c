@@ -74,7 +74,7 @@ int cmd_identify(const cli_args *a)
                     rep->given_agrees < 0 ? ""
                     : rep->given_agrees   ? "; agrees with the sidecars' stage"
                                           : "; does NOT agree with the sidecars' stage",
-                    out, out);
+                    cli_path_shown(out), cli_path_shown(out));
             if (!rep->mu_s_constrained || !rep->gradient_constrained)
                 cli_say("warning: the data do not constrain %s: its interval is at least as wide as the friction "
                         "ranges' own (identify.md)\n",

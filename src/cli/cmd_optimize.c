@@ -124,12 +124,12 @@ int cmd_optimize(const cli_args *a)
         char path[4096];
         dct_atomic_file f;
         if (dct_atomic_open(&f, dct_outputs_path(&outs, "result.json", path, sizeof path)) != DCT_OK) {
-            cli_error("dctcal optimize: cannot write %s/result.json\n", out);
+            cli_error("dctcal optimize: cannot write %s/result.json\n", cli_path_shown(out));
             rc = DCT_EXIT_FAILURE;
         } else {
             if (!write_result(&f, &s, &task) ||
                 write_trials_csv(dct_outputs_path(&outs, "evaluations.csv", path, sizeof path), r) != DCT_OK) {
-                cli_error("dctcal optimize: cannot write the results in %s\n", out);
+                cli_error("dctcal optimize: cannot write the results in %s\n", cli_path_shown(out));
                 rc = DCT_EXIT_FAILURE;
             } else if ((commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
                 cli_error("dctcal optimize: %s\n", err);

@@ -227,7 +227,9 @@ static bool read_entries(const char *out, const char *nominal_dir, const dct_rec
         ok = table_at(&tr, v->entry_torque_nm, tr.life[k], curves->recalibrated[k]) &&
              table_at(&tn, v->entry_torque_nm, tr.life[k], curves->nominal[k]);
     }
-    if (!ok) cli_error("dctcal recalibrate: the tables in %s and %s do not hold finite entries\n", out, nominal_dir);
+    if (!ok)
+        cli_error("dctcal recalibrate: the tables in %s and %s do not hold finite entries\n", cli_path_shown(out),
+                  nominal_dir);
     return ok;
 }
 
@@ -346,7 +348,7 @@ static int write_inputs(const char *out, const dct_problem *problem, const char 
     const char *sub[3] = {"nominal", "identify", "diagnosis"};
     for (int i = 0; i < 3; ++i) {
         if (!dct_path_fits(dct_path_join(path, sizeof path, out, sub[i])) || dct_mkdirs(path) != DCT_OK) {
-            cli_error("dctcal recalibrate: cannot create %s/%s\n", out, sub[i]);
+            cli_error("dctcal recalibrate: cannot create %s/%s\n", cli_path_shown(out), sub[i]);
             return DCT_EXIT_FAILURE;
         }
     }
@@ -467,7 +469,7 @@ int cmd_recalibrate(const cli_args *a)
     // removed again, so an interrupted fit leaves no empty DIR (the files come after it)
     char err[1024], created[DCT_PATH_MAX] = "";
     if (rc == DCT_EXIT_OK && dct_mkdirs_noting(out, created, sizeof created) != DCT_OK) {
-        cli_error("dctcal recalibrate: --out '%s': cannot create the folder\n", out);
+        cli_error("dctcal recalibrate: --out '%s': cannot create the folder\n", cli_path_shown(out));
         rc = DCT_EXIT_FAILURE;
     }
     if (created[0]) (void)dct_remove_tree(created);
@@ -497,7 +499,7 @@ int cmd_recalibrate(const cli_args *a)
                       ctl->reason);
     }
     if (rc == DCT_EXIT_OK && dct_mkdirs_noting(out, created, sizeof created) != DCT_OK) {
-        cli_error("dctcal recalibrate: --out '%s': cannot create the folder\n", out);
+        cli_error("dctcal recalibrate: --out '%s': cannot create the folder\n", cli_path_shown(out));
         rc = DCT_EXIT_FAILURE;
     }
     if (rc == DCT_EXIT_OK) rc = write_inputs(out, problem, a->positional[0], model, shifts, n, &def, &v);
@@ -516,11 +518,12 @@ int cmd_recalibrate(const cli_args *a)
         rc = DCT_EXIT_FAILURE;
     }
     if (rc == DCT_EXIT_OK && !dg->holdout)
-        cli_say("warning: one shift only: the diagnosis could hold no shift out (see %s/recalibration.md)\n", out);
+        cli_say("warning: one shift only: the diagnosis could hold no shift out (see %s/recalibration.md)\n",
+                cli_path_shown(out));
     if (rc == DCT_EXIT_OK && !quiet && !tables) {
         cli_say("vehicle: life %.0f km (stage %s), effect %s\nwrote %s/problem.yaml, %s/nominal/problem.yaml and "
                 "%s/recalibration.md (no tables: --problem-only)\n",
-                v.life_km, id->stage, dg->effect, out, out, out);
+                v.life_km, id->stage, dg->effect, cli_path_shown(out), cli_path_shown(out), cli_path_shown(out));
     } else if (rc == DCT_EXIT_OK && !quiet) {
         char at[64];
         snprintf(at, sizeof at, "%.0f N m%s", v.entry_torque_nm,
@@ -529,12 +532,12 @@ int cmd_recalibrate(const cli_args *a)
                 "(cost %.4f on the vehicle's model) -> recalibrated %.2f bar/s, %.2f bar (cost %.4f)\n"
                 "wrote %s/problem.yaml, %s/calibration.{csv,json,dcm,cdfx} and %s/recalibration.md\n",
                 v.life_km, id->stage, dg->effect, at, nominal.x[0], nominal.x[1], nominal.on_vehicle.cost, recal.x[0],
-                recal.x[1], recal.on_vehicle.cost, out, out, out);
+                recal.x[1], recal.on_vehicle.cost, cli_path_shown(out), cli_path_shown(out), cli_path_shown(out));
     }
     if (rc != DCT_EXIT_OK && fitted) {
         cli_error("dctcal recalibrate: the vehicle's fit is kept in %s (problem.yaml, nominal/problem.yaml, identify/, "
                   "diagnosis/); recalibration.md was not written\n",
-                  out);
+                  cli_path_shown(out));
         // each calibration's store keeps its finished evaluations (docs/recalibrate.md): the
         // commands, with this run's search options, finish the ones that did not end
         if (tables && finished < 2) {

@@ -165,16 +165,16 @@ static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_p
         f >= 0 && problem->frictions[f].stage_count > 0 ? problem->frictions[f].stages[0].name : "none";
     const char *stage = opt->stage ? opt->stage : (isnan(opt->life_km) ? first_stage : "life");
     if (dct_trace_write_csv(r->trace, dct_outputs_path(outs, "trace.csv", path, sizeof path)) != DCT_OK) {
-        cli_error("dctcal simulate: cannot write '%s/trace.csv'\n", out);
+        cli_error("dctcal simulate: cannot write '%s/trace.csv'\n", cli_path_shown(out));
         return DCT_EXIT_FAILURE;
     }
     if (write_events(model, r, dct_outputs_path(outs, "events.csv", path, sizeof path)) != DCT_OK) {
-        cli_error("dctcal simulate: cannot write '%s/events.csv'\n", out);
+        cli_error("dctcal simulate: cannot write '%s/events.csv'\n", cli_path_shown(out));
         return DCT_EXIT_FAILURE;
     }
     if (met && dct_metrics_write_json(met, r, problem->name, stage, fid,
                                       dct_outputs_path(outs, "metrics.json", path, sizeof path)) != DCT_OK) {
-        cli_error("dctcal simulate: cannot write '%s/metrics.json'\n", out);
+        cli_error("dctcal simulate: cannot write '%s/metrics.json'\n", cli_path_shown(out));
         return DCT_EXIT_FAILURE;
     }
     if (cli_flag(a, "sensor")) {
@@ -184,7 +184,7 @@ static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_p
                   dct_trace_write_csv(sensor, dct_outputs_path(outs, "sensor.csv", path, sizeof path)) == DCT_OK;
         dct_trace_destroy(sensor);
         if (!ok) {
-            cli_error("dctcal simulate: cannot make the sensor view '%s/sensor.csv'\n", out);
+            cli_error("dctcal simulate: cannot make the sensor view '%s/sensor.csv'\n", cli_path_shown(out));
             return DCT_EXIT_FAILURE;
         }
     }
@@ -196,7 +196,7 @@ static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_p
             snprintf(title, sizeof title, "%s", problem->name);
         }
         if (dct_plot_shift(model, r->trace, r, outs->stage, "shift.png", title, err, err_size) != DCT_OK) {
-            cli_error("dctcal simulate: %s/shift.png: %s\n", out, err);
+            cli_error("dctcal simulate: %s/shift.png: %s\n", cli_path_shown(out), err);
             return DCT_EXIT_FAILURE;
         }
     }
@@ -277,7 +277,7 @@ int cmd_simulate(const cli_args *a)
         if (r->message[0]) {
             cli_say("warning: %s\n", r->message);
         }
-        cli_say("wrote %s/\n", out);
+        cli_say("wrote %s/\n", cli_path_shown(out));
     }
     dct_sim_result_destroy(r);
     dct_model_destroy(model);

@@ -112,14 +112,14 @@ int cmd_sweep(const cli_args *a)
     if (rc == DCT_EXIT_OK) {
         char path[4096], title[256];
         if (write_trials_csv(dct_outputs_path(&outs, "sweep.csv", path, sizeof path), &task.search) != DCT_OK) {
-            cli_error("dctcal sweep: cannot write %s/sweep.csv\n", out);
+            cli_error("dctcal sweep: cannot write %s/sweep.csv\n", cli_path_shown(out));
             rc = DCT_EXIT_FAILURE;
         } else {
             snprintf(title, sizeof title, "%s, %s, %ux%u grid, %s fidelity", s.problem->name, task.point.label, n, m,
                      fidelity_label(s.fidelity));
             if (dct_sweep_plots(outs.stage, &task.search, n, m, title, err, sizeof err) != DCT_OK ||
                 (commit_st = dct_outputs_commit(&outs, err, sizeof err)) != DCT_OK) {
-                cli_error("dctcal sweep: %s: %s\n", out, err);
+                cli_error("dctcal sweep: %s: %s\n", cli_path_shown(out), err);
                 rc = cli_commit_exit(commit_st);
             } else if (!s.quiet) {
                 const dct_search_result *r = &task.search;

@@ -137,14 +137,15 @@ int cmd_synth(const cli_args *a)
     const char *slash = strrchr(prefix, '/');
     const char *base = slash ? slash + 1 : prefix;
     if (!base[0] || strcmp(base, ".") == 0 || strcmp(base, "..") == 0) {
-        cli_error("dctcal synth: --out '%s': expected a file name prefix (DIR/NAME), not a folder\n", prefix);
+        cli_error("dctcal synth: --out '%s': expected a file name prefix (DIR/NAME), not a folder\n",
+                  cli_path_shown(prefix));
         free(names);
         return DCT_EXIT_USAGE;
     }
     // The longest file is NAME.truth.json, written as NAME.truth.json.tmpXXXXXX (NAME_MAX 255).
     if (strlen(base) > SYNTH_NAME_MAX) {
         cli_error("dctcal synth: --out '%.200s...': expected a file name prefix of at most %d characters (got %zu)\n",
-                  prefix, SYNTH_NAME_MAX, strlen(base));
+                  cli_path_shown(prefix), SYNTH_NAME_MAX, strlen(base));
         free(names);
         return DCT_EXIT_USAGE;
     }
@@ -173,8 +174,8 @@ int cmd_synth(const cli_args *a)
         return file_at_fault ? DCT_EXIT_INPUT : cli_commit_exit(st);
     }
     if (!cli_flag(a, "quiet")) {
-        cli_say("wrote %s.csv, %s.json and %s.truth.json (effects: %s%s)\n", prefix, prefix, prefix, def.effect_names,
-                def.variant ? "; foreign plant" : "");
+        cli_say("wrote %s.csv, %s.json and %s.truth.json (effects: %s%s)\n", cli_path_shown(prefix),
+                cli_path_shown(prefix), cli_path_shown(prefix), def.effect_names, def.variant ? "; foreign plant" : "");
     }
     free(names);
     return DCT_EXIT_OK;

@@ -142,11 +142,6 @@ static int read_search_options(const cli_args *a, search_setup *s)
     if (!cli_get_all(a, "set", &s->settings, &s->setting_count)) {
         return DCT_EXIT_FAILURE;
     }
-    if (s->setting_count > CLI_MAX_SETTINGS) {
-        cli_error("dctcal %s: --set given %zu times: expected at most %d (docs/calibration.md)\n", a->command,
-                  s->setting_count, CLI_MAX_SETTINGS);
-        return DCT_EXIT_USAGE;
-    }
     dct_search_def def;
     char msg[256];
     dct_search_problem sp = dct_search_problem_default();

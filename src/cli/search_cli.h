@@ -5,8 +5,6 @@
 #ifndef DCTCAL_CLI_SEARCH_CLI_H
 #define DCTCAL_CLI_SEARCH_CLI_H
 
-#define CLI_MAX_SETTINGS 15 ///< --set repeats at most this often (docs/calibration.md)
-
 #include <stdbool.h>
 
 #include "cli/cli.h"
