@@ -62,6 +62,17 @@ int main(void)
     char *text = cli_read_text(md, NULL);
     CHECK(text && strstr(text, "(budget 6 evaluations per search"));
     free(text);
+    // "never" in compare.csv is an empty field, as "-" in compare.md: no "0" in that column.
+    char csvp[320];
+    snprintf(csvp, sizeof csvp, "%s/c/compare.csv", tmp);
+    char *csv = cli_read_text(csvp, NULL);
+    CHECK(csv && strstr(csv, ",evaluations_to_1pct,"));
+    for (char *line = csv ? strtok(csv, "\n") : NULL; line; line = strtok(NULL, "\n")) {
+        const char *f = line;
+        for (int c = 0; c < 11 && f; ++c) f = strchr(f + 1, ','); // the 12th column
+        CHECK(f && strncmp(f, ",0,", 3) != 0);
+    }
+    free(csv);
     char *first = method_rows(md);
     CHECK(first && strstr(first, "| grid |") && strstr(first, "| ipopt |"));
     char resumed[2100];

@@ -303,10 +303,11 @@ int cmd_compare(const cli_args *a)
                     snprintf(status, sizeof status, "%s", r->method_status);
                     for (char *c = status; *c; ++c)
                         if (*c == ',' || *c == '"') *c = ';';
-                    fprintf(csv.fp, "%s,%s,%.10g,%.10g,%.10g,%d,%zu,%zu,%zu,%.6g,%.6g,%zu,%s\n", stages[i].stage,
+                    // "never" is an empty field: 0 would read as "within 1 % at once".
+                    fprintf(csv.fp, "%s,%s,%.10g,%.10g,%.10g,%d,%zu,%zu,%zu,%.6g,%.6g,%s,%s\n", stages[i].stage,
                             compare_methods[k], r->best.x[0], r->best.x[1], r->best.cost, r->feasible ? 1 : 0,
-                            r->n_evals + r->n_resumed, r->n_cache_hits - r->n_resumed, r->n_failed, r->wall_s, gap, to1,
-                            status);
+                            r->n_evals + r->n_resumed, r->n_cache_hits - r->n_resumed, r->n_failed, r->wall_s, gap,
+                            to1 ? to1s : "", status);
                 }
                 // The grid the dense-grid method ran: the problem's, or --set grid_n / grid_m.
                 unsigned gn = s.problem->calibration.dense_grid[0], gm = s.problem->calibration.dense_grid[1];
