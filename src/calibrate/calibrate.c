@@ -824,8 +824,8 @@ dct_status dct_calib_run_batch(const dct_calib_batch *b, dct_calib_task *tasks, 
         size_t finished = 0; // a point whose search the interrupt cut is done, not finished
         for (size_t k = 0; k < task_count; ++k) {
             const dct_calib_task *root = tasks[k].same_as >= 0 ? &tasks[tasks[k].same_as] : &tasks[k];
-            finished += tasks[k].done && root->status == DCT_OK &&
-                        root->search.stop_reason != DCT_SEARCH_STOP_INTERRUPTED;
+            finished +=
+                tasks[k].done && root->status == DCT_OK && root->search.stop_reason != DCT_SEARCH_STOP_INTERRUPTED;
         }
         snprintf(msg, msg_size,
                  "interrupted: %zu of %zu points finished; every finished evaluation is stored, "

@@ -376,7 +376,7 @@ int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup
     char msg[512];
     s->store_opened = true;
     if (dct_evalstore_open(sp, &sd, &s->store, msg, sizeof msg) != DCT_OK) {
-        cli_error("dctcal %s: evaluation store '%s': %s\n", a->command, sp, msg);
+        cli_error("dctcal %s: %s\n", a->command, msg); // the message names the store
         return DCT_EXIT_FAILURE;
     }
     // The store and its journal are what --resume reads: no result may replace them (a --store

@@ -182,9 +182,14 @@ dct_status dct_evalstore_open(const char *path, const dct_evalstore_def *def, dc
         char mode[32];
         rc = query_text(s->db, "PRAGMA journal_mode=WAL", mode, sizeof mode);
         if (rc != SQLITE_OK || strcmp(mode, "wal") != 0) {
-            snprintf(detail, sizeof detail, "journal_mode is \"%s\" (%s), expected \"wal\"", mode,
-                     rc == SQLITE_OK ? "refused" : sqlite3_errmsg(s->db));
-            emsg(msg, msg_size, path, "cannot use WAL", detail);
+            // The first statement is where a file that is no database shows: say that first.
+            if (rc == SQLITE_NOTADB)
+                snprintf(detail, sizeof detail, "%s (expected an SQLite database made by dctcal, or remove the file)",
+                         sqlite3_errmsg(s->db));
+            else
+                snprintf(detail, sizeof detail, "journal_mode is \"%s\" (%s), expected \"wal\"", mode,
+                         rc == SQLITE_OK ? "refused" : sqlite3_errmsg(s->db));
+            emsg(msg, msg_size, path, rc == SQLITE_NOTADB ? "not a database" : "cannot use WAL", detail);
             st = DCT_ERR_IO;
             goto fail;
         }
