@@ -186,13 +186,14 @@ static size_t gather(const dct_calib_task *tasks, size_t k, const recheck_job *j
             evals[n++] = j->result;
         }
     }
-    // Nothing succeeded (e.g. no shift synchronised): the failed trials, whose cost is the
-    // documented failure penalty, are the candidates, so the entry gets a row marked
-    // infeasible instead of the smoothing finding no finite path for the whole table.
+    // Nothing succeeded because no shift synchronised (physics, not the solver): those trials,
+    // at the documented failure penalty, are the candidates, so the entry gets a row marked
+    // infeasible instead of the smoothing finding no finite path for the whole table. Solver
+    // failures stay failures: the batch reports them and makes no table.
     bool succeeded = n > 0;
     for (size_t i = 0; !succeeded && i < r->n_trials && n < cap; ++i) {
         const dct_eval *e = &r->trials[i].eval;
-        if (isfinite(e->cost) && !seen_x(evals, n, e->x)) evals[n++] = *e;
+        if (e->status == DCT_ERR_NOT_SYNCED && isfinite(e->cost) && !seen_x(evals, n, e->x)) evals[n++] = *e;
     }
     if (n == 0 && cap > 0) {
         evals[n++] = r->best; // no trial at all: the search's record of the failure
