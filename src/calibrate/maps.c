@@ -369,7 +369,20 @@ dct_status dct_calib_smooth_maps(const dct_calib_batch *b, const dct_calib_task 
         unsigned breaches = 0;
         st = dct_smooth_path(entries, n_life, &rules, choice, &breaches);
         if (st != DCT_OK) {
-            snprintf(msg, msg_size, "the map smoothing failed (%s)", dct_status_name(st));
+            size_t failed = 0, first = 0; // an entry with no finite candidate: every simulation failed
+            for (size_t i = 0; i < n_life; ++i) {
+                bool finite = false;
+                for (size_t c = 0; c < entries[i].count; ++c)
+                    finite = finite || isfinite(entries[i].candidates[c].cost);
+                if (!finite && failed++ == 0) first = life[l * n_life + i];
+            }
+            if (failed)
+                snprintf(msg, msg_size,
+                         "no tables: %zu life entr%s of level %zu have no successful simulation (the first: %s; "
+                         "its search's failures are in the store)",
+                         failed, failed == 1 ? "y" : "ies", l, tasks[first].point.label);
+            else
+                snprintf(msg, msg_size, "the map smoothing failed (%s)", dct_status_name(st));
             break;
         }
         for (size_t i = 0; i < n_life; ++i) {
