@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "base/mpi_launch.h"
 #include "dctcal/outputs.h"
 
 static volatile sig_atomic_t interrupted = 0;
@@ -58,7 +59,8 @@ static void *watch(void *arg)
         }
         bool first = __atomic_exchange_n(&interrupted, 1, __ATOMIC_ACQ_REL) == 0;
         if (__atomic_load_n(&deferred, __ATOMIC_ACQUIRE) && first) {
-            fprintf(stderr, "dctcal: stopping after the evaluations in flight (signal again to stop at once)\n");
+            if (dct_launched_rank() == 0) // under mpirun every rank gets the signal: rank 0 says it
+                fprintf(stderr, "dctcal: stopping after the evaluations in flight (signal again to stop at once)\n");
             continue;
         }
         stop_now(sig);

@@ -1,12 +1,15 @@
 // SPDX-License-Identifier: MIT
 #include <errno.h>
+#include <fcntl.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "base/decimal.h"
+#include "base/mpi_launch.h"
 #include "cli/cli.h"
 #include "dctcal/outputs.h"
 
@@ -151,34 +154,65 @@ bool cli_parse(const char *command, int argc, char **argv, const cli_option *opt
     return i > 0 && check_no_repeats(out);
 }
 
-int cli_dispatch(const cli_command *cmd, int argc, char **argv)
+/// The command line's own checks: the exit code, with *run set when the command is to run
+/// (*a filled); --help is done here.
+static int dispatch_checks(const cli_command *cmd, int argc, char **argv, cli_args *a, bool *run)
 {
-    if (!cmd->options) { // a command without options takes no argument at all
+    *run = false;
+    if (!cmd->options) { // a command without options takes no argument but --help
+        if (argc == 2 && strcmp(argv[1], "--help") == 0) {
+            printf("usage: dctcal %s\n\n%s\n", cmd->synopsis, cmd->summary);
+            return DCT_EXIT_OK;
+        }
         if (argc > 1) {
-            cli_error("dctcal %s: unexpected argument '%s' (it takes none)\n", argv[0], argv[1]);
+            cli_error("dctcal %s: unexpected argument '%s' (it takes none but --help)\n", argv[0], argv[1]);
             return DCT_EXIT_USAGE;
         }
-        cli_args none = {.command = argv[0]};
-        return cmd->run(&none);
+        *a = (cli_args){.command = argv[0]};
+        *run = true;
+        return DCT_EXIT_OK;
     }
-    cli_args a;
-    if (!cli_parse(cmd->name, argc, argv, cmd->options, &a)) {
-        return DCT_EXIT_USAGE;
-    }
-    if (cli_flag(&a, "help")) {
+    if (!cli_parse(cmd->name, argc, argv, cmd->options, a)) return DCT_EXIT_USAGE;
+    if (cli_flag(a, "help")) {
         fputs(cmd->help, stdout);
         return DCT_EXIT_OK;
     }
-    if (!cli_check_known(&a, cmd->options)) {
-        return DCT_EXIT_USAGE;
-    }
-    bool too_few = a.positional_count < cmd->min_positional;
-    bool too_many = cmd->max_positional >= 0 && a.positional_count > cmd->max_positional;
-    if (too_few || too_many || (cmd->needs_out && !cli_get(&a, "out"))) {
+    if (!cli_check_known(a, cmd->options)) return DCT_EXIT_USAGE;
+    bool too_few = a->positional_count < cmd->min_positional;
+    bool too_many = cmd->max_positional >= 0 && a->positional_count > cmd->max_positional;
+    if (too_few || too_many || (cmd->needs_out && !cli_get(a, "out"))) {
         fputs(cmd->help, stderr);
         return DCT_EXIT_USAGE;
     }
-    return cmd->run(&a);
+    *run = true;
+    return DCT_EXIT_OK;
+}
+
+int cli_dispatch(const cli_command *cmd, int argc, char **argv)
+{
+    // Under mpirun every rank parses the same line: only rank 0 says what is wrong (or --help).
+    int saved[2] = {-1, -1};
+    if (dct_launched_rank() > 0) {
+        fflush(stdout);
+        fflush(stderr);
+        int null_fd = open("/dev/null", O_WRONLY | O_CLOEXEC);
+        for (int k = 0; k < 2 && null_fd >= 0; ++k) {
+            saved[k] = dup(k + 1);
+            if (saved[k] >= 0) dup2(null_fd, k + 1);
+        }
+        if (null_fd >= 0) close(null_fd);
+    }
+    cli_args a;
+    bool run = false;
+    int rc = dispatch_checks(cmd, argc, argv, &a, &run);
+    fflush(stdout);
+    fflush(stderr);
+    for (int k = 0; k < 2; ++k) {
+        if (saved[k] < 0) continue;
+        dup2(saved[k], k + 1);
+        close(saved[k]);
+    }
+    return run ? cmd->run(&a) : rc;
 }
 
 const char *cli_get(const cli_args *a, const char *key)

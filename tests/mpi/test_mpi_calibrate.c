@@ -277,6 +277,17 @@ int main(void)
     CHECK(store_counts(store, &count, &max_rowid));
     CHECK(count == full_count);     // every evaluation once
     CHECK(max_rowid == full_count); // and none of the killed run's written again
+    // A usage error under mpirun is said once (rank 0), not once per rank.
+    char bad_log[600];
+    snprintf(bad_log, sizeof bad_log, "%s/bad.log", dir);
+    const char *bad[] = {DCTCAL_MPIEXEC, "-np",   "2",    "--oversubscribe", DCTCAL_BINARY, "calibrate",
+                         problem,        "--out", killed, "--stage",         "x",           NULL};
+    CHECK(wait_exit(spawn(bad, bad_log)) != 0);
+    FILE *f = fopen(bad_log, "r");
+    int said = 0;
+    for (char line[1024]; f && fgets(line, sizeof line, f);) said += strstr(line, "unknown option --stage") != NULL;
+    if (f) fclose(f);
+    CHECK(said == 1);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
