@@ -551,6 +551,7 @@ static void numeric_options_should_have_physical_ranges(void)
         {"blindtest " PROBLEM " --noise-rpm 1e300", "--noise-rpm '1e300': expected a number in [0, 200] rpm"},
         {"simulate " PROBLEM " --regularisation 0", "--regularisation '0': expected a number in [0.0001, 100] rad/s"},
         {"simulate " PROBLEM " --regularisation 1e300", "--regularisation '1e300': expected a number in"},
+        {"simulate " PROBLEM " --regularisation 1", "--regularisation: only with --friction regularised"},
         {"simulate " PROBLEM " --life-km 1e300", "--life-km '1e300': expected a number in [0, 1e+07] km"},
         {"simulate " PROBLEM " --life-engagements 1e300", "--life-engagements '1e300': expected a number in [0, "},
         {"simulate " PROBLEM " --life-km 5e-400", "--life-km '5e-400': expected a finite decimal number"},

@@ -467,9 +467,15 @@ bool cli_run_options(const cli_args *a, const dct_problem *problem, dct_run_opti
             return false;
         }
     }
-    return cli_double_in(a, "regularisation", CLI_MIN_REGULARISATION, CLI_MAX_REGULARISATION, "rad/s",
-                         &opt->regularisation_radps) &&
-           cli_friction_law(a, &opt->friction_law) &&
+    if (!cli_double_in(a, "regularisation", CLI_MIN_REGULARISATION, CLI_MAX_REGULARISATION, "rad/s",
+                       &opt->regularisation_radps))
+        return false;
+    if (cli_get(a, "regularisation") && opt->friction_mode != DCT_FRICTION_REGULARISED) {
+        // It shapes only the regularised law: without it the value would be ignored unsaid.
+        cli_error("dctcal %s: --regularisation: only with --friction regularised\n", a->command);
+        return false;
+    }
+    return cli_friction_law(a, &opt->friction_law) &&
            cli_double_in(a, "damping-scale", CLI_MIN_DAMPING_SCALE, CLI_MAX_DAMPING_SCALE, "", &opt->damping_scale);
 }
 

@@ -103,6 +103,7 @@ const char cli_optimize_help[] =
     "  --resume           reuse the evaluations in the store\n"
     "  --store PATH       evaluation store (default DIR/evaluations.sqlite)\n"
     "  --no-verify        skip the full-fidelity re-simulation\n"
+    "  --threads N        simulations at once, 1..64 (default: the machine's cores)\n"
     "  --quiet            print nothing on success\n";
 
 int cmd_optimize(const cli_args *a)

@@ -25,9 +25,19 @@ const char cli_sweep_help[] =
     "points, the optimum and the infeasible points marked. --grid levels runs the\n"
     "paper's 3x3 levels.\n"
     "\n"
-    "options: --grid NxM (default: problem dense_grid), --fidelity fast|full, --resume,\n"
-    "         --store PATH, --quiet, --set NAME=VALUE (a search parameter, repeatable),\n"
-    "         --shift-control paper|coordinated (default: problem shift.control)\n";
+    "options:\n"
+    "  --stage S          life stage (default: the first)\n"
+    "  --life-km KM       a life position instead\n"
+    "  --grid NxM|levels  N, M in 2..201 (default: problem dense_grid); --set grid_n, grid_m,\n"
+    "                     levels_x0, levels_x1 override it, and the maps show the grid in force\n"
+    "  --set NAME=VALUE   a search parameter (docs/search.md section 5), repeatable\n"
+    "  --fidelity F       fast|full (default: problem)\n"
+    "  --shift-control M  paper|coordinated (default: problem shift.control)\n"
+    "  --out DIR          output folder (default out/sweep)\n"
+    "  --resume           reuse the evaluations in the store\n"
+    "  --store PATH       evaluation store (default DIR/evaluations.sqlite)\n"
+    "  --threads N        simulations at once, 1..64 (default: the machine's cores)\n"
+    "  --quiet            print nothing on success\n";
 
 /// The grid the search will run (the problem's or --grid's, then --set grid_n, grid_m,
 /// levels_x0, levels_x1): what the maps and the summary show. At most 201 x 201, as --grid.
