@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: MIT
 /// dctcal simulate: one shift, its trace, metrics and picture.
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -152,6 +153,13 @@ static int report_run_failure(const char *path, const dct_sim_result *r, dct_sta
     return file_at_fault ? DCT_EXIT_INPUT : DCT_EXIT_FAILURE;
 }
 
+/// Why the last write failed: errno as the writers keep it (ENOSPC on a full disk, EFBIG past
+/// `ulimit -f`), or a plain word when they set none.
+static const char *write_failure(void)
+{
+    return errno ? strerror(errno) : "write failed";
+}
+
 /// Every result file, into the staging folder; prints what failed. Returns an exit code.
 static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_problem *problem, const dct_model *model,
                          const dct_run_options *opt, const dct_sim_result *r, const dct_metrics *met, char *err,
@@ -164,17 +172,18 @@ static int write_outputs(const cli_args *a, const dct_outputs *outs, const dct_p
     const char *first_stage =
         f >= 0 && problem->frictions[f].stage_count > 0 ? problem->frictions[f].stages[0].name : "none";
     const char *stage = opt->stage ? opt->stage : (isnan(opt->life_km) ? first_stage : "life");
+    errno = 0;
     if (dct_trace_write_csv(r->trace, dct_outputs_path(outs, "trace.csv", path, sizeof path)) != DCT_OK) {
-        cli_error("dctcal simulate: cannot write '%s/trace.csv'\n", cli_path_shown(out));
+        cli_error("dctcal simulate: cannot write '%s/trace.csv': %s\n", cli_path_shown(out), write_failure());
         return DCT_EXIT_FAILURE;
     }
     if (write_events(model, r, dct_outputs_path(outs, "events.csv", path, sizeof path)) != DCT_OK) {
-        cli_error("dctcal simulate: cannot write '%s/events.csv'\n", cli_path_shown(out));
+        cli_error("dctcal simulate: cannot write '%s/events.csv': %s\n", cli_path_shown(out), write_failure());
         return DCT_EXIT_FAILURE;
     }
     if (met && dct_metrics_write_json(met, r, problem->name, stage, fid,
                                       dct_outputs_path(outs, "metrics.json", path, sizeof path)) != DCT_OK) {
-        cli_error("dctcal simulate: cannot write '%s/metrics.json'\n", cli_path_shown(out));
+        cli_error("dctcal simulate: cannot write '%s/metrics.json': %s\n", cli_path_shown(out), write_failure());
         return DCT_EXIT_FAILURE;
     }
     if (cli_flag(a, "sensor")) {

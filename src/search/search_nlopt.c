@@ -479,6 +479,9 @@ static dct_status default_run(dct_search_ctx *ctx, const char *suffix)
     // Global stage: its share is capped at half of the budget so the polish always runs.
     unsigned half = ctx->max_evals - ctx->max_evals / 2;
     unsigned share = d->global_evals < half ? d->global_evals : half;
+    if (share < d->global_evals) // said, not silent: the status goes to result.json and the tables
+        dct_search_status_append(r, "global stage capped at %u of global_evals %u (half of max_evals %u)", share,
+                                 d->global_evals, ctx->max_evals);
     double u[DCT_SEARCH_DIM] = {0.5, 0.5};
     dct_status st = run_stage(ctx, g, l, d->initial_step, share, DCT_SEARCH_PHASE_GLOBAL, u);
     if (st != DCT_OK || ctx->stopped) {
