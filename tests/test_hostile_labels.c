@@ -164,6 +164,28 @@ static void entries_without_a_success_should_be_infeasible_rows(void)
     free(csv);
 }
 
+/// The tables' note records every --set as given, however long (it was cut at 1023 bytes,
+/// dropping the last ones, here the seed the searches ran with).
+static void the_note_should_hold_every_set(void)
+{
+    char problem[512], cmd[8192], out[16384], path[512];
+    snprintf(problem, sizeof problem, "%s/p.yaml", tmpdir);
+    CHECK(copy_replacing(PROBLEM, problem, "max_evaluations: 60", "max_evaluations: 4", false));
+    int n = snprintf(cmd, sizeof cmd, "cp %s %s/ && %s calibrate %s --fidelity fast --no-verify --quiet --out %s/note",
+                     LABELS, tmpdir, DCTCAL_BINARY, problem, tmpdir);
+    char zeros[151];
+    memset(zeros, '0', 150);
+    zeros[150] = '\0';
+    for (int i = 0; i < 7; ++i) n += snprintf(cmd + n, sizeof cmd - (size_t)n, " --set cost_noise_rel=2.3%se-5", zeros);
+    snprintf(cmd + n, sizeof cmd - (size_t)n, " --set seed=777");
+    CHECK(cli_run_timed(cmd, out, sizeof out) == 0);
+    snprintf(path, sizeof path, "%s/note/calibration.csv", tmpdir);
+    char *csv = cli_read_text(path, NULL);
+    CHECK(csv && strstr(csv, "--set seed=777; the search fidelity made these tables"));
+    CHECK(csv && strstr(csv, "# seed: 777"));
+    free(csv);
+}
+
 int main(void)
 {
     if (!cli_temp_dir(tmpdir, sizeof tmpdir, "hostile_labels")) return 1;
@@ -171,6 +193,7 @@ int main(void)
     a_bad_source_date_epoch_should_be_refused_first();
     label_names_should_be_checked_before_the_search();
     entries_without_a_success_should_be_infeasible_rows();
+    the_note_should_hold_every_set();
     cli_remove_tree(tmpdir);
     return check_report("test_hostile_labels");
 }
