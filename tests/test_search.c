@@ -231,6 +231,31 @@ static void run_should_reject_bad_definitions_without_evaluating(void)
         dct_search_result_clear(&r);
     }
 
+    // Set-ups NLopt refuses to run, refused before any evaluation: AUGLAG_EQ over a subsidiary
+    // without inequality constraints, a CRS population below dimension + 1, a global or
+    // nesting algorithm as the local one (it would run alone as the polish).
+    struct {
+        const char *method, *local;
+        unsigned population;
+    } refused[] = {{"nlopt:AUGLAG_EQ", "LN_BOBYQA", 0},
+                   {"nlopt:GN_CRS2_LM", "LN_COBYLA", 1},
+                   {"nlopt", "AUGLAG", 0},
+                   {"nlopt", "GN_DIRECT_L", 0}};
+    for (size_t i = 0; i < sizeof refused / sizeof refused[0]; ++i) {
+        d = make_def(refused[i].method, 50);
+        snprintf(d.local_algorithm, sizeof d.local_algorithm, "%s", refused[i].local);
+        d.population = refused[i].population;
+        a.calls = 0;
+        CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_ERR_REFERENCE);
+        CHECK(r.n_evals == 0 && a.calls == 0);
+        dct_search_result_clear(&r);
+    }
+    d = make_def("nlopt:AUGLAG_EQ", 50); // over COBYLA, which takes the inequality limits: runs
+    snprintf(d.local_algorithm, sizeof d.local_algorithm, "LN_COBYLA");
+    CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_OK && r.n_evals > 1);
+    dct_search_result_clear(&r);
+    a.calls = 0; // the refusals below evaluate nothing again
+
     d = make_def("nlopt", 50);
     snprintf(d.local_algorithm, sizeof d.local_algorithm, "LN_NOPE");
     CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_ERR_REFERENCE);

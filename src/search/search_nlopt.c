@@ -308,30 +308,65 @@ static double probe_objective(unsigned n, const double *u, double *grad, void *d
     return (u[0] - 0.3) * (u[0] - 0.3) + (u[1] - 0.6) * (u[1] - 0.6);
 }
 
-/// Whether the linked NLopt runs algorithm a (with local l when it needs one) at all: Debian's
-/// libnlopt0 is the C-only build, which knows StoGO, AGS and the Nocedal L-BFGS by name but
-/// answers NLOPT_INVALID_ARGS when asked to run them. A few steps on a 2-D quadratic tell.
-static bool algorithm_runs(nlopt_algorithm a, nlopt_algorithm l)
+static void probe_constraints(unsigned m, double *result, unsigned n, const double *u, double *grad, void *data)
 {
-    nlopt_opt o = nlopt_create(a, DCT_SEARCH_DIM), lo = NULL;
-    if (!o) return false;
+    (void)n;
+    (void)data;
+    for (unsigned i = 0; i < m; ++i) {
+        result[i] = u[i % DCT_SEARCH_DIM] - 2.0; // never active inside the box
+        if (grad)
+            for (int j = 0; j < DCT_SEARCH_DIM; ++j) grad[i * DCT_SEARCH_DIM + (unsigned)j] = j == (int)(i % 2) ? 1 : 0;
+    }
+}
+
+/// Whether the linked NLopt runs algorithm a with local l set up as run_stage sets them up
+/// (the two limits as constraints, or AUGLAG around a local method without constraint support,
+/// the subsidiary, the population): a few steps on a 2-D quadratic. NLopt answers
+/// NLOPT_INVALID_ARGS for what it cannot run: an algorithm its build lacks (Debian's libnlopt0 is
+/// the C-only build: no StoGO, AGS, LD_LBFGS_NOCEDAL), AUGLAG_EQ over a subsidiary without
+/// inequality constraints, a population too small. Its reason goes to why.
+static bool algorithm_runs(const dct_search_def *d, nlopt_algorithm a, nlopt_algorithm l, char *why, size_t why_size)
+{
     const double lb[DCT_SEARCH_DIM] = {0.0, 0.0}, ub[DCT_SEARCH_DIM] = {1.0, 1.0};
+    const double tol[DCT_SEARCH_CONSTRAINTS] = {0.0, 0.0};
+    nlopt_algorithm top = a, sub = needs_local(a) ? l : (nlopt_algorithm)-1;
+    nlopt_opt o = nlopt_create(top, DCT_SEARCH_DIM), lo = NULL;
+    if (!o) {
+        snprintf(why, why_size, "NLopt cannot create it");
+        return false;
+    }
+    nlopt_result r = nlopt_add_inequality_mconstraint(o, DCT_SEARCH_CONSTRAINTS, probe_constraints, NULL, tol);
+    if (r == NLOPT_INVALID_ARGS && !is_global(a) && d->auglag_local) {
+        nlopt_destroy(o);
+        top = NLOPT_AUGLAG;
+        sub = a;
+        o = nlopt_create(top, DCT_SEARCH_DIM);
+        if (!o) {
+            snprintf(why, why_size, "NLopt cannot create AUGLAG");
+            return false;
+        }
+        r = nlopt_add_inequality_mconstraint(o, DCT_SEARCH_CONSTRAINTS, probe_constraints, NULL, tol);
+    }
     nlopt_set_lower_bounds(o, lb);
     nlopt_set_upper_bounds(o, ub);
     nlopt_set_min_objective(o, probe_objective, NULL);
     nlopt_set_maxeval(o, 20);
     nlopt_set_xtol_abs1(o, 1e-6); // NLopt 2.7 copies it to a subsidiary: it must exist
-    if (needs_local(a)) {
-        lo = nlopt_create(valid_algorithm(l) ? l : NLOPT_LN_COBYLA, DCT_SEARCH_DIM);
+    if (d->population > 0) nlopt_set_population(o, d->population);
+    if (valid_algorithm(sub)) {
+        lo = nlopt_create(sub, DCT_SEARCH_DIM);
         if (lo) {
             nlopt_set_maxeval(lo, 10);
             nlopt_set_xtol_abs1(lo, 1e-6);
+            if (d->population > 0) nlopt_set_population(lo, d->population);
             nlopt_set_local_optimizer(o, lo);
         }
     }
     double u[DCT_SEARCH_DIM] = {0.5, 0.5}, f = 0.0;
     nlopt_srand(1);
-    nlopt_result r = nlopt_optimize(o, u, &f);
+    r = nlopt_optimize(o, u, &f);
+    const char *em = nlopt_get_errmsg(o);
+    snprintf(why, why_size, "%s", em && *em ? em : "NLOPT_INVALID_ARGS");
     nlopt_destroy(lo);
     nlopt_destroy(o);
     return r != NLOPT_INVALID_ARGS;
@@ -349,8 +384,7 @@ static const char *nlopt_version_text(void)
 
 static dct_status validate_name(const char *what, const char *name, char *msg, size_t msg_size)
 {
-    nlopt_algorithm a = algorithm_of(name);
-    if (!valid_algorithm(a)) {
+    if (!valid_algorithm(algorithm_of(name))) {
         if (msg && msg_size)
             snprintf(msg, msg_size,
                      "search parameter \"%s\" = \"%s\": not an NLopt algorithm name (expected e.g. GN_DIRECT_L, "
@@ -358,13 +392,35 @@ static dct_status validate_name(const char *what, const char *name, char *msg, s
                      what, name);
         return DCT_ERR_REFERENCE;
     }
-    if (!algorithm_runs(a, NLOPT_LN_COBYLA)) {
+    return DCT_OK;
+}
+
+/// A set-up the linked NLopt does not run, refused before any evaluation: `what` says which
+/// settings make it (e.g. "global_algorithm = AUGLAG with local_algorithm = LN_BOBYQA").
+static dct_status validate_runs(const dct_search_def *d, nlopt_algorithm a, nlopt_algorithm l, const char *what,
+                                char *msg, size_t msg_size)
+{
+    char why[256];
+    if (algorithm_runs(d, a, l, why, sizeof why)) return DCT_OK;
+    if (msg && msg_size)
+        snprintf(msg, msg_size,
+                 "%s: the linked NLopt %s does not run it (%s; a build without that algorithm, a "
+                 "subsidiary without inequality constraints under AUGLAG_EQ, or a population too small; "
+                 "docs/search.md)",
+                 what, nlopt_version_text(), why);
+    return DCT_ERR_REFERENCE;
+}
+
+/// The local algorithm runs on its own as the polish (and as a subsidiary): a local one.
+static dct_status validate_local(const char *name, char *msg, size_t msg_size)
+{
+    nlopt_algorithm l = algorithm_of(name);
+    if (valid_algorithm(l) && (is_global(l) || needs_local(l))) {
         if (msg && msg_size)
             snprintf(msg, msg_size,
-                     "search parameter \"%s\" = \"%s\": the linked NLopt %s does not run it (a build without "
-                     "that algorithm: Debian's is the C-only build, without StoGO, AGS and LD_LBFGS_NOCEDAL; "
-                     "docs/search.md)",
-                     what, name, nlopt_version_text());
+                     "search parameter \"local_algorithm\" = \"%s\": expected a local NLopt algorithm (LN_* or "
+                     "LD_*, e.g. LN_COBYLA, LN_BOBYQA), not a global one or one that needs a subsidiary itself",
+                     name);
         return DCT_ERR_REFERENCE;
     }
     return DCT_OK;
@@ -377,6 +433,14 @@ static dct_status default_validate(const char *suffix, const dct_search_def *def
     (void)p;
     dct_status st = validate_name("global_algorithm", def->global_algorithm, msg, msg_size);
     if (st == DCT_OK) st = validate_name("local_algorithm", def->local_algorithm, msg, msg_size);
+    if (st == DCT_OK) st = validate_local(def->local_algorithm, msg, msg_size);
+    nlopt_algorithm g = algorithm_of(def->global_algorithm), l = algorithm_of(def->local_algorithm);
+    char what[2 * DCT_SEARCH_NAME_MAX + 64];
+    snprintf(what, sizeof what, "global_algorithm = %s with local_algorithm = %s", def->global_algorithm,
+             def->local_algorithm);
+    if (st == DCT_OK) st = validate_runs(def, g, l, what, msg, msg_size); // the global stage
+    snprintf(what, sizeof what, "local_algorithm = %s (the polish)", def->local_algorithm);
+    if (st == DCT_OK) st = validate_runs(def, l, l, what, msg, msg_size); // the polish
     return st;
 }
 
@@ -508,16 +572,17 @@ static dct_status named_validate(const char *suffix, const dct_search_def *def, 
                      def->method, suffix);
         return DCT_ERR_REFERENCE;
     }
-    if (!algorithm_runs(a, algorithm_of(def->local_algorithm))) {
-        if (msg && msg_size)
-            snprintf(msg, msg_size,
-                     "search method \"%s\": the linked NLopt %s does not run %s (a build without that algorithm: "
-                     "Debian's is the C-only build, without StoGO, AGS and LD_LBFGS_NOCEDAL; docs/search.md)",
-                     def->method, nlopt_version_text(), suffix);
-        return DCT_ERR_REFERENCE;
+    if (needs_local(a)) {
+        dct_status st = validate_name("local_algorithm", def->local_algorithm, msg, msg_size);
+        if (st == DCT_OK) st = validate_local(def->local_algorithm, msg, msg_size);
+        if (st != DCT_OK) return st;
     }
-    if (needs_local(a)) return validate_name("local_algorithm", def->local_algorithm, msg, msg_size);
-    return DCT_OK;
+    char what[2 * DCT_SEARCH_NAME_MAX + 64];
+    if (needs_local(a))
+        snprintf(what, sizeof what, "method %s with local_algorithm = %s", def->method, def->local_algorithm);
+    else
+        snprintf(what, sizeof what, "method %s", def->method);
+    return validate_runs(def, a, algorithm_of(def->local_algorithm), what, msg, msg_size);
 }
 
 static dct_status named_run(dct_search_ctx *ctx, const char *suffix)
