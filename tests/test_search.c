@@ -270,6 +270,10 @@ static void run_should_reject_bad_definitions_without_evaluating(void)
     CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_ERR_VALUE);
     CHECK_STR_CONTAINS(r.method_status, "levels_x0");
     dct_search_result_clear(&r);
+    d.levels_x0.value[2] = 20.0; // repeated: a map's cells need distinct, ordered levels
+    CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_ERR_VALUE);
+    CHECK_STR_CONTAINS(r.method_status, "expected strictly increasing values");
+    dct_search_result_clear(&r);
 
     d = make_def("grid", 50);
     d.grid_n = 1;

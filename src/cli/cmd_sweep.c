@@ -44,7 +44,15 @@ const char cli_sweep_help[] =
 static int grid_in_force(const search_setup *s, unsigned *n, unsigned *m)
 {
     dct_search_def def;
-    if (!search_setup_def(s, s->method, &def)) return DCT_EXIT_OK; // the run reports the bad setting
+    dct_search_problem sp = dct_search_problem_default();
+    dct_calib_search_bounds(s->problem, sp.lower, sp.upper);
+    sp.objective = dct_calib_evaluate;
+    char msg[512] = "";
+    // Checked for the grid method the sweep runs (the load checked the problem's method).
+    if (!search_setup_def(s, s->method, &def) || dct_search_def_validate(&def, &sp, msg, sizeof msg) != DCT_OK) {
+        cli_error("dctcal sweep: --method %s: %s\n", s->method, msg[0] ? msg : "a --set does not apply");
+        return DCT_EXIT_USAGE;
+    }
     bool levels = strcmp(s->method, "grid:levels") == 0;
     *n = levels ? (def.levels_x0.count ? def.levels_x0.count : 3) : def.grid_n;
     *m = levels ? (def.levels_x1.count ? def.levels_x1.count : 3) : def.grid_m;
@@ -114,7 +122,7 @@ int cmd_sweep(const cli_args *a)
         cli_error("dctcal sweep: the sweep stopped after %zu of the %ux%u grid's %u points (%s): nothing written; "
                   "the finished points are in the store: %s and run again with --resume\n",
                   r->n_trials, n, m, n * m, dct_search_stop_reason_name(r->stop_reason),
-                  wall     ? "raise the wall-time limit (calibration.time_limit_s, or --set time_limit_s=S)"
+                  wall     ? "raise the wall-time limit (calibration.time_limit_s, or --set max_wall_s=S)"
                   : budget ? "raise --set max_evals (or drop it: the budget fits the grid by default)"
                            : "remove the cause");
         rc = DCT_EXIT_FAILURE;

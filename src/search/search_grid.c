@@ -98,6 +98,14 @@ static dct_status levels_validate(const char *suffix, const dct_search_def *def,
     for (int axis = 0; axis < DCT_SEARCH_DIM; ++axis) {
         const dct_search_levels *lv = axis == 0 ? &def->levels_x0 : &def->levels_x1;
         for (unsigned i = 0; i < lv->count; ++i) {
+            if (i > 0 && !(lv->value[i] > lv->value[i - 1])) { // a map's cells need ordered, distinct levels
+                if (msg && msg_size)
+                    snprintf(msg, msg_size,
+                             "search parameter \"levels_x%d\": value %u = %g after %g: expected strictly increasing "
+                             "values",
+                             axis, i, lv->value[i], lv->value[i - 1]);
+                return DCT_ERR_VALUE;
+            }
             if (!(lv->value[i] >= p->lower[axis] && lv->value[i] <= p->upper[axis])) {
                 if (msg && msg_size)
                     snprintf(msg, msg_size,
