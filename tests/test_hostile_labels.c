@@ -162,6 +162,11 @@ static void entries_without_a_success_should_be_infeasible_rows(void)
     printf("tight shift time: %zu of %zu rows at the failure penalty\n", infeasible, rows);
     CHECK(rows == 3 * (3 + 13) && infeasible > 0 && infeasible < rows);
     free(csv);
+    // Their searches have no optimum to re-simulate: empty fields, never "nan" or x = (0, 0).
+    snprintf(path, sizeof path, "%s/tight/full_fidelity_check.csv", tmpdir);
+    char *check = cli_read_text(path, NULL);
+    CHECK(check && strstr(check, "nan") == NULL && strstr(check, ",,,,\n") != NULL);
+    free(check);
 }
 
 /// The tables' note records every --set as given, however long (it was cut at 1023 bytes,

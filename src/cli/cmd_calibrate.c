@@ -105,6 +105,11 @@ static dct_status write_verification(const char *path, const dct_calib_task *tas
         const dct_calib_task *t = &tasks[k];
         const dct_eval *rows[2] = {&t->search.best, t->have_full ? &t->full : NULL};
         const char *fids[2] = {fidelity_label(fid), "full"};
+        if (!t->search.found) { // no successful evaluation (no shift synchronised): no optimum to check
+            fprintf(f.fp, "%s,%s,%.10g,%.10g,,,%s,,0,,,,\n", t->point.label, t->point.stage,
+                    isnan(t->point.life_km) ? -1.0 : t->point.life_km, t->point.input_torque_nm, fids[0]);
+            continue;
+        }
         for (int i = 0; i < 2; ++i) {
             if (!rows[i]) continue;
             const dct_eval *e = rows[i];
