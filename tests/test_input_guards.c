@@ -218,6 +218,12 @@ static void simulate_should_label_the_stage_it_ran(void)
     CHECK(cli_runf(out, sizeof out, "%s simulate %s --fidelity fast --no-plot --out '%s/a\nb'", DCTCAL_BINARY, PROBLEM,
                    tmp) == 0);
     CHECK(strstr(out, "/a\\nb/\n") != NULL);
+    // ... and in the library's messages: the store protection's refusal names both paths escaped.
+    CHECK(cli_runf(out, sizeof out,
+                   "%s optimize %s --fidelity fast --set max_evals=2 --no-verify --quiet --out '%s/a\nb/o' --store "
+                   "'%s/a\nb/o/result.json'",
+                   DCTCAL_BINARY, PROBLEM, tmp, tmp) == 2);
+    CHECK(strstr(out, "/a\\nb/o/result.json' would replace this run's evaluation store '") != NULL);
 }
 
 int main(void)

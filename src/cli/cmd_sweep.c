@@ -50,7 +50,8 @@ static int grid_in_force(const search_setup *s, unsigned *n, unsigned *m)
     char msg[512] = "";
     // Checked for the grid method the sweep runs (the load checked the problem's method).
     if (!search_setup_def(s, s->method, &def) || dct_search_def_validate(&def, &sp, msg, sizeof msg) != DCT_OK) {
-        cli_error("dctcal sweep: --method %s: %s\n", s->method, msg[0] ? msg : "a --set does not apply");
+        cli_error("dctcal sweep: --method %s: %s\n", s->method,
+                  msg[0] ? cli_path_shown(msg) : "a --set does not apply");
         return DCT_EXIT_USAGE;
     }
     bool levels = strcmp(s->method, "grid:levels") == 0;

@@ -151,7 +151,7 @@ static int read_search_options(const cli_args *a, search_setup *s)
         dct_calib_apply_settings(&def, s->settings, s->setting_count, msg, sizeof msg) != DCT_OK ||
         dct_search_def_validate(&def, &sp, msg, sizeof msg) != DCT_OK) {
         cli_error("dctcal %s: %s%s: %s\n", a->command, s->method ? "--method " : "search set-up",
-                  s->method ? s->method : "", msg);
+                  s->method ? s->method : "", cli_path_shown(msg)); // a --set value may hold a newline
         return DCT_EXIT_USAGE;
     }
     return DCT_EXIT_OK;
@@ -330,7 +330,8 @@ static int create_out_dir(const cli_args *a, search_setup *s)
     }
     int rc = DCT_EXIT_OK;
     if (dct_mkdirs_noting(s->out_dir, made, sizeof made) != DCT_OK) {
-        cli_error("dctcal %s: cannot create output folder '%s' (%s)\n", a->command, s->out_dir, strerror(errno));
+        cli_error("dctcal %s: cannot create output folder '%s' (%s)\n", a->command, cli_path_shown(s->out_dir),
+                  strerror(errno));
         rc = DCT_EXIT_FAILURE;
     }
     if (!s->created[0]) snprintf(s->created, sizeof s->created, "%s", made);
@@ -338,7 +339,7 @@ static int create_out_dir(const cli_args *a, search_setup *s)
     bool own_store = !sp;
     if (rc == DCT_EXIT_OK && own_store &&
         !dct_path_fits(dct_path_join(s->store_path, sizeof s->store_path, s->out_dir, "evaluations.sqlite"))) {
-        cli_error("dctcal %s: --out '%s': too long for the store path\n", a->command, s->out_dir);
+        cli_error("dctcal %s: --out '%s': too long for the store path\n", a->command, cli_path_shown(s->out_dir));
         rc = DCT_EXIT_FAILURE;
     }
     if (!own_store) snprintf(s->store_path, sizeof s->store_path, "%s", sp); // fits: checked at load
@@ -362,7 +363,7 @@ int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup
     int rc = create_out_dir(a, s);
     if (rc != DCT_EXIT_OK) return rc;
     if (!folder_writable(s->out_dir, why, sizeof why)) {
-        cli_error("dctcal %s: output folder '%s' is not writable: %s\n", a->command, s->out_dir, why);
+        cli_error("dctcal %s: output folder '%s' is not writable: %s\n", a->command, cli_path_shown(s->out_dir), why);
         return DCT_EXIT_FAILURE;
     }
     const char *sp = s->store_path;

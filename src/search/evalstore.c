@@ -11,6 +11,7 @@
 
 #include <sqlite3.h>
 
+#include "base/decimal.h"
 #include "base/grow.h"
 #include "dctcal/evalstore.h"
 #include "search/search_impl.h"
@@ -144,7 +145,10 @@ static int query_text(sqlite3 *db, const char *sql, char *buf, size_t size)
 
 static void emsg(char *msg, size_t size, const char *path, const char *what, const char *detail)
 {
-    if (msg && size) snprintf(msg, size, "evaluation store \"%s\": %s: %s", path, what, detail);
+    char shown[4 * 1024 + 8]; // control characters escaped (docs/cli.md "Echoed values")
+    if (msg && size)
+        snprintf(msg, size, "evaluation store \"%s\": %s: %s",
+                 dct_text_shown(shown, sizeof shown, path, strlen(path), 1024), what, detail);
 }
 
 dct_status dct_evalstore_open(const char *path, const dct_evalstore_def *def, dct_evalstore **out, char *msg,
