@@ -149,6 +149,18 @@ static void results_should_never_replace_inputs(void)
     CHECK(cli_runf(out, sizeof out, "%s recalibrate %s %s/recalibration.csv --problem-only --quiet --out %s",
                    DCTCAL_BINARY, PROBLEM, d, d) == 2);
     CHECK(same_bytes(rsidecar, keep));
+    // recalibrate's nominal calibration writes DIR/nominal/calibration.csv: a shift of that name
+    // is refused before the fit (it was refused only at that calibration's commit, minutes later).
+    CHECK(cli_runf(out, sizeof out,
+                   "mkdir -p %s/nominal && cp %s/s.csv %s/nominal/calibration.csv && cp %s/s.json "
+                   "%s/nominal/calibration.json",
+                   d, tmp, d, tmp, d) == 0);
+    char ncsv[340], kept_csv[320];
+    snprintf(ncsv, sizeof ncsv, "%s/nominal/calibration.csv", d);
+    snprintf(kept_csv, sizeof kept_csv, "%s/s.csv", tmp);
+    CHECK(cli_runf(out, sizeof out, "%s recalibrate %s %s --quiet --out %s", DCTCAL_BINARY, PROBLEM, ncsv, d) == 2);
+    CHECK(strstr(out, "nominal/calibration.csv' would replace this run's input") != NULL);
+    CHECK(strstr(out, "identifying") == NULL && same_bytes(ncsv, kept_csv));
     // recalibrate reads its problem more than once: a pipe is refused, not read empty.
     CHECK(cli_runf(out, sizeof out, "cat %s | %s recalibrate /dev/stdin %s/s.csv --problem-only --quiet --out %s/rp",
                    PROBLEM, DCTCAL_BINARY, tmp, tmp) == 2);

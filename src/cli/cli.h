@@ -221,6 +221,10 @@ int cli_commit_exit(dct_status st);
 /// Before a long run: none of the results OUT/NAME a command writes would replace an input of the
 /// run (dct_outputs_protect_input). DCT_EXIT_OK, or DCT_EXIT_USAGE with a message.
 int cli_results_clear_of_inputs(const char *cmd, const char *out, const char *sub, const char *const *names);
+
+/// What calibrate writes in its folder besides pareto_<stage>.png (NULL-terminated), the store
+/// included: recalibrate checks its two calibrations' folders against its inputs before it fits.
+extern const char *const cli_calibrate_result_names[];
 DCT_PRINTF(1, 2) void cli_say(const char *fmt, ...);
 
 #endif

@@ -507,6 +507,18 @@ static char *search_note(const search_setup *s)
     return out;
 }
 
+const char *const cli_calibrate_result_names[] = {"calibration.csv",
+                                                  "calibration.json",
+                                                  "calibration.dcm",
+                                                  "calibration.cdfx",
+                                                  "full_fidelity_check.csv",
+                                                  "life.png",
+                                                  "report.html",
+                                                  "evaluations.sqlite",
+                                                  "evaluations.sqlite-wal",
+                                                  "evaluations.sqlite-shm",
+                                                  NULL}; // and pareto_<stage>.png per stage
+
 /// Writes the tables and the check file into the staging folder; returns an exit code.
 static int write_outputs(const cli_args *a, search_setup *s, calib_run *r, dct_outputs *outs)
 {

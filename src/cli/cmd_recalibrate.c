@@ -465,6 +465,20 @@ int cmd_recalibrate(const cli_args *a)
     if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, "identify", dct_identify_result_names);
     if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, "diagnosis", dct_diag_result_names);
     if (rc == DCT_EXIT_OK) rc = cli_results_clear_of_inputs("recalibrate", out, NULL, dct_recal_result_names);
+    // The two calibrations (DIR and DIR/nominal) commit their sets after minutes of work: a
+    // clash found there would lose the fit, so it is found now.
+    for (int nominal = 0; tables && nominal < 2 && rc == DCT_EXIT_OK; ++nominal) {
+        const char *sub = nominal ? "nominal" : NULL;
+        rc = cli_results_clear_of_inputs("recalibrate", out, sub, cli_calibrate_result_names);
+        for (unsigned f = 0; f < problem->friction_count && rc == DCT_EXIT_OK; ++f) {
+            for (unsigned k = 0; k < problem->frictions[f].stage_count && rc == DCT_EXIT_OK; ++k) {
+                char pareto[DCT_NAME_MAX + 16];
+                snprintf(pareto, sizeof pareto, "pareto_%s.png", problem->frictions[f].stages[k].name);
+                const char *one[] = {pareto, NULL};
+                rc = cli_results_clear_of_inputs("recalibrate", out, sub, one);
+            }
+        }
+    }
     // An --out that cannot be made fails now, not after minutes of fitting; what the probe made is
     // removed again, so an interrupted fit leaves no empty DIR (the files come after it)
     char err[1024], created[DCT_PATH_MAX] = "";
