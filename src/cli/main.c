@@ -95,17 +95,30 @@ int main(int argc, char **argv)
         cli_error("dctcal: cannot set up the signal handling\n");
         return DCT_EXIT_FAILURE;
     }
+    // Under an MPI launcher every rank runs this line: rank 0 alone speaks, and only calibrate
+    // has an MPI batch (any other command would run once per rank into the same --out).
+    bool launched = dct_launched_by_mpi(), speak = !launched || dct_launched_rank() == 0;
     if (argc < 2 || strcmp(argv[1], "--help") == 0 || strcmp(argv[1], "-h") == 0 || strcmp(argv[1], "help") == 0) {
-        usage(argc < 2 ? stderr : stdout);
+        if (speak) usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? DCT_EXIT_USAGE : DCT_EXIT_OK;
     }
     const char *name = strcmp(argv[1], "--version") == 0 ? "version" : argv[1];
     for (size_t i = 0; i < COMMAND_COUNT; ++i) {
-        if (strcmp(name, commands[i].name) == 0) {
-            return cli_dispatch(&commands[i], argc - 1, argv + 1);
+        if (strcmp(name, commands[i].name) != 0) continue;
+        bool help = argc > 2 && strcmp(argv[2], "--help") == 0;
+        if (launched && strcmp(name, "calibrate") != 0 && strcmp(name, "version") != 0 && !help) {
+            if (speak)
+                cli_error("dctcal %s: started by an MPI launcher, but only 'calibrate' runs over MPI ranks "
+                          "(docs/mpi.md): run '%s' without mpirun\n",
+                          name, name);
+            return DCT_EXIT_USAGE;
         }
+        if (!speak && strcmp(name, "version") == 0) return DCT_EXIT_OK; // said by rank 0
+        return cli_dispatch(&commands[i], argc - 1, argv + 1);
     }
-    cli_error("dctcal: unknown command '%s'\n", argv[1]);
-    usage(stderr);
+    if (speak) {
+        cli_error("dctcal: unknown command '%s'\n", cli_shown(argv[1]));
+        usage(stderr);
+    }
     return DCT_EXIT_USAGE;
 }

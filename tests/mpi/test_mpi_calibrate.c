@@ -288,6 +288,15 @@ int main(void)
     for (char line[1024]; f && fgets(line, sizeof line, f);) said += strstr(line, "unknown option --stage") != NULL;
     if (f) fclose(f);
     CHECK(said == 1);
+    // Any other command would run once per rank into one --out: refused, said once.
+    const char *other[] = {DCTCAL_MPIEXEC, "-np",  "2", "--oversubscribe", DCTCAL_BINARY, "optimize", problem,
+                           "--out",        killed, NULL};
+    CHECK(wait_exit(spawn(other, bad_log)) != 0);
+    f = fopen(bad_log, "r");
+    said = 0;
+    for (char line[1024]; f && fgets(line, sizeof line, f);) said += strstr(line, "only 'calibrate' runs") != NULL;
+    if (f) fclose(f);
+    CHECK(said == 1);
     char cmd[600];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", dir);
