@@ -440,6 +440,25 @@ static void store_errors_should_be_values(void)
     }
     CHECK(dct_evalstore_open(path, NULL, &s, msg, sizeof msg) == DCT_ERR_IO && s == NULL);
     CHECK_STR_CONTAINS(msg, "not_a_db.sqlite");
+    CHECK_STR_CONTAINS(msg, "not a database");
+    remove_db(path);
+    // Another program's database: refused, and left as it was (no tables added, not put in WAL).
+    path_in_tmp(path, sizeof path, "foreign.sqlite");
+    sqlite3 *other = NULL;
+    CHECK(sqlite3_open(path, &other) == SQLITE_OK);
+    CHECK(sqlite3_exec(other, "CREATE TABLE users(id INTEGER)", NULL, NULL, NULL) == SQLITE_OK);
+    sqlite3_close(other);
+    CHECK(dct_evalstore_open(path, NULL, &s, msg, sizeof msg) == DCT_ERR_VALUE && s == NULL);
+    CHECK_STR_CONTAINS(msg, "another program's table 'users'");
+    CHECK(sqlite3_open(path, &other) == SQLITE_OK);
+    sqlite3_stmt *q = NULL;
+    CHECK(sqlite3_prepare_v2(other, "SELECT count(*) FROM sqlite_master", -1, &q, NULL) == SQLITE_OK);
+    CHECK(sqlite3_step(q) == SQLITE_ROW && sqlite3_column_int(q, 0) == 1);
+    sqlite3_finalize(q);
+    CHECK(sqlite3_prepare_v2(other, "PRAGMA journal_mode", -1, &q, NULL) == SQLITE_OK);
+    CHECK(sqlite3_step(q) == SQLITE_ROW && strcmp((const char *)sqlite3_column_text(q, 0), "delete") == 0);
+    sqlite3_finalize(q);
+    sqlite3_close(other);
     remove_db(path);
     // Missing folder.
     path_in_tmp(path, sizeof path, "no/such/dir/store.sqlite");

@@ -180,20 +180,38 @@ dct_status dct_evalstore_open(const char *path, const dct_evalstore_def *def, dc
     }
     sqlite3_extended_result_codes(s->db, 1);
     sqlite3_busy_timeout(s->db, d.busy_timeout_ms);
+    // Before anything is changed: another program's database (a table that is not ours) is
+    // refused untouched, and a file that is no database says so.
+    char foreign[128];
+    rc = query_text(s->db,
+                    "SELECT name FROM sqlite_master WHERE type IN ('table', 'view') AND name NOT IN ('meta', 'evals') "
+                    "AND name NOT LIKE 'sqlite\\_%' ESCAPE '\\' "
+                    "LIMIT 1",
+                    foreign, sizeof foreign);
+    if (rc != SQLITE_OK || foreign[0]) {
+        if (rc == SQLITE_NOTADB || rc == SQLITE_OK)
+            snprintf(detail, sizeof detail, "%s%s%s (expected an evaluation store made by dctcal, or a new file)",
+                     rc == SQLITE_OK ? "it holds another program's table '" : sqlite3_errmsg(s->db),
+                     rc == SQLITE_OK ? foreign : "", rc == SQLITE_OK ? "'" : "");
+        else
+            snprintf(detail, sizeof detail, "%s", sqlite3_errmsg(s->db));
+        emsg(msg, msg_size, path,
+             rc == SQLITE_NOTADB ? "not a database"
+             : rc == SQLITE_OK   ? "not an evaluation store"
+                                 : "cannot read it",
+             detail);
+        st = rc == SQLITE_OK ? DCT_ERR_VALUE : DCT_ERR_IO;
+        goto fail;
+    }
     if (!d.read_only) {
         // WAL: a commit is one append to the log; a killed writer leaves at most an
         // uncommitted tail, which the next open ignores.
         char mode[32];
         rc = query_text(s->db, "PRAGMA journal_mode=WAL", mode, sizeof mode);
         if (rc != SQLITE_OK || strcmp(mode, "wal") != 0) {
-            // The first statement is where a file that is no database shows: say that first.
-            if (rc == SQLITE_NOTADB)
-                snprintf(detail, sizeof detail, "%s (expected an SQLite database made by dctcal, or remove the file)",
-                         sqlite3_errmsg(s->db));
-            else
-                snprintf(detail, sizeof detail, "journal_mode is \"%s\" (%s), expected \"wal\"", mode,
-                         rc == SQLITE_OK ? "refused" : sqlite3_errmsg(s->db));
-            emsg(msg, msg_size, path, rc == SQLITE_NOTADB ? "not a database" : "cannot use WAL", detail);
+            snprintf(detail, sizeof detail, "journal_mode is \"%s\" (%s), expected \"wal\"", mode,
+                     rc == SQLITE_OK ? "refused" : sqlite3_errmsg(s->db));
+            emsg(msg, msg_size, path, "cannot use WAL", detail);
             st = DCT_ERR_IO;
             goto fail;
         }
