@@ -32,9 +32,16 @@ const char cli_compare_help[] =
     "until within 1 % of it) and DIR/surface_<stage>.png (the cost surface with every\n"
     "method's evaluated points).\n"
     "\n"
-    "options: --stages LIST (default all), --fidelity fast|full, --threads N, --quiet,\n"
-    "         --set NAME=VALUE (a search parameter for every method, repeatable; e.g. fd_step=0.01),\n"
-    "         --shift-control paper|coordinated (default: problem shift.control)\n";
+    "options:\n"
+    "  --stages LIST      comma-separated life stages (default all)\n"
+    "  --set NAME=VALUE   a search parameter for every method, repeatable (e.g. fd_step=0.01)\n"
+    "  --fidelity F       fast|full (default: problem)\n"
+    "  --shift-control M  paper|coordinated (default: problem shift.control)\n"
+    "  --out DIR          output folder (default results/compare)\n"
+    "  --resume           reuse the evaluations in the store\n"
+    "  --store PATH       evaluation store (default DIR/evaluations.sqlite)\n"
+    "  --threads N        simulations at once, 1..64 (default: the machine's cores)\n"
+    "  --quiet            print nothing on success\n";
 
 /// Real evaluations until the best feasible cost so far is within 1 % of `target`; 0 if never.
 /// Evaluations until the best feasible cost is within 1 % of target (0: never). A point counts
@@ -200,8 +207,10 @@ static int select_stages(const cli_args *a, const search_setup *s, dct_calib_poi
         if (!known) {
             char wrong[256];
             snprintf(wrong, sizeof wrong, "%.*s", (int)(len < 200 ? len : 200), item);
-            cli_error("dctcal compare: --stages '%s': '%s' is no life stage of %s\n", cli_shown(only), cli_shown(wrong),
-                      cli_shown(a->positional[0]));
+            char names[512];
+            cli_stage_names(s->problem, names, sizeof names);
+            cli_error("dctcal compare: --stages '%s': '%s' is no life stage of %s: expected some of %s\n",
+                      cli_shown(only), cli_shown(wrong), cli_shown(a->positional[0]), names);
             return DCT_EXIT_USAGE;
         }
     }
