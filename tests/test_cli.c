@@ -113,6 +113,41 @@ static void help_should_answer_everywhere(void)
     CHECK(cli_runf(out, sizeof out, "%s frobnicate", DCTCAL_BINARY) == 2);
 }
 
+/// Every option a command accepts (its cli_<command>_options table in src/cli) is named in its
+/// --help: the tables and the texts are kept by hand, and had drifted (--threads, --store).
+static void help_should_list_every_option(void)
+{
+    static const char *const commands[][2] = {{"simulate", "cmd_simulate.c"},       {"sweep", "cmd_sweep.c"},
+                                              {"optimize", "cmd_optimize.c"},       {"calibrate", "cmd_calibrate.c"},
+                                              {"compare", "cmd_compare.c"},         {"synth", "cmd_synth.c"},
+                                              {"diagnose", "cmd_diagnose.c"},       {"identify", "cmd_identify.c"},
+                                              {"recalibrate", "cmd_recalibrate.c"}, {"blindtest", "cmd_diagnose.c"}};
+    static char help[65536];
+    for (size_t c = 0; c < sizeof commands / sizeof commands[0]; ++c) {
+        char path[600], table[64];
+        snprintf(path, sizeof path, "%s/src/cli/%s", DCTCAL_SOURCE_DIR, commands[c][1]);
+        snprintf(table, sizeof table, "cli_%s_options[] = {", commands[c][0]);
+        char *src = cli_read_text(path, NULL);
+        const char *at = src ? strstr(src, table) : NULL;
+        const char *end = at ? strstr(at, "{NULL") : NULL;
+        CHECK(at && end);
+        CHECK(cli_runf(help, sizeof help, "%s %s --help", DCTCAL_BINARY, commands[c][0]) == 0);
+        size_t options = 0;
+        for (const char *q = at ? strstr(at, "{\"") : NULL; q && q < end; q = strstr(q + 2, "{\"")) {
+            char name[64], flag[70];
+            size_t len = strcspn(q + 2, "\"");
+            snprintf(name, sizeof name, "%.*s", (int)(len < 60 ? len : 60), q + 2);
+            snprintf(flag, sizeof flag, "--%s", name);
+            ++options;
+            if (strcmp(name, "help") == 0) continue;
+            if (!strstr(help, flag)) fprintf(stderr, "dctcal %s --help does not name %s\n", commands[c][0], flag);
+            CHECK(strstr(help, flag) != NULL);
+        }
+        CHECK(options >= 3);
+        free(src);
+    }
+}
+
 static void life_position_should_interpolate(void)
 {
     char out[8192], dir[300];
@@ -360,6 +395,7 @@ int main(void)
     simulate_should_write_every_output();
     bad_input_should_fail_cleanly();
     help_should_answer_everywhere();
+    help_should_list_every_option();
     life_position_should_interpolate();
     diagnose_inputs_should_be_checked();
     synth_shift_control_should_reach_the_recording();
