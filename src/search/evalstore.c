@@ -171,7 +171,7 @@ dct_status dct_evalstore_open(const char *path, const dct_evalstore_def *def, dc
     int flags = d.read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE;
     // NOFOLLOW: a link planted where the store goes must never redirect its writes.
     int rc = sqlite3_open_v2(path, &s->db, flags | SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_NOFOLLOW, NULL);
-    char detail[200] = "";
+    char detail[512] = "";
     dct_status st = DCT_OK;
     if (rc != SQLITE_OK) {
         emsg(msg, msg_size, path, "cannot open", s->db ? sqlite3_errmsg(s->db) : sqlite3_errstr(rc));
@@ -190,7 +190,7 @@ dct_status dct_evalstore_open(const char *path, const dct_evalstore_def *def, dc
                     foreign, sizeof foreign);
     if (rc != SQLITE_OK || foreign[0]) {
         if (rc == SQLITE_NOTADB || rc == SQLITE_OK)
-            snprintf(detail, sizeof detail, "%s%s%s (expected an evaluation store made by dctcal, or a new file)",
+            snprintf(detail, sizeof detail, "%s%.100s%s (expected an evaluation store made by dctcal, or a new file)",
                      rc == SQLITE_OK ? "it holds another program's table '" : sqlite3_errmsg(s->db),
                      rc == SQLITE_OK ? foreign : "", rc == SQLITE_OK ? "'" : "");
         else
