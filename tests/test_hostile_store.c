@@ -18,6 +18,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <sqlite3.h>
+
 #include "check.h"
 #include "cli_run.h"
 #include "dctcal/evalstore.h"
@@ -510,6 +512,30 @@ static void concurrent_run_should_be_refused(void)
     CHECK(run(later)->code == 0);
 }
 
+/// A fresh run empties DIR/evaluations.sqlite: not while another program has it open in SQLite
+/// (it was emptied, then the open failed on that program's lock, and every evaluation was lost).
+static void a_store_open_elsewhere_should_not_be_emptied(void)
+{
+    char dir[300], store[400];
+    snprintf(dir, sizeof dir, "%s/held", tmp);
+    snprintf(store, sizeof store, "%s/evaluations.sqlite", dir);
+    const char *fresh[] = {"optimize", colliding,     "--out",       dir,       "--fidelity", "fast",
+                           "--set",    "max_evals=3", "--no-verify", "--quiet", NULL};
+    CHECK(run(fresh)->code == 0);
+    size_t before = store_records(store);
+    CHECK(before >= 3);
+    sqlite3 *other = NULL; // this test process is the other program
+    CHECK(sqlite3_open(store, &other) == SQLITE_OK);
+    CHECK(sqlite3_exec(other, "BEGIN; SELECT count(*) FROM evals;", NULL, NULL, NULL) == SQLITE_OK);
+    run_result *r = run(fresh);
+    CHECK(r->code == 1);
+    CHECK_STR_CONTAINS(r->out, "is open in another program");
+    sqlite3_exec(other, "COMMIT", NULL, NULL, NULL);
+    sqlite3_close(other);
+    CHECK(store_records(store) == before);
+    CHECK(run(fresh)->code == 0); // closed: the fresh run empties and refills it
+}
+
 /* ---- review of issue 9: links in the folder, nothing left by a failed set-up ---- */
 
 static void write_text_file(const char *path, const char *text)
@@ -664,6 +690,7 @@ int main(void)
     store_write_failure_should_stop_the_run();
     usage_errors_should_touch_no_file();
     concurrent_run_should_be_refused();
+    a_store_open_elsewhere_should_not_be_emptied();
     links_in_the_out_folder_should_never_be_written_through();
     failed_set_up_should_leave_nothing_new();
     if (check_failures == 0) cli_remove_tree(tmp); // kept for a look when a check failed

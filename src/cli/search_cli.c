@@ -243,7 +243,7 @@ static int take_store_lock(const char *command, const char *path, bool *created)
     struct stat st;
     if (fd < 0 || fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
         bool link = fd < 0 && errno == ELOOP;
-        cli_error("dctcal %s: evaluation store '%s': %s\n", command, path,
+        cli_error("dctcal %s: evaluation store '%s': %s\n", command, cli_path_shown(path),
                   link     ? "is a symbolic link: refused (a store is never written through a link)"
                   : fd < 0 ? strerror(errno)
                            : "is not a regular file: refused");
@@ -254,9 +254,10 @@ static int take_store_lock(const char *command, const char *path, bool *created)
         if (errno == EWOULDBLOCK) {
             cli_error("dctcal %s: evaluation store '%s' is in use by another dctcal run; wait for it to finish "
                       "or choose another --out / --store\n",
-                      command, path);
+                      command, cli_path_shown(path));
         } else {
-            cli_error("dctcal %s: evaluation store '%s': cannot lock: %s\n", command, path, strerror(errno));
+            cli_error("dctcal %s: evaluation store '%s': cannot lock: %s\n", command, cli_path_shown(path),
+                      strerror(errno));
         }
         close(fd);
         return -1;
@@ -303,6 +304,15 @@ static bool folder_writable(const char *dir, char *why, size_t why_size)
     unlink(path);
     if (err) snprintf(why, why_size, "%s", strerror(err));
     return err == 0;
+}
+
+/// Whether another process has the store open in SQLite: SQLite's unix VFS holds POSIX locks on
+/// the bytes from 0x40000000 (PENDING, RESERVED, then 510 SHARED bytes), and a WAL connection
+/// keeps a SHARED one while it is open. F_GETLK reports another process's lock only.
+static bool store_open_elsewhere(int fd)
+{
+    struct flock probe = {.l_type = F_WRLCK, .l_whence = SEEK_SET, .l_start = 0x40000000, .l_len = 512};
+    return fcntl(fd, F_GETLK, &probe) == 0 && probe.l_type != F_UNLCK;
 }
 
 /// A fresh run starts from an empty default store (a stale one would feed --resume later):
@@ -368,6 +378,13 @@ int search_setup_open_store(const cli_args *a, const char *out_dir, search_setup
     }
     const char *sp = s->store_path;
     // A store the user names is never emptied.
+    if (!s->resume && !cli_get(a, "store") && store_open_elsewhere(s->store_lock_fd)) {
+        // Emptied now, its evaluations would be lost and the open below fail on the lock anyway.
+        cli_error("dctcal %s: evaluation store '%s' is open in another program (an SQLite lock is held on it): "
+                  "nothing emptied; close it, or give another --out or --store\n",
+                  a->command, cli_path_shown(sp));
+        return DCT_EXIT_FAILURE;
+    }
     if (!s->resume && !cli_get(a, "store") && !reset_store(s->store_lock_fd, sp)) {
         cli_error("dctcal %s: evaluation store '%s': cannot empty it: %s\n", a->command, sp, strerror(errno));
         return DCT_EXIT_FAILURE;
