@@ -165,7 +165,7 @@ static int dispatch_checks(const cli_command *cmd, int argc, char **argv, cli_ar
             return DCT_EXIT_OK;
         }
         if (argc > 1) {
-            cli_error("dctcal %s: unexpected argument '%s' (it takes none but --help)\n", argv[0], argv[1]);
+            cli_error("dctcal %s: unexpected argument '%s' (it takes none but --help)\n", argv[0], cli_shown(argv[1]));
             return DCT_EXIT_USAGE;
         }
         *a = (cli_args){.command = argv[0]};
