@@ -256,6 +256,11 @@ static void run_should_reject_bad_definitions_without_evaluating(void)
     dct_search_result_clear(&r);
     a.calls = 0; // the refusals below evaluate nothing again
 
+    d = make_def("grid:levels", 50); // a misspelt NLopt name is refused under any method
+    snprintf(d.local_algorithm, sizeof d.local_algorithm, "LN_NOPE");
+    CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_ERR_REFERENCE && a.calls == 0);
+    dct_search_result_clear(&r);
+
     d = make_def("nlopt", 50);
     snprintf(d.local_algorithm, sizeof d.local_algorithm, "LN_NOPE");
     CHECK(dct_search_run(&p, &d, NULL, NULL, &r) == DCT_ERR_REFERENCE);

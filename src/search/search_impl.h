@@ -114,4 +114,7 @@ void dct_search_status_append(dct_search_result *res, const char *fmt, ...)
 #endif
     ;
 
+/// Whether name is an algorithm name of the linked NLopt (search_nlopt.c).
+bool dct_search_nlopt_name_ok(const char *name);
+
 #endif

@@ -382,6 +382,11 @@ static const char *nlopt_version_text(void)
     return text;
 }
 
+bool dct_search_nlopt_name_ok(const char *name)
+{
+    return valid_algorithm(algorithm_of(name));
+}
+
 static dct_status validate_name(const char *what, const char *name, char *msg, size_t msg_size)
 {
     if (!valid_algorithm(algorithm_of(name))) {
