@@ -31,7 +31,7 @@ static dct_outputs *active = NULL;
 /// one of a few static buffers: a message names at most four paths.
 static const char *shown(const char *path)
 {
-    static char ring[4][4 * 1024 + 8];
+    static _Thread_local char ring[4][4 * 1024 + 8]; // per thread: messages are made on any thread
     static _Thread_local unsigned next = 0;
     char *out = ring[next++ % 4];
     return dct_text_shown(out, sizeof ring[0], path ? path : "", path ? strlen(path) : 0, 1024);
