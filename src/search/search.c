@@ -394,11 +394,11 @@ dct_status dct_search_def_validate(const dct_search_def *def, const dct_search_p
     // runs (compare runs them all), and a misspelt one must not pass unseen under a grid.
     const char *names[2][2] = {{"global_algorithm", def->global_algorithm}, {"local_algorithm", def->local_algorithm}};
     for (int i = 0; i < 2; ++i) {
-        if (names[i][1][0] && !dct_search_nlopt_name_ok(names[i][1])) {
+        if (!dct_search_nlopt_name_ok(names[i][1])) {
             if (msg && msg_size)
                 snprintf(msg, msg_size,
                          "search parameter \"%s\" = \"%s\": not an NLopt algorithm name (expected e.g. GN_DIRECT_L, "
-                         "LN_COBYLA, as nlopt_algorithm_from_string spells them)",
+                         "GN_CRS2_LM, LN_BOBYQA, LN_COBYLA, as nlopt_algorithm_from_string spells them)",
                          names[i][0], names[i][1]);
             return DCT_ERR_REFERENCE;
         }

@@ -180,23 +180,24 @@ static void set_stops(nlopt_opt o, const dct_search_stop *s)
     nlopt_set_ftol_abs(o, s->ftol_abs);
 }
 
-/// One nlopt_optimize call from u (in/out). eval_share = 0: the rest of the run's
-/// budget, else at most that many requests (evaluations or cache hits) in this stage. Appends
-/// "<NAME>: <result>" to the status text. Returns DCT_OK, DCT_ERR_VALUE (NLopt refused
-/// the set-up) or DCT_ERR_NOMEM.
-static dct_status run_stage(dct_search_ctx *ctx, nlopt_algorithm alg, nlopt_algorithm local, double step,
-                            unsigned eval_share, dct_search_phase phase, double u[DCT_SEARCH_DIM])
+/// An NLopt run of alg (local: the subsidiary of AUGLAG and MLSL) as every stage and the
+/// set-up check make it: the two limits as inequality constraints, or AUGLAG around a local
+/// method without constraint support, or (*penalised) the fixed exact penalty; bounds, the
+/// objective, the stops, the population, the initial step and the subsidiary. Constraint
+/// support is NLopt's own answer: adding them fails with INVALID_ARGS. Returns NLopt's answer to
+/// the set-up (NLOPT_OUT_OF_MEMORY, with nothing made, when an optimiser cannot be created).
+static nlopt_result set_up(const dct_search_def *d, nlopt_algorithm alg, nlopt_algorithm local, double step,
+                           nlopt_func f, nlopt_mfunc c, void *data, nlopt_opt *opt_out, nlopt_opt *lopt_out,
+                           nlopt_algorithm *top_out, nlopt_algorithm *sub_out, bool *penalised)
 {
-    const dct_search_def *d = ctx->def;
-    dct_search_result *r = ctx->res;
     const double lb[DCT_SEARCH_DIM] = {0.0, 0.0}, ub[DCT_SEARCH_DIM] = {1.0, 1.0};
     const double tol[DCT_SEARCH_CONSTRAINTS] = {0.0, 0.0};
-    nlopt_job job = {.ctx = ctx, .penalised = false, .w = d->penalty_weight};
-    // Constraint support is NLopt's own answer: adding them fails with INVALID_ARGS.
+    *opt_out = *lopt_out = NULL;
+    *penalised = false;
     nlopt_algorithm top = alg, sub = needs_local(alg) ? local : (nlopt_algorithm)-1;
     nlopt_opt opt = nlopt_create(top, DCT_SEARCH_DIM);
-    if (!opt) return DCT_ERR_NOMEM;
-    nlopt_result ret = nlopt_add_inequality_mconstraint(opt, DCT_SEARCH_CONSTRAINTS, constraints, &job, tol);
+    if (!opt) return NLOPT_OUT_OF_MEMORY;
+    nlopt_result ret = nlopt_add_inequality_mconstraint(opt, DCT_SEARCH_CONSTRAINTS, c, data, tol);
     if (ret == NLOPT_INVALID_ARGS && !is_global(alg) && d->auglag_local) {
         // A local method without constraints (BOBYQA, SBPLX, NEWUOA, ...): its penalised
         // objective is NLopt's augmented Lagrangian, smooth at the limit, with the
@@ -206,18 +207,16 @@ static dct_status run_stage(dct_search_ctx *ctx, nlopt_algorithm alg, nlopt_algo
         top = NLOPT_AUGLAG;
         sub = alg;
         opt = nlopt_create(top, DCT_SEARCH_DIM);
-        if (!opt) return DCT_ERR_NOMEM;
-        ret = nlopt_add_inequality_mconstraint(opt, DCT_SEARCH_CONSTRAINTS, constraints, &job, tol);
+        if (!opt) return NLOPT_OUT_OF_MEMORY;
+        ret = nlopt_add_inequality_mconstraint(opt, DCT_SEARCH_CONSTRAINTS, c, data, tol);
     }
     if (ret == NLOPT_INVALID_ARGS) {
-        job.penalised = true; // no constraint support: fixed exact penalty w (v + v^2)
+        *penalised = true; // no constraint support: fixed exact penalty w (v + v^2)
         ret = NLOPT_SUCCESS;
     }
-    job.opt = opt;
-    job.smooth = uses_gradient(alg) || (valid_algorithm(sub) && uses_gradient(sub));
     if (ret > 0) ret = nlopt_set_lower_bounds(opt, lb);
     if (ret > 0) ret = nlopt_set_upper_bounds(opt, ub);
-    if (ret > 0) ret = nlopt_set_min_objective(opt, objective, &job);
+    if (ret > 0) ret = nlopt_set_min_objective(opt, f, data);
     set_stops(opt, &d->stop);
     if (ret > 0 && d->population > 0) ret = nlopt_set_population(opt, d->population);
     if (ret > 0) ret = nlopt_set_initial_step1(opt, step);
@@ -226,13 +225,37 @@ static dct_status run_stage(dct_search_ctx *ctx, nlopt_algorithm alg, nlopt_algo
         lopt = nlopt_create(sub, DCT_SEARCH_DIM);
         if (!lopt) {
             nlopt_destroy(opt);
-            return DCT_ERR_NOMEM;
+            return NLOPT_OUT_OF_MEMORY;
         }
         set_stops(lopt, &d->stop);
         nlopt_set_initial_step1(lopt, step);
         if (d->population > 0) nlopt_set_population(lopt, d->population);
         ret = nlopt_set_local_optimizer(opt, lopt);
     }
+    *opt_out = opt;
+    *lopt_out = lopt;
+    *top_out = top;
+    *sub_out = sub;
+    return ret;
+}
+
+/// One nlopt_optimize call from u (in/out). eval_share = 0: the rest of the run's
+/// budget, else at most that many requests (evaluations or cache hits) in this stage. Appends
+/// "<NAME>: <result>" to the status text. Returns DCT_OK, DCT_ERR_VALUE (NLopt refused
+/// the set-up) or DCT_ERR_NOMEM.
+static dct_status run_stage(dct_search_ctx *ctx, nlopt_algorithm alg, nlopt_algorithm local, double step,
+                            unsigned eval_share, dct_search_phase phase, double u[DCT_SEARCH_DIM])
+{
+    const dct_search_def *d = ctx->def;
+    dct_search_result *r = ctx->res;
+    nlopt_job job = {.ctx = ctx, .penalised = false, .w = d->penalty_weight};
+    nlopt_opt opt = NULL, lopt = NULL;
+    nlopt_algorithm top = alg, sub = (nlopt_algorithm)-1;
+    nlopt_result ret =
+        set_up(d, alg, local, step, objective, constraints, &job, &opt, &lopt, &top, &sub, &job.penalised);
+    if (ret == NLOPT_OUT_OF_MEMORY) return DCT_ERR_NOMEM;
+    job.opt = opt;
+    job.smooth = uses_gradient(alg) || (valid_algorithm(sub) && uses_gradient(sub));
     // Request cap: bounds loops on cache hits; the real-evaluation budget is ours.
     unsigned remaining = ctx->max_evals > r->n_evals ? ctx->max_evals - (unsigned)r->n_evals : 0;
     unsigned share = eval_share > 0 && eval_share < remaining ? eval_share : remaining;
@@ -327,46 +350,21 @@ static void probe_constraints(unsigned m, double *result, unsigned n, const doub
 /// inequality constraints, a population too small. Its reason goes to why.
 static bool algorithm_runs(const dct_search_def *d, nlopt_algorithm a, nlopt_algorithm l, char *why, size_t why_size)
 {
-    const double lb[DCT_SEARCH_DIM] = {0.0, 0.0}, ub[DCT_SEARCH_DIM] = {1.0, 1.0};
-    const double tol[DCT_SEARCH_CONSTRAINTS] = {0.0, 0.0};
-    nlopt_algorithm top = a, sub = needs_local(a) ? l : (nlopt_algorithm)-1;
-    nlopt_opt o = nlopt_create(top, DCT_SEARCH_DIM), lo = NULL;
-    if (!o) {
+    nlopt_opt o = NULL, lo = NULL;
+    nlopt_algorithm top, sub;
+    bool penalised;
+    nlopt_result r =
+        set_up(d, a, l, d->initial_step, probe_objective, probe_constraints, NULL, &o, &lo, &top, &sub, &penalised);
+    if (r == NLOPT_OUT_OF_MEMORY) {
         snprintf(why, why_size, "NLopt cannot create it");
         return false;
     }
-    nlopt_result r = nlopt_add_inequality_mconstraint(o, DCT_SEARCH_CONSTRAINTS, probe_constraints, NULL, tol);
-    if (r == NLOPT_INVALID_ARGS && !is_global(a) && d->auglag_local) {
-        nlopt_destroy(o);
-        top = NLOPT_AUGLAG;
-        sub = a;
-        o = nlopt_create(top, DCT_SEARCH_DIM);
-        if (!o) {
-            snprintf(why, why_size, "NLopt cannot create AUGLAG");
-            return false;
-        }
-        r = nlopt_add_inequality_mconstraint(o, DCT_SEARCH_CONSTRAINTS, probe_constraints, NULL, tol);
-    }
-    nlopt_set_lower_bounds(o, lb);
-    nlopt_set_upper_bounds(o, ub);
-    nlopt_set_min_objective(o, probe_objective, NULL);
-    nlopt_set_maxeval(o, 20);
-    nlopt_set_xtol_abs1(o, 1e-6); // NLopt 2.7 copies it to a subsidiary: it must exist
-    if (d->population > 0) nlopt_set_population(o, d->population);
-    if (valid_algorithm(sub)) {
-        lo = nlopt_create(sub, DCT_SEARCH_DIM);
-        if (lo) {
-            nlopt_set_maxeval(lo, 10);
-            nlopt_set_xtol_abs1(lo, 1e-6);
-            if (d->population > 0) nlopt_set_population(lo, d->population);
-            nlopt_set_local_optimizer(o, lo);
-        }
-    }
+    if (r > 0) nlopt_set_maxeval(o, 20);
     double u[DCT_SEARCH_DIM] = {0.5, 0.5}, f = 0.0;
     nlopt_srand(1);
-    r = nlopt_optimize(o, u, &f);
+    if (r > 0) r = nlopt_optimize(o, u, &f);
     const char *em = nlopt_get_errmsg(o);
-    snprintf(why, why_size, "%s", em && *em ? em : "NLOPT_INVALID_ARGS");
+    snprintf(why, why_size, "%s", em && *em ? em : nlopt_result_to_string(r));
     nlopt_destroy(lo);
     nlopt_destroy(o);
     return r != NLOPT_INVALID_ARGS;
@@ -385,19 +383,6 @@ static const char *nlopt_version_text(void)
 bool dct_search_nlopt_name_ok(const char *name)
 {
     return valid_algorithm(algorithm_of(name));
-}
-
-static dct_status validate_name(const char *what, const char *name, char *msg, size_t msg_size)
-{
-    if (!valid_algorithm(algorithm_of(name))) {
-        if (msg && msg_size)
-            snprintf(msg, msg_size,
-                     "search parameter \"%s\" = \"%s\": not an NLopt algorithm name (expected e.g. GN_DIRECT_L, "
-                     "GN_CRS2_LM, LN_BOBYQA, LN_COBYLA, as nlopt_algorithm_from_string spells them)",
-                     what, name);
-        return DCT_ERR_REFERENCE;
-    }
-    return DCT_OK;
 }
 
 /// A set-up the linked NLopt does not run, refused before any evaluation: `what` says which
@@ -436,9 +421,8 @@ static dct_status default_validate(const char *suffix, const dct_search_def *def
 {
     (void)suffix;
     (void)p;
-    dct_status st = validate_name("global_algorithm", def->global_algorithm, msg, msg_size);
-    if (st == DCT_OK) st = validate_name("local_algorithm", def->local_algorithm, msg, msg_size);
-    if (st == DCT_OK) st = validate_local(def->local_algorithm, msg, msg_size);
+    // The names themselves were checked for every method (dct_search_def_validate).
+    dct_status st = validate_local(def->local_algorithm, msg, msg_size);
     nlopt_algorithm g = algorithm_of(def->global_algorithm), l = algorithm_of(def->local_algorithm);
     char what[2 * DCT_SEARCH_NAME_MAX + 64];
     snprintf(what, sizeof what, "global_algorithm = %s with local_algorithm = %s", def->global_algorithm,
@@ -578,8 +562,7 @@ static dct_status named_validate(const char *suffix, const dct_search_def *def, 
         return DCT_ERR_REFERENCE;
     }
     if (needs_local(a)) {
-        dct_status st = validate_name("local_algorithm", def->local_algorithm, msg, msg_size);
-        if (st == DCT_OK) st = validate_local(def->local_algorithm, msg, msg_size);
+        dct_status st = validate_local(def->local_algorithm, msg, msg_size);
         if (st != DCT_OK) return st;
     }
     char what[2 * DCT_SEARCH_NAME_MAX + 64];
