@@ -108,3 +108,11 @@ const char *dct_text_shown(char *out, size_t cap, const char *s, size_t len, siz
     out[o] = '\0';
     return out;
 }
+
+const char *dct_path_shown(const char *path)
+{
+    static _Thread_local char ring[4][4 * 1024 + 8]; // per thread: messages are made on any thread
+    static _Thread_local unsigned next = 0;
+    char *out = ring[next++ % 4];
+    return dct_text_shown(out, sizeof ring[0], path ? path : "", path ? strlen(path) : 0, 1024);
+}

@@ -28,4 +28,8 @@ bool dct_decimal_is_negative_zero(const char *s, size_t len);
 /// "..."); cap must be at least 4 * max_src + 4. Returns out.
 const char *dct_text_shown(char *out, size_t cap, const char *s, size_t len, size_t max_src);
 
+/// A path for a library message: dct_text_shown of its first 1024 bytes, in one of four
+/// buffers per thread (a message names at most four paths).
+const char *dct_path_shown(const char *path);
+
 #endif

@@ -27,16 +27,6 @@ static pthread_mutex_t outputs_mutex = PTHREAD_MUTEX_INITIALIZER;
 static dct_outputs *active = NULL;
 
 /// snprintf for paths: false (and an empty string) when the path does not fit.
-/// A path as a message shows it (control characters escaped: docs/cli.md "Echoed values"), in
-/// one of a few static buffers: a message names at most four paths.
-static const char *shown(const char *path)
-{
-    static _Thread_local char ring[4][4 * 1024 + 8]; // per thread: messages are made on any thread
-    static _Thread_local unsigned next = 0;
-    char *out = ring[next++ % 4];
-    return dct_text_shown(out, sizeof ring[0], path ? path : "", path ? strlen(path) : 0, 1024);
-}
-
 static bool path_printf(char *out, size_t size, const char *fmt, ...)
 {
     va_list ap;
@@ -192,8 +182,8 @@ bool dct_outputs_check_dir(const char *dir, char *err, size_t err_size)
         --n;
     }
     if (n == 0 || n > DCT_OUTPUTS_DIR_MAX) {
-        snprintf(err, err_size, "--out '%.200s%s': expected a folder path of 1 to %d characters (got %zu)", shown(dir),
-                 n > 200 ? "..." : "", DCT_OUTPUTS_DIR_MAX, n);
+        snprintf(err, err_size, "--out '%.200s%s': expected a folder path of 1 to %d characters (got %zu)",
+                 dct_path_shown(dir), n > 200 ? "..." : "", DCT_OUTPUTS_DIR_MAX, n);
         return false;
     }
     size_t base = n;
@@ -202,16 +192,16 @@ bool dct_outputs_check_dir(const char *dir, char *err, size_t err_size)
     }
     if (n - base > DCT_OUTPUTS_BASE_MAX) {
         snprintf(err, err_size, "--out '%.200s...': expected a last folder name of at most %d characters (got %zu)",
-                 shown(dir), DCT_OUTPUTS_BASE_MAX, n - base);
+                 dct_path_shown(dir), DCT_OUTPUTS_BASE_MAX, n - base);
         return false;
     }
     struct stat st;
     if (lstat(dir, &st) == 0 && !is_dir(dir)) {
-        snprintf(err, err_size, "--out '%s': exists and is not a folder", shown(dir));
+        snprintf(err, err_size, "--out '%s': exists and is not a folder", dct_path_shown(dir));
         return false;
     }
     if (lstat(dir, &st) != 0 && errno == ENOTDIR) {
-        snprintf(err, err_size, "--out '%s': a part of the path is a file, not a folder", shown(dir));
+        snprintf(err, err_size, "--out '%s': a part of the path is a file, not a folder", dct_path_shown(dir));
         return false;
     }
     return true;
@@ -248,7 +238,7 @@ int dct_outputs_lock_parent(const char *dir, char *created, size_t created_size,
     for (int attempt = 0; attempt < 50; ++attempt) {
         made[0] = '\0';
         if (created && dct_mkdirs_noting(parent, made, sizeof made) != DCT_OK) {
-            snprintf(err, err_size, "cannot create output folder '%s' (%s)", shown(dir), strerror(errno));
+            snprintf(err, err_size, "cannot create output folder '%s' (%s)", dct_path_shown(dir), strerror(errno));
             return -1;
         }
         if (made[0] && created && created_size && !created[0]) {
@@ -268,7 +258,7 @@ int dct_outputs_lock_parent(const char *dir, char *created, size_t created_size,
         }
         close(fd);
     }
-    snprintf(err, err_size, "cannot lock the folder that holds '%s' (%s)", shown(dir), strerror(errno));
+    snprintf(err, err_size, "cannot lock the folder that holds '%s' (%s)", dct_path_shown(dir), strerror(errno));
     return -1;
 }
 
@@ -331,11 +321,13 @@ static bool make_stage(dct_outputs *o, char *err, size_t err_size)
             return true;
         }
         if (saved != ENOENT || is_dir(parent)) { // else a parent removed meanwhile by another run's abort
-            snprintf(err, err_size, "cannot create a staging folder for '%s' (%s)", shown(o->dir), strerror(saved));
+            snprintf(err, err_size, "cannot create a staging folder for '%s' (%s)", dct_path_shown(o->dir),
+                     strerror(saved));
             return false;
         }
     }
-    snprintf(err, err_size, "cannot create a staging folder for '%s' (its parent keeps disappearing)", shown(o->dir));
+    snprintf(err, err_size, "cannot create a staging folder for '%s' (its parent keeps disappearing)",
+             dct_path_shown(o->dir));
     return false;
 }
 
@@ -440,9 +432,9 @@ bool dct_outputs_replaces_input(const char *dest, char *err, size_t err_size)
         bool holds = !same && S_ISDIR(st.st_mode) && folder_within(&st, f->folder);
         if (same || holds) {
             hit = true;
-            snprintf(err, err_size, "the result '%s' would replace %s %s '%s': choose another --out%s", shown(dest),
-                     same ? "this run's" : "the folder of this run's", f->what, shown(f->path),
-                     strcmp(f->what, "input") == 0 ? "" : " or --store");
+            snprintf(err, err_size, "the result '%s' would replace %s %s '%s': choose another --out%s",
+                     dct_path_shown(dest), same ? "this run's" : "the folder of this run's", f->what,
+                     dct_path_shown(f->path), strcmp(f->what, "input") == 0 ? "" : " or --store");
         }
     }
     pthread_mutex_unlock(&inputs_mutex);
@@ -506,7 +498,7 @@ static bool write_marker(const char *stage, const char *dir, char *err, size_t e
 {
     DIR *d = opendir(stage);
     if (!d) {
-        snprintf(err, err_size, "cannot read the staging folder '%s'", shown(stage));
+        snprintf(err, err_size, "cannot read the staging folder '%s'", dct_path_shown(stage));
         return false;
     }
     char path[8192], target[8192];
@@ -515,14 +507,15 @@ static bool write_marker(const char *stage, const char *dir, char *err, size_t e
         if (e->d_name[0] != '.') {
             if (!path_printf(path, sizeof path, "%s/%s", stage, e->d_name) ||
                 !path_printf(target, sizeof target, "%s/%s", dir, e->d_name)) {
-                snprintf(err, err_size, "nothing written to '%s': the path of '%s' is too long", shown(dir),
-                         shown(e->d_name));
+                snprintf(err, err_size, "nothing written to '%s': the path of '%s' is too long", dct_path_shown(dir),
+                         dct_path_shown(e->d_name));
                 ok = false;
                 break;
             }
             // A symbolic link in DIR counts as a file: the rename replaces it.
             if (exists(target) && is_real_dir(target) != is_real_dir(path)) {
-                snprintf(err, err_size, "nothing written to '%s': '%s' is in the way (%s)", shown(dir), shown(target),
+                snprintf(err, err_size, "nothing written to '%s': '%s' is in the way (%s)", dct_path_shown(dir),
+                         dct_path_shown(target),
                          is_real_dir(target) ? "a folder where a file goes" : "a file where a folder goes");
                 ok = false;
             }
@@ -541,7 +534,7 @@ static bool write_marker(const char *stage, const char *dir, char *err, size_t e
     }
     sync_path(stage);
     if (!ok) {
-        snprintf(err, err_size, "cannot write in the staging folder '%s' (%s)", shown(stage), strerror(errno));
+        snprintf(err, err_size, "cannot write in the staging folder '%s' (%s)", dct_path_shown(stage), strerror(errno));
     }
     return ok;
 }
@@ -598,7 +591,7 @@ dct_status dct_outputs_commit(dct_outputs *o, char *err, size_t err_size)
     if (ok && !finish_commit(o->stage, o->dir)) {
         // The set is complete and journalled: the next run into this folder finishes it.
         snprintf(err, err_size, "cannot move the result files into '%s' (%s); the next run into it finishes the move",
-                 shown(o->dir), strerror(errno));
+                 dct_path_shown(o->dir), strerror(errno));
         o->stage[0] = '\0';
         ok = false;
     }

@@ -145,10 +145,8 @@ static int query_text(sqlite3 *db, const char *sql, char *buf, size_t size)
 
 static void emsg(char *msg, size_t size, const char *path, const char *what, const char *detail)
 {
-    char shown[4 * 1024 + 8]; // control characters escaped (docs/cli.md "Echoed values")
-    if (msg && size)
-        snprintf(msg, size, "evaluation store \"%s\": %s: %s",
-                 dct_text_shown(shown, sizeof shown, path, strlen(path), 1024), what, detail);
+    if (msg && size) // the path's control characters escaped (docs/cli.md "Echoed values")
+        snprintf(msg, size, "evaluation store \"%s\": %s: %s", dct_path_shown(path), what, detail);
 }
 
 dct_status dct_evalstore_open(const char *path, const dct_evalstore_def *def, dct_evalstore **out, char *msg,
