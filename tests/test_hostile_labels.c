@@ -43,16 +43,25 @@ static bool copy_replacing(const char *from, const char *to, const char *old, co
     return ok;
 }
 
+/// The default problem with a budget of `evals` simulations per search, as tmpdir/p.yaml
+/// (its path in problem): every calibration here runs in seconds.
+static bool small_problem(const char *evals, char *problem, size_t size)
+{
+    char line[64];
+    snprintf(problem, size, "%s/p.yaml", tmpdir);
+    snprintf(line, sizeof line, "max_evaluations: %s", evals);
+    return copy_replacing(PROBLEM, problem, "max_evaluations: 60", line, false);
+}
+
 /// The default problem in tmpdir with a label map whose maximum-pressure resolution is
 /// `step`; runs calibrate into tmpdir/NAME and returns its exit code (out: what it printed).
 static int calibrate_with_step(const char *name, const char *step, char *out, size_t size)
 {
     char labels[512], problem[512], cmd[2048], res[64];
     snprintf(labels, sizeof labels, "%s/sedan_dct6.labels.yaml", tmpdir);
-    snprintf(problem, sizeof problem, "%s/p.yaml", tmpdir);
     snprintf(res, sizeof res, "resolution: %s\n", step);
     CHECK(copy_replacing(LABELS, labels, "resolution: 0.01\n", res, true));
-    CHECK(copy_replacing(PROBLEM, problem, "max_evaluations: 60", "max_evaluations: 6", false));
+    CHECK(small_problem("6", problem, sizeof problem));
     snprintf(cmd, sizeof cmd, "%s calibrate %s --fidelity fast --no-verify --quiet --out %s/%s", DCTCAL_BINARY, problem,
              tmpdir, name);
     return cli_run_timed(cmd, out, size);
@@ -102,9 +111,8 @@ static void label_names_should_be_checked_before_the_search(void)
 {
     char labels[512], problem[512], cmd[2048], out[8192], path[512];
     snprintf(labels, sizeof labels, "%s/sedan_dct6.labels.yaml", tmpdir);
-    snprintf(problem, sizeof problem, "%s/p.yaml", tmpdir);
     snprintf(path, sizeof path, "%s/names", tmpdir);
-    CHECK(copy_replacing(PROBLEM, problem, "max_evaluations: 60", "max_evaluations: 6", false));
+    CHECK(small_problem("6", problem, sizeof problem));
     snprintf(cmd, sizeof cmd, "%s calibrate %s --fidelity fast --no-verify --quiet --out %s", DCTCAL_BINARY, problem,
              path);
     CHECK(copy_replacing(LABELS, labels, "name: DCT_K2_MaxPressure_Map", "name: DCT_K2_RiseRate_early", false));
@@ -137,9 +145,8 @@ static void label_names_should_be_checked_before_the_search(void)
 static void entries_without_a_success_should_be_infeasible_rows(void)
 {
     char problem[512], tight[512], cmd[2048], out[16384], path[512];
-    snprintf(problem, sizeof problem, "%s/p.yaml", tmpdir);
     snprintf(tight, sizeof tight, "%s/tight.yaml", tmpdir);
-    CHECK(copy_replacing(PROBLEM, problem, "max_evaluations: 60", "max_evaluations: 6", false));
+    CHECK(small_problem("6", problem, sizeof problem));
     CHECK(copy_replacing(problem, tight, "max_shift_time_s: 2.0", "max_shift_time_s: 0.62", false));
     CHECK(copy_replacing(tight, problem, "max_shift_time_s: 0.8 ", "max_shift_time_s: 0.62 ", false));
     snprintf(path, sizeof path, "%s/tight", tmpdir);
@@ -174,8 +181,7 @@ static void entries_without_a_success_should_be_infeasible_rows(void)
 static void the_note_should_hold_every_set(void)
 {
     char problem[512], cmd[8192], out[16384], path[512];
-    snprintf(problem, sizeof problem, "%s/p.yaml", tmpdir);
-    CHECK(copy_replacing(PROBLEM, problem, "max_evaluations: 60", "max_evaluations: 4", false));
+    CHECK(small_problem("4", problem, sizeof problem));
     int n = snprintf(cmd, sizeof cmd, "cp %s %s/ && %s calibrate %s --fidelity fast --no-verify --quiet --out %s/note",
                      LABELS, tmpdir, DCTCAL_BINARY, problem, tmpdir);
     char zeros[151];
